@@ -1,0 +1,24 @@
+"""mr: multiresolution editing of curves and surfaces with local fairing and local inverse.
+
+Implements Sadeghi & Samavati, "Local Fairing with Local Inverse" (Graphics Interface 2013).
+"""
+
+from .errors import MeshError, MeshFileError, ParameterError, TopologyError
+from .mesh import Mesh
+from .subdivision import CatmullClark, catmull_clark, catmull_clark_matrix
+from .io import read_mesh, write_mesh
+from . import analysis, curves, datasets, shapes
+
+__all__ = [
+    "Mesh",
+    "CatmullClark",
+    "catmull_clark",
+    "catmull_clark_matrix",
+    "read_mesh",
+    "write_mesh",
+    "curves",
+    "analysis",
+    "datasets",
+    "shapes",
+    "MeshError", "MeshFileError", "ParameterError", "TopologyError"]
+__version__ = "0.1.0"

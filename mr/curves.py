@@ -1,0 +1,1140 @@
+"""Curve fairing with banded inverses, and curve subdivision built from it.
+
+This is the curve half of Sadeghi & Samavati, "Local Fairing with Local Inverse" (GI 2013):
+
+* §3.1 / §3.2: the classical averaging matrices — curve Laplacian smoothing ``S_l`` (Eq. 6),
+  its operator ``K`` (Eq. 5) and Stam's chasing game ``S_c`` (Eq. 7). Their inverses are not
+  banded (or they are singular).
+* §3.3 / §4.1: products of block-diagonal factors ``F1 F2`` (Strang, Raghavan), which *do* have
+  banded inverses; the corner-cutting atoms of Eq. 8.
+* §4.2: the paper's fairing ``S = S1·S2`` (Eqs. 14–16) and its closed-form inverse, applied fast
+  to ``(n, d)`` point arrays by :func:`fair` / :func:`unfair`.
+* §4.3: the tensor-product (grid / terrain) version, :func:`fair_grid` / :func:`unfair_grid`.
+* §5.2 and Appendix A: subdivision by duplication followed by averaging steps,
+  :func:`subdivision_matrix` / :func:`subdivide` (Figure 8, Figure 14, Eq. 20).
+
+Conventions
+-----------
+Points are rows: ``points`` is ``(n, d)`` float (``(n,)`` is accepted and returned as ``(n,)``).
+Indices are 0-based, so "even points" are rows 0, 2, 4, ... and row 0 is the first row of Eq. 14.
+
+``omega`` is the paper's *curve* ω of Eq. 14 (a moved point goes to
+``ω x_{i-1} + (1-2ω) x_i + ω x_{i+1}``); it must lie in ``[0, 1/2)``. The *mesh* ω of Eq. 17 is
+twice this value for a vertex with two neighbours.
+
+Colour classes: class 1 = even points (moved by ``S1``), class 2 = odd points (moved by ``S2``).
+Each class is moved with all its neighbours fixed, which is what makes every factor invertible
+by a 3-point rule (``S1⁻¹`` on even rows is ``[-ω, 1, -ω] / (1-2ω)``).
+
+**Order.** ``order="12"`` is the paper's ``S = S1·S2``. Applied to column vectors this means
+``x ← S1 (S2 x)``: **S2 acts first** (odd points move, then even points move using the already
+moved odd points). ``order="21"`` is ``S = S2·S1`` (even points first). With ω = 1/4,
+``order="12"`` gives exactly Eq. 16.
+
+**Closed curves with odd n.** An odd cycle has no 2-colouring: with parity classes, vertices
+``n-1`` and ``0`` are both even and adjacent (the wrap-around edge), so they cannot be moved
+concurrently with a local inverse. We give the **last vertex, n-1, a third colour class of its
+own** (matrix ``S3``). It is the one vertex whose parity class breaks at the wrap edge; taking it
+(rather than vertex 0) keeps vertex 0 in class 1 as in the first row of Eq. 14, and keeps the
+classes of all other vertices identical to the even-n and open conventions. ``S3`` acts last:
+``order="12"`` gives ``S = S3·S1·S2``, ``order="21"`` gives ``S = S3·S2·S1``.
+
+**Open curves** use the paper's interpolating version (§4.3): the two end points are fixed,
+interior even points are class 1, interior odd points class 2 (a path is always 2-colourable,
+so any n ≥ 3 works).
+"""
+
+from __future__ import annotations
+
+import numbers
+from functools import reduce
+
+import numpy as np
+import scipy.sparse as sp
+
+from mr.errors import MeshError, ParameterError
+
+__all__ = [
+    "laplacian_operator",
+    "laplacian_smoothing_matrix",
+    "chasing_game_matrix",
+    "CORNER_CUTTING_BLOCK",
+    "block_diagonal_factors",
+    "block_bidiagonal",
+    "factor_block_bidiagonal",
+    "has_banded_inverse",
+    "corner_cutting_atoms",
+    "colour_classes",
+    "fairing_matrices",
+    "fairing_matrix",
+    "fairing_inverse",
+    "cyclic_bandwidth",
+    "CurveFairing",
+    "fair",
+    "unfair",
+    "energy",
+    "fair_grid",
+    "unfair_grid",
+    "subdivision_matrix",
+    "subdivide",
+]
+
+#: The 2×2 block ``a = b`` of §4.1 (Figure 3): chase the first point to the midpoint with the
+#: second, keep the second. ``F1``/``F2`` built from it are the corner-cutting atoms of Eq. 8.
+CORNER_CUTTING_BLOCK = np.array([[0.5, 0.5], [0.0, 1.0]])
+
+
+# --------------------------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------------------------
+
+
+def _check_int(value, name, minimum):
+    """An integer parameter ``>= minimum``; bools and floats are rejected."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ParameterError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if value < minimum:
+        raise ParameterError(f"{name} must be >= {minimum}, got {value}")
+    return value
+
+
+def _check_n(n, minimum, what="points"):
+    """The number of curve points: an integer, too small is a MeshError."""
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral):
+        raise ParameterError(f"n (number of {what}) must be an integer, got {n!r}")
+    n = int(n)
+    if n < minimum:
+        raise MeshError(f"n = {n} {what} is too few: this operator needs at least {minimum}")
+    return n
+
+
+def _check_omega(omega):
+    """Curve ω of Eq. 14: a real number in [0, 1/2). 1/2 makes S1, S2 singular."""
+    if isinstance(omega, bool) or not isinstance(omega, numbers.Real):
+        raise ParameterError(f"omega must be a real number in [0, 1/2), got {omega!r}")
+    w = float(omega)
+    if not np.isfinite(w):
+        raise ParameterError(f"omega must be a finite number in [0, 1/2), got {omega!r}")
+    if w == 0.5:
+        raise ParameterError(
+            "omega = 1/2 makes the fairing singular (a moved point goes to the midpoint of its "
+            "neighbours and its own position is lost); use omega in [0, 1/2)"
+        )
+    if not 0.0 <= w < 0.5:
+        raise ParameterError(f"omega must lie in [0, 1/2), got {omega!r}")
+    return w
+
+
+def _check_order(order):
+    if order not in ("12", "21"):
+        raise ParameterError(
+            f'order must be "12" (S = S1·S2, S2 acts first) or "21", got {order!r}'
+        )
+    return order
+
+
+def _check_closed(closed, name="closed"):
+    if not isinstance(closed, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be True or False, got {closed!r}")
+    return bool(closed)
+
+
+def _as_points(points, minimum, name="points"):
+    """Validate a point array and return ``(X, squeeze)``: a float64 C-contiguous ``(n, d)``
+    copy (never the caller's buffer) and whether the input was 1-D."""
+    if isinstance(points, (str, bytes)):
+        raise MeshError(f"{name} must be a numeric (n, d) or (n,) array, got a string")
+    try:
+        arr = np.asarray(points)
+    except Exception as exc:  # ragged nested lists etc.
+        raise MeshError(f"{name} could not be read as a numeric array: {exc}") from exc
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.bool_)
+    ):
+        raise MeshError(f"{name} must be a numeric (n, d) or (n,) array, got dtype {arr.dtype}")
+    if np.iscomplexobj(arr):
+        raise MeshError(f"{name} must be real, got complex dtype {arr.dtype}")
+    if arr.ndim == 1:
+        squeeze = True
+        arr = arr[:, None]
+    elif arr.ndim == 2:
+        squeeze = False
+    else:
+        raise MeshError(f"{name} must have shape (n, d) or (n,), got shape {arr.shape}")
+    n, d = arr.shape
+    if d == 0:
+        raise MeshError(f"{name} has shape {arr.shape}: each point needs at least one coordinate")
+    if n < minimum:
+        raise MeshError(f"{name} has {n} points; this operation needs at least {minimum}")
+    # No copy when the input already is float64 C-contiguous: every caller below writes only
+    # to fresh arrays, so the caller's buffer is never modified.
+    X = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.isfinite(X).all():  # flat test first: the per-row reduction is 10× slower
+        bad = ~np.isfinite(X).all(axis=1)
+        i = int(np.flatnonzero(bad)[0])
+        raise MeshError(
+            f"{name}[{i}] = {X[i].tolist()} is not finite ({int(bad.sum())} non-finite point(s))"
+        )
+    return X, squeeze
+
+
+# --------------------------------------------------------------------------------------------
+# §3.1, §3.2: classical averaging matrices
+# --------------------------------------------------------------------------------------------
+
+
+def _cyclic_offsets(n, offsets, values, rows=None):
+    """csr_array with ``A[i, (i+o) % n] += v`` for each (o, v) and each row i in ``rows``."""
+    rows = np.arange(n) if rows is None else np.asarray(rows)
+    r = np.concatenate([rows] * len(offsets))
+    c = np.concatenate([(rows + o) % n for o in offsets])
+    v = np.concatenate([np.full(rows.size, float(val)) for val in values])
+    return sp.csr_array(sp.coo_array((v, (r, c)), shape=(n, n)))
+
+
+def laplacian_operator(n, closed=True):
+    """Curve Laplacian operator ``K`` of Eq. 5 (Taubin), ``Δx = -K x`` (Eq. 4).
+
+    Parameters
+    ----------
+    n : int
+        Number of curve points, ``n >= 3``.
+    closed : bool
+        Periodic curve (Eq. 5). For an open curve the two end rows are zero (ends fixed, the
+        convention of the interpolating fairing), interior rows are ``[-1/2, 1, -1/2]``.
+
+    Returns
+    -------
+    K : (n, n) csr_array
+        Symmetric for closed curves; singular in both cases (constants are in its null space
+        for closed curves, ``K`` has zero end rows for open ones).
+    """
+    n = _check_n(n, 3)
+    closed = _check_closed(closed)
+    rows = np.arange(n) if closed else np.arange(1, n - 1)
+    return _cyclic_offsets(n, (-1, 0, 1), (-0.5, 1.0, -0.5), rows)
+
+
+def laplacian_smoothing_matrix(n, closed=True):
+    """Curve Laplacian smoothing ``S_l = I - K`` of Eq. 6: every point to its neighbours' midpoint.
+
+    Parameters
+    ----------
+    n : int
+        Number of curve points, ``n >= 3``.
+    closed : bool
+        Periodic (Eq. 6). Open: end rows are the identity (ends fixed).
+
+    Returns
+    -------
+    S_l : (n, n) csr_array
+
+    Notes
+    -----
+    §3.1 says ``S_l`` is singular and that removing one 1/2 makes it invertible with a full
+    inverse. What one finds: the eigenvalues of the closed ``S_l`` are ``cos(2πk/n)``, so it is
+    singular exactly when ``4 | n`` (two-dimensional null space); there removing one entry
+    leaves it singular. For other n it is already invertible, and with one entry removed its
+    inverse is non-banded (non-zeros at every cyclic distance of one parity), about 50% (odd n)
+    or 38% (n ≡ 2 mod 4) non-zero — not banded, but not 100% full either, because ``S_l`` only
+    couples points of opposite parity. The anchored Laplacian (one row replaced by the identity)
+    has a ~98%-full inverse.
+    """
+    n = _check_n(n, 3)
+    closed = _check_closed(closed)
+    if closed:
+        return _cyclic_offsets(n, (-1, 1), (0.5, 0.5))
+    interior = _cyclic_offsets(n, (-1, 1), (0.5, 0.5), np.arange(1, n - 1))
+    ends = sp.coo_array((np.ones(2), ([0, n - 1], [0, n - 1])), shape=(n, n))
+    return sp.csr_array(interior + ends)
+
+
+def chasing_game_matrix(n, closed=True):
+    """Stam's chasing game ``S_c`` of Eq. 7: every point to the midpoint with the next point.
+
+    Parameters
+    ----------
+    n : int
+        Number of curve points, ``n >= 2``.
+    closed : bool
+        Periodic (Eq. 7, with the 1/2 in the lower-left corner). Open: that corner entry is
+        removed (the §3.2 variant with an upper-triangular inverse) and the last point, which
+        has no successor, stays fixed (last row ``e_{n-1}``), so every row still sums to 1.
+
+    Returns
+    -------
+    S_c : (n, n) csr_array
+        Closed: singular for even n (the alternating vector is in its null space). Open:
+        invertible, but its inverse is a full upper triangle (no local mask, §3.2).
+    """
+    n = _check_n(n, 2)
+    closed = _check_closed(closed)
+    if closed:
+        return _cyclic_offsets(n, (0, 1), (0.5, 0.5))
+    rows = np.arange(n - 1)
+    A = _cyclic_offsets(n, (0, 1), (0.5, 0.5), rows)
+    return sp.csr_array(A + sp.coo_array(([1.0], ([n - 1], [n - 1])), shape=(n, n)))
+
+
+# --------------------------------------------------------------------------------------------
+# §3.3, §4.1: block-diagonal factors (Strang, Raghavan)
+# --------------------------------------------------------------------------------------------
+
+
+def _block(x, name):
+    try:
+        B = np.array(x, dtype=np.float64)
+    except Exception as exc:
+        raise ParameterError(f"{name} must be a real 2×2 array: {exc}") from exc
+    if B.shape != (2, 2):
+        raise ParameterError(f"{name} must be a 2×2 block, got shape {B.shape}")
+    if not np.isfinite(B).all():
+        raise ParameterError(f"{name} = {B.tolist()} has non-finite entries")
+    return B
+
+
+def _check_block_n(n):
+    n = _check_n(n, 4)
+    if n % 2:
+        raise MeshError(f"n = {n}: 2×2 block factors need an even n")
+    return n
+
+
+def block_diagonal_factors(a, b, n):
+    """The block-diagonal factors ``F1`` and ``F2`` of §3.3.
+
+    Parameters
+    ----------
+    a, b : (2, 2) array_like
+        The repeated blocks.
+    n : int
+        Matrix size, even, ``n >= 4``.
+
+    Returns
+    -------
+    F1 : (n, n) csr_array
+        ``a`` repeated along the diagonal, on rows/columns ``(2k, 2k+1)``.
+    F2 : (n, n) csr_array
+        ``b`` shifted one down and one right, on rows/columns ``(2k+1, 2k+2)``, wrapping: the
+        last block sits on ``(n-1, 0)``, so ``F2[0,0] = b22``, ``F2[0,n-1] = b21``,
+        ``F2[n-1,0] = b12``, ``F2[n-1,n-1] = b11``, exactly as printed in §3.3.
+
+    Notes
+    -----
+    ``F1 F2`` is :func:`block_bidiagonal` with ``R = a[:,0] b[1,:]ᵀ`` and
+    ``R' = a[:,1] b[0,:]ᵀ``. If both blocks are invertible, ``(F1 F2)⁻¹ = F2⁻¹ F1⁻¹`` is again
+    a product of block-diagonal factors (blocks ``b⁻¹``, ``a⁻¹``), hence banded.
+    """
+    a = _block(a, "a")
+    b = _block(b, "b")
+    n = _check_block_n(n)
+    m = n // 2
+    k = np.arange(m)
+    p, q = np.meshgrid([0, 1], [0, 1], indexing="ij")  # block entry (p, q)
+    r1 = (2 * k[:, None, None] + p).ravel()
+    c1 = (2 * k[:, None, None] + q).ravel()
+    F1 = sp.csr_array(sp.coo_array((np.tile(a.ravel(), m), (r1, c1)), shape=(n, n)))
+    r2 = (2 * k[:, None, None] + 1 + p).ravel() % n
+    c2 = (2 * k[:, None, None] + 1 + q).ravel() % n
+    F2 = sp.csr_array(sp.coo_array((np.tile(b.ravel(), m), (r2, c2)), shape=(n, n)))
+    F1.eliminate_zeros()
+    F2.eliminate_zeros()
+    return F1, F2
+
+
+def block_bidiagonal(R, R_prime, n):
+    """The cyclic banded matrix with blocks ``[R R']`` on every two rows (the shape of ``F1 F2``).
+
+    Parameters
+    ----------
+    R, R_prime : (2, 2) array_like
+    n : int
+        Matrix size, even, ``n >= 4``.
+
+    Returns
+    -------
+    M : (n, n) csr_array
+        Rows ``(2k, 2k+1)`` hold ``R`` on columns ``(2k-1, 2k)`` and ``R'`` on columns
+        ``(2k+1, 2k+2)`` (indices mod n).
+    """
+    R = _block(R, "R")
+    Rp = _block(R_prime, "R_prime")
+    n = _check_block_n(n)
+    m = n // 2
+    k = np.arange(m)
+    p, q = np.meshgrid([0, 1], [0, 1], indexing="ij")
+    rows = (2 * k[:, None, None] + p).ravel()
+    rows = np.concatenate([rows, rows])
+    cols = np.concatenate(
+        [(2 * k[:, None, None] - 1 + q).ravel() % n, (2 * k[:, None, None] + 1 + q).ravel() % n]
+    )
+    vals = np.concatenate([np.tile(R.ravel(), m), np.tile(Rp.ravel(), m)])
+    M = sp.csr_array(sp.coo_array((vals, (rows, cols)), shape=(n, n)))
+    M.eliminate_zeros()
+    return M
+
+
+def _rank2x2(M, tol):
+    s = np.linalg.svd(M, compute_uv=False)
+    if s[0] <= tol:
+        return 0
+    return 1 if s[1] <= tol * s[0] else 2
+
+
+def has_banded_inverse(a, b, tol=1e-12):
+    """Raghavan's conditions for ``F1 F2`` (blocks a, b) to have a banded inverse.
+
+    ``rank R = rank R' = 1`` and ``det a ≠ 0``, ``det b ≠ 0`` (§3.3), with
+    ``R = a[:,0] b[1,:]ᵀ`` and ``R' = a[:,1] b[0,:]ᵀ``.
+
+    Parameters
+    ----------
+    a, b : (2, 2) array_like
+    tol : float
+        Relative tolerance for the rank and determinant tests.
+
+    Returns
+    -------
+    bool
+
+    Notes
+    -----
+    For a product of 2×2 block factors ``R`` and ``R'`` are outer products, so their rank is at
+    most 1 and is exactly 1 whenever ``det a`` and ``det b`` are non-zero: the determinant
+    conditions carry the test here. The rank conditions are what decide whether a *given*
+    block-bidiagonal matrix factors at all — see :func:`factor_block_bidiagonal`. When the
+    determinants vanish, ``F1 F2`` is singular (no inverse at all).
+    """
+    a = _block(a, "a")
+    b = _block(b, "b")
+    R = np.outer(a[:, 0], b[1, :])
+    Rp = np.outer(a[:, 1], b[0, :])
+    scale_a = max(np.abs(a).max(), np.finfo(float).tiny)
+    scale_b = max(np.abs(b).max(), np.finfo(float).tiny)
+    dets_ok = (
+        abs(np.linalg.det(a)) > tol * scale_a**2 and abs(np.linalg.det(b)) > tol * scale_b**2
+    )
+    return bool(dets_ok and _rank2x2(R, tol) == 1 and _rank2x2(Rp, tol) == 1)
+
+
+def factor_block_bidiagonal(R, R_prime, tol=1e-12):
+    """Factor ``block_bidiagonal(R, R')`` as ``F1 F2`` (Raghavan's 2×2 case), if possible.
+
+    Parameters
+    ----------
+    R, R_prime : (2, 2) array_like
+    tol : float
+        Relative tolerance for the rank tests.
+
+    Returns
+    -------
+    a, b : (2, 2) ndarray
+        Blocks with ``block_diagonal_factors(a, b, n)`` multiplying to
+        ``block_bidiagonal(R, R', n)`` for every even n. (The factorization is unique up to
+        scaling columns of ``a`` against rows of ``b``.)
+
+    Raises
+    ------
+    ParameterError
+        If ``rank R ≠ 1`` or ``rank R' ≠ 1`` or the resulting ``det a`` or ``det b`` is zero:
+        then the matrix has no banded inverse (it is singular, or its inverse is not banded).
+    """
+    R = _block(R, "R")
+    Rp = _block(R_prime, "R_prime")
+    for name, M in (("R", R), ("R_prime", Rp)):
+        rk = _rank2x2(M, tol)
+        if rk != 1:
+            raise ParameterError(
+                f"rank({name}) = {rk}, Raghavan's condition needs rank 1: "
+                "this block-bidiagonal matrix has no banded inverse of this form"
+            )
+    U, s, Vt = np.linalg.svd(R)
+    u, v = U[:, 0] * s[0], Vt[0]
+    U2, s2, Vt2 = np.linalg.svd(Rp)
+    u2, v2 = U2[:, 0] * s2[0], Vt2[0]
+    # R = a[:,0] b[1,:]ᵀ, R' = a[:,1] b[0,:]ᵀ
+    a = np.column_stack([u, u2])
+    b = np.vstack([v2, v])
+    if not has_banded_inverse(a, b, tol):
+        raise ParameterError(
+            f"det a = {np.linalg.det(a):.3g}, det b = {np.linalg.det(b):.3g}: the factors are "
+            "singular, so the block-bidiagonal matrix is singular"
+        )
+    return a, b
+
+
+def corner_cutting_atoms(n):
+    """The corner-cutting atoms ``F1``, ``F2`` of Eq. 8 (blocks ``a = b = [[1/2,1/2],[0,1]]``).
+
+    ``F1`` moves every even point to the midpoint with the next point and keeps odd points;
+    ``F2`` does the same for odd points (wrapping). Block inverse ``[[2,-1],[0,1]]``.
+
+    Parameters
+    ----------
+    n : int
+        Even, ``n >= 4``.
+
+    Returns
+    -------
+    F1, F2 : (n, n) csr_array
+    """
+    return block_diagonal_factors(CORNER_CUTTING_BLOCK, CORNER_CUTTING_BLOCK, n)
+
+
+# --------------------------------------------------------------------------------------------
+# §4.2: the fairing S = S1·S2 and its inverse
+# --------------------------------------------------------------------------------------------
+
+
+def colour_classes(n, closed=True):
+    """The colour classes of the curve fairing, in class order.
+
+    Parameters
+    ----------
+    n : int
+        Number of points, ``n >= 3``.
+    closed : bool
+
+    Returns
+    -------
+    classes : list of (idx, left, right) tuples of int ndarrays
+        ``idx`` are the points moved by ``S_c`` (c = 1, 2[, 3]) and ``left``/``right`` their
+        neighbours. Class 1: even points; class 2: odd points; for closed curves with odd n,
+        class 1 stops at ``n-3`` and class 3 is the single vertex ``n-1`` (see module notes).
+        Open curves: end points belong to no class (fixed).
+    """
+    n = _check_n(n, 3)
+    closed = _check_closed(closed)
+    i = np.arange(n)
+    if closed:
+        if n % 2 == 0:
+            groups = [i[0::2], i[1::2]]
+        else:
+            groups = [i[0 : n - 1 : 2], i[1::2], np.array([n - 1])]
+    else:
+        inner = i[1 : n - 1]
+        groups = [inner[inner % 2 == 0], inner[inner % 2 == 1]]
+    return [(g, (g - 1) % n, (g + 1) % n) for g in groups]
+
+
+def _atom(n, cls, alpha, beta):
+    """Identity except rows ``idx``: ``alpha e_i + beta (e_left + e_right)``.
+
+    Built directly in CSR form (1 entry on fixed rows, 3 on moved rows): O(n), no sorting of
+    triplets, which matters at n = 10⁶."""
+    idx, left, right = cls
+    moved = np.zeros(n, dtype=bool)
+    moved[idx] = True
+    counts = np.where(moved, 3, 1)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    nnz = int(indptr[-1])
+    cols = np.empty(nnz, dtype=np.int64)
+    vals = np.empty(nnz)
+    fixed = np.flatnonzero(~moved)
+    cols[indptr[fixed]] = fixed
+    vals[indptr[fixed]] = 1.0
+    start = indptr[idx]
+    cols[start], cols[start + 1], cols[start + 2] = left, idx, right
+    vals[start], vals[start + 1], vals[start + 2] = beta, alpha, beta
+    A = sp.csr_array((vals, cols, indptr), shape=(n, n))
+    A.sort_indices()  # the wrapped rows (0 and n-1) list their columns out of order
+    A.eliminate_zeros()  # beta = 0 at omega = 0
+    return A
+
+
+def _coefficients(omega, inverse):
+    """(alpha, beta) of a class update ``x_i ← alpha x_i + beta (x_left + x_right)``."""
+    c = 1.0 - 2.0 * omega
+    if inverse:
+        return 1.0 / c, -omega / c  # Eq. 18 on a curve: [-ω, 1, -ω] / (1 - 2ω)
+    return c, omega
+
+
+def _sequence(n, closed, order):
+    """Class numbers (1-based) in the order they are APPLIED to the points."""
+    seq = [2, 1] if order == "12" else [1, 2]
+    if closed and n % 2 == 1:
+        seq.append(3)
+    return seq
+
+
+def fairing_matrices(n, omega=0.25, closed=True):
+    """The atomic fairing factors ``S1`` (Eq. 14) and ``S2`` (Eq. 15) [and ``S3``].
+
+    Parameters
+    ----------
+    n : int
+        Number of points, ``n >= 3``.
+    omega : float
+        Curve ω of Eq. 14, in ``[0, 1/2)``.
+    closed : bool
+        Periodic or interpolating (ends fixed).
+
+    Returns
+    -------
+    factors : tuple of (n, n) csr_array
+        ``(S1, S2)``; for a closed curve with odd n, ``(S1, S2, S3)`` where ``S3`` moves only
+        vertex ``n-1`` (the third colour class). ``S_c`` is the identity except on its class's
+        rows, which are ``ω e_{i-1} + (1-2ω) e_i + ω e_{i+1}``.
+    """
+    n = _check_n(n, 3)
+    w = _check_omega(omega)
+    closed = _check_closed(closed)
+    alpha, beta = _coefficients(w, False)
+    return tuple(_atom(n, cls, alpha, beta) for cls in colour_classes(n, closed))
+
+
+def _product(n, omega, closed, order, inverse):
+    classes = colour_classes(n, closed)
+    alpha, beta = _coefficients(omega, inverse)
+    seq = _sequence(n, closed, order)
+    # The matrix of "apply seq[0], then seq[1], ..." is A_last ··· A_first; the inverse applies
+    # the inverse atoms in reverse order, whose matrix is A_first⁻¹ ··· A_last⁻¹.
+    mats = [_atom(n, classes[c - 1], alpha, beta) for c in seq]
+    if not inverse:
+        mats = mats[::-1]
+    S = reduce(lambda x, y: x @ y, mats)
+    S = sp.csr_array(S)
+    S.eliminate_zeros()
+    S.sort_indices()
+    return S
+
+
+def fairing_matrix(n, omega=0.25, closed=True, order="12"):
+    """The paper's fairing matrix ``S = S1·S2`` (or ``S2·S1``), Eqs. 14–16.
+
+    Parameters
+    ----------
+    n : int
+        Number of points, ``n >= 3``.
+    omega : float
+        Curve ω of Eq. 14, in ``[0, 1/2)``.
+    closed : bool
+        Periodic, or interpolating (ends fixed, §4.3).
+    order : {"12", "21"}
+        ``"12"``: ``S = S1·S2`` — applied as ``x ← S1 (S2 x)``, so S2 (odd points) acts first.
+        ``"21"``: ``S = S2·S1``. Closed odd n: ``S3·S1·S2`` / ``S3·S2·S1``.
+
+    Returns
+    -------
+    S : (n, n) csr_array
+        Closed, even n, order "12": even rows ``[ω², (1-2ω)ω, 1-2ω+2ω², (1-2ω)ω, ω²]``, odd rows
+        ``[ω, 1-2ω, ω]``; at ω = 1/4 this is Eq. 16. Cyclic bandwidth 2 for every even n.
+    """
+    n = _check_n(n, 3)
+    w = _check_omega(omega)
+    closed = _check_closed(closed)
+    order = _check_order(order)
+    return _product(n, w, closed, order, inverse=False)
+
+
+def fairing_inverse(n, omega=0.25, closed=True, order="12"):
+    """``S⁻¹`` in closed form (never by inverting a matrix).
+
+    ``S⁻¹ = S2⁻¹ S1⁻¹`` for order "12" (``S2⁻¹ S1⁻¹ S3⁻¹`` for closed odd n), each factor
+    being the identity except on its class's rows, which are
+    ``(e_i - ω e_{i-1} - ω e_{i+1}) / (1-2ω)`` (the curve form of Eq. 18).
+
+    Parameters
+    ----------
+    n, omega, closed, order
+        As in :func:`fairing_matrix`.
+
+    Returns
+    -------
+    S_inv : (n, n) csr_array
+        Closed, even n, order "12", with ``c = 1-2ω``: even rows ``[-ω, 1, -ω]/c``, odd rows
+        ``[ω², -ω, c + 2ω², -ω, ω²]/c²``. Cyclic bandwidth 2 for every even n.
+    """
+    n = _check_n(n, 3)
+    w = _check_omega(omega)
+    closed = _check_closed(closed)
+    order = _check_order(order)
+    return _product(n, w, closed, order, inverse=True)
+
+
+def cyclic_bandwidth(A, tol=0.0):
+    """Cyclic bandwidth ``max min(|i-j|, n-|i-j|)`` over entries with ``|A_ij| > tol``.
+
+    Parameters
+    ----------
+    A : (n, n) sparse array or ndarray
+    tol : float
+        Entries with magnitude ``<= tol`` count as zero.
+
+    Returns
+    -------
+    int
+        0 for a diagonal (or zero) matrix.
+    """
+    C = sp.coo_array(A)
+    n = C.shape[0]
+    keep = np.abs(C.data) > tol
+    if not keep.any():
+        return 0
+    d = np.abs(C.row[keep].astype(np.int64) - C.col[keep].astype(np.int64))
+    return int(np.minimum(d, n - d).max())
+
+
+# --------------------------------------------------------------------------------------------
+# fast application: vectorized slicing on the de-interleaved even / odd points
+# --------------------------------------------------------------------------------------------
+
+
+def _void(X):
+    """View a C-contiguous (n, k) float64 array as n opaque k*8-byte records. Strided copies of
+    records are ~3× faster than of (n, 3) float rows, which is what makes the de-interleave
+    cheap."""
+    return X.view(np.dtype((np.void, X.shape[1] * X.itemsize)))[:, 0]
+
+
+def _deinterleave(X):
+    """Copy x[0::2] and x[1::2] of an (n, k) array into two contiguous arrays (one allocation)."""
+    n, k = X.shape
+    me = (n + 1) // 2
+    V = _void(X)
+    store = np.empty(n * k)
+    E = store[: me * k].reshape(me, k)
+    O = store[me * k :].reshape(n - me, k)
+    _void(E)[:] = V[0::2]
+    _void(O)[:] = V[1::2]
+    return E, O
+
+
+def _interleave(E, O, out):
+    """Write E, O back to the even / odd rows of ``out`` (n, k); returns ``out``."""
+    V = _void(out)
+    V[0::2] = _void(E)
+    V[1::2] = _void(O)
+    return out
+
+
+def _combine(target, left, right, alpha, beta, buf):
+    """In place: target ← alpha·target + beta·(left + right). ``target`` never overlaps its
+    neighbours (that is the colouring), so the in-place update is exact."""
+    cnt = target.shape[0]
+    if cnt == 0:
+        return
+    t = buf[:cnt]
+    np.add(left, right, out=t)
+    t *= beta
+    target *= alpha
+    target += t
+
+
+def _move_class(c, E, O, n, closed, alpha, beta, buf):
+    """Apply class c's update to the de-interleaved points E = x[0::2], O = x[1::2]."""
+    me, mo = E.shape[0], O.shape[0]
+    if c == 2:  # odd points x_{2j+1}: neighbours E[j], E[j+1] (wrapping to E[0] for even n)
+        if n % 2:  # odd n: every odd point has both neighbours among E (open or closed)
+            _combine(O, E[:mo], E[1 : mo + 1], alpha, beta, buf)
+        else:
+            _combine(O[: mo - 1], E[: mo - 1], E[1:mo], alpha, beta, buf)
+            if closed:  # x_{n-1} with x_{n-2}, x_0
+                _combine(O[mo - 1 :], E[me - 1 :], E[:1], alpha, beta, buf)
+    elif c == 1:  # even points x_{2j}: neighbours O[j-1], O[j]
+        if not closed:  # x_0 (and x_{n-1} for odd n) are fixed ends
+            q = mo - 1
+            _combine(E[1 : 1 + q], O[:q], O[1 : q + 1], alpha, beta, buf)
+        elif n % 2 == 0:
+            _combine(E[1:], O[:-1], O[1:], alpha, beta, buf)
+            _combine(E[:1], O[mo - 1 :], O[:1], alpha, beta, buf)
+        else:  # class 1 = E[0 .. me-2]; E[me-1] = x_{n-1} is class 3
+            _combine(E[1 : me - 1], O[: mo - 1], O[1:mo], alpha, beta, buf)
+            _combine(E[:1], E[me - 1 :], O[:1], alpha, beta, buf)
+    else:  # class 3: x_{n-1} with x_{n-2} = O[-1] and x_0 = E[0]
+        _combine(E[me - 1 :], O[mo - 1 :], E[:1], alpha, beta, buf)
+
+
+def _apply(X, omega, steps, closed, order, inverse):
+    """Apply S (or S⁻¹) ``steps`` times to a validated (n, k) float64 C array; returns new array."""
+    n = X.shape[0]
+    if steps == 0 or omega == 0.0:
+        return X.copy()
+    alpha, beta = _coefficients(omega, inverse)
+    seq = _sequence(n, closed, order)
+    if inverse:
+        seq = seq[::-1]
+    E, O = _deinterleave(X)
+    out = np.empty_like(X)
+    # The scratch buffer borrows the output's memory (dead until the final interleave): one
+    # allocation and one round of page faults fewer, ~25% of the one-step time at n = 10⁶.
+    buf = out.reshape(-1)[: E.size].reshape(E.shape)
+    for _ in range(steps):
+        for c in seq:
+            _move_class(c, E, O, n, closed, alpha, beta, buf)
+    return _interleave(E, O, out)
+
+
+def _finish(Y, squeeze):
+    return Y[:, 0] if squeeze else Y
+
+
+def fair(points, omega=0.25, steps=1, closed=True, order="12"):
+    """Apply the local fairing ``S`` (Eqs. 14–16) ``steps`` times to a curve.
+
+    Implemented by moving every other point with numpy slicing (no matrix), which equals
+    ``fairing_matrix(n, omega, closed, order) @ points`` to rounding (~1e-16 relative). At
+    n = 10⁶ (3-D) one step costs ~1.5–1.8 CSR matvecs of S, with no setup; for many calls at
+    one n, :class:`CurveFairing` (one matvec per step after a setup) is faster.
+
+    Parameters
+    ----------
+    points : (n, d) or (n,) array_like
+        Curve points, finite, ``n >= 3``.
+    omega : float
+        Curve ω of Eq. 14, in ``[0, 1/2)``.
+    steps : int
+        Number of applications of S, ``>= 0``.
+    closed : bool
+        Periodic, or interpolating (end points fixed).
+    order : {"12", "21"}
+        ``"12"``: ``S = S1·S2``, odd points move first, then even points (``x ← S1 (S2 x)``).
+
+    Returns
+    -------
+    faired : (n, d) or (n,) ndarray
+        A new array (the input is not modified).
+    """
+    w = _check_omega(omega)
+    steps = _check_int(steps, "steps", 0)
+    closed = _check_closed(closed)
+    order = _check_order(order)
+    X, squeeze = _as_points(points, 3)
+    return _finish(_apply(X, w, steps, closed, order, inverse=False), squeeze)
+
+
+def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
+    """Undo :func:`fair` exactly: apply the local inverse ``S⁻¹`` ``steps`` times.
+
+    Each class is restored with the 3-point rule ``x_i = (x'_i - ω(x_{i-1} + x_{i+1}))/(1-2ω)``
+    while its neighbours are held, in the reverse of the fairing order. Equals
+    ``fairing_inverse(...) @ points`` to rounding.
+
+    Parameters
+    ----------
+    points, omega, steps, closed, order
+        As in :func:`fair`.
+
+    Returns
+    -------
+    restored : (n, d) or (n,) ndarray
+
+    Notes
+    -----
+    Exact in exact arithmetic; in floating point the round trip ``unfair(fair(x, k), k)`` has
+    error about ``eps · cond(S^k)``, because the inverse re-amplifies what S damped. Measured
+    (n = 64, relative max error) at ω = 1/4: 1.5e-16 (k = 1), 1.3e-14 (5), 1.1e-11 (10),
+    8e-6 (20); at ω = 0.4: 1e-15 (1), 1.4e-10 (5). The inverse is *banded*, not well
+    conditioned: keep ω·k moderate when an exact recovery matters.
+    """
+    w = _check_omega(omega)
+    steps = _check_int(steps, "steps", 0)
+    closed = _check_closed(closed)
+    order = _check_order(order)
+    X, squeeze = _as_points(points, 3)
+    return _finish(_apply(X, w, steps, closed, order, inverse=True), squeeze)
+
+
+def energy(points, closed=True):
+    """Fairness energy: the sum of squared second differences ``Σ ‖x_{i-1} - 2x_i + x_{i+1}‖²``.
+
+    Parameters
+    ----------
+    points : (n, d) or (n,) array_like
+        ``n >= 3`` finite points.
+    closed : bool
+        Periodic (n terms) or open (the n-2 interior terms).
+
+    Returns
+    -------
+    float
+    """
+    closed = _check_closed(closed)
+    X, _ = _as_points(points, 3)
+    if closed:
+        D = np.roll(X, 1, axis=0) - 2.0 * X + np.roll(X, -1, axis=0)
+    else:
+        D = X[:-2] - 2.0 * X[1:-1] + X[2:]
+    return float(np.einsum("ij,ij->", D, D))
+
+
+class CurveFairing:
+    """Precomputed curve fairing for repeated use at one size: ``S`` and ``S⁻¹`` as CSR.
+
+    The one-off :func:`fair` / :func:`unfair` need no setup and move points by slicing; this
+    object pays a setup (building both matrices, ~30–60 matvecs' worth at n = 10⁶) and then
+    applies each step as one CSR matvec — the faster choice when the same n is faired many
+    times.
+
+    Parameters
+    ----------
+    n : int
+        Number of points, ``n >= 3``.
+    omega : float
+        Curve ω of Eq. 14, in ``[0, 1/2)``.
+    closed : bool
+    order : {"12", "21"}
+        As in :func:`fairing_matrix`.
+    """
+
+    def __init__(self, n, omega=0.25, closed=True, order="12"):
+        self.n = _check_n(n, 3)
+        self.omega = _check_omega(omega)
+        self.closed = _check_closed(closed)
+        self.order = _check_order(order)
+        self._S = _product(self.n, self.omega, self.closed, self.order, inverse=False)
+        self._S_inv = _product(self.n, self.omega, self.closed, self.order, inverse=True)
+
+    def matrix(self):
+        """``S`` : (n, n) csr_array (a copy)."""
+        return self._S.copy()
+
+    def inverse_matrix(self):
+        """``S⁻¹`` : (n, n) csr_array in closed form (a copy)."""
+        return self._S_inv.copy()
+
+    def _run(self, M, points, steps):
+        steps = _check_int(steps, "steps", 0)
+        X, squeeze = _as_points(points, 3)
+        if X.shape[0] != self.n:
+            raise MeshError(
+                f"points has {X.shape[0]} rows, this CurveFairing was built for n = {self.n}"
+            )
+        Y = X.copy() if steps == 0 else X
+        for _ in range(steps):
+            Y = M @ Y
+        return _finish(Y, squeeze)
+
+    def apply(self, points, steps=1):
+        """``S^steps @ points`` for (n, d) or (n,) points; a new array."""
+        return self._run(self._S, points, steps)
+
+    def inverse(self, points, steps=1):
+        """``S^-steps @ points`` for (n, d) or (n,) points; a new array."""
+        return self._run(self._S_inv, points, steps)
+
+
+# --------------------------------------------------------------------------------------------
+# §4.3: tensor-product surfaces
+# --------------------------------------------------------------------------------------------
+
+
+def _as_grid(grid):
+    if isinstance(grid, (str, bytes)):
+        raise MeshError("grid must be a numeric (nu, nv) or (nu, nv, d) array, got a string")
+    try:
+        G = np.asarray(grid)
+    except Exception as exc:
+        raise MeshError(f"grid could not be read as a numeric array: {exc}") from exc
+    if G.dtype == object or not (np.issubdtype(G.dtype, np.number) or G.dtype == np.bool_):
+        raise MeshError(f"grid must be numeric, got dtype {G.dtype}")
+    if np.iscomplexobj(G):
+        raise MeshError(f"grid must be real, got complex dtype {G.dtype}")
+    if G.ndim == 2:
+        squeeze = True
+        G = G[:, :, None]
+    elif G.ndim == 3:
+        squeeze = False
+    else:
+        raise MeshError(f"grid must have shape (nu, nv) or (nu, nv, d), got {G.shape}")
+    nu, nv, d = G.shape
+    if nu < 3 or nv < 3:
+        raise MeshError(f"grid of shape {G.shape[:2]} is too small: need nu, nv >= 3")
+    if d == 0:
+        raise MeshError(f"grid has shape {G.shape}: each point needs at least one coordinate")
+    G = np.array(G, dtype=np.float64, order="C", copy=True)
+    bad = ~np.isfinite(G).all(axis=2)
+    if bad.any():
+        iu, iv = (int(t[0]) for t in np.nonzero(bad))
+        raise MeshError(f"grid[{iu}, {iv}] = {G[iu, iv].tolist()} is not finite")
+    return G, squeeze
+
+
+def _grid_pass(G, axis, omega, steps, closed, order, inverse):
+    """Apply the curve operator along ``axis`` (0 = u, 1 = v) to every curve of the grid; for
+    the interpolating version only interior curves are touched, so the whole boundary stays."""
+    nu, nv, d = G.shape
+    if axis == 0:
+        sub = G if closed else G[:, 1:-1]
+        flat = np.ascontiguousarray(sub).reshape(nu, -1)
+        out = _apply(flat, omega, steps, closed, order, inverse).reshape(sub.shape)
+        if closed:
+            return out
+        G = G.copy()
+        G[:, 1:-1] = out
+        return G
+    sub = G if closed else G[1:-1]
+    T = np.ascontiguousarray(sub.transpose(1, 0, 2))
+    flat = T.reshape(nv, -1)
+    out = _apply(flat, omega, steps, closed, order, inverse).reshape(T.shape).transpose(1, 0, 2)
+    if closed:
+        return np.ascontiguousarray(out)
+    G = G.copy()
+    G[1:-1] = out
+    return G
+
+
+def _grid(grid, omega, steps, interpolating, order, inverse):
+    w = _check_omega(omega)
+    steps = _check_int(steps, "steps", 0)
+    interpolating = _check_closed(interpolating, "interpolating")
+    order = _check_order(order)
+    G, squeeze = _as_grid(grid)
+    closed = not interpolating
+    for _ in range(steps):
+        axes = (1, 0) if inverse else (0, 1)
+        for ax in axes:
+            G = _grid_pass(G, ax, w, 1, closed, order, inverse)
+    return G[:, :, 0] if squeeze else G
+
+
+def fair_grid(grid, omega=0.25, steps=1, interpolating=True, order="12"):
+    """Tensor-product fairing (§4.3, Figure 9): S along u (axis 0), then along v (axis 1).
+
+    Parameters
+    ----------
+    grid : (nu, nv) or (nu, nv, d) array_like
+        A height field (terrain) or a grid of points; ``nu, nv >= 3``.
+    omega : float
+        Curve ω of Eq. 14, in ``[0, 1/2)``.
+    steps : int
+        Number of (u then v) fairing steps.
+    interpolating : bool
+        True: the paper's interpolating version — the whole boundary (first/last row and
+        column) is fixed; u-curves are faired as open curves on interior columns, v-curves on
+        interior rows. False: periodic in both directions (a torus-like grid), every row and
+        column is faired as a closed curve (then the u and v passes commute).
+    order : {"12", "21"}
+        Order of the colour classes along each curve, as in :func:`fair`.
+
+    Returns
+    -------
+    faired : ndarray, same shape as ``grid``
+    """
+    return _grid(grid, omega, steps, interpolating, order, inverse=False)
+
+
+def unfair_grid(grid, omega=0.25, steps=1, interpolating=True, order="12"):
+    """Undo :func:`fair_grid` exactly (per step: undo v, then undo u, each with local S⁻¹).
+
+    Parameters and returns as in :func:`fair_grid`.
+    """
+    return _grid(grid, omega, steps, interpolating, order, inverse=True)
+
+
+# --------------------------------------------------------------------------------------------
+# §5.2, Appendix A: subdivision = duplication + averaging steps
+# --------------------------------------------------------------------------------------------
+
+
+def _check_averaging(averaging):
+    if averaging not in ("fairing", "chasing"):
+        raise ParameterError(f'averaging must be "fairing" or "chasing", got {averaging!r}')
+    return averaging
+
+
+def _duplication(n):
+    rows = np.arange(2 * n)
+    return sp.csr_array(sp.coo_array((np.ones(2 * n), (rows, rows // 2)), shape=(2 * n, n)))
+
+
+def subdivision_matrix(n, steps=1, averaging="fairing", omega=0.25, closed=True, order="12"):
+    """Subdivision matrix of "duplicate, then ``steps`` averaging steps" (Stam; §5.2, App. A).
+
+    Parameters
+    ----------
+    n : int
+        Number of coarse points, ``n >= 2``.
+    steps : int
+        Number of averaging steps on the fine level, ``>= 0`` (0 = pure duplication).
+    averaging : {"fairing", "chasing"}
+        ``"fairing"``: ``fairing_matrix(2n, omega, closed, order)`` (the paper's new schemes;
+        steps=1, ω=1/4 is Eq. 20 with masks ``[3/16, 3/4, 1/16]`` and ``[3/4, 1/4]``).
+        ``"chasing"``: ``chasing_game_matrix(2n, closed)``; steps=k gives the degree-k uniform
+        B-spline (columns are Pascal rows ``binomial(k+1, j)/2^k``), shifted by k/2 fine steps.
+    omega, order
+        For ``averaging="fairing"`` only; as in :func:`fairing_matrix`.
+    closed : bool
+        Closed: point ``x_i`` is copied to fine indices ``2i`` and ``2i+1``.
+        Open: the same ``(2n, n)`` shape; the fine curve starts and ends with copies of the
+        coarse ends. The interpolating fairing keeps both fine ends fixed, so both coarse end
+        points are interpolated. The open chasing game keeps only the last point (it has no
+        successor), so the last end is interpolated and the first one is cut like a corner.
+
+    Returns
+    -------
+    P : (2n, n) csr_array
+        Rows sum to 1 (affine). Fine points = ``P @ coarse``.
+    """
+    n = _check_n(n, 2, "coarse points")
+    steps = _check_int(steps, "steps", 0)
+    averaging = _check_averaging(averaging)
+    w = _check_omega(omega)
+    closed = _check_closed(closed)
+    order = _check_order(order)
+    P = _duplication(n)
+    if steps == 0:
+        return P
+    if averaging == "fairing":
+        A = fairing_matrix(2 * n, w, closed, order)
+    else:
+        A = chasing_game_matrix(2 * n, closed)
+    for _ in range(steps):
+        P = A @ P
+    P = sp.csr_array(P)
+    P.eliminate_zeros()
+    P.sort_indices()
+    return P
+
+
+def _chase(X, steps, closed):
+    """Chasing game, in place on a fresh (m, k) array: x_i ← (x_i + x_{i+1})/2."""
+    for _ in range(steps):
+        last = X[-1].copy()
+        first = X[0].copy()
+        X[:-1] += X[1:]  # reads X[i+1] before it is overwritten: numpy handles the overlap
+        X[:-1] *= 0.5
+        if closed:
+            X[-1] = 0.5 * (last + first)
+    return X
+
+
+def subdivide(points, levels=1, steps=1, averaging="fairing", omega=0.25, closed=True, order="12"):
+    """Subdivide a curve ``levels`` times with "duplicate + ``steps`` averaging steps".
+
+    Each level equals ``subdivision_matrix(n, steps, averaging, omega, closed, order) @ points``
+    (to rounding), but is applied by slicing. Figure 8 is ``subdivide(x, levels=3, steps=3)``;
+    Figure 14 (the local effect of one step) is ``subdivide(x, levels=1, steps=1)``.
+
+    Parameters
+    ----------
+    points : (n, d) or (n,) array_like
+        ``n >= 2`` finite coarse points.
+    levels : int
+        Number of subdivision levels, ``>= 0``; the result has ``n · 2**levels`` points.
+    steps, averaging, omega, closed, order
+        As in :func:`subdivision_matrix`.
+
+    Returns
+    -------
+    fine : (n · 2**levels, d) or (n · 2**levels,) ndarray
+    """
+    levels = _check_int(levels, "levels", 0)
+    steps = _check_int(steps, "steps", 0)
+    averaging = _check_averaging(averaging)
+    w = _check_omega(omega)
+    closed = _check_closed(closed)
+    order = _check_order(order)
+    X, squeeze = _as_points(points, 2)
+    if levels == 0:
+        X = X.copy()  # never hand back (a view of) the caller's buffer
+    for _ in range(levels):
+        X = np.repeat(X, 2, axis=0)
+        if averaging == "fairing":
+            X = _apply(X, w, steps, closed, order, inverse=False)
+        else:
+            X = _chase(X, steps, closed)
+    return _finish(X, squeeze)

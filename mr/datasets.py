@@ -1,0 +1,95 @@
+"""Real meshes: the scans pymeshlab ships, and the semi-regular meshes in the repository's data/.
+
+pymeshlab installs real scans in ``pymeshlab/tests/sample_meshes/`` (DESIGN.md §5); we use them
+instead of downloading anything, so tests and notebooks run on a machine without a network.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MeshError
+from .mesh import Mesh
+
+__all__ = ["SCANS", "scan_path", "load_scan", "quad_scan", "data_path", "DATA_DIR"]
+
+#: Sample scans shipped by pymeshlab, by short name.
+SCANS = {"bunny": "bunny.obj", "cow": "cow.obj", "bone": "bone.ply", "airplane": "airplane.obj"}
+
+#: The repository's data folder (meshes with provenance, see data/README.md).
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+
+
+def scan_path(name: str) -> Path:
+    """Path of one of pymeshlab's sample scans (``"bunny"``, ``"cow"``, ``"bone"``, ``"airplane"``)."""
+    import pymeshlab
+
+    if name not in SCANS:
+        raise MeshError(f"unknown scan {name!r}; choose one of {sorted(SCANS)}")
+    path = Path(os.path.dirname(pymeshlab.__file__)) / "tests" / "sample_meshes" / SCANS[name]
+    if not path.exists():
+        raise FileNotFoundError(f"pymeshlab's sample scan is missing: {path}")
+    return path
+
+
+def _meshset(name: str, target_faces: int | None):
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(scan_path(name)))
+    # Clean what scans carry: duplicated and unreferenced vertices break manifold topology.
+    ms.meshing_remove_duplicate_vertices()
+    ms.meshing_remove_unreferenced_vertices()
+    if target_faces is not None and ms.current_mesh().face_number() > target_faces:
+        ms.meshing_decimation_quadric_edge_collapse(
+            targetfacenum=int(target_faces), preservetopology=True, preserveboundary=True
+        )
+    return ms
+
+
+def load_scan(name: str = "bunny", target_faces: int | None = None) -> Mesh:
+    """A real triangle scan, optionally decimated with pymeshlab's quadric edge collapse.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`SCANS`.
+    target_faces : int, optional
+        Decimate to about this many triangles.
+
+    Returns
+    -------
+    Mesh
+        Triangle mesh (the bunny is open: it has holes at the bottom).
+    """
+    ms = _meshset(name, target_faces)
+    m = ms.current_mesh()
+    return Mesh(m.vertex_matrix(), m.face_matrix())
+
+
+def quad_scan(name: str = "bunny", target_faces: int = 1000) -> Mesh:
+    """A decimated scan with triangles paired into quads (pymeshlab's smart pairing).
+
+    The result is a real quad-dominant mesh *without* subdivision connectivity; one
+    Catmull–Clark step turns it into an all-quad mesh that has it.
+
+    Parameters
+    ----------
+    name : str
+    target_faces : int
+        Triangles before pairing (about half as many faces after).
+    """
+    ms = _meshset(name, target_faces)
+    ms.meshing_tri_to_quad_by_smart_triangle_pairing()
+    return Mesh.from_pymeshlab(ms.current_mesh(), polygons=True)
+
+
+def data_path(filename: str) -> Path:
+    """Path of a file in the repository's ``data/`` folder."""
+    path = DATA_DIR / filename
+    if not path.exists():
+        raise FileNotFoundError(f"no such data file: {path}")
+    return path

@@ -1,0 +1,24 @@
+"""The one exception family of mr.
+
+Every problem with user input is reported as a :class:`MeshError` (a ``ValueError``) whose
+message names the offending element (vertex, face, edge, parameter) and says what to do.
+"""
+
+__all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError"]
+
+
+class MeshError(ValueError):
+    """Bad input to mr: invalid geometry, topology, parameters or files."""
+
+
+class TopologyError(MeshError):
+    """The mesh connectivity does not allow the operation (non-manifold, no subdivision
+    connectivity, odd cycle where a 2-colouring is needed, ...)."""
+
+
+class ParameterError(MeshError):
+    """A numeric or string parameter is out of its documented range."""
+
+
+class MeshFileError(MeshError):
+    """A mesh file cannot be read or written (unknown format, truncated, garbage)."""

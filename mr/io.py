@@ -1,0 +1,493 @@
+"""Reading and writing polygon meshes: OBJ, PLY, OFF (numpy), VTK and VTP (pyvista).
+
+Which library does what, and why (measured on pyvista 0.49 / VTK 9.7 and pymeshlab 2025.7):
+
+* **VTK, VTP** go through pyvista: exact float64 and polygons both ways.
+* **PLY**: VTK's reader returns float32 points even for ``double`` properties (errors of 2e-8
+  on unit data, which breaks mr's 1e-12 round trips), and pymeshlab splits polygons into
+  triangles with faux edges and rotates each polygon's first vertex. We write binary
+  little-endian PLY with ``double`` coordinates and parse PLY with numpy; the one case the numpy
+  parser does not vectorize (binary PLY with faces of mixed sizes or extra face properties) is
+  read through pymeshlab, whose coordinates are exact doubles.
+* **OBJ**: VTK's reader splits vertices at texture seams (pymeshlab's textured bunny: 29,997
+  points instead of 5,051) and its writer prints 15 significant digits. We parse and write OBJ
+  with numpy (17 digits, exact round trip), ignoring texture and normal indices.
+* **OFF**: pyvista has no OFF reader and pymeshlab's OFF import crashed (``std::bad_alloc``) on a
+  3-face polygon file; we parse and write OFF with numpy.
+
+Parsing is vectorized: the whole file is split into tokens once and faces are recovered from
+token positions, with no Python loop per face or vertex.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MeshError, MeshFileError
+from .mesh import Mesh
+
+__all__ = ["read_mesh", "write_mesh", "FORMATS"]
+
+FORMATS = (".obj", ".ply", ".off", ".vtk", ".vtp")
+
+
+def _suffix(path) -> str:
+    s = Path(path).suffix.lower()
+    if s not in FORMATS:
+        raise MeshFileError(f"unsupported mesh format {s!r} for {path}; use one of {', '.join(FORMATS)}")
+    return s
+
+
+def read_mesh(path) -> Mesh:
+    """Read a polygon mesh; quads and n-gons are kept as they are in the file.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.obj``, ``.ply``, ``.off``, ``.vtk`` or ``.vtp``.
+
+    Returns
+    -------
+    Mesh
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    MeshFileError
+        If the file is empty, truncated, not a mesh file, or refers to missing vertices.
+    """
+    path = Path(path)
+    suffix = _suffix(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no such mesh file: {path}")
+    if path.is_dir():
+        raise MeshFileError(f"{path} is a directory, not a mesh file")
+    if path.stat().st_size == 0:
+        raise MeshFileError(f"{path} is empty")
+    try:
+        if suffix == ".obj":
+            verts, idx, off = _read_obj(path.read_bytes())
+        elif suffix == ".off":
+            verts, idx, off = _read_off(path.read_bytes())
+        elif suffix == ".ply":
+            verts, idx, off = _read_ply(path)
+        else:
+            verts, idx, off = _read_vtk(path)
+    except MeshFileError as exc:
+        raise MeshFileError(f"{path}: {exc}") from None
+    except MeshError:
+        raise
+    except (ValueError, IndexError, OverflowError, UnicodeDecodeError) as exc:
+        raise MeshFileError(f"{path}: not a valid {suffix[1:].upper()} mesh file ({exc})") from None
+    try:
+        return Mesh.from_flat(verts, idx, off)
+    except MeshError as exc:
+        raise MeshFileError(f"{path}: {exc}") from None
+
+
+def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
+    """Write a mesh (polygons kept, coordinates exact to float64).
+
+    Parameters
+    ----------
+    path : str or Path
+        Format chosen by the suffix: ``.obj``, ``.ply``, ``.off``, ``.vtk``, ``.vtp``.
+    mesh : Mesh
+    binary : bool
+        Binary PLY/VTK/VTP (default); ASCII otherwise. OBJ and OFF are always text, written
+        with 17 significant digits so that they read back bit-identical. ASCII legacy VTK is
+        lossy: VTK prints 11 significant digits (errors up to 5e-11 measured).
+    """
+    if not isinstance(mesh, Mesh):
+        raise MeshError(f"write_mesh needs an mr.Mesh, got {type(mesh).__name__}")
+    path = Path(path)
+    suffix = _suffix(path)
+    if suffix == ".obj":
+        _write_text(path, _format_obj(mesh))
+    elif suffix == ".off":
+        _write_text(path, _format_off(mesh))
+    elif suffix == ".ply":
+        _write_ply(path, mesh, binary)
+    else:
+        mesh.to_pyvista().save(str(path), binary=binary)
+
+
+# ---------------------------------------------------------------------------------- tokens
+def _tokens(data: bytes) -> np.ndarray:
+    """All whitespace-separated tokens, with b";" marking each line end, comments removed."""
+    if b"\x00" in data[:4096]:
+        raise MeshFileError("binary data where text was expected")
+    text = data.decode("utf-8", errors="strict")
+    if "#" in text:
+        text = re.sub(r"#[^\n]*", "", text)  # comments run to the end of their line
+    return np.array(text.replace("\n", " ; ").split())
+
+
+def _line_starts(line_of_word: np.ndarray) -> np.ndarray:
+    """Index of the first word of every non-empty line (``line_of_word`` is non-decreasing)."""
+    new = np.ones(line_of_word.size, bool)
+    new[1:] = line_of_word[1:] != line_of_word[:-1]
+    return np.flatnonzero(new)
+
+
+def _faces_from_lines(line_of_token, tokens, is_face_token):
+    """Group face-index tokens into faces by the line they sit on.
+
+    Returns flat corner tokens and the per-face offsets.
+    """
+    corner_tokens = tokens[is_face_token]
+    corner_lines = line_of_token[is_face_token]
+    if corner_tokens.size == 0:
+        return corner_tokens, np.zeros(1, np.int64), corner_lines
+    new_face = np.ones(corner_lines.size, bool)
+    new_face[1:] = corner_lines[1:] != corner_lines[:-1]
+    starts = np.flatnonzero(new_face)
+    offsets = np.append(starts, corner_lines.size).astype(np.int64)
+    return corner_tokens, offsets, corner_lines[starts]
+
+
+def _read_obj(data: bytes):
+    tok = _tokens(data)
+    if tok.size == 0:
+        raise MeshFileError("no vertices")
+    end = tok == ";"
+    line = np.cumsum(end)
+    head_pos = np.flatnonzero(np.r_[True, end[:-1]] & ~end)  # first token of each non-empty line
+    head = np.full(tok.size, "", dtype=tok.dtype)
+    head_of_token = np.full(tok.size, -1, np.int64)
+    head_of_token[head_pos] = head_pos
+    head_of_token = np.maximum.accumulate(head_of_token)
+    head = tok[head_of_token]
+    is_head = np.zeros(tok.size, bool)
+    is_head[head_pos] = True
+    vtok = (head == "v") & ~is_head & ~end
+    # a vertex line is "v x y z [w | r g b]"; keep the first three numbers
+    vlines = line[vtok]
+    if vlines.size == 0:
+        raise MeshFileError("no 'v' lines")
+    first = np.ones(vlines.size, bool)
+    first[1:] = vlines[1:] != vlines[:-1]
+    rank = np.arange(vlines.size) - np.maximum.accumulate(np.where(first, np.arange(vlines.size), 0))
+    counts = np.bincount(np.cumsum(first) - 1)
+    if np.any(counts < 3):
+        bad = int(np.flatnonzero(counts < 3)[0])
+        raise MeshFileError(f"vertex {bad} has {counts[bad]} coordinates; expected 3")
+    verts = tok[vtok][rank < 3].astype(np.float64).reshape(-1, 3)
+    ftok = (head == "f") & ~is_head & ~end
+    corner_tokens, offsets, _ = _faces_from_lines(line, tok, ftok)
+    # "i/t/n" -> i; negative indices are relative to the vertices defined before the face
+    idx = np.char.partition(corner_tokens, "/")[:, 0].astype(np.int64) if corner_tokens.size else np.zeros(0, np.int64)
+    if np.any(idx == 0):
+        raise MeshFileError("OBJ face index 0 (indices start at 1)")
+    if np.any(idx < 0):
+        n_before = np.cumsum(is_head & (tok == "v"))[ftok]
+        idx = np.where(idx < 0, n_before + idx, idx - 1)
+    else:
+        idx = idx - 1
+    return verts, idx, offsets
+
+
+def _read_off(data: bytes):
+    tok = _tokens(data)
+    end = tok == ";"
+    words = tok[~end]
+    line = np.cumsum(end)[~end]
+    if words.size == 0 or not words[0].endswith("OFF"):
+        raise MeshFileError("missing 'OFF' header")
+    if words[0] != "OFF":
+        raise MeshFileError(f"OFF variant {words[0]!r} is not supported (plain OFF only)")
+    if words.size < 4:
+        raise MeshFileError("truncated header: expected 'n_vertices n_faces n_edges'")
+    nv, nf = int(words[1]), int(words[2])
+    if nv < 0 or nf < 0:
+        raise MeshFileError(f"negative counts in header ({nv} vertices, {nf} faces)")
+    body = words[4:]
+    bline = line[4:]
+    if body.size < 3 * nv:
+        raise MeshFileError(f"truncated: header announces {nv} vertices, file holds {body.size // 3}")
+    # vertex lines may carry colours: take the first 3 numbers of each of the next nv lines
+    first = _line_starts(bline)
+    lines_u = first
+    if lines_u.size < nv + nf:
+        raise MeshFileError(
+            f"truncated: header announces {nv} vertices and {nf} faces, file has {lines_u.size} data lines"
+        )
+    vstart = first[:nv]
+    verts = body[(vstart[:, None] + np.arange(3)).reshape(-1)].astype(np.float64).reshape(nv, 3)
+    fstart = first[nv : nv + nf]
+    sizes = body[fstart].astype(np.int64)
+    if np.any(sizes < 3):
+        f = int(np.flatnonzero(sizes < 3)[0])
+        raise MeshFileError(f"face {f} has {sizes[f]} vertices")
+    offsets = np.zeros(nf + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    pos = np.repeat(fstart + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
+    if pos.size and pos.max() >= body.size:
+        raise MeshFileError("truncated face list")
+    idx = body[pos].astype(np.int64)
+    # a face's indices must stay on its own line
+    if pos.size and np.any(bline[pos] != np.repeat(bline[fstart], sizes)):
+        f = int(np.flatnonzero(np.add.reduceat(bline[pos] != np.repeat(bline[fstart], sizes), offsets[:-1]))[0])
+        raise MeshFileError(f"face {f} announces {sizes[f]} vertices but its line holds fewer")
+    return verts, idx, offsets
+
+
+def _format_obj(mesh: Mesh) -> str:
+    v = _format_rows("v ", mesh.vertices)
+    f = _format_faces("f ", mesh, base=1)
+    return "# written by mr\n" + v + f
+
+
+def _format_off(mesh: Mesh) -> str:
+    head = f"OFF\n{mesh.n_vertices} {mesh.n_faces} {mesh.n_edges if mesh.n_faces else 0}\n"
+    return head + _format_rows("", mesh.vertices) + _format_faces("", mesh, base=0, with_size=True)
+
+
+def _format_rows(prefix: str, arr: np.ndarray) -> str:
+    if arr.size == 0:
+        return ""
+    s = np.char.mod("%.17g", arr)
+    lines = np.char.add(np.char.add(np.char.add(np.char.add(prefix + s[:, 0], " "), s[:, 1]), " "), s[:, 2])
+    return "\n".join(lines.tolist()) + "\n"
+
+
+def _format_faces(prefix: str, mesh: Mesh, base: int, with_size: bool = False) -> str:
+    if mesh.n_faces == 0:
+        return ""
+    s = (mesh.face_indices + base).astype(str)
+    # join corners with spaces: put a separator after every corner, newline after last corner
+    sep = np.full(s.size, " ", dtype="<U1")
+    sep[mesh.face_offsets[1:] - 1] = "\n"
+    body = np.char.add(s, sep)
+    heads = np.full(s.size, "", dtype=object)
+    first = mesh.face_offsets[:-1]
+    lead = prefix + (np.char.add(mesh.face_sizes.astype(str), " ") if with_size else np.full(mesh.n_faces, "")).astype(object)
+    heads[first] = lead
+    return "".join((heads + body.astype(object)).tolist())
+
+
+def _write_text(path: Path, text: str):
+    with open(path, "w", encoding="ascii", newline="\n") as f:
+        f.write(text)
+
+
+# ---------------------------------------------------------------------------------- PLY
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+
+
+def _parse_ply_header(raw: bytes):
+    end = raw.find(b"end_header")
+    if not raw.startswith(b"ply") or end < 0:
+        raise MeshFileError("missing 'ply' magic or 'end_header'")
+    nl = raw.find(b"\n", end)
+    body_start = nl + 1 if nl >= 0 else len(raw)
+    lines = raw[:end].decode("ascii", errors="replace").splitlines()
+    fmt = None
+    elements = []  # (name, count, [(prop_name, dtype) | (prop_name, ("list", count_t, item_t))])
+    for line in lines:  # header lines: a handful
+        parts = line.split()
+        if not parts:
+            continue
+        if parts[0] == "format":
+            fmt = parts[1]
+        elif parts[0] == "element":
+            elements.append((parts[1], int(parts[2]), []))
+        elif parts[0] == "property":
+            if not elements:
+                raise MeshFileError("property before any element")
+            if parts[1] == "list":
+                elements[-1][2].append((parts[4], ("list", _PLY_TYPES[parts[2]], _PLY_TYPES[parts[3]])))
+            else:
+                elements[-1][2].append((parts[2], _PLY_TYPES[parts[1]]))
+    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
+        raise MeshFileError(f"unknown PLY format {fmt!r}")
+    return fmt, elements, body_start
+
+
+def _read_ply(path: Path):
+    raw = path.read_bytes()
+    fmt, elements, start = _parse_ply_header(raw)
+    names = [e[0] for e in elements]
+    if "vertex" not in names:
+        raise MeshFileError("no vertex element")
+    if fmt == "ascii":
+        return _read_ply_ascii(raw[start:], elements)
+    order = "<" if fmt == "binary_little_endian" else ">"
+    pos = start
+    verts = None
+    idx = np.zeros(0, np.int64)
+    offsets = np.zeros(1, np.int64)
+    for name, count, props in elements:
+        if all(not isinstance(t, tuple) for _, t in props):
+            dt = np.dtype([(p, order + t) for p, t in props])
+            nbytes = dt.itemsize * count
+            if pos + nbytes > len(raw):
+                raise MeshFileError(f"truncated: element '{name}' needs {nbytes} bytes, {len(raw) - pos} left")
+            arr = np.frombuffer(raw, dtype=dt, count=count, offset=pos)
+            pos += nbytes
+            if name == "vertex":
+                try:
+                    verts = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
+                except (KeyError, ValueError):
+                    raise MeshFileError("vertex element lacks x, y, z") from None
+            continue
+        if name != "face" or len(props) != 1:
+            return _read_ply_pymeshlab(path)  # lists elsewhere or extra face properties
+        _, (_, ct, it) = props[0]
+        idx, offsets, pos = _binary_face_lists(raw, pos, count, np.dtype(order + ct), np.dtype(order + it))
+    if verts is None:
+        raise MeshFileError("no vertex data")
+    return verts, idx, offsets
+
+
+def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dtype):
+    """Decode ``count`` binary records [k, i_0 .. i_k-1] starting at byte ``pos``.
+
+    A record's position depends on all earlier sizes, so we walk *runs* of equal size: assume
+    every following record has the current size k, check the predicted count bytes in one
+    vectorized comparison, and accept the records up to the first mismatch. That is one numpy
+    step per run of equal-size faces (one step for a quad mesh).
+    """
+    data = np.frombuffer(raw, np.uint8)
+    sizes_runs, starts_runs, lens_runs = [], [], []
+    done = 0
+    window = 4096  # records checked per step; grows while runs are long, so work stays linear
+    while done < count:  # one iteration per run of equal face sizes
+        if pos + ct.itemsize > len(raw):
+            raise MeshFileError(f"truncated: face {done} of {count} is missing")
+        k = int(np.frombuffer(raw, ct, 1, pos)[0])
+        if k < 3:
+            raise MeshFileError(f"face {done} has {k} vertices")
+        rec = ct.itemsize + k * it.itemsize
+        fit = min(count - done, (len(raw) - pos) // rec, window)
+        if fit == 0:
+            raise MeshFileError(f"truncated: face {done} of {count} is cut off")
+        heads = pos + rec * np.arange(fit)
+        cnt = data[(heads[:, None] + np.arange(ct.itemsize)).reshape(-1)].view(ct).reshape(-1)
+        bad = np.flatnonzero(cnt != k)
+        run = int(bad[0]) if bad.size else fit
+        window = 2 * window if run == fit else 4096
+        sizes_runs.append(k)
+        starts_runs.append(pos)
+        lens_runs.append(run)
+        pos += run * rec
+        done += run
+    idx_parts = []
+    for k, start, run in zip(sizes_runs, starts_runs, lens_runs):
+        rec = np.dtype([("n", ct), ("i", it, (k,))])
+        idx_parts.append(np.frombuffer(raw, rec, run, start)["i"].astype(np.int64).reshape(-1))
+    sizes = np.repeat(np.asarray(sizes_runs, np.int64), lens_runs)
+    offsets = np.zeros(count + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    idx = np.concatenate(idx_parts) if idx_parts else np.zeros(0, np.int64)
+    return idx, offsets, pos
+
+
+def _read_ply_ascii(body: bytes, elements):
+    tok = _tokens(body)
+    end = tok == ";"
+    words = tok[~end]
+    line = np.cumsum(end)[~end]
+    first = _line_starts(line)
+    lines_u = first
+    row = 0
+    verts = None
+    idx, offsets = np.zeros(0, np.int64), np.zeros(1, np.int64)
+    for name, count, props in elements:
+        if row + count > lines_u.size:
+            raise MeshFileError(f"truncated: element '{name}' announces {count} rows, {lines_u.size - row} left")
+        starts = first[row : row + count]
+        row += count
+        if name == "vertex":
+            pnames = [p for p, _ in props]
+            try:
+                cols = [pnames.index(c) for c in ("x", "y", "z")]
+            except ValueError:
+                raise MeshFileError("vertex element lacks x, y, z") from None
+            verts = words[(starts[:, None] + np.array(cols)).reshape(-1)].astype(np.float64).reshape(count, 3)
+        elif name == "face":
+            li = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
+            if not li or li[0] != 0:
+                raise MeshFileError("face element must start with its vertex index list")
+            sizes = words[starts].astype(np.int64)
+            if np.any(sizes < 3):
+                raise MeshFileError(f"face {int(np.flatnonzero(sizes < 3)[0])} has fewer than 3 vertices")
+            offsets = np.zeros(count + 1, np.int64)
+            np.cumsum(sizes, out=offsets[1:])
+            pos = np.repeat(starts + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
+            if pos.size and pos.max() >= words.size:
+                raise MeshFileError("truncated face list")
+            idx = words[pos].astype(np.int64)
+    if verts is None:
+        raise MeshFileError("no vertex data")
+    return verts, idx, offsets
+
+
+def _read_ply_pymeshlab(path: Path):
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    try:
+        ms.load_new_mesh(str(path))
+    except Exception as exc:  # pymeshlab raises its own exception types
+        raise MeshFileError(f"pymeshlab could not read it ({exc})") from None
+    m = ms.current_mesh()
+    faces = m.polygonal_face_list()
+    sizes = np.array([len(f) for f in faces], np.int64) if faces else np.zeros(0, np.int64)
+    offsets = np.zeros(sizes.size + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    idx = np.concatenate(faces).astype(np.int64) if faces else np.zeros(0, np.int64)
+    return m.vertex_matrix().astype(np.float64), idx, offsets
+
+
+def _write_ply(path: Path, mesh: Mesh, binary: bool):
+    sizes = mesh.face_sizes
+    if sizes.size and sizes.max() > 255:
+        raise MeshError(f"face {int(np.argmax(sizes))} has {sizes.max()} vertices; PLY lists hold at most 255")
+    header = (
+        "ply\n"
+        f"format {'binary_little_endian' if binary else 'ascii'} 1.0\n"
+        "comment written by mr\n"
+        f"element vertex {mesh.n_vertices}\n"
+        "property double x\nproperty double y\nproperty double z\n"
+        f"element face {mesh.n_faces}\n"
+        "property list uchar int vertex_indices\n"
+        "end_header\n"
+    )
+    if not binary:
+        _write_text(path, header + _format_rows("", mesh.vertices) + _format_faces("", mesh, 0, True))
+        return
+    # Faces as one byte stream: [k, i0..ik-1] per face, built by scattering into a byte array.
+    c = mesh.n_corners
+    m = mesh.n_faces
+    rec_start = mesh.face_offsets[:-1] * 4 + np.arange(m)  # byte offset of each face record
+    buf = np.zeros(c * 4 + m, np.uint8)
+    buf[rec_start] = sizes.astype(np.uint8)
+    corner_byte = np.repeat(rec_start + 1, sizes) + 4 * mesh.corner_local
+    idx_bytes = mesh.face_indices.astype("<i4").view(np.uint8).reshape(-1, 4)
+    buf[(corner_byte[:, None] + np.arange(4)).reshape(-1)] = idx_bytes.reshape(-1)
+    with open(path, "wb") as f:
+        f.write(header.encode("ascii"))
+        f.write(np.ascontiguousarray(mesh.vertices, dtype="<f8").tobytes())
+        f.write(buf.tobytes())
+
+
+# ---------------------------------------------------------------------------------- VTK
+def _read_vtk(path: Path):
+    import pyvista as pv
+
+    try:
+        data = pv.read(str(path))
+    except Exception as exc:  # VTK raises generic errors for garbage
+        raise MeshFileError(f"VTK could not read it ({exc})") from None
+    if data is None or data.n_points == 0:
+        raise MeshFileError("no points")
+    return Mesh.from_pyvista(data, validate=False)._flat()

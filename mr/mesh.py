@@ -1,0 +1,589 @@
+"""Polygon meshes with cached, vectorized topology.
+
+Internal form
+-------------
+Faces of any size are stored *flat with offsets* (the CSR layout): ``face_indices`` holds the
+vertex index of every face corner, face ``f`` owns corners ``face_offsets[f]:face_offsets[f+1]``.
+We chose this over a padded ``(m, k_max)`` array because every topological quantity is a
+per-corner (= per-half-edge) array: the next corner, the half-edge's edge, the corner's face are
+all flat arrays of length ``n_corners`` and every algorithm in mr is a gather/scatter over them,
+with no masking of padding and no wasted memory on meshes that mix triangles with large n-gons.
+A uniform mesh is still handed back as an ``(m, k)`` array by :attr:`Mesh.faces`.
+
+Conventions
+-----------
+* A *corner* ``c`` is the pair (face ``corner_face[c]``, vertex ``face_indices[c]``); it is also
+  the half-edge from ``face_indices[c]`` to ``face_indices[next_corner[c]]``.
+* Edges are unique unordered vertex pairs ``edges[e] = (i, j)`` with ``i < j``, numbered in
+  lexicographic order; ``corner_edge[c]`` is the edge of half-edge ``c``.
+* ``edge_faces[e]`` holds the (up to two) faces of edge ``e``, ``-1`` where there is none.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from .errors import MeshError, TopologyError
+
+__all__ = ["Mesh"]
+
+
+def _as_faces(faces):
+    """Normalise faces given as an (m, k) array or a sequence of index sequences.
+
+    Returns
+    -------
+    indices : (c,) int64
+        Vertex index of every corner.
+    offsets : (m + 1,) int64
+        Corner offsets per face.
+    """
+    if isinstance(faces, np.ndarray) and faces.dtype != object:
+        arr = faces
+        if arr.size == 0:
+            return np.zeros(0, np.int64), np.zeros(1, np.int64)
+        if arr.ndim != 2:
+            raise MeshError(
+                f"faces must be an (m, k) integer array or a list of index lists; got an array "
+                f"of shape {arr.shape}"
+            )
+        if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+            raise MeshError(f"faces must hold integer vertex indices, got dtype {arr.dtype}")
+        if np.issubdtype(arr.dtype, np.floating):
+            if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
+                bad = np.argwhere(~np.isfinite(arr) | (arr != np.round(arr)))[0]
+                raise MeshError(f"face {bad[0]} has a non-integer vertex index {arr[tuple(bad)]!r}")
+        m, k = arr.shape
+        return arr.astype(np.int64).reshape(-1), np.arange(m + 1, dtype=np.int64) * k
+    # A list of index sequences, possibly mixed sizes.
+    try:
+        faces = list(faces)
+    except TypeError:
+        raise MeshError(f"faces must be an (m, k) array or a list of index lists, got {type(faces).__name__}") from None
+    if len(faces) == 0:
+        return np.zeros(0, np.int64), np.zeros(1, np.int64)
+    sizes = np.empty(len(faces), np.int64)
+    for f, face in enumerate(faces):  # one len() per face: unavoidable for a Python list input
+        try:
+            sizes[f] = len(face)
+        except TypeError:
+            raise MeshError(f"face {f} is not a sequence of vertex indices: {face!r}") from None
+    try:
+        flat = np.concatenate([np.asarray(face).reshape(-1) for face in faces])
+    except ValueError as exc:
+        raise MeshError(f"faces could not be read as index lists: {exc}") from None
+    if flat.size and not np.issubdtype(flat.dtype, np.integer):
+        ok = np.issubdtype(flat.dtype, np.floating) and np.all(np.isfinite(flat)) and np.all(flat == np.round(flat))
+        if not ok:
+            raise MeshError(f"faces must hold integer vertex indices, got values of dtype {flat.dtype}")
+    offsets = np.zeros(len(faces) + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    return flat.astype(np.int64), offsets
+
+
+class Mesh:
+    """A polygon mesh: vertex positions plus faces of any size, with cached topology.
+
+    Parameters
+    ----------
+    vertices : (n, 3) array_like of float
+        Vertex positions; converted to float64 (copied, never modified).
+    faces : (m, k) array_like of int, or sequence of sequences of int
+        Faces as vertex-index loops (counter-clockwise seen from outside). Mixed sizes are
+        given as a list of index lists.
+    validate : bool, default True
+        Check indices, face sizes, repeated vertices and finiteness and raise
+        :class:`~mr.MeshError` naming the offending face or vertex.
+
+    Notes
+    -----
+    Topology (edges, rings, boundary, components, manifoldness) is computed on first use with
+    vectorized numpy/scipy and cached; a Mesh is immutable (use :meth:`with_vertices` to get a
+    mesh with the same topology and new positions, which shares the cache).
+    """
+
+    def __init__(self, vertices, faces, *, validate: bool = True):
+        try:
+            verts = np.array(vertices, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise MeshError(f"vertices could not be read as an (n, 3) float array: {exc}") from None
+        if verts.ndim != 2 or verts.shape[1] != 3:
+            if verts.size == 0:
+                verts = verts.reshape(0, 3)
+            else:
+                raise MeshError(f"vertices must have shape (n, 3), got {verts.shape}")
+        indices, offsets = _as_faces(faces)
+        self._vertices = verts
+        self._vertices.setflags(write=False)
+        self._indices = indices
+        self._indices.setflags(write=False)
+        self._offsets = offsets
+        self._offsets.setflags(write=False)
+        self._topology = _Topology(self)
+        if validate:
+            self._validate()
+
+    # ------------------------------------------------------------------ construction helpers
+    @classmethod
+    def from_flat(cls, vertices, face_indices, face_offsets, *, validate=True) -> "Mesh":
+        """Build a mesh from the flat corner form (see module docstring)."""
+        mesh = cls.__new__(cls)
+        mesh._vertices = np.array(vertices, dtype=np.float64)
+        if mesh._vertices.ndim != 2 or mesh._vertices.shape[1] != 3:
+            raise MeshError(f"vertices must have shape (n, 3), got {mesh._vertices.shape}")
+        mesh._vertices.setflags(write=False)
+        mesh._indices = np.ascontiguousarray(face_indices, dtype=np.int64)
+        mesh._indices.setflags(write=False)
+        mesh._offsets = np.ascontiguousarray(face_offsets, dtype=np.int64)
+        mesh._offsets.setflags(write=False)
+        mesh._topology = _Topology(mesh)
+        if validate:
+            mesh._validate()
+        return mesh
+
+    def with_vertices(self, vertices) -> "Mesh":
+        """A mesh with the same faces (and shared topology cache) and new positions.
+
+        Parameters
+        ----------
+        vertices : (n, 3) array_like of float
+        """
+        verts = np.array(vertices, dtype=np.float64)
+        if verts.shape != self._vertices.shape:
+            raise MeshError(
+                f"new vertices must have shape {self._vertices.shape} (same topology), got {verts.shape}"
+            )
+        _check_finite(verts)
+        mesh = Mesh.__new__(Mesh)
+        mesh._vertices = verts
+        mesh._vertices.setflags(write=False)
+        mesh._indices = self._indices
+        mesh._offsets = self._offsets
+        mesh._topology = self._topology  # topology depends on faces only
+        return mesh
+
+    def _validate(self):
+        n = len(self._vertices)
+        _check_finite(self._vertices)
+        sizes = np.diff(self._offsets)
+        if np.any(sizes < 3):
+            f = int(np.flatnonzero(sizes < 3)[0])
+            raise MeshError(f"face {f} has {sizes[f]} vertices; every face needs at least 3")
+        idx = self._indices
+        if idx.size:
+            bad = (idx < 0) | (idx >= n)
+            if np.any(bad):
+                c = int(np.flatnonzero(bad)[0])
+                f = int(self.corner_face[c])
+                raise MeshError(
+                    f"face {f} refers to vertex {int(idx[c])}, but the mesh has {n} vertices "
+                    f"(valid indices 0..{n - 1})"
+                )
+            # Repeated vertex inside one face: sort corners by (face, vertex), compare neighbours.
+            cf = self.corner_face
+            order = np.lexsort((idx, cf))
+            same = (cf[order][1:] == cf[order][:-1]) & (idx[order][1:] == idx[order][:-1])
+            if np.any(same):
+                c = order[int(np.flatnonzero(same)[0])]
+                f = int(cf[c])
+                raise MeshError(
+                    f"face {f} uses vertex {int(idx[c])} more than once: "
+                    f"{self.face(f).tolist()}"
+                )
+
+    # ------------------------------------------------------------------ basic arrays
+    @property
+    def vertices(self) -> np.ndarray:
+        """(n, 3) float64, read-only."""
+        return self._vertices
+
+    @property
+    def face_indices(self) -> np.ndarray:
+        """(c,) int64: vertex index of every face corner, face by face."""
+        return self._indices
+
+    @property
+    def face_offsets(self) -> np.ndarray:
+        """(m + 1,) int64: face ``f`` owns corners ``face_offsets[f]:face_offsets[f + 1]``."""
+        return self._offsets
+
+    @cached_property
+    def face_sizes(self) -> np.ndarray:
+        """(m,) int64: number of vertices of each face."""
+        return np.diff(self._offsets)
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self._vertices.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self._offsets.shape[0] - 1)
+
+    @property
+    def n_corners(self) -> int:
+        return int(self._indices.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.edges.shape[0])
+
+    @cached_property
+    def is_uniform(self) -> bool:
+        """True if all faces have the same size."""
+        s = self.face_sizes
+        return s.size == 0 or bool(np.all(s == s[0]))
+
+    @property
+    def faces(self):
+        """Faces as an (m, k) int64 array when all faces have k vertices, else a list of arrays."""
+        if self.is_uniform:
+            k = int(self.face_sizes[0]) if self.n_faces else 3
+            return self._indices.reshape(-1, k)
+        return np.split(self._indices, self._offsets[1:-1])
+
+    def face(self, f: int) -> np.ndarray:
+        """Vertex indices of face ``f``."""
+        return self._indices[self._offsets[f] : self._offsets[f + 1]]
+
+    def face_list(self) -> list[list[int]]:
+        """Faces as a list of Python lists (for libraries that want that)."""
+        return [a.tolist() for a in np.split(self._indices, self._offsets[1:-1])] if self.n_faces else []
+
+    def padded_faces(self, fill: int = -1) -> np.ndarray:
+        """(m, k_max) int64 with ``fill`` after the last vertex of shorter faces."""
+        m = self.n_faces
+        kmax = int(self.face_sizes.max()) if m else 0
+        out = np.full((m, kmax), fill, np.int64)
+        out[self.corner_face, self.corner_local] = self._indices
+        return out
+
+    def __repr__(self):
+        sizes = np.unique(self.face_sizes)
+        return (
+            f"Mesh({self.n_vertices} vertices, {self.n_faces} faces of size "
+            f"{'/'.join(map(str, sizes.tolist())) or '-'})"
+        )
+
+    def _flat(self):
+        return self._vertices, self._indices, self._offsets
+
+    def copy(self) -> "Mesh":
+        return Mesh.from_flat(self._vertices.copy(), self._indices.copy(), self._offsets.copy(), validate=False)
+
+    # ------------------------------------------------------------------ per-corner arrays
+    @cached_property
+    def corner_face(self) -> np.ndarray:
+        """(c,) int64: face of every corner."""
+        return np.repeat(np.arange(self.n_faces, dtype=np.int64), self.face_sizes)
+
+    @cached_property
+    def corner_local(self) -> np.ndarray:
+        """(c,) int64: position of every corner inside its face (0 .. size-1)."""
+        return np.arange(self.n_corners, dtype=np.int64) - self._offsets[:-1][self.corner_face]
+
+    @cached_property
+    def next_corner(self) -> np.ndarray:
+        """(c,) int64: the next corner of the same face (wrapping)."""
+        nxt = np.arange(1, self.n_corners + 1, dtype=np.int64)
+        if self.n_faces:
+            nxt[self._offsets[1:] - 1] = self._offsets[:-1]
+        return nxt
+
+    @cached_property
+    def prev_corner(self) -> np.ndarray:
+        """(c,) int64: the previous corner of the same face (wrapping)."""
+        prv = np.arange(-1, self.n_corners - 1, dtype=np.int64)
+        if self.n_faces:
+            prv[self._offsets[:-1]] = self._offsets[1:] - 1
+        return prv
+
+    # ------------------------------------------------------------------ topology (delegated)
+    edges = property(lambda self: self._topology.edges, doc="(E, 2) int64 unique edges, i < j, sorted.")
+    corner_edge = property(lambda self: self._topology.corner_edge, doc="(c,) int64 edge of each half-edge.")
+    edge_face_count = property(lambda self: self._topology.edge_face_count, doc="(E,) faces per edge.")
+    edge_faces = property(lambda self: self._topology.edge_faces, doc="(E, 2) faces of each edge, -1 if none.")
+    adjacency = property(lambda self: self._topology.adjacency, doc="(n, n) csr_array 1-ring adjacency (0/1).")
+    valence = property(lambda self: self._topology.valence, doc="(n,) number of edges at each vertex.")
+    boundary_edges = property(lambda self: self._topology.boundary_edges, doc="(B,) indices of boundary edges.")
+    is_boundary_vertex = property(lambda self: self._topology.is_boundary_vertex, doc="(n,) bool.")
+    vertex_face_count = property(lambda self: self._topology.vertex_face_count, doc="(n,) faces per vertex.")
+    components = property(lambda self: self._topology.components, doc="(n,) component label per vertex.")
+    n_components = property(lambda self: self._topology.n_components, doc="number of connected components.")
+    is_isolated = property(lambda self: self._topology.vertex_face_count == 0, doc="(n,) vertices in no face.")
+    nonmanifold_edges = property(lambda self: self._topology.nonmanifold_edges, doc="edges with 3+ faces.")
+    nonmanifold_vertices = property(lambda self: self._topology.nonmanifold_vertices, doc="vertices whose faces form 2+ fans.")
+
+    @property
+    def is_manifold(self) -> bool:
+        """True if every edge has at most 2 faces and every vertex's faces form one fan."""
+        return self.nonmanifold_edges.size == 0 and self.nonmanifold_vertices.size == 0
+
+    @property
+    def is_closed(self) -> bool:
+        return self.boundary_edges.size == 0
+
+    @property
+    def euler_characteristic(self) -> int:
+        """V − E + F over the vertices used by faces (isolated vertices not counted)."""
+        used = int(np.count_nonzero(self.vertex_face_count))
+        return used - self.n_edges + self.n_faces
+
+    @cached_property
+    def is_consistently_oriented(self) -> bool:
+        """True if every interior edge is used once in each direction."""
+        return self._topology.orientation_conflicts.size == 0
+
+    def require_manifold(self, operation: str = "this operation") -> None:
+        """Raise :class:`~mr.TopologyError` naming the first non-manifold edge or vertex."""
+        bad_e = self.nonmanifold_edges
+        if bad_e.size:
+            e = int(bad_e[0])
+            faces = np.unique(self.corner_face[self.corner_edge == e])
+            raise TopologyError(
+                f"{operation} needs a manifold mesh: edge {e} (vertices {self.edges[e].tolist()}) "
+                f"is shared by {faces.size} faces {faces.tolist()[:6]}; split or remove the extra faces"
+            )
+        bad_v = self.nonmanifold_vertices
+        if bad_v.size:
+            v = int(bad_v[0])
+            raise TopologyError(
+                f"{operation} needs a manifold mesh: vertex {v} joins {self._topology.fans_per_vertex[v]} "
+                f"separate fans of faces (a 'bowtie'); duplicate the vertex per fan"
+            )
+
+    # ------------------------------------------------------------------ geometry helpers
+    @cached_property
+    def bbox_diagonal(self) -> float:
+        """Length of the bounding-box diagonal (1.0 for an empty or degenerate mesh)."""
+        if self.n_vertices == 0:
+            return 1.0
+        d = float(np.linalg.norm(self._vertices.max(0) - self._vertices.min(0)))
+        return d if d > 0 else 1.0
+
+    def face_centroids(self) -> np.ndarray:
+        """(m, 3) float: the average of each face's vertices."""
+        sums = np.add.reduceat(self._vertices[self._indices], self._offsets[:-1], axis=0) if self.n_faces else np.zeros((0, 3))
+        return sums / self.face_sizes[:, None]
+
+    def triangulate(self) -> "Mesh":
+        """A triangle mesh by fanning every face from its first corner (same vertices)."""
+        sizes = self.face_sizes
+        ntri = sizes - 2
+        tri_face = np.repeat(np.arange(self.n_faces), ntri)
+        start = np.repeat(self._offsets[:-1], ntri)
+        local = np.arange(int(ntri.sum())) - np.repeat(np.cumsum(ntri) - ntri, ntri)
+        tris = np.stack(
+            [self._indices[start], self._indices[start + local + 1], self._indices[start + local + 2]], axis=1
+        )
+        del tri_face
+        return Mesh(self._vertices, tris, validate=False)
+
+    # ------------------------------------------------------------------ conversions
+    def to_pyvista(self):
+        """This mesh as a ``pyvista.PolyData`` (polygons kept)."""
+        import pyvista as pv
+
+        cells = np.insert(self._indices, self._offsets[:-1], self.face_sizes) if self.n_faces else np.zeros(0, np.int64)
+        return pv.PolyData(np.asarray(self._vertices), faces=cells)
+
+    @classmethod
+    def from_pyvista(cls, polydata, *, validate=True) -> "Mesh":
+        """Build a Mesh from a ``pyvista.PolyData`` with polygon cells (lines/verts ignored)."""
+        import pyvista as pv
+
+        if not isinstance(polydata, pv.PolyData):
+            polydata = polydata.extract_surface()
+        # pyvista >= 0.44 exposes VTK's offsets/connectivity arrays directly: no cell walk
+        return cls.from_flat(
+            np.asarray(polydata.points, dtype=np.float64),
+            np.asarray(polydata.face_connectivity, dtype=np.int64),
+            np.asarray(polydata.face_offsets, dtype=np.int64),
+            validate=validate,
+        )
+
+    def to_pymeshlab(self):
+        """This mesh as a ``pymeshlab.Mesh`` (pymeshlab keeps polygons as triangles with faux edges)."""
+        import pymeshlab
+
+        if self.is_uniform and self.n_faces and self.face_sizes[0] == 3:
+            return pymeshlab.Mesh(vertex_matrix=np.asarray(self._vertices), face_matrix=self.faces.astype(np.int32))
+        return pymeshlab.Mesh(np.asarray(self._vertices), np.split(self._indices.astype(np.uint32), self._offsets[1:-1]))
+
+    @classmethod
+    def from_pymeshlab(cls, mesh, *, polygons: bool = True) -> "Mesh":
+        """Build a Mesh from a ``pymeshlab.Mesh``.
+
+        Parameters
+        ----------
+        polygons : bool
+            If True, rebuild the polygons pymeshlab stores as triangles joined by faux edges
+            (``polygonal_face_list``); otherwise return its triangles.
+        """
+        verts = mesh.vertex_matrix()
+        if polygons:
+            faces = mesh.polygonal_face_list()
+            return cls(verts, faces)
+        return cls(verts, mesh.face_matrix())
+
+
+def _check_finite(verts):
+    if verts.size and not np.all(np.isfinite(verts)):
+        v = int(np.flatnonzero(~np.all(np.isfinite(verts), axis=1))[0])
+        raise MeshError(f"vertex {v} has a non-finite coordinate {verts[v].tolist()}; remove or repair it")
+
+
+class _Topology:
+    """Topology of a face set, computed lazily with vectorized numpy/scipy and shared by all
+    meshes that have the same faces (see :meth:`Mesh.with_vertices`)."""
+
+    def __init__(self, mesh: Mesh):
+        self._mesh = mesh  # only faces are read
+        self._n = mesh.n_vertices
+
+    @cached_property
+    def _edge_data(self):
+        m = self._mesh
+        a = m.face_indices
+        b = a[m.next_corner]
+        lo = np.minimum(a, b)
+        hi = np.maximum(a, b)
+        key = lo * max(self._n, 1) + hi
+        # Sorting the keys once gives unique edges, their multiplicity and each half-edge's edge.
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        first = np.ones(ks.size, bool)
+        first[1:] = ks[1:] != ks[:-1]
+        edge_of_sorted = np.cumsum(first) - 1
+        corner_edge = np.empty(ks.size, np.int64)
+        corner_edge[order] = edge_of_sorted
+        starts = np.flatnonzero(first)
+        edges = np.stack([lo[order][starts], hi[order][starts]], axis=1) if ks.size else np.zeros((0, 2), np.int64)
+        count = np.diff(np.append(starts, ks.size))
+        return edges, corner_edge, count, order, starts
+
+    @property
+    def edges(self):
+        return self._edge_data[0]
+
+    @property
+    def corner_edge(self):
+        return self._edge_data[1]
+
+    @property
+    def edge_face_count(self):
+        return self._edge_data[2]
+
+    @cached_property
+    def edge_faces(self):
+        """(E, 2) the first two faces of each edge (-1 where missing)."""
+        edges, corner_edge, count, order, starts = self._edge_data
+        cf = self._mesh.corner_face
+        out = np.full((edges.shape[0], 2), -1, np.int64)
+        out[:, 0] = cf[order[starts]]
+        two = count >= 2
+        out[two, 1] = cf[order[starts[two] + 1]]
+        return out
+
+    @cached_property
+    def edge_corners(self):
+        """(E, 2) the first two half-edges (corners) of each edge (-1 where missing)."""
+        edges, corner_edge, count, order, starts = self._edge_data
+        out = np.full((edges.shape[0], 2), -1, np.int64)
+        out[:, 0] = order[starts]
+        two = count >= 2
+        out[two, 1] = order[starts[two] + 1]
+        return out
+
+    @cached_property
+    def adjacency(self):
+        e = self.edges
+        n = self._n
+        data = np.ones(2 * e.shape[0], np.int8)
+        rows = np.concatenate([e[:, 0], e[:, 1]])
+        cols = np.concatenate([e[:, 1], e[:, 0]])
+        return sp.csr_array((data, (rows, cols)), shape=(n, n))
+
+    @cached_property
+    def valence(self):
+        e = self.edges
+        return np.bincount(e.reshape(-1), minlength=self._n).astype(np.int64)
+
+    @cached_property
+    def boundary_edges(self):
+        return np.flatnonzero(self.edge_face_count == 1)
+
+    @cached_property
+    def is_boundary_vertex(self):
+        out = np.zeros(self._n, bool)
+        out[self.edges[self.boundary_edges].reshape(-1)] = True
+        return out
+
+    @cached_property
+    def vertex_face_count(self):
+        return np.bincount(self._mesh.face_indices, minlength=self._n).astype(np.int64)
+
+    @cached_property
+    def _components(self):
+        if self._n == 0:
+            return 0, np.zeros(0, np.int64)
+        k, labels = csgraph.connected_components(self.adjacency, directed=False)
+        return int(k), labels.astype(np.int64)
+
+    @property
+    def components(self):
+        return self._components[1]
+
+    @property
+    def n_components(self):
+        return self._components[0]
+
+    @cached_property
+    def nonmanifold_edges(self):
+        return np.flatnonzero(self.edge_face_count > 2)
+
+    @cached_property
+    def orientation_conflicts(self):
+        """Interior edges whose two half-edges point the same way."""
+        ec = self.edge_corners
+        two = np.flatnonzero(ec[:, 1] >= 0)
+        a = self._mesh.face_indices
+        return two[a[ec[two, 0]] == a[ec[two, 1]]]
+
+    @cached_property
+    def fans_per_vertex(self):
+        """(n,) number of edge-connected fans of faces around each vertex."""
+        m = self._mesh
+        c = m.n_corners
+        if c == 0:
+            return np.zeros(self._n, np.int64)
+        ec = self.edge_corners
+        two = ec[:, 1] >= 0
+        h1, h2 = ec[two, 0], ec[two, 1]
+        nxt = m.next_corner
+        a = m.face_indices
+        # Corners around the same vertex that share an interior edge are joined. For the
+        # half-edge h (a[h] -> a[nxt[h]]) the corners at its two ends are h and nxt[h]; pair each
+        # end with the corner of the other face at the same vertex, whatever the orientation.
+        same_dir = a[h1] == a[h2]
+        u1 = np.where(same_dir, h2, nxt[h2])  # corner of face 2 at vertex a[h1]
+        u2 = np.where(same_dir, nxt[h2], h2)  # corner of face 2 at vertex a[nxt[h1]]
+        rows = np.concatenate([h1, nxt[h1]])
+        cols = np.concatenate([u1, u2])
+        g = sp.coo_array((np.ones(rows.size, np.int8), (rows, cols)), shape=(c, c))
+        k, lab = csgraph.connected_components(g, directed=False)
+        # every fan lies at one vertex, so counting fans per vertex is one scatter
+        fan_vertex = np.empty(k, np.int64)
+        fan_vertex[lab] = a
+        return np.bincount(fan_vertex, minlength=self._n).astype(np.int64)
+
+    @cached_property
+    def nonmanifold_vertices(self):
+        if self.nonmanifold_edges.size:
+            # fan counting is only meaningful once every edge has <= 2 faces
+            return np.zeros(0, np.int64)
+        return np.flatnonzero(self.fans_per_vertex > 1)

@@ -1,0 +1,130 @@
+"""Mesh: construction, validation errors naming the element, cached vectorized topology."""
+
+import numpy as np
+import pytest
+
+import mr
+from mr import shapes
+
+
+def slow_edges(faces):
+    es = set()
+    for f in faces:
+        for a, b in zip(f, list(f[1:]) + [f[0]]):
+            es.add((min(a, b), max(a, b)))
+    return np.array(sorted(es))
+
+
+@pytest.mark.parametrize("mesh", [shapes.cube(), shapes.mixed_patch(), shapes.torus(4, 3), shapes.grid(3, 2)], ids=str)
+def test_topology_matches_slow_reference(mesh):
+    faces = mesh.face_list()
+    np.testing.assert_array_equal(mesh.edges, slow_edges(faces))
+    # edge -> faces
+    for e, (a, b) in enumerate(mesh.edges):
+        fs = [f for f, face in enumerate(faces) if a in face and b in face and
+              any({face[i], face[(i + 1) % len(face)]} == {a, b} for i in range(len(face)))]
+        assert sorted(x for x in mesh.edge_faces[e] if x >= 0) == fs
+    A = mesh.adjacency.toarray()
+    assert (A == A.T).all() and A.trace() == 0
+    np.testing.assert_array_equal(mesh.valence, A.sum(1))
+    # corner -> edge consistency
+    a, b = mesh.face_indices, mesh.face_indices[mesh.next_corner]
+    np.testing.assert_array_equal(np.sort(mesh.edges[mesh.corner_edge], 1), np.sort(np.stack([a, b], 1), 1))
+
+
+def test_counts_and_invariants():
+    c = shapes.cube()
+    assert (c.n_vertices, c.n_edges, c.n_faces) == (8, 12, 6)
+    assert c.euler_characteristic == 2 and c.is_closed and c.is_manifold and c.is_consistently_oriented
+    g = shapes.grid(3, 2)
+    assert g.euler_characteristic == 1 and not g.is_closed
+    assert g.is_boundary_vertex.sum() == 2 * (3 + 2)
+    t = shapes.torus(4, 3)
+    assert t.euler_characteristic == 0 and np.all(t.valence == 4)
+    m = shapes.mixed_patch()
+    assert sorted(np.unique(m.face_sizes).tolist()) == [3, 4, 5] and not m.is_uniform
+    assert isinstance(m.faces, list) and isinstance(c.faces, np.ndarray) and c.faces.shape == (6, 4)
+
+
+def test_components_and_isolated():
+    c = shapes.cube()
+    v = np.vstack([c.vertices, c.vertices + 3, [[9, 9, 9]]])
+    m = mr.Mesh(v, np.vstack([c.faces, c.faces + 8]))
+    assert m.n_components == 3  # two cubes and an isolated vertex
+    assert m.is_isolated.sum() == 1 and m.euler_characteristic == 4
+
+
+def test_nonmanifold_detection():
+    v = np.random.default_rng(1).random((6, 3))
+    fin = mr.Mesh(v, [[0, 1, 2], [0, 1, 3], [0, 1, 4]])
+    assert not fin.is_manifold and fin.nonmanifold_edges.tolist() == [0]
+    bow = mr.Mesh(v[:5], [[0, 1, 2], [0, 3, 4]])
+    assert bow.nonmanifold_vertices.tolist() == [0]
+    # a closed fan is one fan, an open fan too
+    assert shapes.cube().nonmanifold_vertices.size == 0 and shapes.grid(2, 2).nonmanifold_vertices.size == 0
+    # inconsistent orientation is detected but not fatal
+    flip = mr.Mesh(shapes.cube().vertices, np.vstack([shapes.cube().faces[:5], shapes.cube().faces[5:, ::-1]]))
+    assert not flip.is_consistently_oriented and flip.is_manifold
+
+
+def test_with_vertices_shares_topology_and_never_writes():
+    c = shapes.cube()
+    v = c.vertices.copy()
+    c2 = c.with_vertices(v * 2)
+    assert c2._topology is c._topology
+    with pytest.raises(ValueError):
+        c.vertices[0, 0] = 1.0  # read-only
+    src = np.zeros((4, 3))
+    m = mr.Mesh(src, [[0, 1, 2, 3]])
+    src[0, 0] = 5
+    assert m.vertices[0, 0] == 0  # the mesh copied its input
+
+
+@pytest.mark.parametrize(
+    "verts,faces,match",
+    [
+        (np.zeros((3, 3)), [[0, 1, 5]], r"face 0 refers to vertex 5"),
+        (np.zeros((3, 3)), [[0, 1, -1]], r"face 0 refers to vertex -1"),
+        (np.zeros((4, 3)), [[0, 1, 2], [0, 1]], r"face 1 has 2 vertices"),
+        (np.zeros((4, 3)), [[0, 1, 2], [0, 1, 1, 3]], r"face 1 uses vertex 1 more than once"),
+        (np.array([[0, 0, 0], [1, np.nan, 0], [0, 1, 0]]), [[0, 1, 2]], r"vertex 1 has a non-finite"),
+        (np.array([[0, 0, 0], [1, 0, 0], [0, np.inf, 0]]), [[0, 1, 2]], r"vertex 2 has a non-finite"),
+        (np.zeros((3, 2)), [[0, 1, 2]], r"shape \(n, 3\)"),
+        (np.zeros((3, 3)), np.zeros((2, 3, 1), int), r"shape"),
+        (np.zeros((3, 3)), [[0, 1.5, 2]], r"integer"),
+        (np.zeros((3, 3)), "abc", r"integer vertex indices"),
+        ("xyz", [[0, 1, 2]], r"vertices"),
+    ],
+)
+def test_bad_input_names_the_element(verts, faces, match):
+    with pytest.raises(mr.MeshError, match=match):
+        mr.Mesh(verts, faces)
+
+
+def test_empty_mesh_is_allowed_and_consistent():
+    m = mr.Mesh(np.zeros((0, 3)), [])
+    assert m.n_vertices == 0 and m.n_faces == 0 and m.n_edges == 0 and m.n_components == 0
+
+
+def test_pyvista_and_pymeshlab_bridges(bunny_quads):
+    m = shapes.mixed_patch()
+    back = mr.Mesh.from_pyvista(m.to_pyvista())
+    np.testing.assert_array_equal(back.vertices, m.vertices)
+    np.testing.assert_array_equal(back.face_indices, m.face_indices)
+    pm = m.to_pymeshlab()
+    again = mr.Mesh.from_pymeshlab(pm)
+    # pymeshlab keeps polygons as faux-edge triangle fans and may rotate a polygon's start
+    assert again.n_faces == m.n_faces
+    for f in range(m.n_faces):
+        a, b = m.face(f).tolist(), again.face(f).tolist()
+        k = b.index(a[0])
+        assert b[k:] + b[:k] == a
+    assert bunny_quads.is_manifold and np.all(bunny_quads.face_sizes == 4)
+
+
+def test_triangulate_and_padded():
+    m = shapes.mixed_patch()
+    t = m.triangulate()
+    assert t.n_faces == int((m.face_sizes - 2).sum()) and t.euler_characteristic == m.euler_characteristic
+    p = m.padded_faces()
+    assert p.shape == (5, 5) and (p[2, 3:] == -1).all()
