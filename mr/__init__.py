@@ -7,7 +7,8 @@ from .errors import MeshError, MeshFileError, ParameterError, TopologyError
 from .mesh import Mesh
 from .subdivision import CatmullClark, catmull_clark, catmull_clark_matrix
 from .io import read_mesh, write_mesh
-from . import analysis, curves, datasets, shapes
+from . import analysis, curves, datasets, remesh, shapes
+from .remesh import SemiRegular, semi_regular
 
 __all__ = [
     "Mesh",
@@ -20,5 +21,8 @@ __all__ = [
     "analysis",
     "datasets",
     "shapes",
+    "remesh",
+    "semi_regular",
+    "SemiRegular",
     "MeshError", "MeshFileError", "ParameterError", "TopologyError"]
 __version__ = "0.1.0"

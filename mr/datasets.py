@@ -14,7 +14,7 @@ import numpy as np
 from .errors import MeshError
 from .mesh import Mesh
 
-__all__ = ["SCANS", "scan_path", "load_scan", "quad_scan", "data_path", "DATA_DIR"]
+__all__ = ["SCANS", "scan_path", "load_scan", "quad_scan", "load_data", "data_path", "DATA_DIR"]
 
 #: Sample scans shipped by pymeshlab, by short name.
 SCANS = {"bunny": "bunny.obj", "cow": "cow.obj", "bone": "bone.ply", "airplane": "airplane.obj"}
@@ -63,7 +63,8 @@ def load_scan(name: str = "bunny", target_faces: int | None = None) -> Mesh:
     Returns
     -------
     Mesh
-        Triangle mesh (the bunny is open: it has holes at the bottom).
+        Triangle mesh (pymeshlab's bunny is closed, Euler characteristic 2; the cow has a
+        non-manifold vertex; airplane and bone carry unreferenced vertices, removed here).
     """
     ms = _meshset(name, target_faces)
     m = ms.current_mesh()
@@ -85,6 +86,18 @@ def quad_scan(name: str = "bunny", target_faces: int = 1000) -> Mesh:
     ms = _meshset(name, target_faces)
     ms.meshing_tri_to_quad_by_smart_triangle_pairing()
     return Mesh.from_pymeshlab(ms.current_mesh(), polygons=True)
+
+
+def load_data(name: str) -> Mesh:
+    """Load a mesh shipped in ``data/`` by file name or stem (e.g. ``"bunny_semiregular"``)."""
+    from .io import read_mesh
+
+    path = DATA_DIR / name
+    if not path.suffix:
+        path = path.with_suffix(".ply")
+    if not path.exists():
+        raise FileNotFoundError(f"no such data file: {path}; see data/README.md for what ships")
+    return read_mesh(path)
 
 
 def data_path(filename: str) -> Path:
