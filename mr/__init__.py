@@ -7,6 +7,8 @@ from .errors import MeshError, MeshFileError, ParameterError, TopologyError
 from .mesh import Mesh
 from .subdivision import CatmullClark, catmull_clark, catmull_clark_matrix
 from .io import read_mesh, write_mesh
+from .coloring import check_coloring, vertex_coloring
+from .fairing import AdaptiveFairing, LocalFairing, adaptive_fairing, fair, umbrella_energy
 from . import analysis, curves, datasets, remesh, shapes
 from .remesh import SemiRegular, semi_regular
 
@@ -16,6 +18,13 @@ __all__ = [
     "catmull_clark",
     "catmull_clark_matrix",
     "read_mesh",
+    "vertex_coloring",
+    "check_coloring",
+    "LocalFairing",
+    "AdaptiveFairing",
+    "adaptive_fairing",
+    "fair",
+    "umbrella_energy",
     "write_mesh",
     "curves",
     "analysis",

@@ -84,8 +84,17 @@ def quad_scan(name: str = "bunny", target_faces: int = 1000) -> Mesh:
         Triangles before pairing (about half as many faces after).
     """
     ms = _meshset(name, target_faces)
+    tri = ms.current_mesh()
+    tri = Mesh(tri.vertex_matrix(), tri.face_matrix())
     ms.meshing_tri_to_quad_by_smart_triangle_pairing()
-    return Mesh.from_pymeshlab(ms.current_mesh(), polygons=True)
+    try:
+        return Mesh.from_pymeshlab(ms.current_mesh(), polygons=True)
+    except MeshError:
+        # pymeshlab's pairing sometimes folds two triangles onto three vertices (a degenerate
+        # "quad"); pair along existing edges instead (mr.remesh.pair_triangles)
+        from .remesh import pair_triangles
+
+        return pair_triangles(tri)
 
 
 def load_data(name: str) -> Mesh:

@@ -1,0 +1,825 @@
+"""Local fairing with a local inverse on polygon meshes (Sadeghi & Samavati 2013, §5.1).
+
+One *step* moves an independent set of vertices (a colour class, Figure 10) towards the
+average of their 1-rings while every other vertex is held (Eq. 17)::
+
+    V(P) = (1 − ω) P + ω M(P),        0 ≤ ω < 1,
+
+and because the neighbours N(P) did not move, the step is undone exactly by Eq. 18::
+
+    P = (V(P) − ω M(P)) / (1 − ω).
+
+A full fairing pass runs the classes one after the other (the red/green steps of Figure 11 on a
+bipartite mesh); the inverse runs the inverted steps in reverse order. Both are products of
+sparse matrices that touch one ring per step, so an edit of one faired vertex changes only the
+vertices within ``n_classes × iterations`` rings after inversion (the paper's point).
+
+``ω`` here is the paper's *mesh* ω of Eq. 17, not the curve ω of Eq. 14: a mesh vertex with two
+neighbours moved with mesh ω follows the curve rule with curve ω/2 (DESIGN.md §3).
+
+Implementation: for each class c the rows ``W_c = W[class c]`` of the row-normalized averaging
+matrix are precomputed (CSR, columns = the neighbours, all in other classes), so a step is::
+
+    V[c] = (1 − ω) V[c] + ω W_c @ V               (Eq. 17)
+    V[c] = V[c] / (1 − ω) − ω/(1 − ω) W_c @ V     (Eq. 18)
+
+exact because ``W_c`` reads no vertex of class c. By default (``layout="permuted"``) the
+vertices are renumbered internally so that each class is one contiguous block: a step is then
+an in-place scale of the block plus one CSR kernel call that accumulates ``W_c @ V`` straight
+into it (no temporary, no scatter), and a whole application costs one gather and one scatter
+of V. ``layout="global"`` keeps global indices (a row gather and scatter per step); the
+benchmark ``bench/bench_fairing.py`` measures both against a plain CSR matvec. Python loops
+run over classes × iterations only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+
+from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
+from .errors import MeshError, ParameterError
+from .mesh import Mesh
+
+__all__ = [
+    "LocalFairing",
+    "AdaptiveFairing",
+    "adaptive_fairing",
+    "fair",
+    "fairing_weights",
+    "umbrella_energy",
+    "coarseness",
+    "BOUNDARY_MODES",
+    "WEIGHT_KINDS",
+]
+
+BOUNDARY_MODES = ("fixed", "curve", "free")
+WEIGHT_KINDS = ("uniform", "cotangent", "inverse-distance")
+
+
+# ---------------------------------------------------------------------------- checks
+def _check_mesh(mesh) -> Mesh:
+    if not isinstance(mesh, Mesh):
+        raise MeshError(f"expected a mr.Mesh, got {type(mesh).__name__}; build one with mr.Mesh(vertices, faces)")
+    return mesh
+
+
+def _check_omega(omega) -> float:
+    try:
+        w = float(omega)
+    except (TypeError, ValueError):
+        raise ParameterError(f"omega must be a number in [0, 1), got {omega!r}") from None
+    if not (0.0 <= w < 1.0):  # also rejects NaN
+        raise ParameterError(
+            f"omega must satisfy 0 <= omega < 1 (Eq. 17; at omega = 1 a vertex lands on M(P) and "
+            f"Eq. 18 divides by zero), got {omega!r}"
+        )
+    return w
+
+
+def _check_count(value, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise ParameterError(f"{name} must be a non-negative integer, got {value!r}")
+    if value < 0:
+        raise ParameterError(f"{name} must be a non-negative integer, got {value!r}")
+    return int(value)
+
+
+def _check_boundary(boundary) -> str:
+    if boundary not in BOUNDARY_MODES:
+        raise ParameterError(f"boundary must be one of {BOUNDARY_MODES}, got {boundary!r}")
+    return boundary
+
+
+def _check_points(V, n: int, what: str = "V") -> tuple[np.ndarray, tuple]:
+    """Validate positions: (n,) or (n, d) finite floats. Returns a float64 (n, d) copy-safe view
+    and the shape to hand back."""
+    try:
+        arr = np.asarray(V, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise MeshError(f"{what} could not be read as a float array: {exc}") from None
+    if arr.ndim not in (1, 2) or arr.shape[0] != n:
+        raise MeshError(f"{what} must have shape ({n}, d) (one row per mesh vertex), got {arr.shape}")
+    shape = arr.shape
+    arr = arr.reshape(n, -1)
+    if arr.size and not np.all(np.isfinite(arr)):
+        v = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
+        raise MeshError(f"{what} has a non-finite coordinate at vertex {v}: {arr[v].tolist()}")
+    return arr, shape
+
+
+# ---------------------------------------------------------------------------- weights
+def _edge_lengths(mesh: Mesh, P: np.ndarray) -> np.ndarray:
+    e = mesh.edges
+    return np.linalg.norm(P[e[:, 1]] - P[e[:, 0]], axis=1)
+
+
+def _symmetric(mesh: Mesh, w_edge: np.ndarray) -> sp.csr_array:
+    e = mesh.edges
+    n = mesh.n_vertices
+    rows = np.concatenate([e[:, 0], e[:, 1]])
+    cols = np.concatenate([e[:, 1], e[:, 0]])
+    return sp.csr_array((np.concatenate([w_edge, w_edge]), (rows, cols)), shape=(n, n))
+
+
+def _cotangent_edge_weights(mesh: Mesh, P: np.ndarray) -> np.ndarray:
+    """(E,) Σ over the edge's triangles of cot(opposite angle)/2 (may be negative)."""
+    if mesh.n_faces and not (mesh.is_uniform and mesh.face_sizes[0] == 3):
+        f = int(np.flatnonzero(mesh.face_sizes != 3)[0])
+        raise ParameterError(
+            f"weights='cotangent' needs a triangle mesh, but face {f} has {mesh.face_sizes[f]} "
+            f"vertices; use weights='inverse-distance' (any polygon) or mesh.triangulate()"
+        )
+    c = np.arange(mesh.n_corners)
+    k = mesh.face_indices  # the corner whose angle is opposite the half-edge next->prev
+    i = mesh.face_indices[mesh.next_corner]
+    j = mesh.face_indices[mesh.prev_corner]
+    u = P[i] - P[k]
+    v = P[j] - P[k]
+    cross = np.linalg.norm(np.cross(u, v), axis=1)
+    dot = np.einsum("ij,ij->i", u, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cot = np.where(cross > 0, dot / cross, 0.0)  # degenerate triangle: no contribution
+    # the half-edge opposite corner k is next_corner[k] -> prev_corner[k] = corner_edge[next]
+    edge = mesh.corner_edge[mesh.next_corner[c]]
+    return np.bincount(edge, weights=0.5 * cot, minlength=mesh.n_edges)
+
+
+def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=None) -> sp.csr_array:
+    """The row-normalized averaging matrix W of the fairing: M(P) = (W @ V)[P].
+
+    Parameters
+    ----------
+    mesh : Mesh
+    weights : {"uniform", "cotangent", "inverse-distance"} or (n, n) sparse matrix, optional
+        ``None``/``"uniform"``: M(P) is the plain average of the 1-ring (Eq. 17).
+        ``"cotangent"`` (triangle meshes only): w_ij = (cot α_ij + cot β_ij)/2, clamped at 0
+        (obtuse triangles give negative cotangents, which would make M(P) leave the convex hull
+        of the ring); a row whose weights all clamp to 0 falls back to uniform.
+        ``"inverse-distance"``: w_ij = 1/|P_i − P_j| (any polygon mesh; zero-length edges are
+        clamped to 1e-12 × the bounding-box diagonal).
+        A sparse matrix: explicit weights; entries must be finite, non-negative, off the
+        diagonal, only on mesh edges, and every row must sum to 1 (or be empty: that vertex
+        stays put).
+        Geometric weights are computed once from ``vertices`` (default ``mesh.vertices``) and
+        then frozen, so the operator stays linear and Eq. 18 inverts it exactly.
+    boundary : {"fixed", "curve", "free"}
+        ``"fixed"``: boundary vertices get empty rows (they never move, the border of an open
+        surface does not shrink). ``"curve"``: a boundary vertex averages only its neighbours
+        along the boundary (uniform 1/2, 1/2; inverse-distance and explicit weights restricted
+        to the boundary edges and renormalized; cotangent falls back to uniform), i.e. it is
+        faired along the boundary curve. ``"free"``: boundary vertices average their whole
+        1-ring like interior ones (the surface shrinks from its border).
+    vertices : (n, 3) float, optional
+        Geometry for the geometric weights.
+
+    Returns
+    -------
+    W : (n, n) csr_array of float64
+        Non-negative, zero diagonal, support on mesh edges, each row sums to 1 or is empty
+        (fixed and isolated vertices).
+    """
+    mesh = _check_mesh(mesh)
+    boundary = _check_boundary(boundary)
+    n = mesh.n_vertices
+    P = mesh.vertices if vertices is None else _check_points(vertices, n, "vertices")[0]
+    kind = "uniform" if weights is None else weights
+    explicit = not isinstance(kind, str)
+    if explicit:
+        K = _check_explicit_weights(mesh, kind)
+    elif kind == "uniform":
+        K = _symmetric(mesh, np.ones(mesh.n_edges))
+    elif kind == "inverse-distance":
+        length = np.maximum(_edge_lengths(mesh, P), 1e-12 * mesh.bbox_diagonal)
+        K = _symmetric(mesh, 1.0 / length)
+    elif kind == "cotangent":
+        w = np.maximum(_cotangent_edge_weights(mesh, P), 0.0)
+        K = _symmetric(mesh, w)
+        dead = (K.sum(axis=1) <= 0) & (mesh.valence > 0)
+        if np.any(dead):
+            U = _symmetric(mesh, np.ones(mesh.n_edges))
+            K = _replace_rows(K, U, dead)
+    else:
+        raise ParameterError(
+            f"weights must be one of {WEIGHT_KINDS}, an (n, n) sparse matrix or None, got {weights!r}"
+        )
+    bnd = mesh.is_boundary_vertex
+    if boundary == "fixed" and np.any(bnd):
+        K = _replace_rows(K, sp.csr_array((n, n)), bnd)
+    elif boundary == "curve" and np.any(bnd):
+        be = mesh.edges[mesh.boundary_edges]
+        if explicit or kind == "inverse-distance":
+            if explicit:
+                wb = np.asarray(K[be[:, 0], be[:, 1]]).ravel()
+                wb2 = np.asarray(K[be[:, 1], be[:, 0]]).ravel()
+            else:
+                wb = wb2 = 1.0 / np.maximum(np.linalg.norm(P[be[:, 1]] - P[be[:, 0]], axis=1), 1e-12 * mesh.bbox_diagonal)
+        else:
+            wb = wb2 = np.ones(be.shape[0])
+        B = sp.csr_array(
+            (np.concatenate([wb, wb2]), (np.concatenate([be[:, 0], be[:, 1]]), np.concatenate([be[:, 1], be[:, 0]]))),
+            shape=(n, n),
+        )
+        dead = (B.sum(axis=1) <= 0) & bnd
+        if np.any(dead):  # explicit weights that vanish along the boundary: use 1/2, 1/2
+            Bu = sp.csr_array(
+                (np.ones(2 * be.shape[0]), (np.concatenate([be[:, 0], be[:, 1]]), np.concatenate([be[:, 1], be[:, 0]]))),
+                shape=(n, n),
+            )
+            B = _replace_rows(B, Bu, dead)
+        K = _replace_rows(K, B, bnd)
+    # Row-normalize (explicit rows are already normalized except the replaced boundary rows).
+    s = np.asarray(K.sum(axis=1)).ravel()
+    inv = np.divide(1.0, s, out=np.zeros_like(s), where=s > 0)
+    W = sp.csr_array(sp.diags_array(inv) @ K)
+    W.sum_duplicates()
+    W.sort_indices()
+    W.eliminate_zeros()
+    return W
+
+
+def _replace_rows(A: sp.csr_array, B: sp.csr_array, mask: np.ndarray) -> sp.csr_array:
+    """Rows of B where mask, rows of A elsewhere."""
+    keep = sp.diags_array((~mask).astype(np.float64))
+    take = sp.diags_array(mask.astype(np.float64))
+    out = sp.csr_array(keep @ A + take @ B)
+    out.eliminate_zeros()
+    return out
+
+
+def _check_explicit_weights(mesh: Mesh, W) -> sp.csr_array:
+    n = mesh.n_vertices
+    if not sp.issparse(W):
+        raise ParameterError(
+            f"weights must be one of {WEIGHT_KINDS}, an (n, n) sparse matrix or None, got {type(W).__name__}"
+        )
+    if W.shape != (n, n):
+        raise ParameterError(f"explicit weights must have shape ({n}, {n}), got {W.shape}")
+    K = sp.coo_array(W, dtype=np.float64)
+    K.sum_duplicates()
+    r, c, d = K.row.astype(np.int64), K.col.astype(np.int64), K.data
+    nz = d != 0
+    r, c, d = r[nz], c[nz], d[nz]
+    if not np.all(np.isfinite(d)):
+        k = int(np.flatnonzero(~np.isfinite(d))[0])
+        raise ParameterError(f"explicit weights: entry ({r[k]}, {c[k]}) is {d[k]}")
+    if np.any(d < 0):
+        k = int(np.flatnonzero(d < 0)[0])
+        raise ParameterError(
+            f"explicit weights: entry ({r[k]}, {c[k]}) = {d[k]} is negative; weights must be >= 0 "
+            f"so that M(P) stays in the convex hull of the ring"
+        )
+    if np.any(r == c):
+        k = int(np.flatnonzero(r == c)[0])
+        raise ParameterError(
+            f"explicit weights: diagonal entry ({r[k]}, {r[k]}) = {d[k]} is not zero; M(P) must "
+            f"average the neighbours only (the (1 - omega) self weight comes from Eq. 17)"
+        )
+    adj = mesh.adjacency
+    on_edge = np.asarray(adj[r, c]).ravel() != 0 if r.size else np.zeros(0, bool)
+    if not np.all(on_edge):
+        k = int(np.flatnonzero(~on_edge)[0])
+        raise ParameterError(
+            f"explicit weights: entry ({r[k]}, {c[k]}) is not on a mesh edge; the local inverse "
+            f"needs M(P) to read only the 1-ring"
+        )
+    s = np.bincount(r, weights=d, minlength=n)
+    bad = (np.abs(s - 1.0) > 1e-10) & (s != 0)
+    if np.any(bad):
+        v = int(np.flatnonzero(bad)[0])
+        raise ParameterError(
+            f"explicit weights: row {v} sums to {s[v]!r}; every row must sum to 1 (normalize it) "
+            f"or be empty (vertex held)"
+        )
+    return sp.csr_array((d, (r, c)), shape=(n, n))
+
+
+# ---------------------------------------------------------------------------- energies
+def umbrella_energy(mesh: Mesh, V=None, weights=None) -> float:
+    """The umbrella energy Σ_P |P − M(P)|² with M the uniform 1-ring average (or ``weights``).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    V : (n, d) float, optional
+        Positions (default ``mesh.vertices``).
+    weights : (n, n) sparse, optional
+        Row-normalized averaging matrix (default: uniform over the full 1-ring, boundary included).
+
+    Returns
+    -------
+    float
+    """
+    mesh = _check_mesh(mesh)
+    V = mesh.vertices if V is None else _check_points(V, mesh.n_vertices)[0]
+    W = fairing_weights(mesh, boundary="free") if weights is None else weights
+    active = np.asarray(W.sum(axis=1)).ravel() > 0
+    L = V.reshape(mesh.n_vertices, -1) - W @ V.reshape(mesh.n_vertices, -1)
+    return float(np.sum(L[active] ** 2))
+
+
+def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
+    """Per-vertex coarseness |P − M(P)| / (mean length of the vertex's edges) (Figure 12).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    V : (n, 3) float, optional
+        Positions (default ``mesh.vertices``).
+    W : (n, n) sparse, optional
+        Averaging matrix (default uniform, full 1-ring).
+
+    Returns
+    -------
+    (n,) float64
+        Dimensionless; 0 where the vertex is at its ring average (flat regular regions) and for
+        isolated vertices.
+    """
+    mesh = _check_mesh(mesh)
+    n = mesh.n_vertices
+    V = mesh.vertices if V is None else _check_points(V, n)[0]
+    if W is None:
+        W = fairing_weights(mesh, boundary="free")
+    lap = np.linalg.norm(V - W @ V, axis=1)
+    e = mesh.edges
+    length = np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1)
+    total = np.bincount(e.reshape(-1), weights=np.repeat(length, 2), minlength=n)
+    val = mesh.valence
+    mean = np.divide(total, val, out=np.zeros(n), where=val > 0)
+    return np.divide(lap, mean, out=np.zeros(n), where=mean > 0)
+
+
+# ---------------------------------------------------------------------------- steps
+try:  # the kernel scipy's own ``csr @ dense`` calls; used to accumulate into a slice in place
+    from scipy.sparse import _sparsetools as _spt
+
+    _csr_matvecs = _spt.csr_matvecs
+except (ImportError, AttributeError):  # pragma: no cover - fall back to the public operator
+    _csr_matvecs = None
+
+
+def _accumulate(A: sp.csr_array, X: np.ndarray, out_flat: np.ndarray) -> None:
+    """``out += A @ X`` with ``out_flat`` a contiguous view of (m, d) rows (no temporary)."""
+    if _csr_matvecs is not None:
+        _csr_matvecs(A.shape[0], A.shape[1], X.shape[1], A.indptr, A.indices, A.data, X.reshape(-1), out_flat)
+    else:
+        out_flat += (A @ X).reshape(-1)
+
+
+def _row_view(X: np.ndarray) -> np.ndarray:
+    """(n,) view of a C-contiguous (n, d) float64 array with one opaque d×8-byte item per row:
+    fancy-indexing rows of it is a plain memory gather, about 3× faster than on the 2-D array."""
+    return X.view(np.dtype((np.void, 8 * X.shape[1]))).reshape(-1)
+
+
+def _take_rows(X: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``X[idx]`` for a C-contiguous (n, d) float64 array, via ``np.take`` on the row view
+    (measured 3–7× faster than ``X[idx]`` on 10⁶ × 3)."""
+    d = X.shape[1]
+    return np.take(_row_view(X), idx).view(np.float64).reshape(-1, d)
+
+
+def _index_dtype(n: int):
+    return np.int32 if n < np.iinfo(np.int32).max else np.int64
+
+
+class _Steps:
+    """A sequence of independent-set steps (Eq. 17) and their inverses (Eq. 18).
+
+    Step k moves the vertices ``rows[k]`` (an independent set: no W entry joins two of them)::
+
+        forward:  V[rows] = (1 − ω) V[rows] + ω W_k @ V
+        inverse:  V[rows] = V[rows] / (1 − ω) − ω/(1 − ω) W_k @ V
+
+    with ``W_k = W[rows]`` (columns in other steps' rows or held vertices only).
+
+    Parameters
+    ----------
+    n : int
+    rows : list of (m_k,) int64
+    W : (n, n) csr_array, row-normalized averaging weights
+    omega : float
+    layout : {"permuted", "global"}
+        ``"permuted"`` (needs disjoint rows, i.e. a colouring): vertices are renumbered so that
+        each step's rows are one contiguous block; a step is then ``Y[s:e] *= a`` followed by
+        one CSR kernel call accumulating ``b W_k @ Y`` straight into ``Y[s:e]`` — in place and
+        exact, because W_k reads no row of its own block. The pass costs one gather and one
+        scatter of V. ``"global"``: global indices, one matvec and one row scatter per step.
+    """
+
+    def __init__(self, n: int, rows: list, W: sp.csr_array, omega: float, layout: str = "permuted"):
+        if layout not in ("permuted", "global"):
+            raise ParameterError(f"layout must be 'permuted' or 'global', got {layout!r}")
+        self.n = n
+        self.omega = omega
+        self.rows = [np.asarray(r, np.int64) for r in rows if len(r)]
+        self.layout = layout
+        self.a_fwd, self.b_fwd = 1.0 - omega, omega
+        self.a_inv, self.b_inv = 1.0 / (1.0 - omega), -omega / (1.0 - omega)
+        idt = _index_dtype(max(n, 1))
+        if layout == "permuted":
+            moved = np.concatenate(self.rows) if self.rows else np.zeros(0, np.int64)
+            flag = np.zeros(n, bool)
+            flag[moved] = True
+            if np.count_nonzero(flag) != moved.size:
+                raise ParameterError("layout='permuted' needs each vertex in at most one step")
+            self.perm = np.concatenate([moved, np.flatnonzero(~flag)])
+            self.pos = np.empty(n, np.int64)
+            self.pos[self.perm] = np.arange(n)
+            self.bounds = np.concatenate([[0], np.cumsum([r.size for r in self.rows])]).astype(np.int64)
+        self.W = []  # W_k, columns in the layout's numbering, sorted, int32 indices
+        for r in self.rows:
+            Wr = sp.csr_array(W[r])
+            cols = Wr.indices.astype(np.int64)
+            if layout == "permuted":
+                cols = self.pos[cols]
+            Wk = sp.csr_array((Wr.data.astype(np.float64), cols.astype(idt), Wr.indptr.astype(idt)), shape=(r.size, n))
+            Wk.sort_indices()  # ascending columns: better locality in the gather of V
+            self.W.append(Wk)
+        self.Wf = [sp.csr_array((self.b_fwd * Wk.data, Wk.indices, Wk.indptr), shape=Wk.shape) for Wk in self.W]
+        self.Wi = [sp.csr_array((self.b_inv * Wk.data, Wk.indices, Wk.indptr), shape=Wk.shape) for Wk in self.W]
+
+    # -- application --------------------------------------------------------------------
+    def run(self, X: np.ndarray, repeats: int, inverse: bool, only=None) -> np.ndarray:
+        """Apply all steps ``repeats`` times (inverse: inverted steps, reverse order), or only
+        step ``only``. ``X`` is (n, d) float64 and is not modified."""
+        ops, a = (self.Wi, self.a_inv) if inverse else (self.Wf, self.a_fwd)
+        if only is not None:
+            order, repeats = [only], 1
+        else:
+            order = list(range(len(ops) - 1, -1, -1) if inverse else range(len(ops)))
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        d = X.shape[1]
+        if self.layout == "permuted":
+            Y = _take_rows(X, self.perm)  # gather: also the copy that protects X
+            flat = Y.reshape(-1)
+            bounds = self.bounds * d
+            for _ in range(repeats):
+                for k in order:
+                    seg = flat[bounds[k] : bounds[k + 1]]
+                    seg *= a
+                    _accumulate(ops[k], Y, seg)
+            return _take_rows(Y, self.pos)  # scatter back = gather by the inverse permutation
+        Y = X.copy()
+        rv = _row_view(Y)
+        for _ in range(repeats):
+            for k in order:
+                r = self.rows[k]
+                new = Y[r]
+                new *= a
+                _accumulate(ops[k], Y, new.reshape(-1))
+                np.put(rv, r, _row_view(new))
+        return Y
+
+    # -- matrices -----------------------------------------------------------------------
+    def step_matrix(self, k: int, inverse: bool = False) -> sp.csr_array:
+        """(n, n) matrix of step k (identity outside its rows), global numbering."""
+        blk = sp.coo_array(self.Wi[k] if inverse else self.Wf[k])
+        a = self.a_inv if inverse else self.a_fwd
+        r = self.rows[k]
+        cols = blk.col.astype(np.int64)
+        if self.layout == "permuted":
+            cols = self.perm[cols]
+        diag = np.ones(self.n)
+        diag[r] = a
+        rows = np.concatenate([r[blk.row], np.arange(self.n)])
+        cols = np.concatenate([cols, np.arange(self.n)])
+        data = np.concatenate([blk.data, diag])
+        return sp.csr_array((data, (rows, cols)), shape=(self.n, self.n))
+
+    def matrix(self, repeats: int, inverse: bool) -> sp.csr_array:
+        one = sp.eye_array(self.n, format="csr")
+        for k in range(len(self.rows)):
+            Sk = self.step_matrix(k, inverse)
+            # forward: S = S_K ... S_1 ; inverse: S^-1 = S_1^-1 ... S_K^-1
+            one = (Sk @ one) if not inverse else (one @ Sk)
+        total = sp.eye_array(self.n, format="csr")
+        for _ in range(repeats):
+            total = one @ total
+        total = sp.csr_array(total)
+        total.sum_duplicates()
+        total.sort_indices()
+        return total
+
+
+# ---------------------------------------------------------------------------- operators
+class _FairingBase:
+    """Shared .apply/.inverse/.matrix/.inverse_matrix over a step stack."""
+
+    _steps: _Steps
+    _repeats: int
+
+    def _positions(self, V):
+        if V is None:
+            return self.mesh.vertices, self.mesh.vertices.shape
+        return _check_points(V, self.mesh.n_vertices)
+
+    def apply(self, V=None) -> np.ndarray:
+        """Fair positions: every step of Eq. 17 in order.
+
+        Parameters
+        ----------
+        V : (n, d) or (n,) float, optional
+            Positions (or any per-vertex data); default the mesh's vertices. Not modified.
+
+        Returns
+        -------
+        (n, d) float64 (same shape as V)
+        """
+        X, shape = self._positions(V)
+        return self._steps.run(X, self._repeats, inverse=False).reshape(shape)
+
+    def inverse(self, V) -> np.ndarray:
+        """Undo :meth:`apply` exactly with Eq. 18, steps in reverse order.
+
+        Parameters
+        ----------
+        V : (n, d) or (n,) float
+            Faired (possibly edited) positions. Not modified.
+
+        Returns
+        -------
+        (n, d) float64 (same shape as V)
+        """
+        X, shape = self._positions(V)
+        return self._steps.run(X, self._repeats, inverse=True).reshape(shape)
+
+    def matrix(self) -> sp.csr_array:
+        """(n, n) csr_array S with ``S @ V == apply(V)`` (product of the per-step matrices)."""
+        return self._steps.matrix(self._repeats, inverse=False)
+
+    def inverse_matrix(self) -> sp.csr_array:
+        """(n, n) csr_array S⁻¹ with ``S⁻¹ @ V == inverse(V)``; its row and column support is
+        bounded by the ring distance ``n_steps × repeats``, independent of the mesh size."""
+        return self._steps.matrix(self._repeats, inverse=True)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of sequential independent-set steps per application (all repeats)."""
+        return len(self._steps.rows) * self._repeats
+
+    @property
+    def radius(self) -> int:
+        """Upper bound on the ring distance an input vertex influences (steps × repeats)."""
+        return self.n_steps
+
+
+class LocalFairing(_FairingBase):
+    """Local fairing with local inverse on a polygon mesh (§5.1, Eq. 17–18, Figures 10–11).
+
+    One iteration moves one colour class at a time, ``V(P) = (1 − ω) P + ω M(P)`` (Eq. 17) with
+    M(P) the (weighted) average of the *current* 1-ring; every other class is held while a class
+    moves, so the step is undone exactly by ``P = (V(P) − ω M(P)) / (1 − ω)`` (Eq. 18). The
+    inverse runs the inverted class steps in reverse order.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Any polygon mesh (faces of any size, boundaries, several components, isolated
+        vertices); only its edge graph (and, for geometric weights, its vertices) is used.
+    omega : float, default 0.5
+        The paper's *mesh* ω of Eq. 17, 0 ≤ ω < 1 (NaN and ω ≥ 1 raise ParameterError). This is
+        not the curve ω of Eq. 14: a mesh vertex with two neighbours moved with mesh ω follows
+        the curve rule with curve ω/2.
+    iterations : int, default 1
+        Number of passes over all classes.
+    coloring : (n,) int array_like, optional
+        The classes, run in increasing label order. Default: the red/green split
+        (:func:`mr.vertex_coloring` ``"bipartite"``) when the mesh is 2-colourable (every
+        Catmull–Clark mesh is), else the greedy colouring (5 classes on the triangle scans
+        bone, bunny, airplane). A
+        user colouring is checked (no edge inside a class; errors name the edge).
+    boundary : {"fixed", "curve", "free"}, default "fixed"
+        ``"fixed"``: boundary vertices stay put, as a user of an editor expects (the border of
+        an open surface does not shrink). ``"curve"``: boundary vertices are faired along the
+        boundary curve only, M(P) = average of their two boundary neighbours; still exactly
+        invertible, because a boundary vertex moves in its colour class while all its
+        neighbours (in other classes) are held. ``"free"``: boundary vertices average their
+        whole 1-ring (the surface shrinks from its border). Isolated vertices always stay put.
+    weights : {"uniform", "cotangent", "inverse-distance"} or sparse matrix, optional
+        Averaging weights of M (see :func:`fairing_weights`); geometric weights are computed
+        once from ``mesh.vertices`` at construction and frozen, so ``apply`` is linear and the
+        inverse stays exact for any input. Cotangents are clamped at 0 (triangle meshes only).
+    layout : {"permuted", "global"}, default "permuted"
+        Internal vertex order of the steps (performance only; results are identical).
+
+    Attributes
+    ----------
+    coloring : (n,) int64
+        Class of every vertex.
+    classes : list of int64 arrays
+        Vertices moved by each class step (fixed boundary and isolated vertices excluded).
+    weights : (n, n) csr_array
+        The frozen row-normalized averaging matrix W (M(P) = W @ V); empty rows are held.
+
+    Notes
+    -----
+    *Red/green.* On a bipartite mesh (Figure 11) the first step moves the green class with the
+    red class held, the second moves the red class with the green one held.
+
+    *Locality.* Each step reads one ring, so ``S`` and ``S⁻¹`` have ring radius at most
+    ``n_classes × iterations``, independent of the mesh size (``tests/test_fairing.py`` checks
+    the same nnz per row of ``inverse_matrix()`` on 32² and 320² torus grids).
+
+    *Conditioning (measured, not a bug).* Fairing damps rough components and the inverse must
+    amplify them back: each inverse step amplifies by up to (1 + ω)/(1 − ω) in the ∞-norm;
+    det S = (1 − ω)^(moved vertices) per iteration, and on a bipartite mesh each pair of
+    red/green modes has eigenvalue product (1 − ω)² (the smooth mode keeps 1, so the rough
+    one is damped by (1 − ω)²). The round trip
+    ``inverse(apply(V))`` therefore loses roughly ``eps × (1 − ω)^(−2·iterations)``: machine
+    precision for moderate settings, but no double-precision method can recover V to 1e-12
+    for ω = 0.9 and 10 iterations (the information is below round-off after fairing). Measured
+    max |inverse(apply(V)) − V| / bbox diagonal (``tests/test_fairing.py::test_error_growth_table``)::
+
+        mesh (classes)          it.   ω = 0.1   ω = 0.25   ω = 0.5   ω = 0.75   ω = 0.9
+        CC bunny, 2002 v. (2)    1    3.4e-16   3.4e-16    4.5e-16   1.2e-15    9.7e-15
+                                 3    6.8e-16   9.0e-16    4.0e-15   1.6e-13    5.1e-11
+                                10    2.3e-15   2.3e-14    3.3e-11   2.7e-05    2.3e+03
+        bone scan, 1513 v. (5)   1    5.2e-16   5.2e-16    5.2e-16   1.2e-15    2.6e-14
+                                 3    1.0e-15   1.5e-15    3.3e-15   1.0e-13    5.5e-11
+                                10    2.9e-15   1.9e-14    3.0e-12   2.1e-07    5.7e+01
+
+    So 1e-12 holds for one iteration up to ω = 0.9, three iterations up to ω = 0.75 and ten
+    iterations up to ω = 0.25; beyond that the error follows the bound eps·(1 − ω)^(−2·it)
+    (ω = 0.9, 10 iterations: 10^20 amplification, nothing is left of V). The paper's
+    "exact local inverse" is exact in exact arithmetic; in floating point, keep
+    ``(1 − ω)^(−2·iterations)`` well below 10^4 if edits must round-trip to 1e-12.
+    """
+
+    def __init__(self, mesh: Mesh, omega: float = 0.5, iterations: int = 1, coloring=None,
+                 boundary: str = "fixed", weights=None, *, layout: str = "permuted"):
+        self.mesh = _check_mesh(mesh)
+        self.omega = _check_omega(omega)
+        self.iterations = _check_count(iterations, "iterations")
+        self.boundary = _check_boundary(boundary)
+        if coloring is None:
+            labels = vertex_coloring(mesh, "auto")
+        elif isinstance(coloring, str):
+            labels = vertex_coloring(mesh, coloring)
+        else:
+            labels = check_coloring(mesh, coloring)
+        self.coloring = labels
+        self.weights = fairing_weights(mesh, weights, boundary)
+        active = np.diff(self.weights.indptr) > 0
+        self.classes = [c[active[c]] for c in color_classes(labels)]
+        self._steps = _Steps(mesh.n_vertices, self.classes, self.weights, self.omega, layout)
+        self._repeats = self.iterations
+        sizes = np.array([c.size for c in self.classes], np.int64)
+        self._class_step = np.where(sizes > 0, np.cumsum(sizes > 0) - 1, -1)
+
+    @property
+    def n_classes(self) -> int:
+        """Number of colour classes (including classes with no moving vertex)."""
+        return int(self.coloring.max()) + 1 if self.coloring.size else 0
+
+    def step(self, V, k: int, inverse: bool = False) -> np.ndarray:
+        """Apply only the step of class ``k`` (Figure 11 (d)/(e)); all other vertices held.
+
+        Parameters
+        ----------
+        V : (n, d) float
+        k : int
+            Class label, 0..n_classes-1.
+        inverse : bool
+            Apply Eq. 18 for that class instead of Eq. 17.
+
+        Returns
+        -------
+        (n, d) float64
+        """
+        X, shape = self._positions(V)
+        if not 0 <= k < len(self.classes):
+            raise ParameterError(f"class index k must be in 0..{len(self.classes) - 1}, got {k}")
+        Y = np.array(X, dtype=np.float64, copy=True)
+        j = self._class_step[k]
+        if j >= 0:
+            Y = self._steps.run(X, 1, inverse, only=j)
+        return Y.reshape(shape)
+
+    def __repr__(self):
+        return (f"LocalFairing(n={self.mesh.n_vertices}, omega={self.omega}, iterations={self.iterations}, "
+                f"classes={[c.size for c in self.classes]}, boundary={self.boundary!r})")
+
+
+def fair(mesh: Mesh, omega: float = 0.5, iterations: int = 1, **kwargs) -> Mesh:
+    """One-off :class:`LocalFairing`: the faired mesh (same topology, new positions).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    omega, iterations, **kwargs
+        As for :class:`LocalFairing`.
+
+    Returns
+    -------
+    Mesh
+    """
+    op = LocalFairing(mesh, omega, iterations, **kwargs)
+    return mesh.with_vertices(op.apply(mesh.vertices))
+
+
+class AdaptiveFairing(_FairingBase):
+    """Adaptive local fairing of selected vertices, recorded as a stack (§5.1, Figure 12).
+
+    The paper's extreme case of one colour per vertex: vertices that need smoothing (by a
+    coarseness criterion or a user mask) are faired with Eq. 17 and pushed on a stack, so that
+    the inverse (Eq. 18) can pop them in reverse order. Instead of one vertex per stack entry
+    (a Python loop per vertex), each entry is an *independent set* of selected vertices, which
+    is equivalent (vertices of an independent set commute) and vectorized: the sets come from a
+    Jones–Plassmann colouring of the selected vertices with the coarseness as priority, and are
+    pushed by decreasing mean coarseness. With ``passes > 1`` the coarseness is re-measured on
+    the faired geometry and the selection repeated. The stack and the weights are frozen at
+    construction, so :meth:`apply` is a fixed linear operator and :meth:`inverse` is exact.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh whose geometry drives the selection.
+    omega : float, default 0.5
+        Mesh ω of Eq. 17, 0 ≤ ω < 1.
+    threshold : float, default 0.15
+        Select vertices with coarseness |P − M(P)| / (mean length of its edges) above this.
+    mask : (n,) bool, optional
+        Select these vertices instead (every pass).
+    passes : int, default 1
+        Selection/fairing rounds.
+    boundary, weights
+        As for :class:`LocalFairing` (``"fixed"`` boundary vertices are never selected).
+
+    Attributes
+    ----------
+    stack : list of int64 arrays
+        The independent sets in the order they were faired.
+    selected : list of int64 arrays
+        The selected vertices of each pass.
+    faired : (n, 3) float
+        ``apply(mesh.vertices)``.
+    coarseness_before, coarseness_after : (n,) float
+    """
+
+    def __init__(self, mesh: Mesh, omega: float = 0.5, *, threshold: float = 0.15, mask=None,
+                 passes: int = 1, boundary: str = "fixed", weights=None):
+        self.mesh = _check_mesh(mesh)
+        self.omega = _check_omega(omega)
+        self.passes = _check_count(passes, "passes")
+        self.boundary = _check_boundary(boundary)
+        n = mesh.n_vertices
+        try:
+            self.threshold = float(threshold)
+        except (TypeError, ValueError):
+            raise ParameterError(f"threshold must be a number, got {threshold!r}") from None
+        if not math.isfinite(self.threshold) or self.threshold < 0:
+            raise ParameterError(f"threshold must be a finite number >= 0, got {threshold!r}")
+        if mask is not None:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != bool:
+                raise ParameterError(f"mask must be a boolean array of shape ({n},), got {mask.dtype} {mask.shape}")
+        self.weights = W = fairing_weights(mesh, weights, boundary)
+        active = np.diff(W.indptr) > 0
+        Wfull = fairing_weights(mesh, None, "free")  # the criterion looks at the whole ring
+        P = np.array(mesh.vertices, dtype=np.float64)
+        self.coarseness_before = coarseness(mesh, P, Wfull)
+        edges = mesh.edges
+        self.stack, self.selected = [], []
+        for _ in range(self.passes):
+            crit = coarseness(mesh, P, Wfull)
+            sel = (mask if mask is not None else crit > self.threshold) & active
+            idx = np.flatnonzero(sel)
+            if idx.size == 0:
+                break
+            self.selected.append(idx)
+            # Colour the subgraph induced by the selected vertices, coarsest first.
+            local = np.full(n, -1, np.int64)
+            local[idx] = np.arange(idx.size)
+            inner = edges[sel[edges[:, 0]] & sel[edges[:, 1]]]
+            sub = sp.csr_array(
+                (np.ones(2 * len(inner), np.int8),
+                 (np.concatenate([local[inner[:, 0]], local[inner[:, 1]]]),
+                  np.concatenate([local[inner[:, 1]], local[inner[:, 0]]]))),
+                shape=(idx.size, idx.size),
+            )
+            lab = greedy_coloring(sub, priority=crit[idx], passes=0)
+            sets = [idx[c] for c in color_classes(lab)]
+            sets.sort(key=lambda s: -float(crit[s].mean()))  # a handful of sets
+            self.stack.extend(sets)
+            # Eq. 17 on each set in turn, the rest held; the next pass measures the new shape.
+            P = _Steps(n, sets, W, self.omega, layout="global").run(P, 1, inverse=False)
+        self._steps = _Steps(n, self.stack, W, self.omega, layout="global")
+        self._repeats = 1
+        self.faired = P
+        self.coarseness_after = coarseness(mesh, P, Wfull)
+
+    def __repr__(self):
+        return (f"AdaptiveFairing(n={self.mesh.n_vertices}, omega={self.omega}, "
+                f"stack={[s.size for s in self.stack]})")
+
+
+def adaptive_fairing(mesh: Mesh, omega: float = 0.5, **kwargs) -> AdaptiveFairing:
+    """Build an :class:`AdaptiveFairing` (Figure 12); ``.faired`` holds the result and
+    ``.inverse(V)`` undoes it."""
+    return AdaptiveFairing(mesh, omega, **kwargs)
