@@ -8,6 +8,10 @@ from .mesh import Mesh
 from .subdivision import CatmullClark, catmull_clark, catmull_clark_matrix
 from .io import read_mesh, write_mesh
 from .coloring import check_coloring, vertex_coloring
+from .reverse import Details, Unsubdivision, reverse_catmull_clark, unsubdivide
+from .multires import Multires, decompose
+from .editor import Editor
+from .viewer import Viewer, view
 from .fairing import AdaptiveFairing, LocalFairing, adaptive_fairing, fair, umbrella_energy
 from . import analysis, curves, datasets, remesh, shapes
 from .remesh import SemiRegular, semi_regular
@@ -18,6 +22,15 @@ __all__ = [
     "catmull_clark",
     "catmull_clark_matrix",
     "read_mesh",
+    "unsubdivide",
+    "reverse_catmull_clark",
+    "Unsubdivision",
+    "Details",
+    "decompose",
+    "Multires",
+    "Editor",
+    "view",
+    "Viewer",
     "vertex_coloring",
     "check_coloring",
     "LocalFairing",

@@ -1,0 +1,140 @@
+"""Benchmark: unsubdivide + exact reverse Catmull–Clark against the forward step.
+
+Measured side by side in one process, best of several repeats (time.perf_counter):
+
+* forward: ``mr.subdivision.CatmullClark(coarse).apply(V)`` including building the operator
+  (on a freshly constructed coarse Mesh, so its topology is computed too) — the reference;
+* reverse: ``unsubdivide(fine)`` + ``reverse_catmull_clark(fine, "exact")`` (coarse mesh and
+  details) on a fresh fine Mesh, with ``prefer="primal"`` (no labeling comparison) and
+  ``prefer="auto"`` (candidates ranked by the estimated exact-reverse residual);
+* the pieces: the labeling (graph colourings), the coarse build (includes one
+  ``CatmullClark(coarse)``), the sparse reverse matrix, and applying it (a CSR matvec);
+* pymeshlab: it has no reverse subdivision; its forward Catmull–Clark
+  (``meshing_surface_subdivision_catmull_clark``) of the same coarse mesh is timed for scale.
+
+Inputs: a 250 × 250 quad torus subdivided twice (1M fine faces) and, in full mode, a real
+semi-regular bunny (pymeshlab's scan, decimated, paired into quads, subdivided five times and
+every fine vertex moved to its closest point on the scan; ~1M fine faces).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import mr
+from mr import shapes
+from mr import reverse as R
+from mr.mesh import Mesh
+from mr.subdivision import CatmullClark
+
+
+def _best(fn, repeats):
+    best = np.inf
+    out = None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def _fresh(m):
+    return Mesh.from_flat(m.vertices, m.face_indices, m.face_offsets, validate=False)
+
+
+def _pymeshlab_forward(coarse, repeats):
+    try:
+        import pymeshlab
+    except ImportError:  # pragma: no cover
+        return None
+    def run():
+        ms = pymeshlab.MeshSet()
+        ms.add_mesh(coarse.to_pymeshlab())
+        ms.meshing_surface_subdivision_catmull_clark()
+        return ms.current_mesh().face_number()
+    try:
+        t, _ = _best(run, repeats)
+        return t
+    except Exception:  # pymeshlab rejects some polygon meshes (DESIGN.md §5)
+        return None
+
+
+def _case(name, coarse, fine, repeats):
+    rows = []
+    t_fwd, _ = _best(lambda: CatmullClark(_fresh(coarse)).apply(coarse.vertices), repeats)
+    rows.append((name, "forward CC: CatmullClark(coarse) + apply", t_fwd))
+
+    def rev(prefer):
+        f = _fresh(fine)
+        us = R.unsubdivide(f, prefer=prefer)
+        return R.reverse_catmull_clark(f, "exact", unsubdivision=us)
+    t_p, (C, D) = _best(lambda: rev("primal"), repeats)
+    t_a, _ = _best(lambda: rev("auto"), repeats)
+    rows.append((name, "reverse exact, prefer='primal' (unsubdivide + reverse + details)", t_p))
+    rows.append((name, "reverse exact, prefer='auto'", t_a))
+    f = _fresh(fine)
+    Q = f.face_indices.reshape(-1, 4)
+    t_lab, lab = _best(lambda: R._Labels(Q, f.n_vertices), repeats)
+    cands = lab.candidate_table("primal", None)
+    roles = lab.roles(cands, np.zeros(lab.ncomp, np.int64))
+    t_build, us = _best(lambda: R._build(_fresh(fine), Q, roles, lab.vcomp, "edge"), repeats)
+    t_A, A = _best(lambda: (us._cache.pop("A_exact", None), R.exact_reverse_matrix(us))[1], repeats)
+    t_mv, _ = _best(lambda: A @ fine.vertices, repeats)
+    rows.append((name, "  piece: labeling (diagonal components, BFS parities)", t_lab))
+    rows.append((name, "  piece: coarse build + CatmullClark(coarse) + permutation", t_build))
+    rows.append((name, "  piece: exact reverse matrix A", t_A))
+    rows.append((name, "  piece: A @ F (CSR matvec, 3 columns)", t_mv))
+    t_pml = _pymeshlab_forward(coarse, max(1, repeats // 2))
+    if t_pml is not None:
+        rows.append((name, "pymeshlab forward CC of the coarse mesh (no reverse exists)", t_pml))
+    err = float(np.abs(C.vertices - coarse.vertices).max() / coarse.bbox_diagonal)
+    return rows, t_fwd, t_p, t_a, err, D.norm()
+
+
+def _real_bunny(target_faces, levels):
+    from mr import datasets
+
+    q = datasets.quad_scan("bunny", target_faces)
+    coarse = mr.catmull_clark(q, levels - 1)
+    fine = mr.catmull_clark(coarse, 1)
+    pd = datasets.load_scan("bunny").to_pyvista()
+    _, pts = pd.find_closest_cell(fine.vertices, return_closest_point=True)
+    return coarse, fine.with_vertices(pts)
+
+
+def main(quick: bool = False) -> str:
+    repeats = 2 if quick else 3
+    n = 40 if quick else 250
+    tor1 = mr.catmull_clark(shapes.torus(n, n), 1)
+    tor2 = mr.catmull_clark(tor1, 1)
+    cases = [(f"torus {n}×{n}, CC² ({tor2.n_faces:,} fine faces)", tor1, tor2)]
+    if not quick:
+        coarse, fine = _real_bunny(2000, 5)
+        cases.append((f"real bunny CC⁵ projected ({fine.n_faces:,} fine faces)", coarse, fine))
+    lines = [
+        "## Reverse Catmull–Clark vs forward",
+        "",
+        "Unsubdivide + exact reverse (coarse mesh and details, vectorized, fresh meshes) "
+        "against one forward Catmull–Clark step of the same coarse mesh (building the operator "
+        "included), same process, best of "
+        f"{repeats}. pymeshlab has no reverse subdivision; its forward Catmull–Clark is listed "
+        "for scale. Goal: reverse ≤ 1.5 × forward.",
+        "",
+        "| mesh | step | time (s) | × forward |",
+        "|---|---|---:|---:|",
+    ]
+    summary = []
+    for name, coarse, fine in cases:
+        rows, t_fwd, t_p, t_a, err, dn = _case(name, coarse, fine, repeats)
+        for mesh, step, t in rows:
+            lines.append(f"| {mesh} | {step} | {t:.3f} | {t / t_fwd:.2f} |")
+        summary.append(f"- {name}: reverse/forward = {t_p / t_fwd:.2f} (primal), {t_a / t_fwd:.2f} (auto); "
+                       f"‖C − coarse‖/diag = {err:.1e} (exact data only for the torus), ‖D‖ = {dn:.3g}")
+    lines += [""] + summary
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(main())

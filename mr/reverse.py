@@ -1,0 +1,1231 @@
+"""Reverse Catmull–Clark: detect subdivision connectivity, invert the rules, keep the details.
+
+This is the first step of the paper's Figure 13 pipeline (§5.2, Figure 13 a→b): a fine quad mesh
+with subdivision connectivity is split into a coarse mesh ``C`` and details ``D`` such that
+``F = P̃ C + D`` exactly (``P̃`` the Catmull–Clark matrix of the coarse mesh).
+
+Three steps, all vectorized:
+
+1. :func:`unsubdivide` finds the coarse topology. The fine vertices of a Catmull–Clark mesh are
+   vertex points V, edge points E and face points F; every fine quad is (V, E, F, E). E versus
+   V∪F is a 2-colouring of the fine vertex graph, and V versus F alternate along the quad
+   diagonals (DESIGN.md §3). We take the connected components of the *diagonal graph* (both
+   diagonals of every quad): in a Catmull–Clark mesh each mesh component splits into exactly two
+   of them (E, and V∪F), which gives the E/V∪F colouring without touching the fine edges. One
+   breadth-first search from a super-root then 2-colours every diagonal component (parities by
+   pointer jumping). Per mesh component this leaves up to 2 × 2 candidate labelings; each is
+   checked (quads are (V,E,F,E), edge points lie on one or two coarse faces, face points close
+   a fan, coarse faces have no repeated vertex, the coarse mesh is manifold, and the relabelled
+   ``CatmullClark(coarse).fine_faces`` is the fine face set) and, where several fit — always for
+   a closed component (Catmull–Clark connectivity is self-dual: the dual base gives the same
+   fine connectivity), and also the "shifted" labelings of a torus grid — the one whose exact
+   reverse leaves the smallest details wins.
+2. :func:`exact_reverse_matrix` is the local inverse of the Catmull–Clark rules (DESIGN.md §3),
+   one sparse matrix ``A`` with ``A P̃ = I`` wherever ``P̃`` has full column rank.
+3. :func:`reverse_catmull_clark` applies ``A`` (or a global least-squares / smooth fit) and keeps
+   the residual ``D = F − P̃ C`` as :class:`Details`, in global coordinates or in local frames of
+   the subdivided coarse surface.
+
+Valence 3
+---------
+The interior vertex rule has weight ``(k − 3)/k`` on the old vertex after eliminating the edge
+points, so an interior valence-3 vertex cannot be recovered from its own vertex point. It is
+recovered from the edge relation ``v + a = 4 e'_{va} − f'_1 − f'_2`` with an already recovered
+neighbour ``a`` (averaged over all such neighbours), in breadth-first layers away from the
+vertices the direct rule recovers. A *closed component whose vertices all have valence 3* (the
+cube, prisms, the dodecahedron) has no such anchor; there the edge relations are solved in least
+squares per component (batched dense pseudo-inverses, components are small). Catmull–Clark is
+**not injective** on such a component when its graph is bipartite (the cube!): adding ``t·s``
+(``s = ±1`` alternating over the 2-colouring, any ``t ∈ R³``) to the coarse vertices changes no
+fine point (face sums and edge sums of ``s`` vanish and the valence-3 vertex rule
+``v/3 + Σv_j/9`` cancels it). No reverse can recover that component of the coarse positions;
+we return the minimum-norm solution (``Σ s_i v_i = 0``), which is the original whenever the
+base satisfies it — every parallelepiped, in particular the cube, does — and in every case
+``P̃ C = F`` holds exactly, so details and reconstruction stay exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+from scipy.sparse import linalg as spla
+
+from .errors import MeshError, ParameterError, TopologyError
+from .mesh import Mesh
+from .subdivision import BOUNDARY_RULES, CatmullClark
+
+__all__ = [
+    "Unsubdivision",
+    "Details",
+    "unsubdivide",
+    "exact_reverse_matrix",
+    "reverse_catmull_clark",
+    "detail_frames",
+    "to_local",
+    "to_global",
+    "umbrella_energy",
+    "PREFER",
+    "REVERSE_METHODS",
+    "DETAIL_FRAMES",
+]
+
+#: Choices of :func:`unsubdivide`'s ``prefer``.
+PREFER = ("auto", "primal", "dual")
+#: Choices of :func:`reverse_catmull_clark`'s ``method``.
+REVERSE_METHODS = ("exact", "least-squares", "smooth")
+#: Choices of detail storage.
+DETAIL_FRAMES = ("global", "local")
+
+#: Largest closed all-valence-3 component solved with a dense pseudo-inverse.
+_MAX_DENSE_VALENCE3 = 4096
+
+
+
+# ----------------------------------------------------------------------------- data classes
+@dataclass(eq=False)
+class Unsubdivision:
+    """Subdivision connectivity of a fine all-quad mesh (the result of :func:`unsubdivide`).
+
+    Attributes
+    ----------
+    fine : Mesh
+        The input fine mesh (unchanged).
+    coarse : Mesh
+        Coarse topology; its positions are the fine positions of the vertex points.
+        Coarse vertex ``i`` is the ``i``-th vertex point in fine order, coarse face ``f`` the
+        ``f``-th face point in fine order.
+    subdivision : CatmullClark
+        ``CatmullClark(coarse, boundary)``; ``subdivision.fine_faces[fine_to_cc]`` ... see
+        ``cc_to_fine``.
+    roles : (n_fine,) int8
+        0 vertex point, 1 edge point, 2 face point.
+    parent : (n_fine,) int64
+        The coarse element a fine vertex stands for: a coarse vertex (role 0), a coarse edge
+        index into ``coarse.edges`` (role 1; its two coarse parents are ``coarse.edges[parent]``)
+        or a coarse face (role 2; its parents are ``coarse.face(parent)``).
+    vertex_of : (n_coarse,) int64
+        Fine vertex point of each coarse vertex.
+    edge_point : (n_edges,) int64
+        Fine edge point of each coarse edge (``coarse.edges`` order).
+    face_point : (n_faces,) int64
+        Fine face point of each coarse face.
+    cc_to_fine : (n_fine,) int64
+        Fine index of every vertex in the order of ``CatmullClark(coarse)``: ``F_cc =
+        F[cc_to_fine]`` and ``cc_to_fine[subdivision.fine_faces]`` equals ``fine.faces`` up to
+        the face order and a cyclic rotation of each quad.
+    fine_to_cc : (n_fine,) int64
+        Inverse permutation: ``F = F_cc[fine_to_cc]``.
+    component : (n_fine,) int64
+        Connected component of every fine vertex (isolated vertices are their own component).
+    labeling : (n_components,) str
+        Which candidate was chosen per component: ``"primal"`` (the component's lowest-numbered
+        fine vertex is a vertex point), ``"dual"`` (it is a face point) or ``"edge-swap"`` (it
+        is an edge point, e.g. a shifted torus grid).
+    boundary : str
+        The boundary rule of ``subdivision``.
+    """
+
+    fine: Mesh
+    coarse: Mesh
+    subdivision: CatmullClark
+    roles: np.ndarray
+    parent: np.ndarray
+    vertex_of: np.ndarray
+    edge_point: np.ndarray
+    face_point: np.ndarray
+    cc_to_fine: np.ndarray
+    fine_to_cc: np.ndarray
+    component: np.ndarray
+    labeling: np.ndarray
+    boundary: str
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_fine(self) -> int:
+        return self.fine.n_vertices
+
+    @property
+    def n_coarse(self) -> int:
+        return self.coarse.n_vertices
+
+    @property
+    def edge_parents(self) -> np.ndarray:
+        """(n_fine, 2) int64: the two coarse vertices of each edge point, −1 for other roles."""
+        out = np.full((self.n_fine, 2), -1, np.int64)
+        e = self.roles == 1
+        out[e] = self.coarse.edges[self.parent[e]]
+        return out
+
+    def subdivision_matrix(self) -> sp.csr_array:
+        """(n_fine, n_coarse) csr_array P̃ in *fine* vertex order: ``F ≈ P̃ C``."""
+        if "P" not in self._cache:
+            self._cache["P"] = self.subdivision.matrix()[self.fine_to_cc]
+        return self._cache["P"]
+
+    def subdivide(self, coarse_vertices) -> np.ndarray:
+        """(n_fine, 3) ``P̃ C`` in fine vertex order (factored operator, no composed matrix)."""
+        return self.subdivision.apply(coarse_vertices)[self.fine_to_cc]
+
+
+@dataclass(frozen=True, eq=False)
+class Details:
+    """Residual of a reverse subdivision, ``D = F − P̃ C``, per fine vertex (fine order).
+
+    Attributes
+    ----------
+    vectors : (n_fine, 3) float64
+        Global ``(x, y, z)`` offsets if ``frame == "global"``; else coordinates
+        ``(tangent, bitangent, normal)`` in the frames of :func:`detail_frames` computed on the
+        subdivided coarse mesh ``P̃ C``.
+    frame : {"global", "local"}
+    """
+
+    vectors: np.ndarray
+    frame: str = "global"
+
+    def __post_init__(self):
+        if self.frame not in DETAIL_FRAMES:
+            raise ParameterError(f"frame must be one of {DETAIL_FRAMES}, got {self.frame!r}")
+        vec = np.array(self.vectors, dtype=np.float64)
+        if vec.ndim != 2 or vec.shape[1] != 3:
+            raise ParameterError(f"details must have shape (n_fine, 3), got {vec.shape}")
+        vec.setflags(write=False)
+        object.__setattr__(self, "vectors", vec)
+
+    def to_global(self, fine: Mesh, base) -> np.ndarray:
+        """(n_fine, 3) global offsets, frames (if local) recomputed on ``base`` = ``P̃ C``.
+
+        Parameters
+        ----------
+        fine : Mesh
+            Fine topology (the fine mesh; only its faces are used).
+        base : (n_fine, 3) float
+            The subdivided coarse positions in fine order.
+        """
+        if self.frame == "global":
+            return np.array(self.vectors)
+        return to_global(self.vectors, detail_frames(fine, base))
+
+    def norm(self) -> float:
+        """Frobenius norm ``‖D‖`` (frame independent: the frames are orthonormal)."""
+        return float(np.linalg.norm(self.vectors))
+
+
+# ----------------------------------------------------------------------------- frames
+def detail_frames(mesh: Mesh, base=None, *, scale: float | None = None) -> np.ndarray:
+    """Orthonormal frame per vertex: rows (tangent, bitangent, normal).
+
+    The normal is the area-weighted vertex normal (sum of the vector areas of the incident
+    faces); the tangent is the direction to the vertex's first neighbour (the next corner of
+    its lowest-numbered corner) projected onto the tangent plane; bitangent = normal × tangent.
+    Degenerate cases (zero normal, edge along the normal, isolated vertex) fall back to fixed
+    axes, so the frame is always orthonormal and a deterministic function of ``base``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Topology (faces); its positions are used if ``base`` is None.
+    base : (n, 3) float, optional
+        Positions to compute frames on (for details: ``P̃ C`` in fine order).
+    scale : float, optional
+        Length scale of the degeneracy test (default: the bounding-box diagonal of the
+        positions). The editor passes a fixed scale so that frames of a sub-mesh equal the
+        frames of the whole mesh.
+
+    Returns
+    -------
+    (n, 3, 3) float64
+        ``frames[i] @ d`` gives local coordinates, ``local @ frames[i]`` global ones.
+    """
+    X = np.asarray(mesh.vertices if base is None else base, dtype=np.float64)
+    n = mesh.n_vertices
+    if X.shape != (n, 3):
+        raise ParameterError(f"base must have shape {(n, 3)}, got {X.shape}")
+    a = mesh.face_indices
+    b = a[mesh.next_corner]
+    # Vector area of each face, 1/2 Σ p_i × p_{i+1} (exact for non-planar polygons too),
+    # scattered to its corners' vertices: the area-weighted vertex normal.
+    cr = np.cross(X[a], X[b])
+    fa = np.zeros((mesh.n_faces, 3))
+    for d in range(3):
+        fa[:, d] = np.bincount(mesh.corner_face, weights=cr[:, d], minlength=mesh.n_faces)
+    nrm = np.zeros((n, 3))
+    fa_c = fa[mesh.corner_face]
+    for d in range(3):
+        nrm[:, d] = np.bincount(a, weights=fa_c[:, d], minlength=n)
+    ln = np.linalg.norm(nrm, axis=1)
+    if scale is None:
+        scale = mesh.bbox_diagonal if base is None else _diag(X)
+    bad = ln <= 1e-300 + 1e-14 * scale * scale
+    nrm[bad] = (0.0, 0.0, 1.0)
+    ln[bad] = 1.0
+    nrm /= ln[:, None]
+    # first neighbour of each vertex: the next corner of its lowest-numbered corner
+    c = mesh.n_corners
+    first = np.full(n, c, np.int64)
+    np.minimum.at(first, a, np.arange(c, dtype=np.int64))
+    has = first < c
+    nb = np.arange(n)
+    nb[has] = b[first[has]]
+    t = X[nb] - X
+    t -= np.sum(t * nrm, axis=1)[:, None] * nrm
+    lt = np.linalg.norm(t, axis=1)
+    badt = lt <= 1e-12 * np.maximum(np.linalg.norm(X[nb] - X, axis=1), 1e-300)
+    badt |= lt == 0
+    if np.any(badt):
+        # the coordinate axis least aligned with the normal, projected
+        ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]
+        tt = ax - np.sum(ax * nrm[badt], axis=1)[:, None] * nrm[badt]
+        t[badt] = tt
+        lt[badt] = np.linalg.norm(tt, axis=1)
+    t /= lt[:, None]
+    bt = np.cross(nrm, t)
+    return np.stack([t, bt, nrm], axis=1)
+
+
+def _diag(X):
+    if X.shape[0] == 0:
+        return 1.0
+    d = float(np.linalg.norm(X.max(0) - X.min(0)))
+    return d if d > 0 else 1.0
+
+
+def to_local(vectors, frames) -> np.ndarray:
+    """(n, 3) global vectors → local (tangent, bitangent, normal) coordinates."""
+    return np.einsum("nij,nj->ni", frames, np.asarray(vectors, dtype=np.float64))
+
+
+def to_global(local, frames) -> np.ndarray:
+    """(n, 3) local coordinates → global vectors (inverse of :func:`to_local`)."""
+    return np.einsum("nji,nj->ni", frames, np.asarray(local, dtype=np.float64))
+
+
+def umbrella_energy(mesh: Mesh, vertices=None) -> float:
+    """Σ_i |c_i − mean of its 1-ring|², the uniform-Laplacian energy of a (coarse) mesh."""
+    C = np.asarray(mesh.vertices if vertices is None else vertices, dtype=np.float64)
+    return float(np.sum((_umbrella(mesh) @ C) ** 2))
+
+
+def _umbrella(mesh: Mesh) -> sp.csr_array:
+    """(n, n) L = I − D⁻¹ Adj (rows of isolated vertices are zero)."""
+    adj = mesh.adjacency.astype(np.float64)
+    k = mesh.valence.astype(np.float64)
+    inv = np.divide(1.0, k, out=np.zeros_like(k), where=k > 0)
+    L = sp.eye_array(mesh.n_vertices, format="csr") * (k > 0) - sp.diags_array(inv) @ adj
+    return sp.csr_array(L)
+
+
+# ----------------------------------------------------------------------------- unsubdivide
+class _Fail(Exception):
+    """Internal: a candidate labeling failed on some components (with a face and a reason)."""
+
+    def __init__(self, quad_bad: np.ndarray, reasons: list[tuple[np.ndarray, str]]):
+        self.quad_bad = quad_bad
+        self.reasons = reasons
+
+
+def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundary: str = "edge") -> Unsubdivision:
+    """Detect Catmull–Clark subdivision connectivity of an all-quad mesh.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Fine all-quad mesh (any number of components, boundaries; isolated vertices are kept
+        as isolated coarse vertices).
+    prefer : {"auto", "primal", "dual"}
+        Where several labelings fit a component (always for a closed one: the dual base has
+        the same Catmull–Clark connectivity; for torus grids also the shifted ones):
+        ``"auto"`` picks the one whose exact reverse leaves the smallest details (ties: the
+        order below); ``"primal"`` the one in which the component's lowest-numbered fine
+        vertex is a vertex point (mr's and OpenSubdiv's fine order put vertex points first, so
+        that is the original base of a mesh they subdivided); ``"dual"`` the one in which it
+        is a face point. If the preferred one does not fit, the next fitting one in the order
+        primal, dual, edge-swap is used.
+    vertex_points : array_like of int, optional
+        Fine vertices that must be vertex points (one per component is enough); overrides
+        ``prefer`` for their components. Raises :class:`TopologyError` if no labeling fits.
+    boundary : {"edge", "corner"}
+        Boundary rule used for the ``"auto"`` comparison and stored ``subdivision``.
+
+    Returns
+    -------
+    Unsubdivision
+
+    Raises
+    ------
+    TopologyError
+        Naming a face where subdivision connectivity fails (not all quads, odd cycle, an edge
+        point not on one or two coarse faces, a face point on the boundary, a non-manifold
+        coarse mesh, ...).
+    """
+    if prefer not in PREFER:
+        raise ParameterError(f"prefer must be one of {PREFER}, got {prefer!r}")
+    if boundary not in BOUNDARY_RULES:
+        raise ParameterError(f"boundary must be one of {BOUNDARY_RULES}, got {boundary!r}")
+    if not isinstance(mesh, Mesh):
+        raise MeshError(f"unsubdivide needs an mr.Mesh, got {type(mesh).__name__}")
+    n, m = mesh.n_vertices, mesh.n_faces
+    if m == 0:
+        raise TopologyError("unsubdivide needs at least one face; the mesh has none")
+    sizes = mesh.face_sizes
+    if np.any(sizes != 4):
+        f = int(np.flatnonzero(sizes != 4)[0])
+        raise TopologyError(
+            f"face {f} has {int(sizes[f])} vertices; a Catmull–Clark mesh is all quads, so this "
+            f"mesh has no subdivision connectivity (subdivide it once, or remesh it)"
+        )
+    Q = mesh.face_indices.reshape(m, 4)
+    lab = _Labels(Q, n)
+    cands = lab.candidate_table(prefer, vertex_points)  # (ncomp, 4, 2) preference order
+    valid = lab.candidate_valid(cands)  # (ncomp, 4)
+    reasons = {}  # (comp, slot) -> (face, message)
+    for comp, slot, f, msg in lab.bipartite_reasons(cands, valid):
+        reasons[(comp, slot)] = (f, msg, lab.cand_name(comp, cands[comp, slot]))
+
+    def build_first(slot_choice):
+        """Build with slot_choice per comp, demoting failing comps to their next valid slot."""
+        choice = slot_choice.copy()
+        for _ in range(4 * 2 + 1):
+            none = ~valid[np.arange(lab.ncomp), choice]
+            if np.any(none):
+                return None, choice
+            try:
+                return _build(mesh, Q, lab.roles(cands, choice), lab.vcomp, boundary), choice
+            except _Fail as fail:
+                bad_comp = np.zeros(lab.ncomp, bool)
+                bad_comp[lab.vcomp[Q[fail.quad_bad, 0]]] = True
+                for mask, msg in fail.reasons:
+                    qs = np.flatnonzero(mask)
+                    cs = lab.vcomp[Q[qs, 0]]
+                    uc, first = np.unique(cs, return_index=True)
+                    for c, q in zip(uc.tolist(), qs[first].tolist()):  # one per failing component
+                        reasons.setdefault((c, int(choice[c])), (q, msg, lab.cand_name(c, cands[c, choice[c]])))
+                bc = np.flatnonzero(bad_comp)
+                valid[bc, choice[bc]] = False
+                choice[bc] = _next_valid(valid[bc], choice[bc])
+        return None, choice
+
+    X = mesh.vertices
+    full_eval = np.zeros(lab.ncomp, bool)
+    if prefer == "auto":
+        # Rank the fitting candidates of every component by a cheap, quad-local version of
+        # the exact-reverse residual (no coarse mesh needed); reorder the preference table by
+        # it, so the first candidate that builds is the best one. Components where that
+        # estimate covers too little (interior valence-3 vertices everywhere, e.g. the cube)
+        # get the full comparison below.
+        est = np.full((lab.ncomp, 4), np.inf)
+        low_cover = np.zeros((lab.ncomp, 4), bool)
+        Qs, sv, whole = lab.sample_quads()
+        for slot in range(4):  # at most four candidates
+            if not valid[:, slot].any():
+                continue
+            ch = np.where(valid[:, slot], slot, np.argmax(valid, axis=1))
+            sc, cover, ok = _estimate_scores(Qs, whole, lab.roles(cands, ch)[sv], X[sv], lab.vcomp[sv], lab.ncomp, boundary)
+            sel = valid[:, slot]
+            est[sel, slot] = np.where(ok[sel], sc[sel], np.inf)
+            low_cover[sel, slot] = cover[sel] < 0.5
+            # (a failing estimate only ranks the candidate last: the build names the face)
+        tol = 1e-24 * mesh.bbox_diagonal**2 * np.bincount(lab.vcomp, minlength=lab.ncomp)
+        floor = est.min(axis=1)
+        rank_key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
+        rank_key = np.where(valid, rank_key, np.inf)
+        full_eval = (low_cover & valid).any(axis=1) & (valid.sum(axis=1) > 1)
+        perm = np.argsort(rank_key, axis=1, kind="stable")
+        rows = np.arange(lab.ncomp)[:, None]
+        cands = cands[rows, perm]
+        valid = valid[rows, perm]
+        reasons = {(c, int(np.flatnonzero(perm[c] == s)[0])): v for (c, s), v in reasons.items()}
+    first_valid = _next_valid(valid, np.full(lab.ncomp, -1))
+    if np.any(first_valid < 0):
+        _raise_no_labeling(lab, np.flatnonzero(first_valid < 0)[0], reasons)
+    res, choice = build_first(first_valid)
+    if res is None:
+        c = int(np.flatnonzero(~valid[np.arange(lab.ncomp), np.clip(choice, 0, 3)] | (choice < 0))[0])
+        _raise_no_labeling(lab, c, reasons)
+    if not full_eval.any():
+        return _finish(res, lab, cands, choice)
+
+    # Full comparison (only components flagged above): score every other fitting candidate by
+    # the details of its exact reverse.
+    scores = np.full((lab.ncomp, 4), np.inf)
+    built = {tuple(choice.tolist()): res}
+    scores[np.arange(lab.ncomp), choice] = _component_scores(res, X, lab)
+    tried = np.zeros((lab.ncomp, 4), bool)
+    tried[np.arange(lab.ncomp), choice] = True
+    for _ in range(3):
+        pending = valid & ~tried & full_eval[:, None]
+        has = pending.any(axis=1)
+        if not has.any():
+            break
+        alt = choice.copy()
+        alt[has] = np.argmax(pending[has], axis=1)
+        tried[np.flatnonzero(has), alt[has]] = True
+        res_alt, alt2 = build_first(alt)
+        if res_alt is None:
+            continue
+        ok = valid[np.arange(lab.ncomp), alt2]
+        sc = _component_scores(res_alt, X, lab)
+        sel = ok & has & (alt2 == alt)
+        scores[np.flatnonzero(sel), alt2[sel]] = sc[sel]
+        built[tuple(alt2.tolist())] = res_alt
+    # smallest details; a later slot must win by a clear margin (ties -> preference order)
+    floor = scores.min(axis=1)
+    tol = 1e-24 * mesh.bbox_diagonal**2 * np.bincount(lab.vcomp, minlength=lab.ncomp)
+    slack = scores <= floor[:, None] * (1 + 1e-6) + tol[:, None]
+    best = np.where(full_eval, np.argmax(slack, axis=1), choice)
+    key = tuple(best.tolist())
+    if key in built:
+        return _finish(built[key], lab, cands, best)
+    res_best, best2 = build_first(best)
+    if res_best is None or np.any(best2 != best):  # cannot happen: every slot was built once
+        return _finish(res, lab, cands, choice)
+    return _finish(res_best, lab, cands, best)
+
+
+def _rotate_quads(Q, roles):
+    """Rotate every quad so that its vertex-point corner comes first: (v, e1, f, e2)."""
+    m = Q.shape[0]
+    R = roles[Q]
+    s = np.argmax(R == 0, axis=1)
+    idx = (np.arange(m, dtype=np.int64) * 4)[:, None] + (s[:, None] + np.arange(4)[None, :]) % 4
+    return Q.reshape(-1)[idx]
+
+
+def _estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
+    """Quad-local exact-reverse residual of one labeling, per component, on a sample of quads.
+
+    The direct reverse rules (interior k ≠ 3, boundary, corner) need only sums over the quads
+    at a vertex point, and the residual at an edge point, ``4e' − Σ (v_q + f'_q)``, or a face
+    point, ``f' − mean v_q``, only the quads around it; both are scatter-adds over the quads.
+    ``Q`` is a breadth-first ball of quads per component (:meth:`_Labels.sample_quads`);
+    only points whose quads all lie in it (``whole``) are used, and points next to an
+    interior valence-3 vertex are left out (``cover`` is the fraction of E/F points tested).
+
+    Returns
+    -------
+    score : (ncomp,) Σ |residual|² ; cover : (ncomp,) fraction of E/F points tested ;
+    ok : (ncomp,) False where the edge-point counts already rule the labeling out.
+    """
+    n = roles.size
+    Qr = _rotate_quads(Q, roles)
+    v, e1, f, e2 = Qr[:, 0], Qr[:, 1], Qr[:, 2], Qr[:, 3]
+    cnt1 = np.bincount(e1, minlength=n)
+    cnt2 = np.bincount(e2, minlength=n)
+    bad_e = (roles == 1) & whole & ((cnt1 != cnt2) | (cnt1 < 1) | (cnt1 > 2))
+    bad_q = bad_e[e1] | bad_e[e2] | (roles[Qr] != np.array([0, 1, 2, 1], np.int8)).any(axis=1)
+    ok = np.bincount(comp[v], weights=bad_q, minlength=ncomp) == 0
+    bE = cnt1 == 1
+    nq = np.bincount(v, minlength=n).astype(np.float64)
+    b1, b2 = bE[e1], bE[e2]
+    vb = np.bincount(v, weights=b1 | b2, minlength=n) > 0
+    k = np.where(vb, nq + 1, nq)
+    fixed = (roles == 0) & vb & (nq == 1) if boundary == "corner" else np.zeros(n, bool)
+    crease = (roles == 0) & vb & ~fixed
+    gen = (roles == 0) & ~vb & (nq > 0) & (k != 3)
+    known = (fixed | crease | gen | ((roles == 0) & (nq == 0))) & whole
+    C = np.zeros((n, 3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(gen, k / (k - 3), 0.0)
+        be = np.where(gen, -4 / (k * (k - 3)), 0.0)
+        bf = np.where(gen, 1 / (k * (k - 3)), 0.0)
+    Xe1, Xf = X[e1], X[f]
+    wb1 = np.where(b1, 1.0, 0.0)
+    wb2 = np.where(b2, 1.0, 0.0)
+    for d in range(3):
+        se = np.bincount(v, weights=Xe1[:, d], minlength=n)
+        sf = np.bincount(v, weights=Xf[:, d], minlength=n)
+        sb = np.bincount(v, weights=wb1 * Xe1[:, d] + wb2 * X[e2, d], minlength=n)
+        C[:, d] = np.where(gen, a * X[:, d] + be * se + bf * sf,
+                           np.where(crease, 2 * X[:, d] - 0.5 * sb, X[:, d]))
+    unk = (roles == 0) & ~known
+    unk_q = unk[v].astype(np.float64)
+    Cv = C[v]
+    res2 = np.zeros(n)
+    # face points
+    cntF = np.bincount(f, minlength=n).astype(np.float64)
+    tf = (roles == 2) & whole & (np.bincount(f, weights=unk_q, minlength=n) == 0) & (cntF > 0)
+    # edge points (interior: 4e' − Σ(v + f'); boundary: 2e' − Σ v over both quads)
+    te = (roles == 1) & whole & (np.bincount(e1, weights=unk_q, minlength=n) + np.bincount(e2, weights=unk_q, minlength=n) == 0)
+    for d in range(3):
+        mf = np.bincount(f, weights=Cv[:, d], minlength=n) / np.maximum(cntF, 1)
+        rf = X[:, d] - mf
+        s1 = np.bincount(e1, weights=Cv[:, d] + Xf[:, d], minlength=n)
+        s2 = np.bincount(e1, weights=Cv[:, d], minlength=n) + np.bincount(e2, weights=Cv[:, d], minlength=n)
+        re = np.where(bE, 2 * X[:, d] - s2, 4 * X[:, d] - s1) / 4.0
+        res2 += np.where(tf, rf * rf, 0.0) + np.where(te, re * re, 0.0)
+    score = np.bincount(comp, weights=res2, minlength=ncomp)
+    tested = np.bincount(comp, weights=(tf | te), minlength=ncomp)
+    total = np.bincount(comp, weights=(roles != 0) & whole, minlength=ncomp)
+    cover = np.divide(tested, total, out=np.ones_like(tested), where=total > 0)
+    return score, cover, ok
+
+
+def _next_valid(valid_rows, after):
+    """First valid slot strictly after ``after`` per row, else the first valid one, else −1."""
+    k = valid_rows.shape[1]
+    idx = np.arange(k)
+    later = valid_rows & (idx[None, :] > after[:, None])
+    out = np.where(later.any(1), np.argmax(later, 1), np.where(valid_rows.any(1), np.argmax(valid_rows, 1), -1))
+    return out.astype(np.int64)
+
+
+def _raise_no_labeling(lab, comp, reasons):
+    comp = int(comp)
+    items = sorted((s, f, msg, nm) for (c, s), (f, msg, nm) in reasons.items() if c == comp)
+    if items:
+        s, f, msg, nm = items[0]
+        seen, parts = {(msg, nm)}, []
+        for _, f2, m2, n2 in items[1:]:
+            if (m2, n2) not in seen:
+                seen.add((m2, n2))
+                parts.append(f"as {n2}: face {f2}: {m2}")
+        others = "; ".join(parts)
+        raise TopologyError(
+            f"no Catmull–Clark subdivision connectivity (labeling as {nm}): face {f}: {msg}"
+            + (f" (other labelings fail too: {others})" if others else "")
+        )
+    raise TopologyError(f"no Catmull–Clark labeling fits the component of fine vertex {int(lab.lowest[comp])}")
+
+
+def _finish(res, lab, cands, choice):
+    # name the chosen labeling by the role it gives the component's lowest fine vertex
+    role_low = res.roles[lab.lowest]
+    res.labeling = np.array(["primal", "edge-swap", "dual"])[role_low]
+    res.component = lab.vcomp.copy()
+    return res
+
+
+class _Labels:
+    """Colourings of the fine vertex graph shared by all candidate labelings."""
+
+    def __init__(self, Q, n):
+        m = Q.shape[0]
+        self.Q, self.n = Q, n
+        # Diagonal graph: both diagonals of every quad.
+        r = np.concatenate([Q[:, 0], Q[:, 1], Q[:, 2], Q[:, 3]])
+        c = np.concatenate([Q[:, 2], Q[:, 3], Q[:, 0], Q[:, 1]])
+        G = sp.csr_array((np.ones(r.size, np.int8), (r, c)), shape=(n, n))
+        k, self.dlab, p, droot, self.balls = _diagonal_bfs(G, n)
+        # The quad's two corner classes must be different diagonal components, and every
+        # diagonal component must face exactly one other (E faces V∪F): the 2-colouring.
+        la, lb = self.dlab[Q[:, 0]], self.dlab[Q[:, 1]]
+        same = la == lb
+        if np.any(same):
+            f = int(np.flatnonzero(same)[0])
+            raise TopologyError(
+                f"no Catmull–Clark subdivision connectivity: face {f}: adjacent corners "
+                f"{int(Q[f, 0])} and {int(Q[f, 1])} are joined by a path of quad diagonals, so the "
+                f"vertex graph has an odd cycle and cannot be split into edge points and "
+                f"vertex/face points"
+            )
+        partner = np.full(k, -1, np.int64)
+        partner[la] = lb
+        partner[lb] = la
+        bad = (partner[la] != lb) | (partner[lb] != la)
+        if np.any(bad):
+            f = int(np.flatnonzero(bad)[0])
+            raise TopologyError(
+                f"no Catmull–Clark subdivision connectivity: face {f}: the vertex graph has an odd "
+                f"cycle through this face (its 2-colouring into edge points and vertex/face points "
+                f"fails)"
+            )
+        lo = np.where(partner >= 0, np.minimum(np.arange(k), partner), np.arange(k))
+        ulo, comp_of_d = np.unique(lo, return_inverse=True)
+        self.ncomp = ulo.size
+        self.comp_of_d = comp_of_d
+        self.is_lo_d = np.arange(k) == lo  # the lower-numbered of the two classes
+        self.vcomp = comp_of_d[self.dlab]
+        self.vis_lo = self.is_lo_d[self.dlab]
+        isolated = np.ones(n, bool)
+        isolated[Q.reshape(-1)] = False
+        self.isolated = isolated
+        self.comp_isolated = np.zeros(self.ncomp, bool)
+        self.comp_isolated[self.vcomp[isolated]] = True
+        # Depth parity inside every diagonal component from the BFS trees, by pointer jumping
+        # (log(depth) vectorized rounds): the V/F colouring of the vertex/face-point class.
+        par = np.ones(n, np.int8)
+        par[droot] = 0
+        while True:
+            pp = p[p]
+            if np.array_equal(pp, p):
+                break
+            par = par ^ par[p]
+            p = pp
+        self.par = par
+        # A diagonal component is bipartite if no diagonal joins equal parities.
+        bad02 = par[Q[:, 0]] == par[Q[:, 2]]
+        bad13 = par[Q[:, 1]] == par[Q[:, 3]]
+        self.d_bad_face = np.full(k, m, np.int64)
+        np.minimum.at(self.d_bad_face, self.dlab[Q[bad02, 0]], np.flatnonzero(bad02))
+        np.minimum.at(self.d_bad_face, self.dlab[Q[bad13, 1]], np.flatnonzero(bad13))
+        self.m = m
+        self.lowest = np.full(self.ncomp, n, np.int64)
+        np.minimum.at(self.lowest, self.vcomp, np.arange(n, dtype=np.int64))
+        # the two diagonal components of each mesh component
+        self.d_of = np.full((self.ncomp, 2), -1, np.int64)  # [lo class, hi class]
+        self.d_of[comp_of_d, (~self.is_lo_d).astype(np.int64)] = np.arange(k)
+
+    def candidate_table(self, prefer, vertex_points):
+        """(ncomp, 4, 2) candidates (x_is_lo, v_parity) in preference order."""
+        u = self.lowest
+        xu = self.vis_lo[u].astype(np.int64)
+        pu = self.par[u].astype(np.int64)
+        primal = np.stack([xu, pu], 1)
+        dual = np.stack([xu, 1 - pu], 1)
+        sw0 = np.stack([1 - xu, np.zeros_like(xu)], 1)
+        sw1 = np.stack([1 - xu, np.ones_like(xu)], 1)
+        order = [primal, dual, sw0, sw1] if prefer != "dual" else [dual, primal, sw0, sw1]
+        cands = np.stack(order, 1)
+        self.forced = np.zeros(self.ncomp, bool)
+        self.prefer = prefer
+        if vertex_points is not None:
+            vp = np.unique(np.asarray(vertex_points, dtype=np.int64).reshape(-1))
+            if vp.size and (vp.min() < 0 or vp.max() >= self.n):
+                raise ParameterError(f"vertex_points must be fine vertex indices in 0..{self.n - 1}")
+            cw = self.vcomp[vp]
+            want = np.stack([self.vis_lo[vp].astype(np.int64), self.par[vp].astype(np.int64)], 1)
+            # two vertex points in the same component must agree
+            uc, first = np.unique(cw, return_index=True)
+            agree = np.all(want == want[first][np.searchsorted(uc, cw)], axis=1)
+            if not np.all(agree):
+                v = int(vp[np.flatnonzero(~agree)[0]])
+                raise TopologyError(
+                    f"vertex_points: fine vertex {v} cannot be a vertex point together with "
+                    f"{int(vp[first][np.searchsorted(uc, self.vcomp[v])])} (same component, "
+                    f"different classes)"
+                )
+            cands[uc] = want[first][:, None, :]
+            cands[uc, 1:] = -1  # only the forced candidate
+            self.forced[uc] = True
+        return cands
+
+    def sample_quads(self, size=65536):
+        """Quads of a breadth-first ball around every component's root (for estimates).
+
+        The super-root BFS visits every diagonal component's root first and grows all balls
+        together, so a prefix of its order is a ball per component. Returns the quads with
+        all corners in the ball and the (n,) mask of vertices whose quads all made it.
+        """
+        Q, n = self.Q, self.n
+        K = int(min(n, max(size, 256 * self.ncomp)))
+        inball = np.zeros(n, bool)
+        for order in self.balls:  # one BFS order per run (at most a handful)
+            inball[order[: max(K // len(self.balls), 1)]] = True
+        keep = inball[Q].all(axis=1)
+        Qs = Q[keep]
+        deg = np.bincount(Q.reshape(-1), minlength=n)
+        degs = np.bincount(Qs.reshape(-1), minlength=n)
+        # relabel the ball's vertices 0..ns-1 so the estimates cost O(ball), not O(n)
+        sv = np.flatnonzero(degs > 0)
+        loc = np.full(n, -1, np.int64)
+        loc[sv] = np.arange(sv.size)
+        whole = (deg[sv] == degs[sv])
+        return loc[Qs], sv, whole
+
+    def cand_name(self, comp, cand):
+        u = self.lowest[comp]
+        if int(self.vis_lo[u]) != int(cand[0]):
+            return "edge-swap"
+        return "primal" if int(self.par[u]) == int(cand[1]) else "dual"
+
+    def candidate_valid(self, cands):
+        xo = cands[:, :, 0]
+        okslot = xo >= 0
+        # the V∪F class of the candidate must be 2-colourable along diagonals
+        cls = np.where(xo == 1, 0, 1)  # column of d_of: lo class is column 0
+        d = self.d_of[np.arange(self.ncomp)[:, None], np.clip(cls, 0, 1)]
+        ok = okslot & (d >= 0)
+        dd = np.where(d >= 0, d, 0)
+        ok &= self.d_bad_face[dd] >= self.m
+        # isolated vertices: the (single) primal slot only
+        iso = self.comp_isolated
+        ok[iso] = False
+        ok[iso, 0] = True
+        return ok
+
+    def bipartite_reasons(self, cands, valid):
+        xo = cands[:, :, 0]
+        cls = np.where(xo == 1, 0, 1)
+        d = self.d_of[np.arange(self.ncomp)[:, None], np.clip(cls, 0, 1)]
+        out = []
+        cs, ss = np.nonzero(~valid & (xo >= 0) & (d >= 0))
+        for c, s in zip(cs.tolist(), ss.tolist()):  # failing candidates only (≤ 4 per component)
+            f = int(self.d_bad_face[d[c, s]])
+            if f < self.m:
+                out.append((c, s, f, "the vertex/face-point class is not 2-colourable along quad diagonals"))
+        return out
+
+    def roles(self, cands, choice):
+        c = cands[np.arange(self.ncomp), choice]  # (ncomp, 2)
+        x = c[self.vcomp, 0].astype(bool)
+        vp = c[self.vcomp, 1]
+        nonE = self.vis_lo == x
+        roles = np.where(nonE, np.where(self.par == vp, 0, 2), 1).astype(np.int8)
+        roles[self.isolated] = 0
+        return roles
+
+
+def _diagonal_bfs(G, n, max_runs=4):
+    """Components, BFS trees and roots of the diagonal graph.
+
+    Fast path: a single-source breadth-first search per component, from its lowest vertex
+    (a mesh component has two diagonal components, so a connected mesh takes two runs). With
+    more than ``max_runs`` components, the components come from ``connected_components`` and
+    one BFS from a super-root joined to every component's root grows all trees at once.
+
+    Returns
+    -------
+    k : int, dlab : (n,) component labels, p : (n,) BFS parent (roots point to themselves),
+    roots : (k,) the root of each component, balls : list of BFS orders (for samples).
+    """
+    dlab = np.full(n, -1, np.int64)
+    p = np.empty(n, np.int64)
+    roots, balls = [], []
+    nxt = 0
+    for run in range(max_runs):
+        order, pred = csgraph.breadth_first_order(G, nxt, directed=True, return_predecessors=True)
+        dlab[order] = run
+        p[order] = pred[order]
+        p[nxt] = nxt
+        roots.append(nxt)
+        balls.append(order)
+        rest = np.flatnonzero(dlab < 0)
+        if rest.size == 0:
+            return run + 1, dlab, p, np.array(roots, np.int64), balls
+        nxt = int(rest[0])
+    k, dl = csgraph.connected_components(G, directed=True, connection="weak")
+    dlab = dl.astype(np.int64)
+    droot = np.full(k, n, np.int64)
+    np.minimum.at(droot, dlab, np.arange(n, dtype=np.int64))
+    Gc = G.tocoo()
+    rr = np.concatenate([Gc.row, np.full(k, n), droot])
+    cc = np.concatenate([Gc.col, droot, np.full(k, n)])
+    Ga = sp.csr_array((np.ones(rr.size, np.int8), (rr, cc)), shape=(n + 1, n + 1))
+    order, pred = csgraph.breadth_first_order(Ga, n, directed=True, return_predecessors=True)
+    p = pred[:n].astype(np.int64)
+    p[droot] = droot
+    return k, dlab, p, droot, [order[1:]]
+
+
+def _build(mesh, Q, roles, vcomp, boundary):
+    """Coarse mesh for one labeling; raises _Fail with the failing quads."""
+    n = mesh.n_vertices
+    m = Q.shape[0]
+    ar = np.arange(m, dtype=np.int64)
+    Qr = _rotate_quads(Q, roles)
+    v, e1, f, e2 = Qr[:, 0], Qr[:, 1], Qr[:, 2], Qr[:, 3]
+    bad_pattern = (roles[Qr] != np.array([0, 1, 2, 1], np.int8)).any(axis=1)
+    if np.any(bad_pattern):
+        raise _Fail(bad_pattern, [(bad_pattern, "its corners are not (vertex, edge, face, edge) points")])
+    cnt1 = np.bincount(e1, minlength=n)
+    cnt2 = np.bincount(e2, minlength=n)
+    bad_e = (roles == 1) & ((cnt1 != cnt2) | (cnt1 < 1) | (cnt1 > 2))
+    q_bad_e = bad_e[e1] | bad_e[e2]
+    cntF = np.bincount(f, minlength=n)
+    q_bad_f = ((roles == 2) & (cntF < 3))[f]
+    # successor around the face point: the quad whose e2 is this quad's e1, at the same f
+    qa = np.full(n, m, np.int64)
+    np.minimum.at(qa, e2, ar)
+    qb = np.full(n, -1, np.int64)
+    np.maximum.at(qb, e2, ar)
+    c1 = np.minimum(qa[e1], m - 1)
+    c2 = np.maximum(qb[e1], 0)
+    ok1 = (qa[e1] < m) & (f[c1] == f)
+    ok2 = (qb[e1] >= 0) & (f[c2] == f) & (c2 != c1)
+    succ = np.where(ok1, c1, c2)
+    q_bad_succ = ~(ok1 | ok2) | (ok1 & ok2)
+    reasons = []
+    bad = q_bad_e | q_bad_f | q_bad_succ
+    if np.any(bad):
+        reasons = [
+            (q_bad_e, "an edge point here does not lie on one or two coarse faces (it needs 2 or 4 quads, half of them on each side)"),
+            (q_bad_f, "its face point has fewer than 3 quads (a coarse face needs 3 or more vertices)"),
+            (q_bad_succ, "the quads around its face point do not close a consistently oriented fan (a face point on the boundary, or flipped quads)"),
+        ]
+        raise _Fail(bad, reasons)
+    hits = np.bincount(succ, minlength=m)
+    q_bad_inj = hits[succ] != 1
+    if np.any(q_bad_inj):
+        raise _Fail(q_bad_inj, [(q_bad_inj, "two quads of its face point claim the same successor")])
+    # rank of each quad around its face point (list ranking by pointer jumping)
+    start = np.full(n, m, np.int64)
+    np.minimum.at(start, f, ar)
+    is_start = start[f] == ar
+    pred = np.empty(m, np.int64)
+    pred[succ] = ar
+    p = np.where(is_start, ar, pred)
+    d = np.where(is_start, 0, 1).astype(np.int64)
+    kmax = int(cntF.max())
+    for _ in range(int(np.ceil(np.log2(max(kmax, 2)))) + 1):
+        d = d + d[p]
+        p = p[p]
+    q_bad_cyc = p != start[f]
+    if np.any(q_bad_cyc):
+        raise _Fail(q_bad_cyc, [(q_bad_cyc, "the quads around its face point form more than one fan (non-manifold)")])
+    is_v = roles == 0
+    is_f = roles == 2
+    vid = np.cumsum(is_v) - 1
+    fid = np.cumsum(is_f) - 1
+    vpts = np.flatnonzero(is_v)
+    fpts = np.flatnonzero(is_f)
+    nV, nF = vpts.size, fpts.size
+    sizes = cntF[fpts]
+    offsets = np.zeros(nF + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    pos = offsets[fid[f]] + d
+    face_indices = np.empty(m, np.int64)
+    face_indices[pos] = vid[v]
+    # a coarse face must not repeat a vertex
+    key = fid[f] * max(nV, 1) + vid[v]
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    dup = np.zeros(m, bool)
+    dd = ks[1:] == ks[:-1]
+    dup[order[1:][dd]] = True
+    dup[order[:-1][dd]] = True
+    if np.any(dup):
+        raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
+    coarse = Mesh.from_flat(mesh.vertices[vpts], face_indices, offsets, validate=False)
+    quad_of_corner = np.empty(m, np.int64)
+    quad_of_corner[pos] = ar
+    nme = coarse.nonmanifold_edges
+    if nme.size:
+        bad = np.zeros(m, bool)
+        bad[quad_of_corner[np.isin(coarse.corner_edge, nme)]] = True
+        raise _Fail(bad, [(bad, "the coarse mesh would have an edge with more than two faces")])
+    nmv = coarse.nonmanifold_vertices
+    if nmv.size:
+        bad = np.zeros(m, bool)
+        isb = np.zeros(nV, bool)
+        isb[nmv] = True
+        bad[quad_of_corner[isb[coarse.face_indices]]] = True
+        raise _Fail(bad, [(bad, "the coarse mesh would have a non-manifold ('bowtie') vertex")])
+    cc = CatmullClark(coarse, boundary)
+    E = coarse.n_edges
+    ce = coarse.corner_edge
+    e1_cc = nV + ce[pos]
+    e2_cc = nV + ce[coarse.prev_corner[pos]]
+    fine_to_cc = np.full(n, -1, np.int64)
+    fine_to_cc[vpts] = np.arange(nV)
+    fine_to_cc[fpts] = nV + E + np.arange(nF)
+    fine_to_cc[e1] = e1_cc
+    ok = (fine_to_cc[e1] == e1_cc) & (fine_to_cc[e2] == e2_cc)
+    if nV + E + nF == n:
+        hits = np.bincount(fine_to_cc[fine_to_cc >= 0], minlength=n)
+        ok &= hits[fine_to_cc[e1]] == 1
+    else:
+        ok &= False
+    if not np.all(ok):
+        bad = ~ok
+        raise _Fail(bad, [(bad, "its edge point does not match a unique coarse edge (the relabelled Catmull–Clark faces differ)")])
+    cc_to_fine = np.empty(n, np.int64)
+    cc_to_fine[fine_to_cc] = np.arange(n)
+    parent = fine_to_cc - np.where(roles == 0, 0, np.where(roles == 1, nV, nV + E))
+    return Unsubdivision(
+        fine=mesh, coarse=coarse, subdivision=cc, roles=roles, parent=parent,
+        vertex_of=vpts, edge_point=cc_to_fine[nV:nV + E], face_point=fpts,
+        cc_to_fine=cc_to_fine, fine_to_cc=fine_to_cc, component=vcomp, labeling=np.array([]),
+        boundary=boundary,
+    )
+
+
+def _component_scores(res: Unsubdivision, X, lab) -> np.ndarray:
+    """Σ |D|² of the exact reverse per component (the 'smallest details' criterion)."""
+    A = exact_reverse_matrix(res)
+    C = A @ X
+    D = X - res.subdivide(C)
+    res._cache["exact_C"] = C
+    return np.bincount(lab.vcomp, weights=np.einsum("ij,ij->i", D, D), minlength=lab.ncomp)
+
+
+# ----------------------------------------------------------------------------- exact reverse
+def exact_reverse_matrix(unsub: Unsubdivision) -> sp.csr_array:
+    """The local inverse of the Catmull–Clark rules as a sparse matrix (DESIGN.md §3).
+
+    Rows per coarse vertex ``v`` (``v'``, ``e'_j``, ``f'_j`` its fine vertex, edge and face
+    points; ``k`` its valence):
+
+    * interior, ``k ≠ 3``: ``v = k/(k−3) v' − 4/(k(k−3)) Σ e'_j + 1/(k(k−3)) Σ f'_j``
+      (eliminate ``Σ v_j = 4 Σ e'_j − k v − 2 Σ f'_j`` from the vertex rule);
+    * boundary: ``v = 2 v' − (e'_1 + e'_2)/2``; fixed corner (``boundary="corner"``) and
+      isolated: ``v = v'``;
+    * interior ``k = 3``: the mean over already recovered neighbours ``a`` of
+      ``4 e'_{va} − f'_1 − f'_2 − a``, in breadth-first layers (rows composed sparsely);
+    * closed components with only interior valence-3 vertices: the minimum-norm least-squares
+      solution of the edge relations ``v_i + v_j = 4 e'_ij − f'_1 − f'_2`` (module docstring:
+      Catmull–Clark is singular there when the component is bipartite).
+
+    Parameters
+    ----------
+    unsub : Unsubdivision
+
+    Returns
+    -------
+    (n_coarse, n_fine) csr_array
+        ``C = A @ F`` with ``F`` in the fine mesh's own vertex order; ``A P̃ = I`` except on the
+        null space described above.
+    """
+    if "A_exact" in unsub._cache:
+        return unsub._cache["A_exact"]
+    m = unsub.coarse
+    n, E = m.n_vertices, m.n_edges
+    nf = unsub.n_fine
+    off_e, off_f = n, n + E
+    k = m.valence.astype(np.int64)
+    bnd = m.is_boundary_vertex
+    nfv = m.vertex_face_count
+    iso = nfv == 0
+    fixed = iso.copy()
+    if unsub.boundary == "corner":
+        fixed |= bnd & (nfv == 1)
+    crease = bnd & ~fixed
+    interior = ~bnd & ~iso
+    gen = interior & (k != 3)
+    U = interior & (k == 3)
+    edges = m.edges
+    ea, eb = edges[:, 0], edges[:, 1]
+    eid = np.arange(E, dtype=np.int64)
+    kf = k.astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        wv = np.where(gen, kf / (kf - 3.0), 0.0)
+        we = np.where(gen, -4.0 / (kf * (kf - 3.0)), 0.0)
+        wf = np.where(gen, 1.0 / (kf * (kf - 3.0)), 0.0)
+    be = m.boundary_edges
+    a_c = m.face_indices
+    rows = [np.flatnonzero(fixed), np.flatnonzero(crease), np.flatnonzero(gen), ea, eb, a_c, edges[be, 0], edges[be, 1]]
+    cols = [rows[0], rows[1], rows[2], off_e + eid, off_e + eid, off_f + m.corner_face, off_e + be, off_e + be]
+    vals = [np.ones(rows[0].size), np.full(rows[1].size, 2.0), wv[rows[2]], we[ea], we[eb], wf[a_c],
+            np.where(crease[edges[be, 0]], -0.5, 0.0), np.where(crease[edges[be, 1]], -0.5, 0.0)]
+    A = _coo(rows, cols, vals, (n, nf))
+    if np.any(U):
+        A = _valence3_rows(m, A, U, off_e, off_f, nf)
+    # columns from CC order to the fine mesh's vertex order
+    A = sp.csr_array((A.data, unsub.cc_to_fine[A.indices], A.indptr), shape=(n, nf))
+    A.sort_indices()
+    unsub._cache["A_exact"] = A
+    return A
+
+
+def _coo(rows, cols, vals, shape):
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    v = np.concatenate(vals)
+    keep = v != 0
+    A = sp.coo_array((v[keep], (r[keep], c[keep])), shape=shape).tocsr()
+    A.sum_duplicates()
+    return A
+
+
+def _edge_relation(m, e, off_e, off_f):
+    """Columns/weights of ``4 e' − f'_1 − f'_2`` (= v_a + v_b) for interior edges e."""
+    ef = m.edge_faces[e]
+    cols = np.stack([off_e + e, off_f + ef[:, 0], off_f + ef[:, 1]], 1)
+    w = np.broadcast_to(np.array([4.0, -1.0, -1.0]), cols.shape)
+    return cols, w
+
+
+def _valence3_rows(m, A, U, off_e, off_f, nf):
+    """Add the rows of interior valence-3 vertices (layers from anchors, then closed sets)."""
+    n = m.n_vertices
+    edges = m.edges
+    ea, eb = edges[:, 0], edges[:, 1]
+    adj = m.adjacency.astype(np.int64)
+    layer = np.where(U, -1, 0)
+    frontier = ~U
+    lvl = 0
+    while True:  # one round per breadth-first layer inside valence-3 clusters (a handful)
+        lvl += 1
+        reach = (adj @ frontier.astype(np.int64)) > 0
+        new = U & (layer < 0) & reach
+        if not np.any(new):
+            break
+        layer[new] = lvl
+        # edges from a new vertex to the previous layer
+        fwd = (layer[ea] == lvl) & (layer[eb] == lvl - 1)
+        bwd = (layer[eb] == lvl) & (layer[ea] == lvl - 1)
+        e = np.concatenate([np.flatnonzero(fwd), np.flatnonzero(bwd)])
+        dst = np.concatenate([ea[fwd], eb[bwd]])
+        src = np.concatenate([eb[fwd], ea[bwd]])
+        w = 1.0 / np.bincount(dst, minlength=n)[dst]
+        cols, cw = _edge_relation(m, e, off_e, off_f)
+        T = _coo([np.repeat(dst, 3)], [cols.reshape(-1)], [(cw * w[:, None]).reshape(-1)], (n, nf))
+        N = sp.csr_array((w, (dst, src)), shape=(n, n))
+        A = (A + T - N @ A).tocsr()
+        frontier = new
+    rest = np.flatnonzero(U & (layer < 0))
+    if rest.size:
+        A = (A + _closed_valence3_rows(m, rest, off_e, off_f, nf)).tocsr()
+    return A
+
+
+def _closed_valence3_components(m, rest):
+    """Group the vertices of closed all-valence-3 components by component (batched by size).
+
+    Returns a list of (verts (nc, b), edges (nc, Ec)) index arrays, one per distinct size b.
+    """
+    comp = m.components
+    cr = comp[rest]
+    order = np.argsort(cr, kind="stable")
+    rv = rest[order]
+    uc, start, cnt = np.unique(cr[order], return_index=True, return_counts=True)
+    if cnt.max() > _MAX_DENSE_VALENCE3:
+        c = int(np.argmax(cnt))
+        raise TopologyError(
+            f"the coarse component of vertex {int(rv[start[c]])} has {int(cnt[c])} vertices, all of "
+            f"interior valence 3: the exact reverse is not local there (and Catmull–Clark may be "
+            f"singular); use method='least-squares'"
+        )
+    edges = m.edges
+    in_rest = np.zeros(m.n_vertices, bool)
+    in_rest[rest] = True
+    er = np.flatnonzero(in_rest[edges[:, 0]])
+    ecomp = comp[edges[er, 0]]
+    eorder = np.argsort(ecomp, kind="stable")
+    er = er[eorder]
+    euc, estart, ecnt = np.unique(ecomp[eorder], return_index=True, return_counts=True)
+    groups = []
+    for b in np.unique(cnt).tolist():  # one batch per distinct component size
+        sel = np.flatnonzero(cnt == b)
+        verts = rv[start[sel][:, None] + np.arange(b)[None, :]]
+        ne = ecnt[sel]
+        eb = int(ne[0])
+        if np.any(ne != eb):  # cannot happen for cubic graphs (E = 3b/2); keep batches uniform
+            raise TopologyError("internal: valence-3 components of equal size with different edge counts")
+        eds = er[estart[sel][:, None] + np.arange(eb)[None, :]]
+        groups.append((verts, eds))
+    return groups
+
+
+def _local_incidence(m, verts, eds):
+    """Dense unsigned incidence (nc, Ec, b) of each component's edges in local indices."""
+    nc, b = verts.shape
+    eb = eds.shape[1]
+    loc = np.empty(m.n_vertices, np.int64)
+    loc[verts.reshape(-1)] = np.tile(np.arange(b), nc)
+    M = np.zeros((nc, eb, b))
+    ci = np.repeat(np.arange(nc), eb)
+    ei = np.tile(np.arange(eb), nc)
+    ends = m.edges[eds.reshape(-1)]
+    M[ci, ei, loc[ends[:, 0]]] = 1.0
+    M[ci, ei, loc[ends[:, 1]]] = 1.0
+    return M
+
+
+def _closed_valence3_rows(m, rest, off_e, off_f, nf):
+    n = m.n_vertices
+    parts_r, parts_c, parts_v = [], [], []
+    for verts, eds in _closed_valence3_components(m, rest):
+        M = _local_incidence(m, verts, eds)
+        P = np.linalg.pinv(M, rcond=1e-10)  # (nc, b, Ec): minimum-norm solution of M v = r
+        nc, b = verts.shape
+        eb = eds.shape[1]
+        cols, cw = _edge_relation(m, eds.reshape(-1), off_e, off_f)  # (nc*Ec, 3)
+        cols = cols.reshape(nc, 1, eb, 3)
+        cw = cw.reshape(nc, 1, eb, 3)
+        val = P[:, :, :, None] * cw
+        parts_r.append(np.broadcast_to(verts[:, :, None, None], val.shape).reshape(-1))
+        parts_c.append(np.broadcast_to(cols, val.shape).reshape(-1))
+        parts_v.append(val.reshape(-1))
+    return _coo(parts_r, parts_c, parts_v, (n, nf))
+
+
+def _null_vectors(m):
+    """(n, r) dense-free list of null vectors of P̃ (closed, bipartite, all valence 3)."""
+    U = (~m.is_boundary_vertex) & (m.valence == 3) & (m.vertex_face_count > 0)
+    comp = m.components
+    # components where every vertex is interior valence 3
+    allU = np.bincount(comp, weights=(~U).astype(float), minlength=m.n_components) == 0
+    rest = np.flatnonzero(allU[comp])
+    out = []
+    if rest.size == 0:
+        return out
+    for verts, eds in _closed_valence3_components(m, rest):
+        M = _local_incidence(m, verts, eds)
+        _, sv, vt = np.linalg.svd(M)
+        null = sv[:, -1] < 1e-9 * sv[:, 0]
+        for vv, vec in zip(verts[null], vt[null, -1]):  # one per singular component (few)
+            out.append((vv, vec / np.linalg.norm(vec)))
+    return out
+
+
+# ----------------------------------------------------------------------------- reverse
+def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "global", lam: float = 0.3,
+                          boundary: str = "edge", prefer: str = "auto", vertex_points=None,
+                          unsubdivision: Unsubdivision | None = None):
+    """Reverse one level of Catmull–Clark: coarse mesh plus the details that make it lossless.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Fine all-quad mesh with subdivision connectivity (ignored if ``unsubdivision`` given).
+    method : {"exact", "least-squares", "smooth"}
+        ``"exact"``: the local inverse of the rules, :func:`exact_reverse_matrix` (zero details
+        on exact Catmull–Clark data). ``"least-squares"``: ``min ‖P̃ C − F‖`` (normal equations,
+        sparse LU): the smallest details of all. ``"smooth"``: Sadeghi & Samavati's smooth
+        reverse, ``min ‖P̃ C − F‖² + lam ‖L C‖²`` with ``L`` the uniform (umbrella) Laplacian of
+        the coarse mesh — a coarse mesh with lower energy (better for editing, paper Fig. 1)
+        for slightly larger details. Solved globally here (their filters are local
+        approximations of the same objective).
+    details : {"global", "local"}
+        Store ``D = F − P̃ C`` as global vectors or in the local frames (:func:`detail_frames`)
+        of the subdivided coarse surface ``P̃ C``, so that details follow an edit.
+    lam : float
+        Smoothness weight of ``"smooth"``; the range [0.25, 0.5] of Sadeghi & Samavati, default
+        0.3.
+    boundary, prefer, vertex_points :
+        Passed to :func:`unsubdivide`.
+    unsubdivision : Unsubdivision, optional
+        Reuse a topology computed before.
+
+    Returns
+    -------
+    coarse : Mesh
+        ``unsubdivision.coarse`` topology with the reversed positions ``C`` (n_coarse, 3).
+    details : Details
+        In the fine mesh's own vertex order; ``F = P̃ C + D`` to rounding.
+    """
+    if method not in REVERSE_METHODS:
+        raise ParameterError(f"method must be one of {REVERSE_METHODS}, got {method!r}")
+    if details not in DETAIL_FRAMES:
+        raise ParameterError(f"details must be one of {DETAIL_FRAMES}, got {details!r}")
+    if not (np.isfinite(lam) and lam >= 0):
+        raise ParameterError(f"lam must be a finite non-negative number, got {lam!r}")
+    us = unsubdivision if unsubdivision is not None else unsubdivide(
+        mesh, prefer=prefer, vertex_points=vertex_points, boundary=boundary)
+    F = us.fine.vertices
+    C = reverse_positions(us, method, lam=lam)
+    base = us.subdivide(C)
+    D = F - base
+    if details == "local":
+        D = to_local(D, detail_frames(us.fine, base))
+    return us.coarse.with_vertices(C), Details(D, details)
+
+
+def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float = 0.3, vertices=None) -> np.ndarray:
+    """(n_coarse, 3) coarse positions of ``vertices`` (default: the fine mesh's) by ``method``."""
+    if method not in REVERSE_METHODS:
+        raise ParameterError(f"method must be one of {REVERSE_METHODS}, got {method!r}")
+    F = unsub.fine.vertices if vertices is None else np.asarray(vertices, dtype=np.float64)
+    if method == "exact":
+        if vertices is None and "exact_C" in unsub._cache:
+            return unsub._cache["exact_C"].copy()
+        return exact_reverse_matrix(unsub) @ F
+    key = ("solve", method, float(lam))
+    if key not in unsub._cache:
+        P = unsub.subdivision.matrix()  # CC order
+        N = (P.T @ P).tocsc()
+        if method == "smooth":
+            L = _umbrella(unsub.coarse)
+            N = (N + lam * (L.T @ L)).tocsc()
+        else:
+            # P̃ is singular on closed bipartite all-valence-3 components: add s sᵀ there,
+            # which selects the minimum-norm solution (s ⟂ C), as the exact reverse does.
+            for verts, vec in _null_vectors(unsub.coarse):
+                N = N + sp.coo_array((np.outer(vec, vec).reshape(-1), (np.repeat(verts, verts.size), np.tile(verts, verts.size))), shape=N.shape)
+            N = sp.csc_array(N)
+        unsub._cache[key] = (P, spla.splu(N))
+    P, lu = unsub._cache[key]
+    return lu.solve(P.T @ F[unsub.cc_to_fine])

@@ -1,0 +1,141 @@
+"""Interactive pyvista viewer for the :class:`~mr.Editor` (pick a control vertex, drag it).
+
+The window shows the fine mesh and the smooth coarse control cage. Click a cage vertex to pick
+it (point picking); a sphere widget appears on it, and dragging the sphere moves the vertex:
+the editor's incremental update runs and the fine mesh's points are replaced in place.
+
+Keys: ``u`` undo, ``r`` redo, ``c`` toggle the cage, ``h`` toggle the changed-region highlight,
+``s`` save the session (``mr_session.npz``) and the fine mesh (``mr_edited.ply``).
+
+Every interaction is a method (:meth:`Viewer.pick`, :meth:`Viewer.drag_to`, ...), and the
+pyvista callbacks call exactly these methods, so tests drive the viewer off screen through the
+same code path a user triggers.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Viewer", "view"]
+
+
+class Viewer:
+    """A pyvista plotter bound to an editor.
+
+    Parameters
+    ----------
+    editor : mr.Editor
+    off_screen : bool
+        Render without a window (tests, screenshots).
+    window_size : (int, int)
+    """
+
+    def __init__(self, editor, off_screen: bool = False, window_size=(1000, 800)):
+        import pyvista as pv
+
+        self.editor = editor
+        self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
+        self.fine_pd = editor.fine.to_pyvista()
+        self.fine_pd.point_data["changed"] = np.zeros(editor.fine.n_vertices)
+        self.cage_pd = editor.smooth_mesh.to_pyvista()
+        self.fine_actor = self.plotter.add_mesh(self.fine_pd, scalars="changed", cmap=["#d8c9a8", "#e4572e"],
+                                                clim=[0, 1], show_scalar_bar=False, smooth_shading=True)
+        self.cage_actor = self.plotter.add_mesh(self.cage_pd, style="wireframe", color="#1f4e9c", line_width=1.5)
+        self.points_actor = self.plotter.add_points(self.cage_pd.points, color="#1f4e9c", point_size=7,
+                                                    render_points_as_spheres=True, pickable=True)
+        self.picked: int | None = None
+        self.widget = None
+        self.highlight = True
+        self.plotter.add_text("click a blue vertex, drag the sphere; u/r undo/redo, c cage, h highlight, s save",
+                              font_size=8, position="lower_left")
+        self.plotter.enable_point_picking(callback=self._on_pick, use_picker=True, show_message=False,
+                                          show_point=False, pickable_window=False)
+        for key, fn in (("u", self.undo), ("r", self.redo), ("c", self.toggle_cage),
+                        ("h", self.toggle_highlight), ("s", self.save)):
+            self.plotter.add_key_event(key, fn)
+        self.plotter.view_isometric()
+
+    # ------------------------------------------------------------------ callbacks (user path)
+    def _on_pick(self, point, picker=None):
+        if point is None:
+            return
+        cage = np.asarray(self.cage_pd.points)
+        self.pick(int(np.argmin(np.linalg.norm(cage - np.asarray(point), axis=1))))
+
+    def _on_drag(self, center, *args):
+        if self.picked is not None:
+            self.drag_to(center)
+
+    # ------------------------------------------------------------------ actions
+    def pick(self, vertex: int):
+        """Select smooth-coarse vertex ``vertex`` and put a drag sphere on it."""
+        self.picked = int(vertex)
+        center = self.editor.smooth[self.picked]
+        if self.widget is not None:
+            self.plotter.clear_sphere_widgets()
+        radius = 0.015 * self.editor.fine.bbox_diagonal
+        self.widget = self.plotter.add_sphere_widget(self._on_drag, center=center, radius=radius,
+                                                     color="#e4572e", interaction_event="end")
+
+    def drag_to(self, position):
+        """Move the picked vertex to ``position`` (3,) and update the fine mesh live."""
+        if self.picked is None:
+            raise RuntimeError("pick a vertex first")
+        self.editor.set([self.picked], np.asarray(position, float))
+        self._refresh()
+
+    def undo(self):
+        self.editor.undo()
+        self._refresh()
+
+    def redo(self):
+        self.editor.redo()
+        self._refresh()
+
+    def toggle_cage(self):
+        vis = not self.cage_actor.GetVisibility()
+        self.cage_actor.SetVisibility(vis)
+        self.points_actor.SetVisibility(vis)
+        self.plotter.render()
+
+    def toggle_highlight(self):
+        self.highlight = not self.highlight
+        self._refresh()
+
+    def save(self, session="mr_session.npz", mesh="mr_edited.ply"):
+        from .io import write_mesh
+
+        self.editor.save(session)
+        write_mesh(mesh, self.editor.fine)
+        return Path(session), Path(mesh)
+
+    def _refresh(self):
+        ed = self.editor
+        self.fine_pd.points = ed.fine.vertices
+        changed = np.zeros(ed.fine.n_vertices)
+        if self.highlight:
+            moved = np.linalg.norm(ed.fine.vertices - ed.input.vertices, axis=1) > 1e-12 * ed.input.bbox_diagonal
+            changed[moved] = 1.0
+        self.fine_pd.point_data["changed"] = changed
+        self.cage_pd.points = ed.smooth
+        self.points_actor.mapper.dataset.points = ed.smooth
+        self.plotter.render()
+
+    def screenshot(self, path):
+        """Write the current view to a PNG."""
+        self.plotter.render()
+        return self.plotter.screenshot(str(path), return_img=True)
+
+    def show(self):
+        self.plotter.show()
+
+
+def view(editor, off_screen: bool = False, **kwargs) -> Viewer:
+    """Open the interactive editor window (returns the :class:`Viewer`; blocks until closed
+    unless ``off_screen``)."""
+    v = Viewer(editor, off_screen=off_screen, **kwargs)
+    if not off_screen:
+        v.show()
+    return v

@@ -1,0 +1,366 @@
+"""Reverse Catmull–Clark: unsubdivide, exact / least-squares / smooth reverse, detail frames."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import mr
+from mr import shapes
+from mr.errors import ParameterError, TopologyError
+from mr.mesh import Mesh
+from mr.reverse import (
+    Details,
+    detail_frames,
+    exact_reverse_matrix,
+    reverse_catmull_clark,
+    to_global,
+    to_local,
+    umbrella_energy,
+    unsubdivide,
+)
+from mr.subdivision import CatmullClark
+
+
+# ----------------------------------------------------------------------------- helpers
+def _canon(faces):
+    """Quads rotated to start at their smallest index, rows sorted (for set comparison)."""
+    F = np.asarray(faces)
+    s = np.argmin(F, axis=1)
+    idx = (s[:, None] + np.arange(F.shape[1])) % F.shape[1]
+    R = np.take_along_axis(F, idx, 1)
+    return R[np.lexsort(R.T[::-1])]
+
+
+def _same_polygons(a: Mesh, b: Mesh):
+    """Same faces in the same order, each up to a cyclic rotation."""
+    if a.n_faces != b.n_faces or not np.array_equal(a.face_sizes, b.face_sizes):
+        return False
+    for fa, fb in zip(a.face_list(), b.face_list()):  # small test meshes only
+        k = len(fa)
+        if not any(fa[i:] + fa[:i] == fb for i in range(k)):
+            return False
+    return True
+
+
+def _join(*meshes):
+    verts, faces, off = [], [], 0
+    for m in meshes:
+        verts.append(m.vertices)
+        faces += [list(np.asarray(f) + off) for f in m.face_list()]
+        off += m.n_vertices
+    return Mesh(np.vstack(verts), faces)
+
+
+def _honeycomb(nx=5, ny=4):
+    """Open hexagonal patch: interior vertices of valence 3 far from any other valence."""
+    centres = [(1.5 * i, np.sqrt(3) * (j + 0.5 * (i % 2))) for i in range(nx) for j in range(ny)]
+    key, verts, faces = {}, [], []
+    for cx, cy in centres:  # a handful of hexagons: a test fixture
+        face = []
+        for k in range(6):
+            p = (cx + np.cos(np.pi * k / 3), cy + np.sin(np.pi * k / 3))
+            kk = (round(p[0], 6), round(p[1], 6))
+            if kk not in key:
+                key[kk] = len(verts)
+                verts.append([p[0], p[1], 0.1 * np.sin(p[0]) * np.cos(p[1])])
+            face.append(key[kk])
+        faces.append(face)
+    return Mesh(np.array(verts), faces)
+
+
+def _prism(k=3):
+    t = np.arange(k) * 2 * np.pi / k
+    v = np.concatenate([np.c_[np.cos(t), np.sin(t), np.zeros(k)], np.c_[np.cos(t), np.sin(t), np.ones(k)]])
+    faces = [list(range(k))[::-1], list(range(k, 2 * k))] + [[i, (i + 1) % k, k + (i + 1) % k, k + i] for i in range(k)]
+    return Mesh(v, faces)
+
+
+def _wobble(mesh, seed=0, amount=0.05):
+    rng = np.random.default_rng(seed)
+    return mesh.with_vertices(mesh.vertices + amount * mesh.bbox_diagonal * rng.standard_normal(mesh.vertices.shape))
+
+
+def _rel(a, b, scale):
+    return float(np.abs(np.asarray(a) - np.asarray(b)).max() / scale)
+
+
+BASES = {
+    "cube": lambda: shapes.cube(),
+    "affine cube": lambda: shapes.cube().with_vertices(shapes.cube().vertices @ np.array([[1, .3, .2], [0, 1.4, -.5], [.1, 0, .7]]) + [3, -1, 2]),
+    "grid": lambda: _wobble(shapes.grid(5, 4), 1),
+    "mixed tri/quad/pentagon": lambda: _wobble(shapes.mixed_patch(), 2, 0.02),
+    "torus": lambda: _wobble(shapes.torus(8, 6), 3, 0.01),
+    "tetrahedron": lambda: _wobble(shapes.tetrahedron(), 4),
+    "triangular prism": lambda: _wobble(_prism(3), 5),
+    "pentagonal prism": lambda: _wobble(_prism(5), 6),
+    "honeycomb": lambda: _wobble(_honeycomb(), 7, 0.01),
+    "components": lambda: _join(_wobble(shapes.mixed_patch(), 8, 0.02), shapes.cube(), _wobble(shapes.torus(6, 4), 9, 0.01), _wobble(shapes.tetrahedron(), 10)),
+}
+
+
+# ----------------------------------------------------------------------------- exact round trip
+@pytest.mark.parametrize("boundary", ["edge", "corner"])
+@pytest.mark.parametrize("name", list(BASES))
+def test_exact_reverse_recovers_base(name, boundary):
+    base = BASES[name]()
+    fine = mr.catmull_clark(base, 1, boundary=boundary)
+    us = unsubdivide(fine, boundary=boundary)
+    assert us.coarse.n_vertices == base.n_vertices and us.coarse.n_faces == base.n_faces
+    assert us.coarse.n_edges == base.n_edges
+    # CC puts vertex points first, so the coarse numbering is the base numbering
+    assert np.array_equal(us.vertex_of, np.arange(base.n_vertices))
+    assert _same_polygons(us.coarse, base)
+    assert np.array_equal(us.roles, CatmullClark(base).roles)
+    assert set(us.labeling.tolist()) == {"primal"}
+    coarse, det = reverse_catmull_clark(fine, boundary=boundary, unsubdivision=us)
+    scale = base.bbox_diagonal
+    if name == "cube":  # the cube is the minimum-norm solution of the singular system (see below)
+        assert _rel(coarse.vertices, base.vertices, scale) < 1e-12
+    assert _rel(coarse.vertices, base.vertices, scale) < 1e-12
+    assert det.norm() / scale < 1e-12
+    # lossless either way
+    rec = us.subdivide(coarse.vertices) + det.to_global(fine, us.subdivide(coarse.vertices))
+    assert _rel(rec, fine.vertices, scale) < 1e-12
+
+
+def test_relabelled_forward_faces_equal_fine_faces():
+    """cc_to_fine maps CatmullClark(coarse).fine_faces onto the fine faces (up to rotation)."""
+    base = _wobble(shapes.mixed_patch(), 11, 0.02)
+    fine = mr.catmull_clark(base)
+    rng = np.random.default_rng(0)
+    p = rng.permutation(fine.n_vertices)  # new index of old vertex i is inv[i]
+    inv = np.argsort(p)
+    F = inv[fine.faces][rng.permutation(fine.n_faces)]
+    F = np.take_along_axis(F, (rng.integers(0, 4, (F.shape[0], 1)) + np.arange(4)) % 4, 1)
+    shuffled = Mesh(fine.vertices[p], F)
+    us = unsubdivide(shuffled)
+    relabelled = us.cc_to_fine[CatmullClark(us.coarse).fine_faces]
+    assert np.array_equal(_canon(relabelled), _canon(shuffled.faces))
+    assert np.array_equal(us.cc_to_fine[us.fine_to_cc], np.arange(fine.n_vertices))
+    # roles agree with the construction, through the permutation
+    assert np.array_equal(us.roles, CatmullClark(base).roles[p])
+    # the coarse positions are the base (up to the coarse relabelling vertex_of)
+    coarse, det = reverse_catmull_clark(shuffled, unsubdivision=us)
+    orig_coarse_index = p[us.vertex_of]  # old fine index of the vertex point = base vertex
+    assert _rel(coarse.vertices, base.vertices[orig_coarse_index], base.bbox_diagonal) < 1e-12
+    assert det.norm() / base.bbox_diagonal < 1e-12
+
+
+def test_parents_match_construction():
+    base = _wobble(shapes.grid(3, 2), 12)
+    fine = mr.catmull_clark(base)
+    us = unsubdivide(fine)
+    cc = CatmullClark(base)
+    n, E = base.n_vertices, base.n_edges
+    assert np.array_equal(us.parent, np.concatenate([np.arange(n), np.arange(E), np.arange(base.n_faces)]))
+    ep = us.edge_parents
+    assert np.array_equal(ep[n:n + E], base.edges) and np.all(ep[:n] == -1)
+    assert np.array_equal(us.edge_point, n + np.arange(E))
+    assert np.array_equal(us.face_point, n + E + np.arange(base.n_faces))
+    assert np.array_equal(cc.fine_faces, us.subdivision.fine_faces)
+
+
+def test_isolated_vertices_are_kept():
+    base = _wobble(shapes.grid(2, 2), 13)
+    v = np.vstack([base.vertices, [[5.0, 5.0, 5.0]]])
+    with_iso = Mesh(v, base.faces)
+    fine = mr.catmull_clark(with_iso)
+    coarse, det = reverse_catmull_clark(fine)
+    assert coarse.n_vertices == with_iso.n_vertices
+    assert _rel(coarse.vertices, with_iso.vertices, with_iso.bbox_diagonal) < 1e-12
+
+
+# ----------------------------------------------------------------------------- the matrix
+def test_exact_matrix_is_left_inverse():
+    """A P̃ = I for bases where P̃ is injective (k ≠ 3, valence-3 layers, boundaries)."""
+    for name in ["mixed tri/quad/pentagon", "honeycomb", "tetrahedron", "torus"]:
+        base = BASES[name]()
+        us = unsubdivide(mr.catmull_clark(base))
+        A = exact_reverse_matrix(us)
+        I = (A @ us.subdivision_matrix()).toarray()
+        assert np.abs(I - np.eye(base.n_vertices)).max() < 1e-12, name
+        assert isinstance(A, sp.csr_array)
+
+
+def test_exact_matrix_rows_are_local():
+    """Rows of A touch only the fine points of the 1-ring (k ≠ 3): bandwidth independent of n."""
+    nnz = []
+    for n in (6, 12, 24):
+        base = _wobble(shapes.torus(n, n), 14, 0.01)
+        A = exact_reverse_matrix(unsubdivide(mr.catmull_clark(base)))
+        nnz.append(np.diff(A.indptr).max())
+    assert nnz[0] == nnz[1] == nnz[2] == 1 + 4 + 4
+
+
+def test_vertex_rule_against_slow_reference():
+    """The vectorized k ≠ 3 / boundary rows equal the DESIGN.md formulas written per vertex."""
+    base = _wobble(shapes.mixed_patch(), 15, 0.02)
+    fine = mr.catmull_clark(base)
+    us = unsubdivide(fine)
+    C = exact_reverse_matrix(us) @ fine.vertices
+    X = fine.vertices
+    m = base
+    n, E = m.n_vertices, m.n_edges
+    for v in range(n):  # slow readable reference
+        ring_e = [e for e in range(E) if v in m.edges[e]]
+        faces = sorted({int(f) for f in m.corner_face[m.face_indices == v]})
+        k = len(ring_e)
+        if m.is_boundary_vertex[v]:
+            be = [e for e in ring_e if m.edge_face_count[e] == 1]
+            ref = 2 * X[v] - 0.5 * (X[n + be[0]] + X[n + be[1]])
+        elif k != 3:
+            ref = k / (k - 3) * X[v] - 4 / (k * (k - 3)) * sum(X[n + e] for e in ring_e) + 1 / (k * (k - 3)) * sum(X[n + E + f] for f in faces)
+        else:
+            continue
+        assert np.allclose(C[v], ref, atol=1e-13)
+
+
+# ----------------------------------------------------------------------------- valence 3 / cube
+def test_cube_null_space_and_minimum_norm():
+    """CC is singular on the cube: C + t·s gives the same fine mesh; we return the min-norm C."""
+    cube = shapes.cube()
+    s = np.array([(-1) ** (i + j + k) for i in range(2) for j in range(2) for k in range(2)], float)
+    t = np.array([0.3, -0.2, 0.5])
+    moved = cube.with_vertices(cube.vertices + s[:, None] * t)
+    f1, f2 = mr.catmull_clark(cube), mr.catmull_clark(moved)
+    assert np.abs(f1.vertices - f2.vertices).max() < 1e-15  # not injective
+    rng = np.random.default_rng(16)
+    bumpy = cube.with_vertices(cube.vertices + 0.2 * rng.standard_normal((8, 3)))
+    fine = mr.catmull_clark(bumpy)
+    for method in ("exact", "least-squares"):
+        C, det = reverse_catmull_clark(fine, method)
+        diff = C.vertices - bumpy.vertices
+        # the difference is a multiple of s, and C is orthogonal to s
+        tt = s @ diff / 8
+        assert np.abs(diff - s[:, None] * tt).max() < 1e-12
+        assert np.abs(s @ C.vertices).max() < 1e-12
+        assert det.norm() < 1e-12  # P̃ C = F exactly
+    # a translated, scaled, sheared cube satisfies Σ s_i v_i = 0 and is recovered exactly
+    A = np.array([[2, .5, 0], [0, 1, .3], [.2, 0, 3]])
+    par = cube.with_vertices(cube.vertices @ A + 7)
+    C, _ = reverse_catmull_clark(mr.catmull_clark(par))
+    assert _rel(C.vertices, par.vertices, par.bbox_diagonal) < 1e-12
+
+
+# ----------------------------------------------------------------------------- labelings
+def test_torus_dual_and_shifted_labelings():
+    base = _wobble(shapes.torus(8, 6), 17, 0.01)
+    fine = mr.catmull_clark(base)
+    auto = unsubdivide(fine)
+    assert auto.labeling.tolist() == ["primal"]
+    dual = unsubdivide(fine, prefer="dual")
+    assert dual.labeling.tolist() == ["dual"]
+    assert np.all(dual.roles[auto.roles == 0] == 2) and np.all(dual.roles[auto.roles == 2] == 0)
+    Cd, Dd = reverse_catmull_clark(fine, unsubdivision=dual)
+    Cp, Dp = reverse_catmull_clark(fine, unsubdivision=auto)
+    assert Dp.norm() < 1e-12 * base.bbox_diagonal < Dd.norm()
+    # lossless with the dual too
+    rec = dual.subdivide(Cd.vertices) + Dd.vectors
+    assert _rel(rec, fine.vertices, base.bbox_diagonal) < 1e-12
+    # an edge point forced to be a vertex point: the shifted grid (torus grids allow it)
+    e = int(np.flatnonzero(auto.roles == 1)[0])
+    sh = unsubdivide(fine, vertex_points=[e])
+    assert sh.roles[e] == 0 and sh.coarse.n_faces == base.n_faces
+    # auto on the shuffled order still finds the primal base
+    rng = np.random.default_rng(18)
+    p = rng.permutation(fine.n_vertices)
+    shuffled = Mesh(fine.vertices[p], np.argsort(p)[fine.faces])
+    us = unsubdivide(shuffled)
+    assert np.array_equal(us.roles, auto.roles[p])
+
+
+def test_dual_of_closed_cube():
+    """CC(cube) also has octahedron labeling; auto keeps the cube (zero details)."""
+    cube = BASES["affine cube"]()
+    fine = mr.catmull_clark(cube)
+    us = unsubdivide(fine)
+    assert us.coarse.n_vertices == 8 and us.labeling.tolist() == ["primal"]
+    oct_ = unsubdivide(fine, prefer="dual")
+    assert oct_.coarse.n_vertices == 6 and np.all(oct_.coarse.face_sizes == 3)
+
+
+def test_open_mesh_has_no_dual():
+    fine = mr.catmull_clark(BASES["grid"]())
+    assert unsubdivide(fine, prefer="dual").labeling.tolist() == ["primal"]
+    with pytest.raises(TopologyError, match="face"):
+        unsubdivide(fine, vertex_points=[int(np.flatnonzero(CatmullClark(BASES['grid']()).roles == 2)[0])])
+
+
+# ----------------------------------------------------------------------------- errors
+def test_no_subdivision_connectivity_real_scan(bunny_quads):
+    quads = Mesh(bunny_quads.vertices, [f for f in bunny_quads.face_list() if len(f) == 4])
+    with pytest.raises(TopologyError, match=r"face \d+"):
+        unsubdivide(quads)
+
+
+def test_no_subdivision_connectivity_random_quads():
+    from scipy.spatial import Delaunay
+    import pymeshlab
+
+    rng = np.random.default_rng(19)
+    P = rng.random((300, 2))
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(np.c_[P, np.zeros(len(P))], Delaunay(P).simplices))
+    ms.meshing_tri_to_quad_by_smart_triangle_pairing()
+    M = Mesh.from_pymeshlab(ms.current_mesh())
+    quads = Mesh(M.vertices, [f for f in M.face_list() if len(f) == 4])
+    with pytest.raises(TopologyError, match=r"face \d+"):
+        unsubdivide(quads)
+
+
+def test_error_messages():
+    with pytest.raises(TopologyError, match="face 0 has 3 vertices"):
+        unsubdivide(shapes.tetrahedron())
+    # an odd cycle: a 3 x 3 torus grid
+    with pytest.raises(TopologyError, match="odd cycle"):
+        unsubdivide(shapes.torus(3, 4))
+    # a quad grid that is not a CC mesh (5 x 5 quads: the classes do not alternate right)
+    with pytest.raises(TopologyError, match=r"face \d+"):
+        unsubdivide(shapes.grid(5, 5))
+    with pytest.raises(ParameterError):
+        unsubdivide(mr.catmull_clark(shapes.cube()), prefer="best")
+    with pytest.raises(ParameterError):
+        reverse_catmull_clark(mr.catmull_clark(shapes.cube()), method="magic")
+
+
+# ----------------------------------------------------------------------------- methods and frames
+def test_methods_details_ordering_on_exact_data():
+    """On exact CC data all three recover... exact and LS exactly; smooth trades fit for energy."""
+    base = BASES["torus"]()
+    fine = mr.catmull_clark(base)
+    us = unsubdivide(fine)
+    Ce, De = reverse_catmull_clark(fine, "exact", unsubdivision=us)
+    Cl, Dl = reverse_catmull_clark(fine, "least-squares", unsubdivision=us)
+    Cs, Ds = reverse_catmull_clark(fine, "smooth", unsubdivision=us)
+    assert _rel(Cl.vertices, base.vertices, base.bbox_diagonal) < 1e-10
+    assert De.norm() < 1e-12 and Dl.norm() < 1e-10 < Ds.norm()
+    assert umbrella_energy(Cs) < umbrella_energy(Ce)
+
+
+def test_frames_orthonormal_and_inverse():
+    base = _wobble(shapes.mixed_patch(), 20, 0.02)
+    fine = mr.catmull_clark(base, 2)
+    Fr = detail_frames(fine)
+    assert np.abs(np.einsum("nij,nkj->nik", Fr, Fr) - np.eye(3)).max() < 1e-12
+    assert np.allclose(np.linalg.det(Fr), 1.0)
+    d = np.random.default_rng(21).standard_normal((fine.n_vertices, 3))
+    assert np.abs(to_global(to_local(d, Fr), Fr) - d).max() < 1e-13
+    # normals point outward-ish consistently: the local z is the area-weighted normal
+    R = np.linalg.qr(np.random.default_rng(22).standard_normal((3, 3)))[0]
+    R *= np.sign(np.linalg.det(R))
+    Fr2 = detail_frames(fine.with_vertices(fine.vertices @ R.T))
+    assert np.abs(Fr2 - Fr @ R.T).max() < 1e-10  # frames rotate with the surface
+
+
+def test_local_details_roundtrip():
+    base = BASES["honeycomb"]()
+    fine = _wobble(mr.catmull_clark(base, 1), 23, 0.01)  # not exact CC: real details
+    us = unsubdivide(fine)
+    for method in ("exact", "least-squares", "smooth"):
+        C, D = reverse_catmull_clark(fine, method, details="local", unsubdivision=us)
+        base_f = us.subdivide(C.vertices)
+        rec = base_f + D.to_global(fine, base_f)
+        assert _rel(rec, fine.vertices, fine.bbox_diagonal) < 1e-12
+        assert D.frame == "local"
+    with pytest.raises(ParameterError):
+        Details(np.zeros((3, 2)))
