@@ -57,8 +57,8 @@ def _pymeshlab_forward(coarse, repeats):
     try:
         t, _ = _best(run, repeats)
         return t
-    except Exception:  # pymeshlab rejects some polygon meshes (DESIGN.md §5)
-        return None
+    except Exception as exc:  # pymeshlab rejects some polygon meshes (DESIGN.md §5)
+        return " ".join(str(exc).split())[-60:]
 
 
 def _case(name, coarse, fine, repeats):
@@ -86,9 +86,11 @@ def _case(name, coarse, fine, repeats):
     rows.append((name, "  piece: coarse build + CatmullClark(coarse) + permutation", t_build))
     rows.append((name, "  piece: exact reverse matrix A", t_A))
     rows.append((name, "  piece: A @ F (CSR matvec, 3 columns)", t_mv))
-    t_pml = _pymeshlab_forward(coarse, max(1, repeats // 2))
-    if t_pml is not None:
+    t_pml = _pymeshlab_forward(coarse, 1)
+    if isinstance(t_pml, float):
         rows.append((name, "pymeshlab forward CC of the coarse mesh (no reverse exists)", t_pml))
+    elif t_pml is not None:
+        rows.append((name, f"pymeshlab forward CC of the coarse mesh: failed ({t_pml})", np.nan))
     err = float(np.abs(C.vertices - coarse.vertices).max() / coarse.bbox_diagonal)
     return rows, t_fwd, t_p, t_a, err, D.norm()
 
@@ -129,7 +131,10 @@ def main(quick: bool = False) -> str:
     for name, coarse, fine in cases:
         rows, t_fwd, t_p, t_a, err, dn = _case(name, coarse, fine, repeats)
         for mesh, step, t in rows:
-            lines.append(f"| {mesh} | {step} | {t:.3f} | {t / t_fwd:.2f} |")
+            if np.isnan(t):
+                lines.append(f"| {mesh} | {step} | – | – |")
+            else:
+                lines.append(f"| {mesh} | {step} | {t:.3f} | {t / t_fwd:.2f} |")
         summary.append(f"- {name}: reverse/forward = {t_p / t_fwd:.2f} (primal), {t_a / t_fwd:.2f} (auto); "
                        f"‖C − coarse‖/diag = {err:.1e} (exact data only for the torus), ‖D‖ = {dn:.3g}")
     lines += [""] + summary

@@ -13,7 +13,7 @@ from .multires import Multires, decompose
 from .editor import Editor
 from .viewer import Viewer, view
 from .fairing import AdaptiveFairing, LocalFairing, adaptive_fairing, fair, umbrella_energy
-from . import analysis, curves, datasets, remesh, shapes
+from . import analysis, curves, datasets, figures, filters, remesh, shapes
 from .remesh import SemiRegular, semi_regular
 
 __all__ = [
@@ -43,6 +43,8 @@ __all__ = [
     "analysis",
     "datasets",
     "shapes",
+    "filters",
+    "figures",
     "remesh",
     "semi_regular",
     "SemiRegular",

@@ -98,8 +98,8 @@ class Unsubdivision:
         Coarse vertex ``i`` is the ``i``-th vertex point in fine order, coarse face ``f`` the
         ``f``-th face point in fine order.
     subdivision : CatmullClark
-        ``CatmullClark(coarse, boundary)``; ``subdivision.fine_faces[fine_to_cc]`` ... see
-        ``cc_to_fine``.
+        ``CatmullClark(coarse, boundary)``, the forward operator the reverse inverts; its fine
+        vertex order is related to the fine mesh's by ``cc_to_fine`` / ``fine_to_cc``.
     roles : (n_fine,) int8
         0 vertex point, 1 edge point, 2 face point.
     parent : (n_fine,) int64
@@ -339,7 +339,11 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         Where several labelings fit a component (always for a closed one: the dual base has
         the same Catmull–Clark connectivity; for torus grids also the shifted ones):
         ``"auto"`` picks the one whose exact reverse leaves the smallest details (ties: the
-        order below); ``"primal"`` the one in which the component's lowest-numbered fine
+        order below). The candidates are ranked by that residual evaluated quad-locally on the
+        edge and face points of a breadth-first ball (about 65k vertices in all) around each
+        component's root, so only the winner is built; components where this covers less
+        than half of the points (interior valence 3 everywhere, e.g. the cube) are compared
+        by their full exact reverse instead; ``"primal"`` the one in which the component's lowest-numbered fine
         vertex is a vertex point (mr's and OpenSubdiv's fine order put vertex points first, so
         that is the original base of a mesh they subdivided); ``"dual"`` the one in which it
         is a face point. If the preferred one does not fit, the next fitting one in the order
@@ -381,9 +385,9 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
     lab = _Labels(Q, n)
     cands = lab.candidate_table(prefer, vertex_points)  # (ncomp, 4, 2) preference order
     valid = lab.candidate_valid(cands)  # (ncomp, 4)
-    reasons = {}  # (comp, slot) -> (face, message)
-    for comp, slot, f, msg in lab.bipartite_reasons(cands, valid):
-        reasons[(comp, slot)] = (f, msg, lab.cand_name(comp, cands[comp, slot]))
+    # why candidates failed, as arrays (comp, x_is_lo, v_parity, face) per message; turned into
+    # text only if a component ends up with no labeling
+    reasons = [lab.bipartite_reasons(cands, valid)]
 
     def build_first(slot_choice):
         """Build with slot_choice per comp, demoting failing comps to their next valid slot."""
@@ -399,10 +403,9 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
                 bad_comp[lab.vcomp[Q[fail.quad_bad, 0]]] = True
                 for mask, msg in fail.reasons:
                     qs = np.flatnonzero(mask)
-                    cs = lab.vcomp[Q[qs, 0]]
-                    uc, first = np.unique(cs, return_index=True)
-                    for c, q in zip(uc.tolist(), qs[first].tolist()):  # one per failing component
-                        reasons.setdefault((c, int(choice[c])), (q, msg, lab.cand_name(c, cands[c, choice[c]])))
+                    uc, first = np.unique(lab.vcomp[Q[qs, 0]], return_index=True)
+                    cc_ = cands[uc, choice[uc]]
+                    reasons.append((uc, cc_[:, 0], cc_[:, 1], qs[first], msg))
                 bc = np.flatnonzero(bad_comp)
                 valid[bc, choice[bc]] = False
                 choice[bc] = _next_valid(valid[bc], choice[bc])
@@ -437,7 +440,6 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         rows = np.arange(lab.ncomp)[:, None]
         cands = cands[rows, perm]
         valid = valid[rows, perm]
-        reasons = {(c, int(np.flatnonzero(perm[c] == s)[0])): v for (c, s), v in reasons.items()}
     first_valid = _next_valid(valid, np.full(lab.ncomp, -1))
     if np.any(first_valid < 0):
         _raise_no_labeling(lab, np.flatnonzero(first_valid < 0)[0], reasons)
@@ -574,13 +576,18 @@ def _next_valid(valid_rows, after):
 
 def _raise_no_labeling(lab, comp, reasons):
     comp = int(comp)
-    items = sorted((s, f, msg, nm) for (c, s), (f, msg, nm) in reasons.items() if c == comp)
+    items = []
+    for cs, xs, vs, fs, msg in reasons:  # a handful of failure kinds
+        for i in np.flatnonzero(cs == comp)[:4].tolist():
+            nm = lab.cand_name(comp, (xs[i], vs[i]))
+            items.append(({"primal": 0, "dual": 1}.get(nm, 2), int(fs[i]), msg, nm))
+    items.sort()
     if items:
         s, f, msg, nm = items[0]
-        seen, parts = {(msg, nm)}, []
-        for _, f2, m2, n2 in items[1:]:
-            if (m2, n2) not in seen:
-                seen.add((m2, n2))
+        seen, parts = {nm}, []
+        for _, f2, m2, n2 in items[1:]:  # the first reason of every other labeling
+            if n2 not in seen:
+                seen.add(n2)
                 parts.append(f"as {n2}: face {f2}: {m2}")
         others = "; ".join(parts)
         raise TopologyError(
@@ -747,16 +754,16 @@ class _Labels:
         return ok
 
     def bipartite_reasons(self, cands, valid):
+        """Candidates whose V∪F class is not 2-colourable, as (comps, x, vpar, faces, msg)."""
         xo = cands[:, :, 0]
         cls = np.where(xo == 1, 0, 1)
         d = self.d_of[np.arange(self.ncomp)[:, None], np.clip(cls, 0, 1)]
-        out = []
         cs, ss = np.nonzero(~valid & (xo >= 0) & (d >= 0))
-        for c, s in zip(cs.tolist(), ss.tolist()):  # failing candidates only (≤ 4 per component)
-            f = int(self.d_bad_face[d[c, s]])
-            if f < self.m:
-                out.append((c, s, f, "the vertex/face-point class is not 2-colourable along quad diagonals"))
-        return out
+        f = self.d_bad_face[d[cs, ss]]
+        keep = f < self.m
+        cs, ss = cs[keep], ss[keep]
+        return (cs, cands[cs, ss, 0], cands[cs, ss, 1], f[keep],
+                "the vertex/face-point class is not 2-colourable along quad diagonals")
 
     def roles(self, cands, choice):
         c = cands[np.arange(self.ncomp), choice]  # (ncomp, 2)
@@ -817,9 +824,8 @@ def _build(mesh, Q, roles, vcomp, boundary):
     ar = np.arange(m, dtype=np.int64)
     Qr = _rotate_quads(Q, roles)
     v, e1, f, e2 = Qr[:, 0], Qr[:, 1], Qr[:, 2], Qr[:, 3]
-    bad_pattern = (roles[Qr] != np.array([0, 1, 2, 1], np.int8)).any(axis=1)
-    if np.any(bad_pattern):
-        raise _Fail(bad_pattern, [(bad_pattern, "its corners are not (vertex, edge, face, edge) points")])
+    # (the colourings already make every quad (V, E, F, E): E alternates with V∪F, and V/F
+    # parities differ along every V∪F diagonal, which candidate_valid checked)
     cnt1 = np.bincount(e1, minlength=n)
     cnt2 = np.bincount(e2, minlength=n)
     bad_e = (roles == 1) & ((cnt1 != cnt2) | (cnt1 < 1) | (cnt1 > 2))
@@ -878,14 +884,21 @@ def _build(mesh, Q, roles, vcomp, boundary):
     pos = offsets[fid[f]] + d
     face_indices = np.empty(m, np.int64)
     face_indices[pos] = vid[v]
-    # a coarse face must not repeat a vertex
-    key = fid[f] * max(nV, 1) + vid[v]
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
+    # a coarse face must not repeat a vertex (per-row sort when all faces have one size)
     dup = np.zeros(m, bool)
-    dd = ks[1:] == ks[:-1]
-    dup[order[1:][dd]] = True
-    dup[order[:-1][dd]] = True
+    if nF and np.all(sizes == sizes[0]):
+        k0 = int(sizes[0])
+        rows = np.sort(face_indices.reshape(nF, k0), axis=1)
+        badf = np.any(rows[:, 1:] == rows[:, :-1], axis=1)
+        if np.any(badf):
+            dup = badf[fid[f]]
+    else:
+        key = fid[f] * max(nV, 1) + vid[v]
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        dd = ks[1:] == ks[:-1]
+        dup[order[1:][dd]] = True
+        dup[order[:-1][dd]] = True
     if np.any(dup):
         raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
     coarse = Mesh.from_flat(mesh.vertices[vpts], face_indices, offsets, validate=False)
@@ -1133,7 +1146,11 @@ def _closed_valence3_rows(m, rest, off_e, off_f, nf):
 
 
 def _null_vectors(m):
-    """(n, r) dense-free list of null vectors of P̃ (closed, bipartite, all valence 3)."""
+    """Null vectors of P̃: one per closed, bipartite, all-valence-3 component.
+
+    Returns a list (one entry per batch of equal-size components) of ``(verts (k, b),
+    vecs (k, b))``: the component's vertices and its unit null vector ``s/‖s‖``.
+    """
     U = (~m.is_boundary_vertex) & (m.valence == 3) & (m.vertex_face_count > 0)
     comp = m.components
     # components where every vertex is interior valence 3
@@ -1142,12 +1159,13 @@ def _null_vectors(m):
     out = []
     if rest.size == 0:
         return out
-    for verts, eds in _closed_valence3_components(m, rest):
+    for verts, eds in _closed_valence3_components(m, rest):  # one batch per component size
         M = _local_incidence(m, verts, eds)
         _, sv, vt = np.linalg.svd(M)
         null = sv[:, -1] < 1e-9 * sv[:, 0]
-        for vv, vec in zip(verts[null], vt[null, -1]):  # one per singular component (few)
-            out.append((vv, vec / np.linalg.norm(vec)))
+        if np.any(null):
+            vec = vt[null, -1]
+            out.append((verts[null], vec / np.linalg.norm(vec, axis=1, keepdims=True)))
     return out
 
 
@@ -1223,8 +1241,11 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
         else:
             # P̃ is singular on closed bipartite all-valence-3 components: add s sᵀ there,
             # which selects the minimum-norm solution (s ⟂ C), as the exact reverse does.
-            for verts, vec in _null_vectors(unsub.coarse):
-                N = N + sp.coo_array((np.outer(vec, vec).reshape(-1), (np.repeat(verts, verts.size), np.tile(verts, verts.size))), shape=N.shape)
+            for verts, vec in _null_vectors(unsub.coarse):  # batches of equal-size components
+                outer = vec[:, :, None] * vec[:, None, :]
+                rr = np.broadcast_to(verts[:, :, None], outer.shape).reshape(-1)
+                cc_ = np.broadcast_to(verts[:, None, :], outer.shape).reshape(-1)
+                N = N + sp.coo_array((outer.reshape(-1), (rr, cc_)), shape=N.shape)
             N = sp.csc_array(N)
         unsub._cache[key] = (P, spla.splu(N))
     P, lu = unsub._cache[key]

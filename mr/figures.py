@@ -1,0 +1,648 @@
+"""The paper's figures, regenerated from the library (shared by the notebooks and ``mr figures``).
+
+Sadeghi & Samavati, "Local Fairing with Local Inverse" (GI 2013). One function per figure,
+``fig_<name>(path) -> Path``, each writing one small PNG (at most 1200 × 500 pixels):
+
+=====================  ================================================================
+function               what it shows
+=====================  ================================================================
+fig_matrices           Eqs. 5–8 and 16 as spy plots, with their inverses (dense vs banded)
+fig_chasing_game       Figure 2: the chasing game ``S_c`` (Eq. 7) on a curve with sharp corners
+fig_corner_cutting     Figures 3–6: the atoms F1, F2, F1·F2 (Eq. 8) and S1 (Eq. 14) on a polygon
+fig_three_S            Figure 7: three applications of ``S`` (Eq. 16) on a coarse curve
+fig_subdivision        Figure 8: duplication + 3×S, three levels, next to the cubic B-spline
+fig_local_effect       Figure 14: one level of duplication + 1×S cuts a corner inside itself
+fig_turning_angles     Appendix A, measured: turning angles → 0 (G¹), line speed not uniform
+fig_terrain            Figure 9: a 53 × 53 terrain and two steps of the interpolating ``S``
+fig_red_green          Figure 11: red/green fairing of a Catmull–Clark quad mesh (bunny)
+fig_adaptive           Figure 12: adaptive fairing of a coarse triangle mesh and its inverse
+fig_filters            Figure 1: multiresolution filters, Laplacian (dense) vs local fairing
+=====================  ================================================================
+
+:func:`write_all` writes all of them into a folder (about 10–20 s). Curves and matrices are
+drawn with matplotlib's Agg canvas (no pyplot state, no display); meshes with pyvista off
+screen. Every figure is computed from ``mr`` (nothing is pasted), so a figure that looks wrong
+points at a bug in the library.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = [
+    "FIGURES",
+    "write_all",
+    "fig_matrices",
+    "fig_chasing_game",
+    "fig_corner_cutting",
+    "fig_three_S",
+    "fig_subdivision",
+    "fig_local_effect",
+    "fig_turning_angles",
+    "fig_terrain",
+    "fig_red_green",
+    "fig_adaptive",
+    "fig_filters",
+    "sharp_curve",
+    "coarse_curve",
+    "terrain",
+    "matrix_gallery",
+    "terrain_steps",
+    "red_green_data",
+    "adaptive_data",
+    "filter_banks",
+]
+
+DPI = 100
+_GREY = "#9a9a9a"
+_BLUE = "#1f4e9c"
+_RED = "#c0392b"
+_GREEN = "#1e8449"
+
+
+# --------------------------------------------------------------------------------- helpers --
+
+def _figure(width, height):
+    """A matplotlib Figure on the Agg canvas (inches at DPI = 100: 12 × 5 is 1200 × 500 px)."""
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def _closed(x):
+    """Append the first point, for drawing a closed polygon."""
+    return np.vstack([x, x[:1]])
+
+
+def _curve_axes(ax, title):
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title, fontsize=10)
+
+
+def sharp_curve(per_edge: int = 6) -> np.ndarray:
+    """A closed five-pointed star with ``per_edge`` points on every edge (Figure 2's sharp curve).
+
+    Returns
+    -------
+    (10 · per_edge, 2) float
+    """
+    t = np.arange(10) * (2 * np.pi / 10) + np.pi / 2
+    r = np.where(np.arange(10) % 2 == 0, 1.0, 0.42)
+    corners = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    s = np.arange(per_edge)[:, None, None] / per_edge  # (per_edge, 1, 1)
+    nxt = np.roll(corners, -1, axis=0)
+    pts = corners[None] * (1 - s) + nxt[None] * s      # (per_edge, 10, 2)
+    return pts.transpose(1, 0, 2).reshape(-1, 2)
+
+
+def coarse_curve() -> np.ndarray:
+    """A closed coarse control polygon with 10 points (Figures 7, 8): convex and concave corners.
+
+    Returns
+    -------
+    (10, 2) float
+    """
+    return np.array([[0.0, 0.0], [2.0, 0.2], [3.0, 1.5], [2.2, 2.3], [3.0, 3.5],
+                     [1.6, 4.0], [0.5, 3.0], [-0.6, 3.6], [-1.2, 2.2], [-0.3, 1.3]])
+
+
+def terrain(n: int = 53, seed: int = 3) -> np.ndarray:
+    """A deterministic synthetic ``n × n`` coarse terrain (Figure 9's input): rough fractal noise.
+
+    Spectral synthesis with amplitude ``1/f^1.2`` (a typical terrain spectrum) plus two ridges,
+    so the coarse grid has both large hills and cell-to-cell roughness for S to remove. The
+    paper's own terrain is not available; this one is generated, not measured.
+
+    Returns
+    -------
+    (n, n) float
+        Heights in roughly ``[-1, 1]`` on a unit-spaced grid.
+    """
+    rng = np.random.default_rng(seed)
+    f = np.fft.fftfreq(n)[:, None] ** 2 + np.fft.fftfreq(n)[None, :] ** 2
+    f[0, 0] = 1.0
+    amp = f ** (-0.6)
+    amp[0, 0] = 0.0
+    phase = rng.uniform(0, 2 * np.pi, size=(n, n))
+    z = np.real(np.fft.ifft2(amp * np.exp(1j * phase)))
+    u, v = np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n), indexing="ij")
+    ridge = np.exp(-((u - 0.3 * v - 0.2) ** 2) / 0.02) + 0.6 * np.exp(-((v + 0.5) ** 2) / 0.03)
+    z = z / np.abs(z).max() + 0.8 * ridge
+    return z / np.abs(z).max()
+
+
+# ---------------------------------------------------------------------------------- curves --
+
+def _spy(ax, A, title, tol=1e-12):
+    """Non-zero pattern of a (small, dense-able) matrix, with its fill in the title."""
+    D = A.toarray() if sp.issparse(A) else np.asarray(A)
+    mask = np.abs(D) > tol * np.abs(D).max()
+    ax.imshow(mask, cmap="Greys", interpolation="nearest", vmin=0, vmax=1.4)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(f"{title}\n{100 * mask.mean():.0f}% non-zero", fontsize=9)
+
+
+def matrix_gallery(n: int = 22):
+    """The matrices of §3–4 at size n and their inverses, for :func:`fig_matrices`.
+
+    Parameters
+    ----------
+    n : int
+        Even and not a multiple of 4 (there the periodic ``S_l`` is invertible, so removing
+        one entry, as §3.1 suggests, gives a proper inverse; see
+        :func:`mr.curves.laplacian_smoothing_matrix`).
+
+    Returns
+    -------
+    list of (name, A, A_inverse)
+        Dense inverses for the classical matrices (computed with ``numpy.linalg.inv``) and the
+        closed-form banded inverses for ``F1 F2`` and ``S``.
+    """
+    from . import curves
+
+    K = curves.laplacian_operator(n).toarray()
+    K_anchor = K.copy()
+    K_anchor[0] = 0.0
+    K_anchor[0, 0] = 1.0  # one anchor point: the usual fix of the singular Laplacian (§2)
+    Sl = curves.laplacian_smoothing_matrix(n).toarray()
+    Sl[0, n - 1] = 0.0    # §3.1: "replacing one of the 1/2 entries with 0"
+    Sc = curves.chasing_game_matrix(n, closed=False).toarray()  # §3.2: corner entry removed
+    F1, F2 = curves.corner_cutting_atoms(n)
+    Ainv = np.array([[2.0, -1.0], [0.0, 1.0]])  # block inverse of [[1/2, 1/2], [0, 1]]
+    G1, G2 = curves.block_diagonal_factors(Ainv, Ainv, n)
+    S = curves.fairing_matrix(n, 0.25)
+    return [
+        ("K anchored (Eq. 5)", K_anchor, np.linalg.inv(K_anchor)),
+        ("S_l, one ½ removed (Eq. 6)", Sl, np.linalg.inv(Sl)),
+        ("S_c, corner removed (Eq. 7)", Sc, np.linalg.inv(Sc)),
+        ("F1·F2 (Eq. 8)", F1 @ F2, G2 @ G1),
+        ("S = S1·S2 (Eq. 16)", S, curves.fairing_inverse(n, 0.25)),
+    ]
+
+
+def fig_matrices(path, n: int = 22) -> Path:
+    """Spy plots of Eqs. 5–8 and 16 (top) and their inverses (bottom): dense versus banded."""
+    gallery = matrix_gallery(n)
+    fig = _figure(12, 5)
+    axes = fig.subplots(2, len(gallery))
+    for j, (name, A, Ai) in enumerate(gallery):
+        _spy(axes[0, j], A, name)
+        _spy(axes[1, j], Ai, "inverse")
+    fig.suptitle(f"Smoothing matrices (n = {n}) and their inverses: only products of "
+                 "block factors (F1·F2, S1·S2) keep a banded inverse", fontsize=11)
+    return _save(fig, path)
+
+
+def fig_chasing_game(path, steps=(1, 4, 16)) -> Path:
+    """Figure 2: the chasing game ``S_c`` (Eq. 7) applied to a curve with sharp corners."""
+    from . import curves
+
+    x = sharp_curve()
+    Sc = curves.chasing_game_matrix(x.shape[0])
+    fig = _figure(12, 4)
+    axes = fig.subplots(1, len(steps) + 1)
+    ys = [x]
+    for k in steps:
+        y = x
+        for _ in range(k):
+            y = Sc @ y
+        ys.append(y)
+    titles = ["sharp curve"] + [f"{k}× S_c" for k in steps]
+    for ax, y, t in zip(axes, ys, titles):
+        ax.plot(*_closed(x).T, color=_GREY, lw=1)
+        ax.plot(*_closed(y).T, color=_BLUE, lw=1.5, marker="o", ms=2.5)
+        _curve_axes(ax, t)
+    fig.suptitle("Figure 2 — chasing game: each point moves to the midpoint with the next one "
+                 "(smooths, shrinks, drifts along the curve)", fontsize=11)
+    return _save(fig, path)
+
+
+def _atom_panel(ax, x, y, moved, title):
+    ax.plot(*_closed(x).T, color=_GREY, lw=1, ls="--")
+    ax.plot(*_closed(y).T, color=_BLUE, lw=1.6)
+    fixed = ~moved
+    ax.plot(*y[fixed].T, "o", color="black", ms=5, label="fixed")
+    ax.plot(*y[moved].T, "o", mfc="white", mec=_RED, ms=5, mew=1.5, label="moved")
+    for i in np.flatnonzero(moved):
+        ax.annotate("", xy=y[i], xytext=x[i],
+                    arrowprops=dict(arrowstyle="->", color=_RED, lw=0.8))
+    _curve_axes(ax, title)
+
+
+def fig_corner_cutting(path) -> Path:
+    """Figures 3–6: the action of F1, F2 (Eq. 8), F1·F2 and S1 (Eq. 14) on a polygon."""
+    from . import curves
+
+    t = np.arange(12) * (2 * np.pi / 12)
+    r = np.where(np.arange(12) % 2 == 0, 1.0, 0.55)  # a 6-pointed star: sharp, alternating
+    x = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    n = x.shape[0]
+    F1, F2 = curves.corner_cutting_atoms(n)
+    S1, S2 = curves.fairing_matrices(n, 0.25)
+    even = np.arange(n) % 2 == 0
+    fig = _figure(12, 3.6)
+    axes = fig.subplots(1, 4)
+    _atom_panel(axes[0], x, F1 @ x, even, "F1: even → midpoint with next (Fig. 3)")
+    _atom_panel(axes[1], x, F2 @ x, ~even, "F2: odd → midpoint with next (Fig. 4)")
+    y = F1 @ (F2 @ x)
+    axes[2].plot(*_closed(x).T, color=_GREY, lw=1, ls="--")
+    axes[2].plot(*_closed(y).T, color=_BLUE, lw=1.6, marker="o", ms=4)
+    _curve_axes(axes[2], "F1·F2: uneven spacing (Fig. 5)")
+    _atom_panel(axes[3], x, S1 @ x, even, "S1: even → along Laplacian (Fig. 6)")
+    axes[0].legend(loc="lower left", fontsize=8, frameon=False)
+    return _save(fig, path)
+
+
+def fig_three_S(path, omega: float = 0.25) -> Path:
+    """Figure 7: three applications of S (Eq. 16, ω = 1/4) on a coarse closed curve."""
+    from . import curves
+
+    x = coarse_curve()
+    fig = _figure(12, 3.8)
+    axes = fig.subplots(1, 4)
+    for k, ax in enumerate(axes):
+        y = curves.fair(x, omega, steps=k)
+        ax.plot(*_closed(x).T, color=_GREY, lw=1, ls="--")
+        ax.plot(*_closed(y).T, color=_BLUE, lw=1.6, marker="o", ms=4)
+        _curve_axes(ax, "coarse curve" if k == 0 else f"{k}× S  (E = {curves.energy(y):.2f})")
+    fig.suptitle(f"Figure 7 — S = S1·S2 (ω = {omega:g}) applied 0–3 times; "
+                 f"E = Σ‖x_(i−1) − 2x_i "
+                 f"+ x_(i+1)‖², coarse E = {curves.energy(x):.2f}", fontsize=11)
+    return _save(fig, path)
+
+
+def fig_subdivision(path) -> Path:
+    """Figure 8: three levels of duplication + 3×S (ω = 1/4), next to the cubic B-spline."""
+    from . import curves
+
+    x = coarse_curve()
+    fig = _figure(12, 3.8)
+    axes = fig.subplots(1, 4)
+    for L, ax in zip((1, 2, 3), axes):
+        y = curves.subdivide(x, levels=L, steps=3)
+        ax.plot(*_closed(x).T, color=_GREY, lw=1, marker="o", ms=3)
+        ax.plot(*_closed(y).T, color=_BLUE, lw=1.4, marker="o", ms=2)
+        _curve_axes(ax, f"dup + 3×S, level {L} ({y.shape[0]} pts)")
+    y = curves.subdivide(x, levels=3, steps=3, averaging="chasing")
+    axes[3].plot(*_closed(x).T, color=_GREY, lw=1, marker="o", ms=3)
+    axes[3].plot(*_closed(y).T, color=_GREEN, lw=1.4, marker="o", ms=2)
+    _curve_axes(axes[3], "cubic B-spline (dup + 3×S_c), level 3")
+    fig.suptitle("Figure 8 — the new subdivision scheme next to the cubic B-spline", fontsize=11)
+    return _save(fig, path)
+
+
+def fig_local_effect(path) -> Path:
+    """Figure 14: one level of duplication + 1×S (Eq. 20): the new corner lies inside the old one.
+
+    Left: a coarse corner a–b–c and the fine polygon; right: the mask of Eq. 20 (the fine points
+    one coarse point influences), which is what makes the effect local.
+    """
+    from . import analysis, curves
+
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 1.6], [3.0, 0.0], [4.0, 0.0], [2.0, -2.0]])
+    y = curves.subdivide(x, levels=1, steps=1)
+    fig = _figure(11, 4.2)
+    ax, ax2 = fig.subplots(1, 2, width_ratios=[1.5, 1])
+    ax.plot(*_closed(x).T, color=_GREY, lw=1.2, marker="o", ms=5)
+    ax.plot(*_closed(y).T, color=_BLUE, lw=1.6, marker="o", ms=4)
+    for lab, p in zip("abc", x[1:4]):
+        ax.annotate(lab, p, textcoords="offset points", xytext=(6, 4), fontsize=12)
+    # the fine corner nearest b: its vertex is the fine point closest to b
+    d = int(np.argmin(np.linalg.norm(y - x[2], axis=1)))
+    ax.plot(*y[d], "s", color=_RED, ms=7)
+    ax.annotate("d", y[d], textcoords="offset points", xytext=(6, -14), fontsize=12, color=_RED)
+    _curve_axes(ax, "one step: corner ∠abc becomes the flatter ∠adc, inside ∠abc")
+    m = analysis.scheme_mask(1)
+    k = m.exponents
+    ax2.stem(k, m.coefficients, basefmt=" ")
+    for kk, c in zip(k, m.coefficients):
+        ax2.annotate(f"{round(16 * c)}/16", (kk, c), textcoords="offset points", xytext=(0, 6),
+                     ha="center", fontsize=9)
+    ax2.set_ylim(0, 0.9)
+    ax2.set_xticks(k)
+    ax2.set_xlabel("fine index (relative to 2i)")
+    ax2.set_title("mask of dup + 1×S: moving one coarse point\nmoves 5 fine points (Eq. 20)",
+                  fontsize=10)
+    return _save(fig, path)
+
+
+def fig_turning_angles(path, levels: int = 8) -> Path:
+    """Appendix A, measured: largest turning angle per level (→ 0: G¹) and the line speed.
+
+    Left: the largest angle between consecutive edges of the subdivided star polygon, per level
+    (``mr.analysis.turning_angles``); geometric decay means tangent-continuous limit curves.
+    Right: ``max/min`` of the divided differences of a subdivided straight line
+    (``mr.analysis.linear_speed_ratio``): 1 for parametrically C¹ schemes, growing without bound
+    for the paper's schemes (their limit parametrization is not differentiable).
+    """
+    from . import analysis
+
+    star = analysis.test_polygons()["star"]
+    schemes = [(f"dup + {k}×S (ω=1/4)", analysis.scheme_mask(k), c)
+               for k, c in zip((1, 2, 3), ("#c0392b", "#e67e22", "#8e44ad"))]
+    refs = [("cubic B-spline", analysis.bspline_mask(3), _GREEN),
+            ("degree-1 B-spline", analysis.bspline_mask(1), _GREY)]
+    fig = _figure(12, 4.4)
+    ax, ax2 = fig.subplots(1, 2)
+    Ls = np.arange(levels + 1)
+    for name, m, c in schemes + refs:
+        a = np.degrees(analysis.turning_angles(star, levels, m))
+        ax.semilogy(Ls, a, marker="o", ms=4, color=c,
+                    label=f"{name}: ×{analysis.angle_decay_rate(a):.2f}/level")
+    ax.set_xlabel("subdivision level")
+    ax.set_ylabel("largest turning angle (degrees)")
+    ax.set_title("turning angles → 0 geometrically: G¹ limit curves", fontsize=10)
+    ax.legend(fontsize=8, frameon=False)
+    ax.grid(alpha=0.3)
+    for name, m, c in schemes + refs[:1]:
+        s = analysis.linear_speed_ratio(m, levels)
+        ax2.semilogy(np.arange(1, s.size + 1), s, marker="o", ms=4, color=c, label=name)
+    ax2.set_xlabel("subdivision level")
+    ax2.set_ylabel("max / min divided difference of a line")
+    ax2.set_title("line speed grows: not parametrically C¹ (B-spline stays 1)", fontsize=10)
+    ax2.legend(fontsize=8, frameon=False)
+    ax2.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+# ------------------------------------------------------------------------------- surfaces --
+
+def _pyvista():
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    return pv
+
+
+def _render(panels, path, size=(300, 300), camera=None, zoom=1.0):
+    """Off-screen pyvista panels in one row, each with its own title, per-panel camera allowed.
+
+    ``panels``: dicts with ``mesh`` (mr.Mesh), optional ``scalars``, ``cmap``, ``clim``,
+    ``color``, ``edges`` (bool), ``points`` ((p, 3)), ``points_color``, ``point_size``,
+    ``title``.
+    """
+    pv = _pyvista()
+    cols = len(panels)
+    pl = pv.Plotter(off_screen=True, shape=(1, cols), window_size=(size[0] * cols, size[1]),
+                    border=False)
+    for i, p in enumerate(panels):
+        pl.subplot(0, i)
+        pl.set_background("white")
+        pd = p["mesh"].to_pyvista()
+        kw = dict(show_edges=p.get("edges", True), edge_color="#444444", line_width=0.4,
+                  smooth_shading=False, lighting=True)
+        if p.get("scalars") is not None:
+            pd.point_data["s"] = np.asarray(p["scalars"], float).ravel()
+            pl.add_mesh(pd, scalars="s", cmap=p.get("cmap", "viridis"), clim=p.get("clim"),
+                        show_scalar_bar=False, **kw)
+        else:
+            pl.add_mesh(pd, color=p.get("color", "#e3d7bd"), **kw)
+        if p.get("points") is not None and len(p["points"]):
+            pl.add_points(np.asarray(p["points"], float), color=p.get("points_color", "red"),
+                          point_size=p.get("point_size", 5), render_points_as_spheres=True)
+        if p.get("title"):
+            pl.add_text(p["title"], font_size=9, position="upper_edge", color="black")
+        cam = p.get("camera", camera)
+        if cam is not None:
+            pl.camera_position = cam
+        else:
+            pl.view_isometric()
+        pl.camera.zoom(p.get("zoom", zoom))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    img = pl.screenshot(None, return_img=True)
+    pl.close()
+    _write_png(img, path)
+    return path
+
+
+def _write_png(img, path):
+    """Write an (h, w, 3) uint8 image as a 256-colour palette PNG (renders shrink ~3×, which
+    keeps every figure under 200 KB; shading gradients survive with median-cut colours)."""
+    from PIL import Image
+
+    Image.fromarray(np.asarray(img, dtype=np.uint8)).quantize(colors=256, method=0).save(
+        path, optimize=True)
+
+
+def _grid_mesh(Z):
+    """A quad-grid Mesh with heights Z (nu, nv) on a unit-square footprint (x along u)."""
+    from .shapes import grid
+
+    nu, nv = Z.shape
+    g = grid(nu - 1, nv - 1)  # vertex index = j·nu + i with x index i (= u), y index j (= v)
+    V = g.vertices.copy()
+    V[:, 2] = Z.T.ravel() * 0.25
+    return g.with_vertices(V)
+
+
+def terrain_steps(steps=(1, 2), omega: float = 0.25):
+    """Figure 9's data: the coarse terrain and ``fair_grid(terrain, ω, k, interpolating=True)``.
+
+    Returns
+    -------
+    list of (nu, nv) float
+        ``[terrain(), S^k terrain for k in steps]``.
+    """
+    from . import curves
+
+    Z = terrain()
+    return [Z] + [curves.fair_grid(Z, omega, steps=k, interpolating=True) for k in steps]
+
+
+def fig_terrain(path) -> Path:
+    """Figure 9: (a) a 53 × 53 coarse terrain, (b), (c) one and two steps of interpolating S."""
+    Zs = terrain_steps()
+    lo, hi = Zs[0].min(), Zs[0].max()
+    cam = [(-0.55, -0.95, 1.35), (0.5, 0.5, 0.0), (0, 0, 1)]
+    titles = ["(a) 53x53 coarse terrain", "(b) 1 step of interpolating S", "(c) 2 steps"]
+    panels = [dict(mesh=_grid_mesh(Z), scalars=Z.T, cmap="gist_earth", clim=(lo, hi), title=t,
+                   edges=True) for Z, t in zip(Zs, titles)]
+    return _render(panels, path, size=(400, 330), camera=cam, zoom=1.0)
+
+
+def red_green_data(iterations: int = 3, omega: float = 0.5):
+    """Figure 11's data.
+
+    Returns
+    -------
+    dict with ``fine`` (bunny_semiregular), ``fine_faired`` (``iterations`` × LocalFairing),
+    ``coarse`` (Catmull–Clark of bunny_base), ``op`` (LocalFairing of ``coarse``),
+    ``after_green``, ``after_red`` ((n, 3) positions after the first / second class step).
+    """
+    from .datasets import load_data
+    from .fairing import LocalFairing
+    from .subdivision import catmull_clark
+
+    fine = load_data("bunny_semiregular")
+    fine_faired = fine.with_vertices(LocalFairing(fine, omega, iterations).apply())
+    coarse = catmull_clark(load_data("bunny_base"))
+    op = LocalFairing(coarse, omega, 1, coloring="bipartite")
+    after_green = op.step(coarse.vertices, 0)
+    after_red = op.step(after_green, 1)
+    return dict(fine=fine, fine_faired=fine_faired, coarse=coarse, op=op,
+                after_green=after_green, after_red=after_red)
+
+
+_BUNNY_CAM = [(0.50, 0.40, 1.75), (0.31, 0.24, 0.31), (0.0, 1.0, 0.0)]
+
+
+def fig_red_green(path) -> Path:
+    """Figure 11: red/green local fairing on a Catmull–Clark quad mesh of the bunny.
+
+    (a) the semi-regular bunny (19 202 quads), (b) after 3 iterations (ω = 0.5); (c) the CC
+    mesh of the 1200-quad base, (d) green class moved (red dots: the fixed class), (e) red class
+    moved (green dots: now fixed).
+    """
+    d = red_green_data()
+    coarse, op = d["coarse"], d["op"]
+    green, red = op.classes[0], op.classes[1]
+    # zoom (c)–(e) on the head, where the dots are readable
+    head = [(0.05, 0.45, 1.05), (0.14, 0.38, 0.30), (0.0, 1.0, 0.0)]
+    panels = [
+        dict(mesh=d["fine"], title="(a) fine quad mesh", edges=False, camera=_BUNNY_CAM),
+        dict(mesh=d["fine_faired"], title="(b) 3 red/green passes", edges=False,
+             camera=_BUNNY_CAM),
+        dict(mesh=coarse, title="(c) CC of coarse base", camera=head),
+        dict(mesh=coarse.with_vertices(d["after_green"]), points=d["after_green"][red],
+             points_color=_RED, point_size=6, title="(d) green moved\n(red dots fixed)",
+             camera=head),
+        dict(mesh=coarse.with_vertices(d["after_red"]), points=d["after_red"][green],
+             points_color=_GREEN, point_size=6, title="(e) red moved\n(green dots fixed)",
+             camera=head),
+    ]
+    return _render(panels, path, size=(240, 300))
+
+
+def adaptive_data(threshold: float = 0.35, omega: float = 0.5, target_faces: int = 1000):
+    """Figure 12's data: a coarse triangle bunny, one and two adaptive passes, the inverse.
+
+    Returns
+    -------
+    dict with ``mesh`` (decimated pymeshlab bunny), ``one``, ``two`` (AdaptiveFairing with
+    passes = 1, 2), ``restored`` (``two.inverse(two.faired)``), ``error`` (max |restored − V|
+    relative to the bounding-box diagonal).
+    """
+    from .datasets import load_scan
+    from .fairing import AdaptiveFairing
+
+    mesh = load_scan("bunny", target_faces=target_faces)
+    one = AdaptiveFairing(mesh, omega, threshold=threshold, passes=1)
+    two = AdaptiveFairing(mesh, omega, threshold=threshold, passes=2)
+    restored = two.inverse(two.faired)
+    err = float(np.abs(restored - mesh.vertices).max() / mesh.bbox_diagonal)
+    return dict(mesh=mesh, one=one, two=two, restored=restored, error=err)
+
+
+def _umbrella(mesh, V):
+    from .fairing import umbrella_energy
+
+    return umbrella_energy(mesh, V)
+
+
+def fig_adaptive(path) -> Path:
+    """Figure 12: adaptive local fairing of a coarse triangle mesh (two passes) and its inverse."""
+    d = adaptive_data()
+    mesh, one, two = d["mesh"], d["one"], d["two"]
+    sel1, sel2 = one.selected[0], two.selected[1]
+    e0 = _umbrella(mesh, mesh.vertices)
+    panels = [
+        dict(mesh=mesh, points=mesh.vertices[sel1], points_color=_RED, point_size=5,
+             title=f"(a) coarse: {sel1.size} of {mesh.n_vertices}\nvertices selected"),
+        dict(mesh=mesh.with_vertices(one.faired),
+             title=f"(b) 1 adaptive pass\numbrella energy {_umbrella(mesh, one.faired) / e0:.0%}"),
+        dict(mesh=mesh.with_vertices(two.faired), points=two.faired[sel2], points_color=_RED,
+             point_size=5, title=f"(c) 2nd pass: {sel2.size} more\n"
+             f"umbrella energy {_umbrella(mesh, two.faired) / e0:.0%}"),
+        dict(mesh=mesh.with_vertices(d["restored"]),
+             title=f"(d) local inverse of (c)\nmax error {d['error']:.0e}"),
+    ]
+    return _render(panels, path, size=(300, 300), camera=_BUNNY_CAM)
+
+
+# -------------------------------------------------------------------------------- filters --
+
+def filter_banks(m: int = 16):
+    """Figure 1's banks on a closed curve with ``m`` coarse points (``2m`` fine).
+
+    Returns
+    -------
+    list of (name, Filters)
+        Trial reverse Chaikin, its Laplacian-smoothed version (``S = I − K/4``, dense
+        ``S⁻¹``), and its version with the paper's ``S = S1·S2`` (ω = 1/4, banded ``S⁻¹``).
+    """
+    from . import filters
+
+    trial = filters.chaikin(m)
+    return [("trial Chaikin", trial),
+            ("Laplacian S", filters.laplacian_filters(trial, lam=0.25)),
+            ("S = S1·S2", filters.smooth_filters(trial, omega=0.25))]
+
+
+def fig_filters(path, m: int = 16) -> Path:
+    """Figure 1: smooth multiresolution filters ``A = S·Ã``, ``P = P̃·S⁻¹`` (B, Q trial), as
+    spy plots: with the Laplacian ``P`` is dense, with ``S = S1·S2`` every filter is banded."""
+    banks = filter_banks(m)
+    fig = _figure(12, 5)
+    axes = fig.subplots(len(banks), 4)
+    for r, (name, F) in enumerate(banks):
+        for c, key in enumerate("APBQ"):
+            ax = axes[r, c]
+            _spy(ax, getattr(F, key), key)
+            if c == 0:
+                ax.set_ylabel(name, fontsize=9)
+    fig.suptitle(f"Figure 1 — multiresolution filters (m = {m} coarse, {2 * m} fine points): "
+                 "A = S·Ã, P = P̃·S⁻¹; Laplacian S = I − K/4 has a dense inverse",
+                 fontsize=11)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------- all ----
+
+#: name -> figure function, in the order :func:`write_all` writes them.
+FIGURES = {
+    "matrices": fig_matrices,
+    "chasing_game": fig_chasing_game,
+    "corner_cutting": fig_corner_cutting,
+    "three_S": fig_three_S,
+    "subdivision": fig_subdivision,
+    "local_effect": fig_local_effect,
+    "turning_angles": fig_turning_angles,
+    "terrain": fig_terrain,
+    "red_green": fig_red_green,
+    "adaptive": fig_adaptive,
+    "filters": fig_filters,
+}
+
+
+def write_all(out_dir) -> list[Path]:
+    """Write every figure as ``out_dir/<name>.png``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Created if missing.
+
+    Returns
+    -------
+    list of Path
+        The PNGs written, in :data:`FIGURES` order.
+    """
+    os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return [fn(out / f"{name}.png") for name, fn in FIGURES.items()]
