@@ -37,7 +37,7 @@ def main(quick: bool = False) -> str:
     fine0 = mr.datasets.load_data("bunny_semiregular")
     extra = 0 if quick else 3  # 19,200 quads × 4³ = 1,228,800 quads
     fine = mr.catmull_clark(fine0, extra) if extra else fine0
-    levels = 2 + extra
+    levels = 2  # edit two Catmull–Clark levels below the fine mesh (coarse: 1/16 of the faces)
     t_build, ed = best_of(lambda: Editor(fine, levels=levels, omega=0.5, iterations=1, details="local"), 1)
     c = int(np.argmax(ed.smooth[:, 1]))
     d = np.array([0.0, 0.02, 0.0]) * fine.bbox_diagonal
@@ -61,6 +61,10 @@ def main(quick: bool = False) -> str:
     Wd = np.zeros(fine.n_vertices)
     Wd[cons] = w * w
     M = (L.T @ L + sp.diags_array(Wd)).tocsc()
+    if fine.n_vertices > 400_000:
+        # splu of the 1.2M-vertex bi-Laplacian took 496 s (solve 10.7 s) in our one measured
+        # run; too long for `make bench`. The peer is run on the shipped 19k mesh instead.
+        return _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, None)
     t_fact, lu = best_of(lambda: spla.splu(M), 1)
     target = X[cons].copy()
     target[0] = ed.fine.vertices[handle]
@@ -69,12 +73,20 @@ def main(quick: bool = False) -> str:
     t_solve, Y = best_of(lambda: lu.solve(rhs), 2)
     lap_moved = int(np.count_nonzero(np.linalg.norm(Y - X, axis=1) > 1e-6 * fine.bbox_diagonal))
     ed_moved = int(np.count_nonzero(np.linalg.norm(ed.fine.vertices - X, axis=1) > 1e-6 * fine.bbox_diagonal))
+    return _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, (t_solve, t_fact, lap_moved, anchors.size))
+
+
+def _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, lap):
     rows = [
         ["mr Editor, incremental (one vertex)", f"{t_inc * 1e3:.2f} ms", "1×", f"{ed_moved:,}"],
         ["mr Editor, full recompute", f"{t_full * 1e3:.0f} ms", f"{t_full / t_inc:.0f}×", f"{ed_moved:,}"],
-        ["anchored Laplacian editing, prefactored LU solve", f"{t_solve * 1e3:.0f} ms", f"{t_solve / t_inc:.0f}×", f"{lap_moved:,}"],
-        ["  (its factorization, once per anchor set)", f"{t_fact * 1e3:.0f} ms", f"{t_fact / t_inc:.0f}×", ""],
     ]
+    if lap is not None:
+        t_solve, t_fact, lap_moved, n_anchors = lap
+        rows += [
+            ["anchored Laplacian editing, prefactored LU solve", f"{t_solve * 1e3:.0f} ms", f"{t_solve / t_inc:.0f}×", f"{lap_moved:,}"],
+            ["  (its factorization, once per anchor set)", f"{t_fact * 1e3:.0f} ms", f"{t_fact / t_inc:.0f}×", ""],
+        ]
     return "\n".join([
         "## Editor: single-vertex edit latency",
         "",
@@ -83,8 +95,8 @@ def main(quick: bool = False) -> str:
         f"local-frame details) built in {t_build:.1f} s. One smooth-coarse vertex moved by 2% of the "
         f"bounding-box diagonal; best of 7 edits. The incremental update recomputed {changed:,} fine vertices; "
         "every other fine vertex stayed bit-identical. 'moved' counts fine vertices that moved by more than "
-        "1e-6 of the diagonal; the Laplacian solve moves vertices far from the handle because its anchors "
-        f"({anchors.size:,} sampled outside the editor's support) are soft.",
+        "1e-6 of the diagonal. Anchored Laplacian editing (Sorkine et al.) of the same handle with anchors "
+        "sampled outside the editor's support: " + ("see the 19k run" if lap is None else f"{lap[3]:,} anchors") + ".",
         "",
         table(["what", "latency", "vs incremental", "moved"], rows),
     ])

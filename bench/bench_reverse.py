@@ -10,10 +10,12 @@ Measured side by side in one process, best of several repeats (time.perf_counter
 * the pieces: the labeling (graph colourings), the coarse build (includes one
   ``CatmullClark(coarse)``), the sparse reverse matrix, and applying it (a CSR matvec);
 * pymeshlab: it has no reverse subdivision; its forward Catmull–Clark
-  (``meshing_surface_subdivision_catmull_clark``) of the same coarse mesh is timed for scale.
+  (``meshing_surface_subdivision_catmull_clark``) of the same coarse mesh is timed for scale
+  on the smaller torus (it takes ~16 s and gigabytes on the 1M one, and fails with
+  ``std::bad_alloc`` on the bunny).
 
-Inputs: a 250 × 250 quad torus subdivided twice (1M fine faces) and, in full mode, a real
-semi-regular bunny (pymeshlab's scan, decimated, paired into quads, subdivided five times and
+Inputs: quad tori subdivided twice (100 × 100 with pymeshlab's forward for scale; 250 × 250,
+1M fine faces) and a real semi-regular bunny (pymeshlab's scan, decimated, paired into quads, subdivided five times and
 every fine vertex moved to its closest point on the scan; ~1M fine faces).
 """
 
@@ -61,7 +63,7 @@ def _pymeshlab_forward(coarse, repeats):
         return " ".join(str(exc).split())[-60:]
 
 
-def _case(name, coarse, fine, repeats):
+def _case(name, coarse, fine, repeats, pml=False):
     rows = []
     t_fwd, _ = _best(lambda: CatmullClark(_fresh(coarse)).apply(coarse.vertices), repeats)
     rows.append((name, "forward CC: CatmullClark(coarse) + apply", t_fwd))
@@ -86,7 +88,7 @@ def _case(name, coarse, fine, repeats):
     rows.append((name, "  piece: coarse build + CatmullClark(coarse) + permutation", t_build))
     rows.append((name, "  piece: exact reverse matrix A", t_A))
     rows.append((name, "  piece: A @ F (CSR matvec, 3 columns)", t_mv))
-    t_pml = _pymeshlab_forward(coarse, 1)
+    t_pml = _pymeshlab_forward(coarse, 1) if pml else None
     if isinstance(t_pml, float):
         rows.append((name, "pymeshlab forward CC of the coarse mesh (no reverse exists)", t_pml))
     elif t_pml is not None:
@@ -108,13 +110,19 @@ def _real_bunny(target_faces, levels):
 
 def main(quick: bool = False) -> str:
     repeats = 2 if quick else 3
-    n = 40 if quick else 250
-    tor1 = mr.catmull_clark(shapes.torus(n, n), 1)
-    tor2 = mr.catmull_clark(tor1, 1)
-    cases = [(f"torus {n}×{n}, CC² ({tor2.n_faces:,} fine faces)", tor1, tor2)]
-    if not quick:
+    def torus_case(n, pml):
+        tor1 = mr.catmull_clark(shapes.torus(n, n), 1)
+        tor2 = mr.catmull_clark(tor1, 1)
+        return (f"torus {n}×{n}, CC² ({tor2.n_faces:,} fine faces)", tor1, tor2, pml)
+
+    def bunny_case():
         coarse, fine = _real_bunny(2000, 5)
-        cases.append((f"real bunny CC⁵ projected ({fine.n_faces:,} fine faces)", coarse, fine))
+        # pymeshlab's Catmull–Clark fails on this mesh (std::bad_alloc, DESIGN.md §5): skipped
+        return (f"real bunny CC⁵ projected ({fine.n_faces:,} fine faces)", coarse, fine, False)
+
+    # built lazily, one at a time, to keep the peak memory of the shared machine low
+    cases = [lambda: torus_case(40, True)] if quick else [
+        lambda: torus_case(100, True), lambda: torus_case(250, False), bunny_case]
     lines = [
         "## Reverse Catmull–Clark vs forward",
         "",
@@ -128,8 +136,10 @@ def main(quick: bool = False) -> str:
         "|---|---|---:|---:|",
     ]
     summary = []
-    for name, coarse, fine in cases:
-        rows, t_fwd, t_p, t_a, err, dn = _case(name, coarse, fine, repeats)
+    for make in cases:
+        name, coarse, fine, pml = make()
+        rows, t_fwd, t_p, t_a, err, dn = _case(name, coarse, fine, repeats, pml)
+        del coarse, fine
         for mesh, step, t in rows:
             if np.isnan(t):
                 lines.append(f"| {mesh} | {step} | – | – |")

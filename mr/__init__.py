@@ -8,7 +8,7 @@ from .mesh import Mesh
 from .subdivision import CatmullClark, catmull_clark, catmull_clark_matrix
 from .io import read_mesh, write_mesh
 from .coloring import check_coloring, vertex_coloring
-from .reverse import Details, Unsubdivision, reverse_catmull_clark, unsubdivide
+from .reverse import Details, Unsubdivision, detail_frames, exact_reverse_matrix, reverse_catmull_clark, unsubdivide
 from .multires import Multires, decompose
 from .editor import Editor
 from .viewer import Viewer, view
@@ -23,6 +23,8 @@ __all__ = [
     "catmull_clark_matrix",
     "read_mesh",
     "unsubdivide",
+    "exact_reverse_matrix",
+    "detail_frames",
     "reverse_catmull_clark",
     "Unsubdivision",
     "Details",
