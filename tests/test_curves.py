@@ -523,12 +523,11 @@ def test_energy_decreases_sharp_polygon():
 
 
 def bunny_outline():
-    pv = pytest.importorskip("pyvista")
-    pymeshlab = pytest.importorskip("pymeshlab")
-    path = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "bunny.obj"
-    if not path.exists():
-        pytest.skip(f"{path} not shipped")
-    mesh = pv.read(str(path))
+    import pyvista as pv
+
+    from mr import datasets
+
+    mesh = pv.read(str(datasets.scan_path("bunny")))  # a required dependency: fail, never skip
     cut = mesh.slice(normal="z", origin=mesh.center).strip(join=True, max_length=10**6)
     lines = cut.lines
     loops, i = [], 0
