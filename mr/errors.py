@@ -4,7 +4,7 @@ Every problem with user input is reported as a :class:`MeshError` (a ``ValueErro
 message names the offending element (vertex, face, edge, parameter) and says what to do.
 """
 
-__all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError"]
+__all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError", "ConditioningWarning"]
 
 
 class MeshError(ValueError):
@@ -22,3 +22,9 @@ class ParameterError(MeshError):
 
 class MeshFileError(MeshError):
     """A mesh file cannot be read or written (unknown format, truncated, garbage)."""
+
+
+class ConditioningWarning(UserWarning):
+    """An operation is exact in exact arithmetic but its inverse amplifies rounding so much
+    that a round trip cannot meet 1e-9 relative (fairing with ω near 1 or many iterations,
+    exact reverse Catmull–Clark near valence 3). The message gives the estimated factor."""
