@@ -17,55 +17,30 @@ def _timed(label, fn, log):
 
 
 def _demo(args):
-    """Figure 13 on the bunny shipped in data/: decompose, fair, edit, inverse, reconstruct."""
-    import numpy as np
+    """Figure 13 on the bunny shipped in data/: decompose, fair, edit, inverse, reconstruct.
 
+    The pipeline is :func:`mr.figures.figure13_data` (the same code ``mr figures`` renders).
+    """
     import mr
-    from mr.editor import Editor
-    from mr.render import render_panels
+    from mr import figures
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log = []
     print("Figure 13: multiresolution editing with local fairing and local inverse")
-    fine = _timed("(a) read data/bunny_semiregular.ply", lambda: mr.datasets.load_data("bunny_semiregular"), log)
-    print(f"      fine mesh: {fine}")
-    ed = _timed(f"(b,c) reverse CC x{args.levels} + local fairing", lambda: Editor(
-        fine, levels=args.levels, omega=args.omega, iterations=args.iterations, details="local"), log)
-    before = ed.fine.vertices.copy()
-    coarse0, smooth0 = ed.coarse.copy(), ed.smooth.copy()
-    # scripted edit: pull the smooth-coarse vertex at the top of the back outwards, with falloff
-    n = ed.smooth_mesh.vertices
-    center = int(np.argmax(n @ np.array([0.0, 1.0, -0.3])))
-    normal = n[center] - n.mean(0)
-    delta = 0.08 * fine.bbox_diagonal * normal / np.linalg.norm(normal)
-    _timed(f"(d,e,f) edit vertex {center} (+2-ring falloff), S^-1, CC", lambda: ed.move_region(center, delta, 2.5), log)
-    edit = ed.last_edit
-    after = ed.fine.vertices
-    moved = np.flatnonzero(np.any(after != before, axis=1))
-    untouched = np.setdiff1d(np.arange(fine.n_vertices), edit.changed)
-    assert np.array_equal(after[untouched], before[untouched]), "vertices outside the support moved"
-    full = _timed("full recompute (for comparison)", ed.full_recompute, log)
-    err = np.abs(full.vertices - after).max() / fine.bbox_diagonal
-    print(f"  edited smooth-coarse vertices: {len(ed._history[-1][0])} of {ed.smooth.shape[0]}")
+    d = figures.figure13_data("bunny_semiregular", levels=args.levels, omega=args.omega,
+                              iterations=args.iterations, timer=lambda label, fn: _timed(label, fn, log))
+    fine, ed, edit = d["fine"], d["editor"], d["edit"]
+    n, k = fine.n_vertices, d["moved"].size
+    if not d["untouched_identical"]:
+        raise AssertionError("vertices outside the support moved")
+    print(f"  fine mesh: {fine}")
+    print(f"  edited smooth-coarse vertices: {d['edited'].size} of {ed.smooth.shape[0]}")
     print(f"  coarse vertices changed by S^-1: {edit.coarse_changed.size}")
-    print(f"  fine vertices changed: {moved.size} of {fine.n_vertices} "
-          f"({100 * moved.size / fine.n_vertices:.1f}%); the other {fine.n_vertices - moved.size} are bit-identical")
-    print(f"  incremental update {edit.seconds * 1e3:.2f} ms; equals the full recompute to {err:.1e} (relative)")
-    cm = ed.coarse_mesh
-    highlight = np.zeros(fine.n_vertices)
-    highlight[moved] = 1
-    ed_ids = ed._history[-1][0]
-    panels = [
-        {"mesh": fine, "title": "(a) fine mesh"},
-        {"mesh": cm.with_vertices(coarse0), "title": "(b) reverse Catmull-Clark"},
-        {"mesh": cm.with_vertices(smooth0), "title": "(c) local fairing"},
-        {"mesh": ed.smooth_mesh, "title": "(d) edited smooth mesh", "points": ed.smooth[ed_ids]},
-        {"mesh": cm.with_vertices(ed.coarse), "title": "(e) local inverse"},
-        {"mesh": ed.fine, "title": "(f) Catmull-Clark + details", "scalars": highlight, "cmap": ["#d8c9a8", "#e4572e"]},
-    ]
-    png = _timed("render panels a-f", lambda: render_panels(panels, out / "figure13.png", columns=3, size=(400, 380),
-                                                          camera="xy"), log)
+    print(f"  fine vertices changed: {k} of {n} ({100 * k / n:.1f}%); the other {n - k} are bit-identical")
+    print(f"  incremental update {edit.seconds * 1e3:.2f} ms; equals the full recompute to "
+          f"{d['full_error']:.1e} (relative)")
+    png = _timed("render panels a-f", lambda: figures.fig_figure13(out / "figure13.png", data=d), log)
     mr.write_mesh(out / "edited.ply", ed.fine)
     ed.save(out / "session.npz")
     print(f"wrote {png}, {out / 'edited.ply'}, {out / 'session.npz'}")

@@ -17,9 +17,11 @@ fig_terrain            Figure 9: a 53 × 53 terrain and two steps of the interpo
 fig_red_green          Figure 11: red/green fairing of a Catmull–Clark quad mesh (bunny)
 fig_adaptive           Figure 12: adaptive fairing of a coarse triangle mesh and its inverse
 fig_filters            Figure 1: multiresolution filters, Laplacian (dense) vs local fairing
+fig_figure13           Figure 13: the editing pipeline a–f on the semi-regular bunny
 =====================  ================================================================
 
-:func:`write_all` writes all of them into a folder (about 10–20 s). Curves and matrices are
+:func:`write_all` writes all of them into a folder (about 10–20 s). :func:`figure13_data` is
+the pipeline behind ``fig_figure13`` and ``mr demo`` (one implementation for both). Curves and matrices are
 drawn with matplotlib's Agg canvas (no pyplot state, no display); meshes with pyvista off
 screen. Every figure is computed from ``mr`` (nothing is pasted), so a figure that looks wrong
 points at a bug in the library.
@@ -47,6 +49,8 @@ __all__ = [
     "fig_red_green",
     "fig_adaptive",
     "fig_filters",
+    "fig_figure13",
+    "figure13_data",
     "sharp_curve",
     "coarse_curve",
     "terrain",
@@ -388,19 +392,21 @@ def _pyvista():
     return pv
 
 
-def _render(panels, path, size=(300, 300), camera=None, zoom=1.0):
-    """Off-screen pyvista panels in one row, each with its own title, per-panel camera allowed.
+def _render(panels, path, size=(300, 300), camera=None, zoom=1.0, columns=None):
+    """Off-screen pyvista panels (one row, or rows of ``columns``), each with its own title,
+    per-panel camera allowed.
 
     ``panels``: dicts with ``mesh`` (mr.Mesh), optional ``scalars``, ``cmap``, ``clim``,
     ``color``, ``edges`` (bool), ``points`` ((p, 3)), ``points_color``, ``point_size``,
     ``title``.
     """
     pv = _pyvista()
-    cols = len(panels)
-    pl = pv.Plotter(off_screen=True, shape=(1, cols), window_size=(size[0] * cols, size[1]),
-                    border=False)
+    cols = columns or len(panels)
+    rows = -(-len(panels) // cols)
+    pl = pv.Plotter(off_screen=True, shape=(rows, cols),
+                    window_size=(size[0] * cols, size[1] * rows), border=False)
     for i, p in enumerate(panels):
-        pl.subplot(0, i)
+        pl.subplot(i // cols, i % cols)
         pl.set_background("white")
         pd = p["mesh"].to_pyvista()
         kw = dict(show_edges=p.get("edges", True), edge_color="#444444", line_width=0.4,
@@ -611,6 +617,128 @@ def fig_filters(path, m: int = 16) -> Path:
     return _save(fig, path)
 
 
+# ------------------------------------------------------------------------------ editing --
+
+def _untimed(label, fn):
+    return fn()
+
+
+def figure13_data(mesh="bunny_semiregular", levels: int = 2, omega: float = 0.5,
+                  iterations: int = 1, *, radius: float = 2.5, amount: float = 0.08,
+                  timer=None) -> dict:
+    """Figure 13's pipeline (§5.2), scripted: the data behind :func:`fig_figure13` and ``mr demo``.
+
+    (a) the fine mesh F; (b) ``levels`` × reverse Catmull–Clark, coarse C̃ plus local-frame
+    details (:func:`mr.decompose`); (c) local fairing C = S C̃ (Eq. 17, :class:`mr.LocalFairing`);
+    (d) an edit of the smooth coarse mesh: the vertex farthest along ``(0, 1, −0.3)`` (on the
+    bunny, the tip of an ear) and its rings within ``radius`` move by ``amount`` × the
+    bounding-box diagonal along the direction from the centroid, with the falloff of
+    :meth:`mr.Editor.move_region`; (e) the local inverse C̃' = S⁻¹ C' (Eq. 18); (f) Catmull–Clark
+    plus details back to full resolution, updated incrementally by :class:`mr.Editor`.
+
+    Parameters
+    ----------
+    mesh : str or Mesh
+        A name for :func:`mr.datasets.load_data` (default: the shipped 19 202-vertex bunny) or
+        an all-quad Mesh with ``levels`` levels of subdivision connectivity (e.g. the 8 002-vertex
+        ``"airplane_semiregular"`` for a quicker run).
+    levels, omega, iterations :
+        Passed to :class:`mr.Editor` (``details="local"``).
+    radius : float
+        Falloff radius of the edit in rings of the coarse mesh.
+    amount : float
+        Handle displacement as a fraction of the fine mesh's bounding-box diagonal.
+    timer : callable, optional
+        ``timer(label, fn) -> fn()``, called around each stage (the CLI prints timings with it).
+
+    Returns
+    -------
+    dict
+        ``fine`` (input Mesh), ``editor`` (:class:`mr.Editor` after the edit), ``coarse0``,
+        ``smooth0`` ((n_c, 3) C̃ and C before the edit), ``center`` (int), ``delta`` ((3,)),
+        ``edited`` (smooth-coarse ids moved), ``edit`` (:class:`mr.editor.EditResult`),
+        ``before``, ``after`` ((n, 3) fine positions), ``displacement`` ((n,) ‖after − before‖),
+        ``moved`` (fine ids whose position changed at all), ``untouched`` (fine ids outside the
+        recomputed support), ``untouched_identical`` (bool: they are bit-identical),
+        ``full_error`` (max |incremental − full recompute| / diagonal).
+    """
+    from .datasets import load_data
+    from .editor import Editor
+
+    timer = timer or _untimed
+    if isinstance(mesh, str):
+        name = mesh
+        mesh = timer(f"(a) read data/{name}.ply", lambda: load_data(name))
+    fine = mesh
+    ed = timer(f"(b,c) reverse CC x{levels} + local fairing", lambda: Editor(
+        fine, levels=levels, omega=omega, iterations=iterations, details="local"))
+    before = ed.fine.vertices.copy()
+    coarse0, smooth0 = ed.coarse.copy(), ed.smooth.copy()
+    S = np.asarray(ed.smooth)
+    center = int(np.argmax(S @ np.array([0.0, 1.0, -0.3])))
+    out = S[center] - S.mean(axis=0)
+    delta = amount * fine.bbox_diagonal * out / np.linalg.norm(out)
+    timer(f"(d,e,f) edit vertex {center} (+{int(np.ceil(radius)) - 1}-ring falloff), S^-1, CC",
+          lambda: ed.move_region(center, delta, radius))
+    edit = ed.last_edit
+    after = np.array(ed.fine.vertices)
+    moved = np.flatnonzero(np.any(after != before, axis=1))
+    untouched = np.setdiff1d(np.arange(fine.n_vertices), edit.changed)
+    full = timer("full recompute (for comparison)", ed.full_recompute)
+    return dict(
+        fine=fine, editor=ed, coarse0=coarse0, smooth0=smooth0, center=center, delta=delta,
+        edited=np.asarray(ed._history[-1][0]), edit=edit, before=before, after=after,
+        displacement=np.linalg.norm(after - before, axis=1), moved=moved, untouched=untouched,
+        untouched_identical=bool(np.array_equal(after[untouched], before[untouched])),
+        full_error=float(np.abs(full.vertices - after).max() / fine.bbox_diagonal),
+    )
+
+
+_FIG13_CAM = "xy"
+
+
+def fig_figure13(path, mesh="bunny_semiregular", data=None) -> Path:
+    """Figure 13: multiresolution editing with local fairing and local inverse, panels a–f.
+
+    (a) fine mesh, (b) reverse Catmull–Clark (coarse C̃), (c) local fairing C = S C̃, (d) the
+    edited smooth mesh (red: the moved vertices), (e) the local inverse S⁻¹ C', (f) Catmull–Clark
+    plus details, fine vertices coloured by √displacement (beige: bit-identical, did not move).
+
+    Parameters
+    ----------
+    path : str or Path
+    mesh : str or Mesh
+        Passed to :func:`figure13_data` (ignored if ``data`` is given).
+    data : dict, optional
+        A result of :func:`figure13_data`, to render without recomputing.
+    """
+    from matplotlib.colors import LinearSegmentedColormap
+
+    d = figure13_data(mesh) if data is None else data
+    ed = d["editor"]
+    cm = ed.coarse_mesh
+    n, k = d["fine"].n_vertices, d["moved"].size
+    heat = LinearSegmentedColormap.from_list("moved", ["#e3d7bd", "#f5c26b", "#e4572e", "#7a1020"])
+    # every moved vertex visibly off the background (0.3), then √ of the displacement: the
+    # support's rim moves by ~1e-4 of the tip, invisible on a linear scale
+    disp = d["displacement"]
+    shade = np.zeros(n)
+    shade[d["moved"]] = 0.3 + 0.7 * np.sqrt(disp[d["moved"]] / disp.max())
+    panels = [
+        dict(mesh=d["fine"], title=f"(a) fine mesh, {n} vertices", edges=False),
+        dict(mesh=cm.with_vertices(d["coarse0"]),
+             title=f"(b) reverse Catmull-Clark x{len(ed.multires.details)}"),
+        dict(mesh=cm.with_vertices(d["smooth0"]), title="(c) local fairing S"),
+        dict(mesh=ed.smooth_mesh, points=ed.smooth[d["edited"]], points_color=_RED,
+             point_size=6, title=f"(d) edit: {d['edited'].size} smooth vertices"),
+        dict(mesh=cm.with_vertices(ed.coarse),
+             title=f"(e) local inverse S^-1: {d['edit'].coarse_changed.size} change"),
+        dict(mesh=ed.fine, scalars=shade, cmap=heat, clim=(0.0, 1.0), edges=False,
+             title=f"(f) CC + details: {k} of {n} move"),
+    ]
+    return _render(panels, path, size=(400, 250), camera=_FIG13_CAM, zoom=1.3, columns=3)
+
+
 # ---------------------------------------------------------------------------------- all ----
 
 #: name -> figure function, in the order :func:`write_all` writes them.
@@ -626,6 +754,7 @@ FIGURES = {
     "red_green": fig_red_green,
     "adaptive": fig_adaptive,
     "filters": fig_filters,
+    "figure13": fig_figure13,
 }
 
 

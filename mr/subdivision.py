@@ -85,16 +85,11 @@ class CatmullClark:
             (1.0 / sizes[cf], a, m.face_offsets.copy()), shape=(F, n)
         )
 
-        # Edge points: direct part on the endpoints, face part on the two face points.
+        # Rows of the fine vertices: vertex points 0..n-1, edge points n..n+E-1, face points
+        # n+E..; every block goes into one COO per operator (one conversion, no vstack).
         interior_e = nface_e == 2
         w_end = np.where(interior_e, 0.25, 0.5)
-        De = sp.csr_array(
-            (np.repeat(w_end, 2), edges.reshape(-1), np.arange(E + 1) * 2), shape=(E, n)
-        )
         ie = np.flatnonzero(interior_e)
-        Ge = sp.csr_array(
-            (np.full(2 * ie.size, 0.25), (np.repeat(ie, 2), ef[ie].reshape(-1))), shape=(E, F)
-        )
 
         # Vertex points.
         k = m.valence.astype(np.float64)
@@ -113,26 +108,20 @@ class CatmullClark:
         # interior: 1/k^2 on every 1-ring neighbour and every incident face point
         e0, e1 = edges[:, 0], edges[:, 1]
         inv_k2 = np.where(interior_v, 1.0 / kk**2, 0.0)
-        rows_n = np.concatenate([e0, e1])
-        cols_n = np.concatenate([e1, e0])
-        w_n = inv_k2[rows_n]
         # boundary crease: 1/8 on the two boundary-edge neighbours
         be = m.boundary_edges
         b0, b1 = edges[be, 0], edges[be, 1]
-        rows_b = np.concatenate([b0, b1])
-        cols_b = np.concatenate([b1, b0])
-        w_b = np.where(crease[rows_b], 0.125, 0.0)
-        rows = np.concatenate([np.arange(n), rows_n, rows_b])
-        cols = np.concatenate([np.arange(n), cols_n, cols_b])
-        w = np.concatenate([diag, w_n, w_b])
-        keep = w != 0
-        Dv = sp.coo_array((w[keep], (rows[keep], cols[keep])), shape=(n, n)).tocsr()
+        rows = np.concatenate([np.arange(n), e0, e1, b0, b1, n + np.repeat(np.arange(E), 2)])
+        cols = np.concatenate([np.arange(n), e1, e0, b1, b0, edges.reshape(-1)])
+        w = np.concatenate([diag, inv_k2[e0], inv_k2[e1], np.where(crease[b0], 0.125, 0.0),
+                            np.where(crease[b1], 0.125, 0.0), np.repeat(w_end, 2)])
+        self.direct = _csr(rows, cols, w, (self.n_fine, n))
+        # via the face points: 1/k^2 at interior vertices, 1/4 at interior edges, 1 at faces
         wf = inv_k2[a]
-        keep = wf != 0
-        Gv = sp.coo_array((wf[keep], (a[keep], cf[keep])), shape=(n, F)).tocsr()
-
-        self.direct = sp.vstack([Dv, De, sp.csr_array((F, n))], format="csr")
-        self.via_faces = sp.vstack([Gv, Ge, sp.eye_array(F, format="csr")], format="csr")
+        rows = np.concatenate([a, n + np.repeat(ie, 2), n + E + np.arange(F)])
+        cols = np.concatenate([cf, ef[ie].reshape(-1), np.arange(F)])
+        w = np.concatenate([wf, np.full(2 * ie.size, 0.25), np.ones(F)])
+        self.via_faces = _csr(rows, cols, w, (self.n_fine, F))
 
     # ------------------------------------------------------------------ topology
     @cached_property
@@ -188,6 +177,12 @@ class CatmullClark:
         S.sum_duplicates()
         S.sort_indices()
         return S
+
+
+def _csr(rows, cols, vals, shape) -> sp.csr_array:
+    """CSR from COO triplets without zeros; duplicates summed, indices sorted."""
+    keep = vals != 0
+    return sp.coo_array((vals[keep], (rows[keep], cols[keep])), shape=shape).tocsr()
 
 
 def catmull_clark_matrix(mesh: Mesh, boundary: str = "edge"):

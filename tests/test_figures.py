@@ -66,3 +66,40 @@ def test_figure_data_holds_the_claimed_properties():
         return np.sum(np.diff(G, 2, axis=0) ** 2) + np.sum(np.diff(G, 2, axis=1) ** 2)
 
     assert roughness(Z2) < roughness(Z1) < roughness(Z)
+
+
+def _readme_images():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    return re.findall(r"!\[[^\]]*\]\(docs/images/([^)/]+)\.png\)", readme)
+
+
+def test_every_readme_image_is_written_by_mr_figures():
+    """`mr figures docs/images` regenerates every picture the README shows."""
+    names = _readme_images()
+    assert "figure13" in names and len(names) >= 5  # the parser found the links
+    missing = sorted(set(names) - set(figures.FIGURES))
+    assert not missing, f"README images not produced by mr.figures.FIGURES: {missing}"
+
+
+def test_figure13_pipeline_is_local_and_matches_full_recompute():
+    """Figure 13 on the smaller shipped airplane: the edit's support is a small part of the
+    mesh, everything outside it is bit-identical, and the increment equals a full recompute."""
+    import mr
+
+    d = figures.figure13_data("airplane_semiregular")
+    fine, ed = d["fine"], d["editor"]
+    assert d["untouched_identical"]
+    assert np.array_equal(d["after"][d["untouched"]], d["before"][d["untouched"]])
+    # before the edit the pyramid reconstructs the input (to rounding: it is recomputed)
+    assert np.abs(d["before"] - fine.vertices).max() < 1e-12 * fine.bbox_diagonal
+    assert np.isin(d["moved"], d["edit"].changed).all()
+    assert 0 < d["moved"].size < 0.25 * fine.n_vertices
+    assert d["full_error"] < 1e-12
+    assert np.isclose(d["displacement"].max(), np.linalg.norm(d["delta"]), rtol=0.5)
+    # the editor's coarse level is the reverse CC of the input, the smooth level its fairing
+    mres = mr.decompose(fine, 2, details="local")
+    assert np.allclose(d["coarse0"], mres.coarse.vertices, atol=1e-12)
+    assert np.allclose(d["smooth0"], ed.fairing.apply(d["coarse0"]), atol=1e-12)
