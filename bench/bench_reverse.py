@@ -7,8 +7,10 @@ Measured side by side in one process, best of several repeats (time.perf_counter
 * reverse: ``unsubdivide(fine)`` + ``reverse_catmull_clark(fine, "exact")`` (coarse mesh and
   details) on a fresh fine Mesh, with ``prefer="primal"`` (no labeling comparison) and
   ``prefer="auto"`` (candidates ranked by the estimated exact-reverse residual);
-* the pieces: the labeling (graph colourings), the coarse build (includes one
-  ``CatmullClark(coarse)``), the sparse reverse matrix, and applying it (a CSR matvec);
+* the pieces: the labeling (graph colourings), the coarse faces with the quad-local
+  connectivity checks, the quad-local exact reverse and the ``P̃ C`` of the details (no coarse
+  edge topology or Catmull–Clark operator is built on this path), and for reference the
+  exact reverse as a sparse matrix (which needs the coarse topology);
 * pymeshlab: it has no reverse subdivision; its forward Catmull–Clark
   (``meshing_surface_subdivision_catmull_clark``) of the same coarse mesh is timed for scale
   on the smaller torus (it takes ~16 s and gigabytes on the 1M one, and fails with
@@ -82,12 +84,16 @@ def _case(name, coarse, fine, repeats, pml=False):
     cands = lab.candidate_table("primal", None)
     roles = lab.roles(cands, np.zeros(lab.ncomp, np.int64))
     t_build, us = _best(lambda: R._build(_fresh(fine), Q, roles, lab.vcomp, "edge"), repeats)
+    t_rules, _ = _best(lambda: R._QuadRules(us), repeats)
+    t_ex, C0 = _best(lambda: us._rules.exact(fine.vertices), repeats)
+    t_sub, _ = _best(lambda: us.subdivide(C0), repeats)
     t_A, A = _best(lambda: (us._cache.pop("A_exact", None), R.exact_reverse_matrix(us))[1], repeats)
-    t_mv, _ = _best(lambda: A @ fine.vertices, repeats)
     rows.append((name, "  piece: labeling (diagonal components, BFS parities)", t_lab))
-    rows.append((name, "  piece: coarse build + CatmullClark(coarse) + permutation", t_build))
-    rows.append((name, "  piece: exact reverse matrix A", t_A))
-    rows.append((name, "  piece: A @ F (CSR matvec, 3 columns)", t_mv))
+    rows.append((name, "  piece: coarse faces + quad-local connectivity checks", t_build))
+    rows.append((name, "  piece: quad-local rule tables", t_rules))
+    rows.append((name, "  piece: exact reverse C (quad-local)", t_ex))
+    rows.append((name, "  piece: P̃ C for the details (quad-local)", t_sub))
+    rows.append((name, "  (not on the path) exact reverse as a sparse matrix A, with coarse topology", t_A))
     t_pml = _pymeshlab_forward(coarse, 1) if pml else None
     if isinstance(t_pml, float):
         rows.append((name, "pymeshlab forward CC of the coarse mesh (no reverse exists)", t_pml))

@@ -46,7 +46,8 @@ base satisfies it — every parallelepiped, in particular the cube, does — and
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -85,9 +86,14 @@ _MAX_DENSE_VALENCE3 = 4096
 
 
 # ----------------------------------------------------------------------------- data classes
-@dataclass(eq=False)
 class Unsubdivision:
     """Subdivision connectivity of a fine all-quad mesh (the result of :func:`unsubdivide`).
+
+    Everything a reverse needs is kept quad-locally (the fine quads rotated to (V, E, F, E)
+    and their coarse corners), so :func:`reverse_catmull_clark` and :meth:`subdivide` run
+    without the coarse mesh's edge topology; the attributes in Catmull–Clark order
+    (``subdivision``, ``parent``, ``edge_point``, ``cc_to_fine``, ``fine_to_cc``) are built on
+    first use.
 
     Attributes
     ----------
@@ -126,22 +132,30 @@ class Unsubdivision:
         is an edge point, e.g. a shifted torus grid).
     boundary : str
         The boundary rule of ``subdivision``.
+    quads : (m, 4) int64
+        The fine quads rotated to (vertex point, edge point, face point, edge point).
+    corner : (m,) int64
+        The coarse corner (index into ``coarse.face_indices``) of every fine quad.
     """
 
-    fine: Mesh
-    coarse: Mesh
-    subdivision: CatmullClark
-    roles: np.ndarray
-    parent: np.ndarray
-    vertex_of: np.ndarray
-    edge_point: np.ndarray
-    face_point: np.ndarray
-    cc_to_fine: np.ndarray
-    fine_to_cc: np.ndarray
-    component: np.ndarray
-    labeling: np.ndarray
-    boundary: str
-    _cache: dict = field(default_factory=dict, repr=False)
+    def __init__(self, *, fine, coarse, roles, vertex_of, face_point, component, labeling, boundary,
+                 quads, corner, succ, pred, quads_per_vertex):
+        self.fine = fine
+        self.coarse = coarse
+        self.roles = roles
+        self.vertex_of = vertex_of
+        self.face_point = face_point
+        self.component = component
+        self.labeling = labeling
+        self.boundary = boundary
+        self.quads = quads
+        self.corner = corner
+        self._succ, self._pred, self._nq = succ, pred, quads_per_vertex
+        self._cache = {}
+
+    def __repr__(self):
+        return (f"Unsubdivision(fine={self.n_fine} vertices, coarse={self.n_coarse} vertices / "
+                f"{self.coarse.n_faces} faces, boundary={self.boundary!r})")
 
     @property
     def n_fine(self) -> int:
@@ -150,6 +164,44 @@ class Unsubdivision:
     @property
     def n_coarse(self) -> int:
         return self.coarse.n_vertices
+
+    # ------------------------------------------------------------ Catmull–Clark order (lazy)
+    @cached_property
+    def subdivision(self) -> CatmullClark:
+        return CatmullClark(self.coarse, self.boundary)
+
+    @cached_property
+    def fine_to_cc(self) -> np.ndarray:
+        c = self.coarse
+        nV, E = c.n_vertices, c.n_edges
+        ce = c.corner_edge
+        Qr = self.quads
+        out = np.empty(self.n_fine, np.int64)
+        out[self.vertex_of] = np.arange(nV)
+        out[self.face_point] = nV + E + np.arange(c.n_faces)
+        out[Qr[:, 1]] = nV + ce[self.corner]
+        # unsubdivide checked edge-point/coarse-edge uniqueness quad-locally; this is the same
+        # statement in Catmull–Clark numbering (a bijection)
+        if nV + E + c.n_faces != self.n_fine or np.any(out[Qr[:, 3]] != nV + ce[c.prev_corner[self.corner]]):
+            raise TopologyError("internal: the relabelled Catmull–Clark faces differ from the fine faces")
+        return out
+
+    @cached_property
+    def cc_to_fine(self) -> np.ndarray:
+        out = np.empty(self.n_fine, np.int64)
+        out[self.fine_to_cc] = np.arange(self.n_fine)
+        return out
+
+    @cached_property
+    def parent(self) -> np.ndarray:
+        nV, E = self.n_coarse, self.coarse.n_edges
+        r = self.roles
+        return self.fine_to_cc - np.where(r == 0, 0, np.where(r == 1, nV, nV + E))
+
+    @cached_property
+    def edge_point(self) -> np.ndarray:
+        nV = self.n_coarse
+        return self.cc_to_fine[nV:nV + self.coarse.n_edges]
 
     @property
     def edge_parents(self) -> np.ndarray:
@@ -165,9 +217,140 @@ class Unsubdivision:
             self._cache["P"] = self.subdivision.matrix()[self.fine_to_cc]
         return self._cache["P"]
 
+    # ------------------------------------------------------------ quad-local rules
+    @cached_property
+    def _rules(self) -> "_QuadRules":
+        return _QuadRules(self)
+
     def subdivide(self, coarse_vertices) -> np.ndarray:
-        """(n_fine, 3) ``P̃ C`` in fine vertex order (factored operator, no composed matrix)."""
-        return self.subdivision.apply(coarse_vertices)[self.fine_to_cc]
+        """(n_fine, 3) ``P̃ C`` in fine vertex order.
+
+        Evaluated quad-locally (scatter-adds over the fine quads, the rules of
+        :mod:`mr.subdivision`), so no coarse edge topology or operator is built; equal to
+        ``subdivision_matrix() @ C`` to rounding.
+        """
+        C = np.asarray(coarse_vertices, dtype=np.float64)
+        if C.ndim != 2 or C.shape[0] != self.n_coarse:
+            raise ParameterError(f"expected coarse positions of shape ({self.n_coarse}, d), got {C.shape}")
+        return self._rules.subdivide(C)
+
+
+class _QuadRules:
+    """Catmull–Clark rules and their local inverse evaluated on the rotated fine quads.
+
+    Quad ``q = (v, e1, f, e2)`` stands for coarse corner ``corner[q]``: coarse vertex ``qv``
+    of coarse face ``qf``; ``e1`` is the edge point towards the next vertex of the face
+    (``nb_next``), ``e2`` towards the previous one (``nb_prev``). Every interior coarse edge
+    is the ``e1`` of exactly one quad at each end (consistent orientation, checked by
+    :func:`unsubdivide`), so sums over a vertex's quads are sums over its edges and faces.
+    """
+
+    def __init__(self, us: Unsubdivision):
+        Qr = us.quads
+        n_fine = us.n_fine
+        nV, nF = us.n_coarse, us.coarse.n_faces
+        vid = np.full(n_fine, -1, np.int64)
+        vid[us.vertex_of] = np.arange(nV)
+        fid = np.full(n_fine, -1, np.int64)
+        fid[us.face_point] = np.arange(nF)
+        self.n_fine, self.nV, self.nF = n_fine, nV, nF
+        self.e1, self.e2, self.f = Qr[:, 1], Qr[:, 2 + 1], Qr[:, 2]
+        self.qv = vid[Qr[:, 0]]
+        self.qf = fid[Qr[:, 2]]
+        self.nb_next = self.qv[us._succ]
+        self.nb_prev = self.qv[us._pred]
+        cnt1 = np.bincount(self.e1, minlength=n_fine)
+        bE = cnt1 == 1  # boundary edge points have one quad per side
+        b1, b2 = bE[self.e1], bE[self.e2]
+        self.b1_idx = np.flatnonzero(b1)
+        self.bq = np.flatnonzero(b1 | b2)  # quads touching the boundary
+        self.bq1, self.bq2 = b1[self.bq], b2[self.bq]
+        self.vertex_of, self.face_point = us.vertex_of, us.face_point
+        nq = us._nq
+        vb = np.zeros(nV, bool)
+        vb[self.qv[self.bq]] = True
+        self.size = np.bincount(self.qf, minlength=nF).astype(np.float64)
+        fixed = nq == 0
+        if us.boundary == "corner":
+            fixed |= vb & (nq == 1)
+        self.crease = vb & ~fixed
+        self.interior = ~vb & ~fixed
+        self.k = np.where(self.interior, nq, 1).astype(np.float64)  # interior valence
+        self.U = self.interior & (nq == 3)
+        self.gen = self.interior & (nq != 3)
+        self.uq = np.flatnonzero(self.U[self.qv])  # quads at interior valence-3 vertices
+        self._flat = {}
+
+    def _scatter(self, idx, W, size, key=None):
+        """(size, d) sums of the rows of ``W`` (m, d) at ``idx`` (one bincount over the
+        flattened rows; the flattened index of a named ``key`` is kept)."""
+        d = W.shape[1]
+        flat = self._flat.get((key, d)) if key else None
+        if flat is None:
+            flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
+            if key:
+                self._flat[(key, d)] = flat
+        return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
+
+    def subdivide(self, C: np.ndarray) -> np.ndarray:
+        """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`)."""
+        Cq = C[self.qv]
+        FP = self._scatter(self.qf, Cq, self.nF, 'qf') / self.size[:, None]
+        FPq = FP[self.qf]
+        Cn = C[self.nb_next]
+        # edge points, summed over their one or two e1-quads
+        We = Cq + FPq
+        We *= 0.25
+        b = self.b1_idx
+        We[b] = 0.5 * (Cq[b] + Cn[b])
+        out = self._scatter(self.e1, We, self.n_fine, 'e1')
+        out[self.face_point] = FP
+        k = self.k[:, None]
+        ring = self._scatter(self.qv, Cn + FPq, self.nV, 'qv')  # Σ v_j + Σ f_j (interior vertices)
+        bq = self.bq
+        Wb = self.bq1[:, None] * Cn[bq] + self.bq2[:, None] * C[self.nb_prev[bq]]
+        crease = self._scatter(self.qv[bq], Wb, self.nV)  # the two boundary neighbours
+        V = np.where(self.interior[:, None], (k - 2) / k * C + ring / (k * k),
+                     np.where(self.crease[:, None], 0.75 * C + 0.125 * crease, C))
+        out[self.vertex_of] = V
+        return out
+
+    def exact(self, X: np.ndarray):
+        """(nV, d) exact reverse of fine positions ``X`` (DESIGN.md §3), or None where a closed
+        all-valence-3 component needs the global minimum-norm solve."""
+        Xe1, Xf = X[self.e1], X[self.f]
+        Xv = X[self.vertex_of]
+        k = self.k[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(self.gen[:, None], k / (k - 3), 0.0)
+            be = np.where(self.gen[:, None], -4 / (k * (k - 3)), 0.0)
+            bf = np.where(self.gen[:, None], 1 / (k * (k - 3)), 0.0)
+        se = self._scatter(self.qv, Xe1, self.nV, 'qv')
+        sf = self._scatter(self.qv, Xf, self.nV, 'qv')
+        bq = self.bq
+        Wb = self.bq1[:, None] * Xe1[bq] + self.bq2[:, None] * X[self.e2[bq]]
+        sb = self._scatter(self.qv[bq], Wb, self.nV)
+        C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
+                     np.where(self.crease[:, None], 2 * Xv - 0.5 * sb, Xv))
+        if self.uq.size == 0:
+            return C
+        # interior valence 3: v = mean over recovered neighbours a of 4 e'_va − f'_1 − f'_2 − a,
+        # in breadth-first layers (as exact_reverse_matrix)
+        uq = self.uq
+        e1u = self.e1[uq]
+        R = 4 * X[e1u] - self._scatter(self.e1, Xf, self.n_fine, 'e1')[e1u]
+        known = ~self.U
+        qv, nb = self.qv[uq], self.nb_next[uq]
+        while True:  # one round per layer (a handful)
+            sel = ~known[qv] & known[nb]
+            if not sel.any():
+                break
+            num = self._scatter(qv[sel], R[sel] - C[nb[sel]], self.nV)
+            cnt = np.bincount(qv[sel], minlength=self.nV)
+            new = cnt > 0
+            C[new] = num[new] / cnt[new, None]
+            known |= new
+        return C if known.all() else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -489,11 +672,16 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
 
 def _rotate_quads(Q, roles):
     """Rotate every quad so that its vertex-point corner comes first: (v, e1, f, e2)."""
-    m = Q.shape[0]
     R = roles[Q]
-    s = np.argmax(R == 0, axis=1)
-    idx = (np.arange(m, dtype=np.int64) * 4)[:, None] + (s[:, None] + np.arange(4)[None, :]) % 4
-    return Q.reshape(-1)[idx]
+    off = np.flatnonzero(R[:, 0] != 0)  # quads not starting at their vertex point
+    if off.size == 0:  # e.g. every mesh mr's CatmullClark wrote
+        return Q
+    Qo = Q[off]
+    Ro = R[off]
+    s = np.where(Ro[:, 1] == 0, 1, np.where(Ro[:, 2] == 0, 2, 3))
+    out = Q.copy()
+    out[off] = np.take_along_axis(Qo, (s[:, None] + np.arange(4)) % 4, axis=1)
+    return out
 
 
 def _estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
@@ -612,9 +800,11 @@ class _Labels:
         m = Q.shape[0]
         self.Q, self.n = Q, n
         # Diagonal graph: both diagonals of every quad.
-        r = np.concatenate([Q[:, 0], Q[:, 1], Q[:, 2], Q[:, 3]])
-        c = np.concatenate([Q[:, 2], Q[:, 3], Q[:, 0], Q[:, 1]])
-        G = sp.csr_array((np.ones(r.size, np.int8), (r, c)), shape=(n, n))
+        # (int32 indices and float64 data are what csgraph works in: no conversion copies)
+        Q32 = Q.astype(np.int32 if n < 2**31 - 1 else np.int64)
+        r = np.concatenate([Q32[:, 0], Q32[:, 1], Q32[:, 2], Q32[:, 3]])
+        c = np.concatenate([Q32[:, 2], Q32[:, 3], Q32[:, 0], Q32[:, 1]])
+        G = sp.csr_array((np.ones(r.size), (r, c)), shape=(n, n))
         k, self.dlab, p, droot, self.balls = _diagonal_bfs(G, n)
         # The quad's two corner classes must be different diagonal components, and every
         # diagonal component must face exactly one other (E faces V∪F): the 2-colouring.
@@ -901,47 +1091,58 @@ def _build(mesh, Q, roles, vcomp, boundary):
         dup[order[:-1][dd]] = True
     if np.any(dup):
         raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
-    coarse = Mesh.from_flat(mesh.vertices[vpts], face_indices, offsets, validate=False)
-    quad_of_corner = np.empty(m, np.int64)
-    quad_of_corner[pos] = ar
-    nme = coarse.nonmanifold_edges
-    if nme.size:
+    # The coarse mesh must be manifold and its edges must be the edge points one to one; all
+    # checked on the fine quads (no coarse edge topology: that is built only when asked for).
+    qv = vid[v]
+    nb = qv[succ]  # the coarse vertex at the other end of e1
+    qa1 = np.full(n, m, np.int64)
+    np.minimum.at(qa1, e1, ar)
+    qb1 = np.full(n, -1, np.int64)
+    np.maximum.at(qb1, e1, ar)
+    ept = np.flatnonzero(roles == 1)
+    x1, x2 = qa1[ept], qb1[ept]
+    inner = x1 != x2  # two e1-quads: an interior coarse edge
+    # the two faces of an interior edge traverse it in opposite directions
+    q_bad_or = np.zeros(m, bool)
+    flip = inner & ~((qv[x2] == nb[x1]) & (nb[x2] == qv[x1]))
+    q_bad_or[x1[flip]] = q_bad_or[x2[flip]] = True
+    if np.any(q_bad_or):
+        raise _Fail(q_bad_or, [(q_bad_or, "its edge point's two coarse faces do not traverse the coarse edge in opposite directions (inconsistent orientation or a doubled face)")])
+    lo = np.minimum(qv[x1], nb[x1])
+    hi = np.maximum(qv[x1], nb[x1])
+    key = lo * max(nV, 1) + hi
+    order = np.argsort(key)
+    ks = key[order]
+    dd = np.flatnonzero(ks[1:] == ks[:-1])
+    if dd.size:
         bad = np.zeros(m, bool)
-        bad[quad_of_corner[np.isin(coarse.corner_edge, nme)]] = True
-        raise _Fail(bad, [(bad, "the coarse mesh would have an edge with more than two faces")])
-    nmv = coarse.nonmanifold_vertices
-    if nmv.size:
-        bad = np.zeros(m, bool)
-        isb = np.zeros(nV, bool)
-        isb[nmv] = True
-        bad[quad_of_corner[isb[coarse.face_indices]]] = True
+        for j in (order[dd], order[dd + 1]):
+            bad[x1[j]] = True
+        raise _Fail(bad, [(bad, "two edge points join the same two coarse vertices (the coarse mesh would have a doubled edge with more than two faces)")])
+    # one fan per vertex point: rotate around v from quad q across its e2 to the other e1-quad
+    # of that edge point (the first is pred[q], at the previous vertex of the same face)
+    g = e2
+    rot = np.where(qa1[g] != qb1[g], qa1[g] + qb1[g] - pred, -1)
+    nq = np.bincount(qv, minlength=nV)
+    nx = np.where(rot >= 0, rot, ar)
+    lab = ar.copy()
+    for _ in range(int(np.ceil(np.log2(max(int(nq.max(initial=0)), 2)))) + 1):
+        lab = np.minimum(lab, lab[nx])
+        nx = nx[nx]
+    has_pred = np.zeros(m, bool)
+    has_pred[rot[rot >= 0]] = True
+    fan_rep = ~has_pred | ((rot[nx] >= 0) & (lab == ar))  # chain starts and cycle minima
+    fans = np.bincount(qv[fan_rep], minlength=nV)
+    if np.any(fans > 1):
+        bad = fans[qv] > 1
         raise _Fail(bad, [(bad, "the coarse mesh would have a non-manifold ('bowtie') vertex")])
-    cc = CatmullClark(coarse, boundary)
-    E = coarse.n_edges
-    ce = coarse.corner_edge
-    e1_cc = nV + ce[pos]
-    e2_cc = nV + ce[coarse.prev_corner[pos]]
-    fine_to_cc = np.full(n, -1, np.int64)
-    fine_to_cc[vpts] = np.arange(nV)
-    fine_to_cc[fpts] = nV + E + np.arange(nF)
-    fine_to_cc[e1] = e1_cc
-    ok = (fine_to_cc[e1] == e1_cc) & (fine_to_cc[e2] == e2_cc)
-    if nV + E + nF == n:
-        hits = np.bincount(fine_to_cc[fine_to_cc >= 0], minlength=n)
-        ok &= hits[fine_to_cc[e1]] == 1
-    else:
-        ok &= False
-    if not np.all(ok):
-        bad = ~ok
-        raise _Fail(bad, [(bad, "its edge point does not match a unique coarse edge (the relabelled Catmull–Clark faces differ)")])
-    cc_to_fine = np.empty(n, np.int64)
-    cc_to_fine[fine_to_cc] = np.arange(n)
-    parent = fine_to_cc - np.where(roles == 0, 0, np.where(roles == 1, nV, nV + E))
+    coarse = Mesh.from_flat(mesh.vertices[vpts], face_indices, offsets, validate=False)
+    if nV + ept.size + nF != n:  # cannot happen after the checks above (every vertex has a role)
+        bad = np.ones(m, bool)
+        raise _Fail(bad, [(bad, "the fine vertices do not split into vertex, edge and face points")])
     return Unsubdivision(
-        fine=mesh, coarse=coarse, subdivision=cc, roles=roles, parent=parent,
-        vertex_of=vpts, edge_point=cc_to_fine[nV:nV + E], face_point=fpts,
-        cc_to_fine=cc_to_fine, fine_to_cc=fine_to_cc, component=vcomp, labeling=np.array([]),
-        boundary=boundary,
+        fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
+        labeling=np.array([]), boundary=boundary, quads=Qr, corner=pos, succ=succ, pred=pred, quads_per_vertex=nq,
     )
 
 
@@ -1230,6 +1431,12 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
     if method == "exact":
         if vertices is None and "exact_C" in unsub._cache:
             return unsub._cache["exact_C"].copy()
+        if "A_exact" not in unsub._cache:
+            # quad-local evaluation of the same rules; None only for closed all-valence-3
+            # components, which need the matrix's minimum-norm rows
+            C = unsub._rules.exact(F)
+            if C is not None:
+                return C
         return exact_reverse_matrix(unsub) @ F
     key = ("solve", method, float(lam))
     if key not in unsub._cache:

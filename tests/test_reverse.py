@@ -364,3 +364,26 @@ def test_local_details_roundtrip():
         assert D.frame == "local"
     with pytest.raises(ParameterError):
         Details(np.zeros((3, 2)))
+
+
+def test_quads_in_any_rotation_and_vertex_order():
+    """Fine quads rotated by a random cyclic shift each and renumbered: same coarse mesh."""
+    rng = np.random.default_rng(7)
+    base = shapes.mixed_patch()
+    fine = mr.catmull_clark(base, 1)
+    Q = fine.faces
+    shift = rng.integers(0, 4, Q.shape[0])
+    Qr = np.take_along_axis(Q, (np.arange(4)[None, :] + shift[:, None]) % 4, axis=1)
+    p = rng.permutation(fine.n_vertices)
+    inv = np.empty_like(p)
+    inv[p] = np.arange(p.size)
+    rolled = Mesh(fine.vertices[p], inv[Qr])
+    coarse, det = reverse_catmull_clark(rolled, prefer="primal", vertex_points=inv[:base.n_vertices])
+    scale = base.bbox_diagonal
+    assert coarse.n_faces == base.n_faces
+    # vertex points are numbered in fine order: compare through the permutation
+    us = unsubdivide(rolled, vertex_points=inv[:base.n_vertices])
+    orig = p[us.vertex_of]  # original fine index = original coarse index
+    assert np.abs(coarse.vertices - base.vertices[orig]).max() <= 1e-12 * scale
+    assert det.norm() <= 1e-12 * scale
+    assert np.abs(us.subdivide(coarse.vertices) + det.vectors - rolled.vertices).max() <= 1e-12 * scale
