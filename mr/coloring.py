@@ -213,13 +213,23 @@ def greedy_coloring(graph, *, priority=None, seed: int = 0, passes: int = 12) ->
         Classes are numbered by decreasing size after the refinement passes.
     """
     edges, n = _edges_of(graph)
+    seed = _check_seed(seed)
+    if isinstance(passes, (bool, np.bool_)) or not isinstance(passes, (int, np.integer)) or passes < 0:
+        raise ParameterError(f"passes must be a non-negative integer, got {passes!r}")
     rng = np.random.default_rng(seed)
     deg = np.bincount(edges.reshape(-1), minlength=n) if edges.size else np.zeros(n, np.int64)
     if priority is None:
         priority = deg.astype(np.float64)
-    priority = np.asarray(priority, np.float64)
+    else:
+        p = np.asarray(priority)
+        if p.dtype.kind not in "iufb":
+            raise ParameterError(f"priority must be real numbers, got dtype {p.dtype}")
+        priority = p.astype(np.float64)
     if priority.shape != (n,):
         raise ParameterError(f"priority must have shape ({n},), got {priority.shape}")
+    if not np.all(np.isfinite(priority)):
+        v = int(np.flatnonzero(~np.isfinite(priority))[0])
+        raise ParameterError(f"priority of vertex {v} is {priority[v]!r}; priorities must be finite")
     # A strict total order: rank by (priority, random tie-break).
     order = np.lexsort((rng.random(n), priority))
     rank = np.empty(n, np.int64)
@@ -262,6 +272,12 @@ def greedy_coloring(graph, *, priority=None, seed: int = 0, passes: int = 12) ->
     return labels
 
 
+def _check_seed(seed) -> int:
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
 def vertex_coloring(mesh, method: str = "bipartite", *, seed: int = 0) -> np.ndarray:
     """A proper vertex colouring of the mesh's edge graph (§5.1, Figure 10).
 
@@ -282,6 +298,7 @@ def vertex_coloring(mesh, method: str = "bipartite", *, seed: int = 0) -> np.nda
         Colour of each vertex, 0..K-1; no edge joins two vertices with the same colour.
         Isolated vertices get colour 0.
     """
+    seed = _check_seed(seed)
     if method == "bipartite":
         return bipartite_coloring(mesh)
     if method == "greedy":
@@ -315,7 +332,17 @@ def check_coloring(mesh, labels) -> np.ndarray:
         Wrong shape, non-integer values, or an edge whose two ends share a label (named).
     """
     edges, n = _edges_of(mesh)
-    arr = np.asarray(labels)
+    try:
+        arr = np.asarray(labels)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"coloring could not be read as an array of labels: {exc}") from None
+    if arr.dtype == object and arr.shape == (n,):
+        try:  # e.g. a list of Python ints that numpy kept as objects
+            conv = np.array(arr.tolist())
+            if conv.dtype.kind in "iub":
+                arr = conv
+        except (TypeError, ValueError):
+            pass
     if arr.shape != (n,):
         raise ParameterError(f"coloring must have one label per vertex, shape ({n},); got shape {arr.shape}")
     if arr.dtype == bool:
@@ -327,6 +354,9 @@ def check_coloring(mesh, labels) -> np.ndarray:
             bad = 0
             if np.issubdtype(arr.dtype, np.floating):
                 bad = int(np.flatnonzero(~np.isfinite(arr) | (arr != np.round(arr)))[0])
+            elif arr.dtype == object:  # error path only: the first element that is not an integer
+                bad = next((i for i, x in enumerate(arr.tolist())
+                            if isinstance(x, bool) or not isinstance(x, (int, np.integer))), 0)
             raise ParameterError(
                 f"coloring must hold integer labels; got dtype {arr.dtype} (vertex {bad}: {arr[bad]!r})"
             )

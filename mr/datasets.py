@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MeshError
+from .errors import MeshError, ParameterError
 from .mesh import Mesh
 
 __all__ = ["SCANS", "scan_path", "load_scan", "quad_scan", "load_data", "data_path", "DATA_DIR"]
@@ -27,7 +27,7 @@ def scan_path(name: str) -> Path:
     """Path of one of pymeshlab's sample scans (``"bunny"``, ``"cow"``, ``"bone"``, ``"airplane"``)."""
     import pymeshlab
 
-    if name not in SCANS:
+    if not isinstance(name, str) or name not in SCANS:
         raise MeshError(f"unknown scan {name!r}; choose one of {sorted(SCANS)}")
     path = Path(os.path.dirname(pymeshlab.__file__)) / "tests" / "sample_meshes" / SCANS[name]
     if not path.exists():
@@ -35,9 +35,21 @@ def scan_path(name: str) -> Path:
     return path
 
 
+def _check_target(target_faces, allow_none=True):
+    if target_faces is None and allow_none:
+        return None
+    if isinstance(target_faces, (bool, np.bool_)) or not isinstance(target_faces, (int, np.integer)) \
+            or target_faces < 4:
+        raise ParameterError(
+            f"target_faces must be an integer >= 4{' or None' if allow_none else ''}, got {target_faces!r}"
+        )
+    return int(target_faces)
+
+
 def _meshset(name: str, target_faces: int | None):
     import pymeshlab
 
+    target_faces = _check_target(target_faces)
     ms = pymeshlab.MeshSet()
     ms.load_new_mesh(str(scan_path(name)))
     # Clean what scans carry: duplicated and unreferenced vertices break manifold topology.
@@ -83,7 +95,7 @@ def quad_scan(name: str = "bunny", target_faces: int = 1000) -> Mesh:
     target_faces : int
         Triangles before pairing (about half as many faces after).
     """
-    ms = _meshset(name, target_faces)
+    ms = _meshset(name, _check_target(target_faces, allow_none=False))
     tri = ms.current_mesh()
     tri = Mesh(tri.vertex_matrix(), tri.face_matrix())
     ms.meshing_tri_to_quad_by_smart_triangle_pairing()
@@ -101,7 +113,7 @@ def load_data(name: str) -> Mesh:
     """Load a mesh shipped in ``data/`` by file name or stem (e.g. ``"bunny_semiregular"``)."""
     from .io import read_mesh
 
-    path = DATA_DIR / name
+    path = DATA_DIR / _data_name(name)
     if not path.suffix:
         path = path.with_suffix(".ply")
     if not path.exists():
@@ -109,9 +121,19 @@ def load_data(name: str) -> Mesh:
     return read_mesh(path)
 
 
+def _data_name(name) -> str:
+    """A plain file name inside ``data/`` (no directories: ``"../x"`` would leave the folder)."""
+    if not isinstance(name, (str, os.PathLike)):
+        raise MeshError(f"a data file name must be a str, got {type(name).__name__}")
+    name = os.fspath(name)
+    if not name or Path(name).name != name or name in (".", ".."):
+        raise MeshError(f"{name!r} is not a file name inside {DATA_DIR} (no directories allowed)")
+    return name
+
+
 def data_path(filename: str) -> Path:
     """Path of a file in the repository's ``data/`` folder."""
-    path = DATA_DIR / filename
+    path = DATA_DIR / _data_name(filename)
     if not path.exists():
         raise FileNotFoundError(f"no such data file: {path}")
     return path

@@ -111,10 +111,16 @@ class Editor:
             raise MeshError(f"Editor needs an mr.Mesh, got {type(fine_mesh).__name__}")
         if details not in ("local", "global"):
             raise ParameterError(f"details must be 'local' or 'global', got {details!r}")
-        self.params = dict(levels=int(levels), omega=float(omega), iterations=int(iterations),
-                           details=details, method=method)
+        # validate before anything is built; decompose/LocalFairing check the ranges
+        if isinstance(omega, (bool, np.bool_)) or not isinstance(omega, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"omega must be a number in [0, 1), got {omega!r}")
+        if isinstance(iterations, (bool, np.bool_)) or not isinstance(iterations, (int, np.integer)):
+            raise ParameterError(f"iterations must be a non-negative integer, got {iterations!r}")
         self.input = fine_mesh
         self.multires = decompose(fine_mesh, levels, method=method, details=details)
+        # levels="max" is stored as the number of levels found, so a saved session reloads the same
+        self.params = dict(levels=int(self.multires.levels), omega=float(omega), iterations=int(iterations),
+                           details=details, method=method)
         self.coarse_mesh = self.multires.coarse
         self.fairing = LocalFairing(self.coarse_mesh, omega=omega, iterations=iterations, coloring=coloring)
         self._S_inv = self.fairing.inverse_matrix().tocsr()
@@ -182,9 +188,14 @@ class Editor:
 
     # ------------------------------------------------------------------ edits
     def _check_ids(self, ids):
-        ids = np.atleast_1d(np.asarray(ids))
+        try:
+            ids = np.atleast_1d(np.asarray(ids))
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"vertex ids could not be read as an integer array: {exc}") from None
+        if ids.ndim != 1:
+            raise ParameterError(f"vertex ids must be a 1-D list of coarse vertex ids, got shape {ids.shape}")
         if ids.size == 0:
-            return ids.astype(np.int64)
+            return np.zeros(0, np.int64)
         if not np.issubdtype(ids.dtype, np.integer):
             raise ParameterError(f"vertex ids must be integers, got dtype {ids.dtype}")
         n = self._smooth.shape[0]
@@ -196,12 +207,7 @@ class Editor:
     def set(self, ids, positions) -> Mesh:
         """Move smooth-coarse vertices ``ids`` to ``positions`` ((k, 3) or (3,)); return the fine mesh."""
         ids = self._check_ids(ids)
-        pos = np.array(positions, dtype=np.float64)
-        pos = np.broadcast_to(pos, (ids.size, 3)) if pos.shape in ((3,), (1, 3)) else pos
-        if pos.shape != (ids.size, 3):
-            raise ParameterError(f"positions must have shape ({ids.size}, 3), got {pos.shape}")
-        if not np.all(np.isfinite(pos)):
-            raise ParameterError("positions must be finite")
+        pos = _as_rows(positions, ids.size, "positions", ids)
         # duplicates: the last one wins, as with numpy assignment
         _, last = np.unique(ids[::-1], return_index=True)
         keep = ids.size - 1 - last
@@ -214,7 +220,7 @@ class Editor:
     def move(self, ids, delta) -> Mesh:
         """Translate smooth-coarse vertices ``ids`` by ``delta`` ((3,) or (k, 3)); return the fine mesh."""
         ids = self._check_ids(ids)
-        d = np.array(delta, dtype=np.float64)
+        d = _as_rows(delta, ids.size, "delta", ids)
         return self.set(ids, self._smooth[ids] + d)
 
     def move_region(self, center: int, delta, radius: float, falloff: str = "rings") -> Mesh:
@@ -231,9 +237,13 @@ class Editor:
         falloff : {"rings", "geodesic"}
             Weight ``(1 − (d/r)²)²`` of the distance d, zero at and beyond the radius.
         """
+        if isinstance(center, (bool, np.bool_)) or not isinstance(center, (int, np.integer)):
+            raise ParameterError(f"center must be one coarse vertex id (an integer), got {center!r}")
         c = int(self._check_ids([center])[0])
-        if not (np.isfinite(radius) and radius > 0):
-            raise ParameterError(f"radius must be positive, got {radius!r}")
+        if isinstance(radius, (bool, np.bool_)) or not isinstance(radius, (int, float, np.integer, np.floating)) \
+                or not (np.isfinite(radius) and radius > 0):
+            raise ParameterError(f"radius must be a finite positive number, got {radius!r}")
+        delta = _as_rows(delta, 1, "delta", [c])[0]
         A = self.coarse_mesh.adjacency.astype(np.float64)
         if falloff == "rings":
             W = A
@@ -262,7 +272,9 @@ class Editor:
             r = _touched_rows(lvl.P_csc, rows)
             lvl.base[r] = lvl.P[r] @ X
             if lvl.local:
-                r = _touched_rows(lvl.face_ring, r)  # frames read every vertex of incident faces
+                # frames read every vertex of incident faces; the union keeps isolated vertices
+                # (in no face, so absent from face_ring), which move with their coarse vertex
+                r = np.union1d(r, _touched_rows(lvl.face_ring, r))
             lvl.out[r] = lvl.base[r] + self._details_global(lvl, lvl.base, r)
             X, rows = lvl.out, r
         return EditResult(changed=rows, coarse_changed=coarse_changed, seconds=time.perf_counter() - t)
@@ -314,13 +326,26 @@ class Editor:
     @classmethod
     def load(cls, path) -> "Editor":
         """Load a session written by :meth:`save` (checks structure, shapes and checksum)."""
+        import io
+        import os
+        import zipfile
+
+        if not isinstance(path, (str, os.PathLike)):
+            raise MeshFileError(f"a session path must be a str or os.PathLike, got {type(path).__name__}")
         path = Path(path)
         if not path.exists():
             raise FileNotFoundError(f"no such session file: {path}")
+        if path.is_dir():
+            raise MeshFileError(f"{path} is a directory, not an mr editing session")
+        raw = path.read_bytes()  # read once: numpy leaks the file handle when np.load fails
+        if not raw:
+            raise MeshFileError(f"{path} is empty, not an mr editing session")
+        if not zipfile.is_zipfile(io.BytesIO(raw)):
+            raise MeshFileError(f"{path} is not an mr editing session (not an .npz archive; truncated or garbage)")
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with np.load(io.BytesIO(raw), allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
-        except Exception as exc:  # zipfile/numpy raise several types for garbage
+        except Exception as exc:  # zipfile/numpy raise several types for corrupt members
             raise MeshFileError(f"{path} is not an mr editing session ({exc})") from None
         need = {"vertices", "face_indices", "face_offsets", "smooth", "params", "n_history", "checksum"}
         if not need <= set(data):
@@ -328,16 +353,74 @@ class Editor:
         stored = str(data.pop("checksum"))
         if _checksum(data) != stored:
             raise MeshFileError(f"{path}: checksum mismatch, the session file was modified or is corrupt")
-        params = json.loads(str(data["params"]))
-        fine = Mesh.from_flat(data["vertices"], data["face_indices"], data["face_offsets"])
-        ed = cls(fine, **params)
+        # The checksum catches accidental damage; a file crafted with a fresh checksum must still
+        # not crash or load wrong data, so every field is checked as untrusted input.
+        try:
+            params = json.loads(str(data["params"]))
+        except ValueError as exc:
+            raise MeshFileError(f"{path}: params are not valid JSON ({exc})") from None
+        allowed = {"levels", "omega", "iterations", "details", "method"}
+        if not isinstance(params, dict) or not set(params) <= allowed:
+            extra = sorted(set(params) - allowed) if isinstance(params, dict) else type(params).__name__
+            raise MeshFileError(f"{path}: params must be a mapping with keys {sorted(allowed)}, got {extra}")
+        try:
+            fine = Mesh.from_flat(data["vertices"], data["face_indices"], data["face_offsets"])
+            ed = cls(fine, **params)
+        except MeshError as exc:
+            raise MeshFileError(f"{path}: the stored mesh or parameters are invalid: {exc}") from None
         smooth = data["smooth"]
-        if smooth.shape != ed._smooth.shape:
-            raise MeshFileError(f"{path}: smooth positions have shape {smooth.shape}, expected {ed._smooth.shape}")
+        if smooth.shape != ed._smooth.shape or smooth.dtype.kind not in "fi":
+            raise MeshFileError(
+                f"{path}: smooth positions have shape {smooth.shape} dtype {smooth.dtype}, expected {ed._smooth.shape} float"
+            )
+        if not np.all(np.isfinite(smooth)):
+            v = int(np.flatnonzero(~np.all(np.isfinite(smooth), axis=1))[0])
+            raise MeshFileError(f"{path}: smooth position of coarse vertex {v} is not finite: {smooth[v].tolist()}")
+        nh = data["n_history"]
+        if nh.shape != () or nh.dtype.kind not in "iu" or int(nh) < 0:
+            raise MeshFileError(f"{path}: n_history must be a non-negative integer, got {nh!r}")
+        n = ed._smooth.shape[0]
+        history = []
+        for k in range(int(nh)):  # one entry per stored edit
+            keys = (f"h{k}_ids", f"h{k}_old", f"h{k}_new")
+            if not all(key in data for key in keys):
+                raise MeshFileError(f"{path}: history entry {k} of {int(nh)} is missing")
+            ids, old, new = (data[key] for key in keys)
+            if ids.ndim != 1 or ids.dtype.kind not in "iu" or np.any((ids < 0) | (ids >= n)):
+                raise MeshFileError(f"{path}: history entry {k} has invalid coarse vertex ids (valid 0..{n - 1})")
+            for name, arr in (("old", old), ("new", new)):
+                if arr.shape != (ids.size, 3) or arr.dtype.kind != "f" or not np.all(np.isfinite(arr)):
+                    raise MeshFileError(
+                        f"{path}: history entry {k}: {name} positions must be finite, shape ({ids.size}, 3); "
+                        f"got {arr.shape} {arr.dtype}"
+                    )
+            history.append((ids.astype(np.int64), old.astype(np.float64), new.astype(np.float64)))
         ed._smooth = np.array(smooth, dtype=np.float64)
-        ed._history = [(data[f"h{k}_ids"], data[f"h{k}_old"], data[f"h{k}_new"]) for k in range(int(data["n_history"]))]
+        ed._history = history
         ed._full_update()
         return ed
+
+
+def _as_rows(values, k: int, name: str, ids=None) -> np.ndarray:
+    """``values`` as a fresh finite (k, 3) float array; (3,) and (1, 3) broadcast to k rows."""
+    if isinstance(values, (str, bytes)):
+        raise ParameterError(f"{name} must be numbers of shape (3,) or ({k}, 3), got a string")
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} could not be read as a float array: {exc}") from None
+    if arr.dtype.kind not in "iuf":
+        raise ParameterError(f"{name} must be real numbers, got dtype {arr.dtype}")
+    arr = np.array(arr, dtype=np.float64)
+    if arr.shape in ((3,), (1, 3)):
+        arr = np.repeat(arr.reshape(1, 3), k, axis=0)
+    if arr.shape != (k, 3):
+        raise ParameterError(f"{name} must have shape (3,) or ({k}, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        r = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
+        who = f"coarse vertex {int(ids[r])}" if ids is not None else f"row {r}"
+        raise ParameterError(f"{name} must be finite: {who} would move to/by {arr[r].tolist()}")
+    return arr
 
 
 def _checksum(arrays: dict) -> str:
@@ -378,7 +461,9 @@ def _frames_subset(mesh: Mesh, X: np.ndarray, rows: np.ndarray, scale: float) ->
     sizes = off[inc_faces + 1] - off[inc_faces]
     starts = np.repeat(off[inc_faces] - np.cumsum(sizes) + sizes, sizes) + np.arange(int(sizes.sum()))
     corners = mesh.face_indices[starts]
-    verts, local_idx = np.unique(corners, return_inverse=True)
+    # rows in no face (isolated vertices) are kept as isolated vertices of the sub-mesh
+    verts = np.unique(np.concatenate([corners, rows]))
+    local_idx = np.searchsorted(verts, corners)
     sub_off = np.zeros(inc_faces.size + 1, np.int64)
     np.cumsum(sizes, out=sub_off[1:])
     sub = Mesh.from_flat(X[verts], local_idx.astype(np.int64), sub_off, validate=False)

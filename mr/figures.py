@@ -687,7 +687,8 @@ def figure13_data(mesh="bunny_semiregular", levels: int = 2, omega: float = 0.5,
     full = timer("full recompute (for comparison)", ed.full_recompute)
     return dict(
         fine=fine, editor=ed, coarse0=coarse0, smooth0=smooth0, center=center, delta=delta,
-        edited=np.asarray(ed._history[-1][0]), edit=edit, before=before, after=after,
+        edited=np.flatnonzero(np.any(np.asarray(ed.smooth) != smooth0, axis=1)), edit=edit,
+        before=before, after=after,
         displacement=np.linalg.norm(after - before, axis=1), moved=moved, untouched=untouched,
         untouched_identical=bool(np.array_equal(after[untouched], before[untouched])),
         full_error=float(np.abs(full.vertices - after).max() / fine.bbox_diagonal),

@@ -146,6 +146,22 @@ def _as_points(X, n_rows, name):
     return A, squeeze
 
 
+def _vector3(v, name):
+    """A finite real (3,) vector, or ParameterError naming ``name``."""
+    if isinstance(v, (str, bytes)):
+        raise ParameterError(f"{name} must be a (3,) vector of numbers, got a string")
+    try:
+        a = np.asarray(v)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must be a (3,) vector of numbers: {exc}") from None
+    if a.dtype.kind not in "iuf" or a.shape != (3,):
+        raise ParameterError(f"{name} must be a real (3,) vector, got shape {a.shape} dtype {a.dtype}")
+    a = a.astype(np.float64)
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"{name} = {a.tolist()} is not finite")
+    return a
+
+
 def rect_bandwidth(M, cyclic=True, factor=None, tol=0.0):
     """Band width of a (possibly rectangular) matrix around its expected diagonal.
 
@@ -822,6 +838,15 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
         raise ParameterError(f'smoothing must be "fairing", "laplacian" or None, got {smoothing!r}')
     closed = _check_closed(closed)
     odd = (not closed) and _TRIALS[kind] is cubic_bspline
+    # check the parameters now, not at the first call deep inside decompose_levels
+    if smoothing == "fairing":
+        curves._check_omega(omega)
+        curves._check_order(order)
+        if detail_omega is not None:
+            curves._check_omega(detail_omega)
+    elif smoothing == "laplacian":
+        if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0 <= float(lam) < 0.5:
+            raise ParameterError(f"lam must be a real number in [0, 1/2), got {lam!r}")
 
     def factory(n_fine):
         n_fine = _check_int(n_fine, "n_fine", 4)
@@ -861,10 +886,15 @@ def decompose_levels(F, filters_factory, levels):
         coarsest level's.
     """
     levels = _check_int(levels, "levels", 1)
+    if not callable(filters_factory):
+        raise ParameterError(f"filters_factory must be a callable n_fine -> Filters, got {type(filters_factory).__name__}")
     X, squeeze = _as_points(F, None, "F")
     details = []
-    for _ in range(levels):  # a loop over levels, not over points
-        bank = filters_factory(X.shape[0])
+    for lvl in range(levels):  # a loop over levels, not over points
+        try:
+            bank = filters_factory(X.shape[0])
+        except MeshError as exc:
+            raise type(exc)(f"level {lvl + 1} of {levels} ({X.shape[0]} fine points): {exc}") from None
         X, D = bank.decompose(X)
         details.append(D[:, 0] if squeeze else D)
     return (X[:, 0] if squeeze else X), details
@@ -927,6 +957,22 @@ def scan_section(mesh, n_points=512, normal="z", origin=None):
     from scipy.sparse import csgraph
 
     n_points = _check_int(n_points, "n_points", 4)
+    axes = ("x", "y", "z", "-x", "-y", "-z")
+    if isinstance(normal, str):
+        if normal.lower() not in axes:
+            raise ParameterError(f"normal must be one of {axes} or a (3,) vector, got {normal!r}")
+    else:
+        nrm = _vector3(normal, "normal")
+        if not np.any(nrm):
+            raise ParameterError("normal must be a non-zero (3,) vector")
+        normal = nrm
+    if origin is not None:
+        origin = _vector3(origin, "origin")
+    if not hasattr(mesh, "to_pyvista"):
+        import pyvista as pv
+
+        if not isinstance(mesh, pv.DataSet):
+            raise MeshError(f"scan_section needs an mr.Mesh (or a pyvista mesh), got {type(mesh).__name__}")
     pd = mesh.to_pyvista() if hasattr(mesh, "to_pyvista") else mesh
     sl = pd.slice(normal=normal, origin=origin) if origin is not None else pd.slice(normal=normal)
     sl = sl.clean()

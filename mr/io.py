@@ -34,6 +34,14 @@ __all__ = ["read_mesh", "write_mesh", "FORMATS"]
 FORMATS = (".obj", ".ply", ".off", ".vtk", ".vtp")
 
 
+def _as_path(path) -> Path:
+    import os
+
+    if not isinstance(path, (str, os.PathLike)):
+        raise MeshFileError(f"a mesh file path must be a str or os.PathLike, got {type(path).__name__}")
+    return Path(path)
+
+
 def _suffix(path) -> str:
     s = Path(path).suffix.lower()
     if s not in FORMATS:
@@ -60,7 +68,7 @@ def read_mesh(path) -> Mesh:
     MeshFileError
         If the file is empty, truncated, not a mesh file, or refers to missing vertices.
     """
-    path = Path(path)
+    path = _as_path(path)
     suffix = _suffix(path)
     if not path.exists():
         raise FileNotFoundError(f"no such mesh file: {path}")
@@ -81,7 +89,7 @@ def read_mesh(path) -> Mesh:
         raise MeshFileError(f"{path}: {exc}") from None
     except MeshError:
         raise
-    except (ValueError, IndexError, OverflowError, UnicodeDecodeError) as exc:
+    except (ValueError, IndexError, KeyError, OverflowError, UnicodeDecodeError, MemoryError) as exc:
         raise MeshFileError(f"{path}: not a valid {suffix[1:].upper()} mesh file ({exc})") from None
     try:
         return Mesh.from_flat(verts, idx, off)
@@ -104,7 +112,7 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
     """
     if not isinstance(mesh, Mesh):
         raise MeshError(f"write_mesh needs an mr.Mesh, got {type(mesh).__name__}")
-    path = Path(path)
+    path = _as_path(path)
     suffix = _suffix(path)
     if suffix == ".obj":
         _write_text(path, _format_obj(mesh))
@@ -125,6 +133,36 @@ def _tokens(data: bytes) -> np.ndarray:
     if "#" in text:
         text = re.sub(r"#[^\n]*", "", text)  # comments run to the end of their line
     return np.array(text.replace("\n", " ; ").split())
+
+
+def _first_bad(tokens: np.ndarray, dtype) -> int:
+    """Position of the first token that does not parse as ``dtype`` (bisection: O(log n) numpy
+    conversions, used on the error path only)."""
+    lo, hi = 0, tokens.size
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        try:
+            tokens[lo:mid].astype(dtype)
+            lo = mid
+        except (ValueError, OverflowError):
+            hi = mid
+    return lo
+
+
+def _numbers(tokens: np.ndarray, dtype, what: str, rows_per_item: int = 1) -> np.ndarray:
+    """``tokens.astype(dtype)``, or a MeshFileError naming the item (``what`` + index) whose
+    token is not a number."""
+    try:
+        return tokens.astype(dtype)
+    except (ValueError, OverflowError):
+        k = _first_bad(tokens, dtype)
+        kind = "an integer" if np.dtype(dtype).kind == "i" else "a number"
+        raise MeshFileError(f"{what} {k // rows_per_item}: {str(tokens[k])[:40]!r} is not {kind}") from None
+
+
+def _line_lengths(first: np.ndarray, n_words: int) -> np.ndarray:
+    """Number of words on each line, from the index of each line's first word."""
+    return np.diff(np.append(first, n_words))
 
 
 def _line_starts(line_of_word: np.ndarray) -> np.ndarray:
@@ -166,28 +204,48 @@ def _read_obj(data: bytes):
     is_head[head_pos] = True
     vtok = (head == "v") & ~is_head & ~end
     # a vertex line is "v x y z [w | r g b]"; keep the first three numbers
-    vlines = line[vtok]
-    if vlines.size == 0:
+    is_vhead = is_head & (tok == "v")
+    nv = int(np.count_nonzero(is_vhead))
+    if nv == 0:
         raise MeshFileError("no 'v' lines")
-    first = np.ones(vlines.size, bool)
-    first[1:] = vlines[1:] != vlines[:-1]
-    rank = np.arange(vlines.size) - np.maximum.accumulate(np.where(first, np.arange(vlines.size), 0))
-    counts = np.bincount(np.cumsum(first) - 1)
+    vid = (np.cumsum(is_vhead) - 1)[vtok]  # vertex (0-based) of every coordinate token
+    counts = np.bincount(vid, minlength=nv)
     if np.any(counts < 3):
         bad = int(np.flatnonzero(counts < 3)[0])
-        raise MeshFileError(f"vertex {bad} has {counts[bad]} coordinates; expected 3")
-    verts = tok[vtok][rank < 3].astype(np.float64).reshape(-1, 3)
+        raise MeshFileError(f"vertex {bad} has {counts[bad]} coordinates; expected 3 (truncated or malformed 'v' line)")
+    first = np.ones(vid.size, bool)
+    first[1:] = vid[1:] != vid[:-1]
+    rank = np.arange(vid.size) - np.maximum.accumulate(np.where(first, np.arange(vid.size), 0))
+    verts = _numbers(tok[vtok][rank < 3], np.float64, "vertex", 3).reshape(-1, 3)
     ftok = (head == "f") & ~is_head & ~end
     corner_tokens, offsets, _ = _faces_from_lines(line, tok, ftok)
     # "i/t/n" -> i; negative indices are relative to the vertices defined before the face
-    idx = np.char.partition(corner_tokens, "/")[:, 0].astype(np.int64) if corner_tokens.size else np.zeros(0, np.int64)
+    if corner_tokens.size:
+        idx = np.char.partition(corner_tokens, "/")[:, 0]
+        try:
+            idx = idx.astype(np.int64)
+        except (ValueError, OverflowError):
+            c = _first_bad(idx, np.int64)
+            f = int(np.searchsorted(offsets, c, side="right") - 1)
+            raise MeshFileError(f"face {f}: vertex index {str(corner_tokens[c])[:40]!r} is not an integer") from None
+    else:
+        idx = np.zeros(0, np.int64)
     if np.any(idx == 0):
-        raise MeshFileError("OBJ face index 0 (indices start at 1)")
+        f = int(np.searchsorted(offsets, int(np.flatnonzero(idx == 0)[0]), side="right") - 1)
+        raise MeshFileError(f"face {f} uses vertex index 0; OBJ indices start at 1")
     if np.any(idx < 0):
-        n_before = np.cumsum(is_head & (tok == "v"))[ftok]
+        n_before = np.cumsum(is_vhead)[ftok]
         idx = np.where(idx < 0, n_before + idx, idx - 1)
     else:
         idx = idx - 1
+    bad = (idx < 0) | (idx >= nv)
+    if np.any(bad):
+        c = int(np.flatnonzero(bad)[0])
+        f = int(np.searchsorted(offsets, c, side="right") - 1)
+        raise MeshFileError(
+            f"face {f} refers to vertex {int(idx[c])} (0-based; {str(corner_tokens[c])[:40]} in the file), "
+            f"but the file defines {nv} vertices"
+        )
     return verts, idx, offsets
 
 
@@ -202,7 +260,7 @@ def _read_off(data: bytes):
         raise MeshFileError(f"OFF variant {words[0]!r} is not supported (plain OFF only)")
     if words.size < 4:
         raise MeshFileError("truncated header: expected 'n_vertices n_faces n_edges'")
-    nv, nf = int(words[1]), int(words[2])
+    nv, nf = (int(x) for x in _numbers(words[1:3], np.int64, "header count"))
     if nv < 0 or nf < 0:
         raise MeshFileError(f"negative counts in header ({nv} vertices, {nf} faces)")
     body = words[4:]
@@ -216,19 +274,32 @@ def _read_off(data: bytes):
         raise MeshFileError(
             f"truncated: header announces {nv} vertices and {nf} faces, file has {lines_u.size} data lines"
         )
+    line_len = _line_lengths(first, body.size)
+    short = line_len[:nv] < 3
+    if np.any(short):
+        v = int(np.flatnonzero(short)[0])
+        raise MeshFileError(f"vertex {v} has {line_len[v]} coordinates; expected 3 (truncated or malformed line)")
     vstart = first[:nv]
-    verts = body[(vstart[:, None] + np.arange(3)).reshape(-1)].astype(np.float64).reshape(nv, 3)
+    verts = _numbers(body[(vstart[:, None] + np.arange(3)).reshape(-1)], np.float64, "vertex", 3).reshape(nv, 3)
     fstart = first[nv : nv + nf]
-    sizes = body[fstart].astype(np.int64)
+    sizes = _numbers(body[fstart], np.int64, "face")
     if np.any(sizes < 3):
         f = int(np.flatnonzero(sizes < 3)[0])
         raise MeshFileError(f"face {f} has {sizes[f]} vertices")
+    # a face's indices must stay on its own line (checked before allocating anything)
+    short = line_len[nv : nv + nf] < sizes + 1
+    if np.any(short):
+        f = int(np.flatnonzero(short)[0])
+        raise MeshFileError(
+            f"face {f} announces {sizes[f]} vertices but its line holds {line_len[nv + f] - 1} "
+            f"(truncated or malformed line)"
+        )
     offsets = np.zeros(nf + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
     pos = np.repeat(fstart + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
     if pos.size and pos.max() >= body.size:
         raise MeshFileError("truncated face list")
-    idx = body[pos].astype(np.int64)
+    idx = _numbers(body[pos], np.int64, "corner")
     # a face's indices must stay on its own line
     if pos.size and np.any(bline[pos] != np.repeat(bline[fstart], sizes)):
         f = int(np.flatnonzero(np.add.reduceat(bline[pos] != np.repeat(bline[fstart], sizes), offsets[:-1]))[0])
@@ -299,10 +370,15 @@ def _parse_ply_header(raw: bytes):
         if parts[0] == "format":
             fmt = parts[1]
         elif parts[0] == "element":
+            if len(parts) != 3 or not parts[2].isdigit():
+                raise MeshFileError(f"malformed PLY header line {line.strip()[:60]!r} (expected 'element <name> <count>')")
             elements.append((parts[1], int(parts[2]), []))
         elif parts[0] == "property":
             if not elements:
                 raise MeshFileError("property before any element")
+            types = parts[2:4] if len(parts) > 1 and parts[1] == "list" else parts[1:2]
+            if len(parts) < (5 if parts[1:2] == ["list"] else 3) or any(t not in _PLY_TYPES for t in types):
+                raise MeshFileError(f"malformed PLY header line {line.strip()[:60]!r} (unknown property type or missing name)")
             if parts[1] == "list":
                 elements[-1][2].append((parts[4], ("list", _PLY_TYPES[parts[2]], _PLY_TYPES[parts[3]])))
             else:
@@ -398,6 +474,7 @@ def _read_ply_ascii(body: bytes, elements):
     line = np.cumsum(end)[~end]
     first = _line_starts(line)
     lines_u = first
+    line_len = _line_lengths(first, words.size)
     row = 0
     verts = None
     idx, offsets = np.zeros(0, np.int64), np.zeros(1, np.int64)
@@ -405,6 +482,7 @@ def _read_ply_ascii(body: bytes, elements):
         if row + count > lines_u.size:
             raise MeshFileError(f"truncated: element '{name}' announces {count} rows, {lines_u.size - row} left")
         starts = first[row : row + count]
+        lens = line_len[row : row + count]
         row += count
         if name == "vertex":
             pnames = [p for p, _ in props]
@@ -412,20 +490,31 @@ def _read_ply_ascii(body: bytes, elements):
                 cols = [pnames.index(c) for c in ("x", "y", "z")]
             except ValueError:
                 raise MeshFileError("vertex element lacks x, y, z") from None
-            verts = words[(starts[:, None] + np.array(cols)).reshape(-1)].astype(np.float64).reshape(count, 3)
+            short = lens < len(props)
+            if np.any(short):
+                v = int(np.flatnonzero(short)[0])
+                raise MeshFileError(f"vertex {v} has {lens[v]} values; the header declares {len(props)} (truncated or malformed line)")
+            verts = _numbers(words[(starts[:, None] + np.array(cols)).reshape(-1)], np.float64, "vertex", 3).reshape(count, 3)
         elif name == "face":
             li = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
             if not li or li[0] != 0:
                 raise MeshFileError("face element must start with its vertex index list")
-            sizes = words[starts].astype(np.int64)
+            sizes = _numbers(words[starts], np.int64, "face")
             if np.any(sizes < 3):
                 raise MeshFileError(f"face {int(np.flatnonzero(sizes < 3)[0])} has fewer than 3 vertices")
+            short = lens < sizes + 1
+            if np.any(short):
+                f = int(np.flatnonzero(short)[0])
+                raise MeshFileError(
+                    f"face {f} announces {sizes[f]} vertices but its line holds {lens[f] - 1} "
+                    f"(truncated or malformed line)"
+                )
             offsets = np.zeros(count + 1, np.int64)
             np.cumsum(sizes, out=offsets[1:])
             pos = np.repeat(starts + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
             if pos.size and pos.max() >= words.size:
                 raise MeshFileError("truncated face list")
-            idx = words[pos].astype(np.int64)
+            idx = _numbers(words[pos], np.int64, "corner")
     if verts is None:
         raise MeshFileError("no vertex data")
     return verts, idx, offsets
@@ -481,13 +570,70 @@ def _write_ply(path: Path, mesh: Mesh, binary: bool):
 
 
 # ---------------------------------------------------------------------------------- VTK
+def _check_legacy_ascii_points(path: Path) -> None:
+    """VTK's legacy ASCII reader fills a POINTS block cut short by the end of the file without
+    any message; check that the file holds the announced number of coordinates."""
+    with open(path, "rb") as f:
+        head = f.read(256)
+    lines = head.split(b"\n")
+    if len(lines) < 3 or lines[2].strip().upper() != b"ASCII":
+        return
+    data = path.read_bytes()
+    at = data.find(b"\nPOINTS ")
+    if at < 0:
+        return
+    words = data[at + 1 :].split(maxsplit=3)
+    if len(words) < 3 or not words[1].isdigit():
+        raise MeshFileError("malformed POINTS header")
+    n = int(words[1])
+    body = words[3].split(maxsplit=3 * n) if len(words) > 3 else []
+    coords = body[: 3 * n]
+    if len(coords) < 3 * n:
+        raise MeshFileError(f"truncated: POINTS announces {n} points, the file holds {len(coords) // 3}")
+    last = coords[-1] if coords else b"0"
+    trailing = len(body) == 3 * n  # the file ends right after the coordinates
+    if trailing and not data.endswith((b"\n", b" ")):
+        raise MeshFileError(f"truncated: the file ends inside point {n - 1} ({last.decode(errors='replace')!r})")
+
+
 def _read_vtk(path: Path):
+    """Read legacy VTK / XML VTP with VTK's own readers, turning every VTK error or warning
+    (truncated binary data, bad XML, size mismatches) into a MeshFileError.
+
+    We call the readers directly instead of ``pyvista.read`` so that VTK's messages are caught
+    (``pyvista.VtkErrorCatcher``) instead of printed to stderr and the log: VTK reports a
+    truncated binary legacy file only as a warning and returns the points it got, which would
+    otherwise be a silently wrong mesh.
+    """
     import pyvista as pv
 
+    if path.suffix.lower() == ".vtp":
+        from vtkmodules.vtkIOXML import vtkXMLPolyDataReader as Reader
+    else:
+        from vtkmodules.vtkIOLegacy import vtkDataSetReader as Reader
+    reader = Reader()
+    reader.SetFileName(str(path))
+    if path.suffix.lower() == ".vtk":
+        reader.ReadAllScalarsOn()
+    from vtkmodules.vtkCommonCore import vtkLogger
+
+    if path.suffix.lower() == ".vtk":
+        _check_legacy_ascii_points(path)
+    # VTK also prints every message to stderr through vtkLogger: mute it while we read (the
+    # messages are caught below and become the MeshFileError), then restore the cutoff
+    cutoff = vtkLogger.GetCurrentVerbosityCutoff()
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
     try:
-        data = pv.read(str(path))
-    except Exception as exc:  # VTK raises generic errors for garbage
-        raise MeshFileError(f"VTK could not read it ({exc})") from None
-    if data is None or data.n_points == 0:
-        raise MeshFileError("no points")
+        with pv.VtkErrorCatcher(send_to_logging=False) as catcher:
+            reader.Update()
+    finally:
+        vtkLogger.SetStderrVerbosity(cutoff)
+    if catcher.events:
+        msg = str(catcher.events[0].message if hasattr(catcher.events[0], "message") else catcher.events[0])
+        msg = " ".join(msg.split())[:200]
+        raise MeshFileError(f"VTK could not read it: truncated or corrupt ({msg})")
+    out = reader.GetOutput()
+    if out is None or out.GetNumberOfPoints() == 0:
+        raise MeshFileError("no points (empty, truncated or not a VTK file)")
+    data = pv.wrap(out)
     return Mesh.from_pyvista(data, validate=False)._flat()

@@ -32,6 +32,68 @@ from .errors import MeshError, TopologyError
 __all__ = ["Mesh"]
 
 
+_INDEX_LIMIT = 2**62  # far beyond any real mesh; keeps int64 arithmetic (keys, sums) exact
+
+
+def _face_of_corner(offsets: np.ndarray, c: int) -> int:
+    """Face owning flat corner ``c`` (error messages only)."""
+    return int(np.searchsorted(offsets, c, side="right") - 1)
+
+
+def _index_array(flat: np.ndarray, offsets: np.ndarray, what: str = "faces") -> np.ndarray:
+    """Validate flat corner values as vertex indices and return them as int64.
+
+    Integer arrays pass through; float arrays are accepted when every value is a finite whole
+    number (OBJ/PLY readers and numpy users produce those); object arrays are accepted when they
+    hold Python/numpy integers. Everything else (bool, complex, strings, fractional or
+    non-finite values, values beyond int64) raises :class:`~mr.MeshError` naming the face.
+    """
+    if flat.dtype == object:
+        # e.g. an object array of Python ints (pandas, ragged lists): convert once, vectorized
+        try:
+            conv = np.array(flat.tolist())
+        except (TypeError, ValueError):
+            conv = flat
+        if conv.dtype == object or conv.dtype.kind not in "iuf":
+            # error path only: find the first element that is not an integer
+            for c, x in enumerate(flat.tolist()):
+                if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)):
+                    raise MeshError(
+                        f"face {_face_of_corner(offsets, c)} has a vertex index {x!r} of type "
+                        f"{type(x).__name__}; {what} must hold integer vertex indices"
+                    )
+        flat = conv
+    kind = flat.dtype.kind
+    if kind == "b":
+        raise MeshError(f"{what} must hold integer vertex indices, got booleans (dtype bool)")
+    if kind == "c":
+        raise MeshError(f"{what} must hold integer vertex indices, got complex dtype {flat.dtype}")
+    if kind in "USV" or kind not in "iuf":
+        raise MeshError(f"{what} must hold integer vertex indices, got dtype {flat.dtype}")
+    if kind == "f":
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isfinite(flat) | (flat != np.round(flat))
+            big = np.abs(flat) >= _INDEX_LIMIT
+        if np.any(bad):
+            c = int(np.flatnonzero(bad)[0])
+            raise MeshError(
+                f"face {_face_of_corner(offsets, c)} has a non-integer vertex index {float(flat[c])!r}"
+            )
+        if np.any(big):
+            c = int(np.flatnonzero(big)[0])
+            raise MeshError(
+                f"face {_face_of_corner(offsets, c)} refers to vertex {float(flat[c])!r}, which is out of range"
+            )
+    elif kind == "u" and flat.size and flat.dtype.itemsize >= 8:
+        big = flat >= _INDEX_LIMIT  # would wrap around when cast to int64
+        if np.any(big):
+            c = int(np.flatnonzero(big)[0])
+            raise MeshError(
+                f"face {_face_of_corner(offsets, c)} refers to vertex {int(flat[c])}, which is out of range"
+            )
+    return flat.astype(np.int64)
+
+
 def _as_faces(faces):
     """Normalise faces given as an (m, k) array or a sequence of index sequences.
 
@@ -42,23 +104,23 @@ def _as_faces(faces):
     offsets : (m + 1,) int64
         Corner offsets per face.
     """
-    if isinstance(faces, np.ndarray) and faces.dtype != object:
+    if isinstance(faces, (str, bytes)):
+        raise MeshError(f"faces must be an (m, k) array or a list of lists of integer vertex indices, got a string {faces!r:.40}")
+    if isinstance(faces, np.ndarray) and faces.dtype != object or (
+        isinstance(faces, np.ndarray) and faces.ndim == 2
+    ):
         arr = faces
-        if arr.size == 0:
-            return np.zeros(0, np.int64), np.zeros(1, np.int64)
         if arr.ndim != 2:
+            if arr.size == 0:  # np.zeros(0) and friends: no faces
+                return np.zeros(0, np.int64), np.zeros(1, np.int64)
             raise MeshError(
                 f"faces must be an (m, k) integer array or a list of index lists; got an array "
                 f"of shape {arr.shape}"
             )
-        if not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
-            raise MeshError(f"faces must hold integer vertex indices, got dtype {arr.dtype}")
-        if np.issubdtype(arr.dtype, np.floating):
-            if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
-                bad = np.argwhere(~np.isfinite(arr) | (arr != np.round(arr)))[0]
-                raise MeshError(f"face {bad[0]} has a non-integer vertex index {arr[tuple(bad)]!r}")
         m, k = arr.shape
-        return arr.astype(np.int64).reshape(-1), np.arange(m + 1, dtype=np.int64) * k
+        # an (m, 0) array is m faces without vertices: validation reports "face 0 has 0 vertices"
+        offsets = np.arange(m + 1, dtype=np.int64) * k
+        return _index_array(arr.reshape(-1), offsets), offsets
     # A list of index sequences, possibly mixed sizes.
     try:
         faces = list(faces)
@@ -67,22 +129,52 @@ def _as_faces(faces):
     if len(faces) == 0:
         return np.zeros(0, np.int64), np.zeros(1, np.int64)
     sizes = np.empty(len(faces), np.int64)
-    for f, face in enumerate(faces):  # one len() per face: unavoidable for a Python list input
+    parts = []
+    for f, face in enumerate(faces):  # one conversion per face: unavoidable for a Python list input
+        if isinstance(face, (str, bytes)):
+            raise MeshError(f"face {f} is a string {face!r:.40}, not a sequence of vertex indices")
         try:
-            sizes[f] = len(face)
-        except TypeError:
-            raise MeshError(f"face {f} is not a sequence of vertex indices: {face!r}") from None
-    try:
-        flat = np.concatenate([np.asarray(face).reshape(-1) for face in faces])
-    except ValueError as exc:
-        raise MeshError(f"faces could not be read as index lists: {exc}") from None
-    if flat.size and not np.issubdtype(flat.dtype, np.integer):
-        ok = np.issubdtype(flat.dtype, np.floating) and np.all(np.isfinite(flat)) and np.all(flat == np.round(flat))
-        if not ok:
-            raise MeshError(f"faces must hold integer vertex indices, got values of dtype {flat.dtype}")
+            a = np.asarray(face)
+        except (TypeError, ValueError) as exc:
+            raise MeshError(f"face {f} could not be read as a list of vertex indices: {exc}") from None
+        if a.ndim != 1:
+            raise MeshError(
+                f"face {f} must be a flat sequence of vertex indices, got "
+                f"{'a scalar ' + repr(face) if a.ndim == 0 else f'an array of shape {a.shape}'}"
+            )
+        sizes[f] = a.shape[0]
+        parts.append(a)
     offsets = np.zeros(len(faces) + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
-    return flat.astype(np.int64), offsets
+    # concatenating mixed dtypes (ints and floats) promotes; objects stay objects
+    flat = np.concatenate(parts) if any(p.size for p in parts) else np.zeros(0, np.int64)
+    return _index_array(flat, offsets), offsets
+
+
+def _as_vertices(vertices, what: str = "vertices") -> np.ndarray:
+    """A fresh (n, 3) float64 copy of real vertex positions (never the caller's buffer)."""
+    if isinstance(vertices, (str, bytes)):
+        raise MeshError(f"{what} must be an (n, 3) array of numbers, got a string")
+    try:
+        arr = np.asarray(vertices)
+    except (TypeError, ValueError) as exc:
+        raise MeshError(f"{what} could not be read as an (n, 3) float array: {exc}") from None
+    if arr.dtype.kind in "USV":
+        raise MeshError(f"{what} must be numbers, got dtype {arr.dtype}")
+    if arr.dtype.kind == "c":
+        raise MeshError(f"{what} must be real, got complex dtype {arr.dtype}")
+    if arr.dtype.kind == "b":
+        raise MeshError(f"{what} must be numbers, got booleans")
+    try:
+        verts = np.array(arr, dtype=np.float64)  # always a copy
+    except (TypeError, ValueError) as exc:
+        raise MeshError(f"{what} could not be read as an (n, 3) float array: {exc}") from None
+    if verts.ndim != 2 or verts.shape[1] != 3:
+        if verts.size == 0:
+            verts = verts.reshape(0, 3)
+        else:
+            raise MeshError(f"{what} must have shape (n, 3), got {verts.shape}")
+    return verts
 
 
 class Mesh:
@@ -107,15 +199,7 @@ class Mesh:
     """
 
     def __init__(self, vertices, faces, *, validate: bool = True):
-        try:
-            verts = np.array(vertices, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise MeshError(f"vertices could not be read as an (n, 3) float array: {exc}") from None
-        if verts.ndim != 2 or verts.shape[1] != 3:
-            if verts.size == 0:
-                verts = verts.reshape(0, 3)
-            else:
-                raise MeshError(f"vertices must have shape (n, 3), got {verts.shape}")
+        verts = _as_vertices(vertices)
         indices, offsets = _as_faces(faces)
         self._vertices = verts
         self._vertices.setflags(write=False)
@@ -132,13 +216,35 @@ class Mesh:
     def from_flat(cls, vertices, face_indices, face_offsets, *, validate=True) -> "Mesh":
         """Build a mesh from the flat corner form (see module docstring)."""
         mesh = cls.__new__(cls)
-        mesh._vertices = np.array(vertices, dtype=np.float64)
-        if mesh._vertices.ndim != 2 or mesh._vertices.shape[1] != 3:
-            raise MeshError(f"vertices must have shape (n, 3), got {mesh._vertices.shape}")
+        mesh._vertices = _as_vertices(vertices)
         mesh._vertices.setflags(write=False)
-        mesh._indices = np.ascontiguousarray(face_indices, dtype=np.int64)
+        off = np.asarray(face_offsets)
+        if off.ndim != 1 or off.size == 0 or off.dtype.kind not in "iu":
+            if off.ndim == 1 and off.size and off.dtype.kind == "f" and np.all(np.isfinite(off)) and np.all(off == np.round(off)):
+                off = off.astype(np.int64)
+            else:
+                raise MeshError(
+                    f"face_offsets must be a 1-D integer array of length n_faces + 1, got "
+                    f"shape {off.shape} dtype {off.dtype}"
+                )
+        off = np.ascontiguousarray(off, dtype=np.int64)
+        idx_in = np.asarray(face_indices)
+        if idx_in.ndim != 1:
+            if idx_in.size == 0:
+                idx_in = idx_in.reshape(0)
+            else:
+                raise MeshError(f"face_indices must be a 1-D array of corner vertex indices, got shape {idx_in.shape}")
+        if off[0] != 0 or off[-1] != idx_in.shape[0]:
+            raise MeshError(
+                f"face_offsets must start at 0 and end at len(face_indices) = {idx_in.shape[0]}, "
+                f"got {int(off[0])} .. {int(off[-1])}"
+            )
+        if np.any(np.diff(off) < 0):
+            f = int(np.flatnonzero(np.diff(off) < 0)[0])
+            raise MeshError(f"face_offsets decrease at face {f} ({int(off[f])} -> {int(off[f + 1])})")
+        mesh._indices = np.ascontiguousarray(_index_array(idx_in, off, "face_indices"))
         mesh._indices.setflags(write=False)
-        mesh._offsets = np.ascontiguousarray(face_offsets, dtype=np.int64)
+        mesh._offsets = off
         mesh._offsets.setflags(write=False)
         mesh._topology = _Topology(mesh)
         if validate:
@@ -152,7 +258,7 @@ class Mesh:
         ----------
         vertices : (n, 3) array_like of float
         """
-        verts = np.array(vertices, dtype=np.float64)
+        verts = _as_vertices(vertices, "new vertices")
         if verts.shape != self._vertices.shape:
             raise MeshError(
                 f"new vertices must have shape {self._vertices.shape} (same topology), got {verts.shape}"
@@ -247,7 +353,13 @@ class Mesh:
         return np.split(self._indices, self._offsets[1:-1])
 
     def face(self, f: int) -> np.ndarray:
-        """Vertex indices of face ``f``."""
+        """Vertex indices of face ``f`` (negative ``f`` counts from the end, as in Python)."""
+        m = self.n_faces
+        if isinstance(f, (bool, np.bool_)) or not isinstance(f, (int, np.integer)):
+            raise MeshError(f"face index must be an integer, got {f!r}")
+        if not -m <= f < m:
+            raise MeshError(f"face {int(f)} does not exist: the mesh has {m} faces (valid indices 0..{m - 1})")
+        f = int(f) % m
         return self._indices[self._offsets[f] : self._offsets[f + 1]]
 
     def face_list(self) -> list[list[int]]:
@@ -337,6 +449,23 @@ class Mesh:
     def is_consistently_oriented(self) -> bool:
         """True if every interior edge is used once in each direction."""
         return self._topology.orientation_conflicts.size == 0
+
+    @property
+    def orientation_conflicts(self) -> np.ndarray:
+        """Indices of interior edges whose two half-edges point the same way (faces disagree)."""
+        return self._topology.orientation_conflicts
+
+    def require_consistent_orientation(self, operation: str = "this operation") -> None:
+        """Raise :class:`~mr.TopologyError` naming the first edge whose two faces disagree."""
+        bad = self.orientation_conflicts
+        if bad.size:
+            e = int(bad[0])
+            f1, f2 = (int(x) for x in self.edge_faces[e])
+            raise TopologyError(
+                f"{operation} needs consistently oriented faces: edge {e} (vertices "
+                f"{self.edges[e].tolist()}) is traversed in the same direction by faces {f1} and {f2} "
+                f"({bad.size} such edges); reverse the vertex order of the flipped faces"
+            )
 
     def require_manifold(self, operation: str = "this operation") -> None:
         """Raise :class:`~mr.TopologyError` naming the first non-manifold edge or vertex."""

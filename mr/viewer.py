@@ -35,6 +35,11 @@ class Viewer:
     def __init__(self, editor, off_screen: bool = False, window_size=(1000, 800)):
         import pyvista as pv
 
+        from .editor import Editor
+        from .errors import MeshError
+
+        if not isinstance(editor, Editor):
+            raise MeshError(f"Viewer needs an mr.Editor, got {type(editor).__name__}")
         self.editor = editor
         self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
         self.fine_pd = editor.fine.to_pyvista()
@@ -71,7 +76,11 @@ class Viewer:
     # ------------------------------------------------------------------ actions
     def pick(self, vertex: int):
         """Select smooth-coarse vertex ``vertex`` and put a drag sphere on it."""
-        self.picked = int(vertex)
+        from .errors import ParameterError
+
+        if isinstance(vertex, (bool, np.bool_)) or not isinstance(vertex, (int, np.integer)):
+            raise ParameterError(f"vertex must be one coarse vertex id (an integer), got {vertex!r}")
+        self.picked = int(self.editor._check_ids([vertex])[0])  # range check, names the id
         center = self.editor.smooth[self.picked]
         if self.widget is not None:
             self.plotter.clear_sphere_widgets()
@@ -82,7 +91,9 @@ class Viewer:
     def drag_to(self, position):
         """Move the picked vertex to ``position`` (3,) and update the fine mesh live."""
         if self.picked is None:
-            raise RuntimeError("pick a vertex first")
+            from .errors import ParameterError
+
+            raise ParameterError("no vertex is picked: call pick(vertex) before drag_to")
         self.editor.set([self.picked], np.asarray(position, float))
         self._refresh()
 

@@ -1,0 +1,678 @@
+"""A catalogue of bad inputs across the whole public API (issue 10, first bullet).
+
+Every case of :data:`CASES` builds a small input, calls one public function and checks that
+
+* it raises the right exception: a :class:`mr.MeshError` subclass (``FileNotFoundError`` for a
+  missing file), with a message naming the problem and the element (regex on "face 3",
+  "vertex 7", "omega", ...);
+* no warning is emitted (warnings are turned into errors inside the call, and leaked file
+  handles, reported as unraisable ``ResourceWarning``, are collected and fail the case);
+* nothing is printed to stderr (VTK's C++ logger must not flood the terminal);
+* the caller's input arrays are unchanged afterwards (dtype, shape and values);
+* it finishes: a SIGALRM guard turns a hang into a failure after ``HANG_SECONDS``.
+
+Cases for modules owned by others that still fail are marked ``xfail(strict=True)`` with the
+fix they need in the reason; once fixed they turn into XPASS failures and the mark must go.
+
+:data:`ISOLATED` documents, per operation, what mr does with isolated vertices (vertices in no
+face), which real scans carry: each either works correctly (asserted) or refuses clearly.
+:data:`ORIENTATION` does the same for inconsistently oriented and non-manifold meshes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import io
+import json
+import signal
+import sys
+import threading
+import warnings
+import zipfile
+
+import numpy as np
+import pytest
+
+import mr
+from mr import curves, datasets, filters, remesh, shapes
+from mr.errors import MeshError, MeshFileError, ParameterError, TopologyError
+
+HANG_SECONDS = 20
+
+
+# --------------------------------------------------------------------------------- harness
+@contextlib.contextmanager
+def _hang_guard(seconds=HANG_SECONDS):
+    """Fail instead of hanging (SIGALRM; only usable in the main thread)."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "SIGALRM"):
+        yield
+        return
+
+    def _raise(signum, frame):
+        raise TimeoutError(f"case did not finish within {seconds} s (hang)")
+
+    old = signal.signal(signal.SIGALRM, _raise)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@contextlib.contextmanager
+def _strict():
+    """Warnings are errors; unraisable exceptions (e.g. ResourceWarning of a leaked file) are
+    collected and reported."""
+    unraisable = []
+    old_hook = sys.unraisablehook
+    sys.unraisablehook = lambda u: unraisable.append(u)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            yield unraisable
+            gc.collect()
+    finally:
+        sys.unraisablehook = old_hook
+
+
+def _snapshot(arrays):
+    return [(a.dtype, a.shape, a.copy()) for a in arrays]
+
+
+def _check_unchanged(arrays, snaps):
+    for k, (a, (dt, shape, copy)) in enumerate(zip(arrays, snaps)):
+        assert a.dtype == dt and a.shape == shape, f"input {k} changed dtype/shape"
+        assert np.array_equal(a, copy, equal_nan=a.dtype.kind in "fc"), f"input {k} was modified in place"
+
+
+def _run_raises(build, exc, match, tmp_path, capfd):
+    built = build(tmp_path)
+    if callable(built):
+        built = (built,)
+    call, inputs, post = (tuple(built) + (None, None))[:3]
+    inputs = list(inputs or [])
+    snaps = _snapshot(inputs)
+    capfd.readouterr()
+    with _hang_guard(), _strict() as unraisable:
+        with pytest.raises(exc, match=match) as info:
+            call()
+    assert isinstance(info.value, (MeshError, FileNotFoundError)), type(info.value)
+    assert not unraisable, [str(u.exc_value) for u in unraisable]
+    assert capfd.readouterr().err == "", "stderr output (warning flood)"
+    _check_unchanged(inputs, snaps)
+    if post is not None:
+        post()
+
+
+def C(id, build, exc, match, xfail=None):
+    marks = [pytest.mark.xfail(strict=True, reason=xfail)] if xfail else []
+    return pytest.param(build, exc, match, id=id, marks=marks)
+
+
+# --------------------------------------------------------------------------------- inputs
+RNG = np.random.default_rng(10)
+V4 = RNG.random((4, 3))
+TRIS = np.array([[0, 1, 2], [0, 2, 3]])
+CUBE = shapes.cube()
+TET = shapes.tetrahedron()
+GRID = shapes.grid(2, 2)
+CC1 = mr.catmull_clark(CUBE)  # 26 vertices, 1 level of subdivision connectivity
+PATCH = shapes.mixed_patch()
+
+
+def with_isolated(mesh, point=(9.0, 9.0, 9.0)):
+    """``mesh`` plus one vertex in no face (the last one)."""
+    return mr.Mesh(np.r_[mesh.vertices, [point]], mesh.face_list() if not mesh.is_uniform else mesh.faces)
+
+
+def flipped(mesh, keep=1):
+    """``mesh`` with every face but the first ``keep`` reversed (inconsistent orientation)."""
+    F = mesh.faces
+    return mr.Mesh(mesh.vertices, np.r_[F[:keep], F[keep:, ::-1]])
+
+
+NONMANIFOLD_EDGE = mr.Mesh(RNG.random((5, 3)), [[0, 1, 2], [1, 0, 3], [0, 1, 4]])
+BOWTIE = mr.Mesh(RNG.random((5, 3)), [[0, 1, 2], [0, 3, 4]])
+EMPTY = mr.Mesh(np.zeros((0, 3)), [])
+
+
+def mesh_case(verts, faces, **kw):
+    """Build ``mr.Mesh(verts, faces)``; numpy inputs are checked for modification."""
+    def build(tmp):
+        inputs = [a for a in (verts, faces) if isinstance(a, np.ndarray)]
+        return (lambda: mr.Mesh(verts, faces, **kw)), inputs
+    return build
+
+
+def call(fn, *inputs):
+    """A case calling ``fn()``; ``inputs`` are arrays it receives (checked afterwards)."""
+    return lambda tmp: (fn, list(inputs))
+
+
+def nan_row(V, row, col=0, value=np.nan):
+    W = np.array(V, dtype=float)
+    W[row, col] = value
+    return W
+
+
+# ---- files
+def _write(tmp, name, data: bytes):
+    p = tmp / name
+    p.write_bytes(data)
+    return p
+
+
+def file_case(name, data_fn):
+    """``read_mesh`` of a file whose bytes are ``data_fn(tmp)``."""
+    def build(tmp):
+        p = _write(tmp, name, data_fn(tmp))
+        return lambda: mr.read_mesh(p)
+    return build
+
+
+def good_bytes(suffix, binary=True, mesh=PATCH):
+    def make(tmp):
+        p = tmp / f"good{suffix}"
+        mr.write_mesh(p, mesh, binary=binary)
+        return p.read_bytes()
+    return make
+
+
+def cut(suffix, at, binary=True):
+    """A valid file of ``suffix`` cut after fraction ``at`` of its bytes."""
+    return lambda tmp: good_bytes(suffix, binary)(tmp)[: int(len(good_bytes(suffix, binary)(tmp)) * at)]
+
+
+GARBAGE = np.random.default_rng(3).bytes(2000)
+OBJ_TEXT = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n"
+OFF_TEXT = "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n"
+PLY_ASCII = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+             "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+             "0 0 0\n1 0 0\n1 1 0\n0 1 0\n")
+
+
+# ---- editing sessions
+def _editor():
+    return mr.Editor(CC1, levels=1)
+
+
+def _session(tmp, edit=True):
+    ed = _editor()
+    if edit:
+        ed.move([0], [0.0, 0.0, 0.1])
+    return ed.save(tmp / "session.npz")
+
+
+def _arrays(path):
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _save_arrays(path, arrays, recompute_checksum):
+    from mr.editor import _checksum
+
+    arrays = dict(arrays)
+    if recompute_checksum:  # a crafted file: the checksum matches, the content is bad
+        arrays.pop("checksum", None)
+        arrays["checksum"] = np.array(_checksum(arrays))
+    np.savez(path, **arrays)
+    return path
+
+
+def session_case(change, recompute_checksum=True):
+    """``Editor.load`` of a saved session whose arrays went through ``change(dict)``."""
+    def build(tmp):
+        arrays = _arrays(_session(tmp))
+        change(arrays)
+        p = _save_arrays(tmp / "tampered.npz", arrays, recompute_checksum)
+        return lambda: mr.Editor.load(p)
+    return build
+
+
+def _set(key, value):
+    def change(a):
+        a[key] = value(a) if callable(value) else value
+    return change
+
+
+def session_bytes_case(data_fn):
+    def build(tmp):
+        raw = _session(tmp).read_bytes()
+        p = _write(tmp, "broken.npz", data_fn(raw))
+        return lambda: mr.Editor.load(p)
+    return build
+
+
+def editor_case(action, *inputs):
+    """An edit that must fail and leave the editor as it was (history, fine mesh)."""
+    def build(tmp):
+        ed = _editor()
+        before = ed.fine.vertices.copy()
+
+        def post():
+            assert not ed.can_undo, "a failed edit was recorded in the history"
+            assert np.array_equal(ed.fine.vertices, before), "a failed edit changed the mesh"
+        return (lambda: action(ed)), list(inputs), post
+    return build
+
+
+# --------------------------------------------------------------------------------- catalogue
+NAN_V = nan_row(V4, 3)
+INF_V = nan_row(V4, 2, 1, np.inf)
+FRAC_F = np.array([[0, 1, 2], [0, 2.5, 3]])
+CPLX_V = V4.astype(complex)
+OBJ_F = np.array([[0, 1, 2], [0, None, 3]], dtype=object)
+STR_F = np.array([["0", "1", "2"]])
+BIG_U = np.array([[0, 1, 2**64 - 1]], dtype=np.uint64)
+OOB_F = np.array([[0, 1, 2], [0, 2, 7]])
+NEG_F = np.array([[0, 1, 2], [3, -1, 0]])
+REP_F = np.array([[0, 1, 2], [0, 3, 3]])
+CC_V = CC1.vertices.copy()
+CC_NAN = nan_row(CC_V, 7)
+CUBE_V = CUBE.vertices.copy()
+CURVE8 = RNG.random((8, 2))
+CURVE_NAN = nan_row(CURVE8, 5)
+
+_SUB = "needs fix in mr/subdivision.py"
+_REV = "needs fix in mr/reverse.py"
+_MUL = "needs fix in mr/multires.py"
+_FAI = "needs fix in mr/fairing.py"
+_REM = "needs fix in mr/remesh.py"
+
+CASES = [
+    # ---------------------------------------------------------------- mr.Mesh
+    C("mesh-nan-coordinate", mesh_case(NAN_V, TRIS), MeshError, r"vertex 3 has a non-finite"),
+    C("mesh-inf-coordinate", mesh_case(INF_V, TRIS), MeshError, r"vertex 2 has a non-finite"),
+    C("mesh-vertices-2d-points", mesh_case(V4[:, :2].copy(), TRIS), MeshError, r"shape \(n, 3\)"),
+    C("mesh-vertices-complex", mesh_case(CPLX_V, TRIS), MeshError, r"vertices must be real"),
+    C("mesh-vertices-strings", mesh_case(np.array([["0", "0", "0"]] * 4), TRIS), MeshError, r"vertices must be numbers"),
+    C("mesh-faces-fractional-float", mesh_case(V4, FRAC_F), MeshError, r"face 1 has a non-integer vertex index 2\.5"),
+    C("mesh-faces-complex", mesh_case(V4, TRIS.astype(complex)), MeshError, r"complex"),
+    C("mesh-faces-object-with-None", mesh_case(V4, OBJ_F), MeshError, r"face 1 .*None"),
+    C("mesh-faces-strings", mesh_case(V4, STR_F), MeshError, r"integer vertex indices"),
+    C("mesh-faces-bool", mesh_case(V4, np.array([[True, False, True]])), MeshError, r"booleans"),
+    C("mesh-faces-uint64-wraps", mesh_case(V4, BIG_U), MeshError, r"face 0 refers to vertex 18446744073709551615"),
+    C("mesh-faces-huge-float", mesh_case(V4, np.array([[0.0, 1.0, 1e30]])), MeshError, r"face 0 .*out of range"),
+    C("mesh-faces-3d-array", mesh_case(V4, np.zeros((2, 3, 1), int)), MeshError, r"shape \(2, 3, 1\)"),
+    C("mesh-faces-nested-2d-face", mesh_case(V4, [[0, 1, 2], [[0, 1], [2, 3]]]), MeshError, r"face 1 must be a flat"),
+    C("mesh-faces-string", mesh_case(V4, "012"), MeshError, r"got a string"),
+    C("mesh-index-out-of-range", mesh_case(V4, OOB_F), MeshError, r"face 1 refers to vertex 7, but the mesh has 4"),
+    C("mesh-index-negative", mesh_case(V4, NEG_F), MeshError, r"face 1 refers to vertex -1"),
+    C("mesh-face-two-vertices", mesh_case(V4, [[0, 1, 2], [0, 1]]), MeshError, r"face 1 has 2 vertices"),
+    C("mesh-faces-(m,0)-array", mesh_case(V4, np.zeros((2, 0), int)), MeshError, r"face 0 has 0 vertices"),
+    C("mesh-face-repeated-vertex", mesh_case(V4, REP_F), MeshError, r"face 1 uses vertex 3 more than once"),
+    C("mesh-from_flat-bad-offsets", call(lambda: mr.Mesh.from_flat(V4, [0, 1, 2, 3], [1, 4])), MeshError, r"face_offsets must start at 0"),
+    C("mesh-from_flat-fractional-index", call(lambda: mr.Mesh.from_flat(V4, [0, 1.5, 2], [0, 3])), MeshError, r"face 0 has a non-integer"),
+    C("mesh-with_vertices-nan", call(lambda: CUBE.with_vertices(nan_row(CUBE_V, 5))), MeshError, r"vertex 5 has a non-finite"),
+    C("mesh-with_vertices-wrong-shape", call(lambda: CUBE.with_vertices(CUBE_V[:5]), CUBE_V), MeshError, r"shape \(8, 3\)"),
+    C("mesh-face-index-out-of-range", call(lambda: CUBE.face(6)), MeshError, r"face 6 does not exist"),
+    C("mesh-nonmanifold-edge-named", call(lambda: NONMANIFOLD_EDGE.require_manifold("x")), TopologyError, r"edge 0 \(vertices \[0, 1\]\) is shared by 3 faces"),
+    C("mesh-bowtie-vertex-named", call(lambda: BOWTIE.require_manifold("x")), TopologyError, r"vertex 0 joins 2 separate fans"),
+    C("mesh-inconsistent-orientation-named", call(lambda: flipped(CUBE).require_consistent_orientation("x")), TopologyError, r"edge \d+ .* same direction by faces 0 and \d+"),
+    # ---------------------------------------------------------------- read_mesh / write_mesh
+    C("io-missing-file-obj", lambda tmp: (lambda: mr.read_mesh(tmp / "nope.obj")), FileNotFoundError, r"nope\.obj"),
+    C("io-missing-file-ply-in-missing-dir", lambda tmp: (lambda: mr.read_mesh(tmp / "no" / "x.ply")), FileNotFoundError, r"x\.ply"),
+    C("io-path-not-a-path", call(lambda: mr.read_mesh(None)), MeshFileError, r"str or os\.PathLike, got NoneType"),
+    C("io-unknown-suffix", lambda tmp: (lambda: mr.read_mesh(_write(tmp, "x.stl", b"solid"))), MeshFileError, r"unsupported mesh format '\.stl'"),
+    C("io-write-not-a-mesh", lambda tmp: (lambda: mr.write_mesh(tmp / "x.obj", V4)), MeshError, r"needs an mr\.Mesh, got ndarray"),
+    *[C(f"io-empty-{s[1:]}", file_case(f"e{s}", lambda tmp: b""), MeshFileError, r"is empty") for s in (".obj", ".off", ".ply", ".vtk", ".vtp")],
+    *[C(f"io-binary-garbage-{s[1:]}", file_case(f"g{s}", lambda tmp: GARBAGE), MeshFileError, m)
+      for s, m in ((".obj", r"binary data where text"), (".off", r"binary data where text"),
+                   (".ply", r"missing 'ply' magic"), (".vtk", r"VTK could not read it"),
+                   (".vtp", r"VTK could not read it"))],
+    C("io-obj-truncated-in-face-line", file_case("t.obj", lambda tmp: OBJ_TEXT[:-4].encode()), MeshFileError, r"face 1 has 1 vertices"),
+    C("io-obj-truncated-in-vertex-line", file_case("t.obj", lambda tmp: OBJ_TEXT[:30].encode()), MeshFileError, r"vertex 3 has 2 coordinates"),
+    C("io-obj-index-not-a-number", file_case("t.obj", lambda tmp: OBJ_TEXT.replace("f 1 3 4", "f 1 3 x").encode()), MeshFileError, r"face 1: vertex index 'x' is not an integer"),
+    C("io-obj-index-zero", file_case("t.obj", lambda tmp: OBJ_TEXT.replace("f 1 3 4", "f 0 3 4").encode()), MeshFileError, r"face 1 uses vertex index 0"),
+    C("io-obj-index-out-of-range", file_case("t.obj", lambda tmp: OBJ_TEXT.replace("f 1 3 4", "f 1 3 9").encode()), MeshFileError, r"face 1 refers to vertex 8 .*defines 4 vertices"),
+    C("io-obj-nan-coordinate", file_case("t.obj", lambda tmp: OBJ_TEXT.replace("v 1 1 0", "v 1 nan 0").encode()), MeshFileError, r"vertex 2 has a non-finite"),
+    C("io-off-truncated", file_case("t.off", lambda tmp: OFF_TEXT[:-3].encode()), MeshFileError, r"face 1 announces 3 vertices but its line holds 2"),
+    C("io-off-vertex-line-short", file_case("t.off", lambda tmp: OFF_TEXT.replace("1 1 0\n", "1 1\n").encode()), MeshFileError, r"vertex 2 has 2 coordinates"),
+    C("io-off-huge-face-size", file_case("t.off", lambda tmp: OFF_TEXT.replace("3 0 2 3", "99999999999 0 2 3").encode()), MeshFileError, r"face 1 announces 99999999999 vertices"),
+    C("io-off-bad-header", file_case("t.off", lambda tmp: b"OFF\nfour 2 0\n"), MeshFileError, r"header count 0: 'four' is not an integer"),
+    C("io-ply-ascii-truncated", file_case("t.ply", lambda tmp: (PLY_ASCII + "3 0 1 2\n3 0 2").encode()), MeshFileError, r"face 1 announces 3 vertices but its line holds 2"),
+    C("io-ply-ascii-face-line-short-mid-file", file_case("t.ply", lambda tmp: (PLY_ASCII + "3 0 1\n3 0 2 3\n").encode()), MeshFileError, r"face 0 announces 3 vertices but its line holds 2"),
+    C("io-ply-ascii-cut-in-vertices", file_case("t.ply", cut(".ply", 0.93, binary=False)), MeshFileError, r"truncated"),
+    C("io-ply-binary-truncated-faces", file_case("t.ply", cut(".ply", 0.95)), MeshFileError, r"truncated: face \d+ of 5"),
+    C("io-ply-binary-truncated-vertices", file_case("t.ply", cut(".ply", 0.5)), MeshFileError, r"truncated: element 'vertex'"),
+    C("io-ply-unknown-property-type", file_case("t.ply", lambda tmp: PLY_ASCII.replace("property float y", "property quad y").encode()), MeshFileError, r"malformed PLY header line 'property quad y'"),
+    C("io-vtk-binary-truncated", file_case("t.vtk", cut(".vtk", 0.6)), MeshFileError, r"truncated or corrupt"),
+    C("io-vtk-ascii-truncated-in-points", file_case("t.vtk", cut(".vtk", 0.5, binary=False)), MeshFileError, r"truncated: POINTS announces 10 points"),
+    C("io-vtk-ascii-truncated-in-cells", file_case("t.vtk", cut(".vtk", 0.9, binary=False)), MeshFileError, r"truncated or corrupt"),
+    C("io-vtp-truncated", file_case("t.vtp", cut(".vtp", 0.7)), MeshFileError, r"truncated or corrupt"),
+    # ---------------------------------------------------------------- Catmull-Clark
+    C("cc-nonmanifold-edge", call(lambda: mr.catmull_clark(NONMANIFOLD_EDGE)), TopologyError, r"edge 0 .* shared by 3 faces"),
+    C("cc-bowtie", call(lambda: mr.CatmullClark(BOWTIE)), TopologyError, r"vertex 0 joins 2 separate fans"),
+    C("cc-levels-negative", call(lambda: mr.catmull_clark(CUBE, levels=-1)), ParameterError, r"levels"),
+    C("cc-levels-string", call(lambda: mr.catmull_clark(CUBE, levels="2")), ParameterError, r"levels"),
+    C("cc-boundary-rule", call(lambda: mr.catmull_clark(CUBE, boundary="crease")), ParameterError, r"boundary"),
+    C("cc-apply-wrong-rows", call(lambda: mr.CatmullClark(CUBE).apply(CUBE_V[:7]), CUBE_V), ParameterError, r"8 coarse rows"),
+    C("cc-not-a-mesh", call(lambda: mr.catmull_clark(CUBE_V), CUBE_V), MeshError, r"mr\.Mesh",
+      xfail=f"{_SUB}: CatmullClark.__init__ does mesh.require_manifold -> AttributeError; check isinstance(mesh, Mesh) first"),
+    C("cc-apply-nan", call(lambda: mr.CatmullClark(CUBE).apply(nan_row(CUBE_V, 3)), CUBE_V), MeshError, r"vertex 3",
+      xfail=f"{_SUB}: CatmullClark.apply returns NaN silently; reject non-finite rows naming the vertex"),
+    C("cc-apply-strings", call(lambda: mr.CatmullClark(CUBE).apply("abc")), MeshError, r"float|number",
+      xfail=f"{_SUB}: CatmullClark.apply('abc') -> ValueError from np.asarray(dtype=float)"),
+    # ---------------------------------------------------------------- reverse / unsubdivide / decompose
+    C("unsub-triangles", call(lambda: mr.unsubdivide(TET)), TopologyError, r"face 0 has 3 vertices"),
+    C("unsub-no-subdivision-connectivity", call(lambda: mr.unsubdivide(shapes.grid(3, 3))), TopologyError, r"no Catmull–Clark subdivision connectivity.*face \d+"),
+    C("unsub-odd-cycle-torus", call(lambda: mr.unsubdivide(shapes.torus(3, 4))), TopologyError, r"odd cycle"),
+    C("unsub-empty-mesh", call(lambda: mr.unsubdivide(EMPTY)), TopologyError, r"at least one face"),
+    C("unsub-vertex_points-out-of-range", call(lambda: mr.unsubdivide(CC1, vertex_points=[100])), ParameterError, r"vertex_points"),
+    C("unsub-vertex_points-fractional", call(lambda: mr.unsubdivide(CC1, vertex_points=np.array([1.5]))), ParameterError, r"vertex_points",
+      xfail=f"{_REV}: _Labels.candidate_table truncates vertex_points 1.5 -> 1; require an integer dtype"),
+    C("unsub-vertex_points-string", call(lambda: mr.unsubdivide(CC1, vertex_points="a")), ParameterError, r"vertex_points",
+      xfail=f"{_REV}: vertex_points='a' -> ValueError from int(); validate like Editor._check_ids"),
+    C("unsub-nonmanifold-fine-mesh", call(lambda: mr.unsubdivide(mr.Mesh(RNG.random((8, 3)), [[0, 1, 2, 3], [1, 0, 4, 5], [0, 1, 6, 7]]))),
+      TopologyError, r"edge 0 .* 3 faces",
+      xfail=f"{_REV}: unsubdivide reports 'an edge point does not lie on one or two coarse faces'; call mesh.require_manifold('unsubdivide') first"),
+    C("rcc-lam-string", call(lambda: mr.reverse_catmull_clark(CC1, "smooth", lam="x")), ParameterError, r"lam",
+      xfail=f"{_REV}: reverse_catmull_clark lam='x' -> TypeError from np.isfinite; check isinstance(lam, numbers.Real)"),
+    C("rcc-lam-nan", call(lambda: mr.reverse_catmull_clark(CC1, "smooth", lam=np.nan)), ParameterError, r"lam"),
+    C("rcc-method", call(lambda: mr.reverse_catmull_clark(CC1, "magic")), ParameterError, r"method"),
+    C("decompose-too-many-levels", call(lambda: mr.decompose(CC1, 2)), TopologyError, r"level 2 of 2"),
+    C("decompose-levels-zero", call(lambda: mr.decompose(CC1, 0)), ParameterError, r"levels"),
+    C("decompose-not-a-mesh", call(lambda: mr.decompose("mesh")), MeshError, r"mr\.Mesh"),
+    C("reconstruct-wrong-shape", call(lambda: mr.decompose(CC1).reconstruct(CUBE_V[:7]), CUBE_V), ParameterError, r"coarse must have shape \(8, 3\)"),
+    C("reconstruct-nan", call(lambda: mr.decompose(CC1).reconstruct(nan_row(CUBE_V, 4))), MeshError, r"vertex 4 has a non-finite"),
+    C("reconstruct-upto-out-of-range", call(lambda: mr.decompose(CC1).reconstruct(upto=5)), ParameterError, r"upto"),
+    C("reconstruct-strings", call(lambda: mr.decompose(CC1).reconstruct("abc")), MeshError, r"coarse",
+      xfail=f"{_MUL}: Multires.reconstruct('abc') -> ValueError from np.asarray(float); wrap in ParameterError"),
+    C("reconstruct-complex", call(lambda: mr.decompose(CC1).reconstruct(CUBE_V.astype(complex))), MeshError, r"real|complex",
+      xfail=f"{_MUL}: Multires.reconstruct(complex) emits ComplexWarning and drops the imaginary part; reject complex dtypes"),
+    C("reconstruct-upto-fractional", call(lambda: mr.decompose(CC1).reconstruct(upto=0.5)), ParameterError, r"upto",
+      xfail=f"{_MUL}: Multires.reconstruct(upto=0.5) silently runs 0 levels (int(0.5)); require an integer"),
+    # ---------------------------------------------------------------- fairing
+    *[C(f"fairing-omega-{name}", call(lambda w=w: mr.LocalFairing(CUBE, omega=w)), ParameterError, r"omega")
+      for name, w in (("1", 1.0), ("negative", -0.1), ("nan", np.nan), ("inf", np.inf), ("None", None))],
+    C("fairing-omega-string", call(lambda: mr.LocalFairing(CUBE, omega="0.5")), ParameterError, r"omega",
+      xfail=f"{_FAI}: _check_omega does float(omega), so the string '0.5' is accepted; reject str/bool (numbers.Real only)"),
+    C("fair-omega-1", call(lambda: mr.fair(CUBE, omega=1)), ParameterError, r"omega"),
+    C("adaptive-omega-nan", call(lambda: mr.AdaptiveFairing(CUBE, omega=np.nan)), ParameterError, r"omega"),
+    C("adaptive-threshold-nan", call(lambda: mr.AdaptiveFairing(CUBE, threshold=np.nan)), ParameterError, r"threshold"),
+    C("fairing-iterations-negative", call(lambda: mr.LocalFairing(CUBE, iterations=-1)), ParameterError, r"iterations"),
+    C("fairing-apply-nan", call(lambda: mr.LocalFairing(CUBE).apply(nan_row(CUBE_V, 6)), CUBE_V), MeshError, r"vertex 6"),
+    C("fairing-apply-wrong-rows", call(lambda: mr.LocalFairing(CUBE).apply(CUBE_V[:7]), CUBE_V), MeshError, r"shape \(8, d\)"),
+    C("fairing-bad-coloring", call(lambda: mr.LocalFairing(CUBE, coloring=np.zeros(8, int))), ParameterError, r"edge \(0, 1\)"),
+    C("fairing-bipartite-demanded-on-triangles", call(lambda: mr.LocalFairing(TET, coloring="bipartite")), TopologyError, r"odd cycle of length 3"),
+    C("fairing-cotangent-on-quads", call(lambda: mr.LocalFairing(CUBE, weights="cotangent")), ParameterError, r"face 0 has 4 vertices"),
+    C("fairing-apply-complex", call(lambda: mr.LocalFairing(CUBE).apply(CUBE_V.astype(complex))), MeshError, r"real|complex",
+      xfail=f"{_FAI}: _check_points casts complex with a ComplexWarning; reject dtype.kind == 'c'"),
+    C("fairing-step-class-string", call(lambda: mr.LocalFairing(CUBE).step(CUBE_V, "a"), CUBE_V), ParameterError, r"class index",
+      xfail=f"{_FAI}: LocalFairing.step(V, 'a') -> TypeError comparing int and str; check isinstance(k, numbers.Integral)"),
+    # ---------------------------------------------------------------- colouring
+    C("coloring-bipartite-odd-cycle", call(lambda: mr.vertex_coloring(TET, "bipartite")), TopologyError, r"edge \(\d+, \d+\) closes an odd cycle"),
+    C("coloring-method", call(lambda: mr.vertex_coloring(CUBE, "rainbow")), ParameterError, r"method"),
+    C("coloring-seed-string", call(lambda: mr.vertex_coloring(TET, "greedy", seed="x")), ParameterError, r"seed"),
+    C("coloring-seed-negative", call(lambda: mr.vertex_coloring(TET, "greedy", seed=-1)), ParameterError, r"seed"),
+    C("coloring-priority-nan", call(lambda: mr.coloring.greedy_coloring(TET, priority=np.array([0, 1, np.nan, 2]))), ParameterError, r"vertex 2"),
+    C("check_coloring-conflict", call(lambda: mr.check_coloring(CUBE, np.zeros(8, int))), ParameterError, r"edge \(0, 1\)"),
+    C("check_coloring-wrong-shape", call(lambda: mr.check_coloring(CUBE, [0, 1])), ParameterError, r"shape \(8,\)"),
+    C("check_coloring-nan-label", call(lambda: mr.check_coloring(CUBE, nan_row(np.zeros((8, 1)), 7)[:, 0])), ParameterError, r"vertex 7"),
+    C("check_coloring-object-None", call(lambda: mr.check_coloring(CUBE, np.array([0, 1, 1, 0, 1, 0, 0, None], dtype=object))), ParameterError, r"vertex 7"),
+    C("check_coloring-strings", call(lambda: mr.check_coloring(CUBE, list("01100101"))), ParameterError, r"integer labels"),
+    # ---------------------------------------------------------------- curves
+    C("curve-omega-half", call(lambda: curves.fair(CURVE8, omega=0.5), CURVE8), ParameterError, r"omega = 1/2 makes the fairing singular"),
+    C("curve-omega-half-inverse", call(lambda: curves.unfair(CURVE8, omega=0.5), CURVE8), ParameterError, r"omega = 1/2"),
+    C("curve-omega-half-subdivision", call(lambda: curves.subdivide(CURVE8, omega=0.5), CURVE8), ParameterError, r"omega = 1/2"),
+    C("curve-omega-nan", call(lambda: curves.fair(CURVE8, omega=np.nan), CURVE8), ParameterError, r"omega must be a finite"),
+    C("curve-omega-string", call(lambda: curves.fair(CURVE8, omega="0.25"), CURVE8), ParameterError, r"omega must be a real number"),
+    C("curve-omega-above-half", call(lambda: curves.CurveFairing(8, omega=0.7)), ParameterError, r"omega must lie in \[0, 1/2\)"),
+    C("curve-nan-point", call(lambda: curves.fair(CURVE_NAN), CURVE_NAN), MeshError, r"points\[5\]"),
+    C("curve-complex", call(lambda: curves.fair(CURVE8.astype(complex))), MeshError, r"real"),
+    C("curve-too-few-points", call(lambda: curves.fair(CURVE8[:2])), MeshError, r"2 points"),
+    C("curve-odd-closed-2x2-blocks", call(lambda: curves.block_diagonal_factors(np.eye(2), np.eye(2), 7)), MeshError, r"n = 7: 2×2 block factors need an even n"),
+    C("curve-odd-closed-corner-cutting", call(lambda: curves.corner_cutting_atoms(9)), MeshError, r"n = 9"),
+    C("curve-odd-cycle-2-colouring", call(lambda: mr.vertex_coloring(curves.laplacian_operator(7), "bipartite")), TopologyError, r"odd cycle of length 7"),
+    C("curve-grid-nan", call(lambda: curves.fair_grid(nan_row(np.zeros((4, 4)), 2, 1))), MeshError, r"grid\[2, 1\]"),
+    # ---------------------------------------------------------------- filters
+    C("filters-smooth-omega-half", call(lambda: filters.smooth_filters(filters.chaikin(8), omega=0.5)), ParameterError, r"omega = 1/2"),
+    C("filters-factory-omega-checked-early", call(lambda: filters.filters_factory(omega=np.nan)), ParameterError, r"omega"),
+    C("filters-decompose-wrong-rows", call(lambda: filters.chaikin(8).decompose(CURVE8), CURVE8), MeshError, r"F has 8 rows; these filters need 16"),
+    C("filters-decompose-nan", call(lambda: filters.chaikin(4).decompose(CURVE_NAN), CURVE_NAN), MeshError, r"F\[5\] is not finite"),
+    C("filters-odd-fine-count", call(lambda: filters.decompose_levels(RNG.random((15, 2)), filters.filters_factory(), 1)), MeshError, r"level 1 of 1 .*even number of fine points, got 15"),
+    C("filters-too-many-levels", call(lambda: filters.decompose_levels(RNG.random((16, 2)), filters.filters_factory(), 10)), MeshError, r"level 3 of 10"),
+    C("filters-laplacian-lam", call(lambda: filters.laplacian_filters(filters.chaikin(8), lam=0.7)), ParameterError, r"lam"),
+    C("filters-scan-section-normal", call(lambda: filters.scan_section(CUBE, normal="w")), ParameterError, r"normal must be one of"),
+    C("filters-scan-section-origin-nan", call(lambda: filters.scan_section(CUBE, origin=[0, 0, np.nan])), ParameterError, r"origin = \[0\.0, 0\.0, nan\] is not finite"),
+    C("filters-scan-section-misses", call(lambda: filters.scan_section(CUBE, origin=[0, 0, 10])), MeshError, r"does not cut the mesh"),
+    C("filters-surface-triangles", call(lambda: filters.surface_filters(TET)), TopologyError, r"face 0 has 3 vertices"),
+    C("filters-surface-omega", call(lambda: filters.surface_filters(CC1, omega=1.5)), ParameterError, r"omega"),
+    # ---------------------------------------------------------------- remesh
+    C("remesh-target-faces-zero", call(lambda: remesh.semi_regular(TET, target_faces=0)), ParameterError, r"target_faces"),
+    C("remesh-levels-zero", call(lambda: remesh.semi_regular(TET, levels=0)), ParameterError, r"levels"),
+    C("remesh-not-a-mesh", call(lambda: mr.semi_regular(5)), ParameterError, r"scan must be an mr\.Mesh or a path"),
+    C("remesh-no-faces", call(lambda: mr.semi_regular(mr.Mesh(V4, []))), MeshError, r"no faces"),
+    C("remesh-nonmanifold-no-repair", call(lambda: mr.semi_regular(NONMANIFOLD_EDGE, 100, repair=False)), TopologyError, r"edge 0 .* 3 faces"),
+    C("remesh-missing-file", lambda tmp: (lambda: mr.semi_regular(tmp / "scan.ply")), FileNotFoundError, r"scan\.ply",
+      xfail=f"{_REM}: _read_scan raises MeshFileError for a missing path; raise FileNotFoundError like read_mesh"),
+    C("remesh-tolerance-nan", call(lambda: mr.semi_regular(TET, 100, tolerance=np.nan)), ParameterError, r"tolerance",
+      xfail=f"{_REM}: semi_regular accepts tolerance=nan silently; check finite and >= 0 in _check_params"),
+    # ---------------------------------------------------------------- Editor
+    C("editor-id-out-of-range", editor_case(lambda ed: ed.move([8], [0, 0, 1])), ParameterError, r"coarse vertex id 8 is out of range 0\.\.7"),
+    C("editor-id-negative", editor_case(lambda ed: ed.move([-1], [0, 0, 1])), ParameterError, r"coarse vertex id -1"),
+    C("editor-id-float", editor_case(lambda ed: ed.move([1.5], [0, 0, 1])), ParameterError, r"must be integers"),
+    C("editor-id-string", editor_case(lambda ed: ed.set(["a"], [0, 0, 1])), ParameterError, r"must be integers"),
+    C("editor-delta-nan", editor_case(lambda ed: ed.move([0, 3], np.array([[0, 0, 1], [np.nan, 0, 0]]))), ParameterError, r"coarse vertex 3"),
+    C("editor-delta-wrong-shape", editor_case(lambda ed: ed.move([0, 1], np.zeros((3, 3)))), ParameterError, r"shape \(3,\) or \(2, 3\)"),
+    C("editor-delta-complex", editor_case(lambda ed: ed.move([0], [1j, 0, 0])), ParameterError, r"real"),
+    C("editor-region-radius-nan", editor_case(lambda ed: ed.move_region(0, [0, 0, 1], np.nan)), ParameterError, r"radius"),
+    C("editor-region-radius-string", editor_case(lambda ed: ed.move_region(0, [0, 0, 1], "x")), ParameterError, r"radius"),
+    C("editor-region-delta-inf", editor_case(lambda ed: ed.move_region(2, [np.inf, 0, 1], 2.0)), ParameterError, r"coarse vertex 2"),
+    C("editor-omega-string", call(lambda: mr.Editor(CC1, omega="x")), ParameterError, r"omega"),
+    C("editor-levels-string", call(lambda: mr.Editor(CC1, levels="x")), ParameterError, r"levels"),
+    C("editor-no-subdivision-connectivity", call(lambda: mr.Editor(TET)), TopologyError, r"face 0 has 3 vertices"),
+    C("session-missing", lambda tmp: (lambda: mr.Editor.load(tmp / "none.npz")), FileNotFoundError, r"none\.npz"),
+    C("session-tampered-value", session_case(_set("smooth", lambda a: a["smooth"] + 1e-9), recompute_checksum=False), MeshFileError, r"checksum mismatch"),
+    C("session-missing-array", session_case(lambda a: a.pop("smooth"), recompute_checksum=False), MeshFileError, r"missing \['smooth'\]"),
+    C("session-truncated", session_bytes_case(lambda raw: raw[: len(raw) // 2]), MeshFileError, r"not an mr editing session"),
+    C("session-empty", session_bytes_case(lambda raw: b""), MeshFileError, r"is empty"),
+    C("session-garbage", session_bytes_case(lambda raw: GARBAGE), MeshFileError, r"not an \.npz archive"),
+    C("session-crafted-nan-smooth", session_case(_set("smooth", lambda a: nan_row(a["smooth"], 5))), MeshFileError, r"coarse vertex 5 is not finite"),
+    C("session-crafted-history-ids", session_case(_set("h0_ids", np.array([999]))), MeshFileError, r"history entry 0 has invalid coarse vertex ids"),
+    C("session-crafted-history-count", session_case(_set("n_history", np.array(4))), MeshFileError, r"history entry 1 of 4 is missing"),
+    C("session-crafted-params-key", session_case(_set("params", np.array(json.dumps({"levels": 1, "evil": 1})))), MeshFileError, r"\['evil'\]"),
+    C("session-crafted-params-json", session_case(_set("params", np.array("{levels"))), MeshFileError, r"not valid JSON"),
+    C("session-crafted-omega", session_case(_set("params", np.array(json.dumps({"levels": 1, "omega": 2.0})))), MeshFileError, r"omega"),
+    C("session-crafted-faces", session_case(_set("face_indices", lambda a: np.where(np.arange(a["face_indices"].size) == 0, 999, a["face_indices"]))), MeshFileError, r"face 0 refers to vertex 999"),
+    # ---------------------------------------------------------------- datasets / shapes / viewer
+    C("datasets-unknown-scan", call(lambda: datasets.load_scan("dragon")), MeshError, r"unknown scan 'dragon'"),
+    C("datasets-scan-name-list", call(lambda: datasets.load_scan(["bunny"])), MeshError, r"unknown scan"),
+    C("datasets-target-faces-negative", call(lambda: datasets.load_scan("bone", target_faces=-1)), ParameterError, r"target_faces"),
+    C("datasets-target-faces-nan", call(lambda: datasets.load_scan("bone", target_faces=np.nan)), ParameterError, r"target_faces"),
+    C("datasets-quad-target-string", call(lambda: datasets.quad_scan("bone", target_faces="100")), ParameterError, r"target_faces"),
+    C("datasets-missing-data-file", call(lambda: datasets.load_data("nope")), FileNotFoundError, r"nope"),
+    C("datasets-path-traversal", call(lambda: datasets.data_path("../pyproject.toml")), MeshError, r"not a file name inside"),
+    C("shapes-torus-too-small", call(lambda: shapes.torus(2, 4)), ParameterError, r"nu must be an integer >= 3"),
+    C("viewer-not-an-editor", call(lambda: mr.Viewer("editor", off_screen=True)), MeshError, r"needs an mr\.Editor"),
+]
+
+
+@pytest.mark.parametrize("build,exc,match", CASES)
+def test_bad_input(build, exc, match, tmp_path, capfd):
+    _run_raises(build, exc, match, tmp_path, capfd)
+
+
+def test_catalogue_size():
+    assert len(CASES) >= 40
+
+
+# --------------------------------------------------------------------------------- isolated vertices
+def _iso_cc():
+    """Catmull–Clark cube plus an isolated vertex (index 26): has subdivision connectivity."""
+    return with_isolated(CC1)
+
+
+def iso_catmull_clark():
+    m = with_isolated(CUBE)
+    fine = mr.catmull_clark(m, levels=2)
+    ref = mr.catmull_clark(CUBE, levels=2)
+    # the isolated vertex keeps its index and position; the rest is unchanged
+    assert fine.n_vertices == ref.n_vertices + 1
+    np.testing.assert_array_equal(fine.vertices[8], [9.0, 9.0, 9.0])
+    np.testing.assert_allclose(np.delete(fine.vertices, 8, axis=0), ref.vertices, rtol=0, atol=1e-15)
+
+
+def iso_unsubdivide_and_exact_reverse():
+    m = _iso_cc()
+    coarse, det = mr.reverse_catmull_clark(m)
+    assert coarse.n_vertices == 9 and coarse.is_isolated[-1]
+    np.testing.assert_array_equal(coarse.vertices[-1], [9.0, 9.0, 9.0])
+    assert np.abs(det.vectors).max() < 1e-13
+
+
+def iso_decompose_reconstruct():
+    m = _iso_cc()
+    for details in ("global", "local"):
+        r = mr.decompose(m, 1, details=details).reconstruct()
+        assert np.abs(r.vertices - m.vertices).max() < 1e-13
+
+
+def iso_fairing_holds_it():
+    m = with_isolated(CUBE)
+    F = mr.LocalFairing(m, omega=0.5)
+    Y = F.apply()
+    np.testing.assert_array_equal(Y[-1], m.vertices[-1])
+    assert np.abs(F.inverse(Y) - m.vertices).max() < 1e-13
+    A = mr.AdaptiveFairing(m, omega=0.5)
+    np.testing.assert_array_equal(A.apply()[-1], m.vertices[-1])
+
+
+def iso_coloring():
+    m = with_isolated(TET)
+    for method in ("greedy", "auto"):
+        lab = mr.vertex_coloring(m, method)
+        assert lab[-1] == 0
+        mr.check_coloring(m, lab)
+    assert mr.vertex_coloring(with_isolated(CUBE))[-1] == 0
+
+
+def iso_editor_edit_moves_only_it():
+    ed = mr.Editor(_iso_cc(), levels=1)
+    before = ed.fine.vertices.copy()
+    ed.move([8], [0.0, 0.0, 1.0])
+    moved = np.flatnonzero(np.any(ed.fine.vertices != before, axis=1))
+    assert moved.tolist() == [26]
+    np.testing.assert_allclose(ed.fine.vertices[26], [9.0, 9.0, 10.0])
+    np.testing.assert_allclose(ed.fine.vertices, ed.full_recompute().vertices, rtol=0, atol=1e-13)
+
+
+def iso_io_round_trip(tmp_path):
+    m = with_isolated(PATCH)
+    for s in (".obj", ".off", ".ply", ".vtk", ".vtp"):
+        r = mr.read_mesh(mr.write_mesh(tmp_path / f"iso{s}", m) or tmp_path / f"iso{s}")
+        assert r.n_vertices == m.n_vertices and r.is_isolated[-1]
+        np.testing.assert_array_equal(r.vertices, m.vertices)
+
+
+def iso_topology_counts():
+    m = with_isolated(CUBE)
+    assert m.euler_characteristic == 2  # isolated vertices are not counted in V − E + F
+    assert m.n_components == 2 and m.is_manifold and m.is_closed
+    assert not m.is_boundary_vertex[-1]
+
+
+def iso_semi_regular_drops_it():
+    out = mr.semi_regular(with_isolated(TET), target_faces=100)
+    assert not np.any(out.fine.is_isolated)  # clean_scan removes unreferenced vertices
+
+
+def iso_surface_filters():
+    bank = filters.surface_filters(_iso_cc())
+    F = _iso_cc().vertices
+    C, D = bank.decompose(F)
+    assert np.abs(bank.reconstruct(C, D) - F).max() < 1e-12
+
+
+ISOLATED = {
+    "catmull_clark-keeps-it-in-place": iso_catmull_clark,
+    "reverse_catmull_clark-keeps-it-as-isolated-coarse-vertex": iso_unsubdivide_and_exact_reverse,
+    "decompose-reconstruct-round-trip": iso_decompose_reconstruct,
+    "LocalFairing-AdaptiveFairing-hold-it": iso_fairing_holds_it,
+    "vertex_coloring-gives-it-colour-0": iso_coloring,
+    "Editor-edit-moves-only-it": iso_editor_edit_moves_only_it,
+    "read_mesh-write_mesh-keep-it": iso_io_round_trip,
+    "Mesh-topology-counts-ignore-it-in-euler": iso_topology_counts,
+    "semi_regular-drops-it-when-cleaning": iso_semi_regular_drops_it,
+    "surface_filters-round-trip": iso_surface_filters,
+}
+
+
+@pytest.mark.parametrize("name", list(ISOLATED))
+def test_isolated_vertices(name, tmp_path):
+    fn = ISOLATED[name]
+    with _hang_guard(), _strict():
+        fn(tmp_path) if fn.__code__.co_argcount else fn()
+
+
+# --------------------------------------------------------------------------------- orientation, non-manifold
+def orient_catmull_clark_works():
+    # Catmull–Clark does not depend on orientation: same positions, faces keep their own
+    a, b = mr.catmull_clark(flipped(CUBE)), mr.catmull_clark(CUBE)
+    np.testing.assert_array_equal(a.vertices, b.vertices)
+    assert not a.is_consistently_oriented
+
+
+def orient_fairing_works():
+    np.testing.assert_array_equal(mr.LocalFairing(flipped(CUBE)).apply(), mr.LocalFairing(CUBE).apply())
+
+
+def orient_unsubdivide_works_or_refuses():
+    m = flipped(CC1)  # same edges as CC1, faces 1.. reversed
+    try:
+        coarse, det = mr.reverse_catmull_clark(m)
+    except TopologyError as exc:
+        assert "orient" in str(exc), f"refused without naming the orientation problem: {exc}"
+        return
+    assert coarse.n_vertices == 8 and np.abs(det.vectors).max() < 1e-13
+
+
+def nonmanifold_fairing_uses_edge_graph():
+    F = mr.LocalFairing(NONMANIFOLD_EDGE, omega=0.5)
+    assert np.abs(F.inverse(F.apply()) - NONMANIFOLD_EDGE.vertices).max() < 1e-13
+
+
+def nonmanifold_io_round_trip(tmp_path):
+    for s in (".obj", ".ply"):
+        mr.write_mesh(tmp_path / f"nm{s}", NONMANIFOLD_EDGE)
+        r = mr.read_mesh(tmp_path / f"nm{s}")
+        assert not r.is_manifold and np.array_equal(r.face_indices, NONMANIFOLD_EDGE.face_indices)
+
+
+ORIENTATION = {
+    "inconsistent-orientation-catmull_clark-works": orient_catmull_clark_works,
+    "inconsistent-orientation-LocalFairing-works": orient_fairing_works,
+    "inconsistent-orientation-unsubdivide-works-or-names-orientation": pytest.param(
+        orient_unsubdivide_works_or_refuses,
+        marks=pytest.mark.xfail(strict=True, reason=(
+            f"{_REV}: unsubdivide of CC(cube) with faces 1.. reversed (identical edges) fails with "
+            "'an edge point here does not lie on one or two coarse faces'; either label orientation-"
+            "free or call mesh.require_consistent_orientation('unsubdivide') first"))),
+    "nonmanifold-LocalFairing-works-on-edge-graph": nonmanifold_fairing_uses_edge_graph,
+    "nonmanifold-read_mesh-write_mesh-keep-it": nonmanifold_io_round_trip,
+}
+
+
+@pytest.mark.parametrize("fn", list(ORIENTATION.values()), ids=list(ORIENTATION))
+def test_orientation_and_nonmanifold(fn, tmp_path):
+    with _hang_guard(), _strict():
+        fn(tmp_path) if fn.__code__.co_argcount else fn()
+
+
+def test_valid_inputs_still_accepted():
+    """The checks do not reject what is valid: whole-number float faces, object arrays of
+    ints, ragged lists, empty meshes, meshes without faces."""
+    with _strict():
+        ref = mr.Mesh(V4, TRIS)
+        for faces in (TRIS.astype(float), TRIS.astype(object), TRIS.tolist(), [np.array(f) for f in TRIS]):
+            np.testing.assert_array_equal(mr.Mesh(V4, faces).face_indices, ref.face_indices)
+        ragged = mr.Mesh(PATCH.vertices, np.array(PATCH.face_list(), dtype=object))
+        np.testing.assert_array_equal(ragged.face_offsets, PATCH.face_offsets)
+        assert EMPTY.n_vertices == 0 and EMPTY.n_edges == 0 and EMPTY.is_manifold
+        assert mr.Mesh(V4, []).n_components == 4
+        assert mr.Mesh(V4, np.zeros((0, 3), int)).n_faces == 0
+        assert CUBE.face(-1).tolist() == CUBE.faces[-1].tolist()
+        assert mr.catmull_clark(EMPTY).n_vertices == 0
+        assert mr.LocalFairing(EMPTY).apply().shape == (0, 3)
