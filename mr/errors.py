@@ -4,7 +4,7 @@ Every problem with user input is reported as a :class:`MeshError` (a ``ValueErro
 message names the offending element (vertex, face, edge, parameter) and says what to do.
 """
 
-__all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError", "ConditioningWarning"]
+__all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError", "ConditioningWarning", "ROUND_TRIP_TOLERANCE"]
 
 
 class MeshError(ValueError):
@@ -28,3 +28,7 @@ class ConditioningWarning(UserWarning):
     """An operation is exact in exact arithmetic but its inverse amplifies rounding so much
     that a round trip cannot meet 1e-9 relative (fairing with ω near 1 or many iterations,
     exact reverse Catmull–Clark near valence 3). The message gives the estimated factor."""
+
+
+#: Relative round-trip error above which an operation warns with :class:`ConditioningWarning`.
+ROUND_TRIP_TOLERANCE = 1e-9

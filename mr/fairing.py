@@ -35,12 +35,13 @@ run over classes × iterations only.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
 
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
-from .errors import MeshError, ParameterError
+from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 from .mesh import Mesh
 
 __all__ = [
@@ -53,6 +54,9 @@ __all__ = [
     "coarseness",
     "BOUNDARY_MODES",
     "WEIGHT_KINDS",
+    "amplification_estimate",
+    "round_trip_error_estimate",
+    "ROUND_TRIP_TOLERANCE",
 ]
 
 BOUNDARY_MODES = ("fixed", "curve", "free")
@@ -67,11 +71,12 @@ def _check_mesh(mesh) -> Mesh:
 
 
 def _check_omega(omega) -> float:
-    try:
-        w = float(omega)
-    except (TypeError, ValueError):
-        raise ParameterError(f"omega must be a number in [0, 1), got {omega!r}") from None
-    if not (0.0 <= w < 1.0):  # also rejects NaN
+    if isinstance(omega, (bool, np.bool_)) or not isinstance(omega, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"omega must be a real number in [0, 1), got {omega!r}")
+    w = float(omega)
+    if not np.isfinite(w) or w < 0:
+        raise ParameterError(f"omega must be a finite number in [0, 1) (Eq. 17), got {omega!r}")
+    if not w < 1.0:
         raise ParameterError(
             f"omega must satisfy 0 <= omega < 1 (Eq. 17; at omega = 1 a vertex lands on M(P) and "
             f"Eq. 18 divides by zero), got {omega!r}"
@@ -99,10 +104,10 @@ def _check_boundary(boundary) -> str:
 def _check_points(V, n: int, what: str = "V") -> tuple[np.ndarray, tuple]:
     """Validate positions: (n,) or (n, d) finite floats. Returns a float64 (n, d) copy-safe view
     and the shape to hand back."""
-    try:
-        arr = np.asarray(V, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise MeshError(f"{what} could not be read as a float array: {exc}") from None
+    raw = np.asarray(V)
+    if raw.dtype.kind not in "biuf":
+        raise MeshError(f"{what} must be real numbers, got an array of dtype {raw.dtype}")
+    arr = raw.astype(np.float64, copy=False)
     if arr.ndim not in (1, 2) or arr.shape[0] != n:
         raise MeshError(f"{what} must have shape ({n}, d) (one row per mesh vertex), got {arr.shape}")
     shape = arr.shape
@@ -352,6 +357,170 @@ def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
     val = mesh.valence
     mean = np.divide(total, val, out=np.zeros(n), where=val > 0)
     return np.divide(lap, mean, out=np.zeros(n), where=mean > 0)
+
+
+# ---------------------------------------------------------------------------- conditioning
+# (ROUND_TRIP_TOLERANCE, from mr.errors: the error above which construction warns)
+_EPS = float(np.finfo(np.float64).eps)
+#: Safety factor of the model over the measured amplification (docs/numerical_limits.md: the
+#: largest measured ratio ‖S⁻¹‖₂(mesh) / model is 2.2, bone scan, ω = 0.9, 5 classes).
+_MODEL_SAFETY = 2.0
+#: Largest clique model evaluated (m × m matrices); more classes use this size.
+_MAX_MODEL_CLASSES = 16
+#: Passes multiplied out exactly; beyond that the growth is extrapolated with the spectral radius.
+_EXACT_PASSES = 64
+
+
+def _model_pass_inverse(m: int, omega: float, kind: str = "clique") -> np.ndarray:
+    """(m', m') inverse of one fairing pass on a model graph of ``m`` colour classes.
+
+    ``kind="clique"``, ``m >= 2``: the complete graph K_m, one vertex per class, each averaging
+    the other m − 1 (m = 2 is the red/green pair of a bipartite mesh, whose rough mode is the
+    one damped by (1 − ω)² per pass). ``kind="cycle"``, ``m >= 3``: the cycle C_m coloured
+    0, 1, …, m − 1 in order, each vertex averaging its two neighbours — a wave that the
+    sequential class steps chase round the cycle (Gauss–Seidel-like); on meshes whose greedy
+    colouring is bipartite except along seams (an odd torus) it is the worse of the two at
+    moderate ω. ``m = 1``: one moving vertex with one held neighbour. Built as the product of
+    the inverse steps (Eq. 18), so it is exact for ω close to 1.
+    """
+    if m == 1:
+        return np.array([[1.0 / (1.0 - omega), -omega / (1.0 - omega)], [0.0, 1.0]])
+    if kind == "cycle":
+        W = np.zeros((m, m))
+        i = np.arange(m)
+        W[i, (i + 1) % m] = 0.5
+        W[i, (i - 1) % m] = 0.5
+    else:
+        W = (np.ones((m, m)) - np.eye(m)) / (m - 1)
+    Minv = np.eye(m)
+    for c in range(m):  # forward runs classes 0..m-1, so S⁻¹ = S_0⁻¹ S_1⁻¹ ... S_{m-1}⁻¹
+        Si = np.eye(m)
+        Si[c] = -omega / (1.0 - omega) * W[c]
+        Si[c, c] = 1.0 / (1.0 - omega)
+        Minv = Minv @ Si
+    return Minv
+
+
+def _log10_model_norm(m: int, omega: float, passes: int, kind: str = "clique") -> float:
+    """log10 ‖(pass inverse of model m)^passes‖₂, with rescaling (no overflow)."""
+    if passes == 0 or omega == 0.0:
+        return 0.0
+    Minv = _model_pass_inverse(m, omega, kind)
+    P = np.eye(Minv.shape[0])
+    log_scale = 0.0
+    k = min(passes, _EXACT_PASSES)
+    for _ in range(k):  # a handful of tiny matmuls
+        P = P @ Minv
+        s = np.linalg.norm(P, 2)
+        P /= s
+        log_scale += math.log10(s)
+    if passes > k:
+        rho = float(np.abs(np.linalg.eigvals(Minv)).max())
+        log_scale += (passes - k) * math.log10(rho)
+    return log_scale
+
+
+def _log10_amplification(omega: float, passes: int, n_classes: int) -> float:
+    if passes == 0 or n_classes == 0 or omega == 0.0:
+        return 0.0
+    if n_classes == 1:
+        models = [(1, "clique")]
+    else:
+        top = min(n_classes, _MAX_MODEL_CLASSES)
+        models = [(m, "clique") for m in range(2, top + 1)] + [(m, "cycle") for m in range(3, top + 1)]
+    return math.log10(_MODEL_SAFETY) + max(_log10_model_norm(m, omega, passes, kind) for m, kind in models)
+
+
+def amplification_estimate(omega: float, iterations: int = 1, n_classes: int = 2) -> float:
+    """Estimated factor by which the fairing inverse (Eq. 18) amplifies rounding errors.
+
+    A model, computed from ω, the number of passes and the number of colour classes only (no
+    matrix of the mesh's size): twice the largest 2-norm of ``(pass inverse)^iterations`` over
+    small model graphs with K classes — the cliques K_2 … K_K (one vertex per class, each
+    averaging the others; K_2 is the red/green pair of a bipartite mesh) and the cycles
+    C_3 … C_K coloured in order (see ``_model_pass_inverse``). For a 2-colouring it equals
+    ``2·c·(1 − ω)^(−2·iterations)`` with c ∈ [1.03, 1.42] — the rough red/green mode is damped
+    by (1 − ω)² per pass and must be amplified back — and matches the measured ‖S⁻¹‖₂ of
+    grids, tori and Catmull–Clark meshes to 2–45 %. With K ≥ 3 classes it is an upper
+    envelope, conservative by up to 10^1.5 per pass at ω ≈ 0.9 on greedy-coloured scans
+    (docs/numerical_limits.md); 16 classes at most are modelled.
+
+    Parameters
+    ----------
+    omega : float
+        Mesh ω of Eq. 17, 0 ≤ ω < 1.
+    iterations : int
+        Passes over all classes (for :class:`AdaptiveFairing`: 1 per selection pass).
+    n_classes : int
+        Number of classes with moving vertices (sequential steps per pass).
+
+    Returns
+    -------
+    float
+        ≥ 1; ``inf`` if it overflows a double.
+    """
+    w = _check_omega(omega)
+    it = _check_count(iterations, "iterations")
+    k = _check_count(n_classes, "n_classes")
+    lg = _log10_amplification(w, it, k)
+    return math.inf if lg > 308 else 10.0**lg
+
+
+def round_trip_error_estimate(omega: float, iterations: int = 1, n_classes: int = 2) -> float:
+    """Estimated relative error ``max|inverse(apply(V)) − V| / max|V|`` of a fairing round trip:
+    ``eps × amplification_estimate(omega, iterations, n_classes)`` (eps = 2.2e-16).
+
+    Measured errors on grids, tori, Catmull–Clark and triangle scans lie between 0.01 and 0.5
+    times this estimate (docs/numerical_limits.md); construction of :class:`LocalFairing` and
+    :class:`AdaptiveFairing` warns (:class:`~mr.ConditioningWarning`) when it exceeds
+    ``ROUND_TRIP_TOLERANCE`` = 1e-9.
+    """
+    return _EPS * amplification_estimate(omega, iterations, n_classes)
+
+
+def _largest_ok(pred, lo: float, hi: float, steps: int = 40) -> float:
+    """Largest x in [lo, hi] with pred(x) (pred monotone: true then false), by bisection."""
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        if pred(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _conditioning_check(what: str, omega: float, passes: int, classes_per_pass: list) -> float:
+    """Estimate the round-trip error; warn once (ConditioningWarning) above 1e-9. Returns the
+    estimate. ``classes_per_pass``: sequential steps of each pass (LocalFairing: the same K
+    every pass)."""
+    def log_est(w, p):
+        if len(set(classes_per_pass)) == 1:  # LocalFairing: K classes, p passes
+            return math.log10(_EPS) + _log10_amplification(w, p, classes_per_pass[0])
+        return math.log10(_EPS) + sum(_log10_amplification(w, 1, k) for k in classes_per_pass[:p])
+
+    lg = log_est(omega, passes)
+    est = math.inf if lg > 308 else 10.0**lg
+    limit = math.log10(ROUND_TRIP_TOLERANCE)
+    if lg > limit:
+        w_ok = _largest_ok(lambda w: log_est(w, passes) <= limit, 0.0, omega, 30)
+        p_ok = 0
+        while p_ok < passes and log_est(omega, p_ok + 1) <= limit:
+            p_ok += 1
+        factor = f"10^{lg - math.log10(_EPS):.1f}"
+        if w_ok > 0:  # round the suggestion down (3 significant digits) so that it is quiet
+            scale = 10.0 ** (2 - math.floor(math.log10(w_ok)))
+            w_ok = math.floor(w_ok * scale) / scale
+        warnings.warn(
+            f"{what}: the inverse (Eq. 18) amplifies rounding by about {factor}, so "
+            f"inverse(apply(V)) may differ from V by about {est:.1e} relative, above "
+            f"{ROUND_TRIP_TOLERANCE:g} (omega = {omega:g}, {passes} pass(es), classes per pass "
+            f"{sorted(set(classes_per_pass))}). For an exact round trip use omega <= {w_ok:.3g} "
+            f"at this number of passes, or at most {p_ok} pass(es) at this omega "
+            f"(docs/numerical_limits.md).",
+            ConditioningWarning,
+            stacklevel=3,
+        )
+    return est
 
 
 # ---------------------------------------------------------------------------- steps
@@ -671,6 +840,10 @@ class LocalFairing(_FairingBase):
         self._repeats = self.iterations
         sizes = np.array([c.size for c in self.classes], np.int64)
         self._class_step = np.where(sizes > 0, np.cumsum(sizes > 0) - 1, -1)
+        #: Estimated relative round-trip error eps × amplification (see
+        #: :func:`round_trip_error_estimate`); a ConditioningWarning was emitted if > 1e-9.
+        self.round_trip_error_estimate = _conditioning_check(
+            "LocalFairing", self.omega, self.iterations, [len(self._steps.rows)])
 
     @property
     def n_classes(self) -> int:
@@ -693,7 +866,7 @@ class LocalFairing(_FairingBase):
         (n, d) float64
         """
         X, shape = self._positions(V)
-        if not 0 <= k < len(self.classes):
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(self.classes):
             raise ParameterError(f"class index k must be in 0..{len(self.classes) - 1}, got {k}")
         Y = np.array(X, dtype=np.float64, copy=True)
         j = self._class_step[k]
@@ -786,6 +959,7 @@ class AdaptiveFairing(_FairingBase):
         self.coarseness_before = coarseness(mesh, P, Wfull)
         edges = mesh.edges
         self.stack, self.selected = [], []
+        self._sets_per_pass = []
         for _ in range(self.passes):
             crit = coarseness(mesh, P, Wfull)
             sel = (mask if mask is not None else crit > self.threshold) & active
@@ -807,10 +981,14 @@ class AdaptiveFairing(_FairingBase):
             sets = [idx[c] for c in color_classes(lab)]
             sets.sort(key=lambda s: -float(crit[s].mean()))  # a handful of sets
             self.stack.extend(sets)
+            self._sets_per_pass.append(len(sets))
             # Eq. 17 on each set in turn, the rest held; the next pass measures the new shape.
             P = _Steps(n, sets, W, self.omega, layout="global").run(P, 1, inverse=False)
         self._steps = _Steps(n, self.stack, W, self.omega, layout="global")
         self._repeats = 1
+        self.round_trip_error_estimate = (
+            _conditioning_check("AdaptiveFairing", self.omega, len(self._sets_per_pass), self._sets_per_pass)
+            if self._sets_per_pass else 0.0)
         self.faired = P
         self.coarseness_after = coarseness(mesh, P, Wfull)
 

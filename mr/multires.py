@@ -11,11 +11,12 @@ frame details following the edit.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError, TopologyError
+from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError, TopologyError
 from .mesh import Mesh
 from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, reverse_catmull_clark, unsubdivide
 
@@ -79,9 +80,18 @@ class Multires:
             The fine mesh with the input's faces (identical arrays) and vertex order; exactly
             the input vertices (to rounding) if ``coarse`` is not given.
         """
-        C = self.coarse.vertices if coarse is None else np.asarray(coarse, dtype=np.float64)
-        if C.shape != (self.coarse.n_vertices, 3):
-            raise ParameterError(f"coarse must have shape {(self.coarse.n_vertices, 3)}, got {C.shape}")
+        nc = self.coarse.n_vertices
+        if coarse is None:
+            C = self.coarse.vertices
+        else:
+            raw = np.asarray(coarse)
+            if raw.dtype.kind not in "biuf":
+                raise ParameterError(f"coarse must be an ({nc}, 3) array of real numbers, got dtype {raw.dtype}")
+            C = raw.astype(np.float64, copy=False)
+        if C.shape != (nc, 3):
+            raise ParameterError(f"coarse must have shape {(nc, 3)}, got {C.shape}")
+        if upto is not None and (isinstance(upto, bool) or not isinstance(upto, (int, np.integer))):
+            raise ParameterError(f"upto must be an integer number of levels, got {upto!r}")
         n_up = self.levels if upto is None else int(upto)
         if not 0 <= n_up <= self.levels:
             raise ParameterError(f"upto must be in 0..{self.levels}, got {upto!r}")
@@ -146,4 +156,16 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "globa
         dets.append(det)
         unsubs.append(us)
         cur = coarse
+    if method == "exact" and dets:
+        # Rounding in the fine positions reaches the coarse ones amplified by Π ‖A_j‖∞; the
+        # reconstruction stays exact regardless (the details absorb it).
+        amp = float(np.prod([u.amplification for u in unsubs]))
+        err = np.finfo(float).eps * amp
+        if err > ROUND_TRIP_TOLERANCE:
+            warnings.warn(
+                f"decompose: {len(dets)} levels of exact reverse amplify rounding by up to {amp:.3g} "
+                f"(estimated coarse-position error {err:.1e} relative, above {ROUND_TRIP_TOLERANCE:g}); "
+                f"reconstruct() is still exact, but coarse positions recovered from exact "
+                f"Catmull–Clark data may be off by that much. Use fewer levels or method='least-squares'.",
+                ConditioningWarning, stacklevel=2)
     return Multires(coarse=cur, details=dets[::-1], unsubdivisions=unsubs[::-1], fine=mesh, method=method)

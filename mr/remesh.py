@@ -203,7 +203,7 @@ def _closest_on_boundary(scan: Mesh, points):
 def _read_scan(path) -> Mesh:
     path = os.fspath(path)
     if not os.path.exists(path):
-        raise MeshFileError(f"scan file {path!r} does not exist")
+        raise FileNotFoundError(f"scan file {path!r} does not exist")
     try:
         from .io import read_mesh  # the project's reader (polygons kept), when available
     except ImportError:  # pragma: no cover - io.py is optional for this module
@@ -317,7 +317,10 @@ def clean_scan(scan, *, repair: bool = True):
     return out, tuple(repairs)
 
 
-def _check_params(target_faces, levels, boundary, pairing="auto"):
+def _check_params(target_faces, levels, boundary, pairing="auto", tolerance=0.05):
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(tolerance) or tolerance < 0:
+        raise ParameterError(f"tolerance must be a finite number >= 0 (relative face-count slack), got {tolerance!r}")
     if isinstance(target_faces, bool) or not isinstance(target_faces, (int, np.integer)) or target_faces <= 0:
         raise ParameterError(f"target_faces must be a positive integer (fine quads wanted), got {target_faces!r}")
     if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
@@ -544,7 +547,9 @@ def semi_regular(
         ``scan`` is neither a Mesh nor a path, ``target_faces`` is not a positive integer,
         ``levels`` < 1, unknown ``boundary``.
     MeshError
-        The scan has no faces. :class:`~mr.MeshFileError` for a missing/unreadable file.
+        The scan has no faces. :class:`~mr.MeshFileError` for an unreadable file.
+    FileNotFoundError
+        ``scan`` is a path that does not exist.
     TopologyError
         The scan (or its decimation) is non-manifold and could not be repaired.
 
@@ -560,7 +565,7 @@ def semi_regular(
     whichever part of the scan is closest, which is its own component unless two components
     are closer than the projection distance.
     """
-    _check_params(target_faces, levels, boundary, pairing)
+    _check_params(target_faces, levels, boundary, pairing, tolerance)
     t0 = time.perf_counter()
     scan_mesh, repairs = clean_scan(scan, repair=repair)
     t_clean = time.perf_counter() - t0

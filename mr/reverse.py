@@ -217,6 +217,22 @@ class Unsubdivision:
             self._cache["P"] = self.subdivision.matrix()[self.fine_to_cc]
         return self._cache["P"]
 
+    @property
+    def amplification(self) -> float:
+        """‖A‖∞ of the exact reverse (max over coarse vertices of Σ |weights|), an upper bound
+        of how much it amplifies a perturbation of the fine positions: ``(k + 5)/|k − 3|`` at
+        interior valence ``k`` (9 at ``k = 4``, → 1 for large ``k``), 3 on a crease, 1 at a
+        fixed vertex, growing by about 6 per breadth-first layer of interior valence-3
+        vertices (docs/numerical_limits.md)."""
+        if "amplification" not in self._cache:
+            C = None if "A_exact" in self._cache else self._rules.exact(self.fine.vertices)
+            if C is not None:
+                self._cache["amplification"] = self._rules.amplification
+            else:
+                A = exact_reverse_matrix(self)
+                self._cache["amplification"] = float(abs(A).sum(axis=1).max(initial=1.0))
+        return self._cache["amplification"]
+
     # ------------------------------------------------------------ quad-local rules
     @cached_property
     def _rules(self) -> "_QuadRules":
@@ -332,7 +348,13 @@ class _QuadRules:
         sb = self._scatter(self.qv[bq], Wb, self.nV)
         C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
                      np.where(self.crease[:, None], 2 * Xv - 0.5 * sb, Xv))
+        # ‖row‖₁ of the reverse per coarse vertex (the rounding amplification, ‖A‖∞ overall):
+        # (k + 5)/|k − 3| interior, 3 crease, 1 fixed; valence 3 below
+        kf = self.k
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rn = np.where(self.gen, (kf + 5) / np.abs(kf - 3), np.where(self.crease, 3.0, 1.0))
         if self.uq.size == 0:
+            self.amplification = float(rn.max(initial=1.0))
             return C
         # interior valence 3: v = mean over recovered neighbours a of 4 e'_va − f'_1 − f'_2 − a,
         # in breadth-first layers (as exact_reverse_matrix)
@@ -349,8 +371,13 @@ class _QuadRules:
             cnt = np.bincount(qv[sel], minlength=self.nV)
             new = cnt > 0
             C[new] = num[new] / cnt[new, None]
+            rsum = np.bincount(qv[sel], weights=6.0 + rn[nb[sel]], minlength=self.nV)
+            rn[new] = rsum[new] / cnt[new]  # mean of ‖4e' − f'₁ − f'₂ − a‖₁ ≤ 6 + ‖row a‖₁
             known |= new
-        return C if known.all() else None
+        if not known.all():
+            return None
+        self.amplification = float(rn.max(initial=1.0))
+        return C
 
 
 @dataclass(frozen=True, eq=False)
@@ -564,6 +591,18 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
             f"face {f} has {int(sizes[f])} vertices; a Catmull–Clark mesh is all quads, so this "
             f"mesh has no subdivision connectivity (subdivide it once, or remesh it)"
         )
+    try:
+        return _unsubdivide(mesh, prefer, vertex_points, boundary)
+    except TopologyError:
+        # Name the basic defect if there is one (checked only on failure: the fine mesh's edge
+        # topology is not needed on the success path, where the quad-local checks imply both).
+        mesh.require_manifold("unsubdivide")
+        mesh.require_consistent_orientation("unsubdivide")
+        raise
+
+
+def _unsubdivide(mesh, prefer, vertex_points, boundary):
+    n, m = mesh.n_vertices, mesh.n_faces
     Q = mesh.face_indices.reshape(m, 4)
     lab = _Labels(Q, n)
     cands = lab.candidate_table(prefer, vertex_points)  # (ncomp, 4, 2) preference order
@@ -715,7 +754,10 @@ def _estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
     fixed = (roles == 0) & vb & (nq == 1) if boundary == "corner" else np.zeros(n, bool)
     crease = (roles == 0) & vb & ~fixed
     gen = (roles == 0) & ~vb & (nq > 0) & (k != 3)
+    # an edge point cut by the sample looks like a boundary edge: its vertex points are unknown
+    cut_q = ~whole[e1] | ~whole[e2]
     known = (fixed | crease | gen | ((roles == 0) & (nq == 0))) & whole
+    known &= np.bincount(v, weights=cut_q, minlength=n) == 0
     C = np.zeros((n, 3))
     with np.errstate(divide="ignore", invalid="ignore"):
         a = np.where(gen, k / (k - 3), 0.0)
@@ -879,7 +921,11 @@ class _Labels:
         self.forced = np.zeros(self.ncomp, bool)
         self.prefer = prefer
         if vertex_points is not None:
-            vp = np.unique(np.asarray(vertex_points, dtype=np.int64).reshape(-1))
+            raw = np.asarray(vertex_points)
+            if raw.dtype.kind not in "iu" and not (raw.dtype == object and all(
+                    isinstance(x, (int, np.integer)) and not isinstance(x, bool) for x in raw.reshape(-1))):
+                raise ParameterError(f"vertex_points must be integer fine vertex ids, got an array of dtype {raw.dtype}")
+            vp = np.unique(raw.astype(np.int64).reshape(-1))
             if vp.size and (vp.min() < 0 or vp.max() >= self.n):
                 raise ParameterError(f"vertex_points must be fine vertex indices in 0..{self.n - 1}")
             cw = self.vcomp[vp]
@@ -1410,7 +1456,7 @@ def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "global
         raise ParameterError(f"method must be one of {REVERSE_METHODS}, got {method!r}")
     if details not in DETAIL_FRAMES:
         raise ParameterError(f"details must be one of {DETAIL_FRAMES}, got {details!r}")
-    if not (np.isfinite(lam) and lam >= 0):
+    if isinstance(lam, bool) or not isinstance(lam, (int, float, np.integer, np.floating)) or not (np.isfinite(lam) and lam >= 0):
         raise ParameterError(f"lam must be a finite non-negative number, got {lam!r}")
     us = unsubdivision if unsubdivision is not None else unsubdivide(
         mesh, prefer=prefer, vertex_points=vertex_points, boundary=boundary)
@@ -1436,6 +1482,7 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
             # components, which need the matrix's minimum-norm rows
             C = unsub._rules.exact(F)
             if C is not None:
+                unsub._cache["amplification"] = unsub._rules.amplification
                 return C
         return exact_reverse_matrix(unsub) @ F
     key = ("solve", method, float(lam))

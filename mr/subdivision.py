@@ -27,12 +27,33 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import ParameterError
+from .errors import MeshError, ParameterError
 from .mesh import Mesh
 
 __all__ = ["CatmullClark", "catmull_clark", "catmull_clark_matrix", "BOUNDARY_RULES"]
 
 BOUNDARY_RULES = ("edge", "corner")
+
+
+def as_real_rows(values, n: int, what: str) -> np.ndarray:
+    """``values`` as an (n, d) float64 array of finite reals, else a MeshError naming the row.
+
+    Used by every operator that takes per-vertex data (strings, complex numbers, objects,
+    wrong row counts and NaN/inf are refused rather than cast or propagated).
+    """
+    arr = np.asarray(values)
+    if arr.dtype.kind not in "biuf":
+        raise ParameterError(f"{what} must be real numbers, got an array of dtype {arr.dtype}")
+    V = arr.astype(np.float64, copy=False)
+    if V.ndim == 1 and n != 1 and V.shape[0] == n:
+        V = V[:, None]
+    if V.ndim != 2 or V.shape[0] != n:
+        raise ParameterError(f"{what}: expected {n} coarse rows (shape ({n}, d)), got array of shape {V.shape}")
+    fin = np.isfinite(V).all(axis=1)
+    if not fin.all():
+        v = int(np.flatnonzero(~fin)[0])
+        raise MeshError(f"{what}: vertex {v} has a non-finite coordinate {V[v].tolist()}")
+    return V
 
 
 def _check_boundary(boundary):
@@ -61,6 +82,8 @@ class CatmullClark:
 
     def __init__(self, mesh: Mesh, boundary: str = "edge"):
         _check_boundary(boundary)
+        if not isinstance(mesh, Mesh):
+            raise MeshError(f"Catmull–Clark subdivision needs an mr.Mesh, got {type(mesh).__name__}")
         mesh.require_manifold("Catmull–Clark subdivision")
         self.mesh = mesh
         self.boundary = boundary
@@ -161,9 +184,7 @@ class CatmullClark:
         -------
         (n_fine, d) float64
         """
-        V = np.asarray(vertices, dtype=np.float64)
-        if V.shape[0] != self.n_coarse:
-            raise ParameterError(f"expected {self.n_coarse} coarse rows, got array of shape {V.shape}")
+        V = as_real_rows(vertices, self.n_coarse, "coarse vertices")
         return self.direct @ V + self.via_faces @ (self.face_points @ V)
 
     def subdivide(self, vertices=None) -> Mesh:

@@ -11,8 +11,9 @@ Every case of :data:`CASES` builds a small input, calls one public function and 
 * the caller's input arrays are unchanged afterwards (dtype, shape and values);
 * it finishes: a SIGALRM guard turns a hang into a failure after ``HANG_SECONDS``.
 
-Cases for modules owned by others that still fail are marked ``xfail(strict=True)`` with the
-fix they need in the reason; once fixed they turn into XPASS failures and the mark must go.
+A case that documents a known gap can be marked ``xfail(strict=True)`` with the fix it needs
+in the reason (``C(..., xfail="...")``); once fixed it turns into an XPASS failure and the mark
+must go. None is marked now.
 
 :data:`ISOLATED` documents, per operation, what mr does with isolated vertices (vertices in no
 face), which real scans carry: each either works correctly (asserted) or refuses clearly.
@@ -349,27 +350,20 @@ CASES = [
     C("cc-levels-string", call(lambda: mr.catmull_clark(CUBE, levels="2")), ParameterError, r"levels"),
     C("cc-boundary-rule", call(lambda: mr.catmull_clark(CUBE, boundary="crease")), ParameterError, r"boundary"),
     C("cc-apply-wrong-rows", call(lambda: mr.CatmullClark(CUBE).apply(CUBE_V[:7]), CUBE_V), ParameterError, r"8 coarse rows"),
-    C("cc-not-a-mesh", call(lambda: mr.catmull_clark(CUBE_V), CUBE_V), MeshError, r"mr\.Mesh",
-      xfail=f"{_SUB}: CatmullClark.__init__ does mesh.require_manifold -> AttributeError; check isinstance(mesh, Mesh) first"),
-    C("cc-apply-nan", call(lambda: mr.CatmullClark(CUBE).apply(nan_row(CUBE_V, 3)), CUBE_V), MeshError, r"vertex 3",
-      xfail=f"{_SUB}: CatmullClark.apply returns NaN silently; reject non-finite rows naming the vertex"),
-    C("cc-apply-strings", call(lambda: mr.CatmullClark(CUBE).apply("abc")), MeshError, r"float|number",
-      xfail=f"{_SUB}: CatmullClark.apply('abc') -> ValueError from np.asarray(dtype=float)"),
+    C("cc-not-a-mesh", call(lambda: mr.catmull_clark(CUBE_V), CUBE_V), MeshError, r"mr\.Mesh"),
+    C("cc-apply-nan", call(lambda: mr.CatmullClark(CUBE).apply(nan_row(CUBE_V, 3)), CUBE_V), MeshError, r"vertex 3"),
+    C("cc-apply-strings", call(lambda: mr.CatmullClark(CUBE).apply("abc")), MeshError, r"float|number"),
     # ---------------------------------------------------------------- reverse / unsubdivide / decompose
     C("unsub-triangles", call(lambda: mr.unsubdivide(TET)), TopologyError, r"face 0 has 3 vertices"),
     C("unsub-no-subdivision-connectivity", call(lambda: mr.unsubdivide(shapes.grid(3, 3))), TopologyError, r"no Catmull–Clark subdivision connectivity.*face \d+"),
     C("unsub-odd-cycle-torus", call(lambda: mr.unsubdivide(shapes.torus(3, 4))), TopologyError, r"odd cycle"),
     C("unsub-empty-mesh", call(lambda: mr.unsubdivide(EMPTY)), TopologyError, r"at least one face"),
     C("unsub-vertex_points-out-of-range", call(lambda: mr.unsubdivide(CC1, vertex_points=[100])), ParameterError, r"vertex_points"),
-    C("unsub-vertex_points-fractional", call(lambda: mr.unsubdivide(CC1, vertex_points=np.array([1.5]))), ParameterError, r"vertex_points",
-      xfail=f"{_REV}: _Labels.candidate_table truncates vertex_points 1.5 -> 1; require an integer dtype"),
-    C("unsub-vertex_points-string", call(lambda: mr.unsubdivide(CC1, vertex_points="a")), ParameterError, r"vertex_points",
-      xfail=f"{_REV}: vertex_points='a' -> ValueError from int(); validate like Editor._check_ids"),
+    C("unsub-vertex_points-fractional", call(lambda: mr.unsubdivide(CC1, vertex_points=np.array([1.5]))), ParameterError, r"vertex_points"),
+    C("unsub-vertex_points-string", call(lambda: mr.unsubdivide(CC1, vertex_points="a")), ParameterError, r"vertex_points"),
     C("unsub-nonmanifold-fine-mesh", call(lambda: mr.unsubdivide(mr.Mesh(RNG.random((8, 3)), [[0, 1, 2, 3], [1, 0, 4, 5], [0, 1, 6, 7]]))),
-      TopologyError, r"edge 0 .* 3 faces",
-      xfail=f"{_REV}: unsubdivide reports 'an edge point does not lie on one or two coarse faces'; call mesh.require_manifold('unsubdivide') first"),
-    C("rcc-lam-string", call(lambda: mr.reverse_catmull_clark(CC1, "smooth", lam="x")), ParameterError, r"lam",
-      xfail=f"{_REV}: reverse_catmull_clark lam='x' -> TypeError from np.isfinite; check isinstance(lam, numbers.Real)"),
+      TopologyError, r"edge 0 .* 3 faces"),
+    C("rcc-lam-string", call(lambda: mr.reverse_catmull_clark(CC1, "smooth", lam="x")), ParameterError, r"lam"),
     C("rcc-lam-nan", call(lambda: mr.reverse_catmull_clark(CC1, "smooth", lam=np.nan)), ParameterError, r"lam"),
     C("rcc-method", call(lambda: mr.reverse_catmull_clark(CC1, "magic")), ParameterError, r"method"),
     C("decompose-too-many-levels", call(lambda: mr.decompose(CC1, 2)), TopologyError, r"level 2 of 2"),
@@ -378,17 +372,13 @@ CASES = [
     C("reconstruct-wrong-shape", call(lambda: mr.decompose(CC1).reconstruct(CUBE_V[:7]), CUBE_V), ParameterError, r"coarse must have shape \(8, 3\)"),
     C("reconstruct-nan", call(lambda: mr.decompose(CC1).reconstruct(nan_row(CUBE_V, 4))), MeshError, r"vertex 4 has a non-finite"),
     C("reconstruct-upto-out-of-range", call(lambda: mr.decompose(CC1).reconstruct(upto=5)), ParameterError, r"upto"),
-    C("reconstruct-strings", call(lambda: mr.decompose(CC1).reconstruct("abc")), MeshError, r"coarse",
-      xfail=f"{_MUL}: Multires.reconstruct('abc') -> ValueError from np.asarray(float); wrap in ParameterError"),
-    C("reconstruct-complex", call(lambda: mr.decompose(CC1).reconstruct(CUBE_V.astype(complex))), MeshError, r"real|complex",
-      xfail=f"{_MUL}: Multires.reconstruct(complex) emits ComplexWarning and drops the imaginary part; reject complex dtypes"),
-    C("reconstruct-upto-fractional", call(lambda: mr.decompose(CC1).reconstruct(upto=0.5)), ParameterError, r"upto",
-      xfail=f"{_MUL}: Multires.reconstruct(upto=0.5) silently runs 0 levels (int(0.5)); require an integer"),
+    C("reconstruct-strings", call(lambda: mr.decompose(CC1).reconstruct("abc")), MeshError, r"coarse"),
+    C("reconstruct-complex", call(lambda: mr.decompose(CC1).reconstruct(CUBE_V.astype(complex))), MeshError, r"real|complex"),
+    C("reconstruct-upto-fractional", call(lambda: mr.decompose(CC1).reconstruct(upto=0.5)), ParameterError, r"upto"),
     # ---------------------------------------------------------------- fairing
     *[C(f"fairing-omega-{name}", call(lambda w=w: mr.LocalFairing(CUBE, omega=w)), ParameterError, r"omega")
       for name, w in (("1", 1.0), ("negative", -0.1), ("nan", np.nan), ("inf", np.inf), ("None", None))],
-    C("fairing-omega-string", call(lambda: mr.LocalFairing(CUBE, omega="0.5")), ParameterError, r"omega",
-      xfail=f"{_FAI}: _check_omega does float(omega), so the string '0.5' is accepted; reject str/bool (numbers.Real only)"),
+    C("fairing-omega-string", call(lambda: mr.LocalFairing(CUBE, omega="0.5")), ParameterError, r"omega"),
     C("fair-omega-1", call(lambda: mr.fair(CUBE, omega=1)), ParameterError, r"omega"),
     C("adaptive-omega-nan", call(lambda: mr.AdaptiveFairing(CUBE, omega=np.nan)), ParameterError, r"omega"),
     C("adaptive-threshold-nan", call(lambda: mr.AdaptiveFairing(CUBE, threshold=np.nan)), ParameterError, r"threshold"),
@@ -398,10 +388,8 @@ CASES = [
     C("fairing-bad-coloring", call(lambda: mr.LocalFairing(CUBE, coloring=np.zeros(8, int))), ParameterError, r"edge \(0, 1\)"),
     C("fairing-bipartite-demanded-on-triangles", call(lambda: mr.LocalFairing(TET, coloring="bipartite")), TopologyError, r"odd cycle of length 3"),
     C("fairing-cotangent-on-quads", call(lambda: mr.LocalFairing(CUBE, weights="cotangent")), ParameterError, r"face 0 has 4 vertices"),
-    C("fairing-apply-complex", call(lambda: mr.LocalFairing(CUBE).apply(CUBE_V.astype(complex))), MeshError, r"real|complex",
-      xfail=f"{_FAI}: _check_points casts complex with a ComplexWarning; reject dtype.kind == 'c'"),
-    C("fairing-step-class-string", call(lambda: mr.LocalFairing(CUBE).step(CUBE_V, "a"), CUBE_V), ParameterError, r"class index",
-      xfail=f"{_FAI}: LocalFairing.step(V, 'a') -> TypeError comparing int and str; check isinstance(k, numbers.Integral)"),
+    C("fairing-apply-complex", call(lambda: mr.LocalFairing(CUBE).apply(CUBE_V.astype(complex))), MeshError, r"real|complex"),
+    C("fairing-step-class-string", call(lambda: mr.LocalFairing(CUBE).step(CUBE_V, "a"), CUBE_V), ParameterError, r"class index"),
     # ---------------------------------------------------------------- colouring
     C("coloring-bipartite-odd-cycle", call(lambda: mr.vertex_coloring(TET, "bipartite")), TopologyError, r"edge \(\d+, \d+\) closes an odd cycle"),
     C("coloring-method", call(lambda: mr.vertex_coloring(CUBE, "rainbow")), ParameterError, r"method"),
@@ -446,10 +434,8 @@ CASES = [
     C("remesh-not-a-mesh", call(lambda: mr.semi_regular(5)), ParameterError, r"scan must be an mr\.Mesh or a path"),
     C("remesh-no-faces", call(lambda: mr.semi_regular(mr.Mesh(V4, []))), MeshError, r"no faces"),
     C("remesh-nonmanifold-no-repair", call(lambda: mr.semi_regular(NONMANIFOLD_EDGE, 100, repair=False)), TopologyError, r"edge 0 .* 3 faces"),
-    C("remesh-missing-file", lambda tmp: (lambda: mr.semi_regular(tmp / "scan.ply")), FileNotFoundError, r"scan\.ply",
-      xfail=f"{_REM}: _read_scan raises MeshFileError for a missing path; raise FileNotFoundError like read_mesh"),
-    C("remesh-tolerance-nan", call(lambda: mr.semi_regular(TET, 100, tolerance=np.nan)), ParameterError, r"tolerance",
-      xfail=f"{_REM}: semi_regular accepts tolerance=nan silently; check finite and >= 0 in _check_params"),
+    C("remesh-missing-file", lambda tmp: (lambda: mr.semi_regular(tmp / "scan.ply")), FileNotFoundError, r"scan\.ply"),
+    C("remesh-tolerance-nan", call(lambda: mr.semi_regular(TET, 100, tolerance=np.nan)), ParameterError, r"tolerance"),
     # ---------------------------------------------------------------- Editor
     C("editor-id-out-of-range", editor_case(lambda ed: ed.move([8], [0, 0, 1])), ParameterError, r"coarse vertex id 8 is out of range 0\.\.7"),
     C("editor-id-negative", editor_case(lambda ed: ed.move([-1], [0, 0, 1])), ParameterError, r"coarse vertex id -1"),
@@ -644,12 +630,7 @@ def nonmanifold_io_round_trip(tmp_path):
 ORIENTATION = {
     "inconsistent-orientation-catmull_clark-works": orient_catmull_clark_works,
     "inconsistent-orientation-LocalFairing-works": orient_fairing_works,
-    "inconsistent-orientation-unsubdivide-works-or-names-orientation": pytest.param(
-        orient_unsubdivide_works_or_refuses,
-        marks=pytest.mark.xfail(strict=True, reason=(
-            f"{_REV}: unsubdivide of CC(cube) with faces 1.. reversed (identical edges) fails with "
-            "'an edge point here does not lie on one or two coarse faces'; either label orientation-"
-            "free or call mesh.require_consistent_orientation('unsubdivide') first"))),
+    "inconsistent-orientation-unsubdivide-works-or-names-orientation": orient_unsubdivide_works_or_refuses,
     "nonmanifold-LocalFairing-works-on-edge-graph": nonmanifold_fairing_uses_edge_graph,
     "nonmanifold-read_mesh-write_mesh-keep-it": nonmanifold_io_round_trip,
 }

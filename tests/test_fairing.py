@@ -1,5 +1,7 @@
 """Local fairing with local inverse (mr.fairing; paper §5.1, Eq. 17–18, Figures 10–12)."""
 
+import warnings
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -109,10 +111,18 @@ def roundtrip_bound(omega, iterations):
     return max(1e-12, 10 * EPS * (1 - omega) ** (-2 * iterations))
 
 
+def _quiet_fairing(mesh, omega, iterations):
+    """LocalFairing whose ConditioningWarning (asserted in test_numerical_limits) is expected:
+    these tests check the error against the bound instead."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mr.ConditioningWarning)
+        return LocalFairing(mesh, omega, iterations)
+
+
 @pytest.mark.parametrize("iterations", [1, 3, 10])
 @pytest.mark.parametrize("omega", [0.1, 0.25, 0.5, 0.75, 0.9])
 def test_roundtrip_cc_scan(cc_bunny, omega, iterations):
-    f = LocalFairing(cc_bunny, omega, iterations)
+    f = _quiet_fairing(cc_bunny, omega, iterations)
     assert f.n_classes == 2
     V = cc_bunny.vertices
     err = rel_err(f.inverse(f.apply(V)), V, cc_bunny)
@@ -125,7 +135,7 @@ def test_roundtrip_cc_scan(cc_bunny, omega, iterations):
 @pytest.mark.parametrize("omega,iterations", [(0.5, 1), (0.5, 10), (0.9, 1), (0.9, 3), (0.25, 10)])
 def test_roundtrip_triangle_scans_greedy(name, omega, iterations, request):
     m = request.getfixturevalue(name)
-    f = LocalFairing(m, omega, iterations)  # not bipartite: greedy colouring
+    f = _quiet_fairing(m, omega, iterations)  # not bipartite: greedy colouring
     assert 3 <= f.n_classes <= 6
     V = m.vertices
     err = rel_err(f.inverse(f.apply(V)), V, m)
@@ -141,7 +151,9 @@ def test_error_growth_table(cc_bunny, bone):
         for it in (1, 3, 10):
             errs = []
             for om in (0.1, 0.25, 0.5, 0.75, 0.9):
-                f = LocalFairing(m, om, it)
+                with warnings.catch_warnings():  # the ill-conditioned ones warn (test_numerical_limits)
+                    warnings.simplefilter("ignore", mr.ConditioningWarning)
+                    f = LocalFairing(m, om, it)
                 errs.append(rel_err(f.inverse(f.apply(m.vertices)), m.vertices, m))
             rows.append((name, it, errs))
     for name, it, errs in rows:

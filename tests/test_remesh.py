@@ -9,7 +9,7 @@ import pytest
 
 import mr
 from mr.datasets import DATA_DIR, load_scan
-from mr.errors import MeshError, MeshFileError, ParameterError, TopologyError
+from mr.errors import MeshError, ParameterError, TopologyError
 from mr.mesh import Mesh
 from mr.remesh import SemiRegular, closest_points, pair_triangles, quad_normals, semi_regular
 from mr.subdivision import catmull_clark
@@ -262,7 +262,7 @@ def test_empty_and_missing(tmp_path):
         semi_regular(Mesh(np.zeros((0, 3)), np.zeros((0, 3), int)))
     with pytest.raises(MeshError, match="no faces"):
         semi_regular(Mesh(np.eye(3), np.zeros((0, 3), int)))
-    with pytest.raises(MeshFileError):
+    with pytest.raises(FileNotFoundError, match="nope.ply"):
         semi_regular(tmp_path / "nope.ply")
 
 

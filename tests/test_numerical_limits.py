@@ -1,0 +1,235 @@
+"""Numerical limits of the exact inverses (docs/numerical_limits.md).
+
+Fairing: the inverse (Eq. 18) re-amplifies what the fairing damped. With a 2-colouring the
+rough red/green mode is damped by (1 − ω)² per pass, so ‖S⁻¹‖₂ ≈ c·(1 − ω)^(−2·it) with
+c ∈ [1.03, 1.44] and the round trip loses ≈ eps·‖S⁻¹‖₂. LocalFairing/AdaptiveFairing estimate
+this from ω, the passes and the number of classes and warn (ConditioningWarning) above 1e-9.
+
+Reverse Catmull–Clark: the exact reverse matrix has ‖A‖∞ = (k + 5)/|k − 3| for an interior
+valence k ≠ 3 (3 on a crease boundary); the coarse positions lose ≤ eps·∏‖A_j‖∞ over the
+levels, the reconstruction of the pyramid none at all (the details absorb it).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import mr
+from mr.errors import ConditioningWarning, ParameterError
+from mr.fairing import ROUND_TRIP_TOLERANCE, amplification_estimate, round_trip_error_estimate
+from mr.reverse import exact_reverse_matrix, unsubdivide
+
+EPS = np.finfo(np.float64).eps
+OMEGAS = (0.5, 0.7, 0.9, 0.95, 0.99, 0.999)
+ITERATIONS = (1, 2, 3, 5, 10)
+
+
+def _tri_torus_3():
+    """Triangulated 24×24 torus with its 3-colouring (every class step a clique-free chain)."""
+    m = mr.shapes.torus(24, 24).triangulate()
+    i, j = np.arange(m.n_vertices) % 24, np.arange(m.n_vertices) // 24
+    for c in ((i + j) % 3, (i - j) % 3):
+        try:
+            return m, mr.check_coloring(m, c)
+        except mr.MeshError:
+            pass
+    raise AssertionError("no 3-colouring found")
+
+
+@pytest.fixture(scope="module")
+def meshes(bunny_quads):
+    tt, c3 = _tri_torus_3()
+    return {
+        # 2-colourable (the red/green split of Figure 11)
+        "CC bunny": (mr.catmull_clark(bunny_quads), None),
+        "grid 16": (mr.shapes.grid(16, 16), None),
+        "torus 16": (mr.shapes.torus(16, 16), None),
+        # three or more classes
+        "bone scan (5 cl.)": (mr.datasets.load_scan("bone", 3000), None),
+        "tri torus (3 cl.)": (tt, c3),
+        "odd torus 15 (4 cl.)": (mr.shapes.torus(15, 15), None),
+    }
+
+
+def _measure(op, mesh):
+    V = mesh.vertices
+    R = np.random.default_rng(0).standard_normal(V.shape)
+    return max(np.abs(op.inverse(op.apply(X)) - X).max() / np.abs(X).max() for X in (V, R))
+
+
+def _build(mesh, omega, it, coloring):
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        op = mr.LocalFairing(mesh, omega, it, coloring=coloring)
+    return op, [w for w in rec if issubclass(w.category, ConditioningWarning)]
+
+
+@pytest.fixture(scope="module")
+def table(meshes):
+    rows = []
+    for name, (mesh, col) in meshes.items():
+        for w in OMEGAS:
+            for it in ITERATIONS:
+                op, warned = _build(mesh, w, it, col)
+                rows.append(dict(mesh=name, omega=w, it=it, K=len(op._steps.rows), warned=len(warned),
+                                 est=op.round_trip_error_estimate, err=_measure(op, mesh)))
+    return rows
+
+
+# ---------------------------------------------------------------------------- fairing
+def test_estimate_bounds_measured_error(table):
+    for r in table:
+        assert r["err"] <= r["est"], r
+
+
+def test_warning_iff_estimate_above_threshold_once(table):
+    for r in table:
+        assert r["warned"] == int(r["est"] > ROUND_TRIP_TOLERANCE), r
+
+
+def test_warning_fires_when_round_trip_misses_1e9(table):
+    """Both sides of the threshold. Any measured error above 1e-9 was warned about (the
+    estimate bounds it); with a 2-colouring a warning means the error is within a factor 200
+    of 1e-9 (measured/estimate lies in [0.008, 0.43]); with more classes the estimate is a
+    conservative envelope, and a warning still means at least 1e-9/1e4 here."""
+    for r in table:
+        if r["err"] > ROUND_TRIP_TOLERANCE:
+            assert r["warned"], r
+        if r["warned"]:
+            margin = 200 if r["K"] <= 2 else 1e4
+            assert r["err"] > ROUND_TRIP_TOLERANCE / margin, r
+        if r["K"] <= 2 and r["est"] < ROUND_TRIP_TOLERANCE / 200:
+            assert r["err"] < ROUND_TRIP_TOLERANCE / 200 and not r["warned"], r
+    # the table does cross the threshold on both sides for every mesh
+    for name in {r["mesh"] for r in table}:
+        sub = [r for r in table if r["mesh"] == name]
+        assert any(r["warned"] for r in sub) and any(not r["warned"] for r in sub)
+        assert any(r["err"] > 1e-9 for r in sub) and any(r["err"] < 1e-12 for r in sub)
+
+
+def test_two_colour_law(meshes):
+    """‖S⁻¹‖₂ ≈ c (1 − ω)^(−2·it), c ∈ [1, 1.45], and the estimate is 2c(1 − ω)^(−2·it)."""
+    mesh, _ = meshes["torus 16"]
+    for w in (0.5, 0.9, 0.99):
+        for it in (1, 3):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConditioningWarning)
+                op = mr.LocalFairing(mesh, w, it)
+            s = np.linalg.norm(op.inverse_matrix().toarray(), 2)
+            law = (1 - w) ** (-2 * it)
+            assert 1.0 <= s / law <= 1.45
+            assert 1.9 <= amplification_estimate(w, it, 2) / law <= 2.9
+
+
+def test_no_warning_for_defaults(meshes):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConditioningWarning)
+        for mesh, col in meshes.values():
+            mr.LocalFairing(mesh)
+            mr.LocalFairing(mesh, coloring=col)
+            mr.AdaptiveFairing(mesh)
+            mr.fair(mesh)
+        # the paper's settings stay quiet: ω = 0.5 for 10 passes, ω = 0.9 once
+        mr.LocalFairing(meshes["CC bunny"][0], 0.5, 10)
+        mr.LocalFairing(meshes["bone scan (5 cl.)"][0], 0.5, 10)
+        mr.LocalFairing(meshes["CC bunny"][0], 0.9, 2)
+
+
+def test_warning_message_and_suggestion(meshes):
+    mesh, _ = meshes["CC bunny"]
+    with pytest.warns(ConditioningWarning) as rec:
+        op = mr.LocalFairing(mesh, 0.99, 3)
+    assert len(rec) == 1
+    msg = str(rec[0].message)
+    assert "amplifies rounding by about 10^" in msg and "omega <=" in msg and "pass(es)" in msg
+    w_ok = float(msg.split("omega <= ")[1].split()[0])
+    p_ok = int(msg.split("at most ")[1].split()[0])
+    # apply/inverse do not warn again
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConditioningWarning)
+        op.inverse(op.apply())
+        # the suggested settings are quiet and do round-trip to 1e-9
+        for good in (mr.LocalFairing(mesh, w_ok, 3), mr.LocalFairing(mesh, 0.99, p_ok)):
+            assert _measure(good, mesh) < ROUND_TRIP_TOLERANCE
+    assert 0.9 < w_ok < 0.99 and p_ok == 1
+
+
+def test_adaptive_fairing_warns_and_bounds(meshes):
+    for name in ("CC bunny", "bone scan (5 cl.)"):
+        mesh, _ = meshes[name]
+        mask = np.ones(mesh.n_vertices, bool)
+        for w, passes in ((0.5, 1), (0.9, 2), (0.99, 2)):
+            with warnings.catch_warnings(record=True) as rec:
+                warnings.simplefilter("always")
+                op = mr.AdaptiveFairing(mesh, w, mask=mask, passes=passes)
+            warned = any(issubclass(x.category, ConditioningWarning) for x in rec)
+            err = np.abs(op.inverse(op.faired) - mesh.vertices).max() / np.abs(mesh.vertices).max()
+            assert err <= op.round_trip_error_estimate
+            assert warned == (op.round_trip_error_estimate > ROUND_TRIP_TOLERANCE)
+            if err > ROUND_TRIP_TOLERANCE:
+                assert warned
+
+
+@pytest.mark.parametrize("omega", [1.0, float("nan"), float("inf"), -0.1, 1.5, None, "x"])
+def test_undefined_inverse_refused(omega):
+    mesh = mr.shapes.torus(4, 4)
+    with pytest.raises(ParameterError, match="omega"):
+        mr.LocalFairing(mesh, omega)
+    with pytest.raises(ParameterError, match="omega"):
+        mr.AdaptiveFairing(mesh, omega)
+    with pytest.raises(ParameterError, match="omega"):
+        round_trip_error_estimate(omega)
+
+
+def test_estimate_is_cheap_and_finite_everywhere():
+    assert round_trip_error_estimate(0.0, 100, 5) == pytest.approx(2 * EPS)
+    assert amplification_estimate(0.5, 0, 2) == 1.0
+    assert amplification_estimate(0.999, 10**6, 7) == math.inf  # overflow reported as inf
+    a = [amplification_estimate(w, 3, 5) for w in (0.1, 0.5, 0.9, 0.99)]
+    assert a == sorted(a)
+    b = [amplification_estimate(0.7, it, 2) for it in range(1, 80, 7)]  # beyond 64: extrapolated
+    assert b == sorted(b)
+
+
+# ---------------------------------------------------------------------------- reverse CC
+def _fan(k):
+    """Disk of k quads around an interior centre of valence k (the rest is boundary)."""
+    ang = np.arange(2 * k) * np.pi / k
+    rad = np.where(np.arange(2 * k) % 2 == 0, 1.0, 1.4)
+    ring = np.stack([rad * np.cos(ang), rad * np.sin(ang), 0.1 * np.cos(3 * ang)], 1)
+    F = [[0, 1 + (2 * i) % (2 * k), 1 + (2 * i + 1) % (2 * k), 1 + (2 * i + 2) % (2 * k)] for i in range(k)]
+    return mr.Mesh(np.vstack([[0, 0, 0.3], ring]), F)
+
+
+@pytest.mark.parametrize("k", range(3, 13))
+def test_exact_reverse_norm_per_valence(k):
+    base = _fan(k)
+    A = exact_reverse_matrix(unsubdivide(mr.catmull_clark(base)))
+    rows = np.asarray(abs(A).sum(axis=1)).ravel()
+    # centre row: (k + 5)/|k − 3| (weights k/(k−3), −4/(k(k−3)) ×k, 1/(k(k−3)) ×k);
+    # valence 3 goes through a boundary neighbour: 6 + 3 = 9; crease rows: 2 + ½ + ½ = 3
+    want = 9.0 if k == 3 else (k + 5) / abs(k - 3)
+    assert rows[0] == pytest.approx(want)
+    np.testing.assert_allclose(rows[1:], 3.0)
+
+
+@pytest.mark.parametrize("k,levels", [(3, 3), (4, 3), (5, 3), (6, 2), (12, 2)])
+def test_reverse_round_trip_bounded_by_norm_product(k, levels):
+    base = _fan(k)
+    X = base.vertices + np.random.default_rng(k).standard_normal(base.vertices.shape)
+    base = base.with_vertices(X)
+    fine = mr.catmull_clark(base, levels)
+    m = mr.decompose(fine, levels)
+    bound = EPS
+    for us in m.unsubdivisions:
+        bound *= float(np.asarray(abs(exact_reverse_matrix(us)).sum(axis=1)).max())
+    err = np.abs(m.coarse.vertices - X).max() / np.abs(X).max()
+    assert err <= bound < ROUND_TRIP_TOLERANCE
+    # the pyramid itself is exact whatever ‖A‖ is: the details absorb the rounding of C
+    noisy = fine.vertices + 0.01 * np.random.default_rng(0).standard_normal(fine.vertices.shape)
+    m2 = mr.decompose(fine.with_vertices(noisy), levels)
+    assert np.abs(m2.reconstruct().vertices - noisy).max() <= 4 * EPS * np.abs(noisy).max()
