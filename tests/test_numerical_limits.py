@@ -233,3 +233,24 @@ def test_reverse_round_trip_bounded_by_norm_product(k, levels):
     noisy = fine.vertices + 0.01 * np.random.default_rng(0).standard_normal(fine.vertices.shape)
     m2 = mr.decompose(fine.with_vertices(noisy), levels)
     assert np.abs(m2.reconstruct().vertices - noisy).max() <= 4 * EPS * np.abs(noisy).max()
+
+
+# ---------------------------------------------------------------------------- decompose
+def test_decompose_warns_only_past_the_bound():
+    """``decompose(method='exact')`` warns once ``eps × Π ‖A_j‖∞ > 1e-9`` (valence 4: 9 per
+    level, so 7 levels of a 2×2 grid), and stays silent below; the bound holds."""
+    base = mr.shapes.grid(2, 2)
+    rng = np.random.default_rng(3)
+    base = base.with_vertices(base.vertices + 0.01 * rng.standard_normal(base.vertices.shape))
+    for levels, expect in ((6, False), (7, True)):
+        fine = mr.catmull_clark(base, levels)
+        with warnings.catch_warnings(record=True) as rec:
+            warnings.simplefilter("always")
+            d = mr.decompose(fine, levels)
+        got = [w for w in rec if issubclass(w.category, mr.ConditioningWarning)]
+        assert bool(got) == expect, (levels, [str(w.message) for w in rec])
+        amp = np.prod([u.amplification for u in d.unsubdivisions])
+        assert amp == pytest.approx(9.0**levels)
+        err = np.abs(d.coarse.vertices - base.vertices).max() / np.abs(base.vertices).max()
+        assert err <= EPS * amp
+        assert np.abs(d.reconstruct().vertices - fine.vertices).max() <= 1e-12 * np.abs(fine.vertices).max()
