@@ -65,17 +65,34 @@ def _pymeshlab_forward(coarse, repeats):
         return " ".join(str(exc).split())[-60:]
 
 
+def _interleaved(fns, repeats):
+    """Best time of each function, run alternately (same allocator and cache state for all)."""
+    best = [np.inf] * len(fns)
+    outs = [None] * len(fns)
+    for _ in range(repeats):
+        for i, fn in enumerate(fns):
+            t = time.perf_counter()
+            outs[i] = fn()
+            best[i] = min(best[i], time.perf_counter() - t)
+    return best, outs
+
+
 def _case(name, coarse, fine, repeats, pml=False):
     rows = []
-    t_fwd, _ = _best(lambda: CatmullClark(_fresh(coarse)).apply(coarse.vertices), repeats)
-    rows.append((name, "forward CC: CatmullClark(coarse) + apply", t_fwd))
 
     def rev(prefer):
         f = _fresh(fine)
         us = R.unsubdivide(f, prefer=prefer)
         return R.reverse_catmull_clark(f, "exact", unsubdivision=us)
-    t_p, (C, D) = _best(lambda: rev("primal"), repeats)
-    t_a, _ = _best(lambda: rev("auto"), repeats)
+    (t_fwd, t_p, t_a), (_, (C, D), _) = _interleaved(
+        [lambda: CatmullClark(_fresh(coarse)).apply(coarse.vertices), lambda: rev("primal"), lambda: rev("auto")],
+        repeats)
+    rows.append((name, "forward CC: CatmullClark(coarse) + apply", t_fwd))
+    t_mesh, _ = _best(lambda: mr.catmull_clark(_fresh(coarse)), repeats)
+    rows.append((name, "forward CC as a Mesh: catmull_clark(coarse) (fine faces too)", t_mesh))
+    t_ff, _ = _best(lambda: CatmullClark(_fresh(fine)).apply(fine.vertices), repeats)
+    rows.append((name, "forward CC of the fine mesh itself (4× more output)", t_ff))
+
     rows.append((name, "reverse exact, prefer='primal' (unsubdivide + reverse + details)", t_p))
     rows.append((name, "reverse exact, prefer='auto'", t_a))
     f = _fresh(fine)
@@ -115,7 +132,7 @@ def _real_bunny(target_faces, levels):
 
 
 def main(quick: bool = False) -> str:
-    repeats = 2 if quick else 3
+    repeats = 2 if quick else 5
     def torus_case(n, pml):
         tor1 = mr.catmull_clark(shapes.torus(n, n), 1)
         tor2 = mr.catmull_clark(tor1, 1)
@@ -134,9 +151,11 @@ def main(quick: bool = False) -> str:
         "",
         "Unsubdivide + exact reverse (coarse mesh and details, vectorized, fresh meshes) "
         "against one forward Catmull–Clark step of the same coarse mesh (building the operator "
-        "included), same process, best of "
+        "included), same process, forward and reverse run alternately, best of "
         f"{repeats}. pymeshlab has no reverse subdivision; its forward Catmull–Clark is listed "
-        "for scale. Goal: reverse ≤ 1.5 × forward.",
+        "for scale. Goal: reverse ≤ 1.5 × forward. \"× forward\" is against the forward step "
+        "that made the fine mesh (coarse → fine, the conservative reading); a forward step of the "
+        "fine mesh itself is listed too.",
         "",
         "| mesh | step | time (s) | × forward |",
         "|---|---|---:|---:|",

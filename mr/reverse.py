@@ -456,12 +456,22 @@ def detail_frames(mesh: Mesh, base=None, *, scale: float | None = None) -> np.nd
         raise ParameterError(f"base must have shape {(n, 3)}, got {X.shape}")
     a = mesh.face_indices
     b = a[mesh.next_corner]
-    # Vector area of each face, 1/2 Σ p_i × p_{i+1} (exact for non-planar polygons too),
-    # scattered to its corners' vertices: the area-weighted vertex normal.
-    cr = np.cross(X[a], X[b])
+    # Twice the vector area of each face, Σ p_i × p_{i+1} (exact for non-planar polygons too),
+    # scattered to its corners' vertices: the area-weighted vertex normal. For a quad the sum
+    # is the cross product of its diagonals (one cross per face instead of four); the choice is
+    # per face, so a sub-mesh (Editor) evaluates every face exactly as the whole mesh does.
+    sizes = mesh.face_sizes
     fa = np.zeros((mesh.n_faces, 3))
-    for d in range(3):
-        fa[:, d] = np.bincount(mesh.corner_face, weights=cr[:, d], minlength=mesh.n_faces)
+    quad = sizes == 4
+    if quad.any():
+        c0 = mesh.face_offsets[:-1][quad]
+        fa[quad] = _cross(X[a[c0 + 2]] - X[a[c0]], X[a[c0 + 3]] - X[a[c0 + 1]])
+    if not quad.all():
+        sel = ~quad[mesh.corner_face]
+        cr = _cross(X[a[sel]], X[b[sel]])
+        cf = mesh.corner_face[sel]
+        for d in range(3):
+            fa[:, d] += np.bincount(cf, weights=cr[:, d], minlength=mesh.n_faces)
     nrm = np.zeros((n, 3))
     fa_c = fa[mesh.corner_face]
     for d in range(3):
@@ -492,8 +502,21 @@ def detail_frames(mesh: Mesh, base=None, *, scale: float | None = None) -> np.nd
         t[badt] = tt
         lt[badt] = np.linalg.norm(tt, axis=1)
     t /= lt[:, None]
-    bt = np.cross(nrm, t)
+    bt = _cross(nrm, t)
     return np.stack([t, bt, nrm], axis=1)
+
+
+def _cross(u, v):
+    """Row-wise u × v of (k, 3) arrays (component formulas: np.cross pays for its generality
+    with copies that dominate the frames of a million-vertex mesh)."""
+    out = np.empty((u.shape[0], 3))
+    np.multiply(u[:, 1], v[:, 2], out=out[:, 0])
+    out[:, 0] -= u[:, 2] * v[:, 1]
+    np.multiply(u[:, 2], v[:, 0], out=out[:, 1])
+    out[:, 1] -= u[:, 0] * v[:, 2]
+    np.multiply(u[:, 0], v[:, 1], out=out[:, 2])
+    out[:, 2] -= u[:, 1] * v[:, 0]
+    return out
 
 
 def _diag(X):
@@ -550,7 +573,7 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         the same Catmull–Clark connectivity; for torus grids also the shifted ones):
         ``"auto"`` picks the one whose exact reverse leaves the smallest details (ties: the
         order below). The candidates are ranked by that residual evaluated quad-locally on the
-        edge and face points of a breadth-first ball (about 65k vertices in all) around each
+        edge and face points of a breadth-first ball (about 16k vertices in all) around each
         component's root, so only the winner is built; components where this covers less
         than half of the points (interior valence 3 everywhere, e.g. the cube) are compared
         by their full exact reverse instead; ``"primal"`` the one in which the component's lowest-numbered fine
@@ -644,16 +667,17 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
         est = np.full((lab.ncomp, 4), np.inf)
         low_cover = np.zeros((lab.ncomp, 4), bool)
         Qs, sv, whole = lab.sample_quads()
+        Xs, cs = X[sv], lab.vcomp[sv]
         for slot in range(4):  # at most four candidates
             if not valid[:, slot].any():
                 continue
             ch = np.where(valid[:, slot], slot, np.argmax(valid, axis=1))
-            sc, cover, ok = _estimate_scores(Qs, whole, lab.roles(cands, ch)[sv], X[sv], lab.vcomp[sv], lab.ncomp, boundary)
+            sc, cover, ok = _estimate_scores(Qs, whole, lab.roles(cands, ch, at=sv), Xs, cs, lab.ncomp, boundary)
             sel = valid[:, slot]
             est[sel, slot] = np.where(ok[sel], sc[sel], np.inf)
             low_cover[sel, slot] = cover[sel] < 0.5
             # (a failing estimate only ranks the candidate last: the build names the face)
-        tol = 1e-24 * mesh.bbox_diagonal**2 * np.bincount(lab.vcomp, minlength=lab.ncomp)
+        tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
         floor = est.min(axis=1)
         rank_key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
         rank_key = np.where(valid, rank_key, np.inf)
@@ -697,7 +721,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
         built[tuple(alt2.tolist())] = res_alt
     # smallest details; a later slot must win by a clear margin (ties -> preference order)
     floor = scores.min(axis=1)
-    tol = 1e-24 * mesh.bbox_diagonal**2 * np.bincount(lab.vcomp, minlength=lab.ncomp)
+    tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
     slack = scores <= floor[:, None] * (1 + 1e-6) + tol[:, None]
     best = np.where(full_eval, np.argmax(slack, axis=1), choice)
     key = tuple(best.tolist())
@@ -901,6 +925,7 @@ class _Labels:
         np.minimum.at(self.d_bad_face, self.dlab[Q[bad02, 0]], np.flatnonzero(bad02))
         np.minimum.at(self.d_bad_face, self.dlab[Q[bad13, 1]], np.flatnonzero(bad13))
         self.m = m
+        self.comp_size = np.bincount(self.vcomp, minlength=self.ncomp)
         self.lowest = np.full(self.ncomp, n, np.int64)
         np.minimum.at(self.lowest, self.vcomp, np.arange(n, dtype=np.int64))
         # the two diagonal components of each mesh component
@@ -945,7 +970,7 @@ class _Labels:
             self.forced[uc] = True
         return cands
 
-    def sample_quads(self, size=65536):
+    def sample_quads(self, size=16384):
         """Quads of a breadth-first ball around every component's root (for estimates).
 
         The super-root BFS visits every diagonal component's root first and grows all balls
@@ -1001,13 +1026,16 @@ class _Labels:
         return (cs, cands[cs, ss, 0], cands[cs, ss, 1], f[keep],
                 "the vertex/face-point class is not 2-colourable along quad diagonals")
 
-    def roles(self, cands, choice):
+    def roles(self, cands, choice, at=None):
+        """(n,) int8 roles of the chosen candidates (or only at the vertices ``at``)."""
         c = cands[np.arange(self.ncomp), choice]  # (ncomp, 2)
-        x = c[self.vcomp, 0].astype(bool)
-        vp = c[self.vcomp, 1]
-        nonE = self.vis_lo == x
-        roles = np.where(nonE, np.where(self.par == vp, 0, 2), 1).astype(np.int8)
-        roles[self.isolated] = 0
+        sel = slice(None) if at is None else at
+        vc = self.vcomp[sel]
+        x = c[vc, 0].astype(bool)
+        vp = c[vc, 1]
+        nonE = self.vis_lo[sel] == x
+        roles = np.where(nonE, np.where(self.par[sel] == vp, 0, 2), 1).astype(np.int8)
+        roles[self.isolated[sel]] = 0
         return roles
 
 
