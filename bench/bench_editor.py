@@ -61,6 +61,7 @@ def main(quick: bool = False) -> str:
     Wd = np.zeros(fine.n_vertices)
     Wd[cons] = w * w
     M = (L.T @ L + sp.diags_array(Wd)).tocsc()
+    ed_moved = int(np.count_nonzero(np.linalg.norm(ed.fine.vertices - X, axis=1) > 1e-6 * fine.bbox_diagonal))
     if fine.n_vertices > 400_000:
         # splu of the 1.2M-vertex bi-Laplacian took 496 s (solve 10.7 s) in our one measured
         # run; too long for `make bench`. The peer is run on the shipped 19k mesh instead.
@@ -72,7 +73,6 @@ def main(quick: bool = False) -> str:
     rhs[cons] += w * w * target
     t_solve, Y = best_of(lambda: lu.solve(rhs), 2)
     lap_moved = int(np.count_nonzero(np.linalg.norm(Y - X, axis=1) > 1e-6 * fine.bbox_diagonal))
-    ed_moved = int(np.count_nonzero(np.linalg.norm(ed.fine.vertices - X, axis=1) > 1e-6 * fine.bbox_diagonal))
     return _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, (t_solve, t_fact, lap_moved, anchors.size))
 
 
@@ -96,7 +96,9 @@ def _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, lap):
         f"bounding-box diagonal; best of 7 edits. The incremental update recomputed {changed:,} fine vertices; "
         "every other fine vertex stayed bit-identical. 'moved' counts fine vertices that moved by more than "
         "1e-6 of the diagonal. Anchored Laplacian editing (Sorkine et al.) of the same handle with anchors "
-        "sampled outside the editor's support: " + ("see the 19k run" if lap is None else f"{lap[3]:,} anchors") + ".",
+        "sampled outside the editor's support: " + ("not run at this size (the sparse LU of the 1.2M-vertex bi-Laplacian took 496 s, "
+         "solve 10.7 s, in our one measured run; notebook 07 runs it up to 307k vertices)"
+         if lap is None else f"{lap[3]:,} anchors") + ".",
         "",
         table(["what", "latency", "vs incremental", "moved"], rows),
     ])

@@ -55,6 +55,11 @@ def main(quick: bool = False) -> str:
         "pymeshlab's output differs in its vertex rule (see tests/test_subdivision.py).",
         "",
         table(["what", "time", "vs pymeshlab"], rows),
+        "",
+        "OpenSubdiv cannot be run side by side here: the package index has no `opensubdiv` wheel, "
+        "and usd-core's `pxr.PxOsd` exposes topology types, not the refiner. Against the ~0.2 s "
+        f"quoted for this size our full level is {t_full / 0.2:.1f}× (a quoted figure from another "
+        "machine, not a measurement).",
     ]
     if not quick:
         # the real quad-paired bunny: pymeshlab fails, mr does not

@@ -30,6 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from ._checks import first_nonfinite_row, real_array
 from .errors import MeshError, MeshFileError, ParameterError
 from .fairing import LocalFairing
 from .mesh import Mesh
@@ -403,21 +404,13 @@ class Editor:
 
 def _as_rows(values, k: int, name: str, ids=None) -> np.ndarray:
     """``values`` as a fresh finite (k, 3) float array; (3,) and (1, 3) broadcast to k rows."""
-    if isinstance(values, (str, bytes)):
-        raise ParameterError(f"{name} must be numbers of shape (3,) or ({k}, 3), got a string")
-    try:
-        arr = np.asarray(values)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name} could not be read as a float array: {exc}") from None
-    if arr.dtype.kind not in "iuf":
-        raise ParameterError(f"{name} must be real numbers, got dtype {arr.dtype}")
-    arr = np.array(arr, dtype=np.float64)
+    arr = np.array(real_array(values, f"{name} (shape (3,) or ({k}, 3))", kinds="iuf"))
     if arr.shape in ((3,), (1, 3)):
         arr = np.repeat(arr.reshape(1, 3), k, axis=0)
     if arr.shape != (k, 3):
         raise ParameterError(f"{name} must have shape (3,) or ({k}, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        r = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
+    r = first_nonfinite_row(arr)
+    if r is not None:
         who = f"coarse vertex {int(ids[r])}" if ids is not None else f"row {r}"
         raise ParameterError(f"{name} must be finite: {who} would move to/by {arr[r].tolist()}")
     return arr

@@ -40,6 +40,7 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 
+from ._checks import first_nonfinite_row, real_array
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 from .mesh import Mesh
@@ -104,16 +105,13 @@ def _check_boundary(boundary) -> str:
 def _check_points(V, n: int, what: str = "V") -> tuple[np.ndarray, tuple]:
     """Validate positions: (n,) or (n, d) finite floats. Returns a float64 (n, d) copy-safe view
     and the shape to hand back."""
-    raw = np.asarray(V)
-    if raw.dtype.kind not in "biuf":
-        raise MeshError(f"{what} must be real numbers, got an array of dtype {raw.dtype}")
-    arr = raw.astype(np.float64, copy=False)
+    arr = real_array(V, what, error=MeshError)
     if arr.ndim not in (1, 2) or arr.shape[0] != n:
         raise MeshError(f"{what} must have shape ({n}, d) (one row per mesh vertex), got {arr.shape}")
     shape = arr.shape
     arr = arr.reshape(n, -1)
-    if arr.size and not np.all(np.isfinite(arr)):
-        v = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
+    v = first_nonfinite_row(arr) if arr.size else None
+    if v is not None:
         raise MeshError(f"{what} has a non-finite coordinate at vertex {v}: {arr[v].tolist()}")
     return arr, shape
 

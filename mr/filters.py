@@ -56,6 +56,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from mr import curves
+from mr._checks import real_array
 from mr.errors import MeshError, ParameterError
 
 __all__ = [
@@ -148,15 +149,9 @@ def _as_points(X, n_rows, name):
 
 def _vector3(v, name):
     """A finite real (3,) vector, or ParameterError naming ``name``."""
-    if isinstance(v, (str, bytes)):
-        raise ParameterError(f"{name} must be a (3,) vector of numbers, got a string")
-    try:
-        a = np.asarray(v)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name} must be a (3,) vector of numbers: {exc}") from None
-    if a.dtype.kind not in "iuf" or a.shape != (3,):
-        raise ParameterError(f"{name} must be a real (3,) vector, got shape {a.shape} dtype {a.dtype}")
-    a = a.astype(np.float64)
+    a = np.array(real_array(v, f"{name} (a (3,) vector)", kinds="iuf"))
+    if a.shape != (3,):
+        raise ParameterError(f"{name} must be a real (3,) vector, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ParameterError(f"{name} = {a.tolist()} is not finite")
     return a

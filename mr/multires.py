@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._checks import real_array
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError, TopologyError
 from .mesh import Mesh
 from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, reverse_catmull_clark, unsubdivide
@@ -84,10 +85,7 @@ class Multires:
         if coarse is None:
             C = self.coarse.vertices
         else:
-            raw = np.asarray(coarse)
-            if raw.dtype.kind not in "biuf":
-                raise ParameterError(f"coarse must be an ({nc}, 3) array of real numbers, got dtype {raw.dtype}")
-            C = raw.astype(np.float64, copy=False)
+            C = real_array(coarse, f"coarse (an ({nc}, 3) array)")
         if C.shape != (nc, 3):
             raise ParameterError(f"coarse must have shape {(nc, 3)}, got {C.shape}")
         if upto is not None and (isinstance(upto, bool) or not isinstance(upto, (int, np.integer))):

@@ -27,6 +27,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from ._checks import first_nonfinite_row, real_array
 from .errors import MeshError, ParameterError
 from .mesh import Mesh
 
@@ -41,17 +42,13 @@ def as_real_rows(values, n: int, what: str) -> np.ndarray:
     Used by every operator that takes per-vertex data (strings, complex numbers, objects,
     wrong row counts and NaN/inf are refused rather than cast or propagated).
     """
-    arr = np.asarray(values)
-    if arr.dtype.kind not in "biuf":
-        raise ParameterError(f"{what} must be real numbers, got an array of dtype {arr.dtype}")
-    V = arr.astype(np.float64, copy=False)
+    V = real_array(values, what)
     if V.ndim == 1 and n != 1 and V.shape[0] == n:
         V = V[:, None]
     if V.ndim != 2 or V.shape[0] != n:
         raise ParameterError(f"{what}: expected {n} coarse rows (shape ({n}, d)), got array of shape {V.shape}")
-    fin = np.isfinite(V).all(axis=1)
-    if not fin.all():
-        v = int(np.flatnonzero(~fin)[0])
+    v = first_nonfinite_row(V)
+    if v is not None:
         raise MeshError(f"{what}: vertex {v} has a non-finite coordinate {V[v].tolist()}")
     return V
 
