@@ -871,7 +871,7 @@ class _Labels:
         r = np.concatenate([Q32[:, 0], Q32[:, 1], Q32[:, 2], Q32[:, 3]])
         c = np.concatenate([Q32[:, 2], Q32[:, 3], Q32[:, 0], Q32[:, 1]])
         G = sp.csr_array((np.ones(r.size), (r, c)), shape=(n, n))
-        k, self.dlab, p, droot, self.balls = _diagonal_bfs(G, n)
+        k, self.dlab, par, droot, self.balls = _diagonal_bfs(G, n)
         # The quad's two corner classes must be different diagonal components, and every
         # diagonal component must face exactly one other (E faces V∪F): the 2-colouring.
         la, lb = self.dlab[Q[:, 0]], self.dlab[Q[:, 1]]
@@ -902,21 +902,10 @@ class _Labels:
         self.is_lo_d = np.arange(k) == lo  # the lower-numbered of the two classes
         self.vcomp = comp_of_d[self.dlab]
         self.vis_lo = self.is_lo_d[self.dlab]
-        isolated = np.ones(n, bool)
-        isolated[Q.reshape(-1)] = False
+        isolated = np.diff(G.indptr) == 0  # in no quad: no diagonals
         self.isolated = isolated
         self.comp_isolated = np.zeros(self.ncomp, bool)
         self.comp_isolated[self.vcomp[isolated]] = True
-        # Depth parity inside every diagonal component from the BFS trees, by pointer jumping
-        # (log(depth) vectorized rounds): the V/F colouring of the vertex/face-point class.
-        par = np.ones(n, np.int8)
-        par[droot] = 0
-        while True:
-            pp = p[p]
-            if np.array_equal(pp, p):
-                break
-            par = par ^ par[p]
-            p = pp
         self.par = par
         # A diagonal component is bipartite if no diagonal joins equal parities.
         bad02 = par[Q[:, 0]] == par[Q[:, 2]]
@@ -925,9 +914,10 @@ class _Labels:
         np.minimum.at(self.d_bad_face, self.dlab[Q[bad02, 0]], np.flatnonzero(bad02))
         np.minimum.at(self.d_bad_face, self.dlab[Q[bad13, 1]], np.flatnonzero(bad13))
         self.m = m
-        self.comp_size = np.bincount(self.vcomp, minlength=self.ncomp)
+        self.comp_size = np.bincount(comp_of_d, weights=np.bincount(self.dlab, minlength=k), minlength=self.ncomp)
+        # every root is the lowest vertex of its diagonal component (_diagonal_bfs)
         self.lowest = np.full(self.ncomp, n, np.int64)
-        np.minimum.at(self.lowest, self.vcomp, np.arange(n, dtype=np.int64))
+        np.minimum.at(self.lowest, comp_of_d, droot)
         # the two diagonal components of each mesh component
         self.d_of = np.full((self.ncomp, 2), -1, np.int64)  # [lo class, hi class]
         self.d_of[comp_of_d, (~self.is_lo_d).astype(np.int64)] = np.arange(k)
@@ -1039,8 +1029,44 @@ class _Labels:
         return roles
 
 
+def _bfs_parity(order, pred, par, offset=0, max_levels=4096):
+    """Depth parity of a breadth-first order, written into ``par[order]`` (root: ``offset``).
+
+    In BFS order the position of a vertex's parent never decreases, so the levels are
+    consecutive runs found by one ``searchsorted`` each (a loop over levels, not vertices).
+    Very deep trees (more than ``max_levels``) use pointer jumping over the parents instead.
+
+    Returns False if the tree was too deep (``par`` untouched).
+    """
+    m = order.size
+    pos = np.empty(pred.size, np.int64)
+    pos[order] = np.arange(m)
+    pp = pos[pred[order[1:]]]  # parent position of order[1:], non-decreasing
+    starts = [0, 1]
+    while starts[-1] < m:
+        if len(starts) > max_levels:
+            return False
+        starts.append(1 + int(np.searchsorted(pp, starts[-1], side="left")))
+    starts = np.asarray(starts)
+    lev = np.repeat((np.arange(starts.size - 1) + offset) & 1, np.diff(starts)).astype(np.int8)
+    par[order] = lev
+    return True
+
+
+def _jump_parity(p, roots, n):
+    """Depth parity below ``roots`` by pointer jumping over the parents ``p`` (log depth rounds)."""
+    par = np.ones(n, np.int8)
+    par[roots] = 0
+    while True:
+        pp = p[p]
+        if np.array_equal(pp, p):
+            return par
+        par = par ^ par[p]
+        p = pp
+
+
 def _diagonal_bfs(G, n, max_runs=4):
-    """Components, BFS trees and roots of the diagonal graph.
+    """Components, depth parities and roots of the diagonal graph.
 
     Fast path: a single-source breadth-first search per component, from its lowest vertex
     (a mesh component has two diagonal components, so a connected mesh takes two runs). With
@@ -1049,23 +1075,28 @@ def _diagonal_bfs(G, n, max_runs=4):
 
     Returns
     -------
-    k : int, dlab : (n,) component labels, p : (n,) BFS parent (roots point to themselves),
-    roots : (k,) the root of each component, balls : list of BFS orders (for samples).
+    k : int, dlab : (n,) component labels, par : (n,) int8 depth parity in the BFS tree of its
+    component (roots 0), roots : (k,) the root (lowest vertex) of each component, balls : list
+    of BFS orders (for samples).
     """
     dlab = np.full(n, -1, np.int64)
-    p = np.empty(n, np.int64)
+    par = np.zeros(n, np.int8)
+    p = None
     roots, balls = [], []
     nxt = 0
     for run in range(max_runs):
         order, pred = csgraph.breadth_first_order(G, nxt, directed=True, return_predecessors=True)
         dlab[order] = run
-        p[order] = pred[order]
-        p[nxt] = nxt
+        if not _bfs_parity(order, pred, par):
+            if p is None:
+                p = np.arange(n, dtype=np.int64)
+            p[order[1:]] = pred[order[1:]]
+            par[order] = _jump_parity(p, np.array([nxt]), n)[order]
         roots.append(nxt)
         balls.append(order)
         rest = np.flatnonzero(dlab < 0)
         if rest.size == 0:
-            return run + 1, dlab, p, np.array(roots, np.int64), balls
+            return run + 1, dlab, par, np.array(roots, np.int64), balls
         nxt = int(rest[0])
     k, dl = csgraph.connected_components(G, directed=True, connection="weak")
     dlab = dl.astype(np.int64)
@@ -1074,11 +1105,16 @@ def _diagonal_bfs(G, n, max_runs=4):
     Gc = G.tocoo()
     rr = np.concatenate([Gc.row, np.full(k, n), droot])
     cc = np.concatenate([Gc.col, droot, np.full(k, n)])
-    Ga = sp.csr_array((np.ones(rr.size, np.int8), (rr, cc)), shape=(n + 1, n + 1))
+    Ga = sp.csr_array((np.ones(rr.size), (rr, cc)), shape=(n + 1, n + 1))
     order, pred = csgraph.breadth_first_order(Ga, n, directed=True, return_predecessors=True)
-    p = pred[:n].astype(np.int64)
-    p[droot] = droot
-    return k, dlab, p, droot, [order[1:]]
+    par_all = np.zeros(n + 1, np.int8)
+    if _bfs_parity(order, pred, par_all, offset=1):  # the super-root is level 0: roots get 0
+        par = par_all[:n]
+    else:
+        p = pred[:n].astype(np.int64)
+        p[droot] = droot
+        par = _jump_parity(p, droot, n)
+    return k, dlab, par, droot, [order[1:]]
 
 
 def _build(mesh, Q, roles, vcomp, boundary):
