@@ -52,7 +52,9 @@ from functools import reduce
 import numpy as np
 import scipy.sparse as sp
 
-from mr.errors import MeshError, ParameterError
+import warnings
+
+from mr.errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 
 __all__ = [
     "laplacian_operator",
@@ -835,7 +837,29 @@ def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
     closed = _check_closed(closed)
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
+    _warn_conditioning(w, steps, 3 if closed and X.shape[0] % 2 else 2)
     return _finish(_apply(X, w, steps, closed, order, inverse=True), squeeze)
+
+
+def _warn_conditioning(omega, steps, n_classes):
+    """ConditioningWarning when ``steps`` inverse steps cannot round-trip to 1e-9.
+
+    A curve step with curve ω is a mesh step with mesh ω' = 2ω (two neighbours, weight ω
+    each), so the mesh model of :func:`mr.fairing.round_trip_error_estimate` applies, with 2
+    classes (3 for odd closed curves, whose last point is its own class); see
+    docs/numerical_limits.md.
+    """
+    from mr.fairing import round_trip_error_estimate  # (mr.fairing imports the mesh stack)
+
+    if steps == 0:
+        return
+    est = round_trip_error_estimate(2 * omega, steps, n_classes)
+    if est > ROUND_TRIP_TOLERANCE:
+        warnings.warn(
+            f"unfair: {steps} inverse steps at omega = {omega:g} amplify rounding so that "
+            f"unfair(fair(x)) may differ from x by about {est:.1e} relative (above "
+            f"{ROUND_TRIP_TOLERANCE:g}); use fewer steps or a smaller omega (docs/numerical_limits.md)",
+            ConditioningWarning, stacklevel=3)
 
 
 def energy(points, closed=True):

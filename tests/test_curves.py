@@ -4,9 +4,13 @@ from fractions import Fraction
 from math import comb
 from pathlib import Path
 
+import warnings
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
+
+import mr
 
 from mr import curves as C
 from mr.errors import MeshError, ParameterError
@@ -387,8 +391,12 @@ def test_round_trip_many_steps(w):
     X = rng.standard_normal((n, 3))
     S = C.fairing_matrix(n, w).toarray()
     for steps in (1, 2, 5, 10, 20):
-        Y = C.unfair(C.fair(X, w, steps), w, steps)
+        with warnings.catch_warnings(record=True) as rec:
+            warnings.simplefilter("always")
+            Y = C.unfair(C.fair(X, w, steps), w, steps)
         err = np.abs(Y - X).max() / np.abs(X).max()
+        # never a silent miss: past 1e-9 the inverse has said so (mr.ConditioningWarning)
+        assert err <= 1e-9 or any(issubclass(r.category, mr.ConditioningWarning) for r in rec)
         cond = np.linalg.cond(np.linalg.matrix_power(S, steps), p=np.inf)
         if cond > 1e15:
             break

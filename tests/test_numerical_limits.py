@@ -254,3 +254,22 @@ def test_decompose_warns_only_past_the_bound():
         err = np.abs(d.coarse.vertices - base.vertices).max() / np.abs(base.vertices).max()
         assert err <= EPS * amp
         assert np.abs(d.reconstruct().vertices - fine.vertices).max() <= 1e-12 * np.abs(fine.vertices).max()
+
+
+# ---------------------------------------------------------------------------- curves
+@pytest.mark.parametrize("steps,expect", [(5, False), (10, False), (20, True)])
+def test_curve_unfair_warns_past_the_bound(steps, expect):
+    """``curves.unfair`` warns when the mesh model at ω' = 2ω says the round trip misses 1e-9
+    (ω = 1/4: 10 steps ≈ 5e-10 estimated, 20 steps ≈ 5e-4), and the estimate bounds the error."""
+    from mr import curves
+
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((64, 3))
+    y = curves.fair(x, 0.25, steps)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        back = curves.unfair(y, 0.25, steps)
+    got = [w for w in rec if issubclass(w.category, ConditioningWarning)]
+    assert bool(got) == expect
+    err = np.abs(back - x).max() / np.abs(x).max()
+    assert err <= max(1e-15, round_trip_error_estimate(0.5, steps, 2))
