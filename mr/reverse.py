@@ -1230,21 +1230,19 @@ def _build(mesh, Q, roles, vcomp, boundary):
             bad[x1[j]] = True
         raise _Fail(bad, [(bad, "two edge points join the same two coarse vertices (the coarse mesh would have a doubled edge with more than two faces)")])
     # one fan per vertex point: rotate around v from quad q across its e2 to the other e1-quad
-    # of that edge point (the first is pred[q], at the previous vertex of the same face)
+    # of that edge point (the first is pred[q], at the previous vertex of the same face). The
+    # rotation links form one chain or cycle per fan, so the coarse mesh is manifold at every
+    # vertex iff the link graph has as many components as there are vertex points with quads.
     g = e2
-    rot = np.where(qa1[g] != qb1[g], qa1[g] + qb1[g] - pred, -1)
+    has = qa1[g] != qb1[g]
+    rot = (qa1[g] + qb1[g] - pred)[has]
     nq = np.bincount(qv, minlength=nV)
-    nx = np.where(rot >= 0, rot, ar)
-    lab = ar.copy()
-    for _ in range(int(np.ceil(np.log2(max(int(nq.max(initial=0)), 2)))) + 1):
-        lab = np.minimum(lab, lab[nx])
-        nx = nx[nx]
-    has_pred = np.zeros(m, bool)
-    has_pred[rot[rot >= 0]] = True
-    fan_rep = ~has_pred | ((rot[nx] >= 0) & (lab == ar))  # chain starts and cycle minima
-    fans = np.bincount(qv[fan_rep], minlength=nV)
-    if np.any(fans > 1):
-        bad = fans[qv] > 1
+    links = sp.csr_array((np.ones(rot.size, np.int8), rot, np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
+    nfans, fan = csgraph.connected_components(links, directed=True, connection="weak")
+    if nfans != np.count_nonzero(nq):
+        lo = np.full(nV, nfans, np.int64)
+        np.minimum.at(lo, qv, fan)
+        bad = lo[qv] != fan  # quads of a second (or later) fan at their vertex
         raise _Fail(bad, [(bad, "the coarse mesh would have a non-manifold ('bowtie') vertex")])
     coarse = Mesh.from_flat(mesh.vertices[vpts], face_indices, offsets, validate=False)
     if nV + ept.size + nF != n:  # cannot happen after the checks above (every vertex has a role)
