@@ -387,3 +387,49 @@ def test_quads_in_any_rotation_and_vertex_order():
     assert np.abs(coarse.vertices - base.vertices[orig]).max() <= 1e-12 * scale
     assert det.norm() <= 1e-12 * scale
     assert np.abs(us.subdivide(coarse.vertices) + det.vectors - rolled.vertices).max() <= 1e-12 * scale
+
+
+def _consistency_meshes():
+    rng = np.random.default_rng(11)
+    g = shapes.grid(5, 4)
+    for _ in range(100):  # a manifold random subset: holes, boundaries, maybe isolated vertices
+        holes = Mesh(g.vertices, g.faces[np.sort(rng.permutation(g.n_faces)[:13])])
+        if holes.is_manifold:
+            break
+    bases = {
+        "cube": shapes.cube(), "tetra": shapes.tetrahedron(), "grid": shapes.grid(3, 2),
+        "torus": shapes.torus(5, 6), "mixed": shapes.mixed_patch(), "holes": holes,
+        "cube+grid": Mesh(np.vstack([shapes.cube().vertices, shapes.grid(2, 2).vertices + 5]),
+                          [list(f) for f in shapes.cube().faces] + [list(f + 8) for f in shapes.grid(2, 2).faces]),
+    }
+    for name, b in bases.items():
+        b = b.with_vertices(b.vertices + 0.05 * rng.standard_normal(b.vertices.shape))
+        for levels in (1, 2):
+            for rule in ("edge", "corner"):
+                yield pytest.param(b, levels, rule, id=f"{name}-L{levels}-{rule}")
+
+
+@pytest.mark.parametrize("base,levels,rule", list(_consistency_meshes()))
+def test_quad_local_rules_equal_the_sparse_operators(base, levels, rule):
+    """The quad-local reverse and P̃C (the fast path, no coarse topology) equal the sparse
+    matrices built from the coarse topology (exact_reverse_matrix, CatmullClark) to rounding,
+    on noisy (non-CC) positions, with boundaries, both boundary rules, isolated vertices
+    excluded, several components and valence-3 layers."""
+    coarse = base if levels == 1 else mr.catmull_clark(base, levels - 1, boundary=rule)
+    fine = mr.catmull_clark(coarse, 1, boundary=rule)
+    rng = np.random.default_rng(levels)
+    F = fine.vertices + 0.01 * rng.standard_normal(fine.vertices.shape)
+    us = unsubdivide(fine.with_vertices(F), prefer="primal", boundary=rule)
+    scale = np.abs(F).max()
+    C_fast = us._rules.exact(F)
+    C_mat = exact_reverse_matrix(us) @ F
+    if C_fast is not None:  # None only for closed all-valence-3 components (the cube)
+        assert np.abs(C_fast - C_mat).max() <= 1e-13 * scale
+    P = us.subdivision_matrix()
+    assert np.abs(us.subdivide(C_mat) - P @ C_mat).max() <= 1e-13 * scale
+    # ‖A‖∞ estimate: exact without interior valence 3, an upper bound with it
+    norm = float(abs(exact_reverse_matrix(us)).sum(axis=1).max())
+    if us._rules.uq.size == 0:
+        assert us.amplification == pytest.approx(norm, rel=1e-12)
+    else:
+        assert us.amplification >= norm * (1 - 1e-12)
