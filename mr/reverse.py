@@ -270,7 +270,7 @@ class _QuadRules:
         fid = np.full(n_fine, -1, np.int64)
         fid[us.face_point] = np.arange(nF)
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
-        self.e1, self.e2, self.f = Qr[:, 1], Qr[:, 2 + 1], Qr[:, 2]
+        self.e1, self.e2, self.f = Qr[:, 1], Qr[:, 3], Qr[:, 2]
         self.qv = vid[Qr[:, 0]]
         self.qf = fid[Qr[:, 2]]
         self.nb_next = self.qv[us._succ]
