@@ -36,8 +36,9 @@ def real_array(values, what: str, *, error=ParameterError, kinds: str = "biuf") 
 
 
 def first_nonfinite_row(arr: np.ndarray) -> int | None:
-    """Index of the first row of ``arr`` (n, d) with a NaN or inf, or None."""
+    """Index of the first row of ``arr`` ((n,) or (n, d)) with a NaN or inf, or None."""
     if arr.size == 0:
         return None
-    bad = ~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1)
+    fin = np.isfinite(arr)
+    bad = ~fin if arr.ndim == 1 else ~fin.reshape(arr.shape[0], -1).all(axis=1)
     return int(np.flatnonzero(bad)[0]) if bad.any() else None

@@ -47,12 +47,11 @@ so any n ≥ 3 works).
 from __future__ import annotations
 
 import numbers
+import warnings
 from functools import reduce
 
 import numpy as np
 import scipy.sparse as sp
-
-import warnings
 
 from mr.errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 
@@ -823,6 +822,12 @@ def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
     Returns
     -------
     restored : (n, d) or (n,) ndarray
+
+    Warns
+    -----
+    ConditioningWarning
+        When the estimated round-trip error ``eps × amplification(2ω, steps)`` exceeds 1e-9
+        (docs/numerical_limits.md).
 
     Notes
     -----

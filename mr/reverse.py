@@ -12,19 +12,24 @@ Three steps, all vectorized:
    diagonals (DESIGN.md §3). We take the connected components of the *diagonal graph* (both
    diagonals of every quad): in a Catmull–Clark mesh each mesh component splits into exactly two
    of them (E, and V∪F), which gives the E/V∪F colouring without touching the fine edges. One
-   breadth-first search from a super-root then 2-colours every diagonal component (parities by
-   pointer jumping). Per mesh component this leaves up to 2 × 2 candidate labelings; each is
-   checked (quads are (V,E,F,E), edge points lie on one or two coarse faces, face points close
-   a fan, coarse faces have no repeated vertex, the coarse mesh is manifold, and the relabelled
-   ``CatmullClark(coarse).fine_faces`` is the fine face set) and, where several fit — always for
-   a closed component (Catmull–Clark connectivity is self-dual: the dual base gives the same
-   fine connectivity), and also the "shifted" labelings of a torus grid — the one whose exact
-   reverse leaves the smallest details wins.
+   breadth-first search per diagonal component (a super-root search when there are more than
+   four) 2-colours it by depth parity (levels are runs of the BFS order; pointer jumping for
+   trees deeper than 4096). Per mesh component this leaves up to 2 × 2 candidate labelings;
+   each is checked on the fine quads alone — quads are (V,E,F,E), edge points lie on one or two
+   coarse faces that traverse the coarse edge in opposite directions, face points close one fan,
+   coarse faces repeat no vertex, no two edge points join the same two coarse vertices, and
+   every vertex point has one fan of quads (so the coarse mesh is manifold and its
+   Catmull–Clark faces are the fine faces) — and, where several fit — always for a closed
+   component (Catmull–Clark connectivity is self-dual: the dual base gives the same fine
+   connectivity), and also the "shifted" labelings of a torus grid — the one whose exact
+   reverse leaves the smallest details wins. The coarse edge topology, ``CatmullClark(coarse)``
+   and the Catmull–Clark-order maps of :class:`Unsubdivision` are built only when asked for.
 2. :func:`exact_reverse_matrix` is the local inverse of the Catmull–Clark rules (DESIGN.md §3),
    one sparse matrix ``A`` with ``A P̃ = I`` wherever ``P̃`` has full column rank.
-3. :func:`reverse_catmull_clark` applies ``A`` (or a global least-squares / smooth fit) and keeps
-   the residual ``D = F − P̃ C`` as :class:`Details`, in global coordinates or in local frames of
-   the subdivided coarse surface.
+3. :func:`reverse_catmull_clark` evaluates the same rules quad-locally (scatter-adds over the
+   fine quads; ``A`` itself only for closed all-valence-3 components, or a global
+   least-squares / smooth fit) and keeps the residual ``D = F − P̃ C`` as :class:`Details`, in
+   global coordinates or in local frames of the subdivided coarse surface.
 
 Valence 3
 ---------
@@ -56,7 +61,7 @@ from scipy.sparse import linalg as spla
 
 from .errors import MeshError, ParameterError, TopologyError
 from .mesh import Mesh
-from .subdivision import BOUNDARY_RULES, CatmullClark
+from .subdivision import BOUNDARY_RULES, CatmullClark, as_real_rows
 
 __all__ = [
     "Unsubdivision",
@@ -138,6 +143,7 @@ class Unsubdivision:
         The coarse corner (index into ``coarse.face_indices``) of every fine quad.
     """
 
+    # Built by unsubdivide (keyword-only: the quad data are internal and may change).
     def __init__(self, *, fine, coarse, roles, vertex_of, face_point, component, labeling, boundary,
                  quads, corner, succ, pred, quads_per_vertex):
         self.fine = fine
@@ -225,12 +231,10 @@ class Unsubdivision:
         fixed vertex, growing by about 6 per breadth-first layer of interior valence-3
         vertices (docs/numerical_limits.md)."""
         if "amplification" not in self._cache:
-            C = None if "A_exact" in self._cache else self._rules.exact(self.fine.vertices)
-            if C is not None:
-                self._cache["amplification"] = self._rules.amplification
-            else:
-                A = exact_reverse_matrix(self)
-                self._cache["amplification"] = float(abs(A).sum(axis=1).max(initial=1.0))
+            amp = self._rules.amplification  # from the topology alone
+            if amp is None:  # closed all-valence-3 components: their rows are in the matrix
+                amp = float(abs(exact_reverse_matrix(self)).sum(axis=1).max(initial=1.0))
+            self._cache["amplification"] = amp
         return self._cache["amplification"]
 
     # ------------------------------------------------------------ quad-local rules
@@ -245,10 +249,8 @@ class Unsubdivision:
         :mod:`mr.subdivision`), so no coarse edge topology or operator is built; equal to
         ``subdivision_matrix() @ C`` to rounding.
         """
-        C = np.asarray(coarse_vertices, dtype=np.float64)
-        if C.ndim != 2 or C.shape[0] != self.n_coarse:
-            raise ParameterError(f"expected coarse positions of shape ({self.n_coarse}, d), got {C.shape}")
-        return self._rules.subdivide(C)
+        C = as_real_rows(coarse_vertices, self.n_coarse, "coarse vertices")
+        return self._rules.subdivide(C.reshape(self.n_coarse, -1)).reshape((self.n_fine,) + C.shape[1:])
 
 
 class _QuadRules:
@@ -295,23 +297,19 @@ class _QuadRules:
         self.U = self.interior & (nq == 3)
         self.gen = self.interior & (nq != 3)
         self.uq = np.flatnonzero(self.U[self.qv])  # quads at interior valence-3 vertices
-        self._flat = {}
 
-    def _scatter(self, idx, W, size, key=None):
+    @staticmethod
+    def _scatter(idx, W, size):
         """(size, d) sums of the rows of ``W`` (m, d) at ``idx`` (one bincount over the
-        flattened rows; the flattened index of a named ``key`` is kept)."""
+        flattened rows, which is as fast as d column bincounts without strided copies)."""
         d = W.shape[1]
-        flat = self._flat.get((key, d)) if key else None
-        if flat is None:
-            flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
-            if key:
-                self._flat[(key, d)] = flat
+        flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
         return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
 
     def subdivide(self, C: np.ndarray) -> np.ndarray:
         """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`)."""
         Cq = C[self.qv]
-        FP = self._scatter(self.qf, Cq, self.nF, 'qf') / self.size[:, None]
+        FP = self._scatter(self.qf, Cq, self.nF) / self.size[:, None]
         FPq = FP[self.qf]
         Cn = C[self.nb_next]
         # edge points, summed over their one or two e1-quads
@@ -319,10 +317,10 @@ class _QuadRules:
         We *= 0.25
         b = self.b1_idx
         We[b] = 0.5 * (Cq[b] + Cn[b])
-        out = self._scatter(self.e1, We, self.n_fine, 'e1')
+        out = self._scatter(self.e1, We, self.n_fine)
         out[self.face_point] = FP
         k = self.k[:, None]
-        ring = self._scatter(self.qv, Cn + FPq, self.nV, 'qv')  # Σ v_j + Σ f_j (interior vertices)
+        ring = self._scatter(self.qv, Cn + FPq, self.nV)  # Σ v_j + Σ f_j (interior vertices)
         bq = self.bq
         Wb = self.bq1[:, None] * Cn[bq] + self.bq2[:, None] * C[self.nb_prev[bq]]
         crease = self._scatter(self.qv[bq], Wb, self.nV)  # the two boundary neighbours
@@ -341,43 +339,68 @@ class _QuadRules:
             a = np.where(self.gen[:, None], k / (k - 3), 0.0)
             be = np.where(self.gen[:, None], -4 / (k * (k - 3)), 0.0)
             bf = np.where(self.gen[:, None], 1 / (k * (k - 3)), 0.0)
-        se = self._scatter(self.qv, Xe1, self.nV, 'qv')
-        sf = self._scatter(self.qv, Xf, self.nV, 'qv')
+        se = self._scatter(self.qv, Xe1, self.nV)
+        sf = self._scatter(self.qv, Xf, self.nV)
         bq = self.bq
         Wb = self.bq1[:, None] * Xe1[bq] + self.bq2[:, None] * X[self.e2[bq]]
         sb = self._scatter(self.qv[bq], Wb, self.nV)
         C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
                      np.where(self.crease[:, None], 2 * Xv - 0.5 * sb, Xv))
-        # ‖row‖₁ of the reverse per coarse vertex (the rounding amplification, ‖A‖∞ overall):
-        # (k + 5)/|k − 3| interior, 3 crease, 1 fixed; valence 3 below
-        kf = self.k
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rn = np.where(self.gen, (kf + 5) / np.abs(kf - 3), np.where(self.crease, 3.0, 1.0))
         if self.uq.size == 0:
-            self.amplification = float(rn.max(initial=1.0))
             return C
         # interior valence 3: v = mean over recovered neighbours a of 4 e'_va − f'_1 − f'_2 − a,
-        # in breadth-first layers (as exact_reverse_matrix)
+        # in breadth-first layers (as exact_reverse_matrix; one round per layer, as many as
+        # the valence-3 clusters are deep)
         uq = self.uq
         e1u = self.e1[uq]
-        R = 4 * X[e1u] - self._scatter(self.e1, Xf, self.n_fine, 'e1')[e1u]
-        known = ~self.U
+        R = 4 * X[e1u] - self._scatter(self.e1, Xf, self.n_fine)[e1u]
         qv, nb = self.qv[uq], self.nb_next[uq]
-        while True:  # one round per layer (a handful)
-            sel = ~known[qv] & known[nb]
-            if not sel.any():
-                break
+        C[self.U] = 0.0
+        for sel in self._layers:
             num = self._scatter(qv[sel], R[sel] - C[nb[sel]], self.nV)
             cnt = np.bincount(qv[sel], minlength=self.nV)
             new = cnt > 0
             C[new] = num[new] / cnt[new, None]
+        return C if self._layers_complete else None
+
+    @cached_property
+    def _layer_data(self):
+        """Breadth-first layers of the interior valence-3 vertices (topology only): for each
+        layer, the mask over ``uq`` of the quads that recover it from the previous layers, the
+        bound on the rows' 1-norms, and whether every valence-3 vertex was reached."""
+        kf = self.k
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # ‖row‖₁ of the reverse: (k + 5)/|k − 3| interior, 3 crease, 1 fixed
+            rn = np.where(self.gen, (kf + 5) / np.abs(kf - 3), np.where(self.crease, 3.0, 1.0))
+        layers = []
+        known = ~self.U
+        qv, nb = self.qv[self.uq], self.nb_next[self.uq]
+        while self.uq.size:
+            sel = ~known[qv] & known[nb]
+            if not sel.any():
+                break
+            cnt = np.bincount(qv[sel], minlength=self.nV)
+            new = cnt > 0
             rsum = np.bincount(qv[sel], weights=6.0 + rn[nb[sel]], minlength=self.nV)
             rn[new] = rsum[new] / cnt[new]  # mean of ‖4e' − f'₁ − f'₂ − a‖₁ ≤ 6 + ‖row a‖₁
             known |= new
-        if not known.all():
-            return None
-        self.amplification = float(rn.max(initial=1.0))
-        return C
+            layers.append(sel)
+        return layers, rn, bool(known.all())
+
+    @property
+    def _layers(self):
+        return self._layer_data[0]
+
+    @property
+    def _layers_complete(self) -> bool:
+        return self._layer_data[2]
+
+    @property
+    def amplification(self):
+        """‖A‖∞ bound of the exact reverse from the quads, or None where a closed all-valence-3
+        component needs the matrix rows."""
+        layers, rn, complete = self._layer_data
+        return float(rn.max(initial=1.0)) if complete else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -666,21 +689,34 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
         # get the full comparison below.
         est = np.full((lab.ncomp, 4), np.inf)
         low_cover = np.zeros((lab.ncomp, 4), bool)
-        Qs, sv, whole = lab.sample_quads()
-        Xs, cs = X[sv], lab.vcomp[sv]
-        for slot in range(4):  # at most four candidates
-            if not valid[:, slot].any():
-                continue
-            ch = np.where(valid[:, slot], slot, np.argmax(valid, axis=1))
-            sc, cover, ok = _estimate_scores(Qs, whole, lab.roles(cands, ch, at=sv), Xs, cs, lab.ncomp, boundary)
-            sel = valid[:, slot]
-            est[sel, slot] = np.where(ok[sel], sc[sel], np.inf)
-            low_cover[sel, slot] = cover[sel] < 0.5
-            # (a failing estimate only ranks the candidate last: the build names the face)
+
+        def score(comps, Qs, whole, at, Xs, cs):
+            for slot in range(4):  # at most four candidates
+                sel = valid[:, slot] & comps
+                if not sel.any():
+                    continue
+                ch = np.where(valid[:, slot], slot, np.argmax(valid, axis=1))
+                sc, cover, ok = _estimate_scores(Qs, whole, lab.roles(cands, ch, at=at), Xs, cs, lab.ncomp, boundary)
+                est[sel, slot] = np.where(ok[sel], sc[sel], np.inf)
+                low_cover[sel, slot] = cover[sel] < 0.5
+                # (a failing estimate only ranks the candidate last: the build names the face)
+
+        def ranking():
+            floor = est.min(axis=1)
+            key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
+            return np.where(valid, key, np.inf)
+
         tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
-        floor = est.min(axis=1)
-        rank_key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
-        rank_key = np.where(valid, rank_key, np.inf)
+        Qs, sv, whole = lab.sample_quads()
+        score(np.ones(lab.ncomp, bool), Qs, whole, sv, X[sv], lab.vcomp[sv])
+        rank_key = ranking()
+        # Several candidates tied on a sample that is not the whole component (a flat, regular
+        # region fits every labeling): score those components on all their quads.
+        tied = (rank_key == -1).sum(axis=1) >= 2
+        partial = np.bincount(lab.vcomp[sv], minlength=lab.ncomp) < lab.comp_size
+        if np.any(tied & partial):
+            score(tied & partial, Q, np.ones(n, bool), None, X, lab.vcomp)
+            rank_key = ranking()
         full_eval = (low_cover & valid).any(axis=1) & (valid.sum(axis=1) > 1)
         perm = np.argsort(rank_key, axis=1, kind="stable")
         rows = np.arange(lab.ncomp)[:, None]
@@ -935,6 +971,8 @@ class _Labels:
         cands = np.stack(order, 1)
         self.forced = np.zeros(self.ncomp, bool)
         self.prefer = prefer
+        if vertex_points is not None and np.size(vertex_points) == 0:
+            vertex_points = None  # nothing forced
         if vertex_points is not None:
             raw = np.asarray(vertex_points)
             if raw.dtype.kind not in "iu" and not (raw.dtype == object and all(
@@ -963,9 +1001,10 @@ class _Labels:
     def sample_quads(self, size=16384):
         """Quads of a breadth-first ball around every component's root (for estimates).
 
-        The super-root BFS visits every diagonal component's root first and grows all balls
-        together, so a prefix of its order is a ball per component. Returns the quads with
-        all corners in the ball and the (n,) mask of vertices whose quads all made it.
+        A prefix of each BFS order (one per diagonal component; with the super-root search, a
+        prefix of its single order, which visits every root first and grows all balls
+        together) is a ball around the root. Returns the quads with all corners in the ball
+        and the (n,) mask of vertices whose quads all made it.
         """
         Q, n = self.Q, self.n
         K = int(min(n, max(size, 256 * self.ncomp)))
@@ -1237,7 +1276,7 @@ def _build(mesh, Q, roles, vcomp, boundary):
     has = qa1[g] != qb1[g]
     rot = (qa1[g] + qb1[g] - pred)[has]
     nq = np.bincount(qv, minlength=nV)
-    links = sp.csr_array((np.ones(rot.size, np.int8), rot, np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
+    links = sp.csr_array((np.ones(rot.size), rot, np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
     nfans, fan = csgraph.connected_components(links, directed=True, connection="weak")
     if nfans != np.count_nonzero(nq):
         lo = np.full(nV, nfans, np.int64)
@@ -1358,7 +1397,7 @@ def _valence3_rows(m, A, U, off_e, off_f, nf):
     layer = np.where(U, -1, 0)
     frontier = ~U
     lvl = 0
-    while True:  # one round per breadth-first layer inside valence-3 clusters (a handful)
+    while True:  # one round per breadth-first layer inside valence-3 clusters (their depth)
         lvl += 1
         reach = (adj @ frontier.astype(np.int64)) > 0
         new = U & (layer < 0) & reach
@@ -1535,7 +1574,12 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
     """(n_coarse, 3) coarse positions of ``vertices`` (default: the fine mesh's) by ``method``."""
     if method not in REVERSE_METHODS:
         raise ParameterError(f"method must be one of {REVERSE_METHODS}, got {method!r}")
-    F = unsub.fine.vertices if vertices is None else np.asarray(vertices, dtype=np.float64)
+    if vertices is None:
+        F = unsub.fine.vertices
+    else:
+        F = as_real_rows(vertices, unsub.n_fine, "vertices", "fine")
+        if F.ndim == 1:
+            return reverse_positions(unsub, method, lam=lam, vertices=F[:, None])[:, 0]
     if method == "exact":
         if vertices is None and "exact_C" in unsub._cache:
             return unsub._cache["exact_C"].copy()
@@ -1544,7 +1588,6 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
             # components, which need the matrix's minimum-norm rows
             C = unsub._rules.exact(F)
             if C is not None:
-                unsub._cache["amplification"] = unsub._rules.amplification
                 return C
         return exact_reverse_matrix(unsub) @ F
     key = ("solve", method, float(lam))

@@ -36,17 +36,15 @@ __all__ = ["CatmullClark", "catmull_clark", "catmull_clark_matrix", "BOUNDARY_RU
 BOUNDARY_RULES = ("edge", "corner")
 
 
-def as_real_rows(values, n: int, what: str) -> np.ndarray:
-    """``values`` as an (n, d) float64 array of finite reals, else a MeshError naming the row.
+def as_real_rows(values, n: int, what: str, kind: str = "coarse") -> np.ndarray:
+    """``values`` as an (n,) or (n, d) float64 array of finite reals, else a MeshError.
 
-    Used by every operator that takes per-vertex data (strings, complex numbers, objects,
-    wrong row counts and NaN/inf are refused rather than cast or propagated).
+    Used by every operator that takes per-vertex data: strings, complex numbers, objects,
+    wrong row counts and NaN/inf are refused (naming the row) rather than cast or propagated.
     """
     V = real_array(values, what)
-    if V.ndim == 1 and n != 1 and V.shape[0] == n:
-        V = V[:, None]
-    if V.ndim != 2 or V.shape[0] != n:
-        raise ParameterError(f"{what}: expected {n} coarse rows (shape ({n}, d)), got array of shape {V.shape}")
+    if V.ndim not in (1, 2) or V.shape[0] != n:
+        raise ParameterError(f"{what}: expected {n} {kind} rows (shape ({n},) or ({n}, d)), got array of shape {V.shape}")
     v = first_nonfinite_row(V)
     if v is not None:
         raise MeshError(f"{what}: vertex {v} has a non-finite coordinate {V[v].tolist()}")

@@ -6,13 +6,14 @@ import scipy.sparse as sp
 
 import mr
 from mr import shapes
-from mr.errors import ParameterError, TopologyError
+from mr.errors import MeshError, ParameterError, TopologyError
 from mr.mesh import Mesh
 from mr.reverse import (
     Details,
     detail_frames,
     exact_reverse_matrix,
     reverse_catmull_clark,
+    reverse_positions,
     to_global,
     to_local,
     umbrella_energy,
@@ -433,3 +434,65 @@ def test_quad_local_rules_equal_the_sparse_operators(base, levels, rule):
         assert us.amplification == pytest.approx(norm, rel=1e-12)
     else:
         assert us.amplification >= norm * (1 - 1e-12)
+
+
+def test_auto_scores_the_whole_component_when_the_sample_ties():
+    """A flat regular region fits every labeling: if the sampled ball lies in one, the
+    candidates tie and are re-scored on all quads (here the lowest fine vertex is a face
+    point, so preference order alone would pick the wrong, 'primal', labeling)."""
+    N = 80
+    base = shapes.torus(N, N)
+    i, j = np.arange(N * N) % N, np.arange(N * N) // N
+    ii, jj = (i + N // 2) % N, (j + N // 2) % N  # the bump is far from vertex 0
+    base = base.with_vertices(np.c_[ii * 1.0, jj * 1.0, np.where((ii < 10) & (jj < 10), np.sin(ii) * np.cos(jj), 0.0)])
+    cc = CatmullClark(base)
+    f = cc.subdivide()
+    n, E, F = cc.n_coarse, cc.n_edges, cc.n_faces
+    order = np.r_[n + E + np.arange(F), n + np.arange(E), np.arange(n)]  # face points first
+    inv = np.empty_like(order)
+    inv[order] = np.arange(order.size)
+    fine = Mesh(f.vertices[order], inv[f.face_indices.reshape(-1, 4)])
+    assert fine.n_vertices > 16384  # larger than the sample
+    coarse, det = reverse_catmull_clark(fine)
+    assert coarse.n_vertices == base.n_vertices
+    assert det.norm() <= 1e-12 * np.sqrt(fine.n_vertices) * np.abs(fine.vertices).max()
+
+
+@pytest.mark.parametrize("extra_components", [0, 5])
+def test_deep_breadth_first_trees(extra_components):
+    """A long strip (BFS depth > 4096: the pointer-jumping fallback), alone and among more than
+    four components (the super-root BFS): exact reverse and correct coarse counts."""
+    parts = [shapes.grid(3000, 1)] + [shapes.grid(2, 2)] * extra_components
+    V, faces, off = [], [], 0
+    for k, p in enumerate(parts):
+        V.append(p.vertices + [0.0, 3.0 * k, 0.0])
+        faces += [list(fc + off) for fc in p.faces]
+        off += p.n_vertices
+    base = Mesh(np.vstack(V), faces)
+    rng = np.random.default_rng(2)
+    base = base.with_vertices(base.vertices + 0.01 * rng.standard_normal(base.vertices.shape))
+    fine = mr.catmull_clark(base, 1)
+    coarse, det = reverse_catmull_clark(fine, prefer="primal")
+    assert coarse.n_vertices == base.n_vertices and coarse.n_faces == base.n_faces
+    assert np.abs(coarse.vertices - base.vertices).max() <= 1e-12 * np.abs(base.vertices).max()
+    assert det.norm() <= 1e-12 * np.abs(fine.vertices).max() * np.sqrt(fine.n_vertices)
+
+
+def test_fast_path_input_checks_and_amplification_from_topology():
+    fine = mr.catmull_clark(shapes.mixed_patch(), 1)
+    us = unsubdivide(fine)
+    X = fine.vertices
+    with pytest.raises(ParameterError, match="expected 35 fine rows|fine rows"):
+        reverse_positions(us, vertices=np.vstack([X, X[:5]]))
+    with pytest.raises(MeshError, match="real numbers"):
+        us.subdivide(us.coarse.vertices.astype(str))
+    with pytest.raises(MeshError, match="vertex 2 has a non-finite"):
+        us.subdivide(np.where(np.arange(us.n_coarse)[:, None] == 2, np.nan, us.coarse.vertices))
+    # 1-D data goes through with its shape
+    assert us.subdivide(us.coarse.vertices[:, 0]).shape == (us.n_fine,)
+    assert reverse_positions(us, vertices=X[:, 0]).shape == (us.n_coarse,)
+    # vertex_points=[] forces nothing
+    assert np.array_equal(unsubdivide(fine, vertex_points=[]).roles, us.roles)
+    # the amplification bound needs no reverse to have run, and equals the matrix row sums here
+    us2 = unsubdivide(fine)
+    assert us2.amplification == pytest.approx(float(abs(exact_reverse_matrix(us2)).sum(axis=1).max()))
