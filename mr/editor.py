@@ -133,8 +133,7 @@ class Editor:
             lvl = _Level(P=P, P_csc=P.tocsc(), mesh=us.fine, details=np.asarray(det.vectors),
                          local=det.frame == "local")
             if lvl.local:
-                inc = sp.csr_array((np.ones(us.fine.n_corners), (us.fine.face_indices, us.fine.corner_face)),
-                                   shape=(us.fine.n_vertices, us.fine.n_faces))
+                inc = us.fine._topology.vertex_face_incidence
                 lvl.face_ring = (inc @ inc.T).tocsr()
                 lvl.scale = us.fine.bbox_diagonal
             self._levels.append(lvl)
@@ -465,11 +464,6 @@ def _frames_subset(mesh: Mesh, X: np.ndarray, rows: np.ndarray, scale: float) ->
 
 
 def _vertex_faces(mesh: Mesh) -> sp.csc_array:
-    """(n_faces, n_vertices) incidence in CSC: column v lists the faces of vertex v (cached)."""
-    topo = mesh._topology
-    if not hasattr(topo, "_vf_csc"):
-        topo._vf_csc = sp.csc_array(
-            (np.ones(mesh.n_corners, np.int8), (mesh.corner_face, mesh.face_indices)),
-            shape=(mesh.n_faces, mesh.n_vertices),
-        )
-    return topo._vf_csc
+    """(n_faces, n_vertices) incidence in CSC: column v lists the faces of vertex v (the
+    transpose of the topology's cached vertex-face incidence, no copy)."""
+    return mesh._topology.vertex_face_incidence.T

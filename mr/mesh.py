@@ -575,6 +575,31 @@ class _Topology:
         self._n = mesh.n_vertices
 
     @cached_property
+    def vertex_face_incidence(self):
+        """(n, F) csr_array of ones: vertex i is a corner of face f (sums over a vertex's faces
+        as one sparse product)."""
+        m = self._mesh
+        import scipy.sparse as sp
+
+        # the transpose of the trivial face -> vertex CSR (one linear conversion, no COO sort)
+        fv = sp.csr_array((np.ones(m.n_corners), m.face_indices, m.face_offsets), shape=(m.n_faces, self._n))
+        return sp.csr_array(fv.T.tocsr())
+
+    @cached_property
+    def first_neighbour(self) -> np.ndarray:
+        """(n,) int64: the next corner's vertex of each vertex's lowest-numbered corner (itself
+        for isolated vertices) — a deterministic neighbour, used for tangent frames."""
+        m = self._mesh
+        a = m.face_indices
+        c = m.n_corners
+        first = np.full(self._n, c, np.int64)
+        np.minimum.at(first, a, np.arange(c, dtype=np.int64))
+        has = first < c
+        nb = np.arange(self._n, dtype=np.int64)
+        nb[has] = a[m.next_corner[first[has]]]
+        return nb
+
+    @cached_property
     def _edge_data(self):
         m = self._mesh
         a = m.face_indices

@@ -478,45 +478,42 @@ def detail_frames(mesh: Mesh, base=None, *, scale: float | None = None) -> np.nd
     if X.shape != (n, 3):
         raise ParameterError(f"base must have shape {(n, 3)}, got {X.shape}")
     a = mesh.face_indices
-    b = a[mesh.next_corner]
     # Twice the vector area of each face, Σ p_i × p_{i+1} (exact for non-planar polygons too),
-    # scattered to its corners' vertices: the area-weighted vertex normal. For a quad the sum
-    # is the cross product of its diagonals (one cross per face instead of four); the choice is
+    # summed over each vertex's faces: the area-weighted vertex normal. For a quad the sum is
+    # the cross product of its diagonals (one cross per face instead of four); the choice is
     # per face, so a sub-mesh (Editor) evaluates every face exactly as the whole mesh does.
     sizes = mesh.face_sizes
-    fa = np.zeros((mesh.n_faces, 3))
     quad = sizes == 4
-    if quad.any():
-        c0 = mesh.face_offsets[:-1][quad]
-        fa[quad] = _cross(X[a[c0 + 2]] - X[a[c0]], X[a[c0 + 3]] - X[a[c0 + 1]])
-    if not quad.all():
+    if mesh.n_faces and quad.all():
+        A = a.reshape(-1, 4)
+        fa = _cross(X[A[:, 2]] - X[A[:, 0]], X[A[:, 3]] - X[A[:, 1]])
+    else:
+        fa = np.zeros((mesh.n_faces, 3))
+        if quad.any():
+            c0 = mesh.face_offsets[:-1][quad]
+            fa[quad] = _cross(X[a[c0 + 2]] - X[a[c0]], X[a[c0 + 3]] - X[a[c0 + 1]])
         sel = ~quad[mesh.corner_face]
-        cr = _cross(X[a[sel]], X[b[sel]])
+        cr = _cross(X[a[sel]], X[a[mesh.next_corner[sel]]])
         cf = mesh.corner_face[sel]
         for d in range(3):
             fa[:, d] += np.bincount(cf, weights=cr[:, d], minlength=mesh.n_faces)
-    nrm = np.zeros((n, 3))
-    fa_c = fa[mesh.corner_face]
-    for d in range(3):
-        nrm[:, d] = np.bincount(a, weights=fa_c[:, d], minlength=n)
-    ln = np.linalg.norm(nrm, axis=1)
+    topo = mesh._topology
+    nrm = topo.vertex_face_incidence @ fa  # (n, 3), zero rows for isolated vertices
+    ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
     if scale is None:
         scale = mesh.bbox_diagonal if base is None else _diag(X)
     bad = ln <= 1e-300 + 1e-14 * scale * scale
     nrm[bad] = (0.0, 0.0, 1.0)
     ln[bad] = 1.0
     nrm /= ln[:, None]
-    # first neighbour of each vertex: the next corner of its lowest-numbered corner
-    c = mesh.n_corners
-    first = np.full(n, c, np.int64)
-    np.minimum.at(first, a, np.arange(c, dtype=np.int64))
-    has = first < c
-    nb = np.arange(n)
-    nb[has] = b[first[has]]
-    t = X[nb] - X
-    t -= np.sum(t * nrm, axis=1)[:, None] * nrm
-    lt = np.linalg.norm(t, axis=1)
-    badt = lt <= 1e-12 * np.maximum(np.linalg.norm(X[nb] - X, axis=1), 1e-300)
+    out = np.empty((n, 3, 3))
+    # tangent: towards the first neighbour (the next corner of the vertex's lowest corner),
+    # projected onto the tangent plane
+    d0 = X[topo.first_neighbour] - X
+    t = out[:, 0, :]
+    t[...] = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
+    lt = np.sqrt(np.einsum("ij,ij->i", t, t))
+    badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
     badt |= lt == 0
     if np.any(badt):
         # the coordinate axis least aligned with the normal, projected
@@ -525,8 +522,9 @@ def detail_frames(mesh: Mesh, base=None, *, scale: float | None = None) -> np.nd
         t[badt] = tt
         lt[badt] = np.linalg.norm(tt, axis=1)
     t /= lt[:, None]
-    bt = _cross(nrm, t)
-    return np.stack([t, bt, nrm], axis=1)
+    out[:, 1, :] = _cross(nrm, t)
+    out[:, 2, :] = nrm
+    return out
 
 
 def _cross(u, v):
