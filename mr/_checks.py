@@ -6,6 +6,8 @@ arrays are refused the same way everywhere, instead of being cast with a warning
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
 from .errors import ParameterError
@@ -33,6 +35,20 @@ def real_array(values, what: str, *, error=ParameterError, kinds: str = "biuf") 
     if arr.dtype.kind not in kinds:
         raise error(f"{what} must be real numbers, got an array of dtype {arr.dtype}")
     return arr.astype(np.float64, copy=False)
+
+
+def check_int(value, name: str, minimum: int = 0) -> int:
+    """``value`` as a Python int ≥ ``minimum`` (bools and floats refused), else ParameterError."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_flag(value, name: str) -> bool:
+    """``value`` as a bool (True/False only), else ParameterError."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
 
 
 def first_nonfinite_row(arr: np.ndarray) -> int | None:

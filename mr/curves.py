@@ -53,6 +53,7 @@ from functools import reduce
 import numpy as np
 import scipy.sparse as sp
 
+from mr._checks import check_flag, check_int
 from mr.errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 
 __all__ = [
@@ -90,16 +91,6 @@ CORNER_CUTTING_BLOCK = np.array([[0.5, 0.5], [0.0, 1.0]])
 # --------------------------------------------------------------------------------------------
 
 
-def _check_int(value, name, minimum):
-    """An integer parameter ``>= minimum``; bools and floats are rejected."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ParameterError(f"{name} must be an integer, got {value!r}")
-    value = int(value)
-    if value < minimum:
-        raise ParameterError(f"{name} must be >= {minimum}, got {value}")
-    return value
-
-
 def _check_n(n, minimum, what="points"):
     """The number of curve points: an integer, too small is a MeshError."""
     if isinstance(n, bool) or not isinstance(n, numbers.Integral):
@@ -133,12 +124,6 @@ def _check_order(order):
             f'order must be "12" (S = S1·S2, S2 acts first) or "21", got {order!r}'
         )
     return order
-
-
-def _check_closed(closed, name="closed"):
-    if not isinstance(closed, (bool, np.bool_)):
-        raise ParameterError(f"{name} must be True or False, got {closed!r}")
-    return bool(closed)
 
 
 def _as_points(points, minimum, name="points"):
@@ -212,7 +197,7 @@ def laplacian_operator(n, closed=True):
         for closed curves, ``K`` has zero end rows for open ones).
     """
     n = _check_n(n, 3)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     rows = np.arange(n) if closed else np.arange(1, n - 1)
     return _cyclic_offsets(n, (-1, 0, 1), (-0.5, 1.0, -0.5), rows)
 
@@ -243,7 +228,7 @@ def laplacian_smoothing_matrix(n, closed=True):
     has a ~98%-full inverse.
     """
     n = _check_n(n, 3)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     if closed:
         return _cyclic_offsets(n, (-1, 1), (0.5, 0.5))
     interior = _cyclic_offsets(n, (-1, 1), (0.5, 0.5), np.arange(1, n - 1))
@@ -270,7 +255,7 @@ def chasing_game_matrix(n, closed=True):
         invertible, but its inverse is a full upper triangle (no local mask, §3.2).
     """
     n = _check_n(n, 2)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     if closed:
         return _cyclic_offsets(n, (0, 1), (0.5, 0.5))
     rows = np.arange(n - 1)
@@ -506,7 +491,7 @@ def colour_classes(n, closed=True):
         Open curves: end points belong to no class (fixed).
     """
     n = _check_n(n, 3)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     i = np.arange(n)
     if closed:
         if n % 2 == 0:
@@ -582,7 +567,7 @@ def fairing_matrices(n, omega=0.25, closed=True):
     """
     n = _check_n(n, 3)
     w = _check_omega(omega)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     alpha, beta = _coefficients(w, False)
     return tuple(_atom(n, cls, alpha, beta) for cls in colour_classes(n, closed))
 
@@ -626,7 +611,7 @@ def fairing_matrix(n, omega=0.25, closed=True, order="12"):
     """
     n = _check_n(n, 3)
     w = _check_omega(omega)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     order = _check_order(order)
     return _product(n, w, closed, order, inverse=False)
 
@@ -651,7 +636,7 @@ def fairing_inverse(n, omega=0.25, closed=True, order="12"):
     """
     n = _check_n(n, 3)
     w = _check_omega(omega)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     order = _check_order(order)
     return _product(n, w, closed, order, inverse=True)
 
@@ -800,8 +785,8 @@ def fair(points, omega=0.25, steps=1, closed=True, order="12"):
         A new array (the input is not modified).
     """
     w = _check_omega(omega)
-    steps = _check_int(steps, "steps", 0)
-    closed = _check_closed(closed)
+    steps = check_int(steps, "steps", 0)
+    closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
     return _finish(_apply(X, w, steps, closed, order, inverse=False), squeeze)
@@ -838,8 +823,8 @@ def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
     conditioned: keep ω·k moderate when an exact recovery matters.
     """
     w = _check_omega(omega)
-    steps = _check_int(steps, "steps", 0)
-    closed = _check_closed(closed)
+    steps = check_int(steps, "steps", 0)
+    closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
     _warn_conditioning(w, steps, 3 if closed and X.shape[0] % 2 else 2)
@@ -881,7 +866,7 @@ def energy(points, closed=True):
     -------
     float
     """
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     X, _ = _as_points(points, 3)
     if closed:
         D = np.roll(X, 1, axis=0) - 2.0 * X + np.roll(X, -1, axis=0)
@@ -912,7 +897,7 @@ class CurveFairing:
     def __init__(self, n, omega=0.25, closed=True, order="12"):
         self.n = _check_n(n, 3)
         self.omega = _check_omega(omega)
-        self.closed = _check_closed(closed)
+        self.closed = check_flag(closed, "closed")
         self.order = _check_order(order)
         self._S = _product(self.n, self.omega, self.closed, self.order, inverse=False)
         self._S_inv = _product(self.n, self.omega, self.closed, self.order, inverse=True)
@@ -926,7 +911,7 @@ class CurveFairing:
         return self._S_inv.copy()
 
     def _run(self, M, points, steps):
-        steps = _check_int(steps, "steps", 0)
+        steps = check_int(steps, "steps", 0)
         X, squeeze = _as_points(points, 3)
         if X.shape[0] != self.n:
             raise MeshError(
@@ -1008,8 +993,8 @@ def _grid_pass(G, axis, omega, steps, closed, order, inverse):
 
 def _grid(grid, omega, steps, interpolating, order, inverse):
     w = _check_omega(omega)
-    steps = _check_int(steps, "steps", 0)
-    interpolating = _check_closed(interpolating, "interpolating")
+    steps = check_int(steps, "steps", 0)
+    interpolating = check_flag(interpolating, "interpolating")
     order = _check_order(order)
     G, squeeze = _as_grid(grid)
     closed = not interpolating
@@ -1099,10 +1084,10 @@ def subdivision_matrix(n, steps=1, averaging="fairing", omega=0.25, closed=True,
         Rows sum to 1 (affine). Fine points = ``P @ coarse``.
     """
     n = _check_n(n, 2, "coarse points")
-    steps = _check_int(steps, "steps", 0)
+    steps = check_int(steps, "steps", 0)
     averaging = _check_averaging(averaging)
     w = _check_omega(omega)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     order = _check_order(order)
     P = _duplication(n)
     if steps == 0:
@@ -1151,11 +1136,11 @@ def subdivide(points, levels=1, steps=1, averaging="fairing", omega=0.25, closed
     -------
     fine : (n · 2**levels, d) or (n · 2**levels,) ndarray
     """
-    levels = _check_int(levels, "levels", 0)
-    steps = _check_int(steps, "steps", 0)
+    levels = check_int(levels, "levels", 0)
+    steps = check_int(steps, "steps", 0)
     averaging = _check_averaging(averaging)
     w = _check_omega(omega)
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 2)
     if levels == 0:

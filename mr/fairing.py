@@ -40,7 +40,7 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 
-from ._checks import first_nonfinite_row, real_array
+from ._checks import check_int, first_nonfinite_row, real_array
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 from .mesh import Mesh
@@ -83,17 +83,6 @@ def _check_omega(omega) -> float:
             f"Eq. 18 divides by zero), got {omega!r}"
         )
     return w
-
-
-def _check_count(value, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            raise ParameterError(f"{name} must be a non-negative integer, got {value!r}")
-    if value < 0:
-        raise ParameterError(f"{name} must be a non-negative integer, got {value!r}")
-    return int(value)
 
 
 def _check_boundary(boundary) -> str:
@@ -458,8 +447,8 @@ def amplification_estimate(omega: float, iterations: int = 1, n_classes: int = 2
         ≥ 1; ``inf`` if it overflows a double.
     """
     w = _check_omega(omega)
-    it = _check_count(iterations, "iterations")
-    k = _check_count(n_classes, "n_classes")
+    it = check_int(iterations, "iterations")
+    k = check_int(n_classes, "n_classes")
     lg = _log10_amplification(w, it, k)
     return math.inf if lg > 308 else 10.0**lg
 
@@ -822,7 +811,7 @@ class LocalFairing(_FairingBase):
                  boundary: str = "fixed", weights=None, *, layout: str = "permuted"):
         self.mesh = _check_mesh(mesh)
         self.omega = _check_omega(omega)
-        self.iterations = _check_count(iterations, "iterations")
+        self.iterations = check_int(iterations, "iterations")
         self.boundary = _check_boundary(boundary)
         if coloring is None:
             labels = vertex_coloring(mesh, "auto")
@@ -937,7 +926,7 @@ class AdaptiveFairing(_FairingBase):
                  passes: int = 1, boundary: str = "fixed", weights=None):
         self.mesh = _check_mesh(mesh)
         self.omega = _check_omega(omega)
-        self.passes = _check_count(passes, "passes")
+        self.passes = check_int(passes, "passes")
         self.boundary = _check_boundary(boundary)
         n = mesh.n_vertices
         try:

@@ -56,7 +56,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from mr import curves
-from mr._checks import real_array
+from mr._checks import check_flag, check_int, real_array
 from mr.errors import MeshError, ParameterError
 
 __all__ = [
@@ -107,21 +107,6 @@ def _stencil_rows(row_idx, centre, offsets, weights, n_cols, cyclic):
         c = c % n_cols
     v = np.repeat(np.asarray(weights, dtype=np.float64)[:, None], row_idx.size, axis=1)
     return r.ravel(), c.ravel(), v.ravel()
-
-
-def _check_int(value, name, minimum):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ParameterError(f"{name} must be an integer, got {value!r}")
-    value = int(value)
-    if value < minimum:
-        raise ParameterError(f"{name} must be >= {minimum}, got {value}")
-    return value
-
-
-def _check_closed(closed):
-    if not isinstance(closed, (bool, np.bool_)):
-        raise ParameterError(f"closed must be True or False, got {closed!r}")
-    return bool(closed)
 
 
 def _as_points(X, n_rows, name):
@@ -414,8 +399,8 @@ def chaikin(n, closed=True):
     * ``B`` row 0: ``[-1, 3/2, -½]`` on ``f_0..f_2``: ``BP = 0`` (``c_0: -1 + 9/8 - 1/8``,
       ``c_1: 3/8 - 3/8``), ``B Q_0 = 9/8 - 1/8 = 1``, ``B Q_1 = -3/8 + 3/8 = 0``.
     """
-    closed = _check_closed(closed)
-    n = _check_int(n, "n", 2 if closed else 3)
+    closed = check_flag(closed, "closed")
+    n = check_int(n, "n", 2 if closed else 3)
     if closed:
         N = 2 * n
         i = np.arange(n)
@@ -487,8 +472,8 @@ def cubic_bspline(n, closed=True):
     * ``B`` row 0: ``[-½, 5/4, -1, ¼]`` on ``f_0..f_3``, the unique row on that support with
       ``BP = 0`` and ``BQ = e_0``.
     """
-    closed = _check_closed(closed)
-    n = _check_int(n, "n", 3)
+    closed = check_flag(closed, "closed")
+    n = check_int(n, "n", 3)
     if closed:
         N = 2 * n
         i = np.arange(n)
@@ -831,7 +816,7 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
         raise ParameterError(f'kind must be "chaikin" or "cubic_bspline", got {kind!r}')
     if smoothing not in ("fairing", "laplacian", None):
         raise ParameterError(f'smoothing must be "fairing", "laplacian" or None, got {smoothing!r}')
-    closed = _check_closed(closed)
+    closed = check_flag(closed, "closed")
     odd = (not closed) and _TRIALS[kind] is cubic_bspline
     # check the parameters now, not at the first call deep inside decompose_levels
     if smoothing == "fairing":
@@ -844,7 +829,7 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
             raise ParameterError(f"lam must be a real number in [0, 1/2), got {lam!r}")
 
     def factory(n_fine):
-        n_fine = _check_int(n_fine, "n_fine", 4)
+        n_fine = check_int(n_fine, "n_fine", 4)
         if odd != (n_fine % 2 == 1):
             raise MeshError(f"{kind} ({'closed' if closed else 'open'}) needs an "
                             f"{'odd' if odd else 'even'} number of fine points, got {n_fine}")
@@ -880,7 +865,7 @@ def decompose_levels(F, filters_factory, levels):
         ``details[0]`` is the finest level's ``D = B F`` (``(N - m_1, d)``), ``details[-1]`` the
         coarsest level's.
     """
-    levels = _check_int(levels, "levels", 1)
+    levels = check_int(levels, "levels", 1)
     if not callable(filters_factory):
         raise ParameterError(f"filters_factory must be a callable n_fine -> Filters, got {type(filters_factory).__name__}")
     X, squeeze = _as_points(F, None, "F")
@@ -951,7 +936,7 @@ def scan_section(mesh, n_points=512, normal="z", origin=None):
     """
     from scipy.sparse import csgraph
 
-    n_points = _check_int(n_points, "n_points", 4)
+    n_points = check_int(n_points, "n_points", 4)
     axes = ("x", "y", "z", "-x", "-y", "-z")
     if isinstance(normal, str):
         if normal.lower() not in axes:

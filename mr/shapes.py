@@ -7,14 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ParameterError
+from ._checks import check_int
 from .mesh import Mesh
 
-
-def _count(value, name, minimum):
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 __all__ = ["cube", "grid", "torus", "mixed_patch", "tetrahedron"]
 
@@ -42,7 +37,7 @@ def grid(nu: int, nv: int, size=(1.0, 1.0), height=None) -> Mesh:
         Quads along x and y; vertices ``(nu + 1) * (nv + 1)``, row-major in y then x.
     height : callable(x, y) -> z, optional
     """
-    nu, nv = _count(nu, "nu", 1), _count(nv, "nv", 1)
+    nu, nv = check_int(nu, "nu", 1), check_int(nv, "nv", 1)
     x, y = np.meshgrid(np.linspace(0, size[0], nu + 1), np.linspace(0, size[1], nv + 1))
     z = np.zeros_like(x) if height is None else height(x, y)
     v = np.stack([x.ravel(), y.ravel(), z.ravel()], 1)
@@ -55,7 +50,7 @@ def grid(nu: int, nv: int, size=(1.0, 1.0), height=None) -> Mesh:
 def torus(nu: int, nv: int, R: float = 1.0, r: float = 0.4) -> Mesh:
     """Closed (nu × nv)-quad torus grid (valence 4 everywhere; 2-colourable iff nu, nv even)."""
     # fewer than 3 quads around a ring would repeat a vertex inside a face
-    nu, nv = _count(nu, "nu", 3), _count(nv, "nv", 3)
+    nu, nv = check_int(nu, "nu", 3), check_int(nv, "nv", 3)
     u, w = np.meshgrid(np.arange(nu) * 2 * np.pi / nu, np.arange(nv) * 2 * np.pi / nv)
     v = np.stack([(R + r * np.cos(w)) * np.cos(u), (R + r * np.cos(w)) * np.sin(u), r * np.sin(w)], -1)
     i, j = np.meshgrid(np.arange(nu), np.arange(nv))
