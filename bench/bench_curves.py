@@ -25,7 +25,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from _util import interleaved  # noqa: E402
 
 from mr import curves as C  # noqa: E402
 
@@ -35,18 +38,6 @@ def _curve(n):
     t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
     X = np.c_[np.sin(t) + 2 * np.sin(2 * t), np.cos(t) - 2 * np.cos(2 * t), -np.sin(3 * t)]
     return X + 1e-3 * np.random.default_rng(0).standard_normal(X.shape)
-
-
-def _timeit(cases, repeats):
-    """Best wall time (s) of each case; the cases are interleaved within every repeat so that
-    load from other processes hits all of them alike."""
-    best = {name: np.inf for name in cases}
-    for _ in range(repeats):
-        for name, f in cases.items():
-            t0 = time.perf_counter()
-            f()
-            best[name] = min(best[name], time.perf_counter() - t0)
-    return best
 
 
 def main(quick=False):
@@ -90,7 +81,7 @@ def main(quick=False):
         "splu S_l-1 (factor+solve)": lambda: spla.splu(Sl).solve(YB),
         "splu S_l-1 (solve)": lambda: luB.solve(YB),
     }
-    best = _timeit(cases, repeats)
+    best, _ = interleaved(cases, repeats)
     ref = best["matvec"]
 
     scale = np.abs(X).max()
@@ -109,7 +100,7 @@ def main(quick=False):
         ("splu anchored (factor+solve)", "undo anchored `I - K/2`: splu + solve", f"{err_A:.1e}"),
         ("splu anchored (solve)", "… solve only (prefactored)", ""),
         ("spsolve anchored", "… `spsolve`", ""),
-        ("splu S_l-1 (factor+solve)", f"undo `S_l` minus one entry (n+2): splu + solve", f"{err_B:.1e}"),
+        ("splu S_l-1 (factor+solve)", "undo `S_l` minus one entry (n+2): splu + solve", f"{err_B:.1e}"),
         ("splu S_l-1 (solve)", "… solve only (prefactored)", ""),
     ]
     lines = [

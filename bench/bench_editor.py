@@ -11,7 +11,6 @@ Peers, in the same run on the same mesh and edit:
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

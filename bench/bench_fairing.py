@@ -25,36 +25,20 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from _util import best_of  # noqa: E402
 
 import mr  # noqa: E402
 from mr import datasets  # noqa: E402
 from mr.fairing import LocalFairing, fairing_weights  # noqa: E402
 
 
-def torus_grid(nu: int, nv: int) -> mr.Mesh:
-    """A closed nu × nv quad grid on a torus (2-colourable for even nu, nv)."""
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
-    u, v = 2 * np.pi * i / nu, 2 * np.pi * j / nv
-    P = np.stack([(3 + np.cos(v)) * np.cos(u), (3 + np.cos(v)) * np.sin(u), np.sin(v)], -1).reshape(-1, 3)
-    idx = lambda a, b: (a % nu) * nv + (b % nv)  # noqa: E731
-    F = np.stack([idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)], -1).reshape(-1, 4)
-    return mr.Mesh(P, F)
-
-
-def best(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def _fairing_rows(name: str, mesh: mr.Mesh, repeat: int) -> list[str]:
     V = np.array(mesh.vertices)
     W = fairing_weights(mesh, boundary="free")  # plain row-normalized adjacency: the speed limit
-    t_mv = best(lambda: W @ V, repeat)
+    t_mv = best_of(lambda: W @ V, repeat)[0]
     rows = []
     for layout in ("permuted", "global"):
         t0 = time.perf_counter()
@@ -62,12 +46,12 @@ def _fairing_rows(name: str, mesh: mr.Mesh, repeat: int) -> list[str]:
         t_build = time.perf_counter() - t0
         f5 = LocalFairing(mesh, 0.5, 5, coloring=f1.coloring, layout=layout)
         K = len(f1.classes)
-        t_a1 = best(lambda: f1.apply(V), repeat)
-        t_i1 = best(lambda: f1.inverse(V), repeat)
-        t_a5 = best(lambda: f5.apply(V), repeat)
+        t_a1 = best_of(lambda: f1.apply(V), repeat)[0]
+        t_i1 = best_of(lambda: f1.inverse(V), repeat)[0]
+        t_a5 = best_of(lambda: f5.apply(V), repeat)[0]
         # a plain matvec restricted to one class's rows (allocating output), the per-step peer
         Wc = sp.csr_array(W[f1.classes[0]])
-        t_cls = best(lambda: Wc @ V, repeat)
+        t_cls = best_of(lambda: Wc @ V, repeat)[0]
         per_step = t_a5 / (5 * K)
         rows.append(
             f"| {name} | {mesh.n_vertices:,} | {K} | {layout} | {1e3 * t_mv:.3g} | "
@@ -83,12 +67,12 @@ def _pymeshlab_row(name: str, mesh: mr.Mesh, repeat: int) -> str:
 
     V = np.array(mesh.vertices)
     W = fairing_weights(mesh, boundary="free")
-    t_mv = best(lambda: W @ V, repeat)
+    t_mv = best_of(lambda: W @ V, repeat)[0]
     f = LocalFairing(mesh, 0.5, 1)
-    t_a1 = best(lambda: f.apply(V), repeat)
+    t_a1 = best_of(lambda: f.apply(V), repeat)[0]
     ms = pymeshlab.MeshSet()
     ms.add_mesh(mesh.triangulate().to_pymeshlab())
-    t_pml = best(lambda: ms.apply_coord_laplacian_smoothing(stepsmoothnum=1, cotangentweight=False), max(2, repeat // 2))
+    t_pml = best_of(lambda: ms.apply_coord_laplacian_smoothing(stepsmoothnum=1, cotangentweight=False), max(2, repeat // 2))[0]
     return (f"| pymeshlab Laplacian, 1 step (triangulated) | {name} | {mesh.n_vertices:,} | {1e3 * t_pml:.3g} | "
             f"{t_pml / t_mv:.1f}× matvec; {t_pml / t_a1:.1f}× our apply |")
 
@@ -97,9 +81,9 @@ def _lu_rows(name: str, mesh: mr.Mesh, repeat: int) -> list[str]:
     n = mesh.n_vertices
     V = np.array(mesh.vertices)
     W = fairing_weights(mesh, boundary="free")
-    t_mv = best(lambda: W @ V, repeat)
+    t_mv = best_of(lambda: W @ V, repeat)[0]
     f = LocalFairing(mesh, 0.5, 1)
-    t_inv = best(lambda: f.inverse(V), repeat)
+    t_inv = best_of(lambda: f.inverse(V), repeat)[0]
     lam = 0.5
     A = sp.csr_array((1 - lam) * sp.eye_array(n) + lam * W)  # singular on a bipartite mesh ...
     anchors = np.linspace(0, n - 1, 10).astype(np.int64)  # ... until anchors pin it down
@@ -110,7 +94,7 @@ def _lu_rows(name: str, mesh: mr.Mesh, repeat: int) -> list[str]:
     lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A")
     t_fact = time.perf_counter() - t0
     Y = A @ V
-    t_solve = best(lambda: lu.solve(Y), max(2, repeat // 2))
+    t_solve = best_of(lambda: lu.solve(Y), max(2, repeat // 2))[0]
     fill = (lu.L.nnz + lu.U.nnz) / A.nnz
     return [
         f"| anchored LU, factorization | {name} | {n:,} | {1e3 * t_fact:.0f} | {t_fact / t_inv:.0f}× our inverse (fill {fill:.0f}× nnz(A)) |",
@@ -122,16 +106,16 @@ def _lu_rows(name: str, mesh: mr.Mesh, repeat: int) -> list[str]:
 def main(quick: bool = False) -> str:
     repeat = 3 if quick else 7
     if quick:
-        grid = torus_grid(200, 200)
+        grid = mr.shapes.torus(200, 200)
         real = mr.catmull_clark(datasets.quad_scan("bunny", 1000), 2)
         tri = datasets.load_scan("bone")
-        lu_mesh = torus_grid(100, 100)
+        lu_mesh = mr.shapes.torus(100, 100)
         real_name = "bunny quad scan + 2 CC"
     else:
-        grid = torus_grid(1000, 1000)
+        grid = mr.shapes.torus(1000, 1000)
         real = mr.catmull_clark(datasets.quad_scan("bunny", 16000), 4)
         tri = datasets.load_scan("bunny")
-        lu_mesh = torus_grid(500, 500)
+        lu_mesh = mr.shapes.torus(500, 500)
         real_name = "bunny quad scan (8k) + 4 CC"
     lines = [
         "## Local fairing and its local inverse (Eq. 17–18)",
@@ -161,7 +145,7 @@ def main(quick: bool = False) -> str:
     # support of S^-1: independent of n
     nnz = []
     for k in ((32, 100) if quick else (32, 1000)):
-        m = torus_grid(k, k)
+        m = mr.shapes.torus(k, k)
         Si = LocalFairing(m, 0.5, 1).inverse_matrix()
         nnz.append(f"{m.n_vertices:,} vertices: max nnz/row {np.diff(Si.indptr).max()}, "
                    f"max nnz/col {np.diff(sp.csc_array(Si).indptr).max()}")

@@ -22,18 +22,12 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from _util import best_of  # noqa: E402
+
 from mr import filters as mf  # noqa: E402
-
-
-def _best(fn, repeats):
-    best = np.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def _round_trip(bank, F):
@@ -82,9 +76,9 @@ def main(quick: bool = False) -> str:
                 banks.append(("laplacian", lap, time.perf_counter() - t0))
             nnz_s = sum(getattr(smooth, k).nnz for k in "ABPQ")
             L = _speed_limit(nnz_s, 2 * n, rng)
-            t_lim = _best(lambda: L @ F, repeats)
+            t_lim = best_of(lambda: L @ F, repeats)[0]
             for name, bank, t_build in banks:
-                t = _best(lambda: _round_trip(bank, F), repeats)
+                t = best_of(lambda: _round_trip(bank, F), repeats)[0]
                 err = np.abs(_round_trip(bank, F) - F).max() / np.abs(F).max()
                 bw = bank.bandwidth()
                 nnz = sum(getattr(bank, k).nnz for k in "ABPQ")
@@ -113,9 +107,9 @@ def main(quick: bool = False) -> str:
     trial = smooth.meta["trial"]
     nnz_s = sum(getattr(smooth, k).nnz for k in "ABPQ")
     L = _speed_limit(nnz_s, F.shape[0], rng)
-    t_lim = _best(lambda: L @ F, repeats)
+    t_lim = best_of(lambda: L @ F, repeats)[0]
     for name, bank, tb in (("trial", trial, None), ("smooth", smooth, t_build)):
-        t = _best(lambda: _round_trip(bank, F), repeats)
+        t = best_of(lambda: _round_trip(bank, F), repeats)[0]
         err = np.abs(_round_trip(bank, F) - F).max() / fine.bbox_diagonal
         sup = bank.support()
         nnz = sum(getattr(bank, k).nnz for k in "ABPQ")

@@ -23,25 +23,19 @@ every fine vertex moved to its closest point on the scan; ~1M fine faces).
 
 from __future__ import annotations
 
-import time
+import sys
+from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import mr
-from mr import shapes
-from mr import reverse as R
-from mr.mesh import Mesh
-from mr.subdivision import CatmullClark
+import numpy as np  # noqa: E402
+from _util import best_of, interleaved  # noqa: E402
 
-
-def _best(fn, repeats):
-    best = np.inf
-    out = None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+import mr  # noqa: E402
+from mr import shapes  # noqa: E402
+from mr import reverse as R  # noqa: E402
+from mr.mesh import Mesh  # noqa: E402
+from mr.subdivision import CatmullClark  # noqa: E402
 
 
 def _fresh(m):
@@ -59,22 +53,10 @@ def _pymeshlab_forward(coarse, repeats):
         ms.meshing_surface_subdivision_catmull_clark()
         return ms.current_mesh().face_number()
     try:
-        t, _ = _best(run, repeats)
+        t, _ = best_of(run, repeats)
         return t
     except Exception as exc:  # pymeshlab rejects some polygon meshes (DESIGN.md §5)
         return " ".join(str(exc).split())[-60:]
-
-
-def _interleaved(fns, repeats):
-    """Best time of each function, run alternately (same allocator and cache state for all)."""
-    best = [np.inf] * len(fns)
-    outs = [None] * len(fns)
-    for _ in range(repeats):
-        for i, fn in enumerate(fns):
-            t = time.perf_counter()
-            outs[i] = fn()
-            best[i] = min(best[i], time.perf_counter() - t)
-    return best, outs
 
 
 def _case(name, coarse, fine, repeats, pml=False):
@@ -84,27 +66,27 @@ def _case(name, coarse, fine, repeats, pml=False):
         f = _fresh(fine)
         us = R.unsubdivide(f, prefer=prefer)
         return R.reverse_catmull_clark(f, "exact", unsubdivision=us)
-    (t_fwd, t_p, t_a), (_, (C, D), _) = _interleaved(
+    (t_fwd, t_p, t_a), (_, (C, D), _) = interleaved(
         [lambda: CatmullClark(_fresh(coarse)).apply(coarse.vertices), lambda: rev("primal"), lambda: rev("auto")],
         repeats)
     rows.append((name, "forward CC: CatmullClark(coarse) + apply", t_fwd))
-    t_mesh, _ = _best(lambda: mr.catmull_clark(_fresh(coarse)), repeats)
+    t_mesh, _ = best_of(lambda: mr.catmull_clark(_fresh(coarse)), repeats)
     rows.append((name, "forward CC as a Mesh: catmull_clark(coarse) (fine faces too)", t_mesh))
-    t_ff, _ = _best(lambda: CatmullClark(_fresh(fine)).apply(fine.vertices), repeats)
+    t_ff, _ = best_of(lambda: CatmullClark(_fresh(fine)).apply(fine.vertices), repeats)
     rows.append((name, "forward CC of the fine mesh itself (4× more output)", t_ff))
 
     rows.append((name, "reverse exact, prefer='primal' (unsubdivide + reverse + details)", t_p))
     rows.append((name, "reverse exact, prefer='auto'", t_a))
     f = _fresh(fine)
     Q = f.face_indices.reshape(-1, 4)
-    t_lab, lab = _best(lambda: R._Labels(Q, f.n_vertices), repeats)
+    t_lab, lab = best_of(lambda: R._Labels(Q, f.n_vertices), repeats)
     cands = lab.candidate_table("primal", None)
     roles = lab.roles(cands, np.zeros(lab.ncomp, np.int64))
-    t_build, us = _best(lambda: R._build(_fresh(fine), Q, roles, lab.vcomp, "edge"), repeats)
-    t_rules, _ = _best(lambda: R._QuadRules(us), repeats)
-    t_ex, C0 = _best(lambda: us._rules.exact(fine.vertices), repeats)
-    t_sub, _ = _best(lambda: us.subdivide(C0), repeats)
-    t_A, A = _best(lambda: (us._cache.pop("A_exact", None), R.exact_reverse_matrix(us))[1], repeats)
+    t_build, us = best_of(lambda: R._build(_fresh(fine), Q, roles, lab.vcomp, "edge"), repeats)
+    t_rules, _ = best_of(lambda: R._QuadRules(us), repeats)
+    t_ex, C0 = best_of(lambda: us._rules.exact(fine.vertices), repeats)
+    t_sub, _ = best_of(lambda: us.subdivide(C0), repeats)
+    t_A, A = best_of(lambda: (us._cache.pop("A_exact", None), R.exact_reverse_matrix(us))[1], repeats)
     rows.append((name, "  piece: labeling (diagonal components, BFS parities)", t_lab))
     rows.append((name, "  piece: coarse faces + quad-local connectivity checks", t_build))
     rows.append((name, "  piece: quad-local rule tables", t_rules))

@@ -625,8 +625,7 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         raise ParameterError(f"boundary must be one of {BOUNDARY_RULES}, got {boundary!r}")
     if not isinstance(mesh, Mesh):
         raise MeshError(f"unsubdivide needs an mr.Mesh, got {type(mesh).__name__}")
-    n, m = mesh.n_vertices, mesh.n_faces
-    if m == 0:
+    if mesh.n_faces == 0:
         raise TopologyError("unsubdivide needs at least one face; the mesh has none")
     sizes = mesh.face_sizes
     if np.any(sizes != 4):

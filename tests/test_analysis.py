@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 from numpy.polynomial import Polynomial
 
 from mr import analysis as A

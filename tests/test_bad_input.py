@@ -24,13 +24,11 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import io
 import json
 import signal
 import sys
 import threading
 import warnings
-import zipfile
 
 import numpy as np
 import pytest

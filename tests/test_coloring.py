@@ -21,14 +21,6 @@ from mr.errors import ParameterError, TopologyError
 
 
 # ---------------------------------------------------------------------------- meshes made in code
-def torus_grid(nu, nv):
-    """A closed nu × nv quad grid on a torus (bipartite iff nu and nv are even)."""
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
-    u, v = 2 * np.pi * i / nu, 2 * np.pi * j / nv
-    P = np.stack([(3 + np.cos(v)) * np.cos(u), (3 + np.cos(v)) * np.sin(u), np.sin(v)], -1).reshape(-1, 3)
-    idx = lambda a, b: (a % nu) * nv + (b % nv)  # noqa: E731
-    F = np.stack([idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)], -1).reshape(-1, 4)
-    return mr.Mesh(P, F)
 
 
 def mixed_open_mesh():
@@ -101,7 +93,7 @@ def test_bipartite_matches_reference_bfs(bunny_quads):
     assert abs(np.count_nonzero(lab == 0) - np.count_nonzero(lab == 1)) <= 0.1 * cc.n_vertices
 
 
-@pytest.mark.parametrize("make", [mixed_open_mesh, mixed_closed_mesh, lambda: torus_grid(3, 5),
+@pytest.mark.parametrize("make", [mixed_open_mesh, mixed_closed_mesh, lambda: mr.shapes.torus(3, 5),
                                   lambda: datasets.load_scan("bone")])
 def test_every_catmull_clark_mesh_is_two_colourable(make):
     base = make()
@@ -125,8 +117,8 @@ def test_open_mesh_boundary_is_coloured():
 
 
 def test_several_components_and_isolated_vertices():
-    a = torus_grid(4, 6)
-    b = torus_grid(6, 4)
+    a = mr.shapes.torus(4, 6)
+    b = mr.shapes.torus(6, 4)
     V = np.vstack([a.vertices, b.vertices + 10, [[50.0, 0, 0]]])
     F = np.vstack([a.faces, b.faces + a.n_vertices])
     m = mr.Mesh(V, F)
@@ -142,7 +134,7 @@ def _named_edge(msg):
     return i, j
 
 
-@pytest.mark.parametrize("make", [lambda: torus_grid(3, 3), lambda: torus_grid(4, 5),
+@pytest.mark.parametrize("make", [lambda: mr.shapes.torus(3, 3), lambda: mr.shapes.torus(4, 5),
                                   lambda: datasets.load_scan("bone"), mixed_open_mesh])
 def test_odd_cycle_is_reported_with_an_edge_on_it(make):
     m = make()
@@ -160,7 +152,7 @@ def test_odd_cycle_is_reported_with_an_edge_on_it(make):
 
 
 def test_torus_3x3_needs_three_colours():
-    m = torus_grid(3, 3)
+    m = mr.shapes.torus(3, 3)
     lab = vertex_coloring(m, "greedy")
     assert_proper(m, lab)
     assert lab.max() + 1 >= 3
@@ -200,26 +192,26 @@ def test_greedy_is_deterministic_and_seedable():
 
 
 def test_greedy_on_quad_mesh_with_odd_cycles():
-    m = torus_grid(5, 7)
+    m = mr.shapes.torus(5, 7)
     lab = greedy_coloring(m)
     assert_proper(m, lab)
     assert lab.max() + 1 == 3
 
 
 def test_greedy_accepts_sparse_adjacency():
-    m = torus_grid(3, 3)
+    m = mr.shapes.torus(3, 3)
     lab = greedy_coloring(sp.csr_array(m.adjacency))
     assert_proper(m, lab)
 
 
 def test_auto_method():
-    assert vertex_coloring(torus_grid(4, 4), "auto").max() == 1
-    assert vertex_coloring(torus_grid(3, 3), "auto").max() >= 2
+    assert vertex_coloring(mr.shapes.torus(4, 4), "auto").max() == 1
+    assert vertex_coloring(mr.shapes.torus(3, 3), "auto").max() >= 2
 
 
 # ---------------------------------------------------------------------------- check_coloring
 def test_check_coloring_accepts_and_compacts():
-    m = torus_grid(4, 4)
+    m = mr.shapes.torus(4, 4)
     lab = vertex_coloring(m)
     np.testing.assert_array_equal(check_coloring(m, lab), lab)
     np.testing.assert_array_equal(check_coloring(m, 7 + 3 * lab), lab)
@@ -228,7 +220,7 @@ def test_check_coloring_accepts_and_compacts():
 
 
 def test_check_coloring_errors_name_the_problem():
-    m = torus_grid(4, 4)
+    m = mr.shapes.torus(4, 4)
     lab = vertex_coloring(m)
     with pytest.raises(ParameterError, match=r"shape \(16,\)"):
         check_coloring(m, lab[:-1])
@@ -246,7 +238,7 @@ def test_check_coloring_errors_name_the_problem():
 
 def test_invalid_method():
     with pytest.raises(ParameterError, match="method"):
-        vertex_coloring(torus_grid(4, 4), "red-green")
+        vertex_coloring(mr.shapes.torus(4, 4), "red-green")
 
 
 def test_color_classes_partition():
@@ -261,7 +253,7 @@ def test_color_classes_partition():
 
 def test_bipartite_on_large_grid_is_fast_enough():
     # 10^5 vertices: the BFS depth comes from pointer doubling, not a walk per vertex
-    m = torus_grid(320, 320)
+    m = mr.shapes.torus(320, 320)
     lab = bipartite_coloring(m)
     i = np.arange(m.n_vertices)
     np.testing.assert_array_equal(lab, ((i // 320) + (i % 320)) % 2)

@@ -2,7 +2,6 @@
 
 from fractions import Fraction
 from math import comb
-from pathlib import Path
 
 import warnings
 

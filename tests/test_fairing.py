@@ -25,14 +25,6 @@ EPS = np.finfo(float).eps
 
 
 # ---------------------------------------------------------------------------- meshes
-def torus_grid(nu, nv):
-    """A closed nu × nv quad grid on a torus (bipartite iff nu and nv are even)."""
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
-    u, v = 2 * np.pi * i / nu, 2 * np.pi * j / nv
-    P = np.stack([(3 + np.cos(v)) * np.cos(u), (3 + np.cos(v)) * np.sin(u), np.sin(v)], -1).reshape(-1, 3)
-    idx = lambda a, b: (a % nu) * nv + (b % nv)  # noqa: E731
-    F = np.stack([idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)], -1).reshape(-1, 4)
-    return mr.Mesh(P, F)
 
 
 def open_patch(mesh, keep_fraction=0.6):
@@ -239,7 +231,7 @@ def test_bandwidth_independent_of_mesh_size():
     """nnz per row and per column of S and S⁻¹ is the same on 32² (10³) and 320² (10⁵) grids."""
     stats = {}
     for k in (32, 320):
-        m = torus_grid(k, k)
+        m = mr.shapes.torus(k, k)
         f = LocalFairing(m, 0.5, 2)
         Si = f.inverse_matrix()
         S = f.matrix()
@@ -376,7 +368,7 @@ def test_user_coloring(cc_bunny, bone):
 def test_bipartite_required_when_asked(bone):
     with pytest.raises(TopologyError, match="odd cycle"):
         LocalFairing(bone, 0.5, coloring="bipartite")
-    odd = torus_grid(3, 3)
+    odd = mr.shapes.torus(3, 3)
     with pytest.raises(TopologyError, match="odd cycle"):
         LocalFairing(odd, 0.5, coloring="bipartite")
     f = LocalFairing(odd, 0.5, 2)  # default falls back to the greedy colouring

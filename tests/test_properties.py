@@ -17,7 +17,6 @@ All tests are derandomized (fixed example database-free runs), so CI is determin
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
