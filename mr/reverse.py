@@ -145,7 +145,7 @@ class Unsubdivision:
 
     # Built by unsubdivide (keyword-only: the quad data are internal and may change).
     def __init__(self, *, fine, coarse, roles, vertex_of, face_point, component, labeling, boundary,
-                 quads, corner, succ, pred, quads_per_vertex):
+                 quads, corner, tables):
         self.fine = fine
         self.coarse = coarse
         self.roles = roles
@@ -156,7 +156,9 @@ class Unsubdivision:
         self.boundary = boundary
         self.quads = quads
         self.corner = corner
-        self._succ, self._pred, self._nq = succ, pred, quads_per_vertex
+        # per-quad tables _build computed anyway (coarse vertex, face, next/previous coarse
+        # neighbour, boundary edge points, quads per coarse vertex): the rules reuse them
+        self._tables = tables
         self._cache = {}
 
     def __repr__(self):
@@ -267,24 +269,17 @@ class _QuadRules:
         Qr = us.quads
         n_fine = us.n_fine
         nV, nF = us.n_coarse, us.coarse.n_faces
-        vid = np.full(n_fine, -1, np.int64)
-        vid[us.vertex_of] = np.arange(nV)
-        fid = np.full(n_fine, -1, np.int64)
-        fid[us.face_point] = np.arange(nF)
+        t = us._tables
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
         self.e1, self.e2, self.f = Qr[:, 1], Qr[:, 3], Qr[:, 2]
-        self.qv = vid[Qr[:, 0]]
-        self.qf = fid[Qr[:, 2]]
-        self.nb_next = self.qv[us._succ]
-        self.nb_prev = self.qv[us._pred]
-        cnt1 = np.bincount(self.e1, minlength=n_fine)
-        bE = cnt1 == 1  # boundary edge points have one quad per side
+        self.qv, self.qf, self.nb_next, self.nb_prev = t["qv"], t["qf"], t["nb_next"], t["nb_prev"]
+        bE = t["boundary_edge_point"]  # (n_fine,) one quad per side
         b1, b2 = bE[self.e1], bE[self.e2]
         self.b1_idx = np.flatnonzero(b1)
         self.bq = np.flatnonzero(b1 | b2)  # quads touching the boundary
         self.bq1, self.bq2 = b1[self.bq], b2[self.bq]
         self.vertex_of, self.face_point = us.vertex_of, us.face_point
-        nq = us._nq
+        nq = t["quads_per_vertex"]
         vb = np.zeros(nV, bool)
         vb[self.qv[self.bq]] = True
         self.size = np.bincount(self.qf, minlength=nF).astype(np.float64)
@@ -334,11 +329,7 @@ class _QuadRules:
         all-valence-3 component needs the global minimum-norm solve."""
         Xe1, Xf = X[self.e1], X[self.f]
         Xv = X[self.vertex_of]
-        k = self.k[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a = np.where(self.gen[:, None], k / (k - 3), 0.0)
-            be = np.where(self.gen[:, None], -4 / (k * (k - 3)), 0.0)
-            bf = np.where(self.gen[:, None], 1 / (k * (k - 3)), 0.0)
+        a, be, bf = (w[:, None] for w in _interior_weights(self.k, self.gen))
         se = self._scatter(self.qv, Xe1, self.nV)
         sf = self._scatter(self.qv, Xf, self.nV)
         bq = self.bq
@@ -766,6 +757,16 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
     return _finish(res_best, lab, cands, best)
 
 
+def _interior_weights(k, gen):
+    """Weights of the interior vertex rule's inverse, ``v = a v' + b Σ e'_j + c Σ f'_j``:
+    ``a = k/(k−3)``, ``b = −4/(k(k−3))``, ``c = 1/(k(k−3))`` where ``gen`` (interior, k ≠ 3),
+    else 0 (DESIGN.md §3: eliminate ``Σ v_j = 4 Σ e'_j − k v − 2 Σ f'_j`` from the vertex rule).
+    """
+    kf = np.where(gen, np.asarray(k, dtype=np.float64), 4.0)  # (4: any value away from 0 and 3)
+    d = kf * (kf - 3.0)
+    return np.where(gen, kf / (kf - 3.0), 0.0), np.where(gen, -4.0 / d, 0.0), np.where(gen, 1.0 / d, 0.0)
+
+
 def _rotate_quads(Q, roles):
     """Rotate every quad so that its vertex-point corner comes first: (v, e1, f, e2)."""
     R = roles[Q]
@@ -816,10 +817,7 @@ def _estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
     known = (fixed | crease | gen | ((roles == 0) & (nq == 0))) & whole
     known &= np.bincount(v, weights=cut_q, minlength=n) == 0
     C = np.zeros((n, 3))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a = np.where(gen, k / (k - 3), 0.0)
-        be = np.where(gen, -4 / (k * (k - 3)), 0.0)
-        bf = np.where(gen, 1 / (k * (k - 3)), 0.0)
+    a, be, bf = _interior_weights(k, gen)
     Xe1, Xf = X[e1], X[f]
     wb1 = np.where(b1, 1.0, 0.0)
     wb2 = np.where(b2, 1.0, 0.0)
@@ -1286,7 +1284,9 @@ def _build(mesh, Q, roles, vcomp, boundary):
         raise _Fail(bad, [(bad, "the fine vertices do not split into vertex, edge and face points")])
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
-        labeling=np.array([]), boundary=boundary, quads=Qr, corner=pos, succ=succ, pred=pred, quads_per_vertex=nq,
+        labeling=np.array([]), boundary=boundary, quads=Qr, corner=pos,
+        tables=dict(qv=qv, qf=fid[f], nb_next=nb, nb_prev=qv[pred], boundary_edge_point=cnt1 == 1,
+                    quads_per_vertex=nq),
     )
 
 
@@ -1346,11 +1346,7 @@ def exact_reverse_matrix(unsub: Unsubdivision) -> sp.csr_array:
     edges = m.edges
     ea, eb = edges[:, 0], edges[:, 1]
     eid = np.arange(E, dtype=np.int64)
-    kf = k.astype(np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        wv = np.where(gen, kf / (kf - 3.0), 0.0)
-        we = np.where(gen, -4.0 / (kf * (kf - 3.0)), 0.0)
-        wf = np.where(gen, 1.0 / (kf * (kf - 3.0)), 0.0)
+    wv, we, wf = _interior_weights(k, gen)
     be = m.boundary_edges
     a_c = m.face_indices
     rows = [np.flatnonzero(fixed), np.flatnonzero(crease), np.flatnonzero(gen), ea, eb, a_c, edges[be, 0], edges[be, 1]]
