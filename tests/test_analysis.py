@@ -12,9 +12,8 @@ import pytest
 from numpy.polynomial import Polynomial
 
 from mr import analysis as A
+from mr import curves
 from mr.errors import ParameterError
-
-curves = pytest.importorskip("mr.curves")
 
 OMEGAS = (0.125, 0.25, 0.375)
 
