@@ -263,6 +263,13 @@ class _QuadRules:
     (``nb_next``), ``e2`` towards the previous one (``nb_prev``). Every interior coarse edge
     is the ``e1`` of exactly one quad at each end (consistent orientation, checked by
     :func:`unsubdivide`), so sums over a vertex's quads are sums over its edges and faces.
+
+    The sums are sparse products: the quads are grouped by their coarse vertex once (one
+    counting sort), and each sum over a vertex's quads is a CSR matrix on that grouping (a
+    matvec reads its column indices in order and writes each row once, several times faster
+    than a scatter-add over the quads). The face points use the coarse faces themselves
+    (``face_indices``/``face_offsets`` are a CSR structure) and the edge points the one or
+    two quads whose ``e1`` they are.
     """
 
     def __init__(self, us: Unsubdivision):
@@ -270,19 +277,20 @@ class _QuadRules:
         n_fine = us.n_fine
         nV, nF = us.n_coarse, us.coarse.n_faces
         t = us._tables
+        self.us = us
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
         self.e1, self.e2, self.f = Qr[:, 1], Qr[:, 3], Qr[:, 2]
         self.qv, self.qf, self.nb_next, self.nb_prev = t["qv"], t["qf"], t["nb_next"], t["nb_prev"]
+        self.ept, self.x1, self.x2 = t["edge_points"], t["edge_quad_1"], t["edge_quad_2"]
         bE = t["boundary_edge_point"]  # (n_fine,) one quad per side
         b1, b2 = bE[self.e1], bE[self.e2]
-        self.b1_idx = np.flatnonzero(b1)
         self.bq = np.flatnonzero(b1 | b2)  # quads touching the boundary
         self.bq1, self.bq2 = b1[self.bq], b2[self.bq]
         self.vertex_of, self.face_point = us.vertex_of, us.face_point
         nq = t["quads_per_vertex"]
         vb = np.zeros(nV, bool)
         vb[self.qv[self.bq]] = True
-        self.size = np.bincount(self.qf, minlength=nF).astype(np.float64)
+        self.size = np.diff(us.coarse.face_offsets).astype(np.float64)
         fixed = nq == 0
         if us.boundary == "corner":
             fixed |= vb & (nq == 1)
@@ -301,23 +309,55 @@ class _QuadRules:
         flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
         return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
 
+    @cached_property
+    def _by_vertex(self):
+        """(perm, indptr): the quads grouped by coarse vertex, in quad order within a group."""
+        m = self.qv.size
+        g = sp.coo_array((np.ones(m), (self.qv, np.arange(m))), shape=(self.nV, m)).tocsr()
+        return g.indices, g.indptr, g.data
+
+    def _vertex_sum(self, cols, n_cols):
+        """(nV, n_cols) CSR: row v sums the entries ``cols[q]`` over the quads q of v."""
+        perm, indptr, ones = self._by_vertex
+        return sp.csr_array((ones, cols[perm], indptr), shape=(self.nV, n_cols))
+
+    @cached_property
+    def _exact_sums(self):
+        return self._vertex_sum(self.e1, self.n_fine), self._vertex_sum(self.f, self.n_fine)
+
+    @cached_property
+    def _subdivide_ops(self):
+        c = self.us.coarse
+        # face points: mean of the face's corners
+        face_mean = sp.csr_array((np.repeat(1.0 / self.size, np.diff(c.face_offsets)), c.face_indices,
+                                  c.face_offsets), shape=(self.nF, self.nV))
+        # edge points (one row each, in ept order): interior (a + b + f₁ + f₂)/4, boundary
+        # the midpoint (a + b)/2; a, b from the edge point's first e1-quad, f₁, f₂ its two
+        x1, x2 = self.x1, self.x2
+        nE = x1.size
+        inner = x1 != x2
+        two = np.arange(0, 2 * nE + 1, 2)
+        w = np.repeat(np.where(inner, 0.25, 0.5), 2)
+        edge_v = sp.csr_array((w, np.stack([self.qv[x1], self.nb_next[x1]], 1).reshape(-1), two),
+                              shape=(nE, self.nV))
+        edge_f = sp.csr_array((np.repeat(np.where(inner, 0.25, 0.0), 2),
+                               np.stack([self.qf[x1], self.qf[x2]], 1).reshape(-1), two), shape=(nE, self.nF))
+        # vertex points: Σ neighbours + Σ face points over the vertex's quads
+        ring_v = self._vertex_sum(self.nb_next, self.nV)
+        ring_f = self._vertex_sum(self.qf, self.nF)
+        return face_mean, edge_v, edge_f, ring_v, ring_f
+
     def subdivide(self, C: np.ndarray) -> np.ndarray:
         """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`)."""
-        Cq = C[self.qv]
-        FP = self._scatter(self.qf, Cq, self.nF) / self.size[:, None]
-        FPq = FP[self.qf]
-        Cn = C[self.nb_next]
-        # edge points, summed over their one or two e1-quads
-        We = Cq + FPq
-        We *= 0.25
-        b = self.b1_idx
-        We[b] = 0.5 * (Cq[b] + Cn[b])
-        out = self._scatter(self.e1, We, self.n_fine)
+        face_mean, edge_v, edge_f, ring_v, ring_f = self._subdivide_ops
+        FP = face_mean @ C
+        out = np.empty((self.n_fine, C.shape[1]))
         out[self.face_point] = FP
+        out[self.ept] = edge_v @ C + edge_f @ FP
         k = self.k[:, None]
-        ring = self._scatter(self.qv, Cn + FPq, self.nV)  # Σ v_j + Σ f_j (interior vertices)
+        ring = ring_v @ C + ring_f @ FP  # Σ v_j + Σ f_j (interior vertices)
         bq = self.bq
-        Wb = self.bq1[:, None] * Cn[bq] + self.bq2[:, None] * C[self.nb_prev[bq]]
+        Wb = self.bq1[:, None] * C[self.nb_next[bq]] + self.bq2[:, None] * C[self.nb_prev[bq]]
         crease = self._scatter(self.qv[bq], Wb, self.nV)  # the two boundary neighbours
         V = np.where(self.interior[:, None], (k - 2) / k * C + ring / (k * k),
                      np.where(self.crease[:, None], 0.75 * C + 0.125 * crease, C))
@@ -327,13 +367,13 @@ class _QuadRules:
     def exact(self, X: np.ndarray):
         """(nV, d) exact reverse of fine positions ``X`` (DESIGN.md §3), or None where a closed
         all-valence-3 component needs the global minimum-norm solve."""
-        Xe1, Xf = X[self.e1], X[self.f]
+        sum_e1, sum_f = self._exact_sums
         Xv = X[self.vertex_of]
         a, be, bf = (w[:, None] for w in _interior_weights(self.k, self.gen))
-        se = self._scatter(self.qv, Xe1, self.nV)
-        sf = self._scatter(self.qv, Xf, self.nV)
+        se = sum_e1 @ X
+        sf = sum_f @ X
         bq = self.bq
-        Wb = self.bq1[:, None] * Xe1[bq] + self.bq2[:, None] * X[self.e2[bq]]
+        Wb = self.bq1[:, None] * X[self.e1[bq]] + self.bq2[:, None] * X[self.e2[bq]]
         sb = self._scatter(self.qv[bq], Wb, self.nV)
         C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
                      np.where(self.crease[:, None], 2 * Xv - 0.5 * sb, Xv))
@@ -344,7 +384,7 @@ class _QuadRules:
         # the valence-3 clusters are deep)
         uq = self.uq
         e1u = self.e1[uq]
-        R = 4 * X[e1u] - self._scatter(self.e1, Xf, self.n_fine)[e1u]
+        R = 4 * X[e1u] - self._scatter(self.e1, X[self.f], self.n_fine)[e1u]
         qv, nb = self.qv[uq], self.nb_next[uq]
         C[self.U] = 0.0
         for sel in self._layers:
@@ -1286,7 +1326,7 @@ def _build(mesh, Q, roles, vcomp, boundary):
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
         labeling=np.array([]), boundary=boundary, quads=Qr, corner=pos,
         tables=dict(qv=qv, qf=fid[f], nb_next=nb, nb_prev=qv[pred], boundary_edge_point=cnt1 == 1,
-                    quads_per_vertex=nq),
+                    quads_per_vertex=nq, edge_points=ept, edge_quad_1=x1, edge_quad_2=x2),
     )
 
 
