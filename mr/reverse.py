@@ -260,7 +260,7 @@ class _QuadRules:
 
     Quad ``q = (v, e1, f, e2)`` stands for coarse corner ``corner[q]``: coarse vertex ``qv``
     of coarse face ``qf``; ``e1`` is the edge point towards the next vertex of the face
-    (``nb_next``), ``e2`` towards the previous one (``nb_prev``). Every interior coarse edge
+    (``nb_next``), ``e2`` towards the previous one (``qv[pred]``). Every interior coarse edge
     is the ``e1`` of exactly one quad at each end (consistent orientation, checked by
     :func:`unsubdivide`), so sums over a vertex's quads are sums over its edges and faces.
 
@@ -280,16 +280,15 @@ class _QuadRules:
         self.us = us
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
         self.e1, self.e2, self.f = Qr[:, 1], Qr[:, 3], Qr[:, 2]
-        self.qv, self.qf, self.nb_next, self.nb_prev = t["qv"], t["qf"], t["nb_next"], t["nb_prev"]
+        self.qv, self.qf, self.nb_next, self.pred = t["qv"], t["qf"], t["nb_next"], t["pred"]
         self.ept, self.x1, self.x2 = t["edge_points"], t["edge_quad_1"], t["edge_quad_2"]
-        bE = t["boundary_edge_point"]  # (n_fine,) one quad per side
-        b1, b2 = bE[self.e1], bE[self.e2]
-        self.bq = np.flatnonzero(b1 | b2)  # quads touching the boundary
-        self.bq1, self.bq2 = b1[self.bq], b2[self.bq]
+        self.edge_ends = t["edge_ends"]
+        # quads whose e1 (resp. e2) is a boundary edge point: one per boundary edge
+        self.bq1, self.bq2 = t["boundary_e1_quads"], t["boundary_e2_quads"]
         self.vertex_of, self.face_point = us.vertex_of, us.face_point
         nq = t["quads_per_vertex"]
         vb = np.zeros(nV, bool)
-        vb[self.qv[self.bq]] = True
+        vb[self.qv[self.bq1]] = vb[self.qv[self.bq2]] = True
         self.size = np.diff(us.coarse.face_offsets).astype(np.float64)
         fixed = nq == 0
         if us.boundary == "corner":
@@ -308,6 +307,12 @@ class _QuadRules:
         d = W.shape[1]
         flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
         return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
+
+    def _boundary_sum(self, W1, W2):
+        """(nV, d): at each boundary vertex, the sum of ``W1`` over its quads in ``bq1`` and of
+        ``W2`` over its quads in ``bq2`` (rows of W1, W2 follow bq1, bq2)."""
+        return (self._scatter(self.qv[self.bq1], W1, self.nV)
+                + self._scatter(self.qv[self.bq2], W2, self.nV))
 
     @cached_property
     def _by_vertex(self):
@@ -338,7 +343,7 @@ class _QuadRules:
         inner = x1 != x2
         two = np.arange(0, 2 * nE + 1, 2)
         w = np.repeat(np.where(inner, 0.25, 0.5), 2)
-        edge_v = sp.csr_array((w, np.stack([self.qv[x1], self.nb_next[x1]], 1).reshape(-1), two),
+        edge_v = sp.csr_array((w, np.stack(self.edge_ends, 1).reshape(-1), two),
                               shape=(nE, self.nV))
         edge_f = sp.csr_array((np.repeat(np.where(inner, 0.25, 0.0), 2),
                                np.stack([self.qf[x1], self.qf[x2]], 1).reshape(-1), two), shape=(nE, self.nF))
@@ -356,9 +361,7 @@ class _QuadRules:
         out[self.ept] = edge_v @ C + edge_f @ FP
         k = self.k[:, None]
         ring = ring_v @ C + ring_f @ FP  # Σ v_j + Σ f_j (interior vertices)
-        bq = self.bq
-        Wb = self.bq1[:, None] * C[self.nb_next[bq]] + self.bq2[:, None] * C[self.nb_prev[bq]]
-        crease = self._scatter(self.qv[bq], Wb, self.nV)  # the two boundary neighbours
+        crease = self._boundary_sum(C[self.nb_next[self.bq1]], C[self.qv[self.pred[self.bq2]]])  # the two boundary neighbours
         V = np.where(self.interior[:, None], (k - 2) / k * C + ring / (k * k),
                      np.where(self.crease[:, None], 0.75 * C + 0.125 * crease, C))
         out[self.vertex_of] = V
@@ -372,9 +375,7 @@ class _QuadRules:
         a, be, bf = (w[:, None] for w in _interior_weights(self.k, self.gen))
         se = sum_e1 @ X
         sf = sum_f @ X
-        bq = self.bq
-        Wb = self.bq1[:, None] * X[self.e1[bq]] + self.bq2[:, None] * X[self.e2[bq]]
-        sb = self._scatter(self.qv[bq], Wb, self.nV)
+        sb = self._boundary_sum(X[self.e1[self.bq1]], X[self.e2[self.bq2]])
         C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
                      np.where(self.crease[:, None], 2 * Xv - 0.5 * sb, Xv))
         if self.uq.size == 0:
@@ -1192,7 +1193,16 @@ def _diagonal_bfs(G, n, max_runs=4):
 
 
 def _build(mesh, Q, roles, vcomp, boundary):
-    """Coarse mesh for one labeling; raises _Fail with the failing quads."""
+    """Coarse mesh for one labeling; raises _Fail with the failing quads.
+
+    Everything is checked on the fine quads (no fine or coarse edge topology): every edge
+    point is the ``e1`` of one quad and the ``e2`` of one quad on each of its one or two
+    coarse faces, the quads around a face point close one consistently oriented fan, a
+    coarse face repeats no vertex, the two faces of a coarse edge traverse it in opposite
+    directions, no two edge points join the same two coarse vertices, and the quads around a
+    vertex point form one fan (no bowtie). Together these make the coarse mesh manifold,
+    consistently oriented and its edges the edge points one to one.
+    """
     n = mesh.n_vertices
     m = Q.shape[0]
     ar = np.arange(m, dtype=np.int64)
@@ -1202,45 +1212,56 @@ def _build(mesh, Q, roles, vcomp, boundary):
     # parities differ along every V∪F diagonal, which candidate_valid checked)
     cnt1 = np.bincount(e1, minlength=n)
     cnt2 = np.bincount(e2, minlength=n)
-    bad_e = (roles == 1) & ((cnt1 != cnt2) | (cnt1 < 1) | (cnt1 > 2))
-    q_bad_e = bad_e[e1] | bad_e[e2]
     cntF = np.bincount(f, minlength=n)
-    q_bad_f = ((roles == 2) & (cntF < 3))[f]
-    # successor around the face point: the quad whose e2 is this quad's e1, at the same f
-    qa = np.full(n, m, np.int64)
-    np.minimum.at(qa, e2, ar)
-    qb = np.full(n, -1, np.int64)
-    np.maximum.at(qb, e2, ar)
-    c1 = np.minimum(qa[e1], m - 1)
-    c2 = np.maximum(qb[e1], 0)
-    ok1 = (qa[e1] < m) & (f[c1] == f)
-    ok2 = (qb[e1] >= 0) & (f[c2] == f) & (c2 != c1)
-    succ = np.where(ok1, c1, c2)
-    q_bad_succ = ~(ok1 | ok2) | (ok1 & ok2)
-    reasons = []
-    bad = q_bad_e | q_bad_f | q_bad_succ
-    if np.any(bad):
-        reasons = [
+    is_e = roles == 1
+    bad_e = is_e & ((cnt1 != cnt2) | (cnt1 < 1) | (cnt1 > 2))
+    bad_fp = (roles == 2) & (cntF < 3)
+    if bad_e.any() or bad_fp.any():  # (per-quad masks only on failure)
+        q_bad_e, q_bad_f = bad_e[e1] | bad_e[e2], bad_fp[f]
+        raise _Fail(q_bad_e | q_bad_f, [
             (q_bad_e, "an edge point here does not lie on one or two coarse faces (it needs 2 or 4 quads, half of them on each side)"),
             (q_bad_f, "its face point has fewer than 3 quads (a coarse face needs 3 or more vertices)"),
-            (q_bad_succ, "the quads around its face point do not close a consistently oriented fan (a face point on the boundary, or flipped quads)"),
-        ]
-        raise _Fail(bad, reasons)
-    hits = np.bincount(succ, minlength=m)
-    q_bad_inj = hits[succ] != 1
-    if np.any(q_bad_inj):
-        raise _Fail(q_bad_inj, [(q_bad_inj, "two quads of its face point claim the same successor")])
+        ])
+    # Per edge point p: its e1-quads x1 ≤ x2 and e2-quads y1 ≤ y2 (one each on the boundary,
+    # where x1 = x2). Around a face point, the quad after x is the e2-quad of x's e1 on the
+    # same face, so matching p's e1- and e2-quads by face gives every quad its successor.
+    qa1 = np.full(n, m, np.int64)
+    np.minimum.at(qa1, e1, ar)
+    qb1 = np.full(n, -1, np.int64)
+    np.maximum.at(qb1, e1, ar)
+    qa2 = np.full(n, m, np.int64)
+    np.minimum.at(qa2, e2, ar)
+    qb2 = np.full(n, -1, np.int64)
+    np.maximum.at(qb2, e2, ar)
+    ept = np.flatnonzero(is_e)
+    x1, x2, y1, y2 = qa1[ept], qb1[ept], qa2[ept], qb2[ept]
+    inner = x1 != x2  # two faces: an interior coarse edge
+    fx1, fx2, fy1, fy2 = f[x1], f[x2], f[y1], f[y2]
+    straight = (fy1 == fx1) & (fy2 == fx2)
+    crossed = (fy1 == fx2) & (fy2 == fx1)
+    # (both at once only if both e1-quads are on one face: that face would use p twice)
+    ok = np.where(inner, straight ^ crossed, fy1 == fx1)
+    if not ok.all():
+        bad = np.zeros(m, bool)
+        bad[x1[~ok]] = bad[x2[~ok]] = True
+        raise _Fail(bad, [(bad, "the quads around its face point do not close a consistently oriented fan (a face point on the boundary, or flipped quads)")])
+    s1 = np.where(straight | ~inner, y1, y2)  # successor of x1 (same face)
+    s2 = np.where(straight, y2, y1)  # successor of x2 (interior edges)
+    succ = np.empty(m, np.int64)
+    pred = np.empty(m, np.int64)
+    succ[x1], pred[s1] = s1, x1
+    xi, si = x2[inner], s2[inner]
+    succ[xi], pred[si] = si, xi
+    # (succ is a bijection: every quad is the e1-quad and the e2-quad of exactly one point)
     # rank of each quad around its face point (list ranking by pointer jumping)
     start = np.full(n, m, np.int64)
     np.minimum.at(start, f, ar)
     is_start = start[f] == ar
-    pred = np.empty(m, np.int64)
-    pred[succ] = ar
     p = np.where(is_start, ar, pred)
-    d = np.where(is_start, 0, 1).astype(np.int64)
+    d = (~is_start).astype(np.int64)
     kmax = int(cntF.max())
     for _ in range(int(np.ceil(np.log2(max(kmax, 2)))) + 1):
-        d = d + d[p]
+        d += d[p]
         p = p[p]
     q_bad_cyc = p != start[f]
     if np.any(q_bad_cyc):
@@ -1255,9 +1276,11 @@ def _build(mesh, Q, roles, vcomp, boundary):
     sizes = cntF[fpts]
     offsets = np.zeros(nF + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
-    pos = offsets[fid[f]] + d
+    qf = fid[f]
+    pos = offsets[qf] + d
+    qv = vid[v]
     face_indices = np.empty(m, np.int64)
-    face_indices[pos] = vid[v]
+    face_indices[pos] = qv
     # a coarse face must not repeat a vertex (per-row sort when all faces have one size)
     dup = np.zeros(m, bool)
     if nF and np.all(sizes == sizes[0]):
@@ -1265,9 +1288,9 @@ def _build(mesh, Q, roles, vcomp, boundary):
         rows = np.sort(face_indices.reshape(nF, k0), axis=1)
         badf = np.any(rows[:, 1:] == rows[:, :-1], axis=1)
         if np.any(badf):
-            dup = badf[fid[f]]
+            dup = badf[qf]
     else:
-        key = fid[f] * max(nV, 1) + vid[v]
+        key = qf * max(nV, 1) + qv
         order = np.argsort(key, kind="stable")
         ks = key[order]
         dd = ks[1:] == ks[:-1]
@@ -1277,24 +1300,15 @@ def _build(mesh, Q, roles, vcomp, boundary):
         raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
     # The coarse mesh must be manifold and its edges must be the edge points one to one; all
     # checked on the fine quads (no coarse edge topology: that is built only when asked for).
-    qv = vid[v]
     nb = qv[succ]  # the coarse vertex at the other end of e1
-    qa1 = np.full(n, m, np.int64)
-    np.minimum.at(qa1, e1, ar)
-    qb1 = np.full(n, -1, np.int64)
-    np.maximum.at(qb1, e1, ar)
-    ept = np.flatnonzero(roles == 1)
-    x1, x2 = qa1[ept], qb1[ept]
-    inner = x1 != x2  # two e1-quads: an interior coarse edge
+    a, b = qv[x1], nb[x1]  # the coarse edge of each edge point, as its first e1-quad runs it
     # the two faces of an interior edge traverse it in opposite directions
-    q_bad_or = np.zeros(m, bool)
-    flip = inner & ~((qv[x2] == nb[x1]) & (nb[x2] == qv[x1]))
-    q_bad_or[x1[flip]] = q_bad_or[x2[flip]] = True
-    if np.any(q_bad_or):
-        raise _Fail(q_bad_or, [(q_bad_or, "its edge point's two coarse faces do not traverse the coarse edge in opposite directions (inconsistent orientation or a doubled face)")])
-    lo = np.minimum(qv[x1], nb[x1])
-    hi = np.maximum(qv[x1], nb[x1])
-    key = lo * max(nV, 1) + hi
+    flip = inner & ~((qv[x2] == b) & (nb[x2] == a))
+    if np.any(flip):
+        bad = np.zeros(m, bool)
+        bad[x1[flip]] = bad[x2[flip]] = True
+        raise _Fail(bad, [(bad, "its edge point's two coarse faces do not traverse the coarse edge in opposite directions (inconsistent orientation or a doubled face)")])
+    key = np.minimum(a, b) * max(nV, 1) + np.maximum(a, b)
     order = np.argsort(key)
     ks = key[order]
     dd = np.flatnonzero(ks[1:] == ks[:-1])
@@ -1303,15 +1317,17 @@ def _build(mesh, Q, roles, vcomp, boundary):
         for j in (order[dd], order[dd + 1]):
             bad[x1[j]] = True
         raise _Fail(bad, [(bad, "two edge points join the same two coarse vertices (the coarse mesh would have a doubled edge with more than two faces)")])
-    # one fan per vertex point: rotate around v from quad q across its e2 to the other e1-quad
-    # of that edge point (the first is pred[q], at the previous vertex of the same face). The
-    # rotation links form one chain or cycle per fan, so the coarse mesh is manifold at every
-    # vertex iff the link graph has as many components as there are vertex points with quads.
-    g = e2
-    has = qa1[g] != qb1[g]
-    rot = (qa1[g] + qb1[g] - pred)[has]
+    # one fan per vertex point: rotate around v from quad q across its e2 to the other
+    # e1-quad of that edge point (the first is pred[q], on the same face): y = s1 goes to
+    # x2, y = s2 to x1. The rotation links form one chain or cycle per fan, so the coarse mesh
+    # is manifold at every vertex iff the link graph has as many components as there are
+    # vertex points with quads.
+    rot = np.full(m, -1, np.int64)
+    rot[s1[inner]] = xi
+    rot[si] = x1[inner]
+    has = rot >= 0
     nq = np.bincount(qv, minlength=nV)
-    links = sp.csr_array((np.ones(rot.size), rot, np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
+    links = sp.csr_array((np.ones(2 * xi.size), rot[has], np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
     nfans, fan = csgraph.connected_components(links, directed=True, connection="weak")
     if nfans != np.count_nonzero(nq):
         lo = np.full(nV, nfans, np.int64)
@@ -1325,8 +1341,9 @@ def _build(mesh, Q, roles, vcomp, boundary):
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
         labeling=np.array([]), boundary=boundary, quads=Qr, corner=pos,
-        tables=dict(qv=qv, qf=fid[f], nb_next=nb, nb_prev=qv[pred], boundary_edge_point=cnt1 == 1,
-                    quads_per_vertex=nq, edge_points=ept, edge_quad_1=x1, edge_quad_2=x2),
+        tables=dict(qv=qv, qf=qf, nb_next=nb, pred=pred, quads_per_vertex=nq,
+                    edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
+                    boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
     )
 
 
