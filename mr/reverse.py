@@ -273,13 +273,12 @@ class _QuadRules:
     """
 
     def __init__(self, us: Unsubdivision):
-        Qr = us.quads
         n_fine = us.n_fine
         nV, nF = us.n_coarse, us.coarse.n_faces
         t = us._tables
         self.us = us
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
-        self.e1, self.e2, self.f = Qr[:, 1], Qr[:, 3], Qr[:, 2]
+        self.e1, self.f, self.e2 = t["corners"][1:]
         self.qv, self.qf, self.nb_next, self.pred = t["qv"], t["qf"], t["nb_next"], t["pred"]
         self.ept, self.x1, self.x2 = t["edge_points"], t["edge_quad_1"], t["edge_quad_2"]
         self.edge_ends = t["edge_ends"]
@@ -939,14 +938,21 @@ class _Labels:
         self.Q, self.n = Q, n
         # Diagonal graph: both diagonals of every quad.
         # (int32 indices and float64 data are what csgraph works in: no conversion copies)
-        Q32 = Q.astype(np.int32 if n < 2**31 - 1 else np.int64)
-        r = np.concatenate([Q32[:, 0], Q32[:, 1], Q32[:, 2], Q32[:, 3]])
-        c = np.concatenate([Q32[:, 2], Q32[:, 3], Q32[:, 0], Q32[:, 1]])
-        G = sp.csr_array((np.ones(r.size), (r, c)), shape=(n, n))
+        # (corners as contiguous rows: strided columns of Q gather several times slower)
+        QT = np.ascontiguousarray(Q.T)
+        Q32 = QT.astype(np.int32 if n < 2**31 - 1 else np.int64)
+        r = Q32.reshape(-1)
+        c = Q32[[2, 3, 0, 1]].reshape(-1)
+        G = sp.coo_array((np.ones(r.size), (r, c)), shape=(n, n))
+        # A breadth-first search reads only the rows' column lists, in any order and with
+        # repeats, so skip the canonicalisation (sorting every row, summing duplicates)
+        # that tocsr() would otherwise do: the flag is set on this temporary COO only.
+        G.has_canonical_format = True
+        G = G.tocsr()
         k, self.dlab, par, droot, self.balls = _diagonal_bfs(G, n)
         # The quad's two corner classes must be different diagonal components, and every
         # diagonal component must face exactly one other (E faces V∪F): the 2-colouring.
-        la, lb = self.dlab[Q[:, 0]], self.dlab[Q[:, 1]]
+        la, lb = self.dlab[QT[0]], self.dlab[QT[1]]
         same = la == lb
         if np.any(same):
             f = int(np.flatnonzero(same)[0])
@@ -980,11 +986,11 @@ class _Labels:
         self.comp_isolated[self.vcomp[isolated]] = True
         self.par = par
         # A diagonal component is bipartite if no diagonal joins equal parities.
-        bad02 = par[Q[:, 0]] == par[Q[:, 2]]
-        bad13 = par[Q[:, 1]] == par[Q[:, 3]]
+        bad02 = par[QT[0]] == par[QT[2]]
+        bad13 = par[QT[1]] == par[QT[3]]
         self.d_bad_face = np.full(k, m, np.int64)
-        np.minimum.at(self.d_bad_face, self.dlab[Q[bad02, 0]], np.flatnonzero(bad02))
-        np.minimum.at(self.d_bad_face, self.dlab[Q[bad13, 1]], np.flatnonzero(bad13))
+        np.minimum.at(self.d_bad_face, self.dlab[QT[0][bad02]], np.flatnonzero(bad02))
+        np.minimum.at(self.d_bad_face, self.dlab[QT[1][bad13]], np.flatnonzero(bad13))
         self.m = m
         self.comp_size = np.bincount(comp_of_d, weights=np.bincount(self.dlab, minlength=k), minlength=self.ncomp)
         # every root is the lowest vertex of its diagonal component (_diagonal_bfs)
@@ -1207,7 +1213,10 @@ def _build(mesh, Q, roles, vcomp, boundary):
     m = Q.shape[0]
     ar = np.arange(m, dtype=np.int64)
     Qr = _rotate_quads(Q, roles)
-    v, e1, f, e2 = Qr[:, 0], Qr[:, 1], Qr[:, 2], Qr[:, 3]
+    # one contiguous array per corner: gathers, bincounts and ufunc.at on a strided column
+    # of the (m, 4) array cost several times more
+    QT = np.ascontiguousarray(Qr.T)
+    v, e1, f, e2 = QT
     # (the colourings already make every quad (V, E, F, E): E alternates with V∪F, and V/F
     # parities differ along every V∪F diagonal, which candidate_valid checked)
     cnt1 = np.bincount(e1, minlength=n)
@@ -1341,7 +1350,7 @@ def _build(mesh, Q, roles, vcomp, boundary):
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
         labeling=np.array([]), boundary=boundary, quads=Qr, corner=pos,
-        tables=dict(qv=qv, qf=qf, nb_next=nb, pred=pred, quads_per_vertex=nq,
+        tables=dict(corners=QT, qv=qv, qf=qf, nb_next=nb, pred=pred, quads_per_vertex=nq,
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
     )
