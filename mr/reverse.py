@@ -693,7 +693,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
             if np.any(none):
                 return None, choice
             try:
-                return _build(mesh, Q, lab.roles(cands, choice), lab.vcomp, boundary), choice
+                return _build(mesh, lab.QT, lab.roles(cands, choice), lab.vcomp, boundary), choice
             except _Fail as fail:
                 bad_comp = np.zeros(lab.ncomp, bool)
                 bad_comp[lab.vcomp[Q[fail.quad_bad, 0]]] = True
@@ -939,16 +939,19 @@ class _Labels:
         # Diagonal graph: both diagonals of every quad.
         # (int32 indices and float64 data are what csgraph works in: no conversion copies)
         # (corners as contiguous rows: strided columns of Q gather several times slower)
-        QT = np.ascontiguousarray(Q.T)
+        self.QT = QT = np.ascontiguousarray(Q.T)
         Q32 = QT.astype(np.int32 if n < 2**31 - 1 else np.int64)
         r = Q32.reshape(-1)
         c = Q32[[2, 3, 0, 1]].reshape(-1)
-        G = sp.coo_array((np.ones(r.size), (r, c)), shape=(n, n))
+        G = sp.coo_array((np.ones(r.size, np.int8), (r, c)), shape=(n, n))
         # A breadth-first search reads only the rows' column lists, in any order and with
         # repeats, so skip the canonicalisation (sorting every row, summing duplicates)
         # that tocsr() would otherwise do: the flag is set on this temporary COO only.
         G.has_canonical_format = True
         G = G.tocsr()
+        # csgraph works on float64 weights and takes explicit zeros as edges: untouched
+        # calloc'd zeros cost nothing (a float copy of the int8 data would)
+        G = sp.csr_array((np.zeros(G.nnz), G.indices, G.indptr), shape=(n, n))
         k, self.dlab, par, droot, self.balls = _diagonal_bfs(G, n)
         # The quad's two corner classes must be different diagonal components, and every
         # diagonal component must face exactly one other (E faces V∪F): the 2-colouring.
@@ -1198,8 +1201,9 @@ def _diagonal_bfs(G, n, max_runs=4):
     return k, dlab, par, droot, [order[1:]]
 
 
-def _build(mesh, Q, roles, vcomp, boundary):
-    """Coarse mesh for one labeling; raises _Fail with the failing quads.
+def _build(mesh, QT, roles, vcomp, boundary):
+    """Coarse mesh for one labeling (``QT`` (4, m): the fine quads' corners as rows); raises
+    _Fail with the failing quads.
 
     Everything is checked on the fine quads (no fine or coarse edge topology): every edge
     point is the ``e1`` of one quad and the ``e2`` of one quad on each of its one or two
@@ -1210,12 +1214,12 @@ def _build(mesh, Q, roles, vcomp, boundary):
     consistently oriented and its edges the edge points one to one.
     """
     n = mesh.n_vertices
-    m = Q.shape[0]
+    m = QT.shape[1]
     ar = np.arange(m, dtype=np.int64)
-    Qr = _rotate_quads(Q, roles)
-    # one contiguous array per corner: gathers, bincounts and ufunc.at on a strided column
-    # of the (m, 4) array cost several times more
-    QT = np.ascontiguousarray(Qr.T)
+    off = np.flatnonzero(roles[QT[0]] != 0)  # quads not starting at their vertex point
+    if off.size:  # (none in a mesh mr's CatmullClark wrote)
+        QT = QT.copy()
+        QT[:, off] = _rotate_quads(QT[:, off].T, roles).T
     v, e1, f, e2 = QT
     # (the colourings already make every quad (V, E, F, E): E alternates with V∪F, and V/F
     # parities differ along every V∪F diagonal, which candidate_valid checked)
@@ -1277,11 +1281,13 @@ def _build(mesh, Q, roles, vcomp, boundary):
         raise _Fail(q_bad_cyc, [(q_bad_cyc, "the quads around its face point form more than one fan (non-manifold)")])
     is_v = roles == 0
     is_f = roles == 2
-    vid = np.cumsum(is_v) - 1
-    fid = np.cumsum(is_f) - 1
     vpts = np.flatnonzero(is_v)
     fpts = np.flatnonzero(is_f)
     nV, nF = vpts.size, fpts.size
+    vid = np.empty(n, np.int64)  # coarse index of each vertex point (read only there)
+    vid[vpts] = np.arange(nV)
+    fid = np.empty(n, np.int64)
+    fid[fpts] = np.arange(nF)
     sizes = cntF[fpts]
     offsets = np.zeros(nF + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
@@ -1292,10 +1298,14 @@ def _build(mesh, Q, roles, vcomp, boundary):
     face_indices[pos] = qv
     # a coarse face must not repeat a vertex (per-row sort when all faces have one size)
     dup = np.zeros(m, bool)
-    if nF and np.all(sizes == sizes[0]):
+    if nF and np.all(sizes == sizes[0]) and sizes[0] <= 8:
+        # one size (usually quads): compare each corner with the next k0 // 2 (cyclically)
         k0 = int(sizes[0])
-        rows = np.sort(face_indices.reshape(nF, k0), axis=1)
-        badf = np.any(rows[:, 1:] == rows[:, :-1], axis=1)
+        rows = face_indices.reshape(nF, k0)
+        wrap = np.concatenate([rows, rows[:, :k0 // 2]], axis=1)
+        badf = np.zeros(nF, bool)
+        for sh in range(1, k0 // 2 + 1):
+            badf |= (rows == wrap[:, sh:sh + k0]).any(axis=1)
         if np.any(badf):
             dup = badf[qf]
     else:
@@ -1349,7 +1359,7 @@ def _build(mesh, Q, roles, vcomp, boundary):
         raise _Fail(bad, [(bad, "the fine vertices do not split into vertex, edge and face points")])
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
-        labeling=np.array([]), boundary=boundary, quads=Qr, corner=pos,
+        labeling=np.array([]), boundary=boundary, quads=QT.T, corner=pos,
         tables=dict(corners=QT, qv=qv, qf=qf, nb_next=nb, pred=pred, quads_per_vertex=nq,
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
