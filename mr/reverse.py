@@ -1338,20 +1338,16 @@ def _build(mesh, QT, roles, vcomp, boundary):
         raise _Fail(bad, [(bad, "two edge points join the same two coarse vertices (the coarse mesh would have a doubled edge with more than two faces)")])
     # one fan per vertex point: rotate around v from quad q across its e2 to the other
     # e1-quad of that edge point (the first is pred[q], on the same face): y = s1 goes to
-    # x2, y = s2 to x1. The rotation links form one chain or cycle per fan, so the coarse mesh
-    # is manifold at every vertex iff the link graph has as many components as there are
-    # vertex points with quads.
+    # x2, y = s2 to x1. The rotation is injective and splits each vertex's quads into its
+    # fans (cycles, or chains from a quad with a boundary e1 to one with a boundary e2); the
+    # coarse mesh is manifold at v iff the fan through one quad of v has all nq[v] of them.
     rot = np.full(m, -1, np.int64)
     rot[s1[inner]] = xi
     rot[si] = x1[inner]
-    has = rot >= 0
     nq = np.bincount(qv, minlength=nV)
-    links = sp.csr_array((np.ones(2 * xi.size), rot[has], np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
-    nfans, fan = csgraph.connected_components(links, directed=True, connection="weak")
-    if nfans != np.count_nonzero(nq):
-        lo = np.full(nV, nfans, np.int64)
-        np.minimum.at(lo, qv, fan)
-        bad = lo[qv] != fan  # quads of a second (or later) fan at their vertex
+    bad_v = _fan_lengths(rot, qv, nq, x1[~inner]) != nq
+    if np.any(bad_v):
+        bad = bad_v[qv]
         raise _Fail(bad, [(bad, "the coarse mesh would have a non-manifold ('bowtie') vertex")])
     coarse = Mesh.from_flat(mesh.vertices[vpts], face_indices, offsets, validate=False)
     if nV + ept.size + nF != n:  # cannot happen after the checks above (every vertex has a role)
@@ -1364,6 +1360,45 @@ def _build(mesh, QT, roles, vcomp, boundary):
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
     )
+
+
+def _fan_lengths(rot, qv, nq, chain_starts, max_steps=256):
+    """(nV,) number of quads in the fan through one quad of every coarse vertex.
+
+    ``rot`` (m,) is the rotation to the next quad around the same vertex (−1 at the end of
+    a boundary chain), ``chain_starts`` the quads whose e1 is a boundary edge point (where a
+    chain starts). Walks all vertices at once, one step per round, dropping a vertex when
+    its walk closes its cycle or ends its chain, so the work is one gather per quad and the
+    rounds are as many as the largest fan; beyond ``max_steps`` rounds the remaining
+    vertices are counted by connected components of the rotation links instead.
+    """
+    nV, m = nq.size, rot.size
+    start = np.full(nV, -1, np.int64)
+    start[qv] = np.arange(m)  # any quad of the vertex (for a cycle)
+    starts_per_v = np.bincount(qv[chain_starts], minlength=nV)
+    start[qv[chain_starts]] = chain_starts  # a boundary vertex: walk its chain from the start
+    out = np.zeros(nV, np.int64)
+    out[starts_per_v > 1] = -1  # two chains: two fans
+    act = np.flatnonzero((nq > 0) & (starts_per_v <= 1))
+    s0 = start[act]
+    cur = rot[s0]
+    for step in range(1, max_steps + 1):
+        done = (cur == s0) | (cur < 0)
+        out[act[done]] = step
+        keep = ~done
+        if not keep.any():
+            return out
+        act, s0, cur = act[keep], s0[keep], rot[cur[keep]]
+    # very long fans: count them exactly by the weak components of the links
+    has = rot >= 0
+    links = sp.csr_array((np.ones(int(has.sum())), rot[has], np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
+    _, fan = csgraph.connected_components(links, directed=True, connection="weak")
+    lo = np.full(nV, m, np.int64)
+    np.minimum.at(lo, qv, fan)
+    hi = np.full(nV, -1, np.int64)
+    np.maximum.at(hi, qv, fan)
+    out[act] = np.where(lo[act] == hi[act], nq[act], -1)
+    return out
 
 
 def _component_scores(res: Unsubdivision, X, lab) -> np.ndarray:

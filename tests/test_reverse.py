@@ -5,6 +5,7 @@ import pytest
 import scipy.sparse as sp
 
 import mr
+from mr import reverse as R
 from mr import shapes
 from mr.errors import MeshError, ParameterError, TopologyError
 from mr.mesh import Mesh
@@ -496,3 +497,27 @@ def test_fast_path_input_checks_and_amplification_from_topology():
     # the amplification bound needs no reverse to have run, and equals the matrix row sums here
     us2 = unsubdivide(fine)
     assert us2.amplification == pytest.approx(float(abs(exact_reverse_matrix(us2)).sum(axis=1).max()))
+
+
+@pytest.mark.parametrize("max_steps", [256, 1])
+def test_fan_lengths_find_every_second_fan(max_steps):
+    """The bowtie test of unsubdivide: walks (and, past max_steps, connected components)."""
+    # quads 0..14 around coarse vertices 0..4; rot = next quad around the vertex, −1 ends a chain
+    qv = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 4, 4])
+    rot = np.array([1, 2, 0, 4, 5, -1, 7, 6, 9, 8, 11, -1, 12, -1, -1])
+    chain_starts = np.array([3, 10, 13, 14])
+    nq = np.bincount(qv)
+    single = R._fan_lengths(rot, qv, nq, chain_starts, max_steps=max_steps) == nq
+    # 0: one 3-cycle; 1: one chain; 2: two 2-cycles; 3: a chain and a 1-cycle; 4: two chains
+    assert single.tolist() == [True, True, False, False, False]
+
+
+def test_fine_bowtie_is_named():
+    """Two subdivided grids glued at one vertex point: no manifold coarse mesh exists."""
+    a = mr.catmull_clark(shapes.grid(2, 2))
+    n = a.n_vertices
+    V = np.vstack([a.vertices, a.vertices + [5.0, 0, 0]])
+    F = np.vstack([a.faces, a.faces + n])
+    F[F == n] = 0  # vertex 0 of the second copy becomes vertex 0 of the first
+    with pytest.raises(mr.TopologyError, match="fans"):
+        R.unsubdivide(mr.Mesh(V, F))
