@@ -280,6 +280,7 @@ class _QuadRules:
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
         self.e1, self.f, self.e2 = t["corners"][1:]
         self.qv, self.qf, self.nb_next, self.pred = t["qv"], t["qf"], t["nb_next"], t["pred"]
+        self.succ, self.rot = t["succ"], t["rot"]
         self.ept, self.x1, self.x2 = t["edge_points"], t["edge_quad_1"], t["edge_quad_2"]
         self.edge_ends = t["edge_ends"]
         # quads whose e1 (resp. e2) is a boundary edge point: one per boundary edge
@@ -384,7 +385,8 @@ class _QuadRules:
         # the valence-3 clusters are deep)
         uq = self.uq
         e1u = self.e1[uq]
-        R = 4 * X[e1u] - self._scatter(self.e1, X[self.f], self.n_fine)[e1u]
+        other = self.rot[self.succ[uq]]  # the edge point's e1-quad on its other face
+        R = 4 * X[e1u] - X[self.f[uq]] - X[self.f[other]]
         qv, nb = self.qv[uq], self.nb_next[uq]
         C[self.U] = 0.0
         for sel in self._layers:
@@ -1356,7 +1358,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
         labeling=np.array([]), boundary=boundary, quads=QT.T, corner=pos,
-        tables=dict(corners=QT, qv=qv, qf=qf, nb_next=nb, pred=pred, quads_per_vertex=nq,
+        tables=dict(corners=QT, qv=qv, qf=qf, nb_next=nb, pred=pred, succ=succ, rot=rot, quads_per_vertex=nq,
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
     )
