@@ -60,7 +60,7 @@ from scipy.sparse import csgraph
 from scipy.sparse import linalg as spla
 
 from .errors import MeshError, ParameterError, TopologyError
-from .mesh import Mesh
+from .mesh import Mesh, bbox_diagonal
 from .subdivision import BOUNDARY_RULES, CatmullClark, as_real_rows
 
 __all__ = [
@@ -534,7 +534,7 @@ def detail_frames(mesh: Mesh, base=None, *, scale: float | None = None) -> np.nd
     nrm = topo.vertex_face_incidence @ fa  # (n, 3), zero rows for isolated vertices
     ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
     if scale is None:
-        scale = mesh.bbox_diagonal if base is None else _diag(X)
+        scale = mesh.bbox_diagonal if base is None else bbox_diagonal(X)
     bad = ln <= 1e-300 + 1e-14 * scale * scale
     nrm[bad] = (0.0, 0.0, 1.0)
     ln[bad] = 1.0
@@ -571,13 +571,6 @@ def _cross(u, v):
     np.multiply(u[:, 0], v[:, 1], out=out[:, 2])
     out[:, 2] -= u[:, 1] * v[:, 0]
     return out
-
-
-def _diag(X):
-    if X.shape[0] == 0:
-        return 1.0
-    d = float(np.linalg.norm(X.max(0) - X.min(0)))
-    return d if d > 0 else 1.0
 
 
 def to_local(vectors, frames) -> np.ndarray:
@@ -985,7 +978,8 @@ class _Labels:
         self.is_lo_d = np.arange(k) == lo  # the lower-numbered of the two classes
         self.vcomp = comp_of_d[self.dlab]
         self.vis_lo = self.is_lo_d[self.dlab]
-        isolated = np.diff(G.indptr) == 0  # in no quad: no diagonals
+        self.degree = np.diff(G.indptr)  # quads per vertex (one diagonal per quad corner)
+        isolated = self.degree == 0  # in no quad: no diagonals
         self.isolated = isolated
         self.comp_isolated = np.zeros(self.ncomp, bool)
         self.comp_isolated[self.vcomp[isolated]] = True
@@ -1058,9 +1052,10 @@ class _Labels:
         inball = np.zeros(n, bool)
         for order in self.balls:  # one BFS order per run (at most a handful)
             inball[order[: max(K // len(self.balls), 1)]] = True
-        keep = inball[Q].all(axis=1)
+        QT = self.QT
+        keep = inball[QT[0]] & inball[QT[1]] & inball[QT[2]] & inball[QT[3]]
         Qs = Q[keep]
-        deg = np.bincount(Q.reshape(-1), minlength=n)
+        deg = self.degree
         degs = np.bincount(Qs.reshape(-1), minlength=n)
         # relabel the ball's vertices 0..ns-1 so the estimates cost O(ball), not O(n)
         sv = np.flatnonzero(degs > 0)
