@@ -1263,19 +1263,6 @@ def _build(mesh, QT, roles, vcomp, boundary):
     xi, si = x2[inner], s2[inner]
     succ[xi], pred[si] = si, xi
     # (succ is a bijection: every quad is the e1-quad and the e2-quad of exactly one point)
-    # rank of each quad around its face point (list ranking by pointer jumping)
-    start = np.full(n, m, np.int64)
-    np.minimum.at(start, f, ar)
-    is_start = start[f] == ar
-    p = np.where(is_start, ar, pred)
-    d = (~is_start).astype(np.int64)
-    kmax = int(cntF.max())
-    for _ in range(int(np.ceil(np.log2(max(kmax, 2)))) + 1):
-        d += d[p]
-        p = p[p]
-    q_bad_cyc = p != start[f]
-    if np.any(q_bad_cyc):
-        raise _Fail(q_bad_cyc, [(q_bad_cyc, "the quads around its face point form more than one fan (non-manifold)")])
     is_v = roles == 0
     is_f = roles == 2
     vpts = np.flatnonzero(is_v)
@@ -1288,35 +1275,43 @@ def _build(mesh, QT, roles, vcomp, boundary):
     sizes = cntF[fpts]
     offsets = np.zeros(nF + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
-    qf = fid[f]
-    pos = offsets[qf] + d
-    qv = vid[v]
+    qv, qf = vid[v], fid[f]
+    # Walk around all face points at once from their lowest quads, writing the coarse faces'
+    # corners in order: one round per corner (as many as the largest face), the faces that
+    # are done dropping out. A face point whose walk closes before all its quads are seen
+    # has two fans.
+    first = np.full(nF, m, np.int64)
+    np.minimum.at(first, qf, ar)
+    pos = np.empty(m, np.int64)  # coarse corner of every quad
     face_indices = np.empty(m, np.int64)
-    face_indices[pos] = qv
-    # a coarse face must not repeat a vertex (per-row sort when all faces have one size)
-    dup = np.zeros(m, bool)
-    if nF and np.all(sizes == sizes[0]) and sizes[0] <= 8:
-        # one size (usually quads): compare each corner with the next k0 // 2 (cyclically)
-        k0 = int(sizes[0])
-        rows = face_indices.reshape(nF, k0)
-        wrap = np.concatenate([rows, rows[:, :k0 // 2]], axis=1)
-        badf = np.zeros(nF, bool)
-        for sh in range(1, k0 // 2 + 1):
-            badf |= (rows == wrap[:, sh:sh + k0]).any(axis=1)
-        if np.any(badf):
-            dup = badf[qf]
-    else:
-        key = qf * max(nV, 1) + qv
-        order = np.argsort(key, kind="stable")
-        ks = key[order]
-        dd = ks[1:] == ks[:-1]
-        dup[order[1:][dd]] = True
-        dup[order[:-1][dd]] = True
-    if np.any(dup):
+    act, cur, at, left = np.arange(nF), first, offsets[:-1].copy(), sizes.copy()
+    short = []
+    for _ in range(int(sizes.max(initial=0))):  # (succ stays on the face: ≤ k rounds)
+        if not act.size:
+            break
+        pos[cur] = at
+        face_indices[at] = qv[cur]
+        cur, at, left = succ[cur], at + 1, left - 1
+        back = cur == first[act]
+        short.append(act[back & (left > 0)])
+        keep = ~back
+        act, cur, at, left = act[keep], cur[keep], at[keep], left[keep]
+    short = np.concatenate(short)
+    if short.size:
+        bad_face = np.zeros(nF, bool)
+        bad_face[short] = True
+        q_bad = bad_face[qf]
+        raise _Fail(q_bad, [(q_bad, "the quads around its face point form more than one fan (non-manifold)")])
+    # (a walk cannot outlast its face: succ stays on the face and is injective)
+    nb = qv[succ]  # the coarse vertex at the other end of e1
+    dupq = _repeated_corners(qv, succ, qf, cntF[f])
+    if np.any(dupq):
+        bad_face = np.zeros(nF, bool)
+        bad_face[qf[dupq]] = True
+        dup = bad_face[qf]
         raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
     # The coarse mesh must be manifold and its edges must be the edge points one to one; all
     # checked on the fine quads (no coarse edge topology: that is built only when asked for).
-    nb = qv[succ]  # the coarse vertex at the other end of e1
     a, b = qv[x1], nb[x1]  # the coarse edge of each edge point, as its first e1-quad runs it
     # the two faces of an interior edge traverse it in opposite directions
     flip = inner & ~((qv[x2] == b) & (nb[x2] == a))
@@ -1357,6 +1352,30 @@ def _build(mesh, QT, roles, vcomp, boundary):
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
     )
+
+
+def _repeated_corners(qv, succ, qf, size, max_shift=4):
+    """(m,) bool, True at one or more corners of every face that uses a vertex twice.
+
+    ``qv`` (m,) the corner's vertex, ``succ`` (m,) the next corner of its face, ``qf`` its
+    face, ``size`` (m,) its face's size. Compares every corner with the ones 1 .. k // 2
+    ahead, which covers every pair of a k-gon (a few gathers for the usual small faces);
+    faces larger than ``2 · max_shift`` sort their (face, vertex) pairs instead.
+    """
+    m = qv.size
+    small = size <= 2 * max_shift
+    dup = np.zeros(m, bool)
+    nxt = succ
+    for sh in range(1, int(np.minimum(size, 2 * max_shift).max(initial=0)) // 2 + 1):
+        if sh > 1:
+            nxt = succ[nxt]
+        dup |= (qv[nxt] == qv) & (2 * sh <= size) & small
+    big = np.flatnonzero(~small)
+    if big.size:
+        key = qf[big] * (int(qv.max()) + 1) + qv[big]
+        ks = np.sort(key)
+        dup[big[np.isin(key, ks[1:][ks[1:] == ks[:-1]])]] = True
+    return dup
 
 
 def _fan_lengths(rot, qv, nq, chain_starts, max_steps=256):

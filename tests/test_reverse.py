@@ -521,3 +521,21 @@ def test_fine_bowtie_is_named():
     F[F == n] = 0  # vertex 0 of the second copy becomes vertex 0 of the first
     with pytest.raises(mr.TopologyError, match="fans"):
         R.unsubdivide(mr.Mesh(V, F))
+
+
+def test_repeated_corners_against_brute_force():
+    """The coarse-face duplicate test, small faces (shifts) and large ones (sort)."""
+    rng = np.random.default_rng(5)
+    sizes = rng.integers(3, 14, 300)
+    qf = np.repeat(np.arange(sizes.size), sizes)
+    off = np.concatenate([[0], np.cumsum(sizes)])
+    qv = rng.integers(0, 40, qf.size)  # small vertex range: many faces repeat one
+    pos = np.arange(qf.size)
+    succ = np.where(pos + 1 == off[qf + 1], off[qf], pos + 1)  # next corner, cyclically
+    want = np.array([np.count_nonzero(qv[off[f]:off[f + 1]] == qv[i]) > 1 for i, f in enumerate(qf)])
+    got = R._repeated_corners(qv, succ, qf, sizes[qf])
+    face_bad = np.bincount(qf, weights=want) > 0
+    # exactly the faces that repeat a vertex are flagged, only at corners that repeat
+    assert np.array_equal(np.bincount(qf, weights=got, minlength=sizes.size) > 0, face_bad)
+    assert not np.any(got & ~want)
+    assert face_bad.any() and (~face_bad).any() and (sizes > 8).any() and (~face_bad & (sizes > 8)).any()
