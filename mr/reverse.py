@@ -729,8 +729,9 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
             key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
             return np.where(valid, key, np.inf)
 
-        tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
         Qs, sv, whole = lab.sample_quads()
+        # ties: equal up to rounding of the points scored (here the sample's)
+        tol = 1e-24 * bbox_diagonal(X[sv])**2 * lab.comp_size
         score(np.ones(lab.ncomp, bool), Qs, whole, sv, X[sv], lab.vcomp[sv])
         rank_key = ranking()
         # Several candidates tied on a sample that is not the whole component (a flat, regular
@@ -738,6 +739,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
         tied = (rank_key == -1).sum(axis=1) >= 2
         partial = np.bincount(lab.vcomp[sv], minlength=lab.ncomp) < lab.comp_size
         if np.any(tied & partial):
+            tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
             score(tied & partial, Q, np.ones(n, bool), None, X, lab.vcomp)
             rank_key = ranking()
         full_eval = (low_cover & valid).any(axis=1) & (valid.sum(axis=1) > 1)
