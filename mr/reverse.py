@@ -145,7 +145,7 @@ class Unsubdivision:
 
     # Built by unsubdivide (keyword-only: the quad data are internal and may change).
     def __init__(self, *, fine, coarse, roles, vertex_of, face_point, component, labeling, boundary,
-                 quads, corner, tables):
+                 corners, corner, tables):
         self.fine = fine
         self.coarse = coarse
         self.roles = roles
@@ -154,7 +154,7 @@ class Unsubdivision:
         self.component = component
         self.labeling = labeling
         self.boundary = boundary
-        self.quads = quads
+        self._corners = corners  # (4, m): quads[:, j] as contiguous rows
         self.corner = corner
         # per-quad tables _build computed anyway (coarse vertex, face, next/previous coarse
         # neighbour, boundary edge points, quads per coarse vertex): the rules reuse them
@@ -164,6 +164,10 @@ class Unsubdivision:
     def __repr__(self):
         return (f"Unsubdivision(fine={self.n_fine} vertices, coarse={self.n_coarse} vertices / "
                 f"{self.coarse.n_faces} faces, boundary={self.boundary!r})")
+
+    @cached_property
+    def quads(self) -> np.ndarray:
+        return self._corners.T.astype(np.int64)
 
     @property
     def n_fine(self) -> int:
@@ -278,7 +282,7 @@ class _QuadRules:
         t = us._tables
         self.us = us
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
-        self.e1, self.f, self.e2 = t["corners"][1:]
+        self.e1, self.f, self.e2 = us._corners[1:]
         self.qv, self.qf, self.nb_next, self.pred = t["qv"], t["qf"], t["nb_next"], t["pred"]
         self.succ, self.rot = t["succ"], t["rot"]
         self.ept, self.x1, self.x2 = t["edge_points"], t["edge_quad_1"], t["edge_quad_2"]
@@ -936,10 +940,12 @@ class _Labels:
         # Diagonal graph: both diagonals of every quad.
         # (int32 indices and float64 data are what csgraph works in: no conversion copies)
         # (corners as contiguous rows: strided columns of Q gather several times slower)
-        self.QT = QT = np.ascontiguousarray(Q.T)
-        Q32 = QT.astype(np.int32 if n < 2**31 - 1 else np.int64)
-        r = Q32.reshape(-1)
-        c = Q32[[2, 3, 0, 1]].reshape(-1)
+        # (int32 when the ids fit: half the memory traffic of every gather and scatter, and
+        # the index type csgraph and scipy.sparse work in)
+        idx = np.int32 if max(n, 4 * m) < 2**31 - 1 else np.int64
+        self.QT = QT = Q.T.astype(idx, order="C")
+        r = QT.reshape(-1)
+        c = QT[[2, 3, 0, 1]].reshape(-1)
         G = sp.coo_array((np.ones(r.size, np.int8), (r, c)), shape=(n, n))
         # A breadth-first search reads only the rows' column lists, in any order and with
         # repeats, so skip the canonicalisation (sorting every row, summing duplicates)
@@ -1349,8 +1355,8 @@ def _build(mesh, QT, roles, vcomp, boundary):
         raise _Fail(bad, [(bad, "the fine vertices do not split into vertex, edge and face points")])
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
-        labeling=np.array([]), boundary=boundary, quads=QT.T, corner=pos,
-        tables=dict(corners=QT, qv=qv, qf=qf, nb_next=nb, pred=pred, succ=succ, rot=rot, quads_per_vertex=nq,
+        labeling=np.array([]), boundary=boundary, corners=QT, corner=pos,
+        tables=dict(qv=qv, qf=qf, nb_next=nb, pred=pred, succ=succ, rot=rot, quads_per_vertex=nq,
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
     )
