@@ -1053,7 +1053,8 @@ class _Labels:
         A prefix of each BFS order (one per diagonal component; with the super-root search, a
         prefix of its single order, which visits every root first and grows all balls
         together) is a ball around the root. Returns the quads with all corners in the ball
-        and the (n,) mask of vertices whose quads all made it.
+        (relabelled to the ball's vertices), the ball's vertices ``sv`` (ns,) and the (ns,)
+        mask of those whose quads all made it.
         """
         Q, n = self.Q, self.n
         K = int(min(n, max(size, 256 * self.ncomp)))
@@ -1061,16 +1062,16 @@ class _Labels:
         for order in self.balls:  # one BFS order per run (at most a handful)
             inball[order[: max(K // len(self.balls), 1)]] = True
         QT = self.QT
-        keep = inball[QT[0]] & inball[QT[1]] & inball[QT[2]] & inball[QT[3]]
-        Qs = Q[keep]
-        deg = self.degree
-        degs = np.bincount(Qs.reshape(-1), minlength=n)
+        # quads with all four corners in the ball: test corner 0 on all quads, the rest on
+        # the few that pass
+        cand = np.flatnonzero(inball[QT[0]])
+        cand = cand[inball[QT[1, cand]] & inball[QT[2, cand]] & inball[QT[3, cand]]]
+        Qs = Q[cand]
         # relabel the ball's vertices 0..ns-1 so the estimates cost O(ball), not O(n)
-        sv = np.flatnonzero(degs > 0)
-        loc = np.full(n, -1, np.int64)
-        loc[sv] = np.arange(sv.size)
-        whole = (deg[sv] == degs[sv])
-        return loc[Qs], sv, whole
+        sv, local = np.unique(Qs, return_inverse=True)
+        degs = np.bincount(local.reshape(-1), minlength=sv.size)
+        whole = self.degree[sv] == degs  # every quad of the vertex is in the sample
+        return local.reshape(Qs.shape), sv, whole
 
     def cand_name(self, comp, cand):
         u = self.lowest[comp]
