@@ -264,7 +264,7 @@ class _QuadRules:
 
     Quad ``q = (v, e1, f, e2)`` stands for coarse corner ``corner[q]``: coarse vertex ``qv``
     of coarse face ``qf``; ``e1`` is the edge point towards the next vertex of the face
-    (``nb_next``), ``e2`` towards the previous one (``qv[pred]``). Every interior coarse edge
+    (``nb_next``), ``e2`` towards the previous one. Every interior coarse edge
     is the ``e1`` of exactly one quad at each end (consistent orientation, checked by
     :func:`unsubdivide`), so sums over a vertex's quads are sums over its edges and faces.
 
@@ -283,7 +283,9 @@ class _QuadRules:
         self.us = us
         self.n_fine, self.nV, self.nF = n_fine, nV, nF
         self.e1, self.f, self.e2 = us._corners[1:]
-        self.qv, self.qf, self.nb_next, self.pred = t["qv"], t["qf"], t["nb_next"], t["pred"]
+        self.qv, self.qf, self.nb_next = t["qv"], t["qf"], t["nb_next"]
+        # the previous coarse vertex of each bq2 quad (the other end of its boundary e2)
+        self.bq2_prev = t["boundary_e2_prev"]
         self.succ, self.rot = t["succ"], t["rot"]
         self.ept, self.x1, self.x2 = t["edge_points"], t["edge_quad_1"], t["edge_quad_2"]
         self.edge_ends = t["edge_ends"]
@@ -365,7 +367,7 @@ class _QuadRules:
         out[self.ept] = edge_v @ C + edge_f @ FP
         k = self.k[:, None]
         ring = ring_v @ C + ring_f @ FP  # Σ v_j + Σ f_j (interior vertices)
-        crease = self._boundary_sum(C[self.nb_next[self.bq1]], C[self.qv[self.pred[self.bq2]]])  # the two boundary neighbours
+        crease = self._boundary_sum(C[self.nb_next[self.bq1]], C[self.bq2_prev])  # the two boundary neighbours
         V = np.where(self.interior[:, None], (k - 2) / k * C + ring / (k * k),
                      np.where(self.crease[:, None], 0.75 * C + 0.125 * crease, C))
         out[self.vertex_of] = V
@@ -1267,10 +1269,9 @@ def _build(mesh, QT, roles, vcomp, boundary):
     s1 = np.where(straight | ~inner, y1, y2)  # successor of x1 (same face)
     s2 = np.where(straight, y2, y1)  # successor of x2 (interior edges)
     succ = np.empty(m, np.int64)
-    pred = np.empty(m, np.int64)
-    succ[x1], pred[s1] = s1, x1
+    succ[x1] = s1
     xi, si = x2[inner], s2[inner]
-    succ[xi], pred[si] = si, xi
+    succ[xi] = si
     # (succ is a bijection: every quad is the e1-quad and the e2-quad of exactly one point)
     is_v = roles == 0
     is_f = roles == 2
@@ -1313,7 +1314,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
         raise _Fail(q_bad, [(q_bad, "the quads around its face point form more than one fan (non-manifold)")])
     # (a walk cannot outlast its face: succ stays on the face and is injective)
     nb = qv[succ]  # the coarse vertex at the other end of e1
-    dupq = _repeated_corners(qv, succ, qf, cntF[f])
+    dupq = _repeated_corners(qv, nb, succ, qf, sizes)
     if np.any(dupq):
         bad_face = np.zeros(nF, bool)
         bad_face[qf[dupq]] = True
@@ -1338,7 +1339,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
             bad[x1[j]] = True
         raise _Fail(bad, [(bad, "two edge points join the same two coarse vertices (the coarse mesh would have a doubled edge with more than two faces)")])
     # one fan per vertex point: rotate around v from quad q across its e2 to the other
-    # e1-quad of that edge point (the first is pred[q], on the same face): y = s1 goes to
+    # e1-quad of that edge point (the first is on q's own face): y = s1 goes to
     # x2, y = s2 to x1. The rotation is injective and splits each vertex's quads into its
     # fans (cycles, or chains from a quad with a boundary e1 to one with a boundary e2); the
     # coarse mesh is manifold at v iff the fan through one quad of v has all nq[v] of them.
@@ -1357,27 +1358,36 @@ def _build(mesh, QT, roles, vcomp, boundary):
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
         labeling=np.array([]), boundary=boundary, corners=QT, corner=pos,
-        tables=dict(qv=qv, qf=qf, nb_next=nb, pred=pred, succ=succ, rot=rot, quads_per_vertex=nq,
+        tables=dict(qv=qv, qf=qf, nb_next=nb, succ=succ, rot=rot, quads_per_vertex=nq,
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
-                    boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner]),
+                    boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner],
+                    boundary_e2_prev=a[~inner]),
     )
 
 
-def _repeated_corners(qv, succ, qf, size, max_shift=4):
+def _repeated_corners(qv, nb, succ, qf, face_sizes, max_shift=4):
     """(m,) bool, True at one or more corners of every face that uses a vertex twice.
 
-    ``qv`` (m,) the corner's vertex, ``succ`` (m,) the next corner of its face, ``qf`` its
-    face, ``size`` (m,) its face's size. Compares every corner with the ones 1 .. k // 2
-    ahead, which covers every pair of a k-gon (a few gathers for the usual small faces);
-    faces larger than ``2 · max_shift`` sort their (face, vertex) pairs instead.
+    ``qv`` (m,) the corner's vertex, ``nb`` = ``qv[succ]``, ``succ`` (m,) the next corner of
+    its face, ``qf`` its face, ``face_sizes`` (nF,). Compares every corner with the ones
+    1 .. k // 2 ahead, which covers every pair of a k-gon (a few gathers for the usual small
+    faces); faces larger than ``2 · max_shift`` sort their (face, vertex) pairs instead.
     """
     m = qv.size
-    small = size <= 2 * max_shift
-    dup = np.zeros(m, bool)
-    nxt = succ
-    for sh in range(1, int(np.minimum(size, 2 * max_shift).max(initial=0)) // 2 + 1):
-        if sh > 1:
+    kmax = int(face_sizes.max(initial=0))
+    dup = nb == qv
+    if kmax <= 2 * max_shift and int(face_sizes.min(initial=0)) == kmax:  # one size: no masks
+        nxt = succ
+        for _ in range(2, kmax // 2 + 1):
             nxt = succ[nxt]
+            dup |= qv[nxt] == qv
+        return dup
+    size = face_sizes[qf]
+    small = size <= 2 * max_shift
+    dup &= small
+    nxt = succ
+    for sh in range(2, min(kmax, 2 * max_shift) // 2 + 1):
+        nxt = succ[nxt]
         dup |= (qv[nxt] == qv) & (2 * sh <= size) & small
     big = np.flatnonzero(~small)
     if big.size:

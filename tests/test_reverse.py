@@ -533,7 +533,12 @@ def test_repeated_corners_against_brute_force():
     pos = np.arange(qf.size)
     succ = np.where(pos + 1 == off[qf + 1], off[qf], pos + 1)  # next corner, cyclically
     want = np.array([np.count_nonzero(qv[off[f]:off[f + 1]] == qv[i]) > 1 for i, f in enumerate(qf)])
-    got = R._repeated_corners(qv, succ, qf, sizes[qf])
+    got = R._repeated_corners(qv, qv[succ], succ, qf, sizes)
+    # one face size (the usual case) takes the unmasked path
+    q4 = np.array([[0, 1, 2, 3], [4, 5, 4, 6], [7, 7, 8, 9]]).reshape(-1)
+    s4 = np.where(np.arange(12) % 4 == 3, np.arange(12) - 3, np.arange(12) + 1)
+    got4 = R._repeated_corners(q4, q4[s4], s4, np.repeat(np.arange(3), 4), np.full(3, 4))
+    assert (np.bincount(np.repeat(np.arange(3), 4), weights=got4) > 0).tolist() == [False, True, True]
     face_bad = np.bincount(qf, weights=want) > 0
     # exactly the faces that repeat a vertex are flagged, only at corners that repeat
     assert np.array_equal(np.bincount(qf, weights=got, minlength=sizes.size) > 0, face_bad)
