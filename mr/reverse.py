@@ -259,6 +259,14 @@ class Unsubdivision:
         return self._rules.subdivide(C.reshape(self.n_coarse, -1)).reshape((self.n_fine,) + C.shape[1:])
 
 
+def _scatter_rows(idx, W, size):
+    """(size, d) sums of the rows of ``W`` (m, d) at ``idx`` (one bincount over the flattened
+    rows, which is as fast as d column bincounts without strided copies)."""
+    d = W.shape[1]
+    flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
+    return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
+
+
 class _QuadRules:
     """Catmull–Clark rules and their local inverse evaluated on the rotated fine quads.
 
@@ -306,19 +314,11 @@ class _QuadRules:
         self.gen = self.interior & (nq != 3)
         self.uq = np.flatnonzero(self.U[self.qv])  # quads at interior valence-3 vertices
 
-    @staticmethod
-    def _scatter(idx, W, size):
-        """(size, d) sums of the rows of ``W`` (m, d) at ``idx`` (one bincount over the
-        flattened rows, which is as fast as d column bincounts without strided copies)."""
-        d = W.shape[1]
-        flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
-        return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
-
     def _boundary_sum(self, W1, W2):
         """(nV, d): at each boundary vertex, the sum of ``W1`` over its quads in ``bq1`` and of
         ``W2`` over its quads in ``bq2`` (rows of W1, W2 follow bq1, bq2)."""
-        return (self._scatter(self.qv[self.bq1], W1, self.nV)
-                + self._scatter(self.qv[self.bq2], W2, self.nV))
+        return (_scatter_rows(self.qv[self.bq1], W1, self.nV)
+                + _scatter_rows(self.qv[self.bq2], W2, self.nV))
 
     @cached_property
     def _by_vertex(self):
@@ -396,7 +396,7 @@ class _QuadRules:
         qv, nb = self.qv[uq], self.nb_next[uq]
         C[self.U] = 0.0
         for sel in self._layers:
-            num = self._scatter(qv[sel], R[sel] - C[nb[sel]], self.nV)
+            num = _scatter_rows(qv[sel], R[sel] - C[nb[sel]], self.nV)
             cnt = np.bincount(qv[sel], minlength=self.nV)
             new = cnt > 0
             C[new] = num[new] / cnt[new, None]
