@@ -720,12 +720,24 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
         low_cover = np.zeros((lab.ncomp, 4), bool)
 
         def score(comps, Qs, whole, at, Xs, cs):
-            for slot in range(4):  # at most four candidates
+            slots = [slot for slot in range(4) if (valid[:, slot] & comps).any()]  # ≤ 4 candidates
+            if not slots:
+                return
+            rls = [lab.roles(cands, np.where(valid[:, slot], slot, np.argmax(valid, axis=1)), at=at)
+                   for slot in slots]
+            if at is not None:
+                # the sample is small: score all candidates in one call on stacked copies of
+                # it (component ids offset per candidate), not one call each
+                S, ns, nc = len(slots), Xs.shape[0], lab.ncomp
+                res = _estimate_scores(
+                    np.concatenate([Qs + j * ns for j in range(S)]), np.tile(whole, S),
+                    np.concatenate(rls), np.tile(Xs, (S, 1)),
+                    np.concatenate([cs + j * nc for j in range(S)]), S * nc, boundary)
+                res = [tuple(r[j * nc:(j + 1) * nc] for r in res) for j in range(S)]
+            else:
+                res = [_estimate_scores(Qs, whole, r, Xs, cs, lab.ncomp, boundary) for r in rls]
+            for slot, (sc, cover, ok) in zip(slots, res):
                 sel = valid[:, slot] & comps
-                if not sel.any():
-                    continue
-                ch = np.where(valid[:, slot], slot, np.argmax(valid, axis=1))
-                sc, cover, ok = _estimate_scores(Qs, whole, lab.roles(cands, ch, at=at), Xs, cs, lab.ncomp, boundary)
                 est[sel, slot] = np.where(ok[sel], sc[sel], np.inf)
                 low_cover[sel, slot] = cover[sel] < 0.5
                 # (a failing estimate only ranks the candidate last: the build names the face)
@@ -816,11 +828,12 @@ def _rotate_quads(Q, roles):
     off = np.flatnonzero(R[:, 0] != 0)  # quads not starting at their vertex point
     if off.size == 0:  # e.g. every mesh mr's CatmullClark wrote
         return Q
-    Qo = Q[off]
     Ro = R[off]
     s = np.where(Ro[:, 1] == 0, 1, np.where(Ro[:, 2] == 0, 2, 3))
     out = Q.copy()
-    out[off] = np.take_along_axis(Qo, (s[:, None] + np.arange(4)) % 4, axis=1)
+    for sh in (1, 2, 3):  # one column permutation per shift
+        rows = off[s == sh]
+        out[rows] = Q[rows][:, [sh, (sh + 1) % 4, (sh + 2) % 4, (sh + 3) % 4]]
     return out
 
 
@@ -841,7 +854,7 @@ def _estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
     """
     n = roles.size
     Qr = _rotate_quads(Q, roles)
-    v, e1, f, e2 = Qr[:, 0], Qr[:, 1], Qr[:, 2], Qr[:, 3]
+    v, e1, f, e2 = np.ascontiguousarray(Qr.T)
     cnt1 = np.bincount(e1, minlength=n)
     cnt2 = np.bincount(e2, minlength=n)
     bad_e = (roles == 1) & whole & ((cnt1 != cnt2) | (cnt1 < 1) | (cnt1 > 2))
@@ -859,32 +872,31 @@ def _estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
     cut_q = ~whole[e1] | ~whole[e2]
     known = (fixed | crease | gen | ((roles == 0) & (nq == 0))) & whole
     known &= np.bincount(v, weights=cut_q, minlength=n) == 0
-    C = np.zeros((n, 3))
+    # coordinates as rows (3, n): the per-coordinate bincounts then read contiguous arrays
+    XT = np.ascontiguousarray(X.T)
+    C = np.empty_like(XT)
     a, be, bf = _interior_weights(k, gen)
-    Xe1, Xf = X[e1], X[f]
-    wb1 = np.where(b1, 1.0, 0.0)
-    wb2 = np.where(b2, 1.0, 0.0)
+    Xe1, Xf, Xe2 = XT[:, e1], XT[:, f], XT[:, e2]
     for d in range(3):
-        se = np.bincount(v, weights=Xe1[:, d], minlength=n)
-        sf = np.bincount(v, weights=Xf[:, d], minlength=n)
-        sb = np.bincount(v, weights=wb1 * Xe1[:, d] + wb2 * X[e2, d], minlength=n)
-        C[:, d] = np.where(gen, a * X[:, d] + be * se + bf * sf,
-                           np.where(crease, 2 * X[:, d] - 0.5 * sb, X[:, d]))
+        se = np.bincount(v, weights=Xe1[d], minlength=n)
+        sf = np.bincount(v, weights=Xf[d], minlength=n)
+        sb = np.bincount(v, weights=np.where(b1, Xe1[d], 0.0) + np.where(b2, Xe2[d], 0.0), minlength=n)
+        C[d] = np.where(gen, a * XT[d] + be * se + bf * sf, np.where(crease, 2 * XT[d] - 0.5 * sb, XT[d]))
     unk = (roles == 0) & ~known
     unk_q = unk[v].astype(np.float64)
-    Cv = C[v]
+    Cv = C[:, v]
     res2 = np.zeros(n)
     # face points
     cntF = np.bincount(f, minlength=n).astype(np.float64)
     tf = (roles == 2) & whole & (np.bincount(f, weights=unk_q, minlength=n) == 0) & (cntF > 0)
     # edge points (interior: 4e' − Σ(v + f'); boundary: 2e' − Σ v over both quads)
     te = (roles == 1) & whole & (np.bincount(e1, weights=unk_q, minlength=n) + np.bincount(e2, weights=unk_q, minlength=n) == 0)
+    inv_cnt = 1.0 / np.maximum(cntF, 1)
     for d in range(3):
-        mf = np.bincount(f, weights=Cv[:, d], minlength=n) / np.maximum(cntF, 1)
-        rf = X[:, d] - mf
-        s1 = np.bincount(e1, weights=Cv[:, d] + Xf[:, d], minlength=n)
-        s2 = np.bincount(e1, weights=Cv[:, d], minlength=n) + np.bincount(e2, weights=Cv[:, d], minlength=n)
-        re = np.where(bE, 2 * X[:, d] - s2, 4 * X[:, d] - s1) / 4.0
+        rf = XT[d] - np.bincount(f, weights=Cv[d], minlength=n) * inv_cnt
+        s1 = np.bincount(e1, weights=Cv[d] + Xf[d], minlength=n)
+        s2 = np.bincount(e1, weights=Cv[d], minlength=n) + np.bincount(e2, weights=Cv[d], minlength=n)
+        re = np.where(bE, 2 * XT[d] - s2, 4 * XT[d] - s1) / 4.0
         res2 += np.where(tf, rf * rf, 0.0) + np.where(te, re * re, 0.0)
     score = np.bincount(comp, weights=res2, minlength=ncomp)
     tested = np.bincount(comp, weights=(tf | te), minlength=ncomp)
