@@ -982,10 +982,14 @@ class _Labels:
                 f"vertex graph has an odd cycle and cannot be split into edge points and "
                 f"vertex/face points"
             )
-        partner = np.full(k, -1, np.int64)
-        partner[la] = lb
-        partner[lb] = la
-        bad = (partner[la] != lb) | (partner[lb] != la)
+        if k == 2:  # (one mesh component: its corners alternate, checked just above)
+            partner = np.array([1, 0])
+            bad = np.zeros(0, bool)
+        else:
+            partner = np.full(k, -1, np.int64)
+            partner[la] = lb
+            partner[lb] = la
+            bad = (partner[la] != lb) | (partner[lb] != la)
         if np.any(bad):
             f = int(np.flatnonzero(bad)[0])
             raise TopologyError(
@@ -1183,7 +1187,7 @@ def _diagonal_bfs(G, n, max_runs=4):
     component (roots 0), roots : (k,) the root (lowest vertex) of each component, balls : list
     of BFS orders (for samples).
     """
-    dlab = np.full(n, -1, np.int64)
+    dlab = np.full(n, -1, np.int32 if n < 2**31 else np.int64)
     par = np.zeros(n, np.int8)
     p = None
     roots, balls = [], []
