@@ -19,15 +19,18 @@ Three steps, all vectorized:
    coarse faces that traverse the coarse edge in opposite directions, face points close one fan,
    coarse faces repeat no vertex, no two edge points join the same two coarse vertices, and
    every vertex point has one fan of quads (so the coarse mesh is manifold and its
-   Catmull–Clark faces are the fine faces) — and, where several fit — always for a closed
-   component (Catmull–Clark connectivity is self-dual: the dual base gives the same fine
-   connectivity), and also the "shifted" labelings of a torus grid — the one whose exact
-   reverse leaves the smallest details wins. The coarse edge topology, ``CatmullClark(coarse)``
+   Catmull–Clark faces are the fine faces). These checks run once per edge point (its one or
+   two e1- and e2-quads, matched by face, give every quad its successor around the face
+   point) and by walking all face points, and all vertex fans, in lockstep — a handful of
+   whole-array passes, with the corners as contiguous int32 rows. Where several labelings
+   fit — always for a closed component (Catmull–Clark connectivity is self-dual: the dual
+   base gives the same fine connectivity), and also the "shifted" labelings of a torus grid —
+   the one whose exact reverse leaves the smallest details wins. The coarse edge topology, ``CatmullClark(coarse)``
    and the Catmull–Clark-order maps of :class:`Unsubdivision` are built only when asked for.
 2. :func:`exact_reverse_matrix` is the local inverse of the Catmull–Clark rules (DESIGN.md §3),
    one sparse matrix ``A`` with ``A P̃ = I`` wherever ``P̃`` has full column rank.
-3. :func:`reverse_catmull_clark` evaluates the same rules quad-locally (scatter-adds over the
-   fine quads; ``A`` itself only for closed all-valence-3 components, or a global
+3. :func:`reverse_catmull_clark` evaluates the same rules quad-locally (CSR products over the
+   fine quads grouped by coarse vertex, one counting sort; ``A`` itself only for closed all-valence-3 components, or a global
    least-squares / smooth fit) and keeps the residual ``D = F − P̃ C`` as :class:`Details`, in
    global coordinates or in local frames of the subdivided coarse surface.
 
@@ -251,7 +254,7 @@ class Unsubdivision:
     def subdivide(self, coarse_vertices) -> np.ndarray:
         """(n_fine, 3) ``P̃ C`` in fine vertex order.
 
-        Evaluated quad-locally (scatter-adds over the fine quads, the rules of
+        Evaluated quad-locally (CSR products over the fine quads, the rules of
         :mod:`mr.subdivision`), so no coarse edge topology or operator is built; equal to
         ``subdivision_matrix() @ C`` to rounding.
         """
@@ -1322,13 +1325,13 @@ def _build(mesh, QT, roles, vcomp, boundary):
         short.append(act[back & (left > 0)])
         keep = ~back
         act, cur, at, left = act[keep], cur[keep], at[keep], left[keep]
+    short.append(act)  # (empty: succ stays on its face and is injective, so every walk closes)
     short = np.concatenate(short)
     if short.size:
         bad_face = np.zeros(nF, bool)
         bad_face[short] = True
         q_bad = bad_face[qf]
         raise _Fail(q_bad, [(q_bad, "the quads around its face point form more than one fan (non-manifold)")])
-    # (a walk cannot outlast its face: succ stays on the face and is injective)
     nb = qv[succ]  # the coarse vertex at the other end of e1
     dupq = _repeated_corners(qv, nb, succ, qf, sizes)
     if np.any(dupq):
