@@ -1,6 +1,10 @@
 """Run every bench/bench_*.py and write their Markdown sections into BENCHMARKS.md.
 
-    python bench/run_all.py [--quick] [--out BENCHMARKS.md] [--only NAME ...]
+    python bench/run_all.py [--quick] [--out BENCHMARKS.md] [--only NAME ...] [--update]
+
+``--update`` (with ``--out`` and ``--only``) re-runs only the named benches and replaces their
+sections (matched by their ``## `` title) in the existing file, keeping the others and noting
+in the header which sections were re-run when.
 """
 
 from __future__ import annotations
@@ -23,7 +27,10 @@ def main():
     ap.add_argument("--quick", action="store_true", help="small sizes (smoke test)")
     ap.add_argument("--out", default=None, help="write the Markdown here (default: print)")
     ap.add_argument("--only", nargs="*", default=None, help="bench names, e.g. subdivision curves")
+    ap.add_argument("--update", action="store_true", help="replace only the --only sections in --out")
     args = ap.parse_args()
+    if args.update and not (args.out and args.only and Path(args.out).exists()):
+        ap.error("--update needs --out (an existing file) and --only")
     import numpy
     import scipy
 
@@ -36,6 +43,7 @@ def main():
         f"numpy {numpy.__version__}, scipy {scipy.__version__}; written {time.strftime('%Y-%m-%d')}.",
         "",
     ]
+    texts = []
     for path in sorted(HERE.glob("bench_*.py")):
         name = path.stem[len("bench_"):]
         if args.only and name not in args.only:
@@ -46,12 +54,27 @@ def main():
         t = time.perf_counter()
         text = mod.main(quick=args.quick)
         print(f"[bench] {name}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
-        sections += [text.strip(), ""]
-    out = "\n".join(sections)
+        texts.append(text.strip())
+    if args.update:
+        out = _update(Path(args.out).read_text(), texts, args.only)
+    else:
+        out = "\n".join(sections + [x for t in texts for x in (t, "")])
     if args.out:
         Path(args.out).write_text(out)
     else:
         print(out)
+
+
+def _update(old: str, texts: list[str], names: list[str]) -> str:
+    """``old`` with the sections whose ``## `` titles match those of ``texts`` replaced."""
+    parts = old.split("\n## ")
+    head, body = parts[0], ["## " + p for p in parts[1:]]
+    new = {t.splitlines()[0]: t for t in texts}
+    kept = [new.pop(b.splitlines()[0], b.strip()) for b in body]
+    kept += list(new.values())  # sections that were not in the file yet
+    note = f"Re-run on {time.strftime('%Y-%m-%d')} (the other sections are from the last full run): {', '.join(names)}."
+    lines = [ln for ln in head.strip().splitlines() if not ln.startswith("Re-run on ")]
+    return "\n".join(lines + ["", note, ""] + [x for k in kept for x in (k, "")])
 
 
 if __name__ == "__main__":
