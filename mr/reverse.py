@@ -750,9 +750,8 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
             key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
             return np.where(valid, key, np.inf)
 
+        tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
         Qs, sv, whole = lab.sample_quads()
-        # ties: equal up to rounding of the points scored (here the sample's)
-        tol = 1e-24 * bbox_diagonal(X[sv])**2 * lab.comp_size
         score(np.ones(lab.ncomp, bool), Qs, whole, sv, X[sv], lab.vcomp[sv])
         rank_key = ranking()
         # Several candidates tied on a sample that is not the whole component (a flat, regular
@@ -760,7 +759,6 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
         tied = (rank_key == -1).sum(axis=1) >= 2
         partial = np.bincount(lab.vcomp[sv], minlength=lab.ncomp) < lab.comp_size
         if np.any(tied & partial):
-            tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
             score(tied & partial, Q, np.ones(n, bool), None, X, lab.vcomp)
             rank_key = ranking()
         full_eval = (low_cover & valid).any(axis=1) & (valid.sum(axis=1) > 1)
@@ -901,9 +899,10 @@ def _estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
         s2 = np.bincount(e1, weights=Cv[d], minlength=n) + np.bincount(e2, weights=Cv[d], minlength=n)
         re = np.where(bE, 2 * XT[d] - s2, 4 * XT[d] - s1) / 4.0
         res2 += np.where(tf, rf * rf, 0.0) + np.where(te, re * re, 0.0)
-    score = np.bincount(comp, weights=res2, minlength=ncomp)
-    tested = np.bincount(comp, weights=(tf | te), minlength=ncomp)
-    total = np.bincount(comp, weights=(roles != 0) & whole, minlength=ncomp)
+    # (float even for an empty sample, where bincount would return integers)
+    score = np.bincount(comp, weights=res2, minlength=ncomp).astype(np.float64)
+    tested = np.bincount(comp, weights=(tf | te), minlength=ncomp).astype(np.float64)
+    total = np.bincount(comp, weights=(roles != 0) & whole, minlength=ncomp).astype(np.float64)
     cover = np.divide(tested, total, out=np.ones_like(tested), where=total > 0)
     return score, cover, ok
 
@@ -1079,15 +1078,20 @@ class _Labels:
         """
         Q, n = self.Q, self.n
         K = int(min(n, max(size, 256 * self.ncomp)))
-        inball = np.zeros(n, bool)
-        for order in self.balls:  # one BFS order per run (at most a handful)
-            inball[order[: max(K // len(self.balls), 1)]] = True
         QT = self.QT
-        # quads with all four corners in the ball: test corner 0 on all quads, the rest on
-        # the few that pass
-        cand = np.flatnonzero(inball[QT[0]])
-        cand = cand[inball[QT[1, cand]] & inball[QT[2, cand]] & inball[QT[3, cand]]]
-        Qs = Q[cand]
+        if K >= n:  # small mesh: all of it
+            Qs = Q
+        else:
+            inball = np.zeros(n, bool)
+            for order in self.balls:  # one BFS order per run (at most a handful)
+                inball[order[: max(K // len(self.balls), 1)]] = True
+            # quads with a diagonal in the ball (the balls of the two classes of a component
+            # grow from different roots and need not overlap): test corner 0 and 2 on all
+            # quads, 1 and 3 on the others
+            d02 = inball[QT[0]] & inball[QT[2]]
+            rest = np.flatnonzero(~d02)
+            d13 = rest[inball[QT[1, rest]] & inball[QT[3, rest]]]
+            Qs = Q[np.sort(np.concatenate([np.flatnonzero(d02), d13]))]
         # relabel the ball's vertices 0..ns-1 so the estimates cost O(ball), not O(n)
         sv, local = np.unique(Qs, return_inverse=True)
         degs = np.bincount(local.reshape(-1), minlength=sv.size)

@@ -544,3 +544,38 @@ def test_repeated_corners_against_brute_force():
     assert np.array_equal(np.bincount(qf, weights=got, minlength=sizes.size) > 0, face_bad)
     assert not np.any(got & ~want)
     assert face_bad.any() and (~face_bad).any() and (sizes > 8).any() and (~face_bad & (sizes > 8)).any()
+
+
+@pytest.mark.parametrize("n, faces", [
+    (9, [[2, 6, 8, 0], [1, 4, 8, 6], [3, 0, 8, 4]]),  # one subdivided triangle, isolated 5 and 7
+    (10, [[8, 6, 3, 4], [7, 2, 3, 6], [5, 9, 3, 2], [0, 4, 3, 9]]),  # one quad, isolated 1 and 8
+])
+def test_auto_on_tiny_meshes_with_isolated_vertices(n, faces):
+    """Found by differential fuzzing: the breadth-first sample of such meshes was empty and the
+    'auto' ranking crashed with a numpy casting error."""
+    V = np.random.default_rng(0).normal(size=(n, 3))
+    us = unsubdivide(Mesh(V, faces), prefer="auto")
+    assert us.n_coarse == 5 and us.coarse.n_faces == 1
+    assert np.array_equal(us.roles, unsubdivide(Mesh(V, faces), prefer="primal").roles)
+
+
+def test_auto_scores_everything_when_a_flat_sample_nearly_ties():
+    """Found by differential fuzzing: a flat, regular sample around vertex 0 fits every labeling
+    up to a 1e-6 bump; the tie slack must be relative to the whole mesh, so that the whole
+    component is scored and the labeling with the smallest details wins (not the sample's)."""
+    nu = 200
+    j, i = np.divmod(np.arange(nu * nu), nu)
+    ii, jj = np.meshgrid(np.arange(nu), np.arange(nu))
+    idx = lambda a, b: (b % nu) * nu + (a % nu)  # noqa: E731
+    F = np.stack([idx(ii, jj), idx(ii + 1, jj), idx(ii + 1, jj + 1), idx(ii, jj + 1)], -1).reshape(-1, 4)
+    x = np.where(i < nu // 2, i, i - nu).astype(float)
+    y = np.where(j < nu // 2, j, j - nu).astype(float)
+    r = np.hypot(x, y)
+    V = np.stack([x, y, np.where(r > 0.475 * nu, 50.0 * (r - 0.475 * nu) ** 2, 0.0)], 1)
+    V[60 * nu + 190, 2] += 1.12e-6
+    mesh = Mesh(V, F)
+    auto = unsubdivide(mesh, prefer="auto")
+    norms = {vp: reverse_catmull_clark(mesh, unsubdivision=unsubdivide(mesh, vertex_points=[vp]))[1].norm()
+             for vp in (0, nu + 1, 1)}  # primal, dual, edge-swap
+    _, D = reverse_catmull_clark(mesh, unsubdivision=auto)
+    assert D.norm() == pytest.approx(min(norms.values()), rel=1e-9)
