@@ -1,5 +1,7 @@
 """Reverse Catmull–Clark: unsubdivide, exact / least-squares / smooth reverse, detail frames."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -579,3 +581,25 @@ def test_auto_scores_everything_when_a_flat_sample_nearly_ties():
              for vp in (0, nu + 1, 1)}  # primal, dual, edge-swap
     _, D = reverse_catmull_clark(mesh, unsubdivision=auto)
     assert D.norm() == pytest.approx(min(norms.values()), rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["auto_estimate_61v", "auto_estimate_120v"])
+def test_auto_picks_the_smallest_details_where_the_estimate_is_close(name):
+    """Found by differential fuzzing: on small noisy components the quad-local estimate (no
+    vertex-point residuals) can rank close candidates wrongly; the full comparison decides."""
+    z = np.load(Path(__file__).parent / "data" / f"{name}.npz")
+    mesh = Mesh(z["vertices"], z["faces"])
+    auto = unsubdivide(mesh, prefer="auto")
+    _, D = reverse_catmull_clark(mesh, unsubdivision=auto)
+    got = np.bincount(auto.component, weights=np.einsum("ij,ij->i", D.vectors, D.vectors))
+    best = np.full(got.size, np.inf)
+    for v in range(mesh.n_vertices):  # every fitting labeling, forced through one vertex point
+        try:
+            us = unsubdivide(mesh, vertex_points=[v])
+        except TopologyError:
+            continue
+        _, Dv = reverse_catmull_clark(mesh, unsubdivision=us)
+        d2 = np.bincount(us.component, weights=np.einsum("ij,ij->i", Dv.vectors, Dv.vectors))
+        c = us.component[v]
+        best[c] = min(best[c], d2[c])
+    assert np.all(got <= best * (1 + 1e-9) + 1e-12)
