@@ -630,11 +630,11 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         ``"auto"`` picks the one whose exact reverse leaves the smallest details (ties: the
         order below). The candidates are ranked by that residual evaluated quad-locally on the
         edge and face points of a breadth-first ball (about 16k vertices in all) around each
-        component's root, so only the winner is built. The full exact reverses are compared
-        instead where that estimate covers less than half of the points (interior valence 3
-        everywhere, e.g. the cube), where its best two candidates are within 10 % (it leaves
-        out the vertex points' residuals) and on meshes small enough that the ball is all of
-        them. ``"primal"`` picks the one in which the component's lowest-numbered fine
+        component's root, so only the winner is built (the estimate leaves out the vertex
+        points' residuals, so candidates within a few per cent of each other may be ranked
+        either way). The full exact reverses are compared instead where that estimate covers
+        less than half of the points (interior valence 3 everywhere, e.g. the cube) and on
+        meshes small enough that the ball is all of them. ``"primal"`` picks the one in which the component's lowest-numbered fine
         vertex is a vertex point (mr's and OpenSubdiv's fine order put vertex points first, so
         that is the original base of a mesh they subdivided); ``"dual"`` the one in which it
         is a face point. If the preferred one does not fit, the next fitting one in the order
@@ -763,16 +763,12 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
         if np.any(tied & partial):
             score(tied & partial, Q, np.ones(n, bool), None, X, lab.vcomp)
             rank_key = ranking()
-        # The estimate leaves out the vertex points' residuals, so it decides alone only where
-        # it separates the best two candidates clearly. The full comparison (the exact
-        # reverse of every fitting candidate) decides where it covers too little, where the
-        # best two are within 10 % without being an exact tie (which goes by preference), and
-        # on small meshes, where the sample was the whole mesh and building is cheap.
-        e = np.sort(np.where(valid, est, np.inf), axis=1)
-        exact_tie = e[:, 1] <= e[:, 0] * (1 + 1e-6) + tol
-        close = np.isfinite(e[:, 1]) & (e[:, 1] <= 1.1 * e[:, 0]) & ~exact_tie
+        # The full comparison (the exact reverse of every fitting candidate) decides where the
+        # estimate covers too little, and on small meshes, where the sample was the whole mesh
+        # and building is cheap: the estimate leaves out the vertex points' residuals and can
+        # misrank candidates within a few per cent (found by fuzzing small noisy meshes).
         small = Qs.shape[0] == m
-        full_eval = ((low_cover & valid).any(axis=1) | close | small) & (valid.sum(axis=1) > 1)
+        full_eval = ((low_cover & valid).any(axis=1) | small) & (valid.sum(axis=1) > 1)
         perm = np.argsort(rank_key, axis=1, kind="stable")
         rows = np.arange(lab.ncomp)[:, None]
         cands = cands[rows, perm]
