@@ -66,9 +66,9 @@ def _case(name, coarse, fine, repeats, pml=False):
         f = _fresh(fine)
         us = R.unsubdivide(f, prefer=prefer)
         return R.reverse_catmull_clark(f, "exact", unsubdivision=us)
-    (t_fwd, t_p, t_a), (_, (C, D), _) = interleaved(
+    (t_fwd, t_p, t_a), (_, (C, D), _), (u_fwd, u_p, u_a) = interleaved(
         [lambda: CatmullClark(_fresh(coarse)).apply(coarse.vertices), lambda: rev("primal"), lambda: rev("auto")],
-        repeats)
+        repeats + 2, user_time=True)
     rows.append((name, "forward CC: CatmullClark(coarse) + apply", t_fwd))
     t_mesh, _ = best_of(lambda: mr.catmull_clark(_fresh(coarse)), repeats)
     rows.append((name, "forward CC as a Mesh: catmull_clark(coarse) (fine faces too)", t_mesh))
@@ -98,7 +98,7 @@ def _case(name, coarse, fine, repeats, pml=False):
     elif t_pml is not None:
         rows.append((name, f"pymeshlab forward CC of the coarse mesh: failed ({t_pml})", np.nan))
     err = float(np.abs(C.vertices - coarse.vertices).max() / coarse.bbox_diagonal)
-    return rows, t_fwd, t_p, t_a, err, D.norm()
+    return rows, t_fwd, t_p, t_a, err, D.norm(), (u_p / u_fwd, u_a / u_fwd)
 
 
 def _real_bunny(target_faces, levels):
@@ -133,7 +133,9 @@ def main(quick: bool = False) -> str:
         "Unsubdivide + exact reverse (coarse mesh and details, vectorized, fresh meshes) "
         "against one forward Catmull–Clark step of the same coarse mesh (building the operator "
         "included), same process, forward and reverse run alternately, best of "
-        f"{repeats}. pymeshlab has no reverse subdivision; its forward Catmull–Clark is listed "
+        f"{repeats + 2} (the pieces: best of {repeats}); the summary also gives the ratios of "
+        "the best user CPU times, which leave out the kernel's page-fault time that swings the "
+        "wall times on this VM. pymeshlab has no reverse subdivision; its forward Catmull–Clark is listed "
         "for scale. Goal: reverse ≤ 1.5 × forward. \"× forward\" is against the forward step "
         "that made the fine mesh (coarse → fine, the conservative reading); a forward step of the "
         "fine mesh itself is listed too.",
@@ -144,7 +146,7 @@ def main(quick: bool = False) -> str:
     summary = []
     for make in cases:
         name, coarse, fine, pml = make()
-        rows, t_fwd, t_p, t_a, err, dn = _case(name, coarse, fine, repeats, pml)
+        rows, t_fwd, t_p, t_a, err, dn, (r_up, r_ua) = _case(name, coarse, fine, repeats, pml)
         del coarse, fine
         for mesh, step, t in rows:
             if np.isnan(t):
@@ -152,6 +154,7 @@ def main(quick: bool = False) -> str:
             else:
                 lines.append(f"| {mesh} | {step} | {t:.3f} | {t / t_fwd:.2f} |")
         summary.append(f"- {name}: reverse/forward = {t_p / t_fwd:.2f} (primal), {t_a / t_fwd:.2f} (auto); "
+                       f"in user CPU time {r_up:.2f} (primal), {r_ua:.2f} (auto); "
                        f"‖C − coarse‖/diag = {err:.1e} (exact data only for the torus), ‖D‖ = {dn:.3g}")
     lines += [""] + summary
     return "\n".join(lines)

@@ -72,8 +72,13 @@ def _update(old: str, texts: list[str], names: list[str]) -> str:
     new = {t.splitlines()[0]: t for t in texts}
     kept = [new.pop(b.splitlines()[0], b.strip()) for b in body]
     kept += list(new.values())  # sections that were not in the file yet
-    note = f"Re-run on {time.strftime('%Y-%m-%d')} (the other sections are from the last full run): {', '.join(names)}."
-    lines = [ln for ln in head.strip().splitlines() if not ln.startswith("Re-run on ")]
+    today = time.strftime('%Y-%m-%d')
+    lines, names = head.strip().splitlines(), list(names)
+    for ln in lines:  # a re-run earlier the same day: keep its names too
+        if ln.startswith(f"Re-run on {today} "):
+            names = [x for x in ln.split(": ", 1)[1].rstrip(".").split(", ") if x not in names] + names
+    note = f"Re-run on {today} (the other sections are from the last full run): {', '.join(names)}."
+    lines = [ln for ln in lines if not ln.startswith("Re-run on ")]
     return "\n".join(lines + ["", note, ""] + [x for k in kept for x in (k, "")])
 
 

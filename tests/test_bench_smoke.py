@@ -25,3 +25,5 @@ def test_update_replaces_only_the_rerun_sections():
     new = run_all._update(old, ["## B\n\nnew b", "## C\n\nnew c"], ["b", "c"])
     assert "old a" in new and "old b" not in new and "new b" in new and new.index("new c") > new.index("new b")
     assert new.count("Re-run on ") == 1 and "2000-01-01" not in new and new.count("## ") == 3
+    again = run_all._update(new, ["## A\n\nnewer a"], ["a"])  # the same day: names accumulate
+    assert "): b, c, a." in again and "newer a" in again
