@@ -1093,12 +1093,11 @@ class _Labels:
             for order in self.balls:  # one BFS order per run (at most a handful)
                 inball[order[: max(K // len(self.balls), 1)]] = True
             # quads with a diagonal in the ball (the balls of the two classes of a component
-            # grow from different roots and need not overlap): test corner 0 and 2 on all
-            # quads, 1 and 3 on the others
-            d02 = inball[QT[0]] & inball[QT[2]]
-            rest = np.flatnonzero(~d02)
-            d13 = rest[inball[QT[1, rest]] & inball[QT[3, rest]]]
-            Qs = Q[np.sort(np.concatenate([np.flatnonzero(d02), d13]))]
+            # grow from different roots and need not overlap): such a quad has corner 0 or 1
+            # in the ball, so test the diagonals only on those
+            cand = np.flatnonzero(inball[QT[0]] | inball[QT[1]])
+            c = QT[:, cand]
+            Qs = Q[cand[(inball[c[0]] & inball[c[2]]) | (inball[c[1]] & inball[c[3]])]]
         # relabel the ball's vertices 0..ns-1 so the estimates cost O(ball), not O(n)
         sv, local = np.unique(Qs, return_inverse=True)
         degs = np.bincount(local.reshape(-1), minlength=sv.size)
