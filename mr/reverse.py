@@ -1252,7 +1252,8 @@ def _build(mesh, QT, roles, vcomp, boundary):
     """
     n = mesh.n_vertices
     m = QT.shape[1]
-    ar = np.arange(m, dtype=np.int64)
+    qi = QT.dtype  # quad ids in the corners' int type (int32 when they fit: half the traffic)
+    ar = np.arange(m, dtype=qi)
     off = np.flatnonzero(roles[QT[0]] != 0)  # quads not starting at their vertex point
     if off.size:  # (none in a mesh mr's CatmullClark wrote)
         QT = QT.copy()
@@ -1275,13 +1276,13 @@ def _build(mesh, QT, roles, vcomp, boundary):
     # Per edge point p: its e1-quads x1 ≤ x2 and e2-quads y1 ≤ y2 (one each on the boundary,
     # where x1 = x2). Around a face point, the quad after x is the e2-quad of x's e1 on the
     # same face, so matching p's e1- and e2-quads by face gives every quad its successor.
-    qa1 = np.full(n, m, np.int64)
+    qa1 = np.full(n, m, qi)
     np.minimum.at(qa1, e1, ar)
-    qb1 = np.full(n, -1, np.int64)
+    qb1 = np.full(n, -1, qi)
     np.maximum.at(qb1, e1, ar)
-    qa2 = np.full(n, m, np.int64)
+    qa2 = np.full(n, m, qi)
     np.minimum.at(qa2, e2, ar)
-    qb2 = np.full(n, -1, np.int64)
+    qb2 = np.full(n, -1, qi)
     np.maximum.at(qb2, e2, ar)
     ept = np.flatnonzero(is_e)
     x1, x2, y1, y2 = qa1[ept], qb1[ept], qa2[ept], qb2[ept]
@@ -1297,7 +1298,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
         raise _Fail(bad, [(bad, "the quads around its face point do not close a consistently oriented fan (a face point on the boundary, or flipped quads)")])
     s1 = np.where(straight | ~inner, y1, y2)  # successor of x1 (same face)
     s2 = np.where(straight, y2, y1)  # successor of x2 (interior edges)
-    succ = np.empty(m, np.int64)
+    succ = np.empty(m, qi)
     succ[x1] = s1
     xi, si = x2[inner], s2[inner]
     succ[xi] = si
@@ -1319,7 +1320,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
     # corners in order: one round per corner (as many as the largest face), the faces that
     # are done dropping out. A face point whose walk closes before all its quads are seen
     # has two fans.
-    first = np.full(nF, m, np.int64)
+    first = np.full(nF, m, qi)
     np.minimum.at(first, qf, ar)
     pos = np.empty(m, np.int64)  # coarse corner of every quad
     face_indices = np.empty(m, np.int64)
@@ -1372,7 +1373,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
     # x2, y = s2 to x1. The rotation is injective and splits each vertex's quads into its
     # fans (cycles, or chains from a quad with a boundary e1 to one with a boundary e2); the
     # coarse mesh is manifold at v iff the fan through one quad of v has all nq[v] of them.
-    rot = np.full(m, -1, np.int64)
+    rot = np.full(m, -1, qi)
     rot[s1[inner]] = xi
     rot[si] = x1[inner]
     nq = np.bincount(qv, minlength=nV)
