@@ -752,7 +752,9 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
             key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
             return np.where(valid, key, np.inf)
 
-        tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
+        # tie slack relative to the whole mesh (a flat sample may nearly tie); its extent from
+        # every k-th vertex is close enough for a slack and costs 0.3 ms instead of 5 at 1M
+        tol = 1e-24 * bbox_diagonal(X[::max(1, n // 65536)])**2 * lab.comp_size
         Qs, sv, whole = lab.sample_quads()
         score(np.ones(lab.ncomp, bool), Qs, whole, sv, X[sv], lab.vcomp[sv])
         rank_key = ranking()
