@@ -266,7 +266,7 @@ def _scatter_rows(idx, W, size):
     """(size, d) sums of the rows of ``W`` (m, d) at ``idx`` (one bincount over the flattened
     rows, which is as fast as d column bincounts without strided copies)."""
     d = W.shape[1]
-    flat = (idx[:, None] * d + np.arange(d)).reshape(-1)
+    flat = (idx.astype(np.int64)[:, None] * d + np.arange(d)).reshape(-1)
     return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
 
 
@@ -1310,9 +1310,10 @@ def _build(mesh, QT, roles, vcomp, boundary):
     vpts = np.flatnonzero(is_v)
     fpts = np.flatnonzero(is_f)
     nV, nF = vpts.size, fpts.size
-    vid = np.empty(n, np.int64)  # coarse index of each vertex point (read only there)
+    # coarse index of each vertex / face point (read only there), int32 like the corners
+    vid = np.empty(n, qi)
     vid[vpts] = np.arange(nV)
-    fid = np.empty(n, np.int64)
+    fid = np.empty(n, qi)
     fid[fpts] = np.arange(nF)
     sizes = cntF[fpts]
     offsets = np.zeros(nF + 1, np.int64)
@@ -1361,7 +1362,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
         bad = np.zeros(m, bool)
         bad[x1[flip]] = bad[x2[flip]] = True
         raise _Fail(bad, [(bad, "its edge point's two coarse faces do not traverse the coarse edge in opposite directions (inconsistent orientation or a doubled face)")])
-    key = np.minimum(a, b) * max(nV, 1) + np.maximum(a, b)
+    key = np.minimum(a, b).astype(np.int64) * max(nV, 1) + np.maximum(a, b)
     order = np.argsort(key)
     ks = key[order]
     dd = np.flatnonzero(ks[1:] == ks[:-1])
@@ -1423,7 +1424,7 @@ def _repeated_corners(qv, nb, succ, qf, face_sizes, max_shift=4):
         dup |= (qv[nxt] == qv) & (2 * sh <= size) & small
     big = np.flatnonzero(~small)
     if big.size:
-        key = qf[big] * (int(qv.max()) + 1) + qv[big]
+        key = qf[big].astype(np.int64) * (int(qv.max()) + 1) + qv[big]
         ks = np.sort(key)
         dup[big[np.isin(key, ks[1:][ks[1:] == ks[:-1]])]] = True
     return dup
