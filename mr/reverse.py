@@ -1406,24 +1406,20 @@ def _repeated_corners(qv, nb, succ, qf, face_sizes, max_shift=4):
     1 .. k // 2 ahead, which covers every pair of a k-gon (a few gathers for the usual small
     faces); faces larger than ``2 · max_shift`` sort their (face, vertex) pairs instead.
     """
-    m = qv.size
     kmax = int(face_sizes.max(initial=0))
+    uniform = kmax <= 2 * max_shift and int(face_sizes.min(initial=0)) == kmax  # no masks needed
+    size = None if uniform else face_sizes[qf]
     dup = nb == qv
-    if kmax <= 2 * max_shift and int(face_sizes.min(initial=0)) == kmax:  # one size: no masks
-        nxt = succ
-        for _ in range(2, kmax // 2 + 1):
-            nxt = succ[nxt]
-            dup |= qv[nxt] == qv
-        return dup
-    size = face_sizes[qf]
-    small = size <= 2 * max_shift
-    dup &= small
     nxt = succ
     for sh in range(2, min(kmax, 2 * max_shift) // 2 + 1):
         nxt = succ[nxt]
-        dup |= (qv[nxt] == qv) & (2 * sh <= size) & small
-    big = np.flatnonzero(~small)
+        same = qv[nxt] == qv
+        dup |= same if uniform else same & (2 * sh <= size)
+    if uniform:
+        return dup
+    big = np.flatnonzero(size > 2 * max_shift)
     if big.size:
+        dup[big] = False  # (their shifts stopped short) sort their (face, vertex) pairs
         key = qf[big].astype(np.int64) * (int(qv.max()) + 1) + qv[big]
         ks = np.sort(key)
         dup[big[np.isin(key, ks[1:][ks[1:] == ks[:-1]])]] = True
