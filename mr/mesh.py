@@ -177,7 +177,6 @@ def _as_vertices(vertices, what: str = "vertices") -> np.ndarray:
     return verts
 
 
-
 def bbox_diagonal(X: np.ndarray) -> float:
     """Length of the bounding-box diagonal of the rows of ``X`` (n, d); 1.0 if empty or flat.
 
