@@ -8,12 +8,13 @@ from .mesh import Mesh
 from .subdivision import CatmullClark, catmull_clark, catmull_clark_matrix
 from .io import read_mesh, write_mesh
 from .coloring import check_coloring, vertex_coloring
-from .reverse import Details, Unsubdivision, detail_frames, exact_reverse_matrix, reverse_catmull_clark, unsubdivide
+from .geometry import detail_frames, umbrella_energy
+from .reverse import Details, Unsubdivision, exact_reverse_matrix, reverse_catmull_clark, unsubdivide
 from .multires import Multires, decompose
 from .editor import Editor
 from .viewer import Viewer, view
-from .fairing import AdaptiveFairing, LocalFairing, adaptive_fairing, fair, umbrella_energy
-from . import analysis, curves, datasets, figures, filters, remesh, shapes
+from .fairing import AdaptiveFairing, LocalFairing, adaptive_fairing, fair
+from . import analysis, curves, datasets, figures, filters, geometry, remesh, shapes
 from .remesh import SemiRegular, semi_regular
 
 __all__ = [

@@ -53,7 +53,7 @@ from functools import reduce
 import numpy as np
 import scipy.sparse as sp
 
-from mr._checks import check_flag, check_int
+from mr._core.validation import check_flag, check_int
 from mr.errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 
 __all__ = [

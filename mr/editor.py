@@ -30,12 +30,12 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from ._checks import first_nonfinite_row, real_array
+from ._core.validation import first_nonfinite_row, real_array
 from .errors import MeshError, MeshFileError, ParameterError
 from .fairing import LocalFairing
 from .mesh import Mesh
 from .multires import decompose
-from .reverse import detail_frames, to_global
+from .geometry import detail_frames, to_global
 
 __all__ = ["Editor", "EditResult"]
 
@@ -133,7 +133,7 @@ class Editor:
             lvl = _Level(P=P, P_csc=P.tocsc(), mesh=us.fine, details=np.asarray(det.vectors),
                          local=det.frame == "local")
             if lvl.local:
-                inc = us.fine._topology.vertex_face_incidence
+                inc = us.fine.vertex_face_incidence
                 lvl.face_ring = (inc @ inc.T).tocsr()
                 lvl.scale = us.fine.bbox_diagonal
             self._levels.append(lvl)
@@ -466,4 +466,4 @@ def _frames_subset(mesh: Mesh, X: np.ndarray, rows: np.ndarray, scale: float) ->
 def _vertex_faces(mesh: Mesh) -> sp.csc_array:
     """(n_faces, n_vertices) incidence in CSC: column v lists the faces of vertex v (the
     transpose of the topology's cached vertex-face incidence, no copy)."""
-    return mesh._topology.vertex_face_incidence.T
+    return mesh.vertex_face_incidence.T

@@ -40,7 +40,7 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 
-from ._checks import check_int, first_nonfinite_row, real_array
+from ._core.validation import check_int, first_nonfinite_row, real_array
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 from .mesh import Mesh
@@ -51,7 +51,6 @@ __all__ = [
     "adaptive_fairing",
     "fair",
     "fairing_weights",
-    "umbrella_energy",
     "coarseness",
     "BOUNDARY_MODES",
     "WEIGHT_KINDS",
@@ -292,29 +291,6 @@ def _check_explicit_weights(mesh: Mesh, W) -> sp.csr_array:
 
 
 # ---------------------------------------------------------------------------- energies
-def umbrella_energy(mesh: Mesh, V=None, weights=None) -> float:
-    """The umbrella energy Σ_P |P − M(P)|² with M the uniform 1-ring average (or ``weights``).
-
-    Parameters
-    ----------
-    mesh : Mesh
-    V : (n, d) float, optional
-        Positions (default ``mesh.vertices``).
-    weights : (n, n) sparse, optional
-        Row-normalized averaging matrix (default: uniform over the full 1-ring, boundary included).
-
-    Returns
-    -------
-    float
-    """
-    mesh = _check_mesh(mesh)
-    V = mesh.vertices if V is None else _check_points(V, mesh.n_vertices)[0]
-    W = fairing_weights(mesh, boundary="free") if weights is None else weights
-    active = np.asarray(W.sum(axis=1)).ravel() > 0
-    L = V.reshape(mesh.n_vertices, -1) - W @ V.reshape(mesh.n_vertices, -1)
-    return float(np.sum(L[active] ** 2))
-
-
 def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
     """Per-vertex coarseness |P − M(P)| / (mean length of the vertex's edges) (Figure 12).
 

@@ -555,7 +555,7 @@ def adaptive_data(threshold: float = 0.35, omega: float = 0.5, target_faces: int
 
 
 def _umbrella(mesh, V):
-    from .fairing import umbrella_energy
+    from .geometry import umbrella_energy
 
     return umbrella_energy(mesh, V)
 

@@ -56,7 +56,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from mr import curves
-from mr._checks import check_flag, check_int, real_array
+from mr._core.validation import check_flag, check_int, real_array
 from mr.errors import MeshError, ParameterError
 
 __all__ = [

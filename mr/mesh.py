@@ -441,6 +441,15 @@ class Mesh:
     is_isolated = property(lambda self: self._topology.vertex_face_count == 0, doc="(n,) vertices in no face.")
     nonmanifold_edges = property(lambda self: self._topology.nonmanifold_edges, doc="edges with 3+ faces.")
     nonmanifold_vertices = property(lambda self: self._topology.nonmanifold_vertices, doc="vertices whose faces form 2+ fans.")
+    vertex_face_incidence = property(
+        lambda self: self._topology.vertex_face_incidence,
+        doc="(n, m) csr_array of ones: vertex i is a corner of face f (sums over a vertex's faces as one product).")
+    face_vertex_incidence = property(
+        lambda self: self._topology.face_vertex_incidence,
+        doc="(m, n) csr_array of ones, the transpose of vertex_face_incidence (row f lists face f's vertices).")
+    first_neighbour = property(
+        lambda self: self._topology.first_neighbour,
+        doc="(n,) int64 the next corner's vertex of each vertex's lowest corner (itself if isolated); defines tangent frames.")
 
     @property
     def is_manifold(self) -> bool:
@@ -591,8 +600,15 @@ class _Topology:
         import scipy.sparse as sp
 
         # the transpose of the trivial face -> vertex CSR (one linear conversion, no COO sort)
-        fv = sp.csr_array((np.ones(m.n_corners), m.face_indices, m.face_offsets), shape=(m.n_faces, self._n))
-        return sp.csr_array(fv.T.tocsr())
+        return sp.csr_array(self.face_vertex_incidence.T.tocsr())
+
+    @cached_property
+    def face_vertex_incidence(self):
+        """(F, n) csr_array of ones: row f holds the corners of face f (the flat face arrays as CSR)."""
+        m = self._mesh
+        import scipy.sparse as sp
+
+        return sp.csr_array((np.ones(m.n_corners), m.face_indices, m.face_offsets), shape=(m.n_faces, self._n))
 
     @cached_property
     def first_neighbour(self) -> np.ndarray:

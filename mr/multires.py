@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import real_array
+from ._core.validation import real_array
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError, TopologyError
 from .mesh import Mesh
 from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, reverse_catmull_clark, unsubdivide

@@ -37,10 +37,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import MeshError, MeshFileError, ParameterError, TopologyError
+from .geometry import face_vector_areas
 from .mesh import Mesh
 from .subdivision import BOUNDARY_RULES, catmull_clark
 
-__all__ = ["SemiRegular", "semi_regular", "clean_scan", "pair_triangles", "quad_normals", "closest_points"]
+__all__ = ["SemiRegular", "semi_regular", "clean_scan", "pair_triangles", "closest_points"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,32 +141,6 @@ class SemiRegular:
 
 
 # ----------------------------------------------------------------------------- helpers
-def quad_normals(mesh: Mesh) -> np.ndarray:
-    """Face normals of a mesh, robust for non-planar quads.
-
-    For a quad the normal is the cross product of its diagonals (the direction of the
-    quad's vector area); for other polygons it is Newell's vector area. Not normalised.
-
-    Parameters
-    ----------
-    mesh : Mesh
-
-    Returns
-    -------
-    (m, 3) float
-    """
-    V = mesh.vertices
-    if mesh.is_uniform and mesh.n_faces and mesh.face_sizes[0] == 4:
-        f = mesh.faces
-        return np.cross(V[f[:, 2]] - V[f[:, 0]], V[f[:, 3]] - V[f[:, 1]])
-    a = V[mesh.face_indices]
-    b = V[mesh.face_indices[mesh.next_corner]]
-    area2 = np.cross(a, b)  # Newell: twice the vector area is the sum of p_i x p_{i+1}
-    out = np.zeros((mesh.n_faces, 3))
-    np.add.at(out, mesh.corner_face, area2)
-    return out
-
-
 def closest_points(surface: Mesh, points):
     """Closest points on a triangle/polygon surface (VTK static cell locator, vectorized).
 
@@ -599,7 +574,7 @@ def semi_regular(
             P[on_rim] = _closest_on_boundary(scan_mesh, subdivided.vertices[on_rim])
         fine = subdivided.with_vertices(P)
         distance = np.linalg.norm(P - subdivided.vertices, axis=1)
-        flipped = np.einsum("ij,ij->i", quad_normals(subdivided), quad_normals(fine)) < 0
+        flipped = np.einsum("ij,ij->i", face_vector_areas(subdivided), face_vector_areas(fine)) < 0
     else:
         fine = subdivided
         distance = np.zeros(subdivided.n_vertices)

@@ -63,6 +63,7 @@ from scipy.sparse import csgraph
 from scipy.sparse import linalg as spla
 
 from .errors import MeshError, ParameterError, TopologyError
+from .geometry import detail_frames, to_global, to_local, umbrella_operator
 from .mesh import Mesh, bbox_diagonal
 from .subdivision import BOUNDARY_RULES, CatmullClark, as_real_rows
 
@@ -72,10 +73,6 @@ __all__ = [
     "unsubdivide",
     "exact_reverse_matrix",
     "reverse_catmull_clark",
-    "detail_frames",
-    "to_local",
-    "to_global",
-    "umbrella_energy",
     "PREFER",
     "REVERSE_METHODS",
     "DETAIL_FRAMES",
@@ -487,124 +484,6 @@ class Details:
     def norm(self) -> float:
         """Frobenius norm ``‖D‖`` (frame independent: the frames are orthonormal)."""
         return float(np.linalg.norm(self.vectors))
-
-
-# ----------------------------------------------------------------------------- frames
-def detail_frames(mesh: Mesh, base=None, *, scale: float | None = None) -> np.ndarray:
-    """Orthonormal frame per vertex: rows (tangent, bitangent, normal).
-
-    The normal is the area-weighted vertex normal (sum of the vector areas of the incident
-    faces); the tangent is the direction to the vertex's first neighbour (the next corner of
-    its lowest-numbered corner) projected onto the tangent plane; bitangent = normal × tangent.
-    Degenerate cases (zero normal, edge along the normal, isolated vertex) fall back to fixed
-    axes, so the frame is always orthonormal and a deterministic function of ``base``.
-
-    Parameters
-    ----------
-    mesh : Mesh
-        Topology (faces); its positions are used if ``base`` is None.
-    base : (n, 3) float, optional
-        Positions to compute frames on (for details: ``P̃ C`` in fine order).
-    scale : float, optional
-        Length scale of the degeneracy test (default: the bounding-box diagonal of the
-        positions). The editor passes a fixed scale so that frames of a sub-mesh equal the
-        frames of the whole mesh.
-
-    Returns
-    -------
-    (n, 3, 3) float64
-        ``frames[i] @ d`` gives local coordinates, ``local @ frames[i]`` global ones.
-    """
-    X = np.asarray(mesh.vertices if base is None else base, dtype=np.float64)
-    n = mesh.n_vertices
-    if X.shape != (n, 3):
-        raise ParameterError(f"base must have shape {(n, 3)}, got {X.shape}")
-    a = mesh.face_indices
-    # Twice the vector area of each face, Σ p_i × p_{i+1} (exact for non-planar polygons too),
-    # summed over each vertex's faces: the area-weighted vertex normal. For a quad the sum is
-    # the cross product of its diagonals (one cross per face instead of four); the choice is
-    # per face, so a sub-mesh (Editor) evaluates every face exactly as the whole mesh does.
-    sizes = mesh.face_sizes
-    quad = sizes == 4
-    if mesh.n_faces and quad.all():
-        A = a.reshape(-1, 4)
-        fa = _cross(X[A[:, 2]] - X[A[:, 0]], X[A[:, 3]] - X[A[:, 1]])
-    else:
-        fa = np.zeros((mesh.n_faces, 3))
-        if quad.any():
-            c0 = mesh.face_offsets[:-1][quad]
-            fa[quad] = _cross(X[a[c0 + 2]] - X[a[c0]], X[a[c0 + 3]] - X[a[c0 + 1]])
-        sel = ~quad[mesh.corner_face]
-        cr = _cross(X[a[sel]], X[a[mesh.next_corner[sel]]])
-        cf = mesh.corner_face[sel]
-        for d in range(3):
-            fa[:, d] += np.bincount(cf, weights=cr[:, d], minlength=mesh.n_faces)
-    topo = mesh._topology
-    nrm = topo.vertex_face_incidence @ fa  # (n, 3), zero rows for isolated vertices
-    ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
-    if scale is None:
-        scale = mesh.bbox_diagonal if base is None else bbox_diagonal(X)
-    bad = ln <= 1e-300 + 1e-14 * scale * scale
-    nrm[bad] = (0.0, 0.0, 1.0)
-    ln[bad] = 1.0
-    nrm /= ln[:, None]
-    out = np.empty((n, 3, 3))
-    # tangent: towards the first neighbour (the next corner of the vertex's lowest corner),
-    # projected onto the tangent plane
-    d0 = X[topo.first_neighbour] - X
-    t = out[:, 0, :]
-    t[...] = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
-    lt = np.sqrt(np.einsum("ij,ij->i", t, t))
-    badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
-    badt |= lt == 0
-    if np.any(badt):
-        # the coordinate axis least aligned with the normal, projected
-        ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]
-        tt = ax - np.sum(ax * nrm[badt], axis=1)[:, None] * nrm[badt]
-        t[badt] = tt
-        lt[badt] = np.linalg.norm(tt, axis=1)
-    t /= lt[:, None]
-    out[:, 1, :] = _cross(nrm, t)
-    out[:, 2, :] = nrm
-    return out
-
-
-def _cross(u, v):
-    """Row-wise u × v of (k, 3) arrays (component formulas: np.cross pays for its generality
-    with copies that dominate the frames of a million-vertex mesh)."""
-    out = np.empty((u.shape[0], 3))
-    np.multiply(u[:, 1], v[:, 2], out=out[:, 0])
-    out[:, 0] -= u[:, 2] * v[:, 1]
-    np.multiply(u[:, 2], v[:, 0], out=out[:, 1])
-    out[:, 1] -= u[:, 0] * v[:, 2]
-    np.multiply(u[:, 0], v[:, 1], out=out[:, 2])
-    out[:, 2] -= u[:, 1] * v[:, 0]
-    return out
-
-
-def to_local(vectors, frames) -> np.ndarray:
-    """(n, 3) global vectors → local (tangent, bitangent, normal) coordinates."""
-    return np.einsum("nij,nj->ni", frames, np.asarray(vectors, dtype=np.float64))
-
-
-def to_global(local, frames) -> np.ndarray:
-    """(n, 3) local coordinates → global vectors (inverse of :func:`to_local`)."""
-    return np.einsum("nji,nj->ni", frames, np.asarray(local, dtype=np.float64))
-
-
-def umbrella_energy(mesh: Mesh, vertices=None) -> float:
-    """Σ_i |c_i − mean of its 1-ring|², the uniform-Laplacian energy of a (coarse) mesh."""
-    C = np.asarray(mesh.vertices if vertices is None else vertices, dtype=np.float64)
-    return float(np.sum((_umbrella(mesh) @ C) ** 2))
-
-
-def _umbrella(mesh: Mesh) -> sp.csr_array:
-    """(n, n) L = I − D⁻¹ Adj (rows of isolated vertices are zero)."""
-    adj = mesh.adjacency.astype(np.float64)
-    k = mesh.valence.astype(np.float64)
-    inv = np.divide(1.0, k, out=np.zeros_like(k), where=k > 0)
-    L = sp.eye_array(mesh.n_vertices, format="csr") * (k > 0) - sp.diags_array(inv) @ adj
-    return sp.csr_array(L)
 
 
 # ----------------------------------------------------------------------------- unsubdivide
@@ -1763,7 +1642,7 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
         P = unsub.subdivision.matrix()  # CC order
         N = (P.T @ P).tocsc()
         if method == "smooth":
-            L = _umbrella(unsub.coarse)
+            L = umbrella_operator(unsub.coarse)
             N = (N + lam * (L.T @ L)).tocsc()
         else:
             # P̃ is singular on closed bipartite all-valence-3 components: add s sᵀ there,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import check_int
+from ._core.validation import check_int
 from .mesh import Mesh
 
 

@@ -27,7 +27,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from ._checks import first_nonfinite_row, real_array
+from ._core.validation import first_nonfinite_row, real_array
 from .errors import MeshError, ParameterError
 from .mesh import Mesh
 

@@ -18,8 +18,8 @@ from mr.fairing import (
     coarseness,
     fair,
     fairing_weights,
-    umbrella_energy,
 )
+from mr.geometry import umbrella_energy
 
 EPS = np.finfo(float).eps
 

@@ -305,7 +305,7 @@ def test_surface_filters_exact_and_local(bunny_semiregular):
     roles = bank.unsubdivision.roles
     assert np.mean(roles[bank.sites] != 0) > 0.97
     # smoothing lowers the coarse umbrella energy (paper Fig. 13 b → c)
-    from mr.reverse import umbrella_energy
+    from mr.geometry import umbrella_energy
 
     assert umbrella_energy(bank.coarse, bank.A @ F) < umbrella_energy(bank.coarse, trial.A @ F)
     # bounded support: nnz per row / column far below the size and set by valence only

@@ -8,7 +8,7 @@ from mr import shapes
 from mr.errors import ParameterError, TopologyError
 from mr.mesh import Mesh
 from mr.multires import Multires, decompose
-from mr.reverse import umbrella_energy
+from mr.geometry import umbrella_energy
 
 
 @pytest.fixture(scope="session")

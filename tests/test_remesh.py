@@ -11,7 +11,8 @@ import mr
 from mr.datasets import DATA_DIR, load_scan
 from mr.errors import MeshError, ParameterError, TopologyError
 from mr.mesh import Mesh
-from mr.remesh import SemiRegular, closest_points, pair_triangles, quad_normals, semi_regular
+from mr.geometry import face_vector_areas
+from mr.remesh import SemiRegular, closest_points, pair_triangles, semi_regular
 from mr.subdivision import catmull_clark
 
 
@@ -127,7 +128,7 @@ def test_closed_scan_flips_and_stats(closed_result):
 
 def test_flip_flags_match_normals(closed_result):
     r = closed_result
-    dots = np.einsum("ij,ij->i", quad_normals(r.subdivided), quad_normals(r.fine))
+    dots = np.einsum("ij,ij->i", face_vector_areas(r.subdivided), face_vector_areas(r.fine))
     np.testing.assert_array_equal(r.flipped, dots < 0)
 
 
@@ -286,7 +287,7 @@ def test_pair_triangles_recovers_grid():
     tris = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     q = pair_triangles(Mesh(V, tris))
     assert q.n_faces == k * k and np.all(q.face_sizes == 4)
-    np.testing.assert_allclose(quad_normals(q)[:, 2], 2.0)  # unit squares, orientation kept
+    np.testing.assert_allclose(face_vector_areas(q)[:, 2], 2.0)  # unit squares, orientation kept
 
 
 def test_pair_triangles_partitions_input():
@@ -308,10 +309,10 @@ def test_quad_normals_diagonals_equal_newell(closed_result):
     tri = Mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]) + 10, [[0, 1, 2]])
     mixed = Mesh(np.vstack([fine.vertices, tri.vertices]),
                  fine.face_list() + [[fine.n_vertices, fine.n_vertices + 1, fine.n_vertices + 2]])
-    n_diag = quad_normals(fine)  # diagonal cross product
-    n_newell = quad_normals(mixed)[:-1]  # Newell path (mixed sizes)
+    n_diag = face_vector_areas(fine)  # diagonal cross product
+    n_newell = face_vector_areas(mixed)[:-1]  # Newell path (mixed sizes)
     np.testing.assert_allclose(n_newell, n_diag, rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(quad_normals(mixed)[-1], [0, 0, 1])
+    np.testing.assert_allclose(face_vector_areas(mixed)[-1], [0, 0, 1])
 
 
 # ----------------------------------------------------------------------------- shipped data

@@ -13,15 +13,12 @@ from mr.errors import MeshError, ParameterError, TopologyError
 from mr.mesh import Mesh
 from mr.reverse import (
     Details,
-    detail_frames,
     exact_reverse_matrix,
     reverse_catmull_clark,
     reverse_positions,
-    to_global,
-    to_local,
-    umbrella_energy,
     unsubdivide,
 )
+from mr.geometry import detail_frames, to_global, to_local, umbrella_energy
 from mr.subdivision import CatmullClark
 
 

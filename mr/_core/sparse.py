@@ -1,0 +1,104 @@
+"""Sparse assembly and CSR row access, written once for the whole package.
+
+Operators are ``scipy.sparse.csr_array`` built from concatenated triplets (duplicates sum);
+incremental updates touch a few rows of a CSR matrix through its ``indptr``/``indices``/``data``
+arrays only, so their cost follows the rows, never the matrix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+
+def csr_from_triplets(rows, cols, vals, shape, *, keep_zeros: bool = False) -> sp.csr_array:
+    """CSR matrix from COO triplets: duplicates summed, indices sorted, zeros dropped.
+
+    Parameters
+    ----------
+    rows, cols, vals : array_like or sequence of array_like
+        Triplets; a list/tuple of arrays is concatenated first.
+    shape : (int, int)
+    keep_zeros : bool
+        Keep explicit zeros (a structural pattern, e.g. a stencil whose weight vanishes for
+        one parameter value but not for others).
+
+    Returns
+    -------
+    csr_array of float64, canonical (sorted indices, no duplicates).
+
+    Examples
+    --------
+    >>> A = csr_from_triplets([0, 0, 1], [1, 1, 0], [1.0, 2.0, 0.5], (2, 2))
+    >>> A.toarray().tolist()
+    [[0.0, 3.0], [0.5, 0.0]]
+    """
+    if isinstance(rows, (list, tuple)):
+        rows, cols, vals = (np.concatenate([np.asarray(a).ravel() for a in x]) if len(x) else np.zeros(0)
+                            for x in (rows, cols, vals))
+    rows = np.asarray(rows, dtype=np.int64).ravel()
+    cols = np.asarray(cols, dtype=np.int64).ravel()
+    vals = np.asarray(vals, dtype=np.float64).ravel()
+    if not keep_zeros:
+        keep = vals != 0
+        rows, cols, vals = rows[keep], cols[keep], vals[keep]
+    M = sp.coo_array((vals, (rows, cols)), shape=shape).tocsr()  # tocsr sums duplicates
+    M.sort_indices()
+    if not keep_zeros:
+        M.eliminate_zeros()  # duplicates that cancel
+    return M
+
+
+def symmetric_from_edges(edges, n: int, weights=None, dtype=np.float64) -> sp.csr_array:
+    """(n, n) symmetric matrix with ``weights[e]`` at (i, j) and (j, i) of every edge (i, j).
+
+    Parameters
+    ----------
+    edges : (k, 2) int
+        Undirected edges, each listed once.
+    n : int
+        Number of vertices.
+    weights : (k,) float, optional
+        Edge weights (default 1).
+    dtype : numpy dtype
+
+    Examples
+    --------
+    >>> symmetric_from_edges([[0, 1], [1, 2]], 3).toarray().astype(int).tolist()
+    [[0, 1, 0], [1, 0, 1], [0, 1, 0]]
+    """
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    w = np.ones(e.shape[0], dtype) if weights is None else np.asarray(weights, dtype)
+    rows = np.concatenate([e[:, 0], e[:, 1]])
+    cols = np.concatenate([e[:, 1], e[:, 0]])
+    return sp.csr_array((np.concatenate([w, w]), (rows, cols)), shape=(n, n))
+
+
+def segment_positions(indptr: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Positions ``indptr[r] .. indptr[r+1]-1`` of every row in ``rows``, concatenated.
+
+    The gather behind every row-subset operation on CSR arrays (and on any flat-with-offsets
+    layout, such as a mesh's face corners); work proportional to the output.
+
+    Examples
+    --------
+    >>> segment_positions(np.array([0, 2, 3, 6]), np.array([2, 0])).tolist()
+    [3, 4, 5, 0, 1]
+    """
+    rows = np.asarray(rows)
+    starts = indptr[rows]
+    lens = indptr[rows + 1] - starts
+    total = int(lens.sum())
+    if total == 0:
+        return np.zeros(0, np.int64)
+    # run r starts at starts[r]; within a run positions go up by one
+    shift = np.repeat(starts - np.cumsum(lens) + lens, lens)
+    return shift + np.arange(total, dtype=shift.dtype)
+
+
+def scatter_add_rows(idx: np.ndarray, W: np.ndarray, size: int) -> np.ndarray:
+    """(size, d) sums of the rows of ``W`` (m, d) grouped by ``idx`` (one flat bincount, as
+    fast as d column bincounts without strided copies)."""
+    d = W.shape[1]
+    flat = (idx.astype(np.int64)[:, None] * d + np.arange(d)).reshape(-1)
+    return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)

@@ -1,0 +1,185 @@
+"""Input checks shared by every module (one place decides what a valid argument is).
+
+Strings, complex numbers, object arrays, bools where numbers are meant, wrong shapes and
+NaN/inf are refused the same way everywhere, with a :class:`~mr.MeshError` subclass that names
+the argument and the offending row, instead of being cast with a warning, truncated or
+propagated into a result.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+from ..errors import MeshError, ParameterError
+
+
+def real_array(values, what: str, *, error=ParameterError, kinds: str = "biuf") -> np.ndarray:
+    """``values`` as a float64 array (no copy if already float64), or ``error`` naming ``what``.
+
+    Parameters
+    ----------
+    values : array_like
+    what : str
+        Name of the argument, used in the message.
+    error : type
+        Exception class (a :class:`~mr.MeshError` subclass).
+    kinds : str
+        Accepted numpy dtype kinds (default: bool, signed, unsigned, float).
+    """
+    if isinstance(values, (str, bytes)):
+        raise error(f"{what} must be real numbers, got a string {values!r:.40}")
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{what} must be real numbers: {exc}") from None
+    if arr.dtype.kind not in kinds:
+        raise error(f"{what} must be real numbers, got an array of dtype {arr.dtype}")
+    return arr.astype(np.float64, copy=False)
+
+
+def first_nonfinite_row(arr: np.ndarray) -> int | None:
+    """Index of the first row of ``arr`` ((n,) or (n, d)) with a NaN or inf, or None."""
+    if arr.size == 0:
+        return None
+    if np.isfinite(arr).all():  # flat test first: the per-row reduction is 10x slower
+        return None
+    fin = np.isfinite(arr)
+    bad = ~fin if arr.ndim == 1 else ~fin.reshape(arr.shape[0], -1).all(axis=1)
+    return int(np.flatnonzero(bad)[0])
+
+
+def as_points(values, n: int | None = None, what: str = "points", *, minimum: int = 0,
+              row: str = "vertex", copy: bool = False, error=MeshError) -> tuple[np.ndarray, bool]:
+    """Per-point data as a finite float64 ``(n, d)`` array, and whether the input was 1-D.
+
+    The one validation of per-vertex (per-point) arrays in the package: positions, offsets,
+    curve points, filter coefficients.
+
+    Parameters
+    ----------
+    values : (n,) or (n, d) array_like
+    n : int, optional
+        Required number of rows (None: any number ≥ ``minimum``).
+    what : str
+        Argument name for messages.
+    minimum : int
+        Smallest number of rows accepted when ``n`` is None.
+    row : str
+        What a row is called in messages ("vertex", "point", "row").
+    copy : bool
+        Always return a fresh C-contiguous array (never the caller's buffer).
+    error : type
+        Exception class raised.
+
+    Returns
+    -------
+    X : (n, d) float64
+    squeeze : bool
+        True when ``values`` was 1-D (callers hand back the same shape).
+    """
+    arr = real_array(values, what, error=error)
+    if arr.ndim not in (1, 2):
+        raise error(f"{what} must have shape (n,) or (n, d), got {arr.shape}")
+    squeeze = arr.ndim == 1
+    X = arr[:, None] if squeeze else arr
+    if n is not None and X.shape[0] != n:
+        raise error(f"{what} must have {n} rows (one per {row}), got an array of shape {arr.shape}")
+    if n is None and X.shape[0] < minimum:
+        raise error(f"{what} has {X.shape[0]} {row}s; this operation needs at least {minimum}")
+    if X.shape[1] == 0:
+        raise error(f"{what} has shape {arr.shape}: each {row} needs at least one coordinate")
+    X = np.array(X, order="C") if copy else np.ascontiguousarray(X)
+    bad = first_nonfinite_row(X)
+    if bad is not None:
+        raise error(f"{what}: {row} {bad} has a non-finite coordinate {X[bad].tolist()}")
+    return X, squeeze
+
+
+def as_vector(value, what: str, size: int = 3) -> np.ndarray:
+    """A finite real ``(size,)`` vector (a fresh array), or ParameterError naming ``what``."""
+    a = np.array(real_array(value, f"{what} (a ({size},) vector)", kinds="iuf"))
+    if a.shape != (size,):
+        raise ParameterError(f"{what} must be a real ({size},) vector, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"{what} = {a.tolist()} is not finite")
+    return a
+
+
+def check_int(value, name: str, minimum: int = 0, maximum: int | None = None) -> int:
+    """``value`` as a Python int in [minimum, maximum] (bools and floats refused), else ParameterError."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum or (maximum is not None and value > maximum):
+        span = f">= {minimum}" if maximum is None else f"in {minimum}..{maximum}"
+        raise ParameterError(f"{name} must be an integer {span}, got {value!r}")
+    return int(value)
+
+
+def check_real(value, name: str, *, low: float | None = None, high: float | None = None,
+               low_open: bool = False, high_open: bool = False, why: str = "") -> float:
+    """``value`` as a finite float in the given interval (bools and strings refused), else ParameterError.
+
+    Examples
+    --------
+    >>> check_real(0.5, "omega", low=0.0, high=1.0, high_open=True)
+    0.5
+    """
+    lo = "-inf" if low is None else f"{low:g}"
+    hi = "inf" if high is None else f"{high:g}"
+    span = f"{'(' if low_open else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
+    suffix = f" ({why})" if why else ""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} must be a real number in {span}{suffix}, got {value!r}")
+    v = float(value)
+    ok = np.isfinite(v)
+    if ok and low is not None:
+        ok = v > low if low_open else v >= low
+    if ok and high is not None:
+        ok = v < high if high_open else v <= high
+    if not ok:
+        raise ParameterError(f"{name} must be a finite number in {span}{suffix}, got {value!r}")
+    return v
+
+
+def check_flag(value, name: str) -> bool:
+    """``value`` as a bool (True/False only), else ParameterError."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def check_choice(value, name: str, choices) -> str:
+    """``value`` if it is one of ``choices`` (strings), else ParameterError listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise ParameterError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+    return value
+
+
+def check_mesh(mesh, what: str = "mesh"):
+    """``mesh`` if it is an :class:`mr.Mesh`, else MeshError saying how to make one."""
+    from ..mesh import Mesh
+
+    if not isinstance(mesh, Mesh):
+        raise MeshError(f"{what} must be an mr.Mesh, got {type(mesh).__name__}; "
+                        f"build one with mr.Mesh(vertices, faces)")
+    return mesh
+
+
+def as_ids(ids, n: int, what: str = "vertex ids") -> np.ndarray:
+    """A 1-D int64 array of ids in ``0..n-1`` (a scalar becomes one id), else ParameterError naming the first bad id."""
+    try:
+        arr = np.atleast_1d(np.asarray(ids))
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{what} could not be read as an integer array: {exc}") from None
+    if arr.ndim != 1:
+        raise ParameterError(f"{what} must be a 1-D list of ids, got shape {arr.shape}")
+    if arr.size == 0:
+        return np.zeros(0, np.int64)
+    if arr.dtype.kind not in "iu":
+        raise ParameterError(f"{what} must be integers, got dtype {arr.dtype}")
+    bad = (arr < 0) | (arr >= n)
+    if np.any(bad):
+        raise ParameterError(f"{what}: id {int(arr[bad][0])} is out of range 0..{n - 1}")
+    return arr.astype(np.int64)

@@ -1,0 +1,256 @@
+"""Geometry on a mesh's topology: vector areas, normals, detail frames, the umbrella operator.
+
+One home for the geometric quantities that subdivision, reverse subdivision, fairing, the
+editor and remeshing share. Every function takes the topology from a :class:`mr.Mesh` and the
+positions from ``vertices`` (default: the mesh's own), so the same code evaluates a mesh and any
+geometry on its connectivity (for example the subdivided coarse mesh ``P̃ C`` whose frames carry
+the details, see ``docs/design.md`` §5).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ._core.validation import as_points, check_mesh
+from .errors import ParameterError
+from .mesh import Mesh, bbox_diagonal
+
+__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "detail_frames", "to_local", "to_global",
+           "umbrella_operator", "umbrella_energy"]
+
+
+def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise ``u × v`` of two (k, 3) arrays.
+
+    Component formulas: ``np.cross`` pays for its generality with copies that dominate the
+    frames of a million-vertex mesh.
+
+    Examples
+    --------
+    >>> cross_rows(np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]])).tolist()
+    [[0.0, 0.0, 1.0]]
+    """
+    out = np.empty((u.shape[0], 3))
+    np.multiply(u[:, 1], v[:, 2], out=out[:, 0])
+    out[:, 0] -= u[:, 2] * v[:, 1]
+    np.multiply(u[:, 2], v[:, 0], out=out[:, 1])
+    out[:, 1] -= u[:, 0] * v[:, 2]
+    np.multiply(u[:, 0], v[:, 1], out=out[:, 2])
+    out[:, 2] -= u[:, 1] * v[:, 0]
+    return out
+
+
+def _positions(mesh: Mesh, vertices) -> np.ndarray:
+    if vertices is None:
+        return mesh.vertices
+    X = np.asarray(vertices, dtype=np.float64)
+    if X.shape != (mesh.n_vertices, 3):
+        raise ParameterError(f"vertices must have shape {(mesh.n_vertices, 3)}, got {X.shape}")
+    return X
+
+
+def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
+    """Twice the vector area of every face, Σ p_i × p_{i+1} (Newell; exact for non-planar polygons).
+
+    For a quad this is the cross product of its diagonals (one cross per face instead of
+    four). The choice is per face, so a sub-mesh evaluates every face exactly as the whole mesh
+    does (the editor relies on that for bit-identical local updates).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    vertices : (n, 3) float, optional
+        Positions on the mesh's connectivity (default ``mesh.vertices``).
+
+    Returns
+    -------
+    (m, 3) float64
+        Not normalised; its length is twice the face area for planar faces.
+
+    Examples
+    --------
+    >>> import mr
+    >>> sq = mr.Mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2, 3]])
+    >>> face_vector_areas(sq).tolist()
+    [[0.0, 0.0, 2.0]]
+    """
+    X = _positions(mesh, vertices)
+    a = mesh.face_indices
+    quad = mesh.face_sizes == 4
+    if mesh.n_faces and quad.all():
+        A = a.reshape(-1, 4)
+        return cross_rows(X[A[:, 2]] - X[A[:, 0]], X[A[:, 3]] - X[A[:, 1]])
+    fa = np.zeros((mesh.n_faces, 3))
+    if quad.any():
+        c0 = mesh.face_offsets[:-1][quad]
+        fa[quad] = cross_rows(X[a[c0 + 2]] - X[a[c0]], X[a[c0 + 3]] - X[a[c0 + 1]])
+    sel = ~quad[mesh.corner_face]
+    if sel.any():
+        cr = cross_rows(X[a[sel]], X[a[mesh.next_corner[sel]]])
+        cf = mesh.corner_face[sel]
+        for d in range(3):
+            fa[:, d] += np.bincount(cf, weights=cr[:, d], minlength=mesh.n_faces)
+    return fa
+
+
+def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
+    """Area-weighted unit vertex normals (sum of the incident faces' vector areas).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    vertices : (n, 3) float, optional
+
+    Returns
+    -------
+    (n, 3) float64
+        Unit normals; (0, 0, 1) where the sum vanishes (isolated or degenerate vertices).
+
+    Examples
+    --------
+    >>> import mr
+    >>> vertex_normals(mr.shapes.grid(2, 2))[0].tolist()
+    [0.0, 0.0, 1.0]
+    """
+    return _unit_normals(mesh, _positions(mesh, vertices), None)[0]
+
+
+def _unit_normals(mesh, X, scale):
+    nrm = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)  # zero rows for isolated vertices
+    ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
+    if scale is None:
+        scale = bbox_diagonal(X)
+    bad = ln <= 1e-300 + 1e-14 * scale * scale
+    nrm[bad] = (0.0, 0.0, 1.0)
+    ln[bad] = 1.0
+    nrm /= ln[:, None]
+    return nrm, scale
+
+
+def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> np.ndarray:
+    """Orthonormal frame per vertex: rows (tangent, bitangent, normal).
+
+    The normal is the area-weighted vertex normal (:func:`vertex_normals`); the tangent is the
+    direction to the vertex's first neighbour (:attr:`mr.Mesh.first_neighbour`) projected onto
+    the tangent plane; bitangent = normal × tangent. Degenerate cases (zero normal, edge along
+    the normal, isolated vertex) fall back to fixed axes, so the frame is always orthonormal and
+    a deterministic function of the positions. Local details of a multiresolution hierarchy
+    live in these frames, evaluated on the subdivided coarse mesh ``P̃ C``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Topology (faces); its positions are used if ``vertices`` is None.
+    vertices : (n, 3) float, optional
+        Positions to compute frames on (for details: ``P̃ C`` in fine order).
+    scale : float, optional
+        Length scale of the degeneracy test (default: the bounding-box diagonal of the
+        positions). The editor passes a fixed scale so that frames of a sub-mesh equal the
+        frames of the whole mesh.
+
+    Returns
+    -------
+    (n, 3, 3) float64
+        ``frames[i] @ d`` gives local coordinates, ``local @ frames[i]`` global ones.
+
+    Examples
+    --------
+    >>> import mr
+    >>> F = detail_frames(mr.shapes.grid(2, 2))
+    >>> np.allclose(F[0] @ F[0].T, np.eye(3))
+    True
+    """
+    X = _positions(mesh, vertices)
+    n = mesh.n_vertices
+    nrm, scale = _unit_normals(mesh, X, mesh.bbox_diagonal if vertices is None and scale is None else scale)
+    out = np.empty((n, 3, 3))
+    d0 = X[mesh.first_neighbour] - X
+    t = out[:, 0, :]
+    t[...] = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
+    lt = np.sqrt(np.einsum("ij,ij->i", t, t))
+    badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
+    badt |= lt == 0
+    if np.any(badt):
+        # the coordinate axis least aligned with the normal, projected
+        ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]
+        tt = ax - np.sum(ax * nrm[badt], axis=1)[:, None] * nrm[badt]
+        t[badt] = tt
+        lt[badt] = np.linalg.norm(tt, axis=1)
+    t /= lt[:, None]
+    out[:, 1, :] = cross_rows(nrm, t)
+    out[:, 2, :] = nrm
+    return out
+
+
+def to_local(vectors, frames) -> np.ndarray:
+    """(n, 3) global vectors → local (tangent, bitangent, normal) coordinates in ``frames`` (n, 3, 3).
+
+    Examples
+    --------
+    >>> to_local([[1.0, 2.0, 3.0]], np.eye(3)[None]).tolist()
+    [[1.0, 2.0, 3.0]]
+    """
+    return np.einsum("nij,nj->ni", frames, np.asarray(vectors, dtype=np.float64))
+
+
+def to_global(local, frames) -> np.ndarray:
+    """(n, 3) local coordinates → global vectors (the inverse of :func:`to_local`).
+
+    Examples
+    --------
+    >>> to_global([[1.0, 2.0, 3.0]], np.eye(3)[None]).tolist()
+    [[1.0, 2.0, 3.0]]
+    """
+    return np.einsum("nji,nj->ni", frames, np.asarray(local, dtype=np.float64))
+
+
+def umbrella_operator(mesh: Mesh) -> sp.csr_array:
+    """(n, n) uniform umbrella Laplacian ``L = I − D⁻¹ Adj`` (paper §2; rows of isolated vertices are zero).
+
+    ``L P`` is ``P − M(P)`` with M the uniform average of the full 1-ring (boundary vertices
+    included). Not symmetric on irregular meshes (the rows are scaled by 1/valence).
+
+    Examples
+    --------
+    >>> import mr
+    >>> L = umbrella_operator(mr.shapes.grid(3, 3))
+    >>> bool(np.allclose(L.sum(axis=1), 0))
+    True
+    """
+    mesh = check_mesh(mesh)
+    k = mesh.valence.astype(np.float64)
+    inv = np.divide(1.0, k, out=np.zeros_like(k), where=k > 0)
+    L = sp.diags_array((k > 0).astype(np.float64)) - sp.diags_array(inv) @ mesh.adjacency.astype(np.float64)
+    return sp.csr_array(L)
+
+
+def umbrella_energy(mesh: Mesh, vertices=None, *, weights=None) -> float:
+    """The umbrella energy Σ_P |P − M(P)|² (paper §2), M the uniform 1-ring average or ``weights``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    vertices : (n,) or (n, d) float, optional
+        Positions (default ``mesh.vertices``).
+    weights : (n, n) sparse, optional
+        Row-stochastic averaging matrix M (for example :func:`mr.fairing.fairing_weights`);
+        rows that are all zero (vertices that do not move) are left out of the sum.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import mr
+    >>> umbrella_energy(mr.shapes.grid(3, 3)) > 0
+    True
+    """
+    mesh = check_mesh(mesh)
+    V = mesh.vertices if vertices is None else as_points(vertices, mesh.n_vertices, "vertices")[0]
+    if weights is None:
+        return float(np.sum((umbrella_operator(mesh) @ V) ** 2))
+    active = np.asarray(weights.sum(axis=1)).ravel() > 0
+    L = V - weights @ V
+    return float(np.sum(L[active] ** 2))
