@@ -636,4 +636,5 @@ def _read_vtk(path: Path):
     if out is None or out.GetNumberOfPoints() == 0:
         raise MeshFileError("no points (empty, truncated or not a VTK file)")
     data = pv.wrap(out)
-    return Mesh.from_pyvista(data, validate=False)._flat()
+    m = Mesh.from_pyvista(data, validate=False)
+    return m.vertices, m.face_indices, m.face_offsets

@@ -357,12 +357,29 @@ class Mesh:
         return s.size == 0 or bool(np.all(s == s[0]))
 
     @property
-    def faces(self):
-        """Faces as an (m, k) int64 array when all faces have k vertices, else a list of arrays."""
+    def faces(self) -> np.ndarray:
+        """(m, k) int64 faces of a mesh whose faces all have k corners (read-only view).
+
+        Always an array: a mesh with mixed face sizes has no (m, k) form and raises
+        :class:`~mr.TopologyError` naming the sizes; use :attr:`face_indices` with
+        :attr:`face_offsets` (the flat form every algorithm uses), :meth:`padded_faces` or
+        :meth:`face_list` there.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().faces.shape
+        (6, 4)
+        """
         if self.is_uniform:
             k = int(self.face_sizes[0]) if self.n_faces else 3
             return self._indices.reshape(-1, k)
-        return np.split(self._indices, self._offsets[1:-1])
+        sizes = np.unique(self.face_sizes).tolist()
+        first = int(np.flatnonzero(self.face_sizes != self.face_sizes[0])[0])
+        raise TopologyError(
+            f"Mesh.faces needs faces of one size, this mesh has sizes {sizes} (face {first} has "
+            f"{int(self.face_sizes[first])} corners, face 0 has {int(self.face_sizes[0])}); use "
+            f"face_indices/face_offsets, padded_faces() or face_list()")
 
     def face(self, f: int) -> np.ndarray:
         """Vertex indices of face ``f`` (negative ``f`` counts from the end, as in Python)."""
@@ -392,9 +409,6 @@ class Mesh:
             f"Mesh({self.n_vertices} vertices, {self.n_faces} faces of size "
             f"{'/'.join(map(str, sizes.tolist())) or '-'})"
         )
-
-    def _flat(self):
-        return self._vertices, self._indices, self._offsets
 
     def copy(self) -> "Mesh":
         return Mesh.from_flat(self._vertices.copy(), self._indices.copy(), self._offsets.copy(), validate=False)
@@ -521,13 +535,11 @@ class Mesh:
         """A triangle mesh by fanning every face from its first corner (same vertices)."""
         sizes = self.face_sizes
         ntri = sizes - 2
-        tri_face = np.repeat(np.arange(self.n_faces), ntri)
         start = np.repeat(self._offsets[:-1], ntri)
         local = np.arange(int(ntri.sum())) - np.repeat(np.cumsum(ntri) - ntri, ntri)
         tris = np.stack(
             [self._indices[start], self._indices[start + local + 1], self._indices[start + local + 2]], axis=1
         )
-        del tri_face
         return Mesh(self._vertices, tris, validate=False)
 
     # ------------------------------------------------------------------ conversions

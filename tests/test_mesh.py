@@ -43,7 +43,10 @@ def test_counts_and_invariants():
     assert t.euler_characteristic == 0 and np.all(t.valence == 4)
     m = shapes.mixed_patch()
     assert sorted(np.unique(m.face_sizes).tolist()) == [3, 4, 5] and not m.is_uniform
-    assert isinstance(m.faces, list) and isinstance(c.faces, np.ndarray) and c.faces.shape == (6, 4)
+    assert isinstance(c.faces, np.ndarray) and c.faces.shape == (6, 4)
+    with pytest.raises(mr.TopologyError, match="sizes \\[3, 4, 5\\]"):  # one type: mixed meshes have no (m, k) form
+        m.faces
+    assert [len(f) for f in m.face_list()] == m.face_sizes.tolist()
 
 
 def test_components_and_isolated():
