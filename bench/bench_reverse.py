@@ -55,7 +55,7 @@ def _pymeshlab_forward(coarse, repeats):
     try:
         t, _ = best_of(run, repeats)
         return t
-    except Exception as exc:  # pymeshlab rejects some polygon meshes (DESIGN.md §5)
+    except Exception as exc:  # pymeshlab rejects some polygon meshes (docs/design.md §9)
         return " ".join(str(exc).split())[-60:]
 
 
@@ -121,7 +121,7 @@ def main(quick: bool = False) -> str:
 
     def bunny_case():
         coarse, fine = _real_bunny(2000, 5)
-        # pymeshlab's Catmull–Clark fails on this mesh (std::bad_alloc, DESIGN.md §5): skipped
+        # pymeshlab's Catmull–Clark fails on this mesh (std::bad_alloc, docs/design.md §9): skipped
         return (f"real bunny CC⁵ projected ({fine.n_faces:,} fine faces)", coarse, fine, False)
 
     # built lazily, one at a time, to keep the peak memory of the shared machine low

@@ -1,6 +1,6 @@
 """Real meshes: the scans pymeshlab ships, and the semi-regular meshes in the repository's data/.
 
-pymeshlab installs real scans in ``pymeshlab/tests/sample_meshes/`` (DESIGN.md §5); we use them
+pymeshlab installs real scans in ``pymeshlab/tests/sample_meshes/`` (docs/design.md §9); we use them
 instead of downloading anything, so tests and notebooks run on a machine without a network.
 """
 

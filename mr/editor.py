@@ -1,6 +1,6 @@
 """The Figure-13 multiresolution editor with incremental local updates (paper §5.2).
 
-Pipeline (DESIGN.md §1)::
+Pipeline (docs/design.md §1)::
 
     fine F ──reverse CC──▶ coarse C̃ (+ details D_j) ──local fairing S──▶ smooth C = S C̃
     edit C → C'  ──S⁻¹──▶ C̃' = S⁻¹ C'  ──CC + details──▶ F' = P̃ C̃' + D

@@ -15,7 +15,7 @@ sparse matrices that touch one ring per step, so an edit of one faired vertex ch
 vertices within ``n_classes × iterations`` rings after inversion (the paper's point).
 
 ``ω`` here is the paper's *mesh* ω of Eq. 17, not the curve ω of Eq. 14: a mesh vertex with two
-neighbours moved with mesh ω follows the curve rule with curve ω/2 (DESIGN.md §3).
+neighbours moved with mesh ω follows the curve rule with curve ω/2 (docs/design.md §6).
 
 Implementation: for each class c the rows ``W_c = W[class c]`` of the row-normalized averaging
 matrix are precomputed (CSR, columns = the neighbours, all in other classes), so a step is::

@@ -31,7 +31,7 @@ Conventions
   rules are derived below (docstrings of :func:`chaikin` / :func:`cubic_bspline`) so that every
   identity holds *exactly*, not in least squares.
 
-DESIGN.md's periodic coefficients (§3 "Multiresolution filters") were checked symbolically (in
+The periodic coefficients of docs/design.md §6 ("Multiresolution filters") were checked symbolically (in
 the docstrings) and numerically (``tests/test_filters.py``): with its index conventions all four
 identities hold exactly for both families; no index needed fixing.
 
@@ -374,7 +374,7 @@ def chaikin(n, closed=True):
 
     Notes
     -----
-    Periodic (DESIGN.md §3, indices mod N = 2n / mod n):
+    Periodic (docs/design.md §6, indices mod N = 2n / mod n):
 
     * ``P``: ``f_2i = ¾ c_i + ¼ c_{i+1}``, ``f_2i+1 = ¼ c_i + ¾ c_{i+1}``
     * ``A`` row i: ``[-¼, ¾, ¾, -¼]`` on ``f_{2i-2..2i+1}``
@@ -450,7 +450,7 @@ def cubic_bspline(n, closed=True):
 
     Notes
     -----
-    Periodic (DESIGN.md §3, indices mod N = 2n / mod n):
+    Periodic (docs/design.md §6, indices mod N = 2n / mod n):
 
     * ``P``: ``f_2i = ⅛c_{i-1} + ¾c_i + ⅛c_{i+1}``, ``f_2i+1 = ½(c_i + c_{i+1})``
     * ``A`` row i: ``[-½, 2, -½]`` on ``f_{2i-1..2i+1}``
@@ -1072,7 +1072,7 @@ def surface_filters(fine_mesh, omega=0.5, iterations=1, S=None, T=None, coloring
     Trial bank (fine geometry ``F`` with subdivision connectivity; ``n_f`` fine, ``n_c`` coarse
     vertices):
 
-    * ``Ã`` = :func:`mr.reverse.exact_reverse_matrix` (``n_c × n_f``, DESIGN.md §3), ``P̃`` = the
+    * ``Ã`` = :func:`mr.reverse.exact_reverse_matrix` (``n_c × n_f``, docs/design.md §6), ``P̃`` = the
       Catmull–Clark matrix in fine order (``n_f × n_c``); ``Ã P̃ = I``.
     * Details live on ``n_f - n_c`` fine vertices ``J``: every fine vertex except one *pivot* per
       coarse vertex. The pivot is the V point where ``Ã`` reads it (every vertex except interior
@@ -1080,7 +1080,7 @@ def surface_filters(fine_mesh, omega=0.5, iterations=1, S=None, T=None, coloring
       fine vertex of its row that is not a V point. ``B̃ = E_Jᵀ (I - P̃Ã)``: the residual
       ``F - P̃ÃF`` at the sites. Since ``Ã (F - P̃ÃF) = 0`` the pivot residuals follow from the
       others: ``Q̃ = E_J - E_K Ã_K⁻¹ Ã_J`` with ``Ã_K`` the pivot columns of ``Ã`` — diagonal
-      for the direct rows (DESIGN.md's "fine V-point residual is a fixed combination of its
+      for the direct rows (docs/design.md §6: "fine V-point residual is a fixed combination of its
       neighbours' details": ``r_v' = (4 Σ r_e' - Σ r_f') / k²`` inside, ``(r_e1 + r_e2)/4`` on a
       boundary), small blocks around valence-3 vertices (inverted blockwise, exactly).
       Then ``[Ã; B̃][P̃ Q̃] = I`` (``ÃQ̃ = Ã_J - Ã_K Ã_K⁻¹ Ã_J = 0``, ``B̃P̃ = P̃_J - P̃_J ÃP̃ = 0``,

@@ -1,4 +1,4 @@
-"""Semi-regular remeshing of triangle scans (DESIGN.md §5).
+"""Semi-regular remeshing of triangle scans (docs/design.md §9).
 
 The paper's editing pipeline (Figure 13) starts from a *fine mesh with subdivision
 connectivity*: an all-quad mesh that is, topologically, Catmull–Clark of some coarse mesh, but
@@ -462,7 +462,7 @@ def semi_regular(
     """A fine all-quad mesh with subdivision connectivity and the geometry of a scan.
 
     Decimate → pair triangles into quads (base) → ``levels`` × Catmull–Clark → project every
-    fine vertex onto the scan (DESIGN.md §5; the input of the paper's Figure 13).
+    fine vertex onto the scan (docs/design.md §9; the input of the paper's Figure 13).
 
     Parameters
     ----------

@@ -9,7 +9,7 @@ Three steps, all vectorized:
 1. :func:`unsubdivide` finds the coarse topology. The fine vertices of a Catmull–Clark mesh are
    vertex points V, edge points E and face points F; every fine quad is (V, E, F, E). E versus
    V∪F is a 2-colouring of the fine vertex graph, and V versus F alternate along the quad
-   diagonals (DESIGN.md §3). We take the connected components of the *diagonal graph* (both
+   diagonals (docs/design.md §6). We take the connected components of the *diagonal graph* (both
    diagonals of every quad): in a Catmull–Clark mesh each mesh component splits into exactly two
    of them (E, and V∪F), which gives the E/V∪F colouring without touching the fine edges. One
    breadth-first search per diagonal component (a super-root search when there are more than
@@ -27,7 +27,7 @@ Three steps, all vectorized:
    base gives the same fine connectivity), and also the "shifted" labelings of a torus grid —
    the one whose exact reverse leaves the smallest details wins. The coarse edge topology, ``CatmullClark(coarse)``
    and the Catmull–Clark-order maps of :class:`Unsubdivision` are built only when asked for.
-2. :func:`exact_reverse_matrix` is the local inverse of the Catmull–Clark rules (DESIGN.md §3),
+2. :func:`exact_reverse_matrix` is the local inverse of the Catmull–Clark rules (docs/design.md §6),
    one sparse matrix ``A`` with ``A P̃ = I`` wherever ``P̃`` has full column rank.
 3. :func:`reverse_catmull_clark` evaluates the same rules quad-locally (CSR products over the
    fine quads grouped by coarse vertex, one counting sort; ``A`` itself only for closed all-valence-3 components, or a global
@@ -374,7 +374,7 @@ class _QuadRules:
         return out
 
     def exact(self, X: np.ndarray):
-        """(nV, d) exact reverse of fine positions ``X`` (DESIGN.md §3), or None where a closed
+        """(nV, d) exact reverse of fine positions ``X`` (docs/design.md §6), or None where a closed
         all-valence-3 component needs the global minimum-norm solve."""
         sum_e1, sum_f = self._exact_sums
         Xv = X[self.vertex_of]
@@ -704,7 +704,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
 def _interior_weights(k, gen):
     """Weights of the interior vertex rule's inverse, ``v = a v' + b Σ e'_j + c Σ f'_j``:
     ``a = k/(k−3)``, ``b = −4/(k(k−3))``, ``c = 1/(k(k−3))`` where ``gen`` (interior, k ≠ 3),
-    else 0 (DESIGN.md §3: eliminate ``Σ v_j = 4 Σ e'_j − k v − 2 Σ f'_j`` from the vertex rule).
+    else 0 (docs/design.md §6: eliminate ``Σ v_j = 4 Σ e'_j − k v − 2 Σ f'_j`` from the vertex rule).
     """
     kf = np.where(gen, np.asarray(k, dtype=np.float64), 4.0)  # (4: any value away from 0 and 3)
     d = kf * (kf - 3.0)
@@ -1355,7 +1355,7 @@ def _component_scores(res: Unsubdivision, X, lab) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- exact reverse
 def exact_reverse_matrix(unsub: Unsubdivision) -> sp.csr_array:
-    """The local inverse of the Catmull–Clark rules as a sparse matrix (DESIGN.md §3).
+    """The local inverse of the Catmull–Clark rules as a sparse matrix (docs/design.md §6).
 
     Rows per coarse vertex ``v`` (``v'``, ``e'_j``, ``f'_j`` its fine vertex, edge and face
     points; ``k`` its valence):

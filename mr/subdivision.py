@@ -1,4 +1,4 @@
-"""Catmull–Clark subdivision as a sparse operator (OpenSubdiv masks, DESIGN.md §3).
+"""Catmull–Clark subdivision as a sparse operator (OpenSubdiv masks, docs/design.md §6).
 
 Fine vertex order (documented contract used by the reverse, multires and editor modules):
 ``[vertex points (n, same order as the coarse vertices), edge points (E, in mesh.edges order),

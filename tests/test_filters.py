@@ -16,7 +16,7 @@ KINDS = ["chaikin", "cubic_bspline"]
 
 
 def _reference_periodic(kind, n):
-    """Dense A, B, P, Q written entry by entry from DESIGN.md §3 (readable, O(n²))."""
+    """Dense A, B, P, Q written entry by entry from docs/design.md §6 (readable, O(n²))."""
     N = 2 * n
     A, B = np.zeros((n, N)), np.zeros((n, N))
     P, Q = np.zeros((N, n)), np.zeros((N, n))
