@@ -1,13 +1,16 @@
 # Two commands on a fresh machine: `make demo` and `make test`. Each creates the virtual
 # environment if it is missing and installs the project (with its extras) into it first.
+# `make check` is the fast loop: the unit tests without notebooks and without the tests
+# marked slow (benchmark smoke tests, figure generation, the full demo; tests/conftest.py).
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.mr-installed
 
-.PHONY: demo test bench figures clean
+.PHONY: demo test check bench figures clean
 
-$(STAMP): pyproject.toml
+# Reinstall when the packaging changes (an editable install picks up code changes by itself).
+$(STAMP): pyproject.toml setup.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev,notebooks]'
@@ -19,6 +22,9 @@ demo: $(STAMP)
 test: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest -q -n 2 --nbmake tests notebooks
 
+check: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest -q -n 2 -m "not slow" tests
+
 bench: $(STAMP)
 	$(PY) bench/run_all.py --out BENCHMARKS.md
 
@@ -26,4 +32,4 @@ figures: $(STAMP)
 	$(VENV)/bin/mr figures docs/images
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache build *.egg-info
