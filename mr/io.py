@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._core.files import atomic_path
 from .errors import MeshError, MeshFileError
 from .mesh import Mesh
 
@@ -67,6 +68,13 @@ def read_mesh(path) -> Mesh:
         If the file does not exist.
     MeshFileError
         If the file is empty, truncated, not a mesh file, or refers to missing vertices.
+
+    Examples
+    --------
+    >>> import mr
+    >>> bunny = mr.read_mesh(mr.datasets.data_path("bunny_semiregular.ply"))
+    >>> bunny.n_faces, int(bunny.face_sizes.max())
+    (19200, 4)
     """
     path = _as_path(path)
     suffix = _suffix(path)
@@ -109,19 +117,35 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
         Binary PLY/VTK/VTP (default); ASCII otherwise. OBJ and OFF are always text, written
         with 17 significant digits so that they read back bit-identical. ASCII legacy VTK is
         lossy: VTK prints 11 significant digits (errors up to 5e-11 measured).
+
+    Raises
+    ------
+    MeshFileError
+        If the file cannot be written (naming the path and the cause). The file is written
+        to a temporary file in the same folder and renamed into place (docs/design.md §3,
+        *Files*), so a failed write leaves the previous file intact.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, mr
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "cube.ply"
+    >>> mr.write_mesh(p, mr.shapes.cube())
+    >>> mr.read_mesh(p).n_faces
+    6
     """
     if not isinstance(mesh, Mesh):
         raise MeshError(f"write_mesh needs an mr.Mesh, got {type(mesh).__name__}")
     path = _as_path(path)
     suffix = _suffix(path)
-    if suffix == ".obj":
-        _write_text(path, _format_obj(mesh))
-    elif suffix == ".off":
-        _write_text(path, _format_off(mesh))
-    elif suffix == ".ply":
-        _write_ply(path, mesh, binary)
-    else:
-        mesh.to_pyvista().save(str(path), binary=binary)
+    with atomic_path(path, "mesh file") as tmp:
+        if suffix == ".obj":
+            _write_text(tmp, _format_obj(mesh))
+        elif suffix == ".off":
+            _write_text(tmp, _format_off(mesh))
+        elif suffix == ".ply":
+            _write_ply(tmp, mesh, binary)
+        else:
+            _write_vtk(tmp, mesh, binary)
 
 
 # ---------------------------------------------------------------------------------- tokens
@@ -282,29 +306,53 @@ def _read_off(data: bytes):
     vstart = first[:nv]
     verts = _numbers(body[(vstart[:, None] + np.arange(3)).reshape(-1)], np.float64, "vertex", 3).reshape(nv, 3)
     fstart = first[nv : nv + nf]
-    sizes = _numbers(body[fstart], np.int64, "face")
-    if np.any(sizes < 3):
-        f = int(np.flatnonzero(sizes < 3)[0])
-        raise MeshFileError(f"face {f} has {sizes[f]} vertices")
-    # a face's indices must stay on its own line (checked before allocating anything)
-    short = line_len[nv : nv + nf] < sizes + 1
-    if np.any(short):
-        f = int(np.flatnonzero(short)[0])
-        raise MeshFileError(
-            f"face {f} announces {sizes[f]} vertices but its line holds {line_len[nv + f] - 1} "
-            f"(truncated or malformed line)"
-        )
-    offsets = np.zeros(nf + 1, np.int64)
-    np.cumsum(sizes, out=offsets[1:])
-    pos = np.repeat(fstart + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
-    if pos.size and pos.max() >= body.size:
-        raise MeshFileError("truncated face list")
-    idx = _numbers(body[pos], np.int64, "corner")
+    idx, offsets, pos = _counted_faces(body, fstart, line_len[nv : nv + nf])
+    sizes = np.diff(offsets)
     # a face's indices must stay on its own line
     if pos.size and np.any(bline[pos] != np.repeat(bline[fstart], sizes)):
         f = int(np.flatnonzero(np.add.reduceat(bline[pos] != np.repeat(bline[fstart], sizes), offsets[:-1]))[0])
         raise MeshFileError(f"face {f} announces {sizes[f]} vertices but its line holds fewer")
     return verts, idx, offsets
+
+
+def _counted_faces(words: np.ndarray, starts: np.ndarray, line_len: np.ndarray):
+    """Faces written one per line as ``k i_0 .. i_k-1`` (OFF, ASCII PLY).
+
+    Parameters
+    ----------
+    words : (w,) str
+        The file's words (line ends removed).
+    starts : (m,) int
+        Position in ``words`` of each face line's first word (its size k).
+    line_len : (m,) int
+        Number of words on each face line.
+
+    Returns
+    -------
+    idx : (c,) int64
+        Corner indices, face by face.
+    offsets : (m + 1,) int64
+    pos : (c,) int64
+        Position in ``words`` of every corner (callers check lines with it).
+    """
+    sizes = _numbers(words[starts], np.int64, "face")
+    if np.any(sizes < 3):
+        f = int(np.flatnonzero(sizes < 3)[0])
+        raise MeshFileError(f"face {f} has {sizes[f]} vertices (fewer than 3)")
+    # a face's indices must stay on its own line (checked before allocating anything)
+    short = line_len < sizes + 1
+    if np.any(short):
+        f = int(np.flatnonzero(short)[0])
+        raise MeshFileError(
+            f"face {f} announces {sizes[f]} vertices but its line holds {line_len[f] - 1} "
+            f"(truncated or malformed line)"
+        )
+    offsets = np.zeros(sizes.size + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    pos = np.repeat(starts + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
+    if pos.size and pos.max() >= words.size:
+        raise MeshFileError("truncated face list")
+    return _numbers(words[pos], np.int64, "corner"), offsets, pos
 
 
 def _format_obj(mesh: Mesh) -> str:
@@ -499,22 +547,7 @@ def _read_ply_ascii(body: bytes, elements):
             li = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
             if not li or li[0] != 0:
                 raise MeshFileError("face element must start with its vertex index list")
-            sizes = _numbers(words[starts], np.int64, "face")
-            if np.any(sizes < 3):
-                raise MeshFileError(f"face {int(np.flatnonzero(sizes < 3)[0])} has fewer than 3 vertices")
-            short = lens < sizes + 1
-            if np.any(short):
-                f = int(np.flatnonzero(short)[0])
-                raise MeshFileError(
-                    f"face {f} announces {sizes[f]} vertices but its line holds {lens[f] - 1} "
-                    f"(truncated or malformed line)"
-                )
-            offsets = np.zeros(count + 1, np.int64)
-            np.cumsum(sizes, out=offsets[1:])
-            pos = np.repeat(starts + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
-            if pos.size and pos.max() >= words.size:
-                raise MeshFileError("truncated face list")
-            idx = _numbers(words[pos], np.int64, "corner")
+            idx, offsets, _ = _counted_faces(words, starts, lens)
     if verts is None:
         raise MeshFileError("no vertex data")
     return verts, idx, offsets
@@ -570,6 +603,11 @@ def _write_ply(path: Path, mesh: Mesh, binary: bool):
 
 
 # ---------------------------------------------------------------------------------- VTK
+def _write_vtk(path: Path, mesh: Mesh, binary: bool):
+    """Legacy VTK or XML VTP by the suffix of ``path``, through pyvista."""
+    mesh.to_pyvista().save(str(path), binary=binary)
+
+
 def _check_legacy_ascii_points(path: Path) -> None:
     """VTK's legacy ASCII reader fills a POINTS block cut short by the end of the file without
     any message; check that the file holds the announced number of coordinates."""

@@ -106,3 +106,42 @@ def test_missing_file():
 def test_write_rejects_non_mesh(tmp_path):
     with pytest.raises(mr.MeshError, match="mr.Mesh"):
         mr.write_mesh(tmp_path / "a.obj", np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_failed_write_leaves_the_old_file_intact(tmp_path, monkeypatch, ext):
+    """Regression: write_mesh wrote straight into the target; a write that fails half way
+    must leave the previous file, raise MeshFileError naming path and cause, and no temp file."""
+    from mr import io
+
+    p = tmp_path / f"m{ext}"
+    mr.write_mesh(p, shapes.cube())
+    old = p.read_bytes()
+
+    def broken(path, *args):
+        with open(path, "wb") as f:
+            f.write(b"half a file")
+        raise OSError(28, "No space left on device")
+
+    writer = {".obj": "_write_text", ".off": "_write_text", ".ply": "_write_ply"}.get(ext, "_write_vtk")
+    monkeypatch.setattr(io, writer, broken)
+    with pytest.raises(mr.MeshFileError, match=rf"m\{ext}.*No space left on device"):
+        mr.write_mesh(p, shapes.torus(6, 4))
+    assert p.read_bytes() == old
+    assert [x.name for x in tmp_path.iterdir()] == [p.name]
+    monkeypatch.undo()
+    mr.write_mesh(p, shapes.torus(6, 4))  # a good write replaces it
+    assert mr.read_mesh(p).n_vertices == 24
+
+
+def test_write_keeps_permissions_and_refuses_a_missing_folder(tmp_path):
+    import os
+    import stat
+
+    p = tmp_path / "m.obj"
+    mr.write_mesh(p, shapes.cube())
+    os.chmod(p, 0o640)
+    mr.write_mesh(p, shapes.cube())
+    assert stat.S_IMODE(p.stat().st_mode) == 0o640
+    with pytest.raises(mr.MeshFileError, match="no_such_folder"):
+        mr.write_mesh(tmp_path / "no_such_folder" / "m.obj", shapes.cube())
