@@ -23,6 +23,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from ._core.sparse import symmetric_from_edges
+from ._core.validation import as_points, check_int
 from .errors import ParameterError, TopologyError
 from .mesh import Mesh
 
@@ -46,12 +48,6 @@ def _edges_of(graph) -> tuple[np.ndarray, int]:
     raise ParameterError(f"expected a mr.Mesh or a sparse adjacency matrix, got {type(graph).__name__}")
 
 
-def _adjacency(edges: np.ndarray, n: int) -> sp.csr_array:
-    rows = np.concatenate([edges[:, 0], edges[:, 1]])
-    cols = np.concatenate([edges[:, 1], edges[:, 0]])
-    return sp.csr_array((np.ones(rows.size, np.int8), (rows, cols)), shape=(n, n))
-
-
 def _bfs_depth(edges: np.ndarray, n: int):
     """BFS depth of every vertex from one root per connected component, and the BFS tree.
 
@@ -68,7 +64,7 @@ def _bfs_depth(edges: np.ndarray, n: int):
     """
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    adj = _adjacency(edges, n)
+    adj = symmetric_from_edges(edges, n, dtype=np.int8)
     _, comp = csgraph.connected_components(adj, directed=False)
     roots = np.unique(comp, return_index=True)[1]
     s = n  # the super-source
@@ -188,9 +184,9 @@ def _regreedy(edges: np.ndarray, n: int, labels: np.ndarray, order) -> np.ndarra
     return new
 
 
-def greedy_coloring(graph, *, priority=None, seed: int = 0, passes: int = 12) -> np.ndarray:
+def greedy_coloring(graph, *, priority=None, seed: int = 0, max_rounds: int = 12) -> np.ndarray:
     """Jones–Plassmann parallel greedy colouring of a graph (vectorized, loop over rounds),
-    improved by a few passes of iterated greedy.
+    improved by a few rounds of iterated greedy (§5.1, Figure 10).
 
     Parameters
     ----------
@@ -201,35 +197,36 @@ def greedy_coloring(graph, *, priority=None, seed: int = 0, passes: int = 12) ->
         order on meshes), ties broken randomly.
     seed : int
         Seed of the random tie-break (the result is deterministic for a given seed).
-    passes : int
-        Passes of iterated greedy after Jones–Plassmann (class orders cycle through reversed,
-        largest class first and random). Each pass costs O(K E) and never adds a colour; on
+    max_rounds : int
+        Rounds of iterated greedy after Jones–Plassmann (class orders cycle through reversed,
+        largest class first and random). Each round costs O(K E) and never adds a colour; on
         real triangle scans they take Jones–Plassmann's 6–7 classes down to 5.
 
     Returns
     -------
     labels : (n,) int64
         Colours 0..K-1 with K <= max valence + 1; no edge joins two vertices of one colour.
-        Classes are numbered by decreasing size after the refinement passes.
+        Classes are numbered by decreasing size after the refinement rounds.
+
+    Examples
+    --------
+    >>> import mr
+    >>> labels = greedy_coloring(mr.shapes.tetrahedron())
+    >>> sorted(labels.tolist())  # K_4 needs four colours
+    [0, 1, 2, 3]
     """
     edges, n = _edges_of(graph)
     seed = _check_seed(seed)
-    if isinstance(passes, (bool, np.bool_)) or not isinstance(passes, (int, np.integer)) or passes < 0:
-        raise ParameterError(f"passes must be a non-negative integer, got {passes!r}")
+    max_rounds = check_int(max_rounds, "max_rounds", 0)
     rng = np.random.default_rng(seed)
     deg = np.bincount(edges.reshape(-1), minlength=n) if edges.size else np.zeros(n, np.int64)
     if priority is None:
         priority = deg.astype(np.float64)
     else:
-        p = np.asarray(priority)
-        if p.dtype.kind not in "iufb":
-            raise ParameterError(f"priority must be real numbers, got dtype {p.dtype}")
-        priority = p.astype(np.float64)
-    if priority.shape != (n,):
-        raise ParameterError(f"priority must have shape ({n},), got {priority.shape}")
-    if not np.all(np.isfinite(priority)):
-        v = int(np.flatnonzero(~np.isfinite(priority))[0])
-        raise ParameterError(f"priority of vertex {v} is {priority[v]!r}; priorities must be finite")
+        p, flat = as_points(priority, n, "priority", error=ParameterError)
+        if not flat:
+            raise ParameterError(f"priority must have shape ({n},), got {np.shape(priority)}")
+        priority = p[:, 0]
     # A strict total order: rank by (priority, random tie-break).
     order = np.lexsort((rng.random(n), priority))
     rank = np.empty(n, np.int64)
@@ -258,7 +255,7 @@ def greedy_coloring(graph, *, priority=None, seed: int = 0, passes: int = 12) ->
         labels[win] = _smallest_missing(local[owners], taken, win.size)
         # Edges whose ends are both coloured never matter again.
         e = e[(labels[e[:, 0]] < 0) | (labels[e[:, 1]] < 0)]
-    for p in range(int(passes)):
+    for p in range(max_rounds):
         k = int(labels.max()) + 1 if n else 0
         sizes = np.bincount(labels, minlength=k)
         order = (np.arange(k)[::-1], np.argsort(-sizes, kind="stable"), rng.permutation(k))[p % 3]
@@ -273,9 +270,7 @@ def greedy_coloring(graph, *, priority=None, seed: int = 0, passes: int = 12) ->
 
 
 def _check_seed(seed) -> int:
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
-    return int(seed)
+    return check_int(seed, "seed", 0)
 
 
 def vertex_coloring(mesh, method: str = "bipartite", *, seed: int = 0) -> np.ndarray:

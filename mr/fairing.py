@@ -34,15 +34,15 @@ run over classes × iterations only.
 
 from __future__ import annotations
 
-import math
-import warnings
-
 import numpy as np
 import scipy.sparse as sp
 
-from ._core.validation import check_int, first_nonfinite_row, real_array
+from ._core.sparse import csr_from_triplets, repeated_product, symmetric_from_edges
+from ._core.validation import as_points, check_choice, check_int, check_mesh, check_real
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
-from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
+from .conditioning import (ROUND_TRIP_TOLERANCE, amplification_estimate, check_mesh_omega,
+                           check_round_trip, round_trip_error_estimate)
+from .errors import MeshError, ParameterError
 from .mesh import Mesh
 
 __all__ = [
@@ -64,44 +64,11 @@ WEIGHT_KINDS = ("uniform", "cotangent", "inverse-distance")
 
 
 # ---------------------------------------------------------------------------- checks
-def _check_mesh(mesh) -> Mesh:
-    if not isinstance(mesh, Mesh):
-        raise MeshError(f"expected a mr.Mesh, got {type(mesh).__name__}; build one with mr.Mesh(vertices, faces)")
-    return mesh
-
-
-def _check_omega(omega) -> float:
-    if isinstance(omega, (bool, np.bool_)) or not isinstance(omega, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"omega must be a real number in [0, 1), got {omega!r}")
-    w = float(omega)
-    if not np.isfinite(w) or w < 0:
-        raise ParameterError(f"omega must be a finite number in [0, 1) (Eq. 17), got {omega!r}")
-    if not w < 1.0:
-        raise ParameterError(
-            f"omega must satisfy 0 <= omega < 1 (Eq. 17; at omega = 1 a vertex lands on M(P) and "
-            f"Eq. 18 divides by zero), got {omega!r}"
-        )
-    return w
+_check_omega = check_mesh_omega  # the mesh ω of Eq. 17 (mr.conditioning owns its model)
 
 
 def _check_boundary(boundary) -> str:
-    if boundary not in BOUNDARY_MODES:
-        raise ParameterError(f"boundary must be one of {BOUNDARY_MODES}, got {boundary!r}")
-    return boundary
-
-
-def _check_points(V, n: int, what: str = "V") -> tuple[np.ndarray, tuple]:
-    """Validate positions: (n,) or (n, d) finite floats. Returns a float64 (n, d) copy-safe view
-    and the shape to hand back."""
-    arr = real_array(V, what, error=MeshError)
-    if arr.ndim not in (1, 2) or arr.shape[0] != n:
-        raise MeshError(f"{what} must have shape ({n}, d) (one row per mesh vertex), got {arr.shape}")
-    shape = arr.shape
-    arr = arr.reshape(n, -1)
-    v = first_nonfinite_row(arr) if arr.size else None
-    if v is not None:
-        raise MeshError(f"{what} has a non-finite coordinate at vertex {v}: {arr[v].tolist()}")
-    return arr, shape
+    return check_choice(boundary, "boundary", BOUNDARY_MODES)
 
 
 # ---------------------------------------------------------------------------- weights
@@ -111,11 +78,7 @@ def _edge_lengths(mesh: Mesh, P: np.ndarray) -> np.ndarray:
 
 
 def _symmetric(mesh: Mesh, w_edge: np.ndarray) -> sp.csr_array:
-    e = mesh.edges
-    n = mesh.n_vertices
-    rows = np.concatenate([e[:, 0], e[:, 1]])
-    cols = np.concatenate([e[:, 1], e[:, 0]])
-    return sp.csr_array((np.concatenate([w_edge, w_edge]), (rows, cols)), shape=(n, n))
+    return symmetric_from_edges(mesh.edges, mesh.n_vertices, w_edge)
 
 
 def _cotangent_edge_weights(mesh: Mesh, P: np.ndarray) -> np.ndarray:
@@ -175,10 +138,10 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
         Non-negative, zero diagonal, support on mesh edges, each row sums to 1 or is empty
         (fixed and isolated vertices).
     """
-    mesh = _check_mesh(mesh)
+    mesh = check_mesh(mesh)
     boundary = _check_boundary(boundary)
     n = mesh.n_vertices
-    P = mesh.vertices if vertices is None else _check_points(vertices, n, "vertices")[0]
+    P = mesh.vertices if vertices is None else as_points(vertices, n, "vertices")[0]
     kind = "uniform" if weights is None else weights
     explicit = not isinstance(kind, str)
     if explicit:
@@ -212,17 +175,10 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
                 wb = wb2 = 1.0 / np.maximum(np.linalg.norm(P[be[:, 1]] - P[be[:, 0]], axis=1), 1e-12 * mesh.bbox_diagonal)
         else:
             wb = wb2 = np.ones(be.shape[0])
-        B = sp.csr_array(
-            (np.concatenate([wb, wb2]), (np.concatenate([be[:, 0], be[:, 1]]), np.concatenate([be[:, 1], be[:, 0]]))),
-            shape=(n, n),
-        )
+        B = csr_from_triplets([be[:, 0], be[:, 1]], [be[:, 1], be[:, 0]], [wb, wb2], (n, n), keep_zeros=True)
         dead = (B.sum(axis=1) <= 0) & bnd
         if np.any(dead):  # explicit weights that vanish along the boundary: use 1/2, 1/2
-            Bu = sp.csr_array(
-                (np.ones(2 * be.shape[0]), (np.concatenate([be[:, 0], be[:, 1]]), np.concatenate([be[:, 1], be[:, 0]]))),
-                shape=(n, n),
-            )
-            B = _replace_rows(B, Bu, dead)
+            B = _replace_rows(B, symmetric_from_edges(be, n), dead)
         K = _replace_rows(K, B, bnd)
     # Row-normalize (explicit rows are already normalized except the replaced boundary rows).
     s = np.asarray(K.sum(axis=1)).ravel()
@@ -287,7 +243,7 @@ def _check_explicit_weights(mesh: Mesh, W) -> sp.csr_array:
             f"explicit weights: row {v} sums to {s[v]!r}; every row must sum to 1 (normalize it) "
             f"or be empty (vertex held)"
         )
-    return sp.csr_array((d, (r, c)), shape=(n, n))
+    return csr_from_triplets(r, c, d, (n, n))
 
 
 # ---------------------------------------------------------------------------- energies
@@ -308,9 +264,9 @@ def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
         Dimensionless; 0 where the vertex is at its ring average (flat regular regions) and for
         isolated vertices.
     """
-    mesh = _check_mesh(mesh)
+    mesh = check_mesh(mesh)
     n = mesh.n_vertices
-    V = mesh.vertices if V is None else _check_points(V, n)[0]
+    V = mesh.vertices if V is None else as_points(V, n, "V", error=MeshError)[0]
     if W is None:
         W = fairing_weights(mesh, boundary="free")
     lap = np.linalg.norm(V - W @ V, axis=1)
@@ -322,187 +278,7 @@ def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
     return np.divide(lap, mean, out=np.zeros(n), where=mean > 0)
 
 
-# ---------------------------------------------------------------------------- conditioning
-# (ROUND_TRIP_TOLERANCE, from mr.errors: the error above which construction warns)
-_EPS = float(np.finfo(np.float64).eps)
-#: Safety factor of the model over the measured amplification (docs/numerical_limits.md: the
-#: largest measured ratio ‖S⁻¹‖₂(mesh) / model is 2.2, bone scan, ω = 0.9, 5 classes).
-_MODEL_SAFETY = 2.0
-#: Largest clique model evaluated (m × m matrices); more classes use this size.
-_MAX_MODEL_CLASSES = 16
-#: Passes multiplied out exactly; beyond that the growth is extrapolated with the spectral radius.
-_EXACT_PASSES = 64
-
-
-def _model_pass_inverse(m: int, omega: float, kind: str = "clique") -> np.ndarray:
-    """(m', m') inverse of one fairing pass on a model graph of ``m`` colour classes.
-
-    ``kind="clique"``, ``m >= 2``: the complete graph K_m, one vertex per class, each averaging
-    the other m − 1 (m = 2 is the red/green pair of a bipartite mesh, whose rough mode is the
-    one damped by (1 − ω)² per pass). ``kind="cycle"``, ``m >= 3``: the cycle C_m coloured
-    0, 1, …, m − 1 in order, each vertex averaging its two neighbours — a wave that the
-    sequential class steps chase round the cycle (Gauss–Seidel-like); on meshes whose greedy
-    colouring is bipartite except along seams (an odd torus) it is the worse of the two at
-    moderate ω. ``m = 1``: one moving vertex with one held neighbour. Built as the product of
-    the inverse steps (Eq. 18), so it is exact for ω close to 1.
-    """
-    if m == 1:
-        return np.array([[1.0 / (1.0 - omega), -omega / (1.0 - omega)], [0.0, 1.0]])
-    if kind == "cycle":
-        W = np.zeros((m, m))
-        i = np.arange(m)
-        W[i, (i + 1) % m] = 0.5
-        W[i, (i - 1) % m] = 0.5
-    else:
-        W = (np.ones((m, m)) - np.eye(m)) / (m - 1)
-    Minv = np.eye(m)
-    for c in range(m):  # forward runs classes 0..m-1, so S⁻¹ = S_0⁻¹ S_1⁻¹ ... S_{m-1}⁻¹
-        Si = np.eye(m)
-        Si[c] = -omega / (1.0 - omega) * W[c]
-        Si[c, c] = 1.0 / (1.0 - omega)
-        Minv = Minv @ Si
-    return Minv
-
-
-def _log10_model_norm(m: int, omega: float, passes: int, kind: str = "clique") -> float:
-    """log10 ‖(pass inverse of model m)^passes‖₂, with rescaling (no overflow)."""
-    if passes == 0 or omega == 0.0:
-        return 0.0
-    Minv = _model_pass_inverse(m, omega, kind)
-    P = np.eye(Minv.shape[0])
-    log_scale = 0.0
-    k = min(passes, _EXACT_PASSES)
-    for _ in range(k):  # a handful of tiny matmuls
-        P = P @ Minv
-        s = np.linalg.norm(P, 2)
-        P /= s
-        log_scale += math.log10(s)
-    if passes > k:
-        rho = float(np.abs(np.linalg.eigvals(Minv)).max())
-        log_scale += (passes - k) * math.log10(rho)
-    return log_scale
-
-
-def _log10_amplification(omega: float, passes: int, n_classes: int) -> float:
-    if passes == 0 or n_classes == 0 or omega == 0.0:
-        return 0.0
-    if n_classes == 1:
-        models = [(1, "clique")]
-    else:
-        top = min(n_classes, _MAX_MODEL_CLASSES)
-        models = [(m, "clique") for m in range(2, top + 1)] + [(m, "cycle") for m in range(3, top + 1)]
-    return math.log10(_MODEL_SAFETY) + max(_log10_model_norm(m, omega, passes, kind) for m, kind in models)
-
-
-def amplification_estimate(omega: float, iterations: int = 1, n_classes: int = 2) -> float:
-    """Estimated factor by which the fairing inverse (Eq. 18) amplifies rounding errors.
-
-    A model, computed from ω, the number of passes and the number of colour classes only (no
-    matrix of the mesh's size): twice the largest 2-norm of ``(pass inverse)^iterations`` over
-    small model graphs with K classes — the cliques K_2 … K_K (one vertex per class, each
-    averaging the others; K_2 is the red/green pair of a bipartite mesh) and the cycles
-    C_3 … C_K coloured in order (see ``_model_pass_inverse``). For a 2-colouring it equals
-    ``2·c·(1 − ω)^(−2·iterations)`` with c ∈ [1.03, 1.42] — the rough red/green mode is damped
-    by (1 − ω)² per pass and must be amplified back — and matches the measured ‖S⁻¹‖₂ of
-    grids, tori and Catmull–Clark meshes to 2–45 %. With K ≥ 3 classes it is an upper
-    envelope, conservative by up to 10^1.5 per pass at ω ≈ 0.9 on greedy-coloured scans
-    (docs/numerical_limits.md); 16 classes at most are modelled.
-
-    Parameters
-    ----------
-    omega : float
-        Mesh ω of Eq. 17, 0 ≤ ω < 1.
-    iterations : int
-        Passes over all classes (for :class:`AdaptiveFairing`: 1 per selection pass).
-    n_classes : int
-        Number of classes with moving vertices (sequential steps per pass).
-
-    Returns
-    -------
-    float
-        ≥ 1; ``inf`` if it overflows a double.
-    """
-    w = _check_omega(omega)
-    it = check_int(iterations, "iterations")
-    k = check_int(n_classes, "n_classes")
-    lg = _log10_amplification(w, it, k)
-    return math.inf if lg > 308 else 10.0**lg
-
-
-def round_trip_error_estimate(omega: float, iterations: int = 1, n_classes: int = 2) -> float:
-    """Estimated relative error ``max|inverse(apply(V)) − V| / max|V|`` of a fairing round trip:
-    ``eps × amplification_estimate(omega, iterations, n_classes)`` (eps = 2.2e-16).
-
-    Measured errors on grids, tori, Catmull–Clark and triangle scans lie between 0.01 and 0.5
-    times this estimate (docs/numerical_limits.md); construction of :class:`LocalFairing` and
-    :class:`AdaptiveFairing` warns (:class:`~mr.ConditioningWarning`) when it exceeds
-    ``ROUND_TRIP_TOLERANCE`` = 1e-9.
-    """
-    return _EPS * amplification_estimate(omega, iterations, n_classes)
-
-
-def _largest_ok(pred, lo: float, hi: float, steps: int = 40) -> float:
-    """Largest x in [lo, hi] with pred(x) (pred monotone: true then false), by bisection."""
-    for _ in range(steps):
-        mid = 0.5 * (lo + hi)
-        if pred(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def _conditioning_check(what: str, omega: float, passes: int, classes_per_pass: list) -> float:
-    """Estimate the round-trip error; warn once (ConditioningWarning) above 1e-9. Returns the
-    estimate. ``classes_per_pass``: sequential steps of each pass (LocalFairing: the same K
-    every pass)."""
-    def log_est(w, p):
-        if len(set(classes_per_pass)) == 1:  # LocalFairing: K classes, p passes
-            return math.log10(_EPS) + _log10_amplification(w, p, classes_per_pass[0])
-        return math.log10(_EPS) + sum(_log10_amplification(w, 1, k) for k in classes_per_pass[:p])
-
-    lg = log_est(omega, passes)
-    est = math.inf if lg > 308 else 10.0**lg
-    limit = math.log10(ROUND_TRIP_TOLERANCE)
-    if lg > limit:
-        w_ok = _largest_ok(lambda w: log_est(w, passes) <= limit, 0.0, omega, 30)
-        p_ok = 0
-        while p_ok < passes and log_est(omega, p_ok + 1) <= limit:
-            p_ok += 1
-        factor = f"10^{lg - math.log10(_EPS):.1f}"
-        if w_ok > 0:  # round the suggestion down (3 significant digits) so that it is quiet
-            scale = 10.0 ** (2 - math.floor(math.log10(w_ok)))
-            w_ok = math.floor(w_ok * scale) / scale
-        warnings.warn(
-            f"{what}: the inverse (Eq. 18) amplifies rounding by about {factor}, so "
-            f"inverse(apply(V)) may differ from V by about {est:.1e} relative, above "
-            f"{ROUND_TRIP_TOLERANCE:g} (omega = {omega:g}, {passes} pass(es), classes per pass "
-            f"{sorted(set(classes_per_pass))}). For an exact round trip use omega <= {w_ok:.3g} "
-            f"at this number of passes, or at most {p_ok} pass(es) at this omega "
-            f"(docs/numerical_limits.md).",
-            ConditioningWarning,
-            stacklevel=3,
-        )
-    return est
-
-
 # ---------------------------------------------------------------------------- steps
-try:  # the kernel scipy's own ``csr @ dense`` calls; used to accumulate into a slice in place
-    from scipy.sparse import _sparsetools as _spt
-
-    _csr_matvecs = _spt.csr_matvecs
-except (ImportError, AttributeError):  # pragma: no cover - fall back to the public operator
-    _csr_matvecs = None
-
-
-def _accumulate(A: sp.csr_array, X: np.ndarray, out_flat: np.ndarray) -> None:
-    """``out += A @ X`` with ``out_flat`` a contiguous view of (m, d) rows (no temporary)."""
-    if _csr_matvecs is not None:
-        _csr_matvecs(A.shape[0], A.shape[1], X.shape[1], A.indptr, A.indices, A.data, X.reshape(-1), out_flat)
-    else:
-        out_flat += (A @ X).reshape(-1)
-
-
 def _row_view(X: np.ndarray) -> np.ndarray:
     """(n,) view of a C-contiguous (n, d) float64 array with one opaque d×8-byte item per row:
     fancy-indexing rows of it is a plain memory gather, about 3× faster than on the 2-D array."""
@@ -538,22 +314,23 @@ class _Steps:
     omega : float
     layout : {"permuted", "global"}
         ``"permuted"`` (needs disjoint rows, i.e. a colouring): vertices are renumbered so that
-        each step's rows are one contiguous block; a step is then ``Y[s:e] *= a`` followed by
-        one CSR kernel call accumulating ``b W_k @ Y`` straight into ``Y[s:e]`` — in place and
-        exact, because W_k reads no row of its own block. The pass costs one gather and one
-        scatter of V. ``"global"``: global indices, one matvec and one row scatter per step.
+        each step's rows are one contiguous block ``s:e``; a step is then one public CSR product
+        ``Y[s:e] = G_k @ Y`` with ``G_k = a E_k + b W_k`` (``E_k`` picks the block's own rows:
+        the self weight of Eq. 17/18 folded into the matrix) — exact, because W_k reads no row
+        of its own block, so the product reads only values of the previous state. The pass
+        costs one gather and one scatter of V. ``"global"``: global indices, the same product
+        and one row scatter per step.
     """
 
     def __init__(self, n: int, rows: list, W: sp.csr_array, omega: float, layout: str = "permuted"):
-        if layout not in ("permuted", "global"):
-            raise ParameterError(f"layout must be 'permuted' or 'global', got {layout!r}")
+        check_choice(layout, "layout", ("permuted", "global"))
         self.n = n
         self.omega = omega
         self.rows = [np.asarray(r, np.int64) for r in rows if len(r)]
         self.layout = layout
-        self.a_fwd, self.b_fwd = 1.0 - omega, omega
-        self.a_inv, self.b_inv = 1.0 / (1.0 - omega), -omega / (1.0 - omega)
+        self.coef = {False: (1.0 - omega, omega), True: (1.0 / (1.0 - omega), -omega / (1.0 - omega))}
         idt = _index_dtype(max(n, 1))
+        own = self.rows
         if layout == "permuted":
             moved = np.concatenate(self.rows) if self.rows else np.zeros(0, np.int64)
             flag = np.zeros(n, bool)
@@ -564,55 +341,55 @@ class _Steps:
             self.pos = np.empty(n, np.int64)
             self.pos[self.perm] = np.arange(n)
             self.bounds = np.concatenate([[0], np.cumsum([r.size for r in self.rows])]).astype(np.int64)
-        self.W = []  # W_k, columns in the layout's numbering, sorted, int32 indices
-        for r in self.rows:
+            own = [np.arange(self.bounds[k], self.bounds[k + 1]) for k in range(len(self.rows))]
+        self.W = []  # W_k, columns in the layout's numbering, sorted
+        self.G = {False: [], True: []}  # G_k = a E_k + b W_k, int32 indices when they fit
+        for r, o in zip(self.rows, own):
             Wr = sp.csr_array(W[r])
             cols = Wr.indices.astype(np.int64)
             if layout == "permuted":
                 cols = self.pos[cols]
-            Wk = sp.csr_array((Wr.data.astype(np.float64), cols.astype(idt), Wr.indptr.astype(idt)), shape=(r.size, n))
+            Wk = sp.csr_array((Wr.data.astype(np.float64), cols, Wr.indptr.astype(np.int64)), shape=(r.size, n))
             Wk.sort_indices()  # ascending columns: better locality in the gather of V
             self.W.append(Wk)
-        self.Wf = [sp.csr_array((self.b_fwd * Wk.data, Wk.indices, Wk.indptr), shape=Wk.shape) for Wk in self.W]
-        self.Wi = [sp.csr_array((self.b_inv * Wk.data, Wk.indices, Wk.indptr), shape=Wk.shape) for Wk in self.W]
+            C = Wk.tocoo()
+            for inverse, (a, b) in self.coef.items():
+                G = sp.csr_array((np.concatenate([b * C.data, np.full(r.size, a)]),
+                                  (np.concatenate([C.row, np.arange(r.size)]), np.concatenate([C.col, o]))),
+                                 shape=(r.size, n))
+                G.sort_indices()
+                G.indices, G.indptr = G.indices.astype(idt), G.indptr.astype(idt)
+                self.G[inverse].append(G)
 
     # -- application --------------------------------------------------------------------
     def run(self, X: np.ndarray, repeats: int, inverse: bool, only=None) -> np.ndarray:
         """Apply all steps ``repeats`` times (inverse: inverted steps, reverse order), or only
         step ``only``. ``X`` is (n, d) float64 and is not modified."""
-        ops, a = (self.Wi, self.a_inv) if inverse else (self.Wf, self.a_fwd)
+        ops = self.G[inverse]
         if only is not None:
             order, repeats = [only], 1
         else:
             order = list(range(len(ops) - 1, -1, -1) if inverse else range(len(ops)))
         X = np.ascontiguousarray(X, dtype=np.float64)
-        d = X.shape[1]
         if self.layout == "permuted":
             Y = _take_rows(X, self.perm)  # gather: also the copy that protects X
-            flat = Y.reshape(-1)
-            bounds = self.bounds * d
+            bounds = self.bounds
             for _ in range(repeats):
                 for k in order:
-                    seg = flat[bounds[k] : bounds[k + 1]]
-                    seg *= a
-                    _accumulate(ops[k], Y, seg)
+                    Y[bounds[k] : bounds[k + 1]] = ops[k] @ Y
             return _take_rows(Y, self.pos)  # scatter back = gather by the inverse permutation
         Y = X.copy()
         rv = _row_view(Y)
         for _ in range(repeats):
             for k in order:
-                r = self.rows[k]
-                new = Y[r]
-                new *= a
-                _accumulate(ops[k], Y, new.reshape(-1))
-                np.put(rv, r, _row_view(new))
+                np.put(rv, self.rows[k], _row_view(ops[k] @ Y))
         return Y
 
     # -- matrices -----------------------------------------------------------------------
     def step_matrix(self, k: int, inverse: bool = False) -> sp.csr_array:
         """(n, n) matrix of step k (identity outside its rows), global numbering."""
-        blk = sp.coo_array(self.Wi[k] if inverse else self.Wf[k])
-        a = self.a_inv if inverse else self.a_fwd
+        a, b = self.coef[inverse]
+        blk = self.W[k].tocoo()
         r = self.rows[k]
         cols = blk.col.astype(np.int64)
         if self.layout == "permuted":
@@ -621,7 +398,7 @@ class _Steps:
         diag[r] = a
         rows = np.concatenate([r[blk.row], np.arange(self.n)])
         cols = np.concatenate([cols, np.arange(self.n)])
-        data = np.concatenate([blk.data, diag])
+        data = np.concatenate([b * blk.data, diag])
         return sp.csr_array((data, (rows, cols)), shape=(self.n, self.n))
 
     def matrix(self, repeats: int, inverse: bool) -> sp.csr_array:
@@ -630,13 +407,7 @@ class _Steps:
             Sk = self.step_matrix(k, inverse)
             # forward: S = S_K ... S_1 ; inverse: S^-1 = S_1^-1 ... S_K^-1
             one = (Sk @ one) if not inverse else (one @ Sk)
-        total = sp.eye_array(self.n, format="csr")
-        for _ in range(repeats):
-            total = one @ total
-        total = sp.csr_array(total)
-        total.sum_duplicates()
-        total.sort_indices()
-        return total
+        return repeated_product(one, repeats, sp.eye_array(self.n, format="csr"), keep_zeros=True)
 
 
 # ---------------------------------------------------------------------------- operators
@@ -647,9 +418,10 @@ class _FairingBase:
     _repeats: int
 
     def _positions(self, V):
+        """(n, d) float64 positions and whether V was 1-D (``mesh.vertices`` for None)."""
         if V is None:
-            return self.mesh.vertices, self.mesh.vertices.shape
-        return _check_points(V, self.mesh.n_vertices)
+            return self.mesh.vertices, False
+        return as_points(V, self.mesh.n_vertices, "V", error=MeshError)
 
     def apply(self, V=None) -> np.ndarray:
         """Fair positions: every step of Eq. 17 in order.
@@ -663,8 +435,9 @@ class _FairingBase:
         -------
         (n, d) float64 (same shape as V)
         """
-        X, shape = self._positions(V)
-        return self._steps.run(X, self._repeats, inverse=False).reshape(shape)
+        X, squeeze = self._positions(V)
+        Y = self._steps.run(X, self._repeats, inverse=False)
+        return Y[:, 0] if squeeze else Y
 
     def inverse(self, V) -> np.ndarray:
         """Undo :meth:`apply` exactly with Eq. 18, steps in reverse order.
@@ -678,8 +451,9 @@ class _FairingBase:
         -------
         (n, d) float64 (same shape as V)
         """
-        X, shape = self._positions(V)
-        return self._steps.run(X, self._repeats, inverse=True).reshape(shape)
+        X, squeeze = self._positions(V)
+        Y = self._steps.run(X, self._repeats, inverse=True)
+        return Y[:, 0] if squeeze else Y
 
     def matrix(self) -> sp.csr_array:
         """(n, n) csr_array S with ``S @ V == apply(V)`` (product of the per-step matrices)."""
@@ -785,7 +559,7 @@ class LocalFairing(_FairingBase):
 
     def __init__(self, mesh: Mesh, omega: float = 0.5, iterations: int = 1, coloring=None,
                  boundary: str = "fixed", weights=None, *, layout: str = "permuted"):
-        self.mesh = _check_mesh(mesh)
+        self.mesh = check_mesh(mesh)
         self.omega = _check_omega(omega)
         self.iterations = check_int(iterations, "iterations")
         self.boundary = _check_boundary(boundary)
@@ -805,7 +579,7 @@ class LocalFairing(_FairingBase):
         self._class_step = np.where(sizes > 0, np.cumsum(sizes > 0) - 1, -1)
         #: Estimated relative round-trip error eps × amplification (see
         #: :func:`round_trip_error_estimate`); a ConditioningWarning was emitted if > 1e-9.
-        self.round_trip_error_estimate = _conditioning_check(
+        self.round_trip_error_estimate = check_round_trip(
             "LocalFairing", self.omega, self.iterations, [len(self._steps.rows)])
 
     @property
@@ -828,14 +602,13 @@ class LocalFairing(_FairingBase):
         -------
         (n, d) float64
         """
-        X, shape = self._positions(V)
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(self.classes):
-            raise ParameterError(f"class index k must be in 0..{len(self.classes) - 1}, got {k}")
+        X, squeeze = self._positions(V)
+        k = check_int(k, "class index k", 0, len(self.classes) - 1)
         Y = np.array(X, dtype=np.float64, copy=True)
         j = self._class_step[k]
         if j >= 0:
             Y = self._steps.run(X, 1, inverse, only=j)
-        return Y.reshape(shape)
+        return Y[:, 0] if squeeze else Y
 
     def __repr__(self):
         return (f"LocalFairing(n={self.mesh.n_vertices}, omega={self.omega}, iterations={self.iterations}, "
@@ -868,8 +641,8 @@ class AdaptiveFairing(_FairingBase):
     (a Python loop per vertex), each entry is an *independent set* of selected vertices, which
     is equivalent (vertices of an independent set commute) and vectorized: the sets come from a
     Jones–Plassmann colouring of the selected vertices with the coarseness as priority, and are
-    pushed by decreasing mean coarseness. With ``passes > 1`` the coarseness is re-measured on
-    the faired geometry and the selection repeated. The stack and the weights are frozen at
+    pushed by decreasing mean coarseness. With ``iterations > 1`` the coarseness is re-measured
+    on the faired geometry and the selection repeated. The stack and the weights are frozen at
     construction, so :meth:`apply` is a fixed linear operator and :meth:`inverse` is exact.
 
     Parameters
@@ -882,8 +655,9 @@ class AdaptiveFairing(_FairingBase):
         Select vertices with coarseness |P − M(P)| / (mean length of its edges) above this.
     mask : (n,) bool, optional
         Select these vertices instead (every pass).
-    passes : int, default 1
-        Selection/fairing rounds.
+    iterations : int, default 1
+        Selection/fairing iterations (each re-measures the coarseness, selects and fairs the
+        selection once; stops early when nothing is selected).
     boundary, weights
         As for :class:`LocalFairing` (``"fixed"`` boundary vertices are never selected).
 
@@ -892,25 +666,20 @@ class AdaptiveFairing(_FairingBase):
     stack : list of int64 arrays
         The independent sets in the order they were faired.
     selected : list of int64 arrays
-        The selected vertices of each pass.
+        The selected vertices of each iteration.
     faired : (n, 3) float
         ``apply(mesh.vertices)``.
     coarseness_before, coarseness_after : (n,) float
     """
 
     def __init__(self, mesh: Mesh, omega: float = 0.5, *, threshold: float = 0.15, mask=None,
-                 passes: int = 1, boundary: str = "fixed", weights=None):
-        self.mesh = _check_mesh(mesh)
+                 iterations: int = 1, boundary: str = "fixed", weights=None):
+        self.mesh = check_mesh(mesh)
         self.omega = _check_omega(omega)
-        self.passes = check_int(passes, "passes")
+        self.iterations = check_int(iterations, "iterations")
         self.boundary = _check_boundary(boundary)
         n = mesh.n_vertices
-        try:
-            self.threshold = float(threshold)
-        except (TypeError, ValueError):
-            raise ParameterError(f"threshold must be a number, got {threshold!r}") from None
-        if not math.isfinite(self.threshold) or self.threshold < 0:
-            raise ParameterError(f"threshold must be a finite number >= 0, got {threshold!r}")
+        self.threshold = check_real(threshold, "threshold", low=0.0, why="a coarseness, Figure 12")
         if mask is not None:
             mask = np.asarray(mask)
             if mask.shape != (n,) or mask.dtype != bool:
@@ -923,7 +692,7 @@ class AdaptiveFairing(_FairingBase):
         edges = mesh.edges
         self.stack, self.selected = [], []
         self._sets_per_pass = []
-        for _ in range(self.passes):
+        for _ in range(self.iterations):
             crit = coarseness(mesh, P, Wfull)
             sel = (mask if mask is not None else crit > self.threshold) & active
             idx = np.flatnonzero(sel)
@@ -934,13 +703,8 @@ class AdaptiveFairing(_FairingBase):
             local = np.full(n, -1, np.int64)
             local[idx] = np.arange(idx.size)
             inner = edges[sel[edges[:, 0]] & sel[edges[:, 1]]]
-            sub = sp.csr_array(
-                (np.ones(2 * len(inner), np.int8),
-                 (np.concatenate([local[inner[:, 0]], local[inner[:, 1]]]),
-                  np.concatenate([local[inner[:, 1]], local[inner[:, 0]]]))),
-                shape=(idx.size, idx.size),
-            )
-            lab = greedy_coloring(sub, priority=crit[idx], passes=0)
+            sub = symmetric_from_edges(local[inner], idx.size, dtype=np.int8)
+            lab = greedy_coloring(sub, priority=crit[idx], max_rounds=0)
             sets = [idx[c] for c in color_classes(lab)]
             sets.sort(key=lambda s: -float(crit[s].mean()))  # a handful of sets
             self.stack.extend(sets)
@@ -950,7 +714,7 @@ class AdaptiveFairing(_FairingBase):
         self._steps = _Steps(n, self.stack, W, self.omega, layout="global")
         self._repeats = 1
         self.round_trip_error_estimate = (
-            _conditioning_check("AdaptiveFairing", self.omega, len(self._sets_per_pass), self._sets_per_pass)
+            check_round_trip("AdaptiveFairing", self.omega, len(self._sets_per_pass), self._sets_per_pass)
             if self._sets_per_pass else 0.0)
         self.faired = P
         self.coarseness_after = coarseness(mesh, P, Wfull)
@@ -960,7 +724,29 @@ class AdaptiveFairing(_FairingBase):
                 f"stack={[s.size for s in self.stack]})")
 
 
-def adaptive_fairing(mesh: Mesh, omega: float = 0.5, **kwargs) -> AdaptiveFairing:
-    """Build an :class:`AdaptiveFairing` (Figure 12); ``.faired`` holds the result and
-    ``.inverse(V)`` undoes it."""
-    return AdaptiveFairing(mesh, omega, **kwargs)
+def adaptive_fairing(mesh: Mesh, omega: float = 0.5, **kwargs) -> Mesh:
+    """One-off :class:`AdaptiveFairing` (§5.1, Figure 12): the adaptively faired mesh.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    omega : float, default 0.5
+        *Mesh* ω of Eq. 17, 0 ≤ ω < 1.
+    **kwargs
+        As for :class:`AdaptiveFairing` (``threshold``, ``mask``, ``iterations``, ``boundary``,
+        ``weights``).
+
+    Returns
+    -------
+    Mesh
+        Same topology, the faired positions (``AdaptiveFairing(mesh, ...).faired``). Keep the
+        :class:`AdaptiveFairing` object instead when the fairing is to be undone (``inverse``).
+
+    Examples
+    --------
+    >>> import mr
+    >>> m = mr.shapes.torus(8, 8)
+    >>> mr.adaptive_fairing(m, 0.5, threshold=0.0).n_vertices
+    64
+    """
+    return mesh.with_vertices(AdaptiveFairing(mesh, omega, **kwargs).faired)

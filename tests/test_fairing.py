@@ -460,7 +460,7 @@ def test_bad_iterations(cc_bunny, it):
 def test_bad_positions_and_options(cc_bunny):
     f = LocalFairing(cc_bunny, 0.5)
     n = cc_bunny.n_vertices
-    with pytest.raises(MeshError, match=rf"\({n}, d\)"):
+    with pytest.raises(MeshError, match=rf"{n} rows"):
         f.apply(np.zeros((n - 1, 3)))
     with pytest.raises(MeshError, match="shape"):
         f.inverse(np.zeros((n, 3, 1)))
@@ -484,11 +484,11 @@ def test_bad_positions_and_options(cc_bunny):
 
 
 # ---------------------------------------------------------------------------- adaptive (Fig. 12)
-@pytest.mark.parametrize("passes", [1, 3])
-def test_adaptive_fairing(bunny_tri, passes):
+@pytest.mark.parametrize("iterations", [1, 3])
+def test_adaptive_fairing(bunny_tri, iterations):
     m = bunny_tri
-    A = AdaptiveFairing(m, 0.5, threshold=0.15, passes=passes)
-    assert len(A.selected) == passes
+    A = AdaptiveFairing(m, 0.5, threshold=0.15, iterations=iterations)
+    assert len(A.selected) == iterations
     V = m.vertices
     np.testing.assert_array_equal(A.apply(), A.faired)
     assert rel_err(A.inverse(A.faired), V, m) <= 1e-12
@@ -508,14 +508,17 @@ def test_adaptive_fairing(bunny_tri, passes):
     assert rel_err(S @ V, A.faired, m) <= 1e-14
     assert abs(Si @ S - sp.eye_array(m.n_vertices)).max() <= 1e-12
     # ordered by coarseness: the first set is the coarsest on average
-    means = [A.coarseness_before[s].mean() for s in A.stack[: len(A.stack) // passes]]
+    means = [A.coarseness_before[s].mean() for s in A.stack[: len(A.stack) // iterations]]
     assert means[0] == max(means)
 
 
 def test_adaptive_mask_and_function(cc_bunny):
     m = cc_bunny
     mask = m.vertices[:, 1] > np.median(m.vertices[:, 1])
-    A = adaptive_fairing(m, 0.4, mask=mask, passes=2)
+    A = AdaptiveFairing(m, 0.4, mask=mask, iterations=2)
+    faired = adaptive_fairing(m, 0.4, mask=mask, iterations=2)  # the one-off returns a Mesh
+    assert isinstance(faired, mr.Mesh) and np.array_equal(faired.faces, m.faces)
+    np.testing.assert_array_equal(faired.vertices, A.faired)
     moved = np.any(A.faired != m.vertices, axis=1)
     assert np.all(mask[moved]) and moved.sum() > 0.9 * mask.sum()
     assert rel_err(A.inverse(A.faired), m.vertices, m) <= 1e-12

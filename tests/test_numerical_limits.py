@@ -20,7 +20,7 @@ import pytest
 
 import mr
 from mr.errors import ConditioningWarning, ParameterError
-from mr.fairing import ROUND_TRIP_TOLERANCE, amplification_estimate, round_trip_error_estimate
+from mr.conditioning import ROUND_TRIP_TOLERANCE, amplification_estimate, round_trip_error_estimate
 from mr.reverse import exact_reverse_matrix, unsubdivide
 
 EPS = np.finfo(np.float64).eps
@@ -75,7 +75,7 @@ def table(meshes):
         for w in OMEGAS:
             for it in ITERATIONS:
                 op, warned = _build(mesh, w, it, col)
-                rows.append(dict(mesh=name, omega=w, it=it, K=len(op._steps.rows), warned=len(warned),
+                rows.append(dict(mesh=name, omega=w, it=it, K=sum(c.size > 0 for c in op.classes), warned=len(warned),
                                  est=op.round_trip_error_estimate, err=_measure(op, mesh)))
     return rows
 
@@ -165,7 +165,7 @@ def test_adaptive_fairing_warns_and_bounds(meshes):
         for w, passes in ((0.5, 1), (0.9, 2), (0.99, 2)):
             with warnings.catch_warnings(record=True) as rec:
                 warnings.simplefilter("always")
-                op = mr.AdaptiveFairing(mesh, w, mask=mask, passes=passes)
+                op = mr.AdaptiveFairing(mesh, w, mask=mask, iterations=passes)
             warned = any(issubclass(x.category, ConditioningWarning) for x in rec)
             err = np.abs(op.inverse(op.faired) - mesh.vertices).max() / np.abs(mesh.vertices).max()
             assert err <= op.round_trip_error_estimate

@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 import mr
 from mr import curves, filters
 from mr.errors import ConditioningWarning, MeshError
-from mr.fairing import round_trip_error_estimate
+from mr.conditioning import round_trip_error_estimate
 
 TOL = 1e-12
 
@@ -155,7 +155,7 @@ def test_adaptive_fairing_round_trip(data, omega, passes, threshold, use_mask, b
         mask = np.array(data.draw(st.lists(st.booleans(), min_size=mesh.n_vertices, max_size=mesh.n_vertices)))
     ctx = _quiet()
     try:
-        op = mr.AdaptiveFairing(mesh, omega, threshold=threshold, mask=mask, passes=passes, boundary=boundary)
+        op = mr.AdaptiveFairing(mesh, omega, threshold=threshold, mask=mask, iterations=passes, boundary=boundary)
         bound = max(TOL, op.round_trip_error_estimate)
         V = mesh.vertices
         np.testing.assert_allclose(op.apply(V), op.faired, rtol=0, atol=1e-13 * max(1, np.abs(V).max()))
@@ -340,7 +340,7 @@ def test_fairing_raises_only_mesh_error(data, omega, it, boundary, weights):
         op.inverse(op.apply())
 
     def run_adaptive(mesh, omega, it, boundary, weights):
-        op = mr.AdaptiveFairing(mesh, omega, passes=it, boundary=boundary, weights=weights)
+        op = mr.AdaptiveFairing(mesh, omega, iterations=it, boundary=boundary, weights=weights)
         op.inverse(op.faired)
 
     _only_mesh_error(run_local, mesh, omega, it, col, boundary, weights)

@@ -102,3 +102,36 @@ def scatter_add_rows(idx: np.ndarray, W: np.ndarray, size: int) -> np.ndarray:
     d = W.shape[1]
     flat = (idx.astype(np.int64)[:, None] * d + np.arange(d)).reshape(-1)
     return np.bincount(flat, weights=W.reshape(-1), minlength=size * d).reshape(size, d)
+
+
+def repeated_product(A, k: int, B, *, keep_zeros: bool = False) -> sp.csr_array:
+    """``A^k @ B`` as a canonical csr_array (k left products, never a matrix power of A alone).
+
+    The one place where an operator applied ``k`` times (fairing iterations, averaging steps of
+    a subdivision) is multiplied out; canonical means duplicates summed and indices sorted.
+
+    Parameters
+    ----------
+    A : (n, n) sparse
+    k : int
+        Number of applications, ``>= 0`` (0 returns ``B``).
+    B : (n, m) sparse
+    keep_zeros : bool
+        Keep explicit zeros (the structural pattern) instead of dropping them.
+
+    Examples
+    --------
+    >>> import scipy.sparse as sp
+    >>> A = sp.csr_array([[0.5, 0.5], [0.0, 1.0]])
+    >>> repeated_product(A, 2, sp.eye_array(2, format="csr")).toarray().tolist()
+    [[0.25, 0.75], [0.0, 1.0]]
+    """
+    M = B
+    for _ in range(k):
+        M = A @ M
+    M = sp.csr_array(M)
+    M.sum_duplicates()
+    if not keep_zeros:
+        M.eliminate_zeros()
+    M.sort_indices()
+    return M

@@ -1,0 +1,260 @@
+"""The round-off model of local inverses (docs/design.md §6; docs/numerical_limits.md).
+
+Local fairing (Eq. 17) damps rough components and its local inverse (Eq. 18) must amplify them
+back, so a round trip ``inverse(apply(V))`` loses about ``eps × amplification``. This module
+estimates that amplification from ω, the number of passes and the number of colour classes only
+(tiny model matrices, never a matrix of the mesh's size), and emits the one
+:class:`~mr.ConditioningWarning` of fairing when the estimate passes ``ROUND_TRIP_TOLERANCE``.
+
+Both domains use it: :mod:`mr.fairing` with the *mesh* ω of Eq. 17, and :mod:`mr.curves` with
+the *curve* ω of Eq. 14, which is the mesh model at mesh ω = 2 × curve ω (a curve point has two
+neighbours, each weighted ω; docs/design.md §6).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+
+import numpy as np
+
+from ._core.validation import check_int, check_real
+from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError
+
+__all__ = [
+    "amplification_estimate",
+    "round_trip_error_estimate",
+    "check_round_trip",
+    "check_mesh_omega",
+    "ROUND_TRIP_TOLERANCE",
+]
+
+
+def check_mesh_omega(omega) -> float:
+    """The *mesh* ω of Eq. 17 as a float in [0, 1), else ParameterError with the paper's reason.
+
+    Examples
+    --------
+    >>> check_mesh_omega(0.5)
+    0.5
+    """
+    try:
+        return check_real(omega, "omega", low=0.0, high=1.0, high_open=True, why="the mesh omega of Eq. 17")
+    except ParameterError:
+        if isinstance(omega, numbers.Real) and not isinstance(omega, (bool, np.bool_)) and math.isfinite(omega):
+            raise ParameterError(
+                f"omega must satisfy 0 <= omega < 1 (Eq. 17; at omega = 1 a vertex lands on M(P) and "
+                f"Eq. 18 divides by zero), got {omega!r}") from None
+        raise
+
+
+# (ROUND_TRIP_TOLERANCE, from mr.errors: the error above which construction warns)
+_EPS = float(np.finfo(np.float64).eps)
+#: Safety factor of the model over the measured amplification (docs/numerical_limits.md: the
+#: largest measured ratio ‖S⁻¹‖₂(mesh) / model is 2.2, bone scan, ω = 0.9, 5 classes).
+_MODEL_SAFETY = 2.0
+#: Largest clique model evaluated (m × m matrices); more classes use this size.
+_MAX_MODEL_CLASSES = 16
+#: Passes multiplied out exactly; beyond that the growth is extrapolated with the spectral radius.
+_EXACT_PASSES = 64
+
+
+def _model_pass_inverse(m: int, omega: float, kind: str = "clique") -> np.ndarray:
+    """(m', m') inverse of one fairing pass on a model graph of ``m`` colour classes.
+
+    ``kind="clique"``, ``m >= 2``: the complete graph K_m, one vertex per class, each averaging
+    the other m − 1 (m = 2 is the red/green pair of a bipartite mesh, whose rough mode is the
+    one damped by (1 − ω)² per pass). ``kind="cycle"``, ``m >= 3``: the cycle C_m coloured
+    0, 1, …, m − 1 in order, each vertex averaging its two neighbours — a wave that the
+    sequential class steps chase round the cycle (Gauss–Seidel-like); on meshes whose greedy
+    colouring is bipartite except along seams (an odd torus) it is the worse of the two at
+    moderate ω. ``m = 1``: one moving vertex with one held neighbour. Built as the product of
+    the inverse steps (Eq. 18), so it is exact for ω close to 1.
+    """
+    if m == 1:
+        return np.array([[1.0 / (1.0 - omega), -omega / (1.0 - omega)], [0.0, 1.0]])
+    if kind == "cycle":
+        W = np.zeros((m, m))
+        i = np.arange(m)
+        W[i, (i + 1) % m] = 0.5
+        W[i, (i - 1) % m] = 0.5
+    else:
+        W = (np.ones((m, m)) - np.eye(m)) / (m - 1)
+    Minv = np.eye(m)
+    for c in range(m):  # forward runs classes 0..m-1, so S⁻¹ = S_0⁻¹ S_1⁻¹ ... S_{m-1}⁻¹
+        Si = np.eye(m)
+        Si[c] = -omega / (1.0 - omega) * W[c]
+        Si[c, c] = 1.0 / (1.0 - omega)
+        Minv = Minv @ Si
+    return Minv
+
+
+def _log10_model_norm(m: int, omega: float, passes: int, kind: str = "clique") -> float:
+    """log10 ‖(pass inverse of model m)^passes‖₂, with rescaling (no overflow)."""
+    if passes == 0 or omega == 0.0:
+        return 0.0
+    Minv = _model_pass_inverse(m, omega, kind)
+    P = np.eye(Minv.shape[0])
+    log_scale = 0.0
+    k = min(passes, _EXACT_PASSES)
+    for _ in range(k):  # a handful of tiny matmuls
+        P = P @ Minv
+        s = np.linalg.norm(P, 2)
+        P /= s
+        log_scale += math.log10(s)
+    if passes > k:
+        rho = float(np.abs(np.linalg.eigvals(Minv)).max())
+        log_scale += (passes - k) * math.log10(rho)
+    return log_scale
+
+
+def _log10_amplification(omega: float, passes: int, n_classes: int) -> float:
+    if passes == 0 or n_classes == 0 or omega == 0.0:
+        return 0.0
+    if n_classes == 1:
+        models = [(1, "clique")]
+    else:
+        top = min(n_classes, _MAX_MODEL_CLASSES)
+        models = [(m, "clique") for m in range(2, top + 1)] + [(m, "cycle") for m in range(3, top + 1)]
+    return math.log10(_MODEL_SAFETY) + max(_log10_model_norm(m, omega, passes, kind) for m, kind in models)
+
+
+def amplification_estimate(omega: float, iterations: int = 1, n_classes: int = 2) -> float:
+    """Estimated factor by which the fairing inverse (Eq. 18) amplifies rounding errors.
+
+    A model, computed from ω, the number of passes and the number of colour classes only (no
+    matrix of the mesh's size): twice the largest 2-norm of ``(pass inverse)^iterations`` over
+    small model graphs with K classes — the cliques K_2 … K_K (one vertex per class, each
+    averaging the others; K_2 is the red/green pair of a bipartite mesh) and the cycles
+    C_3 … C_K coloured in order (see ``mr.conditioning._model_pass_inverse``). For a 2-colouring it equals
+    ``2·c·(1 − ω)^(−2·iterations)`` with c ∈ [1.03, 1.42] — the rough red/green mode is damped
+    by (1 − ω)² per pass and must be amplified back — and matches the measured ‖S⁻¹‖₂ of
+    grids, tori and Catmull–Clark meshes to 2–45 %. With K ≥ 3 classes it is an upper
+    envelope, conservative by up to 10^1.5 per pass at ω ≈ 0.9 on greedy-coloured scans
+    (docs/numerical_limits.md); 16 classes at most are modelled.
+
+    Parameters
+    ----------
+    omega : float
+        Mesh ω of Eq. 17, 0 ≤ ω < 1.
+    iterations : int
+        Passes over all classes (for :class:`mr.AdaptiveFairing`: 1 per selection round).
+    n_classes : int
+        Number of classes with moving vertices (sequential steps per pass).
+
+    Returns
+    -------
+    float
+        ≥ 1; ``inf`` if it overflows a double.
+
+    Examples
+    --------
+    >>> round(amplification_estimate(0.5, 1, 2))  # about 2·(1 − ω)^−2
+    9
+    """
+    w = check_mesh_omega(omega)
+    it = check_int(iterations, "iterations")
+    k = check_int(n_classes, "n_classes")
+    lg = _log10_amplification(w, it, k)
+    return math.inf if lg > 308 else 10.0**lg
+
+
+def round_trip_error_estimate(omega: float, iterations: int = 1, n_classes: int = 2) -> float:
+    """Estimated relative error ``max|inverse(apply(V)) − V| / max|V|`` of a fairing round trip:
+    ``eps × amplification_estimate(omega, iterations, n_classes)`` (eps = 2.2e-16).
+
+    Measured errors on grids, tori, Catmull–Clark and triangle scans lie between 0.01 and 0.5
+    times this estimate (docs/numerical_limits.md); construction of :class:`mr.LocalFairing` and
+    :class:`mr.AdaptiveFairing` warns (:class:`~mr.ConditioningWarning`) when it exceeds
+    ``ROUND_TRIP_TOLERANCE`` = 1e-9.
+
+    Parameters
+    ----------
+    omega, iterations, n_classes
+        As for :func:`amplification_estimate` (mesh ω of Eq. 17; a curve with curve ω
+        corresponds to mesh ω = 2ω, docs/design.md §6).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> round_trip_error_estimate(0.5, 1, 2) < 1e-14
+    True
+    """
+    return _EPS * amplification_estimate(omega, iterations, n_classes)
+
+
+def _largest_ok(pred, lo: float, hi: float, rounds: int = 40) -> float:
+    """Largest x in [lo, hi] with pred(x) (pred monotone: true then false), by bisection."""
+    for _ in range(rounds):
+        mid = 0.5 * (lo + hi)
+        if pred(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: list, *,
+                     omega_scale: float = 1.0, stacklevel: int = 3) -> float:
+    """Estimate the round-trip error of ``passes`` inverse passes; warn once above 1e-9.
+
+    Parameters
+    ----------
+    what : str
+        Operation named in the message ("LocalFairing", "unfair", ...).
+    omega : float
+        *Mesh* ω of Eq. 17 (a curve caller passes 2 × its curve ω).
+    passes : int
+        Passes of the inverse (iterations; for AdaptiveFairing the selection rounds).
+    classes_per_pass : list of int
+        Sequential steps of each pass (LocalFairing: the same K every pass).
+    omega_scale : float
+        Factor from the mesh ω to the ω the caller's user sees (curves: 1/2), used only in
+        the message.
+    stacklevel : int
+        Passed to :func:`warnings.warn`.
+
+    Returns
+    -------
+    float
+        The estimate ``eps × amplification`` (``inf`` past double range).
+
+    Examples
+    --------
+    >>> check_round_trip("LocalFairing", 0.5, 1, [2]) < 1e-14
+    True
+    """
+    def log_est(w, p):
+        if len(set(classes_per_pass)) == 1:  # LocalFairing: K classes, p passes
+            return math.log10(_EPS) + _log10_amplification(w, p, classes_per_pass[0])
+        return math.log10(_EPS) + sum(_log10_amplification(w, 1, k) for k in classes_per_pass[:p])
+
+    lg = log_est(omega, passes)
+    est = math.inf if lg > 308 else 10.0**lg
+    limit = math.log10(ROUND_TRIP_TOLERANCE)
+    if lg > limit:
+        w_ok = _largest_ok(lambda w: log_est(w, passes) <= limit, 0.0, omega, 30) * omega_scale
+        p_ok = 0
+        while p_ok < passes and log_est(omega, p_ok + 1) <= limit:
+            p_ok += 1
+        factor = f"10^{lg - math.log10(_EPS):.1f}"
+        if w_ok > 0:  # round the suggestion down (3 significant digits) so that it is quiet
+            scale = 10.0 ** (2 - math.floor(math.log10(w_ok)))
+            w_ok = math.floor(w_ok * scale) / scale
+        warnings.warn(
+            f"{what}: the inverse (Eq. 18) amplifies rounding by about {factor}, so "
+            f"inverse(apply(V)) may differ from V by about {est:.1e} relative, above "
+            f"{ROUND_TRIP_TOLERANCE:g} (omega = {omega * omega_scale:g}, {passes} pass(es), classes per pass "
+            f"{sorted(set(classes_per_pass))}). For an exact round trip use omega <= {w_ok:.3g} "
+            f"at this number of passes, or at most {p_ok} pass(es) at this omega "
+            f"(docs/numerical_limits.md).",
+            ConditioningWarning,
+            stacklevel=stacklevel,
+        )
+    return est
+
+
