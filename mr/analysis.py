@@ -43,6 +43,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.polynomial import Polynomial
 
+from ._core.validation import check_int
 from .errors import ParameterError
 
 __all__ = [
@@ -242,15 +243,15 @@ def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str
     return a
 
 
-def scheme_mask(steps: int = 1, averaging: str = "fairing", omega: float = 0.25,
+def scheme_mask(iterations: int = 1, averaging: str = "fairing", omega: float = 0.25,
                 order: str = "12", n: int | None = None) -> Mask:
-    """Mask of duplication followed by ``steps`` averaging steps (paper Sec. 4.2, Eq. 20).
+    """Mask of duplication followed by ``iterations`` averaging steps (paper §4.2, Eq. 20).
 
     Built from ``mr.curves.subdivision_matrix`` (periodic) and read off one column.
 
     Parameters
     ----------
-    steps : int >= 1
+    iterations : int >= 1
         Number of averaging steps ``k`` after duplicating every point.
     averaging : {"fairing", "chasing"}
         ``"fairing"``: the paper's ``S = S1·S2`` (Eqs. 14-16); ``"chasing"``: Stam's chasing game
@@ -265,22 +266,27 @@ def scheme_mask(steps: int = 1, averaging: str = "fairing", omega: float = 0.25,
     Returns
     -------
     Mask
+
+    Examples
+    --------
+    >>> scheme_mask(1, "fairing", 0.25).fraction_string()  # Eq. 20: [3/16, 3/4, 1/16], [3/4, 1/4]
+    '[1/16, 1/4, 3/4, 3/4, 3/16]'
     """
     from . import curves  # lazy: curves is written separately and only needed here
 
-    steps = _check_steps(steps)
+    iterations = _check_iterations(iterations)
     if n is None:
-        n = 4 * steps + 8  # a fairing step widens the fine support by 2 on each side
-    P = curves.subdivision_matrix(n, steps=steps, averaging=averaging, omega=omega,
+        n = 4 * iterations + 8  # a fairing step widens the fine support by 2 on each side
+    P = curves.subdivision_matrix(n, iterations=iterations, averaging=averaging, omega=omega,
                                   closed=True, order=order)
-    label = (f"dup + {steps}×S_c" if averaging == "chasing"
-             else f"dup + {steps}×S(ω={omega:g}, {order})")
+    label = (f"dup + {iterations}×S_c" if averaging == "chasing"
+             else f"dup + {iterations}×S(ω={omega:g}, {order})")
     return mask_from_matrix(P, name=label)
 
 
 def bspline_mask(degree: int) -> Mask:
     """Uniform B-spline of degree ``d``: ``a_j = binomial(d+1, j)/2^d`` (Pascal's triangle)."""
-    d = _check_steps(degree)
+    d = _check_iterations(degree, "degree")
     return Mask(np.array([math.comb(d + 1, j) for j in range(d + 2)], float) / 2.0 ** d, 0,
                 f"B-spline degree {d}")
 
@@ -564,7 +570,7 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
     scheme : Mask, callable or None
         A :class:`Mask` (applied periodically by :func:`apply_mask`), a callable
         ``points -> finer points``, or None to use ``mr.curves.subdivide(points, levels=1,
-        **scheme_kwargs)`` (``steps``, ``averaging``, ``omega``, ``order``).
+        **scheme_kwargs)`` (``iterations``, ``averaging``, ``omega``, ``order``).
 
     Returns
     -------
@@ -733,12 +739,12 @@ _COLUMNS = ["‖S_q‖∞ (L=1)", "min_L≤10 ‖S_q^L‖∞", "N", "abs b(-1)",
             "angle ratio/level", "geometric"]
 
 
-def new_scheme_table(steps: Sequence[int] = (1, 2, 3, 4), orders: Sequence[str] = ("12", "21"),
+def new_scheme_table(iterations: Sequence[int] = (1, 2, 3, 4), orders: Sequence[str] = ("12", "21"),
                      omegas: Sequence[float] = (0.125, 0.25, 0.375), levels: int = 10,
                      max_level: int = 10) -> str:
     """Markdown table of the paper's new schemes: parametric and geometric continuity.
 
-    Each row is duplication + ``k`` steps of ``S`` (order, omega): the symbol analysis
+    Each row is duplication + ``k`` iterations of ``S`` (order, omega): the symbol analysis
     (:func:`analyze`) and the turning-angle measurement (:func:`turning_angles` with
     ``mr.curves.subdivide``, worst case over :func:`test_polygons` after ``levels`` levels).
 
@@ -749,11 +755,11 @@ def new_scheme_table(steps: Sequence[int] = (1, 2, 3, 4), orders: Sequence[str] 
     """
     head = ["k", "order", "ω"] + [c.format(levels=levels) for c in _COLUMNS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for k in steps:
+    for k in iterations:
         for order in orders:
             for om in omegas:
                 rep = analyze(scheme_mask(k, "fairing", om, order), max_level)
-                geo = _geometric_summary(levels, None, steps=k, averaging="fairing",
+                geo = _geometric_summary(levels, None, iterations=k, averaging="fairing",
                                          omega=om, order=order)
                 lines.append(_row(rep, geo, [str(k), order, f"{Fraction(om).limit_denominator(64)}"]))
     return "\n".join(lines)
@@ -773,10 +779,8 @@ def reference_table(levels: int = 10, max_level: int = 10) -> str:
     return "\n".join(lines)
 
 
-def _check_steps(steps) -> int:
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ParameterError(f"steps must be an integer >= 1, got {steps!r}")
-    return int(steps)
+def _check_iterations(value, name: str = "iterations") -> int:
+    return check_int(value, name, 1)
 
 
 if __name__ == "__main__":  # python -m mr.analysis  regenerates the tables of docs/analysis.md

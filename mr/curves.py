@@ -10,7 +10,7 @@ This is the curve half of Sadeghi & Samavati, "Local Fairing with Local Inverse"
 * §4.2: the paper's fairing ``S = S1·S2`` (Eqs. 14–16) and its closed-form inverse, applied fast
   to ``(n, d)`` point arrays by :func:`fair` / :func:`unfair`.
 * §4.3: the tensor-product (grid / terrain) version, :func:`fair_grid` / :func:`unfair_grid`.
-* §5.2 and Appendix A: subdivision by duplication followed by averaging steps,
+* §5.2 and Appendix A: subdivision by duplication followed by averaging steps (``iterations``),
   :func:`subdivision_matrix` / :func:`subdivide` (Figure 8, Figure 14, Eq. 20).
 
 Conventions
@@ -46,15 +46,18 @@ so any n ≥ 3 works).
 
 from __future__ import annotations
 
+import math
 import numbers
-import warnings
 from functools import reduce
 
 import numpy as np
 import scipy.sparse as sp
 
-from mr._core.validation import check_flag, check_int
-from mr.errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
+from mr._core.sparse import csr_from_triplets, repeated_product
+from mr._core.validation import (as_points, check_choice, check_flag, check_int, check_real,
+                                 first_nonfinite_row, real_array)
+from mr.conditioning import check_round_trip
+from mr.errors import MeshError, ParameterError
 
 __all__ = [
     "laplacian_operator",
@@ -92,77 +95,50 @@ CORNER_CUTTING_BLOCK = np.array([[0.5, 0.5], [0.0, 1.0]])
 
 
 def _check_n(n, minimum, what="points"):
-    """The number of curve points: an integer, too small is a MeshError."""
-    if isinstance(n, bool) or not isinstance(n, numbers.Integral):
-        raise ParameterError(f"n (number of {what}) must be an integer, got {n!r}")
-    n = int(n)
+    """The number of curve points: an integer (else ParameterError); too small is a MeshError."""
+    n = check_int(n, f"n (number of {what})", 0)
     if n < minimum:
         raise MeshError(f"n = {n} {what} is too few: this operator needs at least {minimum}")
     return n
 
 
-def _check_omega(omega):
-    """Curve ω of Eq. 14: a real number in [0, 1/2). 1/2 makes S1, S2 singular."""
-    if isinstance(omega, bool) or not isinstance(omega, numbers.Real):
-        raise ParameterError(f"omega must be a real number in [0, 1/2), got {omega!r}")
-    w = float(omega)
-    if not np.isfinite(w):
-        raise ParameterError(f"omega must be a finite number in [0, 1/2), got {omega!r}")
-    if w == 0.5:
-        raise ParameterError(
-            "omega = 1/2 makes the fairing singular (a moved point goes to the midpoint of its "
-            "neighbours and its own position is lost); use omega in [0, 1/2)"
-        )
-    if not 0.0 <= w < 0.5:
-        raise ParameterError(f"omega must lie in [0, 1/2), got {omega!r}")
-    return w
+def _check_curve(n, closed, minimum=3):
+    """``(n, closed)`` of a curve operator: an int >= minimum and a bool."""
+    return _check_n(n, minimum), check_flag(closed, "closed")
+
+
+def check_curve_omega(omega):
+    """The *curve* ω of Eq. 14 as a float in [0, 1/2), else ParameterError with the paper's reason.
+
+    At ω = 1/2 a moved point lands on the midpoint of its neighbours, S1 and S2 are singular.
+
+    Examples
+    --------
+    >>> check_curve_omega(0.25)
+    0.25
+    """
+    try:
+        return check_real(omega, "omega", low=0.0, high=0.5, high_open=True, why="the curve omega of Eq. 14")
+    except ParameterError:
+        if isinstance(omega, numbers.Real) and not isinstance(omega, (bool, np.bool_)) and math.isfinite(omega):
+            if float(omega) == 0.5:
+                raise ParameterError(
+                    "omega = 1/2 makes the fairing singular (a moved point goes to the midpoint of its "
+                    "neighbours and its own position is lost); use omega in [0, 1/2)") from None
+            raise ParameterError(f"omega must lie in [0, 1/2) (the curve omega of Eq. 14), got {omega!r}") from None
+        raise
+
+
+_check_omega = check_curve_omega
 
 
 def _check_order(order):
-    if order not in ("12", "21"):
-        raise ParameterError(
-            f'order must be "12" (S = S1·S2, S2 acts first) or "21", got {order!r}'
-        )
-    return order
+    return check_choice(order, "order (\"12\": S = S1·S2, S2 acts first)", ("12", "21"))
 
 
 def _as_points(points, minimum, name="points"):
-    """Validate a point array and return ``(X, squeeze)``: a float64 C-contiguous ``(n, d)``
-    copy (never the caller's buffer) and whether the input was 1-D."""
-    if isinstance(points, (str, bytes)):
-        raise MeshError(f"{name} must be a numeric (n, d) or (n,) array, got a string")
-    try:
-        arr = np.asarray(points)
-    except Exception as exc:  # ragged nested lists etc.
-        raise MeshError(f"{name} could not be read as a numeric array: {exc}") from exc
-    if arr.dtype == object or not (
-        np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.bool_)
-    ):
-        raise MeshError(f"{name} must be a numeric (n, d) or (n,) array, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise MeshError(f"{name} must be real, got complex dtype {arr.dtype}")
-    if arr.ndim == 1:
-        squeeze = True
-        arr = arr[:, None]
-    elif arr.ndim == 2:
-        squeeze = False
-    else:
-        raise MeshError(f"{name} must have shape (n, d) or (n,), got shape {arr.shape}")
-    n, d = arr.shape
-    if d == 0:
-        raise MeshError(f"{name} has shape {arr.shape}: each point needs at least one coordinate")
-    if n < minimum:
-        raise MeshError(f"{name} has {n} points; this operation needs at least {minimum}")
-    # No copy when the input already is float64 C-contiguous: every caller below writes only
-    # to fresh arrays, so the caller's buffer is never modified.
-    X = np.ascontiguousarray(arr, dtype=np.float64)
-    if not np.isfinite(X).all():  # flat test first: the per-row reduction is 10× slower
-        bad = ~np.isfinite(X).all(axis=1)
-        i = int(np.flatnonzero(bad)[0])
-        raise MeshError(
-            f"{name}[{i}] = {X[i].tolist()} is not finite ({int(bad.sum())} non-finite point(s))"
-        )
-    return X, squeeze
+    """``(X, squeeze)``: finite float64 ``(n, d)`` points (``n >= minimum``), whether 1-D."""
+    return as_points(points, None, name, minimum=minimum, row="point", error=MeshError)
 
 
 # --------------------------------------------------------------------------------------------
@@ -196,8 +172,7 @@ def laplacian_operator(n, closed=True):
         Symmetric for closed curves; singular in both cases (constants are in its null space
         for closed curves, ``K`` has zero end rows for open ones).
     """
-    n = _check_n(n, 3)
-    closed = check_flag(closed, "closed")
+    n, closed = _check_curve(n, closed, 3)
     rows = np.arange(n) if closed else np.arange(1, n - 1)
     return _cyclic_offsets(n, (-1, 0, 1), (-0.5, 1.0, -0.5), rows)
 
@@ -227,8 +202,7 @@ def laplacian_smoothing_matrix(n, closed=True):
     couples points of opposite parity. The anchored Laplacian (one row replaced by the identity)
     has a ~98%-full inverse.
     """
-    n = _check_n(n, 3)
-    closed = check_flag(closed, "closed")
+    n, closed = _check_curve(n, closed, 3)
     if closed:
         return _cyclic_offsets(n, (-1, 1), (0.5, 0.5))
     interior = _cyclic_offsets(n, (-1, 1), (0.5, 0.5), np.arange(1, n - 1))
@@ -254,8 +228,7 @@ def chasing_game_matrix(n, closed=True):
         Closed: singular for even n (the alternating vector is in its null space). Open:
         invertible, but its inverse is a full upper triangle (no local mask, §3.2).
     """
-    n = _check_n(n, 2)
-    closed = check_flag(closed, "closed")
+    n, closed = _check_curve(n, closed, 2)
     if closed:
         return _cyclic_offsets(n, (0, 1), (0.5, 0.5))
     rows = np.arange(n - 1)
@@ -490,8 +463,7 @@ def colour_classes(n, closed=True):
         class 1 stops at ``n-3`` and class 3 is the single vertex ``n-1`` (see module notes).
         Open curves: end points belong to no class (fixed).
     """
-    n = _check_n(n, 3)
-    closed = check_flag(closed, "closed")
+    n, closed = _check_curve(n, closed, 3)
     i = np.arange(n)
     if closed:
         if n % 2 == 0:
@@ -565,9 +537,8 @@ def fairing_matrices(n, omega=0.25, closed=True):
         vertex ``n-1`` (the third colour class). ``S_c`` is the identity except on its class's
         rows, which are ``ω e_{i-1} + (1-2ω) e_i + ω e_{i+1}``.
     """
-    n = _check_n(n, 3)
+    n, closed = _check_curve(n, closed)
     w = _check_omega(omega)
-    closed = check_flag(closed, "closed")
     alpha, beta = _coefficients(w, False)
     return tuple(_atom(n, cls, alpha, beta) for cls in colour_classes(n, closed))
 
@@ -609,9 +580,8 @@ def fairing_matrix(n, omega=0.25, closed=True, order="12"):
         Closed, even n, order "12": even rows ``[ω², (1-2ω)ω, 1-2ω+2ω², (1-2ω)ω, ω²]``, odd rows
         ``[ω, 1-2ω, ω]``; at ω = 1/4 this is Eq. 16. Cyclic bandwidth 2 for every even n.
     """
-    n = _check_n(n, 3)
+    n, closed = _check_curve(n, closed)
     w = _check_omega(omega)
-    closed = check_flag(closed, "closed")
     order = _check_order(order)
     return _product(n, w, closed, order, inverse=False)
 
@@ -634,9 +604,8 @@ def fairing_inverse(n, omega=0.25, closed=True, order="12"):
         Closed, even n, order "12", with ``c = 1-2ω``: even rows ``[-ω, 1, -ω]/c``, odd rows
         ``[ω², -ω, c + 2ω², -ω, ω²]/c²``. Cyclic bandwidth 2 for every even n.
     """
-    n = _check_n(n, 3)
+    n, closed = _check_curve(n, closed)
     w = _check_omega(omega)
-    closed = check_flag(closed, "closed")
     order = _check_order(order)
     return _product(n, w, closed, order, inverse=True)
 
@@ -734,10 +703,10 @@ def _move_class(c, E, O, n, closed, alpha, beta, buf):
         _combine(E[me - 1 :], O[mo - 1 :], E[:1], alpha, beta, buf)
 
 
-def _apply(X, omega, steps, closed, order, inverse):
-    """Apply S (or S⁻¹) ``steps`` times to a validated (n, k) float64 C array; returns new array."""
+def _apply(X, omega, iterations, closed, order, inverse):
+    """Apply S (or S⁻¹) ``iterations`` times to a validated (n, k) float64 C array; returns new array."""
     n = X.shape[0]
-    if steps == 0 or omega == 0.0:
+    if iterations == 0 or omega == 0.0:
         return X.copy()
     alpha, beta = _coefficients(omega, inverse)
     seq = _sequence(n, closed, order)
@@ -748,7 +717,7 @@ def _apply(X, omega, steps, closed, order, inverse):
     # The scratch buffer borrows the output's memory (dead until the final interleave): one
     # allocation and one round of page faults fewer, ~25% of the one-step time at n = 10⁶.
     buf = out.reshape(-1)[: E.size].reshape(E.shape)
-    for _ in range(steps):
+    for _ in range(iterations):
         for c in seq:
             _move_class(c, E, O, n, closed, alpha, beta, buf)
     return _interleave(E, O, out)
@@ -758,8 +727,8 @@ def _finish(Y, squeeze):
     return Y[:, 0] if squeeze else Y
 
 
-def fair(points, omega=0.25, steps=1, closed=True, order="12"):
-    """Apply the local fairing ``S`` (Eqs. 14–16) ``steps`` times to a curve.
+def fair(points, omega=0.25, iterations=1, closed=True, order="12"):
+    """Apply the local fairing ``S`` (Eqs. 14–16) ``iterations`` times to a curve.
 
     Implemented by moving every other point with numpy slicing (no matrix), which equals
     ``fairing_matrix(n, omega, closed, order) @ points`` to rounding (~1e-16 relative). At
@@ -772,7 +741,7 @@ def fair(points, omega=0.25, steps=1, closed=True, order="12"):
         Curve points, finite, ``n >= 3``.
     omega : float
         Curve ω of Eq. 14, in ``[0, 1/2)``.
-    steps : int
+    iterations : int
         Number of applications of S, ``>= 0``.
     closed : bool
         Periodic, or interpolating (end points fixed).
@@ -785,15 +754,15 @@ def fair(points, omega=0.25, steps=1, closed=True, order="12"):
         A new array (the input is not modified).
     """
     w = _check_omega(omega)
-    steps = check_int(steps, "steps", 0)
+    iterations = check_int(iterations, "iterations", 0)
     closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
-    return _finish(_apply(X, w, steps, closed, order, inverse=False), squeeze)
+    return _finish(_apply(X, w, iterations, closed, order, inverse=False), squeeze)
 
 
-def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
-    """Undo :func:`fair` exactly: apply the local inverse ``S⁻¹`` ``steps`` times.
+def unfair(points, omega=0.25, iterations=1, closed=True, order="12"):
+    """Undo :func:`fair` exactly: apply the local inverse ``S⁻¹`` ``iterations`` times.
 
     Each class is restored with the 3-point rule ``x_i = (x'_i - ω(x_{i-1} + x_{i+1}))/(1-2ω)``
     while its neighbours are held, in the reverse of the fairing order. Equals
@@ -801,7 +770,7 @@ def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
 
     Parameters
     ----------
-    points, omega, steps, closed, order
+    points, omega, iterations, closed, order
         As in :func:`fair`.
 
     Returns
@@ -811,7 +780,7 @@ def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
     Warns
     -----
     ConditioningWarning
-        When the estimated round-trip error ``eps × amplification(2ω, steps)`` exceeds 1e-9
+        When the estimated round-trip error ``eps × amplification(2ω, iterations)`` exceeds 1e-9
         (docs/numerical_limits.md).
 
     Notes
@@ -823,33 +792,12 @@ def unfair(points, omega=0.25, steps=1, closed=True, order="12"):
     conditioned: keep ω·k moderate when an exact recovery matters.
     """
     w = _check_omega(omega)
-    steps = check_int(steps, "steps", 0)
+    iterations = check_int(iterations, "iterations", 0)
     closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
-    _warn_conditioning(w, steps, 3 if closed and X.shape[0] % 2 else 2)
-    return _finish(_apply(X, w, steps, closed, order, inverse=True), squeeze)
-
-
-def _warn_conditioning(omega, steps, n_classes):
-    """ConditioningWarning when ``steps`` inverse steps cannot round-trip to 1e-9.
-
-    A curve step with curve ω is a mesh step with mesh ω' = 2ω (two neighbours, weight ω
-    each), so the mesh model of :func:`mr.fairing.round_trip_error_estimate` applies, with 2
-    classes (3 for odd closed curves, whose last point is its own class); see
-    docs/numerical_limits.md.
-    """
-    from mr.fairing import round_trip_error_estimate  # (mr.fairing imports the mesh stack)
-
-    if steps == 0:
-        return
-    est = round_trip_error_estimate(2 * omega, steps, n_classes)
-    if est > ROUND_TRIP_TOLERANCE:
-        warnings.warn(
-            f"unfair: {steps} inverse steps at omega = {omega:g} amplify rounding so that "
-            f"unfair(fair(x)) may differ from x by about {est:.1e} relative (above "
-            f"{ROUND_TRIP_TOLERANCE:g}); use fewer steps or a smaller omega (docs/numerical_limits.md)",
-            ConditioningWarning, stacklevel=3)
+    check_round_trip("unfair", 2 * w, iterations, [3 if closed and X.shape[0] % 2 else 2], omega_scale=0.5)
+    return _finish(_apply(X, w, iterations, closed, order, inverse=True), squeeze)
 
 
 def energy(points, closed=True):
@@ -910,25 +858,25 @@ class CurveFairing:
         """``S⁻¹`` : (n, n) csr_array in closed form (a copy)."""
         return self._S_inv.copy()
 
-    def _run(self, M, points, steps):
-        steps = check_int(steps, "steps", 0)
+    def _run(self, M, points, iterations):
+        iterations = check_int(iterations, "iterations", 0)
         X, squeeze = _as_points(points, 3)
         if X.shape[0] != self.n:
             raise MeshError(
                 f"points has {X.shape[0]} rows, this CurveFairing was built for n = {self.n}"
             )
-        Y = X.copy() if steps == 0 else X
-        for _ in range(steps):
+        Y = X.copy() if iterations == 0 else X
+        for _ in range(iterations):
             Y = M @ Y
         return _finish(Y, squeeze)
 
-    def apply(self, points, steps=1):
-        """``S^steps @ points`` for (n, d) or (n,) points; a new array."""
-        return self._run(self._S, points, steps)
+    def apply(self, points, iterations=1):
+        """``S^iterations @ points`` for (n, d) or (n,) points; a new array."""
+        return self._run(self._S, points, iterations)
 
-    def inverse(self, points, steps=1):
-        """``S^-steps @ points`` for (n, d) or (n,) points; a new array."""
-        return self._run(self._S_inv, points, steps)
+    def inverse(self, points, iterations=1):
+        """``S^-iterations @ points`` for (n, d) or (n,) points; a new array."""
+        return self._run(self._S_inv, points, iterations)
 
 
 # --------------------------------------------------------------------------------------------
@@ -937,44 +885,37 @@ class CurveFairing:
 
 
 def _as_grid(grid):
-    if isinstance(grid, (str, bytes)):
-        raise MeshError("grid must be a numeric (nu, nv) or (nu, nv, d) array, got a string")
-    try:
-        G = np.asarray(grid)
-    except Exception as exc:
-        raise MeshError(f"grid could not be read as a numeric array: {exc}") from exc
-    if G.dtype == object or not (np.issubdtype(G.dtype, np.number) or G.dtype == np.bool_):
-        raise MeshError(f"grid must be numeric, got dtype {G.dtype}")
-    if np.iscomplexobj(G):
-        raise MeshError(f"grid must be real, got complex dtype {G.dtype}")
-    if G.ndim == 2:
-        squeeze = True
-        G = G[:, :, None]
-    elif G.ndim == 3:
-        squeeze = False
-    else:
+    """``(G, squeeze)``: a fresh finite float64 ``(nu, nv, d)`` grid and whether it was 2-D.
+
+    The grid version of :func:`mr._core.validation.as_points`: the (nu·nv, d) rows are checked
+    by it, and a bad row is named by its grid index."""
+    G = real_array(grid, "grid", error=MeshError)
+    if G.ndim not in (2, 3):
         raise MeshError(f"grid must have shape (nu, nv) or (nu, nv, d), got {G.shape}")
+    squeeze = G.ndim == 2
+    G = G[:, :, None] if squeeze else G
     nu, nv, d = G.shape
     if nu < 3 or nv < 3:
         raise MeshError(f"grid of shape {G.shape[:2]} is too small: need nu, nv >= 3")
-    if d == 0:
-        raise MeshError(f"grid has shape {G.shape}: each point needs at least one coordinate")
-    G = np.array(G, dtype=np.float64, order="C", copy=True)
-    bad = ~np.isfinite(G).all(axis=2)
-    if bad.any():
-        iu, iv = (int(t[0]) for t in np.nonzero(bad))
-        raise MeshError(f"grid[{iu}, {iv}] = {G[iu, iv].tolist()} is not finite")
-    return G, squeeze
+    try:
+        X, _ = as_points(G.reshape(nu * nv, d), what="grid", row="grid point", copy=True, error=MeshError)
+    except MeshError as exc:
+        bad = first_nonfinite_row(G.reshape(nu * nv, d)) if d else None
+        if bad is None:
+            raise
+        iu, iv = divmod(bad, nv)
+        raise MeshError(f"grid[{iu}, {iv}] = {G[iu, iv].tolist()} is not finite") from exc
+    return X.reshape(nu, nv, d), squeeze
 
 
-def _grid_pass(G, axis, omega, steps, closed, order, inverse):
+def _grid_pass(G, axis, omega, iterations, closed, order, inverse):
     """Apply the curve operator along ``axis`` (0 = u, 1 = v) to every curve of the grid; for
     the interpolating version only interior curves are touched, so the whole boundary stays."""
     nu, nv, d = G.shape
     if axis == 0:
         sub = G if closed else G[:, 1:-1]
         flat = np.ascontiguousarray(sub).reshape(nu, -1)
-        out = _apply(flat, omega, steps, closed, order, inverse).reshape(sub.shape)
+        out = _apply(flat, omega, iterations, closed, order, inverse).reshape(sub.shape)
         if closed:
             return out
         G = G.copy()
@@ -983,7 +924,7 @@ def _grid_pass(G, axis, omega, steps, closed, order, inverse):
     sub = G if closed else G[1:-1]
     T = np.ascontiguousarray(sub.transpose(1, 0, 2))
     flat = T.reshape(nv, -1)
-    out = _apply(flat, omega, steps, closed, order, inverse).reshape(T.shape).transpose(1, 0, 2)
+    out = _apply(flat, omega, iterations, closed, order, inverse).reshape(T.shape).transpose(1, 0, 2)
     if closed:
         return np.ascontiguousarray(out)
     G = G.copy()
@@ -991,21 +932,21 @@ def _grid_pass(G, axis, omega, steps, closed, order, inverse):
     return G
 
 
-def _grid(grid, omega, steps, interpolating, order, inverse):
+def _grid(grid, omega, iterations, interpolating, order, inverse):
     w = _check_omega(omega)
-    steps = check_int(steps, "steps", 0)
+    iterations = check_int(iterations, "iterations", 0)
     interpolating = check_flag(interpolating, "interpolating")
     order = _check_order(order)
     G, squeeze = _as_grid(grid)
     closed = not interpolating
-    for _ in range(steps):
+    for _ in range(iterations):
         axes = (1, 0) if inverse else (0, 1)
         for ax in axes:
             G = _grid_pass(G, ax, w, 1, closed, order, inverse)
     return G[:, :, 0] if squeeze else G
 
 
-def fair_grid(grid, omega=0.25, steps=1, interpolating=True, order="12"):
+def fair_grid(grid, omega=0.25, iterations=1, interpolating=True, order="12"):
     """Tensor-product fairing (§4.3, Figure 9): S along u (axis 0), then along v (axis 1).
 
     Parameters
@@ -1014,8 +955,8 @@ def fair_grid(grid, omega=0.25, steps=1, interpolating=True, order="12"):
         A height field (terrain) or a grid of points; ``nu, nv >= 3``.
     omega : float
         Curve ω of Eq. 14, in ``[0, 1/2)``.
-    steps : int
-        Number of (u then v) fairing steps.
+    iterations : int
+        Number of (u then v) fairing iterations.
     interpolating : bool
         True: the paper's interpolating version — the whole boundary (first/last row and
         column) is fixed; u-curves are faired as open curves on interior columns, v-curves on
@@ -1028,15 +969,15 @@ def fair_grid(grid, omega=0.25, steps=1, interpolating=True, order="12"):
     -------
     faired : ndarray, same shape as ``grid``
     """
-    return _grid(grid, omega, steps, interpolating, order, inverse=False)
+    return _grid(grid, omega, iterations, interpolating, order, inverse=False)
 
 
-def unfair_grid(grid, omega=0.25, steps=1, interpolating=True, order="12"):
+def unfair_grid(grid, omega=0.25, iterations=1, interpolating=True, order="12"):
     """Undo :func:`fair_grid` exactly (per step: undo v, then undo u, each with local S⁻¹).
 
     Parameters and returns as in :func:`fair_grid`.
     """
-    return _grid(grid, omega, steps, interpolating, order, inverse=True)
+    return _grid(grid, omega, iterations, interpolating, order, inverse=True)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1045,9 +986,7 @@ def unfair_grid(grid, omega=0.25, steps=1, interpolating=True, order="12"):
 
 
 def _check_averaging(averaging):
-    if averaging not in ("fairing", "chasing"):
-        raise ParameterError(f'averaging must be "fairing" or "chasing", got {averaging!r}')
-    return averaging
+    return check_choice(averaging, "averaging", ("fairing", "chasing"))
 
 
 def _duplication(n):
@@ -1055,19 +994,19 @@ def _duplication(n):
     return sp.csr_array(sp.coo_array((np.ones(2 * n), (rows, rows // 2)), shape=(2 * n, n)))
 
 
-def subdivision_matrix(n, steps=1, averaging="fairing", omega=0.25, closed=True, order="12"):
-    """Subdivision matrix of "duplicate, then ``steps`` averaging steps" (Stam; §5.2, App. A).
+def subdivision_matrix(n, iterations=1, averaging="fairing", omega=0.25, closed=True, order="12"):
+    """Subdivision matrix of "duplicate, then ``iterations`` averaging steps" (Stam; §5.2, App. A).
 
     Parameters
     ----------
     n : int
         Number of coarse points, ``n >= 2``.
-    steps : int
+    iterations : int
         Number of averaging steps on the fine level, ``>= 0`` (0 = pure duplication).
     averaging : {"fairing", "chasing"}
         ``"fairing"``: ``fairing_matrix(2n, omega, closed, order)`` (the paper's new schemes;
-        steps=1, ω=1/4 is Eq. 20 with masks ``[3/16, 3/4, 1/16]`` and ``[3/4, 1/4]``).
-        ``"chasing"``: ``chasing_game_matrix(2n, closed)``; steps=k gives the degree-k uniform
+        iterations=1, ω=1/4 is Eq. 20 with masks ``[3/16, 3/4, 1/16]`` and ``[3/4, 1/4]``).
+        ``"chasing"``: ``chasing_game_matrix(2n, closed)``; iterations=k gives the degree-k uniform
         B-spline (columns are Pascal rows ``binomial(k+1, j)/2^k``), shifted by k/2 fine steps.
     omega, order
         For ``averaging="fairing"`` only; as in :func:`fairing_matrix`.
@@ -1084,29 +1023,24 @@ def subdivision_matrix(n, steps=1, averaging="fairing", omega=0.25, closed=True,
         Rows sum to 1 (affine). Fine points = ``P @ coarse``.
     """
     n = _check_n(n, 2, "coarse points")
-    steps = check_int(steps, "steps", 0)
+    iterations = check_int(iterations, "iterations", 0)
     averaging = _check_averaging(averaging)
     w = _check_omega(omega)
     closed = check_flag(closed, "closed")
     order = _check_order(order)
     P = _duplication(n)
-    if steps == 0:
+    if iterations == 0:
         return P
     if averaging == "fairing":
         A = fairing_matrix(2 * n, w, closed, order)
     else:
         A = chasing_game_matrix(2 * n, closed)
-    for _ in range(steps):
-        P = A @ P
-    P = sp.csr_array(P)
-    P.eliminate_zeros()
-    P.sort_indices()
-    return P
+    return repeated_product(A, iterations, P)
 
 
-def _chase(X, steps, closed):
+def _chase(X, iterations, closed):
     """Chasing game, in place on a fresh (m, k) array: x_i ← (x_i + x_{i+1})/2."""
-    for _ in range(steps):
+    for _ in range(iterations):
         last = X[-1].copy()
         first = X[0].copy()
         X[:-1] += X[1:]  # reads X[i+1] before it is overwritten: numpy handles the overlap
@@ -1116,12 +1050,12 @@ def _chase(X, steps, closed):
     return X
 
 
-def subdivide(points, levels=1, steps=1, averaging="fairing", omega=0.25, closed=True, order="12"):
-    """Subdivide a curve ``levels`` times with "duplicate + ``steps`` averaging steps".
+def subdivide(points, levels=1, iterations=1, averaging="fairing", omega=0.25, closed=True, order="12"):
+    """Subdivide a curve ``levels`` times with "duplicate + ``iterations`` averaging steps".
 
-    Each level equals ``subdivision_matrix(n, steps, averaging, omega, closed, order) @ points``
-    (to rounding), but is applied by slicing. Figure 8 is ``subdivide(x, levels=3, steps=3)``;
-    Figure 14 (the local effect of one step) is ``subdivide(x, levels=1, steps=1)``.
+    Each level equals ``subdivision_matrix(n, iterations, averaging, omega, closed, order) @ points``
+    (to rounding), but is applied by slicing. Figure 8 is ``subdivide(x, levels=3, iterations=3)``;
+    Figure 14 (the local effect of one step) is ``subdivide(x, levels=1, iterations=1)``.
 
     Parameters
     ----------
@@ -1129,7 +1063,7 @@ def subdivide(points, levels=1, steps=1, averaging="fairing", omega=0.25, closed
         ``n >= 2`` finite coarse points.
     levels : int
         Number of subdivision levels, ``>= 0``; the result has ``n · 2**levels`` points.
-    steps, averaging, omega, closed, order
+    iterations, averaging, omega, closed, order
         As in :func:`subdivision_matrix`.
 
     Returns
@@ -1137,7 +1071,7 @@ def subdivide(points, levels=1, steps=1, averaging="fairing", omega=0.25, closed
     fine : (n · 2**levels, d) or (n · 2**levels,) ndarray
     """
     levels = check_int(levels, "levels", 0)
-    steps = check_int(steps, "steps", 0)
+    iterations = check_int(iterations, "iterations", 0)
     averaging = _check_averaging(averaging)
     w = _check_omega(omega)
     closed = check_flag(closed, "closed")
@@ -1148,7 +1082,7 @@ def subdivide(points, levels=1, steps=1, averaging="fairing", omega=0.25, closed
     for _ in range(levels):
         X = np.repeat(X, 2, axis=0)
         if averaging == "fairing":
-            X = _apply(X, w, steps, closed, order, inverse=False)
+            X = _apply(X, w, iterations, closed, order, inverse=False)
         else:
-            X = _chase(X, steps, closed)
+            X = _chase(X, iterations, closed)
     return _finish(X, squeeze)

@@ -110,7 +110,7 @@ def test_scheme_mask_matches_readable_reference_and_is_stationary(steps, order, 
     n = 4 * steps + 6
     ref = reference_matrix(n, steps, "fairing", omega, order)
     assert np.allclose(mask_matrix(m, n), ref, rtol=0, atol=1e-15)  # the whole matrix, not a column
-    P = curves.subdivision_matrix(n, steps=steps, averaging="fairing", omega=omega, closed=True,
+    P = curves.subdivision_matrix(n, iterations=steps, averaging="fairing", omega=omega, closed=True,
                                   order=order)
     assert np.allclose(P.toarray(), ref, rtol=0, atol=1e-15)
     assert laurent_equal(A.mask_from_matrix(ref, column=1), m)
@@ -132,7 +132,7 @@ def test_apply_mask_equals_curves_subdivide():
     for steps, order, omega in [(1, "12", 0.25), (3, "21", 0.125), (2, "12", 0.375)]:
         m = A.scheme_mask(steps, "fairing", omega, order)
         ours = A.apply_mask(pts, m, levels=3)
-        theirs = curves.subdivide(pts, levels=3, steps=steps, averaging="fairing", omega=omega,
+        theirs = curves.subdivide(pts, levels=3, iterations=steps, averaging="fairing", omega=omega,
                                   closed=True, order=order)
         assert np.allclose(ours, theirs, rtol=0, atol=1e-12)
     assert pts.flags.writeable and np.array_equal(pts, A.test_polygons()["random"])
@@ -254,7 +254,7 @@ def test_new_scheme_k1_holder_bracket():
 @pytest.mark.parametrize("steps,omega", [(1, 0.25), (1, 0.125), (2, 0.25), (4, 0.375)])
 def test_new_schemes_turning_angles_go_to_zero(steps, omega):
     for name, pts in A.test_polygons().items():
-        ang = A.turning_angles(pts, 8, steps=steps, averaging="fairing", omega=omega, order="12")
+        ang = A.turning_angles(pts, 8, iterations=steps, averaging="fairing", omega=omega, order="12")
         rate = A.angle_decay_rate(ang)
         assert rate < 0.75, (name, rate)
         assert np.all(ang[-4:] < ang[-5:-1])  # decreasing once the polygon is refined
@@ -266,16 +266,16 @@ def test_turning_angle_controls():
     chaikin = A.turning_angles(sq, 8, A.chaikin_mask())
     assert np.allclose(chaikin[1:] / chaikin[:-1], 0.5, atol=0.1)
     assert abs(A.angle_decay_rate(chaikin) - 0.5) < 0.005
-    linear = A.turning_angles(sq, 6, steps=1, averaging="chasing")  # degree-1 B-spline: corners stay
+    linear = A.turning_angles(sq, 6, iterations=1, averaging="chasing")  # degree-1 B-spline: corners stay
     assert np.allclose(linear, np.pi / 2)
     # the same scheme through a Mask and through mr.curves gives the same angles
     m = A.scheme_mask(2, "fairing", 0.25, "21")
     assert np.allclose(A.turning_angles(sq, 5, m),
-                       A.turning_angles(sq, 5, steps=2, averaging="fairing", omega=0.25, order="21"))
+                       A.turning_angles(sq, 5, iterations=2, averaging="fairing", omega=0.25, order="21"))
 
 
 def test_new_scheme_table_is_markdown():
-    md = A.new_scheme_table(steps=(1,), orders=("12",), omegas=(0.25,), levels=8)
+    md = A.new_scheme_table(iterations=(1,), orders=("12",), omegas=(0.25,), levels=8)
     lines = md.splitlines()
     assert len(lines) == 3 and lines[0].startswith("| k | order | ω")
     assert "C^0" in lines[2] and "G¹" in lines[2]

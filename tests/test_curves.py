@@ -366,16 +366,16 @@ def test_fair_1d_and_does_not_modify_input():
     rng = np.random.default_rng(0)
     x = rng.standard_normal(20)
     x0 = x.copy()
-    y = C.fair(x, steps=2)
+    y = C.fair(x, iterations=2)
     assert y.shape == (20,)
     np.testing.assert_array_equal(x, x0)
-    np.testing.assert_allclose(y, C.fair(x[:, None], steps=2)[:, 0], atol=0)
+    np.testing.assert_allclose(y, C.fair(x[:, None], iterations=2)[:, 0], atol=0)
     X = rng.standard_normal((21, 3))
     X0 = X.copy()
     for f in (C.fair, C.unfair):
-        out = f(X, steps=0)
+        out = f(X, iterations=0)
         assert out is not X and np.shares_memory(out, X) is False
-        f(X, steps=3)
+        f(X, iterations=3)
     C.subdivide(X, levels=0)[0, 0] = 99.0
     np.testing.assert_array_equal(X, X0)
 
@@ -458,10 +458,10 @@ def test_omega_half_message_says_singular():
 
 def test_bad_parameters():
     X = np.zeros((8, 3))
-    with pytest.raises(ParameterError, match="steps"):
-        C.fair(X, steps=-1)
-    with pytest.raises(ParameterError, match="steps"):
-        C.unfair(X, steps=1.5)
+    with pytest.raises(ParameterError, match="iterations"):
+        C.fair(X, iterations=-1)
+    with pytest.raises(ParameterError, match="iterations"):
+        C.unfair(X, iterations=1.5)
     with pytest.raises(ParameterError, match="order"):
         C.fair(X, order="13")
     with pytest.raises(ParameterError, match="averaging"):
@@ -485,10 +485,10 @@ def test_bad_points():
         C.subdivision_matrix(1)
     X = np.zeros((10, 3))
     X[5, 1] = np.nan
-    with pytest.raises(MeshError, match=r"points\[5\]"):
+    with pytest.raises(MeshError, match=r"point 5 has a non-finite"):
         C.fair(X)
     X[5, 1] = np.inf
-    with pytest.raises(MeshError, match="not finite"):
+    with pytest.raises(MeshError, match="non-finite"):
         C.energy(X)
     for bad in (np.zeros((4, 3, 2)), np.float64(1.0), np.zeros((5, 0)), "abc", [[1, 2], [3]],
                 np.zeros((6, 2), dtype=complex), np.array(["a"] * 6)):
@@ -615,7 +615,7 @@ def test_fair_grid_points_and_periodic():
 
 def test_appendix_a_masks():
     n = 8
-    P = C.subdivision_matrix(n, steps=1, averaging="fairing", omega=0.25).toarray()
+    P = C.subdivision_matrix(n, iterations=1, averaging="fairing", omega=0.25).toarray()
     assert P.shape == (2 * n, n)
     for i in range(n):
         even = {(i - 1) % n: 3 / 16, i: 3 / 4, (i + 1) % n: 1 / 16}
@@ -638,7 +638,7 @@ def test_appendix_a_masks():
 @pytest.mark.parametrize("k", range(0, 7))
 def test_chasing_gives_bspline_masks(k):
     n = 12
-    P = C.subdivision_matrix(n, steps=k, averaging="chasing").toarray()
+    P = C.subdivision_matrix(n, iterations=k, averaging="chasing").toarray()
     pascal = np.array([comb(k + 1, j) for j in range(k + 2)]) / 2**k
     for j in range(n):
         col = P[:, j]
@@ -671,22 +671,22 @@ def test_subdivide_equals_matrix(closed, averaging):
 
 def test_figure8_square():
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    fine = C.subdivide(square, levels=3, steps=3)  # Figure 8: duplication + three S, 3 levels
+    fine = C.subdivide(square, levels=3, iterations=3)  # Figure 8: duplication + three S, 3 levels
     assert fine.shape == (32, 2)
     assert turning_angles(fine).max() < 0.5 * turning_angles(square).max()
     # the largest turning angle decreases level by level
-    maxima = [turning_angles(C.subdivide(square, levels=k, steps=3)).max() for k in range(1, 6)]
+    maxima = [turning_angles(C.subdivide(square, levels=k, iterations=3)).max() for k in range(1, 6)]
     assert all(b < a for a, b in zip(maxima, maxima[1:]))
 
 
 def test_figure14_local_effect():
     rng = np.random.default_rng(1)
     X = rng.standard_normal((10, 2))
-    base = C.subdivide(X, levels=1, steps=1)
+    base = C.subdivide(X, levels=1, iterations=1)
     j = 4
     Xp = X.copy()
     Xp[j] += [0.3, -0.2]
-    changed = np.flatnonzero(np.abs(C.subdivide(Xp, levels=1, steps=1) - base).max(axis=1) > 0)
+    changed = np.flatnonzero(np.abs(C.subdivide(Xp, levels=1, iterations=1) - base).max(axis=1) > 0)
     assert changed.tolist() == list(range(2 * j - 2, 2 * j + 3))  # the 5-row column support
     # corner cutting (App. A, de Boor): odd fine points 3/4 x_i + 1/4 x_{i+1} lie on the old
     # edges, even ones inside the old corner, and the corners get flatter
