@@ -205,7 +205,7 @@ def test_multilevel_round_trip(kind, closed, N, smoothing):
     F = rng.standard_normal((N, 3))
     fac = mf.filters_factory(kind, closed, smoothing=smoothing, omega=0.3, detail_omega=0.2)
     C, details = mf.decompose_levels(F, fac, 4)
-    assert len(details) == 4 and details[0].shape[0] > details[-1].shape[0]
+    assert len(details) == 4 and details[0].shape[0] < details[-1].shape[0]  # coarsest first
     R = mf.reconstruct_levels(C, details, fac)
     assert np.abs(R - F).max() <= 1e-12 * np.abs(F).max()
     F1 = F[:, 0]  # 1-D input comes back 1-D
@@ -223,7 +223,7 @@ def test_factory_checks_sizes():
     bank = mf.chaikin(8)
     with pytest.raises(MeshError, match="rows"):
         bank.decompose(np.zeros((15, 3)))
-    with pytest.raises(MeshError, match="not finite"):
+    with pytest.raises(MeshError, match="non-finite"):
         bank.decompose(np.full((16, 3), np.nan))
     with pytest.raises(ParameterError):
         mf.chaikin(1)

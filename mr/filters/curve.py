@@ -1,4 +1,4 @@
-"""Banded multiresolution filter banks: the Sadeghi–Samavati construction (paper Fig. 1, §5.2).
+"""Curve filter banks: the Sadeghi–Samavati construction (paper Fig. 1, §3–4, §5.2).
 
 A *filter bank* is four sparse matrices: decomposition ``A`` (coarse, ``m × N``) and ``B``
 (details, ``(N-m) × N``), reconstruction ``P`` (``N × m``) and ``Q`` (``N × (N-m)``), for ``N`` fine
@@ -23,7 +23,8 @@ with bandwidth independent of ``n``.
 Conventions
 -----------
 * Points are rows: ``F`` is ``(N, d)`` (or ``(N,)``); matrices are ``scipy.sparse.csr_array``.
-* Curve ω is the paper's Eq. 14 ω, in ``[0, 1/2)`` (see :mod:`mr.curves`).
+* ``omega`` everywhere in this module is the paper's *curve* ω of Eq. 14, in ``[0, 1/2)``
+  (see :mod:`mr.curves`; docs/design.md §3, §6).
 * Periodic filters: ``m`` coarse points, ``N = 2m`` fine points, ``N - m = m`` details; index
   arithmetic is mod ``N`` (fine) and mod ``m`` (coarse / details).
 * Open filters: the two fine end points equal the two coarse end points (interpolating ends).
@@ -35,10 +36,7 @@ The periodic coefficients of docs/design.md §6 ("Multiresolution filters") were
 the docstrings) and numerically (``tests/test_filters.py``): with its index conventions all four
 identities hold exactly for both families; no index needed fixing.
 
-Surfaces (:func:`surface_filters`): the same construction for one Catmull–Clark level with the
-exact reverse Catmull–Clark matrix as ``Ã``, the Catmull–Clark matrix as ``P̃``, details on the
-fine vertices (all but one pivot per coarse vertex) and :class:`mr.fairing.LocalFairing` as
-``S`` — every operator sparse and local (bounded non-zeros per row and column).
+Surfaces: :mod:`mr.filters.surface` (the same construction with local mesh operators).
 
 Bandwidth of a rectangular filter (:meth:`Filters.bandwidth`) is measured around its "expected
 diagonal": for a tall ``N × m`` matrix (``P``, ``Q``) entry ``(i, j)`` is at distance
@@ -49,14 +47,14 @@ number that does not grow with ``n`` means a banded filter.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 
 from mr import curves
-from mr._core.validation import check_flag, check_int, real_array
+from mr._core.sparse import csr_from_triplets
+from mr._core.validation import as_points, as_vector, check_choice, check_flag, check_int, check_real
 from mr.errors import MeshError, ParameterError
 
 __all__ = [
@@ -73,8 +71,6 @@ __all__ = [
     "reconstruct_levels",
     "rect_bandwidth",
     "scan_section",
-    "surface_filters",
-    "SurfaceFilters",
 ]
 
 
@@ -83,16 +79,7 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 
 
-def _csr(rows, cols, vals, shape):
-    """csr_array from triplets (duplicates sum, explicit zeros dropped, indices sorted)."""
-    rows = np.concatenate([np.asarray(r, dtype=np.int64).ravel() for r in rows])
-    cols = np.concatenate([np.asarray(c, dtype=np.int64).ravel() for c in cols])
-    vals = np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in vals])
-    M = sp.csr_array(sp.coo_array((vals, (rows, cols)), shape=shape))
-    M.sum_duplicates()
-    M.eliminate_zeros()
-    M.sort_indices()
-    return M
+_csr = csr_from_triplets  # (explicit zeros and exact cancellations dropped, indices sorted)
 
 
 def _stencil_rows(row_idx, centre, offsets, weights, n_cols, cyclic):
@@ -110,36 +97,13 @@ def _stencil_rows(row_idx, centre, offsets, weights, n_cols, cyclic):
 
 
 def _as_points(X, n_rows, name):
-    """(k, d) float64 copy of X and whether it was 1-D; checks the row count."""
-    if isinstance(X, (str, bytes)):
-        raise MeshError(f"{name} must be a numeric array, got a string")
-    arr = np.asarray(X)
-    if arr.dtype == object or not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-        raise MeshError(f"{name} must be a numeric (k, d) or (k,) array, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise MeshError(f"{name} must be real, got dtype {arr.dtype}")
-    squeeze = arr.ndim == 1
-    if squeeze:
-        arr = arr[:, None]
-    if arr.ndim != 2:
-        raise MeshError(f"{name} must have shape (k, d) or (k,), got {arr.shape}")
-    if n_rows is not None and arr.shape[0] != n_rows:
-        raise MeshError(f"{name} has {arr.shape[0]} rows; these filters need {n_rows}")
-    A = np.array(arr, dtype=np.float64)  # a copy: never the caller's buffer
-    if not np.isfinite(A).all():
-        i = int(np.flatnonzero(~np.isfinite(A).all(axis=1))[0])
-        raise MeshError(f"{name}[{i}] is not finite")
-    return A, squeeze
+    """(k, d) float64 copy of X (never the caller's buffer) and whether it was 1-D."""
+    return as_points(X, n_rows, name, row="point", copy=True, error=MeshError)
 
 
-def _vector3(v, name):
-    """A finite real (3,) vector, or ParameterError naming ``name``."""
-    a = np.array(real_array(v, f"{name} (a (3,) vector)", kinds="iuf"))
-    if a.shape != (3,):
-        raise ParameterError(f"{name} must be a real (3,) vector, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(f"{name} = {a.tolist()} is not finite")
-    return a
+def _check_lam(lam, name="lam"):
+    """λ of a damped Laplacian step ``I − λK`` (Eq. 5–6), in [0, 1/2) (invertible for every n)."""
+    return check_real(lam, name, low=0.0, high=0.5, high_open=True, why="I - lam K is invertible")
 
 
 def rect_bandwidth(M, cyclic=True, factor=None, tol=0.0):
@@ -668,18 +632,16 @@ def laplacian_filters(trial, lam=0.25, variant="damped", detail_lam=None):
     """
     if not isinstance(trial, Filters):
         raise ParameterError(f"trial must be a Filters bank, got {type(trial).__name__}")
-    if variant not in ("damped", "anchored"):
-        raise ParameterError(f'variant must be "damped" or "anchored", got {variant!r}')
+    check_choice(variant, "variant", ("damped", "anchored"))
     m, nd = trial.n_coarse, trial.n_details
     if m > _DENSE_LIMIT:
         raise ParameterError(f"laplacian_filters forms S⁻¹ densely; n = {m} coarse points is "
                              f"above the limit {_DENSE_LIMIT}")
 
     def damped(n, lam_, name):
-        if isinstance(lam_, bool) or not isinstance(lam_, numbers.Real) or not 0 <= lam_ < 0.5:
-            raise ParameterError(f"{name} must be a real number in [0, 1/2), got {lam_!r}")
+        lam_ = _check_lam(lam_, name)
         K = curves.laplacian_operator(n, trial.closed)
-        return sp.csr_array(sp.eye_array(n, format="csr") - float(lam_) * K)
+        return sp.csr_array(sp.eye_array(n, format="csr") - lam_ * K)
 
     if variant == "damped":
         S = damped(m, lam, "lam")
@@ -825,8 +787,7 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
         if detail_omega is not None:
             curves._check_omega(detail_omega)
     elif smoothing == "laplacian":
-        if isinstance(lam, bool) or not isinstance(lam, numbers.Real) or not 0 <= float(lam) < 0.5:
-            raise ParameterError(f"lam must be a real number in [0, 1/2), got {lam!r}")
+        _check_lam(lam)
 
     def factory(n_fine):
         n_fine = check_int(n_fine, "n_fine", 4)
@@ -846,7 +807,7 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
 
 
 def decompose_levels(F, filters_factory, levels):
-    """Multi-level decomposition ``F → (C_L, [D_1, ..., D_L])``.
+    """Multi-level decomposition ``F → (C_0, [D_0, ..., D_{L-1}])`` (Figure 1, applied L times).
 
     Parameters
     ----------
@@ -855,15 +816,24 @@ def decompose_levels(F, filters_factory, levels):
     filters_factory : callable
         ``n_fine -> Filters`` (see :func:`filters_factory`).
     levels : int
-        Number of decomposition steps, ``>= 1``.
+        Number of decomposition steps ``L``, ``>= 1``.
 
     Returns
     -------
-    C : (m_L, d) ndarray
-        Coarsest points.
-    details : list of ndarray
-        ``details[0]`` is the finest level's ``D = B F`` (``(N - m_1, d)``), ``details[-1]`` the
-        coarsest level's.
+    C : (m_0, d) ndarray
+        Coarsest points (level 0).
+    details : list of L ndarrays
+        Coarsest first (docs/design.md §3, level order): ``details[j]`` lies between level j
+        and level j + 1, so ``details[0]`` is the coarsest level's ``D = B F`` and
+        ``details[-1]`` the finest one's (``(N - m, d)``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> F = np.random.default_rng(0).standard_normal((32, 2))
+    >>> C, details = decompose_levels(F, filters_factory("chaikin"), 2)
+    >>> C.shape, [D.shape for D in details]
+    ((8, 2), [(8, 2), (16, 2)])
     """
     levels = check_int(levels, "levels", 1)
     if not callable(filters_factory):
@@ -877,26 +847,37 @@ def decompose_levels(F, filters_factory, levels):
             raise type(exc)(f"level {lvl + 1} of {levels} ({X.shape[0]} fine points): {exc}") from None
         X, D = bank.decompose(X)
         details.append(D[:, 0] if squeeze else D)
+    details.reverse()  # computed finest first; handed back coarsest first
     return (X[:, 0] if squeeze else X), details
 
 
 def reconstruct_levels(C, details, filters_factory):
-    """Inverse of :func:`decompose_levels` (exact to rounding).
+    """Inverse of :func:`decompose_levels` (exact to rounding): ``F = P C + Q D`` level by level.
 
     Parameters
     ----------
-    C : (m_L, d) or (m_L,) array_like
+    C : (m_0, d) or (m_0,) array_like
+        Coarsest points.
     details : list of arrays
-        As returned by :func:`decompose_levels` (finest first).
+        As returned by :func:`decompose_levels`, coarsest first.
     filters_factory : callable
         The same factory; each level's fine size is ``len(C) + len(D)``.
 
     Returns
     -------
     F : (N, d) ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> F = np.random.default_rng(0).standard_normal((32, 2))
+    >>> fac = filters_factory("cubic_bspline")
+    >>> C, details = decompose_levels(F, fac, 3)
+    >>> bool(np.abs(reconstruct_levels(C, details, fac) - F).max() < 1e-12)
+    True
     """
     X, squeeze = _as_points(C, None, "C")
-    for D in reversed(list(details)):
+    for D in details:
         Dx, _ = _as_points(D, None, "details")
         bank = filters_factory(X.shape[0] + Dx.shape[0])
         X = bank.reconstruct(X, Dx)
@@ -942,12 +923,12 @@ def scan_section(mesh, n_points=512, normal="z", origin=None):
         if normal.lower() not in axes:
             raise ParameterError(f"normal must be one of {axes} or a (3,) vector, got {normal!r}")
     else:
-        nrm = _vector3(normal, "normal")
+        nrm = as_vector(normal, "normal")
         if not np.any(nrm):
             raise ParameterError("normal must be a non-zero (3,) vector")
         normal = nrm
     if origin is not None:
-        origin = _vector3(origin, "origin")
+        origin = as_vector(origin, "origin")
     if not hasattr(mesh, "to_pyvista"):
         import pyvista as pv
 
@@ -990,177 +971,3 @@ def scan_section(mesh, n_points=512, normal="z", origin=None):
     Xc = np.vstack([X, X[:1]])
     t = np.arange(n_points) * (s[-1] / n_points)
     return np.column_stack([np.interp(t, s, Xc[:, k]) for k in range(3)])
-
-
-# --------------------------------------------------------------------------------------------
-# surfaces: reverse Catmull–Clark trial filters + LocalFairing
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class SurfaceFilters(Filters):
-    """A biorthogonal filter bank for one level of a Catmull–Clark surface.
-
-    Same algebra as :class:`Filters` (``A`` (n_c, n_f), ``B`` (n_d, n_f), ``P`` (n_f, n_c),
-    ``Q`` (n_f, n_d), ``n_d = n_f - n_c``); bandwidth is replaced by :meth:`Filters.support`.
-
-    Attributes
-    ----------
-    sites : (n_d,) int64
-        Fine vertex of each detail (fine E and F points, plus a substitute at valence-3
-        vertices; see :func:`surface_filters`).
-    pivots : (n_c,) int64
-        Fine vertex whose residual is *not* stored for each coarse vertex (its V point, or a
-        substitute); that residual is the fixed combination ``Q`` gives.
-    coarse : Mesh
-        Coarse topology (positions: ``A @ fine.vertices``).
-    unsubdivision : mr.reverse.Unsubdivision
-    """
-
-    sites: np.ndarray = None
-    pivots: np.ndarray = None
-    coarse: object = None
-    unsubdivision: object = None
-
-    def bandwidth(self, tol=0.0):  # noqa: D102 - no expected diagonal on a mesh
-        raise ParameterError("a surface filter bank has no expected diagonal; use support()")
-
-
-def _block_inverse(M, max_block=256):
-    """Inverse of a sparse matrix that is block diagonal up to a permutation (small blocks).
-
-    The blocks are the connected components of the pattern graph of ``M``; they are inverted
-    with one batched dense inverse per block size class (no loop over blocks). Raises
-    ParameterError if a block is larger than ``max_block`` (the inverse would not be local)."""
-    from scipy.sparse import csgraph
-
-    M = sp.csr_array(M)
-    n = M.shape[0]
-    G = sp.csr_array((np.ones(M.nnz), M.indices, M.indptr), shape=M.shape)
-    ncomp, lab = csgraph.connected_components(G + G.T, directed=False)
-    sizes = np.bincount(lab, minlength=ncomp)
-    if sizes.max() > max_block:
-        raise ParameterError(f"the pivot block of the reverse matrix couples {sizes.max()} coarse "
-                             f"vertices; its inverse would not be local")
-    order = np.argsort(lab, kind="stable")
-    start = np.zeros(ncomp + 1, np.int64)
-    np.cumsum(sizes, out=start[1:])
-    pos = np.empty(n, np.int64)
-    pos[order] = np.arange(n) - start[lab[order]]
-    C = M.tocoo()
-    r, c, v = C.row.astype(np.int64), C.col.astype(np.int64), C.data
-    rows, cols, vals = [], [], []
-    for s in np.unique(sizes):  # one batch per block size: a handful of sizes
-        comps = np.flatnonzero(sizes == s)
-        slot = np.full(ncomp, -1, np.int64)
-        slot[comps] = np.arange(comps.size)
-        blocks = np.zeros((comps.size, s, s))
-        keep = slot[lab[r]] >= 0
-        np.add.at(blocks, (slot[lab[r[keep]]], pos[r[keep]], pos[c[keep]]), v[keep])
-        inv = np.linalg.inv(blocks)
-        members = order[(start[comps][:, None] + np.arange(s)[None, :]).ravel()].reshape(-1, s)
-        rows.append(np.repeat(members, s, axis=1).ravel())
-        cols.append(np.tile(members, (1, s)).ravel())
-        vals.append(inv.ravel())
-    return _csr(rows, cols, vals, (n, n))
-
-
-def surface_filters(fine_mesh, omega=0.5, iterations=1, S=None, T=None, coloring=None,
-                    unsubdivision=None, boundary="edge"):
-    """Sadeghi–Samavati filters for one Catmull–Clark level, with local operators only.
-
-    Trial bank (fine geometry ``F`` with subdivision connectivity; ``n_f`` fine, ``n_c`` coarse
-    vertices):
-
-    * ``Ã`` = :func:`mr.reverse.exact_reverse_matrix` (``n_c × n_f``, docs/design.md §6), ``P̃`` = the
-      Catmull–Clark matrix in fine order (``n_f × n_c``); ``Ã P̃ = I``.
-    * Details live on ``n_f - n_c`` fine vertices ``J``: every fine vertex except one *pivot* per
-      coarse vertex. The pivot is the V point where ``Ã`` reads it (every vertex except interior
-      valence 3, whose row does not involve its own V point); for valence 3 the largest-weight
-      fine vertex of its row that is not a V point. ``B̃ = E_Jᵀ (I - P̃Ã)``: the residual
-      ``F - P̃ÃF`` at the sites. Since ``Ã (F - P̃ÃF) = 0`` the pivot residuals follow from the
-      others: ``Q̃ = E_J - E_K Ã_K⁻¹ Ã_J`` with ``Ã_K`` the pivot columns of ``Ã`` — diagonal
-      for the direct rows (docs/design.md §6: "fine V-point residual is a fixed combination of its
-      neighbours' details": ``r_v' = (4 Σ r_e' - Σ r_f') / k²`` inside, ``(r_e1 + r_e2)/4`` on a
-      boundary), small blocks around valence-3 vertices (inverted blockwise, exactly).
-      Then ``[Ã; B̃][P̃ Q̃] = I`` (``ÃQ̃ = Ã_J - Ã_K Ã_K⁻¹ Ã_J = 0``, ``B̃P̃ = P̃_J - P̃_J ÃP̃ = 0``,
-      ``B̃Q̃ = E_JᵀQ̃ - P̃_J ÃQ̃ = I``), square, hence also ``P̃Ã + Q̃B̃ = I``.
-
-    Smoothing (Figure 1 with the paper's surface operator, §5.1–5.2): ``A = S Ã``,
-    ``P = P̃ S⁻¹`` with ``S`` = :class:`mr.fairing.LocalFairing` on the coarse mesh; ``B = T B̃``,
-    ``Q = Q̃ T⁻¹`` (identity ``T`` by default).
-
-    Parameters
-    ----------
-    fine_mesh : Mesh
-        Fine all-quad mesh with subdivision connectivity (e.g. ``data/bunny_semiregular.ply``).
-    omega : float
-        *Mesh* ω of Eq. 17, ``[0, 1)`` (passed to ``LocalFairing``).
-    iterations : int
-        ``LocalFairing`` iterations.
-    S : (matrix, inverse) pair or object with ``matrix()``/``inverse_matrix()``, optional
-        Replace the default ``LocalFairing(coarse, omega, iterations, coloring)``.
-    T : same, optional
-        Detail-side operator ``(n_d, n_d)``; identity by default.
-    coloring : optional
-        Passed to ``LocalFairing``.
-    unsubdivision : mr.reverse.Unsubdivision, optional
-        Reuse a computed coarse topology.
-    boundary : {"edge", "corner"}
-        Catmull–Clark boundary rule (for :func:`mr.reverse.unsubdivide`).
-
-    Returns
-    -------
-    SurfaceFilters
-    """
-    from mr.reverse import exact_reverse_matrix, unsubdivide
-
-    us = unsubdivision if unsubdivision is not None else unsubdivide(fine_mesh, boundary=boundary)
-    At = sp.csr_array(exact_reverse_matrix(us))
-    At.eliminate_zeros()
-    Pt = sp.csr_array(us.subdivision_matrix())
-    nc, nf = At.shape
-    # pivots: the own V point where Ã reads it, else the largest non-V entry of the row
-    own = np.asarray(us.vertex_of, np.int64)
-    a_own = np.asarray(At[np.arange(nc), own]).ravel()
-    piv = own.copy()
-    sub = np.flatnonzero(np.abs(a_own) < 1e-12)
-    if sub.size:
-        C = At[sub].tocoo()
-        w = np.abs(C.data) * (us.roles[C.col] != 0)  # never another vertex's V point
-        best = np.lexsort((-w, C.row))  # per row, largest weight first
-        first = best[np.r_[True, np.diff(C.row[best]) != 0]]
-        piv[sub[C.row[first]]] = C.col[first]
-    if np.unique(piv).size != nc:
-        raise ParameterError("two coarse vertices chose the same pivot fine vertex; the trial "
-                             "detail basis cannot be built on this mesh")
-    is_piv = np.zeros(nf, bool)
-    is_piv[piv] = True
-    J = np.flatnonzero(~is_piv)
-    nd = J.size
-    AK = sp.csr_array(At[:, piv])
-    AJ = sp.csr_array(At[:, J])
-    AK_inv = _block_inverse(AK)
-    # Q̃: identity on the sites, -Ã_K⁻¹ Ã_J on the pivots
-    QK = sp.csr_array(-(AK_inv @ AJ))
-    EJ = sp.csr_array((np.ones(nd), (J, np.arange(nd))), shape=(nf, nd))
-    EK = sp.csr_array((np.ones(nc), (piv, np.arange(nc))), shape=(nf, nc))
-    Qt = sp.csr_array(EJ + EK @ QK)
-    Bt = sp.csr_array(EJ.T - Pt[J] @ At)
-    for M in (Qt, Bt):
-        M.data[np.abs(M.data) < 1e-15] = 0.0  # exact cancellations left as rounding noise
-        M.eliminate_zeros()
-    trial = SurfaceFilters(At, Bt, Pt, Qt, True, "reverse-CC", {}, J, piv, us.coarse, us)
-    if S is None:
-        from mr.fairing import LocalFairing
-
-        S = LocalFairing(us.coarse, omega=omega, iterations=iterations, coloring=coloring)
-        sname = f"LocalFairing(ω={float(omega):g}, it={iterations})"
-    else:
-        sname = "S"
-    S_mat, S_inv = _pair(S, "S", nc)
-    T_mat, T_inv = _pair(T, "T", nd) if T is not None else (None, None)
-    base = _compose(trial, S_mat, S_inv, T_mat, T_inv, "", {})
-    meta = {"S": S_mat, "S_inv": S_inv, "T": T_mat, "T_inv": T_inv, "trial": trial}
-    return SurfaceFilters(base.A, base.B, base.P, base.Q, True, f"reverse-CC+{sname}", meta,
-                          J, piv, us.coarse, us)
