@@ -38,7 +38,7 @@ def main(quick: bool = False) -> str:
     fine = mr.catmull_clark(fine0, extra) if extra else fine0
     levels = 2  # edit two Catmull–Clark levels below the fine mesh (coarse: 1/16 of the faces)
     t_build, ed = best_of(lambda: Editor(fine, levels=levels, omega=0.5, iterations=1, details="local"), 1)
-    c = int(np.argmax(ed.smooth[:, 1]))
+    c = int(np.argmax(ed.smooth.vertices[:, 1]))
     d = np.array([0.0, 0.02, 0.0]) * fine.bbox_diagonal
     lat = []
     for k in range(7):  # alternate out and back so every edit does the same work

@@ -51,7 +51,7 @@ def main(quick: bool = False) -> str:
     n = fine.n_vertices
     ed = _step("Editor(fine, levels=2): decompose + fairing + operators",
                lambda: mr.Editor(fine, levels=2, omega=0.5, iterations=1, details="local"), log)
-    c = int(np.argmax(ed.smooth[:, 2]))
+    c = int(np.argmax(ed.smooth.vertices[:, 2]))
     lift = 0.05 * fine.bbox_diagonal * np.array([0.0, 0.0, 1.0])
     _step("first edit: move_region (also builds the editor's lazy lookups)",
           lambda: ed.move_region(c, lift, radius=2.0), log)

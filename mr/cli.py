@@ -19,28 +19,29 @@ def _timed(label, fn, log):
 def _demo(args):
     """Figure 13 on the bunny shipped in data/: decompose, fair, edit, inverse, reconstruct.
 
-    The pipeline is :func:`mr.figures.figure13_data` (the same code ``mr figures`` renders).
+    Runs :func:`mr.editor.figure13` and draws it with :func:`mr.editor.render_figure13`
+    (pyvista only: matplotlib, an optional extra, is not needed).
     """
     import mr
-    from mr import figures
+    from mr.editor import figure13, render_figure13
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log = []
     print("Figure 13: multiresolution editing with local fairing and local inverse")
-    d = figures.figure13_data("bunny_semiregular", levels=args.levels, omega=args.omega,
-                              iterations=args.iterations, timer=lambda label, fn: _timed(label, fn, log))
+    d = figure13("bunny_semiregular", levels=args.levels, omega=args.omega,
+                 iterations=args.iterations, timer=lambda label, fn: _timed(label, fn, log))
     fine, ed, edit = d["fine"], d["editor"], d["edit"]
     n, k = fine.n_vertices, d["moved"].size
     if not d["untouched_identical"]:
         raise AssertionError("vertices outside the support moved")
     print(f"  fine mesh: {fine}")
-    print(f"  edited smooth-coarse vertices: {d['edited'].size} of {ed.smooth.shape[0]}")
+    print(f"  edited smooth-coarse vertices: {d['edited'].size} of {ed.smooth.n_vertices}")
     print(f"  coarse vertices changed by S^-1: {edit.coarse_changed.size}")
     print(f"  fine vertices changed: {k} of {n} ({100 * k / n:.1f}%); the other {n - k} are bit-identical")
     print(f"  incremental update {edit.seconds * 1e3:.2f} ms; equals the full recompute to "
           f"{d['full_error']:.1e} (relative)")
-    png = _timed("render panels a-f", lambda: figures.fig_figure13(out / "figure13.png", data=d), log)
+    png = _timed("render panels a-f", lambda: render_figure13(d, out / "figure13.png"), log)
     mr.write_mesh(out / "edited.ply", ed.fine)
     ed.save(out / "session.npz")
     print(f"wrote {png}, {out / 'edited.ply'}, {out / 'session.npz'}")

@@ -20,10 +20,10 @@ fig_filters            Figure 1: multiresolution filters, Laplacian (dense) vs l
 fig_figure13           Figure 13: the editing pipeline a–f on the semi-regular bunny
 =====================  ================================================================
 
-:func:`write_all` writes all of them into a folder (about 10–20 s). :func:`figure13_data` is
-the pipeline behind ``fig_figure13`` and ``mr demo`` (one implementation for both). Curves and matrices are
-drawn with matplotlib's Agg canvas (no pyplot state, no display); meshes with pyvista off
-screen. Every figure is computed from ``mr`` (nothing is pasted), so a figure that looks wrong
+:func:`write_all` writes all of them into a folder (about 10–20 s). Figure 13's pipeline is
+:func:`mr.editor.figure13` (what ``mr demo`` runs); this module only draws it. Curves and
+matrices are drawn with matplotlib's Agg canvas (no pyplot state, no display); meshes with
+pyvista off screen through :func:`mr.render.render_panels`. Every figure is computed from ``mr`` (nothing is pasted), so a figure that looks wrong
 points at a bug in the library.
 """
 
@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
+
+from .render import render_panels
 
 __all__ = [
     "FIGURES",
@@ -50,7 +52,6 @@ __all__ = [
     "fig_adaptive",
     "fig_filters",
     "fig_figure13",
-    "figure13_data",
     "sharp_curve",
     "coarse_curve",
     "terrain",
@@ -279,7 +280,7 @@ def fig_three_S(path, omega: float = 0.25) -> Path:
     fig = _figure(12, 3.8)
     axes = fig.subplots(1, 4)
     for k, ax in enumerate(axes):
-        y = curves.fair(x, omega, steps=k)
+        y = curves.fair(x, omega, iterations=k)
         ax.plot(*_closed(x).T, color=_GREY, lw=1, ls="--")
         ax.plot(*_closed(y).T, color=_BLUE, lw=1.6, marker="o", ms=4)
         _curve_axes(ax, "coarse curve" if k == 0 else f"{k}× S  (E = {curves.energy(y):.2f})")
@@ -297,11 +298,11 @@ def fig_subdivision(path) -> Path:
     fig = _figure(12, 3.8)
     axes = fig.subplots(1, 4)
     for L, ax in zip((1, 2, 3), axes):
-        y = curves.subdivide(x, levels=L, steps=3)
+        y = curves.subdivide(x, levels=L, iterations=3)
         ax.plot(*_closed(x).T, color=_GREY, lw=1, marker="o", ms=3)
         ax.plot(*_closed(y).T, color=_BLUE, lw=1.4, marker="o", ms=2)
         _curve_axes(ax, f"dup + 3×S, level {L} ({y.shape[0]} pts)")
-    y = curves.subdivide(x, levels=3, steps=3, averaging="chasing")
+    y = curves.subdivide(x, levels=3, iterations=3, averaging="chasing")
     axes[3].plot(*_closed(x).T, color=_GREY, lw=1, marker="o", ms=3)
     axes[3].plot(*_closed(y).T, color=_GREEN, lw=1.4, marker="o", ms=2)
     _curve_axes(axes[3], "cubic B-spline (dup + 3×S_c), level 3")
@@ -318,7 +319,7 @@ def fig_local_effect(path) -> Path:
     from . import analysis, curves
 
     x = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 1.6], [3.0, 0.0], [4.0, 0.0], [2.0, -2.0]])
-    y = curves.subdivide(x, levels=1, steps=1)
+    y = curves.subdivide(x, levels=1, iterations=1)
     fig = _figure(11, 4.2)
     ax, ax2 = fig.subplots(1, 2, width_ratios=[1.5, 1])
     ax.plot(*_closed(x).T, color=_GREY, lw=1.2, marker="o", ms=5)
@@ -385,66 +386,6 @@ def fig_turning_angles(path, levels: int = 8) -> Path:
 
 # ------------------------------------------------------------------------------- surfaces --
 
-def _pyvista():
-    import pyvista as pv
-
-    pv.OFF_SCREEN = True
-    return pv
-
-
-def _render(panels, path, size=(300, 300), camera=None, zoom=1.0, columns=None):
-    """Off-screen pyvista panels (one row, or rows of ``columns``), each with its own title,
-    per-panel camera allowed.
-
-    ``panels``: dicts with ``mesh`` (mr.Mesh), optional ``scalars``, ``cmap``, ``clim``,
-    ``color``, ``edges`` (bool), ``points`` ((p, 3)), ``points_color``, ``point_size``,
-    ``title``.
-    """
-    pv = _pyvista()
-    cols = columns or len(panels)
-    rows = -(-len(panels) // cols)
-    pl = pv.Plotter(off_screen=True, shape=(rows, cols),
-                    window_size=(size[0] * cols, size[1] * rows), border=False)
-    for i, p in enumerate(panels):
-        pl.subplot(i // cols, i % cols)
-        pl.set_background("white")
-        pd = p["mesh"].to_pyvista()
-        kw = dict(show_edges=p.get("edges", True), edge_color="#444444", line_width=0.4,
-                  smooth_shading=False, lighting=True)
-        if p.get("scalars") is not None:
-            pd.point_data["s"] = np.asarray(p["scalars"], float).ravel()
-            pl.add_mesh(pd, scalars="s", cmap=p.get("cmap", "viridis"), clim=p.get("clim"),
-                        show_scalar_bar=False, **kw)
-        else:
-            pl.add_mesh(pd, color=p.get("color", "#e3d7bd"), **kw)
-        if p.get("points") is not None and len(p["points"]):
-            pl.add_points(np.asarray(p["points"], float), color=p.get("points_color", "red"),
-                          point_size=p.get("point_size", 5), render_points_as_spheres=True)
-        if p.get("title"):
-            pl.add_text(p["title"], font_size=9, position="upper_edge", color="black")
-        cam = p.get("camera", camera)
-        if cam is not None:
-            pl.camera_position = cam
-        else:
-            pl.view_isometric()
-        pl.camera.zoom(p.get("zoom", zoom))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    img = pl.screenshot(None, return_img=True)
-    pl.close()
-    _write_png(img, path)
-    return path
-
-
-def _write_png(img, path):
-    """Write an (h, w, 3) uint8 image as a 256-colour palette PNG (renders shrink ~3×, which
-    keeps every figure under 200 KB; shading gradients survive with median-cut colours)."""
-    from PIL import Image
-
-    Image.fromarray(np.asarray(img, dtype=np.uint8)).quantize(colors=256, method=0).save(
-        path, optimize=True)
-
-
 def _grid_mesh(Z):
     """A quad-grid Mesh with heights Z (nu, nv) on a unit-square footprint (x along u)."""
     from .shapes import grid
@@ -467,7 +408,7 @@ def terrain_steps(steps=(1, 2), omega: float = 0.25):
     from . import curves
 
     Z = terrain()
-    return [Z] + [curves.fair_grid(Z, omega, steps=k, interpolating=True) for k in steps]
+    return [Z] + [curves.fair_grid(Z, omega, iterations=k, interpolating=True) for k in steps]
 
 
 def fig_terrain(path) -> Path:
@@ -478,7 +419,7 @@ def fig_terrain(path) -> Path:
     titles = ["(a) 53x53 coarse terrain", "(b) 1 step of interpolating S", "(c) 2 steps"]
     panels = [dict(mesh=_grid_mesh(Z), scalars=Z.T, cmap="gist_earth", clim=(lo, hi), title=t,
                    edges=True) for Z, t in zip(Zs, titles)]
-    return _render(panels, path, size=(400, 330), camera=cam, zoom=1.0)
+    return render_panels(panels, path, size=(400, 330), camera=cam, zoom=1.0)
 
 
 def red_green_data(iterations: int = 3, omega: float = 0.5):
@@ -531,7 +472,7 @@ def fig_red_green(path) -> Path:
              points_color=_GREEN, point_size=6, title="(e) red moved\n(green dots fixed)",
              camera=head),
     ]
-    return _render(panels, path, size=(240, 300))
+    return render_panels(panels, path, size=(240, 300))
 
 
 def adaptive_data(threshold: float = 0.35, omega: float = 0.5, target_faces: int = 1000):
@@ -547,8 +488,8 @@ def adaptive_data(threshold: float = 0.35, omega: float = 0.5, target_faces: int
     from .fairing import AdaptiveFairing
 
     mesh = load_scan("bunny", target_faces=target_faces)
-    one = AdaptiveFairing(mesh, omega, threshold=threshold, passes=1)
-    two = AdaptiveFairing(mesh, omega, threshold=threshold, passes=2)
+    one = AdaptiveFairing(mesh, omega, threshold=threshold, iterations=1)
+    two = AdaptiveFairing(mesh, omega, threshold=threshold, iterations=2)
     restored = two.inverse(two.faired)
     err = float(np.abs(restored - mesh.vertices).max() / mesh.bbox_diagonal)
     return dict(mesh=mesh, one=one, two=two, restored=restored, error=err)
@@ -577,7 +518,7 @@ def fig_adaptive(path) -> Path:
         dict(mesh=mesh.with_vertices(d["restored"]),
              title=f"(d) local inverse of (c)\nmax error {d['error']:.0e}"),
     ]
-    return _render(panels, path, size=(300, 300), camera=_BUNNY_CAM)
+    return render_panels(panels, path, size=(300, 300), camera=_BUNNY_CAM)
 
 
 # -------------------------------------------------------------------------------- filters --
@@ -619,125 +560,35 @@ def fig_filters(path, m: int = 16) -> Path:
 
 # ------------------------------------------------------------------------------ editing --
 
-def _untimed(label, fn):
-    return fn()
-
-
-def figure13_data(mesh="bunny_semiregular", levels: int = 2, omega: float = 0.5,
-                  iterations: int = 1, *, radius: float = 2.5, amount: float = 0.08,
-                  timer=None) -> dict:
-    """Figure 13's pipeline (§5.2), scripted: the data behind :func:`fig_figure13` and ``mr demo``.
-
-    (a) the fine mesh F; (b) ``levels`` × reverse Catmull–Clark, coarse C̃ plus local-frame
-    details (:func:`mr.decompose`); (c) local fairing C = S C̃ (Eq. 17, :class:`mr.LocalFairing`);
-    (d) an edit of the smooth coarse mesh: the vertex farthest along ``(0, 1, −0.3)`` (on the
-    bunny, the tip of an ear) and its rings within ``radius`` move by ``amount`` × the
-    bounding-box diagonal along the direction from the centroid, with the falloff of
-    :meth:`mr.Editor.move_region`; (e) the local inverse C̃' = S⁻¹ C' (Eq. 18); (f) Catmull–Clark
-    plus details back to full resolution, updated incrementally by :class:`mr.Editor`.
-
-    Parameters
-    ----------
-    mesh : str or Mesh
-        A name for :func:`mr.datasets.load_data` (default: the shipped 19 202-vertex bunny) or
-        an all-quad Mesh with ``levels`` levels of subdivision connectivity (e.g. the 8 002-vertex
-        ``"airplane_semiregular"`` for a quicker run).
-    levels, omega, iterations :
-        Passed to :class:`mr.Editor` (``details="local"``).
-    radius : float
-        Falloff radius of the edit in rings of the coarse mesh.
-    amount : float
-        Handle displacement as a fraction of the fine mesh's bounding-box diagonal.
-    timer : callable, optional
-        ``timer(label, fn) -> fn()``, called around each stage (the CLI prints timings with it).
-
-    Returns
-    -------
-    dict
-        ``fine`` (input Mesh), ``editor`` (:class:`mr.Editor` after the edit), ``coarse0``,
-        ``smooth0`` ((n_c, 3) C̃ and C before the edit), ``center`` (int), ``delta`` ((3,)),
-        ``edited`` (smooth-coarse ids moved), ``edit`` (:class:`mr.editor.EditResult`),
-        ``before``, ``after`` ((n, 3) fine positions), ``displacement`` ((n,) ‖after − before‖),
-        ``moved`` (fine ids whose position changed at all), ``untouched`` (fine ids outside the
-        recomputed support), ``untouched_identical`` (bool: they are bit-identical),
-        ``full_error`` (max |incremental − full recompute| / diagonal).
-    """
-    from .datasets import load_data
-    from .editor import Editor
-
-    timer = timer or _untimed
-    if isinstance(mesh, str):
-        name = mesh
-        mesh = timer(f"(a) read data/{name}.ply", lambda: load_data(name))
-    fine = mesh
-    ed = timer(f"(b,c) reverse CC x{levels} + local fairing", lambda: Editor(
-        fine, levels=levels, omega=omega, iterations=iterations, details="local"))
-    before = ed.fine.vertices.copy()
-    coarse0, smooth0 = ed.coarse.copy(), ed.smooth.copy()
-    S = np.asarray(ed.smooth)
-    center = int(np.argmax(S @ np.array([0.0, 1.0, -0.3])))
-    out = S[center] - S.mean(axis=0)
-    delta = amount * fine.bbox_diagonal * out / np.linalg.norm(out)
-    timer(f"(d,e,f) edit vertex {center} (+{int(np.ceil(radius)) - 1}-ring falloff), S^-1, CC",
-          lambda: ed.move_region(center, delta, radius))
-    edit = ed.last_edit
-    after = np.array(ed.fine.vertices)
-    moved = np.flatnonzero(np.any(after != before, axis=1))
-    untouched = np.setdiff1d(np.arange(fine.n_vertices), edit.changed)
-    full = timer("full recompute (for comparison)", ed.full_recompute)
-    return dict(
-        fine=fine, editor=ed, coarse0=coarse0, smooth0=smooth0, center=center, delta=delta,
-        edited=np.flatnonzero(np.any(np.asarray(ed.smooth) != smooth0, axis=1)), edit=edit,
-        before=before, after=after,
-        displacement=np.linalg.norm(after - before, axis=1), moved=moved, untouched=untouched,
-        untouched_identical=bool(np.array_equal(after[untouched], before[untouched])),
-        full_error=float(np.abs(full.vertices - after).max() / fine.bbox_diagonal),
-    )
-
-
-_FIG13_CAM = "xy"
-
-
 def fig_figure13(path, mesh="bunny_semiregular", data=None) -> Path:
     """Figure 13: multiresolution editing with local fairing and local inverse, panels a–f.
 
-    (a) fine mesh, (b) reverse Catmull–Clark (coarse C̃), (c) local fairing C = S C̃, (d) the
-    edited smooth mesh (red: the moved vertices), (e) the local inverse S⁻¹ C', (f) Catmull–Clark
-    plus details, fine vertices coloured by √displacement (beige: bit-identical, did not move).
+    Draws :func:`mr.editor.figure13` (the pipeline ``mr demo`` runs) with
+    :func:`mr.editor.render_figure13`: (a) fine mesh, (b) reverse Catmull–Clark, (c) local
+    fairing C = S C̃ (Eq. 17), (d) the edited smooth mesh, (e) the local inverse S⁻¹ C' (Eq. 18),
+    (f) Catmull–Clark plus details, coloured by √displacement.
 
     Parameters
     ----------
     path : str or Path
     mesh : str or Mesh
-        Passed to :func:`figure13_data` (ignored if ``data`` is given).
+        Passed to :func:`mr.editor.figure13` (ignored if ``data`` is given).
     data : dict, optional
-        A result of :func:`figure13_data`, to render without recomputing.
-    """
-    from matplotlib.colors import LinearSegmentedColormap
+        A result of :func:`mr.editor.figure13`, to render without recomputing.
 
-    d = figure13_data(mesh) if data is None else data
-    ed = d["editor"]
-    cm = ed.coarse_mesh
-    n, k = d["fine"].n_vertices, d["moved"].size
-    heat = LinearSegmentedColormap.from_list("moved", ["#e3d7bd", "#f5c26b", "#e4572e", "#7a1020"])
-    # every moved vertex visibly off the background (0.3), then √ of the displacement: the
-    # support's rim moves by ~1e-4 of the tip, invisible on a linear scale
-    disp = d["displacement"]
-    shade = np.zeros(n)
-    shade[d["moved"]] = 0.3 + 0.7 * np.sqrt(disp[d["moved"]] / disp.max())
-    panels = [
-        dict(mesh=d["fine"], title=f"(a) fine mesh, {n} vertices", edges=False),
-        dict(mesh=cm.with_vertices(d["coarse0"]),
-             title=f"(b) reverse Catmull-Clark x{len(ed.multires.details)}"),
-        dict(mesh=cm.with_vertices(d["smooth0"]), title="(c) local fairing S"),
-        dict(mesh=ed.smooth_mesh, points=ed.smooth[d["edited"]], points_color=_RED,
-             point_size=6, title=f"(d) edit: {d['edited'].size} smooth vertices"),
-        dict(mesh=cm.with_vertices(ed.coarse),
-             title=f"(e) local inverse S^-1: {d['edit'].coarse_changed.size} change"),
-        dict(mesh=ed.fine, scalars=shade, cmap=heat, clim=(0.0, 1.0), edges=False,
-             title=f"(f) CC + details: {k} of {n} move"),
-    ]
-    return _render(panels, path, size=(400, 250), camera=_FIG13_CAM, zoom=1.3, columns=3)
+    Returns
+    -------
+    Path
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_figure13(pathlib.Path(tempfile.mkdtemp()) / "f13.png", "airplane_semiregular").suffix
+    '.png'
+    """
+    from .editor.pipeline import figure13, render_figure13
+
+    return render_figure13(figure13(mesh) if data is None else data, path)
 
 
 # ---------------------------------------------------------------------------------- all ----

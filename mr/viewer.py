@@ -44,7 +44,7 @@ class Viewer:
         self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
         self.fine_pd = editor.fine.to_pyvista()
         self.fine_pd.point_data["changed"] = np.zeros(editor.fine.n_vertices)
-        self.cage_pd = editor.smooth_mesh.to_pyvista()
+        self.cage_pd = editor.smooth.to_pyvista()
         self.fine_actor = self.plotter.add_mesh(self.fine_pd, scalars="changed", cmap=["#d8c9a8", "#e4572e"],
                                                 clim=[0, 1], show_scalar_bar=False, smooth_shading=True)
         self.cage_actor = self.plotter.add_mesh(self.cage_pd, style="wireframe", color="#1f4e9c", line_width=1.5)
@@ -76,12 +76,11 @@ class Viewer:
     # ------------------------------------------------------------------ actions
     def pick(self, vertex: int):
         """Select smooth-coarse vertex ``vertex`` and put a drag sphere on it."""
-        from .errors import ParameterError
+        from ._core.validation import check_int
 
-        if isinstance(vertex, (bool, np.bool_)) or not isinstance(vertex, (int, np.integer)):
-            raise ParameterError(f"vertex must be one coarse vertex id (an integer), got {vertex!r}")
-        self.picked = int(self.editor._check_ids([vertex])[0])  # range check, names the id
-        center = self.editor.smooth[self.picked]
+        n = self.editor.smooth.n_vertices
+        self.picked = check_int(vertex, "vertex (a smooth-coarse vertex id)", 0, n - 1)
+        center = self.editor.smooth.vertices[self.picked]
         if self.widget is not None:
             self.plotter.clear_sphere_widgets()
         radius = 0.015 * self.editor.fine.bbox_diagonal
@@ -130,8 +129,8 @@ class Viewer:
             moved = np.linalg.norm(ed.fine.vertices - ed.input.vertices, axis=1) > 1e-12 * ed.input.bbox_diagonal
             changed[moved] = 1.0
         self.fine_pd.point_data["changed"] = changed
-        self.cage_pd.points = ed.smooth
-        self.points_actor.mapper.dataset.points = ed.smooth
+        self.cage_pd.points = ed.smooth.vertices
+        self.points_actor.mapper.dataset.points = ed.smooth.vertices
         self.plotter.render()
 
     def screenshot(self, path):

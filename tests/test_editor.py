@@ -1,85 +1,153 @@
-"""The Figure-13 editor: locality, exactness against a full recompute, undo/redo, sessions, viewer."""
+"""The Figure-13 editor: locality, exactness against a full recompute, undo/redo, sessions,
+atomic saves, the scripted pipeline, the viewer and the CLI. Every test builds its own editor."""
+
+import ast
+import pathlib
 
 import numpy as np
 import pytest
+from scipy.sparse import csgraph
 
 import mr
 from mr.editor import Editor
 
-
-@pytest.fixture(scope="module")
-def bunny():
-    return mr.datasets.load_data("bunny_semiregular")
+ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
-@pytest.fixture(scope="module", params=["local", "global"])
-def editor(request, bunny):
-    return Editor(bunny, levels=2, omega=0.5, iterations=1, details=request.param)
+def _fine(nu=16, nv=12, levels=2, seed=0):
+    """A CC torus with real (non-subdivision) detail: random offsets on every fine vertex."""
+    fine = mr.catmull_clark(mr.shapes.torus(nu, nv), levels)
+    rng = np.random.default_rng(seed)
+    return fine.with_vertices(fine.vertices + 0.01 * rng.standard_normal(fine.vertices.shape))
 
 
-def test_initial_state_is_the_input(editor, bunny):
-    assert np.abs(editor.fine.vertices - bunny.vertices).max() < 1e-12 * bunny.bbox_diagonal
-    np.testing.assert_array_equal(editor.fine.face_indices, bunny.face_indices)
+@pytest.fixture
+def fine():
+    return _fine()
+
+
+@pytest.fixture(params=["local", "global"])
+def editor(request, fine):
+    return Editor(fine, levels=2, omega=0.5, iterations=1, details=request.param)
+
+
+def _rel(a, b, mesh):
+    return float(np.abs(np.asarray(a) - np.asarray(b)).max() / mesh.bbox_diagonal)
+
+
+def test_levels_are_meshes_and_the_initial_state_is_the_input(editor, fine):
+    assert _rel(editor.fine.vertices, fine.vertices, fine) < 1e-13
+    np.testing.assert_array_equal(editor.fine.face_indices, fine.face_indices)
+    coarse, smooth = editor.coarse, editor.smooth
+    assert isinstance(coarse, mr.Mesh) and isinstance(smooth, mr.Mesh)
+    assert coarse.n_vertices == smooth.n_vertices == 192
+    # smooth shares the coarse topology (no copy of the faces)
+    assert smooth.face_indices is coarse.face_indices
+    assert _rel(coarse.vertices, editor.multires.coarse.vertices, fine) < 1e-13  # C̃ = S⁻¹ S C̃
     # the user edits a smooth coarse mesh: lower umbrella energy than the reversed coarse mesh
-    cm = editor.coarse_mesh
-    assert mr.umbrella_energy(cm, editor.smooth) < mr.umbrella_energy(cm, editor.coarse)
+    assert mr.umbrella_energy(smooth) < mr.umbrella_energy(coarse)
+    assert not smooth.vertices.flags.writeable
 
 
-def test_single_vertex_edit_is_local_exact_and_reversible(editor, bunny):
-    before = editor.fine.vertices.copy()
-    c = int(np.argmax(editor.smooth[:, 1]))
-    d = np.array([0.0, 0.03, 0.01]) * bunny.bbox_diagonal
+def test_last_edit_is_none_before_the_first_edit(fine):
+    ed = Editor(fine, levels=1)
+    assert ed.last_edit is None
+    ed.move([0], [0.0, 0.0, 0.01])
+    assert isinstance(ed.last_edit, mr.editor.EditResult)
+
+
+def test_single_vertex_edit_is_local_exact_and_reversible(editor, fine):
+    before = editor.fine.vertices
+    c = int(np.argmax(editor.smooth.vertices[:, 1]))
+    d = np.array([0.0, 0.03, 0.01]) * fine.bbox_diagonal
     after = editor.move([c], d).vertices
     e = editor.last_edit
-    outside = np.setdiff1d(np.arange(bunny.n_vertices), e.changed)
+    outside = np.setdiff1d(np.arange(fine.n_vertices), e.changed)
     assert np.array_equal(after[outside], before[outside])  # bit-identical outside the support
     moved = np.flatnonzero(np.any(after != before, axis=1))
-    assert 0 < moved.size < 0.1 * bunny.n_vertices
-    full = editor.full_recompute().vertices
-    assert np.abs(full - after).max() < 1e-12 * bunny.bbox_diagonal
+    assert 0 < moved.size < 0.25 * fine.n_vertices
+    scale = np.abs(after).max()
+    assert np.abs(editor.full_recompute().vertices - after).max() <= 1e-14 * scale
     # bounded support: S^-1 has radius n_classes * iterations rings on the coarse mesh
-    from scipy.sparse import csgraph
-
-    ring = csgraph.shortest_path(editor.coarse_mesh.adjacency, indices=[c], unweighted=True)[0]
+    ring = csgraph.shortest_path(editor.coarse.adjacency, indices=[c], unweighted=True)[0]
     assert ring[e.coarse_changed].max() <= editor.fairing.n_classes * editor.params["iterations"]
     editor.move([c], -d)
-    assert np.abs(editor.fine.vertices - before).max() < 1e-12 * bunny.bbox_diagonal
+    assert _rel(editor.fine.vertices, before, fine) < 1e-13
     editor.undo()
     np.testing.assert_array_equal(editor.fine.vertices, after)
     editor.undo()
-    assert np.abs(editor.fine.vertices - before).max() < 1e-12 * bunny.bbox_diagonal
+    np.testing.assert_array_equal(editor.fine.vertices, before)  # undo is bit-identical
+    assert not editor.can_undo and editor.can_redo
     editor.redo()
     np.testing.assert_array_equal(editor.fine.vertices, after)
-    editor.undo()
 
 
-@pytest.mark.parametrize("falloff,radius", [("rings", 3), ("geodesic", 0.05)])
+@pytest.mark.parametrize("falloff,radius", [("rings", 3), ("geodesic", 0.2)])
 def test_region_edit(editor, falloff, radius):
-    before = editor.fine.vertices.copy()
+    before, smooth0 = editor.fine.vertices, editor.smooth.vertices
     c = 10
-    editor.move_region(c, [0.0, 0.0, 0.01], radius * (editor.input.bbox_diagonal if falloff == "geodesic" else 1),
-                       falloff=falloff)
-    ids = editor._history[-1][0]
-    assert c in ids and ids.size > 1
-    assert np.abs(editor.full_recompute().vertices - editor.fine.vertices).max() < 1e-12 * editor.input.bbox_diagonal
+    r = radius * (editor.input.bbox_diagonal if falloff == "geodesic" else 1)
+    editor.move_region(c, [0.0, 0.0, 0.01], r, falloff=falloff)
+    edited = np.flatnonzero(np.any(editor.smooth.vertices != smooth0, axis=1))
+    assert c in edited and edited.size > 1
+    dist = csgraph.shortest_path(editor.coarse.adjacency, indices=[c], unweighted=True)[0]
+    if falloff == "rings":
+        assert dist[edited].max() < radius
+    scale = np.abs(editor.fine.vertices).max()
+    assert np.abs(editor.full_recompute().vertices - editor.fine.vertices).max() <= 1e-14 * scale
     editor.undo()
-    assert np.abs(editor.fine.vertices - before).max() < 1e-12 * editor.input.bbox_diagonal
+    np.testing.assert_array_equal(editor.fine.vertices, before)
 
 
-def test_session_round_trip_and_tamper(tmp_path, bunny):
-    ed = Editor(bunny, levels=2)
+def _same_editor(a, b):
+    for lvl in ("smooth", "coarse", "fine"):
+        np.testing.assert_array_equal(getattr(a, lvl).vertices, getattr(b, lvl).vertices, err_msg=lvl)
+    np.testing.assert_array_equal(a.fairing.coloring, b.fairing.coloring)
+    assert a.params == b.params
+    assert (a.can_undo, a.can_redo) == (b.can_undo, b.can_redo)
+
+
+def test_session_keeps_coloring_history_and_redo_bit_identical(tmp_path):
+    """Regression: the colouring was not saved (a greedy-coloured session reloaded 0.08 away
+    on this torus and its undo did not return to the input), nor the redo stack."""
+    fine = mr.catmull_clark(mr.shapes.torus(6, 4))  # R = 1
+    ed = Editor(fine, levels=1, coloring="greedy")
+    assert ed.fairing.n_classes > 2  # not the default red/green
+    ed.move([0], [0.1, 0.0, 0.2])
+    ed.move_region(7, [0.0, 0.05, 0.0], 2)
+    ed.move([3, 4], [[0.0, 0.0, 0.1], [0.1, 0.0, 0.0]])
+    ed.undo()  # one step on the redo stack
+    back = Editor.load(ed.save(tmp_path / "s.npz"))
+    _same_editor(back, ed)
+    # the same redo, then the same undos, land on the same bits
+    for step in ("redo", "undo", "undo", "undo"):
+        getattr(ed, step)(), getattr(back, step)()
+        _same_editor(back, ed)
+    np.testing.assert_array_equal(back.fine.vertices, Editor(fine, levels=1, coloring="greedy").fine.vertices)
+    assert _rel(back.fine.vertices, fine.vertices, fine) < 1e-13
+    # a user colouring array round-trips as well
+    labels = mr.vertex_coloring(ed.coarse, "greedy", seed=3)
+    ed2 = Editor(fine, levels=1, coloring=labels)
+    ed2.move([5], [0.0, 0.0, 0.1])
+    back2 = Editor.load(ed2.save(tmp_path / "t"))
+    _same_editor(back2, ed2)
+    np.testing.assert_array_equal(back2.fairing.coloring, labels)
+
+
+def test_session_refuses_damaged_files(tmp_path, fine):
+    ed = Editor(fine, levels=2)
     ed.move([5], [0.01, 0, 0])
     p = ed.save(tmp_path / "s.npz")
-    back = Editor.load(p)
-    np.testing.assert_allclose(back.fine.vertices, ed.fine.vertices, atol=1e-13)
-    back.undo()
-    assert np.abs(back.fine.vertices - bunny.vertices).max() < 1e-12 * bunny.bbox_diagonal
-    # tamper: change one smooth coordinate
     z = dict(np.load(p))
-    z["smooth"][0, 0] += 1.0
+    z["smooth"][0, 0] += 1.0  # tamper: change one smooth coordinate
     np.savez(tmp_path / "t.npz", **z)
     with pytest.raises(mr.MeshFileError, match="checksum"):
         Editor.load(tmp_path / "t.npz")
+    z = dict(np.load(p))
+    z.pop("coloring")
+    np.savez(tmp_path / "c.npz", **z)
+    with pytest.raises(mr.MeshFileError, match=r"missing \['coloring'\]"):
+        Editor.load(tmp_path / "c.npz")
     (tmp_path / "g.npz").write_bytes(b"garbage")
     with pytest.raises(mr.MeshFileError):
         Editor.load(tmp_path / "g.npz")
@@ -87,35 +155,110 @@ def test_session_round_trip_and_tamper(tmp_path, bunny):
         Editor.load(tmp_path / "missing.npz")
 
 
-def test_bad_edits(editor):
+def test_failed_save_leaves_the_old_session_intact(tmp_path, monkeypatch):
+    """Regression: Editor.save wrote straight into the target."""
+    from mr.editor import session
+
+    ed = Editor(_fine(6, 4, 1), levels=1)
+    p = ed.save(tmp_path / "s.npz")
+    old = p.read_bytes()
+    ed.move([0], [0.0, 0.0, 0.1])
+
+    def broken(f, arrays):
+        f.write(b"PK\x03\x04 half a zip")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(session, "_write_npz", broken)
+    with pytest.raises(mr.MeshFileError, match=r"s\.npz.*No space left on device"):
+        ed.save(p)
+    assert p.read_bytes() == old
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["s.npz"]  # no temporary file left
+    monkeypatch.undo()
+    assert Editor.load(ed.save(p)).can_undo
+
+
+def test_bad_edits(fine):
+    ed = Editor(fine, levels=1)
     with pytest.raises(mr.MeshError, match="out of range"):
-        editor.move([10**9], [0, 0, 0])
+        ed.move([10**9], [0, 0, 0])
     with pytest.raises(mr.MeshError, match="finite"):
-        editor.move([0], [np.nan, 0, 0])
+        ed.move([0], [np.nan, 0, 0])
     with pytest.raises(mr.MeshError, match="shape"):
-        editor.set([0, 1], np.zeros((3, 3)))
+        ed.set([0, 1], np.zeros((3, 3)))
+    with pytest.raises(mr.ParameterError, match="center"):
+        ed.move_region(1.5, [0, 0, 1], 2)
+    with pytest.raises(mr.ParameterError, match="falloff"):
+        ed.move_region(0, [0, 0, 1], 2, falloff="ring")
+    with pytest.raises(mr.ParameterError, match="details"):
+        Editor(fine, details="frames")
+    with pytest.raises(mr.ParameterError, match="omega"):
+        Editor(fine, omega=1.0)
+    assert not ed.can_undo and ed.last_edit is None
     with pytest.raises(mr.MeshError):
         Editor(mr.datasets.quad_scan("bunny", 1000))  # no subdivision connectivity
 
 
-def test_viewer_pick_and_drag_off_screen(bunny, tmp_path):
+def test_figure13_pipeline_is_local_and_matches_full_recompute():
+    """Figure 13 on the smaller shipped airplane: the edit's support is a small part of the
+    mesh, everything outside it is bit-identical, and the increment equals a full recompute."""
+    d = mr.editor.figure13("airplane_semiregular")
+    fine, ed = d["fine"], d["editor"]
+    assert d["untouched_identical"]
+    assert np.array_equal(d["after"][d["untouched"]], d["before"][d["untouched"]])
+    # before the edit the pyramid reconstructs the input (to rounding: it is recomputed)
+    assert np.abs(d["before"] - fine.vertices).max() < 1e-12 * fine.bbox_diagonal
+    assert np.isin(d["moved"], d["edit"].changed).all()
+    assert 0 < d["moved"].size < 0.25 * fine.n_vertices
+    assert d["full_error"] < 1e-14 * np.abs(d["after"]).max() / fine.bbox_diagonal
+    assert np.isclose(d["displacement"].max(), np.linalg.norm(d["delta"]), rtol=0.5)
+    # the editor's coarse level is the reverse CC of the input, the smooth level its fairing
+    mres = mr.decompose(fine, 2, details="local")
+    assert np.allclose(d["coarse0"].vertices, mres.coarse.vertices, atol=1e-12)
+    assert np.allclose(d["smooth0"].vertices, ed.fairing.apply(d["coarse0"].vertices), atol=1e-12)
+
+
+def _imports(path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            yield ("." * node.level) + (node.module or "")
+
+
+def test_demo_path_does_not_use_matplotlib():
+    """matplotlib is an optional extra: the editor, the pipeline, the renderer and the CLI do
+    not import it (pyvista draws the mesh panels; figures.py is the only matplotlib user)."""
+    files = sorted((ROOT / "mr" / "editor").glob("*.py")) + [ROOT / "mr" / "render.py", ROOT / "mr" / "cli.py"]
+    for f in files:
+        bad = [m for m in _imports(f) if m.split(".")[0] == "matplotlib" or m.endswith("figures")]
+        assert not bad, f"{f.name} imports {bad}"
+
+
+def test_viewer_pick_and_drag_off_screen(tmp_path):
     from mr.viewer import Viewer
 
-    ed = Editor(bunny, levels=2)
+    fine = _fine(8, 6, 2)
+    ed = Editor(fine, levels=2)
     v = Viewer(ed, off_screen=True, window_size=(300, 240))
     img0 = v.screenshot(tmp_path / "a.png")
-    c = int(np.argmax(ed.smooth[:, 1]))
-    v._on_pick(ed.smooth[c] + 1e-6)  # the callback pyvista calls on a click
+    c = int(np.argmax(ed.smooth.vertices[:, 1]))
+    v._on_pick(ed.smooth.vertices[c] + 1e-6)  # the callback pyvista calls on a click
     assert v.picked == c
-    v._on_drag(ed.smooth[c] + np.array([0, 0.1, 0]) * bunny.bbox_diagonal)  # sphere widget callback
-    assert not np.allclose(ed.fine.vertices, bunny.vertices)
+    v._on_drag(ed.smooth.vertices[c] + np.array([0, 0.1, 0]) * fine.bbox_diagonal)  # sphere widget callback
+    assert not np.allclose(ed.fine.vertices, fine.vertices)
     np.testing.assert_allclose(v.fine_pd.points, ed.fine.vertices)
+    np.testing.assert_allclose(v.cage_pd.points, ed.smooth.vertices)
     img1 = v.screenshot(tmp_path / "b.png")
     assert np.abs(img1.astype(float) - img0.astype(float)).sum() > 0
+    with pytest.raises(mr.ParameterError, match="vertex"):
+        v.pick(ed.smooth.n_vertices)
     v.undo()
-    assert np.abs(ed.fine.vertices - bunny.vertices).max() < 1e-12 * bunny.bbox_diagonal
+    assert _rel(ed.fine.vertices, fine.vertices, fine) < 1e-13
     v.toggle_cage()
     v.toggle_highlight()
+    s, m = v.save(tmp_path / "v.npz", tmp_path / "v.ply")
+    assert Editor.load(s).can_redo and mr.read_mesh(m).n_vertices == fine.n_vertices
     v.plotter.close()
 
 
@@ -124,6 +267,7 @@ def test_cli_demo_and_edit(tmp_path):
 
     assert main(["demo", "--out", str(tmp_path / "demo")]) == 0
     assert (tmp_path / "demo" / "figure13.png").stat().st_size > 10000
+    assert Editor.load(tmp_path / "demo" / "session.npz").can_undo
     src = mr.datasets.data_path("bunny_semiregular.ply")
     assert main(["edit", str(src), str(tmp_path / "e.ply"), "--move", "3", "0", "0.01", "0"]) == 0
     assert mr.read_mesh(tmp_path / "e.ply").n_faces == 19200

@@ -1,4 +1,5 @@
-"""mr.figures: every paper figure is written as a small, non-blank PNG."""
+"""mr.figures: every paper figure is written as a small, non-blank PNG (the Figure-13 pipeline
+itself is tested in tests/test_editor.py)."""
 
 import os
 
@@ -61,7 +62,7 @@ def test_figure_data_holds_the_claimed_properties():
     Z, Z1, Z2 = figures.terrain_steps()
     assert Z.shape == (53, 53)
     assert np.array_equal(Z1[0], Z[0]) and np.array_equal(Z2[:, -1], Z[:, -1])  # interpolating
-    assert np.allclose(curves.unfair_grid(Z2, 0.25, steps=2), Z, atol=1e-12)
+    assert np.allclose(curves.unfair_grid(Z2, 0.25, iterations=2), Z, atol=1e-12)
     def roughness(G):  # squared second differences along both grid directions
         return np.sum(np.diff(G, 2, axis=0) ** 2) + np.sum(np.diff(G, 2, axis=1) ** 2)
 
@@ -82,24 +83,3 @@ def test_every_readme_image_is_written_by_mr_figures():
     assert "figure13" in names and len(names) >= 5  # the parser found the links
     missing = sorted(set(names) - set(figures.FIGURES))
     assert not missing, f"README images not produced by mr.figures.FIGURES: {missing}"
-
-
-def test_figure13_pipeline_is_local_and_matches_full_recompute():
-    """Figure 13 on the smaller shipped airplane: the edit's support is a small part of the
-    mesh, everything outside it is bit-identical, and the increment equals a full recompute."""
-    import mr
-
-    d = figures.figure13_data("airplane_semiregular")
-    fine, ed = d["fine"], d["editor"]
-    assert d["untouched_identical"]
-    assert np.array_equal(d["after"][d["untouched"]], d["before"][d["untouched"]])
-    # before the edit the pyramid reconstructs the input (to rounding: it is recomputed)
-    assert np.abs(d["before"] - fine.vertices).max() < 1e-12 * fine.bbox_diagonal
-    assert np.isin(d["moved"], d["edit"].changed).all()
-    assert 0 < d["moved"].size < 0.25 * fine.n_vertices
-    assert d["full_error"] < 1e-12
-    assert np.isclose(d["displacement"].max(), np.linalg.norm(d["delta"]), rtol=0.5)
-    # the editor's coarse level is the reverse CC of the input, the smooth level its fairing
-    mres = mr.decompose(fine, 2, details="local")
-    assert np.allclose(d["coarse0"], mres.coarse.vertices, atol=1e-12)
-    assert np.allclose(d["smooth0"], ed.fairing.apply(d["coarse0"]), atol=1e-12)
