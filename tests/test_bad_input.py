@@ -210,7 +210,7 @@ def _arrays(path):
 
 
 def _save_arrays(path, arrays, recompute_checksum):
-    from mr.editor import _checksum
+    from mr.editor.session import _checksum
 
     arrays = dict(arrays)
     if recompute_checksum:  # a crafted file: the checksum matches, the content is bad
@@ -347,7 +347,7 @@ CASES = [
     C("cc-levels-negative", call(lambda: mr.catmull_clark(CUBE, levels=-1)), ParameterError, r"levels"),
     C("cc-levels-string", call(lambda: mr.catmull_clark(CUBE, levels="2")), ParameterError, r"levels"),
     C("cc-boundary-rule", call(lambda: mr.catmull_clark(CUBE, boundary="crease")), ParameterError, r"boundary"),
-    C("cc-apply-wrong-rows", call(lambda: mr.CatmullClark(CUBE).apply(CUBE_V[:7]), CUBE_V), ParameterError, r"8 coarse rows"),
+    C("cc-apply-wrong-rows", call(lambda: mr.CatmullClark(CUBE).apply(CUBE_V[:7]), CUBE_V), ParameterError, r"8 rows \(one per coarse vertex\)"),
     C("cc-not-a-mesh", call(lambda: mr.catmull_clark(CUBE_V), CUBE_V), MeshError, r"mr\.Mesh"),
     C("cc-apply-nan", call(lambda: mr.CatmullClark(CUBE).apply(nan_row(CUBE_V, 3)), CUBE_V), MeshError, r"vertex 3"),
     C("cc-apply-strings", call(lambda: mr.CatmullClark(CUBE).apply("abc")), MeshError, r"float|number"),
@@ -382,7 +382,7 @@ CASES = [
     C("adaptive-threshold-nan", call(lambda: mr.AdaptiveFairing(CUBE, threshold=np.nan)), ParameterError, r"threshold"),
     C("fairing-iterations-negative", call(lambda: mr.LocalFairing(CUBE, iterations=-1)), ParameterError, r"iterations"),
     C("fairing-apply-nan", call(lambda: mr.LocalFairing(CUBE).apply(nan_row(CUBE_V, 6)), CUBE_V), MeshError, r"vertex 6"),
-    C("fairing-apply-wrong-rows", call(lambda: mr.LocalFairing(CUBE).apply(CUBE_V[:7]), CUBE_V), MeshError, r"shape \(8, d\)"),
+    C("fairing-apply-wrong-rows", call(lambda: mr.LocalFairing(CUBE).apply(CUBE_V[:7]), CUBE_V), MeshError, r"8 rows \(one per vertex\)"),
     C("fairing-bad-coloring", call(lambda: mr.LocalFairing(CUBE, coloring=np.zeros(8, int))), ParameterError, r"edge \(0, 1\)"),
     C("fairing-bipartite-demanded-on-triangles", call(lambda: mr.LocalFairing(TET, coloring="bipartite")), TopologyError, r"odd cycle of length 3"),
     C("fairing-cotangent-on-quads", call(lambda: mr.LocalFairing(CUBE, weights="cotangent")), ParameterError, r"face 0 has 4 vertices"),
@@ -406,7 +406,7 @@ CASES = [
     C("curve-omega-nan", call(lambda: curves.fair(CURVE8, omega=np.nan), CURVE8), ParameterError, r"omega must be a finite"),
     C("curve-omega-string", call(lambda: curves.fair(CURVE8, omega="0.25"), CURVE8), ParameterError, r"omega must be a real number"),
     C("curve-omega-above-half", call(lambda: curves.CurveFairing(8, omega=0.7)), ParameterError, r"omega must lie in \[0, 1/2\)"),
-    C("curve-nan-point", call(lambda: curves.fair(CURVE_NAN), CURVE_NAN), MeshError, r"points\[5\]"),
+    C("curve-nan-point", call(lambda: curves.fair(CURVE_NAN), CURVE_NAN), MeshError, r"points: point 5"),
     C("curve-complex", call(lambda: curves.fair(CURVE8.astype(complex))), MeshError, r"real"),
     C("curve-too-few-points", call(lambda: curves.fair(CURVE8[:2])), MeshError, r"2 points"),
     C("curve-odd-closed-2x2-blocks", call(lambda: curves.block_diagonal_factors(np.eye(2), np.eye(2), 7)), MeshError, r"n = 7: 2×2 block factors need an even n"),
@@ -416,8 +416,8 @@ CASES = [
     # ---------------------------------------------------------------- filters
     C("filters-smooth-omega-half", call(lambda: filters.smooth_filters(filters.chaikin(8), omega=0.5)), ParameterError, r"omega = 1/2"),
     C("filters-factory-omega-checked-early", call(lambda: filters.filters_factory(omega=np.nan)), ParameterError, r"omega"),
-    C("filters-decompose-wrong-rows", call(lambda: filters.chaikin(8).decompose(CURVE8), CURVE8), MeshError, r"F has 8 rows; these filters need 16"),
-    C("filters-decompose-nan", call(lambda: filters.chaikin(4).decompose(CURVE_NAN), CURVE_NAN), MeshError, r"F\[5\] is not finite"),
+    C("filters-decompose-wrong-rows", call(lambda: filters.chaikin(8).decompose(CURVE8), CURVE8), MeshError, r"F must have 16 rows"),
+    C("filters-decompose-nan", call(lambda: filters.chaikin(4).decompose(CURVE_NAN), CURVE_NAN), MeshError, r"F: point 5 has a non-finite"),
     C("filters-odd-fine-count", call(lambda: filters.decompose_levels(RNG.random((15, 2)), filters.filters_factory(), 1)), MeshError, r"level 1 of 1 .*even number of fine points, got 15"),
     C("filters-too-many-levels", call(lambda: filters.decompose_levels(RNG.random((16, 2)), filters.filters_factory(), 10)), MeshError, r"level 3 of 10"),
     C("filters-laplacian-lam", call(lambda: filters.laplacian_filters(filters.chaikin(8), lam=0.7)), ParameterError, r"lam"),
@@ -435,8 +435,8 @@ CASES = [
     C("remesh-missing-file", lambda tmp: (lambda: mr.semi_regular(tmp / "scan.ply")), FileNotFoundError, r"scan\.ply"),
     C("remesh-tolerance-nan", call(lambda: mr.semi_regular(TET, 100, tolerance=np.nan)), ParameterError, r"tolerance"),
     # ---------------------------------------------------------------- Editor
-    C("editor-id-out-of-range", editor_case(lambda ed: ed.move([8], [0, 0, 1])), ParameterError, r"coarse vertex id 8 is out of range 0\.\.7"),
-    C("editor-id-negative", editor_case(lambda ed: ed.move([-1], [0, 0, 1])), ParameterError, r"coarse vertex id -1"),
+    C("editor-id-out-of-range", editor_case(lambda ed: ed.move([8], [0, 0, 1])), ParameterError, r"coarse vertex ids: id 8 is out of range 0\.\.7"),
+    C("editor-id-negative", editor_case(lambda ed: ed.move([-1], [0, 0, 1])), ParameterError, r"coarse vertex ids: id -1 "),
     C("editor-id-float", editor_case(lambda ed: ed.move([1.5], [0, 0, 1])), ParameterError, r"must be integers"),
     C("editor-id-string", editor_case(lambda ed: ed.set(["a"], [0, 0, 1])), ParameterError, r"must be integers"),
     C("editor-delta-nan", editor_case(lambda ed: ed.move([0, 3], np.array([[0, 0, 1], [np.nan, 0, 0]]))), ParameterError, r"coarse vertex 3"),
