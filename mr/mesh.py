@@ -27,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from ._core.validation import first_nonfinite_row
 from .errors import MeshError, TopologyError
 
 __all__ = ["Mesh"]
@@ -189,6 +190,11 @@ def bbox_diagonal(X: np.ndarray) -> float:
     return d if d > 0 else 1.0
 
 
+def _topology_property(name: str, doc: str) -> property:
+    """A read-only Mesh property reading ``name`` from the shared topology cache."""
+    return property(lambda self: getattr(self._topology, name), doc=doc)
+
+
 class Mesh:
     """A polygon mesh: vertex positions plus faces of any size, with cached topology.
 
@@ -206,8 +212,19 @@ class Mesh:
     Notes
     -----
     Topology (edges, rings, boundary, components, manifoldness) is computed on first use with
-    vectorized numpy/scipy and cached; a Mesh is immutable (use :meth:`with_vertices` to get a
-    mesh with the same topology and new positions, which shares the cache).
+    vectorized numpy/scipy and cached; every cached quantity is a public read-only property
+    (``mesh.edges``, ``mesh.edge_corners``, ``mesh.adjacency``, ...). A Mesh is immutable (use
+    :meth:`with_vertices` to get a mesh with the same topology and new positions, which shares
+    the cache).
+
+    Examples
+    --------
+    >>> import mr
+    >>> m = mr.Mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2, 3]])
+    >>> m
+    Mesh(4 vertices, 1 faces of size 4)
+    >>> m.n_edges, m.is_closed, m.euler_characteristic
+    (4, False, 1)
     """
 
     def __init__(self, vertices, faces, *, validate: bool = True):
@@ -226,7 +243,31 @@ class Mesh:
     # ------------------------------------------------------------------ construction helpers
     @classmethod
     def from_flat(cls, vertices, face_indices, face_offsets, *, validate=True) -> "Mesh":
-        """Build a mesh from the flat corner form (see module docstring)."""
+        """Build a mesh from the flat corner form (see the module docstring).
+
+        Parameters
+        ----------
+        vertices : (n, 3) array_like of float
+        face_indices : (c,) array_like of int
+            Vertex index of every face corner, face by face.
+        face_offsets : (m + 1,) array_like of int
+            Face ``f`` owns corners ``face_offsets[f]:face_offsets[f + 1]``; starts at 0 and
+            ends at ``len(face_indices)``.
+        validate : bool, default True
+            As in :class:`Mesh`.
+
+        Returns
+        -------
+        Mesh
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.Mesh.from_flat([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]],
+        ...                       [0, 1, 2, 0, 2, 3], [0, 3, 6])
+        >>> m.faces.tolist()
+        [[0, 1, 2], [0, 2, 3]]
+        """
         mesh = cls.__new__(cls)
         mesh._vertices = _as_vertices(vertices)
         mesh._vertices.setflags(write=False)
@@ -269,6 +310,20 @@ class Mesh:
         Parameters
         ----------
         vertices : (n, 3) array_like of float
+            Finite positions, one row per vertex of this mesh (copied).
+
+        Returns
+        -------
+        Mesh
+            Shares this mesh's faces and cached topology: nothing is recomputed.
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube()
+        >>> big = c.with_vertices(2 * c.vertices)
+        >>> big.edges is c.edges, big.bbox_diagonal / c.bbox_diagonal
+        (True, 2.0)
         """
         verts = _as_vertices(vertices, "new vertices")
         if verts.shape != self._vertices.shape:
@@ -316,43 +371,97 @@ class Mesh:
     # ------------------------------------------------------------------ basic arrays
     @property
     def vertices(self) -> np.ndarray:
-        """(n, 3) float64, read-only."""
+        """(n, 3) float64 vertex positions, read-only.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().vertices.shape
+        (8, 3)
+        """
         return self._vertices
 
     @property
     def face_indices(self) -> np.ndarray:
-        """(c,) int64: vertex index of every face corner, face by face."""
+        """(c,) int64: vertex index of every face corner, face by face (read-only).
+
+        With :attr:`face_offsets` this is the flat form every algorithm uses, for any mix of
+        face sizes.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.mixed_patch()
+        >>> m.face_indices[m.face_offsets[2]:m.face_offsets[3]].tolist()
+        [3, 4, 6]
+        """
         return self._indices
 
     @property
     def face_offsets(self) -> np.ndarray:
-        """(m + 1,) int64: face ``f`` owns corners ``face_offsets[f]:face_offsets[f + 1]``."""
+        """(m + 1,) int64: face ``f`` owns corners ``face_offsets[f]:face_offsets[f + 1]``.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.mixed_patch().face_offsets.tolist()
+        [0, 4, 8, 11, 16, 20]
+        """
         return self._offsets
 
     @cached_property
     def face_sizes(self) -> np.ndarray:
-        """(m,) int64: number of vertices of each face."""
+        """(m,) int64: number of vertices of each face.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.mixed_patch().face_sizes.tolist()
+        [4, 4, 3, 5, 4]
+        """
         return np.diff(self._offsets)
 
     @property
     def n_vertices(self) -> int:
+        """Number of vertices (isolated ones included).
+
+        The counts ``n_vertices``, ``n_faces``, ``n_corners`` (face corners = half-edges) and
+        ``n_edges`` (unique undirected edges).
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube()
+        >>> c.n_vertices, c.n_faces, c.n_corners, c.n_edges
+        (8, 6, 24, 12)
+        """
         return int(self._vertices.shape[0])
 
     @property
     def n_faces(self) -> int:
+        """Number of faces (see :attr:`n_vertices` for all counts)."""
         return int(self._offsets.shape[0] - 1)
 
     @property
     def n_corners(self) -> int:
+        """Number of face corners, i.e. half-edges (see :attr:`n_vertices`)."""
         return int(self._indices.shape[0])
 
     @property
     def n_edges(self) -> int:
+        """Number of unique undirected edges (see :attr:`n_vertices`)."""
         return int(self.edges.shape[0])
 
     @cached_property
     def is_uniform(self) -> bool:
-        """True if all faces have the same size."""
+        """True if all faces have the same size (then :attr:`faces` is an (m, k) array).
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().is_uniform, mr.shapes.mixed_patch().is_uniform
+        (True, False)
+        """
         s = self.face_sizes
         return s.size == 0 or bool(np.all(s == s[0]))
 
@@ -382,7 +491,23 @@ class Mesh:
             f"face_indices/face_offsets, padded_faces() or face_list()")
 
     def face(self, f: int) -> np.ndarray:
-        """Vertex indices of face ``f`` (negative ``f`` counts from the end, as in Python)."""
+        """Vertex indices of face ``f`` (negative ``f`` counts from the end, as in Python).
+
+        Parameters
+        ----------
+        f : int
+
+        Returns
+        -------
+        (k,) int64
+            A read-only view of the face's corners.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.mixed_patch().face(-1).tolist()
+        [2, 8, 9, 5]
+        """
         m = self.n_faces
         if isinstance(f, (bool, np.bool_)) or not isinstance(f, (int, np.integer)):
             raise MeshError(f"face index must be an integer, got {f!r}")
@@ -392,11 +517,29 @@ class Mesh:
         return self._indices[self._offsets[f] : self._offsets[f + 1]]
 
     def face_list(self) -> list[list[int]]:
-        """Faces as a list of Python lists (for libraries that want that)."""
+        """Faces as a list of Python lists (for libraries that want that).
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.mixed_patch().face_list()[2]
+        [3, 4, 6]
+        """
         return [a.tolist() for a in np.split(self._indices, self._offsets[1:-1])] if self.n_faces else []
 
     def padded_faces(self, fill: int = -1) -> np.ndarray:
-        """(m, k_max) int64 with ``fill`` after the last vertex of shorter faces."""
+        """Faces as one (m, k_max) int64 array, ``fill`` after the last vertex of shorter faces.
+
+        Parameters
+        ----------
+        fill : int, default -1
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.mixed_patch().padded_faces()[2].tolist()
+        [3, 4, 6, -1, -1]
+        """
         m = self.n_faces
         kmax = int(self.face_sizes.max()) if m else 0
         out = np.full((m, kmax), fill, np.int64)
@@ -411,22 +554,47 @@ class Mesh:
         )
 
     def copy(self) -> "Mesh":
+        """A mesh with copies of the arrays and a fresh (empty) topology cache.
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube()
+        >>> d = c.copy()
+        >>> d.vertices is c.vertices, bool((d.vertices == c.vertices).all())
+        (False, True)
+        """
         return Mesh.from_flat(self._vertices.copy(), self._indices.copy(), self._offsets.copy(), validate=False)
 
     # ------------------------------------------------------------------ per-corner arrays
     @cached_property
     def corner_face(self) -> np.ndarray:
-        """(c,) int64: face of every corner."""
+        """(c,) int64: face of every corner.
+
+        The per-corner arrays ``corner_face``, ``corner_local`` (position inside the face),
+        ``next_corner`` and ``prev_corner`` (same face, wrapping) index the flat
+        :attr:`face_indices`; corner ``c`` is also the half-edge
+        ``face_indices[c] -> face_indices[next_corner[c]]``.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+        >>> m.corner_face.tolist(), m.corner_local.tolist()
+        ([0, 0, 0, 1, 1, 1], [0, 1, 2, 0, 1, 2])
+        >>> m.next_corner.tolist(), m.prev_corner.tolist()
+        ([1, 2, 0, 4, 5, 3], [2, 0, 1, 5, 3, 4])
+        """
         return np.repeat(np.arange(self.n_faces, dtype=np.int64), self.face_sizes)
 
     @cached_property
     def corner_local(self) -> np.ndarray:
-        """(c,) int64: position of every corner inside its face (0 .. size-1)."""
+        """(c,) int64: position of every corner inside its face (0 .. size-1); see :attr:`corner_face`."""
         return np.arange(self.n_corners, dtype=np.int64) - self._offsets[:-1][self.corner_face]
 
     @cached_property
     def next_corner(self) -> np.ndarray:
-        """(c,) int64: the next corner of the same face (wrapping)."""
+        """(c,) int64: the next corner of the same face (wrapping); see :attr:`corner_face`."""
         nxt = np.arange(1, self.n_corners + 1, dtype=np.int64)
         if self.n_faces:
             nxt[self._offsets[1:] - 1] = self._offsets[:-1]
@@ -434,64 +602,251 @@ class Mesh:
 
     @cached_property
     def prev_corner(self) -> np.ndarray:
-        """(c,) int64: the previous corner of the same face (wrapping)."""
+        """(c,) int64: the previous corner of the same face (wrapping); see :attr:`corner_face`."""
         prv = np.arange(-1, self.n_corners - 1, dtype=np.int64)
         if self.n_faces:
             prv[self._offsets[:-1]] = self._offsets[1:] - 1
         return prv
 
-    # ------------------------------------------------------------------ topology (delegated)
-    edges = property(lambda self: self._topology.edges, doc="(E, 2) int64 unique edges, i < j, sorted.")
-    corner_edge = property(lambda self: self._topology.corner_edge, doc="(c,) int64 edge of each half-edge.")
-    edge_face_count = property(lambda self: self._topology.edge_face_count, doc="(E,) faces per edge.")
-    edge_faces = property(lambda self: self._topology.edge_faces, doc="(E, 2) faces of each edge, -1 if none.")
-    adjacency = property(lambda self: self._topology.adjacency, doc="(n, n) csr_array 1-ring adjacency (0/1).")
-    valence = property(lambda self: self._topology.valence, doc="(n,) number of edges at each vertex.")
-    boundary_edges = property(lambda self: self._topology.boundary_edges, doc="(B,) indices of boundary edges.")
-    is_boundary_vertex = property(lambda self: self._topology.is_boundary_vertex, doc="(n,) bool.")
-    vertex_face_count = property(lambda self: self._topology.vertex_face_count, doc="(n,) faces per vertex.")
-    components = property(lambda self: self._topology.components, doc="(n,) component label per vertex.")
-    n_components = property(lambda self: self._topology.n_components, doc="number of connected components.")
-    is_isolated = property(lambda self: self._topology.vertex_face_count == 0, doc="(n,) vertices in no face.")
-    nonmanifold_edges = property(lambda self: self._topology.nonmanifold_edges, doc="edges with 3+ faces.")
-    nonmanifold_vertices = property(lambda self: self._topology.nonmanifold_vertices, doc="vertices whose faces form 2+ fans.")
-    vertex_face_incidence = property(
-        lambda self: self._topology.vertex_face_incidence,
-        doc="(n, m) csr_array of ones: vertex i is a corner of face f (sums over a vertex's faces as one product).")
-    face_vertex_incidence = property(
-        lambda self: self._topology.face_vertex_incidence,
-        doc="(m, n) csr_array of ones, the transpose of vertex_face_incidence (row f lists face f's vertices).")
-    first_neighbour = property(
-        lambda self: self._topology.first_neighbour,
-        doc="(n,) int64 the next corner's vertex of each vertex's lowest corner (itself if isolated); defines tangent frames.")
+    # ------------------------------------------------------------------ topology (cached, shared)
+    # Each is computed on first use and shared by every mesh made with with_vertices.
+    edges = _topology_property("edges", """(E, 2) int64: unique undirected edges ``(i, j)``, ``i < j``, sorted.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().edges[:3].tolist()
+        [[0, 1], [0, 2], [0, 4]]
+        """)
+    corner_edge = _topology_property("corner_edge", """(c,) int64: the edge of each half-edge (corner).
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube()
+        >>> c.edges[c.corner_edge[0]].tolist(), c.face(0)[:2].tolist()
+        ([0, 1], [0, 1])
+        """)
+    edge_face_count = _topology_property("edge_face_count", """(E,) int64: number of faces of each edge (1 on the boundary, 3+ non-manifold).
+
+        Examples
+        --------
+        >>> import mr
+        >>> sorted(set(mr.shapes.grid(2, 2).edge_face_count.tolist()))
+        [1, 2]
+        """)
+    edge_faces = _topology_property("edge_faces", """(E, 2) int64: the (first two) faces of each edge, -1 where there is none.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.grid(2, 1).edge_faces.tolist()[:2]
+        [[0, -1], [0, -1]]
+        """)
+    edge_corners = _topology_property("edge_corners", """(E, 2) int64: the (first two) half-edges (corners) of each edge, -1 where there is none.
+
+        ``face_indices[edge_corners[e, k]]`` is where half-edge k of edge e starts; on a
+        consistently oriented interior edge the two half-edges point opposite ways.
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube()
+        >>> h1, h2 = c.edge_corners[0]
+        >>> a = c.face_indices
+        >>> (a[h1], a[c.next_corner[h1]]) == (a[c.next_corner[h2]], a[h2])
+        True
+        """)
+    adjacency = _topology_property("adjacency", """(n, n) int8 csr_array: the 1-ring adjacency (1 where an edge joins i and j).
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().adjacency[[0]].indices.tolist()
+        [1, 2, 4]
+        """)
+    valence = _topology_property("valence", """(n,) int64: number of edges at each vertex.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.torus(4, 3).valence[:4].tolist()
+        [4, 4, 4, 4]
+        """)
+    boundary_edges = _topology_property("boundary_edges", """(B,) int64: indices of the edges with one face.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.grid(2, 2).boundary_edges.size, mr.shapes.cube().boundary_edges.size
+        (8, 0)
+        """)
+    is_boundary_vertex = _topology_property("is_boundary_vertex", """(n,) bool: the vertex lies on a boundary edge.
+
+        Examples
+        --------
+        >>> import mr
+        >>> int(mr.shapes.grid(2, 2).is_boundary_vertex.sum())
+        8
+        """)
+    vertex_face_count = _topology_property("vertex_face_count", """(n,) int64: number of faces at each vertex (0 for an isolated vertex).
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.grid(2, 2).vertex_face_count.tolist()
+        [1, 2, 1, 2, 4, 2, 1, 2, 1]
+        """)
+    components = _topology_property("components", """(n,) int64: connected-component label of each vertex (see :attr:`n_components`).
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> c = mr.shapes.cube()
+        >>> two = mr.Mesh(np.vstack([c.vertices, c.vertices + 3]), np.vstack([c.faces, c.faces + 8]))
+        >>> two.n_components, two.components[[0, 8]].tolist()
+        (2, [0, 1])
+        """)
+    n_components = _topology_property("n_components", """Number of connected components (an isolated vertex is one); see :attr:`components`.""")
+    nonmanifold_edges = _topology_property("nonmanifold_edges", """(k,) int64: edges with three or more faces.
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> fin = mr.Mesh(np.eye(5, 3), [[0, 1, 2], [0, 1, 3], [0, 1, 4]])
+        >>> fin.nonmanifold_edges.tolist(), fin.is_manifold
+        ([0], False)
+        """)
+    nonmanifold_vertices = _topology_property("nonmanifold_vertices", """(k,) int64: vertices whose faces form two or more fans (a "bowtie").
+
+        Empty while the mesh has non-manifold edges (fans are only defined without them).
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> bow = mr.Mesh(np.eye(5, 3) + np.arange(5)[:, None], [[0, 1, 2], [0, 3, 4]])
+        >>> bow.nonmanifold_vertices.tolist()
+        [0]
+        """)
+    fans_per_vertex = _topology_property("fans_per_vertex", """(n,) int64: number of edge-connected fans of faces around each vertex (1 on a manifold, 0 if isolated).
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().fans_per_vertex.tolist()
+        [1, 1, 1, 1, 1, 1, 1, 1]
+        """)
+    vertex_face_incidence = _topology_property("vertex_face_incidence", """(n, m) csr_array of ones: vertex i is a corner of face f.
+
+        Sums over a vertex's faces are one product; :attr:`face_vertex_incidence` is its
+        transpose (row f lists face f's vertices).
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> c = mr.shapes.cube()
+        >>> (c.vertex_face_incidence @ np.ones(c.n_faces)).tolist() == c.vertex_face_count.tolist()
+        True
+        """)
+    face_vertex_incidence = _topology_property("face_vertex_incidence", """(m, n) csr_array of ones, the transpose of :attr:`vertex_face_incidence`.
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> c = mr.shapes.cube()
+        >>> np.allclose(c.face_vertex_incidence @ c.vertices / 4, c.face_centroids())
+        True
+        """)
+    first_neighbour = _topology_property("first_neighbour", """(n,) int64: the next corner's vertex of each vertex's lowest-numbered corner (itself if isolated).
+
+        A deterministic neighbour of every vertex; it fixes the tangent direction of the
+        detail frames (docs/design.md §5).
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().first_neighbour[:3].tolist()
+        [1, 3, 0]
+        """)
+
+    @property
+    def is_isolated(self) -> np.ndarray:
+        """(n,) bool: vertices in no face.
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> m = mr.Mesh(np.eye(4, 3), [[0, 1, 2]])
+        >>> m.is_isolated.tolist()
+        [False, False, False, True]
+        """
+        return self.vertex_face_count == 0
 
     @property
     def is_manifold(self) -> bool:
-        """True if every edge has at most 2 faces and every vertex's faces form one fan."""
+        """True if every edge has at most 2 faces and every vertex's faces form one fan.
+
+        The global predicates ``is_manifold``, ``is_closed`` (no boundary edge),
+        ``is_consistently_oriented`` and ``euler_characteristic``.
+
+        Examples
+        --------
+        >>> import mr
+        >>> c, g = mr.shapes.cube(), mr.shapes.grid(3, 2)
+        >>> c.is_manifold, c.is_closed, c.is_consistently_oriented, c.euler_characteristic
+        (True, True, True, 2)
+        >>> g.is_closed, g.euler_characteristic
+        (False, 1)
+        """
         return self.nonmanifold_edges.size == 0 and self.nonmanifold_vertices.size == 0
 
     @property
     def is_closed(self) -> bool:
+        """True if no edge is a boundary edge (see :attr:`is_manifold`)."""
         return self.boundary_edges.size == 0
 
     @property
     def euler_characteristic(self) -> int:
-        """V − E + F over the vertices used by faces (isolated vertices not counted)."""
+        """V − E + F over the vertices used by faces (isolated vertices not counted); see :attr:`is_manifold`."""
         used = int(np.count_nonzero(self.vertex_face_count))
         return used - self.n_edges + self.n_faces
 
     @cached_property
     def is_consistently_oriented(self) -> bool:
-        """True if every interior edge is used once in each direction."""
-        return self._topology.orientation_conflicts.size == 0
+        """True if every interior edge is used once in each direction (see :attr:`is_manifold`)."""
+        return self.orientation_conflicts.size == 0
 
-    @property
-    def orientation_conflicts(self) -> np.ndarray:
-        """Indices of interior edges whose two half-edges point the same way (faces disagree)."""
-        return self._topology.orientation_conflicts
+    orientation_conflicts = _topology_property("orientation_conflicts", """(k,) int64: interior edges whose two half-edges point the same way (their faces disagree).
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> c = mr.shapes.cube()
+        >>> flip = mr.Mesh(c.vertices, np.vstack([c.faces[:5], c.faces[5:, ::-1]]))
+        >>> flip.orientation_conflicts.size, flip.is_consistently_oriented
+        (4, False)
+        """)
 
     def require_consistent_orientation(self, operation: str = "this operation") -> None:
-        """Raise :class:`~mr.TopologyError` naming the first edge whose two faces disagree."""
+        """Raise :class:`~mr.TopologyError` naming the first edge whose two faces disagree.
+
+        Parameters
+        ----------
+        operation : str
+            What needs the orientation, for the message.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().require_consistent_orientation("fairing")  # passes silently
+        """
         bad = self.orientation_conflicts
         if bad.size:
             e = int(bad[0])
@@ -503,7 +858,23 @@ class Mesh:
             )
 
     def require_manifold(self, operation: str = "this operation") -> None:
-        """Raise :class:`~mr.TopologyError` naming the first non-manifold edge or vertex."""
+        """Raise :class:`~mr.TopologyError` naming the first non-manifold edge or vertex.
+
+        Parameters
+        ----------
+        operation : str
+            What needs a manifold, for the message.
+
+        Examples
+        --------
+        >>> import mr
+        >>> import numpy as np
+        >>> fin = mr.Mesh(np.eye(5, 3), [[0, 1, 2], [0, 1, 3], [0, 1, 4]])
+        >>> fin.require_manifold("unsubdivide")
+        Traceback (most recent call last):
+        ...
+        mr.errors.TopologyError: unsubdivide needs a manifold mesh: edge 0 (vertices [0, 1]) is shared by 3 faces [0, 1, 2]; split or remove the extra faces
+        """
         bad_e = self.nonmanifold_edges
         if bad_e.size:
             e = int(bad_e[0])
@@ -516,23 +887,44 @@ class Mesh:
         if bad_v.size:
             v = int(bad_v[0])
             raise TopologyError(
-                f"{operation} needs a manifold mesh: vertex {v} joins {self._topology.fans_per_vertex[v]} "
+                f"{operation} needs a manifold mesh: vertex {v} joins {self.fans_per_vertex[v]} "
                 f"separate fans of faces (a 'bowtie'); duplicate the vertex per fan"
             )
 
     # ------------------------------------------------------------------ geometry helpers
     @cached_property
     def bbox_diagonal(self) -> float:
-        """Length of the bounding-box diagonal (1.0 for an empty or degenerate mesh)."""
+        """Length of the bounding-box diagonal (1.0 for an empty or degenerate mesh).
+
+        Examples
+        --------
+        >>> import mr
+        >>> round(mr.shapes.cube(1.0).bbox_diagonal ** 2, 12)
+        3.0
+        """
         return bbox_diagonal(self._vertices)
 
     def face_centroids(self) -> np.ndarray:
-        """(m, 3) float: the average of each face's vertices."""
+        """(m, 3) float: the average of each face's vertices.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().face_centroids()[0].tolist()
+        [-1.0, 0.0, 0.0]
+        """
         sums = np.add.reduceat(self._vertices[self._indices], self._offsets[:-1], axis=0) if self.n_faces else np.zeros((0, 3))
         return sums / self.face_sizes[:, None]
 
     def triangulate(self) -> "Mesh":
-        """A triangle mesh by fanning every face from its first corner (same vertices)."""
+        """A triangle mesh by fanning every face from its first corner (same vertices).
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.mixed_patch().triangulate().n_faces  # 2 + 2 + 1 + 3 + 2
+        10
+        """
         sizes = self.face_sizes
         ntri = sizes - 2
         start = np.repeat(self._offsets[:-1], ntri)
@@ -544,7 +936,19 @@ class Mesh:
 
     # ------------------------------------------------------------------ conversions
     def to_pyvista(self):
-        """This mesh as a ``pyvista.PolyData`` (polygons kept)."""
+        """This mesh as a ``pyvista.PolyData`` (polygons kept).
+
+        The bridges ``to_pyvista`` / :meth:`from_pyvista` keep every polygon and its corner
+        order.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.mixed_patch()
+        >>> pd = m.to_pyvista()
+        >>> pd.n_cells, bool((mr.Mesh.from_pyvista(pd).face_indices == m.face_indices).all())
+        (5, True)
+        """
         import pyvista as pv
 
         cells = np.insert(self._indices, self._offsets[:-1], self.face_sizes) if self.n_faces else np.zeros(0, np.int64)
@@ -552,7 +956,20 @@ class Mesh:
 
     @classmethod
     def from_pyvista(cls, polydata, *, validate=True) -> "Mesh":
-        """Build a Mesh from a ``pyvista.PolyData`` with polygon cells (lines/verts ignored)."""
+        """Build a Mesh from a ``pyvista.PolyData`` with polygon cells (lines/verts ignored).
+
+        Parameters
+        ----------
+        polydata : pyvista.PolyData or pyvista.DataSet
+            Other datasets are reduced to their surface first.
+        validate : bool, default True
+
+        Examples
+        --------
+        >>> import mr, pyvista
+        >>> mr.Mesh.from_pyvista(pyvista.Cube()).face_sizes.tolist()
+        [4, 4, 4, 4, 4, 4]
+        """
         import pyvista as pv
 
         if not isinstance(polydata, pv.PolyData):
@@ -566,7 +983,15 @@ class Mesh:
         )
 
     def to_pymeshlab(self):
-        """This mesh as a ``pymeshlab.Mesh`` (pymeshlab keeps polygons as triangles with faux edges)."""
+        """This mesh as a ``pymeshlab.Mesh`` (pymeshlab keeps polygons as triangles with faux edges).
+
+        Examples
+        --------
+        >>> import mr
+        >>> pm = mr.shapes.cube().to_pymeshlab()
+        >>> pm.vertex_number(), pm.face_number()  # 6 quads as 12 triangles
+        (8, 12)
+        """
         import pymeshlab
 
         if self.is_uniform and self.n_faces and self.face_sizes[0] == 3:
@@ -582,6 +1007,13 @@ class Mesh:
         polygons : bool
             If True, rebuild the polygons pymeshlab stores as triangles joined by faux edges
             (``polygonal_face_list``); otherwise return its triangles.
+
+        Examples
+        --------
+        >>> import mr
+        >>> pm = mr.shapes.cube().to_pymeshlab()
+        >>> mr.Mesh.from_pymeshlab(pm).n_faces, mr.Mesh.from_pymeshlab(pm, polygons=False).n_faces
+        (6, 12)
         """
         verts = mesh.vertex_matrix()
         if polygons:
@@ -591,8 +1023,8 @@ class Mesh:
 
 
 def _check_finite(verts):
-    if verts.size and not np.all(np.isfinite(verts)):
-        v = int(np.flatnonzero(~np.all(np.isfinite(verts), axis=1))[0])
+    v = first_nonfinite_row(verts)
+    if v is not None:
         raise MeshError(f"vertex {v} has a non-finite coordinate {verts[v].tolist()}; remove or repair it")
 
 

@@ -30,6 +30,12 @@ def test_topology_matches_slow_reference(mesh):
     # corner -> edge consistency
     a, b = mesh.face_indices, mesh.face_indices[mesh.next_corner]
     np.testing.assert_array_equal(np.sort(mesh.edges[mesh.corner_edge], 1), np.sort(np.stack([a, b], 1), 1))
+    # edge -> its half-edges: every corner is listed under its own edge, in its face
+    ec = mesh.edge_corners
+    for e in range(mesh.n_edges):
+        hs = [c for c in range(mesh.n_corners) if mesh.corner_edge[c] == e]
+        assert [h for h in ec[e] if h >= 0] == hs[:2]
+        assert [mesh.corner_face[h] for h in hs[:2]] == [f for f in mesh.edge_faces[e] if f >= 0]
 
 
 def test_counts_and_invariants():
@@ -74,7 +80,7 @@ def test_with_vertices_shares_topology_and_never_writes():
     c = shapes.cube()
     v = c.vertices.copy()
     c2 = c.with_vertices(v * 2)
-    assert c2._topology is c._topology
+    assert c2.edges is c.edges and c2.adjacency is c.adjacency  # one topology cache, shared
     with pytest.raises(ValueError):
         c.vertices[0, 0] = 1.0  # read-only
     src = np.zeros((4, 3))
