@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._core.validation import as_points, check_choice, check_flag, check_int, check_mesh, check_real
 from .errors import MeshError, MeshFileError, ParameterError, TopologyError
 from .geometry import face_vector_areas
 from .mesh import Mesh
@@ -149,6 +150,7 @@ def closest_points(surface: Mesh, points):
     surface : Mesh
         The target surface (any polygons; VTK measures the distance to each cell).
     points : (p, 3) array_like of float
+        Finite query points.
 
     Returns
     -------
@@ -156,8 +158,24 @@ def closest_points(surface: Mesh, points):
         Index of the closest face of ``surface``.
     closest : (p, 3) float
         The closest point on that face.
+
+    Raises
+    ------
+    ParameterError
+        ``points`` is not a finite (p, 3) array.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import closest_points
+    >>> cells, P = closest_points(mr.shapes.cube(), [[0.2, 0.1, 5.0]])
+    >>> P.round(6).tolist()
+    [[0.2, 0.1, 1.0]]
     """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    check_mesh(surface, "surface")
+    pts, _ = as_points(points, what="points", row="point", error=ParameterError)
+    if pts.shape[1] != 3:
+        raise ParameterError(f"points must have shape (p, 3), got {np.shape(points)}")
     if pts.shape[0] == 0:
         return np.zeros(0, np.int64), np.zeros((0, 3))
     pd = surface.to_pyvista()
@@ -240,9 +258,20 @@ def clean_scan(scan, *, repair: bool = True):
     ------
     TopologyError
         The scan stays non-manifold (``repair=False``, or the repairs did not converge).
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import clean_scan
+    >>> c = mr.shapes.cube()
+    >>> twice = mr.Mesh(c.vertices, np.vstack([c.faces, c.faces]))  # every face twice
+    >>> mesh, repairs = clean_scan(twice)
+    >>> mesh.n_faces, repairs
+    (12, ('duplicate faces removed: 0 vertices, 12 faces',))
     """
     import pymeshlab
 
+    repair = check_flag(repair, "repair")
     mesh = _as_scan(scan)
     if not (mesh.is_uniform and mesh.face_sizes[0] == 3):
         mesh = mesh.triangulate()
@@ -292,18 +321,18 @@ def clean_scan(scan, *, repair: bool = True):
     return out, tuple(repairs)
 
 
-def _check_params(target_faces, levels, boundary, pairing="auto", tolerance=0.05):
-    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(tolerance) or tolerance < 0:
-        raise ParameterError(f"tolerance must be a finite number >= 0 (relative face-count slack), got {tolerance!r}")
-    if isinstance(target_faces, bool) or not isinstance(target_faces, (int, np.integer)) or target_faces <= 0:
-        raise ParameterError(f"target_faces must be a positive integer (fine quads wanted), got {target_faces!r}")
-    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
-        raise ParameterError(f"levels must be an integer >= 1 (Catmull–Clark steps), got {levels!r}")
-    if boundary not in BOUNDARY_RULES:
-        raise ParameterError(f"boundary must be one of {BOUNDARY_RULES}, got {boundary!r}")
-    if pairing not in PAIRINGS:
-        raise ParameterError(f"pairing must be one of {PAIRINGS}, got {pairing!r}")
+def _check_params(target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary):
+    """The arguments of :func:`semi_regular`, checked and normalised (ints, floats, bools)."""
+    return (
+        check_int(target_faces, "target_faces (fine quads wanted)", 1),
+        check_int(levels, "levels (Catmull–Clark steps)", 1),
+        check_choice(boundary, "boundary", BOUNDARY_RULES),
+        check_choice(pairing, "pairing", PAIRINGS),
+        check_real(tolerance, "tolerance", low=0.0, why="relative face-count slack"),
+        check_flag(project, "project"),
+        check_flag(repair, "repair"),
+        check_flag(preserve_boundary, "preserve_boundary"),
+    )
 
 
 def pair_triangles(mesh: Mesh, *, max_rounds: int = 64) -> Mesh:
@@ -327,14 +356,24 @@ def pair_triangles(mesh: Mesh, *, max_rounds: int = 64) -> Mesh:
     -------
     Mesh
         Same vertices; quads where triangles were paired, the remaining triangles after them.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import pair_triangles
+    >>> square = mr.Mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]])
+    >>> pair_triangles(square).faces.tolist()  # the two triangles' union, orientation kept
+    [[2, 3, 0, 1]]
     """
+    check_mesh(mesh)
+    max_rounds = check_int(max_rounds, "max_rounds", 1)
     if mesh.n_faces and not (mesh.is_uniform and mesh.face_sizes[0] == 3):
         raise MeshError("pair_triangles needs a triangle mesh; face sizes found: "
                         f"{np.unique(mesh.face_sizes).tolist()}")
     mesh.require_manifold("pair_triangles")
     V = mesh.vertices
     a = mesh.face_indices
-    ec = mesh._topology.edge_corners
+    ec = mesh.edge_corners
     inner = np.flatnonzero(ec[:, 1] >= 0)
     h1, h2 = ec[inner, 0], ec[inner, 1]
     nxt, prv = mesh.next_corner, mesh.prev_corner
@@ -539,18 +578,29 @@ def semi_regular(
     are decimated and subdivided separately by construction; a fine vertex projects onto
     whichever part of the scan is closest, which is its own component unless two components
     are closer than the projection distance.
+
+    Examples
+    --------
+    >>> import mr
+    >>> scan = mr.datasets.load_scan("bunny")
+    >>> r = mr.semi_regular(scan, target_faces=2000, levels=1)
+    >>> r.fine.is_uniform and int(r.fine.face_sizes[0]) == 4, r.flip_fraction < 0.01
+    (True, True)
+    >>> bool((mr.catmull_clark(r.base, 1).faces == r.fine.faces).all())
+    True
     """
-    _check_params(target_faces, levels, boundary, pairing, tolerance)
+    target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary = _check_params(
+        target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary)
     t0 = time.perf_counter()
     scan_mesh, repairs = clean_scan(scan, repair=repair)
     t_clean = time.perf_counter() - t0
 
-    per_tri = 2 * 4 ** (int(levels) - 1)  # fine quads per decimated triangle when all pair up
+    per_tri = 2 * 4 ** (levels - 1)  # fine quads per decimated triangle when all pair up
     want = max(1, int(round(target_faces / per_tri)))
     decimated = scan_mesh.n_faces > want
     base, t_dec, t_pair, note = _decimate_and_pair(scan_mesh, want if decimated else None, pairing, preserve_boundary)
     if decimated:
-        got = int(base.n_corners) * 4 ** (int(levels) - 1)
+        got = int(base.n_corners) * 4 ** (levels - 1)
         if abs(got / target_faces - 1) > tolerance:
             # Pairing left triangles (open scans, odd counts): correct the target once.
             want2 = max(1, int(round(want * target_faces / got)))
@@ -563,7 +613,7 @@ def semi_regular(
         repairs = repairs + (note,)
 
     t1 = time.perf_counter()
-    subdivided = catmull_clark(base, int(levels), boundary)
+    subdivided = catmull_clark(base, levels, boundary)
     t_sub = time.perf_counter() - t1
 
     t2 = time.perf_counter()
@@ -583,7 +633,7 @@ def semi_regular(
     return SemiRegular(
         fine=fine,
         base=base,
-        levels=int(levels),
+        levels=levels,
         boundary=boundary,
         subdivided=subdivided,
         scan=scan_mesh,
