@@ -35,6 +35,7 @@ import mr  # noqa: E402
 from mr import shapes  # noqa: E402
 from mr import reverse as R  # noqa: E402
 from mr.mesh import Mesh  # noqa: E402
+from mr.reverse import labelling, rules  # noqa: E402
 from mr.subdivision import CatmullClark  # noqa: E402
 
 
@@ -65,7 +66,8 @@ def _case(name, coarse, fine, repeats, pml=False):
     def rev(prefer):
         f = _fresh(fine)
         us = R.unsubdivide(f, prefer=prefer)
-        return R.reverse_catmull_clark(f, "exact", unsubdivision=us)
+        # global details: the forward step has no frames to compute either
+        return R.reverse_catmull_clark(f, "exact", details="global", unsubdivision=us)
     (t_fwd, t_p, t_a), (_, (C, D), _), (u_fwd, u_p, u_a) = interleaved(
         [lambda: CatmullClark(_fresh(coarse)).apply(coarse.vertices), lambda: rev("primal"), lambda: rev("auto")],
         repeats + 2, user_time=True)
@@ -79,16 +81,22 @@ def _case(name, coarse, fine, repeats, pml=False):
     rows.append((name, "reverse exact, prefer='auto'", t_a))
     f = _fresh(fine)
     Q = f.face_indices.reshape(-1, 4)
-    t_lab, lab = best_of(lambda: R._Labels(Q, f.n_vertices), repeats)
+    t_lab, lab = best_of(lambda: labelling.Labels(Q, f.n_vertices), repeats)
     cands = lab.candidate_table("primal", None)
     roles = lab.roles(cands, np.zeros(lab.ncomp, np.int64))
-    t_build, us = best_of(lambda: R._build(_fresh(fine), lab.QT, roles, lab.vcomp, "edge"), repeats)
-    # (fresh rules each time: their CSR sums are built on first use)
-    t_ex, C0 = best_of(lambda: R._QuadRules(us).exact(fine.vertices), repeats)
-    t_sub, _ = best_of(lambda: R._QuadRules(us).subdivide(C0), repeats)
-    t_A, A = best_of(lambda: (us._cache.pop("A_exact", None), R.exact_reverse_matrix(us))[1], repeats)
+    # (the coarse faces and checks for the primal labelling: what unsubdivide builds)
+    t_build, us = best_of(lambda: R.unsubdivide(_fresh(fine), prefer="primal"), repeats)
+    t_build -= t_lab
+    # (fresh rules each time: their CSR sums are built on first use; deleting the cached
+    # property drops them)
+    def fresh_rules():
+        vars(us).pop("rules", None)
+        return us.rules
+    t_ex, C0 = best_of(lambda: fresh_rules().exact(fine.vertices), repeats)
+    t_sub, _ = best_of(lambda: fresh_rules().subdivide(C0), repeats)
+    t_A, A = best_of(lambda: rules.exact_matrix(us.coarse, us.boundary, us.cc_to_fine), repeats)
     rows.append((name, "  piece: labeling (diagonal components, BFS parities)", t_lab))
-    rows.append((name, "  piece: coarse faces + quad-local connectivity checks", t_build))
+    rows.append((name, "  piece: coarse faces + quad-local connectivity checks (unsubdivide primal − labeling)", t_build))
     rows.append((name, "  piece: exact reverse C (rule tables, CSR sums over each vertex's quads)", t_ex))
     rows.append((name, "  piece: P̃ C for the details (its CSR operators and products)", t_sub))
     rows.append((name, "  (not on the path) exact reverse as a sparse matrix A, with coarse topology", t_A))

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._core.validation import real_array
+from ._core.validation import check_choice, check_int, real_array
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError, TopologyError
 from .mesh import Mesh
 from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, reverse_catmull_clark, unsubdivide
@@ -42,6 +42,16 @@ class Multires:
         The input mesh.
     method : str
         The reverse method used.
+
+    Examples
+    --------
+    >>> import mr
+    >>> fine = mr.catmull_clark(mr.shapes.torus(4, 6), 2)
+    >>> mres = mr.decompose(fine, 2)
+    >>> mres.levels, [m.n_vertices for m in mres.meshes]
+    (2, [24, 96, 384])
+    >>> [d.vectors.shape[0] for d in mres.details]  # coarsest first
+    [96, 384]
     """
 
     coarse: Mesh
@@ -52,7 +62,7 @@ class Multires:
 
     @property
     def levels(self) -> int:
-        """Number of Catmull–Clark levels between :attr:`coarse` and :attr:`fine`."""
+        """Number of Catmull–Clark levels between :attr:`coarse` and :attr:`fine` (``len(details)``)."""
         return len(self.details)
 
     @property
@@ -80,6 +90,16 @@ class Multires:
         Mesh
             The fine mesh with the input's faces (identical arrays) and vertex order; exactly
             the input vertices (to rounding) if ``coarse`` is not given.
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.torus(4, 6), 2)
+        >>> mres = mr.decompose(fine, 2, "least-squares")
+        >>> bool(np.allclose(mres.reconstruct().vertices, fine.vertices))
+        True
+        >>> mres.reconstruct(upto=1).n_vertices
+        96
         """
         nc = self.coarse.n_vertices
         if coarse is None:
@@ -88,22 +108,21 @@ class Multires:
             C = real_array(coarse, f"coarse (an ({nc}, 3) array)")
         if C.shape != (nc, 3):
             raise ParameterError(f"coarse must have shape {(nc, 3)}, got {C.shape}")
-        if upto is not None and (isinstance(upto, bool) or not isinstance(upto, (int, np.integer))):
-            raise ParameterError(f"upto must be an integer number of levels, got {upto!r}")
-        n_up = self.levels if upto is None else int(upto)
-        if not 0 <= n_up <= self.levels:
-            raise ParameterError(f"upto must be in 0..{self.levels}, got {upto!r}")
+        n_up = self.levels if upto is None else check_int(upto, "upto", 0, self.levels)
         mesh = self.coarse.with_vertices(C)
         for us, det in zip(self.unsubdivisions[:n_up], self.details[:n_up]):
-            base = us.subdivide(C)
+            base = us.apply(C)
             C = base + det.to_global(us.fine, base)
             mesh = us.fine.with_vertices(C)
         return mesh
 
 
-def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "global", *,
+def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local", *,
               lam: float = 0.3, boundary: str = "edge", prefer: str = "auto") -> Multires:
-    """Decompose a fine quad mesh into a coarse mesh plus per-level details.
+    """Decompose a fine quad mesh into a coarse mesh plus per-level details (paper §5.2).
+
+    Repeated :func:`~mr.reverse.reverse_catmull_clark`: ``F_{j+1} = P̃_j C_j + D_j`` at every
+    level (docs/design.md §1, §7).
 
     Parameters
     ----------
@@ -114,8 +133,9 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "globa
         the coarse mesh is not all quads (a mesh with non-quad faces cannot be unsubdivided).
     method : {"exact", "least-squares", "smooth"}
         Reverse method per level (see :func:`~mr.reverse.reverse_catmull_clark`).
-    details : {"global", "local"}
-        Detail storage (local frames of the subdivided coarse surface follow edits).
+    details : {"local", "global"}
+        Detail storage: local frames of the subdivided coarse surface (the default; they
+        follow edits, docs/design.md §5) or global vectors.
     lam, boundary, prefer :
         Passed to the reverse / unsubdivide.
 
@@ -127,17 +147,22 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "globa
     ------
     TopologyError
         If an integer ``levels`` cannot be removed (naming the level and the failing face).
+
+    Examples
+    --------
+    >>> import mr
+    >>> mres = decompose(mr.catmull_clark(mr.shapes.cube(), 2), "max")
+    >>> mres.levels, mres.coarse.n_vertices, mres.details[0].frame
+    (2, 8, 'local')
     """
-    if method not in REVERSE_METHODS:
-        raise ParameterError(f"method must be one of {REVERSE_METHODS}, got {method!r}")
-    if details not in DETAIL_FRAMES:
-        raise ParameterError(f"details must be one of {DETAIL_FRAMES}, got {details!r}")
-    if levels == "max":
-        want = None
-    elif isinstance(levels, (int, np.integer)) and not isinstance(levels, bool) and levels >= 1:
-        want = int(levels)
-    else:
-        raise ParameterError(f"levels must be a positive integer or 'max', got {levels!r}")
+    check_choice(method, "method", REVERSE_METHODS)
+    check_choice(details, "details", DETAIL_FRAMES)
+    want = None  # "max"
+    if not (isinstance(levels, str) and levels == "max"):
+        try:
+            want = check_int(levels, "levels", 1)
+        except ParameterError:
+            raise ParameterError(f"levels must be a positive integer or 'max', got {levels!r}") from None
     cur = mesh
     dets: list[Details] = []
     unsubs: list[Unsubdivision] = []

@@ -6,7 +6,10 @@ face points (F, in face order)]``. Fine face ``c`` is the quad at coarse corner 
 ``(v, edge point of (v, next), face point, edge point of (prev, v))``, which keeps the
 orientation of the coarse face.
 
-Rules (k = valence, n_f = face size):
+The rules (k = valence, n_f = face size) are written once, here, as the weight functions
+:func:`face_point_weight`, :func:`edge_point_weights`, :func:`vertex_point_weights` and
+:func:`crease_point_weights`; the forward operator below and the exact reverse
+(:mod:`mr.reverse.rules`, which derives its inverse weights from them) both use them:
 
 * face point: centroid of the face;
 * interior edge point: (v + v_j + f_1 + f_2) / 4; boundary edge point: (v + v_j) / 2;
@@ -27,37 +30,116 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from ._core.validation import first_nonfinite_row, real_array
-from .errors import MeshError, ParameterError
+from ._core.sparse import csr_from_triplets
+from ._core.validation import as_points, check_choice, check_int, check_mesh
+from .errors import ParameterError
 from .mesh import Mesh
 
-__all__ = ["CatmullClark", "catmull_clark", "catmull_clark_matrix", "BOUNDARY_RULES"]
+__all__ = [
+    "CatmullClark", "catmull_clark", "catmull_clark_matrix", "BOUNDARY_RULES",
+    "face_point_weight", "edge_point_weights", "vertex_point_weights", "crease_point_weights",
+]
 
+#: Boundary interpolation rules: OpenSubdiv's EdgeOnly ("edge") and EdgeAndCorner ("corner").
 BOUNDARY_RULES = ("edge", "corner")
 
 
-def as_real_rows(values, n: int, what: str, kind: str = "coarse") -> np.ndarray:
-    """``values`` as an (n,) or (n, d) float64 array of finite reals, else a MeshError.
+# ----------------------------------------------------------------------------- the rules
+def face_point_weight(size):
+    """Weight of each corner in a face point (the centroid): ``1 / n_f``.
 
-    Used by every operator that takes per-vertex data: strings, complex numbers, objects,
-    wrong row counts and NaN/inf are refused (naming the row) rather than cast or propagated.
+    Parameters
+    ----------
+    size : int or (m,) int
+        Face sizes ``n_f``.
+
+    Returns
+    -------
+    float or (m,) float
+
+    Examples
+    --------
+    >>> face_point_weight(np.array([3, 4])).tolist()
+    [0.3333333333333333, 0.25]
     """
-    V = real_array(values, what)
-    if V.ndim not in (1, 2) or V.shape[0] != n:
-        raise ParameterError(f"{what}: expected {n} {kind} rows (shape ({n},) or ({n}, d)), got array of shape {V.shape}")
-    v = first_nonfinite_row(V)
-    if v is not None:
-        raise MeshError(f"{what}: vertex {v} has a non-finite coordinate {V[v].tolist()}")
-    return V
+    return 1.0 / np.asarray(size, dtype=np.float64)
+
+
+def edge_point_weights(interior):
+    """Edge-point rule (docs/design.md §6): ``(w_end, w_face)``.
+
+    Interior edge point ``w_end (v + v_j) + w_face (f_1 + f_2)`` with ``(1/4, 1/4)``; boundary
+    edge point ``w_end (v + v_j)`` with ``(1/2, 0)`` (the midpoint).
+
+    Parameters
+    ----------
+    interior : bool or (E,) bool
+        Whether the edge has two faces.
+
+    Returns
+    -------
+    w_end, w_face : float or (E,) float
+
+    Examples
+    --------
+    >>> edge_point_weights(np.array([True, False]))
+    (array([0.25, 0.5 ]), array([0.25, 0.  ]))
+    """
+    interior = np.asarray(interior, dtype=bool)
+    return np.where(interior, 0.25, 0.5), np.where(interior, 0.25, 0.0)
+
+
+def vertex_point_weights(k):
+    """Interior vertex rule for valence ``k`` (docs/design.md §6): ``(w_self, w_ring, w_face)``.
+
+    ``v' = (k − 2)/k v + 1/k² Σ v_j + 1/k² Σ f_j`` (``v_j`` the k neighbours, ``f_j`` the k
+    face points).
+
+    Parameters
+    ----------
+    k : int or (n,) int, k ≥ 1
+
+    Returns
+    -------
+    w_self, w_ring, w_face : float or (n,) float
+
+    Examples
+    --------
+    >>> [float(w) for w in vertex_point_weights(4)]
+    [0.5, 0.0625, 0.0625]
+    """
+    k = np.asarray(k, dtype=np.float64)
+    inv_k2 = 1.0 / (k * k)
+    return (k - 2.0) / k, inv_k2, inv_k2
+
+
+def crease_point_weights():
+    """Boundary (crease) vertex rule (docs/design.md §6): ``(w_self, w_neighbour)``.
+
+    ``v' = 3/4 v + 1/8 (v_prev + v_next)`` with the two boundary neighbours (the cubic B-spline
+    rule along the boundary).
+
+    Returns
+    -------
+    w_self, w_neighbour : float
+
+    Examples
+    --------
+    >>> crease_point_weights()
+    (0.75, 0.125)
+    """
+    return 0.75, 0.125
 
 
 def _check_boundary(boundary):
-    if boundary not in BOUNDARY_RULES:
-        raise ParameterError(f"boundary must be one of {BOUNDARY_RULES}, got {boundary!r}")
+    check_choice(boundary, "boundary", BOUNDARY_RULES)
 
 
 class CatmullClark:
     """One level of Catmull–Clark subdivision of a mesh's topology, as sparse operators.
+
+    The precompute class of :func:`catmull_clark` (docs/design.md §3): built from the topology
+    alone, then :meth:`apply` maps coarse positions to fine positions with two sparse products.
 
     Parameters
     ----------
@@ -68,17 +150,29 @@ class CatmullClark:
 
     Attributes
     ----------
+    mesh : Mesh
+        The coarse mesh.
     n_coarse, n_edges, n_faces : int
         Sizes of the three blocks of fine vertices (vertex, edge, face points).
-    fine_topology : Mesh
+    n_fine : int
+        ``n_coarse + n_edges + n_faces``.
+    fine : Mesh
         The fine quad mesh with all vertices at the origin (topology only); use
         :meth:`subdivide` for positions.
+
+    Examples
+    --------
+    >>> from mr import shapes
+    >>> cc = CatmullClark(shapes.cube())
+    >>> cc.apply(shapes.cube().vertices).shape
+    (26, 3)
+    >>> cc.subdivide().n_faces
+    24
     """
 
     def __init__(self, mesh: Mesh, boundary: str = "edge"):
         _check_boundary(boundary)
-        if not isinstance(mesh, Mesh):
-            raise MeshError(f"Catmull–Clark subdivision needs an mr.Mesh, got {type(mesh).__name__}")
+        check_mesh(mesh)
         mesh.require_manifold("Catmull–Clark subdivision")
         self.mesh = mesh
         self.boundary = boundary
@@ -100,13 +194,13 @@ class CatmullClark:
 
         # Face points: centroid, Fp (F x n).
         self.face_points = sp.csr_array(
-            (1.0 / sizes[cf], a, m.face_offsets.copy()), shape=(F, n)
+            (face_point_weight(sizes)[cf], a, m.face_offsets.copy()), shape=(F, n)
         )
 
         # Rows of the fine vertices: vertex points 0..n-1, edge points n..n+E-1, face points
         # n+E..; every block goes into one COO per operator (one conversion, no vstack).
         interior_e = nface_e == 2
-        w_end = np.where(interior_e, 0.25, 0.5)
+        w_end, w_face = edge_point_weights(interior_e)
         ie = np.flatnonzero(interior_e)
 
         # Vertex points.
@@ -119,32 +213,31 @@ class CatmullClark:
             fixed = fixed | (bnd & (nfaces_v == 1))
         crease = bnd & ~fixed
 
-        diag = np.ones(n)
-        kk = np.where(interior_v, k, 1.0)
-        diag[interior_v] = (kk[interior_v] - 2.0) / kk[interior_v]
-        diag[crease] = 0.75
-        # interior: 1/k^2 on every 1-ring neighbour and every incident face point
+        w_self, w_ring, w_fp = vertex_point_weights(np.where(interior_v, k, 1.0))
+        c_self, c_nb = crease_point_weights()
+        diag = np.where(interior_v, w_self, np.where(crease, c_self, 1.0))
+        # interior: w_ring on every 1-ring neighbour, w_fp on every incident face point
         e0, e1 = edges[:, 0], edges[:, 1]
-        inv_k2 = np.where(interior_v, 1.0 / kk**2, 0.0)
-        # boundary crease: 1/8 on the two boundary-edge neighbours
+        w_ring = np.where(interior_v, w_ring, 0.0)
+        w_fp = np.where(interior_v, w_fp, 0.0)
+        # boundary crease: c_nb on the two boundary-edge neighbours
         be = m.boundary_edges
         b0, b1 = edges[be, 0], edges[be, 1]
-        rows = np.concatenate([np.arange(n), e0, e1, b0, b1, n + np.repeat(np.arange(E), 2)])
-        cols = np.concatenate([np.arange(n), e1, e0, b1, b0, edges.reshape(-1)])
-        w = np.concatenate([diag, inv_k2[e0], inv_k2[e1], np.where(crease[b0], 0.125, 0.0),
-                            np.where(crease[b1], 0.125, 0.0), np.repeat(w_end, 2)])
-        self.direct = _csr(rows, cols, w, (self.n_fine, n))
-        # via the face points: 1/k^2 at interior vertices, 1/4 at interior edges, 1 at faces
-        wf = inv_k2[a]
-        rows = np.concatenate([a, n + np.repeat(ie, 2), n + E + np.arange(F)])
-        cols = np.concatenate([cf, ef[ie].reshape(-1), np.arange(F)])
-        w = np.concatenate([wf, np.full(2 * ie.size, 0.25), np.ones(F)])
-        self.via_faces = _csr(rows, cols, w, (self.n_fine, F))
+        rows = [np.arange(n), e0, e1, b0, b1, n + np.repeat(np.arange(E), 2)]
+        cols = [np.arange(n), e1, e0, b1, b0, edges.reshape(-1)]
+        w = [diag, w_ring[e0], w_ring[e1], np.where(crease[b0], c_nb, 0.0),
+             np.where(crease[b1], c_nb, 0.0), np.repeat(w_end, 2)]
+        self.direct = csr_from_triplets(rows, cols, w, (self.n_fine, n))
+        # via the face points: w_fp at interior vertices, w_face at interior edges, 1 at faces
+        rows = [a, n + np.repeat(ie, 2), n + E + np.arange(F)]
+        cols = [cf, ef[ie].reshape(-1), np.arange(F)]
+        w = [w_fp[a], np.repeat(w_face[ie], 2), np.ones(F)]
+        self.via_faces = csr_from_triplets(rows, cols, w, (self.n_fine, F))
 
     # ------------------------------------------------------------------ topology
     @cached_property
     def fine_faces(self) -> np.ndarray:
-        """(c, 4) int64: the fine quads, one per coarse corner (see module docstring)."""
+        """(c, 4) int64: the fine quads, one per coarse corner (see the module docstring)."""
         m = self.mesh
         n, E = self.n_coarse, self.n_edges
         ce = m.corner_edge
@@ -153,7 +246,8 @@ class CatmullClark:
         )
 
     @cached_property
-    def fine_topology(self) -> Mesh:
+    def fine(self) -> Mesh:
+        """The fine quad mesh, topology only (all vertices at the origin)."""
         return Mesh.from_flat(
             np.zeros((self.n_fine, 3)),
             self.fine_faces.reshape(-1),
@@ -168,41 +262,74 @@ class CatmullClark:
 
     # ------------------------------------------------------------------ operators
     def apply(self, vertices) -> np.ndarray:
-        """Fine positions ``S @ vertices``.
+        """Fine positions ``S @ vertices`` (the rules of docs/design.md §6).
 
         Parameters
         ----------
-        vertices : (n, d) array_like of float
+        vertices : (n_coarse,) or (n_coarse, d) array_like of float
             Coarse positions (or any per-vertex data).
 
         Returns
         -------
-        (n_fine, d) float64
+        (n_fine,) or (n_fine, d) float64
+            Same number of dimensions as ``vertices``.
+
+        Examples
+        --------
+        >>> from mr import shapes
+        >>> CatmullClark(shapes.cube()).apply(np.ones(8)).round(12).tolist() == [1.0] * 26
+        True
         """
-        V = as_real_rows(vertices, self.n_coarse, "coarse vertices")
-        return self.direct @ V + self.via_faces @ (self.face_points @ V)
+        V, squeeze = as_points(vertices, self.n_coarse, "coarse vertices", row="coarse vertex",
+                               error=ParameterError)
+        out = self.direct @ V + self.via_faces @ (self.face_points @ V)
+        return out[:, 0] if squeeze else out
 
     def subdivide(self, vertices=None) -> Mesh:
-        """The fine mesh for coarse positions ``vertices`` (default: the mesh's own)."""
+        """The fine mesh for coarse positions ``vertices`` (default: the mesh's own).
+
+        Parameters
+        ----------
+        vertices : (n_coarse, 3) array_like of float, optional
+
+        Returns
+        -------
+        Mesh
+            :attr:`fine` with positions ``S @ vertices``.
+
+        Examples
+        --------
+        >>> from mr import shapes
+        >>> CatmullClark(shapes.cube()).subdivide().n_vertices
+        26
+        """
         V = self.mesh.vertices if vertices is None else vertices
-        return self.fine_topology.with_vertices(self.apply(V))
+        return self.fine.with_vertices(self.apply(V))
 
     def matrix(self) -> sp.csr_array:
-        """(n_fine, n) csr_array S with ``fine = S @ coarse``; every row sums to 1."""
+        """The composed subdivision matrix.
+
+        Returns
+        -------
+        (n_fine, n_coarse) csr_array
+            ``S`` with ``fine = S @ coarse``; every row sums to 1.
+
+        Examples
+        --------
+        >>> from mr import shapes
+        >>> CatmullClark(shapes.cube()).matrix().shape
+        (26, 8)
+        """
         S = (self.direct + self.via_faces @ self.face_points).tocsr()
         S.sum_duplicates()
         S.sort_indices()
         return S
 
 
-def _csr(rows, cols, vals, shape) -> sp.csr_array:
-    """CSR from COO triplets without zeros; duplicates summed, indices sorted."""
-    keep = vals != 0
-    return sp.coo_array((vals[keep], (rows[keep], cols[keep])), shape=shape).tocsr()
+def catmull_clark_matrix(mesh: Mesh, boundary: str = "edge") -> sp.csr_array:
+    """The sparse Catmull–Clark subdivision matrix of a mesh (docs/design.md §3, §6).
 
-
-def catmull_clark_matrix(mesh: Mesh, boundary: str = "edge"):
-    """Sparse Catmull–Clark subdivision matrix and the fine mesh.
+    The fine topology is ``catmull_clark(mesh)`` or ``CatmullClark(mesh).fine``.
 
     Parameters
     ----------
@@ -211,18 +338,21 @@ def catmull_clark_matrix(mesh: Mesh, boundary: str = "edge"):
 
     Returns
     -------
-    S : (n_fine, n) scipy.sparse.csr_array
-        ``fine.vertices == S @ mesh.vertices``; rows sum to 1.
-    fine : Mesh
-        The subdivided mesh (all quads), vertex order as in the module docstring.
+    S : (n_fine, n) csr_array
+        ``catmull_clark(mesh).vertices == S @ mesh.vertices``; rows sum to 1.
+
+    Examples
+    --------
+    >>> from mr import shapes
+    >>> S = catmull_clark_matrix(shapes.cube())
+    >>> S.shape, bool(np.allclose(S.sum(axis=1), 1))
+    ((26, 8), True)
     """
-    cc = CatmullClark(mesh, boundary)
-    S = cc.matrix()
-    return S, cc.fine_topology.with_vertices(S @ mesh.vertices)
+    return CatmullClark(mesh, boundary).matrix()
 
 
 def catmull_clark(mesh: Mesh, levels: int = 1, boundary: str = "edge") -> Mesh:
-    """Subdivide ``levels`` times with Catmull–Clark.
+    """Subdivide ``levels`` times with Catmull–Clark (docs/design.md §6).
 
     Parameters
     ----------
@@ -234,10 +364,15 @@ def catmull_clark(mesh: Mesh, levels: int = 1, boundary: str = "edge") -> Mesh:
     -------
     Mesh
         All-quad mesh with ``Σ face sizes`` faces after one level (×4 per further level).
+
+    Examples
+    --------
+    >>> from mr import shapes
+    >>> catmull_clark(shapes.cube(), 2).n_faces
+    96
     """
-    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 0:
-        raise ParameterError(f"levels must be a non-negative integer, got {levels!r}")
+    levels = check_int(levels, "levels")
     _check_boundary(boundary)
-    for _ in range(int(levels)):
+    for _ in range(levels):
         mesh = CatmullClark(mesh, boundary).subdivide()
     return mesh

@@ -88,11 +88,11 @@ def test_least_squares_is_optimal(semi_regular):
     mres = decompose(fine, 1, "least-squares")
     us = mres.unsubdivisions[0]
     C = mres.coarse.vertices
-    base = np.linalg.norm(fine.vertices - us.subdivide(C))
+    base = np.linalg.norm(fine.vertices - us.apply(C))
     rng = np.random.default_rng(1)
     for _ in range(3):
         dC = 1e-3 * fine.bbox_diagonal * rng.standard_normal(C.shape)
-        assert np.linalg.norm(fine.vertices - us.subdivide(C + dC)) > base
+        assert np.linalg.norm(fine.vertices - us.apply(C + dC)) > base
 
 
 def test_local_details_follow_rigid_edits(semi_regular):
@@ -123,7 +123,7 @@ def test_levels_max(semi_regular, bunny_quads):
 
 def test_partial_reconstruct_and_edit(semi_regular):
     fine = semi_regular[2]
-    mres = decompose(fine, 2, "exact")
+    mres = decompose(fine, 2, "exact", "global")
     mid = mres.reconstruct(upto=1)
     assert mid.n_vertices == mres.unsubdivisions[1].coarse.n_vertices
     # an edit of one coarse vertex changes only a bounded neighbourhood of the fine mesh
@@ -145,3 +145,17 @@ def test_errors(bunny_quads):
     mres = decompose(mr.catmull_clark(bunny_quads, 1), 1)
     with pytest.raises(ParameterError):
         mres.reconstruct(np.zeros((3, 3)))
+    for upto in (-1, 2, 0.5, True):
+        with pytest.raises(ParameterError, match="upto"):
+            mres.reconstruct(upto=upto)
+
+
+def test_default_details_are_local_and_levels_coarsest_first(semi_regular):
+    """docs/design.md §3: details in local frames by default; per-level lists coarsest first."""
+    fine = semi_regular[2]
+    mres = decompose(fine, 2)
+    assert [d.frame for d in mres.details] == ["local", "local"]
+    sizes = [m.n_vertices for m in mres.meshes]
+    assert sizes == sorted(sizes) and sizes[-1] == fine.n_vertices
+    assert [u.fine.n_vertices for u in mres.unsubdivisions] == sizes[1:]
+    assert [op.n_fine for op in mres.operators] == sizes[1:]

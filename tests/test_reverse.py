@@ -120,8 +120,12 @@ def test_exact_reverse_recovers_base(name, boundary):
     assert _rel(coarse.vertices, base.vertices, scale) < 1e-12
     assert det.norm() / scale < 1e-12
     # lossless either way
-    rec = us.subdivide(coarse.vertices) + det.to_global(fine, us.subdivide(coarse.vertices))
+    rec = us.apply(coarse.vertices) + det.to_global(fine, us.apply(coarse.vertices))
     assert _rel(rec, fine.vertices, scale) < 1e-12
+    # the Mesh path: the fine faces with P̃ C
+    sub = us.subdivide(coarse.vertices)
+    assert isinstance(sub, Mesh) and np.array_equal(sub.faces, fine.faces)
+    assert _rel(sub.vertices, us.apply(coarse.vertices), scale) == 0.0
 
 
 def test_relabelled_forward_faces_equal_fine_faces():
@@ -194,7 +198,7 @@ def test_exact_matrix_rows_are_local():
 
 
 def test_vertex_rule_against_slow_reference():
-    """The vectorized k ≠ 3 / boundary rows equal the DESIGN.md formulas written per vertex."""
+    """The vectorized k ≠ 3 / boundary rows equal the docs/design.md §6 formulas written per vertex."""
     base = _wobble(shapes.mixed_patch(), 15, 0.02)
     fine = mr.catmull_clark(base)
     us = unsubdivide(fine)
@@ -252,11 +256,11 @@ def test_torus_dual_and_shifted_labelings():
     dual = unsubdivide(fine, prefer="dual")
     assert dual.labeling.tolist() == ["dual"]
     assert np.all(dual.roles[auto.roles == 0] == 2) and np.all(dual.roles[auto.roles == 2] == 0)
-    Cd, Dd = reverse_catmull_clark(fine, unsubdivision=dual)
-    Cp, Dp = reverse_catmull_clark(fine, unsubdivision=auto)
+    Cd, Dd = reverse_catmull_clark(fine, details="global", unsubdivision=dual)
+    Cp, Dp = reverse_catmull_clark(fine, details="global", unsubdivision=auto)
     assert Dp.norm() < 1e-12 * base.bbox_diagonal < Dd.norm()
     # lossless with the dual too
-    rec = dual.subdivide(Cd.vertices) + Dd.vectors
+    rec = dual.apply(Cd.vertices) + Dd.vectors
     assert _rel(rec, fine.vertices, base.bbox_diagonal) < 1e-12
     # an edge point forced to be a vertex point: the shifted grid (torus grids allow it)
     e = int(np.flatnonzero(auto.roles == 1)[0])
@@ -359,7 +363,7 @@ def test_local_details_roundtrip():
     us = unsubdivide(fine)
     for method in ("exact", "least-squares", "smooth"):
         C, D = reverse_catmull_clark(fine, method, details="local", unsubdivision=us)
-        base_f = us.subdivide(C.vertices)
+        base_f = us.apply(C.vertices)
         rec = base_f + D.to_global(fine, base_f)
         assert _rel(rec, fine.vertices, fine.bbox_diagonal) < 1e-12
         assert D.frame == "local"
@@ -379,7 +383,7 @@ def test_quads_in_any_rotation_and_vertex_order():
     inv = np.empty_like(p)
     inv[p] = np.arange(p.size)
     rolled = Mesh(fine.vertices[p], inv[Qr])
-    coarse, det = reverse_catmull_clark(rolled, prefer="primal", vertex_points=inv[:base.n_vertices])
+    coarse, det = reverse_catmull_clark(rolled, details="global", prefer="primal", vertex_points=inv[:base.n_vertices])
     scale = base.bbox_diagonal
     assert coarse.n_faces == base.n_faces
     # vertex points are numbered in fine order: compare through the permutation
@@ -387,7 +391,7 @@ def test_quads_in_any_rotation_and_vertex_order():
     orig = p[us.vertex_of]  # original fine index = original coarse index
     assert np.abs(coarse.vertices - base.vertices[orig]).max() <= 1e-12 * scale
     assert det.norm() <= 1e-12 * scale
-    assert np.abs(us.subdivide(coarse.vertices) + det.vectors - rolled.vertices).max() <= 1e-12 * scale
+    assert np.abs(us.apply(coarse.vertices) + det.vectors - rolled.vertices).max() <= 1e-12 * scale
 
 
 def _consistency_meshes():
@@ -422,15 +426,17 @@ def test_quad_local_rules_equal_the_sparse_operators(base, levels, rule):
     F = fine.vertices + 0.01 * rng.standard_normal(fine.vertices.shape)
     us = unsubdivide(fine.with_vertices(F), prefer="primal", boundary=rule)
     scale = np.abs(F).max()
-    C_fast = us._rules.exact(F)
+    # before the matrix exists, reverse_positions takes the quad-local path (the matrix only
+    # for closed all-valence-3 components, the cube)
+    C_fast = reverse_positions(us, vertices=F)
     C_mat = exact_reverse_matrix(us) @ F
-    if C_fast is not None:  # None only for closed all-valence-3 components (the cube)
-        assert np.abs(C_fast - C_mat).max() <= 1e-13 * scale
+    assert np.abs(C_fast - C_mat).max() <= 1e-13 * scale
     P = us.subdivision_matrix()
-    assert np.abs(us.subdivide(C_mat) - P @ C_mat).max() <= 1e-13 * scale
+    assert np.abs(us.apply(C_mat) - P @ C_mat).max() <= 1e-13 * scale
     # ‖A‖∞ estimate: exact without interior valence 3, an upper bound with it
     norm = float(abs(exact_reverse_matrix(us)).sum(axis=1).max())
-    if us._rules.uq.size == 0:
+    c = us.coarse
+    if not np.any(~c.is_boundary_vertex & (c.valence == 3) & (c.vertex_face_count > 0)):
         assert us.amplification == pytest.approx(norm, rel=1e-12)
     else:
         assert us.amplification >= norm * (1 - 1e-12)
@@ -482,14 +488,18 @@ def test_fast_path_input_checks_and_amplification_from_topology():
     fine = mr.catmull_clark(shapes.mixed_patch(), 1)
     us = unsubdivide(fine)
     X = fine.vertices
-    with pytest.raises(ParameterError, match="expected 35 fine rows|fine rows"):
+    with pytest.raises(ParameterError, match=r"29 rows \(one per fine vertex\)"):
         reverse_positions(us, vertices=np.vstack([X, X[:5]]))
     with pytest.raises(MeshError, match="real numbers"):
-        us.subdivide(us.coarse.vertices.astype(str))
+        us.apply(us.coarse.vertices.astype(str))
+    with pytest.raises(MeshError, match="vertex 2 has a non-finite"):
+        us.apply(np.where(np.arange(us.n_coarse)[:, None] == 2, np.nan, us.coarse.vertices))
     with pytest.raises(MeshError, match="vertex 2 has a non-finite"):
         us.subdivide(np.where(np.arange(us.n_coarse)[:, None] == 2, np.nan, us.coarse.vertices))
+    with pytest.raises(ParameterError, match="lam"):
+        reverse_positions(us, "smooth", lam=-1.0)
     # 1-D data goes through with its shape
-    assert us.subdivide(us.coarse.vertices[:, 0]).shape == (us.n_fine,)
+    assert us.apply(us.coarse.vertices[:, 0]).shape == (us.n_fine,)
     assert reverse_positions(us, vertices=X[:, 0]).shape == (us.n_coarse,)
     # vertex_points=[] forces nothing
     assert np.array_equal(unsubdivide(fine, vertex_points=[]).roles, us.roles)
@@ -498,17 +508,47 @@ def test_fast_path_input_checks_and_amplification_from_topology():
     assert us2.amplification == pytest.approx(float(abs(exact_reverse_matrix(us2)).sum(axis=1).max()))
 
 
-@pytest.mark.parametrize("max_steps", [256, 1])
-def test_fan_lengths_find_every_second_fan(max_steps):
-    """The bowtie test of unsubdivide: walks (and, past max_steps, connected components)."""
-    # quads 0..14 around coarse vertices 0..4; rot = next quad around the vertex, −1 ends a chain
-    qv = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 4, 4])
-    rot = np.array([1, 2, 0, 4, 5, -1, 7, 6, 9, 8, 11, -1, 12, -1, -1])
-    chain_starts = np.array([3, 10, 13, 14])
-    nq = np.bincount(qv)
-    single = R._fan_lengths(rot, qv, nq, chain_starts, max_steps=max_steps) == nq
-    # 0: one 3-cycle; 1: one chain; 2: two 2-cycles; 3: a chain and a 1-cycle; 4: two chains
-    assert single.tolist() == [True, True, False, False, False]
+def _fan(k, closed):
+    """k triangles around vertex 0: a closed disc (0 interior) or an open half disc (0 on the
+    boundary), with a little height so nothing is flat."""
+    t = np.linspace(0, 2 * np.pi if closed else np.pi, k + (0 if closed else 1), endpoint=not closed)
+    ring = np.c_[np.cos(t), np.sin(t), 0.1 * np.sin(3 * t)]
+    m = len(ring)
+    return Mesh(np.vstack([[0, 0, 0.5], ring]), [[0, 1 + i, 1 + (i + 1) % m] for i in range(k)])
+
+
+def _glued_at_vertex_point(a, b):
+    """Two fine meshes glued at their vertex 0 (a vertex point of each)."""
+    n = a.n_vertices
+    V = np.vstack([a.vertices, b.vertices + [5.0, 0, 0]])
+    F = np.vstack([a.faces, b.faces + n])
+    F[F == n] = 0
+    return Mesh(V, F)
+
+
+@pytest.mark.parametrize("k", [5, 300])  # 300 quads around one vertex: past the 256-round walk
+@pytest.mark.parametrize("closed", [True, False])
+def test_one_long_fan_per_vertex_point(k, closed):
+    """A coarse vertex with k quads in one fan (a cycle if interior, a chain on the boundary) is
+    manifold however long the fan (the lockstep walk, and past 256 rounds the counting by
+    connected components)."""
+    base = _wobble(_fan(k, closed), 3, 0.01)
+    fine = mr.catmull_clark(base)
+    us = unsubdivide(fine, prefer="primal")
+    assert us.coarse.n_vertices == base.n_vertices and us.coarse.valence[0] == base.valence[0]
+    coarse, _ = reverse_catmull_clark(fine, unsubdivision=us)
+    assert _rel(coarse.vertices, base.vertices, base.bbox_diagonal) < 1e-11
+
+
+@pytest.mark.parametrize("k", [5, 300])
+@pytest.mark.parametrize("closed_a, closed_b", [(True, True), (False, True), (False, False)])
+def test_every_second_fan_is_found(k, closed_a, closed_b):
+    """Two fans at one vertex point (two cycles, a chain and a cycle, two chains), short and
+    past 256 rounds: no manifold coarse mesh exists, and the error names the fans."""
+    a = mr.catmull_clark(_fan(k, closed_a))
+    b = mr.catmull_clark(_fan(k + 1, closed_b))
+    with pytest.raises(TopologyError, match="fans"):
+        unsubdivide(_glued_at_vertex_point(a, b))
 
 
 def test_fine_bowtie_is_named():
@@ -522,27 +562,43 @@ def test_fine_bowtie_is_named():
         R.unsubdivide(mr.Mesh(V, F))
 
 
-def test_repeated_corners_against_brute_force():
-    """The coarse-face duplicate test, small faces (shifts) and large ones (sort)."""
-    rng = np.random.default_rng(5)
-    sizes = rng.integers(3, 14, 300)
-    qf = np.repeat(np.arange(sizes.size), sizes)
-    off = np.concatenate([[0], np.cumsum(sizes)])
-    qv = rng.integers(0, 40, qf.size)  # small vertex range: many faces repeat one
-    pos = np.arange(qf.size)
-    succ = np.where(pos + 1 == off[qf + 1], off[qf], pos + 1)  # next corner, cyclically
-    want = np.array([np.count_nonzero(qv[off[f]:off[f + 1]] == qv[i]) > 1 for i, f in enumerate(qf)])
-    got = R._repeated_corners(qv, qv[succ], succ, qf, sizes)
-    # one face size (the usual case) takes the unmasked path
-    q4 = np.array([[0, 1, 2, 3], [4, 5, 4, 6], [7, 7, 8, 9]]).reshape(-1)
-    s4 = np.where(np.arange(12) % 4 == 3, np.arange(12) - 3, np.arange(12) + 1)
-    got4 = R._repeated_corners(q4, q4[s4], s4, np.repeat(np.arange(3), 4), np.full(3, 4))
-    assert (np.bincount(np.repeat(np.arange(3), 4), weights=got4) > 0).tolist() == [False, True, True]
-    face_bad = np.bincount(qf, weights=want) > 0
-    # exactly the faces that repeat a vertex are flagged, only at corners that repeat
-    assert np.array_equal(np.bincount(qf, weights=got, minlength=sizes.size) > 0, face_bad)
-    assert not np.any(got & ~want)
-    assert face_bad.any() and (~face_bad).any() and (sizes > 8).any() and (~face_bad & (sizes > 8)).any()
+def _cc_quads(faces, n):
+    """The Catmull–Clark fine quads of any coarse face list (connectivity only, as in
+    mr.subdivision: vertex points, then edge points, then face points), even for faces that
+    repeat a vertex, which no Mesh accepts."""
+    key = {}
+    for f in faces:
+        for a, b in zip(f, f[1:] + f[:1]):
+            key.setdefault((min(a, b), max(a, b)), len(key))
+    quads = []
+    for fi, f in enumerate(faces):
+        for c, v in enumerate(f):
+            nx, pv = f[(c + 1) % len(f)], f[c - 1]
+            quads.append([v, n + key[min(v, nx), max(v, nx)], n + len(key) + fi, n + key[min(v, pv), max(v, pv)]])
+    return np.array(quads), n + len(key) + len(faces)
+
+
+@pytest.mark.parametrize("p", [2, 3, 5])  # a 6-gon (mixed with triangles), 8-gon, 12-gon
+def test_coarse_face_using_a_vertex_twice_is_named(p):
+    """A closed coarse surface whose big face passes through vertex 0 twice (the faces of its
+    two wedges at 0 fill the gaps, so the fine mesh is a manifold quad mesh): unsubdivide names
+    the face, for small faces (shifted comparisons) and large ones (sorted pairs)."""
+    a = list(range(1, p + 1))
+    b = list(range(p + 1, 2 * p + 1))
+    faces = [[0] + a + [0] + b, [0] + a[::-1], [0] + b[::-1]]
+    Q, n = _cc_quads(faces, 2 * p + 1)
+    fine = Mesh(np.random.default_rng(p).standard_normal((n, 3)), Q)
+    assert fine.is_manifold and fine.is_consistently_oriented
+    with pytest.raises(TopologyError, match="same vertex twice"):
+        unsubdivide(fine, prefer="primal")
+
+
+@pytest.mark.parametrize("k", [6, 9, 12])
+def test_large_faces_without_repeats_pass(k):
+    """No false alarm from the repeated-vertex test on big faces (k-gon prisms)."""
+    base = _wobble(_prism(k), k)
+    us = unsubdivide(mr.catmull_clark(base))
+    assert _same_polygons(us.coarse, base)
 
 
 @pytest.mark.parametrize("n, faces", [

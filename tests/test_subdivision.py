@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import mr
 from mr import shapes
@@ -71,7 +72,10 @@ def test_vectorized_equals_reference(name, boundary):
 @pytest.mark.parametrize("name", sorted(SMALL))
 def test_counts_euler_rows_and_matrix_path(name):
     m = SMALL[name]
-    S, fine = mr.catmull_clark_matrix(m)
+    S = mr.catmull_clark_matrix(m)
+    fine = mr.catmull_clark(m)
+    assert isinstance(S, sp.csr_array) and S.shape == (fine.n_vertices, m.n_vertices)
+    np.testing.assert_allclose(S @ m.vertices, fine.vertices, atol=1e-14)
     assert fine.n_vertices == m.n_vertices + m.n_edges + m.n_faces
     assert fine.n_faces == int(m.face_sizes.sum())
     assert np.all(fine.face_sizes == 4)
@@ -82,9 +86,9 @@ def test_counts_euler_rows_and_matrix_path(name):
     # several levels: the composed matrices equal the level-by-level direct path
     V, mesh, P = m.vertices, m, None
     for _ in range(3):
-        S, mesh2 = mr.catmull_clark_matrix(mesh)
+        S = mr.catmull_clark_matrix(mesh)
         P = S if P is None else S @ P
-        mesh = mesh2
+        mesh = CatmullClark(mesh).fine
     direct = mr.catmull_clark(m, 3)
     np.testing.assert_allclose(P @ V, direct.vertices, atol=1e-13)
     np.testing.assert_array_equal(mesh.face_indices, direct.face_indices)
@@ -150,7 +154,9 @@ def test_real_scan_quads(bunny_quads):
     fine = mr.catmull_clark(bunny_quads, 2)
     assert np.all(fine.face_sizes == 4)
     assert fine.euler_characteristic == bunny_quads.euler_characteristic
-    S, f1 = mr.catmull_clark_matrix(bunny_quads)
+    S = mr.catmull_clark_matrix(bunny_quads)
+    f1 = CatmullClark(bunny_quads).subdivide()
+    np.testing.assert_allclose(S @ bunny_quads.vertices, f1.vertices, atol=1e-13 * bunny_quads.bbox_diagonal)
     np.testing.assert_allclose(S.sum(axis=1), 1, atol=1e-14)
     V_ref, _ = reference_catmull_clark(bunny_quads.vertices, bunny_quads.face_list())
     np.testing.assert_allclose(f1.vertices, V_ref, atol=1e-12 * bunny_quads.bbox_diagonal)
@@ -192,6 +198,38 @@ def test_against_pymeshlab(name):
     if name == "cube":
         np.testing.assert_allclose(theirs[np.argmax(theirs.sum(1))], 11 / 18, atol=1e-6)
         np.testing.assert_allclose(ours[np.argmax(ours.sum(1))], 5 / 9, atol=1e-15)
+
+
+def test_one_api_shape():
+    """docs/design.md §3: apply(V) gives positions of V's shape, subdivide(V) a Mesh on the fine
+    topology, fine the topology alone."""
+    m = SMALL["mixed"]
+    cc = CatmullClark(m)
+    V = m.vertices
+    X = cc.apply(V)
+    assert isinstance(X, np.ndarray) and X.shape == (cc.n_fine, 3)
+    assert cc.apply(V[:, 0]).shape == (cc.n_fine,)
+    np.testing.assert_allclose(cc.apply(V[:, 0]), X[:, 0], atol=0)
+    fine = cc.subdivide(2 * V)
+    assert isinstance(fine, mr.Mesh)
+    np.testing.assert_allclose(fine.vertices, 2 * X, atol=1e-14)
+    assert np.array_equal(cc.fine.face_indices, fine.face_indices)
+    assert np.array_equal(cc.fine.faces, cc.fine_faces) and not cc.fine.vertices.any()
+    np.testing.assert_allclose(cc.matrix().toarray(), mr.catmull_clark_matrix(m).toarray(), atol=0)
+
+
+def test_rule_weights():
+    """The rule constants of docs/design.md §6, from the one place that defines them."""
+    from mr.subdivision import crease_point_weights, edge_point_weights, face_point_weight, vertex_point_weights
+
+    assert face_point_weight(5) == 0.2
+    assert [w.tolist() for w in edge_point_weights([True, False])] == [[0.25, 0.5], [0.25, 0.0]]
+    for k in (2, 3, 4, 7):
+        s, r, f = vertex_point_weights(k)
+        assert (s, r, f) == pytest.approx(((k - 2) / k, 1 / k**2, 1 / k**2))
+        assert s + k * r + k * f == pytest.approx(1.0)  # affine
+    s, t = crease_point_weights()
+    assert (s, t) == (0.75, 0.125) and s + 2 * t == 1.0
 
 
 def test_bad_input():

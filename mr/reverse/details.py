@@ -1,0 +1,89 @@
+"""Details of a reverse subdivision: ``D = F − P̃ C`` per fine vertex (docs/design.md §5).
+
+Kept in local frames of the subdivided coarse surface (``"local"``, the default everywhere:
+they follow an edit of the coarse mesh) or as global vectors (``"global"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._core.validation import check_choice
+from ..errors import ParameterError
+from ..geometry import detail_frames, to_global
+from ..mesh import Mesh
+
+__all__ = ["Details", "DETAIL_FRAMES"]
+
+#: Choices of detail storage.
+DETAIL_FRAMES = ("global", "local")
+
+
+@dataclass(frozen=True, eq=False)
+class Details:
+    """Residual of a reverse subdivision, ``D = F − P̃ C``, per fine vertex (fine order).
+
+    Parameters
+    ----------
+    vectors : (n_fine, 3) array_like of float
+        Global ``(x, y, z)`` offsets if ``frame == "global"``; else coordinates
+        ``(tangent, bitangent, normal)`` in the frames of :func:`~mr.geometry.detail_frames`
+        computed on the subdivided coarse mesh ``P̃ C`` (docs/design.md §5). Stored read-only.
+    frame : {"local", "global"}
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = Details(np.zeros((4, 3)), "global")
+    >>> d.norm(), d.frame
+    (0.0, 'global')
+    """
+
+    vectors: np.ndarray
+    frame: str = "local"
+
+    def __post_init__(self):
+        check_choice(self.frame, "frame", DETAIL_FRAMES)
+        vec = np.array(self.vectors, dtype=np.float64)
+        if vec.ndim != 2 or vec.shape[1] != 3:
+            raise ParameterError(f"details must have shape (n_fine, 3), got {vec.shape}")
+        vec.setflags(write=False)
+        object.__setattr__(self, "vectors", vec)
+
+    def to_global(self, fine: Mesh, base) -> np.ndarray:
+        """(n_fine, 3) global offsets, frames (if local) recomputed on ``base`` = ``P̃ C``.
+
+        Parameters
+        ----------
+        fine : Mesh
+            Fine topology (the fine mesh; only its faces are used).
+        base : (n_fine, 3) float
+            The subdivided coarse positions ``P̃ C`` in fine order.
+
+        Returns
+        -------
+        (n_fine, 3) float64
+            A fresh array.
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> Details(np.ones((26, 3)), "global").to_global(fine, fine.vertices)[0].tolist()
+        [1.0, 1.0, 1.0]
+        """
+        if self.frame == "global":
+            return np.array(self.vectors)
+        return to_global(self.vectors, detail_frames(fine, base))
+
+    def norm(self) -> float:
+        """Frobenius norm ``‖D‖`` (frame independent: the frames are orthonormal).
+
+        Examples
+        --------
+        >>> Details(np.full((1, 3), 2.0)).norm() == float(np.sqrt(12))
+        True
+        """
+        return float(np.linalg.norm(self.vectors))

@@ -1,0 +1,548 @@
+"""The inverse Catmull–Clark rules, written once (docs/design.md §6, "Exact reverse").
+
+The forward rules live in :mod:`mr.subdivision` (:func:`~mr.subdivision.vertex_point_weights`,
+:func:`~mr.subdivision.edge_point_weights`, :func:`~mr.subdivision.crease_point_weights`,
+:func:`~mr.subdivision.face_point_weight`); the inverse weights here are derived from them, and
+every evaluation of the reverse — the quad-local fast path (:class:`QuadRules`), the sparse
+matrix (:func:`exact_matrix`) and the ``prefer="auto"`` estimate
+(:func:`mr.reverse.labelling.estimate_scores`) — uses these functions:
+
+* interior, ``k ≠ 3``: ``v = k/(k−3) v' − 4/(k(k−3)) Σ e'_j + 1/(k(k−3)) Σ f'_j``
+  (:func:`inverse_interior_weights`: eliminate ``Σ v_j`` with the edge rule);
+* boundary: ``v = 2 v' − (e'_1 + e'_2)/2`` (:func:`inverse_crease_weights`); fixed corner
+  (``boundary="corner"``) and isolated vertices: ``v = v'``;
+* interior ``k = 3``: from an already recovered neighbour ``a``,
+  ``v = 4 e'_{va} − f'_1 − f'_2 − a`` (:func:`edge_relation_weights`), in breadth-first layers;
+  closed components whose vertices all have valence 3 are solved in least squares (minimum
+  norm: Catmull–Clark is singular there when the component is bipartite, see
+  :mod:`mr.reverse`).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from .._core.sparse import csr_from_triplets, scatter_add_rows
+from ..errors import TopologyError
+from ..subdivision import crease_point_weights, edge_point_weights, face_point_weight, vertex_point_weights
+
+__all__ = ["inverse_interior_weights", "inverse_crease_weights", "edge_relation_weights",
+           "QuadRules", "exact_matrix", "null_vectors", "MAX_DENSE_VALENCE3"]
+
+#: Largest closed all-valence-3 component solved with a dense pseudo-inverse.
+MAX_DENSE_VALENCE3 = 4096
+
+
+# ----------------------------------------------------------------------------- the weights
+def inverse_interior_weights(k, gen):
+    """Weights of the inverse interior vertex rule, ``v = a v' + b Σ e'_j + c Σ f'_j``.
+
+    Derived from the forward rules: ``v' = s v + r Σ v_j + t Σ f'_j`` (vertex rule) and
+    ``Σ e'_j = w_e (k v + Σ v_j) + 2 w_f Σ f'_j`` (edge rule, each face point on two of the
+    vertex's edges) give ``a = 1/(s − k r)``, ``b = −(r/w_e) a``, ``c = −(t − 2 r w_f/w_e) a``,
+    i.e. ``k/(k−3)``, ``−4/(k(k−3))``, ``1/(k(k−3))`` (docs/design.md §6).
+
+    Parameters
+    ----------
+    k : (n,) int or float
+        Valences.
+    gen : (n,) bool
+        Where the rule applies (interior, ``k ≠ 3``); the weights are 0 elsewhere.
+
+    Returns
+    -------
+    a, b, c : (n,) float
+
+    Examples
+    --------
+    >>> [float(w[0]) for w in inverse_interior_weights(np.array([4]), np.array([True]))]
+    [4.0, -1.0, 0.25]
+    """
+    kf = np.where(gen, np.asarray(k, dtype=np.float64), 4.0)  # (4: any value away from 0 and 3)
+    s, r, t = vertex_point_weights(kf)
+    w_e, w_f = edge_point_weights(True)
+    a = 1.0 / (s - kf * r)
+    return (np.where(gen, a, 0.0), np.where(gen, -(r / w_e) * a, 0.0),
+            np.where(gen, -(t - 2.0 * r * w_f / w_e) * a, 0.0))
+
+
+def inverse_crease_weights():
+    """Weights of the inverse boundary (crease) rule, ``v = c_self v' + c_edge (e'_1 + e'_2)``.
+
+    From ``v' = s v + t (v_1 + v_2)`` and the boundary edge points ``e'_j = w (v + v_j)``:
+    ``c_self = 1/(s − 2t)``, ``c_edge = −(t/w) c_self``, i.e. ``(2, −1/2)`` (docs/design.md §6).
+
+    Returns
+    -------
+    c_self, c_edge : float
+
+    Examples
+    --------
+    >>> inverse_crease_weights()
+    (2.0, -0.5)
+    """
+    s, t = crease_point_weights()
+    w, _ = edge_point_weights(False)
+    c_self = 1.0 / (s - 2.0 * t)
+    return float(c_self), float(-(t / w) * c_self)
+
+
+def edge_relation_weights():
+    """Weights of the interior edge relation ``v_a + v_b = r_e e' + r_f (f'_1 + f'_2)``.
+
+    The interior edge rule ``e' = w_e (v_a + v_b) + w_f (f'_1 + f'_2)`` solved for the two ends:
+    ``r_e = 1/w_e``, ``r_f = −w_f/w_e``, i.e. ``(4, −1)``; it recovers an interior valence-3
+    vertex from a recovered neighbour (docs/design.md §6).
+
+    Returns
+    -------
+    r_e, r_f : float
+
+    Examples
+    --------
+    >>> edge_relation_weights()
+    (4.0, -1.0)
+    """
+    w_e, w_f = edge_point_weights(True)
+    return float(1.0 / w_e), float(-w_f / w_e)
+
+
+# ----------------------------------------------------------------------------- quad-local
+class QuadRules:
+    """Catmull–Clark rules and their local inverse evaluated on the rotated fine quads.
+
+    Quad ``q = (v, e1, f, e2)`` stands for coarse corner ``corner[q]``: coarse vertex ``qv``
+    of coarse face ``qf``; ``e1`` is the edge point towards the next vertex of the face
+    (``nb_next``), ``e2`` towards the previous one. Every interior coarse edge
+    is the ``e1`` of exactly one quad at each end (consistent orientation, checked by
+    :func:`unsubdivide`), so sums over a vertex's quads are sums over its edges and faces.
+
+    The sums are sparse products: the quads are grouped by their coarse vertex once (one
+    counting sort), and each sum over a vertex's quads is a CSR matrix on that grouping (a
+    matvec reads its column indices in order and writes each row once, several times faster
+    than a scatter-add over the quads). The face points use the coarse faces themselves
+    (``face_indices``/``face_offsets`` are a CSR structure) and the edge points the one or
+    two quads whose ``e1`` they are.
+
+    Built by :class:`~mr.reverse.Unsubdivision` (its ``rules``) from the tables
+    :func:`~mr.reverse.unsubdivide` computed anyway; no coarse edge topology is needed.
+
+    Parameters
+    ----------
+    coarse : Mesh
+        The coarse topology.
+    boundary : {"edge", "corner"}
+    corners : (4, m) int
+        The fine quads rotated to (v, e1, f, e2), as rows.
+    vertex_of, face_point : (n_coarse,), (n_faces,) int
+        Fine vertex of every coarse vertex and face.
+    tables : dict
+        Per-quad tables of the connectivity check (coarse vertex ``qv`` and face ``qf`` of
+        every quad, next coarse vertex ``nb_next``, successor around the face point ``succ``,
+        rotation around the vertex ``rot``, the edge points with their e1-quads and ends, the
+        boundary quads, the quads per coarse vertex).
+    n_fine : int
+
+    Examples
+    --------
+    >>> import mr
+    >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.grid(2, 2)))
+    >>> C = us.rules.exact(us.fine.vertices)
+    >>> bool(np.allclose(us.rules.subdivide(C), us.fine.vertices))
+    True
+    """
+
+    def __init__(self, coarse, boundary, corners, vertex_of, face_point, tables, n_fine):
+        nV, nF = coarse.n_vertices, coarse.n_faces
+        t = tables
+        self.coarse = coarse
+        self.n_fine, self.nV, self.nF = n_fine, nV, nF
+        self.e1, self.f, self.e2 = corners[1:]
+        self.qv, self.qf, self.nb_next = t["qv"], t["qf"], t["nb_next"]
+        # the previous coarse vertex of each bq2 quad (the other end of its boundary e2)
+        self.bq2_prev = t["boundary_e2_prev"]
+        self.succ, self.rot = t["succ"], t["rot"]
+        self.ept, self.x1, self.x2 = t["edge_points"], t["edge_quad_1"], t["edge_quad_2"]
+        self.edge_ends = t["edge_ends"]
+        # quads whose e1 (resp. e2) is a boundary edge point: one per boundary edge
+        self.bq1, self.bq2 = t["boundary_e1_quads"], t["boundary_e2_quads"]
+        self.vertex_of, self.face_point = vertex_of, face_point
+        nq = t["quads_per_vertex"]
+        vb = np.zeros(nV, bool)
+        vb[self.qv[self.bq1]] = vb[self.qv[self.bq2]] = True
+        self.size = np.diff(coarse.face_offsets).astype(np.float64)
+        fixed = nq == 0
+        if boundary == "corner":
+            fixed |= vb & (nq == 1)
+        self.crease = vb & ~fixed
+        self.interior = ~vb & ~fixed
+        self.k = np.where(self.interior, nq, 1).astype(np.float64)  # interior valence
+        self.U = self.interior & (nq == 3)
+        self.gen = self.interior & (nq != 3)
+        self.uq = np.flatnonzero(self.U[self.qv])  # quads at interior valence-3 vertices
+
+    def _boundary_sum(self, W1, W2):
+        """(nV, d): at each boundary vertex, the sum of ``W1`` over its quads in ``bq1`` and of
+        ``W2`` over its quads in ``bq2`` (rows of W1, W2 follow bq1, bq2)."""
+        return (scatter_add_rows(self.qv[self.bq1], W1, self.nV)
+                + scatter_add_rows(self.qv[self.bq2], W2, self.nV))
+
+    @cached_property
+    def _by_vertex(self):
+        """(perm, indptr): the quads grouped by coarse vertex, in quad order within a group."""
+        m = self.qv.size
+        g = sp.coo_array((np.ones(m), (self.qv, np.arange(m))), shape=(self.nV, m)).tocsr()
+        return g.indices, g.indptr, g.data
+
+    def _vertex_sum(self, cols, n_cols):
+        """(nV, n_cols) CSR: row v sums the entries ``cols[q]`` over the quads q of v."""
+        perm, indptr, ones = self._by_vertex
+        return sp.csr_array((ones, cols[perm], indptr), shape=(self.nV, n_cols))
+
+    @cached_property
+    def _exact_sums(self):
+        return self._vertex_sum(self.e1, self.n_fine), self._vertex_sum(self.f, self.n_fine)
+
+    @cached_property
+    def _subdivide_ops(self):
+        c = self.coarse
+        # face points: mean of the face's corners
+        face_mean = sp.csr_array((np.repeat(face_point_weight(self.size), np.diff(c.face_offsets)), c.face_indices,
+                                  c.face_offsets), shape=(self.nF, self.nV))
+        # edge points (one row each, in ept order): interior (a + b + f₁ + f₂)/4, boundary
+        # the midpoint (a + b)/2; a, b from the edge point's first e1-quad, f₁, f₂ its two
+        x1, x2 = self.x1, self.x2
+        nE = x1.size
+        inner = x1 != x2
+        two = np.arange(0, 2 * nE + 1, 2)
+        w_end, w_face = edge_point_weights(inner)
+        edge_v = sp.csr_array((np.repeat(w_end, 2), np.stack(self.edge_ends, 1).reshape(-1), two),
+                              shape=(nE, self.nV))
+        edge_f = sp.csr_array((np.repeat(w_face, 2),
+                               np.stack([self.qf[x1], self.qf[x2]], 1).reshape(-1), two), shape=(nE, self.nF))
+        # vertex points: Σ neighbours + Σ face points over the vertex's quads
+        ring_v = self._vertex_sum(self.nb_next, self.nV)
+        ring_f = self._vertex_sum(self.qf, self.nF)
+        # vertex weights: interior (self, ring, faces), crease (self, its two neighbours),
+        # fixed 1; zero where a rule does not apply, so one expression covers all vertices
+        w_self, w_ring, w_fp = vertex_point_weights(self.k)
+        c_self, c_nb = crease_point_weights()
+        ws = np.where(self.interior, w_self, np.where(self.crease, c_self, 1.0))
+        wr = np.where(self.interior, w_ring, 0.0)
+        wf = np.where(self.interior, w_fp, 0.0)
+        wc = np.where(self.crease, c_nb, 0.0)
+        weights = tuple(w[:, None] for w in (ws, wr, wf, wc))
+        return face_mean, edge_v, edge_f, ring_v, ring_f, weights
+
+    def subdivide(self, C: np.ndarray) -> np.ndarray:
+        """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`)."""
+        face_mean, edge_v, edge_f, ring_v, ring_f, (ws, wr, wf, wc) = self._subdivide_ops
+        FP = face_mean @ C
+        out = np.empty((self.n_fine, C.shape[1]))
+        out[self.face_point] = FP
+        out[self.ept] = edge_v @ C + edge_f @ FP
+        crease = self._boundary_sum(C[self.nb_next[self.bq1]], C[self.bq2_prev])  # the two boundary neighbours
+        # Σ v_j and Σ f_j over the vertex's quads (interior vertices; zero weight elsewhere)
+        out[self.vertex_of] = ws * C + wr * (ring_v @ C) + wf * (ring_f @ FP) + wc * crease
+        return out
+
+    def exact(self, X: np.ndarray):
+        """(nV, d) exact reverse of fine positions ``X`` (docs/design.md §6), or None where a closed
+        all-valence-3 component needs the global minimum-norm solve."""
+        sum_e1, sum_f = self._exact_sums
+        Xv = X[self.vertex_of]
+        a, be, bf = (w[:, None] for w in inverse_interior_weights(self.k, self.gen))
+        c_self, c_edge = inverse_crease_weights()
+        se = sum_e1 @ X
+        sf = sum_f @ X
+        sb = self._boundary_sum(X[self.e1[self.bq1]], X[self.e2[self.bq2]])
+        C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
+                     np.where(self.crease[:, None], c_self * Xv + c_edge * sb, Xv))
+        if self.uq.size == 0:
+            return C
+        # interior valence 3: v = mean over recovered neighbours a of 4 e'_va − f'_1 − f'_2 − a,
+        # in breadth-first layers (as exact_reverse_matrix; one round per layer, as many as
+        # the valence-3 clusters are deep)
+        uq = self.uq
+        e1u = self.e1[uq]
+        other = self.rot[self.succ[uq]]  # the edge point's e1-quad on its other face
+        r_e, r_f = edge_relation_weights()
+        R = r_e * X[e1u] + r_f * (X[self.f[uq]] + X[self.f[other]])
+        qv, nb = self.qv[uq], self.nb_next[uq]
+        C[self.U] = 0.0
+        for sel in self._layers:
+            num = scatter_add_rows(qv[sel], R[sel] - C[nb[sel]], self.nV)
+            cnt = np.bincount(qv[sel], minlength=self.nV)
+            new = cnt > 0
+            C[new] = num[new] / cnt[new, None]
+        return C if self._layers_complete else None
+
+    @cached_property
+    def _layer_data(self):
+        """Breadth-first layers of the interior valence-3 vertices (topology only): for each
+        layer, the mask over ``uq`` of the quads that recover it from the previous layers, the
+        bound on the rows' 1-norms, and whether every valence-3 vertex was reached."""
+        # ‖row‖₁ of the reverse: |a| + k (|b| + |c|) = (k + 5)/|k − 3| interior, 3 crease, 1 fixed
+        a, b, c = inverse_interior_weights(self.k, self.gen)
+        c_self, c_edge = inverse_crease_weights()
+        r_e, r_f = edge_relation_weights()
+        rn = np.where(self.gen, np.abs(a) + self.k * (np.abs(b) + np.abs(c)),
+                      np.where(self.crease, abs(c_self) + 2 * abs(c_edge), 1.0))
+        layers = []
+        known = ~self.U
+        qv, nb = self.qv[self.uq], self.nb_next[self.uq]
+        while self.uq.size:
+            sel = ~known[qv] & known[nb]
+            if not sel.any():
+                break
+            cnt = np.bincount(qv[sel], minlength=self.nV)
+            new = cnt > 0
+            rsum = np.bincount(qv[sel], weights=abs(r_e) + 2 * abs(r_f) + rn[nb[sel]], minlength=self.nV)
+            rn[new] = rsum[new] / cnt[new]  # mean of ‖4e' − f'₁ − f'₂ − a‖₁ ≤ 6 + ‖row a‖₁
+            known |= new
+            layers.append(sel)
+        return layers, rn, bool(known.all())
+
+    @property
+    def _layers(self):
+        return self._layer_data[0]
+
+    @property
+    def _layers_complete(self) -> bool:
+        return self._layer_data[2]
+
+    @property
+    def amplification(self):
+        """‖A‖∞ bound of the exact reverse from the quads, or None where a closed all-valence-3
+        component needs the matrix rows."""
+        layers, rn, complete = self._layer_data
+        return float(rn.max(initial=1.0)) if complete else None
+
+
+# ----------------------------------------------------------------------------- as a matrix
+def exact_matrix(coarse, boundary: str, cc_to_fine) -> sp.csr_array:
+    """The inverse rules as one sparse matrix ``A`` (docs/design.md §6), ``C = A @ F``.
+
+    Rows per coarse vertex (module docstring); interior valence-3 vertices recovered in
+    breadth-first layers from their recovered neighbours (rows composed sparsely), closed
+    all-valence-3 components by the minimum-norm least-squares solution of their edge
+    relations ``v_i + v_j = 4 e'_ij − f'_1 − f'_2``.
+
+    Parameters
+    ----------
+    coarse : Mesh
+        The coarse topology.
+    boundary : {"edge", "corner"}
+    cc_to_fine : (n_fine,) int
+        Fine index of every vertex in the order of ``CatmullClark(coarse)``.
+
+    Returns
+    -------
+    (n_coarse, n_fine) csr_array
+        Columns in the fine mesh's vertex order; ``A P̃ = I`` except on the null space of
+        :func:`null_vectors`.
+
+    Raises
+    ------
+    TopologyError
+        If a closed all-valence-3 component has more than ``MAX_DENSE_VALENCE3`` vertices.
+
+    Examples
+    --------
+    >>> import mr
+    >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.grid(2, 2)))
+    >>> A = exact_matrix(us.coarse, "edge", us.cc_to_fine)
+    >>> bool(np.allclose(A @ us.fine.vertices, mr.shapes.grid(2, 2).vertices))
+    True
+    """
+    m = coarse
+    n, E = m.n_vertices, m.n_edges
+    nf = cc_to_fine.size
+    off_e, off_f = n, n + E
+    k = m.valence.astype(np.int64)
+    bnd = m.is_boundary_vertex
+    nfv = m.vertex_face_count
+    iso = nfv == 0
+    fixed = iso.copy()
+    if boundary == "corner":
+        fixed |= bnd & (nfv == 1)
+    crease = bnd & ~fixed
+    interior = ~bnd & ~iso
+    gen = interior & (k != 3)
+    U = interior & (k == 3)
+    edges = m.edges
+    ea, eb = edges[:, 0], edges[:, 1]
+    eid = np.arange(E, dtype=np.int64)
+    wv, we, wf = inverse_interior_weights(k, gen)
+    c_self, c_edge = inverse_crease_weights()
+    be = m.boundary_edges
+    a_c = m.face_indices
+    rows = [np.flatnonzero(fixed), np.flatnonzero(crease), np.flatnonzero(gen), ea, eb, a_c, edges[be, 0], edges[be, 1]]
+    cols = [rows[0], rows[1], rows[2], off_e + eid, off_e + eid, off_f + m.corner_face, off_e + be, off_e + be]
+    vals = [np.ones(rows[0].size), np.full(rows[1].size, c_self), wv[rows[2]], we[ea], we[eb], wf[a_c],
+            np.where(crease[edges[be, 0]], c_edge, 0.0), np.where(crease[edges[be, 1]], c_edge, 0.0)]
+    A = csr_from_triplets(rows, cols, vals, (n, nf))
+    if np.any(U):
+        A = _valence3_rows(m, A, U, off_e, off_f, nf)
+    # columns from CC order to the fine mesh's vertex order
+    A = sp.csr_array((A.data, cc_to_fine[A.indices], A.indptr), shape=(n, nf))
+    A.sort_indices()
+    return A
+
+
+def _edge_relation(m, e, off_e, off_f):
+    """Columns/weights of ``4 e' − f'_1 − f'_2`` (= v_a + v_b) for interior edges e."""
+    ef = m.edge_faces[e]
+    cols = np.stack([off_e + e, off_f + ef[:, 0], off_f + ef[:, 1]], 1)
+    r_e, r_f = edge_relation_weights()
+    w = np.broadcast_to(np.array([r_e, r_f, r_f]), cols.shape)
+    return cols, w
+
+
+def _valence3_rows(m, A, U, off_e, off_f, nf):
+    """Add the rows of interior valence-3 vertices (layers from anchors, then closed sets)."""
+    n = m.n_vertices
+    edges = m.edges
+    ea, eb = edges[:, 0], edges[:, 1]
+    adj = m.adjacency.astype(np.int64)
+    layer = np.where(U, -1, 0)
+    frontier = ~U
+    lvl = 0
+    while True:  # one round per breadth-first layer inside valence-3 clusters (their depth)
+        lvl += 1
+        reach = (adj @ frontier.astype(np.int64)) > 0
+        new = U & (layer < 0) & reach
+        if not np.any(new):
+            break
+        layer[new] = lvl
+        # edges from a new vertex to the previous layer
+        fwd = (layer[ea] == lvl) & (layer[eb] == lvl - 1)
+        bwd = (layer[eb] == lvl) & (layer[ea] == lvl - 1)
+        e = np.concatenate([np.flatnonzero(fwd), np.flatnonzero(bwd)])
+        dst = np.concatenate([ea[fwd], eb[bwd]])
+        src = np.concatenate([eb[fwd], ea[bwd]])
+        w = 1.0 / np.bincount(dst, minlength=n)[dst]
+        cols, cw = _edge_relation(m, e, off_e, off_f)
+        T = csr_from_triplets(np.repeat(dst, 3), cols.reshape(-1), (cw * w[:, None]).reshape(-1), (n, nf))
+        N = sp.csr_array((w, (dst, src)), shape=(n, n))
+        A = (A + T - N @ A).tocsr()
+        frontier = new
+    rest = np.flatnonzero(U & (layer < 0))
+    if rest.size:
+        A = (A + _closed_valence3_rows(m, rest, off_e, off_f, nf)).tocsr()
+    return A
+
+
+def _closed_valence3_components(m, rest):
+    """Group the vertices of closed all-valence-3 components by component (batched by size).
+
+    Returns a list of (verts (nc, b), edges (nc, Ec)) index arrays, one per distinct size b.
+    """
+    comp = m.components
+    cr = comp[rest]
+    order = np.argsort(cr, kind="stable")
+    rv = rest[order]
+    uc, start, cnt = np.unique(cr[order], return_index=True, return_counts=True)
+    if cnt.max() > MAX_DENSE_VALENCE3:
+        c = int(np.argmax(cnt))
+        raise TopologyError(
+            f"the coarse component of vertex {int(rv[start[c]])} has {int(cnt[c])} vertices, all of "
+            f"interior valence 3: the exact reverse is not local there (and Catmull–Clark may be "
+            f"singular); use method='least-squares'"
+        )
+    edges = m.edges
+    in_rest = np.zeros(m.n_vertices, bool)
+    in_rest[rest] = True
+    er = np.flatnonzero(in_rest[edges[:, 0]])
+    ecomp = comp[edges[er, 0]]
+    eorder = np.argsort(ecomp, kind="stable")
+    er = er[eorder]
+    euc, estart, ecnt = np.unique(ecomp[eorder], return_index=True, return_counts=True)
+    groups = []
+    for b in np.unique(cnt).tolist():  # one batch per distinct component size
+        sel = np.flatnonzero(cnt == b)
+        verts = rv[start[sel][:, None] + np.arange(b)[None, :]]
+        ne = ecnt[sel]
+        eb = int(ne[0])
+        if np.any(ne != eb):  # cannot happen for cubic graphs (E = 3b/2); keep batches uniform
+            raise TopologyError("internal: valence-3 components of equal size with different edge counts")
+        eds = er[estart[sel][:, None] + np.arange(eb)[None, :]]
+        groups.append((verts, eds))
+    return groups
+
+
+def _local_incidence(m, verts, eds):
+    """Dense unsigned incidence (nc, Ec, b) of each component's edges in local indices."""
+    nc, b = verts.shape
+    eb = eds.shape[1]
+    loc = np.empty(m.n_vertices, np.int64)
+    loc[verts.reshape(-1)] = np.tile(np.arange(b), nc)
+    M = np.zeros((nc, eb, b))
+    ci = np.repeat(np.arange(nc), eb)
+    ei = np.tile(np.arange(eb), nc)
+    ends = m.edges[eds.reshape(-1)]
+    M[ci, ei, loc[ends[:, 0]]] = 1.0
+    M[ci, ei, loc[ends[:, 1]]] = 1.0
+    return M
+
+
+def _closed_valence3_rows(m, rest, off_e, off_f, nf):
+    n = m.n_vertices
+    parts_r, parts_c, parts_v = [], [], []
+    for verts, eds in _closed_valence3_components(m, rest):
+        M = _local_incidence(m, verts, eds)
+        P = np.linalg.pinv(M, rcond=1e-10)  # (nc, b, Ec): minimum-norm solution of M v = r
+        nc, b = verts.shape
+        eb = eds.shape[1]
+        cols, cw = _edge_relation(m, eds.reshape(-1), off_e, off_f)  # (nc*Ec, 3)
+        cols = cols.reshape(nc, 1, eb, 3)
+        cw = cw.reshape(nc, 1, eb, 3)
+        val = P[:, :, :, None] * cw
+        parts_r.append(np.broadcast_to(verts[:, :, None, None], val.shape).reshape(-1))
+        parts_c.append(np.broadcast_to(cols, val.shape).reshape(-1))
+        parts_v.append(val.reshape(-1))
+    return csr_from_triplets(parts_r, parts_c, parts_v, (n, nf))
+
+
+def null_vectors(m):
+    """Null vectors of P̃: one per closed, bipartite, all-valence-3 component.
+
+    Catmull–Clark is not injective there: adding ``t·s`` (``s = ±1`` alternating over the
+    2-colouring) to the coarse vertices changes no fine point (:mod:`mr.reverse`).
+
+    Parameters
+    ----------
+    m : Mesh
+        The coarse mesh.
+
+    Returns
+    -------
+    list of (verts (k, b) int, vecs (k, b) float)
+        One entry per batch of equal-size components: the components' vertices and their unit
+        null vectors ``s/‖s‖``.
+
+    Examples
+    --------
+    >>> import mr
+    >>> [(v.shape, np.round(np.abs(s) * np.sqrt(8), 12).tolist()) for v, s in null_vectors(mr.shapes.cube())]
+    [((1, 8), [[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]])]
+    """
+    U = (~m.is_boundary_vertex) & (m.valence == 3) & (m.vertex_face_count > 0)
+    comp = m.components
+    # components where every vertex is interior valence 3
+    allU = np.bincount(comp, weights=(~U).astype(float), minlength=m.n_components) == 0
+    rest = np.flatnonzero(allU[comp])
+    out = []
+    if rest.size == 0:
+        return out
+    for verts, eds in _closed_valence3_components(m, rest):  # one batch per component size
+        M = _local_incidence(m, verts, eds)
+        _, sv, vt = np.linalg.svd(M)
+        null = sv[:, -1] < 1e-9 * sv[:, 0]
+        if np.any(null):
+            vec = vt[null, -1]
+            out.append((verts[null], vec / np.linalg.norm(vec, axis=1, keepdims=True)))
+    return out

@@ -1,0 +1,193 @@
+"""The reverse solvers: exact (the local inverse), least squares, smooth (docs/design.md §6).
+
+:func:`reverse_catmull_clark` is the one-off function (a fine Mesh in, ``(coarse, details)``
+out, in the order of ``F = P̃ C + D``); :func:`reverse_positions` the array path on a
+precomputed :class:`~mr.reverse.Unsubdivision`; :func:`exact_reverse_matrix` the exact reverse
+as a sparse matrix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import linalg as spla
+
+from .._core.validation import as_points, check_choice, check_real
+from ..errors import ParameterError
+from ..geometry import detail_frames, to_local, umbrella_operator
+from .connectivity import Unsubdivision, unsubdivide
+from .details import DETAIL_FRAMES, Details
+from .rules import exact_matrix, null_vectors
+
+__all__ = ["exact_reverse_matrix", "reverse_catmull_clark", "reverse_positions", "REVERSE_METHODS"]
+
+#: Choices of :func:`reverse_catmull_clark`'s ``method``.
+REVERSE_METHODS = ("exact", "least-squares", "smooth")
+
+
+def exact_reverse_matrix(unsub: Unsubdivision) -> sp.csr_array:
+    """The local inverse of the Catmull–Clark rules as a sparse matrix (docs/design.md §6).
+
+    Rows per coarse vertex ``v`` (``v'``, ``e'_j``, ``f'_j`` its fine vertex, edge and face
+    points; ``k`` its valence):
+
+    * interior, ``k ≠ 3``: ``v = k/(k−3) v' − 4/(k(k−3)) Σ e'_j + 1/(k(k−3)) Σ f'_j``
+      (eliminate ``Σ v_j = 4 Σ e'_j − k v − 2 Σ f'_j`` from the vertex rule);
+    * boundary: ``v = 2 v' − (e'_1 + e'_2)/2``; fixed corner (``boundary="corner"``) and
+      isolated: ``v = v'``;
+    * interior ``k = 3``: the mean over already recovered neighbours ``a`` of
+      ``4 e'_{va} − f'_1 − f'_2 − a``, in breadth-first layers (rows composed sparsely);
+    * closed components with only interior valence-3 vertices: the minimum-norm least-squares
+      solution of the edge relations ``v_i + v_j = 4 e'_ij − f'_1 − f'_2`` (:mod:`mr.reverse`:
+      Catmull–Clark is singular there when the component is bipartite).
+
+    The weights are those of :mod:`mr.reverse.rules`; the matrix is built once per
+    Unsubdivision and kept.
+
+    Parameters
+    ----------
+    unsub : Unsubdivision
+
+    Returns
+    -------
+    (n_coarse, n_fine) csr_array
+        ``C = A @ F`` with ``F`` in the fine mesh's own vertex order; ``A P̃ = I`` except on the
+        null space described above.
+
+    Examples
+    --------
+    >>> import mr
+    >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.torus(4, 4)))
+    >>> A = exact_reverse_matrix(us)
+    >>> A.shape, bool(np.allclose((A @ us.subdivision_matrix()).toarray(), np.eye(16)))
+    ((16, 64), True)
+    """
+    return unsub.memo("exact_reverse_matrix",
+                      lambda: exact_matrix(unsub.coarse, unsub.boundary, unsub.cc_to_fine))
+
+
+def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local", lam: float = 0.3,
+                          boundary: str = "edge", prefer: str = "auto", vertex_points=None,
+                          unsubdivision: Unsubdivision | None = None):
+    """Reverse one level of Catmull–Clark: coarse mesh plus the details that make it lossless.
+
+    The first step of the paper's Figure 13 pipeline (§5.2, Figure 13 a→b): ``F = P̃ C + D``
+    exactly (docs/design.md §1, §6).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Fine all-quad mesh with subdivision connectivity (ignored if ``unsubdivision`` given).
+    method : {"exact", "least-squares", "smooth"}
+        ``"exact"``: the local inverse of the rules, :func:`exact_reverse_matrix` (zero details
+        on exact Catmull–Clark data). ``"least-squares"``: ``min ‖P̃ C − F‖`` (normal equations,
+        sparse LU): the smallest details of all. ``"smooth"``: Sadeghi & Samavati's smooth
+        reverse, ``min ‖P̃ C − F‖² + lam ‖L C‖²`` with ``L`` the uniform (umbrella) Laplacian of
+        the coarse mesh — a coarse mesh with lower energy (better for editing, paper Fig. 1)
+        for slightly larger details. Solved globally here (their filters are local
+        approximations of the same objective).
+    details : {"local", "global"}
+        Store ``D = F − P̃ C`` in the local frames (:func:`~mr.geometry.detail_frames`,
+        docs/design.md §5) of the subdivided coarse surface ``P̃ C``, so that details follow an
+        edit (the default), or as global vectors.
+    lam : float >= 0
+        Smoothness weight of ``"smooth"``; the range [0.25, 0.5] of Sadeghi & Samavati, default
+        0.3.
+    boundary, prefer, vertex_points :
+        Passed to :func:`~mr.reverse.unsubdivide`.
+    unsubdivision : Unsubdivision, optional
+        Reuse a topology computed before.
+
+    Returns
+    -------
+    coarse : Mesh
+        ``unsubdivision.coarse`` topology with the reversed positions ``C`` (n_coarse, 3).
+    details : Details
+        In the fine mesh's own vertex order; ``F = P̃ C + D`` to rounding.
+
+    Examples
+    --------
+    >>> import mr
+    >>> base = mr.shapes.torus(4, 6)
+    >>> coarse, details = reverse_catmull_clark(mr.catmull_clark(base))
+    >>> bool(np.allclose(coarse.vertices, base.vertices)), details.frame, details.norm() < 1e-12
+    (True, 'local', True)
+    """
+    check_choice(method, "method", REVERSE_METHODS)
+    check_choice(details, "details", DETAIL_FRAMES)
+    lam = check_real(lam, "lam", low=0.0)
+    us = unsubdivision if unsubdivision is not None else unsubdivide(
+        mesh, prefer=prefer, vertex_points=vertex_points, boundary=boundary)
+    F = us.fine.vertices
+    C = reverse_positions(us, method, lam=lam)
+    base = us.apply(C)
+    D = F - base
+    if details == "local":
+        D = to_local(D, detail_frames(us.fine, base))
+    return us.coarse.with_vertices(C), Details(D, details)
+
+
+def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float = 0.3, vertices=None) -> np.ndarray:
+    """Coarse positions of fine positions by ``method`` (the array path of the reverse).
+
+    Parameters
+    ----------
+    unsub : Unsubdivision
+    method : {"exact", "least-squares", "smooth"}
+        As in :func:`reverse_catmull_clark`.
+    lam : float >= 0
+        Smoothness weight of ``"smooth"``.
+    vertices : (n_fine,) or (n_fine, d) array_like of float, optional
+        Fine positions in the fine mesh's order (default: the fine mesh's own).
+
+    Returns
+    -------
+    (n_coarse,) or (n_coarse, d) float64
+
+    Examples
+    --------
+    >>> import mr
+    >>> base = mr.shapes.grid(3, 2)
+    >>> us = mr.unsubdivide(mr.catmull_clark(base))
+    >>> bool(np.allclose(reverse_positions(us), base.vertices))
+    True
+    """
+    check_choice(method, "method", REVERSE_METHODS)
+    lam = check_real(lam, "lam", low=0.0)
+    if vertices is None:
+        F = unsub.fine.vertices
+    else:
+        F, squeeze = as_points(vertices, unsub.n_fine, "vertices", row="fine vertex", error=ParameterError)
+        if squeeze:
+            return reverse_positions(unsub, method, lam=lam, vertices=F)[:, 0]
+    if method == "exact":
+        if vertices is None and unsub.memo("exact_positions") is not None:
+            return unsub.memo("exact_positions").copy()
+        if unsub.memo("exact_reverse_matrix") is None:
+            # quad-local evaluation of the same rules; None only for closed all-valence-3
+            # components, which need the matrix's minimum-norm rows
+            C = unsub.rules.exact(F)
+            if C is not None:
+                return C
+        return exact_reverse_matrix(unsub) @ F
+    P, lu = unsub.memo(("solve", method, lam), lambda: _factor(unsub, method, lam))
+    return lu.solve(P.T @ F[unsub.cc_to_fine])
+
+
+def _factor(unsub, method, lam):
+    """P̃ (CC order) and the LU factors of the normal equations of ``method``."""
+    P = unsub.subdivision.matrix()  # CC order
+    N = (P.T @ P).tocsc()
+    if method == "smooth":
+        L = umbrella_operator(unsub.coarse)
+        N = (N + lam * (L.T @ L)).tocsc()
+    else:
+        # P̃ is singular on closed bipartite all-valence-3 components: add s sᵀ there,
+        # which selects the minimum-norm solution (s ⟂ C), as the exact reverse does.
+        for verts, vec in null_vectors(unsub.coarse):  # batches of equal-size components
+            outer = vec[:, :, None] * vec[:, None, :]
+            rr = np.broadcast_to(verts[:, :, None], outer.shape).reshape(-1)
+            cc_ = np.broadcast_to(verts[:, None, :], outer.shape).reshape(-1)
+            N = N + sp.coo_array((outer.reshape(-1), (rr, cc_)), shape=N.shape)
+        N = sp.csc_array(N)
+    return P, spla.splu(N)
