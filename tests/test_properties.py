@@ -210,7 +210,7 @@ def test_grid_fairing_round_trip(nu, nv, omega, steps, interpolating, seed):
 def test_cc_then_exact_reverse(data, boundary):
     mesh = data.draw(meshes(manifold=True, allow_isolated=False))
     fine = mr.catmull_clark(mesh, 1, boundary=boundary)
-    coarse, det = mr.reverse_catmull_clark(fine, "exact", boundary=boundary)
+    coarse, det = mr.reverse_catmull_clark(fine, "exact", details="global", boundary=boundary)
     assert coarse.n_vertices == mesh.n_vertices
     # ‖A‖∞ ≤ 9 for these valences (docs/numerical_limits.md): 1e-12 holds with margin
     assert rel_err(coarse.vertices, mesh.vertices) <= TOL
