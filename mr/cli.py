@@ -91,7 +91,31 @@ def _figures(args):
     return 0
 
 
-def main(argv=None):
+def main(argv=None) -> int:
+    """The ``mr`` console script: ``mr demo``, ``mr edit``, ``mr view``, ``mr figures``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 2 after a one-line ``mr: error: ...`` for a bad mesh, file or
+        parameter (:class:`mr.MeshError`, FileNotFoundError).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, mr
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> mr.write_mesh(out / "in.ply", mr.catmull_clark(mr.shapes.torus(6, 4)))
+    >>> main(["edit", str(out / "in.ply"), str(out / "out.ply"), "--levels", "1",
+    ...       "--move", "0", "0", "0", "0.1"])  # doctest: +ELLIPSIS
+    moved smooth-coarse vertex 0 by [0.0, 0.0, 0.1]: ... fine vertices changed in ... ms
+    wrote ...out.ply
+    0
+    """
     parser = argparse.ArgumentParser(prog="mr", description="multiresolution editing with local fairing and local inverse")
     sub = parser.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="run the demo on the mesh shipped in data/ and write pictures")

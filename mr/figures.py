@@ -1,7 +1,8 @@
 """The paper's figures, regenerated from the library (shared by the notebooks and ``mr figures``).
 
 Sadeghi & Samavati, "Local Fairing with Local Inverse" (GI 2013). One function per figure,
-``fig_<name>(path) -> Path``, each writing one small PNG (at most 1200 × 500 pixels):
+``fig_<name>(path, ...) -> Path``, each writing one small PNG (at most 1200 × 500 pixels) to
+``path`` (a str or Path; its folder is created) and returning ``path``:
 
 =====================  ================================================================
 function               what it shows
@@ -103,6 +104,11 @@ def sharp_curve(per_edge: int = 6) -> np.ndarray:
     Returns
     -------
     (10 · per_edge, 2) float
+
+    Examples
+    --------
+    >>> sharp_curve(6).shape
+    (60, 2)
     """
     t = np.arange(10) * (2 * np.pi / 10) + np.pi / 2
     r = np.where(np.arange(10) % 2 == 0, 1.0, 0.42)
@@ -119,6 +125,11 @@ def coarse_curve() -> np.ndarray:
     Returns
     -------
     (10, 2) float
+
+    Examples
+    --------
+    >>> coarse_curve().shape
+    (10, 2)
     """
     return np.array([[0.0, 0.0], [2.0, 0.2], [3.0, 1.5], [2.2, 2.3], [3.0, 3.5],
                      [1.6, 4.0], [0.5, 3.0], [-0.6, 3.6], [-1.2, 2.2], [-0.3, 1.3]])
@@ -135,6 +146,12 @@ def terrain(n: int = 53, seed: int = 3) -> np.ndarray:
     -------
     (n, n) float
         Heights in roughly ``[-1, 1]`` on a unit-spaced grid.
+
+    Examples
+    --------
+    >>> Z = terrain(21)
+    >>> Z.shape, bool(np.abs(Z).max() <= 1.0)
+    ((21, 21), True)
     """
     rng = np.random.default_rng(seed)
     f = np.fft.fftfreq(n)[:, None] ** 2 + np.fft.fftfreq(n)[None, :] ** 2
@@ -176,6 +193,11 @@ def matrix_gallery(n: int = 22):
     list of (name, A, A_inverse)
         Dense inverses for the classical matrices (computed with ``numpy.linalg.inv``) and the
         closed-form banded inverses for ``F1 F2`` and ``S``.
+
+    Examples
+    --------
+    >>> [name for name, _, _ in matrix_gallery(22)][-1]
+    'S = S1·S2 (Eq. 16)'
     """
     from . import curves
 
@@ -200,7 +222,20 @@ def matrix_gallery(n: int = 22):
 
 
 def fig_matrices(path, n: int = 22) -> Path:
-    """Spy plots of Eqs. 5–8 and 16 (top) and their inverses (bottom): dense versus banded."""
+    """Spy plots of Eqs. 5–8 and 16 (top) and their inverses (bottom): dense versus banded.
+
+    Parameters
+    ----------
+    path : str or Path
+    n : int
+        Matrix size (even, not a multiple of 4; see :func:`matrix_gallery`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_matrices(pathlib.Path(tempfile.mkdtemp()) / "matrices.png").suffix
+    '.png'
+    """
     gallery = matrix_gallery(n)
     fig = _figure(12, 5)
     axes = fig.subplots(2, len(gallery))
@@ -213,7 +248,20 @@ def fig_matrices(path, n: int = 22) -> Path:
 
 
 def fig_chasing_game(path, steps=(1, 4, 16)) -> Path:
-    """Figure 2: the chasing game ``S_c`` (Eq. 7) applied to a curve with sharp corners."""
+    """Figure 2: the chasing game ``S_c`` (Eq. 7) applied to a curve with sharp corners.
+
+    Parameters
+    ----------
+    path : str or Path
+    steps : sequence of int
+        Numbers of applications of ``S_c`` shown, one panel each.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_chasing_game(pathlib.Path(tempfile.mkdtemp()) / "chasing_game.png").suffix
+    '.png'
+    """
     from . import curves
 
     x = sharp_curve()
@@ -249,7 +297,14 @@ def _atom_panel(ax, x, y, moved, title):
 
 
 def fig_corner_cutting(path) -> Path:
-    """Figures 3–6: the action of F1, F2 (Eq. 8), F1·F2 and S1 (Eq. 14) on a polygon."""
+    """Figures 3–6: the action of F1, F2 (Eq. 8), F1·F2 and S1 (Eq. 14) on a polygon.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_corner_cutting(pathlib.Path(tempfile.mkdtemp()) / "corner_cutting.png").suffix
+    '.png'
+    """
     from . import curves
 
     t = np.arange(12) * (2 * np.pi / 12)
@@ -273,7 +328,20 @@ def fig_corner_cutting(path) -> Path:
 
 
 def fig_three_S(path, omega: float = 0.25) -> Path:
-    """Figure 7: three applications of S (Eq. 16, ω = 1/4) on a coarse closed curve."""
+    """Figure 7: three applications of S (Eq. 16, ω = 1/4) on a coarse closed curve.
+
+    Parameters
+    ----------
+    path : str or Path
+    omega : float
+        The curve ω of Eq. 14 (1/4 gives Eq. 16).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_three_S(pathlib.Path(tempfile.mkdtemp()) / "three_S.png").suffix
+    '.png'
+    """
     from . import curves
 
     x = coarse_curve()
@@ -291,7 +359,14 @@ def fig_three_S(path, omega: float = 0.25) -> Path:
 
 
 def fig_subdivision(path) -> Path:
-    """Figure 8: three levels of duplication + 3×S (ω = 1/4), next to the cubic B-spline."""
+    """Figure 8: three levels of duplication + 3×S (ω = 1/4), next to the cubic B-spline.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_subdivision(pathlib.Path(tempfile.mkdtemp()) / "subdivision.png").suffix
+    '.png'
+    """
     from . import curves
 
     x = coarse_curve()
@@ -315,6 +390,12 @@ def fig_local_effect(path) -> Path:
 
     Left: a coarse corner a–b–c and the fine polygon; right: the mask of Eq. 20 (the fine points
     one coarse point influences), which is what makes the effect local.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_local_effect(pathlib.Path(tempfile.mkdtemp()) / "local_effect.png").suffix
+    '.png'
     """
     from . import analysis, curves
 
@@ -353,6 +434,18 @@ def fig_turning_angles(path, levels: int = 8) -> Path:
     Right: ``max/min`` of the divided differences of a subdivided straight line
     (``mr.analysis.linear_speed_ratio``): 1 for parametrically C¹ schemes, growing without bound
     for the paper's schemes (their limit parametrization is not differentiable).
+
+    Parameters
+    ----------
+    path : str or Path
+    levels : int
+        Subdivision levels measured.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_turning_angles(pathlib.Path(tempfile.mkdtemp()) / "turning_angles.png").suffix
+    '.png'
     """
     from . import analysis
 
@@ -404,6 +497,11 @@ def terrain_steps(steps=(1, 2), omega: float = 0.25):
     -------
     list of (nu, nv) float
         ``[terrain(), S^k terrain for k in steps]``.
+
+    Examples
+    --------
+    >>> [Z.shape for Z in terrain_steps()]
+    [(53, 53), (53, 53), (53, 53)]
     """
     from . import curves
 
@@ -412,7 +510,14 @@ def terrain_steps(steps=(1, 2), omega: float = 0.25):
 
 
 def fig_terrain(path) -> Path:
-    """Figure 9: (a) a 53 × 53 coarse terrain, (b), (c) one and two steps of interpolating S."""
+    """Figure 9: (a) a 53 × 53 coarse terrain, (b), (c) one and two steps of interpolating S.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_terrain(pathlib.Path(tempfile.mkdtemp()) / "terrain.png").suffix
+    '.png'
+    """
     Zs = terrain_steps()
     lo, hi = Zs[0].min(), Zs[0].max()
     cam = [(-0.55, -0.95, 1.35), (0.5, 0.5, 0.0), (0, 0, 1)]
@@ -430,6 +535,12 @@ def red_green_data(iterations: int = 3, omega: float = 0.5):
     dict with ``fine`` (bunny_semiregular), ``fine_faired`` (``iterations`` × LocalFairing),
     ``coarse`` (Catmull–Clark of bunny_base), ``op`` (LocalFairing of ``coarse``),
     ``after_green``, ``after_red`` ((n, 3) positions after the first / second class step).
+
+    Examples
+    --------
+    >>> d = red_green_data(iterations=1)
+    >>> d["op"].n_classes
+    2
     """
     from .datasets import load_data
     from .fairing import LocalFairing
@@ -454,6 +565,12 @@ def fig_red_green(path) -> Path:
     (a) the semi-regular bunny (19 202 quads), (b) after 3 iterations (ω = 0.5); (c) the CC
     mesh of the 1200-quad base, (d) green class moved (red dots: the fixed class), (e) red class
     moved (green dots: now fixed).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_red_green(pathlib.Path(tempfile.mkdtemp()) / "red_green.png").suffix
+    '.png'
     """
     d = red_green_data()
     coarse, op = d["coarse"], d["op"]
@@ -483,6 +600,11 @@ def adaptive_data(threshold: float = 0.35, omega: float = 0.5, target_faces: int
     dict with ``mesh`` (decimated pymeshlab bunny), ``one``, ``two`` (AdaptiveFairing with
     passes = 1, 2), ``restored`` (``two.inverse(two.faired)``), ``error`` (max |restored − V|
     relative to the bounding-box diagonal).
+
+    Examples
+    --------
+    >>> bool(adaptive_data()["error"] < 1e-12)
+    True
     """
     from .datasets import load_scan
     from .fairing import AdaptiveFairing
@@ -502,7 +624,14 @@ def _umbrella(mesh, V):
 
 
 def fig_adaptive(path) -> Path:
-    """Figure 12: adaptive local fairing of a coarse triangle mesh (two passes) and its inverse."""
+    """Figure 12: adaptive local fairing of a coarse triangle mesh (two passes) and its inverse.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_adaptive(pathlib.Path(tempfile.mkdtemp()) / "adaptive.png").suffix
+    '.png'
+    """
     d = adaptive_data()
     mesh, one, two = d["mesh"], d["one"], d["two"]
     sel1, sel2 = one.selected[0], two.selected[1]
@@ -531,6 +660,11 @@ def filter_banks(m: int = 16):
     list of (name, Filters)
         Trial reverse Chaikin, its Laplacian-smoothed version (``S = I − K/4``, dense
         ``S⁻¹``), and its version with the paper's ``S = S1·S2`` (ω = 1/4, banded ``S⁻¹``).
+
+    Examples
+    --------
+    >>> [name for name, _ in filter_banks(8)]
+    ['trial Chaikin', 'Laplacian S', 'S = S1·S2']
     """
     from . import filters
 
@@ -542,7 +676,20 @@ def filter_banks(m: int = 16):
 
 def fig_filters(path, m: int = 16) -> Path:
     """Figure 1: smooth multiresolution filters ``A = S·Ã``, ``P = P̃·S⁻¹`` (B, Q trial), as
-    spy plots: with the Laplacian ``P`` is dense, with ``S = S1·S2`` every filter is banded."""
+    spy plots: with the Laplacian ``P`` is dense, with ``S = S1·S2`` every filter is banded.
+
+    Parameters
+    ----------
+    path : str or Path
+    m : int
+        Coarse points of the closed curve (``2m`` fine).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_filters(pathlib.Path(tempfile.mkdtemp()) / "filters.png").suffix
+    '.png'
+    """
     banks = filter_banks(m)
     fig = _figure(12, 5)
     axes = fig.subplots(len(banks), 4)
@@ -575,10 +722,6 @@ def fig_figure13(path, mesh="bunny_semiregular", data=None) -> Path:
         Passed to :func:`mr.editor.figure13` (ignored if ``data`` is given).
     data : dict, optional
         A result of :func:`mr.editor.figure13`, to render without recomputing.
-
-    Returns
-    -------
-    Path
 
     Examples
     --------
@@ -622,6 +765,13 @@ def write_all(out_dir) -> list[Path]:
     -------
     list of Path
         The PNGs written, in :data:`FIGURES` order.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> paths = write_all(tempfile.mkdtemp())  # doctest: +SKIP
+    >>> [p.name for p in paths][:2]  # doctest: +SKIP
+    ['matrices.png', 'chasing_game.png']
     """
     os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
     out = Path(out_dir)

@@ -22,7 +22,7 @@ __all__ = ["Viewer", "view"]
 
 
 class Viewer:
-    """A pyvista plotter bound to an editor.
+    """A pyvista plotter bound to an editor (the interactive Figure 13: drag C, see F').
 
     Parameters
     ----------
@@ -30,6 +30,23 @@ class Viewer:
     off_screen : bool
         Render without a window (tests, screenshots).
     window_size : (int, int)
+        Pixels.
+
+    Attributes
+    ----------
+    editor : mr.Editor
+    plotter : pyvista.Plotter
+    picked : int or None
+        The picked smooth-coarse vertex.
+
+    Examples
+    --------
+    >>> import mr
+    >>> v = Viewer(mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1), off_screen=True)
+    >>> v.pick(3); v.drag_to([1.5, 0.0, 0.3])
+    >>> v.editor.can_undo
+    True
+    >>> v.plotter.close()
     """
 
     def __init__(self, editor, off_screen: bool = False, window_size=(1000, 800)):
@@ -75,7 +92,19 @@ class Viewer:
 
     # ------------------------------------------------------------------ actions
     def pick(self, vertex: int):
-        """Select smooth-coarse vertex ``vertex`` and put a drag sphere on it."""
+        """Select smooth-coarse vertex ``vertex`` and put a drag sphere on it.
+
+        Parameters
+        ----------
+        vertex : int
+            Smooth-coarse vertex id, ``0 .. editor.smooth.n_vertices - 1``.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.pick(3); v.picked
+        3
+        >>> v.plotter.close()
+        """
         from ._core.validation import check_int
 
         n = self.editor.smooth.n_vertices
@@ -88,7 +117,19 @@ class Viewer:
                                                      color="#e4572e", interaction_event="end")
 
     def drag_to(self, position):
-        """Move the picked vertex to ``position`` (3,) and update the fine mesh live."""
+        """Move the picked vertex to ``position`` and update the fine mesh live.
+
+        Parameters
+        ----------
+        position : (3,) float
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.pick(3); v.drag_to([1.5, 0.0, 0.3])
+        >>> v.editor.smooth.vertices[3].tolist()
+        [1.5, 0.0, 0.3]
+        >>> v.plotter.close()
+        """
         if self.picked is None:
             from .errors import ParameterError
 
@@ -97,24 +138,74 @@ class Viewer:
         self._refresh()
 
     def undo(self):
+        """Undo the last edit (key ``u``) and redraw.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.undo(); v.editor.can_undo
+        False
+        >>> v.plotter.close()
+        """
         self.editor.undo()
         self._refresh()
 
     def redo(self):
+        """Redo the last undone edit (key ``r``) and redraw.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.redo(); v.editor.can_redo
+        False
+        >>> v.plotter.close()
+        """
         self.editor.redo()
         self._refresh()
 
     def toggle_cage(self):
+        """Show or hide the smooth coarse cage (key ``c``).
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.toggle_cage(); bool(v.cage_actor.GetVisibility())
+        False
+        >>> v.plotter.close()
+        """
         vis = not self.cage_actor.GetVisibility()
         self.cage_actor.SetVisibility(vis)
         self.points_actor.SetVisibility(vis)
         self.plotter.render()
 
     def toggle_highlight(self):
+        """Colour the moved fine vertices or not (key ``h``).
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.toggle_highlight(); v.highlight
+        False
+        >>> v.plotter.close()
+        """
         self.highlight = not self.highlight
         self._refresh()
 
     def save(self, session="mr_session.npz", mesh="mr_edited.ply"):
+        """Save the session (:meth:`mr.Editor.save`) and the fine mesh (key ``s``), atomically.
+
+        Parameters
+        ----------
+        session, mesh : str or Path
+
+        Returns
+        -------
+        (Path, Path)
+
+        Examples
+        --------
+        >>> v = _example_viewer(); import tempfile, pathlib
+        >>> out = pathlib.Path(tempfile.mkdtemp())
+        >>> [p.name for p in v.save(out / "s.npz", out / "m.ply")]
+        ['s.npz', 'm.ply']
+        >>> v.plotter.close()
+        """
         from .io import write_mesh
 
         self.editor.save(session)
@@ -134,17 +225,63 @@ class Viewer:
         self.plotter.render()
 
     def screenshot(self, path):
-        """Write the current view to a PNG."""
+        """Write the current view to a PNG.
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        (h, w, 3) uint8
+            The image.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); import tempfile, pathlib
+        >>> v.screenshot(pathlib.Path(tempfile.mkdtemp()) / "v.png").ndim
+        3
+        >>> v.plotter.close()
+        """
         self.plotter.render()
         return self.plotter.screenshot(str(path), return_img=True)
 
     def show(self):
+        """Open the window and block until it is closed (not off screen)."""
         self.plotter.show()
 
 
+def _example_viewer():
+    """An off-screen viewer of a small editor (for the examples)."""
+    from .editor import Editor
+    from .shapes import torus
+    from .subdivision import catmull_clark
+
+    return Viewer(Editor(catmull_clark(torus(6, 4)), levels=1), off_screen=True)
+
+
 def view(editor, off_screen: bool = False, **kwargs) -> Viewer:
-    """Open the interactive editor window (returns the :class:`Viewer`; blocks until closed
-    unless ``off_screen``)."""
+    """Open the interactive editor window (blocks until closed unless ``off_screen``).
+
+    Parameters
+    ----------
+    editor : mr.Editor
+    off_screen : bool
+    **kwargs
+        Passed to :class:`Viewer` (``window_size``).
+
+    Returns
+    -------
+    Viewer
+
+    Examples
+    --------
+    >>> import mr
+    >>> v = view(mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1), off_screen=True)
+    >>> v.picked is None
+    True
+    >>> v.plotter.close()
+    """
     v = Viewer(editor, off_screen=off_screen, **kwargs)
     if not off_screen:
         v.show()

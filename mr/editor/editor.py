@@ -385,11 +385,7 @@ class Editor:
         >>> bool(np.array_equal(ed.undo().vertices, before))
         True
         """
-        if self._history:
-            ids, old, new = self._history.pop()
-            self._future.append((ids, old, new))
-            self.last_edit = self._apply(ids, old)
-        return self.fine
+        return self._replay(self._history, self._future, 1)
 
     def redo(self) -> Mesh:
         """Redo the last undone edit (no-op if there is none); return the fine mesh.
@@ -403,10 +399,15 @@ class Editor:
         >>> bool(np.array_equal(ed.redo().vertices, after))
         True
         """
-        if self._future:
-            ids, old, new = self._future.pop()
-            self._history.append((ids, old, new))
-            self.last_edit = self._apply(ids, new)
+        return self._replay(self._future, self._history, 2)
+
+    def _replay(self, source: list, target: list, which: int) -> Mesh:
+        """Move the top edit ``(ids, old, new)`` of ``source`` onto ``target`` and apply its
+        positions ``which`` (1: old, for undo; 2: new, for redo)."""
+        if source:
+            entry = source.pop()
+            target.append(entry)
+            self.last_edit = self._apply(entry[0], entry[which])
         return self.fine
 
     # ------------------------------------------------------------------ sessions
