@@ -170,6 +170,10 @@ def estimate_scores(Q, whole, roles, X, comp, ncomp, boundary):
     return score, cover, ok
 
 
+def _odd_cycle(face: int, why: str):
+    raise TopologyError(f"no Catmull–Clark subdivision connectivity: face {face}: {why}")
+
+
 class Labels:
     """Colourings of the fine vertex graph shared by all candidate labellings.
 
@@ -234,12 +238,9 @@ class Labels:
         same = la == lb
         if np.any(same):
             f = int(np.flatnonzero(same)[0])
-            raise TopologyError(
-                f"no Catmull–Clark subdivision connectivity: face {f}: adjacent corners "
-                f"{int(Q[f, 0])} and {int(Q[f, 1])} are joined by a path of quad diagonals, so the "
-                f"vertex graph has an odd cycle and cannot be split into edge points and "
-                f"vertex/face points"
-            )
+            _odd_cycle(f, f"adjacent corners {int(Q[f, 0])} and {int(Q[f, 1])} are joined by a path of "
+                          f"quad diagonals, so the vertex graph has an odd cycle and cannot be split "
+                          f"into edge points and vertex/face points")
         if k == 2:  # (one mesh component: its corners alternate, checked just above)
             partner = np.array([1, 0])
             bad = np.zeros(0, bool)
@@ -250,11 +251,8 @@ class Labels:
             bad = (partner[la] != lb) | (partner[lb] != la)
         if np.any(bad):
             f = int(np.flatnonzero(bad)[0])
-            raise TopologyError(
-                f"no Catmull–Clark subdivision connectivity: face {f}: the vertex graph has an odd "
-                f"cycle through this face (its 2-colouring into edge points and vertex/face points "
-                f"fails)"
-            )
+            _odd_cycle(f, "the vertex graph has an odd cycle through this face (its 2-colouring into "
+                          "edge points and vertex/face points fails)")
         lo = np.where(partner >= 0, np.minimum(np.arange(k), partner), np.arange(k))
         ulo, comp_of_d = np.unique(lo, return_inverse=True)
         self.ncomp = ulo.size
