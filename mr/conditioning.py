@@ -14,12 +14,11 @@ neighbours, each weighted ω; docs/design.md §6).
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 
 import numpy as np
 
-from ._core.validation import check_int, check_real
+from ._core.validation import check_in_range, check_int
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError
 
 __all__ = [
@@ -39,14 +38,10 @@ def check_mesh_omega(omega) -> float:
     >>> check_mesh_omega(0.5)
     0.5
     """
-    try:
-        return check_real(omega, "omega", low=0.0, high=1.0, high_open=True, why="the mesh omega of Eq. 17")
-    except ParameterError:
-        if isinstance(omega, numbers.Real) and not isinstance(omega, (bool, np.bool_)) and math.isfinite(omega):
-            raise ParameterError(
-                f"omega must satisfy 0 <= omega < 1 (Eq. 17; at omega = 1 a vertex lands on M(P) and "
-                f"Eq. 18 divides by zero), got {omega!r}") from None
-        raise
+    return check_in_range(
+        omega, "omega", low=0.0, high=1.0, why="the mesh omega of Eq. 17",
+        outside=lambda w: (f"omega must satisfy 0 <= omega < 1 (Eq. 17; at omega = 1 a vertex lands on "
+                           f"M(P) and Eq. 18 divides by zero), got {w!r}"))
 
 
 # (ROUND_TRIP_TOLERANCE, from mr.errors: the error above which construction warns)
@@ -151,7 +146,7 @@ def amplification_estimate(omega: float, iterations: int = 1, n_classes: int = 2
     Examples
     --------
     >>> round(amplification_estimate(0.5, 1, 2))  # about 2·(1 − ω)^−2
-    9
+    8
     """
     w = check_mesh_omega(omega)
     it = check_int(iterations, "iterations")

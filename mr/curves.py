@@ -46,15 +46,13 @@ so any n ≥ 3 works).
 
 from __future__ import annotations
 
-import math
-import numbers
 from functools import reduce
 
 import numpy as np
 import scipy.sparse as sp
 
 from mr._core.sparse import csr_from_triplets, repeated_product
-from mr._core.validation import (as_points, check_choice, check_flag, check_int, check_real,
+from mr._core.validation import (as_points, check_choice, check_flag, check_in_range, check_int,
                                  first_nonfinite_row, real_array)
 from mr.conditioning import check_round_trip
 from mr.errors import MeshError, ParameterError
@@ -117,16 +115,13 @@ def check_curve_omega(omega):
     >>> check_curve_omega(0.25)
     0.25
     """
-    try:
-        return check_real(omega, "omega", low=0.0, high=0.5, high_open=True, why="the curve omega of Eq. 14")
-    except ParameterError:
-        if isinstance(omega, numbers.Real) and not isinstance(omega, (bool, np.bool_)) and math.isfinite(omega):
-            if float(omega) == 0.5:
-                raise ParameterError(
-                    "omega = 1/2 makes the fairing singular (a moved point goes to the midpoint of its "
-                    "neighbours and its own position is lost); use omega in [0, 1/2)") from None
-            raise ParameterError(f"omega must lie in [0, 1/2) (the curve omega of Eq. 14), got {omega!r}") from None
-        raise
+    def outside(w):
+        if float(w) == 0.5:
+            return ("omega = 1/2 makes the fairing singular (a moved point goes to the midpoint of its "
+                    "neighbours and its own position is lost); use omega in [0, 1/2)")
+        return f"omega must lie in [0, 1/2) (the curve omega of Eq. 14), got {w!r}"
+
+    return check_in_range(omega, "omega", low=0.0, high=0.5, why="the curve omega of Eq. 14", outside=outside)
 
 
 _check_omega = check_curve_omega
@@ -752,6 +747,14 @@ def fair(points, omega=0.25, iterations=1, closed=True, order="12"):
     -------
     faired : (n, d) or (n,) ndarray
         A new array (the input is not modified).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.random.default_rng(0).standard_normal((16, 2))
+    >>> y = fair(x, 0.25, iterations=2)
+    >>> bool(np.abs(unfair(y, 0.25, iterations=2) - x).max() < 1e-12)
+    True
     """
     w = _check_omega(omega)
     iterations = check_int(iterations, "iterations", 0)
@@ -776,6 +779,13 @@ def unfair(points, omega=0.25, iterations=1, closed=True, order="12"):
     Returns
     -------
     restored : (n, d) or (n,) ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.arange(8.0)
+    >>> bool(np.allclose(unfair(fair(x, 0.25, closed=False), 0.25, closed=False), x))
+    True
 
     Warns
     -----
@@ -840,6 +850,14 @@ class CurveFairing:
     closed : bool
     order : {"12", "21"}
         As in :func:`fairing_matrix`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cf = CurveFairing(16, 0.25)
+    >>> x = np.random.default_rng(0).standard_normal((16, 3))
+    >>> bool(np.allclose(cf.apply(x, iterations=2), fair(x, 0.25, iterations=2)))
+    True
     """
 
     def __init__(self, n, omega=0.25, closed=True, order="12"):
@@ -968,6 +986,13 @@ def fair_grid(grid, omega=0.25, iterations=1, interpolating=True, order="12"):
     Returns
     -------
     faired : ndarray, same shape as ``grid``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Z = np.random.default_rng(0).random((9, 9))
+    >>> bool(np.abs(unfair_grid(fair_grid(Z, 0.25, 2), 0.25, 2) - Z).max() < 1e-12)
+    True
     """
     return _grid(grid, omega, iterations, interpolating, order, inverse=False)
 
@@ -1021,6 +1046,12 @@ def subdivision_matrix(n, iterations=1, averaging="fairing", omega=0.25, closed=
     -------
     P : (2n, n) csr_array
         Rows sum to 1 (affine). Fine points = ``P @ coarse``.
+
+    Examples
+    --------
+    >>> P = subdivision_matrix(8, iterations=1)          # Eq. 20 at ω = 1/4
+    >>> P.shape, sorted(P.toarray()[2][P.toarray()[2] > 0].tolist())
+    ((16, 8), [0.0625, 0.1875, 0.75])
     """
     n = _check_n(n, 2, "coarse points")
     iterations = check_int(iterations, "iterations", 0)
@@ -1069,6 +1100,13 @@ def subdivide(points, levels=1, iterations=1, averaging="fairing", omega=0.25, c
     Returns
     -------
     fine : (n · 2**levels, d) or (n · 2**levels,) ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[0.0, 0], [1, 0], [1, 1], [0, 1]])
+    >>> subdivide(square, levels=3, iterations=3).shape   # Figure 8
+    (32, 2)
     """
     levels = check_int(levels, "levels", 0)
     iterations = check_int(iterations, "iterations", 0)

@@ -137,6 +137,13 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     W : (n, n) csr_array of float64
         Non-negative, zero diagonal, support on mesh edges, each row sums to 1 or is empty
         (fixed and isolated vertices).
+
+    Examples
+    --------
+    >>> import mr
+    >>> W = fairing_weights(mr.shapes.torus(4, 4))
+    >>> W.shape, float(W.sum(axis=1).min())
+    ((16, 16), 1.0)
     """
     mesh = check_mesh(mesh)
     boundary = _check_boundary(boundary)
@@ -263,6 +270,12 @@ def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
     (n,) float64
         Dimensionless; 0 where the vertex is at its ring average (flat regular regions) and for
         isolated vertices.
+
+    Examples
+    --------
+    >>> import mr
+    >>> coarseness(mr.shapes.torus(8, 8)).shape
+    (64,)
     """
     mesh = check_mesh(mesh)
     n = mesh.n_vertices
@@ -555,6 +568,15 @@ class LocalFairing(_FairingBase):
     (ω = 0.9, 10 iterations: 10^20 amplification, nothing is left of V). The paper's
     "exact local inverse" is exact in exact arithmetic; in floating point, keep
     ``(1 − ω)^(−2·iterations)`` well below 10^4 if edits must round-trip to 1e-12.
+
+    Examples
+    --------
+    >>> import numpy as np, mr
+    >>> m = mr.shapes.torus(8, 8)
+    >>> op = mr.LocalFairing(m, omega=0.5, iterations=2)
+    >>> V = op.apply()                       # (64, 3), Eq. 17 class by class
+    >>> bool(np.abs(op.inverse(V) - m.vertices).max() < 1e-12)   # Eq. 18
+    True
     """
 
     def __init__(self, mesh: Mesh, omega: float = 0.5, iterations: int = 1, coloring=None,
@@ -627,6 +649,13 @@ def fair(mesh: Mesh, omega: float = 0.5, iterations: int = 1, **kwargs) -> Mesh:
     Returns
     -------
     Mesh
+        Same topology, positions ``LocalFairing(mesh, omega, iterations, **kwargs).apply()``.
+
+    Examples
+    --------
+    >>> import mr
+    >>> mr.fair(mr.shapes.torus(8, 8), 0.5, 3).n_vertices
+    64
     """
     op = LocalFairing(mesh, omega, iterations, **kwargs)
     return mesh.with_vertices(op.apply(mesh.vertices))
@@ -670,6 +699,14 @@ class AdaptiveFairing(_FairingBase):
     faired : (n, 3) float
         ``apply(mesh.vertices)``.
     coarseness_before, coarseness_after : (n,) float
+
+    Examples
+    --------
+    >>> import numpy as np, mr
+    >>> m = mr.shapes.torus(8, 8)
+    >>> op = mr.AdaptiveFairing(m, 0.5, threshold=0.0, iterations=2)
+    >>> bool(np.abs(op.inverse(op.faired) - m.vertices).max() < 1e-12)
+    True
     """
 
     def __init__(self, mesh: Mesh, omega: float = 0.5, *, threshold: float = 0.15, mask=None,

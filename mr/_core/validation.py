@@ -183,3 +183,22 @@ def as_ids(ids, n: int, what: str = "vertex ids") -> np.ndarray:
     if np.any(bad):
         raise ParameterError(f"{what}: id {int(arr[bad][0])} is out of range 0..{n - 1}")
     return arr.astype(np.int64)
+
+
+def check_in_range(value, name: str, *, low: float, high: float, high_open: bool = True,
+                   why: str = "", outside=None) -> float:
+    """:func:`check_real`, but a finite real number outside the interval raises
+    ``ParameterError(outside(value))``: the domain's own message (e.g. why ω = 1 is singular).
+
+    Examples
+    --------
+    >>> check_in_range(0.25, "omega", low=0.0, high=0.5, outside=lambda w: f"omega {w} is too big")
+    0.25
+    """
+    try:
+        return check_real(value, name, low=low, high=high, high_open=high_open, why=why)
+    except ParameterError:
+        real = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+        if outside is None or not real or not np.isfinite(float(value)):
+            raise
+        raise ParameterError(outside(value)) from None

@@ -5,40 +5,11 @@
 * :mod:`mr.filters.surface` — one Catmull–Clark level of a surface; ``omega`` there is the
   *mesh* ω of Eq. 17.
 
-Everything is re-exported here, so ``mr.filters.X`` works for every public name of both.
+Every public name of both is re-exported here, so ``mr.filters.X`` keeps working.
 """
 
-from .curve import (
-    Filters,
-    chaikin,
-    cubic_bspline,
-    decompose_levels,
-    detail_energy,
-    filters_factory,
-    laplacian_filters,
-    optimal_detail_omega,
-    rect_bandwidth,
-    reconstruct_levels,
-    scan_section,
-    smooth_filters,
-    trial_filters,
-)
-from .surface import SurfaceFilters, surface_filters
+from . import curve, surface
+from .curve import *  # noqa: F401,F403  (the names of curve.__all__)
+from .surface import *  # noqa: F401,F403  (the names of surface.__all__)
 
-__all__ = [
-    "Filters",
-    "chaikin",
-    "cubic_bspline",
-    "trial_filters",
-    "smooth_filters",
-    "laplacian_filters",
-    "detail_energy",
-    "optimal_detail_omega",
-    "filters_factory",
-    "decompose_levels",
-    "reconstruct_levels",
-    "rect_bandwidth",
-    "scan_section",
-    "SurfaceFilters",
-    "surface_filters",
-]
+__all__ = [*curve.__all__, *surface.__all__]

@@ -335,6 +335,13 @@ def chaikin(n, closed=True):
     Returns
     -------
     Filters
+        ``A`` (n, N), ``B`` (n, N), ``P`` (N, n), ``Q`` (N, n), biorthogonal.
+
+    Examples
+    --------
+    >>> bank = chaikin(8)
+    >>> bank.biorthogonality_error()["dual"] == 0.0
+    True
 
     Notes
     -----
@@ -411,10 +418,19 @@ def cubic_bspline(n, closed=True):
     Returns
     -------
     Filters
+        Biorthogonal up to rounding; ``bank.bandwidth()`` does not grow with ``n``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> F = np.random.default_rng(1).standard_normal((16, 3))
+    >>> C, D = cubic_bspline(8).decompose(F)
+    >>> bool(np.allclose(cubic_bspline(8).reconstruct(C, D), F))
+    True
 
     Notes
     -----
-    Periodic (docs/design.md §6, indices mod N = 2n / mod n):
+    The periodic rules of docs/design.md §6 (fine indices mod 2n, coarse and detail mod n):
 
     * ``P``: ``f_2i = ⅛c_{i-1} + ¾c_i + ⅛c_{i+1}``, ``f_2i+1 = ½(c_i + c_{i+1})``
     * ``A`` row i: ``[-½, 2, -½]`` on ``f_{2i-1..2i+1}``
