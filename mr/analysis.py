@@ -270,7 +270,7 @@ def scheme_mask(iterations: int = 1, averaging: str = "fairing", omega: float = 
     Examples
     --------
     >>> scheme_mask(1, "fairing", 0.25).fraction_string()  # Eq. 20: [3/16, 3/4, 1/16], [3/4, 1/4]
-    '[1/16, 1/4, 3/4, 3/4, 3/16]'
+    '(1, 4, 12, 12, 3)/16'
     """
     from . import curves  # lazy: curves is written separately and only needed here
 

@@ -175,12 +175,8 @@ def laplacian_operator(n, closed=True):
 def laplacian_smoothing_matrix(n, closed=True):
     """Curve Laplacian smoothing ``S_l = I - K`` of Eq. 6: every point to its neighbours' midpoint.
 
-    Parameters
-    ----------
-    n : int
-        Number of curve points, ``n >= 3``.
-    closed : bool
-        Periodic (Eq. 6). Open: end rows are the identity (ends fixed).
+    ``n >= 3`` curve points; ``closed``: periodic (Eq. 6), else the end rows are the identity
+    (ends fixed).
 
     Returns
     -------
@@ -196,6 +192,11 @@ def laplacian_smoothing_matrix(n, closed=True):
     or 38% (n ≡ 2 mod 4) non-zero — not banded, but not 100% full either, because ``S_l`` only
     couples points of opposite parity. The anchored Laplacian (one row replaced by the identity)
     has a ~98%-full inverse.
+
+    Examples
+    --------
+    >>> laplacian_smoothing_matrix(4).toarray()[0].tolist()
+    [0.0, 0.5, 0.0, 0.5]
     """
     n, closed = _check_curve(n, closed, 3)
     if closed:

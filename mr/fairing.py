@@ -436,6 +436,11 @@ class _FairingBase:
             return self.mesh.vertices, False
         return as_points(V, self.mesh.n_vertices, "V", error=MeshError)
 
+    def _run(self, V, inverse: bool) -> np.ndarray:
+        X, squeeze = self._positions(V)
+        Y = self._steps.run(X, self._repeats, inverse=inverse)
+        return Y[:, 0] if squeeze else Y
+
     def apply(self, V=None) -> np.ndarray:
         """Fair positions: every step of Eq. 17 in order.
 
@@ -448,25 +453,15 @@ class _FairingBase:
         -------
         (n, d) float64 (same shape as V)
         """
-        X, squeeze = self._positions(V)
-        Y = self._steps.run(X, self._repeats, inverse=False)
-        return Y[:, 0] if squeeze else Y
+        return self._run(V, inverse=False)
 
     def inverse(self, V) -> np.ndarray:
         """Undo :meth:`apply` exactly with Eq. 18, steps in reverse order.
 
-        Parameters
-        ----------
-        V : (n, d) or (n,) float
-            Faired (possibly edited) positions. Not modified.
-
-        Returns
-        -------
-        (n, d) float64 (same shape as V)
+        ``V`` : (n, d) or (n,) float, the faired (possibly edited) positions, not modified;
+        returns (n, d) float64 of the same shape.
         """
-        X, squeeze = self._positions(V)
-        Y = self._steps.run(X, self._repeats, inverse=True)
-        return Y[:, 0] if squeeze else Y
+        return self._run(V, inverse=True)
 
     def matrix(self) -> sp.csr_array:
         """(n, n) csr_array S with ``S @ V == apply(V)`` (product of the per-step matrices)."""
