@@ -55,8 +55,9 @@ def main(quick: bool = False) -> str:
     lift = 0.05 * fine.bbox_diagonal * np.array([0.0, 0.0, 1.0])
     _step("first edit: move_region (also builds the editor's lazy lookups)",
           lambda: ed.move_region(c, lift, radius=2.0), log)
-    res = _step("second edit: move_region (incremental)", lambda: ed.move_region(c, lift, radius=2.0), log)
+    _step("second edit: move_region (incremental)", lambda: ed.move_region(c, lift, radius=2.0), log)
     changed = ed.last_edit.changed.size
+    res = _step("the edited fine mesh (a copy of the positions)", lambda: ed.fine, log)
     full = _step("full recompute (check)", ed.full_recompute, log)
     err = float(np.abs(full.vertices - res.vertices).max() / fine.bbox_diagonal)
     with tempfile.TemporaryDirectory() as tmp:
@@ -83,7 +84,7 @@ def main(quick: bool = False) -> str:
         f"(machine: 24 GiB); PLY written: {size / 1e6:.0f} MB",
         f"- incremental edit vs full recompute: max difference {err:.1e} of the diagonal"
         + f"; fine vertices recomputed by the second edit: {changed:,} (its incremental update: "
-        f"{ed.last_edit.seconds * 1e3:.1f} ms; the rest of the step builds the returned Mesh)",
+        f"{ed.last_edit.seconds * 1e3:.1f} ms of the step; the rest is finding the region)",
     ]
     return "\n".join(lines)
 

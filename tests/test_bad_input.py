@@ -455,7 +455,7 @@ CASES = [
     C("session-empty", session_bytes_case(lambda raw: b""), MeshFileError, r"is empty"),
     C("session-garbage", session_bytes_case(lambda raw: GARBAGE), MeshFileError, r"not an \.npz archive"),
     C("session-crafted-nan-smooth", session_case(_set("smooth", lambda a: nan_row(a["smooth"], 5))), MeshFileError, r"coarse vertex 5 is not finite"),
-    C("session-crafted-history-ids", session_case(_set("h0_ids", np.array([999]))), MeshFileError, r"history entry 0 has invalid coarse vertex ids"),
+    C("session-crafted-history-ids", session_case(_set("h0_ids", np.array([999]))), MeshFileError, r"history entry 0 has invalid vertex ids of level 0"),
     C("session-crafted-history-count", session_case(_set("n_history", np.array(4))), MeshFileError, r"history entry 1 of 4 is missing"),
     C("session-crafted-params-key", session_case(_set("params", np.array(json.dumps({"levels": 1, "evil": 1})))), MeshFileError, r"\['evil'\]"),
     C("session-crafted-params-json", session_case(_set("params", np.array("{levels"))), MeshFileError, r"not valid JSON"),

@@ -43,7 +43,7 @@ def test_levels_are_meshes_and_the_initial_state_is_the_input(editor, fine):
     assert coarse.n_vertices == smooth.n_vertices == 192
     # smooth shares the coarse topology (no copy of the faces)
     assert smooth.face_indices is coarse.face_indices
-    assert _rel(coarse.vertices, editor.multires.coarse.vertices, fine) < 1e-13  # C̃ = S⁻¹ S C̃
+    assert _rel(coarse.vertices, mr.decompose(fine, 2).coarse.vertices, fine) < 1e-13  # C̃ = S⁻¹ S C̃
     # the user edits a smooth coarse mesh: lower umbrella energy than the reversed coarse mesh
     assert mr.umbrella_energy(smooth) < mr.umbrella_energy(coarse)
     assert not smooth.vertices.flags.writeable
@@ -60,7 +60,8 @@ def test_single_vertex_edit_is_local_exact_and_reversible(editor, fine):
     before = editor.fine.vertices
     c = int(np.argmax(editor.smooth.vertices[:, 1]))
     d = np.array([0.0, 0.03, 0.01]) * fine.bbox_diagonal
-    after = editor.move([c], d).vertices
+    editor.move([c], d)
+    after = editor.fine.vertices
     e = editor.last_edit
     outside = np.setdiff1d(np.arange(fine.n_vertices), e.changed)
     assert np.array_equal(after[outside], before[outside])  # bit-identical outside the support

@@ -1,4 +1,4 @@
-"""The Figure-13 multiresolution editor with incremental local updates (paper §5.2).
+"""The Figure-13 multiresolution editor with incremental local updates at every level (paper §5.2).
 
 Pipeline (docs/design.md §1)::
 
@@ -6,17 +6,15 @@ Pipeline (docs/design.md §1)::
     edit C → C'  ──S⁻¹──▶ C̃' = S⁻¹ C'  ──CC + details──▶ F' = P̃ C̃' + D
 
 Because S⁻¹ (:class:`mr.fairing.LocalFairing`, Eq. 18) and every Catmull–Clark matrix P̃_j are
-local, an edit of a few smooth-coarse vertices changes a bounded set of fine vertices. The
-editor keeps every intermediate level and, for an edit, recomputes only the rows that can
-change (the cost model of docs/design.md §7):
+local, an edit changes a bounded set of vertices on every level above it, and the editor
+recomputes exactly those (:mod:`mr.editor.pyramid`, docs/design.md §7). Level 0 is the smooth
+coarse mesh C, level ``levels`` the fine mesh; an edit at level j > 0 changes level j's
+positions, keeps the levels below, and lets the details between level j − 1 and j absorb the
+change, so a later edit at a coarser level carries it along (multiresolution sculpting).
 
-1. ``rows_0`` = rows of S⁻¹ with a non-zero in an edited column; ``C̃[rows_0] = S⁻¹[rows_0] C'``;
-2. per level j: ``B_j[r] = P̃_j[r] X_j`` for the rows r of P̃_j touching the changed coarse
-   rows; with local-frame details the frames of every vertex sharing a face with r are
-   recomputed too (docs/design.md §5); ``X_{j+1}[r'] = B_j[r'] + frame(B_j)[r'] · D_j[r']``.
-
-Row-subset CSR products sum in the same order as the full product, so the result equals a full
-recompute to rounding, and rows outside the support are never written (bit-identical).
+The incremental state equals a full recompute bit for bit (row-subset CSR products add in the
+order of the full product; frames are evaluated by the same code on the touched rows), and
+vertices outside the support are never written.
 """
 
 from __future__ import annotations
@@ -25,10 +23,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from .._core.sparse import segment_positions, symmetric_from_edges
+from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
 from ..errors import ParameterError
@@ -36,6 +33,7 @@ from ..fairing import LocalFairing
 from ..geometry import detail_frames, to_global
 from ..mesh import Mesh
 from ..multires import decompose
+from .pyramid import Level, SparseRows
 
 __all__ = ["Editor", "EditResult"]
 
@@ -45,14 +43,20 @@ FALLOFFS = ("rings", "geodesic")
 
 @dataclass
 class EditResult:
-    """What an edit changed and what it cost (:attr:`Editor.last_edit`).
+    """What an edit (or an undo/redo) changed and what it cost (:attr:`Editor.last_edit`).
 
     Attributes
     ----------
-    changed : (k,) int64
-        Fine vertices whose position was recomputed (the support of the edit), sorted.
+    level : int
+        The level that was edited (0: the smooth coarse mesh, ``levels``: the fine mesh).
+    ids : (k,) int64
+        The edited vertices of that level.
+    changed_levels : list of (k_j,) int64
+        For every level 0 … ``levels``, the sorted rows whose positions were recomputed
+        (empty below the edited level).
     coarse_changed : (k0,) int64
-        Coarse vertices (C̃ = S⁻¹ C', Eq. 18) recomputed by the local inverse, sorted.
+        Coarse vertices (C̃ = S⁻¹ C', Eq. 18) recomputed by the local inverse (empty for an
+        edit above level 0).
     seconds : float
         Wall time of the incremental update.
 
@@ -60,29 +64,34 @@ class EditResult:
     --------
     >>> import mr
     >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1)
-    >>> _ = ed.move([0], [0.0, 0.0, 0.1])
-    >>> ed.last_edit.changed.size < ed.fine.n_vertices
+    >>> res = ed.move([0], [0.0, 0.0, 0.1])
+    >>> res.changed.size < ed.fine.n_vertices
     True
     """
 
-    changed: np.ndarray
+    level: int
+    ids: np.ndarray
+    changed_levels: list
     coarse_changed: np.ndarray
-    seconds: float
+    seconds: float = 0.0
+
+    @property
+    def changed(self) -> np.ndarray:
+        """(k,) int64 fine vertices whose position was recomputed (the support of the edit)."""
+        return self.changed_levels[-1]
 
 
 @dataclass
-class _Level:
-    """One Catmull–Clark level of the pyramid with the arrays the editor keeps."""
+class _Entry:
+    """One undo step: the rows that define the state and their values before and after.
 
-    P: sp.csr_array  # (n_fine_j, n_coarse_j) in level-j fine order
-    P_csc: sp.csc_array
-    mesh: Mesh  # level-j fine topology
-    details: np.ndarray  # (n_fine_j, 3) global offsets or local coordinates
-    local: bool
-    face_ring: sp.csr_array | None = None  # vertices sharing a face (for frame support)
-    base: np.ndarray | None = None  # B_j = P̃_j X_j
-    out: np.ndarray | None = None  # X_{j+1}
-    scale: float = 1.0
+    Level 0 stores smooth positions; level j > 0 stores the detail rows of level j
+    (local coordinates or global offsets), so that undo restores the state bit for bit."""
+
+    level: int
+    ids: np.ndarray
+    old: np.ndarray
+    new: np.ndarray
 
 
 class Editor:
@@ -111,13 +120,13 @@ class Editor:
     coloring : (n_coarse,) int array_like or str, optional
         Vertex colouring of the coarse mesh for the fairing, or a method of
         :func:`mr.vertex_coloring` (default: bipartite if possible). Saved with the session.
+    progress : callable, optional, keyword-only
+        Called with a message (str) at each build stage (the CLI and the viewer print them).
 
     Attributes
     ----------
     input : Mesh
         The fine mesh the editor was built from.
-    multires : Multires
-        The decomposition (coarse level 0 first).
     fairing : LocalFairing
         S and S⁻¹ on the coarse topology.
     params : dict
@@ -141,37 +150,103 @@ class Editor:
     """
 
     def __init__(self, fine_mesh: Mesh, levels=1, omega: float = 0.5, iterations: int = 1,
-                 details: str = "local", method: str = "exact", coloring=None):
+                 details: str = "local", method: str = "exact", coloring=None, *, progress=None):
         check_mesh(fine_mesh, "fine_mesh")
         details = check_choice(details, "details", DETAILS)
         # validate before anything is built; decompose checks levels and method
         omega = check_real(omega, "omega", low=0.0, high=1.0, high_open=True, why="the mesh ω of Eq. 17")
         iterations = check_int(iterations, "iterations")
+        if progress is not None and not callable(progress):
+            raise ParameterError(f"progress must be a callable taking a message, got {type(progress).__name__}")
+        say = progress or (lambda message: None)
         self.input = fine_mesh
-        self.multires = decompose(fine_mesh, levels, method=method, details=details)
+        say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
+        multires = decompose(fine_mesh, levels, method=method, details=details)
         # levels="max" is stored as the number of levels found, so a saved session reloads the same
-        self.params = dict(levels=int(self.multires.levels), omega=omega, iterations=iterations,
+        self.params = dict(levels=int(multires.levels), omega=omega, iterations=iterations,
                            details=details, method=method)
-        self._topology = self.multires.coarse  # coarse faces; its positions are C̃ before any edit
+        self._topology = multires.coarse  # coarse faces; its positions are C̃ before any edit
+        say(f"local fairing of the {self._topology.n_vertices:,}-vertex coarse mesh")
         self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
-        self._S_inv = self.fairing.inverse_matrix().tocsr()
-        self._S_inv_csc = self._S_inv.tocsc()
+        self._S_inv = SparseRows(self.fairing.inverse_matrix())
         self._smooth = self.fairing.apply(self._topology.vertices)
-        self._levels = []
-        for us, det in zip(self.multires.unsubdivisions, self.multires.details):
-            P = us.subdivision_matrix().tocsr()
-            lvl = _Level(P=P, P_csc=P.tocsc(), mesh=us.fine, details=np.asarray(det.vectors),
-                         local=det.frame == "local")
-            if lvl.local:
-                lvl.face_ring = (us.fine.vertex_face_incidence @ us.fine.face_vertex_incidence).tocsr()
-                lvl.scale = us.fine.bbox_diagonal
-            self._levels.append(lvl)
+        self._coarse = np.zeros_like(self._smooth)
+        self._levels: list[Level] = []
+        for j, (us, det) in enumerate(zip(multires.unsubdivisions, multires.details)):
+            say(f"operators of level {j + 1} of {multires.levels} ({us.fine.n_vertices:,} vertices)")
+            self._levels.append(Level(us.subdivision_matrix(), us.fine.faces, us.fine.first_neighbour,
+                                      det.vectors, det.frame == "local", us.fine.bbox_diagonal))
+        # the decomposition (meshes with their topology caches) is not kept: the levels hold
+        # what edits need, in compact arrays
+        self._level_topology: dict = {0: self._topology}
         self._history: list = []
         self._future: list = []
         self.last_edit: EditResult | None = None
+        say("positions of every level")
         self._full_update()
 
     # ------------------------------------------------------------------ state
+    @property
+    def levels(self) -> int:
+        """Number of Catmull–Clark levels: edits go to levels 0 (smooth coarse) … ``levels`` (fine)."""
+        return len(self._levels)
+
+    def _level_index(self, level) -> int:
+        return check_int(level, "level", 0, self.levels)
+
+    def level_vertices(self, level: int) -> np.ndarray:
+        """Current positions of ``level``, a read-only view (no copy).
+
+        Parameters
+        ----------
+        level : int
+            0 (the smooth coarse mesh C) … :attr:`levels` (the fine mesh).
+
+        Returns
+        -------
+        (n_level, 3) float64
+
+        Examples
+        --------
+        >>> import mr
+        >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
+        >>> [ed.level_vertices(j).shape[0] for j in range(ed.levels + 1)]
+        [24, 96, 384]
+        """
+        j = self._level_index(level)
+        v = (self._smooth if j == 0 else self._levels[j - 1].positions).view()
+        v.setflags(write=False)
+        return v
+
+    def level_mesh(self, level: int) -> Mesh:
+        """The mesh of ``level`` with its current positions (a copy).
+
+        Level 0 is :attr:`smooth`, level :attr:`levels` has the faces of the input (:attr:`fine`).
+
+        Examples
+        --------
+        >>> import mr
+        >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
+        >>> ed.level_mesh(1).n_faces
+        96
+        """
+        j = self._level_index(level)
+        if j == 0:
+            return self.smooth
+        if j == self.levels:
+            return self.fine
+        return self._topology_of(j).with_vertices(self._levels[j - 1].positions)
+
+    def _topology_of(self, j: int) -> Mesh:
+        """The faces of level j as a Mesh (made on first use; its positions are not meaningful)."""
+        if j == self.levels and j > 0:
+            return self.input
+        if j not in self._level_topology:
+            q = self._levels[j - 1].quads
+            self._level_topology[j] = Mesh.from_flat(np.zeros((self._levels[j - 1].n, 3)), q.ravel().astype(np.int64),
+                                                     np.arange(0, q.size + 1, 4, dtype=np.int64), validate=False)
+        return self._level_topology[j]
+
     @property
     def smooth(self) -> Mesh:
         """The smooth coarse mesh C = S C̃ a user edits (Figure 13 (c)/(d)); positions via
@@ -192,9 +267,11 @@ class Editor:
 
     @property
     def fine(self) -> Mesh:
-        """The current fine mesh F' = P̃ C̃' + D (Figure 13 (f); input faces and vertex order)."""
+        """The current fine mesh F' = P̃ C̃' + D (Figure 13 (f); input faces and vertex order).
+
+        A copy made on first access after an edit; :meth:`level_vertices` gives a view."""
         if self._cache.get("fine") is None:
-            X = self._levels[-1].out if self._levels else self._coarse
+            X = self._levels[-1].positions if self._levels else self._coarse
             self._cache["fine"] = self.input.with_vertices(X)
         return self._cache["fine"]
 
@@ -209,20 +286,20 @@ class Editor:
         return bool(self._future)
 
     def _full_update(self):
-        """Recompute every level from the smooth positions (the reference the increments match)."""
+        """Recompute every level from the smooth positions and the details."""
         self._cache = {}
-        self._coarse = self._S_inv @ self._smooth
+        self._coarse[...] = self._S_inv.M @ self._smooth
         X = self._coarse
         for lvl in self._levels:
-            lvl.base = lvl.P @ X
-            lvl.out = lvl.base + self._details_global(lvl, lvl.base, None)
-            X = lvl.out
+            lvl.full(X)
+            X = lvl.positions
 
     def full_recompute(self) -> Mesh:
-        """The fine mesh recomputed from scratch from :attr:`smooth` (for checking increments).
+        """The fine mesh recomputed from scratch from :attr:`smooth` and the current details.
 
-        Runs S⁻¹ (Eq. 18) on every coarse vertex and :meth:`mr.Multires.reconstruct` on every
-        level; the incremental state equals it to rounding.
+        An independent path (S⁻¹ by :meth:`mr.LocalFairing.inverse`, Eq. 18, every level's
+        full product, frames by :func:`mr.geometry.detail_frames`) for checking the
+        incremental state, which equals it to rounding.
 
         Returns
         -------
@@ -236,145 +313,186 @@ class Editor:
         >>> ed.full_recompute().n_vertices == ed.fine.n_vertices
         True
         """
-        C = self.fairing.inverse(self._smooth)
-        return self.input.with_vertices(self.multires.reconstruct(C).vertices)
-
-    def _details_global(self, lvl: _Level, base: np.ndarray, rows):
-        if not lvl.local:
-            return lvl.details if rows is None else lvl.details[rows]
-        if rows is None:
-            return to_global(lvl.details, detail_frames(lvl.mesh, base, scale=lvl.scale))
-        return to_global(lvl.details[rows], _frames_subset(lvl.mesh, base, rows, lvl.scale))
+        X = self.fairing.inverse(self._smooth)
+        for j, lvl in enumerate(self._levels, start=1):
+            B = lvl.P.M @ X
+            if lvl.local:
+                X = B + to_global(lvl.details, detail_frames(self._topology_of(j), B, scale=lvl.scale))
+            else:
+                X = B + lvl.details
+        return self.input.with_vertices(X)
 
     # ------------------------------------------------------------------ edits
-    def _ids(self, ids) -> np.ndarray:
-        return as_ids(ids, self._smooth.shape[0], "coarse vertex ids")
+    def _ids(self, ids, level: int = 0) -> np.ndarray:
+        n = self.level_vertices(level).shape[0]
+        return as_ids(ids, n, "coarse vertex ids" if level == 0 else f"vertex ids of level {level}")
 
-    def set(self, ids, positions) -> Mesh:
-        """Move smooth-coarse vertices ``ids`` to ``positions`` and update the fine mesh.
+    def set(self, ids, positions, *, level: int = 0) -> EditResult:
+        """Move vertices ``ids`` of ``level`` to ``positions`` and update every level above.
 
         Parameters
         ----------
         ids : (k,) int array_like
-            Smooth-coarse vertex ids (a repeated id: the last position wins).
+            Vertex ids of that level (a repeated id: the last position wins).
         positions : (k, 3) or (3,) float
-            New positions of C' (a (3,) vector moves every id to the same point).
+            New positions (a (3,) vector moves every id to the same point).
+        level : int, keyword-only
+            0 (the smooth coarse mesh C, through the local inverse S⁻¹ of Eq. 18) …
+            :attr:`levels` (the fine mesh). Above 0, the details between level − 1 and level
+            absorb the change (docs/design.md §7).
 
         Returns
         -------
-        Mesh
-            The fine mesh after the edit (:attr:`fine`).
+        EditResult
+            Also kept as :attr:`last_edit`; the mesh is :attr:`fine` (or :meth:`level_mesh`).
 
         Examples
         --------
         >>> import mr
         >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1)
-        >>> ed.set([0], [1.5, 0.0, 0.0]).n_vertices
-        96
+        >>> ed.set([0], [1.5, 0.0, 0.0]).level
+        0
         """
-        ids = self._ids(ids)
+        j = self._level_index(level)
+        ids = self._ids(ids, j)
         pos = _as_rows(positions, ids.size, "positions", ids)
+        if ids.size == 0:
+            self.last_edit = self._result(j, ids, time.perf_counter())
+            return self.last_edit
         # duplicates: the last one wins, as with numpy assignment
         _, last = np.unique(ids[::-1], return_index=True)
         keep = ids.size - 1 - last
         ids, pos = ids[keep], pos[keep]
-        self._history.append((ids, self._smooth[ids].copy(), pos.copy()))
+        t = time.perf_counter()
+        self._cache = {}
+        if j == 0:
+            entry = _Entry(0, ids, self._smooth[ids].copy(), pos.copy())
+            self._smooth[ids] = pos
+        else:
+            old, new = self._levels[j - 1].set_positions(ids, pos)
+            entry = _Entry(j, ids, old, new)
+        self._history.append(entry)
         self._future.clear()
-        self.last_edit = self._apply(ids, pos)
-        return self.fine
+        self.last_edit = self._propagate(j, ids, t)
+        return self.last_edit
 
-    def move(self, ids, delta) -> Mesh:
-        """Translate smooth-coarse vertices ``ids`` by ``delta`` and update the fine mesh.
+    def move(self, ids, delta, *, level: int = 0) -> EditResult:
+        """Translate vertices ``ids`` of ``level`` by ``delta`` and update every level above.
 
         Parameters
         ----------
         ids : (k,) int array_like
         delta : (3,) or (k, 3) float
+        level : int, keyword-only
+            0 (smooth coarse, the default) … :attr:`levels` (fine); see :meth:`set`.
 
         Returns
         -------
-        Mesh
-            The fine mesh after the edit.
+        EditResult
 
         Examples
         --------
         >>> import mr
-        >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1)
-        >>> _ = ed.move([0, 1], [0.0, 0.0, 0.1])
-        >>> ed.can_undo
-        True
+        >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
+        >>> res = ed.move([0, 1], [0.0, 0.0, 0.1])                 # smooth coarse vertices
+        >>> res = ed.move([5], [0.0, 0.02, 0.0], level=1)         # a vertex of level 1
+        >>> res.changed_levels[0].size, res.level
+        (0, 1)
         """
-        ids = self._ids(ids)
+        j = self._level_index(level)
+        ids = self._ids(ids, j)
         d = _as_rows(delta, ids.size, "delta", ids)
-        return self.set(ids, self._smooth[ids] + d)
+        return self.set(ids, self.level_vertices(j)[ids] + d, level=j)
 
-    def move_region(self, center: int, delta, radius: float, falloff: str = "rings") -> Mesh:
+    def move_region(self, center: int, delta, radius: float, falloff: str = "rings", *,
+                    level: int = 0) -> EditResult:
         """Move a neighbourhood of ``center`` with a smooth falloff (Figure 13 (d)).
 
         Parameters
         ----------
         center : int
-            Smooth-coarse vertex that moves by the full ``delta``.
+            Vertex of ``level`` that moves by the full ``delta``.
         delta : (3,) float
         radius : float
             In rings (``falloff="rings"``) or in length units along edges (``"geodesic"``,
-            Dijkstra over edge lengths of the smooth mesh).
+            Dijkstra over edge lengths of that level's current mesh).
         falloff : {"rings", "geodesic"}
             Weight ``(1 − (d/r)²)²`` of the distance d, zero at and beyond the radius.
+        level : int, keyword-only
+            0 (smooth coarse, the default) … :attr:`levels` (fine).
 
         Returns
         -------
-        Mesh
-            The fine mesh after the edit (one undo step).
+        EditResult
+            One undo step.
 
         Examples
         --------
         >>> import mr
         >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(8, 6)), levels=1)
-        >>> before = ed.smooth.vertices
-        >>> _ = ed.move_region(0, [0.0, 0.0, 0.1], radius=2)   # the vertex and its 1-ring
-        >>> int(np.count_nonzero(np.any(ed.smooth.vertices != before, axis=1)))
+        >>> res = ed.move_region(0, [0.0, 0.0, 0.1], radius=2)   # the vertex and its 1-ring
+        >>> res.ids.size
         5
         """
-        n = self._smooth.shape[0]
-        c = check_int(center, "center (a coarse vertex id)", 0, n - 1)
+        j = self._level_index(level)
+        X = self.level_vertices(j)
+        n = X.shape[0]
+        c = check_int(center, "center (a vertex id of the edited level)", 0, n - 1)
         radius = check_real(radius, "radius", low=0.0, low_open=True)
         falloff = check_choice(falloff, "falloff", FALLOFFS)
         delta = _as_rows(delta, 1, "delta", [c])[0]
+        topo = self._topology_of(j)
         if falloff == "rings":
-            W = self._topology.adjacency.astype(np.float64)
+            W = topo.adjacency.astype(np.float64)
         else:
-            e = self._topology.edges
-            ln = np.linalg.norm(self._smooth[e[:, 0]] - self._smooth[e[:, 1]], axis=1)
-            W = symmetric_from_edges(e, n, ln)
+            e = topo.edges
+            W = symmetric_from_edges(e, n, np.linalg.norm(X[e[:, 0]] - X[e[:, 1]], axis=1))
         d = csgraph.dijkstra(W, indices=c, limit=radius)  # explores only within radius
         ids = np.flatnonzero(d < radius)
         w = (1 - (d[ids] / radius) ** 2) ** 2
-        return self.set(ids, self._smooth[ids] + w[:, None] * delta[None, :])
+        return self.set(ids, X[ids] + w[:, None] * delta[None, :], level=j)
 
-    def _apply(self, ids, pos) -> EditResult:
+    def _propagate(self, level: int, ids: np.ndarray, t0: float) -> EditResult:
+        """Recompute the levels above ``level`` from its changed rows ``ids``."""
+        changed = [np.zeros(0, np.int64)] * (self.levels + 1)
+        changed[level] = ids
+        coarse_rows = np.zeros(0, np.int64)
+        if level == 0:
+            # local inverse: the rows of S⁻¹ reading an edited column (Eq. 18)
+            coarse_rows = self._S_inv.rows_of_columns(ids)
+            self._coarse[coarse_rows] = self._S_inv.product(coarse_rows, self._smooth)
+            X, cols = self._coarse, coarse_rows
+        else:
+            X, cols = self._levels[level - 1].positions, ids
+        for k in range(level, self.levels):
+            cols = self._levels[k].update(X, cols)
+            X = self._levels[k].positions
+            changed[k + 1] = cols
+        return EditResult(level=level, ids=ids, changed_levels=changed, coarse_changed=coarse_rows,
+                          seconds=time.perf_counter() - t0)
+
+    def _result(self, level, ids, t0):
+        return EditResult(level=level, ids=ids, changed_levels=[np.zeros(0, np.int64)] * (self.levels + 1),
+                          coarse_changed=np.zeros(0, np.int64), seconds=time.perf_counter() - t0)
+
+    def _restore(self, entry: _Entry, values: np.ndarray) -> EditResult:
+        """Put ``values`` (an entry's old or new rows) back and update the levels above."""
         t = time.perf_counter()
         self._cache = {}
-        self._smooth[ids] = pos
-        # 1. local inverse: rows of S⁻¹ touching the edited columns
-        rows = _touched_rows(self._S_inv_csc, ids)
-        self._coarse[rows] = self._S_inv[rows] @ self._smooth
-        coarse_changed = rows
-        X = self._coarse
-        # 2. level by level
-        for lvl in self._levels:
-            r = _touched_rows(lvl.P_csc, rows)
-            lvl.base[r] = lvl.P[r] @ X
-            if lvl.local:
-                # frames read every vertex of incident faces; the union keeps isolated vertices
-                # (in no face, so absent from face_ring), which move with their coarse vertex
-                r = np.union1d(r, _touched_rows(lvl.face_ring, r))
-            lvl.out[r] = lvl.base[r] + self._details_global(lvl, lvl.base, r)
-            X, rows = lvl.out, r
-        return EditResult(changed=rows, coarse_changed=coarse_changed, seconds=time.perf_counter() - t)
+        if entry.level == 0:
+            self._smooth[entry.ids] = values
+        else:
+            self._levels[entry.level - 1].set_details(entry.ids, values)
+        return self._propagate(entry.level, entry.ids, t)
 
-    def undo(self) -> Mesh:
-        """Undo the last edit (no-op if there is none); return the fine mesh.
+    def undo(self) -> EditResult | None:
+        """Undo the last edit; None if there is nothing to undo.
+
+        Returns
+        -------
+        EditResult or None
+            What the undo recomputed (also :attr:`last_edit`); the state is bit-identical to
+            the one before the edit.
 
         Examples
         --------
@@ -382,33 +500,46 @@ class Editor:
         >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1)
         >>> before = ed.fine.vertices
         >>> _ = ed.move([0], [0.0, 0.0, 0.1])
-        >>> bool(np.array_equal(ed.undo().vertices, before))
-        True
+        >>> _ = ed.undo()
+        >>> bool(np.array_equal(ed.fine.vertices, before)), ed.undo()
+        (True, None)
         """
-        return self._replay(self._history, self._future, 1)
+        if not self._history:
+            return None
+        entry = self._history.pop()
+        self._future.append(entry)
+        self.last_edit = self._restore(entry, entry.old)
+        return self.last_edit
 
-    def redo(self) -> Mesh:
-        """Redo the last undone edit (no-op if there is none); return the fine mesh.
+    def redo(self) -> EditResult | None:
+        """Redo the last undone edit; None if there is nothing to redo.
 
         Examples
         --------
         >>> import mr
         >>> ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1)
-        >>> after = ed.move([0], [0.0, 0.0, 0.1]).vertices
-        >>> _ = ed.undo()
-        >>> bool(np.array_equal(ed.redo().vertices, after))
+        >>> _ = ed.move([0], [0.0, 0.0, 0.1]); after = ed.fine.vertices
+        >>> _ = ed.undo(); _ = ed.redo()
+        >>> bool(np.array_equal(ed.fine.vertices, after))
         True
         """
-        return self._replay(self._future, self._history, 2)
+        if not self._future:
+            return None
+        entry = self._future.pop()
+        self._history.append(entry)
+        self.last_edit = self._restore(entry, entry.new)
+        return self.last_edit
 
-    def _replay(self, source: list, target: list, which: int) -> Mesh:
-        """Move the top edit ``(ids, old, new)`` of ``source`` onto ``target`` and apply its
-        positions ``which`` (1: old, for undo; 2: new, for redo)."""
-        if source:
-            entry = source.pop()
-            target.append(entry)
-            self.last_edit = self._apply(entry[0], entry[which])
-        return self.fine
+    def _replace_history(self, history: list, future: list) -> None:
+        """Start from the built state, put every undo step's new rows back in order, recompute
+        the levels once and take the given undo and redo stacks (:mod:`mr.editor.session`)."""
+        for e in history:
+            if e.level == 0:
+                self._smooth[e.ids] = e.new
+            else:
+                self._levels[e.level - 1].details[e.ids] = e.new
+        self._history, self._future = list(history), list(future)
+        self._full_update()
 
     # ------------------------------------------------------------------ sessions
     def save(self, path):
@@ -481,33 +612,3 @@ def _as_rows(values, k: int, name: str, ids=None) -> np.ndarray:
         who = f"coarse vertex {int(ids[r])}" if ids is not None else f"row {r}"
         raise ParameterError(f"{name} must be finite: {who} would move to/by {arr[r].tolist()}")
     return arr
-
-
-def _touched_rows(M, cols) -> np.ndarray:
-    """Sorted unique indices stored in the compressed slices ``cols`` of ``M`` (work ∝ their
-    non-zeros): the rows of a CSC matrix with a non-zero in ``cols``, or the columns of the
-    CSR rows ``cols`` (for a symmetric or incidence matrix, the same thing)."""
-    cols = np.asarray(cols, dtype=np.int64)
-    if cols.size == 0:
-        return cols
-    return np.unique(M.indices[segment_positions(M.indptr, cols)]).astype(np.int64)
-
-
-def _frames_subset(mesh: Mesh, X: np.ndarray, rows: np.ndarray, scale: float) -> np.ndarray:
-    """Frames of :func:`mr.geometry.detail_frames` at ``rows`` only, from the faces around them.
-
-    Builds the sub-mesh of the faces incident to ``rows`` (keeping the face order, so each
-    vertex's lowest-numbered corner — which defines its tangent — is the same corner) and
-    evaluates the frames there. Cost ∝ the number of those faces.
-    """
-    inc_faces = _touched_rows(mesh.vertex_face_incidence, rows)  # row v: the faces of v
-    off = mesh.face_offsets
-    corners = mesh.face_indices[segment_positions(off, inc_faces)]
-    # rows in no face (isolated vertices) are kept as isolated vertices of the sub-mesh
-    verts = np.unique(np.concatenate([corners, rows]))
-    local_idx = np.searchsorted(verts, corners)
-    sub_off = np.zeros(inc_faces.size + 1, np.int64)
-    np.cumsum(off[inc_faces + 1] - off[inc_faces], out=sub_off[1:])
-    sub = Mesh.from_flat(X[verts], local_idx.astype(np.int64), sub_off, validate=False)
-    frames = detail_frames(sub, X[verts], scale=scale)
-    return frames[np.searchsorted(verts, rows)]

@@ -141,7 +141,7 @@ def render_figure13(data: dict, path) -> Path:
         shade[d["moved"]] = 0.3 + 0.7 * np.sqrt(disp[d["moved"]] / disp.max())
     panels = [
         dict(mesh=d["fine"], title=f"(a) fine mesh, {n} vertices", edges=False),
-        dict(mesh=d["coarse0"], title=f"(b) reverse Catmull-Clark x{len(ed.multires.details)}"),
+        dict(mesh=d["coarse0"], title=f"(b) reverse Catmull-Clark x{ed.levels}"),
         dict(mesh=d["smooth0"], title="(c) local fairing S"),
         dict(mesh=ed.smooth, points=ed.smooth.vertices[d["edited"]], points_color=_RED,
              point_size=6, title=f"(d) edit: {d['edited'].size} smooth vertices"),

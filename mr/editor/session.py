@@ -6,21 +6,24 @@ an editor, so that loading gives a bit-identical editor (state, history, redo st
 =================  =====================================================================
 array              content
 =================  =====================================================================
-``format``         ``"mr-editor-session 2"``
+``format``         ``"mr-editor-session 3"``
 ``vertices``       (n, 3) float64, the input fine mesh ...
 ``face_indices``   ... its faces as flat corners (c,) int64 ...
 ``face_offsets``   ... and offsets (m + 1,) int64
 ``params``         JSON of :attr:`mr.Editor.params` (levels, omega, iterations, details, method)
 ``coloring``       (n_coarse,) int64, the colour classes of the local fairing (Eq. 17)
 ``smooth``         (n_coarse, 3) float64, the edited smooth coarse positions C'
-``n_history``      number of undo steps, stored as ``h{k}_ids``, ``h{k}_old``, ``h{k}_new``
-``n_future``       number of redo steps, stored as ``f{k}_ids``, ``f{k}_old``, ``f{k}_new``
+``n_history``      number of undo steps, stored as ``h{k}_level``, ``h{k}_ids``, ``h{k}_old``, ``h{k}_new``
+``n_future``       number of redo steps, stored as ``f{k}_level``, ``f{k}_ids``, ``f{k}_old``, ``f{k}_new``
 ``fine_sha256``    SHA-256 of the fine positions at save time (the reloaded state is checked)
 ``checksum``       SHA-256 over every other array (names, dtypes, shapes, bytes)
 =================  =====================================================================
 
-The state of the levels is not stored: it is recomputed from ``smooth`` (an incremental state
-equals the full update bit for bit), and the recomputation is compared with ``fine_sha256``.
+An undo step holds the rows that define the state: smooth positions for a level-0 edit, the
+detail rows of level j for an edit at level j (local coordinates or global offsets). The state
+of the levels is not stored: loading rebuilds the editor from the input mesh, puts every undo
+step's new rows back in order, and recomputes the levels (an incremental state equals the full
+update bit for bit); the result is compared with ``smooth`` and ``fine_sha256``.
 The checksum catches accidental damage; a file crafted with a fresh checksum is still checked
 field by field as untrusted input, and anything wrong is a :class:`mr.MeshFileError` naming
 the file and the field. Files are written atomically (docs/design.md §3, *Files*).
@@ -43,7 +46,7 @@ from ..mesh import Mesh
 
 __all__ = ["FORMAT", "save_session", "load_session"]
 
-FORMAT = "mr-editor-session 2"
+FORMAT = "mr-editor-session 3"
 _PARAMS = ("levels", "omega", "iterations", "details", "method")
 _REQUIRED = {"format", "vertices", "face_indices", "face_offsets", "params", "coloring", "smooth",
              "n_history", "n_future", "fine_sha256", "checksum"}
@@ -108,8 +111,9 @@ def save_session(editor, path) -> Path:
         fine_sha256=np.array(_fingerprint(editor.fine.vertices)),
     )
     for prefix, count, stack in zip("hf", ("n_history", "n_future"), (editor._history, editor._future)):
-        for k, (ids, old, new) in enumerate(stack):
-            arrays[f"{prefix}{k}_ids"], arrays[f"{prefix}{k}_old"], arrays[f"{prefix}{k}_new"] = ids, old, new
+        for k, e in enumerate(stack):
+            arrays[f"{prefix}{k}_level"] = np.array(e.level, np.int64)
+            arrays[f"{prefix}{k}_ids"], arrays[f"{prefix}{k}_old"], arrays[f"{prefix}{k}_new"] = e.ids, e.old, e.new
         arrays[count] = np.array(len(stack))
     arrays["checksum"] = np.array(_checksum(arrays))
     with atomic_path(path, "editing session") as tmp:
@@ -131,26 +135,34 @@ def _read_arrays(path: Path) -> dict:
         raise MeshFileError(f"{path} is not an mr editing session ({exc})") from None
 
 
-def _stack(path, data, prefix, count_key, name, n) -> list:
-    """One edit stack (history or redo) of ``(ids, old, new)``, checked as untrusted input."""
+def _stack(path, data, prefix, count_key, name, sizes) -> list:
+    """One edit stack (history or redo) of undo steps, checked as untrusted input.
+
+    ``sizes[j]`` is the number of vertices of level j."""
+    from .editor import _Entry
+
     nh = data[count_key]
     if nh.shape != () or nh.dtype.kind not in "iu" or int(nh) < 0:
         raise MeshFileError(f"{path}: {count_key} must be a non-negative integer, got {nh!r}")
     out = []
     for k in range(int(nh)):  # one entry per stored edit
-        keys = (f"{prefix}{k}_ids", f"{prefix}{k}_old", f"{prefix}{k}_new")
+        keys = (f"{prefix}{k}_level", f"{prefix}{k}_ids", f"{prefix}{k}_old", f"{prefix}{k}_new")
         if not all(key in data for key in keys):
             raise MeshFileError(f"{path}: {name} entry {k} of {int(nh)} is missing")
-        ids, old, new = (data[key] for key in keys)
+        level, ids, old, new = (data[key] for key in keys)
+        if level.shape != () or level.dtype.kind not in "iu" or not 0 <= int(level) < len(sizes):
+            raise MeshFileError(f"{path}: {name} entry {k} has an invalid level {level!r} (valid 0..{len(sizes) - 1})")
+        n = sizes[int(level)]
         if ids.ndim != 1 or ids.dtype.kind not in "iu" or np.any((ids < 0) | (ids >= n)):
-            raise MeshFileError(f"{path}: {name} entry {k} has invalid coarse vertex ids (valid 0..{n - 1})")
+            raise MeshFileError(f"{path}: {name} entry {k} has invalid vertex ids of level {int(level)} "
+                                f"(valid 0..{n - 1})")
         for what, arr in (("old", old), ("new", new)):
             if arr.shape != (ids.size, 3) or arr.dtype.kind != "f" or not np.all(np.isfinite(arr)):
                 raise MeshFileError(
-                    f"{path}: {name} entry {k}: {what} positions must be finite, shape ({ids.size}, 3); "
+                    f"{path}: {name} entry {k}: {what} rows must be finite, shape ({ids.size}, 3); "
                     f"got {arr.shape} {arr.dtype}"
                 )
-        out.append((ids.astype(np.int64), old.astype(np.float64), new.astype(np.float64)))
+        out.append(_Entry(int(level), ids.astype(np.int64), old.astype(np.float64), new.astype(np.float64)))
     return out
 
 
@@ -229,11 +241,12 @@ def load_session(path, cls=None):
     if not np.all(np.isfinite(smooth)):
         v = int(np.flatnonzero(~np.all(np.isfinite(smooth), axis=1))[0])
         raise MeshFileError(f"{path}: smooth position of coarse vertex {v} is not finite: {smooth[v].tolist()}")
-    n = ed._smooth.shape[0]
-    history, future = (_stack(path, data, p, key, name, n) for p, key, name in _STACKS)
-    ed._smooth = np.array(smooth, dtype=np.float64)
-    ed._history, ed._future = history, future
-    ed._full_update()
+    sizes = [ed.level_vertices(j).shape[0] for j in range(ed.levels + 1)]
+    history, future = (_stack(path, data, p, key, name, sizes) for p, key, name in _STACKS)
+    ed._replace_history(history, future)
+    if not np.array_equal(ed._smooth, smooth):
+        raise MeshFileError(f"{path}: the smooth positions differ from what the stored edits give "
+                            f"(the file was crafted or written by a different mr)")
     if _fingerprint(ed.fine.vertices) != str(data["fine_sha256"]):
         raise MeshFileError(f"{path}: the fine mesh recomputed from the session differs from the saved one "
                             f"(a different numpy/scipy build rounds differently, or the file was crafted)")
