@@ -1,106 +1,159 @@
-"""Editor latency: one smooth-coarse vertex edit on a ≥1M-face fine mesh.
+"""Editor cost on a ~1.2M-quad real scan: edits at levels 2, 3 and 5, build, full recompute, memory.
 
-Peers, in the same run on the same mesh and edit:
-* the editor's full recompute (S⁻¹ on all coarse vertices, every CC level, every frame);
-* anchored Laplacian surface editing (Sorkine et al. 2004) on the fine mesh: minimise
-  ‖L x − δ‖² + w²‖x_c − c‖² with the moved handle and a ring of fixed anchors, solved with a
-  prefactored sparse LU (scipy splu of LᵀL + W²); the factorization is timed separately and
-  is not part of the per-edit latency.
+The mesh is the shipped semi-regular bunny (a real scan remeshed onto a 1,200-quad base, two
+Catmull–Clark levels, projected onto the scan) subdivided three more times: 1,228,800 quads
+whose coarsest level is the 1,200-quad base, so levels 2, 3 and 5 can all be peeled off.
+
+Unit: one CSR product of the finest Catmull–Clark matrix (1.23M × 307k) with the (n, 3)
+positions below it, best of 30 in the same run — the speed limit of one level of a full
+update. Every figure is the wall time of the public call (first call included where said) as
+a multiple of that unit. Peak memory comes from a fresh process that reads, subdivides, builds
+the levels=5 editor and edits once (``ru_maxrss``).
 """
 
 from __future__ import annotations
 
+import json
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
-import scipy.sparse as sp  # noqa: E402
-import scipy.sparse.linalg as spla  # noqa: E402
 
 import mr  # noqa: E402
-from mr.editor import Editor  # noqa: E402
 
 from _util import best_of, table  # noqa: E402
 
+EDITS = 9
 
-def _laplacian(mesh):
-    A = mesh.adjacency.astype(np.float64)
-    d = np.asarray(A.sum(axis=1)).ravel()
-    return (sp.eye_array(mesh.n_vertices) - sp.diags_array(1 / np.maximum(d, 1)) @ A).tocsc()
+
+def _fine(extra: int):
+    base = mr.datasets.load_data("bunny_semiregular")
+    return mr.catmull_clark(base, extra) if extra else base
+
+
+def _unit(fine0, extra):
+    """One product of the finest CC matrix with the positions below it (best of 30)."""
+    below = mr.catmull_clark(fine0, extra - 1) if extra > 1 else fine0
+    S = mr.catmull_clark_matrix(below)
+    X = np.ascontiguousarray(below.vertices)
+    t, _ = best_of(lambda: S @ X, 30)
+    return t, S.shape, S.nnz
+
+
+def _edits(ed, level, rng, scale):
+    """Wall times of ``EDITS`` public ``move`` calls at random vertices of ``level`` (out and back)."""
+    n = ed.level_vertices(level).shape[0]
+    times, changed = [], []
+    for _ in range(EDITS):
+        v = int(rng.integers(n))
+        d = scale * rng.standard_normal(3)
+        t = time.perf_counter()
+        res = ed.move([v], d, level=level)
+        times.append(time.perf_counter() - t)
+        changed.append(res.changed.size)
+    return float(np.median(times)), int(np.median(changed))
+
+
+def _memory_probe(extra, levels):
+    """Peak RSS (bytes) of read + subdivide + Editor(levels) + one edit, in a fresh process."""
+    code = f"""
+import json, resource, sys
+sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r})
+import mr
+fine = mr.catmull_clark(mr.datasets.load_data("bunny_semiregular"), {extra})
+ed = mr.Editor(fine, levels={levels})
+ed.move([0], [0.0, 0.001, 0.0])
+print(json.dumps(dict(rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, n=fine.n_vertices)))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main(quick: bool = False) -> str:
+    extra = 0 if quick else 3
     fine0 = mr.datasets.load_data("bunny_semiregular")
-    extra = 0 if quick else 3  # 19,200 quads × 4³ = 1,228,800 quads
-    fine = mr.catmull_clark(fine0, extra) if extra else fine0
-    levels = 2  # edit two Catmull–Clark levels below the fine mesh (coarse: 1/16 of the faces)
-    t_build, ed = best_of(lambda: Editor(fine, levels=levels, omega=0.5, iterations=1, details="local"), 1)
-    c = int(np.argmax(ed.smooth.vertices[:, 1]))
-    d = np.array([0.0, 0.02, 0.0]) * fine.bbox_diagonal
-    lat = []
-    for k in range(7):  # alternate out and back so every edit does the same work
-        ed.move([c], d if k % 2 == 0 else -d)
-        lat.append(ed.last_edit.seconds)
-    ed.move([c], d)
-    t_inc = min(lat)
-    changed = ed.last_edit.changed.size
-    t_full, _ = best_of(ed.full_recompute, 1 if not quick else 2)
-    # anchored Laplacian editing of the same handle on the fine mesh
-    L = _laplacian(fine)
-    X = fine.vertices
-    delta = L @ X
-    handle = int(np.argmin(np.linalg.norm(X - ed.fine.vertices[ed.last_edit.changed].mean(0), axis=1)))
-    # anchors: every vertex outside the editor's support (what the editor keeps fixed)
-    anchors = np.setdiff1d(np.arange(fine.n_vertices), ed.last_edit.changed)[:: max(1, fine.n_vertices // 2000)]
-    cons = np.r_[handle, anchors]
-    w = 10.0
-    Wd = np.zeros(fine.n_vertices)
-    Wd[cons] = w * w
-    M = (L.T @ L + sp.diags_array(Wd)).tocsc()
-    ed_moved = int(np.count_nonzero(np.linalg.norm(ed.fine.vertices - X, axis=1) > 1e-6 * fine.bbox_diagonal))
-    if fine.n_vertices > 400_000:
-        # splu of the 1.2M-vertex bi-Laplacian took 496 s (solve 10.7 s) in our one measured
-        # run; too long for `make bench`. The peer is run on the shipped 19k mesh instead.
-        return _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, None)
-    t_fact, lu = best_of(lambda: spla.splu(M), 1)
-    target = X[cons].copy()
-    target[0] = ed.fine.vertices[handle]
-    rhs = L.T @ delta
-    rhs[cons] += w * w * target
-    t_solve, Y = best_of(lambda: lu.solve(rhs), 2)
-    lap_moved = int(np.count_nonzero(np.linalg.norm(Y - X, axis=1) > 1e-6 * fine.bbox_diagonal))
-    return _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, (t_solve, t_fact, lap_moved, anchors.size))
-
-
-def _text(fine, extra, levels, t_build, changed, t_inc, t_full, ed_moved, lap):
-    rows = [
-        ["mr Editor, incremental (one vertex)", f"{t_inc * 1e3:.2f} ms", "1×", f"{ed_moved:,}"],
-        ["mr Editor, full recompute", f"{t_full * 1e3:.0f} ms", f"{t_full / t_inc:.0f}×", f"{ed_moved:,}"],
-    ]
-    if lap is not None:
-        t_solve, t_fact, lap_moved, n_anchors = lap
-        rows += [
-            ["anchored Laplacian editing, prefactored LU solve", f"{t_solve * 1e3:.0f} ms", f"{t_solve / t_inc:.0f}×", f"{lap_moved:,}"],
-            ["  (its factorization, once per anchor set)", f"{t_fact * 1e3:.0f} ms", f"{t_fact / t_inc:.0f}×", ""],
-        ]
+    fine = _fine(extra)
+    unit, shape, nnz = _unit(fine0, max(extra, 1)) if not quick else _unit(mr.datasets.load_data("bunny_base"), 1)
+    rng = np.random.default_rng(16)
+    scale = 0.01 * fine.bbox_diagonal
+    rows = []
+    level_sets = (2,) if quick else (2, 3, 5)
+    viewer_line = ""
+    for levels in level_sets:
+        t0 = time.perf_counter()
+        ed = mr.Editor(fine, levels=levels, omega=0.5, iterations=1, details="local")
+        t_build = time.perf_counter() - t0
+        t_edit, changed = _edits(ed, 0, rng, scale)
+        t_fine, changed_fine = _edits(ed, levels, rng, scale * 0.1)
+        t_full, full = best_of(ed.full_recompute, 1 if not quick else 2)
+        err = float(np.abs(full.vertices - ed.level_vertices(levels)).max() / fine.bbox_diagonal)
+        rows.append([f"levels={levels} ({ed.level_vertices(0).shape[0]:,} coarse vertices)",
+                     f"{t_edit * 1e3:.1f} ms = {t_edit / unit:.3f}", f"{changed:,}",
+                     f"{t_fine * 1e3:.2f} ms = {t_fine / unit:.3f}", f"{changed_fine:,}",
+                     f"{t_build:.2f} s = {t_build / unit:.0f}", f"{t_full * 1e3:.0f} ms = {t_full / unit:.1f}",
+                     f"{err:.1e}"])
+        if levels == level_sets[-1]:
+            viewer_line = _viewer_drag(ed, unit)
+        del ed
+    mem = "" if quick else _memory_text(extra)
     return "\n".join([
-        "## Editor: single-vertex edit latency",
+        "## Editor: edit cost on a million-face scan",
         "",
         f"Fine mesh: the shipped semi-regular bunny{f' subdivided {extra} more times' if extra else ''} "
-        f"({fine.n_faces:,} quads, {fine.n_vertices:,} vertices); Editor(levels={levels}, ω=0.5, 1 iteration, "
-        f"local-frame details) built in {t_build:.1f} s. One smooth-coarse vertex moved by 2% of the "
-        f"bounding-box diagonal; best of 7 edits. The incremental update recomputed {changed:,} fine vertices; "
-        "every other fine vertex stayed bit-identical. 'moved' counts fine vertices that moved by more than "
-        "1e-6 of the diagonal. Anchored Laplacian editing (Sorkine et al.) of the same handle with anchors "
-        "sampled outside the editor's support: " + ("not run at this size (the sparse LU of the 1.2M-vertex bi-Laplacian took 496 s, "
-         "solve 10.7 s, in our one measured run; notebook 07 runs it up to 307k vertices)"
-         if lap is None else f"{lap[3]:,} anchors") + ".",
+        f"({fine.n_faces:,} quads, {fine.n_vertices:,} vertices). Unit = one CSR product of the finest "
+        f"Catmull–Clark matrix ({shape[0]:,} × {shape[1]:,}, {nnz:,} non-zeros) with the (n, 3) positions "
+        f"below it, best of 30 in this run: **{unit * 1e3:.1f} ms**. Edits: wall time of the public "
+        f"`Editor.move` call, median of {EDITS} at random vertices (level 0: one smooth coarse vertex by 1% "
+        "of the diagonal; fine level: one fine vertex by 0.1%); 'changed' = fine vertices recomputed "
+        "(median). Build = `Editor(...)` wall time, first call; full recompute = `Editor.full_recompute()` "
+        "(an independent path: S⁻¹, every level's product, frames); error = its max difference from the "
+        "incremental state after all edits, relative to the diagonal. Goals (issue 16): level-0 edit ≤ 0.05 "
+        "unit at levels=2, ≤ 0.15 at 3, ≤ 1 at 5; build ≤ 30 units; full recompute ≤ 8 units; ≤ 1 kB per "
+        "fine vertex.",
         "",
-        table(["what", "latency", "vs incremental", "moved"], rows),
-    ])
+        table(["editor", "level-0 edit (unit)", "changed", "fine-level edit (unit)", "changed",
+               "build (unit)", "full recompute (unit)", "error"], rows),
+        "",
+        viewer_line,
+        mem,
+    ]).rstrip() + "\n"
+
+
+def _viewer_drag(ed, unit):
+    """The viewer's per-event update with rendering excluded (editor call + VTK array writes)."""
+    try:
+        import pyvista as pv
+
+        from mr.viewer import Viewer
+    except ImportError:  # pragma: no cover
+        return ""
+    pv.OFF_SCREEN = True
+    v = Viewer(ed, off_screen=True)
+    c = int(np.argmax(ed.level_vertices(0)[:, 1]))
+    v.pick(c)
+    p0 = np.array(ed.level_vertices(0)[c])
+    step = 0.002 * ed.input.bbox_diagonal
+    times = []
+    for k in range(EDITS):
+        t = time.perf_counter()
+        v.drag_to(p0 + step * (k + 1) * np.array([0.0, 1.0, 0.0]), render=False)
+        times.append(time.perf_counter() - t)
+    v.plotter.close()
+    t = float(np.median(times))
+    return (f"Viewer drag update (rendering excluded: editor call + in-place VTK point and highlight "
+            f"writes), levels={ed.levels}, median of {EDITS} drag events: **{t * 1e3:.1f} ms = {t / unit:.3f} unit**.")
+
+
+def _memory_text(extra):
+    probe = _memory_probe(extra, 5)
+    per = probe["rss"] / probe["n"]
+    return (f"\nPeak resident memory of read + subdivide + `Editor(levels=5)` + one edit, fresh process: "
+            f"**{probe['rss'] / 1e9:.2f} GB = {per:,.0f} bytes per fine vertex** ({probe['n']:,} fine vertices).")
 
 
 if __name__ == "__main__":
