@@ -8,6 +8,36 @@ import time
 from pathlib import Path
 
 
+def progress_printer(stream=None, prefix="mr"):
+    """A ``progress`` callable for :class:`mr.Editor`: print each build stage with the elapsed time.
+
+    Parameters
+    ----------
+    stream : file, optional
+        Where to print (default: ``sys.stderr`` at call time).
+    prefix : str
+        Put before each line.
+
+    Returns
+    -------
+    callable(message: str)
+        Prints ``"<prefix> [  1.23 s] <message>"`` (seconds since the printer was made), flushed.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO(); say = progress_printer(out)
+    >>> say("decompose"); out.getvalue()  # doctest: +ELLIPSIS
+    'mr [   0.00 s] decompose\\n'
+    """
+    t0 = time.perf_counter()
+
+    def say(message: str) -> None:
+        print(f"{prefix} [{time.perf_counter() - t0:7.2f} s] {message}", file=stream or sys.stderr, flush=True)
+
+    return say
+
+
 def _timed(label, fn, log):
     t = time.perf_counter()
     out = fn()
@@ -55,7 +85,8 @@ def _edit(args):
     from mr.editor import Editor
 
     fine = mr.read_mesh(args.input)
-    ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations)
+    ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations,
+                progress=progress_printer())
     moves = args.move or []
     for mv in moves:
         vid, d = int(mv[0]), np.array([float(x) for x in mv[1:]])
@@ -73,13 +104,19 @@ def _view(args):
     from mr.editor import Editor
     from mr.viewer import view
 
-    ed = Editor(mr.read_mesh(args.input), levels=args.levels, omega=args.omega, iterations=args.iterations)
+    say = progress_printer()
+    say(f"reading {args.input}")
+    fine = mr.read_mesh(args.input)
+    say(f"read {fine}; building the editor ({args.levels} levels)")
+    ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations, progress=say)
+    say("opening the viewer")
+    kw = dict(level=args.level, brush=args.brush)
     if args.screenshot:
-        v = view(ed, off_screen=True)
+        v = view(ed, off_screen=True, **kw)
         v.screenshot(args.screenshot)
         print(f"wrote {args.screenshot}")
     else:
-        view(ed)
+        view(ed, **kw)
     return 0
 
 
@@ -136,6 +173,8 @@ def main(argv=None) -> int:
     e.set_defaults(func=_edit)
     v = sub.add_parser("view", parents=[common], help="open the interactive editor")
     v.add_argument("input")
+    v.add_argument("--level", type=int, default=0, help="level edited first (0: the smooth coarse mesh)")
+    v.add_argument("--brush", type=int, default=1, help="brush radius in rings (1: a single vertex)")
     v.add_argument("--screenshot", help="render off screen to this PNG instead of opening a window")
     v.set_defaults(func=_view)
     f = sub.add_parser("figures", help="write every figure of the paper as PNG")

@@ -1,24 +1,157 @@
-"""Interactive pyvista viewer for the :class:`~mr.Editor` (pick a control vertex, drag it).
+"""Interactive pyvista viewer for the :class:`~mr.Editor`: pick a control vertex, drag it, live.
 
-The window shows the fine mesh and the smooth coarse control cage. Click a cage vertex to pick
-it (point picking); a sphere widget appears on it, and dragging the sphere moves the vertex:
-the editor's incremental update runs and the fine mesh's points are replaced in place.
+The window shows the fine mesh and the control cage of the *edited level* (level 0 is the smooth
+coarse mesh of Figure 13, level L the fine mesh; docs/design.md §7). Left-click a cage vertex
+(or hover it and press ``p``) to pick it; a sphere appears on it, and dragging the sphere moves
+the vertex -- or, with a brush radius above 1, its neighbourhood (:meth:`mr.Editor.move_region`)
+-- while the fine mesh follows the mouse.
 
-Keys: ``u`` undo, ``r`` redo, ``c`` toggle the cage, ``h`` toggle the changed-region highlight,
-``s`` save the session (``mr_session.npz``) and the fine mesh (``mr_edited.ply``).
+Keys
+----
+=====================  ==========================================================
+left click / ``p``     pick the cage vertex under the mouse
+drag the sphere        move the picked vertex (or the brush region) live
+``]`` / PageUp         edit one level finer (the cage becomes that level's mesh)
+``[`` / PageDown       edit one level coarser
+``+`` / ``=``          brush radius + 1 ring;  ``-``: radius − 1 (1 = single vertex)
+``u`` / ``r``          undo / redo the last drag (a whole drag is one step)
+``c``                  show or hide the cage
+``h``                  colour the moved fine vertices or not
+``s``                  save the session (``mr_session.npz``) and mesh (``mr_edited.ply``)
+``q``                  close
+=====================  ==========================================================
 
-Every interaction is a method (:meth:`Viewer.pick`, :meth:`Viewer.drag_to`, ...), and the
-pyvista callbacks call exactly these methods, so tests drive the viewer off screen through the
-same code path a user triggers.
+Live drag and coalescing. The sphere widget's ``InteractionEvent`` (every mouse move of a drag)
+calls :meth:`Viewer._on_drag`. It stores the position as *pending*; the update runs at once
+unless the previous update took longer than a frame (:data:`FRAME_SECONDS`) and less than that
+cost has passed since it ended -- then the event is only remembered, so events queued during a
+slow update are drained for free and the viewer never falls behind the mouse. The latest
+pending position is always applied: by the next event, by a repeating VTK timer (every
+:data:`TIMER_MS` ms while the window is open) and at the ``EndInteractionEvent`` (release).
+
+Each update (:meth:`Viewer._apply`) writes only the rows the editor reports as changed
+(:attr:`mr.EditResult.changed_levels`): the fine points, their highlight scalar, the vertex
+normals of the faces around them and the cage points, in place in the VTK arrays, which are
+then marked Modified. No per-update work in Python is proportional to the mesh.
+:attr:`Viewer.drag_update_seconds` records the cost of every update (editor call + array writes,
+rendering excluded); :func:`drag_update_times` measures it off screen for a benchmark.
+
+Every interaction is a method (:meth:`Viewer.pick`, :meth:`Viewer.drag_to`,
+:meth:`Viewer.level_up`, ...), and the pyvista callbacks call exactly these methods, so tests
+drive the viewer off screen through the same code path a user triggers.
 """
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Viewer", "view"]
+from .errors import MeshError
+
+__all__ = ["Viewer", "view", "drag_update_times"]
+
+FRAME_SECONDS = 1 / 60
+"""An update slower than this is coalesced: events arriving during its cost are only remembered."""
+TIMER_MS = 30
+"""Period of the repeating VTK timer that applies a pending drag position (window only)."""
+
+HELP = ("left-click (or p) a blue vertex, drag the sphere  |  ] [ level up/down   + - brush radius\n"
+        "u undo  r redo  c cage  h highlight  s save  q quit")
+
+# (keysyms, method name) -- VTK key symbols as X11 names them
+KEYS = (
+    (("bracketright", "Prior"), "level_up"),
+    (("bracketleft", "Next"), "level_down"),
+    (("plus", "equal", "KP_Add"), "brush_up"),
+    (("minus", "underscore", "KP_Subtract"), "brush_down"),
+    (("u",), "undo"),
+    (("r",), "redo"),
+    (("c",), "toggle_cage"),
+    (("h",), "toggle_highlight"),
+    (("s",), "save"),
+)
+
+
+class _Normals:
+    """Area-weighted vertex normals of a polygon mesh, recomputable on a subset of vertices."""
+
+    def __init__(self, mesh):
+        from ._core.sparse import segment_positions
+
+        self._seg = segment_positions
+        self.corner_vertex = np.asarray(mesh.face_indices, np.int64)
+        self.next_vertex = self.corner_vertex[mesh.next_corner]
+        self.corner_face = np.asarray(mesh.corner_face, np.int64)
+        self.face_ptr = np.asarray(mesh.face_offsets, np.int64)
+        n = mesh.n_vertices
+        self.vertex_corners = np.argsort(self.corner_vertex, kind="stable")
+        self.vertex_ptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(self.corner_vertex, minlength=n), out=self.vertex_ptr[1:])
+
+    def _face_normals(self, X, faces):
+        c = self._seg(self.face_ptr, faces)
+        cr = np.cross(X[self.corner_vertex[c]], X[self.next_vertex[c]])
+        seg = np.repeat(np.arange(faces.size), self.face_ptr[faces + 1] - self.face_ptr[faces])
+        return np.stack([np.bincount(seg, cr[:, k], faces.size) for k in range(3)], axis=1)
+
+    def _vertex_normals(self, X, rows):
+        pos = self._seg(self.vertex_ptr, rows)
+        faces = self.corner_face[self.vertex_corners[pos]]
+        fu, inv = np.unique(faces, return_inverse=True)
+        fn = self._face_normals(X, fu)[inv]
+        seg = np.repeat(np.arange(rows.size), self.vertex_ptr[rows + 1] - self.vertex_ptr[rows])
+        N = np.stack([np.bincount(seg, fn[:, k], rows.size) for k in range(3)], axis=1)
+        ln = np.linalg.norm(N, axis=1, keepdims=True)
+        return np.divide(N, ln, out=np.zeros_like(N), where=ln > 0)
+
+    def all(self, X):
+        """(n, 3) unit normals of every vertex."""
+        return self._vertex_normals(X, np.arange(self.vertex_ptr.size - 1))
+
+    def around(self, changed):
+        """Sorted vertices whose normal depends on a vertex of ``changed`` (those of the faces
+        around them)."""
+        faces = self.corner_face[self.vertex_corners[self._seg(self.vertex_ptr, changed)]]
+        faces = np.unique(faces)
+        return np.unique(self.corner_vertex[self._seg(self.face_ptr, faces)])
+
+    def rows(self, X, rows):
+        """(k, 3) unit normals of vertices ``rows``."""
+        return self._vertex_normals(X, rows)
+
+
+def upright_view(points):
+    """Camera view-up and viewing direction that show a mesh upright (pure data, no window).
+
+    Scanned meshes (PLY, OBJ: the shipped bunny) are y-up by convention, so the up vector is
+    +y unless the z extent exceeds the y extent by half (a z-up model standing along z). The
+    camera looks from the front (+z for y-up, −y for z-up), raised and turned a little.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+
+    Returns
+    -------
+    view_up, direction : (3,) float
+        The up vector and the unit vector from the focal point towards the camera.
+
+    Examples
+    --------
+    >>> import mr
+    >>> up, _ = upright_view(mr.datasets.load_data("bunny_semiregular").vertices)
+    >>> up.tolist()
+    [0.0, 1.0, 0.0]
+    """
+    ext = np.ptp(np.asarray(points, float), axis=0)
+    if ext[2] > 1.5 * ext[1]:
+        up, front, side = np.array([0.0, 0, 1]), np.array([0.0, -1, 0]), np.array([1.0, 0, 0])
+    else:
+        up, front, side = np.array([0.0, 1, 0]), np.array([0.0, 0, 1]), np.array([1.0, 0, 0])
+    d = front + 0.35 * up + 0.45 * side
+    return up, d / np.linalg.norm(d)
 
 
 class Viewer:
@@ -26,18 +159,39 @@ class Viewer:
 
     Parameters
     ----------
-    editor : mr.Editor
+    editor : mr.Editor or Mesh
+        The editor, or a fine mesh to build one from (``levels``; the build stages are printed
+        to stderr with their elapsed time, as ``mr view`` does).
     off_screen : bool
         Render without a window (tests, screenshots).
     window_size : (int, int)
         Pixels.
+    level : int
+        The level edited first (0: the smooth coarse mesh).
+    brush : int
+        Brush radius in rings of the edited level (1: the picked vertex alone).
+    levels : int
+        Editor levels when ``editor`` is a Mesh.
 
     Attributes
     ----------
     editor : mr.Editor
     plotter : pyvista.Plotter
+    level : int
+        The edited level; the cage shown is its mesh.
+    brush : int
+        Brush radius in rings (≥ 1).
     picked : int or None
-        The picked smooth-coarse vertex.
+        The picked vertex of the edited level.
+    coalesce : bool
+        Skip drag events that arrive while a slow update's cost has not elapsed (default True).
+    drag_update_seconds : list of float
+        Wall time of every update made by a drag: the editor call plus the VTK array writes,
+        rendering excluded.
+    last_rows_written : int
+        Fine-mesh point rows written by the last update.
+    status : str
+        The status line shown on screen (level, vertex count, brush, last update or error).
 
     Examples
     --------
@@ -49,55 +203,253 @@ class Viewer:
     >>> v.plotter.close()
     """
 
-    def __init__(self, editor, off_screen: bool = False, window_size=(1000, 800)):
+    def __init__(self, editor, off_screen: bool = False, window_size=(1000, 800), *, level: int = 0,
+                 brush: int = 1, levels: int = 2):
         import pyvista as pv
 
-        from .editor import Editor
-        from .errors import MeshError
+        from .mesh import Mesh
 
-        if not isinstance(editor, Editor):
-            raise MeshError(f"Viewer needs an mr.Editor, got {type(editor).__name__}")
+        if isinstance(editor, Mesh):
+            from .cli import progress_printer
+            from .editor import Editor
+
+            editor = Editor(editor, levels=levels, progress=progress_printer())
+        if not all(hasattr(editor, a) for a in ("level_vertices", "level_mesh", "move_region")):
+            raise MeshError(f"Viewer needs an mr.Editor (or a Mesh to build one from), got {type(editor).__name__}")
         self.editor = editor
-        self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
-        self.fine_pd = editor.fine.to_pyvista()
-        self.fine_pd.point_data["changed"] = np.zeros(editor.fine.n_vertices)
-        self.cage_pd = editor.smooth.to_pyvista()
-        self.fine_actor = self.plotter.add_mesh(self.fine_pd, scalars="changed", cmap=["#d8c9a8", "#e4572e"],
-                                                clim=[0, 1], show_scalar_bar=False, smooth_shading=True)
-        self.cage_actor = self.plotter.add_mesh(self.cage_pd, style="wireframe", color="#1f4e9c", line_width=1.5)
-        self.points_actor = self.plotter.add_points(self.cage_pd.points, color="#1f4e9c", point_size=7,
-                                                    render_points_as_spheres=True, pickable=True)
         self.picked: int | None = None
-        self.widget = None
         self.highlight = True
-        self.plotter.add_text("click a blue vertex, drag the sphere; u/r undo/redo, c cage, h highlight, s save",
-                              font_size=8, position="lower_left")
+        self.coalesce = True
+        self.drag_update_seconds: list[float] = []
+        self.last_rows_written = 0
+        self.status = ""
+        self._error = ""
+        self._pending = None          # latest drag position not applied yet
+        self._last_end = -np.inf      # perf_counter at the end of the last update
+        self._last_cost = 0.0         # its cost
+        self._stroke = 0              # editor edits made by the current drag
+        self._strokes: list[int] = []       # edits per drag, for undo
+        self._redo_strokes: list[int] = []  # edits per undone drag, for redo
+        self._timer = None
+
+        ed = editor
+        self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
+        fine = ed.level_mesh(ed.levels)
+        self._fine0 = np.array(fine.vertices)  # the input positions, for the highlight
+        self._tol = 1e-12 * fine.bbox_diagonal
+        self._normals = _Normals(fine)
+        pd = fine.to_pyvista()
+        pd.point_data["changed"] = np.zeros(fine.n_vertices)
+        pd.point_data["Normals"] = self._normals.all(fine.vertices)
+        pd.point_data.active_normals_name = "Normals"
+        self.fine_actor = self.plotter.add_mesh(pd, scalars="changed", cmap=["#d8c9a8", "#e4572e"], clim=[0, 1],
+                                                show_scalar_bar=False, pickable=False, reset_camera=False)
+        self.fine_actor.prop.interpolation = "gouraud"
+        self.fine_pd = self.fine_actor.mapper.dataset  # the dataset drawn (add_mesh may copy)
+        self._fine_pts = self.fine_pd.points                # views of the VTK arrays, kept
+        self._fine_hl = self.fine_pd.point_data["changed"]
+        self._fine_nrm = self.fine_pd.point_data["Normals"]
+        self.cage_pd = ed.level_mesh(int(level)).to_pyvista()
+        self.cage_actor = self.plotter.add_mesh(self.cage_pd, style="wireframe", color="#1f4e9c", line_width=1.5,
+                                                pickable=False, reset_camera=False)
+        self.points_actor = self.plotter.add_mesh(self.cage_pd, style="points", color="#1f4e9c", point_size=8,
+                                                  render_points_as_spheres=True, pickable=True, reset_camera=False)
+        self.widget = None
+        self.level = int(level)
+        self.brush = max(1, int(brush))
+        self._set_cage()
+        self.plotter.add_text(HELP, font_size=8, position="lower_left", name="help")
+        self._status_actor = self.plotter.add_text("", font_size=10, position="upper_left", name="status")
         self.plotter.enable_point_picking(callback=self._on_pick, use_picker=True, show_message=False,
-                                          show_point=False, pickable_window=False)
-        for key, fn in (("u", self.undo), ("r", self.redo), ("c", self.toggle_cage),
-                        ("h", self.toggle_highlight), ("s", self.save)):
-            self.plotter.add_key_event(key, fn)
-        self.plotter.view_isometric()
+                                          show_point=False, pickable_window=False, left_clicking=True,
+                                          tolerance=0.015)
+        self._bind_keys()
+        up, direction = upright_view(self._fine0)
+        self.plotter.view_vector(direction, viewup=up)
+        self.plotter.reset_camera()
+        self._show_status()
+
+    # ------------------------------------------------------------------ setup helpers
+    def _bind_keys(self):
+        iren = self.plotter.iren
+        if iren is None:
+            return
+        # pyvista binds + and - to point size and line width: the brush owns them here
+        iren.clear_key_event_callbacks()
+        iren.add_key_event("q", self.plotter._prep_for_close)
+        iren.add_key_event("v", self.plotter.isometric_view_interactive)
+        owned = set()
+        for syms, name in KEYS:
+            for sym in syms:
+                iren.add_key_event(sym, getattr(self, "_key_" + name))
+                owned.add(sym)
+        # VTK's own character keys (r: reset camera, s/w: surface/wireframe, u: user event) would
+        # run after ours; an observer of higher priority aborts CharEvent for the keys we own
+        vtk_iren = iren.interactor
+
+        def _swallow(obj, _event):
+            if obj.GetKeySym() in owned:
+                vtk_iren.GetCommand(self._char_tag).SetAbortFlag(1)
+
+        self._char_tag = vtk_iren.AddObserver("CharEvent", _swallow, 10.0)
+
+    def _set_cage(self):
+        """Show the mesh of :attr:`level` as the cage (on a level change only)."""
+        mesh = self.editor.level_mesh(self.level)
+        self.cage_pd.copy_from(mesh.to_pyvista())
+        self._cage_pts = self.cage_pd.points
+        n = mesh.n_vertices
+        scale = self.editor.level_mesh(0).bbox_diagonal if self.level else mesh.bbox_diagonal
+        self.points_actor.prop.point_size = 8 if n < 2000 else 5
+        self._widget_radius = 0.012 * scale
+
+    def _show_status(self):
+        ed = self.editor
+        n = ed.level_vertices(self.level).shape[0]
+        brush = "single vertex" if self.brush <= 1 else f"{self.brush} rings"
+        s = f"level {self.level} of {ed.levels} ({'smooth coarse' if self.level == 0 else 'fine' if self.level == ed.levels else 'detail'}): {n} vertices   brush radius {self.brush} ({brush})"
+        if self.picked is not None:
+            s += f"   picked {self.picked}"
+        if self.drag_update_seconds:
+            s += f"   update {self.drag_update_seconds[-1] * 1e3:.1f} ms"
+        if self._error:
+            s += f"\nerror: {self._error}"
+        self.status = s
+        self._status_actor.SetText(2, s)
+
+    def _guard(self, fn, *args):
+        """Run a user action; a MeshError becomes the status text instead of a traceback."""
+        try:
+            self._error = ""
+            return fn(*args)
+        except MeshError as exc:
+            self._error = str(exc)
+            self._pending = None
+        finally:
+            self._show_status()
 
     # ------------------------------------------------------------------ callbacks (user path)
     def _on_pick(self, point, picker=None):
+        """Point-picking callback (left click or ``p``): pick the cage vertex under the mouse."""
         if point is None:
             return
-        cage = np.asarray(self.cage_pd.points)
-        self.pick(int(np.argmin(np.linalg.norm(cage - np.asarray(point), axis=1))))
+        vid = -1
+        if picker is not None and picker.GetDataSet() is not None:
+            vid = int(picker.GetPointId())
+        if not 0 <= vid < self.cage_pd.n_points:  # a point only: the nearest cage vertex
+            vid = int(np.argmin(np.linalg.norm(np.asarray(self._cage_pts) - np.asarray(point), axis=1)))
+        self._guard(self.pick, vid)
+        self.plotter.render()
 
     def _on_drag(self, center, *args):
-        if self.picked is not None:
-            self.drag_to(center)
+        """Sphere-widget ``InteractionEvent`` (every mouse move of a drag): coalesced update."""
+        if self.picked is None:
+            return
+        self._pending = np.array(center, float)
+        now = time.perf_counter()
+        if self.coalesce and self._last_cost > FRAME_SECONDS and now - self._last_end < self._last_cost:
+            return  # the last update was slow and its cost has not elapsed: remember only
+        self._guard(self._flush)
+        # VTK renders right after InteractionEvent
+
+    def _on_drag_end(self, *args):
+        """Sphere-widget ``EndInteractionEvent`` (release): apply the latest position, end the drag."""
+        self._guard(self._flush)
+        self._end_stroke()
+        self.plotter.render()
+
+    def _on_timer(self, *args):
+        """Repeating timer: apply a pending position whose turn has come."""
+        if self._pending is not None and time.perf_counter() - self._last_end >= self._last_cost:
+            self._guard(self._flush)
+            self.plotter.render()
+
+    def _end_stroke(self):
+        if self._stroke:
+            self._strokes.append(self._stroke)
+            self._redo_strokes.clear()
+        self._stroke = 0
+
+    def _flush(self):
+        """Apply the pending drag position (if any) to the picked vertex or the brush region."""
+        if self._pending is None or self.picked is None:
+            return
+        pos, self._pending = self._pending, None
+        t = time.perf_counter()
+        ed, lv = self.editor, self.level
+        if self.brush <= 1:
+            res = ed.set([self.picked], pos[None, :], level=lv)
+        else:
+            delta = pos - ed.level_vertices(lv)[self.picked]
+            res = ed.move_region(self.picked, delta, self.brush, level=lv)
+        self._stroke += 1
+        self._apply(res)
+        self._last_end = time.perf_counter()
+        self._last_cost = self._last_end - t
+        self.drag_update_seconds.append(self._last_cost)
+
+    def _key_level_up(self):
+        self._guard(self.level_up)
+        self.plotter.render()
+
+    def _key_level_down(self):
+        self._guard(self.level_down)
+        self.plotter.render()
+
+    def _key_brush_up(self):
+        self._guard(self.set_brush, self.brush + 1)
+        self.plotter.render()
+
+    def _key_brush_down(self):
+        self._guard(self.set_brush, self.brush - 1)
+        self.plotter.render()
+
+    def _key_undo(self):
+        self._guard(self.undo)
+
+    def _key_redo(self):
+        self._guard(self.redo)
+
+    def _key_toggle_cage(self):
+        self._guard(self.toggle_cage)
+
+    def _key_toggle_highlight(self):
+        self._guard(self.toggle_highlight)
+
+    def _key_save(self):
+        self._guard(self.save)
+
+    # ------------------------------------------------------------------ the in-place update
+    def _apply(self, res):
+        """Write the rows an :class:`mr.EditResult` reports into the VTK arrays (nothing else)."""
+        if res is None:
+            return
+        ed = self.editor
+        rows = np.asarray(res.changed_levels[-1], np.int64)
+        self.last_rows_written = int(rows.size)
+        if rows.size:
+            X = ed.level_vertices(ed.levels)
+            self._fine_pts[rows] = X[rows]
+            d = X[rows] - self._fine0[rows]
+            self._fine_hl[rows] = (np.einsum("ij,ij->i", d, d) > self._tol ** 2).astype(float)
+            around = self._normals.around(rows)
+            self._fine_nrm[around] = self._normals.rows(X, around)
+            self.fine_pd.GetPoints().Modified()
+            self.fine_pd.GetPointData().GetArray("changed").Modified()
+            self.fine_pd.GetPointData().GetArray("Normals").Modified()
+        crow = np.asarray(res.changed_levels[self.level], np.int64)
+        if crow.size:
+            self._cage_pts[crow] = ed.level_vertices(self.level)[crow]
+            self.cage_pd.GetPoints().Modified()
 
     # ------------------------------------------------------------------ actions
     def pick(self, vertex: int):
-        """Select smooth-coarse vertex ``vertex`` and put a drag sphere on it.
+        """Select vertex ``vertex`` of the edited level and put a drag sphere on it.
 
         Parameters
         ----------
         vertex : int
-            Smooth-coarse vertex id, ``0 .. editor.smooth.n_vertices - 1``.
+            Vertex id of level :attr:`level`, ``0 .. n_level - 1``.
 
         Examples
         --------
@@ -107,17 +459,29 @@ class Viewer:
         """
         from ._core.validation import check_int
 
-        n = self.editor.smooth.n_vertices
-        self.picked = check_int(vertex, "vertex (a smooth-coarse vertex id)", 0, n - 1)
-        center = self.editor.smooth.vertices[self.picked]
-        if self.widget is not None:
-            self.plotter.clear_sphere_widgets()
-        radius = 0.015 * self.editor.fine.bbox_diagonal
-        self.widget = self.plotter.add_sphere_widget(self._on_drag, center=center, radius=radius,
-                                                     color="#e4572e", interaction_event="end")
+        n = self.editor.level_vertices(self.level).shape[0]
+        self.picked = check_int(vertex, f"vertex (a vertex id of level {self.level})", 0, n - 1)
+        self._place_widget()
+
+    def _place_widget(self):
+        if self.picked is None:
+            if self.widget is not None:
+                self.widget.Off()
+            return
+        center = self.editor.level_vertices(self.level)[self.picked]
+        if self.widget is None:
+            self.widget = self.plotter.add_sphere_widget(self._on_drag, center=center, radius=self._widget_radius,
+                                                         color="#e4572e", interaction_event="always",
+                                                         test_callback=False)
+            self.widget.AddObserver("EndInteractionEvent", self._on_drag_end)
+        self.widget.SetRadius(self._widget_radius)
+        self.widget.SetCenter(*map(float, center))
+        self.widget.On()
 
     def drag_to(self, position):
-        """Move the picked vertex to ``position`` and update the fine mesh live.
+        """Move the picked vertex (or the brush region around it) to ``position``: one drag.
+
+        The same update as a drag of the sphere to ``position`` and a release.
 
         Parameters
         ----------
@@ -126,7 +490,7 @@ class Viewer:
         Examples
         --------
         >>> v = _example_viewer(); v.pick(3); v.drag_to([1.5, 0.0, 0.3])
-        >>> v.editor.smooth.vertices[3].tolist()
+        >>> v.editor.level_vertices(0)[3].tolist()
         [1.5, 0.0, 0.3]
         >>> v.plotter.close()
         """
@@ -134,11 +498,106 @@ class Viewer:
             from .errors import ParameterError
 
             raise ParameterError("no vertex is picked: call pick(vertex) before drag_to")
-        self.editor.set([self.picked], np.asarray(position, float))
-        self._refresh()
+        self._pending = np.array(position, float)
+        try:
+            self._flush()
+        finally:
+            self._pending = None
+            self._end_stroke()
+            self._show_status()
+
+    def set_level(self, level: int):
+        """Edit level ``level``: the cage becomes its mesh and the pick is cleared.
+
+        Parameters
+        ----------
+        level : int
+            ``0 .. editor.levels``.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.set_level(1); v.cage_pd.n_points == v.editor.fine.n_vertices
+        True
+        >>> v.plotter.close()
+        """
+        from ._core.validation import check_int
+
+        self._end_stroke()
+        self.level = check_int(level, "level", 0, self.editor.levels)
+        self.picked = None
+        self._pending = None
+        self._set_cage()
+        self._place_widget()
+        self._show_status()
+
+    def level_up(self):
+        """Edit one level finer (keys ``]`` and PageUp); stays at the finest.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.level_up(); v.level
+        1
+        >>> v.plotter.close()
+        """
+        self.set_level(min(self.level + 1, self.editor.levels))
+
+    def level_down(self):
+        """Edit one level coarser (keys ``[`` and PageDown); stays at 0.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.level_down(); v.level
+        0
+        >>> v.plotter.close()
+        """
+        self.set_level(max(self.level - 1, 0))
+
+    def set_brush(self, radius: int):
+        """Set the brush radius in rings of the edited level (keys ``+`` / ``-``; at least 1).
+
+        Parameters
+        ----------
+        radius : int
+            1 moves the picked vertex alone; r > 1 moves the vertices within r − 1 rings with
+            the falloff of :meth:`mr.Editor.move_region`.
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.set_brush(3); v.brush
+        3
+        >>> v.set_brush(0); v.brush
+        1
+        >>> v.plotter.close()
+        """
+        self.brush = max(1, int(radius))
+        self._show_status()
+
+    def brush_up(self):
+        """Brush radius + 1 ring (keys ``+``, ``=``)."""
+        self.set_brush(self.brush + 1)
+
+    def brush_down(self):
+        """Brush radius − 1 ring (key ``-``)."""
+        self.set_brush(self.brush - 1)
+
+    def _replay(self, step, stack, other):
+        self._end_stroke()
+        n = stack.pop() if stack else 1
+        done = 0
+        for _ in range(n):
+            res = step()
+            if res is None:
+                break
+            self._apply(res)
+            done += 1
+        if done:
+            other.append(done)
+        self._place_widget()
+        self._show_status()
+        self.plotter.render()
 
     def undo(self):
-        """Undo the last edit (key ``u``) and redraw.
+        """Undo the last drag (key ``u``; a whole drag is one step) and redraw.
 
         Examples
         --------
@@ -146,11 +605,10 @@ class Viewer:
         False
         >>> v.plotter.close()
         """
-        self.editor.undo()
-        self._refresh()
+        self._replay(self.editor.undo, self._strokes, self._redo_strokes)
 
     def redo(self):
-        """Redo the last undone edit (key ``r``) and redraw.
+        """Redo the last undone drag (key ``r``) and redraw.
 
         Examples
         --------
@@ -158,11 +616,10 @@ class Viewer:
         False
         >>> v.plotter.close()
         """
-        self.editor.redo()
-        self._refresh()
+        self._replay(self.editor.redo, self._redo_strokes, self._strokes)
 
     def toggle_cage(self):
-        """Show or hide the smooth coarse cage (key ``c``).
+        """Show or hide the cage (key ``c``).
 
         Examples
         --------
@@ -185,7 +642,8 @@ class Viewer:
         >>> v.plotter.close()
         """
         self.highlight = not self.highlight
-        self._refresh()
+        self.fine_actor.mapper.SetScalarVisibility(self.highlight)
+        self.plotter.render()
 
     def save(self, session="mr_session.npz", mesh="mr_edited.ply"):
         """Save the session (:meth:`mr.Editor.save`) and the fine mesh (key ``s``), atomically.
@@ -212,18 +670,6 @@ class Viewer:
         write_mesh(mesh, self.editor.fine)
         return Path(session), Path(mesh)
 
-    def _refresh(self):
-        ed = self.editor
-        self.fine_pd.points = ed.fine.vertices
-        changed = np.zeros(ed.fine.n_vertices)
-        if self.highlight:
-            moved = np.linalg.norm(ed.fine.vertices - ed.input.vertices, axis=1) > 1e-12 * ed.input.bbox_diagonal
-            changed[moved] = 1.0
-        self.fine_pd.point_data["changed"] = changed
-        self.cage_pd.points = ed.smooth.vertices
-        self.points_actor.mapper.dataset.points = ed.smooth.vertices
-        self.plotter.render()
-
     def screenshot(self, path):
         """Write the current view to a PNG.
 
@@ -247,7 +693,15 @@ class Viewer:
         return self.plotter.screenshot(str(path), return_img=True)
 
     def show(self):
-        """Open the window and block until it is closed (not off screen)."""
+        """Open the window and block until it is closed (not off screen).
+
+        Starts the repeating timer that applies a pending drag position (:data:`TIMER_MS`).
+        """
+        iren = self.plotter.iren
+        if iren is not None and self._timer is None:
+            iren.initialize()
+            iren.add_observer("TimerEvent", self._on_timer)
+            self._timer = iren.create_timer(TIMER_MS, repeating=True)
         self.plotter.show()
 
 
@@ -265,10 +719,11 @@ def view(editor, off_screen: bool = False, **kwargs) -> Viewer:
 
     Parameters
     ----------
-    editor : mr.Editor
+    editor : mr.Editor or Mesh
+        A Mesh is turned into an editor first (its build stages printed to stderr).
     off_screen : bool
     **kwargs
-        Passed to :class:`Viewer` (``window_size``).
+        Passed to :class:`Viewer` (``window_size``, ``level``, ``brush``, ``levels``).
 
     Returns
     -------
@@ -286,3 +741,52 @@ def view(editor, off_screen: bool = False, **kwargs) -> Viewer:
     if not off_screen:
         v.show()
     return v
+
+
+def drag_update_times(editor, steps: int = 20, vertex=None, *, level: int = 0, brush: int = 1,
+                      distance: float = 0.05):
+    """Cost of the viewer's per-event drag update, rendering excluded (for benchmarks).
+
+    Builds an off-screen :class:`Viewer`, picks ``vertex`` and feeds ``steps`` drag events
+    along a straight path through the same callback as the sphere widget (coalescing off, so
+    every event is an update), then releases.
+
+    Parameters
+    ----------
+    editor : mr.Editor
+    steps : int
+        Drag events.
+    vertex : int, optional
+        Vertex of ``level`` to drag (default: the one of largest y).
+    level : int
+    brush : int
+        Brush radius in rings.
+    distance : float
+        Path length as a fraction of the level's bounding-box diagonal.
+
+    Returns
+    -------
+    (steps,) float
+        Seconds of every update (editor call + VTK array writes).
+
+    Examples
+    --------
+    >>> import mr
+    >>> t = drag_update_times(mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1), steps=3)
+    >>> t.shape
+    (3,)
+    """
+    v = Viewer(editor, off_screen=True, window_size=(64, 64), level=level, brush=brush)
+    try:
+        X = editor.level_vertices(level)
+        vid = int(np.argmax(X[:, 1])) if vertex is None else int(vertex)
+        v.pick(vid)
+        v.coalesce = False
+        start = np.array(X[vid])
+        step = distance * editor.level_mesh(level).bbox_diagonal / max(steps, 1)
+        for k in range(1, steps + 1):
+            v._on_drag(start + np.array([0.0, k * step, 0.0]))
+        v._on_drag_end()
+        return np.array(v.drag_update_seconds[-steps:])
+    finally:
+        v.plotter.close()
