@@ -57,7 +57,7 @@ FRAME_SECONDS = 1 / 60
 TIMER_MS = 30
 """Period of the repeating VTK timer that applies a pending drag position (window only)."""
 
-HELP = ("left-click (or p) a blue vertex, drag the sphere  |  ] [ level up/down   + - brush radius\n"
+HELP = ("left-click (or p) a blue vertex, drag the sphere;   ] [ level up/down   + - brush radius;\n"
         "u undo  r redo  c cage  h highlight  s save  q quit")
 
 # (keysyms, method name) -- VTK key symbols as X11 names them
@@ -306,7 +306,7 @@ class Viewer:
     def _show_status(self):
         ed = self.editor
         n = ed.level_vertices(self.level).shape[0]
-        brush = "single vertex" if self.brush <= 1 else f"{self.brush} rings"
+        brush = "single vertex" if self.brush <= 1 else f"vertex + {self.brush - 1} ring{'s' if self.brush > 2 else ''}"
         s = f"level {self.level} of {ed.levels} ({'smooth coarse' if self.level == 0 else 'fine' if self.level == ed.levels else 'detail'}): {n} vertices   brush radius {self.brush} ({brush})"
         if self.picked is not None:
             s += f"   picked {self.picked}"
@@ -478,7 +478,7 @@ class Viewer:
         self.widget.SetCenter(*map(float, center))
         self.widget.On()
 
-    def drag_to(self, position):
+    def drag_to(self, position, render: bool = False):
         """Move the picked vertex (or the brush region around it) to ``position``: one drag.
 
         The same update as a drag of the sphere to ``position`` and a release.
@@ -486,6 +486,8 @@ class Viewer:
         Parameters
         ----------
         position : (3,) float
+        render : bool
+            Render afterwards (a drag event leaves that to VTK).
 
         Examples
         --------
@@ -505,6 +507,8 @@ class Viewer:
             self._pending = None
             self._end_stroke()
             self._show_status()
+        if render:
+            self.plotter.render()
 
     def set_level(self, level: int):
         """Edit level ``level``: the cage becomes its mesh and the pick is cleared.
