@@ -30,7 +30,6 @@ from .._core.validation import (as_ids, check_choice, check_int, check_mesh, che
                                 first_nonfinite_row, real_array)
 from ..errors import ParameterError
 from ..fairing import LocalFairing
-from ..geometry import detail_frames, to_global
 from ..mesh import Mesh
 from ..multires import decompose
 from .pyramid import Level, SparseRows
@@ -174,8 +173,10 @@ class Editor:
         self._levels: list[Level] = []
         for j, (us, det) in enumerate(zip(multires.unsubdivisions, multires.details)):
             say(f"operators of level {j + 1} of {multires.levels} ({us.fine.n_vertices:,} vertices)")
-            self._levels.append(Level(us.subdivision_matrix(), us.fine.faces, us.fine.first_neighbour,
-                                      det.vectors, det.frame == "local", us.fine.bbox_diagonal))
+            fine = us.fine
+            self._levels.append(Level(us.subdivision_matrix(), fine.faces, fine.first_neighbour, det.vectors,
+                                      det.frame == "local", fine.bbox_diagonal, fine.vertex_face_incidence))
+        del multires, us, fine
         # the decomposition (meshes with their topology caches) is not kept: the levels hold
         # what edits need, in compact arrays
         self._level_topology: dict = {0: self._topology}
@@ -297,9 +298,9 @@ class Editor:
     def full_recompute(self) -> Mesh:
         """The fine mesh recomputed from scratch from :attr:`smooth` and the current details.
 
-        An independent path (S⁻¹ by :meth:`mr.LocalFairing.inverse`, Eq. 18, every level's
-        full product, frames by :func:`mr.geometry.detail_frames`) for checking the
-        incremental state, which equals it to rounding.
+        S⁻¹ on every coarse vertex (:meth:`mr.LocalFairing.inverse`, Eq. 18), then every
+        level's full product and frames; the editor's state is not touched. The incremental
+        state equals it to rounding (bit for bit in practice).
 
         Returns
         -------
@@ -314,12 +315,8 @@ class Editor:
         True
         """
         X = self.fairing.inverse(self._smooth)
-        for j, lvl in enumerate(self._levels, start=1):
-            B = lvl.P.M @ X
-            if lvl.local:
-                X = B + to_global(lvl.details, detail_frames(self._topology_of(j), B, scale=lvl.scale))
-            else:
-                X = B + lvl.details
+        for lvl in self._levels:
+            X = lvl.evaluate(X)[2]
         return self.input.with_vertices(X)
 
     # ------------------------------------------------------------------ edits

@@ -107,18 +107,20 @@ class Level:
         Length scale of the frames' degeneracy test (fixed, so sub-mesh frames equal full ones).
     """
 
-    def __init__(self, P, quads, first_neighbour, details, local: bool, scale: float):
+    def __init__(self, P, quads, first_neighbour, details, local: bool, scale: float, vertex_faces=None):
         self.P = SparseRows(P)
         self.n, self.n_coarse = self.P.shape
         self.details = np.array(details, dtype=np.float64)
         self.local = bool(local)
         self.scale = float(scale)
-        q = np.asarray(quads, dtype=np.int32).reshape(-1, 4)
-        self.corners = [np.ascontiguousarray(q[:, k]) for k in range(4)]  # contiguous: 3-7x faster gathers
-        self.quads = np.ascontiguousarray(q)
+        q = np.asarray(quads).reshape(-1, 4)
+        # one contiguous int32 array per corner: gathers from a strided column cost 3-7x more
+        self.corners = tuple(np.ascontiguousarray(q[:, k], dtype=np.int32) for k in range(4))
         m = q.shape[0]
-        self.vertex_faces = sp.csr_array(
-            sp.csr_array((np.ones(4 * m), q.ravel(), np.arange(0, 4 * m + 1, 4)), shape=(m, self.n)).T.tocsr())
+        if vertex_faces is None:  # (n, m) ones: row v lists v's faces in ascending order
+            vertex_faces = sp.csr_array((np.ones(4 * m), q.ravel(), np.arange(0, 4 * m + 1, 4)),
+                                        shape=(m, self.n)).T.tocsr()
+        self.vertex_faces = sp.csr_array(vertex_faces)
         self.vertex_faces.sort_indices()
         self.first_neighbour = np.asarray(first_neighbour, dtype=np.int32)
         self.faces = RowSet(m)
@@ -126,16 +128,22 @@ class Level:
         self.positions = np.zeros((self.n, 3))
         self.face_areas = np.zeros((m, 3)) if self.local else None
 
+    @property
+    def quads(self) -> np.ndarray:
+        """(m, 4) int32 faces of this level (a new array)."""
+        return np.stack(self.corners, axis=1)
+
     # ------------------------------------------------------------------ frames
     def frames(self, rows, normals, B):
-        """Tangent, bitangent, unit normal at ``rows`` from their summed face areas (geometry.detail_frames)."""
+        """Tangent, bitangent, unit normal at ``rows`` (None: every vertex) from their summed
+        face areas, exactly as :func:`mr.geometry.detail_frames` computes them."""
         nrm = normals
         ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
         bad = ln <= 1e-300 + 1e-14 * self.scale * self.scale
         nrm[bad] = (0.0, 0.0, 1.0)
         ln[bad] = 1.0
         nrm /= ln[:, None]
-        d0 = B[self.first_neighbour[rows]] - B[rows]
+        d0 = B[self.first_neighbour] - B if rows is None else B[self.first_neighbour[rows]] - B[rows]
         t = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
         lt = np.sqrt(np.einsum("ij,ij->i", t, t))
         badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
@@ -152,26 +160,33 @@ class Level:
         return _row_product(self.vertex_faces, rows, self.face_areas)
 
     def _area(self, faces, B):
-        q = self.quads[faces]
-        return cross_rows(B[q[:, 2]] - B[q[:, 0]], B[q[:, 3]] - B[q[:, 1]])
+        """Twice the vector areas of ``faces`` (None: all), the diagonals' cross product
+        (:func:`mr.geometry.face_vector_areas` for quads)."""
+        q0, q1, q2, q3 = self.corners if faces is None else (c[faces] for c in self.corners)
+        return cross_rows(B[q2] - B[q0], B[q3] - B[q1])
 
     def _offsets(self, rows, normals, B):
+        """Global detail vectors at ``rows`` (None: every vertex): D · (t, b, n)."""
         t, b, nrm = self.frames(rows, normals, B)
-        D = self.details[rows]
+        D = self.details if rows is None else self.details[rows]
         return D[:, 0:1] * t + D[:, 1:2] * b + D[:, 2:3] * nrm
 
     # ------------------------------------------------------------------ updates
-    def full(self, X):
-        """Recompute the whole level from ``X_j`` (n_coarse, 3)."""
-        B = self.base
-        B[...] = self.P.M @ X
+    def evaluate(self, X):
+        """``(B_j, face areas, X_{j+1})`` from ``X_j`` (n_coarse, 3), new arrays; the state is untouched."""
+        B = self.P.M @ X
         if not self.local:
-            np.add(B, self.details, out=self.positions)
-            return
-        q0, q1, q2, q3 = self.corners
-        self.face_areas[...] = cross_rows(B[q2] - B[q0], B[q3] - B[q1])
-        everything = np.arange(self.n)
-        self.positions[...] = B + self._offsets(everything, self.vertex_faces @ self.face_areas, B)
+            return B, None, B + self.details
+        areas = self._area(None, B)
+        return B, areas, B + self._offsets(None, self.vertex_faces @ areas, B)
+
+    def full(self, X):
+        """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid)."""
+        B, areas, positions = self.evaluate(X)
+        self.base[...] = B
+        if self.local:
+            self.face_areas[...] = areas
+        self.positions[...] = positions
 
     def update(self, X, cols):
         """Recompute the rows that ``X_j``'s changed rows ``cols`` reach; return them (sorted)."""
@@ -187,7 +202,7 @@ class Level:
         faces = self.faces.unique(self.vertex_faces.indices[segment_positions(self.vertex_faces.indptr, rows)])
         self.face_areas[faces] = self._area(faces, B)
         # every vertex of a changed face reads it in its normal; rows in no face move alone
-        touched = self.P.rows.unique(np.concatenate([self.quads[faces].ravel(), rows.astype(np.int32)]))
+        touched = self.P.rows.unique(np.concatenate([c[faces] for c in self.corners] + [rows.astype(np.int32)]))
         self.positions[touched] = B[touched] + self._offsets(touched, self._normals(touched), B)
         return touched
 
