@@ -125,28 +125,13 @@ def main(quick: bool = False) -> str:
 
 
 def _viewer_drag(ed, unit):
-    """The viewer's per-event update with rendering excluded (editor call + VTK array writes)."""
-    try:
-        import pyvista as pv
+    """The viewer's per-event drag update with rendering excluded (editor call + VTK array writes)."""
+    from mr.viewer import drag_update_times
 
-        from mr.viewer import Viewer
-    except ImportError:  # pragma: no cover
-        return ""
-    pv.OFF_SCREEN = True
-    v = Viewer(ed, off_screen=True)
-    c = int(np.argmax(ed.level_vertices(0)[:, 1]))
-    v.pick(c)
-    p0 = np.array(ed.level_vertices(0)[c])
-    step = 0.002 * ed.input.bbox_diagonal
-    times = []
-    for k in range(EDITS):
-        t = time.perf_counter()
-        v.drag_to(p0 + step * (k + 1) * np.array([0.0, 1.0, 0.0]), render=False)
-        times.append(time.perf_counter() - t)
-    v.plotter.close()
-    t = float(np.median(times))
-    return (f"Viewer drag update (rendering excluded: editor call + in-place VTK point and highlight "
-            f"writes), levels={ed.levels}, median of {EDITS} drag events: **{t * 1e3:.1f} ms = {t / unit:.3f} unit**.")
+    t = float(np.median(drag_update_times(ed, steps=EDITS)))
+    return (f"Viewer drag update (`mr.viewer.drag_update_times`: editor call + in-place VTK point, normal "
+            f"and highlight writes, rendering excluded), levels={ed.levels}, one smooth coarse vertex, "
+            f"median of {EDITS} drag events: **{t * 1e3:.1f} ms = {t / unit:.3f} unit**.")
 
 
 def _memory_text(extra):

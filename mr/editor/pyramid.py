@@ -180,20 +180,22 @@ class Level:
         areas = self._area(None, B)
         return B, areas, B + self._offsets(None, self.vertex_faces @ areas, B)
 
-    def full(self, X):
-        """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid)."""
+    def full(self, X) -> np.ndarray:
+        """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
+        return the rows whose positions changed."""
         B, areas, positions = self.evaluate(X)
+        changed = np.flatnonzero(np.any(positions != self.positions, axis=1))
         self.base[...] = B
         if self.local:
             self.face_areas[...] = areas
         self.positions[...] = positions
+        return changed
 
     def update(self, X, cols):
         """Recompute the rows that ``X_j``'s changed rows ``cols`` reach; return them (sorted)."""
         rows = self.P.rows_of_columns(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
-            self.full(X)
-            return np.arange(self.n)
+            return self.full(X)
         B = self.base
         B[rows] = self.P.product(rows, X)
         if not self.local:
