@@ -197,6 +197,11 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
                      omega_scale: float = 1.0, stacklevel: int = 3) -> float:
     """Estimate the round-trip error of ``passes`` inverse passes; warn once above 1e-9.
 
+    The estimate is an upper one: it assumes the rounding errors line up with the mode the
+    inverse amplifies most, while measured round trips land at 0.01–0.5 of it
+    (docs/numerical_limits.md; e.g. ``curves.unfair`` after 20 steps at curve ω = 1/4: estimate
+    5e-4, measured 5e-6). The warning says so.
+
     Parameters
     ----------
     what : str
@@ -242,7 +247,8 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
             w_ok = math.floor(w_ok * scale) / scale
         warnings.warn(
             f"{what}: the inverse (Eq. 18) amplifies rounding by about {factor}, so "
-            f"inverse(apply(V)) may differ from V by about {est:.1e} relative, above "
+            f"inverse(apply(V)) may differ from V by up to about {est:.1e} relative (an upper "
+            f"estimate: measured round trips land at 0.01-0.5 of it), above "
             f"{ROUND_TRIP_TOLERANCE:g} (omega = {omega * omega_scale:g}, {passes} pass(es), classes per pass "
             f"{sorted(set(classes_per_pass))}). For an exact round trip use omega <= {w_ok:.3g} "
             f"at this number of passes, or at most {p_ok} pass(es) at this omega "
