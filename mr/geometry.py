@@ -12,11 +12,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ._core.sparse import RowSet, row_product, segment_positions
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
-__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "detail_frames", "to_local", "to_global",
+__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "VertexNormals", "detail_frames", "to_local", "to_global",
            "umbrella_operator", "umbrella_energy"]
 
 
@@ -72,7 +73,7 @@ def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
     --------
     >>> import mr
     >>> sq = mr.Mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2, 3]])
-    >>> face_vector_areas(sq).tolist()
+    >>> (face_vector_areas(sq) + 0.0).tolist()
     [[0.0, 0.0, 2.0]]
     """
     X = _positions(mesh, vertices)
@@ -114,6 +115,103 @@ def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
     [0.0, 0.0, 1.0]
     """
     return _unit_normals(mesh, _positions(mesh, vertices), None)[0]
+
+
+class VertexNormals:
+    """Area-weighted vertex normal sums on a fixed connectivity, kept up to date in time
+    proportional to a change of positions.
+
+    ``sums = vertex_face_incidence @ face_vector_areas`` (unnormalised), the quantity behind
+    :func:`vertex_normals` and :func:`detail_frames`. :meth:`update` recomputes the vector areas
+    of the faces around changed vertices and the sums of every vertex of those faces, with the
+    same additions in the same order as :meth:`full`, so the results are bit-identical to it.
+    The editor keeps the frames of its levels with it; the viewer the shading normals.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The connectivity (positions are passed to :meth:`full` / :meth:`update`).
+
+    Examples
+    --------
+    >>> import mr
+    >>> m = mr.shapes.grid(4, 4)
+    >>> N = VertexNormals(m)
+    >>> S = N.full(m.vertices)
+    >>> X = m.vertices.copy(); X[5, 2] += 0.1
+    >>> rows, sums = N.update(X, np.array([5]))
+    >>> bool(np.array_equal(sums, VertexNormals(m).full(X)[rows]))
+    True
+    """
+
+    def __init__(self, mesh: Mesh):
+        # the arrays it needs, not the mesh: a level of the editor keeps no topology caches
+        self.n = mesh.n_vertices
+        self.face_indices, self.face_offsets = mesh.face_indices, mesh.face_offsets
+        self.face_sizes = mesh.face_sizes
+        self.quads = bool(mesh.n_faces) and bool(np.all(self.face_sizes == 4))
+        if self.quads:  # one contiguous int32 array per corner: strided gathers cost 3-7x more
+            q = self.face_indices.reshape(-1, 4)
+            self.corners = tuple(np.ascontiguousarray(q[:, k], dtype=np.int32) for k in range(4))
+        self.vertex_faces = mesh.vertex_face_incidence
+        self._faces = RowSet(mesh.n_faces)
+        self._rows = RowSet(self.n)
+        self.areas = np.zeros((mesh.n_faces, 3))
+
+    def _areas(self, X, faces):
+        """:func:`face_vector_areas` of ``faces`` (None: all) for positions ``X``."""
+        if self.quads:
+            q0, q1, q2, q3 = self.corners if faces is None else (c[faces] for c in self.corners)
+            return cross_rows(X[q2] - X[q0], X[q3] - X[q1])
+        if faces is None:
+            idx, off = self.face_indices, self.face_offsets
+        else:
+            idx = self.face_indices[segment_positions(self.face_offsets, faces)]
+            off = np.zeros(faces.size + 1, np.int64)
+            np.cumsum(self.face_sizes[faces], out=off[1:])
+        sub = Mesh.from_flat(np.zeros((self.n, 3)), idx.astype(np.int64), off, validate=False)
+        return face_vector_areas(sub, X)
+
+    def evaluate(self, X) -> np.ndarray:
+        """(n, 3) normal sums for positions ``X``, leaving the stored state alone."""
+        return self.vertex_faces @ self._areas(X, None)
+
+    def full(self, X) -> np.ndarray:
+        """(n, 3) normal sums of every vertex for positions ``X`` (n, 3); stores the face areas."""
+        self.areas = self._areas(X, None)
+        return self.vertex_faces @ self.areas
+
+    def update(self, X, changed) -> tuple[np.ndarray, np.ndarray]:
+        """Normal sums after the vertices ``changed`` moved to their rows of ``X``.
+
+        Returns
+        -------
+        rows : (k,) int64
+            Sorted vertices whose sums may have changed (the vertices of the faces around
+            ``changed``, and ``changed`` itself).
+        sums : (k, 3) float64
+            Their new normal sums.
+        """
+        changed = np.asarray(changed)
+        vf = self.vertex_faces
+        faces = self._faces.unique(vf.indices[segment_positions(vf.indptr, changed)])
+        self.areas[faces] = self._areas(X, faces)
+        if self.quads:
+            around = [c[faces] for c in self.corners]
+        else:
+            around = [self.face_indices[segment_positions(self.face_offsets, faces)]]
+        rows = self._rows.unique(np.concatenate(around + [changed.astype(np.int32)]))
+        return rows, self.sums(rows)
+
+    def sums(self, rows) -> np.ndarray:
+        """(k, 3) normal sums of vertices ``rows`` from the stored face areas."""
+        return row_product(self.vertex_faces, rows, self.areas)
+
+    @staticmethod
+    def unit(sums) -> np.ndarray:
+        """Unit normals from sums (zero where a sum vanishes), as shading wants them."""
+        ln = np.sqrt(np.einsum("ij,ij->i", sums, sums))
+        return np.divide(sums, ln[:, None], out=np.zeros_like(sums), where=ln[:, None] > 0)
 
 
 def _unit_normals(mesh, X, scale):

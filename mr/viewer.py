@@ -49,6 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MeshError
+from .geometry import VertexNormals
 
 __all__ = ["Viewer", "view", "drag_update_times"]
 
@@ -72,54 +73,6 @@ KEYS = (
     (("h",), "toggle_highlight"),
     (("s",), "save"),
 )
-
-
-class _Normals:
-    """Area-weighted vertex normals of a polygon mesh, recomputable on a subset of vertices."""
-
-    def __init__(self, mesh):
-        from ._core.sparse import segment_positions
-
-        self._seg = segment_positions
-        self.corner_vertex = np.asarray(mesh.face_indices, np.int64)
-        self.next_vertex = self.corner_vertex[mesh.next_corner]
-        self.corner_face = np.asarray(mesh.corner_face, np.int64)
-        self.face_ptr = np.asarray(mesh.face_offsets, np.int64)
-        n = mesh.n_vertices
-        self.vertex_corners = np.argsort(self.corner_vertex, kind="stable")
-        self.vertex_ptr = np.zeros(n + 1, np.int64)
-        np.cumsum(np.bincount(self.corner_vertex, minlength=n), out=self.vertex_ptr[1:])
-
-    def _face_normals(self, X, faces):
-        c = self._seg(self.face_ptr, faces)
-        cr = np.cross(X[self.corner_vertex[c]], X[self.next_vertex[c]])
-        seg = np.repeat(np.arange(faces.size), self.face_ptr[faces + 1] - self.face_ptr[faces])
-        return np.stack([np.bincount(seg, cr[:, k], faces.size) for k in range(3)], axis=1)
-
-    def _vertex_normals(self, X, rows):
-        pos = self._seg(self.vertex_ptr, rows)
-        faces = self.corner_face[self.vertex_corners[pos]]
-        fu, inv = np.unique(faces, return_inverse=True)
-        fn = self._face_normals(X, fu)[inv]
-        seg = np.repeat(np.arange(rows.size), self.vertex_ptr[rows + 1] - self.vertex_ptr[rows])
-        N = np.stack([np.bincount(seg, fn[:, k], rows.size) for k in range(3)], axis=1)
-        ln = np.linalg.norm(N, axis=1, keepdims=True)
-        return np.divide(N, ln, out=np.zeros_like(N), where=ln > 0)
-
-    def all(self, X):
-        """(n, 3) unit normals of every vertex."""
-        return self._vertex_normals(X, np.arange(self.vertex_ptr.size - 1))
-
-    def around(self, changed):
-        """Sorted vertices whose normal depends on a vertex of ``changed`` (those of the faces
-        around them)."""
-        faces = self.corner_face[self.vertex_corners[self._seg(self.vertex_ptr, changed)]]
-        faces = np.unique(faces)
-        return np.unique(self.corner_vertex[self._seg(self.face_ptr, faces)])
-
-    def rows(self, X, rows):
-        """(k, 3) unit normals of vertices ``rows``."""
-        return self._vertex_normals(X, rows)
 
 
 def upright_view(points):
@@ -237,10 +190,10 @@ class Viewer:
         fine = ed.level_mesh(ed.levels)
         self._fine0 = np.array(fine.vertices)  # the input positions, for the highlight
         self._tol = 1e-12 * fine.bbox_diagonal
-        self._normals = _Normals(fine)
+        self._normals = VertexNormals(fine)
         pd = fine.to_pyvista()
         pd.point_data["changed"] = np.zeros(fine.n_vertices)
-        pd.point_data["Normals"] = self._normals.all(fine.vertices)
+        pd.point_data["Normals"] = VertexNormals.unit(self._normals.full(fine.vertices))
         pd.point_data.active_normals_name = "Normals"
         self.fine_actor = self.plotter.add_mesh(pd, scalars="changed", cmap=["#d8c9a8", "#e4572e"], clim=[0, 1],
                                                 show_scalar_bar=False, pickable=False, reset_camera=False)
@@ -432,8 +385,8 @@ class Viewer:
             self._fine_pts[rows] = X[rows]
             d = X[rows] - self._fine0[rows]
             self._fine_hl[rows] = (np.einsum("ij,ij->i", d, d) > self._tol ** 2).astype(float)
-            around = self._normals.around(rows)
-            self._fine_nrm[around] = self._normals.rows(X, around)
+            around, sums = self._normals.update(X, rows)
+            self._fine_nrm[around] = VertexNormals.unit(sums)
             self.fine_pd.GetPoints().Modified()
             self.fine_pd.GetPointData().GetArray("changed").Modified()
             self.fine_pd.GetPointData().GetArray("Normals").Modified()

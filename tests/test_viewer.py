@@ -130,7 +130,7 @@ def test_update_writes_only_the_changed_rows(level):
         hl = np.asarray(v._fine_hl)[changed]
         assert set(np.unique(hl)) <= {0.0, 1.0} and hl.max() == 1.0
         # the normals are recomputed around the changed rows only, and equal a full recompute
-        np.testing.assert_allclose(v._fine_nrm, v._normals.all(ed.level_vertices(ed.levels)), atol=1e-12)
+        np.testing.assert_allclose(v._fine_nrm, mr.geometry.vertex_normals(ed.fine), atol=1e-12)
     finally:
         v.plotter.close()
 

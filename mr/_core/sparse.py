@@ -135,3 +135,67 @@ def repeated_product(A, k: int, B, *, keep_zeros: bool = False) -> sp.csr_array:
         M.eliminate_zeros()
     M.sort_indices()
     return M
+
+
+# deduplication by a byte mask (one scan of the range) beats a stamp scatter + sort above this
+MASK_FRACTION = 1 / 16
+
+
+class RowSet:
+    """Scratch arrays that deduplicate row ids in a range ``0..n-1`` without hashing."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self._stamp = np.zeros(n, np.int32)
+        self._mask = np.zeros(n, bool)
+
+    def unique(self, cand: np.ndarray) -> np.ndarray:
+        """Sorted unique values of ``cand`` (ints in range), in time ∝ ``cand.size``."""
+        if cand.size == 0:
+            return np.zeros(0, np.int64)
+        if cand.size > MASK_FRACTION * self.n:
+            self._mask[cand] = True
+            u = np.flatnonzero(self._mask)
+            self._mask[u] = False
+            return u
+        idx = np.arange(cand.size, dtype=np.int32)
+        self._stamp[cand] = idx
+        u = cand[self._stamp[cand] == idx].astype(np.int64)
+        u.sort()
+        return u
+
+
+class SparseRows:
+    """A CSR matrix with the column pattern of its transpose, for row-subset products."""
+
+    def __init__(self, M):
+        M = sp.csr_array(M)
+        M.sort_indices()
+        self.M = M
+        T = M.tocsc()
+        self.col_ptr = T.indptr.astype(np.int64)
+        self.col_rows = T.indices.astype(np.int32)
+        self.rows = RowSet(M.shape[0])
+
+    @property
+    def shape(self):
+        return self.M.shape
+
+    def rows_of_columns(self, cols: np.ndarray) -> np.ndarray:
+        """Sorted rows with a non-zero in any of ``cols``."""
+        return self.rows.unique(self.col_rows[segment_positions(self.col_ptr, cols)])
+
+    def product(self, rows: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``M[rows] @ X`` from the CSR slices of ``rows`` (bit-identical to the full product)."""
+        return row_product(self.M, rows, X)
+
+
+def row_product(M, rows, X) -> np.ndarray:
+    """``M[rows] @ X`` for a CSR ``M`` from the slices of its arrays (the same additions in the
+    same order as the full product, so the rows are bit-identical to it); work ∝ their non-zeros."""
+    ptr = M.indptr
+    pos = segment_positions(ptr, rows)
+    sub_ptr = np.zeros(rows.size + 1, np.int64)
+    np.cumsum(ptr[rows + 1] - ptr[rows], out=sub_ptr[1:])
+    sub = sp.csr_array((M.data[pos], M.indices[pos], sub_ptr), shape=(rows.size, M.shape[1]))
+    return sub @ X

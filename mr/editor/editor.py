@@ -173,10 +173,9 @@ class Editor:
         self._levels: list[Level] = []
         for j, (us, det) in enumerate(zip(multires.unsubdivisions, multires.details)):
             say(f"operators of level {j + 1} of {multires.levels} ({us.fine.n_vertices:,} vertices)")
-            fine = us.fine
-            self._levels.append(Level(us.subdivision_matrix(), fine.faces, fine.first_neighbour, det.vectors,
-                                      det.frame == "local", fine.bbox_diagonal, fine.vertex_face_incidence))
-        del multires, us, fine
+            self._levels.append(Level(us.subdivision_matrix(), us.fine, det.vectors, det.frame == "local",
+                                      us.fine.bbox_diagonal))
+        del multires, us
         # the decomposition (meshes with their topology caches) is not kept: the levels hold
         # what edits need, in compact arrays
         self._level_topology: dict = {0: self._topology}
@@ -243,9 +242,9 @@ class Editor:
         if j == self.levels and j > 0:
             return self.input
         if j not in self._level_topology:
-            q = self._levels[j - 1].quads
-            self._level_topology[j] = Mesh.from_flat(np.zeros((self._levels[j - 1].n, 3)), q.ravel().astype(np.int64),
-                                                     np.arange(0, q.size + 1, 4, dtype=np.int64), validate=False)
+            lvl = self._levels[j - 1]
+            self._level_topology[j] = Mesh.from_flat(np.zeros((lvl.n, 3)), lvl.face_indices, lvl.face_offsets,
+                                                     validate=False)
         return self._level_topology[j]
 
     @property
@@ -316,7 +315,7 @@ class Editor:
         """
         X = self.fairing.inverse(self._smooth)
         for lvl in self._levels:
-            X = lvl.evaluate(X)[2]
+            X = lvl.evaluate(X)
         return self.input.with_vertices(X)
 
     # ------------------------------------------------------------------ edits

@@ -22,71 +22,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .._core.sparse import segment_positions
-from ..geometry import cross_rows
+from .._core.sparse import SparseRows
+from ..geometry import VertexNormals, cross_rows
 
 # a level switches to the full product when an edit touches more than this part of its rows
 FULL_PRODUCT_FRACTION = 0.35
-# deduplication by a byte mask (one scan of the range) beats a stamp scatter + sort above this
-MASK_FRACTION = 1 / 16
-
-
-class RowSet:
-    """Scratch arrays that deduplicate row ids in a range ``0..n-1`` without hashing."""
-
-    def __init__(self, n: int):
-        self.n = n
-        self._stamp = np.zeros(n, np.int32)
-        self._mask = np.zeros(n, bool)
-
-    def unique(self, cand: np.ndarray) -> np.ndarray:
-        """Sorted unique values of ``cand`` (ints in range), in time ∝ ``cand.size``."""
-        if cand.size == 0:
-            return np.zeros(0, np.int64)
-        if cand.size > MASK_FRACTION * self.n:
-            self._mask[cand] = True
-            u = np.flatnonzero(self._mask)
-            self._mask[u] = False
-            return u
-        idx = np.arange(cand.size, dtype=np.int32)
-        self._stamp[cand] = idx
-        u = cand[self._stamp[cand] == idx].astype(np.int64)
-        u.sort()
-        return u
-
-
-class SparseRows:
-    """A CSR matrix with the column pattern of its transpose, for row-subset products."""
-
-    def __init__(self, M):
-        M = sp.csr_array(M)
-        M.sort_indices()
-        self.M = M
-        T = M.tocsc()
-        self.col_ptr = T.indptr.astype(np.int64)
-        self.col_rows = T.indices.astype(np.int32)
-        self.rows = RowSet(M.shape[0])
-
-    @property
-    def shape(self):
-        return self.M.shape
-
-    def rows_of_columns(self, cols: np.ndarray) -> np.ndarray:
-        """Sorted rows with a non-zero in any of ``cols``."""
-        return self.rows.unique(self.col_rows[segment_positions(self.col_ptr, cols)])
-
-    def product(self, rows: np.ndarray, X: np.ndarray) -> np.ndarray:
-        """``M[rows] @ X`` from the CSR slices of ``rows`` (bit-identical to the full product)."""
-        return _row_product(self.M, rows, X)
-
-
-def _row_product(M, rows, X):
-    ptr = M.indptr
-    pos = segment_positions(ptr, rows)
-    sub_ptr = np.zeros(rows.size + 1, np.int64)
-    np.cumsum(ptr[rows + 1] - ptr[rows], out=sub_ptr[1:])
-    sub = sp.csr_array((M.data[pos], M.indices[pos], sub_ptr), shape=(rows.size, M.shape[1]))
-    return sub @ X
 
 
 class Level:
@@ -96,10 +36,9 @@ class Level:
     ----------
     P : (n_fine, n_coarse) sparse
         The subdivision matrix P̃_j.
-    quads : (m, 4) int
-        Faces of the level-(j+1) mesh (Catmull–Clark output is all quads).
-    first_neighbour : (n_fine,) int
-        :attr:`mr.Mesh.first_neighbour` of the level-(j+1) mesh (the frames' tangents).
+    mesh : Mesh
+        The level-(j+1) connectivity (its faces, :attr:`mr.Mesh.first_neighbour` for the
+        frames' tangents, its vertex-face incidence for their normals).
     details : (n_fine, 3) float
         ``D_j``, local coordinates (``local=True``) or global offsets.
     local : bool
@@ -107,31 +46,18 @@ class Level:
         Length scale of the frames' degeneracy test (fixed, so sub-mesh frames equal full ones).
     """
 
-    def __init__(self, P, quads, first_neighbour, details, local: bool, scale: float, vertex_faces=None):
+    def __init__(self, P, mesh, details, local: bool, scale: float):
         self.P = SparseRows(P)
         self.n, self.n_coarse = self.P.shape
         self.details = np.array(details, dtype=np.float64)
         self.local = bool(local)
         self.scale = float(scale)
-        q = np.asarray(quads).reshape(-1, 4)
-        # one contiguous int32 array per corner: gathers from a strided column cost 3-7x more
-        self.corners = tuple(np.ascontiguousarray(q[:, k], dtype=np.int32) for k in range(4))
-        m = q.shape[0]
-        if vertex_faces is None:  # (n, m) ones: row v lists v's faces in ascending order
-            vertex_faces = sp.csr_array((np.ones(4 * m), q.ravel(), np.arange(0, 4 * m + 1, 4)),
-                                        shape=(m, self.n)).T.tocsr()
-        self.vertex_faces = sp.csr_array(vertex_faces)
-        self.vertex_faces.sort_indices()
-        self.first_neighbour = np.asarray(first_neighbour, dtype=np.int32)
-        self.faces = RowSet(m)
+        self.first_neighbour = np.asarray(mesh.first_neighbour, dtype=np.int32)
+        self.face_indices, self.face_offsets = mesh.face_indices, mesh.face_offsets
+        # the frames' normals: area-weighted sums over the faces of B_j, kept incrementally
+        self.normals = VertexNormals(mesh) if self.local else None
         self.base = np.zeros((self.n, 3))
         self.positions = np.zeros((self.n, 3))
-        self.face_areas = np.zeros((m, 3)) if self.local else None
-
-    @property
-    def quads(self) -> np.ndarray:
-        """(m, 4) int32 faces of this level (a new array)."""
-        return np.stack(self.corners, axis=1)
 
     # ------------------------------------------------------------------ frames
     def frames(self, rows, normals, B):
@@ -156,15 +82,6 @@ class Level:
         t /= lt[:, None]
         return t, cross_rows(nrm, t), nrm
 
-    def _normals(self, rows):
-        return _row_product(self.vertex_faces, rows, self.face_areas)
-
-    def _area(self, faces, B):
-        """Twice the vector areas of ``faces`` (None: all), the diagonals' cross product
-        (:func:`mr.geometry.face_vector_areas` for quads)."""
-        q0, q1, q2, q3 = self.corners if faces is None else (c[faces] for c in self.corners)
-        return cross_rows(B[q2] - B[q0], B[q3] - B[q1])
-
     def _offsets(self, rows, normals, B):
         """Global detail vectors at ``rows`` (None: every vertex): D · (t, b, n)."""
         t, b, nrm = self.frames(rows, normals, B)
@@ -173,21 +90,22 @@ class Level:
 
     # ------------------------------------------------------------------ updates
     def evaluate(self, X):
-        """``(B_j, face areas, X_{j+1})`` from ``X_j`` (n_coarse, 3), new arrays; the state is untouched."""
+        """``X_{j+1}`` from ``X_j`` (n_coarse, 3) as a new array; the state is untouched."""
         B = self.P.M @ X
         if not self.local:
-            return B, None, B + self.details
-        areas = self._area(None, B)
-        return B, areas, B + self._offsets(None, self.vertex_faces @ areas, B)
+            return B + self.details
+        return B + self._offsets(None, self.normals.evaluate(B), B)
 
     def full(self, X) -> np.ndarray:
         """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
         return the rows whose positions changed."""
-        B, areas, positions = self.evaluate(X)
-        changed = np.flatnonzero(np.any(positions != self.positions, axis=1))
-        self.base[...] = B
+        B = self.base
+        B[...] = self.P.M @ X
         if self.local:
-            self.face_areas[...] = areas
+            positions = B + self._offsets(None, self.normals.full(B), B)
+        else:
+            positions = B + self.details
+        changed = np.flatnonzero(np.any(positions != self.positions, axis=1))
         self.positions[...] = positions
         return changed
 
@@ -201,11 +119,9 @@ class Level:
         if not self.local:
             self.positions[rows] = B[rows] + self.details[rows]
             return rows
-        faces = self.faces.unique(self.vertex_faces.indices[segment_positions(self.vertex_faces.indptr, rows)])
-        self.face_areas[faces] = self._area(faces, B)
-        # every vertex of a changed face reads it in its normal; rows in no face move alone
-        touched = self.P.rows.unique(np.concatenate([c[faces] for c in self.corners] + [rows.astype(np.int32)]))
-        self.positions[touched] = B[touched] + self._offsets(touched, self._normals(touched), B)
+        # every vertex of a face around a changed row reads it in its normal
+        touched, sums = self.normals.update(B, rows)
+        self.positions[touched] = B[touched] + self._offsets(touched, sums, B)
         return touched
 
     def set_positions(self, rows, positions):
@@ -218,7 +134,7 @@ class Level:
         B = self.base
         old = self.details[rows].copy()
         if self.local:
-            t, b, nrm = self.frames(rows, self._normals(rows), B)
+            t, b, nrm = self.frames(rows, self.normals.sums(rows), B)
             d = positions - B[rows]
             new = np.stack([np.einsum("ij,ij->i", d, t), np.einsum("ij,ij->i", d, b),
                             np.einsum("ij,ij->i", d, nrm)], axis=1)
@@ -232,6 +148,6 @@ class Level:
         self.details[rows] = details
         B = self.base
         if self.local:
-            self.positions[rows] = B[rows] + self._offsets(rows, self._normals(rows), B)
+            self.positions[rows] = B[rows] + self._offsets(rows, self.normals.sums(rows), B)
         else:
             self.positions[rows] = B[rows] + self.details[rows]
