@@ -194,7 +194,7 @@ class VertexNormals:
         """
         changed = np.asarray(changed)
         vf = self.vertex_faces
-        faces = self._faces.unique(vf.indices[segment_positions(vf.indptr, changed)])
+        faces = self._faces.unique(vf[changed].indices)
         self.areas[faces] = self._areas(X, faces)
         if self.quads:
             around = [c[faces] for c in self.corners]

@@ -166,15 +166,21 @@ class RowSet:
 
 
 class SparseRows:
-    """A CSR matrix with the column pattern of its transpose, for row-subset products."""
+    """A CSR matrix with the pattern of its transpose, for row-subset products.
+
+    Examples
+    --------
+    >>> M = SparseRows(csr_from_triplets([0, 1, 2], [0, 0, 1], [1.0, 2.0, 3.0], (3, 2)))
+    >>> M.rows_of_columns(np.array([0])).tolist()
+    [0, 1]
+    """
 
     def __init__(self, M):
         M = sp.csr_array(M)
         M.sort_indices()
         self.M = M
-        T = M.tocsc()
-        self.col_ptr = T.indptr.astype(np.int64)
-        self.col_rows = T.indices.astype(np.int32)
+        # the transpose's pattern only (bool data): which rows read a column
+        self.pattern = sp.csc_array(sp.csr_array((np.ones(M.nnz, bool), M.indices, M.indptr), shape=M.shape))
         self.rows = RowSet(M.shape[0])
 
     @property
@@ -183,19 +189,22 @@ class SparseRows:
 
     def rows_of_columns(self, cols: np.ndarray) -> np.ndarray:
         """Sorted rows with a non-zero in any of ``cols``."""
-        return self.rows.unique(self.col_rows[segment_positions(self.col_ptr, cols)])
+        return self.rows.unique(self.pattern[:, cols].indices)
 
     def product(self, rows: np.ndarray, X: np.ndarray) -> np.ndarray:
-        """``M[rows] @ X`` from the CSR slices of ``rows`` (bit-identical to the full product)."""
+        """``M[rows] @ X`` (bit-identical to those rows of the full product)."""
         return row_product(self.M, rows, X)
 
 
 def row_product(M, rows, X) -> np.ndarray:
-    """``M[rows] @ X`` for a CSR ``M`` from the slices of its arrays (the same additions in the
-    same order as the full product, so the rows are bit-identical to it); work ∝ their non-zeros."""
-    ptr = M.indptr
-    pos = segment_positions(ptr, rows)
-    sub_ptr = np.zeros(rows.size + 1, np.int64)
-    np.cumsum(ptr[rows + 1] - ptr[rows], out=sub_ptr[1:])
-    sub = sp.csr_array((M.data[pos], M.indices[pos], sub_ptr), shape=(rows.size, M.shape[1]))
-    return sub @ X
+    """``M[rows] @ X`` for a CSR ``M``: scipy's row gather copies the rows' slices in order, so
+    the product adds the same terms in the same order as the full product (bit-identical rows);
+    work ∝ their non-zeros.
+
+    Examples
+    --------
+    >>> M = csr_from_triplets([0, 1, 1], [0, 0, 1], [1.0, 2.0, 3.0], (2, 2))
+    >>> row_product(M, np.array([1]), np.ones((2, 1))).tolist()
+    [[5.0]]
+    """
+    return M[rows] @ X
