@@ -16,8 +16,11 @@ fig_local_effect       Figure 14: one level of duplication + 1×S cuts a corner 
 fig_turning_angles     Appendix A, measured: turning angles → 0 (G¹), line speed not uniform
 fig_terrain            Figure 9: a 53 × 53 terrain and two steps of the interpolating ``S``
 fig_red_green          Figure 11: red/green fairing of a Catmull–Clark quad mesh (bunny)
+fig_labelling          Figure 10: Eq. 17/18 at one vertex, and the red/green labelling behind them
 fig_adaptive           Figure 12: adaptive fairing of a coarse triangle mesh and its inverse
 fig_filters            Figure 1: multiresolution filters, Laplacian (dense) vs local fairing
+fig_detail_side        Figure 1, detail side: B = T·B̃, Q = Q̃·T⁻¹ and the details' energy
+fig_surface_filters    Figure 1 on a surface: one Catmull–Clark level of the bunny, trial vs S
 fig_figure13           Figure 13: the editing pipeline a–f on the semi-regular bunny
 =====================  ================================================================
 
@@ -50,8 +53,11 @@ __all__ = [
     "fig_turning_angles",
     "fig_terrain",
     "fig_red_green",
+    "fig_labelling",
     "fig_adaptive",
     "fig_filters",
+    "fig_detail_side",
+    "fig_surface_filters",
     "fig_figure13",
     "sharp_curve",
     "coarse_curve",
@@ -61,6 +67,9 @@ __all__ = [
     "red_green_data",
     "adaptive_data",
     "filter_banks",
+    "labelling_data",
+    "detail_side_data",
+    "surface_filter_data",
 ]
 
 DPI = 100
@@ -405,12 +414,17 @@ def fig_local_effect(path) -> Path:
     ax, ax2 = fig.subplots(1, 2, width_ratios=[1.5, 1])
     ax.plot(*_closed(x).T, color=_GREY, lw=1.2, marker="o", ms=5)
     ax.plot(*_closed(y).T, color=_BLUE, lw=1.6, marker="o", ms=4)
-    for lab, p in zip("abc", x[1:4]):
-        ax.annotate(lab, p, textcoords="offset points", xytext=(6, 4), fontsize=12)
+    box = dict(boxstyle="round,pad=0.2", fc="white", ec=_GREY, lw=0.8)
+    for lab, p, off in zip("abc", x[1:4], ((-4, 16), (12, 4), (0, 16))):
+        ax.annotate(lab, p, textcoords="offset points", xytext=off, fontsize=13,
+                    fontweight="bold", ha="center", va="center", bbox=box)
     # the fine corner nearest b: its vertex is the fine point closest to b
     d = int(np.argmin(np.linalg.norm(y - x[2], axis=1)))
     ax.plot(*y[d], "s", color=_RED, ms=7)
-    ax.annotate("d", y[d], textcoords="offset points", xytext=(6, -14), fontsize=12, color=_RED)
+    ax.annotate("d", y[d], textcoords="offset points", xytext=(-16, -14), fontsize=13,
+                fontweight="bold", color=_RED, ha="center", va="center",
+                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec=_RED, lw=0.8))
+    ax.margins(0.1)
     _curve_axes(ax, "one step: corner ∠abc becomes the flatter ∠adc, inside ∠abc")
     m = analysis.scheme_mask(1)
     k = m.exponents
@@ -583,13 +597,151 @@ def fig_red_green(path) -> Path:
              camera=_BUNNY_CAM),
         dict(mesh=coarse, title="(c) CC of coarse base", camera=head),
         dict(mesh=coarse.with_vertices(d["after_green"]), points=d["after_green"][red],
-             points_color=_RED, point_size=6, title="(d) green moved\n(red dots fixed)",
-             camera=head),
+             points_color=_RED, point_size=6, title="(d) green moved", camera=head),
         dict(mesh=coarse.with_vertices(d["after_red"]), points=d["after_red"][green],
-             points_color=_GREEN, point_size=6, title="(e) red moved\n(green dots fixed)",
-             camera=head),
+             points_color=_GREEN, point_size=6, title="(e) red moved", camera=head),
     ]
-    return render_panels(panels, path, size=(240, 300))
+    # one-line titles (two lines ran into the ears and off the last panel); the dots are
+    # the held class: red dots in (d), green dots in (e)
+    return render_panels(panels, path, size=(240, 300), zoom=0.82)
+
+
+def labelling_data(omega: float = 0.5, seed: int = 4):
+    """Figure 10's data: one vertex with its 1-ring, and a red/green labelled quad patch.
+
+    The patch is one Catmull–Clark step of :func:`mr.shapes.mixed_patch` (a triangle, quads
+    and a pentagon, so it has vertices of valence 3 and 5), flattened to z = 0, with its
+    interior vertices jittered so that one fairing step moves them visibly.
+
+    Returns
+    -------
+    dict with ``P`` (2,), ``ring`` (k, 2) the neighbours N(P), ``faces_ring`` (k, 2) the
+    diagonal points of the quads around P, ``M`` = M(P), ``V`` = V(P) (Eq. 17), ``P_back``
+    (Eq. 18 applied to V), ``mesh`` (the patch), ``labels`` (0 green, 1 red), ``op``
+    (:class:`mr.LocalFairing`, bipartite), ``after_green``, ``after_red`` ((n, 3) positions),
+    ``restored`` (``op.inverse(after_red)``), ``omega``.
+
+    Examples
+    --------
+    >>> d = labelling_data()
+    >>> bool(np.allclose(d["P_back"], d["P"])), sorted(set(d["labels"].tolist()))
+    (True, [0, 1])
+    """
+    from .coloring import vertex_coloring
+    from .fairing import LocalFairing
+    from .shapes import mixed_patch
+    from .subdivision import catmull_clark
+
+    rng = np.random.default_rng(seed)
+    # (a) one vertex of valence 5 and the quads around it
+    k = 5
+    t = 2 * np.pi * np.arange(k) / k + 0.3
+    ring = np.column_stack([np.cos(t), np.sin(t)]) * (1 + 0.15 * rng.standard_normal((k, 1)))
+    mid = 2 * np.pi * (np.arange(k) + 0.5) / k + 0.3
+    faces_ring = 1.45 * np.column_stack([np.cos(mid), np.sin(mid)])
+    P = np.array([0.55, 0.45])
+    M = ring.mean(axis=0)
+    V = (1 - omega) * P + omega * M                        # Eq. 17
+    P_back = V / (1 - omega) - omega / (1 - omega) * M     # Eq. 18
+    # (b)–(d) a red/green labelled Catmull–Clark patch
+    cc = catmull_clark(mixed_patch())
+    X = cc.vertices.copy()
+    X[:, 2] = 0.0
+    interior = ~cc.is_boundary_vertex
+    X[interior, :2] += 0.13 * rng.standard_normal((int(interior.sum()), 2))
+    mesh = cc.with_vertices(X)
+    labels = vertex_coloring(mesh, "bipartite")
+    op = LocalFairing(mesh, omega, 1, coloring=labels)   # boundary vertices held
+    after_green = op.step(X, 0)
+    after_red = op.step(after_green, 1)
+    return dict(P=P, ring=ring, faces_ring=faces_ring, M=M, V=V, P_back=P_back, mesh=mesh,
+                labels=labels, classes=op.classes, op=op, after_green=after_green, after_red=after_red,
+                restored=op.inverse(after_red), omega=omega)
+
+
+def _patch_panel(ax, mesh, X, title, labels, moved=None, X_old=None):
+    """A planar quad patch drawn in 2-D: edges, red/green vertices, arrows for moved ones."""
+    from matplotlib.collections import LineCollection
+
+    e = mesh.edges
+    ax.add_collection(LineCollection(X[e][:, :, :2], colors=_GREY, linewidths=0.9))
+    green, red = np.flatnonzero(labels == 0), np.flatnonzero(labels == 1)
+    if X_old is not None and moved is not None:
+        for i in moved:
+            if np.linalg.norm(X[i, :2] - X_old[i, :2]) > 1e-9:
+                ax.annotate("", xy=X[i, :2], xytext=X_old[i, :2],
+                            arrowprops=dict(arrowstyle="-|>", color="black", lw=1.0,
+                                            mutation_scale=9, shrinkA=0, shrinkB=3))
+    ax.plot(*X[green, :2].T, "o", color=_GREEN, ms=5.5, mec="white", mew=0.6, ls="none")
+    ax.plot(*X[red, :2].T, "s", color=_RED, ms=5, mec="white", mew=0.6, ls="none")
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(title, fontsize=10)
+
+
+def fig_labelling(path) -> Path:
+    """Figure 10: the local fairing of one vertex (Eqs. 17, 18) and the labelling it needs.
+
+    (a) vertex P, its neighbours N(P) (held), their average M(P) and V(P) on the segment from P
+    to M(P); because N(P) is held, M(P) is known after the move and Eq. 18 recovers P.
+    (b) a Catmull–Clark patch (valences 3, 4 and 5) labelled red/green: no edge joins two
+    vertices of one colour, so all green vertices can move at once with their rings held;
+    (c) the green step (arrows; red held), (d) the red step (green held). The inverse runs
+    the steps backwards: red first, then green.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_labelling(pathlib.Path(tempfile.mkdtemp()) / "labelling.png").suffix
+    '.png'
+    """
+    from matplotlib.collections import LineCollection
+
+    d = labelling_data()
+    P, ring, fr, M, V, w = d["P"], d["ring"], d["faces_ring"], d["M"], d["V"], d["omega"]
+    fig = _figure(12, 4.1)
+    ax, bx, cx, dx = fig.subplots(1, 4, width_ratios=[1.05, 1, 1, 1])
+    k = ring.shape[0]
+    # the quads around P: P, ring[i], face point, ring[i+1]
+    segs = [[P, ring[i]] for i in range(k)]
+    segs += [[ring[i], fr[i]] for i in range(k)] + [[fr[i], ring[(i + 1) % k]] for i in range(k)]
+    ax.add_collection(LineCollection(segs, colors=_GREY, linewidths=1))
+    ax.plot(*fr.T, "o", color=_GREY, ms=4)
+    ax.plot(*ring.T, "s", color=_RED, ms=7)
+    ax.plot([P[0], M[0]], [P[1], M[1]], ls="--", color="black", lw=1)
+    ax.plot(*M, "x", color="black", ms=9, mew=2)
+    ax.plot(*P, "o", mfc="white", mec=_GREEN, ms=9, mew=2)
+    ax.plot(*V, "o", color=_GREEN, ms=9)
+    ax.annotate("", xy=V, xytext=P, arrowprops=dict(arrowstyle="->", color=_GREEN, lw=1.6,
+                                                    shrinkA=5, shrinkB=5))
+    for lab, p, off in (("P", P, (8, 6)), ("M(P)", M, (-12, -16)), ("V(P)", V, (-10, 10))):
+        ax.annotate(lab, p, textcoords="offset points", xytext=off, fontsize=10,
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85))
+    ax.annotate("N(P), held", ring[2], textcoords="offset points", xytext=(-20, -16),
+                fontsize=9, color=_RED)
+    ax.text(0.5, 0.02, f"M(P): average of N(P); ω = {w:g}\nEq. 17: V = (1−ω)P + ωM\n"
+            "Eq. 18: P = (V − ωM)/(1−ω)",
+            transform=ax.transAxes, ha="center", va="bottom", fontsize=9,
+            bbox=dict(boxstyle="round", fc="white", ec=_GREY))
+    ax.set_xlim(-1.75, 1.75)
+    ax.set_ylim(-2.45, 1.75)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title("(a) one vertex, its ring held", fontsize=10)
+    mesh, cls, lab = d["mesh"], d["classes"], d["labels"]
+    X0, Xg, Xr = mesh.vertices, d["after_green"], d["after_red"]
+    _patch_panel(bx, mesh, X0, f"(b) red/green labelling\n({np.count_nonzero(lab == 0)} green, "
+                 f"{np.count_nonzero(lab == 1)} red; boundary held)", lab)
+    _patch_panel(cx, mesh, Xg, "(c) green step: green move,\nred held", lab, moved=cls[0],
+                 X_old=X0)
+    _patch_panel(dx, mesh, Xr, "(d) red step: red move,\ngreen held", lab, moved=cls[1],
+                 X_old=Xg)
+    err = float(np.abs(d["restored"] - X0).max())
+    dx.text(0.5, -0.04, f"inverse: red, then green; max error {err:.0e}", transform=dx.transAxes,
+            ha="center", va="top", fontsize=9)
+    return _save(fig, path)
 
 
 def adaptive_data(threshold: float = 0.35, omega: float = 0.5, target_faces: int = 1000):
@@ -638,16 +790,16 @@ def fig_adaptive(path) -> Path:
     e0 = _umbrella(mesh, mesh.vertices)
     panels = [
         dict(mesh=mesh, points=mesh.vertices[sel1], points_color=_RED, point_size=5,
-             title=f"(a) coarse: {sel1.size} of {mesh.n_vertices}\nvertices selected"),
+             title=f"(a) {sel1.size} of {mesh.n_vertices} selected"),
         dict(mesh=mesh.with_vertices(one.faired),
-             title=f"(b) 1 adaptive pass\numbrella energy {_umbrella(mesh, one.faired) / e0:.0%}"),
+             title=f"(b) 1 pass: energy {_umbrella(mesh, one.faired) / e0:.0%}"),
         dict(mesh=mesh.with_vertices(two.faired), points=two.faired[sel2], points_color=_RED,
-             point_size=5, title=f"(c) 2nd pass: {sel2.size} more\n"
-             f"umbrella energy {_umbrella(mesh, two.faired) / e0:.0%}"),
+             point_size=5, title=f"(c) 2nd pass, {sel2.size} more: "
+             f"{_umbrella(mesh, two.faired) / e0:.0%}"),
         dict(mesh=mesh.with_vertices(d["restored"]),
-             title=f"(d) local inverse of (c)\nmax error {d['error']:.0e}"),
+             title=f"(d) inverse of (c): error {d['error']:.0e}"),
     ]
-    return render_panels(panels, path, size=(300, 300), camera=_BUNNY_CAM)
+    return render_panels(panels, path, size=(300, 300), camera=_BUNNY_CAM, zoom=0.85)
 
 
 # -------------------------------------------------------------------------------- filters --
@@ -705,6 +857,174 @@ def fig_filters(path, m: int = 16) -> Path:
     return _save(fig, path)
 
 
+def detail_side_data(m: int = 256, n_points: int = 512):
+    """Figure 1's detail side on a real curve: ``B = T B̃``, ``Q = Q̃ T⁻¹`` with the paper's
+    ``T = T1·T2`` (a curve fairing of the detail sequence) chosen to make the details small.
+
+    The curve is a cross section of pymeshlab's bunny scan (:func:`mr.filters.scan_section`),
+    ``n_points`` fine points; the trial bank is reverse Chaikin with ``m`` coarse points and
+    ``S = S1·S2`` (ω = 1/4) on the coarse side. ``T``'s curve ω is
+    :func:`mr.filters.optimal_detail_omega` for ``‖D‖²``.
+
+    Returns
+    -------
+    dict with ``X`` (fine points), ``trial``, ``plain`` (S only, ``T = I``), ``bank`` (S and T),
+    ``omega_T``, ``D0``, ``D`` (details of ``plain`` and ``bank``), ``norm0``, ``norm``
+    (``‖D‖²``), ``rough0``, ``rough`` (:func:`mr.curves.energy` of the detail sequence),
+    ``sweep`` ((ω_T values, ‖D‖² values)), ``error`` (max |reconstruct − X| / max |X|) and
+    ``bandwidth`` (of A, B, P, Q).
+
+    Examples
+    --------
+    >>> d = detail_side_data()
+    >>> bool(d["norm"] < d["norm0"] and d["error"] < 1e-12)
+    True
+    """
+    from . import curves, filters
+    from .datasets import load_scan
+
+    X = filters.scan_section(load_scan("bunny"), n_points=n_points)
+    trial = filters.chaikin(m)
+    w, norm, norm0 = filters.optimal_detail_omega(trial, X, omega=0.25)
+    plain = filters.smooth_filters(trial, omega=0.25)
+    bank = filters.smooth_filters(trial, omega=0.25, detail_omega=w)
+    _, D0 = plain.decompose(X)
+    C, D = bank.decompose(X)
+    err = float(np.abs(bank.reconstruct(C, D) - X).max() / np.abs(X).max())
+    ws = np.linspace(0.0, 0.49, 50)
+    sweep = np.array([filters.detail_energy(filters.smooth_filters(trial, omega=0.25,
+                                                                    detail_omega=x), X)
+                      for x in ws])
+    return dict(X=X, trial=trial, plain=plain, bank=bank, omega_T=w, D0=D0, D=D,
+                norm0=norm0, norm=norm, rough0=curves.energy(D0), rough=curves.energy(D),
+                sweep=(ws, sweep), error=err, bandwidth=bank.bandwidth())
+
+
+def fig_detail_side(path) -> Path:
+    """Figure 1, detail side: ``B = T·B̃`` and ``Q = Q̃·T⁻¹`` stay banded, and ``T`` makes the
+    details of a real curve smaller (:func:`detail_side_data`).
+
+    (a) spy plots of ``B̃``, ``B = T B̃``, ``Q = Q̃ T⁻¹`` (m = 16); (b) the detail vectors'
+    lengths along a bunny cross section with ``T = I`` and with the optimal ``T``; (c) ``‖D‖²``
+    against T's ω (0 is ``T = I``).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_detail_side(pathlib.Path(tempfile.mkdtemp()) / "detail_side.png").suffix
+    '.png'
+    """
+    from . import filters
+
+    d = detail_side_data()
+    small = filters.smooth_filters(filters.chaikin(16), omega=0.25, detail_omega=d["omega_T"])
+    fig = _figure(12, 4.2)
+    sub = fig.subfigures(1, 2, width_ratios=[1.0, 1.55])
+    axs = sub[0].subplots(1, 3)
+    _spy(axs[0], small.meta["trial"].B if "trial" in small.meta else filters.chaikin(16).B, "B̃")
+    _spy(axs[1], small.B, "B = T·B̃")
+    _spy(axs[2], small.Q, "Q = Q̃·T⁻¹")
+    sub[0].suptitle("(a) detail filters, m = 16: banded", fontsize=10)
+    bx, cx = sub[1].subplots(1, 2)
+    n0 = np.linalg.norm(d["D0"], axis=1)
+    n1 = np.linalg.norm(d["D"], axis=1)
+    bx.semilogy(n0, lw=0.9, color=_GREY, label=f"T = I: ‖D‖² = {d['norm0']:.2e}")
+    bx.semilogy(n1, lw=0.9, color=_BLUE, label=f"T (ω = {d['omega_T']:.3f}): {d['norm']:.2e}")
+    bx.set_xlabel("detail index (bunny cross section, 256 details)")
+    bx.set_ylabel("|d_i|")
+    bx.set_ylim(max(1e-9, min(n0.min(), n1.min()) / 2), max(n0.max(), n1.max()) * 30)
+    bx.legend(fontsize=8, frameon=True, loc="upper left", ncol=1)
+    bx.set_title(f"(b) detail lengths: ‖D‖² × {d['norm'] / d['norm0']:.2f}, "
+                 f"roughness × {d['rough'] / d['rough0']:.3f}", fontsize=10)
+    ws, ys = d["sweep"]
+    cx.plot(ws, ys, color=_BLUE)
+    cx.plot([d["omega_T"]], [d["norm"]], "o", color=_RED)
+    cx.annotate(f"optimum ω = {d['omega_T']:.3f}", (d["omega_T"], d["norm"]),
+                textcoords="offset points", xytext=(-40, 25), fontsize=9, color=_RED,
+                arrowprops=dict(arrowstyle="->", color=_RED, lw=0.8))
+    cx.set_yscale("log")
+    cx.set_xlabel("curve ω of T (0: T = I)")
+    cx.set_ylabel("‖D‖² = ‖T B̃ X‖²")
+    cx.set_title("(c) detail energy against T's ω", fontsize=10)
+    cx.grid(alpha=0.3)
+    fig.suptitle("Figure 1, detail side — B = T·B̃, Q = Q̃·T⁻¹ with T = T1·T2: banded, exact "
+                 f"(reconstruction error {d['error']:.0e}), smaller details", fontsize=11)
+    return _save(fig, path)
+
+
+def surface_filter_data(omega: float = 0.5, mesh: str = "bunny_semiregular"):
+    """Figure 1 on a surface: :func:`mr.filters.surface_filters` for the finest Catmull–Clark
+    level of a real scan (the semi-regular bunny), against its trial (reverse-CC) bank.
+
+    Returns
+    -------
+    dict with ``fine`` (Mesh), ``bank`` (:class:`mr.filters.SurfaceFilters`), ``trial`` (its
+    trial bank), ``C_trial`` = ``Ã F``, ``C`` = ``A F`` (coarse positions), ``E_trial``, ``E``
+    (umbrella energies of the coarse mesh), ``D`` (``B F``), ``residual`` ((n_f,) |F − P A F|
+    = |Q D| per fine vertex), ``detail_norm`` (``‖D‖²``; the same for both banks, ``T = I``),
+    ``error`` (max |reconstruct − F| / diagonal), ``biorthogonality`` and ``support`` (of the
+    smooth bank: non-zeros per row and column of A, B, P, Q), ``support_trial``.
+
+    Examples
+    --------
+    >>> d = surface_filter_data()  # doctest: +SKIP
+    >>> d["E"] < d["E_trial"]  # doctest: +SKIP
+    True
+    """
+    from .datasets import load_data
+    from .filters import surface_filters
+    from .geometry import umbrella_energy
+
+    fine = load_data(mesh)
+    bank = surface_filters(fine, omega=omega)
+    trial = bank.meta["trial"]
+    F = fine.vertices
+    C_trial, C = trial.A @ F, bank.A @ F
+    D = bank.B @ F
+    resid = np.linalg.norm(F - bank.P @ C, axis=1)
+    err = float(np.abs(bank.reconstruct(C, D) - F).max() / fine.bbox_diagonal)
+    return dict(fine=fine, bank=bank, trial=trial, C_trial=C_trial, C=C,
+                E_trial=umbrella_energy(bank.coarse, C_trial), E=umbrella_energy(bank.coarse, C),
+                D=D, residual=resid, detail_norm=float(np.sum(D * D)),
+                detail_norm_trial=float(np.sum((trial.B @ F) ** 2)), error=err,
+                biorthogonality=bank.biorthogonality_error(), support=bank.support(),
+                support_trial=trial.support(), omega=omega)
+
+
+def fig_surface_filters(path) -> Path:
+    """Figure 1 on a surface: one Catmull–Clark level of the bunny through trial and smooth
+    filters (:func:`surface_filter_data`).
+
+    (a) the fine mesh F, (b) the trial coarse mesh ``Ã F`` (exact reverse CC), (c) the smooth
+    coarse mesh ``A F = S Ã F`` (S: local fairing, ω = 0.5), each with its umbrella energy;
+    (d) the fine mesh coloured by the detail each vertex carries, ``|F − P A F| = |Q D|``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_surface_filters(pathlib.Path(tempfile.mkdtemp()) / "sf.png").suffix  # doctest: +SKIP
+    '.png'
+    """
+    from .render import colormap
+
+    d = surface_filter_data()
+    fine, bank = d["fine"], d["bank"]
+    coarse = bank.coarse
+    r = d["residual"] / fine.bbox_diagonal
+    hi = float(np.quantile(r, 0.99))
+    head = [(0.05, 0.45, 1.05), (0.14, 0.38, 0.30), (0.0, 1.0, 0.0)]
+    panels = [
+        dict(mesh=fine, title=f"(a) fine F, {fine.n_vertices} vertices", edges=False),
+        dict(mesh=coarse.with_vertices(d["C_trial"]), camera=head,
+             title=f"(b) trial coarse: E {d['E_trial']:.4f}"),
+        dict(mesh=coarse.with_vertices(d["C"]), camera=head,
+             title=f"(c) smooth A F: E {d['E']:.4f}"),
+        dict(mesh=fine, colors=colormap(r, ["#f4f1ea", "#e59a3a", "#9e1b1b"], (0.0, hi)),
+             edges=False, title=f"(d) detail QD, up to {hi:.0e}"),
+    ]
+    return render_panels(panels, path, size=(300, 300), camera=_BUNNY_CAM, zoom=0.9)
+
+
 # ------------------------------------------------------------------------------ editing --
 
 def fig_figure13(path, mesh="bunny_semiregular", data=None) -> Path:
@@ -746,9 +1066,12 @@ FIGURES = {
     "local_effect": fig_local_effect,
     "turning_angles": fig_turning_angles,
     "terrain": fig_terrain,
+    "labelling": fig_labelling,
     "red_green": fig_red_green,
     "adaptive": fig_adaptive,
     "filters": fig_filters,
+    "detail_side": fig_detail_side,
+    "surface_filters": fig_surface_filters,
     "figure13": fig_figure13,
 }
 
