@@ -170,14 +170,17 @@ class Editor:
         self._S_inv = SparseRows(self.fairing.inverse_matrix())
         self._smooth = self.fairing.apply(self._topology.vertices)
         self._coarse = np.zeros_like(self._smooth)
-        self._levels: list[Level] = []
-        for j, (us, det) in enumerate(zip(multires.unsubdivisions, multires.details)):
+        # Finest level first, each level's decomposition released once its operators are built:
+        # the levels hold what edits need in compact arrays, and the meshes with their topology
+        # caches go (the peak memory of a build is the decomposition plus one level).
+        levels = [None] * multires.levels
+        for j in reversed(range(multires.levels)):
+            us, det = multires.unsubdivisions[j], multires.details[j]
             say(f"operators of level {j + 1} of {multires.levels} ({us.fine.n_vertices:,} vertices)")
-            self._levels.append(Level(us.subdivision_matrix(), us.fine, det.vectors, det.frame == "local",
-                                      us.fine.bbox_diagonal))
-        del multires, us
-        # the decomposition (meshes with their topology caches) is not kept: the levels hold
-        # what edits need, in compact arrays
+            levels[j] = Level(us.subdivision_matrix(), us.fine, det.vectors, det.frame == "local", us.fine.bbox_diagonal)
+            multires.unsubdivisions[j] = multires.details[j] = us = det = None
+        self._levels: list[Level] = levels
+        del multires
         self._level_topology: dict = {0: self._topology}
         self._history: list = []
         self._future: list = []
