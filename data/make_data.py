@@ -36,10 +36,14 @@ from mr.remesh import semi_regular  # noqa: E402
 CLIP_HEIGHT = 0.3
 
 #: name -> (scan, clip, semi_regular keyword arguments)
+#: The remesher these files were made with (before Instant Meshes): decimate and pair, plain
+#: closest-point projection, no feature lines; kept so that ``--check`` stays byte-identical.
+OLD = dict(remesher="pairing", refine=False, feature_angle=None)
+
 JOBS = {
-    "bunny": ("bunny", False, dict(target_faces=19_200, levels=2)),
-    "airplane": ("airplane", False, dict(target_faces=8_000, levels=2)),
-    "bunny_open": ("bunny", True, dict(target_faces=8_000, levels=2)),
+    "bunny": ("bunny", False, dict(target_faces=19_200, levels=2, **OLD)),
+    "airplane": ("airplane", False, dict(target_faces=8_000, levels=2, **OLD)),
+    "bunny_open": ("bunny", True, dict(target_faces=8_000, levels=2, **OLD)),
 }
 
 

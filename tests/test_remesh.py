@@ -12,7 +12,16 @@ from mr.datasets import DATA_DIR, load_scan
 from mr.errors import MeshError, ParameterError, TopologyError
 from mr.mesh import Mesh
 from mr.geometry import face_vector_areas
-from mr.remesh import SemiRegular, closest_points, pair_triangles, semi_regular
+from mr.remesh import SemiRegular, closest_points, pair_triangles
+from mr.remesh import semi_regular as _semi_regular
+
+#: These tests pin down the decimate-and-pair remesher (the fallback of Instant Meshes) with the
+#: plain closest-point projection; tests/test_semi_regular_quality.py tests the default path.
+PAIRING = dict(remesher="pairing", refine=False, feature_angle=None)
+
+
+def semi_regular(*args, **kwargs):
+    return _semi_regular(*args, **{**PAIRING, **kwargs})
 from mr.subdivision import catmull_clark
 
 
@@ -234,7 +243,7 @@ def test_polygon_scan_and_path(tmp_path, scan):
     path = tmp_path / "quad_scan.ply"
     quads.to_pyvista().save(str(path), binary=True, recompute_normals=False)
     for arg in (path, str(path)):
-        r = semi_regular(arg, target_faces=2000)
+        r = semi_regular(arg, target_faces=2000, method="remesh")
         check_semi_regular(r, 2)
         assert r.scan.n_faces == 2 * quads.n_faces  # fanned into triangles
 

@@ -1,0 +1,606 @@
+"""Any mesh in: semi-regular hierarchies from scans and artists' base meshes (docs/design.md §9).
+
+The paper's editing pipeline (Figure 13) starts from a *fine mesh with subdivision
+connectivity*: an all-quad mesh that is, topologically, Catmull–Clark of some coarse mesh.
+:func:`semi_regular` makes one from whatever the user has, and says what it did
+(``result.method_used``, ``result.report``):
+
+- ``"keep"``: the mesh already has subdivision connectivity (:func:`mr.unsubdivide`
+  succeeds): it is the fine mesh as it is;
+- ``"subdivide"``: an artist's quad-dominant mesh (quads, triangles, n-gons) is the base;
+  ``levels`` Catmull–Clark steps make the fine mesh (the first one makes it all quads), no
+  projection, so the coarsest editable level is exactly the artist's mesh;
+- ``"remesh"``: a triangle scan is cleaned (:func:`clean_scan`: duplicates, non-manifold
+  repairs, coherent orientation), remeshed into a field-aligned quad base with Instant Meshes
+  (:mod:`mr.remesh.instant`, checked and repaired per component, with the decimate-and-pair
+  path of :mod:`mr.remesh.pairing` as the fallback), subdivided, and every fine vertex is
+  moved to its closest point on the scan (rim vertices onto the scan's rim, feature-line
+  vertices onto the scan's feature lines).
+
+Quality measures (:mod:`mr.remesh.quality`) are on the result: ``result.quality()``.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .._core.validation import check_choice, check_flag, check_int, check_real
+from ..errors import MeshError, ParameterError, TopologyError
+from ..geometry import face_vector_areas
+from ..mesh import Mesh
+from ..subdivision import BOUNDARY_RULES, catmull_clark
+from . import instant, pairing, quality as _quality_mod
+from ._project import closest_on_lines, closest_points, feature_edges
+from .clean import _as_scan, clean_scan, orient_coherently
+from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
+from .quality import fold_fraction, folded_faces, irregular_fraction, two_sided_distance
+
+__all__ = ["SemiRegular", "semi_regular", "clean_scan", "orient_coherently", "pair_triangles",
+           "closest_points", "closest_on_lines", "feature_edges", "irregular_fraction",
+           "fold_fraction", "folded_faces", "two_sided_distance", "METHODS", "REMESHERS",
+           "FEATURE_ANGLE"]
+
+#: Values of ``semi_regular(method=...)``.
+METHODS = ("auto", "remesh", "subdivide")
+#: Values of ``semi_regular(remesher=...)``.
+REMESHERS = ("auto", "instant", "pairing")
+#: Default dihedral threshold (degrees between face normals) of a feature line.
+FEATURE_ANGLE = 60.0
+
+
+@dataclass(frozen=True, eq=False)
+class SemiRegular:
+    """Result of :func:`semi_regular`.
+
+    Attributes
+    ----------
+    fine : Mesh
+        All-quad fine mesh, faces identical to ``mr.catmull_clark(base, levels, boundary)``.
+    base : Mesh
+        The coarsest level: the quad base of a remeshed scan, the artist's mesh itself
+        (``"subdivide"``), or the unsubdivided connectivity (``"keep"``).
+    levels : int
+        Catmull–Clark levels between ``base`` and ``fine``.
+    boundary : str
+        Catmull–Clark boundary rule used (``"edge"`` or ``"corner"``).
+    subdivided : Mesh
+        ``mr.catmull_clark(base, levels, boundary)`` before projection (same faces as ``fine``).
+    scan : Mesh
+        The cleaned input the fine vertices were projected onto (the input itself for
+        ``"subdivide"`` and ``"keep"``).
+    distance : (n_fine,) float
+        Projection distance of every fine vertex, ``|fine - subdivided|`` (scan units).
+    flipped : (m_fine,) bool
+        Fine faces whose normal points against the same face of the unprojected surface.
+    decimated : bool
+        Whether the scan was reduced (remeshed or decimated) to make the base.
+    repairs : tuple of str
+        Repairs of the input and of intermediate meshes, and fallbacks taken.
+    timings : dict
+        Seconds per stage.
+    method_used : {"keep", "subdivide", "remesh"}
+        What was done (see :func:`semi_regular`).
+    remesher : str or None
+        ``"instant"``, ``"pairing"`` or ``"instant+pairing"`` (some components fell back);
+        None unless ``method_used == "remesh"``.
+    feature_angle : float or None
+        Dihedral threshold of the feature lines (None: none tagged).
+    base_features : (k, 2) int
+        Base edges (vertex pairs) on feature lines of the scan: the crease edges of the base.
+    fine_features : (k', 2) int
+        Their children in ``fine`` (each base feature edge gives ``2**levels`` fine edges).
+    report : str
+        What was done, in words, for the CLI to print.
+    """
+
+    fine: Mesh
+    base: Mesh
+    levels: int
+    boundary: str
+    subdivided: Mesh
+    scan: Mesh
+    distance: np.ndarray
+    flipped: np.ndarray
+    decimated: bool
+    repairs: tuple = ()
+    timings: dict = field(default_factory=dict)
+    method_used: str = "remesh"
+    remesher: str | None = None
+    feature_angle: float | None = None
+    base_features: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    fine_features: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    report: str = ""
+
+    @property
+    def flip_fraction(self) -> float:
+        """Fraction of fine faces flipped by the projection (0 when nothing flips)."""
+        return float(self.flipped.mean()) if self.flipped.size else 0.0
+
+    @property
+    def distance_stats(self) -> dict:
+        """Projection distances: ``max``, ``mean``, ``rms``, ``p95`` in scan units, and the same
+        relative to the scan's bounding-box diagonal (keys with a ``rel_`` prefix)."""
+        d = self.distance
+        if d.size == 0:
+            stats = dict(max=0.0, mean=0.0, rms=0.0, p95=0.0)
+        else:
+            stats = dict(max=float(d.max()), mean=float(d.mean()), rms=float(np.sqrt(np.mean(d * d))),
+                         p95=float(np.percentile(d, 95)))
+        diag = self.scan.bbox_diagonal
+        stats.update({f"rel_{k}": v / diag for k, v in list(stats.items())})
+        return stats
+
+    @property
+    def rim_length_ratio(self) -> float:
+        """Total boundary length of ``fine`` over that of ``scan`` (NaN for closed scans)."""
+        def rim(m):
+            e = m.edges[m.boundary_edges]
+            return float(np.linalg.norm(m.vertices[e[:, 0]] - m.vertices[e[:, 1]], axis=1).sum())
+
+        total = rim(self.scan)
+        return rim(self.fine) / total if total > 0 else float("nan")
+
+    @cached_property
+    def _quality(self) -> dict:
+        return _quality_mod.quality(self.scan, self.base, self.fine)
+
+    def quality(self) -> dict:
+        """Issue 15's measures (computed once): ``irregular`` (interior base vertices with
+        valence ≠ 4), ``distance_mean`` / ``distance_max`` (two-sided scan ↔ fine distance over
+        the bounding-box diagonal), ``folded`` (fraction of fine faces next to a face whose
+        normal differs by more than 120°), ``base_faces``, ``fine_faces``.
+
+        Examples
+        --------
+        >>> import mr
+        >>> r = mr.semi_regular(mr.shapes.cube(), 96, levels=1, method="subdivide")
+        >>> r.quality()["folded"]
+        0.0
+        """
+        return dict(self._quality)
+
+    def summary(self) -> str:
+        """One line with the counts, projection distances and flip fraction."""
+        s = self.distance_stats
+        sizes = np.bincount(self.base.face_sizes)
+        mix = ", ".join(f"{c} {'tri' if k == 3 else 'quad' if k == 4 else f'{k}-gon'}s"
+                        for k, c in enumerate(sizes) if c)
+        return (
+            f"{self.method_used}: input {self.scan.n_vertices} v / {self.scan.n_faces} f -> base "
+            f"{self.base.n_vertices} v / {self.base.n_faces} f ({mix}) -> {self.levels} CC level(s) -> "
+            f"fine {self.fine.n_vertices} v / {self.fine.n_faces} quads; projection distance mean "
+            f"{s['rel_mean']:.3%} max {s['rel_max']:.3%} of the bbox diagonal; "
+            f"flipped faces {int(self.flipped.sum())} ({self.flip_fraction:.4%})"
+        )
+
+
+def _check_params(target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary):
+    """The arguments of :func:`semi_regular`, checked and normalised (ints, floats, bools)."""
+    return (
+        check_int(target_faces, "target_faces (fine quads wanted)", 1),
+        check_int(levels, "levels (Catmull–Clark steps)", 1),
+        check_choice(boundary, "boundary", BOUNDARY_RULES),
+        check_choice(pairing, "pairing", PAIRINGS),
+        check_real(tolerance, "tolerance", low=0.0, why="relative face-count slack"),
+        check_flag(project, "project"),
+        check_flag(repair, "repair"),
+        check_flag(preserve_boundary, "preserve_boundary"),
+    )
+
+
+def _concat(meshes):
+    """One Mesh from several (vertices stacked, faces renumbered)."""
+    if len(meshes) == 1:
+        return meshes[0]
+    V = np.vstack([m.vertices for m in meshes])
+    shift = np.cumsum([0] + [m.n_vertices for m in meshes[:-1]])
+    idx = np.concatenate([m.face_indices + s for m, s in zip(meshes, shift)])
+    off = np.concatenate([[0]] + [m.face_offsets[1:] + o for m, o in
+                                  zip(meshes, np.cumsum([0] + [m.n_corners for m in meshes[:-1]]))])
+    return Mesh.from_flat(V, idx, off)
+
+
+def _edge_ids(mesh: Mesh, pairs):
+    """Indices in ``mesh.edges`` of the vertex pairs ``pairs`` (each must be an edge)."""
+    n = mesh.n_vertices
+    E = np.sort(mesh.edges, axis=1)
+    keys = E[:, 0] * n + E[:, 1]
+    order = np.argsort(keys)
+    P = np.sort(np.asarray(pairs, np.int64).reshape(-1, 2), axis=1)
+    pos = np.searchsorted(keys[order], P[:, 0] * n + P[:, 1])
+    return order[np.minimum(pos, len(order) - 1)]
+
+
+def _children(mesh: Mesh, pairs):
+    """The fine edges (vertex pairs of ``catmull_clark(mesh, 1)``) that halve ``pairs``."""
+    if len(pairs) == 0:
+        return np.zeros((0, 2), np.int64)
+    e = _edge_ids(mesh, pairs)
+    mid = mesh.n_vertices + e  # fine order: vertex points, then edge points in mesh.edges order
+    P = np.asarray(pairs, np.int64)
+    return np.vstack([np.stack([P[:, 0], mid], 1), np.stack([mid, P[:, 1]], 1)])
+
+
+def _base_features(base: Mesh, scan: Mesh, angle: float):
+    """Base edges lying on the scan's feature lines (dihedral > ``angle``), and those lines."""
+    fe = feature_edges(scan, angle)
+    if fe.size == 0 or base.n_edges == 0:
+        return np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64)
+    lines = scan.edges[fe]
+    E = base.edges
+    X = base.vertices
+    h = np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)
+    tol = 0.1 * np.median(h)
+    pts = np.vstack([X, 0.5 * (X[E[:, 0]] + X[E[:, 1]])])
+    d = np.linalg.norm(closest_on_lines(scan.vertices, lines, pts) - pts, axis=1)
+    near_v, near_m = d[:base.n_vertices] <= tol, d[base.n_vertices:] <= tol
+    on = near_v[E[:, 0]] & near_v[E[:, 1]] & near_m
+    # and the base itself bends there (not an edge running along a flat side next to the line)
+    bent = np.zeros(base.n_edges, bool)
+    bent[feature_edges(base, 0.5 * angle)] = True
+    return E[on & bent], lines
+
+
+def _project(subdivided: Mesh, scan: Mesh, fine_features, lines):
+    """Closest points on the scan; rim vertices on its rim, feature vertices on its lines."""
+    S = subdivided.vertices
+    _, P = closest_points(scan, S)
+    rim = subdivided.is_boundary_vertex
+    if rim.any() and scan.boundary_edges.size:
+        P[rim] = closest_on_lines(scan.vertices, scan.edges[scan.boundary_edges], S[rim])
+    if len(fine_features):
+        fv = np.unique(fine_features)
+        P[fv] = closest_on_lines(scan.vertices, lines, S[fv])
+    return P
+
+
+def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
+    """Fold repair after the projection: vertices of folded faces go to the average of their
+    neighbours, projected back onto the scan (a few rounds, only where faces fold)."""
+    import scipy.sparse as sp
+
+    A = subdivided.adjacency
+    deg = np.asarray(A.sum(axis=1)).ravel()
+    W = sp.diags(1.0 / np.maximum(deg, 1)) @ A
+    fine = subdivided.with_vertices(P)
+    moved = 0
+    for _ in range(iterations):
+        bad = folded_faces(fine, 120.0) | (np.einsum("ij,ij->i", face_vector_areas(subdivided),
+                                                      face_vector_areas(fine)) < 0)
+        if not bad.any():
+            break
+        mask = np.zeros(subdivided.n_vertices, bool)
+        mask[subdivided.face_indices[np.repeat(bad, subdivided.face_sizes)]] = True
+        # one ring more, so the neighbourhood relaxes together
+        mask = (A @ mask.astype(float) > 0) | mask
+        mask &= ~pinned
+        if not mask.any():
+            break
+        Q = P.copy()
+        Q[mask] = (W @ P)[mask]
+        _, Q[mask] = closest_points(scan, Q[mask])
+        P = Q
+        moved += int(mask.sum())
+        fine = subdivided.with_vertices(P)
+    return P, moved
+
+
+def _attract(subdivided: Mesh, scan: Mesh, P, pinned, rounds: int = 2):
+    """Pull fine vertices onto parts of the scan the fine surface misses (ear tips, thin
+    ridges): for every scan vertex farther than a quarter fine edge from the fine surface, the
+    nearest corner of the closest fine face moves onto it (each fine vertex takes its farthest
+    such scan vertex). Returns the positions and the number of moves."""
+    moved = 0
+    tri_faces = subdivided.faces  # all quads
+    for _ in range(rounds):
+        fine = subdivided.with_vertices(P)
+        X = P
+        h = np.median(np.linalg.norm(X[fine.edges[:, 0]] - X[fine.edges[:, 1]], axis=1))
+        tri = fine.triangulate()
+        cells, c = closest_points(tri, scan.vertices)
+        d = np.linalg.norm(c - scan.vertices, axis=1)
+        far = np.flatnonzero(d > 0.25 * h)
+        if far.size == 0:
+            break
+        corners = tri.faces[cells[far]]  # (k, 3) fine vertex ids
+        dist = np.linalg.norm(X[corners] - scan.vertices[far, None, :], axis=2)
+        v = corners[np.arange(far.size), np.argmin(dist, axis=1)]
+        ok = ~pinned[v]
+        far, v = far[ok], v[ok]
+        if far.size == 0:
+            break
+        order = np.argsort(d[far])  # the farthest last, so it wins the assignment
+        Q = P.copy()
+        Q[v[order]] = scan.vertices[far[order]]
+        P = Q
+        moved += int(np.unique(v).size)
+    del tri_faces
+    return P, moved
+
+
+def _decide(mesh: Mesh, levels: int, boundary: str):
+    """("keep", unsubdivision levels, coarse) / ("subdivide",) / ("remesh",) for ``method="auto"``."""
+    from ..reverse import unsubdivide
+
+    sizes = mesh.face_sizes
+    if sizes.size and np.all(sizes == 4) and mesh.is_manifold and mesh.is_consistently_oriented:
+        cur, k = mesh, 0
+        while k < levels:
+            try:
+                cur = unsubdivide(cur, boundary=boundary).coarse
+            except MeshError:
+                break
+            k += 1
+            if not (np.all(cur.face_sizes == 4)):
+                break
+        if k:
+            return "keep", k, cur
+    if sizes.size and np.mean(sizes != 3) >= 0.5:
+        return ("subdivide",)
+    return ("remesh",)
+
+
+def _result_features(base, levels, boundary, pairs):
+    """Feature edges of every level: base pairs and their children down to the fine mesh."""
+    cur, fine_pairs = base, np.asarray(pairs, np.int64).reshape(-1, 2)
+    for _ in range(levels):
+        fine_pairs = _children(cur, fine_pairs)
+        cur = catmull_clark(cur, 1, boundary)
+    return fine_pairs
+
+
+def semi_regular(
+    mesh,
+    target_faces: int = 20_000,
+    levels: int = 2,
+    boundary: str = "edge",
+    project: bool = True,
+    *,
+    method: str = "auto",
+    remesher: str = "auto",
+    feature_angle: float | None = FEATURE_ANGLE,
+    refine: bool = True,
+    repair: bool = True,
+    pairing: str = "auto",
+    preserve_boundary: bool = False,
+    tolerance: float = 0.05,
+) -> SemiRegular:
+    """Any mesh in, an all-quad fine mesh with subdivision connectivity out.
+
+    Parameters
+    ----------
+    mesh : Mesh or str or os.PathLike
+        A triangle scan (closed or open, one or several components), an artist's
+        quad-dominant base mesh (quads, triangles, n-gons), or a mesh that already has
+        subdivision connectivity. Paths are read with :func:`mr.read_mesh`.
+    target_faces : int, default 20000
+        Wanted number of **fine** quads (``"remesh"`` only; the base gets about
+        ``target_faces / 4**levels`` faces). Ignored by ``"subdivide"`` and ``"keep"``, whose
+        size follows from the input.
+    levels : int >= 1, default 2
+        Catmull–Clark steps from the base to the fine mesh (``"keep"``: at most this many
+        levels of subdivision connectivity are looked for).
+    boundary : {"edge", "corner"}
+        Catmull–Clark boundary rule (see :func:`mr.catmull_clark`).
+    project : bool, default True
+        ``"remesh"``: move the fine vertices to their closest points on the scan (rim
+        vertices onto the scan's rim, feature vertices onto its feature lines), then relax the
+        vertices of folded faces and project again. False: the plain subdivision surface.
+    method : {"auto", "remesh", "subdivide"}
+        ``"remesh"``: a scan (clean, quad-remesh, subdivide, project). ``"subdivide"``: the
+        mesh is the base as it is (no projection; only an incoherent orientation is fixed, and
+        reported). ``"auto"``: keep an all-quad mesh that :func:`mr.unsubdivide` accepts
+        (``method_used == "keep"``), subdivide a mesh of which at least half the faces are not
+        triangles, remesh the rest (triangle meshes).
+    remesher : {"auto", "instant", "pairing"}
+        How a scan becomes a quad base. ``"instant"``: Instant Meshes' field-aligned quads
+        (``pynanoinstantmeshes``), per component, repaired and checked
+        (:mod:`mr.remesh.instant`); a component that fails falls back to pairing.
+        ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
+        ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``.
+    feature_angle : float or None, default 60
+        Dihedral angle (degrees between adjacent face normals) above which scan edges are
+        feature lines (``"remesh"``): Instant Meshes aligns its field to them, base edges on
+        them are returned as ``result.base_features`` (the crease edges of the base) and fine
+        vertices on their children are projected onto the lines. None: no feature lines.
+        ``"subdivide"`` tags base edges sharper than this angle only if it is given explicitly
+        as a number other than the default.
+    refine : bool, default True
+        After the projection, pull fine vertices onto parts of the scan the fine surface
+        misses (thin tips) and relax the vertices of folded faces (then project them again).
+        False: the plain closest-point projection (what ``data/`` was made with).
+    repair : bool, default True
+        Repair non-manifold edges/vertices of a scan with pymeshlab; with False a non-manifold
+        scan raises :class:`~mr.TopologyError`.
+    pairing : {"auto", "pymeshlab", "greedy"}
+        Triangle pairing of the ``"pairing"`` remesher (see :func:`mr.remesh.pairing.decimate_and_pair`).
+    preserve_boundary : bool, default False
+        pymeshlab's ``preserveboundary`` for the ``"pairing"`` remesher's decimation.
+    tolerance : float, default 0.05
+        ``"pairing"``: relative miss of ``target_faces`` that triggers one corrected decimation.
+
+    Returns
+    -------
+    SemiRegular
+        ``.fine``, ``.base``, ``.levels``, ``.method_used``, ``.remesher``, ``.report``,
+        ``.base_features`` / ``.fine_features``, ``.quality()``, ``.distance``, ``.flipped``.
+
+    Raises
+    ------
+    ParameterError
+        Bad arguments.
+    MeshError
+        The input has no faces; :class:`~mr.MeshFileError` for an unreadable file.
+    FileNotFoundError
+        ``mesh`` is a path that does not exist.
+    TopologyError
+        The input is non-manifold and ``repair=False`` (or ``method="subdivide"``), or it is
+        non-orientable; the message names the input's edge, vertex or face.
+
+    Examples
+    --------
+    >>> import mr
+    >>> scan = mr.datasets.load_scan("bunny", 5000)
+    >>> r = mr.semi_regular(scan, target_faces=4000, levels=1)
+    >>> r.method_used, bool(r.fine.is_uniform and r.fine.face_sizes[0] == 4)
+    ('remesh', True)
+    >>> bool((mr.catmull_clark(r.base, 1).faces == r.fine.faces).all())
+    True
+    >>> mr.semi_regular(mr.shapes.cube(), levels=1).method_used  # a quad mesh is a base
+    'subdivide'
+    """
+    target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary = _check_params(
+        target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary)
+    method = check_choice(method, "method", METHODS)
+    remesher = check_choice(remesher, "remesher", REMESHERS)
+    explicit_angle = feature_angle is not None and feature_angle != FEATURE_ANGLE
+    if feature_angle is not None:
+        feature_angle = check_real(feature_angle, "feature_angle", low=0.0, high=180.0,
+                                   why="degrees between face normals")
+    t0 = time.perf_counter()
+    src = _as_scan(mesh)
+    decision = _decide(src, levels, boundary) if method == "auto" else (method,)
+    if decision[0] == "keep":
+        _, k, coarse = decision
+        n = src.n_faces
+        return SemiRegular(
+            fine=src, base=coarse, levels=k, boundary=boundary, subdivided=src, scan=src,
+            distance=np.zeros(src.n_vertices), flipped=np.zeros(n, bool), decimated=False,
+            timings=dict(detect=time.perf_counter() - t0), method_used="keep",
+            report=(f"kept: the mesh ({src.n_vertices} vertices, {n} quads) already has {k} level(s) "
+                    f"of subdivision connectivity (base {coarse.n_faces} faces); nothing changed"))
+    if decision[0] == "subdivide":
+        return _subdivide(src, levels, boundary, feature_angle if explicit_angle else None, t0)
+    refine = check_flag(refine, "refine")
+    return _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
+                   pairing, preserve_boundary, tolerance, t0, refine)
+
+
+def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
+    src.require_manifold("semi_regular(method='subdivide') on the input mesh")
+    repairs = ()
+    base = src
+    if not src.is_consistently_oriented:
+        base, n = orient_coherently(src, what="the input mesh")
+        repairs = (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
+    t1 = time.perf_counter()
+    fine = catmull_clark(base, levels, boundary)
+    feats = base.edges[feature_edges(base, feature_angle)] if feature_angle is not None else np.zeros((0, 2), np.int64)
+    sizes = np.bincount(base.face_sizes)
+    mix = ", ".join(f"{c} {'triangles' if k == 3 else 'quads' if k == 4 else f'{k}-gons'}"
+                    for k, c in enumerate(sizes) if c)
+    report = (f"subdivided: the input ({base.n_vertices} vertices; {mix}) is the base, "
+              f"{levels} Catmull–Clark level(s) -> {fine.n_faces} quads (no projection)")
+    if repairs:
+        report += "; " + "; ".join(repairs)
+    return SemiRegular(
+        fine=fine, base=base, levels=levels, boundary=boundary, subdivided=fine, scan=src,
+        distance=np.zeros(fine.n_vertices), flipped=np.zeros(fine.n_faces, bool), decimated=False,
+        repairs=repairs, timings=dict(subdivide=time.perf_counter() - t1, total=time.perf_counter() - t0),
+        method_used="subdivide", feature_angle=feature_angle, base_features=feats,
+        fine_features=_result_features(base, levels, boundary, feats), report=report)
+
+
+def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, tolerance):
+    """The decimate-and-pair base of the whole scan (the remesher before Instant Meshes)."""
+    per_tri = 2 * 4 ** (levels - 1)  # fine quads per decimated triangle when all pair up
+    want = max(1, int(round(target_faces / per_tri)))
+    decimated = scan_mesh.n_faces > want
+    base, t_dec, t_pair, note = decimate_and_pair(scan_mesh, want if decimated else None, pairing, preserve_boundary)
+    if decimated:
+        got = int(base.n_corners) * 4 ** (levels - 1)
+        if abs(got / target_faces - 1) > tolerance:
+            want2 = max(1, int(round(want * target_faces / got)))
+            if want2 < scan_mesh.n_faces:
+                base, t_dec2, t_pair2, note = decimate_and_pair(scan_mesh, want2, pairing, preserve_boundary)
+                t_dec += t_dec2
+                t_pair += t_pair2
+    return base, decimated, t_dec, t_pair, note
+
+
+def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
+            pairing_mode, preserve_boundary, tolerance, t0, refine=True):
+    scan_mesh, repairs = clean_scan(src, repair=repair)
+    repairs = list(repairs)
+    t_clean = time.perf_counter() - t0
+    if remesher == "auto":
+        remesher = "instant" if instant.available() else "pairing"
+    t1 = time.perf_counter()
+    used = remesher
+    if remesher == "pairing":
+        base, decimated, t_dec, t_pair, note = _pairing_base(
+            scan_mesh, target_faces, levels, pairing_mode, preserve_boundary, tolerance)
+        if note:
+            repairs.append(note)
+        timings = dict(clean=t_clean, decimate=t_dec, pair=t_pair)
+    else:
+        n_base = max(1, target_faces / 4 ** levels)
+        parts, failed, notes = instant.instant_base(
+            scan_mesh, n_base, crease_angle=feature_angle or 0.0)
+        repairs += notes
+        for piece, share, why in failed:
+            want = max(1, int(round(2 * share)))
+            b, _, _, note = decimate_and_pair(piece, want if piece.n_faces > want else None,
+                                              pairing_mode, preserve_boundary)
+            where = "the scan" if scan_mesh.n_components == 1 else f"a component of {piece.n_faces} triangles"
+            repairs.append(f"{where}: {why}; decimated and paired instead")
+            if note:
+                repairs.append(note)
+            parts.append(b)
+        if failed:
+            used = "instant+pairing" if len(failed) < len(parts) else "pairing"
+        base = _concat(parts)
+        decimated = True
+        timings = dict(clean=t_clean, remesh=time.perf_counter() - t1)
+    base.require_manifold("semi_regular: the quad base")  # never fails for a checked base
+    base_feats, lines = (_base_features(base, scan_mesh, feature_angle) if feature_angle is not None
+                         else (np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64)))
+    t2 = time.perf_counter()
+    subdivided = catmull_clark(base, levels, boundary)
+    fine_feats = _result_features(base, levels, boundary, base_feats)
+    timings["subdivide"] = time.perf_counter() - t2
+    t3 = time.perf_counter()
+    untangled = attracted = 0
+    if project:
+        P = _project(subdivided, scan_mesh, fine_feats, lines)
+        pinned = subdivided.is_boundary_vertex.copy()
+        if len(fine_feats):
+            pinned[np.unique(fine_feats)] = True
+        if refine:
+            P, attracted = _attract(subdivided, scan_mesh, P, pinned)
+            P, untangled = _untangle(subdivided, scan_mesh, P, pinned)
+        fine = subdivided.with_vertices(P)
+        distance = np.linalg.norm(P - subdivided.vertices, axis=1)
+        flipped = np.einsum("ij,ij->i", face_vector_areas(subdivided), face_vector_areas(fine)) < 0
+    else:
+        fine = subdivided
+        distance = np.zeros(subdivided.n_vertices)
+        flipped = np.zeros(subdivided.n_faces, bool)
+    timings["project"] = time.perf_counter() - t3
+    timings["total"] = time.perf_counter() - t0
+    how = {"instant": "Instant Meshes' field-aligned quads", "pairing": "decimated and paired triangles",
+           "instant+pairing": "Instant Meshes' field-aligned quads (some components: paired triangles)"}[used]
+    lines_txt = [
+        f"remeshed: scan {scan_mesh.n_vertices} vertices / {scan_mesh.n_faces} triangles "
+        f"({scan_mesh.n_components} component(s), {'closed' if scan_mesh.is_closed else 'open'}) -> base "
+        f"{base.n_faces} faces ({how}, {irregular_fraction(base):.1%} irregular interior vertices) -> "
+        f"{levels} Catmull–Clark level(s) -> {fine.n_faces} quads"
+        + (" projected onto the scan" if project else ""),
+    ]
+    if len(base_feats):
+        lines_txt.append(f"feature lines (> {feature_angle:g}°): {len(base_feats)} base edges tagged")
+    if attracted:
+        lines_txt.append(f"{attracted} fine vertices pulled onto parts of the scan the fine surface missed")
+    if untangled:
+        lines_txt.append(f"fold repair: {untangled} fine vertex moves")
+    lines_txt += [f"repair: {r}" for r in repairs]
+    return SemiRegular(
+        fine=fine, base=base, levels=levels, boundary=boundary, subdivided=subdivided, scan=scan_mesh,
+        distance=distance, flipped=flipped, decimated=bool(decimated), repairs=tuple(repairs),
+        timings=timings, method_used="remesh", remesher=used, feature_angle=feature_angle,
+        base_features=base_feats, fine_features=fine_feats, report="\n".join(lines_txt))

@@ -1,0 +1,118 @@
+"""Closest points on surfaces and polylines, and feature edges (dihedral angle)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._core.validation import as_points, check_mesh
+from ..errors import ParameterError
+from ..geometry import face_vector_areas
+from ..mesh import Mesh
+
+__all__ = ["closest_points", "closest_on_lines", "feature_edges"]
+
+
+def closest_points(surface: Mesh, points):
+    """Closest points on a triangle/polygon surface (VTK static cell locator, vectorized).
+
+    Parameters
+    ----------
+    surface : Mesh
+        The target surface (any polygons; VTK measures the distance to each cell).
+    points : (p, 3) array_like of float
+        Finite query points.
+
+    Returns
+    -------
+    cells : (p,) int
+        Index of the closest face of ``surface``.
+    closest : (p, 3) float
+        The closest point on that face.
+
+    Raises
+    ------
+    ParameterError
+        ``points`` is not a finite (p, 3) array.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import closest_points
+    >>> cells, P = closest_points(mr.shapes.cube(), [[0.2, 0.1, 5.0]])
+    >>> P.round(6).tolist()
+    [[0.2, 0.1, 1.0]]
+    """
+    check_mesh(surface, "surface")
+    pts, _ = as_points(points, what="points", row="point", error=ParameterError)
+    if pts.shape[1] != 3:
+        raise ParameterError(f"points must have shape (p, 3), got {np.shape(points)}")
+    if pts.shape[0] == 0:
+        return np.zeros(0, np.int64), np.zeros((0, 3))
+    pd = surface.to_pyvista()
+    cells, closest = pd.find_closest_cell(pts, return_closest_point=True)
+    return np.asarray(cells, np.int64).reshape(-1), np.asarray(closest, np.float64).reshape(-1, 3)
+
+
+def closest_on_lines(vertices, edges, points):
+    """Closest points on a set of segments ``vertices[edges]`` (VTK line cells).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    edges : (k, 2) int
+        Segments; k ≥ 1.
+    points : (p, 3) float
+
+    Returns
+    -------
+    (p, 3) float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mr.remesh import closest_on_lines
+    >>> closest_on_lines(np.eye(3), [[0, 1]], [[1.0, 1.0, 0.0]]).tolist()
+    [[0.5, 0.5, 0.0]]
+    """
+    import pyvista as pv
+
+    edges = np.asarray(edges, np.int64).reshape(-1, 2)
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    if pts.shape[0] == 0:
+        return np.zeros((0, 3))
+    lines = pv.PolyData(np.asarray(vertices, np.float64), lines=np.insert(edges, 0, 2, axis=1).ravel())
+    _, closest = lines.find_closest_cell(pts, return_closest_point=True)
+    return np.asarray(closest, np.float64).reshape(-1, 3)
+
+
+def feature_edges(mesh: Mesh, angle: float) -> np.ndarray:
+    """Interior edges whose two faces' normals differ by more than ``angle`` degrees.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Manifold mesh.
+    angle : float
+        Dihedral threshold in degrees (the angle between the face normals: 0 flat, 90 a cube
+        edge).
+
+    Returns
+    -------
+    (k,) int
+        Indices into ``mesh.edges``.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import feature_edges
+    >>> feature_edges(mr.shapes.cube(), 45.0).size  # all 12 cube edges
+    12
+    """
+    N = face_vector_areas(mesh)
+    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    ec = mesh.edge_corners
+    two = np.flatnonzero(ec[:, 1] >= 0)
+    f1 = mesh.corner_face[ec[two, 0]]
+    f2 = mesh.corner_face[ec[two, 1]]
+    cos = np.einsum("ij,ij->i", N[f1], N[f2])
+    return two[cos < np.cos(np.radians(angle))]

@@ -1,0 +1,230 @@
+"""Cleaning of user input: reading, duplicates, non-manifold repairs, consistent orientation."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .._core.validation import check_flag
+from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
+from ..mesh import Mesh
+
+__all__ = ["clean_scan", "orient_coherently"]
+
+
+def _read_scan(path) -> Mesh:
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"scan file {path!r} does not exist")
+    try:
+        from ..io import read_mesh  # the project's reader (polygons kept), when available
+    except ImportError:  # pragma: no cover - io.py is optional for this module
+        read_mesh = None
+    if read_mesh is not None:
+        return read_mesh(path)
+    import pyvista as pv
+
+    try:
+        data = pv.read(path)
+    except Exception as exc:  # VTK raises a variety of errors on unreadable files
+        raise MeshFileError(f"could not read scan {path!r}: {exc}") from None
+    return Mesh.from_pyvista(data)
+
+
+def _as_scan(scan) -> Mesh:
+    if isinstance(scan, Mesh):
+        mesh = scan
+    elif isinstance(scan, (str, os.PathLike)):
+        mesh = _read_scan(scan)
+    else:
+        raise ParameterError(
+            f"scan must be an mr.Mesh or a path to a mesh file, got {type(scan).__name__}"
+        )
+    if mesh.n_faces == 0:
+        raise MeshError(f"the scan has no faces ({mesh.n_vertices} vertices); nothing to remesh")
+    return mesh
+
+
+def _nonmanifold_counts(mesh: Mesh):
+    ne = int(mesh.nonmanifold_edges.size)
+    nv = 0 if ne else int(mesh.nonmanifold_vertices.size)
+    return ne, nv
+
+
+def clean_scan(scan, *, repair: bool = True):
+    """Clean a triangle scan for decimation and projection, with pymeshlab.
+
+    Polygons are fanned into triangles; duplicate vertices (exactly coincident points, as
+    OBJ/PLY scans carry along texture seams), duplicate faces, zero-area faces and
+    unreferenced vertices are removed. With ``repair=True`` non-manifold edges are repaired
+    by removing faces (``meshing_repair_non_manifold_edges``) and non-manifold vertices by
+    splitting them (``meshing_repair_non_manifold_vertices``), repeated until clean (at most
+    3 rounds).
+
+    Parameters
+    ----------
+    scan : Mesh or path
+    repair : bool
+
+    Returns
+    -------
+    mesh : Mesh
+        Manifold triangle mesh.
+    repairs : tuple of str
+        What changed, for the record.
+
+    Raises
+    ------
+    TopologyError
+        The scan stays non-manifold (``repair=False``, or the repairs did not converge).
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import clean_scan
+    >>> c = mr.shapes.cube()
+    >>> twice = mr.Mesh(c.vertices, np.vstack([c.faces, c.faces]))  # every face twice
+    >>> mesh, repairs = clean_scan(twice)
+    >>> mesh.n_faces, repairs
+    (12, ('duplicate faces removed: 0 vertices, 12 faces',))
+    """
+    import pymeshlab
+
+    repair = check_flag(repair, "repair")
+    mesh = _as_scan(scan)
+    if not (mesh.is_uniform and mesh.face_sizes[0] == 3):
+        mesh = mesh.triangulate()
+    repairs = []
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(mesh.vertices), face_matrix=mesh.faces.astype(np.int32)))
+
+    def counts():
+        m = ms.current_mesh()
+        return m.vertex_number(), m.face_number()
+
+    for filt, what in (
+        ("meshing_remove_duplicate_vertices", "duplicate vertices merged"),
+        ("meshing_remove_duplicate_faces", "duplicate faces removed"),
+        ("meshing_remove_null_faces", "zero-area faces removed"),
+        ("meshing_remove_unreferenced_vertices", "unreferenced vertices removed"),
+    ):
+        before = counts()
+        getattr(ms, filt)()
+        after = counts()
+        if after != before:
+            repairs.append(f"{what}: {before[0] - after[0]} vertices, {before[1] - after[1]} faces")
+    m = ms.current_mesh()
+    if m.face_number() == 0:
+        raise MeshError("the scan has no faces left after removing duplicate and zero-area faces")
+    out = Mesh(m.vertex_matrix(), m.face_matrix(), validate=False)
+    for _ in range(3):
+        ne, nv = _nonmanifold_counts(out)
+        if ne == 0 and nv == 0:
+            break
+        if not repair:
+            out.require_manifold("semi_regular (repair=False)")
+        before = counts()
+        if ne:
+            ms.meshing_repair_non_manifold_edges(method="Remove Faces")
+            repairs.append(f"non-manifold edges: {ne} repaired by removing faces")
+        ms.meshing_repair_non_manifold_vertices(vertdispratio=0)
+        ms.meshing_remove_unreferenced_vertices()
+        after = counts()
+        if nv:
+            repairs.append(f"non-manifold vertices: {nv} split ({after[0] - before[0]:+d} vertices)")
+        m = ms.current_mesh()
+        out = Mesh(m.vertex_matrix(), m.face_matrix(), validate=False)
+    out.require_manifold("semi_regular (after pymeshlab's non-manifold repairs)")
+    if out.n_faces == 0:
+        raise MeshError("the scan has no faces left after the non-manifold repairs")
+    if not out.is_consistently_oriented:
+        n_bad = int(out.orientation_conflicts.size)
+        out, flipped = orient_coherently(out, what="the scan")
+        repairs.append(f"orientation: {flipped} faces reversed ({n_bad} edges had two faces "
+                       "traversing them the same way)")
+    return out, tuple(repairs)
+
+
+def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
+    """Reverse faces so that every interior edge is traversed once in each direction.
+
+    Per connected component (through interior edges) a breadth-first search from the
+    component's first face decides which faces to reverse; the component keeps the
+    orientation of the majority of its faces.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Manifold mesh (every edge on at most two faces).
+    what : str
+        Name of the input for the error message.
+
+    Returns
+    -------
+    mesh : Mesh
+        Same vertices; some faces reversed (the input itself if nothing needed reversing).
+    flipped : int
+        Number of faces reversed.
+
+    Raises
+    ------
+    TopologyError
+        A component is non-orientable (a Möbius strip, a Klein bottle): no choice of face
+        orientations is consistent; the message names one of its faces.
+
+    Examples
+    --------
+    >>> import mr
+    >>> import numpy as np
+    >>> from mr.remesh import orient_coherently
+    >>> c = mr.shapes.cube()
+    >>> flip = mr.Mesh(c.vertices, np.vstack([c.faces[:5], c.faces[5:, ::-1]]))
+    >>> fixed, n = orient_coherently(flip)
+    >>> fixed.is_consistently_oriented, n
+    (True, 1)
+    """
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    if mesh.is_consistently_oriented:
+        return mesh, 0
+    ec = mesh.edge_corners
+    two = np.flatnonzero(ec[:, 1] >= 0)
+    h1, h2 = ec[two, 0], ec[two, 1]
+    a = mesh.face_indices
+    f1, f2 = mesh.corner_face[h1], mesh.corner_face[h2]
+    same = (a[h1] == a[h2]).astype(np.int8)  # 1: the faces disagree across this edge
+    m = mesh.n_faces
+    # signed dual graph: parity of a path = number of disagreeing edges along it (mod 2)
+    g = sp.csr_array((np.concatenate([same, same]) + 1,
+                      (np.concatenate([f1, f2]), np.concatenate([f2, f1]))), shape=(m, m))
+    k, comp = csgraph.connected_components(g, directed=False)
+    flip = np.zeros(m, np.int8)
+    done = np.zeros(m, bool)
+    for root in np.unique(comp, return_index=True)[1]:
+        order, pred = csgraph.breadth_first_order(g, int(root), directed=False)
+        parity = g[pred[order[1:]], order[1:]] - 1 if order.size > 1 else np.zeros(0)
+        for f, p, s in zip(order[1:].tolist(), pred[order[1:]].tolist(), np.asarray(parity).ravel().tolist()):
+            flip[f] = flip[p] ^ int(s)
+        done[order] = True
+    ok = (flip[f1] ^ flip[f2]) == same
+    if not ok.all():
+        bad = int(f1[np.flatnonzero(~ok)[0]])
+        raise TopologyError(
+            f"{what} is non-orientable: the component of face {bad} has no consistent choice of "
+            "face orientations (a Möbius strip or Klein bottle); cut it open along a seam "
+            "before remeshing")
+    # each component keeps the orientation of the majority of its faces
+    count = np.bincount(comp, weights=flip, minlength=k)
+    size = np.bincount(comp, minlength=k)
+    flip = np.where(count[comp] * 2 > size[comp], 1 - flip, flip).astype(bool)
+    sizes = mesh.face_sizes
+    offsets = mesh.face_offsets
+    idx = a.copy()
+    for f in np.flatnonzero(flip).tolist():
+        idx[offsets[f]:offsets[f + 1]] = a[offsets[f]:offsets[f + 1]][::-1]
+    del sizes
+    return Mesh.from_flat(mesh.vertices, idx, offsets), int(flip.sum())
+
+

@@ -1,0 +1,161 @@
+"""Quality measures of a semi-regular remesh (issue 15's thresholds).
+
+- :func:`irregular_fraction`: interior base vertices whose valence is not 4 (each one is an
+  extraordinary point of every finer level);
+- :func:`two_sided_distance`: scan → fine surface and fine → scan, relative to the scan's
+  bounding-box diagonal;
+- :func:`fold_fraction`: fine faces with a neighbour across an edge whose normal differs by
+  more than ``angle`` degrees (a crumpled or folded surface).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._project import closest_points
+from ..geometry import face_vector_areas
+from ..mesh import Mesh
+
+__all__ = ["irregular_fraction", "fold_fraction", "folded_faces", "two_sided_distance", "quality"]
+
+
+def irregular_fraction(mesh: Mesh) -> float:
+    """Fraction of the interior vertices (in a face, not on a boundary) with valence ≠ 4.
+
+    Parameters
+    ----------
+    mesh : Mesh
+
+    Returns
+    -------
+    float
+        0.0 for a mesh with no interior vertex.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import irregular_fraction
+    >>> irregular_fraction(mr.shapes.cube())  # every cube corner has valence 3
+    1.0
+    >>> irregular_fraction(mr.shapes.grid(4, 4))
+    0.0
+    """
+    interior = (mesh.vertex_face_count > 0) & ~mesh.is_boundary_vertex
+    if not interior.any():
+        return 0.0
+    return float(np.mean(mesh.valence[interior] != 4))
+
+
+def folded_faces(mesh: Mesh, angle: float = 120.0) -> np.ndarray:
+    """(m,) bool: faces with an edge-neighbour whose normal is more than ``angle`` degrees off.
+
+    Face normals are vector areas (for a quad: half the cross product of its diagonals).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    angle : float, default 120
+
+    Returns
+    -------
+    (m,) bool
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import folded_faces
+    >>> bool(folded_faces(mr.shapes.cube()).any())  # 90° between neighbours
+    False
+    """
+    N = face_vector_areas(mesh)
+    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    ec = mesh.edge_corners
+    two = ec[:, 1] >= 0
+    f1 = mesh.corner_face[ec[two, 0]]
+    f2 = mesh.corner_face[ec[two, 1]]
+    bad = np.einsum("ij,ij->i", N[f1], N[f2]) < np.cos(np.radians(angle))
+    out = np.zeros(mesh.n_faces, bool)
+    out[f1[bad]] = True
+    out[f2[bad]] = True
+    return out
+
+
+def fold_fraction(mesh: Mesh, angle: float = 120.0) -> float:
+    """Fraction of the faces that :func:`folded_faces` flags.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import fold_fraction
+    >>> fold_fraction(mr.shapes.cube())
+    0.0
+    """
+    f = folded_faces(mesh, angle)
+    return float(f.mean()) if f.size else 0.0
+
+
+def two_sided_distance(scan: Mesh, fine: Mesh) -> dict:
+    """Distances between two surfaces, both ways, relative to ``scan``'s bounding-box diagonal.
+
+    ``scan → fine``: every scan vertex to the fine surface; ``fine → scan``: every fine vertex
+    and face centroid to the scan. Closest points are exact point–triangle distances (VTK's
+    static cell locator on the triangulated surfaces).
+
+    Parameters
+    ----------
+    scan, fine : Mesh
+
+    Returns
+    -------
+    dict
+        ``mean`` (the larger of the two one-sided means), ``max`` (the Hausdorff distance of
+        the samples), ``scan_to_fine_mean``, ``scan_to_fine_max``, ``fine_to_scan_mean``,
+        ``fine_to_scan_max``; all divided by the diagonal.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import two_sided_distance
+    >>> c = mr.shapes.cube()
+    >>> two_sided_distance(c, c)["max"] < 1e-12
+    True
+    """
+    diag = scan.bbox_diagonal
+    _, p = closest_points(fine.triangulate(), scan.vertices)
+    d_sf = np.linalg.norm(p - scan.vertices, axis=1)
+    q = np.vstack([fine.vertices, fine.face_centroids()])
+    _, p = closest_points(scan.triangulate() if not _is_tri(scan) else scan, q)
+    d_fs = np.linalg.norm(p - q, axis=1)
+    out = dict(
+        scan_to_fine_mean=float(d_sf.mean()), scan_to_fine_max=float(d_sf.max()),
+        fine_to_scan_mean=float(d_fs.mean()), fine_to_scan_max=float(d_fs.max()),
+    )
+    out = {k: v / diag for k, v in out.items()}
+    out["mean"] = max(out["scan_to_fine_mean"], out["fine_to_scan_mean"])
+    out["max"] = max(out["scan_to_fine_max"], out["fine_to_scan_max"])
+    return out
+
+
+def _is_tri(m: Mesh) -> bool:
+    return m.n_faces > 0 and m.is_uniform and int(m.face_sizes[0]) == 3
+
+
+def quality(scan: Mesh, base: Mesh, fine: Mesh, *, fold_angle: float = 120.0) -> dict:
+    """All of issue 15's measures in one dict: ``irregular`` (base), ``distance_mean``,
+    ``distance_max`` (two-sided, relative), ``folded`` (fraction of fine faces), counts.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import quality
+    >>> c = mr.shapes.cube()
+    >>> q = quality(c, c, mr.catmull_clark(c))
+    >>> q["irregular"], q["folded"]
+    (1.0, 0.0)
+    """
+    d = two_sided_distance(scan, fine)
+    return dict(
+        base_faces=int(base.n_faces), fine_faces=int(fine.n_faces),
+        irregular=irregular_fraction(base), distance_mean=d["mean"], distance_max=d["max"],
+        folded=fold_fraction(fine, fold_angle),
+    )

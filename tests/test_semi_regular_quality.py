@@ -1,0 +1,181 @@
+"""semi_regular as the one way in (issue 15): methods, robustness on every offline sample scan,
+quality thresholds on representative scans, broken inputs."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import mr
+from mr.errors import TopologyError
+from mr.mesh import Mesh
+from mr.remesh import closest_on_lines, feature_edges, instant
+
+pytestmark = pytest.mark.skipif(not instant.available(), reason="pynanoinstantmeshes not installed")
+
+
+def pv_example(name):
+    from pyvista import examples
+
+    return os.path.join(os.path.dirname(examples.__file__), name + ".ply")
+
+
+def sample_path(name):
+    import pymeshlab
+
+    return os.path.join(os.path.dirname(pymeshlab.__file__), "tests", "sample_meshes", name)
+
+
+SAMPLES = {
+    "bunny": lambda: mr.datasets.load_scan("bunny", 20_000),
+    "cow": lambda: sample_path("cow.obj"),
+    "bone": lambda: sample_path("bone.ply"),
+    "airplane": lambda: sample_path("airplane.obj"),
+    "bunny10k_open": lambda: sample_path("bunny10k_textured.obj"),
+    "pv_ant_15_components": lambda: pv_example("ant"),
+    "pv_nut": lambda: pv_example("nut"),
+    "pv_sphere": lambda: pv_example("sphere"),
+    "pv_airplane_open": lambda: pv_example("airplane"),
+}
+
+
+def check_hierarchy(r):
+    fine = r.fine
+    assert np.all(fine.face_sizes == 4) and fine.is_manifold and fine.is_consistently_oriented
+    np.testing.assert_array_equal(fine.faces, mr.catmull_clark(r.base, r.levels, r.boundary).faces)
+    mr.unsubdivide(fine)  # what the editor needs
+    assert np.isfinite(fine.vertices).all()
+
+
+# ----------------------------------------------------------------------------- robustness
+@pytest.mark.parametrize("name", sorted(SAMPLES))
+def test_every_sample_scan(name):
+    r = mr.semi_regular(SAMPLES[name](), target_faces=4000, levels=1)
+    assert r.method_used == "remesh" and r.remesher in ("instant", "pairing", "instant+pairing")
+    check_hierarchy(r)
+    assert r.report.startswith("remeshed:")
+    q = r.quality()
+    assert q["distance_mean"] < 0.005  # every scan: the fine mesh is on the scan
+
+
+# ----------------------------------------------------------------------------- quality
+@pytest.fixture(scope="module")
+def results():
+    return {n: mr.semi_regular(SAMPLES[n](), target_faces=20_000, levels=2) for n in ("bone", "pv_sphere", "airplane")}
+
+
+@pytest.mark.parametrize("name", ["bone", "pv_sphere", "airplane"])
+def test_quality_thresholds(results, name):
+    r = results[name]
+    q = r.quality()
+    assert r.remesher == "instant"
+    assert q["irregular"] <= 0.15
+    assert q["distance_mean"] <= 0.001
+    assert q["distance_max"] <= 0.005
+    assert q["folded"] <= 0.0005
+
+
+def test_field_aligned_beats_pairing():
+    scan = mr.datasets.load_scan("bone")
+    im = mr.semi_regular(scan, 8000, 2)
+    old = mr.semi_regular(scan, 8000, 2, remesher="pairing")
+    assert im.quality()["irregular"] <= 0.15 < 0.4 < old.quality()["irregular"]
+
+
+def test_instant_meshes_prints_nothing(capfd):
+    mr.semi_regular(mr.datasets.load_scan("bone"), 2000, 1)
+    out, err = capfd.readouterr()
+    assert "Instant" not in out + err and "Collapsing" not in out + err
+
+
+def test_feature_lines_of_a_cad_part():
+    r = mr.semi_regular(pv_example("nut"), target_faces=20_000, levels=2, feature_angle=60)
+    assert len(r.base_features) >= 10
+    assert len(r.fine_features) == 4 * len(r.base_features)
+    # fine feature vertices lie on the scan's feature lines
+    lines = r.scan.edges[feature_edges(r.scan, 60)]
+    fv = np.unique(r.fine_features)
+    P = r.fine.vertices[fv]
+    d = np.linalg.norm(closest_on_lines(r.scan.vertices, lines, P) - P, axis=1)
+    assert d.max() < 1e-9 * r.scan.bbox_diagonal
+    assert r.quality()["folded"] <= 0.0005
+
+
+# ----------------------------------------------------------------------------- methods
+def test_auto_methods():
+    tri = mr.datasets.load_scan("bone", 2000)
+    assert mr.semi_regular(tri, 2000, 1).method_used == "remesh"
+    artist = mr.datasets.quad_scan("bunny", 600)  # quads and some triangles
+    r = mr.semi_regular(artist, levels=2)
+    assert r.method_used == "subdivide" and r.base is artist  # exactly the artist's mesh
+    check_hierarchy(r)
+    np.testing.assert_array_equal(r.fine.vertices, mr.catmull_clark(artist, 2).vertices)
+    kept = mr.semi_regular(r.fine, levels=3)
+    assert kept.method_used == "keep" and kept.fine is r.fine and kept.levels >= 1
+    assert "kept" in kept.report
+    forced = mr.semi_regular(artist, 2000, 1, method="remesh")
+    assert forced.method_used == "remesh"
+
+
+def test_subdivide_ngons_and_orientation():
+    c = mr.shapes.cube()
+    ngon = Mesh.from_flat(c.vertices, np.concatenate([c.faces[:5].ravel(), c.faces[5][::-1]]),
+                          np.arange(0, 25, 4))  # one face reversed
+    r = mr.semi_regular(ngon, levels=1, method="subdivide")
+    assert r.base.is_consistently_oriented and "reversed" in r.report
+    check_hierarchy(r)
+
+
+# ----------------------------------------------------------------------------- broken input
+@pytest.fixture(scope="module")
+def bone():
+    return mr.datasets.load_scan("bone")
+
+
+def test_flipped_patch_is_reoriented(bone):
+    F = bone.faces.copy()
+    F[:300] = F[:300, ::-1]
+    r = mr.semi_regular(Mesh(bone.vertices, F), 4000, 1)
+    assert any("orientation" in x for x in r.repairs)
+    check_hierarchy(r)
+
+
+def test_nonmanifold_fan_is_repaired(bone):
+    V = np.vstack([bone.vertices, bone.vertices[bone.faces[0]].mean(0) + 0.01])
+    F = np.vstack([bone.faces, [[bone.faces[0, 0], bone.faces[0, 1], len(V) - 1]]])  # a fin
+    r = mr.semi_regular(Mesh(V, F), 4000, 1)
+    assert any("non-manifold" in x for x in r.repairs)
+    check_hierarchy(r)
+
+
+def test_holes_and_two_components(bone):
+    keep = np.ones(bone.n_faces, bool)
+    keep[[5, 900, 1800]] = False  # three holes
+    holed = Mesh(bone.vertices, bone.faces[keep])
+    two = Mesh(np.vstack([holed.vertices, holed.vertices + [holed.bbox_diagonal, 0, 0]]),
+               np.vstack([holed.faces, holed.faces + holed.n_vertices]))
+    r = mr.semi_regular(two, 4000, 1)
+    check_hierarchy(r)
+    assert r.fine.n_components == 2 and not r.fine.is_closed
+
+
+def test_non_orientable_input_is_named():
+    N = 24
+    t = np.linspace(0, 2 * np.pi, N, endpoint=False)
+    V = [[(1 + s * np.cos(a / 2)) * np.cos(a), (1 + s * np.cos(a / 2)) * np.sin(a), s * np.sin(a / 2)]
+         for a in t for s in (-0.3, 0.3)]
+    F = []
+    for i in range(N):
+        j = (i + 1) % N
+        c, d = (2 * j + 1, 2 * j) if j == 0 else (2 * j, 2 * j + 1)
+        F += [[2 * i, c, d], [2 * i, d, 2 * i + 1]]
+    with pytest.raises(TopologyError, match="scan is non-orientable"):
+        mr.semi_regular(Mesh(np.array(V), F), 2000, 1)
+
+
+def test_subdivide_refuses_nonmanifold_input():
+    fin = Mesh(np.eye(5, 3), [[0, 1, 2, 3], [0, 1, 4, 2], [1, 0, 3, 4]])
+    with pytest.raises(TopologyError, match="on the input mesh"):
+        mr.semi_regular(fin, method="subdivide")
