@@ -78,6 +78,7 @@ def read_mesh(path) -> Mesh:
     """
     path = _as_path(path)
     suffix = _suffix(path)
+    creases = None
     if not path.exists():
         raise FileNotFoundError(f"no such mesh file: {path}")
     if path.is_dir():
@@ -90,7 +91,7 @@ def read_mesh(path) -> Mesh:
         elif suffix == ".off":
             verts, idx, off = _read_off(path.read_bytes())
         elif suffix == ".ply":
-            verts, idx, off = _read_ply(path)
+            verts, idx, off, creases = _read_ply(path)
         else:
             verts, idx, off = _read_vtk(path)
     except MeshFileError as exc:
@@ -100,7 +101,10 @@ def read_mesh(path) -> Mesh:
     except (ValueError, IndexError, KeyError, OverflowError, UnicodeDecodeError, MemoryError) as exc:
         raise MeshFileError(f"{path}: not a valid {suffix[1:].upper()} mesh file ({exc})") from None
     try:
-        return Mesh.from_flat(verts, idx, off)
+        mesh = Mesh.from_flat(verts, idx, off)
+        if suffix == ".ply" and creases is not None:
+            mesh = mesh.with_sharpness(**creases)
+        return mesh
     except MeshError as exc:
         raise MeshFileError(f"{path}: {exc}") from None
 
@@ -370,7 +374,9 @@ def _format_rows(prefix: str, arr: np.ndarray) -> str:
     if arr.size == 0:
         return ""
     s = np.char.mod("%.17g", arr)
-    lines = np.char.add(np.char.add(np.char.add(np.char.add(prefix + s[:, 0], " "), s[:, 1]), " "), s[:, 2])
+    lines = np.char.add(prefix, s[:, 0])
+    for j in range(1, arr.shape[1]):  # (3 columns; 4 with a vertex crease column in PLY)
+        lines = np.char.add(np.char.add(lines, " "), s[:, j])
     return "\n".join(lines.tolist()) + "\n"
 
 
@@ -443,8 +449,10 @@ def _read_ply(path: Path):
     if "vertex" not in names:
         raise MeshFileError("no vertex element")
     if fmt == "ascii":
-        return _read_ply_ascii(raw[start:], elements)
+        verts, idx, off, creases = _read_ply_ascii(raw[start:], elements)
+        return verts, idx, off, _crease_spec(creases)
     order = "<" if fmt == "binary_little_endian" else ">"
+    creases = {}
     pos = start
     verts = None
     idx = np.zeros(0, np.int64)
@@ -462,14 +470,31 @@ def _read_ply(path: Path):
                     verts = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
                 except (KeyError, ValueError):
                     raise MeshFileError("vertex element lacks x, y, z") from None
+                if "crease" in arr.dtype.names:
+                    creases["vertex"] = arr["crease"].astype(np.float64)
+            elif name == "edge" and {"vertex1", "vertex2", "crease"} <= set(arr.dtype.names):
+                creases["edge"] = (np.stack([arr["vertex1"], arr["vertex2"]], 1).astype(np.int64),
+                                   arr["crease"].astype(np.float64))
             continue
         if name != "face" or len(props) != 1:
-            return _read_ply_pymeshlab(path)  # lists elsewhere or extra face properties
+            return (*_read_ply_pymeshlab(path), None)  # lists elsewhere or extra face properties (no creases)
         _, (_, ct, it) = props[0]
         idx, offsets, pos = _binary_face_lists(raw, pos, count, np.dtype(order + ct), np.dtype(order + it))
     if verts is None:
         raise MeshFileError("no vertex data")
-    return verts, idx, offsets
+    return verts, idx, offsets, _crease_spec(creases)
+
+
+def _crease_spec(creases):
+    """Keyword arguments of Mesh.with_sharpness from a PLY file's crease data (None if none)."""
+    if not creases:
+        return None
+    spec = {}
+    if "edge" in creases:
+        spec["edge_sharpness"] = creases["edge"]
+    if "vertex" in creases:
+        spec["vertex_sharpness"] = creases["vertex"]
+    return spec
 
 
 def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dtype):
@@ -525,6 +550,7 @@ def _read_ply_ascii(body: bytes, elements):
     line_len = _line_lengths(first, words.size)
     row = 0
     verts = None
+    creases = {}
     idx, offsets = np.zeros(0, np.int64), np.zeros(1, np.int64)
     for name, count, props in elements:
         if row + count > lines_u.size:
@@ -543,6 +569,16 @@ def _read_ply_ascii(body: bytes, elements):
                 v = int(np.flatnonzero(short)[0])
                 raise MeshFileError(f"vertex {v} has {lens[v]} values; the header declares {len(props)} (truncated or malformed line)")
             verts = _numbers(words[(starts[:, None] + np.array(cols)).reshape(-1)], np.float64, "vertex", 3).reshape(count, 3)
+            if "crease" in pnames:
+                creases["vertex"] = _numbers(words[starts + pnames.index("crease")], np.float64, "vertex crease")
+        elif name == "edge" and {"vertex1", "vertex2", "crease"} <= {p for p, _ in props}:
+            pnames = [p for p, _ in props]
+            short = lens < len(props)
+            if np.any(short):
+                raise MeshFileError(f"edge {int(np.flatnonzero(short)[0])} has too few values")
+            ends = [_numbers(words[starts + pnames.index(c)], np.float64, "edge") for c in ("vertex1", "vertex2")]
+            creases["edge"] = (np.stack(ends, 1).astype(np.int64),
+                               _numbers(words[starts + pnames.index("crease")], np.float64, "edge crease"))
         elif name == "face":
             li = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
             if not li or li[0] != 0:
@@ -550,7 +586,7 @@ def _read_ply_ascii(body: bytes, elements):
             idx, offsets, _ = _counted_faces(words, starts, lens)
     if verts is None:
         raise MeshFileError("no vertex data")
-    return verts, idx, offsets
+    return verts, idx, offsets, creases
 
 
 def _read_ply_pymeshlab(path: Path):
@@ -574,18 +610,26 @@ def _write_ply(path: Path, mesh: Mesh, binary: bool):
     sizes = mesh.face_sizes
     if sizes.size and sizes.max() > 255:
         raise MeshError(f"face {int(np.argmax(sizes))} has {sizes.max()} vertices; PLY lists hold at most 255")
+    vcrease = mesh._vertex_sharpness is not None
+    sharp = mesh.sharp_edges
     header = (
         "ply\n"
         f"format {'binary_little_endian' if binary else 'ascii'} 1.0\n"
         "comment written by mr\n"
         f"element vertex {mesh.n_vertices}\n"
         "property double x\nproperty double y\nproperty double z\n"
-        f"element face {mesh.n_faces}\n"
+        + ("property double crease\n" if vcrease else "")
+        + f"element face {mesh.n_faces}\n"
         "property list uchar int vertex_indices\n"
-        "end_header\n"
+        + (f"element edge {sharp.size}\nproperty int vertex1\nproperty int vertex2\nproperty double crease\n"
+           if sharp.size else "")
+        + "end_header\n"
     )
+    V = np.c_[mesh.vertices, mesh.vertex_sharpness] if vcrease else mesh.vertices
+    ends, vals = mesh.edges[sharp], mesh.edge_sharpness[sharp]
     if not binary:
-        _write_text(path, header + _format_rows("", mesh.vertices) + _format_faces("", mesh, 0, True))
+        edges_txt = "".join(f"{a} {b} {v!r}\n" for (a, b), v in zip(ends.tolist(), vals.tolist()))
+        _write_text(path, header + _format_rows("", V) + _format_faces("", mesh, 0, True) + edges_txt)
         return
     # Faces as one byte stream: [k, i0..ik-1] per face, built by scattering into a byte array.
     c = mesh.n_corners
@@ -598,8 +642,12 @@ def _write_ply(path: Path, mesh: Mesh, binary: bool):
     buf[(corner_byte[:, None] + np.arange(4)).reshape(-1)] = idx_bytes.reshape(-1)
     with open(path, "wb") as f:
         f.write(header.encode("ascii"))
-        f.write(np.ascontiguousarray(mesh.vertices, dtype="<f8").tobytes())
+        f.write(np.ascontiguousarray(V, dtype="<f8").tobytes())
         f.write(buf.tobytes())
+        if sharp.size:
+            rec = np.zeros(sharp.size, np.dtype([("a", "<i4"), ("b", "<i4"), ("s", "<f8")]))
+            rec["a"], rec["b"], rec["s"] = ends[:, 0], ends[:, 1], vals
+            f.write(rec.tobytes())
 
 
 # ---------------------------------------------------------------------------------- VTK

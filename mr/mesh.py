@@ -208,6 +208,13 @@ class Mesh:
     validate : bool, default True
         Check indices, face sizes, repeated vertices and finiteness and raise
         :class:`~mr.MeshError` naming the offending face or vertex.
+    edge_sharpness : ((k, 2) int, (k,) or scalar float), optional
+        Semi-sharp creases, OpenSubdiv's edge sharpness (docs/design.md §8): pairs of vertex
+        ids of edges of this mesh and their sharpness (0 smooth, ``>= 10`` infinitely sharp,
+        stored as 10; Blender's crease ``c`` is ``mr.creases.from_blender(c) = 10 c²``). An
+        ``(n_edges,)`` array aligned with :attr:`edges` is accepted too.
+    vertex_sharpness : ((k,) int, (k,) or scalar float), optional
+        Vertex (corner) sharpness: vertex ids and values; an ``(n,)`` array is accepted too.
 
     Notes
     -----
@@ -225,9 +232,15 @@ class Mesh:
     Mesh(4 vertices, 1 faces of size 4)
     >>> m.n_edges, m.is_closed, m.euler_characteristic
     (4, False, 1)
+    >>> c = mr.Mesh(mr.shapes.cube().vertices, mr.shapes.cube().faces, edge_sharpness=([[0, 1]], [2.0]))
+    >>> c.has_creases, float(c.edge_sharpness.max())
+    (True, 2.0)
     """
 
-    def __init__(self, vertices, faces, *, validate: bool = True):
+    _edge_sharpness = None  # (n_edges,) float64 or None (no creases: nothing stored, no work)
+    _vertex_sharpness = None  # (n,) float64 or None
+
+    def __init__(self, vertices, faces, *, validate: bool = True, edge_sharpness=None, vertex_sharpness=None):
         verts = _as_vertices(vertices)
         indices, offsets = _as_faces(faces)
         self._vertices = verts
@@ -239,10 +252,13 @@ class Mesh:
         self._topology = _Topology(self)
         if validate:
             self._validate()
+        if edge_sharpness is not None or vertex_sharpness is not None:
+            self._set_sharpness(edge_sharpness, vertex_sharpness)
 
     # ------------------------------------------------------------------ construction helpers
     @classmethod
-    def from_flat(cls, vertices, face_indices, face_offsets, *, validate=True) -> "Mesh":
+    def from_flat(cls, vertices, face_indices, face_offsets, *, validate=True, edge_sharpness=None,
+                  vertex_sharpness=None) -> "Mesh":
         """Build a mesh from the flat corner form (see the module docstring).
 
         Parameters
@@ -255,6 +271,8 @@ class Mesh:
             ends at ``len(face_indices)``.
         validate : bool, default True
             As in :class:`Mesh`.
+        edge_sharpness, vertex_sharpness : optional
+            Creases, as in :class:`Mesh`.
 
         Returns
         -------
@@ -302,6 +320,8 @@ class Mesh:
         mesh._topology = _Topology(mesh)
         if validate:
             mesh._validate()
+        if edge_sharpness is not None or vertex_sharpness is not None:
+            mesh._set_sharpness(edge_sharpness, vertex_sharpness)
         return mesh
 
     def with_vertices(self, vertices) -> "Mesh":
@@ -337,7 +357,111 @@ class Mesh:
         mesh._indices = self._indices
         mesh._offsets = self._offsets
         mesh._topology = self._topology  # topology depends on faces only
+        mesh._edge_sharpness = self._edge_sharpness  # read-only arrays: shared
+        mesh._vertex_sharpness = self._vertex_sharpness
         return mesh
+
+    # ------------------------------------------------------------------ creases
+    def with_sharpness(self, *, edge_sharpness=None, vertex_sharpness=None) -> "Mesh":
+        """The same mesh (positions, faces, shared topology) with new crease sharpness.
+
+        Parameters
+        ----------
+        edge_sharpness, vertex_sharpness : optional
+            As in :class:`Mesh`; None means none (smooth). Values replace this mesh's.
+
+        Returns
+        -------
+        Mesh
+
+        Raises
+        ------
+        MeshError
+            Naming a pair that is not an edge, a negative or NaN value, or a wrong shape.
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube().with_sharpness(edge_sharpness=([[0, 1], [1, 3]], 10))
+        >>> int((c.edge_sharpness == 10).sum()), mr.shapes.cube().has_creases
+        (2, False)
+        """
+        mesh = Mesh.__new__(Mesh)
+        mesh._vertices = self._vertices
+        mesh._indices = self._indices
+        mesh._offsets = self._offsets
+        mesh._topology = self._topology
+        mesh._set_sharpness(edge_sharpness, vertex_sharpness)
+        return mesh
+
+    def _set_sharpness(self, edge_sharpness, vertex_sharpness):
+        from .creases import sharpness_array  # (creases builds on this module)
+
+        es = sharpness_array(self, edge_sharpness, "edge") if edge_sharpness is not None else None
+        vs = sharpness_array(self, vertex_sharpness, "vertex") if vertex_sharpness is not None else None
+        self._edge_sharpness = es if es is not None and es.any() else None
+        self._vertex_sharpness = vs if vs is not None and vs.any() else None
+
+    @property
+    def edge_sharpness(self) -> np.ndarray:
+        """(n_edges,) float64: OpenSubdiv sharpness of every edge, aligned with :attr:`edges`.
+
+        0 is smooth, 10 (:data:`mr.creases.INFINITE`) infinitely sharp; zeros when the mesh
+        has no creases (docs/design.md §8). Read-only.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().edge_sharpness.shape
+        (12,)
+        """
+        if self._edge_sharpness is None:
+            z = np.zeros(self.n_edges)
+            z.setflags(write=False)
+            return z
+        return self._edge_sharpness
+
+    @property
+    def vertex_sharpness(self) -> np.ndarray:
+        """(n,) float64: OpenSubdiv vertex sharpness (0 where none; > 0 makes a corner). Read-only.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().with_sharpness(vertex_sharpness=([0], [10])).vertex_sharpness[:2].tolist()
+        [10.0, 0.0]
+        """
+        if self._vertex_sharpness is None:
+            z = np.zeros(self.n_vertices)
+            z.setflags(write=False)
+            return z
+        return self._vertex_sharpness
+
+    @property
+    def has_creases(self) -> bool:
+        """True if any edge or vertex sharpness is positive.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().has_creases
+        False
+        """
+        return self._edge_sharpness is not None or self._vertex_sharpness is not None
+
+    @property
+    def sharp_edges(self) -> np.ndarray:
+        """(k,) int64: indices (into :attr:`edges`) of the edges with sharpness > 0.
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().with_sharpness(edge_sharpness=([[1, 0]], [1.5])).sharp_edges.tolist()
+        [0]
+        """
+        if self._edge_sharpness is None:
+            return np.zeros(0, np.int64)
+        return np.flatnonzero(self._edge_sharpness > 0)
 
     def _validate(self):
         n = len(self._vertices)
@@ -564,7 +688,10 @@ class Mesh:
         >>> d.vertices is c.vertices, bool((d.vertices == c.vertices).all())
         (False, True)
         """
-        return Mesh.from_flat(self._vertices.copy(), self._indices.copy(), self._offsets.copy(), validate=False)
+        m = Mesh.from_flat(self._vertices.copy(), self._indices.copy(), self._offsets.copy(), validate=False)
+        m._edge_sharpness = None if self._edge_sharpness is None else self._edge_sharpness.copy()
+        m._vertex_sharpness = None if self._vertex_sharpness is None else self._vertex_sharpness.copy()
+        return m
 
     # ------------------------------------------------------------------ per-corner arrays
     @cached_property
