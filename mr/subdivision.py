@@ -18,6 +18,19 @@ The rules (k = valence, n_f = face size) are written once, here, as the weight f
 * ``boundary="corner"``: a boundary vertex with a single face (valence 2) stays fixed;
 * isolated vertices stay where they are.
 
+Creases (OpenSubdiv's uniform creasing, docs/design.md §8, :mod:`mr.creases`): a mesh with
+:attr:`~mr.Mesh.edge_sharpness` / :attr:`~mr.Mesh.vertex_sharpness` is subdivided with
+
+* edge point of an edge of sharpness ``s``: ``σ · (v + v_j)/2 + (1 − σ) · smooth``,
+  ``σ = clip(s, 0, 1)`` (:func:`sharp_edge_point_weights`, ``ComputeEdgeVertexMask``);
+* vertex point: the blend of :class:`mr.creases.VertexRules` of the smooth rule, the crease
+  rule ``3/4 v + 1/8 (a + b)`` on the two sharp edges (parent's or child's) and the corner
+  ``v`` (``ComputeVertexVertexMask``);
+* the fine mesh carries the decremented sharpness (``s − 1``; infinite stays infinite) on the
+  two children of every edge and on the vertex points (:attr:`CatmullClark.fine`).
+
+A mesh without creases takes the plain path above (no sharpness work at all).
+
 The operator is kept factored, ``fine = D @ V + G @ (Fp @ V)`` with ``Fp`` the face-point
 matrix, because that has a third of the non-zeros of the composed matrix and is what makes the
 level cheap; :meth:`CatmullClark.matrix` composes it when a single matrix is wanted.
@@ -38,6 +51,7 @@ from .mesh import Mesh
 __all__ = [
     "CatmullClark", "catmull_clark", "catmull_clark_matrix", "BOUNDARY_RULES",
     "face_point_weight", "edge_point_weights", "vertex_point_weights", "crease_point_weights",
+    "sharp_edge_point_weights", "corner_point_weight", "creased_vertex_weights",
 ]
 
 #: Boundary interpolation rules: OpenSubdiv's EdgeOnly ("edge") and EdgeAndCorner ("corner").
@@ -131,6 +145,81 @@ def crease_point_weights():
     return 0.75, 0.125
 
 
+def sharp_edge_point_weights(sharpness, interior):
+    """Edge-point rule of a (semi-)sharp edge (docs/design.md §8): ``(w_end, w_face)``.
+
+    OpenSubdiv's ``ComputeEdgeVertexMask`` (uniform creasing): ``s <= 0`` the smooth rule,
+    ``s >= 1`` the midpoint (``assignCreaseMaskForEdge``), in between the blend
+    ``s · midpoint + (1 − s) · smooth``, i.e. ``w_end = (1 + σ)/4``, ``w_face = (1 − σ)/4``
+    with ``σ = clip(s, 0, 1)``; boundary edges are always the midpoint.
+
+    Parameters
+    ----------
+    sharpness : (E,) float
+    interior : (E,) bool
+
+    Returns
+    -------
+    w_end, w_face : (E,) float
+
+    Examples
+    --------
+    >>> [w.tolist() for w in sharp_edge_point_weights(np.array([0.0, 0.5, 3.0]), np.ones(3, bool))]
+    [[0.25, 0.375, 0.5], [0.25, 0.125, 0.0]]
+    """
+    interior = np.asarray(interior, dtype=bool)
+    sigma = np.where(interior, np.clip(np.asarray(sharpness, dtype=np.float64), 0.0, 1.0), 1.0)
+    s_end, s_face = edge_point_weights(True)
+    m_end, _ = edge_point_weights(False)  # the midpoint
+    return sigma * m_end + (1.0 - sigma) * s_end, (1.0 - sigma) * s_face
+
+
+def corner_point_weight():
+    """Corner vertex rule (``assignCornerMaskForVertex``): ``v' = 1 · v``.
+
+    Examples
+    --------
+    >>> corner_point_weight()
+    1.0
+    """
+    return 1.0
+
+
+def creased_vertex_weights(k, rules):
+    """Weights of the blended vertex mask of a creased mesh (docs/design.md §8).
+
+    Parameters
+    ----------
+    k : (n,) int
+        Valences.
+    rules : mr.creases.VertexRules
+
+    Returns
+    -------
+    w_self : (n,) float
+        Weight on the vertex.
+    w_ring : (n,) float
+        Smooth-rule weight ``α_s/k²`` on every neighbour.
+    w_face : (n,) float
+        Weight ``α_s/k²`` on every incident face point.
+    w_crease_parent, w_crease_child : (n,) float
+        ``1/8`` times the weight of the crease mask on the parent's (child's) sharp edges.
+
+    Examples
+    --------
+    >>> import mr
+    >>> c = mr.shapes.cube().with_sharpness(edge_sharpness=np.full(12, 10.0))
+    >>> creased_vertex_weights(c.valence, mr.creases.vertex_rules(c))[0].tolist() == [1.0] * 8
+    True
+    """
+    kf = np.maximum(np.asarray(k, dtype=np.float64), 1.0)
+    s_self, s_ring, s_face = vertex_point_weights(kf)
+    c_self, c_nb = crease_point_weights()
+    a = rules.smooth
+    w_self = a * s_self + (rules.crease_parent + rules.crease_child) * c_self + rules.corner * corner_point_weight()
+    return w_self, a * s_ring, a * s_face, rules.crease_parent * c_nb, rules.crease_child * c_nb
+
+
 def _check_boundary(boundary):
     check_choice(boundary, "boundary", BOUNDARY_RULES)
 
@@ -183,6 +272,8 @@ class CatmullClark:
         self._build()
 
     def _build(self):
+        if self.mesh.has_creases:
+            return self._build_creased()
         m = self.mesh
         n, E, F = self.n_coarse, self.n_edges, self.n_faces
         a = m.face_indices
@@ -234,6 +325,65 @@ class CatmullClark:
         w = [w_fp[a], np.repeat(w_face[ie], 2), np.ones(F)]
         self.via_faces = csr_from_triplets(rows, cols, w, (self.n_fine, F))
 
+    def _build_creased(self):
+        """The operators of a creased mesh (OpenSubdiv's masks, docs/design.md §8)."""
+        from .creases import vertex_rules
+
+        m = self.mesh
+        n, E, F = self.n_coarse, self.n_edges, self.n_faces
+        a = m.face_indices
+        cf = m.corner_face
+        edges = m.edges
+        ef = m.edge_faces
+        interior_e = m.edge_face_count == 2
+        self.face_points = sp.csr_array(
+            (face_point_weight(m.face_sizes)[cf], a, m.face_offsets.copy()), shape=(F, n))
+        w_end, w_face = sharp_edge_point_weights(m.edge_sharpness, interior_e)
+        ie = np.flatnonzero(interior_e)
+        rules = vertex_rules(m, self.boundary)
+        self.vertex_rules = rules
+        ws, wr, wf, wcp, wcc = creased_vertex_weights(m.valence, rules)
+        e0, e1 = edges[:, 0], edges[:, 1]
+        # weight of neighbour across edge e at its end v: smooth ring + crease on sharp edges
+        ring0 = wr[e0] + wcp[e0] * rules.sharp_parent + wcc[e0] * rules.sharp_child
+        ring1 = wr[e1] + wcp[e1] * rules.sharp_parent + wcc[e1] * rules.sharp_child
+        rows = [np.arange(n), e0, e1, n + np.repeat(np.arange(E), 2)]
+        cols = [np.arange(n), e1, e0, edges.reshape(-1)]
+        w = [ws, ring0, ring1, np.repeat(w_end, 2)]
+        self.direct = csr_from_triplets(rows, cols, w, (self.n_fine, n))
+        rows = [a, n + np.repeat(ie, 2), n + E + np.arange(F)]
+        cols = [cf, ef[ie].reshape(-1), np.arange(F)]
+        w = [wf[a], np.repeat(w_face[ie], 2), np.ones(F)]
+        self.via_faces = csr_from_triplets(rows, cols, w, (self.n_fine, F))
+
+    @cached_property
+    def fine_sharpness(self):
+        """``(edge_sharpness, vertex_sharpness)`` of the fine mesh, or None without creases.
+
+        Uniform creasing: both children of a coarse edge get ``decrement(s)`` (``s − 1``,
+        infinite stays infinite, ``s <= 1`` smooth), the edges inside faces are smooth, vertex
+        points get ``decrement`` of their vertex sharpness (docs/design.md §8).
+
+        Returns
+        -------
+        None or ((n_fine_edges,) float, (n_fine,) float)
+            Aligned with ``fine.edges`` and the fine vertices.
+        """
+        m = self.mesh
+        if not m.has_creases:
+            return None
+        from .creases import decrement
+
+        n, E = self.n_coarse, self.n_edges
+        fe = self._fine_topology.edges
+        lo, hi = fe[:, 0], fe[:, 1]
+        half = (lo < n) & (hi >= n) & (hi < n + E)  # (vertex point, edge point): a child of the edge
+        es = np.zeros(fe.shape[0])
+        es[half] = decrement(m.edge_sharpness)[hi[half] - n]
+        vs = np.zeros(self.n_fine)
+        vs[:n] = decrement(m.vertex_sharpness)
+        return es, vs
+
     # ------------------------------------------------------------------ topology
     @cached_property
     def fine_faces(self) -> np.ndarray:
@@ -246,14 +396,22 @@ class CatmullClark:
         )
 
     @cached_property
-    def fine(self) -> Mesh:
-        """The fine quad mesh, topology only (all vertices at the origin)."""
+    def _fine_topology(self) -> Mesh:
         return Mesh.from_flat(
             np.zeros((self.n_fine, 3)),
             self.fine_faces.reshape(-1),
             np.arange(self.fine_faces.shape[0] + 1, dtype=np.int64) * 4,
             validate=False,
         )
+
+    @cached_property
+    def fine(self) -> Mesh:
+        """The fine quad mesh, topology only (all vertices at the origin), carrying the
+        decremented sharpness of a creased coarse mesh (:attr:`fine_sharpness`)."""
+        sharp = self.fine_sharpness
+        if sharp is None:
+            return self._fine_topology
+        return self._fine_topology.with_sharpness(edge_sharpness=sharp[0], vertex_sharpness=sharp[1])
 
     @cached_property
     def roles(self) -> np.ndarray:
