@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._core.validation import check_choice, check_int, real_array
-from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError, TopologyError
+from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError, TopologyError
 from .mesh import Mesh
 from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, reverse_catmull_clark, unsubdivide
 
@@ -118,7 +118,8 @@ class Multires:
 
 
 def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local", *,
-              lam: float = 0.3, boundary: str = "edge", prefer: str = "auto") -> Multires:
+              lam: float = 0.3, boundary: str = "edge", prefer: str = "auto",
+              edge_sharpness=None, vertex_sharpness=None) -> Multires:
     """Decompose a fine quad mesh into a coarse mesh plus per-level details (paper §5.2).
 
     Repeated :func:`~mr.reverse.reverse_catmull_clark`: ``F_{j+1} = P̃_j C_j + D_j`` at every
@@ -138,6 +139,15 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
         follow edits, docs/design.md §5) or global vectors.
     lam, boundary, prefer :
         Passed to the reverse / unsubdivide.
+    edge_sharpness, vertex_sharpness : optional
+        The creases of the **coarsest** mesh, as ``(pairs, values)`` / ``(ids, values)`` in the
+        input mesh's vertex ids of the coarsest vertices (for a mesh made by
+        ``catmull_clark(base, L)`` these are the base's own ids; docs/design.md §8). Every
+        level's sharpness is then the larger of what its fine mesh shows and the given one
+        decayed down the pyramid (``s − j`` at level j), so semi-sharp creases that decayed to
+        0 before the fine level are reversed exactly. Without them each level reads its
+        sharpness from the level above (see :func:`~mr.reverse.unsubdivide`). Needs an
+        integer ``levels``.
 
     Returns
     -------
@@ -163,6 +173,11 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
             want = check_int(levels, "levels", 1)
         except ParameterError:
             raise ParameterError(f"levels must be a positive integer or 'max', got {levels!r}") from None
+    if edge_sharpness is not None or vertex_sharpness is not None:
+        if want is None:
+            raise ParameterError("edge_sharpness/vertex_sharpness of the coarsest mesh need an integer levels")
+        return _decompose_with_base_sharpness(mesh, want, method, details, lam, boundary, prefer,
+                                              edge_sharpness, vertex_sharpness)
     cur = mesh
     dets: list[Details] = []
     unsubs: list[Unsubdivision] = []
@@ -179,6 +194,10 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
         dets.append(det)
         unsubs.append(us)
         cur = coarse
+    return _finish(mesh, method, dets, unsubs, cur)
+
+
+def _finish(mesh, method, dets, unsubs, cur):
     if method == "exact" and dets:
         # Rounding in the fine positions reaches the coarse ones amplified by Π ‖A_j‖∞; the
         # reconstruction stays exact regardless (the details absorb it).
@@ -192,3 +211,78 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
                 f"Catmull–Clark data may be off by that much. Use fewer levels or method='least-squares'.",
                 ConditioningWarning, stacklevel=2)
     return Multires(coarse=cur, details=dets[::-1], unsubdivisions=unsubs[::-1], fine=mesh, method=method)
+
+
+def _decompose_with_base_sharpness(mesh, levels, method, details, lam, boundary, prefer, edge_s, vertex_s):
+    """decompose with the coarsest creases given: topology first, sharpness top-down, then the
+    reverse level by level (docs/design.md §8)."""
+    from .creases import decrement, sharpness_array
+
+    # 1. topology of every level (finest first); positions of the vertex points only
+    unsubs: list[Unsubdivision] = []
+    cur = mesh
+    to_top = np.arange(mesh.n_vertices)
+    for j in range(levels):
+        try:
+            us = unsubdivide(cur, prefer=prefer, boundary=boundary)
+        except TopologyError as exc:
+            raise TopologyError(f"level {j + 1} of {levels}: {exc}") from None
+        unsubs.append(us)
+        to_top = to_top[us.vertex_of]
+        cur = us.coarse
+    # 2. the coarsest sharpness: read, then the caller's (input ids -> coarsest ids)
+    base = unsubs[-1].coarse
+    from_top = np.full(mesh.n_vertices, -1, np.int64)
+    from_top[to_top] = np.arange(base.n_vertices)
+
+    def ids(a, what):
+        a = np.asarray(a)
+        if a.dtype.kind not in "iu" or np.any(a < 0) or np.any(a >= mesh.n_vertices) or np.any(from_top[a] < 0):
+            raise MeshError(f"{what}: the ids must be vertices of the input mesh that are coarsest-level vertices")
+        return from_top[a]
+
+    es, vs = np.array(base.edge_sharpness), np.array(base.vertex_sharpness)
+    if edge_s is not None:
+        pairs = ids(edge_s[0], "edge_sharpness")
+        given = sharpness_array(base, (pairs, edge_s[1]), "edge")
+        sel = sharpness_array(base, (pairs, 1.0), "edge") > 0
+        es[sel] = given[sel]
+    if vertex_s is not None:
+        vid = ids(np.asarray(vertex_s[0]).reshape(-1), "vertex_sharpness")
+        given = sharpness_array(base, (vid, vertex_s[1]), "vertex")
+        vs[vid] = given[vid]
+    # 3. top-down: level j+1 = max(read, decay of level j along the children)
+    for j in range(levels - 1, -1, -1):
+        us = unsubs[j]
+        _set_coarse(us, us.coarse.with_sharpness(edge_sharpness=es, vertex_sharpness=vs))
+        if j == 0:
+            break
+        nxt = unsubs[j - 1].coarse  # = us.fine's topology
+        r, par = us.roles, us.parent
+        fe = nxt.edges
+        ra, rb = r[fe[:, 0]], r[fe[:, 1]]
+        child = (ra + rb) == 1
+        epnt = np.where(ra == 1, fe[:, 0], fe[:, 1])
+        dec = np.zeros(nxt.n_edges)
+        dec[child] = decrement(es)[par[epnt[child]]]
+        vdec = np.where(r == 0, decrement(vs)[np.where(r == 0, par, 0)], 0.0)
+        es = np.maximum(nxt.edge_sharpness, dec)
+        vs = np.maximum(nxt.vertex_sharpness, vdec)
+    # 4. the reverse, finest first, on the real positions
+    cur = mesh
+    dets: list[Details] = []
+    for j, us in enumerate(unsubs):
+        if j:
+            us.fine = cur
+            us._cache.clear()
+        coarse, det = reverse_catmull_clark(cur, method, details=details, lam=lam, unsubdivision=us)
+        dets.append(det)
+        cur = coarse
+    return _finish(mesh, method, dets, unsubs, cur)
+
+
+def _set_coarse(us, coarse):
+    us.coarse = coarse
+    for key in ("subdivision", "rules"):
+        us.__dict__.pop(key, None)
+    us._cache.clear()

@@ -209,7 +209,7 @@ class Unsubdivision:
         return self._cache[key]
 
     def subdivision_matrix(self) -> sp.csr_array:
-        """P̃ in *fine* vertex order.
+        """P̃ in *fine* vertex order (with the coarse mesh's creases, docs/design.md §8).
 
         Returns
         -------
@@ -241,7 +241,7 @@ class Unsubdivision:
         return self.memo("amplification", self._amplification)
 
     def _amplification(self) -> float:
-        amp = self.rules.amplification  # from the topology alone
+        amp = None if self.coarse.has_creases else self.rules.amplification  # from the topology alone
         if amp is None:  # closed all-valence-3 components: their rows are in the matrix
             from .solvers import exact_reverse_matrix  # (solvers builds on this module)
 
@@ -279,7 +279,10 @@ class Unsubdivision:
         """
         C, squeeze = as_points(coarse_vertices, self.n_coarse, "coarse vertices", row="coarse vertex",
                                error=ParameterError)
-        out = self.rules.subdivide(C)
+        if self.coarse.has_creases:  # OpenSubdiv's creased masks: the CC operator, permuted
+            out = self.subdivision.apply(C)[self.fine_to_cc]
+        else:
+            out = self.rules.subdivide(C)
         return out[:, 0] if squeeze else out
 
     def subdivide(self, coarse_vertices) -> Mesh:
@@ -313,7 +316,8 @@ class _Fail(Exception):
         self.reasons = reasons
 
 
-def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundary: str = "edge") -> Unsubdivision:
+def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundary: str = "edge",
+                edge_sharpness=None, vertex_sharpness=None) -> Unsubdivision:
     """Detect Catmull–Clark subdivision connectivity of an all-quad mesh (docs/design.md §6).
 
     The first step of the paper's Figure 13 pipeline (§5.2): the coarse topology whose
@@ -344,6 +348,19 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         ``prefer`` for their components. Raises :class:`TopologyError` if no labeling fits.
     boundary : {"edge", "corner"}
         Boundary rule used for the ``"auto"`` comparison and stored ``subdivision``.
+    edge_sharpness : ((k, 2) int, (k,) float), optional
+        Coarse crease sharpness the fine mesh cannot show (docs/design.md §8): pairs of
+        **fine** vertex ids of two vertex points joined by an edge point, and the sharpness of
+        that coarse edge. Without it the coarse sharpness is read from the fine mesh alone: a
+        fine edge of sharpness ``s > 0`` comes from a coarse edge of ``s + 1`` (infinite from
+        infinite), and a fine smooth edge is taken as a smooth coarse edge — a coarse edge of
+        sharpness in ``(0, 1]`` decayed to 0 and is recovered as 0, so the exact reverse then
+        inverts the wrong (smooth) edge rule there and the details absorb the difference
+        (still lossless). Given pairs replace what was read. For a mesh made by
+        :func:`~mr.catmull_clark` the vertex points are the first fine vertices in the coarse
+        order, so the coarse mesh's own pairs and ids work as they are.
+    vertex_sharpness : ((k,) int, (k,) float), optional
+        The same for vertex sharpness (fine ids of vertex points).
 
     Returns
     -------
@@ -376,13 +393,59 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
             f"mesh has no subdivision connectivity (subdivide it once, or remesh it)"
         )
     try:
-        return _unsubdivide(mesh, prefer, vertex_points, boundary)
+        res = _unsubdivide(mesh, prefer, vertex_points, boundary)
     except TopologyError:
         # Name the basic defect if there is one (checked only on failure: the fine mesh's edge
         # topology is not needed on the success path, where the quad-local checks imply both).
         mesh.require_manifold("unsubdivide")
         mesh.require_consistent_orientation("unsubdivide")
         raise
+    if edge_sharpness is not None or vertex_sharpness is not None:
+        _override_sharpness(res, edge_sharpness, vertex_sharpness)
+    return res
+
+
+def _override_sharpness(res, edge_sharpness, vertex_sharpness):
+    """Replace the coarse sharpness read from the fine mesh by the caller's (fine vertex ids)."""
+    from ..creases import sharpness_array
+    from ..errors import MeshError
+
+    c = res.coarse
+    cid = np.full(res.n_fine, -1, np.int64)
+    cid[res.vertex_of] = np.arange(res.n_coarse)
+    es, vs = np.array(c.edge_sharpness), np.array(c.vertex_sharpness)
+
+    def to_coarse(ids, what):
+        ids = np.asarray(ids)
+        if ids.dtype.kind not in "iu" or np.any(ids < 0) or np.any(ids >= res.n_fine):
+            raise MeshError(f"{what} ids must be fine vertex ids in 0..{res.n_fine - 1}")
+        out = cid[ids]
+        if np.any(out < 0):
+            bad = ids.reshape(-1)[np.flatnonzero(out.reshape(-1) < 0)[0]]
+            raise MeshError(f"{what}: fine vertex {int(bad)} is not a vertex point (an edge or face point "
+                            f"of the coarse mesh)")
+        return out
+
+    if edge_sharpness is not None:
+        if not (isinstance(edge_sharpness, (tuple, list)) and len(edge_sharpness) == 2):
+            raise MeshError("edge_sharpness must be (edges, values) with edges as fine vertex ids of vertex points")
+        pairs = np.asarray(edge_sharpness[0])
+        if pairs.ndim != 2 or pairs.shape[1] != 2:
+            raise MeshError(f"edge_sharpness edges must be a (k, 2) array, got shape {pairs.shape}")
+        given = sharpness_array(c, (to_coarse(pairs, "edge_sharpness"), edge_sharpness[1]), "edge")
+        sel = np.zeros(c.n_edges, bool)
+        sel[sharpness_array(c, (to_coarse(pairs, "edge_sharpness"), 1.0), "edge") > 0] = True
+        es[sel] = given[sel]
+    if vertex_sharpness is not None:
+        if not (isinstance(vertex_sharpness, (tuple, list)) and len(vertex_sharpness) == 2):
+            raise MeshError("vertex_sharpness must be (ids, values) with fine vertex ids of vertex points")
+        ids = to_coarse(np.asarray(vertex_sharpness[0]).reshape(-1), "vertex_sharpness")
+        given = sharpness_array(c, (ids, vertex_sharpness[1]), "vertex")
+        vs[ids] = given[ids]
+    res.coarse = c.with_sharpness(edge_sharpness=es, vertex_sharpness=vs)
+    for key in ("subdivision", "rules"):
+        res.__dict__.pop(key, None)
+    res._cache.clear()
 
 
 def _unsubdivide(mesh, prefer, vertex_points, boundary):
@@ -391,6 +454,8 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
     lab = Labels(Q, n)
     cands = lab.candidate_table(prefer, vertex_points)  # (ncomp, 4, 2) preference order
     valid = lab.candidate_valid(cands)  # (ncomp, 4)
+    if mesh.has_creases:
+        valid = _sharpness_consistent(mesh, lab, cands, valid)
     # why candidates failed, as arrays (comp, x_is_lo, v_parity, face) per message; turned into
     # text only if a component ends up with no labeling
     reasons = [lab.bipartite_reasons(cands, valid)]
@@ -524,6 +589,31 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary):
     if res_best is None or np.any(best2 != best):  # cannot happen: every slot was built once
         return _finish(res, lab)
     return _finish(res_best, lab)
+
+
+def _sharpness_consistent(mesh, lab, cands, valid):
+    """Drop the candidates under which a sharp fine edge is not (vertex point, edge point).
+
+    Uniform creasing makes sharp fine edges only as children of coarse edges, so the labeling
+    of a creased Catmull–Clark mesh is the one that puts a vertex point at one end of every
+    sharp fine edge (this decides primal versus dual on a closed component). Components where
+    no candidate fits keep all (the tags are then not those of a subdivision).
+    """
+    se = mesh.edges[mesh.sharp_edges]
+    if se.size == 0:
+        return valid
+    ends = se.reshape(-1)
+    comp = lab.vcomp[se[:, 0]]
+    out = valid.copy()
+    for slot in range(valid.shape[1]):
+        choice = np.where(valid[:, slot], slot, np.argmax(valid, axis=1))
+        r = lab.roles(cands, choice, at=ends).reshape(-1, 2).astype(np.int64)
+        bad = (r[:, 0] + r[:, 1]) != 1
+        badc = np.bincount(comp[bad], minlength=lab.ncomp) > 0
+        out[badc, slot] = False
+    keep = ~out.any(axis=1)
+    out[keep] = valid[keep]
+    return out
 
 
 def _next_valid(valid_rows, after):
@@ -711,6 +801,8 @@ def _build(mesh, QT, roles, vcomp, boundary):
         bad = bad_v[qv]
         raise _Fail(bad, [(bad, "the coarse mesh would have a non-manifold ('bowtie') vertex")])
     coarse = Mesh.from_flat(mesh.vertices[vpts], face_indices, offsets, validate=False)
+    if mesh.has_creases:
+        coarse = _coarse_sharpness(mesh, coarse, roles, vid, ept, a, b)
     if nV + ept.size + nF != n:  # cannot happen after the checks above (every vertex has a role)
         bad = np.ones(m, bool)
         raise _Fail(bad, [(bad, "the fine vertices do not split into vertex, edge and face points")])
@@ -722,6 +814,42 @@ def _build(mesh, QT, roles, vcomp, boundary):
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner],
                     boundary_e2_prev=a[~inner]),
     )
+
+
+def _coarse_sharpness(fine, coarse, roles, vid, ept, a, b):
+    """The coarse mesh with the sharpness the fine mesh's implies (docs/design.md §8).
+
+    A fine edge (vertex point, edge point) of sharpness ``s`` is a child of the coarse edge of
+    its edge point, which had ``s + 1`` (infinite: infinite); a vertex point of vertex
+    sharpness ``s`` comes from a coarse vertex of ``s + 1``. The two children of an edge
+    should agree; the larger value is kept. Sharp fine edges inside coarse faces (which
+    uniform creasing never makes) are ignored.
+    """
+    from ..creases import INFINITE
+
+    fe = fine.edges[fine.sharp_edges]
+    s = fine.edge_sharpness[fine.sharp_edges]
+    ra, rb = roles[fe[:, 0]], roles[fe[:, 1]]
+    child = (ra + rb == 1)  # one vertex point, one edge point
+    vp = np.where(ra == 0, fe[:, 0], fe[:, 1])[child]
+    epnt = np.where(ra == 1, fe[:, 0], fe[:, 1])[child]
+    s = s[child]
+    idx = np.full(fine.n_vertices, -1, np.int64)
+    idx[ept] = np.arange(ept.size)
+    k = idx[epnt]
+    up = np.where(s >= INFINITE, INFINITE, s + 1.0)
+    val = np.zeros(ept.size)
+    np.maximum.at(val, k, up)
+    has = np.flatnonzero(val > 0)
+    pairs = np.stack([a[has], b[has]], 1).astype(np.int64)
+    vs = None
+    if fine._vertex_sharpness is not None:
+        fvs = fine.vertex_sharpness
+        vpts = np.flatnonzero(roles == 0)
+        cv = fvs[vpts]
+        vs = np.zeros(coarse.n_vertices)
+        vs[vid[vpts]] = np.where(cv >= INFINITE, INFINITE, np.where(cv > 0, cv + 1.0, 0.0))
+    return coarse.with_sharpness(edge_sharpness=(pairs, val[has]), vertex_sharpness=vs)
 
 
 def _repeated_corners(qv, nb, succ, qf, face_sizes, max_shift=4):

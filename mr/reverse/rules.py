@@ -16,6 +16,17 @@ matrix (:func:`exact_matrix`) and the ``prefer="auto"`` estimate
   closed components whose vertices all have valence 3 are solved in least squares (minimum
   norm: Catmull–Clark is singular there when the component is bipartite, see
   :mod:`mr.reverse`).
+
+Creases (docs/design.md §8, :func:`creased_inverse_weights`): the blended OpenSubdiv vertex
+mask ``v' = a v + Σ_j r_j v_j + t Σ f'_j`` and the (semi-)sharp edge points
+``e'_j = w_j (v + v_j) + u_j (f'_1 + f'_2)`` give, eliminating every ``v_j``,
+
+    v = (v' − Σ_j (r_j/w_j) e'_j + Σ_j (r_j u_j/w_j)(f'_1 + f'_2)_j − t Σ f'_j) / (a − Σ_j r_j)
+
+— local, like the smooth rule: the crease vertex ``v = 2 v' − (e'_a + e'_b)/2`` (the boundary
+rule), the corner ``v = v'``, and every fractional blend in between. Where ``a − Σ r_j = 0``
+(a smooth or dart vertex of valence 3) the vertex is recovered from a neighbour with the edge
+relation ``v + a = (e' − u (f'_1 + f'_2))/w`` of the edge's own (semi-sharp) weights.
 """
 
 from __future__ import annotations
@@ -27,10 +38,11 @@ import scipy.sparse as sp
 
 from .._core.sparse import csr_from_triplets, scatter_add_rows
 from ..errors import TopologyError
-from ..subdivision import crease_point_weights, edge_point_weights, face_point_weight, vertex_point_weights
+from ..subdivision import (crease_point_weights, creased_vertex_weights, edge_point_weights,
+                           face_point_weight, sharp_edge_point_weights, vertex_point_weights)
 
 __all__ = ["inverse_interior_weights", "inverse_crease_weights", "edge_relation_weights",
-           "QuadRules", "exact_matrix", "null_vectors", "MAX_DENSE_VALENCE3"]
+           "creased_inverse_weights", "QuadRules", "exact_matrix", "null_vectors", "MAX_DENSE_VALENCE3"]
 
 #: Largest closed all-valence-3 component solved with a dense pseudo-inverse.
 MAX_DENSE_VALENCE3 = 4096
@@ -322,7 +334,80 @@ class QuadRules:
         return float(rn.max(initial=1.0)) if complete else None
 
 
+def creased_inverse_weights(m, boundary: str = "edge"):
+    """The local inverse of the creased vertex rule, per coarse vertex and per edge end.
+
+    ``v = d_self v' + Σ_j d_edge,j e'_j + Σ_j d_ef,j (f'_1 + f'_2)_j + d_face Σ f'_j`` (module
+    docstring), from the forward weights of :func:`mr.subdivision.creased_vertex_weights` and
+    :func:`mr.subdivision.sharp_edge_point_weights`.
+
+    Parameters
+    ----------
+    m : Mesh
+        The coarse mesh with its sharpness.
+    boundary : {"edge", "corner"}
+
+    Returns
+    -------
+    denom : (n,) float
+        ``a − Σ_j r_j``; 0 (to rounding) where the vertex needs a neighbour (valence-3 smooth).
+    d_self, d_face : (n,) float
+    d_edge, d_ef : (E, 2) float
+        At end 0 and end 1 of every edge.
+
+    Examples
+    --------
+    >>> import mr
+    >>> d = creased_inverse_weights(mr.shapes.cube().with_sharpness(edge_sharpness=np.full(12, 10.)))
+    >>> d[1].tolist() == [1.0] * 8, float(abs(d[3]).max())
+    (True, 0.0)
+    """
+    from ..creases import vertex_rules
+
+    rules = vertex_rules(m, boundary)
+    ws, wr, wf, wcp, wcc = creased_vertex_weights(m.valence, rules)
+    edges = m.edges
+    interior = m.edge_face_count == 2
+    w_end, w_face = sharp_edge_point_weights(m.edge_sharpness, interior)
+    r = np.stack([wr[edges[:, c]] + wcp[edges[:, c]] * rules.sharp_parent + wcc[edges[:, c]] * rules.sharp_child
+                  for c in (0, 1)], 1)  # (E, 2): weight of the far end in the vertex rule
+    rsum = np.bincount(edges.reshape(-1), weights=r.reshape(-1), minlength=m.n_vertices)
+    denom = ws - rsum
+    ok = np.abs(denom) > 1e-9
+    inv = np.divide(1.0, denom, out=np.zeros_like(denom), where=ok)
+    de = -(r / w_end[:, None]) * inv[edges]
+    def_ = (r * (w_face / w_end)[:, None]) * inv[edges]
+    return denom, inv, -wf * inv, de, def_
+
+
 # ----------------------------------------------------------------------------- as a matrix
+def _exact_matrix_creased(m, boundary, cc_to_fine):
+    n, E = m.n_vertices, m.n_edges
+    nf = cc_to_fine.size
+    off_e, off_f = n, n + E
+    denom, d_self, d_face, d_edge, d_ef = creased_inverse_weights(m, boundary)
+    U = np.abs(denom) <= 1e-9
+    edges = m.edges
+    ef = m.edge_faces
+    eid = np.arange(E, dtype=np.int64)
+    inner = ef[:, 1] >= 0
+    ie = eid[inner]
+    rows = [np.arange(n), edges[:, 0], edges[:, 1], m.face_indices]
+    cols = [np.arange(n), off_e + eid, off_e + eid, off_f + m.corner_face]
+    vals = [d_self, d_edge[:, 0], d_edge[:, 1], d_face[m.face_indices]]
+    for c in (0, 1):
+        for side in (0, 1):
+            rows.append(edges[ie, c])
+            cols.append(off_f + ef[ie, side])
+            vals.append(d_ef[ie, c])
+    A = csr_from_triplets(rows, cols, vals, (n, nf))
+    if np.any(U):
+        A = _valence3_rows(m, A, U, off_e, off_f, nf)
+    A = sp.csr_array((A.data, cc_to_fine[A.indices], A.indptr), shape=(n, nf))
+    A.sort_indices()
+    return A
+
+
 def exact_matrix(coarse, boundary: str, cc_to_fine) -> sp.csr_array:
     """The inverse rules as one sparse matrix ``A`` (docs/design.md §6), ``C = A @ F``.
 
@@ -359,6 +444,8 @@ def exact_matrix(coarse, boundary: str, cc_to_fine) -> sp.csr_array:
     True
     """
     m = coarse
+    if m.has_creases:
+        return _exact_matrix_creased(m, boundary, cc_to_fine)
     n, E = m.n_vertices, m.n_edges
     nf = cc_to_fine.size
     off_e, off_f = n, n + E
@@ -394,9 +481,14 @@ def exact_matrix(coarse, boundary: str, cc_to_fine) -> sp.csr_array:
 
 
 def _edge_relation(m, e, off_e, off_f):
-    """Columns/weights of ``4 e' − f'_1 − f'_2`` (= v_a + v_b) for interior edges e."""
+    """Columns/weights of ``4 e' − f'_1 − f'_2`` (= v_a + v_b) for interior edges e (with a
+    creased mesh: ``(e' − u (f'_1 + f'_2))/w`` with the edge's own weights)."""
     ef = m.edge_faces[e]
     cols = np.stack([off_e + e, off_f + ef[:, 0], off_f + ef[:, 1]], 1)
+    if m.has_creases:
+        w_end, w_face = sharp_edge_point_weights(m.edge_sharpness[e], np.ones(e.size, bool))
+        r_e, r_f = 1.0 / w_end, -w_face / w_end
+        return cols, np.stack([r_e, r_f, r_f], 1)
     r_e, r_f = edge_relation_weights()
     w = np.broadcast_to(np.array([r_e, r_f, r_f]), cols.shape)
     return cols, w
@@ -531,6 +623,8 @@ def null_vectors(m):
     [((1, 8), [[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]])]
     """
     U = (~m.is_boundary_vertex) & (m.valence == 3) & (m.vertex_face_count > 0)
+    if m.has_creases:  # crease and corner vertices (and blends) pin the alternating vector
+        U &= np.abs(creased_inverse_weights(m)[0]) <= 1e-9
     comp = m.components
     # components where every vertex is interior valence 3
     allU = np.bincount(comp, weights=(~U).astype(float), minlength=m.n_components) == 0

@@ -39,7 +39,10 @@ def exact_reverse_matrix(unsub: Unsubdivision) -> sp.csr_array:
       ``4 e'_{va} − f'_1 − f'_2 − a``, in breadth-first layers (rows composed sparsely);
     * closed components with only interior valence-3 vertices: the minimum-norm least-squares
       solution of the edge relations ``v_i + v_j = 4 e'_ij − f'_1 − f'_2`` (:mod:`mr.reverse`:
-      Catmull–Clark is singular there when the component is bipartite).
+      Catmull–Clark is singular there when the component is bipartite);
+    * a coarse mesh with creases: the inverse of OpenSubdiv's blended masks
+      (:func:`mr.reverse.rules.creased_inverse_weights`; crease ``v = 2v' − (e'_a + e'_b)/2``,
+      corner ``v = v'``, docs/design.md §8).
 
     The weights are those of :mod:`mr.reverse.rules`; the matrix is built once per
     Unsubdivision and kept.
@@ -163,7 +166,7 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
     if method == "exact":
         if vertices is None and unsub.memo("exact_positions") is not None:
             return unsub.memo("exact_positions").copy()
-        if unsub.memo("exact_reverse_matrix") is None:
+        if unsub.memo("exact_reverse_matrix") is None and not unsub.coarse.has_creases:
             # quad-local evaluation of the same rules; None only for closed all-valence-3
             # components, which need the matrix's minimum-norm rows
             C = unsub.rules.exact(F)
