@@ -132,6 +132,14 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     vertices : (n, 3) float, optional
         Geometry for the geometric weights.
 
+    Notes
+    -----
+    Creases (docs/design.md §8): on a mesh with :attr:`~mr.Mesh.edge_sharpness`, a vertex
+    with two incident sharp (``s > 0``) interior edges is faired along its crease curve, M(P)
+    the average of its two crease neighbours (the curve rule, as on boundaries); corners
+    (three or more sharp edges, a sharp edge ending on the boundary, vertex sharpness > 0)
+    are held; darts keep their full ring. The inverse stays exact and local.
+
     Returns
     -------
     W : (n, n) csr_array of float64
@@ -187,6 +195,8 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
         if np.any(dead):  # explicit weights that vanish along the boundary: use 1/2, 1/2
             B = _replace_rows(B, symmetric_from_edges(be, n), dead)
         K = _replace_rows(K, B, bnd)
+    if mesh.has_creases:
+        K = _crease_rows(mesh, K, P, explicit or kind == "inverse-distance")
     # Row-normalize (explicit rows are already normalized except the replaced boundary rows).
     s = np.asarray(K.sum(axis=1)).ravel()
     inv = np.divide(1.0, s, out=np.zeros_like(s), where=s > 0)
@@ -195,6 +205,43 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     W.sort_indices()
     W.eliminate_zeros()
     return W
+
+
+def _crease_rows(mesh: Mesh, K: sp.csr_array, P: np.ndarray, weighted: bool) -> sp.csr_array:
+    """Rows of the crease vertices: the curve rule along the crease; corners held.
+
+    OpenSubdiv's classification (docs/design.md §8) by the incident edges of sharpness > 0
+    that are not boundary edges (the boundary keeps its own ``boundary`` mode): an interior
+    vertex with two is a crease vertex and averages its two crease neighbours (1/2, 1/2, or
+    the weights of ``K`` on those edges), one with three or more, a boundary vertex with one
+    or more, and any vertex with vertex sharpness > 0 is a corner and is held (empty row).
+    A dart (one sharp edge) keeps its row. Rows only lose neighbours, so a vertex still reads
+    no vertex of its own colour class and the local inverse (Eq. 18) stays exact.
+    """
+    n = mesh.n_vertices
+    E = mesh.edges
+    sharp = mesh.edge_sharpness > 0
+    sharp[mesh.boundary_edges] = False
+    cnt = np.bincount(E[sharp].reshape(-1), minlength=n)
+    bnd = mesh.is_boundary_vertex
+    corner = (mesh.vertex_sharpness > 0) | (cnt > 2) | (bnd & (cnt > 0))
+    crease = (cnt == 2) & ~corner
+    out = K
+    if np.any(corner):
+        out = _replace_rows(out, sp.csr_array((n, n)), corner)
+    if np.any(crease):
+        se = E[sharp]
+        if weighted:
+            w1 = np.asarray(K[se[:, 0], se[:, 1]]).ravel()
+            w2 = np.asarray(K[se[:, 1], se[:, 0]]).ravel()
+        else:
+            w1 = w2 = np.ones(se.shape[0])
+        B = csr_from_triplets([se[:, 0], se[:, 1]], [se[:, 1], se[:, 0]], [w1, w2], (n, n), keep_zeros=True)
+        dead = (B.sum(axis=1) <= 0) & crease
+        if np.any(dead):
+            B = _replace_rows(B, symmetric_from_edges(se, n), dead)
+        out = _replace_rows(out, B, crease)
+    return out
 
 
 def _replace_rows(A: sp.csr_array, B: sp.csr_array, mask: np.ndarray) -> sp.csr_array:
