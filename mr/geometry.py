@@ -17,8 +17,8 @@ from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
-__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "VertexNormals", "detail_frames", "to_local", "to_global",
-           "umbrella_operator", "umbrella_energy"]
+__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "VertexNormals", "tangent_frames",
+           "detail_frames", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
 
 
 def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -216,14 +216,65 @@ class VertexNormals:
 
 def _unit_normals(mesh, X, scale):
     nrm = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)  # zero rows for isolated vertices
-    ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
     if scale is None:
         scale = bbox_diagonal(X)
+    return _normalize(nrm, scale), scale
+
+
+def _normalize(nrm, scale):
+    """Unit normals in place; (0, 0, 1) where the sum is below the degeneracy scale."""
+    ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
     bad = ln <= 1e-300 + 1e-14 * scale * scale
     nrm[bad] = (0.0, 0.0, 1.0)
     ln[bad] = 1.0
     nrm /= ln[:, None]
-    return nrm, scale
+    return nrm
+
+
+def tangent_frames(X, sums, neighbours, scale: float, rows=None):
+    """Tangent, bitangent and unit normal at ``rows`` (None: every vertex) of positions ``X``.
+
+    The frame of :func:`detail_frames`: the normal is the normalised sum ``sums`` (rows
+    aligned with ``rows``; (0, 0, 1) when degenerate at ``scale``), the tangent the direction
+    to the vertex's neighbour ``neighbours[row]`` projected onto the tangent plane (the axis
+    least aligned with the normal when degenerate), the bitangent normal × tangent.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+    sums : (k, 3) float
+        Normal sums of the rows (overwritten with the unit normals).
+    neighbours : (n,) int
+        :attr:`mr.Mesh.first_neighbour`.
+    scale : float
+        Length scale of the degeneracy tests.
+    rows : (k,) int, optional
+
+    Returns
+    -------
+    t, b, n : (k, 3) float64 each
+
+    Examples
+    --------
+    >>> X = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    >>> t, b, n = tangent_frames(X, np.array([[0.0, 0, 2.0], [0, 0, 2.0]]), np.array([1, 0]), 1.0)
+    >>> t[0].tolist(), b[0].tolist(), n[0].tolist()
+    ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
+    """
+    nrm = _normalize(sums, scale)
+    d0 = X[neighbours] - X if rows is None else X[neighbours[rows]] - X[rows]
+    t = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
+    lt = np.sqrt(np.einsum("ij,ij->i", t, t))
+    badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
+    badt |= lt == 0
+    if np.any(badt):
+        # the coordinate axis least aligned with the normal, projected
+        ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]
+        tt = ax - np.sum(ax * nrm[badt], axis=1)[:, None] * nrm[badt]
+        t[badt] = tt
+        lt[badt] = np.linalg.norm(tt, axis=1)
+    t /= lt[:, None]
+    return t, cross_rows(nrm, t), nrm
 
 
 def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> np.ndarray:
@@ -260,24 +311,11 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
     True
     """
     X = _positions(mesh, vertices)
-    n = mesh.n_vertices
-    nrm, scale = _unit_normals(mesh, X, mesh.bbox_diagonal if vertices is None and scale is None else scale)
-    out = np.empty((n, 3, 3))
-    d0 = X[mesh.first_neighbour] - X
-    t = out[:, 0, :]
-    t[...] = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
-    lt = np.sqrt(np.einsum("ij,ij->i", t, t))
-    badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
-    badt |= lt == 0
-    if np.any(badt):
-        # the coordinate axis least aligned with the normal, projected
-        ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]
-        tt = ax - np.sum(ax * nrm[badt], axis=1)[:, None] * nrm[badt]
-        t[badt] = tt
-        lt[badt] = np.linalg.norm(tt, axis=1)
-    t /= lt[:, None]
-    out[:, 1, :] = cross_rows(nrm, t)
-    out[:, 2, :] = nrm
+    if scale is None:
+        scale = mesh.bbox_diagonal if vertices is None else bbox_diagonal(X)
+    sums = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)  # zero rows for isolated vertices
+    out = np.empty((mesh.n_vertices, 3, 3))
+    out[:, 0], out[:, 1], out[:, 2] = tangent_frames(X, sums, mesh.first_neighbour, scale)
     return out
 
 

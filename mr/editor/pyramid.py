@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._core.sparse import SparseRows
-from ..geometry import VertexNormals, cross_rows
+from ..geometry import VertexNormals, tangent_frames
 
 # a level switches to the full product when an edit touches more than this part of its rows
 FULL_PRODUCT_FRACTION = 0.35
@@ -61,26 +61,9 @@ class Level:
 
     # ------------------------------------------------------------------ frames
     def frames(self, rows, normals, B):
-        """Tangent, bitangent, unit normal at ``rows`` (None: every vertex) from their summed
-        face areas, exactly as :func:`mr.geometry.detail_frames` computes them."""
-        nrm = normals
-        ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
-        bad = ln <= 1e-300 + 1e-14 * self.scale * self.scale
-        nrm[bad] = (0.0, 0.0, 1.0)
-        ln[bad] = 1.0
-        nrm /= ln[:, None]
-        d0 = B[self.first_neighbour] - B if rows is None else B[self.first_neighbour[rows]] - B[rows]
-        t = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
-        lt = np.sqrt(np.einsum("ij,ij->i", t, t))
-        badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
-        badt |= lt == 0
-        if np.any(badt):
-            ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]
-            tt = ax - np.sum(ax * nrm[badt], axis=1)[:, None] * nrm[badt]
-            t[badt] = tt
-            lt[badt] = np.linalg.norm(tt, axis=1)
-        t /= lt[:, None]
-        return t, cross_rows(nrm, t), nrm
+        """Tangent, bitangent, unit normal at ``rows`` (None: every vertex) of ``B`` from their
+        normal sums, as :func:`mr.geometry.detail_frames` computes them."""
+        return tangent_frames(B, normals, self.first_neighbour, self.scale, rows)
 
     def _offsets(self, rows, normals, B):
         """Global detail vectors at ``rows`` (None: every vertex): D · (t, b, n)."""
