@@ -23,7 +23,8 @@ from .mesh import Mesh
 __all__ = ["SCANS", "scan_path", "load_scan", "quad_scan", "load_data", "data_path", "DATA_DIR"]
 
 #: Sample scans shipped by pymeshlab, by short name.
-SCANS = {"bunny": "bunny.obj", "cow": "cow.obj", "bone": "bone.ply", "airplane": "airplane.obj"}
+SCANS = {"bunny": "bunny.obj", "cow": "cow.obj", "bone": "bone.ply", "airplane": "airplane.obj",
+         "bunny10k": "bunny10k_textured.obj"}  # bunny10k: an open scan with holes (10k triangles)
 
 
 def _data_dir() -> Path:
@@ -46,7 +47,7 @@ def scan_path(name: str) -> Path:
 
     Parameters
     ----------
-    name : {"bunny", "cow", "bone", "airplane"}
+    name : {"bunny", "cow", "bone", "airplane", "bunny10k"}
         Short name, a key of :data:`SCANS`.
 
     Returns
@@ -104,7 +105,7 @@ def load_scan(name: str = "bunny", target_faces: int | None = None) -> Mesh:
 
     Parameters
     ----------
-    name : {"bunny", "cow", "bone", "airplane"}
+    name : {"bunny", "cow", "bone", "airplane", "bunny10k"}
         One of :data:`SCANS`.
     target_faces : int >= 4, optional
         Decimate to about this many triangles (None: the full scan).
@@ -135,7 +136,7 @@ def quad_scan(name: str = "bunny", target_faces: int = 1000) -> Mesh:
 
     Parameters
     ----------
-    name : {"bunny", "cow", "bone", "airplane"}
+    name : {"bunny", "cow", "bone", "airplane", "bunny10k"}
         One of :data:`SCANS`.
     target_faces : int >= 4
         Triangles before pairing (about half as many faces after).

@@ -1,0 +1,98 @@
+"""Semi-regular remeshing of real scans (issue 15): quality and time per scan, Instant Meshes
+(the default remesher) against decimate-and-pair (the fallback), and the time of pymeshlab's
+quadric decimation of the same scan to the base size as the peer (docs/design.md §4).
+
+Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
+valence ≠ 4; mean / max = two-sided scan ↔ fine distance over the bounding-box diagonal;
+folded = fine faces next to a face whose normal differs by more than 120°; ratio = time over
+pymeshlab's decimation of the scan to 2·base triangles.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+import mr  # noqa: E402
+from mr.remesh import instant  # noqa: E402
+
+
+def _scans(quick):
+    import pymeshlab
+    from pyvista import examples
+
+    pm = os.path.join(os.path.dirname(pymeshlab.__file__), "tests", "sample_meshes")
+    pv = os.path.dirname(examples.__file__)
+    full = {
+        "bunny": os.path.join(pm, "bunny.obj"), "cow": os.path.join(pm, "cow.obj"),
+        "bone": os.path.join(pm, "bone.ply"), "airplane": os.path.join(pm, "airplane.obj"),
+        "bunny10k (open)": os.path.join(pm, "bunny10k_textured.obj"),
+        "pv ant (15 parts)": os.path.join(pv, "ant.ply"), "pv nut (CAD)": os.path.join(pv, "nut.ply"),
+        "pv sphere": os.path.join(pv, "sphere.ply"), "pv airplane (open)": os.path.join(pv, "airplane.ply"),
+    }
+    if quick:
+        return {k: full[k] for k in ("bone", "pv sphere")}
+    return full
+
+
+def _decimation_time(scan, triangles):
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(scan.vertices, scan.faces))
+    t = time.perf_counter()
+    ms.meshing_decimation_quadric_edge_collapse(targetfacenum=int(triangles), preservetopology=True)
+    return time.perf_counter() - t
+
+
+def main(quick: bool = False) -> str:
+    """Run the benchmark and return a Markdown section (a table per remesher).
+
+    Parameters
+    ----------
+    quick : bool
+        Two small scans at 4000 fine quads (a smoke test, a few seconds).
+
+    Returns
+    -------
+    str
+        Starts with ``"## "``.
+
+    Examples
+    --------
+    >>> text = main(quick=True)  # doctest: +SKIP
+    >>> text.startswith("## ")  # doctest: +SKIP
+    True
+    """
+    target, levels = (4000, 1) if quick else (20_000, 2)
+    remeshers = ["instant", "pairing"] if instant.available() else ["pairing"]
+    rows = []
+    for name, path in _scans(quick).items():
+        for rem in remeshers:
+            t = time.perf_counter()
+            try:
+                r = mr.semi_regular(path, target, levels, remesher=rem)
+            except mr.MeshError as exc:
+                rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | |")
+                continue
+            dt = time.perf_counter() - t
+            q = r.quality()
+            peer = _decimation_time(r.scan, 2 * target / 4 ** levels)
+            rows.append(
+                f"| {name} | {r.remesher} | {dt:.2f} | {q['base_faces']} | {q['irregular']:.1%} | "
+                f"{q['distance_mean']:.3%} | {q['distance_max']:.3%} | {q['folded']:.3%} | {dt / peer:.1f} |")
+    head = (
+        f"## Remeshing scans (issue 15): semi_regular(scan, {target}, levels={levels})\n\n"
+        "Thresholds: irregular ≤ 15 %, mean ≤ 0.1 %, max ≤ 0.5 %, folded ≤ 0.05 %. "
+        "ratio = time / pymeshlab quadric decimation of the scan to 2·base triangles.\n\n"
+        "| scan | remesher | time (s) | base faces | irregular | mean | max | folded | ratio |\n"
+        "|---|---|---|---|---|---|---|---|---|"
+    )
+    return head + "\n" + "\n".join(rows) + "\n"
+
+
+if __name__ == "__main__":
+    print(main(quick="--quick" in sys.argv))
