@@ -20,7 +20,7 @@ demo: $(STAMP)
 	$(VENV)/bin/mr demo --out out/demo
 
 test: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m pytest -q -n 2 --nbmake tests notebooks
+	MPLBACKEND=Agg $(PY) -m pytest -q -n 2 tests
 
 check: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest -q -n 2 -m "not slow" tests

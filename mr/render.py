@@ -100,6 +100,11 @@ def render_panels(panels, path, *, size=(300, 300), camera=None, zoom: float = 1
     ...               out, size=(160, 120)).stat().st_size > 0
     True
     """
+    import os
+
+    if not os.environ.get("DISPLAY"):
+        # no X server: take VTK's EGL window directly instead of failing over from X with a warning
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
     import pyvista as pv
 
     pv.OFF_SCREEN = True
