@@ -316,7 +316,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
     --------
     >>> import mr
     >>> from mr.remesh.instant import instant_base
-    >>> parts, failed, notes = instant_base(mr.datasets.load_scan("bunny", 4000), 400)
+    >>> parts, failed, notes = instant_base(mr.datasets.load_scan("bone"), 400)
     >>> len(parts), failed
     (1, [])
     """

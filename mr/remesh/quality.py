@@ -147,7 +147,7 @@ def quality(scan: Mesh, base: Mesh, fine: Mesh, *, fold_angle: float = 120.0) ->
     Examples
     --------
     >>> import mr
-    >>> from mr.remesh import quality
+    >>> from mr.remesh.quality import quality
     >>> c = mr.shapes.cube()
     >>> q = quality(c, c, mr.catmull_clark(c))
     >>> q["irregular"], q["folded"]
