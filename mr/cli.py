@@ -86,7 +86,7 @@ def _edit(args):
 
     fine = mr.read_mesh(args.input)
     ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations,
-                progress=progress_printer())
+                progress=progress_printer(), **_prepare(args))
     moves = args.move or []
     for mv in moves:
         vid, d = int(mv[0]), np.array([float(x) for x in mv[1:]])
@@ -108,7 +108,8 @@ def _view(args):
     say(f"reading {args.input}")
     fine = mr.read_mesh(args.input)
     say(f"read {fine}; building the editor ({args.levels} levels)")
-    ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations, progress=say)
+    ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations, progress=say,
+                **_prepare(args))
     say("opening the viewer")
     kw = dict(level=args.level, brush=args.brush)
     if args.screenshot:
@@ -118,6 +119,15 @@ def _view(args):
     else:
         view(ed, **kw)
     return 0
+
+
+def _prepare(args) -> dict:
+    """How a mesh without subdivision connectivity gets in (``mr.semi_regular``): ``--remesh N``
+    remeshes to N fine quads, ``--subdivide`` makes the mesh itself the coarsest level, and
+    otherwise ``auto`` keeps, subdivides or remeshes by what the mesh is."""
+    if args.remesh is not None:
+        return dict(prepare="remesh", target_faces=args.remesh)
+    return dict(prepare="subdivide" if args.subdivide else "auto")
 
 
 def _figures(args):
@@ -161,6 +171,11 @@ def main(argv=None) -> int:
     common.add_argument("--levels", type=int, default=2, help="Catmull-Clark levels to reverse")
     common.add_argument("--omega", type=float, default=0.5, help="mesh fairing omega (Eq. 17)")
     common.add_argument("--iterations", type=int, default=1, help="fairing iterations")
+    how = common.add_mutually_exclusive_group()
+    how.add_argument("--remesh", type=int, metavar="N",
+                     help="remesh the input into a semi-regular mesh of about N fine quads first")
+    how.add_argument("--subdivide", action="store_true",
+                     help="use the input itself as the coarsest level (an artist's base mesh)")
     d.add_argument("--levels", type=int, default=2)
     d.add_argument("--omega", type=float, default=0.5)
     d.add_argument("--iterations", type=int, default=1)

@@ -37,6 +37,7 @@ from .pyramid import Level, SparseRows
 __all__ = ["Editor", "EditResult"]
 
 DETAILS = ("local", "global")
+PREPARE = ("keep", "auto", "remesh", "subdivide")
 FALLOFFS = ("rings", "geodesic")
 
 
@@ -121,11 +122,21 @@ class Editor:
         :func:`mr.vertex_coloring` (default: bipartite if possible). Saved with the session.
     progress : callable, optional, keyword-only
         Called with a message (str) at each build stage (the CLI and the viewer print them).
+    prepare : {"keep", "auto", "remesh", "subdivide"}, keyword-only
+        ``"keep"`` (default): ``fine_mesh`` must have subdivision connectivity. Otherwise the
+        mesh goes through :func:`mr.semi_regular` with this method first — ``"auto"`` keeps a
+        mesh that has it, subdivides a quad-dominant polygon mesh (its coarsest level is then
+        exactly that mesh) and remeshes a triangle scan; what was done is in
+        :attr:`preparation` and reported through ``progress``.
+    target_faces : int, optional, keyword-only
+        Base faces of a remesh (:func:`mr.semi_regular`'s default otherwise).
 
     Attributes
     ----------
     input : Mesh
-        The fine mesh the editor was built from.
+        The fine mesh the editor was built from (after :attr:`preparation`, if any).
+    preparation : SemiRegular or None
+        What ``prepare`` did (``.method_used``, ``.report``); None for ``prepare="keep"``.
     fairing : LocalFairing
         S and S⁻¹ on the coarse topology.
     params : dict
@@ -149,8 +160,10 @@ class Editor:
     """
 
     def __init__(self, fine_mesh: Mesh, levels=1, omega: float = 0.5, iterations: int = 1,
-                 details: str = "local", method: str = "exact", coloring=None, *, progress=None):
+                 details: str = "local", method: str = "exact", coloring=None, *, progress=None,
+                 prepare: str = "keep", target_faces: int | None = None):
         check_mesh(fine_mesh, "fine_mesh")
+        prepare = check_choice(prepare, "prepare", PREPARE)
         details = check_choice(details, "details", DETAILS)
         # validate before anything is built; decompose checks levels and method
         omega = check_real(omega, "omega", low=0.0, high=1.0, high_open=True, why="the mesh ω of Eq. 17")
@@ -158,6 +171,9 @@ class Editor:
         if progress is not None and not callable(progress):
             raise ParameterError(f"progress must be a callable taking a message, got {type(progress).__name__}")
         say = progress or (lambda message: None)
+        self.preparation = None
+        if prepare != "keep":
+            fine_mesh, levels = self._prepare(fine_mesh, levels, prepare, target_faces, say)
         self.input = fine_mesh
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
         multires = decompose(fine_mesh, levels, method=method, details=details)
@@ -187,6 +203,19 @@ class Editor:
         self.last_edit: EditResult | None = None
         say("positions of every level")
         self._full_update()
+
+    def _prepare(self, mesh, levels, prepare, target_faces, say):
+        """Any mesh in (issue 15): a mesh with subdivision connectivity as it is, else through
+        :func:`mr.semi_regular` (``"auto"`` subdivides a quad-dominant base, remeshes a scan)."""
+        from ..remesh import semi_regular
+
+        n_levels = 1 if levels == "max" else check_int(levels, "levels", 1)
+        kw = {} if target_faces is None else dict(target_faces=check_int(target_faces, "target_faces", 1))
+        say(f"preparing {mesh} for editing ({prepare})")
+        self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, **kw)
+        for line in str(self.preparation.report).splitlines():
+            say(line)
+        return self.preparation.fine, levels if self.preparation.method_used == "keep" else self.preparation.levels
 
     # ------------------------------------------------------------------ state
     @property

@@ -6,10 +6,13 @@ an editor, so that loading gives a bit-identical editor (state, history, redo st
 =================  =====================================================================
 array              content
 =================  =====================================================================
-``format``         ``"mr-editor-session 3"``
+``format``         ``"mr-editor-session 4"``
 ``vertices``       (n, 3) float64, the input fine mesh ...
 ``face_indices``   ... its faces as flat corners (c,) int64 ...
 ``face_offsets``   ... and offsets (m + 1,) int64
+``sharp_edges``    (k, 2) int64, its creased edges (vertex pairs) ...
+``edge_sharpness`` ... (k,) float64, their OpenSubdiv sharpness (docs/design.md §8)
+``vertex_sharpness`` (n,) float64, vertex sharpness (0: none)
 ``params``         JSON of :attr:`mr.Editor.params` (levels, omega, iterations, details, method)
 ``coloring``       (n_coarse,) int64, the colour classes of the local fairing (Eq. 17)
 ``smooth``         (n_coarse, 3) float64, the edited smooth coarse positions C'
@@ -46,10 +49,11 @@ from ..mesh import Mesh
 
 __all__ = ["FORMAT", "save_session", "load_session"]
 
-FORMAT = "mr-editor-session 3"
+FORMAT = "mr-editor-session 4"
 _PARAMS = ("levels", "omega", "iterations", "details", "method")
-_REQUIRED = {"format", "vertices", "face_indices", "face_offsets", "params", "coloring", "smooth",
-             "n_history", "n_future", "fine_sha256", "checksum"}
+_REQUIRED = {"format", "vertices", "face_indices", "face_offsets", "sharp_edges", "edge_sharpness",
+             "vertex_sharpness", "params", "coloring", "smooth", "n_history", "n_future", "fine_sha256",
+             "checksum"}
 _STACKS = (("h", "n_history", "history"), ("f", "n_future", "redo"))
 
 
@@ -106,7 +110,9 @@ def save_session(editor, path) -> Path:
     mesh = editor.input
     arrays = dict(
         format=np.array(FORMAT), vertices=np.asarray(mesh.vertices), face_indices=mesh.face_indices,
-        face_offsets=mesh.face_offsets, params=np.array(json.dumps(editor.params)),
+        face_offsets=mesh.face_offsets, sharp_edges=mesh.edges[mesh.sharp_edges],
+        edge_sharpness=mesh.edge_sharpness[mesh.sharp_edges], vertex_sharpness=mesh.vertex_sharpness,
+        params=np.array(json.dumps(editor.params)),
         coloring=np.asarray(editor.fairing.coloring, np.int64), smooth=editor._smooth,
         fine_sha256=np.array(_fingerprint(editor.fine.vertices)),
     )
@@ -229,7 +235,10 @@ def load_session(path, cls=None):
     if coloring.ndim != 1 or coloring.dtype.kind not in "iu":
         raise MeshFileError(f"{path}: coloring must be a 1-D integer array, got {coloring.shape} {coloring.dtype}")
     try:
-        fine = Mesh.from_flat(data["vertices"], data["face_indices"], data["face_offsets"])
+        vs = data["vertex_sharpness"]
+        fine = Mesh.from_flat(data["vertices"], data["face_indices"], data["face_offsets"],
+                              edge_sharpness=(data["sharp_edges"], data["edge_sharpness"]) if data["sharp_edges"].size else None,
+                              vertex_sharpness=(np.flatnonzero(vs), vs[vs != 0]) if np.any(vs != 0) else None)
         ed = cls(fine, **params, coloring=coloring.astype(np.int64))
     except MeshError as exc:
         raise MeshFileError(f"{path}: the stored mesh, parameters or colouring are invalid: {exc}") from None

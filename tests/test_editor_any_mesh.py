@@ -1,0 +1,93 @@
+"""Any mesh into the editor (issue 15) and sharp features through it (issue 19)."""
+
+import numpy as np
+import pytest
+
+import mr
+from mr import creases
+from mr.cli import main
+from mr.editor import Editor
+
+
+@pytest.fixture(scope="module")
+def scan():
+    return mr.datasets.load_scan("bone", target_faces=3000)
+
+
+def test_a_triangle_scan_is_remeshed_and_edited_exactly(scan):
+    ed = Editor(scan, levels=2, prepare="auto", target_faces=6000)
+    assert ed.preparation.method_used == "remesh" and "remeshed" in ed.preparation.report
+    assert ed.input is ed.preparation.fine
+    res = ed.move([3], [0.0, 0.0, 0.01])
+    assert np.abs(ed.full_recompute().vertices - ed.fine.vertices).max() <= 1e-14 * ed.fine.bbox_diagonal
+    assert 0 < res.changed.size < ed.fine.n_vertices
+
+
+def test_an_artist_base_is_the_coarsest_level_exactly():
+    base = mr.shapes.mixed_patch()  # triangles, quads and a pentagon
+    ed = Editor(base, levels=2, prepare="subdivide")
+    assert ed.preparation.method_used == "subdivide"
+    np.testing.assert_array_equal(ed.coarse.face_indices, base.face_indices)
+    np.testing.assert_array_equal(ed.coarse.face_offsets, base.face_offsets)
+    assert np.abs(ed.coarse.vertices - base.vertices).max() <= 1e-12 * base.bbox_diagonal
+
+
+def test_auto_keeps_a_mesh_with_subdivision_connectivity_and_keep_refuses_a_scan(scan):
+    fine = mr.catmull_clark(mr.shapes.torus(6, 4), 2)
+    ed = Editor(fine, levels=2, prepare="auto")
+    assert ed.preparation.method_used == "keep" and np.array_equal(ed.input.vertices, fine.vertices)
+    with pytest.raises(mr.MeshError, match="subdivision connectivity"):
+        Editor(scan, levels=1)
+    with pytest.raises(mr.MeshError, match="prepare must be one of"):
+        Editor(fine, levels=1, prepare="magic")
+
+
+def test_progress_reports_what_was_done(scan):
+    lines = []
+    Editor(scan, levels=1, prepare="remesh", target_faces=3000, progress=lines.append)
+    assert any("remeshed" in line for line in lines) and any("operators of level" in line for line in lines)
+
+
+def test_cli_edit_takes_any_mesh(tmp_path, scan, capsys):
+    mr.write_mesh(tmp_path / "scan.ply", scan)
+    assert main(["edit", str(tmp_path / "scan.ply"), str(tmp_path / "out.ply"), "--levels", "1",
+                 "--remesh", "3000", "--move", "0", "0", "0", "0.01"]) == 0
+    assert "remeshed" in capsys.readouterr().err
+    mr.write_mesh(tmp_path / "base.obj", mr.shapes.mixed_patch())
+    assert main(["edit", str(tmp_path / "base.obj"), str(tmp_path / "out2.ply"), "--levels", "1",
+                 "--subdivide"]) == 0
+    assert "subdivided" in capsys.readouterr().err
+
+
+def _sharp_cube(levels=2):
+    cube = mr.shapes.cube()
+    sharp = cube.with_sharpness(edge_sharpness=(cube.edges, np.full(cube.n_edges, creases.INFINITE)))
+    return mr.catmull_clark(sharp, levels)
+
+
+def test_sharp_features_stay_sharp_through_edits_at_every_level(tmp_path):
+    fine = _sharp_cube(2)
+    assert fine.has_creases
+    ed = Editor(fine, levels=2)
+    assert ed.coarse.has_creases and ed.coarse.n_vertices == 8
+    corner = 0
+    ed.move([corner], [0.3, 0.2, 0.1])
+    X = ed.fine.vertices
+    assert np.abs(ed.full_recompute().vertices - X).max() <= 1e-14 * fine.bbox_diagonal
+    # every fine vertex on a sharp edge of the cube lies on the straight line between the two
+    # (edited) coarse corners of that edge: the crease is kept, not rounded
+    C = ed.coarse.vertices
+    e = ed.coarse.edges
+    for a, b in e:
+        d = C[b] - C[a]
+        on = np.abs(np.cross(X - C[a], d)).max(axis=1) < 1e-12
+        t = (X[on] - C[a]) @ d / (d @ d)
+        assert on.sum() >= 5 and np.all((t > -1e-12) & (t < 1 + 1e-12))
+    # an edit one level finer, then a session round trip keeps the sharpness and the bits
+    ed.move([20], [0.0, 0.0, 0.05], level=1)
+    back = Editor.load(ed.save(tmp_path / "sharp.npz"))
+    assert np.array_equal(back.input.edge_sharpness, ed.input.edge_sharpness)
+    assert np.array_equal(back.fine.vertices, ed.fine.vertices)
+    back.undo()
+    ed.undo()
+    assert np.array_equal(back.fine.vertices, ed.fine.vertices)
