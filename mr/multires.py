@@ -190,11 +190,33 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
             if want is None and dets:
                 break
             raise TopologyError(f"level {len(dets) + 1} of {levels}: {exc}") from None
+        if prefer == "auto" and (want is None or len(dets) + 1 < want):
+            us = _deepest(cur, us, boundary)
         coarse, det = reverse_catmull_clark(cur, method, details=details, lam=lam, unsubdivision=us)
         dets.append(det)
         unsubs.append(us)
         cur = coarse
     return _finish(mesh, method, dets, unsubs, cur)
+
+
+def _deepest(mesh, us, boundary):
+    """``us``, or the other labelling where more levels are wanted and only that one can give them.
+
+    Both labellings of a quad base are Catmull–Clark connectivity (one coarse mesh is the dual
+    of the other); ``prefer="auto"`` takes the one with the smaller details, which on a noisy
+    scan can be the dual with n-gons, a mesh that cannot be reversed again. When more levels are
+    asked for, an all-quad coarse mesh is needed, so the other labelling is taken if it gives one.
+    """
+    if us.coarse.n_faces and np.all(us.coarse.face_sizes == 4):
+        return us
+    for other in ("primal", "dual"):
+        try:
+            alt = unsubdivide(mesh, prefer=other, boundary=boundary)
+        except TopologyError:
+            continue
+        if alt.coarse.n_faces and np.all(alt.coarse.face_sizes == 4):
+            return alt
+    return us
 
 
 def _finish(mesh, method, dets, unsubs, cur):

@@ -159,3 +159,14 @@ def test_default_details_are_local_and_levels_coarsest_first(semi_regular):
     assert sizes == sorted(sizes) and sizes[-1] == fine.n_vertices
     assert [u.fine.n_vertices for u in mres.unsubdivisions] == sizes[1:]
     assert [op.n_fine for op in mres.operators] == sizes[1:]
+
+
+def test_more_levels_take_the_labelling_whose_coarse_mesh_is_all_quads():
+    # a remeshed scan: "auto" alone picks the dual labelling (n-gons) on its noisy fine mesh,
+    # which cannot be reversed a second time; asking for two levels must find the quad base
+    scan = mr.datasets.load_scan("bone", target_faces=3000)
+    r = mr.semi_regular(scan, target_faces=6000, levels=2)
+    mres = decompose(r.fine, 2)
+    assert mres.levels == 2 and mres.coarse.n_faces == r.base.n_faces
+    assert np.all(mres.coarse.face_sizes == 4)
+    assert np.abs(mres.reconstruct().vertices - r.fine.vertices).max() < 1e-12 * r.fine.bbox_diagonal
