@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ._core.sparse import RowSet, row_product, segment_positions
+from ._core.sparse import RowSet, row_product, segment_positions, slice_indices
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
@@ -202,7 +202,7 @@ class VertexNormals:
         """
         changed = np.asarray(changed)
         vf = self.vertex_faces
-        faces = self._faces.unique(vf[changed].indices)
+        faces = self._faces.unique(slice_indices(vf, changed))
         self.areas[faces] = self._areas(X, faces)
         if self.quads:
             around = [c[faces] for c in self.corners]

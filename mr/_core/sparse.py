@@ -189,17 +189,37 @@ class SparseRows:
 
     def rows_of_columns(self, cols: np.ndarray) -> np.ndarray:
         """Sorted rows with a non-zero in any of ``cols``."""
-        return self.rows.unique(self.pattern[:, cols].indices)
+        return self.rows.unique(slice_indices(self.pattern, cols))
 
     def product(self, rows: np.ndarray, X: np.ndarray) -> np.ndarray:
         """``M[rows] @ X`` (bit-identical to those rows of the full product)."""
         return row_product(self.M, rows, X)
 
 
+# below this many rows a numpy gather of the slices beats scipy's indexing (its Python overhead
+# is ~0.1 ms a call); above it scipy's compiled gather is faster
+SMALL_ROWS = 2048
+
+
+def slice_indices(M, rows: np.ndarray) -> np.ndarray:
+    """The stored indices of the compressed slices ``rows`` of a CSR (CSC) matrix, concatenated:
+    the columns (rows) those rows (columns) touch, with repeats.
+
+    Examples
+    --------
+    >>> M = csr_from_triplets([0, 1, 1], [2, 0, 1], [1.0, 1.0, 1.0], (2, 3))
+    >>> slice_indices(M, np.array([1])).tolist()
+    [0, 1]
+    """
+    if rows.size < SMALL_ROWS:
+        return M.indices[segment_positions(M.indptr, rows)]
+    return (M[rows] if M.format == "csr" else M[:, rows]).indices
+
+
 def row_product(M, rows, X) -> np.ndarray:
-    """``M[rows] @ X`` for a CSR ``M``: scipy's row gather copies the rows' slices in order, so
-    the product adds the same terms in the same order as the full product (bit-identical rows);
-    work ∝ their non-zeros.
+    """``M[rows] @ X`` for a CSR ``M``: the rows' slices copied in order (numpy for a few rows,
+    scipy's row gather for many), so the product adds the same terms in the same order as the
+    full product (bit-identical rows); work ∝ their non-zeros.
 
     Examples
     --------
@@ -207,4 +227,10 @@ def row_product(M, rows, X) -> np.ndarray:
     >>> row_product(M, np.array([1]), np.ones((2, 1))).tolist()
     [[5.0]]
     """
-    return M[rows] @ X
+    if rows.size >= SMALL_ROWS:
+        return M[rows] @ X
+    ptr = M.indptr
+    pos = segment_positions(ptr, rows)
+    sub_ptr = np.zeros(rows.size + 1, np.int64)
+    np.cumsum(ptr[rows + 1] - ptr[rows], out=sub_ptr[1:])
+    return sp.csr_array((M.data[pos], M.indices[pos], sub_ptr), shape=(rows.size, M.shape[1])) @ X
