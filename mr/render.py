@@ -15,7 +15,7 @@ import numpy as np
 
 from ._core.files import atomic_path
 
-__all__ = ["render_panels", "colormap"]
+__all__ = ["render_panels", "colormap", "egl_without_display"]
 
 
 def _hex_rgb(color: str) -> np.ndarray:
@@ -100,11 +100,7 @@ def render_panels(panels, path, *, size=(300, 300), camera=None, zoom: float = 1
     ...               out, size=(160, 120)).stat().st_size > 0
     True
     """
-    import os
-
-    if not os.environ.get("DISPLAY"):
-        # no X server: take VTK's EGL window directly instead of failing over from X with a warning
-        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    egl_without_display()
     import pyvista as pv
 
     pv.OFF_SCREEN = True
@@ -147,3 +143,17 @@ def render_panels(panels, path, *, size=(300, 300), camera=None, zoom: float = 1
     with atomic_path(path, "picture") as tmp:
         _write_png(img, tmp)
     return path
+
+
+def egl_without_display() -> None:
+    """With no X server, have VTK open its EGL window directly (off-screen rendering) instead
+    of trying X first and failing over with a "bad X server connection" warning.
+
+    Examples
+    --------
+    >>> egl_without_display()
+    """
+    import os
+
+    if not os.environ.get("DISPLAY"):
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")

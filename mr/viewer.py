@@ -158,6 +158,10 @@ class Viewer:
 
     def __init__(self, editor, off_screen: bool = False, window_size=(1000, 800), *, level: int = 0,
                  brush: int = 1, levels: int = 2):
+        if off_screen:
+            from .render import egl_without_display
+
+            egl_without_display()
         import pyvista as pv
 
         from .mesh import Mesh
