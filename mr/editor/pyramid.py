@@ -44,6 +44,12 @@ class Level:
     local : bool
     scale : float
         Length scale of the frames' degeneracy test (fixed, so sub-mesh frames equal full ones).
+
+    Examples
+    --------
+    >>> lvl, X = _example_level()
+    >>> lvl.n, lvl.n_coarse
+    (26, 8)
     """
 
     def __init__(self, P, mesh, details, local: bool, scale: float):
@@ -62,7 +68,15 @@ class Level:
     # ------------------------------------------------------------------ frames
     def frames(self, rows, normals, B):
         """Tangent, bitangent, unit normal at ``rows`` (None: every vertex) of ``B`` from their
-        normal sums, as :func:`mr.geometry.detail_frames` computes them."""
+        normal sums, as :func:`mr.geometry.detail_frames` computes them.
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> t, b, n = lvl.frames(np.array([0]), lvl.normals.sums(np.array([0])), lvl.base)
+        >>> round(float(np.linalg.norm(n[0])), 12)
+        1.0
+        """
         return tangent_frames(B, normals, self.first_neighbour, self.scale, rows)
 
     def _offsets(self, rows, normals, B):
@@ -73,7 +87,14 @@ class Level:
 
     # ------------------------------------------------------------------ updates
     def evaluate(self, X):
-        """``X_{j+1}`` from ``X_j`` (n_coarse, 3) as a new array; the state is untouched."""
+        """``X_{j+1}`` from ``X_j`` (n_coarse, 3) as a new array; the state is untouched.
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> bool(np.array_equal(lvl.evaluate(X), lvl.positions))
+        True
+        """
         B = self.P.M @ X
         if not self.local:
             return B + self.details
@@ -81,7 +102,14 @@ class Level:
 
     def full(self, X) -> np.ndarray:
         """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
-        return the rows whose positions changed."""
+        return the rows whose positions changed.
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> lvl.full(X).size          # nothing moved since the last full update
+        0
+        """
         B = self.base
         B[...] = self.P.M @ X
         if self.local:
@@ -93,7 +121,16 @@ class Level:
         return changed
 
     def update(self, X, cols):
-        """Recompute the rows that ``X_j``'s changed rows ``cols`` reach; return them (sorted)."""
+        """Recompute the rows that ``X_j``'s changed rows ``cols`` reach; return them (sorted).
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> X[0] += 0.1
+        >>> rows = lvl.update(X, np.array([0]))
+        >>> bool(np.array_equal(lvl.positions, lvl.evaluate(X))), rows.size < lvl.n
+        (True, True)
+        """
         rows = self.P.rows_of_columns(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
             return self.full(X)
@@ -113,6 +150,13 @@ class Level:
         Returns the old and new detail rows; the caller propagates ``rows`` to the levels above.
         The stored positions are recomputed from the new details (equal to ``positions`` up to
         rounding, and exactly what a full recompute gives).
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> old, new = lvl.set_positions(np.array([3]), lvl.positions[[3]] + [0.0, 0.0, 0.1])
+        >>> bool(np.abs(lvl.positions[3] - lvl.evaluate(X)[3]).max() == 0)
+        True
         """
         B = self.base
         old = self.details[rows].copy()
@@ -127,10 +171,31 @@ class Level:
         return old, new
 
     def set_details(self, rows, details):
-        """Replace detail rows and the positions they give (no propagation)."""
+        """Replace detail rows and the positions they give (no propagation).
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> lvl.set_details(np.array([2]), np.zeros((1, 3)))
+        >>> bool(np.array_equal(lvl.positions[2], lvl.base[2]))
+        True
+        """
         self.details[rows] = details
         B = self.base
         if self.local:
             self.positions[rows] = B[rows] + self._offsets(rows, self.normals.sums(rows), B)
         else:
             self.positions[rows] = B[rows] + self.details[rows]
+
+
+def _example_level():
+    """A level of the CC cube with random local details, fully evaluated (for the Examples)."""
+    import mr
+
+    cube = mr.shapes.cube()
+    fine = mr.catmull_clark(cube)
+    details = np.random.default_rng(0).normal(scale=0.01, size=(fine.n_vertices, 3))
+    lvl = Level(mr.catmull_clark_matrix(cube), fine, details, True, fine.bbox_diagonal)
+    X = np.array(cube.vertices)
+    lvl.full(X)
+    return lvl, X
