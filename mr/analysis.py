@@ -100,6 +100,12 @@ class Mask:
         Exponent of ``coefficients[0]`` (kept, so the even/odd rules stay right).
     name : str
         Label for reports.
+
+    Examples
+    --------
+    >>> m = Mask(np.array([1.0, 2.0, 1.0]) / 2, first=-1, name="hat")
+    >>> m.fraction_string(), m.first, m.last
+    ('(1, 2, 1)/2', -1, 1)
     """
 
     coefficients: np.ndarray
@@ -150,12 +156,25 @@ class Mask:
         return self.coefficients[self.exponents % 2 == 1]
 
     def is_symmetric(self, tol: float = 1e-12) -> bool:
-        """True if the mask reads the same backwards (a(z) = z^s a(1/z) for some s)."""
+        """True if the mask reads the same backwards (a(z) = z^s a(1/z) for some s).
+
+        Examples
+        --------
+        >>> chaikin_mask().is_symmetric(), asymmetric_mask().is_symmetric()
+        (True, False)
+        """
         c = self.coefficients
         return bool(np.allclose(c, c[::-1], rtol=0, atol=tol * np.abs(c).sum()))
 
     def shifted(self, s: int) -> "Mask":
-        """The mask of ``z^s a(z)`` (same scheme, fine indices shifted by ``s``)."""
+        """The mask of ``z^s a(z)`` (same scheme, fine indices shifted by ``s``).
+
+        Examples
+        --------
+        >>> m = chaikin_mask().shifted(2)
+        >>> m.first, m.fraction_string()
+        (2, '(1, 3, 3, 1)/4')
+        """
         return Mask(self.coefficients, self.first + s, self.name)
 
     def __mul__(self, other: "Mask") -> "Mask":
@@ -163,16 +182,36 @@ class Mask:
         return Mask(np.convolve(self.coefficients, other.coefficients), self.first + other.first)
 
     def scaled(self, factor: float) -> "Mask":
-        """The mask of ``factor · a(z)``."""
+        """The mask of ``factor · a(z)``.
+
+        Examples
+        --------
+        >>> chaikin_mask().scaled(2).fraction_string()
+        '(1, 3, 3, 1)/2'
+        """
         return Mask(factor * self.coefficients, self.first, self.name)
 
     def isclose(self, other: "Mask", tol: float = 1e-12) -> bool:
-        """Same exponents and coefficients equal to ``tol`` (absolute)."""
+        """Same exponents and coefficients equal to ``tol`` (absolute).
+
+        Examples
+        --------
+        >>> chaikin_mask().isclose(bspline_mask(2))
+        True
+        >>> chaikin_mask().isclose(chaikin_mask().shifted(1))
+        False
+        """
         return (self.first == other.first and self.coefficients.size == other.coefficients.size
                 and bool(np.allclose(self.coefficients, other.coefficients, rtol=0, atol=tol)))
 
     def fraction_string(self) -> str:
-        """Coefficients as integers over a common power-of-two denominator, if they are dyadic."""
+        """Coefficients as integers over a common power-of-two denominator, if they are dyadic.
+
+        Examples
+        --------
+        >>> four_point_mask().fraction_string()
+        '(-1, 0, 9, 16, 9, 0, -1)/16'
+        """
         c = self.coefficients
         for p in range(0, 60):
             s = c * 2.0 ** p
@@ -182,7 +221,13 @@ class Mask:
         return "(" + ", ".join(f"{v:.6g}" for v in c) + ")"
 
     def symbol_string(self) -> str:
-        """The Laurent symbol as text, e.g. ``z^-2 (1 + 4z + 12z² + 12z³ + 3z⁴)/16``."""
+        """The Laurent symbol as text, e.g. ``z^-2 (1 + 4z + 12z² + 12z³ + 3z⁴)/16``.
+
+        Examples
+        --------
+        >>> chaikin_mask().symbol_string()
+        'z^0·(1, 3, 3, 1)/4·[1, z, z², ...]'
+        """
         return f"z^{self.first}·{self.fraction_string()}·[1, z, z², ...]"
 
     def __str__(self) -> str:
@@ -215,6 +260,13 @@ def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str
     ParameterError
         If ``P`` is not ``(2n, n)``, the column is empty, the support wraps, or the next
         column is not the same mask shifted by two rows (the matrix is then not stationary).
+
+    Examples
+    --------
+    >>> from mr import curves
+    >>> P = curves.subdivision_matrix(8, iterations=1, averaging="chasing", closed=True)
+    >>> mask_from_matrix(P).fraction_string()  # duplication + one average: the linear B-spline
+    '(1, 2, 1)/2'
     """
     P = sp.csc_array(P) if sp.issparse(P) else sp.csc_array(np.asarray(P, dtype=float))
     rows, n = P.shape
@@ -285,19 +337,38 @@ def scheme_mask(iterations: int = 1, averaging: str = "fairing", omega: float = 
 
 
 def bspline_mask(degree: int) -> Mask:
-    """Uniform B-spline of degree ``d``: ``a_j = binomial(d+1, j)/2^d`` (Pascal's triangle)."""
+    """Uniform B-spline of degree ``d``: ``a_j = binomial(d+1, j)/2^d`` (Pascal's triangle).
+
+    Examples
+    --------
+    >>> bspline_mask(3).fraction_string()
+    '(1, 4, 6, 4, 1)/8'
+    """
     d = _check_iterations(degree, "degree")
     return Mask(np.array([math.comb(d + 1, j) for j in range(d + 2)], float) / 2.0 ** d, 0,
                 f"B-spline degree {d}")
 
 
 def chaikin_mask() -> Mask:
-    """Chaikin's corner cutting, ``(1, 3, 3, 1)/4`` (the quadratic B-spline)."""
+    """Chaikin's corner cutting, ``(1, 3, 3, 1)/4`` (the quadratic B-spline).
+
+    Examples
+    --------
+    >>> chaikin_mask().coefficients.tolist()
+    [0.25, 0.75, 0.75, 0.25]
+    """
     return dataclasses.replace(bspline_mask(2), name="Chaikin")
 
 
 def four_point_mask(w: float = 1.0 / 16.0) -> Mask:
-    """Dyn-Levin-Gregory interpolating 4-point scheme, ``(-w, 0, 1/2+w, 1, 1/2+w, 0, -w)``."""
+    """Dyn-Levin-Gregory interpolating 4-point scheme, ``(-w, 0, 1/2+w, 1, 1/2+w, 0, -w)``.
+
+    Examples
+    --------
+    >>> m = four_point_mask()
+    >>> m.fraction_string(), m.first
+    ('(-1, 0, 9, 16, 9, 0, -1)/16', -3)
+    """
     return Mask(np.array([-w, 0.0, 0.5 + w, 1.0, 0.5 + w, 0.0, -w]), -3, f"4-point (w={w:g})")
 
 
@@ -305,6 +376,11 @@ def asymmetric_mask() -> Mask:
     """A non-symmetric smooth scheme, ``(1+z)³(3+z)/16 = (3, 10, 12, 6, 1)/16`` (C², Hölder ≈ 2.4).
 
     A control for the point that symmetry is not what decides smoothness: the symbol is.
+
+    Examples
+    --------
+    >>> asymmetric_mask().fraction_string()
+    '(3, 10, 12, 6, 1)/16'
     """
     return Mask(np.array([3.0, 10.0, 12.0, 6.0, 1.0]) / 16.0, -2, "asymmetric (1+z)³(3+z)/16")
 
@@ -312,12 +388,24 @@ def asymmetric_mask() -> Mask:
 # ------------------------------------------------------------------------ Laurent algebra --
 
 def affinity_sums(mask: Mask) -> tuple[float, float]:
-    """``(Σ a_even, Σ a_odd)`` by the parity of the exponent; both 1 for an affine scheme."""
+    """``(Σ a_even, Σ a_odd)`` by the parity of the exponent; both 1 for an affine scheme.
+
+    Examples
+    --------
+    >>> affinity_sums(chaikin_mask())
+    (1.0, 1.0)
+    """
     return float(mask.even.sum()), float(mask.odd.sum())
 
 
 def is_affine(mask: Mask, tol: float = 1e-12) -> bool:
-    """Affinity, necessary for convergence: ``Σ a_even = Σ a_odd = 1`` (Appendix A)."""
+    """Affinity, necessary for convergence: ``Σ a_even = Σ a_odd = 1`` (Appendix A).
+
+    Examples
+    --------
+    >>> is_affine(chaikin_mask()), is_affine(chaikin_mask().scaled(2))
+    (True, False)
+    """
     e, o = affinity_sums(mask)
     return abs(e - 1.0) <= tol and abs(o - 1.0) <= tol
 
@@ -337,6 +425,14 @@ def divide_by_one_plus_z(mask: Mask, tol: float = DIVISION_TOL) -> tuple[Mask | 
         The quotient (same first exponent) if ``|r| <= tol · Σ|a|``, else None.
     r : float
         The remainder ``p(-1)`` of ``p = mask.polynomial`` (``a(-1) = (-1)^first r``).
+
+    Examples
+    --------
+    >>> q, r = divide_by_one_plus_z(chaikin_mask())
+    >>> q.fraction_string(), round(r, 12)
+    ('(1, 2, 1)/4', 0.0)
+    >>> divide_by_one_plus_z(Mask(np.array([1.0, 1.0, 1.0]) / 3))[0] is None
+    True
     """
     c = mask.coefficients
     # p(-1) evaluated directly is the exact remainder; the quotient comes from the recurrence
@@ -349,7 +445,14 @@ def divide_by_one_plus_z(mask: Mask, tol: float = DIVISION_TOL) -> tuple[Mask | 
 
 
 def factorize(mask: Mask, tol: float = DIVISION_TOL) -> tuple[int, Mask]:
-    """Maximal ``N`` with ``a(z) = (1+z)^N b(z)``; returns ``(N, b)``."""
+    """Maximal ``N`` with ``a(z) = (1+z)^N b(z)``; returns ``(N, b)``.
+
+    Examples
+    --------
+    >>> N, b = factorize(chaikin_mask())  # (1+z)^3 / 4
+    >>> N, b.fraction_string()
+    (3, '(1)/4')
+    """
     N, b = 0, mask
     while True:
         q, _ = divide_by_one_plus_z(b, tol)
@@ -363,6 +466,13 @@ def difference_mask(mask: Mask, n: int = 1, tol: float = DIVISION_TOL) -> Mask |
 
     ``n = 1`` is the plain difference scheme ``q = a/(1+z)`` (``Δ S_a = S_q Δ``, Eq. 22);
     ``S_a`` is ``C^{n-1}`` iff ``S_{c_n}`` is contractive. None if ``(1+z)^n`` does not divide.
+
+    Examples
+    --------
+    >>> difference_mask(chaikin_mask()).fraction_string()
+    '(1, 2, 1)/4'
+    >>> difference_mask(chaikin_mask(), 4) is None  # only three factors (1+z)
+    True
     """
     b = mask
     for _ in range(int(n)):
@@ -373,7 +483,14 @@ def difference_mask(mask: Mask, n: int = 1, tol: float = DIVISION_TOL) -> Mask |
 
 
 def power_symbol(mask: Mask, L: int) -> Mask:
-    """``q^{[L]}(z) = q(z) q(z²) ··· q(z^{2^{L-1}})``, the symbol of ``S_q^L``."""
+    """``q^{[L]}(z) = q(z) q(z²) ··· q(z^{2^{L-1}})``, the symbol of ``S_q^L``.
+
+    Examples
+    --------
+    >>> q = difference_mask(chaikin_mask())
+    >>> power_symbol(q, 2).fraction_string()
+    '(1, 2, 3, 4, 3, 2, 1)/16'
+    """
     c, first = np.array([1.0]), 0
     for _ in range(int(L)):
         # q^{[l+1]}(z) = q(z) · q^{[l]}(z²): upsample the long factor, convolve with the short one
@@ -392,6 +509,11 @@ def scheme_norms(mask: Mask, max_level: int = 10) -> np.ndarray:
     Returns
     -------
     (max_level,) float
+
+    Examples
+    --------
+    >>> scheme_norms(difference_mask(chaikin_mask()), 3).tolist()
+    [0.5, 0.25, 0.125]
     """
     out = np.empty(int(max_level))
     c, first = np.array([1.0]), 0
@@ -406,12 +528,24 @@ def scheme_norms(mask: Mask, max_level: int = 10) -> np.ndarray:
 
 
 def is_contractive(mask: Mask, max_level: int = 10) -> bool:
-    """True if ``‖S_q^L‖∞ < 1`` for some ``L <= max_level``."""
+    """True if ``‖S_q^L‖∞ < 1`` for some ``L <= max_level``.
+
+    Examples
+    --------
+    >>> is_contractive(difference_mask(chaikin_mask())), is_contractive(chaikin_mask())
+    (True, False)
+    """
     return bool(scheme_norms(mask, max_level).min() < 1.0 - 1e-12)
 
 
 def is_convergent(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL) -> bool:
-    """Uniform convergence: affine and ``a/(1+z)`` contractive (for some ``L <= max_level``)."""
+    """Uniform convergence: affine and ``a/(1+z)`` contractive (for some ``L <= max_level``).
+
+    Examples
+    --------
+    >>> is_convergent(chaikin_mask()), is_convergent(chaikin_mask().scaled(2))
+    (True, False)
+    """
     if not is_affine(mask):
         return False
     q = difference_mask(mask, 1, tol)
@@ -425,6 +559,11 @@ def continuity_order(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL)
     m-th derivative scheme ``2^m a/(1+z)^m`` converges). Contractivity is tested for
     ``L <= max_level``, so this is a certified lower bound; it is exact whenever the first
     failing ``m`` fails for lack of a factor ``(1+z)`` (as for all of the paper's schemes).
+
+    Examples
+    --------
+    >>> continuity_order(chaikin_mask()), continuity_order(bspline_mask(3))
+    (1, 2)
     """
     if not is_affine(mask):
         return -1
@@ -452,6 +591,12 @@ def holder_exponent(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL) 
         The best bound over ``n`` (nan if the scheme does not converge).
     rho : (N,) float
         ``ρ_n`` for ``n = 1..N``.
+
+    Examples
+    --------
+    >>> alpha, rho = holder_exponent(chaikin_mask())
+    >>> round(alpha, 6), rho.round(6).tolist()
+    (2.0, [0.5, 0.5, 1.0])
     """
     if not is_affine(mask):
         return math.nan, np.array([])
@@ -471,6 +616,11 @@ def holder_from_data(mask: Mask, levels: int = 12, tol: float = DIVISION_TOL) ->
     ``d_L = ‖Δ^N f^L‖∞``, returns the observed rate ``β = log2(d_{L-1}/d_L)`` at the last level,
     which tends to ``min(α, N)``. It is one data set's rate, so it estimates the exponent from
     above where :func:`holder_exponent` bounds it from below.
+
+    Examples
+    --------
+    >>> round(holder_from_data(chaikin_mask()), 6)
+    2.0
     """
     N, b = factorize(mask, tol)
     if N == 0:
@@ -499,6 +649,13 @@ def linear_speed_ratio(mask: Mask, levels: int = 8, tol: float = DIVISION_TOL) -
     Returns
     -------
     (levels,) float
+
+    Examples
+    --------
+    >>> linear_speed_ratio(chaikin_mask(), 3).round(6).tolist()  # C^1: uniform speed
+    [1.0, 1.0, 1.0]
+    >>> bool(linear_speed_ratio(scheme_mask(1, "fairing", 0.25), 3)[-1] > 1)  # the paper's k = 1
+    True
     """
     q = difference_mask(mask, 1, tol)
     if q is None:
@@ -527,6 +684,13 @@ def apply_mask(points, mask: Mask, levels: int = 1) -> np.ndarray:
     Returns
     -------
     (2^levels n, d) float
+
+    Examples
+    --------
+    >>> square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    >>> fine = apply_mask(square, chaikin_mask())
+    >>> fine.shape, fine[:2].tolist()
+    ((8, 2), [[0.0, 0.75], [0.0, 0.25]])
     """
     x = np.asarray(points, dtype=float)
     squeeze = x.ndim == 1
@@ -576,6 +740,12 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
     -------
     (levels + 1,) float
         Max turning angle in radians of the control polygon and of each level.
+
+    Examples
+    --------
+    >>> square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    >>> np.degrees(turning_angles(square, 3, chaikin_mask())).round(1).tolist()
+    [90.0, 45.0, 26.6, 14.0]
     """
     x = np.asarray(points, dtype=float)
     if x.ndim != 2 or x.shape[0] < 3:
@@ -599,7 +769,13 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
 
 
 def angle_decay_rate(angles, last: int = 4) -> float:
-    """Mean decay ratio per level over the last ``last`` levels, ``(θ_L/θ_{L-last})^{1/last}``."""
+    """Mean decay ratio per level over the last ``last`` levels, ``(θ_L/θ_{L-last})^{1/last}``.
+
+    Examples
+    --------
+    >>> round(angle_decay_rate([1.0, 0.5, 0.25, 0.125, 0.0625]), 6)
+    0.5
+    """
     a = np.asarray(angles, dtype=float)
     last = min(int(last), a.size - 1)
     return float((a[-1] / a[-1 - last]) ** (1.0 / last))
@@ -611,6 +787,11 @@ def test_polygons(seed: int = 7) -> dict[str, np.ndarray]:
     Returns
     -------
     dict name -> (n, 2) float
+
+    Examples
+    --------
+    >>> {name: p.shape for name, p in test_polygons().items()}
+    {'square': (4, 2), 'random': (9, 2), 'star': (10, 2)}
     """
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     # random polygon: sorted random angles, random radii (simple, but with uneven edges and
@@ -632,7 +813,16 @@ test_polygons.__test__ = False  # not a pytest test despite the name
 
 @dataclasses.dataclass
 class SchemeReport:
-    """What :func:`analyze` finds about a scheme. ``str(report)`` is a readable table."""
+    """What :func:`analyze` finds about a scheme. ``str(report)`` is a readable table.
+
+    Examples
+    --------
+    >>> report = analyze(chaikin_mask())
+    >>> report.convergent, report.continuity, report.factors
+    (True, 1, 3)
+    >>> print(str(report).splitlines()[0])
+    scheme                  Chaikin
+    """
 
     mask: Mask
     affine: bool
@@ -689,6 +879,12 @@ def analyze(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL,
     Returns
     -------
     SchemeReport
+
+    Examples
+    --------
+    >>> report = analyze(four_point_mask())
+    >>> report.symmetric, report.factors, report.continuity
+    (True, 4, 1)
     """
     if not isinstance(mask, Mask):
         mask = Mask(np.asarray(mask, dtype=float))
@@ -752,6 +948,14 @@ def new_scheme_table(iterations: Sequence[int] = (1, 2, 3, 4), orders: Sequence[
     -------
     str
         Markdown (header + one row per scheme).
+
+    Examples
+    --------
+    >>> table = new_scheme_table(iterations=(1,), orders=("12",), omegas=(0.25,), levels=4, max_level=4)
+    >>> len(table.splitlines())  # header, rule, one scheme
+    3
+    >>> table.splitlines()[2].startswith("| 1 | 12 | 1/4 |")
+    True
     """
     head = ["k", "order", "ω"] + [c.format(levels=levels) for c in _COLUMNS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -767,7 +971,14 @@ def new_scheme_table(iterations: Sequence[int] = (1, 2, 3, 4), orders: Sequence[
 
 def reference_table(levels: int = 10, max_level: int = 10) -> str:
     """Markdown table of known schemes, the tool's calibration: B-splines (chasing game),
-    Chaikin, the 4-point scheme."""
+    Chaikin, the 4-point scheme.
+
+    Examples
+    --------
+    >>> rows = reference_table(levels=4, max_level=4).splitlines()
+    >>> len(rows), rows[7].split(" | ")[0]
+    (10, '| Chaikin')
+    """
     head = ["scheme", "mask"] + [c.format(levels=levels) for c in _COLUMNS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     masks = ([scheme_mask(k, "chasing") for k in range(1, 6)]

@@ -292,6 +292,14 @@ def vertex_coloring(mesh, method: str = "bipartite", *, seed: int = 0) -> np.nda
     labels : (n,) int64
         Colour of each vertex, 0..K-1; no edge joins two vertices with the same colour.
         Isolated vertices get colour 0.
+
+    Examples
+    --------
+    >>> import mr
+    >>> vertex_coloring(mr.shapes.cube()).tolist()  # red/green: no edge joins equal colours
+    [0, 1, 1, 0, 1, 0, 0, 1]
+    >>> sorted(vertex_coloring(mr.shapes.tetrahedron(), "greedy").tolist())
+    [0, 1, 2, 3]
     """
     seed = _check_seed(seed)
     if method == "bipartite":
@@ -325,6 +333,12 @@ def check_coloring(mesh, labels) -> np.ndarray:
     ------
     ParameterError
         Wrong shape, non-integer values, or an edge whose two ends share a label (named).
+
+    Examples
+    --------
+    >>> import mr
+    >>> check_coloring(mr.shapes.cube(), [0, 5, 5, 0, 5, 0, 0, 5]).tolist()
+    [0, 1, 1, 0, 1, 0, 0, 1]
     """
     edges, n = _edges_of(mesh)
     try:
@@ -379,6 +393,11 @@ def color_classes(labels) -> list[np.ndarray]:
     Returns
     -------
     list of K int64 arrays (sorted vertex indices)
+
+    Examples
+    --------
+    >>> [c.tolist() for c in color_classes(np.array([0, 1, 1, 0, 1, 0, 0, 1]))]
+    [[0, 3, 5, 6], [1, 2, 4, 7]]
     """
     labels = np.asarray(labels, np.int64)
     if labels.size == 0:

@@ -228,6 +228,15 @@ class VertexRules:
         Weights of the four masks.
     sharp_parent, sharp_child : (E,) bool
         Edges sharp at this level (``s > 0``, boundary edges always) and in the children.
+
+    Examples
+    --------
+    >>> import mr
+    >>> r = vertex_rules(mr.shapes.grid(3, 3))  # boundary edges are sharp
+    >>> int(r.smooth.sum()), int(r.crease_parent.sum())  # 4 interior, 12 boundary vertices
+    (4, 12)
+    >>> bool(np.allclose(r.smooth + r.crease_parent + r.crease_child + r.corner, 1.0))
+    True
     """
 
     def __init__(self, parent, child, weight, sharp_parent, sharp_child):

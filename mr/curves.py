@@ -166,6 +166,13 @@ def laplacian_operator(n, closed=True):
     K : (n, n) csr_array
         Symmetric for closed curves; singular in both cases (constants are in its null space
         for closed curves, ``K`` has zero end rows for open ones).
+
+    Examples
+    --------
+    >>> laplacian_operator(4).toarray().tolist()
+    [[1.0, -0.5, 0.0, -0.5], [-0.5, 1.0, -0.5, 0.0], [0.0, -0.5, 1.0, -0.5], [-0.5, 0.0, -0.5, 1.0]]
+    >>> laplacian_operator(4, closed=False).toarray()[0].tolist()  # fixed end: zero row
+    [0.0, 0.0, 0.0, 0.0]
     """
     n, closed = _check_curve(n, closed, 3)
     rows = np.arange(n) if closed else np.arange(1, n - 1)
@@ -223,6 +230,11 @@ def chasing_game_matrix(n, closed=True):
     S_c : (n, n) csr_array
         Closed: singular for even n (the alternating vector is in its null space). Open:
         invertible, but its inverse is a full upper triangle (no local mask, §3.2).
+
+    Examples
+    --------
+    >>> (2 * chasing_game_matrix(4).toarray()).astype(int).tolist()
+    [[1, 1, 0, 0], [0, 1, 1, 0], [0, 0, 1, 1], [1, 0, 0, 1]]
     """
     n, closed = _check_curve(n, closed, 2)
     if closed:
@@ -280,6 +292,15 @@ def block_diagonal_factors(a, b, n):
     ``F1 F2`` is :func:`block_bidiagonal` with ``R = a[:,0] b[1,:]ᵀ`` and
     ``R' = a[:,1] b[0,:]ᵀ``. If both blocks are invertible, ``(F1 F2)⁻¹ = F2⁻¹ F1⁻¹`` is again
     a product of block-diagonal factors (blocks ``b⁻¹``, ``a⁻¹``), hence banded.
+
+    Examples
+    --------
+    >>> a = [[0.5, 0.5], [0.0, 1.0]]
+    >>> F1, F2 = block_diagonal_factors(a, a, 4)
+    >>> (2 * F1.toarray()).astype(int).tolist()
+    [[1, 1, 0, 0], [0, 2, 0, 0], [0, 0, 1, 1], [0, 0, 0, 2]]
+    >>> (2 * F2.toarray()).astype(int).tolist()  # the last block wraps to (3, 0)
+    [[2, 0, 0, 0], [0, 1, 1, 0], [0, 0, 2, 0], [1, 0, 0, 1]]
     """
     a = _block(a, "a")
     b = _block(b, "b")
@@ -312,6 +333,14 @@ def block_bidiagonal(R, R_prime, n):
     M : (n, n) csr_array
         Rows ``(2k, 2k+1)`` hold ``R`` on columns ``(2k-1, 2k)`` and ``R'`` on columns
         ``(2k+1, 2k+2)`` (indices mod n).
+
+    Examples
+    --------
+    >>> a = np.array([[0.5, 0.5], [0.0, 1.0]])
+    >>> R, R_prime = np.outer(a[:, 0], a[1, :]), np.outer(a[:, 1], a[0, :])
+    >>> F1, F2 = block_diagonal_factors(a, a, 4)
+    >>> bool(np.allclose(block_bidiagonal(R, R_prime, 4).toarray(), (F1 @ F2).toarray()))
+    True
     """
     R = _block(R, "R")
     Rp = _block(R_prime, "R_prime")
@@ -360,6 +389,12 @@ def has_banded_inverse(a, b, tol=1e-12):
     conditions carry the test here. The rank conditions are what decide whether a *given*
     block-bidiagonal matrix factors at all — see :func:`factor_block_bidiagonal`. When the
     determinants vanish, ``F1 F2`` is singular (no inverse at all).
+
+    Examples
+    --------
+    >>> a = [[0.5, 0.5], [0.0, 1.0]]
+    >>> has_banded_inverse(a, a), has_banded_inverse([[1, 1], [1, 1]], a)  # det = 0: singular
+    (True, False)
     """
     a = _block(a, "a")
     b = _block(b, "b")
@@ -394,6 +429,15 @@ def factor_block_bidiagonal(R, R_prime, tol=1e-12):
     ParameterError
         If ``rank R ≠ 1`` or ``rank R' ≠ 1`` or the resulting ``det a`` or ``det b`` is zero:
         then the matrix has no banded inverse (it is singular, or its inverse is not banded).
+
+    Examples
+    --------
+    >>> a0 = np.array([[0.5, 0.5], [0.0, 1.0]])
+    >>> R, R_prime = np.outer(a0[:, 0], a0[1, :]), np.outer(a0[:, 1], a0[0, :])
+    >>> a, b = factor_block_bidiagonal(R, R_prime)
+    >>> F1, F2 = block_diagonal_factors(a, b, 6)
+    >>> bool(np.allclose((F1 @ F2).toarray(), block_bidiagonal(R, R_prime, 6).toarray()))
+    True
     """
     R = _block(R, "R")
     Rp = _block(R_prime, "R_prime")
@@ -433,6 +477,12 @@ def corner_cutting_atoms(n):
     Returns
     -------
     F1, F2 : (n, n) csr_array
+
+    Examples
+    --------
+    >>> F1, F2 = corner_cutting_atoms(4)
+    >>> (2 * F1.toarray()).astype(int).tolist()  # even points to the midpoint with the next
+    [[1, 1, 0, 0], [0, 2, 0, 0], [0, 0, 1, 1], [0, 0, 0, 2]]
     """
     return block_diagonal_factors(CORNER_CUTTING_BLOCK, CORNER_CUTTING_BLOCK, n)
 
@@ -458,6 +508,15 @@ def colour_classes(n, closed=True):
         neighbours. Class 1: even points; class 2: odd points; for closed curves with odd n,
         class 1 stops at ``n-3`` and class 3 is the single vertex ``n-1`` (see module notes).
         Open curves: end points belong to no class (fixed).
+
+    Examples
+    --------
+    >>> [idx.tolist() for idx, left, right in colour_classes(6)]
+    [[0, 2, 4], [1, 3, 5]]
+    >>> [idx.tolist() for idx, left, right in colour_classes(7)]  # odd n: a third class
+    [[0, 2, 4], [1, 3, 5], [6]]
+    >>> [idx.tolist() for idx, left, right in colour_classes(6, closed=False)]  # ends fixed
+    [[2, 4], [1, 3]]
     """
     n, closed = _check_curve(n, closed, 3)
     i = np.arange(n)
@@ -532,6 +591,13 @@ def fairing_matrices(n, omega=0.25, closed=True):
         ``(S1, S2)``; for a closed curve with odd n, ``(S1, S2, S3)`` where ``S3`` moves only
         vertex ``n-1`` (the third colour class). ``S_c`` is the identity except on its class's
         rows, which are ``ω e_{i-1} + (1-2ω) e_i + ω e_{i+1}``.
+
+    Examples
+    --------
+    >>> len(fairing_matrices(6)), len(fairing_matrices(7))
+    (2, 3)
+    >>> (4 * fairing_matrices(6)[0].toarray()[0]).tolist()  # row 0 of S1 at omega = 1/4
+    [2.0, 1.0, 0.0, 0.0, 0.0, 1.0]
     """
     n, closed = _check_curve(n, closed)
     w = _check_omega(omega)
@@ -575,6 +641,12 @@ def fairing_matrix(n, omega=0.25, closed=True, order="12"):
     S : (n, n) csr_array
         Closed, even n, order "12": even rows ``[ω², (1-2ω)ω, 1-2ω+2ω², (1-2ω)ω, ω²]``, odd rows
         ``[ω, 1-2ω, ω]``; at ω = 1/4 this is Eq. 16. Cyclic bandwidth 2 for every even n.
+
+    Examples
+    --------
+    >>> S = fairing_matrix(6)
+    >>> (16 * S.toarray()[:2]).tolist()  # Eq. 16: even row, odd row
+    [[10.0, 2.0, 1.0, 0.0, 1.0, 2.0], [4.0, 8.0, 4.0, 0.0, 0.0, 0.0]]
     """
     n, closed = _check_curve(n, closed)
     w = _check_omega(omega)
@@ -599,6 +671,14 @@ def fairing_inverse(n, omega=0.25, closed=True, order="12"):
     S_inv : (n, n) csr_array
         Closed, even n, order "12", with ``c = 1-2ω``: even rows ``[-ω, 1, -ω]/c``, odd rows
         ``[ω², -ω, c + 2ω², -ω, ω²]/c²``. Cyclic bandwidth 2 for every even n.
+
+    Examples
+    --------
+    >>> S_inv = fairing_inverse(6)
+    >>> bool(np.allclose((fairing_matrix(6) @ S_inv).toarray(), np.eye(6)))
+    True
+    >>> (2 * S_inv.toarray()[0]).tolist()  # even row [-ω, 1, -ω]/(1-2ω)
+    [4.0, -1.0, 0.0, 0.0, 0.0, -1.0]
     """
     n, closed = _check_curve(n, closed)
     w = _check_omega(omega)
@@ -619,6 +699,13 @@ def cyclic_bandwidth(A, tol=0.0):
     -------
     int
         0 for a diagonal (or zero) matrix.
+
+    Examples
+    --------
+    >>> cyclic_bandwidth(fairing_matrix(6)), cyclic_bandwidth(fairing_inverse(6))
+    (2, 2)
+    >>> cyclic_bandwidth(np.eye(4))
+    0
     """
     C = sp.coo_array(A)
     n = C.shape[0]
@@ -824,6 +911,13 @@ def energy(points, closed=True):
     Returns
     -------
     float
+
+    Examples
+    --------
+    >>> energy([0.0, 1.0, 0.0, 1.0])  # closed: four second differences of size 2
+    16.0
+    >>> energy(np.arange(6.0), closed=False)  # a straight line is perfectly fair
+    0.0
     """
     closed = check_flag(closed, "closed")
     X, _ = _as_points(points, 3)
@@ -870,11 +964,25 @@ class CurveFairing:
         self._S_inv = _product(self.n, self.omega, self.closed, self.order, inverse=True)
 
     def matrix(self):
-        """``S`` : (n, n) csr_array (a copy)."""
+        """``S`` : (n, n) csr_array (a copy).
+
+        Examples
+        --------
+        >>> S = CurveFairing(6).matrix()
+        >>> S.shape, bool(np.allclose(S.toarray(), fairing_matrix(6).toarray()))
+        ((6, 6), True)
+        """
         return self._S.copy()
 
     def inverse_matrix(self):
-        """``S⁻¹`` : (n, n) csr_array in closed form (a copy)."""
+        """``S⁻¹`` : (n, n) csr_array in closed form (a copy).
+
+        Examples
+        --------
+        >>> cf = CurveFairing(6)
+        >>> bool(np.allclose((cf.matrix() @ cf.inverse_matrix()).toarray(), np.eye(6)))
+        True
+        """
         return self._S_inv.copy()
 
     def _run(self, M, points, iterations):
@@ -890,11 +998,25 @@ class CurveFairing:
         return _finish(Y, squeeze)
 
     def apply(self, points, iterations=1):
-        """``S^iterations @ points`` for (n, d) or (n,) points; a new array."""
+        """``S^iterations @ points`` for (n, d) or (n,) points; a new array.
+
+        Examples
+        --------
+        >>> CurveFairing(6).apply(np.arange(6.0)).tolist()
+        [1.125, 1.0, 2.0, 3.0, 3.625, 3.5]
+        """
         return self._run(self._S, points, iterations)
 
     def inverse(self, points, iterations=1):
-        """``S^-iterations @ points`` for (n, d) or (n,) points; a new array."""
+        """``S^-iterations @ points`` for (n, d) or (n,) points; a new array.
+
+        Examples
+        --------
+        >>> cf = CurveFairing(6)
+        >>> x = np.arange(6.0)
+        >>> bool(np.allclose(cf.inverse(cf.apply(x, iterations=2), iterations=2), x))
+        True
+        """
         return self._run(self._S_inv, points, iterations)
 
 
@@ -1002,6 +1124,12 @@ def unfair_grid(grid, omega=0.25, iterations=1, interpolating=True, order="12"):
     """Undo :func:`fair_grid` exactly (per step: undo v, then undo u, each with local S⁻¹).
 
     Parameters and returns as in :func:`fair_grid`.
+
+    Examples
+    --------
+    >>> Z = np.arange(25.0).reshape(5, 5) ** 2
+    >>> bool(np.allclose(unfair_grid(fair_grid(Z, 0.25)), Z))
+    True
     """
     return _grid(grid, omega, iterations, interpolating, order, inverse=True)
 

@@ -8,26 +8,76 @@ __all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError", "Con
 
 
 class MeshError(ValueError):
-    """Bad input to mr: invalid geometry, topology, parameters or files."""
+    """Bad input to mr: invalid geometry, topology, parameters or files.
+
+    Examples
+    --------
+    >>> import mr
+    >>> try:
+    ...     mr.read_mesh("mesh.xyz")
+    ... except MeshError as e:  # every mr input error, also a ValueError
+    ...     print(type(e).__name__, isinstance(e, ValueError))
+    MeshFileError True
+    """
 
 
 class TopologyError(MeshError):
     """The mesh connectivity does not allow the operation (non-manifold, no subdivision
-    connectivity, odd cycle where a 2-colouring is needed, ...)."""
+    connectivity, odd cycle where a 2-colouring is needed, ...).
+
+    Examples
+    --------
+    >>> import mr
+    >>> try:
+    ...     mr.vertex_coloring(mr.shapes.tetrahedron())  # triangles: no red/green split
+    ... except TopologyError as e:
+    ...     print(str(e)[:35])
+    the mesh graph is not bipartite (no
+    """
 
 
 class ParameterError(MeshError):
-    """A numeric or string parameter is out of its documented range."""
+    """A numeric or string parameter is out of its documented range.
+
+    Examples
+    --------
+    >>> import mr, numpy as np
+    >>> try:
+    ...     mr.curves.fair(np.arange(8.0), 2.0)
+    ... except ParameterError as e:
+    ...     print(e)
+    omega must lie in [0, 1/2) (the curve omega of Eq. 14), got 2.0
+    """
 
 
 class MeshFileError(MeshError):
-    """A mesh file cannot be read or written (unknown format, truncated, garbage)."""
+    """A mesh file cannot be read or written (unknown format, truncated, garbage).
+
+    Examples
+    --------
+    >>> import mr
+    >>> try:
+    ...     mr.read_mesh("mesh.xyz")
+    ... except MeshFileError as e:
+    ...     print(str(e)[:33])
+    unsupported mesh format '.xyz' fo
+    """
 
 
 class ConditioningWarning(UserWarning):
     """An operation is exact in exact arithmetic but its inverse amplifies rounding so much
     that a round trip cannot meet 1e-9 relative (fairing with ω near 1 or many iterations,
-    exact reverse Catmull–Clark near valence 3). The message gives the estimated factor."""
+    exact reverse Catmull–Clark near valence 3). The message gives the estimated factor.
+
+    Examples
+    --------
+    >>> import warnings, mr, numpy as np
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     _ = mr.curves.unfair(np.arange(8.0), 0.25, iterations=20, closed=False)
+    >>> [w.category.__name__ for w in caught]
+    ['ConditioningWarning']
+    """
 
 
 #: Relative round-trip error above which an operation warns with :class:`ConditioningWarning`.

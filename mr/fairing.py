@@ -665,6 +665,17 @@ class LocalFairing(_FairingBase):
         Returns
         -------
         (n, d) float64
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.torus(4, 4)
+        >>> op = LocalFairing(m, 0.5)
+        >>> V = op.step(m.vertices, 0)  # only class 0 moves
+        >>> np.flatnonzero(np.abs(V - m.vertices).max(axis=1) > 0).tolist() == op.classes[0].tolist()
+        True
+        >>> bool(np.allclose(op.step(V, 0, inverse=True), m.vertices))
+        True
         """
         X, squeeze = self._positions(V)
         k = check_int(k, "class index k", 0, len(self.classes) - 1)

@@ -181,11 +181,28 @@ class VertexNormals:
         return face_vector_areas(sub, X)
 
     def evaluate(self, X) -> np.ndarray:
-        """(n, 3) normal sums for positions ``X``, leaving the stored state alone."""
+        """(n, 3) normal sums for positions ``X``, leaving the stored state alone.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.grid(2, 2)  # flat in z = 0, unit square
+        >>> VertexNormals(m).evaluate(m.vertices)[:2].tolist()  # corner: one quad, edge: two
+        [[0.0, 0.0, 0.5], [0.0, 0.0, 1.0]]
+        """
         return self.vertex_faces @ self._areas(X, None)
 
     def full(self, X) -> np.ndarray:
-        """(n, 3) normal sums of every vertex for positions ``X`` (n, 3); stores the face areas."""
+        """(n, 3) normal sums of every vertex for positions ``X`` (n, 3); stores the face areas.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.grid(2, 2)
+        >>> S = VertexNormals(m).full(m.vertices)
+        >>> S.shape, S[4].tolist()  # the middle vertex: all four quads
+        ((9, 3), [0.0, 0.0, 2.0])
+        """
         self.areas = self._areas(X, None)
         return self.vertex_faces @ self.areas
 
@@ -199,6 +216,16 @@ class VertexNormals:
             ``changed``, and ``changed`` itself).
         sums : (k, 3) float64
             Their new normal sums.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.grid(2, 2)
+        >>> N = VertexNormals(m); _ = N.full(m.vertices)
+        >>> X = m.vertices.copy(); X[4, 2] += 0.5
+        >>> rows, sums = N.update(X, np.array([4]))
+        >>> rows.tolist(), bool(np.array_equal(sums, VertexNormals(m).full(X)[rows]))
+        ([0, 1, 2, 3, 4, 5, 6, 7, 8], True)
         """
         changed = np.asarray(changed)
         vf = self.vertex_faces
@@ -212,12 +239,27 @@ class VertexNormals:
         return rows, self.sums(rows)
 
     def sums(self, rows) -> np.ndarray:
-        """(k, 3) normal sums of vertices ``rows`` from the stored face areas."""
+        """(k, 3) normal sums of vertices ``rows`` from the stored face areas.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.grid(2, 2)
+        >>> N = VertexNormals(m); _ = N.full(m.vertices)
+        >>> N.sums(np.array([0, 4])).tolist()
+        [[0.0, 0.0, 0.5], [0.0, 0.0, 2.0]]
+        """
         return row_product(self.vertex_faces, rows, self.areas)
 
     @staticmethod
     def unit(sums) -> np.ndarray:
-        """Unit normals from sums (zero where a sum vanishes), as shading wants them."""
+        """Unit normals from sums (zero where a sum vanishes), as shading wants them.
+
+        Examples
+        --------
+        >>> VertexNormals.unit(np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]])).tolist()
+        [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]
+        """
         ln = np.sqrt(np.einsum("ij,ij->i", sums, sums))
         return np.divide(sums, ln[:, None], out=np.zeros_like(sums), where=ln[:, None] > 0)
 

@@ -534,11 +534,27 @@ class Viewer:
         self._show_status()
 
     def brush_up(self):
-        """Brush radius + 1 ring (keys ``+``, ``=``)."""
+        """Brush radius + 1 ring (keys ``+``, ``=``).
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.brush_up(); v.brush
+        2
+        >>> v.plotter.close()
+        """
         self.set_brush(self.brush + 1)
 
     def brush_down(self):
-        """Brush radius − 1 ring (key ``-``)."""
+        """Brush radius − 1 ring (key ``-``).
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.set_brush(3); v.brush_down(); v.brush
+        2
+        >>> v.brush_down(); v.brush_down(); v.brush  # at least 1
+        1
+        >>> v.plotter.close()
+        """
         self.set_brush(self.brush - 1)
 
     def _replay(self, step, stack, other):
@@ -657,6 +673,12 @@ class Viewer:
         """Open the window and block until it is closed (not off screen).
 
         Starts the repeating timer that applies a pending drag position (:data:`TIMER_MS`).
+
+        Examples
+        --------
+        >>> v = _example_viewer()
+        >>> v.show()  # off screen: renders once and returns at once
+        >>> v.plotter.close()
         """
         iren = self.plotter.iren
         if iren is not None and self._timer is None:

@@ -125,6 +125,14 @@ def rect_bandwidth(M, cyclic=True, factor=None, tol=0.0):
     int
         ``max |i - k j|`` over non-zeros for tall ``M`` (``R >= C``), ``max |k i - j|`` for wide ``M``
         (cyclic: ``min(d mod L, L - d mod L)`` with ``L = max(R, C)``); 0 for a zero matrix.
+
+    Examples
+    --------
+    >>> bank = chaikin(4)
+    >>> rect_bandwidth(bank.P), rect_bandwidth(bank.P, cyclic=False)  # the wrap-around entry
+    (2, 7)
+    >>> rect_bandwidth(np.eye(4))
+    0
     """
     C = sp.coo_array(M)
     R, Cn = C.shape
@@ -170,6 +178,12 @@ class Filters:
         Periodic (cyclic bandwidth) or open.
     name : str
         Human-readable description ("chaikin", "cubic_bspline+S(0.25)", ...).
+
+    Examples
+    --------
+    >>> bank = chaikin(4)
+    >>> bank.A.shape, bank.B.shape, bank.P.shape, bank.Q.shape, bank.name
+    ((4, 8), (4, 8), (8, 4), (8, 4), 'chaikin')
     """
 
     A: sp.csr_array
@@ -217,13 +231,27 @@ class Filters:
             Coarse points ``A F``.
         D : (N - m, d) ndarray
             Details ``B F``.
+
+        Examples
+        --------
+        >>> C, D = chaikin(4).decompose(np.arange(8.0))
+        >>> C.tolist(), D.tolist()
+        ([3.5, 1.5, 3.5, 5.5], [-4.0, 0.0, 0.0, 0.0])
         """
         X, squeeze = _as_points(F, self.n_fine, "F")
         C, D = self.A @ X, self.B @ X
         return (C[:, 0], D[:, 0]) if squeeze else (C, D)
 
     def reconstruct(self, C, D):
-        """``F = P C + Q D`` : (N, d) ndarray (exact inverse of :meth:`decompose`)."""
+        """``F = P C + Q D`` : (N, d) ndarray (exact inverse of :meth:`decompose`).
+
+        Examples
+        --------
+        >>> bank = chaikin(4)
+        >>> C, D = bank.decompose(np.arange(8.0))
+        >>> bank.reconstruct(C, D).tolist()
+        [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+        """
         Xc, squeeze = _as_points(C, self.n_coarse, "C")
         Xd, _ = _as_points(D, self.n_details, "D")
         if Xc.shape[1] != Xd.shape[1]:
@@ -251,6 +279,14 @@ class Filters:
         dict
             ``{"dual": float, "complete": float}``: ``dual`` for ``[A;B][P Q] - I`` (the four
             blocks ``AP - I, AQ, BP, BQ - I``), ``complete`` for ``PA + QB - I``.
+
+        Examples
+        --------
+        >>> chaikin(4).biorthogonality_error()
+        {'dual': 0.0, 'complete': 0.0}
+        >>> err = smooth_filters(chaikin(8)).biorthogonality_error(method="probe")
+        >>> bool(max(err.values()) < 1e-12)
+        True
         """
         if method not in ("auto", "sparse", "probe"):
             raise ParameterError(f'method must be "auto", "sparse" or "probe", got {method!r}')
@@ -289,6 +325,13 @@ class Filters:
         -------
         dict
             ``{"A": int, "B": int, "P": int, "Q": int}``; cyclic for closed banks.
+
+        Examples
+        --------
+        >>> chaikin(8).bandwidth()
+        {'A': 2, 'B': 2, 'P': 2, 'Q': 2}
+        >>> smooth_filters(chaikin(8)).bandwidth()  # fairing widens A and P, independently of n
+        {'A': 6, 'B': 2, 'P': 6, 'Q': 2}
         """
         return {k: rect_bandwidth(getattr(self, k), cyclic=self.closed, factor=2, tol=tol)
                 for k in ("A", "B", "P", "Q")}
@@ -300,6 +343,11 @@ class Filters:
         -------
         dict
             ``{"A": {"row_max", "row_mean", "col_max", "col_mean"}, "B": ..., ...}``.
+
+        Examples
+        --------
+        >>> chaikin(8).support()["A"]
+        {'row_max': 4, 'row_mean': 4.0, 'col_max': 2, 'col_mean': 2.0}
         """
         out = {}
         for k in ("A", "B", "P", "Q"):
@@ -311,7 +359,13 @@ class Filters:
         return out
 
     def density(self):
-        """Fraction of non-zero entries of each filter: ``{"A": float, ...}``."""
+        """Fraction of non-zero entries of each filter: ``{"A": float, ...}``.
+
+        Examples
+        --------
+        >>> chaikin(4).density()
+        {'A': 0.5, 'B': 0.5, 'P': 0.5, 'Q': 0.5}
+        """
         return {k: getattr(self, k).nnz / float(np.prod(getattr(self, k).shape))
                 for k in ("A", "B", "P", "Q")}
 
@@ -489,7 +543,15 @@ _TRIALS = {"chaikin": chaikin, "cubic_bspline": cubic_bspline, "cubic": cubic_bs
 
 
 def trial_filters(kind, n, closed=True):
-    """``chaikin(n, closed)`` or ``cubic_bspline(n, closed)`` by name (``kind``)."""
+    """``chaikin(n, closed)`` or ``cubic_bspline(n, closed)`` by name (``kind``).
+
+    Examples
+    --------
+    >>> trial_filters("cubic_bspline", 4).name
+    'cubic_bspline'
+    >>> trial_filters("chaikin", 4).P.shape
+    (8, 4)
+    """
     if kind not in _TRIALS:
         raise ParameterError(f'kind must be "chaikin" or "cubic_bspline", got {kind!r}')
     return _TRIALS[kind](n, closed)
@@ -571,6 +633,14 @@ def smooth_filters(trial, S=None, T=None, omega=0.25, order="12", detail_omega=N
     -------
     Filters
         ``meta`` holds ``S``, ``S_inv``, ``T``, ``T_inv`` (``None`` for identity ``T``).
+
+    Examples
+    --------
+    >>> bank = smooth_filters(chaikin(8), omega=0.25)
+    >>> bank.name, sorted(bank.meta)
+    ('chaikin+S12(ω=0.25)', ['S', 'S_inv', 'T', 'T_inv'])
+    >>> bool(max(bank.biorthogonality_error().values()) < 1e-12)
+    True
     """
     if not isinstance(trial, Filters):
         raise ParameterError(f"trial must be a Filters bank, got {type(trial).__name__}")
@@ -645,6 +715,14 @@ def laplacian_filters(trial, lam=0.25, variant="damped", detail_lam=None):
     -------
     Filters
         ``meta`` holds ``S``, ``S_inv`` (dense ndarray), ``T``, ``T_inv``.
+
+    Examples
+    --------
+    >>> bank = laplacian_filters(chaikin(8))
+    >>> bank.name, bool(max(bank.biorthogonality_error().values()) < 1e-12)
+    ('chaikin+laplacian-damped', True)
+    >>> bank.density()["P"] > 0.9  # S^-1 is dense, and so is P
+    True
     """
     if not isinstance(trial, Filters):
         raise ParameterError(f"trial must be a Filters bank, got {type(trial).__name__}")
@@ -701,6 +779,13 @@ def detail_energy(filters, F, criterion="norm"):
     Returns
     -------
     float
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    >>> circle = np.c_[np.cos(t), np.sin(t)]
+    >>> round(detail_energy(chaikin(8), circle), 6), round(detail_energy(chaikin(8), np.ones((16, 2))), 6)
+    (0.001764, 0.0)
     """
     if criterion not in ("norm", "energy"):
         raise ParameterError(f'criterion must be "norm" or "energy", got {criterion!r}')
@@ -739,6 +824,14 @@ def optimal_detail_omega(trial, F, S=None, omega=0.25, order="12", detail_order=
         The minimal detail energy.
     identity_value : float
         The detail energy with ``T = I`` (``omega_T = 0``), for comparison.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    >>> circle = np.c_[np.cos(t), np.sin(t)]
+    >>> w, value, identity_value = optimal_detail_omega(chaikin(8), circle)
+    >>> bool(0.0 <= w < 0.5), bool(value <= identity_value)
+    (True, True)
     """
     from scipy.optimize import minimize_scalar
 
@@ -789,6 +882,13 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
     callable
         ``factory(n_fine) -> Filters``; raises ``MeshError`` if ``n_fine`` does not fit the
         scheme (periodic and open Chaikin need even ``N``; open cubic B-spline odd ``N``).
+
+    Examples
+    --------
+    >>> factory = filters_factory("chaikin")
+    >>> bank = factory(16)
+    >>> bank.name, bank.A.shape
+    ('chaikin+S12(ω=0.25)', (8, 16))
     """
     if kind not in _TRIALS:
         raise ParameterError(f'kind must be "chaikin" or "cubic_bspline", got {kind!r}')
@@ -930,6 +1030,14 @@ def scan_section(mesh, n_points=512, normal="z", origin=None):
     The section's segments form a graph; its largest connected component must be a cycle
     (every vertex of degree 2). ``scipy.sparse.csgraph.depth_first_order`` then walks it in
     order — vectorized, no Python loop over points.
+
+    Examples
+    --------
+    >>> import mr
+    >>> rounded_cube = mr.catmull_clark(mr.shapes.cube(), 2)
+    >>> loop = scan_section(rounded_cube, 16)  # the plane z = 0 through the centre
+    >>> loop.shape, bool(np.allclose(loop[:, 2], 0.0))
+    ((16, 3), True)
     """
     from scipy.sparse import csgraph
 

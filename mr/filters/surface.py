@@ -45,6 +45,14 @@ class SurfaceFilters(Filters):
     coarse : Mesh
         Coarse topology (positions: ``A @ fine.vertices``).
     unsubdivision : mr.reverse.Unsubdivision
+
+    Examples
+    --------
+    >>> import mr
+    >>> fine = mr.catmull_clark(mr.shapes.torus(4, 4), 1)
+    >>> bank = surface_filters(fine)
+    >>> bank.A.shape, bank.sites.shape, bank.pivots.shape, bank.coarse.n_vertices
+    ((16, 64), (48,), (16,), 16)
     """
 
     sites: np.ndarray = None
@@ -52,7 +60,24 @@ class SurfaceFilters(Filters):
     coarse: object = None
     unsubdivision: object = None
 
-    def bandwidth(self, tol=0.0):  # noqa: D102 - no expected diagonal on a mesh
+    def bandwidth(self, tol=0.0):
+        """Not defined on a mesh (no expected diagonal): always raises; use :meth:`Filters.support`.
+
+        Raises
+        ------
+        ParameterError
+            Always.
+
+        Examples
+        --------
+        >>> import mr
+        >>> bank = surface_filters(mr.catmull_clark(mr.shapes.torus(4, 4), 1))
+        >>> try:
+        ...     bank.bandwidth()
+        ... except ParameterError as e:
+        ...     print(e)
+        a surface filter bank has no expected diagonal; use support()
+        """
         raise ParameterError("a surface filter bank has no expected diagonal; use support()")
 
 
@@ -191,6 +216,15 @@ def surface_filters(fine_mesh, omega=0.5, iterations=1, S=None, T=None, coloring
     Returns
     -------
     SurfaceFilters
+
+    Examples
+    --------
+    >>> import mr
+    >>> fine = mr.catmull_clark(mr.shapes.torus(4, 4), 1)
+    >>> bank = surface_filters(fine, omega=0.5)
+    >>> C, D = bank.decompose(fine.vertices)
+    >>> C.shape, D.shape, bool(np.allclose(bank.reconstruct(C, D), fine.vertices))
+    ((16, 3), (48, 3), True)
     """
     from mr.reverse import exact_reverse_matrix, unsubdivide
 

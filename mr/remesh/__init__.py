@@ -96,6 +96,13 @@ class SemiRegular:
         Their children in ``fine`` (each base feature edge gives ``2**levels`` fine edges).
     report : str
         What was done, in words, for the CLI to print.
+
+    Examples
+    --------
+    >>> import mr
+    >>> r = mr.semi_regular(mr.shapes.cube(), 96, levels=1, method="subdivide")
+    >>> r.method_used, r.base.n_faces, r.fine.n_faces, r.levels
+    ('subdivide', 6, 24, 1)
     """
 
     fine: Mesh
@@ -165,7 +172,15 @@ class SemiRegular:
         return dict(self._quality)
 
     def summary(self) -> str:
-        """One line with the counts, projection distances and flip fraction."""
+        """One line with the counts, projection distances and flip fraction.
+
+        Examples
+        --------
+        >>> import mr
+        >>> r = mr.semi_regular(mr.shapes.cube(), 96, levels=1, method="subdivide")
+        >>> print(r.summary())  # doctest: +ELLIPSIS
+        subdivide: input 8 v / 6 f -> base 8 v / 6 f (6 quads) -> 1 CC level(s) -> fine 26 v / 24 quads; ...
+        """
         s = self.distance_stats
         sizes = np.bincount(self.base.face_sizes)
         mix = ", ".join(f"{c} {'tri' if k == 3 else 'quad' if k == 4 else f'{k}-gon'}s"

@@ -126,6 +126,14 @@ def decimate_and_pair(scan: Mesh, triangles: int | None, pairing: str, preserve_
     (``std::bad_alloc``; the OBJ writer got the process killed). (1) is detected below; (2) cannot be detected
     from Python (the faux-edge flags are not exposed), so open meshes are paired with
     :func:`pair_triangles` unless ``pairing="pymeshlab"`` is asked for explicitly.
+
+    Examples
+    --------
+    >>> import mr
+    >>> scan = mr.catmull_clark(mr.shapes.cube()).triangulate()  # 48 triangles
+    >>> base, t_decimate, t_pair, note = decimate_and_pair(scan, None, "greedy", True)
+    >>> base.n_faces, bool((base.face_sizes == 4).all()), note
+    (24, True, '')
     """
     import pymeshlab
 

@@ -282,7 +282,16 @@ class Labels:
         self.d_of[comp_of_d, (~self.is_lo_d).astype(np.int64)] = np.arange(k)
 
     def candidate_table(self, prefer, vertex_points):
-        """(ncomp, 4, 2) candidates (x_is_lo, v_parity) in preference order."""
+        """(ncomp, 4, 2) candidates (x_is_lo, v_parity) in preference order.
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> lab = Labels(fine.face_indices.reshape(-1, 4), fine.n_vertices)
+        >>> lab.candidate_table("primal", None).tolist()  # primal, dual, two edge swaps
+        [[[1, 0], [1, 1], [0, 0], [0, 1]]]
+        """
         u = self.lowest
         xu = self.vis_lo[u].astype(np.int64)
         pu = self.par[u].astype(np.int64)
@@ -324,6 +333,14 @@ class Labels:
         together) is a ball around the root. Returns the quads with all corners in the ball
         (relabelled to the ball's vertices), the ball's vertices ``sv`` (ns,) and the (ns,)
         mask of those whose quads all made it.
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> Qs, sv, whole = Labels(fine.face_indices.reshape(-1, 4), fine.n_vertices).sample_quads()
+        >>> Qs.shape, sv.shape, bool(whole.all())  # a small mesh is sampled whole
+        ((24, 4), (26,), True)
         """
         Q, n = self.Q, self.n
         K = int(min(n, max(size, 256 * self.ncomp)))
@@ -347,12 +364,37 @@ class Labels:
         return local.reshape(Qs.shape), sv, whole
 
     def cand_name(self, comp, cand):
+        """Name of candidate ``cand = (x_is_lo, v_parity)`` of component ``comp``: ``"primal"``,
+        ``"dual"`` or ``"edge-swap"``.
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> lab = Labels(fine.face_indices.reshape(-1, 4), fine.n_vertices)
+        >>> cands = lab.candidate_table("primal", None)
+        >>> [lab.cand_name(0, c) for c in cands[0]]
+        ['primal', 'dual', 'edge-swap', 'edge-swap']
+        """
         u = self.lowest[comp]
         if int(self.vis_lo[u]) != int(cand[0]):
             return "edge-swap"
         return "primal" if int(self.par[u]) == int(cand[1]) else "dual"
 
     def candidate_valid(self, cands):
+        """(ncomp, 4) bool: candidates whose V∪F class is 2-colourable along the quad diagonals.
+
+        Empty slots (``-1``) are invalid; a component with isolated vertices keeps only its
+        primal slot.
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> lab = Labels(fine.face_indices.reshape(-1, 4), fine.n_vertices)
+        >>> lab.candidate_valid(lab.candidate_table("primal", None)).tolist()
+        [[True, True, False, False]]
+        """
         xo = cands[:, :, 0]
         okslot = xo >= 0
         # the V∪F class of the candidate must be 2-colourable along diagonals
@@ -368,7 +410,18 @@ class Labels:
         return ok
 
     def bipartite_reasons(self, cands, valid):
-        """Candidates whose V∪F class is not 2-colourable, as (comps, x, vpar, faces, msg)."""
+        """Candidates whose V∪F class is not 2-colourable, as (comps, x, vpar, faces, msg).
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> lab = Labels(fine.face_indices.reshape(-1, 4), fine.n_vertices)
+        >>> cands = lab.candidate_table("primal", None)
+        >>> comps, x, vpar, faces, msg = lab.bipartite_reasons(cands, lab.candidate_valid(cands))
+        >>> comps.tolist(), faces.tolist()  # the two edge swaps fail at face 4
+        ([0, 0], [4, 4])
+        """
         xo = cands[:, :, 0]
         cls = np.where(xo == 1, 0, 1)
         d = self.d_of[np.arange(self.ncomp)[:, None], np.clip(cls, 0, 1)]
@@ -380,7 +433,17 @@ class Labels:
                 "the vertex/face-point class is not 2-colourable along quad diagonals")
 
     def roles(self, cands, choice, at=None):
-        """(n,) int8 roles of the chosen candidates (or only at the vertices ``at``)."""
+        """(n,) int8 roles of the chosen candidates (or only at the vertices ``at``).
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> lab = Labels(fine.face_indices.reshape(-1, 4), fine.n_vertices)
+        >>> roles = lab.roles(lab.candidate_table("primal", None), np.array([0]))
+        >>> np.bincount(roles).tolist()  # 8 vertex, 12 edge and 6 face points
+        [8, 12, 6]
+        """
         c = cands[np.arange(self.ncomp), choice]  # (ncomp, 2)
         sel = slice(None) if at is None else at
         vc = self.vcomp[sel]

@@ -250,7 +250,18 @@ class QuadRules:
         return face_mean, edge_v, edge_f, ring_v, ring_f, weights
 
     def subdivide(self, C: np.ndarray) -> np.ndarray:
-        """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`)."""
+        """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`).
+
+        Examples
+        --------
+        >>> import mr
+        >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.grid(2, 2)))
+        >>> F = us.rules.subdivide(us.rules.exact(us.fine.vertices))
+        >>> F.shape, bool(np.allclose(F, us.fine.vertices))
+        ((25, 3), True)
+        >>> bool(np.allclose(us.rules.subdivide(np.ones((9, 1))), 1.0))  # affine rules
+        True
+        """
         face_mean, edge_v, edge_f, ring_v, ring_f, (ws, wr, wf, wc) = self._subdivide_ops
         FP = face_mean @ C
         out = np.empty((self.n_fine, C.shape[1]))
@@ -263,7 +274,18 @@ class QuadRules:
 
     def exact(self, X: np.ndarray):
         """(nV, d) exact reverse of fine positions ``X`` (docs/design.md §6), or None where a closed
-        all-valence-3 component needs the global minimum-norm solve."""
+        all-valence-3 component needs the global minimum-norm solve.
+
+        Examples
+        --------
+        >>> import mr
+        >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.grid(2, 2)))
+        >>> us.rules.exact(us.fine.vertices).shape
+        (9, 3)
+        >>> cube = mr.unsubdivide(mr.catmull_clark(mr.shapes.cube()))
+        >>> cube.rules.exact(cube.fine.vertices) is None  # all valence 3: needs the global solve
+        True
+        """
         sum_e1, sum_f = self._exact_sums
         Xv = X[self.vertex_of]
         a, be, bf = (w[:, None] for w in inverse_interior_weights(self.k, self.gen))
