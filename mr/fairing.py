@@ -23,13 +23,14 @@ matrix are precomputed (CSR, columns = the neighbours, all in other classes), so
     V[c] = (1 − ω) V[c] + ω W_c @ V               (Eq. 17)
     V[c] = V[c] / (1 − ω) − ω/(1 − ω) W_c @ V     (Eq. 18)
 
-exact because ``W_c`` reads no vertex of class c. By default (``layout="permuted"``) the
-vertices are renumbered internally so that each class is one contiguous block: a step is then
-an in-place scale of the block plus one CSR kernel call that accumulates ``W_c @ V`` straight
-into it (no temporary, no scatter), and a whole application costs one gather and one scatter
-of V. ``layout="global"`` keeps global indices (a row gather and scatter per step); the
-benchmark ``bench/bench_fairing.py`` measures both against a plain CSR matvec. Python loops
-run over classes × iterations only.
+exact because ``W_c`` reads no vertex of class c. Each step is one public CSR product with
+``G_c = (1 − ω) E_c + ω W_c`` (``E_c`` selects the class's own rows; the inverse likewise).
+By default (``layout="global"``) the product's rows are put back at the class's global rows.
+``layout="permuted"`` renumbers the vertices so that each class is one contiguous block (one
+gather and one scatter of V per application, a block copy per step). Without scipy's private
+in-place kernel the block copy makes ``permuted`` the slower of the two (1.70× vs 1.56× a plain
+CSR matvec on the 2M-vertex bunny, 2.56× vs 2.36× on a 1M torus; ``bench/bench_fairing.py``).
+Python loops run over classes × iterations only.
 """
 
 from __future__ import annotations
@@ -382,7 +383,7 @@ class _Steps:
         and one row scatter per step.
     """
 
-    def __init__(self, n: int, rows: list, W: sp.csr_array, omega: float, layout: str = "permuted"):
+    def __init__(self, n: int, rows: list, W: sp.csr_array, omega: float, layout: str = "global"):
         check_choice(layout, "layout", ("permuted", "global"))
         self.n = n
         self.omega = omega
@@ -566,7 +567,7 @@ class LocalFairing(_FairingBase):
         Averaging weights of M (see :func:`fairing_weights`); geometric weights are computed
         once from ``mesh.vertices`` at construction and frozen, so ``apply`` is linear and the
         inverse stays exact for any input. Cotangents are clamped at 0 (triangle meshes only).
-    layout : {"permuted", "global"}, default "permuted"
+    layout : {"global", "permuted"}, default "global"
         Internal vertex order of the steps (performance only; results are identical).
 
     Attributes
@@ -622,7 +623,7 @@ class LocalFairing(_FairingBase):
     """
 
     def __init__(self, mesh: Mesh, omega: float = 0.5, iterations: int = 1, coloring=None,
-                 boundary: str = "fixed", weights=None, *, layout: str = "permuted"):
+                 boundary: str = "fixed", weights=None, *, layout: str = "global"):
         self.mesh = check_mesh(mesh)
         self.omega = _check_omega(omega)
         self.iterations = check_int(iterations, "iterations")

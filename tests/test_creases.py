@@ -95,7 +95,7 @@ def test_sharpness_on_the_mesh():
     for other in (m.with_vertices(2 * m.vertices), m.copy()):
         assert np.array_equal(other.edge_sharpness, m.edge_sharpness)
         assert np.array_equal(other.vertex_sharpness, m.vertex_sharpness)
-    assert np.all(c.edge_sharpness == 0) and c._edge_sharpness is None  # nothing stored
+    assert np.all(c.edge_sharpness == 0) and not c.has_creases  # nothing stored
     assert creases.from_blender(1.0) == 10.0 and creases.from_blender(0.5) == 2.5
     assert creases.to_blender(2.5) == 0.5
 
@@ -217,7 +217,7 @@ def test_decay_per_level():
     assert sorted(np.unique(f2.edge_sharpness).tolist()) == [0.0, 0.5, 10.0]
     assert sorted(np.unique(f3.edge_sharpness).tolist()) == [0.0, 10.0]
     assert np.count_nonzero(f1.edge_sharpness == 1.5) == 2 and np.count_nonzero(f3.edge_sharpness == 10) == 8
-    assert f1.vertex_sharpness[7] == 0.5 and f2._vertex_sharpness is None
+    assert f1.vertex_sharpness[7] == 0.5 and not np.any(f2.vertex_sharpness)
 
 
 @pytest.mark.parametrize("boundary", ["edge", "corner"])
