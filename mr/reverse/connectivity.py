@@ -222,7 +222,10 @@ class Unsubdivision:
         >>> mr.unsubdivide(mr.catmull_clark(mr.shapes.cube())).subdivision_matrix().shape
         (26, 8)
         """
-        return self.memo("subdivision_matrix", lambda: self.subdivision.matrix()[self.fine_to_cc])
+        if self.coarse.has_creases:  # OpenSubdiv's creased masks: the CC operator, permuted
+            return self.memo("subdivision_matrix", lambda: self.subdivision.matrix()[self.fine_to_cc])
+        # from the quad tables unsubdivide built (no coarse edges, no second manifold check)
+        return self.memo("subdivision_matrix", self.rules.matrix)
 
     @property
     def amplification(self) -> float:

@@ -36,7 +36,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from .._core.sparse import csr_from_triplets, scatter_add_rows
+from .._core.sparse import csr_from_triplets, scatter_add_rows, segment_positions
 from ..errors import TopologyError
 from ..subdivision import (crease_point_weights, creased_vertex_weights, edge_point_weights,
                            face_point_weight, sharp_edge_point_weights, vertex_point_weights)
@@ -249,6 +249,72 @@ class QuadRules:
         weights = tuple(w[:, None] for w in (ws, wr, wf, wc))
         return face_mean, edge_v, edge_f, ring_v, ring_f, weights
 
+    def matrix(self) -> sp.csr_array:
+        """(n_fine, nV) ``P̃`` in fine vertex order, assembled from the quad tables (the rules
+        of :meth:`subdivide` as one matrix; equal to the permuted Catmull–Clark matrix to
+        rounding), without the coarse edge topology or a manifold check: unsubdivide proved both.
+
+        Examples
+        --------
+        >>> import mr
+        >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.grid(2, 2)))
+        >>> C = np.random.default_rng(0).normal(size=(9, 3))
+        >>> bool(np.allclose(us.rules.matrix() @ C, us.rules.subdivide(C), atol=1e-14))
+        True
+        """
+        c = self.coarse
+        fi, fo = c.face_indices, c.face_offsets
+        sizes = np.diff(fo)
+        fw = face_point_weight(self.size)
+        _, _, _, _, _, (ws, wr, wf, wc) = self._subdivide_ops
+        ws, wr, wf, wc = ws[:, 0], wr[:, 0], wf[:, 0], wc[:, 0]
+        w_end, w_face = edge_point_weights(self.x1 != self.x2)
+        w_face = np.broadcast_to(w_face, self.x1.shape)
+        nE = self.ept.size
+
+        def block(parts, n_rows):
+            """CSR of the (rows, cols, vals) parts, duplicates summed. Every part lists its rows
+            in increasing order (the scatter into CSR order then streams through memory)."""
+            r, k, v = (np.concatenate(x) for x in zip(*parts))
+            keep = v != 0
+            M = sp.coo_array((v[keep], (r[keep], k[keep])), shape=(n_rows, self.nV)).tocsr()
+            M.sum_duplicates()
+            return M
+
+        def faces_of(r, faces, w):
+            """w · (face point of ``faces``) in rows ``r``: the faces' corners, weighted."""
+            n = sizes[faces]
+            return np.repeat(r, n), fi[segment_positions(fo, faces)], np.repeat(w * fw[faces], n)
+
+        i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731
+        # vertex points (coarse vertex order): self, ring and face points (interior, the quads
+        # grouped by vertex), crease neighbours
+        perm = self._by_vertex[0]
+        q = perm[self.interior[self.qv[perm]]]
+        qv = i32(self.qv[q])
+        vparts = [(i32(np.arange(self.nV)), i32(np.arange(self.nV)), ws),
+                  (qv, i32(self.nb_next[q]), wr[qv]),
+                  faces_of(qv, self.qf[q], wf[qv])]
+        for bq, nb in ((self.bq1, self.nb_next[self.bq1]), (self.bq2, self.bq2_prev)):
+            o = np.argsort(self.qv[bq], kind="stable")
+            vparts.append((i32(self.qv[bq][o]), i32(nb[o]), wc[self.qv[bq][o]]))
+        V = block(vparts, self.nV)
+        # edge points (ept order): ends, and (interior) the face points of their two quads
+        e = i32(np.arange(nE))
+        inner = np.flatnonzero(w_face != 0)
+        eparts = [(e, i32(self.edge_ends[end]), np.broadcast_to(w_end, e.shape)) for end in (0, 1)]
+        eparts += [faces_of(i32(inner), self.qf[x[inner]], w_face[inner]) for x in (self.x1, self.x2)]
+        E = block(eparts, nE)
+        # face points: no duplicates, the faces themselves are the CSR structure
+        F = sp.csr_array((np.repeat(fw, sizes), fi.copy(), fo.copy()), shape=(self.nF, self.nV))
+        F.sort_indices()
+        P = sp.vstack([V, E, F], format="csr")
+        del V, E, F
+        # rows to fine order
+        order = np.empty(self.n_fine, np.int64)
+        order[np.concatenate([self.vertex_of, self.ept, self.face_point])] = np.arange(self.n_fine)
+        return P[order]
+
     def subdivide(self, C: np.ndarray) -> np.ndarray:
         """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`).
 
@@ -422,12 +488,7 @@ def _exact_matrix_creased(m, boundary, cc_to_fine):
             rows.append(edges[ie, c])
             cols.append(off_f + ef[ie, side])
             vals.append(d_ef[ie, c])
-    A = csr_from_triplets(rows, cols, vals, (n, nf))
-    if np.any(U):
-        A = _valence3_rows(m, A, U, off_e, off_f, nf)
-    A = sp.csr_array((A.data, cc_to_fine[A.indices], A.indptr), shape=(n, nf))
-    A.sort_indices()
-    return A
+    return _assemble_exact(m, rows, cols, vals, U, cc_to_fine)
 
 
 def exact_matrix(coarse, boundary: str, cc_to_fine) -> sp.csr_array:
@@ -493,10 +554,16 @@ def exact_matrix(coarse, boundary: str, cc_to_fine) -> sp.csr_array:
     cols = [rows[0], rows[1], rows[2], off_e + eid, off_e + eid, off_f + m.corner_face, off_e + be, off_e + be]
     vals = [np.ones(rows[0].size), np.full(rows[1].size, c_self), wv[rows[2]], we[ea], we[eb], wf[a_c],
             np.where(crease[edges[be, 0]], c_edge, 0.0), np.where(crease[edges[be, 1]], c_edge, 0.0)]
+    return _assemble_exact(m, rows, cols, vals, U, cc_to_fine)
+
+
+def _assemble_exact(m, rows, cols, vals, U, cc_to_fine):
+    """The common tail of the exact-reverse builders: triplets (columns in CC order) to CSR,
+    the interior valence-3 rows added, the columns moved to the fine mesh's vertex order."""
+    n, E, nf = m.n_vertices, m.n_edges, cc_to_fine.size
     A = csr_from_triplets(rows, cols, vals, (n, nf))
     if np.any(U):
-        A = _valence3_rows(m, A, U, off_e, off_f, nf)
-    # columns from CC order to the fine mesh's vertex order
+        A = _valence3_rows(m, A, U, n, n + E, nf)
     A = sp.csr_array((A.data, cc_to_fine[A.indices], A.indptr), shape=(n, nf))
     A.sort_indices()
     return A
