@@ -18,7 +18,7 @@ from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
 __all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "VertexNormals", "tangent_frames",
-           "detail_frames", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
+           "detail_frames", "local_coordinates", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
 
 
 def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -81,7 +81,13 @@ def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
     quad = mesh.face_sizes == 4
     if mesh.n_faces and quad.all():
         A = a.reshape(-1, 4)
-        return cross_rows(X[A[:, 2]] - X[A[:, 0]], X[A[:, 3]] - X[A[:, 1]])
+        # contiguous corner columns: gathers through strided index arrays cost several times more
+        q0, q1, q2, q3 = (np.ascontiguousarray(A[:, k]) for k in range(4))
+        u = X[q2]
+        u -= X[q0]
+        v = X[q3]
+        v -= X[q1]
+        return cross_rows(u, v)
     fa = np.zeros((mesh.n_faces, 3))
     if quad.any():
         c0 = mesh.face_offsets[:-1][quad]
@@ -155,10 +161,17 @@ class VertexNormals:
             self.corners = tuple(np.ascontiguousarray(q[:, k], dtype=np.int32) for k in range(4))
             # the two diagonals of every quad as ±1 CSR rows: a full evaluation is two products,
             # 2x faster than four row gathers, and ±x_a + x_b adds to the same bits as x_b − x_a
-            m, f = q.shape[0], np.arange(q.shape[0])
-            self.diagonals = tuple(
-                sp.csr_array((np.r_[np.ones(m), -np.ones(m)], (np.r_[f, f], np.r_[self.corners[a], self.corners[b]])),
-                             shape=(m, self.n)) for a, b in ((2, 0), (3, 1)))
+            # (built as CSR directly: two entries a row, +1 then −1, no COO conversion)
+            m = q.shape[0]
+            ptr = np.arange(0, 2 * m + 1, 2, dtype=np.int32 if 2 * m < 2**31 else np.int64)
+            pm = np.empty(2 * m)
+            pm[0::2], pm[1::2] = 1.0, -1.0
+            diagonals = []
+            for a, b in ((2, 0), (3, 1)):
+                idx = np.empty(2 * m, np.int32)
+                idx[0::2], idx[1::2] = self.corners[a], self.corners[b]
+                diagonals.append(sp.csr_array((pm, idx, ptr), shape=(m, self.n)))
+            self.diagonals = tuple(diagonals)
         self.vertex_faces = mesh.vertex_face_incidence
         self._faces = RowSet(mesh.n_faces)
         self._rows = RowSet(self.n)
@@ -312,10 +325,22 @@ def tangent_frames(X, sums, neighbours, scale: float, rows=None):
     ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
     """
     nrm = _normalize(sums, scale)
-    d0 = X[neighbours] - X if rows is None else X[neighbours[rows]] - X[rows]
-    t = d0 - np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
+    # (in place where it gives the same bits: a gather, then − X; t = d0 − (d0·n) n)
+    if rows is None:
+        d0 = X[neighbours]
+        d0 -= X
+    else:
+        d0 = X[neighbours[rows]]
+        d0 -= X[rows]
+    t = np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
+    np.subtract(d0, t, out=t)
     lt = np.sqrt(np.einsum("ij,ij->i", t, t))
-    badt = lt <= 1e-12 * np.maximum(np.sqrt(np.einsum("ij,ij->i", d0, d0)), 1e-300)
+    ld = np.sqrt(np.einsum("ij,ij->i", d0, d0))
+    del d0
+    np.maximum(ld, 1e-300, out=ld)
+    ld *= 1e-12
+    badt = lt <= ld
+    del ld
     badt |= lt == 0
     if np.any(badt):
         # the coordinate axis least aligned with the normal, projected
@@ -366,6 +391,29 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
     sums = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)  # zero rows for isolated vertices
     out = np.empty((mesh.n_vertices, 3, 3))
     out[:, 0], out[:, 1], out[:, 2] = tangent_frames(X, sums, mesh.first_neighbour, scale)
+    return out
+
+
+def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None) -> np.ndarray:
+    """(n, 3) ``vectors`` in the :func:`detail_frames` of ``vertices`` on ``mesh``, without the
+    (n, 3, 3) frames: ``to_local(vectors, detail_frames(mesh, vertices))`` to rounding.
+
+    Examples
+    --------
+    >>> import mr
+    >>> m = mr.shapes.grid(2, 2)
+    >>> v = np.random.default_rng(0).normal(size=(9, 3))
+    >>> bool(np.allclose(local_coordinates(m, v, m.vertices), to_local(v, detail_frames(m))))
+    True
+    """
+    X = _positions(mesh, vertices)
+    if scale is None:
+        scale = bbox_diagonal(X)
+    sums = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)
+    V = np.asarray(vectors, dtype=np.float64)
+    out = np.empty((mesh.n_vertices, 3))
+    for k, axis in enumerate(tangent_frames(X, sums, mesh.first_neighbour, scale)):
+        out[:, k] = np.einsum("ij,ij->i", V, axis)
     return out
 
 

@@ -83,7 +83,14 @@ class Level:
         """Global detail vectors at ``rows`` (None: every vertex): D · (t, b, n)."""
         t, b, nrm = self.frames(rows, normals, B)
         D = self.details if rows is None else self.details[rows]
-        return D[:, 0:1] * t + D[:, 1:2] * b + D[:, 2:3] * nrm
+        # in place, the same bits as D0 t + D1 b + D2 n
+        t *= D[:, 0:1]
+        b *= D[:, 1:2]
+        t += b
+        del b
+        nrm *= D[:, 2:3]
+        t += nrm
+        return t
 
     # ------------------------------------------------------------------ updates
     def evaluate(self, X):
@@ -97,8 +104,11 @@ class Level:
         """
         B = self.P.M @ X
         if not self.local:
-            return B + self.details
-        return B + self._offsets(None, self.normals.evaluate(B), B)
+            B += self.details
+            return B
+        out = self._offsets(None, self.normals.evaluate(B), B)
+        out += B  # B + offsets, the same bits
+        return out
 
     def full(self, X) -> np.ndarray:
         """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
@@ -113,10 +123,13 @@ class Level:
         B = self.base
         B[...] = self.P.M @ X
         if self.local:
-            positions = B + self._offsets(None, self.normals.full(B), B)
+            positions = self._offsets(None, self.normals.full(B), B)
+            positions += B  # B + offsets, the same bits
         else:
             positions = B + self.details
-        changed = np.flatnonzero(np.any(positions != self.positions, axis=1))
+        ne = positions != self.positions
+        changed = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
+        del ne
         self.positions[...] = positions
         return changed
 

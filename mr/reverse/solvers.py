@@ -14,7 +14,7 @@ from scipy.sparse import linalg as spla
 
 from .._core.validation import as_points, check_choice, check_real
 from ..errors import ParameterError
-from ..geometry import detail_frames, to_local, umbrella_operator
+from ..geometry import local_coordinates, umbrella_operator
 from .connectivity import Unsubdivision, unsubdivide
 from .details import DETAIL_FRAMES, Details
 from .rules import exact_matrix, null_vectors
@@ -126,7 +126,7 @@ def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local"
     base = us.apply(C)
     D = F - base
     if details == "local":
-        D = to_local(D, detail_frames(us.fine, base))
+        D = local_coordinates(us.fine, D, base)
     return us.coarse.with_vertices(C), Details(D, details)
 
 
