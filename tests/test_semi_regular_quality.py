@@ -101,6 +101,18 @@ def test_feature_lines_of_a_cad_part():
     d = np.linalg.norm(closest_on_lines(r.scan.vertices, lines, P) - P, axis=1)
     assert d.max() < 1e-9 * r.scan.bbox_diagonal
     assert r.quality()["folded"] <= 0.0005
+    # the feature lines are infinitely sharp creases of the base and of the fine mesh
+    for m, pairs in ((r.base, r.base_features), (r.fine, r.fine_features)):
+        assert m.has_creases
+        sharp = np.sort(m.edges[m.edge_sharpness >= mr.creases.INFINITE], axis=1)
+        np.testing.assert_array_equal(np.unique(sharp, axis=0), np.unique(np.sort(pairs, axis=1), axis=0))
+    np.testing.assert_array_equal(mr.catmull_clark(r.base, r.levels).edge_sharpness > 0,
+                                  r.fine.edge_sharpness > 0)
+
+
+def test_no_features_no_creases():
+    r = mr.semi_regular(pv_example("sphere"), target_faces=2000, levels=1)
+    assert len(r.base_features) == 0 and not r.base.has_creases and not r.fine.has_creases
 
 
 # ----------------------------------------------------------------------------- methods

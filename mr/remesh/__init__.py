@@ -32,6 +32,7 @@ import numpy as np
 from .._core.validation import check_choice, check_flag, check_int, check_real
 from ..errors import MeshError, ParameterError, TopologyError
 from ..geometry import face_vector_areas
+from ..creases import INFINITE
 from ..mesh import Mesh
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod
@@ -575,6 +576,8 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
     base.require_manifold("semi_regular: the quad base")  # never fails for a checked base
     base_feats, lines = (_base_features(base, scan_mesh, feature_angle) if feature_angle is not None
                          else (np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64)))
+    if len(base_feats):  # the feature lines become infinitely sharp creases of the base
+        base = base.with_sharpness(edge_sharpness=(base_feats, INFINITE))
     t2 = time.perf_counter()
     subdivided = catmull_clark(base, levels, boundary)
     fine_feats = _result_features(base, levels, boundary, base_feats)
