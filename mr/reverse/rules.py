@@ -276,17 +276,24 @@ class QuadRules:
             """CSR of the (rows, cols, vals) parts, duplicates summed. Every part lists its rows
             in increasing order (the scatter into CSR order then streams through memory)."""
             r, k, v = (np.concatenate(x) for x in zip(*parts))
+            parts.clear()
             keep = v != 0
-            M = sp.coo_array((v[keep], (r[keep], k[keep])), shape=(n_rows, self.nV)).tocsr()
+            if not keep.all():
+                r, k, v = r[keep], k[keep], v[keep]
+            del keep
+            M = sp.coo_array((v, (r, k)), shape=(n_rows, self.nV))
+            del r, k, v
+            M = M.tocsr()
             M.sum_duplicates()
             return M
 
         def faces_of(r, faces, w):
             """w · (face point of ``faces``) in rows ``r``: the faces' corners, weighted."""
             n = sizes[faces]
-            return np.repeat(r, n), fi[segment_positions(fo, faces)], np.repeat(w * fw[faces], n)
+            return np.repeat(i32(r), n), i32(fi32[segment_positions(fo, faces)]), np.repeat(w * fw[faces], n)
 
-        i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731
+        i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731  (int32 triplets: half the memory)
+        fi32 = i32(fi)
         # vertex points (coarse vertex order): self, ring and face points (interior, the quads
         # grouped by vertex), crease neighbours
         perm = self._by_vertex[0]
@@ -306,7 +313,7 @@ class QuadRules:
         eparts += [faces_of(i32(inner), self.qf[x[inner]], w_face[inner]) for x in (self.x1, self.x2)]
         E = block(eparts, nE)
         # face points: no duplicates, the faces themselves are the CSR structure
-        F = sp.csr_array((np.repeat(fw, sizes), fi.copy(), fo.copy()), shape=(self.nF, self.nV))
+        F = sp.csr_array((np.repeat(fw, sizes), fi32, i32(fo)), shape=(self.nF, self.nV))
         F.sort_indices()
         P = sp.vstack([V, E, F], format="csr")
         del V, E, F
