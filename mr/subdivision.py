@@ -220,6 +220,15 @@ def creased_vertex_weights(k, rules):
     return w_self, a * s_ring, a * s_face, rules.crease_parent * c_nb, rules.crease_child * c_nb
 
 
+def _csr_dropping_zeros(data, indices, indptr, shape):
+    """A CSR array from canonical rows (sorted, no duplicates), explicit zeros dropped."""
+    A = sp.csr_array((data, indices, indptr), shape=shape)
+    A.has_sorted_indices = True
+    A.eliminate_zeros()
+    A.has_canonical_format = True
+    return A
+
+
 def _check_boundary(boundary):
     check_choice(boundary, "boundary", BOUNDARY_RULES)
 
@@ -326,7 +335,13 @@ class CatmullClark:
         self.via_faces = csr_from_triplets(rows, cols, w, (self.n_fine, F))
 
     def _build_creased(self):
-        """The operators of a creased mesh (OpenSubdiv's masks, docs/design.md §8)."""
+        """The operators of a creased mesh (OpenSubdiv's masks, docs/design.md §8).
+
+        Assembled straight into CSR: the rows' entries are known in column order from the
+        grouping of edge ends by vertex that the fine edge table needs anyway
+        (:attr:`_vertex_halves`) and the vertex–face incidence, so no triplet sort is needed
+        (the same matrices as :func:`~mr._core.sparse.csr_from_triplets` gives, zeros dropped).
+        """
         from .creases import vertex_rules
 
         m = self.mesh
@@ -339,22 +354,70 @@ class CatmullClark:
         self.face_points = sp.csr_array(
             (face_point_weight(m.face_sizes)[cf], a, m.face_offsets.copy()), shape=(F, n))
         w_end, w_face = sharp_edge_point_weights(m.edge_sharpness, interior_e)
-        ie = np.flatnonzero(interior_e)
         rules = vertex_rules(m, self.boundary)
         self.vertex_rules = rules
         ws, wr, wf, wcp, wcc = creased_vertex_weights(m.valence, rules)
         e0, e1 = edges[:, 0], edges[:, 1]
-        # weight of neighbour across edge e at its end v: smooth ring + crease on sharp edges
-        ring0 = wr[e0] + wcp[e0] * rules.sharp_parent + wcc[e0] * rules.sharp_child
-        ring1 = wr[e1] + wcp[e1] * rules.sharp_parent + wcc[e1] * rules.sharp_child
-        rows = [np.arange(n), e0, e1, n + np.repeat(np.arange(E), 2)]
-        cols = [np.arange(n), e1, e0, edges.reshape(-1)]
-        w = [ws, ring0, ring1, np.repeat(w_end, 2)]
-        self.direct = csr_from_triplets(rows, cols, w, (self.n_fine, n))
-        rows = [a, n + np.repeat(ie, 2), n + E + np.arange(F)]
-        cols = [cf, ef[ie].reshape(-1), np.arange(F)]
-        w = [wf[a], np.repeat(w_face[ie], 2), np.ones(F)]
-        self.via_faces = csr_from_triplets(rows, cols, w, (self.n_fine, F))
+        # weight of the neighbour across edge e at its end v: smooth ring + crease on sharp edges
+        sp_p, sp_c = rules.sharp_parent, rules.sharp_child
+        ring = np.empty((E, 2))
+        ring[:, 0] = wr[e0] + wcp[e0] * sp_p + wcc[e0] * sp_c  # at e0, on e1
+        ring[:, 1] = wr[e1] + wcp[e1] * sp_p + wcc[e1] * sp_c  # at e1, on e0
+        # direct (n_fine x n): row v = its lower neighbours, itself, its higher neighbours (the
+        # halves of v in edge order are exactly that order); edge rows (e0, e1)
+        vptr, pairs = self._vertex_halves
+        deg = np.diff(vptr)
+        nnz_v = 2 * E + n
+        indptr = np.empty(self.n_fine + 1, np.int64)
+        indptr[:n + 1] = vptr + np.arange(n + 1)
+        indptr[n + 1:n + E + 1] = nnz_v + 2 * np.arange(1, E + 1)
+        indptr[n + E + 1:] = nnz_v + 2 * E
+        lower = np.bincount(e1, minlength=n)
+        diag_at = vptr[:-1] + np.arange(n) + lower
+        rank = np.arange(2 * E) - np.repeat(vptr[:-1], deg)  # place of a half among its vertex's
+        vrow = np.repeat(np.arange(n), deg)
+        at = vptr[:-1][vrow] + vrow + rank + (rank >= lower[vrow])  # skip the diagonal
+        indices = np.empty(nnz_v + 2 * E, np.int64)
+        data = np.empty(nnz_v + 2 * E)
+        indices[diag_at] = np.arange(n)
+        data[diag_at] = ws
+        e_of, end = pairs >> 1, pairs & 1
+        indices[at] = edges[e_of, 1 - end]
+        data[at] = ring[e_of, end]
+        indices[nnz_v:] = edges.reshape(-1)
+        data[nnz_v:] = np.repeat(w_end, 2)
+        self.direct = _csr_dropping_zeros(data, indices, indptr, (self.n_fine, n))
+        # via the face points (n_fine x F): row v its faces (sorted, the vertex-face incidence),
+        # edge rows their two faces (in order), face rows the face itself
+        vf = m.vertex_face_incidence
+        fi = np.flatnonzero(interior_e)
+        cnt = np.zeros(self.n_fine, np.int64)
+        cnt[:n] = np.diff(vf.indptr)
+        cnt[n + fi] = 2
+        cnt[n + E:] = 1
+        indptr = np.zeros(self.n_fine + 1, np.int64)
+        np.cumsum(cnt, out=indptr[1:])
+        nv = int(indptr[n])
+        indices = np.empty(int(indptr[-1]), np.int64)
+        data = np.empty(indices.size)
+        indices[:nv] = vf.indices
+        data[:nv] = np.repeat(wf, cnt[:n])
+        pos = indptr[n + fi]
+        indices[pos], indices[pos + 1] = ef[fi, 0], ef[fi, 1]
+        data[pos] = data[pos + 1] = w_face[fi]
+        indices[indptr[n + E]:] = np.arange(F)
+        data[indptr[n + E]:] = 1.0
+        self.via_faces = _csr_dropping_zeros(data, indices, indptr, (self.n_fine, F))
+
+    @cached_property
+    def _vertex_halves(self):
+        """``(indptr, pairs)``: the edge ends grouped by vertex, in edge order within a vertex
+        (half ``p = 2e + j`` is end ``j`` of edge ``e``), by one linear CSR transpose."""
+        m = self.mesh
+        E = self.n_edges
+        inc = sp.csr_array((np.arange(2 * E, dtype=np.int64), m.edges.reshape(-1),
+                            np.arange(0, 2 * E + 1, 2, dtype=np.int64)), shape=(E, self.n_coarse)).T.tocsr()
+        return inc.indptr.astype(np.int64, copy=False), inc.data.astype(np.int64, copy=False)
 
     @cached_property
     def fine_sharpness(self):
@@ -375,11 +438,9 @@ class CatmullClark:
         from .creases import decrement
 
         n, E = self.n_coarse, self.n_edges
-        fe = self._fine_topology.edges
-        lo, hi = fe[:, 0], fe[:, 1]
-        half = (lo < n) & (hi >= n) & (hi < n + E)  # (vertex point, edge point): a child of the edge
-        es = np.zeros(fe.shape[0])
-        es[half] = decrement(m.edge_sharpness)[hi[half] - n]
+        pairs = self._fine_edge_data[5]  # fine edge k < 2E is a child of coarse edge pairs[k] >> 1
+        es = np.zeros(self._fine_edge_data[0].shape[0])
+        es[:2 * E] = decrement(m.edge_sharpness)[pairs >> 1]
         vs = np.zeros(self.n_fine)
         vs[:n] = decrement(m.vertex_sharpness)
         return es, vs
@@ -397,12 +458,81 @@ class CatmullClark:
 
     @cached_property
     def _fine_topology(self) -> Mesh:
-        return Mesh.from_flat(
+        fine = Mesh.from_flat(
             np.zeros((self.n_fine, 3)),
             self.fine_faces.reshape(-1),
             np.arange(self.fine_faces.shape[0] + 1, dtype=np.int64) * 4,
             validate=False,
         )
+        if self.mesh.has_creases:
+            # the fine sharpness is aligned with the fine edges: give the fine mesh its edges
+            # from the coarse ones (linear) instead of letting it sort its 4c half-edges
+            fine._topology.__dict__["_edge_data"] = self._fine_edge_data[:5]
+        return fine
+
+    @cached_property
+    def _fine_edge_data(self):
+        """The fine mesh's edge table, derived from the coarse topology without a sort.
+
+        Returns what ``Mesh`` computes from the fine faces (``(edges, corner_edge, count,
+        order, starts)``, edges in lexicographic order; tests/test_subdivision.py checks the
+        two are identical) plus ``pairs``: fine edges ``0 .. 2E − 1`` are the (vertex point,
+        edge point) halves, fine edge ``k`` the half of coarse edge ``pairs[k] >> 1`` at its
+        end ``pairs[k] & 1``; fine edges ``2E ..`` are the (edge point, face point) edges, one
+        per coarse corner, by (edge, face).
+        """
+        m = self.mesh
+        n, E = self.n_coarse, self.n_edges
+        edges, a, ce = m.edges, m.face_indices, m.corner_edge
+        cnt, ec, nxt, pc = m.edge_face_count, m.edge_corners, m.next_corner, m.prev_corner
+        c = a.size
+        # halves (v, n + e), v the lower end first: grouped by v (a linear CSR transpose keeps
+        # the edge order inside every group), pair p = 2e + (v is the higher end)
+        vptr, pairs = self._vertex_halves
+        pos = np.empty(2 * E, np.int64)
+        pos[pairs] = np.arange(2 * E, dtype=np.int64)
+        # (edge point, face point) edges: by edge, then by face (the edge's corners in order)
+        h = ec.reshape(-1)
+        h = h[h >= 0]
+        nfe = 2 * E + c
+        fe = np.empty((nfe, 2), np.int64)
+        fe[:2 * E, 0] = np.repeat(np.arange(n, dtype=np.int64), np.diff(vptr))
+        fe[:2 * E, 1] = n + (pairs >> 1)
+        fe[2 * E:, 0] = n + ce[h]
+        fe[2 * E:, 1] = n + E + m.corner_face[h]
+        # fine corner -> fine edge (fine face h: v, edge point of ce[h], face point, of ce[prev]);
+        # q: the half at the start of corner h's edge, q ^ 1 the half at its end
+        q = 2 * ce + (a != edges[ce, 0])
+        a_start, a_end = pos[q], pos[q ^ 1]
+        slot = np.empty(c, np.int64)
+        slot[h] = np.arange(2 * E, nfe, dtype=np.int64)
+        fce = np.empty((c, 4), np.int64)
+        fce[:, 0] = a_start
+        fce[:, 1] = slot
+        fce[:, 2] = slot[pc]
+        fce[:, 3] = a_end[pc]
+        count = np.full(nfe, 2, np.int64)
+        count[:2 * E] = cnt[pairs >> 1]
+        starts = np.zeros(nfe, np.int64)
+        np.cumsum(count[:-1], out=starts[1:])
+        # the fine corners of every fine edge, increasing: coarse corner h gives fine corner
+        # 4h to the half at its start and 4 next(h) + 3 to the half at its end, in column
+        # t = (h is the edge's second corner); a half of a boundary edge has column 0 only
+        t = ec[ce, 0] != np.arange(c, dtype=np.int64)
+        Y = np.full(4 * E, -1, np.int64)
+        Y[2 * a_start + t] = 4 * np.arange(c, dtype=np.int64)
+        Y[2 * a_end + t] = 4 * nxt + 3
+        y0, y1 = Y[0::2], Y[1::2]
+        two = y1 >= 0
+        order = np.empty(4 * c, np.int64)
+        sa = starts[:2 * E]
+        order[sa] = np.where(two, np.minimum(y0, y1), y0)
+        order[sa[two] + 1] = np.maximum(y0[two], y1[two])
+        b1, b2 = 4 * h + 1, 4 * nxt[h] + 2
+        sb = starts[2 * E:]
+        order[sb] = np.minimum(b1, b2)
+        order[sb + 1] = np.maximum(b1, b2)
+        return fe, fce.reshape(-1), count, order, starts, pairs
 
     @cached_property
     def fine(self) -> Mesh:

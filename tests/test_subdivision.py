@@ -247,3 +247,18 @@ def test_bad_input():
     m = mr.Mesh(v, [[0, 1, 2], [0, 3, 4]])
     with pytest.raises(mr.TopologyError, match="vertex 0"):
         mr.catmull_clark(m)
+
+
+@pytest.mark.parametrize("boundary", ["edge", "corner"])
+def test_creased_fine_edges_equal_the_meshs_own(boundary):
+    """A creased level gives its fine mesh an edge table derived from the coarse one (no sort);
+    it must be exactly what Mesh computes from the fine faces."""
+    rng = np.random.default_rng(3)
+    for base in (shapes.torus(7, 5), shapes.grid(4, 3), shapes.mixed_patch(), shapes.cube()):
+        es = np.where(rng.random(base.n_edges) < 0.4, rng.choice([0.5, 1.5, 10.0], base.n_edges), 0.0)
+        cc = CatmullClark(base.with_sharpness(edge_sharpness=es), boundary)
+        plain = mr.Mesh.from_flat(np.zeros((cc.n_fine, 3)), cc.fine_faces.reshape(-1),
+                                  np.arange(cc.fine_faces.shape[0] + 1) * 4, validate=False)
+        for name in ("edges", "corner_edge", "edge_face_count", "edge_faces", "edge_corners"):
+            assert np.array_equal(getattr(cc.fine, name), getattr(plain, name)), name
+        assert np.allclose(cc.matrix().sum(axis=1), 1.0)
