@@ -3,6 +3,11 @@
 Measured: one level from a 500×500 quad torus (250k → 1M quads), including building the
 operator from the coarse topology, and the apply alone (the matvec path used when the topology
 is fixed, as in the editor). pymeshlab's CC is run on the same mesh, one iteration.
+
+Creased: the same level with 10 % of the edges sharp (a fixed random choice, a third each
+infinitely sharp, 1.5 and 3), against the uncreased level in the same run, interleaved (issue
+19: at most 1.3×). The creased mesh is built inside the timed call (mesh with its sharpness +
+operator + subdivide, the fine mesh carrying its decremented sharpness).
 """
 
 from __future__ import annotations
@@ -15,10 +20,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 import mr  # noqa: E402
+import mr.creases  # noqa: E402
 from mr import shapes  # noqa: E402
 from mr.subdivision import CatmullClark  # noqa: E402
 
-from _util import best_of, peak_memory, table  # noqa: E402
+from _util import best_of, interleaved, peak_memory, table  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 
 def _pymeshlab_cc(mesh):
@@ -28,6 +36,30 @@ def _pymeshlab_cc(mesh):
     ms.add_mesh(mesh.to_pymeshlab())
     ms.meshing_surface_subdivision_catmull_clark(iterations=1)
     return ms.current_mesh().face_number()
+
+
+def creased_sharpness(mesh, fraction=0.1, seed=19):
+    """(n_edges,) sharpness: ``fraction`` of the edges, chosen at random with ``seed``, a third
+    each infinitely sharp, 1.5 and 3; the rest smooth."""
+    rng = np.random.default_rng(seed)
+    k = int(round(fraction * mesh.n_edges))
+    es = np.zeros(mesh.n_edges)
+    es[rng.choice(mesh.n_edges, k, replace=False)] = rng.choice([mr.creases.INFINITE, 1.5, 3.0], k)
+    return es
+
+
+def creased_vs_plain(torus, repeat=3):
+    """Best-of-``repeat`` wall and user times of one creased and one uncreased CC level,
+    interleaved; returns ``(best, user, fine_creased, n_sharp)``."""
+    es = creased_sharpness(torus)
+    args = (torus.vertices, torus.face_indices, torus.face_offsets)
+    fns = {
+        "plain": lambda: mr.catmull_clark(mr.Mesh.from_flat(*args, validate=False), 1),
+        "creased": lambda: mr.catmull_clark(mr.Mesh.from_flat(*args, validate=False, edge_sharpness=es), 1),
+    }
+    best, outs, user = interleaved(fns, repeat, user_time=True)
+    assert outs["creased"].has_creases and outs["creased"].n_faces == outs["plain"].n_faces
+    return best, user, outs["creased"], int(np.count_nonzero(es))
 
 
 def main(quick: bool = False) -> str:
@@ -45,6 +77,14 @@ def main(quick: bool = False) -> str:
     rows.append(["mr: build operator + subdivide", f"{t_full * 1e3:.0f} ms", f"{t_pml / t_full:.1f}× faster"])
     rows.append(["mr: apply only (fixed topology)", f"{t_apply * 1e3:.1f} ms", f"{t_pml / t_apply:.0f}× faster"])
     rows.append(["pymeshlab meshing_surface_subdivision_catmull_clark", f"{t_pml * 1e3:.0f} ms", "1×"])
+    best, user, fine_c, n_sharp = creased_vs_plain(torus)
+    ratio, ratio_user = best["creased"] / best["plain"], user["creased"] / user["plain"]
+    crows = [
+        ["mr: uncreased level (build + subdivide)", f"{best['plain'] * 1e3:.0f} ms",
+         f"{user['plain'] * 1e3:.0f} ms", "1×"],
+        [f"mr: creased level, {n_sharp:,} sharp edges (10 %)", f"{best['creased'] * 1e3:.0f} ms",
+         f"{user['creased'] * 1e3:.0f} ms", f"{ratio:.2f}× (user {ratio_user:.2f}×)"],
+    ]
     text = [
         "## Catmull–Clark subdivision",
         "",
@@ -54,6 +94,14 @@ def main(quick: bool = False) -> str:
         "pymeshlab's output differs in its vertex rule (see tests/test_subdivision.py).",
         "",
         table(["what", "time", "vs pymeshlab"], rows),
+        "",
+        f"Creased vs uncreased, the same level, interleaved, best of 3 (issue 19's bound: 1.3×): "
+        f"{n_sharp:,} of {torus.n_edges:,} edges sharp (a third each infinite, 1.5, 3; fixed "
+        f"seed), the creased call building its mesh with the sharpness; its fine mesh carries "
+        f"{int(np.count_nonzero(fine_c.edge_sharpness)):,} sharp edges. User CPU time is given "
+        "too: it leaves out the kernel's page faults, which swing the wall time on this VM.",
+        "",
+        table(["what", "wall", "user", "creased / uncreased"], crows),
         "",
         "OpenSubdiv cannot be run side by side here: the package index has no `opensubdiv` wheel, "
         "and usd-core's `pxr.PxOsd` exposes topology types, not the refiner. Against the ~0.2 s "
