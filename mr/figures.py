@@ -45,6 +45,8 @@ __all__ = [
     "FIGURES",
     "write_all",
     "fig_matrices",
+    "fig_creases",
+    "crease_bases",
     "fig_chasing_game",
     "fig_corner_cutting",
     "fig_three_S",
@@ -1054,6 +1056,55 @@ def fig_figure13(path, mesh="bunny_semiregular", data=None) -> Path:
     return render_figure13(figure13(mesh) if data is None else data, path)
 
 
+def crease_bases():
+    """The cube variants of :func:`fig_creases` and notebook 08: ``[(title, mesh), ...]``.
+
+    Smooth; all 12 edges infinitely sharp; all semi-sharp 1; all semi-sharp 2.5; the four top
+    edges and one vertical edge infinitely sharp (a crease loop and a crease that ends in it).
+
+    Examples
+    --------
+    >>> [t for t, _ in crease_bases()][:2]
+    ['smooth', 'all sharp']
+    """
+    from . import shapes
+    from .creases import INFINITE
+
+    cube = shapes.cube()
+    E = cube.edges
+    V = cube.vertices
+    top = np.flatnonzero((V[E[:, 0], 2] > 0) & (V[E[:, 1], 2] > 0))
+    vert = np.flatnonzero(V[E[:, 0], 2] != V[E[:, 1], 2])[:1]
+    some = np.zeros(cube.n_edges)
+    some[np.r_[top, vert]] = INFINITE
+    return [
+        ("smooth", cube),
+        ("all sharp", cube.with_sharpness(edge_sharpness=np.full(cube.n_edges, INFINITE))),
+        ("all s = 1", cube.with_sharpness(edge_sharpness=np.full(cube.n_edges, 1.0))),
+        ("all s = 2.5", cube.with_sharpness(edge_sharpness=np.full(cube.n_edges, 2.5))),
+        ("top + 1 edge", cube.with_sharpness(edge_sharpness=some)),
+    ]
+
+
+def fig_creases(path, levels: int = 4) -> Path:
+    """Semi-sharp creases (OpenSubdiv's uniform creasing): one cube, five crease sets,
+    ``levels`` Catmull–Clark levels each (:func:`crease_bases`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> fig_creases(pathlib.Path(tempfile.mkdtemp()) / "creases.png", levels=2).suffix
+    '.png'
+    """
+    from .subdivision import catmull_clark
+
+    panels = []
+    for title, base in crease_bases():
+        fine = catmull_clark(base, levels)
+        panels.append(dict(mesh=fine, title=title, color="#9fb8d8", edges=False))
+    return render_panels(panels, path, size=(230, 230), zoom=1.0)
+
+
 # ---------------------------------------------------------------------------------- all ----
 
 #: name -> figure function, in the order :func:`write_all` writes them.
@@ -1073,6 +1124,7 @@ FIGURES = {
     "detail_side": fig_detail_side,
     "surface_filters": fig_surface_filters,
     "figure13": fig_figure13,
+    "creases": fig_creases,
 }
 
 
