@@ -111,8 +111,8 @@ def main(quick: bool = False) -> str:
         f"`Editor.move` call, median of {EDITS} at random vertices (level 0: one smooth coarse vertex by 1% "
         "of the diagonal; fine level: one fine vertex by 0.1%); 'changed' = fine vertices recomputed "
         "(median). Build = `Editor(...)` wall time, first call; full recompute = `Editor.full_recompute()` "
-        "(an independent path: S⁻¹, every level's product, frames); error = its max difference from the "
-        "incremental state after all edits, relative to the diagonal. Goals (issue 16): level-0 edit ≤ 0.05 "
+        "(S⁻¹ on every coarse vertex, every level's full product and frames, the state untouched); "
+        "error = its max difference from the incremental state after all edits, relative to the diagonal. Goals (issue 16): level-0 edit ≤ 0.05 "
         "unit at levels=2, ≤ 0.15 at 3, ≤ 1 at 5; build ≤ 30 units; full recompute ≤ 8 units; ≤ 1 kB per "
         "fine vertex.",
         "",
