@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ._core.sparse import RowSet, row_product, segment_positions, slice_indices
+from ._core.sparse import LastCall, RowSet, row_product, row_slices, segment_positions, slice_indices
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
@@ -175,6 +175,7 @@ class VertexNormals:
         self.vertex_faces = mesh.vertex_face_incidence
         self._faces = RowSet(mesh.n_faces)
         self._rows = RowSet(self.n)
+        self._plan = LastCall()
         self.areas = np.zeros((mesh.n_faces, 3))
 
     def _areas(self, X, faces):
@@ -241,15 +242,25 @@ class VertexNormals:
         ([0, 1, 2, 3, 4, 5, 6, 7, 8], True)
         """
         changed = np.asarray(changed)
-        vf = self.vertex_faces
-        faces = self._faces.unique(slice_indices(vf, changed))
-        self.areas[faces] = self._areas(X, faces)
-        if self.quads:
-            around = [c[faces] for c in self.corners]
+        faces, corners, rows, rows_faces = self._plan.get(changed, lambda: self._plan_for(changed))
+        if corners is not None:
+            q0, q1, q2, q3 = corners
+            self.areas[faces] = cross_rows(X[q2] - X[q0], X[q3] - X[q1])
         else:
+            self.areas[faces] = self._areas(X, faces)
+        return rows, rows_faces @ self.areas
+
+    def _plan_for(self, changed):
+        """What an update of ``changed`` touches (topology only, kept for the next update)."""
+        faces = self._faces.unique(slice_indices(self.vertex_faces, changed))
+        if self.quads:
+            corners = tuple(c[faces] for c in self.corners)
+            around = list(corners)
+        else:
+            corners = None
             around = [self.face_indices[segment_positions(self.face_offsets, faces)]]
         rows = self._rows.unique(np.concatenate(around + [changed.astype(np.int32)]))
-        return rows, self.sums(rows)
+        return faces, corners, rows, row_slices(self.vertex_faces, rows)
 
     def sums(self, rows) -> np.ndarray:
         """(k, 3) normal sums of vertices ``rows`` from the stored face areas.

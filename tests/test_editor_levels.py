@@ -171,3 +171,19 @@ def test_refused_edits_name_the_value_and_change_nothing(call, match):
     assert ed.can_undo and not ed.can_redo
     ed.undo()
     assert not ed.can_undo
+
+
+@pytest.mark.parametrize("level", [0, 1, 2])
+def test_a_drag_reuses_its_row_sets_and_stays_exact(level):
+    # the viewer moves the same vertices at every mouse event: the rows each level touches are
+    # kept from the last call; results must still equal a full recompute, also after other edits
+    fine = MESHES["two-components"]()
+    ed = Editor(fine, levels=2)
+    for k in range(4):
+        ed.move([5, 6], [0.0, 0.0, 0.003 * (k + 1)], level=level)
+        if k == 2:
+            ed.move([1], [0.01, 0.0, 0.0])  # another edit in between
+        assert _rel(ed.full_recompute().vertices, ed.fine.vertices, fine) <= 1e-14
+    for _ in range(5):
+        ed.undo()
+    assert _rel(ed.fine.vertices, Editor(fine, levels=2).fine.vertices, fine) == 0.0

@@ -165,6 +165,35 @@ class RowSet:
         return u
 
 
+class LastCall:
+    """The result of a function of an int array, remembered for the last argument.
+
+    A drag in the viewer edits the same vertices at every mouse move, so every level of the
+    editor is asked for the same rows again and again; the row sets and the slices they select
+    depend on the topology only and are kept for the last set (a comparison costs O(k)).
+
+    Examples
+    --------
+    >>> memo = LastCall()
+    >>> memo.get(np.array([1, 2]), lambda: "made")
+    'made'
+    >>> memo.get(np.array([1, 2]), lambda: "made again")
+    'made'
+    """
+
+    def __init__(self):
+        self._key = None
+        self._value = None
+
+    def get(self, key: np.ndarray, make):
+        """``make()``, or its result for the previous ``key`` if ``key`` has the same values."""
+        if self._key is not None and self._key.shape == key.shape and np.array_equal(self._key, key):
+            return self._value
+        self._value = make()
+        self._key = np.array(key, copy=True)
+        return self._value
+
+
 class SparseRows:
     """A CSR matrix with the pattern of its transpose, for row-subset products.
 
@@ -194,6 +223,11 @@ class SparseRows:
     def product(self, rows: np.ndarray, X: np.ndarray) -> np.ndarray:
         """``M[rows] @ X`` (bit-identical to those rows of the full product)."""
         return row_product(self.M, rows, X)
+
+    def rows_matrix(self, rows: np.ndarray):
+        """``M[rows]`` as a CSR matrix (its slices in order: products with it are bit-identical
+        to those rows of the full product)."""
+        return row_slices(self.M, rows)
 
 
 # below this many rows a numpy gather of the slices beats scipy's indexing (its Python overhead
@@ -227,10 +261,22 @@ def row_product(M, rows, X) -> np.ndarray:
     >>> row_product(M, np.array([1]), np.ones((2, 1))).tolist()
     [[5.0]]
     """
+    return row_slices(M, rows) @ X
+
+
+def row_slices(M, rows: np.ndarray):
+    """``M[rows]`` for a CSR ``M``: numpy gathers for a few rows, scipy's row gather for many.
+
+    Examples
+    --------
+    >>> M = csr_from_triplets([0, 1, 1], [0, 0, 1], [1.0, 2.0, 3.0], (2, 2))
+    >>> row_slices(M, np.array([1])).toarray().tolist()
+    [[2.0, 3.0]]
+    """
     if rows.size >= SMALL_ROWS:
-        return M[rows] @ X
+        return M[rows]
     ptr = M.indptr
     pos = segment_positions(ptr, rows)
     sub_ptr = np.zeros(rows.size + 1, np.int64)
     np.cumsum(ptr[rows + 1] - ptr[rows], out=sub_ptr[1:])
-    return sp.csr_array((M.data[pos], M.indices[pos], sub_ptr), shape=(rows.size, M.shape[1])) @ X
+    return sp.csr_array((M.data[pos], M.indices[pos], sub_ptr), shape=(rows.size, M.shape[1]))

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .._core.sparse import SparseRows
+from .._core.sparse import LastCall, SparseRows
 from ..geometry import VertexNormals, tangent_frames
 
 # a level switches to the full product when an edit touches more than this part of its rows
@@ -64,6 +64,7 @@ class Level:
         self.normals = VertexNormals(mesh) if self.local else None
         self.base = np.zeros((self.n, 3))
         self.positions = np.zeros((self.n, 3))
+        self._plan = LastCall()  # a drag repeats the same rows: their sets and slices are kept
 
     # ------------------------------------------------------------------ frames
     def frames(self, rows, normals, B):
@@ -144,11 +145,11 @@ class Level:
         >>> bool(np.array_equal(lvl.positions, lvl.evaluate(X))), rows.size < lvl.n
         (True, True)
         """
-        rows = self.P.rows_of_columns(cols)
-        if rows.size > FULL_PRODUCT_FRACTION * self.n:
+        rows, P_rows = self._plan.get(cols, lambda: self._plan_for(cols))
+        if P_rows is None:
             return self.full(X)
         B = self.base
-        B[rows] = self.P.product(rows, X)
+        B[rows] = P_rows @ X
         if not self.local:
             self.positions[rows] = B[rows] + self.details[rows]
             return rows
@@ -156,6 +157,13 @@ class Level:
         touched, sums = self.normals.update(B, rows)
         self.positions[touched] = B[touched] + self._offsets(touched, sums, B)
         return touched
+
+    def _plan_for(self, cols):
+        """The rows ``cols`` reach and their slices of P̃ (None: switch to the full product)."""
+        rows = self.P.rows_of_columns(cols)
+        if rows.size > FULL_PRODUCT_FRACTION * self.n:
+            return rows, None
+        return rows, self.P.rows_matrix(rows)
 
     def set_positions(self, rows, positions):
         """Details at ``rows`` so that the level's positions there become ``positions``.
