@@ -59,6 +59,17 @@ def _edits(ed, level, rng, scale):
     return float(np.median(times)), int(np.median(changed))
 
 
+def _drag(ed, scale):
+    """Median wall time of ``EDITS`` moves of one smooth coarse vertex (what a drag in the viewer does)."""
+    v = int(np.argmax(ed.level_vertices(0)[:, 1]))
+    times = []
+    for k in range(EDITS + 1):
+        t = time.perf_counter()
+        ed.move([v], [0.0, scale * (1 if k % 2 else -1), 0.0])
+        times.append(time.perf_counter() - t)
+    return float(np.median(times[1:]))  # the first move finds the rows; the others reuse them
+
+
 def _memory_probe(extra, levels):
     """Peak RSS (bytes) of read + subdivide + Editor(levels) + one edit, in a fresh process."""
     code = f"""
@@ -89,11 +100,13 @@ def main(quick: bool = False) -> str:
         ed = mr.Editor(fine, levels=levels, omega=0.5, iterations=1, details="local")
         t_build = time.perf_counter() - t0
         t_edit, changed = _edits(ed, 0, rng, scale)
+        t_drag = _drag(ed, scale)
         t_fine, changed_fine = _edits(ed, levels, rng, scale * 0.1)
         t_full, full = best_of(ed.full_recompute, 1 if not quick else 2)
         err = float(np.abs(full.vertices - ed.level_vertices(levels)).max() / fine.bbox_diagonal)
         rows.append([f"levels={levels} ({ed.level_vertices(0).shape[0]:,} coarse vertices)",
                      f"{t_edit * 1e3:.1f} ms = {t_edit / unit:.3f}", f"{changed:,}",
+                     f"{t_drag * 1e3:.1f} ms = {t_drag / unit:.3f}",
                      f"{t_fine * 1e3:.2f} ms = {t_fine / unit:.3f}", f"{changed_fine:,}",
                      f"{t_build:.2f} s = {t_build / unit:.0f}", f"{t_full * 1e3:.0f} ms = {t_full / unit:.1f}",
                      f"{err:.1e}"])
@@ -110,13 +123,15 @@ def main(quick: bool = False) -> str:
         f"below it, best of 30 in this run: **{unit * 1e3:.1f} ms**. Edits: wall time of the public "
         f"`Editor.move` call, median of {EDITS} at random vertices (level 0: one smooth coarse vertex by 1% "
         "of the diagonal; fine level: one fine vertex by 0.1%); 'changed' = fine vertices recomputed "
-        "(median). Build = `Editor(...)` wall time, first call; full recompute = `Editor.full_recompute()` "
+        "(median); drag = the same smooth coarse vertex moved again (what the viewer does at every mouse "
+        "event; each level reuses the row sets of the previous move). Build = `Editor(...)` wall time, first call; full recompute = `Editor.full_recompute()` "
         "(S⁻¹ on every coarse vertex, every level's full product and frames, the state untouched); "
         "error = its max difference from the incremental state after all edits, relative to the diagonal. Goals (issue 16): level-0 edit ≤ 0.05 "
         "unit at levels=2, ≤ 0.15 at 3, ≤ 1 at 5; build ≤ 30 units; full recompute ≤ 8 units; ≤ 1 kB per "
         "fine vertex.",
         "",
-        table(["editor", "level-0 edit (unit)", "changed", "fine-level edit (unit)", "changed",
+        table(["editor", "level-0 edit (unit)", "changed", "drag: same vertex again (unit)",
+               "fine-level edit (unit)", "changed",
                "build (unit)", "full recompute (unit)", "error"], rows),
         "",
         viewer_line,
