@@ -237,7 +237,8 @@ class Mesh:
     (True, 2.0)
     """
 
-    _edge_sharpness = None  # (n_edges,) float64 or None (no creases: nothing stored, no work)
+    _edge_sharpness_array = None  # (n_edges,) float64 or None (no creases: nothing stored, no work)
+    _edge_sharpness_pairs = None  # or ((k, 2) int64 pairs, (k,) float64 > 0), aligned on first use
     _vertex_sharpness = None  # (n,) float64 or None
 
     def __init__(self, vertices, faces, *, validate: bool = True, edge_sharpness=None, vertex_sharpness=None):
@@ -357,7 +358,8 @@ class Mesh:
         mesh._indices = self._indices
         mesh._offsets = self._offsets
         mesh._topology = self._topology  # topology depends on faces only
-        mesh._edge_sharpness = self._edge_sharpness  # read-only arrays: shared
+        mesh._edge_sharpness_array = self._edge_sharpness_array  # read-only arrays: shared
+        mesh._edge_sharpness_pairs = self._edge_sharpness_pairs
         mesh._vertex_sharpness = self._vertex_sharpness
         return mesh
 
@@ -399,8 +401,37 @@ class Mesh:
 
         es = sharpness_array(self, edge_sharpness, "edge") if edge_sharpness is not None else None
         vs = sharpness_array(self, vertex_sharpness, "vertex") if vertex_sharpness is not None else None
-        self._edge_sharpness = es if es is not None and es.any() else None
+        self._edge_sharpness_array = es if es is not None and es.any() else None
+        self._edge_sharpness_pairs = None
         self._vertex_sharpness = vs if vs is not None and vs.any() else None
+
+    def _with_sharp_pairs(self, pairs, values, vertex_sharpness=None) -> "Mesh":
+        """This mesh with edge sharpness given as trusted vertex pairs of its edges (all values
+        > 0), aligned with :attr:`edges` only when read: Catmull–Clark hands its fine mesh the
+        children of the sharp coarse edges this way, so a fine mesh whose edges nobody asks for
+        never builds its edge table."""
+        mesh = Mesh.__new__(Mesh)  # the same read-only arrays and topology (no copy)
+        mesh._vertices, mesh._indices, mesh._offsets = self._vertices, self._indices, self._offsets
+        mesh._topology = self._topology
+        mesh._edge_sharpness_array = None
+        mesh._edge_sharpness_pairs = (np.asarray(pairs, np.int64).reshape(-1, 2), np.asarray(values, np.float64))
+        if not len(mesh._edge_sharpness_pairs[1]):
+            mesh._edge_sharpness_pairs = None
+        vs = None if vertex_sharpness is None else np.asarray(vertex_sharpness, np.float64)
+        mesh._vertex_sharpness = vs if vs is not None and vs.any() else None
+        if mesh._vertex_sharpness is not None:
+            mesh._vertex_sharpness.setflags(write=False)
+        return mesh
+
+    @property
+    def _edge_sharpness(self):
+        """(n_edges,) aligned sharpness or None (pairs given by Catmull–Clark aligned here)."""
+        if self._edge_sharpness_pairs is not None:
+            from .creases import sharpness_array
+
+            self._edge_sharpness_array = sharpness_array(self, self._edge_sharpness_pairs, "edge")
+            self._edge_sharpness_pairs = None
+        return self._edge_sharpness_array
 
     @property
     def edge_sharpness(self) -> np.ndarray:
@@ -447,7 +478,8 @@ class Mesh:
         >>> mr.shapes.cube().has_creases
         False
         """
-        return self._edge_sharpness is not None or self._vertex_sharpness is not None
+        return (self._edge_sharpness_array is not None or self._edge_sharpness_pairs is not None
+                or self._vertex_sharpness is not None)
 
     @property
     def sharp_edges(self) -> np.ndarray:
@@ -689,7 +721,7 @@ class Mesh:
         (False, True)
         """
         m = Mesh.from_flat(self._vertices.copy(), self._indices.copy(), self._offsets.copy(), validate=False)
-        m._edge_sharpness = None if self._edge_sharpness is None else self._edge_sharpness.copy()
+        m._edge_sharpness_array = None if self._edge_sharpness is None else self._edge_sharpness.copy()
         m._vertex_sharpness = None if self._vertex_sharpness is None else self._vertex_sharpness.copy()
         return m
 

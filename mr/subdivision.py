@@ -338,7 +338,7 @@ class CatmullClark:
         """The operators of a creased mesh (OpenSubdiv's masks, docs/design.md §8).
 
         Assembled straight into CSR: the rows' entries are known in column order from the
-        grouping of edge ends by vertex that the fine edge table needs anyway
+        grouping of edge ends by vertex
         (:attr:`_vertex_halves`) and the vertex–face incidence, so no triplet sort is needed
         (the same matrices as :func:`~mr._core.sparse.csr_from_triplets` gives, zeros dropped).
         """
@@ -431,19 +431,33 @@ class CatmullClark:
         -------
         None or ((n_fine_edges,) float, (n_fine,) float)
             Aligned with ``fine.edges`` and the fine vertices.
+
+        Examples
+        --------
+        >>> from mr import shapes
+        >>> cube = shapes.cube()
+        >>> es, vs = CatmullClark(cube.with_sharpness(edge_sharpness=(cube.edges[:1], [2.5]))).fine_sharpness
+        >>> sorted(es[es > 0].tolist())
+        [1.5, 1.5]
         """
-        m = self.mesh
-        if not m.has_creases:
+        if not self.mesh.has_creases:
             return None
+        return self.fine.edge_sharpness, self.fine.vertex_sharpness
+
+    def _child_sharpness(self):
+        """The fine sharp edges as (vertex point, edge point) pairs with their decremented
+        sharpness, and the fine vertex sharpness — no fine edge table needed."""
         from .creases import decrement
 
-        n, E = self.n_coarse, self.n_edges
-        pairs = self._fine_edge_data[5]  # fine edge k < 2E is a child of coarse edge pairs[k] >> 1
-        es = np.zeros(self._fine_edge_data[0].shape[0])
-        es[:2 * E] = decrement(m.edge_sharpness)[pairs >> 1]
+        m = self.mesh
+        n = self.n_coarse
+        s = decrement(m.edge_sharpness)
+        e = np.flatnonzero(s > 0)
+        ends = m.edges[e]
+        pairs = np.concatenate([np.stack([ends[:, 0], n + e], 1), np.stack([ends[:, 1], n + e], 1)])
         vs = np.zeros(self.n_fine)
         vs[:n] = decrement(m.vertex_sharpness)
-        return es, vs
+        return pairs, np.concatenate([s[e], s[e]]), vs
 
     # ------------------------------------------------------------------ topology
     @cached_property
@@ -464,84 +478,16 @@ class CatmullClark:
             np.arange(self.fine_faces.shape[0] + 1, dtype=np.int64) * 4,
             validate=False,
         )
-        if self.mesh.has_creases:
-            # the fine sharpness is aligned with the fine edges: give the fine mesh its edges
-            # from the coarse ones (linear) instead of letting it sort its 4c half-edges
-            fine._topology.__dict__["_edge_data"] = self._fine_edge_data[:5]
         return fine
-
-    @cached_property
-    def _fine_edge_data(self):
-        """The fine mesh's edge table, derived from the coarse topology without a sort.
-
-        Returns what ``Mesh`` computes from the fine faces (``(edges, corner_edge, count,
-        order, starts)``, edges in lexicographic order; tests/test_subdivision.py checks the
-        two are identical) plus ``pairs``: fine edges ``0 .. 2E − 1`` are the (vertex point,
-        edge point) halves, fine edge ``k`` the half of coarse edge ``pairs[k] >> 1`` at its
-        end ``pairs[k] & 1``; fine edges ``2E ..`` are the (edge point, face point) edges, one
-        per coarse corner, by (edge, face).
-        """
-        m = self.mesh
-        n, E = self.n_coarse, self.n_edges
-        edges, a, ce = m.edges, m.face_indices, m.corner_edge
-        cnt, ec, nxt, pc = m.edge_face_count, m.edge_corners, m.next_corner, m.prev_corner
-        c = a.size
-        # halves (v, n + e), v the lower end first: grouped by v (a linear CSR transpose keeps
-        # the edge order inside every group), pair p = 2e + (v is the higher end)
-        vptr, pairs = self._vertex_halves
-        pos = np.empty(2 * E, np.int64)
-        pos[pairs] = np.arange(2 * E, dtype=np.int64)
-        # (edge point, face point) edges: by edge, then by face (the edge's corners in order)
-        h = ec.reshape(-1)
-        h = h[h >= 0]
-        nfe = 2 * E + c
-        fe = np.empty((nfe, 2), np.int64)
-        fe[:2 * E, 0] = np.repeat(np.arange(n, dtype=np.int64), np.diff(vptr))
-        fe[:2 * E, 1] = n + (pairs >> 1)
-        fe[2 * E:, 0] = n + ce[h]
-        fe[2 * E:, 1] = n + E + m.corner_face[h]
-        # fine corner -> fine edge (fine face h: v, edge point of ce[h], face point, of ce[prev]);
-        # q: the half at the start of corner h's edge, q ^ 1 the half at its end
-        q = 2 * ce + (a != edges[ce, 0])
-        a_start, a_end = pos[q], pos[q ^ 1]
-        slot = np.empty(c, np.int64)
-        slot[h] = np.arange(2 * E, nfe, dtype=np.int64)
-        fce = np.empty((c, 4), np.int64)
-        fce[:, 0] = a_start
-        fce[:, 1] = slot
-        fce[:, 2] = slot[pc]
-        fce[:, 3] = a_end[pc]
-        count = np.full(nfe, 2, np.int64)
-        count[:2 * E] = cnt[pairs >> 1]
-        starts = np.zeros(nfe, np.int64)
-        np.cumsum(count[:-1], out=starts[1:])
-        # the fine corners of every fine edge, increasing: coarse corner h gives fine corner
-        # 4h to the half at its start and 4 next(h) + 3 to the half at its end, in column
-        # t = (h is the edge's second corner); a half of a boundary edge has column 0 only
-        t = ec[ce, 0] != np.arange(c, dtype=np.int64)
-        Y = np.full(4 * E, -1, np.int64)
-        Y[2 * a_start + t] = 4 * np.arange(c, dtype=np.int64)
-        Y[2 * a_end + t] = 4 * nxt + 3
-        y0, y1 = Y[0::2], Y[1::2]
-        two = y1 >= 0
-        order = np.empty(4 * c, np.int64)
-        sa = starts[:2 * E]
-        order[sa] = np.where(two, np.minimum(y0, y1), y0)
-        order[sa[two] + 1] = np.maximum(y0[two], y1[two])
-        b1, b2 = 4 * h + 1, 4 * nxt[h] + 2
-        sb = starts[2 * E:]
-        order[sb] = np.minimum(b1, b2)
-        order[sb + 1] = np.maximum(b1, b2)
-        return fe, fce.reshape(-1), count, order, starts, pairs
 
     @cached_property
     def fine(self) -> Mesh:
         """The fine quad mesh, topology only (all vertices at the origin), carrying the
         decremented sharpness of a creased coarse mesh (:attr:`fine_sharpness`)."""
-        sharp = self.fine_sharpness
-        if sharp is None:
+        if not self.mesh.has_creases:
             return self._fine_topology
-        return self._fine_topology.with_sharpness(edge_sharpness=sharp[0], vertex_sharpness=sharp[1])
+        pairs, values, vs = self._child_sharpness()
+        return self._fine_topology._with_sharp_pairs(pairs, values, vs)
 
     @cached_property
     def roles(self) -> np.ndarray:

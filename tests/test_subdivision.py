@@ -250,15 +250,21 @@ def test_bad_input():
 
 
 @pytest.mark.parametrize("boundary", ["edge", "corner"])
-def test_creased_fine_edges_equal_the_meshs_own(boundary):
-    """A creased level gives its fine mesh an edge table derived from the coarse one (no sort);
-    it must be exactly what Mesh computes from the fine faces."""
+def test_creased_fine_sharpness_is_on_the_children_of_sharp_edges(boundary):
+    """A fine edge (vertex point, edge point) of coarse edge e carries decrement(s_e); every
+    other fine edge is smooth (the fine mesh aligns the children with its edges when read)."""
+    from mr.creases import decrement
+
     rng = np.random.default_rng(3)
     for base in (shapes.torus(7, 5), shapes.grid(4, 3), shapes.mixed_patch(), shapes.cube()):
         es = np.where(rng.random(base.n_edges) < 0.4, rng.choice([0.5, 1.5, 10.0], base.n_edges), 0.0)
         cc = CatmullClark(base.with_sharpness(edge_sharpness=es), boundary)
-        plain = mr.Mesh.from_flat(np.zeros((cc.n_fine, 3)), cc.fine_faces.reshape(-1),
-                                  np.arange(cc.fine_faces.shape[0] + 1) * 4, validate=False)
-        for name in ("edges", "corner_edge", "edge_face_count", "edge_faces", "edge_corners"):
-            assert np.array_equal(getattr(cc.fine, name), getattr(plain, name)), name
+        n = base.n_vertices
+        want = {}
+        for e, (a, b) in enumerate(base.edges):
+            for v in (a, b):
+                want[(min(v, n + e), max(v, n + e))] = float(decrement(np.array([es[e]]))[0])
+        got = dict(zip(map(tuple, cc.fine.edges.tolist()), cc.fine.edge_sharpness.tolist()))
+        assert all(got[k] == v for k, v in want.items())
+        assert all(v == 0 for k, v in got.items() if k not in want)
         assert np.allclose(cc.matrix().sum(axis=1), 1.0)
