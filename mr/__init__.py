@@ -14,7 +14,7 @@ from .multires import Multires, decompose
 from .editor import Editor
 from .viewer import Viewer, view
 from .fairing import AdaptiveFairing, LocalFairing, adaptive_fairing, fair
-from . import analysis, curves, datasets, figures, filters, geometry, remesh, shapes
+from . import analysis, conditioning, creases, curves, datasets, figures, filters, geometry, remesh, render, shapes
 from .remesh import SemiRegular, semi_regular
 
 __all__ = [
@@ -43,6 +43,10 @@ __all__ = [
     "umbrella_energy",
     "write_mesh",
     "curves",
+    "creases",
+    "conditioning",
+    "geometry",
+    "render",
     "analysis",
     "datasets",
     "shapes",
