@@ -138,31 +138,48 @@ def repeated_product(A, k: int, B, *, keep_zeros: bool = False) -> sp.csr_array:
 
 
 # deduplication by a byte mask (one scan of the range) beats a stamp scatter + sort above this
+# above this part of the range a byte mask and one scan beat sorting the candidates (the
+# candidates of one edit are clustered, so the mask's scatter stays in cache; a hash set never wins)
 MASK_FRACTION = 1 / 16
 
 
 class RowSet:
-    """Scratch arrays that deduplicate row ids in a range ``0..n-1`` without hashing."""
+    """Deduplicates row ids of a range ``0..n-1`` without hashing: by sorting the candidates,
+    or, when they cover a large part of the range, with a scratch byte mask.
+
+    Examples
+    --------
+    >>> RowSet(10).unique(np.array([7, 2, 7, 3, 2])).tolist()
+    [2, 3, 7]
+    """
 
     def __init__(self, n: int):
         self.n = n
-        self._stamp = np.zeros(n, np.int32)
-        self._mask = np.zeros(n, bool)
+        self._mask = None  # made on first use: most row sets never need it
 
     def unique(self, cand: np.ndarray) -> np.ndarray:
-        """Sorted unique values of ``cand`` (ints in range), in time ∝ ``cand.size``."""
+        """Sorted unique values of ``cand`` (ints in range), in time ∝ ``cand.size``
+        (times log of it) and never more than one scan of the range.
+
+        Examples
+        --------
+        >>> RowSet(5).unique(np.array([4, 4, 0])).tolist()
+        [0, 4]
+        """
         if cand.size == 0:
             return np.zeros(0, np.int64)
         if cand.size > MASK_FRACTION * self.n:
+            if self._mask is None:
+                self._mask = np.zeros(self.n, bool)
             self._mask[cand] = True
             u = np.flatnonzero(self._mask)
             self._mask[u] = False
             return u
-        idx = np.arange(cand.size, dtype=np.int32)
-        self._stamp[cand] = idx
-        u = cand[self._stamp[cand] == idx].astype(np.int64)
-        u.sort()
-        return u
+        s = np.sort(cand)
+        keep = np.empty(s.size, bool)
+        keep[0] = True
+        np.not_equal(s[1:], s[:-1], out=keep[1:])
+        return s[keep].astype(np.int64)
 
 
 class LastCall:
