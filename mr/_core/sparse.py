@@ -137,7 +137,6 @@ def repeated_product(A, k: int, B, *, keep_zeros: bool = False) -> sp.csr_array:
     return M
 
 
-# deduplication by a byte mask (one scan of the range) beats a stamp scatter + sort above this
 # above this part of the range a byte mask and one scan beat sorting the candidates (the
 # candidates of one edit are clustered, so the mask's scatter stays in cache; a hash set never wins)
 MASK_FRACTION = 1 / 16
