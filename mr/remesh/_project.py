@@ -6,7 +6,6 @@ import numpy as np
 
 from .._core.validation import as_points, check_mesh
 from ..errors import ParameterError
-from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
 __all__ = ["closest_points", "closest_on_lines", "feature_edges"]
@@ -108,11 +107,6 @@ def feature_edges(mesh: Mesh, angle: float) -> np.ndarray:
     >>> feature_edges(mr.shapes.cube(), 45.0).size  # all 12 cube edges
     12
     """
-    N = face_vector_areas(mesh)
-    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-    ec = mesh.edge_corners
-    two = np.flatnonzero(ec[:, 1] >= 0)
-    f1 = mesh.corner_face[ec[two, 0]]
-    f2 = mesh.corner_face[ec[two, 1]]
-    cos = np.einsum("ij,ij->i", N[f1], N[f2])
-    return two[cos < np.cos(np.radians(angle))]
+    from ..creases import dihedral_angles  # the one home of the dihedral angle
+
+    return np.flatnonzero(dihedral_angles(mesh) > angle)
