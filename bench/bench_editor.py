@@ -143,7 +143,7 @@ def _viewer_drag(ed, unit):
     """The viewer's per-event drag update with rendering excluded (editor call + VTK array writes)."""
     from mr.viewer import drag_update_times
 
-    t = float(np.median(drag_update_times(ed, steps=EDITS)))
+    t = float(np.median(drag_update_times(ed, events=EDITS)))
     return (f"Viewer drag update (`mr.viewer.drag_update_times`: editor call + in-place VTK point, normal "
             f"and highlight writes, rendering excluded), levels={ed.levels}, one smooth coarse vertex, "
             f"median of {EDITS} drag events: **{t * 1e3:.1f} ms = {t / unit:.3f} unit**.")

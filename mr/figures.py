@@ -65,7 +65,7 @@ __all__ = [
     "coarse_curve",
     "terrain",
     "matrix_gallery",
-    "terrain_steps",
+    "faired_terrains",
     "red_green_data",
     "adaptive_data",
     "filter_banks",
@@ -258,13 +258,13 @@ def fig_matrices(path, n: int = 22) -> Path:
     return _save(fig, path)
 
 
-def fig_chasing_game(path, steps=(1, 4, 16)) -> Path:
+def fig_chasing_game(path, iterations=(1, 4, 16)) -> Path:
     """Figure 2: the chasing game ``S_c`` (Eq. 7) applied to a curve with sharp corners.
 
     Parameters
     ----------
     path : str or Path
-    steps : sequence of int
+    iterations : sequence of int
         Numbers of applications of ``S_c`` shown, one panel each.
 
     Examples
@@ -278,14 +278,14 @@ def fig_chasing_game(path, steps=(1, 4, 16)) -> Path:
     x = sharp_curve()
     Sc = curves.chasing_game_matrix(x.shape[0])
     fig = _figure(12, 4)
-    axes = fig.subplots(1, len(steps) + 1)
+    axes = fig.subplots(1, len(iterations) + 1)
     ys = [x]
-    for k in steps:
+    for k in iterations:
         y = x
         for _ in range(k):
             y = Sc @ y
         ys.append(y)
-    titles = ["sharp curve"] + [f"{k}× S_c" for k in steps]
+    titles = ["sharp curve"] + [f"{k}× S_c" for k in iterations]
     for ax, y, t in zip(axes, ys, titles):
         ax.plot(*_closed(x).T, color=_GREY, lw=1)
         ax.plot(*_closed(y).T, color=_BLUE, lw=1.5, marker="o", ms=2.5)
@@ -506,23 +506,23 @@ def _grid_mesh(Z):
     return g.with_vertices(V)
 
 
-def terrain_steps(steps=(1, 2), omega: float = 0.25):
+def faired_terrains(iterations=(1, 2), omega: float = 0.25):
     """Figure 9's data: the coarse terrain and ``fair_grid(terrain, ω, k, interpolating=True)``.
 
     Returns
     -------
     list of (nu, nv) float
-        ``[terrain(), S^k terrain for k in steps]``.
+        ``[terrain(), S^k terrain for k in iterations]``.
 
     Examples
     --------
-    >>> [Z.shape for Z in terrain_steps()]
+    >>> [Z.shape for Z in faired_terrains()]
     [(53, 53), (53, 53), (53, 53)]
     """
     from . import curves
 
     Z = terrain()
-    return [Z] + [curves.fair_grid(Z, omega, iterations=k, interpolating=True) for k in steps]
+    return [Z] + [curves.fair_grid(Z, omega, iterations=k, interpolating=True) for k in iterations]
 
 
 def fig_terrain(path) -> Path:
@@ -534,7 +534,7 @@ def fig_terrain(path) -> Path:
     >>> fig_terrain(pathlib.Path(tempfile.mkdtemp()) / "terrain.png").suffix
     '.png'
     """
-    Zs = terrain_steps()
+    Zs = faired_terrains()
     lo, hi = Zs[0].min(), Zs[0].max()
     cam = [(-0.55, -0.95, 1.35), (0.5, 0.5, 0.0), (0, 0, 1)]
     titles = ["(a) 53x53 coarse terrain", "(b) 1 step of interpolating S", "(c) 2 steps"]

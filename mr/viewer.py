@@ -726,18 +726,18 @@ def view(editor, off_screen: bool = False, **kwargs) -> Viewer:
     return v
 
 
-def drag_update_times(editor, steps: int = 20, vertex=None, *, level: int = 0, brush: int = 1,
+def drag_update_times(editor, events: int = 20, vertex=None, *, level: int = 0, brush: int = 1,
                       distance: float = 0.05):
     """Cost of the viewer's per-event drag update, rendering excluded (for benchmarks).
 
-    Builds an off-screen :class:`Viewer`, picks ``vertex`` and feeds ``steps`` drag events
+    Builds an off-screen :class:`Viewer`, picks ``vertex`` and feeds ``events`` drag events
     along a straight path through the same callback as the sphere widget (coalescing off, so
     every event is an update), then releases.
 
     Parameters
     ----------
     editor : mr.Editor
-    steps : int
+    events : int
         Drag events.
     vertex : int, optional
         Vertex of ``level`` to drag (default: the one of largest y).
@@ -749,13 +749,13 @@ def drag_update_times(editor, steps: int = 20, vertex=None, *, level: int = 0, b
 
     Returns
     -------
-    (steps,) float
+    (events,) float
         Seconds of every update (editor call + VTK array writes).
 
     Examples
     --------
     >>> import mr
-    >>> t = drag_update_times(mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1), steps=3)
+    >>> t = drag_update_times(mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4)), levels=1), events=3)
     >>> t.shape
     (3,)
     """
@@ -766,10 +766,10 @@ def drag_update_times(editor, steps: int = 20, vertex=None, *, level: int = 0, b
         v.pick(vid)
         v.coalesce = False
         start = np.array(X[vid])
-        step = distance * editor.level_mesh(level).bbox_diagonal / max(steps, 1)
-        for k in range(1, steps + 1):
+        step = distance * editor.level_mesh(level).bbox_diagonal / max(events, 1)
+        for k in range(1, events + 1):
             v._on_drag(start + np.array([0.0, k * step, 0.0]))
         v._on_drag_end()
-        return np.array(v.drag_update_seconds[-steps:])
+        return np.array(v.drag_update_seconds[-events:])
     finally:
         v.plotter.close()

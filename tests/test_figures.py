@@ -59,7 +59,7 @@ def test_figure_data_holds_the_claimed_properties():
     assert curves.cyclic_bandwidth(gallery[-1][2]) == 2
     assert curves.cyclic_bandwidth(gallery[-2][2]) <= 3
 
-    Z, Z1, Z2 = figures.terrain_steps()
+    Z, Z1, Z2 = figures.faired_terrains()
     assert Z.shape == (53, 53)
     assert np.array_equal(Z1[0], Z[0]) and np.array_equal(Z2[:, -1], Z[:, -1])  # interpolating
     assert np.allclose(curves.unfair_grid(Z2, 0.25, iterations=2), Z, atol=1e-12)

@@ -255,7 +255,7 @@ def test_mesh_input_builds_the_editor_with_progress(capsys):
 
 def test_drag_update_times_on_the_bunny():
     ed = mr.Editor(mr.datasets.load_data("bunny_semiregular"), levels=2)
-    t = drag_update_times(ed, steps=4)
+    t = drag_update_times(ed, events=4)
     assert t.shape == (4,) and np.all(t > 0)
     assert ed.can_undo
 
