@@ -17,7 +17,7 @@ from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
-__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "VertexNormals", "tangent_frames",
+__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "tangent_frames",
            "detail_frames", "local_coordinates", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
 
 
@@ -120,7 +120,8 @@ def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
     >>> vertex_normals(mr.shapes.grid(2, 2))[0].tolist()
     [0.0, 0.0, 1.0]
     """
-    return _unit_normals(mesh, _positions(mesh, vertices), None)[0]
+    X = _positions(mesh, vertices)
+    return unit_normals(mesh.vertex_face_incidence @ face_vector_areas(mesh, X), bbox_diagonal(X))
 
 
 class VertexNormals:
@@ -275,34 +276,34 @@ class VertexNormals:
         """
         return row_product(self.vertex_faces, rows, self.areas)
 
-    @staticmethod
-    def unit(sums) -> np.ndarray:
-        """Unit normals from sums (zero where a sum vanishes), as shading wants them.
 
-        Examples
-        --------
-        >>> VertexNormals.unit(np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]])).tolist()
-        [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]
-        """
-        ln = np.sqrt(np.einsum("ij,ij->i", sums, sums))
-        return np.divide(sums, ln[:, None], out=np.zeros_like(sums), where=ln[:, None] > 0)
+def unit_normals(sums, scale: float = 0.0) -> np.ndarray:
+    """Unit normals from normal sums, in place; (0, 0, 1) where a sum's length is at most
+    ``1e-14 · scale²`` (a degenerate or isolated vertex).
 
+    Parameters
+    ----------
+    sums : (k, 3) float
+        Area-weighted normal sums (overwritten).
+    scale : float
+        Length scale of the degeneracy test (the bounding-box diagonal; 0: only zero sums).
 
-def _unit_normals(mesh, X, scale):
-    nrm = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)  # zero rows for isolated vertices
-    if scale is None:
-        scale = bbox_diagonal(X)
-    return _normalize(nrm, scale), scale
+    Returns
+    -------
+    (k, 3) float64
+        ``sums``, normalised.
 
-
-def _normalize(nrm, scale):
-    """Unit normals in place; (0, 0, 1) where the sum is below the degeneracy scale."""
-    ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
+    Examples
+    --------
+    >>> unit_normals(np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]])).tolist()
+    [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
+    """
+    ln = np.sqrt(np.einsum("ij,ij->i", sums, sums))
     bad = ln <= 1e-300 + 1e-14 * scale * scale
-    nrm[bad] = (0.0, 0.0, 1.0)
+    sums[bad] = (0.0, 0.0, 1.0)
     ln[bad] = 1.0
-    nrm /= ln[:, None]
-    return nrm
+    sums /= ln[:, None]
+    return sums
 
 
 def tangent_frames(X, sums, neighbours, scale: float, rows=None):
@@ -335,7 +336,7 @@ def tangent_frames(X, sums, neighbours, scale: float, rows=None):
     >>> t[0].tolist(), b[0].tolist(), n[0].tolist()
     ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
     """
-    nrm = _normalize(sums, scale)
+    nrm = unit_normals(sums, scale)
     # (in place where it gives the same bits: a gather, then − X; t = d0 − (d0·n) n)
     if rows is None:
         d0 = X[neighbours]
@@ -396,13 +397,18 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
     >>> np.allclose(F[0] @ F[0].T, np.eye(3))
     True
     """
+    out = np.empty((mesh.n_vertices, 3, 3))
+    out[:, 0], out[:, 1], out[:, 2] = _mesh_frames(mesh, vertices, scale)
+    return out
+
+
+def _mesh_frames(mesh, vertices, scale):
+    """(t, b, n) of :func:`detail_frames` (scale: the positions' bounding-box diagonal by default)."""
     X = _positions(mesh, vertices)
     if scale is None:
-        scale = mesh.bbox_diagonal if vertices is None else bbox_diagonal(X)
+        scale = bbox_diagonal(X)
     sums = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)  # zero rows for isolated vertices
-    out = np.empty((mesh.n_vertices, 3, 3))
-    out[:, 0], out[:, 1], out[:, 2] = tangent_frames(X, sums, mesh.first_neighbour, scale)
-    return out
+    return tangent_frames(X, sums, mesh.first_neighbour, scale)
 
 
 def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None) -> np.ndarray:
@@ -417,13 +423,9 @@ def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = No
     >>> bool(np.allclose(local_coordinates(m, v, m.vertices), to_local(v, detail_frames(m))))
     True
     """
-    X = _positions(mesh, vertices)
-    if scale is None:
-        scale = bbox_diagonal(X)
-    sums = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)
     V = np.asarray(vectors, dtype=np.float64)
     out = np.empty((mesh.n_vertices, 3))
-    for k, axis in enumerate(tangent_frames(X, sums, mesh.first_neighbour, scale)):
+    for k, axis in enumerate(_mesh_frames(mesh, vertices, scale)):
         out[:, k] = np.einsum("ij,ij->i", V, axis)
     return out
 

@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MeshError
-from .geometry import VertexNormals
+from .geometry import VertexNormals, unit_normals
 
 __all__ = ["Viewer", "view", "drag_update_times"]
 
@@ -197,7 +197,7 @@ class Viewer:
         self._normals = VertexNormals(fine)
         pd = fine.to_pyvista()
         pd.point_data["changed"] = np.zeros(fine.n_vertices)
-        pd.point_data["Normals"] = VertexNormals.unit(self._normals.full(fine.vertices))
+        pd.point_data["Normals"] = unit_normals(self._normals.full(fine.vertices))
         pd.point_data.active_normals_name = "Normals"
         self.fine_actor = self.plotter.add_mesh(pd, scalars="changed", cmap=["#d8c9a8", "#e4572e"], clim=[0, 1],
                                                 show_scalar_bar=False, pickable=False, reset_camera=False)
@@ -390,7 +390,7 @@ class Viewer:
             d = X[rows] - self._fine0[rows]
             self._fine_hl[rows] = (np.einsum("ij,ij->i", d, d) > self._tol ** 2).astype(float)
             around, sums = self._normals.update(X, rows)
-            self._fine_nrm[around] = VertexNormals.unit(sums)
+            self._fine_nrm[around] = unit_normals(sums)
             self.fine_pd.GetPoints().Modified()
             self.fine_pd.GetPointData().GetArray("changed").Modified()
             self.fine_pd.GetPointData().GetArray("Normals").Modified()

@@ -20,7 +20,6 @@ from mr import datasets
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p.name for p in (ROOT / "data").glob("*.ply"))
 
-setuptools = pytest.importorskip("setuptools")
 
 
 def _pip(*args, cwd):
@@ -30,8 +29,7 @@ def _pip(*args, cwd):
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
-    if not (ROOT / "setup.py").exists():
-        pytest.skip("not a source checkout")
+    assert (ROOT / "setup.py").exists(), "the packaging tests run from the source checkout"
     src = tmp_path_factory.mktemp("src")
     for name in ("pyproject.toml", "setup.py", "README.md"):
         shutil.copy2(ROOT / name, src / name)

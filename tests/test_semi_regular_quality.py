@@ -13,7 +13,11 @@ from mr.errors import TopologyError
 from mr.mesh import Mesh
 from mr.remesh import closest_on_lines, feature_edges, instant
 
-pytestmark = pytest.mark.skipif(not instant.available(), reason="pynanoinstantmeshes not installed")
+
+
+def test_instant_meshes_is_installed():
+    # a dependency of the package (pyproject.toml): its absence must fail, not skip, the quality tests
+    assert instant.available()
 
 
 def pv_example(name):
