@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._core.sparse import LastCall, SparseRows
-from ..geometry import VertexNormals, tangent_frames
+from ..geometry import VertexNormals, tangent_frames, to_local
 
 # a level switches to the full product when an edit touches more than this part of its rows
 FULL_PRODUCT_FRACTION = 0.35
@@ -93,6 +93,17 @@ class Level:
         t += nrm
         return t
 
+    def _positions_at(self, B, rows, sums):
+        """``X_{j+1}`` at ``rows`` (None: every vertex) from ``B_j`` and the details:
+        ``B + D · (t, b, n)`` with the frames from the normal ``sums`` of those rows, or
+        ``B + D`` for global details. One formula for every path, so all give the same bits."""
+        Br = B if rows is None else B[rows]
+        if not self.local:
+            return Br + (self.details if rows is None else self.details[rows])
+        out = self._offsets(rows, sums, B)
+        out += Br
+        return out
+
     # ------------------------------------------------------------------ updates
     def evaluate(self, X):
         """``X_{j+1}`` from ``X_j`` (n_coarse, 3) as a new array; the state is untouched.
@@ -104,12 +115,7 @@ class Level:
         True
         """
         B = self.P.M @ X
-        if not self.local:
-            B += self.details
-            return B
-        out = self._offsets(None, self.normals.evaluate(B), B)
-        out += B  # B + offsets, the same bits
-        return out
+        return self._positions_at(B, None, self.normals.evaluate(B) if self.local else None)
 
     def full(self, X) -> np.ndarray:
         """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
@@ -123,11 +129,7 @@ class Level:
         """
         B = self.base
         B[...] = self.P.M @ X
-        if self.local:
-            positions = self._offsets(None, self.normals.full(B), B)
-            positions += B  # B + offsets, the same bits
-        else:
-            positions = B + self.details
+        positions = self._positions_at(B, None, self.normals.full(B) if self.local else None)
         ne = positions != self.positions
         changed = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
         del ne
@@ -151,11 +153,11 @@ class Level:
         B = self.base
         B[rows] = P_rows @ X
         if not self.local:
-            self.positions[rows] = B[rows] + self.details[rows]
+            self.positions[rows] = self._positions_at(B, rows, None)
             return rows
         # every vertex of a face around a changed row reads it in its normal
         touched, sums = self.normals.update(B, rows)
-        self.positions[touched] = B[touched] + self._offsets(touched, sums, B)
+        self.positions[touched] = self._positions_at(B, touched, sums)
         return touched
 
     def _plan_for(self, cols):
@@ -182,10 +184,8 @@ class Level:
         B = self.base
         old = self.details[rows].copy()
         if self.local:
-            t, b, nrm = self.frames(rows, self.normals.sums(rows), B)
-            d = positions - B[rows]
-            new = np.stack([np.einsum("ij,ij->i", d, t), np.einsum("ij,ij->i", d, b),
-                            np.einsum("ij,ij->i", d, nrm)], axis=1)
+            frames = np.stack(self.frames(rows, self.normals.sums(rows), B), axis=1)
+            new = to_local(positions - B[rows], frames)
         else:
             new = positions - B[rows]
         self.set_details(rows, new)
@@ -202,11 +202,7 @@ class Level:
         True
         """
         self.details[rows] = details
-        B = self.base
-        if self.local:
-            self.positions[rows] = B[rows] + self._offsets(rows, self.normals.sums(rows), B)
-        else:
-            self.positions[rows] = B[rows] + self.details[rows]
+        self.positions[rows] = self._positions_at(self.base, rows, self.normals.sums(rows) if self.local else None)
 
 
 def _example_level():
