@@ -391,17 +391,14 @@ class Editor:
         _, last = np.unique(ids[::-1], return_index=True)
         keep = ids.size - 1 - last
         ids, pos = ids[keep], pos[keep]
-        t = time.perf_counter()
-        self._cache = {}
         if j == 0:
-            entry = _Entry(0, ids, self._smooth[ids].copy(), pos.copy())
-            self._smooth[ids] = pos
+            entry = _Entry(0, ids, self._smooth[ids].copy(), pos)
         else:
-            old, new = self._levels[j - 1].set_positions(ids, pos)
-            entry = _Entry(j, ids, old, new)
+            lvl = self._levels[j - 1]
+            entry = _Entry(j, ids, lvl.details[ids].copy(), lvl.details_for(ids, pos))
         self._history.append(entry)
         self._future.clear()
-        self.last_edit = self._propagate(j, ids, t)
+        self.last_edit = self._restore(entry, entry.new)  # an edit is a redo of its own entry
         return self.last_edit
 
     def move(self, ids, delta, *, level: int = 0) -> EditResult:

@@ -167,29 +167,26 @@ class Level:
             return rows, None
         return rows, self.P.rows_matrix(rows)
 
-    def set_positions(self, rows, positions):
-        """Details at ``rows`` so that the level's positions there become ``positions``.
+    def details_for(self, rows, positions):
+        """The detail rows that put the level's vertices ``rows`` at ``positions`` (the base
+        ``B_j`` and the frames stay as they are: the details absorb an edit at this level).
 
-        Returns the old and new detail rows; the caller propagates ``rows`` to the levels above.
-        The stored positions are recomputed from the new details (equal to ``positions`` up to
-        rounding, and exactly what a full recompute gives).
+        The positions they give (:meth:`set_details`) equal ``positions`` up to rounding, and
+        are exactly what a full recompute gives.
 
         Examples
         --------
         >>> lvl, X = _example_level()
-        >>> old, new = lvl.set_positions(np.array([3]), lvl.positions[[3]] + [0.0, 0.0, 0.1])
-        >>> bool(np.abs(lvl.positions[3] - lvl.evaluate(X)[3]).max() == 0)
-        True
+        >>> target = lvl.positions[[3]] + [0.0, 0.0, 0.1]
+        >>> lvl.set_details(np.array([3]), lvl.details_for(np.array([3]), target))
+        >>> bool(np.allclose(lvl.positions[3], target[0])), bool(np.array_equal(lvl.positions, lvl.evaluate(X)))
+        (True, True)
         """
         B = self.base
-        old = self.details[rows].copy()
-        if self.local:
-            frames = np.stack(self.frames(rows, self.normals.sums(rows), B), axis=1)
-            new = to_local(positions - B[rows], frames)
-        else:
-            new = positions - B[rows]
-        self.set_details(rows, new)
-        return old, new
+        if not self.local:
+            return positions - B[rows]
+        frames = np.stack(self.frames(rows, self.normals.sums(rows), B), axis=1)
+        return to_local(positions - B[rows], frames)
 
     def set_details(self, rows, details):
         """Replace detail rows and the positions they give (no propagation).
