@@ -173,6 +173,10 @@ class Viewer:
             editor = Editor(editor, levels=levels, progress=progress_printer())
         if not all(hasattr(editor, a) for a in ("level_vertices", "level_mesh", "move_region")):
             raise MeshError(f"Viewer needs an mr.Editor (or a Mesh to build one from), got {type(editor).__name__}")
+        from ._core.validation import check_int
+
+        level = check_int(level, "level", 0, editor.levels)
+        brush = check_int(brush, "brush radius (rings, 1 = the picked vertex alone)", 1)
         self.editor = editor
         self.picked: int | None = None
         self.highlight = True
@@ -212,8 +216,8 @@ class Viewer:
         self.points_actor = self.plotter.add_mesh(self.cage_pd, style="points", color="#1f4e9c", point_size=8,
                                                   render_points_as_spheres=True, pickable=True, reset_camera=False)
         self.widget = None
-        self.level = int(level)
-        self.brush = max(1, int(brush))
+        self.level = level
+        self.brush = brush
         self._set_cage()
         self.plotter.add_text(HELP, font_size=8, position="lower_left", name="help")
         self._status_actor = self.plotter.add_text("", font_size=10, position="upper_left", name="status")
@@ -526,11 +530,15 @@ class Viewer:
         --------
         >>> v = _example_viewer(); v.set_brush(3); v.brush
         3
-        >>> v.set_brush(0); v.brush
-        1
+        >>> v.set_brush(0)
+        Traceback (most recent call last):
+        ...
+        mr.errors.ParameterError: brush radius (rings, 1 = the picked vertex alone) must be an integer >= 1, got 0
         >>> v.plotter.close()
         """
-        self.brush = max(1, int(radius))
+        from ._core.validation import check_int
+
+        self.brush = check_int(radius, "brush radius (rings, 1 = the picked vertex alone)", 1)
         self._show_status()
 
     def brush_up(self):
@@ -555,7 +563,7 @@ class Viewer:
         1
         >>> v.plotter.close()
         """
-        self.set_brush(self.brush - 1)
+        self.set_brush(max(self.brush - 1, 1))
 
     def _replay(self, step, stack, other):
         self._end_stroke()

@@ -270,3 +270,16 @@ def test_cli_view_screenshot_prints_progress(tmp_path, capsys):
     assert (tmp_path / "v.png").stat().st_size > 1000
     err = capsys.readouterr().err
     assert "reading" in err and "opening the viewer" in err and err.count("\n") >= 4
+
+
+def test_bad_level_or_brush_is_refused_with_the_value():
+    ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
+    with pytest.raises(mr.MeshError, match="level must be an integer in 0..2, got 5"):
+        Viewer(ed, off_screen=True, level=5)
+    with pytest.raises(mr.MeshError, match="brush radius .* got 0"):
+        Viewer(ed, off_screen=True, brush=0)
+    v = Viewer(ed, off_screen=True, brush=2)
+    with pytest.raises(mr.MeshError, match="brush radius .* got -1"):
+        v.set_brush(-1)
+    assert v.brush == 2
+    v.plotter.close()
