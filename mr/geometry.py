@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ._core.rows import put_rows, take_rows
 from ._core.sparse import LastCall, RowSet, row_product, row_slices, segment_positions, slice_indices
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
@@ -40,6 +41,15 @@ def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     np.multiply(u[:, 0], v[:, 1], out=out[:, 2])
     out[:, 2] -= u[:, 1] * v[:, 0]
     return out
+
+
+def _quad_areas(X, q0, q1, q2, q3):
+    """Diagonal cross products ``(x2 − x0) × (x3 − x1)`` of quads with corners ``q0..q3``."""
+    u = take_rows(X, q2)
+    u -= take_rows(X, q0)
+    v = take_rows(X, q3)
+    v -= take_rows(X, q1)
+    return cross_rows(u, v)
 
 
 def _positions(mesh: Mesh, vertices) -> np.ndarray:
@@ -83,11 +93,7 @@ def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
         A = a.reshape(-1, 4)
         # contiguous corner columns: gathers through strided index arrays cost several times more
         q0, q1, q2, q3 = (np.ascontiguousarray(A[:, k]) for k in range(4))
-        u = X[q2]
-        u -= X[q0]
-        v = X[q3]
-        v -= X[q1]
-        return cross_rows(u, v)
+        return _quad_areas(X, q0, q1, q2, q3)
     fa = np.zeros((mesh.n_faces, 3))
     if quad.any():
         c0 = mesh.face_offsets[:-1][quad]
@@ -184,8 +190,7 @@ class VertexNormals:
         if self.quads:
             if faces is None:
                 return cross_rows(self.diagonals[0] @ X, self.diagonals[1] @ X)
-            q0, q1, q2, q3 = (c[faces] for c in self.corners)
-            return cross_rows(X[q2] - X[q0], X[q3] - X[q1])
+            return _quad_areas(X, *(c[faces] for c in self.corners))
         if faces is None:
             idx, off = self.face_indices, self.face_offsets
         else:
@@ -245,10 +250,9 @@ class VertexNormals:
         changed = np.asarray(changed)
         faces, corners, rows, rows_faces = self._plan.get(changed, lambda: self._plan_for(changed))
         if corners is not None:
-            q0, q1, q2, q3 = corners
-            self.areas[faces] = cross_rows(X[q2] - X[q0], X[q3] - X[q1])
+            put_rows(self.areas, faces, _quad_areas(X, *corners))
         else:
-            self.areas[faces] = self._areas(X, faces)
+            put_rows(self.areas, faces, self._areas(X, faces))
         return rows, rows_faces @ self.areas
 
     def _plan_for(self, changed):
@@ -339,11 +343,11 @@ def tangent_frames(X, sums, neighbours, scale: float, rows=None):
     nrm = unit_normals(sums, scale)
     # (in place where it gives the same bits: a gather, then − X; t = d0 − (d0·n) n)
     if rows is None:
-        d0 = X[neighbours]
+        d0 = take_rows(X, neighbours)
         d0 -= X
     else:
-        d0 = X[neighbours[rows]]
-        d0 -= X[rows]
+        d0 = take_rows(X, neighbours[rows])
+        d0 -= take_rows(X, rows)
     t = np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
     np.subtract(d0, t, out=t)
     lt = np.sqrt(np.einsum("ij,ij->i", t, t))

@@ -19,9 +19,9 @@ import numpy as np
 from ._core.validation import check_choice, check_int, real_array
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError, TopologyError
 from .mesh import Mesh
-from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, reverse_catmull_clark, unsubdivide
+from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, fine_details, reverse_positions, unsubdivide
 
-__all__ = ["Multires", "decompose"]
+__all__ = ["Multires", "decompose", "reverse_levels"]
 
 
 @dataclass(eq=False)
@@ -165,38 +165,99 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
     >>> mres.levels, mres.coarse.n_vertices, mres.details[0].frame
     (2, 8, 'local')
     """
-    check_choice(method, "method", REVERSE_METHODS)
     check_choice(details, "details", DETAIL_FRAMES)
+    dets: list[Details] = []
+    unsubs: list[Unsubdivision] = []
+    cur = mesh
+    for us, C in reverse_levels(mesh, levels, method, lam=lam, boundary=boundary, prefer=prefer,
+                                edge_sharpness=edge_sharpness, vertex_sharpness=vertex_sharpness):
+        dets.append(fine_details(us, C, details))
+        unsubs.append(us)
+        cur = us.coarse.with_vertices(C)
+    return Multires(coarse=cur, details=dets[::-1], unsubdivisions=unsubs[::-1], fine=mesh, method=method)
+
+
+def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 0.3, boundary: str = "edge",
+                   prefer: str = "auto", edge_sharpness=None, vertex_sharpness=None):
+    """Peel Catmull–Clark levels off ``mesh``, finest first: the loop of :func:`decompose`.
+
+    Yields each level's topology and reversed coarse positions as soon as they are known,
+    without details, so that a caller building its own per-level state (the editor's pyramid)
+    can release a level before the next one is made.
+
+    Parameters
+    ----------
+    mesh, levels, method, lam, boundary, prefer, edge_sharpness, vertex_sharpness :
+        As in :func:`decompose`.
+
+    Yields
+    ------
+    unsubdivision : Unsubdivision
+        The level's topology; ``unsubdivision.fine`` carries the positions being reversed
+        (``mesh`` itself first).
+    C : (n_coarse, 3) float64
+        The reversed positions of ``unsubdivision.coarse``: the fine positions of the next
+        level.
+
+    Raises
+    ------
+    TopologyError
+        If an integer ``levels`` cannot be removed (naming the level and the failing face).
+
+    Examples
+    --------
+    >>> import mr
+    >>> fine = mr.catmull_clark(mr.shapes.torus(4, 6), 2)
+    >>> [(us.n_fine, C.shape[0]) for us, C in reverse_levels(fine, 2)]
+    [(384, 96), (96, 24)]
+    """
+    check_choice(method, "method", REVERSE_METHODS)
     want = None  # "max"
     if not (isinstance(levels, str) and levels == "max"):
         try:
             want = check_int(levels, "levels", 1)
         except ParameterError:
             raise ParameterError(f"levels must be a positive integer or 'max', got {levels!r}") from None
+    given = None  # the levels' topology, when the coarsest creases are given
     if edge_sharpness is not None or vertex_sharpness is not None:
         if want is None:
             raise ParameterError("edge_sharpness/vertex_sharpness of the coarsest mesh need an integer levels")
-        return _decompose_with_base_sharpness(mesh, want, method, details, lam, boundary, prefer,
-                                              edge_sharpness, vertex_sharpness)
+        given = _topology_with_base_sharpness(mesh, want, boundary, prefer, edge_sharpness, vertex_sharpness)
+    amplification = []
     cur = mesh
-    dets: list[Details] = []
-    unsubs: list[Unsubdivision] = []
-    while want is None or len(dets) < want:
-        if want is None and (cur.n_faces == 0 or np.any(cur.face_sizes != 4)):
-            break
-        try:
-            us = unsubdivide(cur, prefer=prefer, boundary=boundary)
-        except TopologyError as exc:
-            if want is None and dets:
+    while want is None or len(amplification) < want:
+        if given is not None:
+            us = given[len(amplification)]
+            if amplification:  # its fine positions are the ones just reversed
+                us.fine = cur
+                us._cache.clear()
+        else:
+            us = _unsubdivide_level(cur, len(amplification), want, levels, boundary, prefer)
+            if us is None:
                 break
-            raise TopologyError(f"level {len(dets) + 1} of {levels}: {exc}") from None
-        if prefer == "auto" and (want is None or len(dets) + 1 < want):
-            us = _deepest(cur, us, boundary)
-        coarse, det = reverse_catmull_clark(cur, method, details=details, lam=lam, unsubdivision=us)
-        dets.append(det)
-        unsubs.append(us)
-        cur = coarse
-    return _finish(mesh, method, dets, unsubs, cur)
+        del cur
+        C = reverse_positions(us, method, lam=lam)
+        amplification.append(us.amplification)
+        yield us, C
+        cur = us.coarse.with_vertices(C)
+        us = C = None  # the caller may release the level before the next one is made
+    _warn_amplification(method, amplification)
+
+
+def _unsubdivide_level(cur, n, want, levels, boundary, prefer):
+    """The unsubdivision of ``cur``, the fine mesh of level ``n`` (0 = the input); None where
+    ``levels="max"`` stops."""
+    if want is None and (cur.n_faces == 0 or np.any(cur.face_sizes != 4)):
+        return None
+    try:
+        us = unsubdivide(cur, prefer=prefer, boundary=boundary)
+    except TopologyError as exc:
+        if want is None and n:
+            return None
+        raise TopologyError(f"level {n + 1} of {levels}: {exc}") from None
+    if prefer == "auto" and (want is None or n + 1 < want):
+        us = _deepest(cur, us, boundary)
+    return us
 
 
 def _deepest(mesh, us, boundary):
@@ -219,25 +280,24 @@ def _deepest(mesh, us, boundary):
     return us
 
 
-def _finish(mesh, method, dets, unsubs, cur):
-    if method == "exact" and dets:
+def _warn_amplification(method, amplification):
+    if method == "exact" and amplification:
         # Rounding in the fine positions reaches the coarse ones amplified by Π ‖A_j‖∞; the
         # reconstruction stays exact regardless (the details absorb it).
-        amp = float(np.prod([u.amplification for u in unsubs]))
+        amp = float(np.prod(amplification))
         err = np.finfo(float).eps * amp
         if err > ROUND_TRIP_TOLERANCE:
             warnings.warn(
-                f"decompose: {len(dets)} levels of exact reverse amplify rounding by up to {amp:.3g} "
+                f"decompose: {len(amplification)} levels of exact reverse amplify rounding by up to {amp:.3g} "
                 f"(estimated coarse-position error {err:.1e} relative, above {ROUND_TRIP_TOLERANCE:g}); "
                 f"reconstruct() is still exact, but coarse positions recovered from exact "
                 f"Catmull–Clark data may be off by that much. Use fewer levels or method='least-squares'.",
-                ConditioningWarning, stacklevel=2)
-    return Multires(coarse=cur, details=dets[::-1], unsubdivisions=unsubs[::-1], fine=mesh, method=method)
+                ConditioningWarning, stacklevel=3)
 
 
-def _decompose_with_base_sharpness(mesh, levels, method, details, lam, boundary, prefer, edge_s, vertex_s):
-    """decompose with the coarsest creases given: topology first, sharpness top-down, then the
-    reverse level by level (docs/design.md §8)."""
+def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex_s):
+    """The unsubdivisions of every level (finest first) with the coarsest creases given: the
+    topology first, then the sharpness top-down (docs/design.md §8); the reverse follows."""
     from .creases import decrement, sharpness_array
 
     # 1. topology of every level (finest first); positions of the vertex points only
@@ -290,17 +350,7 @@ def _decompose_with_base_sharpness(mesh, levels, method, details, lam, boundary,
         vdec = np.where(r == 0, decrement(vs)[np.where(r == 0, par, 0)], 0.0)
         es = np.maximum(nxt.edge_sharpness, dec)
         vs = np.maximum(nxt.vertex_sharpness, vdec)
-    # 4. the reverse, finest first, on the real positions
-    cur = mesh
-    dets: list[Details] = []
-    for j, us in enumerate(unsubs):
-        if j:
-            us.fine = cur
-            us._cache.clear()
-        coarse, det = reverse_catmull_clark(cur, method, details=details, lam=lam, unsubdivision=us)
-        dets.append(det)
-        cur = coarse
-    return _finish(mesh, method, dets, unsubs, cur)
+    return unsubs
 
 
 def _set_coarse(us, coarse):

@@ -31,7 +31,7 @@ from .._core.validation import (as_ids, check_choice, check_int, check_mesh, che
 from ..errors import ParameterError
 from ..fairing import LocalFairing
 from ..mesh import Mesh
-from ..multires import decompose
+from ..multires import reverse_levels
 from .pyramid import Level, SparseRows
 
 __all__ = ["Editor", "EditResult"]
@@ -165,7 +165,7 @@ class Editor:
         check_mesh(fine_mesh, "fine_mesh")
         prepare = check_choice(prepare, "prepare", PREPARE)
         details = check_choice(details, "details", DETAILS)
-        # validate before anything is built; decompose checks levels and method
+        # validate before anything is built; reverse_levels checks levels and method
         omega = check_real(omega, "omega", low=0.0, high=1.0, high_open=True, why="the mesh ω of Eq. 17")
         iterations = check_int(iterations, "iterations")
         if progress is not None and not callable(progress):
@@ -175,34 +175,40 @@ class Editor:
         if prepare != "keep":
             fine_mesh, levels = self._prepare(fine_mesh, levels, prepare, target_faces, say)
         self.input = fine_mesh
+        # The pyramid is built in two passes. Finest first, each level is reversed and its
+        # operators made, then its unsubdivision (the meshes and their topology caches) is
+        # released: the peak memory is the levels' compact arrays plus one unsubdivision.
+        # Then coarsest first, each level's details are fitted to its reversed positions over
+        # the level above as the editor computes it, so the state is exactly a full update's.
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
-        multires = decompose(fine_mesh, levels, method=method, details=details)
+        local = details == "local"
+        built, targets = [], [fine_mesh.vertices]
+        for us, C in reverse_levels(fine_mesh, levels, method):
+            say(f"operators of level {len(built) + 1} from the top ({us.n_fine:,} vertices)")
+            built.append(Level(us.subdivision_matrix(), us.fine, local, us.fine.bbox_diagonal))
+            targets.append(C)
+            topology = us.coarse
+            us = None
+        self._levels: list[Level] = built[::-1]
         # levels="max" is stored as the number of levels found, so a saved session reloads the same
-        self.params = dict(levels=int(multires.levels), omega=omega, iterations=iterations,
-                           details=details, method=method)
-        self._topology = multires.coarse  # coarse faces; its positions are C̃ before any edit
+        self.params = dict(levels=len(built), omega=omega, iterations=iterations, details=details, method=method)
+        del built
+        self._topology = topology.with_vertices(targets.pop())  # its positions are C̃ before any edit
         say(f"local fairing of the {self._topology.n_vertices:,}-vertex coarse mesh")
         self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
         self._S_inv = SparseRows(self.fairing.inverse_matrix())
         self._smooth = self.fairing.apply(self._topology.vertices)
-        self._coarse = np.zeros_like(self._smooth)
-        # Finest level first, each level's decomposition released once its operators are built:
-        # the levels hold what edits need in compact arrays, and the meshes with their topology
-        # caches go (the peak memory of a build is the decomposition plus one level).
-        levels = [None] * multires.levels
-        for j in reversed(range(multires.levels)):
-            us, det = multires.unsubdivisions[j], multires.details[j]
-            say(f"operators of level {j + 1} of {multires.levels} ({us.fine.n_vertices:,} vertices)")
-            levels[j] = Level(us.subdivision_matrix(), us.fine, det.vectors, det.frame == "local", us.fine.bbox_diagonal)
-            multires.unsubdivisions[j] = multires.details[j] = us = det = None
-        self._levels: list[Level] = levels
-        del multires
+        self._coarse = self._S_inv.M @ self._smooth
         self._level_topology: dict = {0: self._topology}
         self._history: list = []
         self._future: list = []
         self.last_edit: EditResult | None = None
-        say("positions of every level")
-        self._full_update()
+        self._cache = {}
+        say("details and positions of every level")
+        X = self._coarse
+        for lvl in self._levels:
+            lvl.fit(X, targets.pop())
+            X = lvl.positions
 
     def _prepare(self, mesh, levels, prepare, target_faces, say):
         """Any mesh in (issue 15): a mesh with subdivision connectivity as it is, else through

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from .._core.rows import put_rows, take_rows
 from .._core.sparse import LastCall, SparseRows
 from ..geometry import VertexNormals, tangent_frames, to_local
 
@@ -39,9 +40,9 @@ class Level:
     mesh : Mesh
         The level-(j+1) connectivity (its faces, :attr:`mr.Mesh.first_neighbour` for the
         frames' tangents, its vertex-face incidence for their normals).
-    details : (n_fine, 3) float
-        ``D_j``, local coordinates (``local=True``) or global offsets.
     local : bool
+        Details in local coordinates (else global offsets); they start at zero, :meth:`fit`
+        sets them.
     scale : float
         Length scale of the frames' degeneracy test (fixed, so sub-mesh frames equal full ones).
 
@@ -52,10 +53,10 @@ class Level:
     (26, 8)
     """
 
-    def __init__(self, P, mesh, details, local: bool, scale: float):
+    def __init__(self, P, mesh, local: bool, scale: float):
         self.P = SparseRows(P)
         self.n, self.n_coarse = self.P.shape
-        self.details = np.array(details, dtype=np.float64)
+        self.details = np.zeros((self.n, 3))
         self.local = bool(local)
         self.scale = float(scale)
         self.first_neighbour = np.asarray(mesh.first_neighbour, dtype=np.int32)
@@ -82,9 +83,11 @@ class Level:
 
     def _offsets(self, rows, normals, B):
         """Global detail vectors at ``rows`` (None: every vertex): D · (t, b, n)."""
-        t, b, nrm = self.frames(rows, normals, B)
-        D = self.details if rows is None else self.details[rows]
-        # in place, the same bits as D0 t + D1 b + D2 n
+        return self._combine(*self.frames(rows, normals, B), self.details if rows is None else take_rows(self.details, rows))
+
+    @staticmethod
+    def _combine(t, b, nrm, D):
+        """``D0 t + D1 b + D2 n`` row by row, in place in the frames (they are consumed)."""
         t *= D[:, 0:1]
         b *= D[:, 1:2]
         t += b
@@ -97,9 +100,9 @@ class Level:
         """``X_{j+1}`` at ``rows`` (None: every vertex) from ``B_j`` and the details:
         ``B + D · (t, b, n)`` with the frames from the normal ``sums`` of those rows, or
         ``B + D`` for global details. One formula for every path, so all give the same bits."""
-        Br = B if rows is None else B[rows]
+        Br = B if rows is None else take_rows(B, rows)
         if not self.local:
-            return Br + (self.details if rows is None else self.details[rows])
+            return Br + (self.details if rows is None else take_rows(self.details, rows))
         out = self._offsets(rows, sums, B)
         out += Br
         return out
@@ -116,6 +119,43 @@ class Level:
         """
         B = self.P.M @ X
         return self._positions_at(B, None, self.normals.evaluate(B) if self.local else None)
+
+    def fit(self, X, target) -> None:
+        """Set every detail so that the level reproduces ``target`` over ``X_j``: the build.
+
+        ``D_j = frame(B_j)ᵀ (target − B_j)`` with ``B_j = P̃_j X_j``, and the positions from them
+        by the formula of every other path, so the state equals what :meth:`full` gives for
+        these details bit for bit; the frames are computed once for both.
+
+        Parameters
+        ----------
+        X : (n_coarse, 3) float
+            The coarser level's positions.
+        target : (n, 3) float
+            The positions to reproduce (the reversed or input positions of this level).
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> target = lvl.positions + 0.01
+        >>> lvl.fit(X, target)
+        >>> bool(np.allclose(lvl.positions, target)), bool(np.array_equal(lvl.positions, lvl.evaluate(X)))
+        (True, True)
+        """
+        B = self.base
+        B[...] = self.P.M @ X
+        offset = np.subtract(target, B)
+        if not self.local:
+            self.details[...] = offset
+            self.positions[...] = self._positions_at(B, None, None)
+            return
+        t, b, nrm = self.frames(None, self.normals.full(B), B)
+        for k, axis in enumerate((t, b, nrm)):
+            self.details[:, k] = np.einsum("ij,ij->i", offset, axis)
+        del offset
+        positions = self._combine(t, b, nrm, self.details)
+        positions += B
+        self.positions[...] = positions
 
     def full(self, X) -> np.ndarray:
         """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
@@ -151,13 +191,13 @@ class Level:
         if P_rows is None:
             return self.full(X)
         B = self.base
-        B[rows] = P_rows @ X
+        put_rows(B, rows, P_rows @ X)
         if not self.local:
-            self.positions[rows] = self._positions_at(B, rows, None)
+            put_rows(self.positions, rows, self._positions_at(B, rows, None))
             return rows
         # every vertex of a face around a changed row reads it in its normal
         touched, sums = self.normals.update(B, rows)
-        self.positions[touched] = self._positions_at(B, touched, sums)
+        put_rows(self.positions, touched, self._positions_at(B, touched, sums))
         return touched
 
     def _plan_for(self, cols):
@@ -209,7 +249,8 @@ def _example_level():
     cube = mr.shapes.cube()
     fine = mr.catmull_clark(cube)
     details = np.random.default_rng(0).normal(scale=0.01, size=(fine.n_vertices, 3))
-    lvl = Level(mr.catmull_clark_matrix(cube), fine, details, True, fine.bbox_diagonal)
+    lvl = Level(mr.catmull_clark_matrix(cube), fine, True, fine.bbox_diagonal)
     X = np.array(cube.vertices)
+    lvl.details[...] = details
     lvl.full(X)
     return lvl, X

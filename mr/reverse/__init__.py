@@ -53,7 +53,7 @@ Examples
 from .connectivity import Unsubdivision, unsubdivide
 from .details import DETAIL_FRAMES, Details
 from .labelling import PREFER
-from .solvers import REVERSE_METHODS, exact_reverse_matrix, reverse_catmull_clark, reverse_positions
+from .solvers import REVERSE_METHODS, exact_reverse_matrix, fine_details, reverse_catmull_clark, reverse_positions
 
 __all__ = [
     "Unsubdivision",
@@ -62,6 +62,7 @@ __all__ = [
     "exact_reverse_matrix",
     "reverse_catmull_clark",
     "reverse_positions",
+    "fine_details",
     "PREFER",
     "REVERSE_METHODS",
     "DETAIL_FRAMES",

@@ -19,7 +19,7 @@ from .connectivity import Unsubdivision, unsubdivide
 from .details import DETAIL_FRAMES, Details
 from .rules import exact_matrix, null_vectors
 
-__all__ = ["exact_reverse_matrix", "reverse_catmull_clark", "reverse_positions", "REVERSE_METHODS"]
+__all__ = ["exact_reverse_matrix", "fine_details", "reverse_catmull_clark", "reverse_positions", "REVERSE_METHODS"]
 
 #: Choices of :func:`reverse_catmull_clark`'s ``method``.
 REVERSE_METHODS = ("exact", "least-squares", "smooth")
@@ -121,13 +121,42 @@ def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local"
     lam = check_real(lam, "lam", low=0.0)
     us = unsubdivision if unsubdivision is not None else unsubdivide(
         mesh, prefer=prefer, vertex_points=vertex_points, boundary=boundary)
-    F = us.fine.vertices
     C = reverse_positions(us, method, lam=lam)
-    base = us.apply(C)
-    D = F - base
+    return us.coarse.with_vertices(C), fine_details(us, C, details)
+
+
+def fine_details(unsub: Unsubdivision, C: np.ndarray, details: str = "local") -> Details:
+    """The details ``D = F − P̃ C`` of the fine positions ``F`` over coarse positions ``C``.
+
+    Parameters
+    ----------
+    unsub : Unsubdivision
+        Its fine mesh carries ``F``.
+    C : (n_coarse, 3) float
+        Coarse positions (any, not only the reversed ones: the details absorb the difference).
+    details : {"local", "global"}
+        Local frames of ``P̃ C`` (:func:`~mr.geometry.detail_frames`) or global vectors.
+
+    Returns
+    -------
+    Details
+        In the fine mesh's vertex order.
+
+    Examples
+    --------
+    >>> import mr
+    >>> fine = mr.catmull_clark(mr.shapes.torus(4, 6))
+    >>> us = mr.unsubdivide(fine)
+    >>> d = fine_details(us, reverse_positions(us))
+    >>> d.frame, d.norm() < 1e-12
+    ('local', True)
+    """
+    check_choice(details, "details", DETAIL_FRAMES)
+    base = unsub.apply(C)
+    D = unsub.fine.vertices - base
     if details == "local":
-        D = local_coordinates(us.fine, D, base)
-    return us.coarse.with_vertices(C), Details(D, details)
+        D = local_coordinates(unsub.fine, D, base)
+    return Details(D, details)
 
 
 def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float = 0.3, vertices=None) -> np.ndarray:

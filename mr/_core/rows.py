@@ -1,0 +1,50 @@
+"""Row gathers and scatters of (n, d) arrays, the inner loop of every incremental update.
+
+``X[rows]`` on a 2-D array goes through numpy's general fancy indexing, which handles one
+element at a time; ``np.take(X, rows, axis=0)`` copies whole rows and is 2–2.5× faster on a
+million (n, 3) rows, and a scatter through a one-item-per-row view of the rows (``np.put``) is
+2–3× faster than ``X[rows] = V``. Both give the same bits (they are copies).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["take_rows", "put_rows"]
+
+
+def take_rows(A: np.ndarray, rows) -> np.ndarray:
+    """``A[rows]`` for an (n, d) (or (n,)) array, as a new array.
+
+    Examples
+    --------
+    >>> take_rows(np.arange(6.0).reshape(3, 2), np.array([2, 0])).tolist()
+    [[4.0, 5.0], [0.0, 1.0]]
+    """
+    return np.take(A, rows, axis=0)
+
+
+def _row_items(A: np.ndarray):
+    """A 1-D view of C-contiguous ``A`` with one opaque item per row (None if not possible)."""
+    if A.ndim != 2 or not A.flags.c_contiguous:
+        return None
+    return A.view(np.dtype((np.void, A.shape[1] * A.itemsize))).reshape(-1)
+
+
+def put_rows(A: np.ndarray, rows, values) -> None:
+    """``A[rows] = values`` in place (rows without repeats; ``values`` (k, d) or broadcastable).
+
+    Examples
+    --------
+    >>> A = np.zeros((3, 2))
+    >>> put_rows(A, np.array([2]), np.array([[1.0, 2.0]]))
+    >>> A.tolist()
+    [[0.0, 0.0], [0.0, 0.0], [1.0, 2.0]]
+    """
+    target = _row_items(A)
+    values = np.asarray(values)
+    if target is not None and values.shape == (len(rows), A.shape[1]) and values.dtype == A.dtype:
+        source = _row_items(np.ascontiguousarray(values))
+        np.put(target, rows, source)
+    else:
+        A[rows] = values
