@@ -166,19 +166,6 @@ class VertexNormals:
         if self.quads:  # one contiguous int32 array per corner: strided gathers cost 3-7x more
             q = self.face_indices.reshape(-1, 4)
             self.corners = tuple(np.ascontiguousarray(q[:, k], dtype=np.int32) for k in range(4))
-            # the two diagonals of every quad as ±1 CSR rows: a full evaluation is two products,
-            # 2x faster than four row gathers, and ±x_a + x_b adds to the same bits as x_b − x_a
-            # (built as CSR directly: two entries a row, +1 then −1, no COO conversion)
-            m = q.shape[0]
-            ptr = np.arange(0, 2 * m + 1, 2, dtype=np.int32 if 2 * m < 2**31 else np.int64)
-            pm = np.empty(2 * m)
-            pm[0::2], pm[1::2] = 1.0, -1.0
-            diagonals = []
-            for a, b in ((2, 0), (3, 1)):
-                idx = np.empty(2 * m, np.int32)
-                idx[0::2], idx[1::2] = self.corners[a], self.corners[b]
-                diagonals.append(sp.csr_array((pm, idx, ptr), shape=(m, self.n)))
-            self.diagonals = tuple(diagonals)
         self.vertex_faces = mesh.vertex_face_incidence
         self._faces = RowSet(mesh.n_faces)
         self._rows = RowSet(self.n)
@@ -188,9 +175,7 @@ class VertexNormals:
     def _areas(self, X, faces):
         """:func:`face_vector_areas` of ``faces`` (None: all) for positions ``X``."""
         if self.quads:
-            if faces is None:
-                return cross_rows(self.diagonals[0] @ X, self.diagonals[1] @ X)
-            return _quad_areas(X, *(c[faces] for c in self.corners))
+            return _quad_areas(X, *(self.corners if faces is None else (c[faces] for c in self.corners)))
         if faces is None:
             idx, off = self.face_indices, self.face_offsets
         else:
