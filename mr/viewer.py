@@ -49,6 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MeshError
+from ._core.rows import put_rows, take_rows
 from .geometry import VertexNormals, unit_normals
 
 __all__ = ["Viewer", "view", "drag_update_times"]
@@ -390,17 +391,18 @@ class Viewer:
         self.last_rows_written = int(rows.size)
         if rows.size:
             X = ed.level_vertices(ed.levels)
-            self._fine_pts[rows] = X[rows]
-            d = X[rows] - self._fine0[rows]
-            self._fine_hl[rows] = (np.einsum("ij,ij->i", d, d) > self._tol ** 2).astype(float)
+            Xr = take_rows(X, rows)
+            put_rows(self._fine_pts, rows, Xr)
+            Xr -= take_rows(self._fine0, rows)
+            self._fine_hl[rows] = (np.einsum("ij,ij->i", Xr, Xr) > self._tol ** 2).astype(float)
             around, sums = self._normals.update(X, rows)
-            self._fine_nrm[around] = unit_normals(sums)
+            put_rows(self._fine_nrm, around, unit_normals(sums))
             self.fine_pd.GetPoints().Modified()
             self.fine_pd.GetPointData().GetArray("changed").Modified()
             self.fine_pd.GetPointData().GetArray("Normals").Modified()
         crow = np.asarray(res.changed_levels[self.level], np.int64)
         if crow.size:
-            self._cage_pts[crow] = ed.level_vertices(self.level)[crow]
+            put_rows(self._cage_pts, crow, take_rows(ed.level_vertices(self.level), crow))
             self.cage_pd.GetPoints().Modified()
 
     # ------------------------------------------------------------------ actions
