@@ -812,7 +812,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
     return Unsubdivision(
         fine=mesh, coarse=coarse, roles=roles, vertex_of=vpts, face_point=fpts, component=vcomp,
         labeling=np.array([]), boundary=boundary, corners=QT, corner=pos,
-        tables=dict(qv=qv, qf=qf, nb_next=nb, succ=succ, rot=rot, quads_per_vertex=nq,
+        tables=dict(qv=qv, qf=qf, nb_next=nb, succ=succ, rot=rot, quads_per_vertex=nq, corner=pos,
                     edge_points=ept, edge_quad_1=x1, edge_quad_2=x2, edge_ends=(a, b),
                     boundary_e1_quads=x1[~inner], boundary_e2_quads=y1[~inner],
                     boundary_e2_prev=a[~inner]),

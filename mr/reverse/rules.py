@@ -122,6 +122,15 @@ def edge_relation_weights():
     return float(1.0 / w_e), float(-w_f / w_e)
 
 
+def _canonical(P):
+    """``P`` with its columns sorted within each row (one compiled pass) and repeated
+    columns, if any, summed: canonical CSR with truthful flags."""
+    P.has_sorted_indices = False
+    P.sort_indices()
+    P.sum_duplicates()  # (only a check unless a row repeats a column)
+    return P
+
+
 # ----------------------------------------------------------------------------- quad-local
 class QuadRules:
     """Catmull–Clark rules and their local inverse evaluated on the rotated fine quads.
@@ -182,7 +191,8 @@ class QuadRules:
         # quads whose e1 (resp. e2) is a boundary edge point: one per boundary edge
         self.bq1, self.bq2 = t["boundary_e1_quads"], t["boundary_e2_quads"]
         self.vertex_of, self.face_point = vertex_of, face_point
-        nq = t["quads_per_vertex"]
+        self.corner = t["corner"]  # coarse corner of every quad
+        self.nq = nq = t["quads_per_vertex"]
         vb = np.zeros(nV, bool)
         vb[self.qv[self.bq1]] = vb[self.qv[self.bq2]] = True
         self.size = np.diff(coarse.face_offsets).astype(np.float64)
@@ -206,7 +216,9 @@ class QuadRules:
     def _by_vertex(self):
         """(perm, indptr): the quads grouped by coarse vertex, in quad order within a group."""
         m = self.qv.size
-        g = sp.coo_array((np.ones(m), (self.qv, np.arange(m))), shape=(self.nV, m)).tocsr()
+        # one entry per column: a canonical CSC, whose CSR conversion is one counting sort
+        ar = np.arange(m + 1, dtype=self.qv.dtype)
+        g = sp.csc_array((np.ones(m), self.qv, ar), shape=(self.nV, m)).tocsr()
         return g.indices, g.indptr, g.data
 
     def _vertex_sum(self, cols, n_cols):
@@ -238,21 +250,49 @@ class QuadRules:
         # vertex points: Σ neighbours + Σ face points over the vertex's quads
         ring_v = self._vertex_sum(self.nb_next, self.nV)
         ring_f = self._vertex_sum(self.qf, self.nF)
-        # vertex weights: interior (self, ring, faces), crease (self, its two neighbours),
-        # fixed 1; zero where a rule does not apply, so one expression covers all vertices
+        weights = tuple(w[:, None] for w in self._vertex_weights)
+        return face_mean, edge_v, edge_f, ring_v, ring_f, weights
+
+    @cached_property
+    def _vertex_weights(self):
+        """(ws, wr, wf, wc), each (nV,): the vertex rule's self, ring, face-point and crease
+        neighbour weights (interior: the smooth rule, crease: self and its two boundary
+        neighbours, fixed: 1), zero where a rule does not apply, so one expression covers all
+        vertices."""
         w_self, w_ring, w_fp = vertex_point_weights(self.k)
         c_self, c_nb = crease_point_weights()
         ws = np.where(self.interior, w_self, np.where(self.crease, c_self, 1.0))
         wr = np.where(self.interior, w_ring, 0.0)
         wf = np.where(self.interior, w_fp, 0.0)
         wc = np.where(self.crease, c_nb, 0.0)
-        weights = tuple(w[:, None] for w in (ws, wr, wf, wc))
-        return face_mean, edge_v, edge_f, ring_v, ring_f, weights
+        return ws, wr, wf, wc
 
     def matrix(self) -> sp.csr_array:
-        """(n_fine, nV) ``P̃`` in fine vertex order, assembled from the quad tables (the rules
+        """(n_fine, nV) ``P̃`` in fine vertex order, written from the quad tables (the rules
         of :meth:`subdivide` as one matrix; equal to the permuted Catmull–Clark matrix to
         rounding), without the coarse edge topology or a manifold check: unsubdivide proved both.
+
+        Every fine row's distinct columns are known from the quads, so the CSR arrays are
+        written directly, with the repeated terms summed analytically (no triplets, no
+        duplicate summing): a face point reads its face's ``n`` corners; an interior edge
+        point its two ends (end weight plus one face-point share from each face) and the
+        other ``n₁ − 2 + n₂ − 2`` corners of its two faces, a boundary one its two ends; an
+        interior vertex point itself (self weight plus a share of each face point), each ring
+        neighbour (ring weight plus the shares of the two faces on that edge) and the
+        ``n − 3`` corners of each face not next to it (``2k + 1`` columns at valence ``k``
+        among quads); a crease vertex itself and its two boundary neighbours; a fixed one
+        itself. Where every coarse face is a quad (every level above the base) the rows are
+        fixed-width tables per quad, edge and face, compacted block by block; other meshes
+        place every entry by its row offset. One compiled per-row sort orders the columns,
+        and merges the ones a small closed mesh can repeat (a far corner of one face that is
+        a ring neighbour or a far corner of another face, e.g. two quads glued along their
+        boundary).
+
+        Returns
+        -------
+        (n_fine, nV) csr_array
+            Canonical: sorted indices (``has_sorted_indices`` is True), no duplicates, no
+            explicit zeros; int32 indices and indptr where they fit.
 
         Examples
         --------
@@ -261,66 +301,199 @@ class QuadRules:
         >>> C = np.random.default_rng(0).normal(size=(9, 3))
         >>> bool(np.allclose(us.rules.matrix() @ C, us.rules.subdivide(C), atol=1e-14))
         True
+        >>> us.rules.matrix().getnnz(axis=1)[us.vertex_of].tolist()  # corners, crease, interior
+        [1, 3, 1, 3, 9, 3, 1, 3, 1]
         """
-        c = self.coarse
-        fi, fo = c.face_indices, c.face_offsets
+        sizes = np.diff(self.coarse.face_offsets)
+        if sizes.size and (sizes == 4).all() and self.nq.min(initial=1) > 0:
+            return self._matrix_quads()
+        return self._matrix_general()
+
+    def _matrix_general(self):
+        """:meth:`matrix` for any coarse faces (and isolated vertices): every entry placed at
+        its offset in its fine row."""
+        nV, n = self.nV, self.n_fine
+        qv, qf, nb, succ = self.qv, self.qf, self.nb_next, self.succ
+        fo = self.coarse.face_offsets
         sizes = np.diff(fo)
+        kmin, kmax = (int(sizes.min()), int(sizes.max())) if sizes.size else (4, 4)
+        uniform = kmin == kmax  # (all quads, or all of one size: no per-quad size masks)
         fw = face_point_weight(self.size)
-        _, _, _, _, _, (ws, wr, wf, wc) = self._subdivide_ops
-        ws, wr, wf, wc = ws[:, 0], wr[:, 0], wf[:, 0], wc[:, 0]
-        w_end, w_face = edge_point_weights(self.x1 != self.x2)
-        w_face = np.broadcast_to(w_face, self.x1.shape)
-        nE = self.ept.size
+        ws, wr, wf, wc = self._vertex_weights
+        x1, x2 = self.x1, self.x2
+        inner = x1 != x2
+        w_end, w_face = edge_point_weights(inner)
+        nq = self.nq
+        qsize = None if uniform else sizes[qf]  # size of every quad's coarse face
+        # row lengths, in fine order
+        cnt = np.empty(n, np.int64)
+        cnt[self.face_point] = sizes
+        n1 = sizes[qf[x1]]
+        cnt[self.ept] = np.where(inner, n1 + sizes[qf[x2]] - 2, 2)
+        far = (kmin - 2) * nq if uniform else np.bincount(qv, weights=qsize - 2, minlength=nV).astype(np.int64)
+        cnt[self.vertex_of] = np.where(self.interior, 1 + far, np.where(self.crease, 3, 1))
+        nnz = int(cnt.sum())
+        idx = np.int32 if max(nnz, nV) < 2**31 else np.int64
+        indptr = np.empty(n + 1, idx)
+        indptr[0] = 0
+        np.cumsum(cnt, out=indptr[1:])
+        del cnt
+        indices = np.empty(nnz, idx)
+        data = np.empty(nnz)
 
-        def block(parts, n_rows):
-            """CSR of the (rows, cols, vals) parts, duplicates summed. Every part lists its rows
-            in increasing order (the scatter into CSR order then streams through memory)."""
-            r, k, v = (np.concatenate(x) for x in zip(*parts))
-            parts.clear()
-            keep = v != 0
-            if not keep.all():
-                r, k, v = r[keep], k[keep], v[keep]
-            del keep
-            M = sp.coo_array((v, (r, k)), shape=(n_rows, self.nV))
-            del r, k, v
-            M = M.tocsr()
-            M.sum_duplicates()
-            return M
+        def walk(first, start, val, lo, hi):
+            """Write, for every item, the corners ``lo .. n − hi`` steps after quad ``first``
+            around its face (``n`` its size) at ``start + 0, 1, ...`` with value ``val``."""
+            cur = first
+            for _ in range(lo):
+                cur = succ[cur]
+            for j in range(lo, kmax - hi + 1):  # (one round per corner: as many as the largest face)
+                if not uniform:
+                    keep = qsize[first] - hi >= j
+                    if not keep.all():
+                        first, cur, start, val = first[keep], cur[keep], start[keep], val[keep]
+                indices[start + (j - lo)] = qv[cur]
+                data[start + (j - lo)] = val
+                if j < kmax - hi:
+                    cur = succ[cur]
 
-        def faces_of(r, faces, w):
-            """w · (face point of ``faces``) in rows ``r``: the faces' corners, weighted."""
-            n = sizes[faces]
-            return np.repeat(i32(r), n), i32(fi32[segment_positions(fo, faces)]), np.repeat(w * fw[faces], n)
+        # face points: the face's corners (each quad is one, at its place in the face)
+        at = indptr[self.f] + (self.corner - fo[qf])
+        indices[at] = qv
+        data[at] = fw[qf]
+        # edge points: the two ends, then the far corners of the first and of the second face
+        at = indptr[self.ept]
+        w_ab = w_end + w_face * (fw[qf[x1]] + fw[qf[x2]])
+        for j, end in enumerate(self.edge_ends):
+            indices[at + j] = end
+            data[at + j] = w_ab
+        ii = np.flatnonzero(inner)
+        first = np.concatenate([x1[ii], x2[ii]])
+        walk(first, np.concatenate([at[ii] + 2, at[ii] + n1[ii]]), np.tile(w_face[ii], 2) * fw[qf[first]], 2, 1)
+        # vertex points: itself (self weight and its share of every face point)
+        at = indptr[self.vertex_of]
+        share = nq * fw[0] if uniform else np.bincount(qv, weights=fw[qf], minlength=nV)
+        indices[at] = np.arange(nV)
+        data[at] = ws + wf * share
+        # crease vertices: their two boundary neighbours
+        for j, (bq, other) in enumerate(((self.bq1, nb[self.bq1]), (self.bq2, self.bq2_prev)), 1):
+            c = qv[bq]
+            sel = self.crease[c]
+            c, other = c[sel], other[sel]
+            indices[at[c] + j] = other
+            data[at[c] + j] = wc[c]
+        # interior vertices, per quad q (grouped by vertex): the ring neighbour at the end of
+        # q's e1 (the ring weight and a share of the face points on both sides of that edge),
+        # then the n − 3 corners of q's face not next to the vertex
+        perm, vptr, _ = self._by_vertex
+        step = (kmin - 2) if uniform else qsize[perm] - 2
+        if uniform:
+            slot = step * (np.arange(perm.size) - np.repeat(vptr[:-1], nq))
+        else:
+            before = np.cumsum(step) - step  # slots of the vertex's earlier quads, and before
+            slot = before - before[vptr[qv[perm]]]
+        keep = self.interior[qv[perm]]
+        q = perm[keep]
+        v = qv[q]
+        start = at[v] + 1 + slot[keep]
+        del slot, keep
+        indices[start] = nb[q]
+        data[start] = wr[v] + wf[v] * (fw[qf[q]] + fw[qf[self.rot[succ[q]]]])
+        walk(q, start + 1, wf[v] * fw[qf[q]], 2, 2)
+        del q, v, start
+        P = sp.csr_array((data, indices, indptr), shape=(n, nV))
+        return _canonical(P)
 
-        i32 = lambda x: np.asarray(x, np.int32)  # noqa: E731  (int32 triplets: half the memory)
-        fi32 = i32(fi)
-        # vertex points (coarse vertex order): self, ring and face points (interior, the quads
-        # grouped by vertex), crease neighbours
-        perm = self._by_vertex[0]
-        q = perm[self.interior[self.qv[perm]]]
-        qv = i32(self.qv[q])
-        vparts = [(i32(np.arange(self.nV)), i32(np.arange(self.nV)), ws),
-                  (qv, i32(self.nb_next[q]), wr[qv]),
-                  faces_of(qv, self.qf[q], wf[qv])]
-        for bq, nb in ((self.bq1, self.nb_next[self.bq1]), (self.bq2, self.bq2_prev)):
-            o = np.argsort(self.qv[bq], kind="stable")
-            vparts.append((i32(self.qv[bq][o]), i32(nb[o]), wc[self.qv[bq][o]]))
-        V = block(vparts, self.nV)
-        # edge points (ept order): ends, and (interior) the face points of their two quads
-        e = i32(np.arange(nE))
-        inner = np.flatnonzero(w_face != 0)
-        eparts = [(e, i32(self.edge_ends[end]), np.broadcast_to(w_end, e.shape)) for end in (0, 1)]
-        eparts += [faces_of(i32(inner), self.qf[x[inner]], w_face[inner]) for x in (self.x1, self.x2)]
-        E = block(eparts, nE)
-        # face points: no duplicates, the faces themselves are the CSR structure
-        F = sp.csr_array((np.repeat(fw, sizes), fi32, i32(fo)), shape=(self.nF, self.nV))
-        F.sort_indices()
-        P = sp.vstack([V, E, F], format="csr")
-        del V, E, F
-        # rows to fine order
-        order = np.empty(self.n_fine, np.int64)
-        order[np.concatenate([self.vertex_of, self.ept, self.face_point])] = np.arange(self.n_fine)
-        return P[order]
+
+    def _matrix_quads(self):
+        """:meth:`matrix` where every coarse face is a quad and every coarse vertex has one:
+        the V, E and F rows written block by block as fixed-width tables (three slots per
+        quad, six per edge, four per face) and compacted, no per-entry scatter."""
+        nV, nE, nF, n = self.nV, self.ept.size, self.nF, self.n_fine
+        qv, nb, corner = self.qv, self.nb_next, self.corner
+        idx = np.int32 if max(n, 4 * self.qv.size + n) < 2**31 else np.int64
+        fi = self.coarse.face_indices.astype(idx, copy=False)
+        ws, wr, wf, wc = self._vertex_weights
+        fw = face_point_weight(4)
+        # the two corners of every quad's face away from its e1: opposite (diagonal) and previous
+        r = corner & 3
+        diag = fi[corner ^ 2]
+        prev = fi[corner - r + ((r + 3) & 3)]
+        del r
+        # vertex rows, three slots per quad of the vertex (quads grouped by vertex): on its
+        # first quad [self, ring, diagonal] (interior) or [self, crease neighbours] (crease)
+        # or [self] (fixed), on the others [ring, diagonal] (interior) or nothing
+        perm, vptr, _ = self._by_vertex
+        vq = qv[perm]
+        first = np.zeros(perm.size, bool)
+        first[vptr[:-1]] = True
+        inner_q = self.interior[vq]
+        crease_q = first & self.crease[vq]
+        c1 = np.zeros(nV, idx)
+        c1[qv[self.bq1]] = nb[self.bq1]
+        c2 = np.zeros(nV, idx)
+        c2[qv[self.bq2]] = self.bq2_prev
+        cols = np.empty((perm.size, 3), idx)
+        cols[:, 0] = np.where(first, vq, -1)
+        cols[:, 1] = np.where(inner_q, nb[perm], np.where(crease_q, c1[vq], -1))
+        cols[:, 2] = np.where(inner_q, diag[perm], np.where(crease_q, c2[vq], -1))
+        vals = np.empty((perm.size, 3))
+        vals[:, 0] = (ws + wf * (self.nq * fw))[vq]  # self weight and its share of every face point
+        vals[:, 1] = np.where(inner_q, (wr + wf * (2 * fw))[vq], wc[vq])  # ring: both faces on the edge
+        vals[:, 2] = np.where(inner_q, (wf * fw)[vq], wc[vq])
+        del vq, first, inner_q, crease_q, c1, c2
+        # edge rows: [a, b, the far corners of the first face, of the second] (interior),
+        # [a, b] (boundary)
+        x1, x2 = self.x1, self.x2
+        inner = x1 != x2
+        w_end, w_face = edge_point_weights(inner)
+        ecols = np.empty((nE, 6), idx)
+        ecols[:, 0], ecols[:, 1] = self.edge_ends
+        evals = np.empty((nE, 6))
+        evals[:, 0] = evals[:, 1] = w_end + w_face * (2 * fw)
+        for j, x in ((2, x1), (4, x2)):
+            ecols[:, j] = np.where(inner, diag[x], -1)
+            ecols[:, j + 1] = np.where(inner, prev[x], -1)
+        evals[:, 2:] = (w_face * fw)[:, None]
+        del diag, prev
+        # row lengths in block order (V, E, F)
+        cnt = np.empty(n + 1, idx)
+        cnt[0] = 0
+        cnt[1:nV + 1] = np.where(self.interior, 1 + 2 * self.nq, np.where(self.crease, 3, 1))
+        cnt[nV + 1:nV + nE + 1] = np.where(inner, 6, 2)
+        cnt[nV + nE + 1:] = 4
+        indptr = np.cumsum(cnt, out=cnt)
+        nnz = int(indptr[-1])
+        indices = np.empty(nnz, idx)
+        data = np.empty(nnz)
+        sv, se = int(indptr[nV]), int(indptr[nV + nE])
+        keep = cols.reshape(-1) >= 0
+        indices[:sv] = cols.reshape(-1)[keep]  # (a boolean mask: several times np.compress's speed)
+        data[:sv] = vals.reshape(-1)[keep]
+        del cols, vals
+        if inner.all():  # (closed: every edge row is full)
+            indices[sv:se] = ecols.reshape(-1)
+            data[sv:se] = evals.reshape(-1)
+        else:
+            keep = ecols.reshape(-1) >= 0
+            indices[sv:se] = ecols.reshape(-1)[keep]
+            data[sv:se] = evals.reshape(-1)[keep]
+        del ecols, evals, keep
+        # face rows: the faces themselves
+        indices[se:] = fi
+        data[se:] = fw
+        P = sp.csr_array((data, indices, indptr), shape=(n, nV))
+        return self._to_fine_order(P)
+
+    def _to_fine_order(self, P):
+        """P with its rows (V, E, F blocks) moved to the fine vertex order, canonical."""
+        nV, nE = self.nV, self.ept.size
+        in_order = (self.vertex_of[-1:] == nV - 1).all() and (self.ept[-1:] == nV + nE - 1).all()
+        if not in_order:  # (the three sets partition the fine vertices, each ascending)
+            order = np.empty(self.n_fine, np.int64)
+            order[np.concatenate([self.vertex_of, self.ept, self.face_point])] = np.arange(self.n_fine)
+            P = P[order]
+        return _canonical(P)
 
     def subdivide(self, C: np.ndarray) -> np.ndarray:
         """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`).
