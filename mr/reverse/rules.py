@@ -409,76 +409,85 @@ class QuadRules:
         """:meth:`matrix` where every coarse face is a quad and every coarse vertex has one:
         the V, E and F rows written block by block as fixed-width tables (three slots per
         quad, six per edge, four per face) and compacted, no per-entry scatter."""
-        nV, nE, nF, n = self.nV, self.ept.size, self.nF, self.n_fine
-        qv, nb, corner = self.qv, self.nb_next, self.corner
-        idx = np.int32 if max(n, 4 * self.qv.size + n) < 2**31 else np.int64
+        nV, nE, nF, n, m = self.nV, self.ept.size, self.nF, self.n_fine, self.qv.size
+        idx = np.int32 if 4 * m + n < 2**31 else np.int64
         fi = self.coarse.face_indices.astype(idx, copy=False)
         ws, wr, wf, wc = self._vertex_weights
         fw = face_point_weight(4)
-        # the two corners of every quad's face away from its e1: opposite (diagonal) and previous
-        r = corner & 3
-        diag = fi[corner ^ 2]
-        prev = fi[corner - r + ((r + 3) & 3)]
-        del r
+        interior = self.interior
+        # the two corners of every quad's face away from its e1, the opposite (diagonal) and
+        # the previous one, read through the quads' coarse corners
+        face4 = fi.reshape(nF, 4)
+        corner = self.corner
+        if corner[-1:].tolist() == [m - 1] and np.array_equal(corner, np.arange(m)):
+            corner = None  # (quads in coarse corner order, as mr's CatmullClark writes them)
+        diag, prev = (t.reshape(-1) if corner is None else t.reshape(-1)[corner]
+                      for t in (face4[:, [2, 3, 0, 1]], face4[:, [3, 0, 1, 2]]))
         # vertex rows, three slots per quad of the vertex (quads grouped by vertex): on its
         # first quad [self, ring, diagonal] (interior) or [self, crease neighbours] (crease)
-        # or [self] (fixed), on the others [ring, diagonal] (interior) or nothing
+        # or [self] (fixed), on the others [ring, diagonal] (interior) or nothing (-1)
         perm, vptr, _ = self._by_vertex
-        vq = qv[perm]
-        first = np.zeros(perm.size, bool)
-        first[vptr[:-1]] = True
-        inner_q = self.interior[vq]
-        crease_q = first & self.crease[vq]
-        c1 = np.zeros(nV, idx)
-        c1[qv[self.bq1]] = nb[self.bq1]
-        c2 = np.zeros(nV, idx)
-        c2[qv[self.bq2]] = self.bq2_prev
-        cols = np.empty((perm.size, 3), idx)
-        cols[:, 0] = np.where(first, vq, -1)
-        cols[:, 1] = np.where(inner_q, nb[perm], np.where(crease_q, c1[vq], -1))
-        cols[:, 2] = np.where(inner_q, diag[perm], np.where(crease_q, c2[vq], -1))
-        vals = np.empty((perm.size, 3))
-        vals[:, 0] = (ws + wf * (self.nq * fw))[vq]  # self weight and its share of every face point
-        vals[:, 1] = np.where(inner_q, (wr + wf * (2 * fw))[vq], wc[vq])  # ring: both faces on the edge
-        vals[:, 2] = np.where(inner_q, (wf * fw)[vq], wc[vq])
-        del vq, first, inner_q, crease_q, c1, c2
-        # edge rows: [a, b, the far corners of the first face, of the second] (interior),
-        # [a, b] (boundary)
-        x1, x2 = self.x1, self.x2
-        inner = x1 != x2
-        w_end, w_face = edge_point_weights(inner)
-        ecols = np.empty((nE, 6), idx)
-        ecols[:, 0], ecols[:, 1] = self.edge_ends
-        evals = np.empty((nE, 6))
-        evals[:, 0] = evals[:, 1] = w_end + w_face * (2 * fw)
-        for j, x in ((2, x1), (4, x2)):
-            ecols[:, j] = np.where(inner, diag[x], -1)
-            ecols[:, j + 1] = np.where(inner, prev[x], -1)
-        evals[:, 2:] = (w_face * fw)[:, None]
-        del diag, prev
+        perm = perm.astype(np.intp)
+        starts = vptr[:-1].astype(np.intp)
+        nq = self.nq
+        cols = np.empty((m, 3), idx)
+        cols[:, 0] = -1
+        cols[starts, 0] = np.arange(nV, dtype=idx)
+        cols[:, 1] = self.nb_next[perm]
+        cols[:, 2] = diag[perm]
+        vals = np.empty((m, 3))
+        vals[starts, 0] = ws + wf * (nq * fw)  # self weight and its share of every face point
+        # ring: a share of both face points on the edge; crease: the neighbour weight
+        vals[:, 1] = np.repeat(np.where(interior, wr + wf * (2 * fw), wc), nq)
+        vals[:, 2] = np.repeat(np.where(interior, wf * fw, wc), nq)
+        if not interior.all():
+            cols[segment_positions(vptr, np.flatnonzero(~interior)), 1:] = -1
+            at = starts[self.qv[self.bq1]]
+            c = self.crease[self.qv[self.bq1]]
+            cols[at[c], 1] = self.nb_next[self.bq1][c]
+            at = starts[self.qv[self.bq2]]
+            c = self.crease[self.qv[self.bq2]]
+            cols[at[c], 2] = self.bq2_prev[c]
+        del perm, starts
         # row lengths in block order (V, E, F)
-        cnt = np.empty(n + 1, idx)
-        cnt[0] = 0
-        cnt[1:nV + 1] = np.where(self.interior, 1 + 2 * self.nq, np.where(self.crease, 3, 1))
-        cnt[nV + 1:nV + nE + 1] = np.where(inner, 6, 2)
-        cnt[nV + nE + 1:] = 4
-        indptr = np.cumsum(cnt, out=cnt)
+        x1, x2 = self.x1.astype(np.intp), self.x2.astype(np.intp)
+        inner = x1 != x2
+        closed = bool(inner.all())
+        indptr = np.empty(n + 1, idx)
+        indptr[0] = 0
+        cnt = indptr[1:]
+        cnt[:nV] = np.where(interior, 1 + 2 * nq, np.where(self.crease, 3, 1))
+        cnt[nV:nV + nE] = np.where(inner, 6, 2)
+        cnt[nV + nE:] = 4
+        np.cumsum(cnt, out=cnt)
         nnz = int(indptr[-1])
         indices = np.empty(nnz, idx)
         data = np.empty(nnz)
         sv, se = int(indptr[nV]), int(indptr[nV + nE])
+        # the vertex rows compacted by a boolean mask (several times np.compress's speed)
         keep = cols.reshape(-1) >= 0
-        indices[:sv] = cols.reshape(-1)[keep]  # (a boolean mask: several times np.compress's speed)
+        indices[:sv] = cols.reshape(-1)[keep]
         data[:sv] = vals.reshape(-1)[keep]
-        del cols, vals
-        if inner.all():  # (closed: every edge row is full)
-            indices[sv:se] = ecols.reshape(-1)
-            data[sv:se] = evals.reshape(-1)
-        else:
+        del cols, vals, keep
+        # edge rows: [a, b, the far corners of the first face, of the second] (interior),
+        # [a, b] (boundary); closed, they are written in place, as an (nE, 6) table
+        w_end, w_face = edge_point_weights(inner)
+        ecols = indices[sv:se].reshape(nE, 6) if closed else np.empty((nE, 6), idx)
+        evals = data[sv:se].reshape(nE, 6) if closed else np.empty((nE, 6))
+        ecols[:, 0], ecols[:, 1] = self.edge_ends
+        for j, x in ((2, x1), (4, x2)):
+            ecols[:, j] = diag[x]
+            ecols[:, j + 1] = prev[x]
+        del diag, prev, x1, x2
+        evals[:, :2] = (w_end + w_face * (2 * fw))[:, None]
+        evals[:, 2:] = (w_face * fw)[:, None]
+        if not closed:
+            ecols[~inner, 2:] = -1
             keep = ecols.reshape(-1) >= 0
             indices[sv:se] = ecols.reshape(-1)[keep]
             data[sv:se] = evals.reshape(-1)[keep]
-        del ecols, evals, keep
+            del keep
+        del ecols, evals
         # face rows: the faces themselves
         indices[se:] = fi
         data[se:] = fw
