@@ -306,37 +306,116 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
     return P, moved
 
 
-def _attract(subdivided: Mesh, scan: Mesh, P, pinned, rounds: int = 2):
-    """Pull fine vertices onto parts of the scan the fine surface misses (ear tips, thin
-    ridges): for every scan vertex farther than a quarter fine edge from the fine surface, the
-    nearest corner of the closest fine face moves onto it (each fine vertex takes its farthest
-    such scan vertex). Returns the positions and the number of moves."""
-    moved = 0
-    tri_faces = subdivided.faces  # all quads
+def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float = 0.25,
+         rings: int = 2, relax: int = 3):
+    """Pull the surface ``mesh.with_vertices(P)`` onto parts of the scan it misses.
+
+    Closest-point projection of a subdivision surface leaves thin or strongly curved parts
+    of the scan (ear tips, fins, the rim of a plate) uncovered: the smooth surface is shrunk
+    there, and every vertex lands on the sides. Each round, every scan vertex farther than
+    ``threshold`` edge lengths from the surface pulls the nearest corner of its closest face
+    onto itself (the farthest scan vertex wins a corner), and the ``rings`` rings of
+    neighbours around the moved corners follow them: ``relax`` rounds of the umbrella average,
+    each projected back onto the scan, so the gap is spanned by several faces instead of one
+    stretched one. Later rounds only look at scan vertices near the vertices that moved.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Connectivity (all quads).
+    scan : Mesh
+        Triangle surface.
+    P : (n, 3) float
+        Current positions (on the scan).
+    pinned : (n,) bool
+        Vertices that never move (rim and feature-line vertices).
+    rounds, threshold, rings, relax
+        See above.
+
+    Returns
+    -------
+    P : (n, 3) float
+    moved : int
+        Vertices pulled onto scan vertices.
+    """
+    import scipy.sparse as sp
+    from scipy.spatial import cKDTree
+
+    A = mesh.adjacency
+    deg = np.asarray(A.sum(axis=1)).ravel()
+    W = sp.diags(1.0 / np.maximum(deg, 1)) @ A
+    E = mesh.edges
+    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
+    tris = mesh.triangulate().faces
+    region = np.arange(scan.n_vertices)
+    fixed = np.asarray(pinned, bool).copy()
+    P = np.array(P, np.float64)
+    moved_total = 0
     for _ in range(rounds):
-        fine = subdivided.with_vertices(P)
-        X = P
-        h = np.median(np.linalg.norm(X[fine.edges[:, 0]] - X[fine.edges[:, 1]], axis=1))
-        tri = fine.triangulate()
-        cells, c = closest_points(tri, scan.vertices)
-        d = np.linalg.norm(c - scan.vertices, axis=1)
-        far = np.flatnonzero(d > 0.25 * h)
+        targets = scan.vertices[region]
+        cells, c = closest_points(Mesh(P, tris, validate=False), targets)
+        d = np.linalg.norm(c - targets, axis=1)
+        far = np.flatnonzero(d > threshold * h)
         if far.size == 0:
             break
-        corners = tri.faces[cells[far]]  # (k, 3) fine vertex ids
-        dist = np.linalg.norm(X[corners] - scan.vertices[far, None, :], axis=2)
-        v = corners[np.arange(far.size), np.argmin(dist, axis=1)]
-        ok = ~pinned[v]
+        corners = tris[cells[far]]
+        v = corners[np.arange(far.size), np.argmin(np.linalg.norm(P[corners] - targets[far, None, :], axis=2), axis=1)]
+        ok = ~fixed[v]
         far, v = far[ok], v[ok]
         if far.size == 0:
             break
         order = np.argsort(d[far])  # the farthest last, so it wins the assignment
-        Q = P.copy()
-        Q[v[order]] = scan.vertices[far[order]]
-        P = Q
-        moved += int(np.unique(v).size)
-    del tri_faces
-    return P, moved
+        P[v[order]] = targets[far[order]]
+        moved = np.zeros(mesh.n_vertices, bool)
+        moved[v] = True
+        fixed |= moved
+        moved_total += int(moved.sum())
+        ring = moved
+        for _ in range(rings):
+            ring = (A @ ring.astype(np.float64) > 0) | ring
+        free = np.flatnonzero(ring & ~fixed)
+        for _ in range(relax):
+            if free.size == 0:
+                break
+            _, P[free] = closest_points(scan, (W @ P)[free])
+        # only the neighbourhood of what moved can still be far
+        dist, _ = cKDTree(P[ring]).query(scan.vertices, distance_upper_bound=3.0 * h)
+        region = np.flatnonzero(np.isfinite(dist))
+        if region.size == 0:
+            break
+    return P, moved_total
+
+
+def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, lines):
+    """Fine positions fitted level by level: every level is the Catmull–Clark step of the
+    previous fitted level, projected onto the scan (:func:`_project`), fitted to the parts
+    it misses (:func:`_fit`) and untangled (:func:`_untangle`). A coarse level reaches into a
+    thin part with few, large faces; the next step then starts there instead of inside.
+
+    Returns
+    -------
+    fine : Mesh
+        Faces of ``catmull_clark(base, levels, boundary)``, fitted positions.
+    fine_feats : (k, 2) int
+        Feature edges of ``fine``.
+    moves : (int, int)
+        Vertices pulled onto the scan, vertex moves of the fold repair (all levels).
+    """
+    cur, feats = base, np.asarray(base_feats, np.int64).reshape(-1, 2)
+    pulled = untangled = 0
+    for _ in range(levels):
+        feats = _children(cur, feats)
+        cur = catmull_clark(cur, 1, boundary)
+        P = _project(cur, scan, feats, lines)
+        pinned = cur.is_boundary_vertex.copy()
+        if len(feats):
+            pinned[np.unique(feats)] = True
+        P, n = _fit(cur, scan, P, pinned)
+        pulled += n
+        P, n = _untangle(cur, scan, P, pinned)
+        untangled += n
+        cur = cur.with_vertices(P)
+    return cur, feats, (pulled, untangled)
 
 
 def _decide(mesh: Mesh, levels: int, boundary: str):
@@ -585,13 +664,11 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
     t3 = time.perf_counter()
     untangled = attracted = 0
     if project:
-        P = _project(subdivided, scan_mesh, fine_feats, lines)
-        pinned = subdivided.is_boundary_vertex.copy()
-        if len(fine_feats):
-            pinned[np.unique(fine_feats)] = True
         if refine:
-            P, attracted = _attract(subdivided, scan_mesh, P, pinned)
-            P, untangled = _untangle(subdivided, scan_mesh, P, pinned)
+            fine, _, (attracted, untangled) = _fit_levels(base, scan_mesh, levels, boundary, base_feats, lines)
+            P = fine.vertices
+        else:
+            P = _project(subdivided, scan_mesh, fine_feats, lines)
         fine = subdivided.with_vertices(P)
         distance = np.linalg.norm(P - subdivided.vertices, axis=1)
         flipped = np.einsum("ij,ij->i", face_vector_areas(subdivided), face_vector_areas(fine)) < 0
