@@ -656,3 +656,58 @@ def test_auto_picks_the_smallest_details_where_the_estimate_is_close(name):
         c = us.component[v]
         best[c] = min(best[c], d2[c])
     assert np.all(got <= best * (1 + 1e-9) + 1e-12)
+
+
+def _pillow():
+    """Two quads glued along their whole boundary: rows of P̃ repeat columns before summing."""
+    return Mesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.]]), [[0, 1, 2, 3], [3, 2, 1, 0]])
+
+
+def _matrix_meshes():
+    g = shapes.grid(4, 3)
+    iso = Mesh(np.vstack([g.vertices, [[9, 9, 9.]]]), [list(f) for f in g.faces])
+    bases = {
+        "grid": g, "torus": shapes.torus(5, 6), "cube": shapes.cube(), "tetra": shapes.tetrahedron(),
+        "mixed": shapes.mixed_patch(), "prism5": _prism(5), "prism9": _prism(9), "honeycomb": _honeycomb(3, 3),
+        "pillow": _pillow(), "isolated": iso,
+        "components": _join(shapes.grid(2, 2), shapes.torus(4, 4), _prism(5)),
+    }
+    for name, b in bases.items():
+        for levels in (1, 2):
+            for rule in ("edge", "corner"):
+                yield pytest.param(b, levels, rule, id=f"{name}-L{levels}-{rule}")
+
+
+@pytest.mark.parametrize("base,levels,rule", list(_matrix_meshes()))
+def test_subdivision_matrix_equals_the_catmull_clark_operator(base, levels, rule):
+    """P̃ written from the quad tables (all-quad tables, or per-entry offsets for n-gon faces
+    and isolated vertices) is the CatmullClark matrix in fine order: same pattern, values to
+    rounding, canonical with truthful flags, int32; both writers agree wherever both apply,
+    in mr's vertex order and in a shuffled one (rows permuted into fine order)."""
+    coarse = base if levels == 1 else mr.catmull_clark(base, levels - 1, boundary=rule)
+    fine = mr.catmull_clark(coarse, 1, boundary=rule)
+    rng = np.random.default_rng(levels)
+    p = rng.permutation(fine.n_vertices)
+    inv = np.empty_like(p)
+    inv[p] = np.arange(p.size)
+    shuffled = Mesh(fine.vertices[p], inv[fine.faces])
+    for mesh, vp in ((fine, np.arange(coarse.n_vertices)), (shuffled, inv[:coarse.n_vertices])):
+        us = unsubdivide(mesh, vertex_points=vp, boundary=rule)
+        P = us.subdivision_matrix()
+        ref = sp.csr_array(us.subdivision.matrix()[us.fine_to_cc])
+        ref.sum_duplicates()
+        ref.eliminate_zeros()
+        assert P.shape == ref.shape and P.indices.dtype == np.int32 and P.indptr.dtype == np.int32
+        assert P.has_sorted_indices and P.has_canonical_format
+        Q = P.copy()
+        Q.has_sorted_indices = False
+        Q.sort_indices()  # the flag is true: sorting changes nothing
+        assert np.array_equal(Q.indices, P.indices)
+        assert np.array_equal(P.indptr, ref.indptr) and np.array_equal(P.indices, ref.indices)
+        assert np.abs(P.data - ref.data).max() <= 1e-15
+        assert np.abs(P.sum(axis=1) - 1).max() <= 1e-14  # affine rules
+        quads = (np.diff(us.coarse.face_offsets) == 4).all() and us.coarse.vertex_face_count.min() > 0
+        if quads:
+            G = us.rules._matrix_general()
+            assert np.array_equal(G.indptr, P.indptr) and np.array_equal(G.indices, P.indices)
+            assert np.abs(G.data - P.data).max() <= 1e-15
