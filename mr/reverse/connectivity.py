@@ -745,31 +745,52 @@ def _build(mesh, QT, roles, vcomp, boundary):
     first = np.full(nF, m, qi)
     np.minimum.at(first, qf, ar)
     pos = np.empty(m, np.int64)  # coarse corner of every quad
-    face_indices = np.empty(m, np.int64)
-    act, cur, at, left = np.arange(nF), first, offsets[:-1].copy(), sizes.copy()
-    short = []
-    for _ in range(int(sizes.max(initial=0))):  # (succ stays on the face: ≤ k rounds)
-        if not act.size:
-            break
-        pos[cur] = at
-        face_indices[at] = qv[cur]
-        cur, at, left = succ[cur], at + 1, left - 1
-        back = cur == first[act]
-        short.append(act[back & (left > 0)])
-        keep = ~back
-        act, cur, at, left = act[keep], cur[keep], at[keep], left[keep]
-    short.append(act)  # (empty: succ stays on its face and is injective, so every walk closes)
-    short = np.concatenate(short)
+    kmax = int(sizes.max(initial=0))
+    uniform = nF > 0 and int(sizes.min()) == kmax  # (every level above the base: all quads)
+    if uniform:  # every walk has kmax steps: the faces as a (nF, kmax) table, no compaction
+        table = np.empty((nF, kmax), np.int64)
+        cur = first
+        early = np.zeros(nF, bool)
+        for j in range(kmax):
+            pos[cur] = np.arange(j, m, kmax)
+            table[:, j] = qv[cur]
+            cur = succ[cur]
+            if j < kmax - 1:
+                early |= cur == first  # a walk closing before kmax steps: two fans
+        short = np.flatnonzero(early | (cur != first))
+        face_indices = table.reshape(-1)
+    else:
+        face_indices = np.empty(m, np.int64)
+        act, cur, at, left = np.arange(nF), first, offsets[:-1].copy(), sizes.copy()
+        short = []
+        for _ in range(kmax):  # (succ stays on the face: ≤ k rounds)
+            if not act.size:
+                break
+            pos[cur] = at
+            face_indices[at] = qv[cur]
+            cur, at, left = succ[cur], at + 1, left - 1
+            back = cur == first[act]
+            short.append(act[back & (left > 0)])
+            keep = ~back
+            act, cur, at, left = act[keep], cur[keep], at[keep], left[keep]
+        short.append(act)  # (empty: succ stays on its face and is injective, so every walk closes)
+        short = np.concatenate(short)
     if short.size:
         bad_face = np.zeros(nF, bool)
         bad_face[short] = True
         q_bad = bad_face[qf]
         raise _Fail(q_bad, [(q_bad, "the quads around its face point form more than one fan (non-manifold)")])
     nb = qv[succ]  # the coarse vertex at the other end of e1
-    dupq = _repeated_corners(qv, nb, succ, qf, sizes)
-    if np.any(dupq):
+    if uniform:  # compare the table's columns (every pair of corners of every face)
+        bad_face = np.zeros(nF, bool)
+        for sh in range(1, kmax // 2 + 1):
+            for j in range(kmax if 2 * sh < kmax else sh):
+                bad_face |= table[:, j] == table[:, (j + sh) % kmax]
+    else:
+        dupq = _repeated_corners(qv, nb, succ, qf, sizes)
         bad_face = np.zeros(nF, bool)
         bad_face[qf[dupq]] = True
+    if np.any(bad_face):
         dup = bad_face[qf]
         raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
     # The coarse mesh must be manifold and its edges must be the edge points one to one; all
@@ -905,11 +926,13 @@ def _fan_lengths(rot, qv, nq, chain_starts, max_steps=256):
     cur = rot[s0]
     for step in range(1, max_steps + 1):
         done = (cur == s0) | (cur < 0)
-        out[act[done]] = step
-        keep = ~done
-        if not keep.any():
-            return out
-        act, s0, cur = act[keep], s0[keep], rot[cur[keep]]
+        if done.any():  # (drop the finished walks only when there are some)
+            out[act[done]] = step
+            keep = ~done
+            if not keep.any():
+                return out
+            act, s0, cur = act[keep], s0[keep], cur[keep]
+        cur = rot[cur]
     # very long fans: count them exactly by the weak components of the links
     has = rot >= 0
     links = sp.csr_array((np.ones(int(has.sum())), rot[has], np.concatenate([[0], np.cumsum(has)])), shape=(m, m))
