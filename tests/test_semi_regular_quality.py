@@ -195,3 +195,57 @@ def test_subdivide_refuses_nonmanifold_input():
     fin = Mesh(np.eye(5, 3), [[0, 1, 2, 3], [0, 1, 4, 2], [1, 0, 3, 4]])
     with pytest.raises(TopologyError, match="on the input mesh"):
         mr.semi_regular(fin, method="subdivide")
+
+
+# ----------------------------------------------------------------------------- fitting
+def test_line_casts_match_a_sphere():
+    from mr.remesh._locate import TriangleLocator
+
+    import pyvista as pv
+
+    # evenly sized triangles (a UV sphere's pole fans are the documented blind spot)
+    sphere = mr.Mesh.from_pyvista(pv.Icosphere(radius=1.0, nsub=4))
+    loc = TriangleLocator(sphere.vertices, sphere.faces)
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    origins = 0.9 * d  # inside, 0.1 below the surface along the normal
+    cells, X, s = loc.cast(origins, 2.0 * d, 0.1, facing=0.0)
+    assert np.all(cells >= 0)
+    # every hit is on the line, on its triangle's plane, and on the polyhedral sphere's side
+    np.testing.assert_allclose(X, origins + s[:, None] * 2.0 * d, atol=1e-12)
+    tri = sphere.vertices[sphere.faces[cells]]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    assert np.abs(np.einsum("ij,ij->i", X - tri[:, 0], n)).max() < 1e-12
+    assert np.all((np.linalg.norm(X, axis=1) > 0.99) & (np.linalg.norm(X, axis=1) <= 1 + 1e-12))
+    assert np.all(s > 0)
+    # the back of the sheet does not count with facing=0; too short a reach misses
+    assert np.all(loc.cast(origins, -d, 0.5, facing=0.0)[0] == -1)
+    assert np.all(loc.cast(origins, d, 0.05)[0] == -1)
+
+
+@pytest.fixture(scope="module")
+def bunny_results():
+    scan = sample_path("bunny.obj")
+    return mr.semi_regular(scan, 20_000, 2), mr.semi_regular(scan, 20_000, 2, refine=False)
+
+
+def test_fitting_reaches_the_ear_tips(bunny_results):
+    fitted, plain = bunny_results
+    q, q0 = fitted.quality(), plain.quality()
+    # the plain closest-point projection leaves the ear tips uncovered (about 2 %)
+    assert q0["distance_max"] > 0.01
+    assert q["distance_max"] <= 0.005 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005
+    assert q["irregular"] <= 0.15
+    check_hierarchy(fitted)
+    # the fitted vertices are on the scan
+    _, P = mr.remesh.closest_points(fitted.scan, fitted.fine.vertices)
+    assert np.abs(P - fitted.fine.vertices).max() < 1e-9 * fitted.scan.bbox_diagonal
+
+
+def test_cad_part_passes_the_thresholds():
+    r = mr.semi_regular(pv_example("nut"), 20_000, 2)
+    q = r.quality()
+    assert r.remesher == "instant"
+    assert q["distance_max"] <= 0.005 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005

@@ -386,6 +386,36 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     return P, moved_total
 
 
+def _along_normals(mesh: Mesh, scan: Mesh, P, pinned, cache: list, *, moved: float = 0.2,
+                   reach: float = 2.0):
+    """Move vertices that the closest-point projection moved far (more than ``moved`` edge
+    lengths) to where the line along their normal meets the scan instead (within ``reach``
+    edge lengths, on the scan's side the normal points out of).
+
+    Next to a sharp edge or a strongly curved part, the closest points of a smooth surface
+    crowd onto the edge and leave long faces cutting across it; along the normals they spread
+    over both sides, as the surface itself does. ``cache`` holds the scan's locator for the
+    next level. Returns the new positions.
+    """
+    from ._locate import TriangleLocator
+
+    S = mesh.vertices
+    E = mesh.edges
+    h = float(np.median(np.linalg.norm(S[E[:, 0]] - S[E[:, 1]], axis=1)))
+    sel = np.flatnonzero((np.linalg.norm(P - S, axis=1) > moved * h) & ~pinned)
+    if sel.size == 0:
+        return P
+    if not cache:
+        cache.append(TriangleLocator(scan.vertices, scan.faces))
+    from ..geometry import vertex_normals
+
+    cells, X, _ = cache[0].cast(S[sel], vertex_normals(mesh)[sel], reach * h, facing=0.0)
+    hit = cells >= 0
+    P = P.copy()
+    P[sel[hit]] = X[hit]
+    return P
+
+
 def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, lines):
     """Fine positions fitted level by level: every level is the Catmull–Clark step of the
     previous fitted level, projected onto the scan (:func:`_project`), fitted to the parts
@@ -403,6 +433,7 @@ def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, 
     """
     cur, feats = base, np.asarray(base_feats, np.int64).reshape(-1, 2)
     pulled = untangled = 0
+    locator = []
     for _ in range(levels):
         feats = _children(cur, feats)
         cur = catmull_clark(cur, 1, boundary)
@@ -410,6 +441,7 @@ def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, 
         pinned = cur.is_boundary_vertex.copy()
         if len(feats):
             pinned[np.unique(feats)] = True
+        P = _along_normals(cur, scan, P, pinned, locator)
         P, n = _fit(cur, scan, P, pinned)
         pulled += n
         P, n = _untangle(cur, scan, P, pinned)
