@@ -333,16 +333,20 @@ def tangent_frames(X, sums, neighbours, scale: float, rows=None):
     else:
         d0 = take_rows(X, neighbours[rows])
         d0 -= take_rows(X, rows)
-    t = np.einsum("ij,ij->i", d0, nrm)[:, None] * nrm
+    along = np.einsum("ij,ij->i", d0, nrm)
+    t = along[:, None] * nrm
     np.subtract(d0, t, out=t)
-    lt = np.sqrt(np.einsum("ij,ij->i", t, t))
-    ld = np.sqrt(np.einsum("ij,ij->i", d0, d0))
     del d0
-    np.maximum(ld, 1e-300, out=ld)
-    ld *= 1e-12
-    badt = lt <= ld
-    del ld
+    lt = np.einsum("ij,ij->i", t, t)
+    # degenerate when the tangent keeps less than 1e-12 of the edge: |t|² ≤ 1e-24 |d0|², with
+    # |d0|² = |t|² + (d0·n)² (one pass less than a second norm; only the threshold uses it)
+    along *= along
+    along += lt
+    along *= 1e-24
+    badt = lt <= along
     badt |= lt == 0
+    del along
+    np.sqrt(lt, out=lt)
     if np.any(badt):
         # the coordinate axis least aligned with the normal, projected
         ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]

@@ -1199,11 +1199,7 @@ class _Topology:
     def vertex_face_incidence(self):
         """(n, F) csr_array of ones: vertex i is a corner of face f (sums over a vertex's faces
         as one sparse product)."""
-        m = self._mesh
-        import scipy.sparse as sp
-
-        # the transpose of the trivial face -> vertex CSR (one linear conversion, no COO sort)
-        return sp.csr_array(self.face_vertex_incidence.T.tocsr())
+        return self._vertex_pass()[0]
 
     @cached_property
     def face_vertex_incidence(self):
@@ -1217,15 +1213,40 @@ class _Topology:
     def first_neighbour(self) -> np.ndarray:
         """(n,) int64: the next corner's vertex of each vertex's lowest-numbered corner (itself
         for isolated vertices) — a deterministic neighbour, used for tangent frames."""
+        return self._vertex_pass()[1]
+
+    def _vertex_pass(self):
+        """:attr:`vertex_face_incidence` and :attr:`first_neighbour` from one transpose, both cached.
+
+        The face → vertex CSR carries the corner ids as its data; its transpose (a linear,
+        stable conversion) lists each vertex's faces in increasing order with the corner each
+        holds, so the first entry of a row is the vertex's lowest-numbered corner. The data
+        become ones afterwards.
+        """
+        if "vertex_face_incidence" in self.__dict__ and "first_neighbour" in self.__dict__:
+            return self.__dict__["vertex_face_incidence"], self.__dict__["first_neighbour"]
         m = self._mesh
-        a = m.face_indices
-        c = m.n_corners
-        first = np.full(self._n, c, np.int64)
-        np.minimum.at(first, a, np.arange(c, dtype=np.int64))
-        has = first < c
+        import scipy.sparse as sp
+
+        a, off, c = m.face_indices, m.face_offsets, m.n_corners
+        index = np.int32 if max(c, self._n, m.n_faces) < 2**31 - 1 else np.int64
+        FV = sp.csr_array((np.arange(c, dtype=np.float64), a.astype(index), off.astype(index)),
+                          shape=(m.n_faces, self._n))
+        VF = sp.csr_array(FV.T.tocsr())
+        del FV
+        ptr = VF.indptr
+        v = np.flatnonzero(ptr[1:] > ptr[:-1])
+        first = VF.data[ptr[v]].astype(np.int64)
+        face = VF.indices[ptr[v]]
+        nxt = first + 1
+        wrap = nxt == off[face + 1]
+        nxt[wrap] = off[face[wrap]]
         nb = np.arange(self._n, dtype=np.int64)
-        nb[has] = a[m.next_corner[first[has]]]
-        return nb
+        nb[v] = a[nxt]
+        VF.data[:] = 1.0
+        self.__dict__.setdefault("vertex_face_incidence", VF)
+        self.__dict__.setdefault("first_neighbour", nb)
+        return self.__dict__["vertex_face_incidence"], self.__dict__["first_neighbour"]
 
     @cached_property
     def _edge_data(self):

@@ -292,7 +292,14 @@ def row_slices(M, rows: np.ndarray):
     if rows.size >= SMALL_ROWS:
         return M[rows]
     ptr = M.indptr
-    pos = segment_positions(ptr, rows)
-    sub_ptr = np.zeros(rows.size + 1, np.int64)
-    np.cumsum(ptr[rows + 1] - ptr[rows], out=sub_ptr[1:])
-    return sp.csr_array((M.data[pos], M.indices[pos], sub_ptr), shape=(rows.size, M.shape[1]))
+    starts = np.take(ptr, rows)
+    lens = np.take(ptr, rows + 1)
+    lens -= starts
+    # the index dtype of M for the new indptr too: scipy would otherwise convert one of them
+    sub_ptr = np.zeros(rows.size + 1, M.indices.dtype)
+    np.cumsum(lens, out=sub_ptr[1:])
+    starts -= sub_ptr[:-1]  # run r starts at starts[r]; within a run positions go up by one
+    pos = np.repeat(starts, lens)
+    pos += np.arange(pos.size, dtype=pos.dtype)
+    return sp.csr_array((np.take(M.data, pos), np.take(M.indices, pos), sub_ptr),
+                        shape=(rows.size, M.shape[1]), copy=False)
