@@ -708,7 +708,8 @@ def _build(mesh, QT, roles, vcomp, boundary):
     ept = np.flatnonzero(is_e)
     x1, x2, y1, y2 = qa1[ept], qb1[ept], qa2[ept], qb2[ept]
     inner = x1 != x2  # two faces: an interior coarse edge
-    fx1, fx2, fy1, fy2 = f[x1], f[x2], f[y1], f[y2]
+    # (np.take: gathers by int32 ids at about twice the speed of fancy indexing)
+    fx1, fx2, fy1, fy2 = (f.take(x) for x in (x1, x2, y1, y2))
     straight = (fy1 == fx1) & (fy2 == fx2)
     crossed = (fy1 == fx2) & (fy2 == fx1)
     # (both at once only if both e1-quads are on one face: that face would use p twice)
@@ -737,7 +738,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
     sizes = cntF[fpts]
     offsets = np.zeros(nF + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
-    qv, qf = vid[v], fid[f]
+    qv, qf = vid.take(v), fid.take(f)
     # Walk around all face points at once from their lowest quads, writing the coarse faces'
     # corners in order: one round per corner (as many as the largest face), the faces that
     # are done dropping out. A face point whose walk closes before all its quads are seen
@@ -753,8 +754,8 @@ def _build(mesh, QT, roles, vcomp, boundary):
         early = np.zeros(nF, bool)
         for j in range(kmax):
             pos[cur] = np.arange(j, m, kmax)
-            table[:, j] = qv[cur]
-            cur = succ[cur]
+            table[:, j] = qv.take(cur)
+            cur = succ.take(cur)
             if j < kmax - 1:
                 early |= cur == first  # a walk closing before kmax steps: two fans
         short = np.flatnonzero(early | (cur != first))
@@ -780,7 +781,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
         bad_face[short] = True
         q_bad = bad_face[qf]
         raise _Fail(q_bad, [(q_bad, "the quads around its face point form more than one fan (non-manifold)")])
-    nb = qv[succ]  # the coarse vertex at the other end of e1
+    nb = qv.take(succ)  # the coarse vertex at the other end of e1
     if uniform:  # compare the table's columns (every pair of corners of every face)
         bad_face = np.zeros(nF, bool)
         for sh in range(1, kmax // 2 + 1):
@@ -795,9 +796,9 @@ def _build(mesh, QT, roles, vcomp, boundary):
         raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
     # The coarse mesh must be manifold and its edges must be the edge points one to one; all
     # checked on the fine quads (no coarse edge topology: that is built only when asked for).
-    a, b = qv[x1], nb[x1]  # the coarse edge of each edge point, as its first e1-quad runs it
+    a, b = qv.take(x1), nb.take(x1)  # the coarse edge of each edge point, as its first e1-quad runs it
     # the two faces of an interior edge traverse it in opposite directions
-    flip = inner & ~((qv[x2] == b) & (nb[x2] == a))
+    flip = inner & ~((qv.take(x2) == b) & (nb.take(x2) == a))
     if np.any(flip):
         bad = np.zeros(m, bool)
         bad[x1[flip]] = bad[x2[flip]] = True
@@ -915,8 +916,8 @@ def _fan_lengths(rot, qv, nq, chain_starts, max_steps=256):
     vertices are counted by connected components of the rotation links instead.
     """
     nV, m = nq.size, rot.size
-    start = np.full(nV, -1, np.int64)
-    start[qv] = np.arange(m)  # any quad of the vertex (for a cycle)
+    start = np.full(nV, -1, rot.dtype)
+    start[qv] = np.arange(m, dtype=rot.dtype)  # any quad of the vertex (for a cycle)
     starts_per_v = np.bincount(qv[chain_starts], minlength=nV)
     start[qv[chain_starts]] = chain_starts  # a boundary vertex: walk its chain from the start
     out = np.zeros(nV, np.int64)
@@ -932,7 +933,7 @@ def _fan_lengths(rot, qv, nq, chain_starts, max_steps=256):
             if not keep.any():
                 return out
             act, s0, cur = act[keep], s0[keep], cur[keep]
-        cur = rot[cur]
+        cur = rot.take(cur)
     # very long fans: count them exactly by the weak components of the links
     has = rot >= 0
     links = sp.csr_array((np.ones(int(has.sum())), rot[has], np.concatenate([[0], np.cumsum(has)])), shape=(m, m))

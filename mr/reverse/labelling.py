@@ -234,7 +234,8 @@ class Labels:
         k, self.dlab, par, droot, self.balls = _diagonal_bfs(G, n)
         # The quad's two corner classes must be different diagonal components, and every
         # diagonal component must face exactly one other (E faces V∪F): the 2-colouring.
-        la, lb = self.dlab[QT[0]], self.dlab[QT[1]]
+        # (np.take: gathers by int32 ids at about twice the speed of fancy indexing)
+        la, lb = self.dlab.take(QT[0]), self.dlab.take(QT[1])
         same = la == lb
         if np.any(same):
             f = int(np.flatnonzero(same)[0])
@@ -258,8 +259,8 @@ class Labels:
         self.ncomp = ulo.size
         self.comp_of_d = comp_of_d
         self.is_lo_d = np.arange(k) == lo  # the lower-numbered of the two classes
-        self.vcomp = comp_of_d[self.dlab]
-        self.vis_lo = self.is_lo_d[self.dlab]
+        self.vcomp = comp_of_d.take(self.dlab)
+        self.vis_lo = self.is_lo_d.take(self.dlab)
         self.degree = np.diff(G.indptr)  # quads per vertex (one diagonal per quad corner)
         isolated = self.degree == 0  # in no quad: no diagonals
         self.isolated = isolated
@@ -267,8 +268,8 @@ class Labels:
         self.comp_isolated[self.vcomp[isolated]] = True
         self.par = par
         # A diagonal component is bipartite if no diagonal joins equal parities.
-        bad02 = par[QT[0]] == par[QT[2]]
-        bad13 = par[QT[1]] == par[QT[3]]
+        bad02 = par.take(QT[0]) == par.take(QT[2])
+        bad13 = par.take(QT[1]) == par.take(QT[3])
         self.d_bad_face = np.full(k, m, np.int64)
         np.minimum.at(self.d_bad_face, self.dlab[QT[0][bad02]], np.flatnonzero(bad02))
         np.minimum.at(self.d_bad_face, self.dlab[QT[1][bad13]], np.flatnonzero(bad13))
@@ -446,9 +447,12 @@ class Labels:
         """
         c = cands[np.arange(self.ncomp), choice]  # (ncomp, 2)
         sel = slice(None) if at is None else at
-        vc = self.vcomp[sel]
-        x = c[vc, 0].astype(bool)
-        vp = c[vc, 1]
+        if self.ncomp == 1:  # (one component: its candidate's two numbers, no per-vertex gather)
+            x, vp = bool(c[0, 0]), c[0, 1]
+        else:
+            vc = self.vcomp[sel]
+            x = c[vc, 0].astype(bool)
+            vp = c[vc, 1]
         nonE = self.vis_lo[sel] == x
         roles = np.where(nonE, np.where(self.par[sel] == vp, 0, 2), 1).astype(np.int8)
         roles[self.isolated[sel]] = 0
@@ -464,16 +468,16 @@ def _bfs_parity(order, pred, par, offset=0, max_levels=4096):
     Returns False if the tree was too deep (``par`` untouched).
     """
     m = order.size
-    pos = np.empty(pred.size, np.int64)
+    pos = np.empty(pred.size, np.int64)  # (int64: searchsorted would convert int32 every level)
     pos[order] = np.arange(m)
-    pp = pos[pred[order[1:]]]  # parent position of order[1:], non-decreasing
+    pp = pos.take(pred.take(order[1:]))  # parent position of order[1:], non-decreasing
     starts = [0, 1]
     while starts[-1] < m:
         if len(starts) > max_levels:
             return False
         starts.append(1 + int(np.searchsorted(pp, starts[-1], side="left")))
     starts = np.asarray(starts)
-    lev = np.repeat((np.arange(starts.size - 1) + offset) & 1, np.diff(starts)).astype(np.int8)
+    lev = np.repeat(((np.arange(starts.size - 1) + offset) & 1).astype(np.int8), np.diff(starts))
     par[order] = lev
     return True
 
