@@ -49,6 +49,30 @@ def test_levels_are_meshes_and_the_initial_state_is_the_input(editor, fine):
     assert not smooth.vertices.flags.writeable
 
 
+def test_the_build_is_the_state_an_update_gives_bit_for_bit(fine):
+    # the build fits each level's details against the editor's own positions of the level
+    # above, so recomputing every level from those details (a zero move of every coarse
+    # vertex runs every level's full product) changes no bit
+    for details in ("local", "global"):
+        ed = Editor(fine, levels=2, details=details)
+        before = [ed.level_vertices(j).copy() for j in range(ed.levels + 1)]
+        res = ed.move(np.arange(before[0].shape[0]), [0.0, 0.0, 0.0])
+        assert res.changed_levels[-1].size == 0
+        for j in range(ed.levels + 1):
+            np.testing.assert_array_equal(ed.level_vertices(j), before[j])
+        assert _rel(ed.fine.vertices, fine.vertices, fine) < 1e-13
+
+
+def test_levels_max_on_a_mesh_without_subdivision_connectivity_edits_it_directly():
+    quads = mr.shapes.torus(6, 4)
+    tri = mr.Mesh(quads.vertices, np.concatenate([quads.faces[:, [0, 1, 2]], quads.faces[:, [0, 2, 3]]]))
+    ed = Editor(tri, levels="max")
+    assert ed.levels == 0 and ed.params["levels"] == 0
+    res = ed.move([0], [0.0, 0.0, 0.1])
+    np.testing.assert_array_equal(res.changed_levels[0], [0])
+    assert _rel(ed.fine.vertices, ed.full_recompute().vertices, tri) < 1e-14
+
+
 def test_last_edit_is_none_before_the_first_edit(fine):
     ed = Editor(fine, levels=1)
     assert ed.last_edit is None

@@ -182,9 +182,10 @@ class Editor:
         # the level above as the editor computes it, so the state is exactly a full update's.
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
         local = details == "local"
-        built, targets = [], [fine_mesh.vertices]
+        built, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
         for us, C in reverse_levels(fine_mesh, levels, method):
-            say(f"operators of level {len(built) + 1} from the top ({us.n_fine:,} vertices)")
+            where = f"{levels - len(built)} of {levels}" if levels != "max" else f"{len(built) + 1} from the fine mesh"
+            say(f"operators of level {where} ({us.n_fine:,} vertices)")
             built.append(Level(us.subdivision_matrix(), us.fine, local, us.fine.bbox_diagonal))
             targets.append(C)
             topology = us.coarse
