@@ -405,92 +405,112 @@ class QuadRules:
         return _canonical(P)
 
 
-    def _matrix_quads(self):
-        """:meth:`matrix` where every coarse face is a quad and every coarse vertex has one:
-        the V, E and F rows written block by block as fixed-width tables (three slots per
-        quad, six per edge, four per face) and compacted, no per-entry scatter."""
-        nV, nE, nF, n, m = self.nV, self.ept.size, self.nF, self.n_fine, self.qv.size
+    def _matrix_quads(self, chunk=1 << 15):
+        """:meth:`matrix` where every coarse face is a quad and every coarse vertex has one.
+
+        The V, E and F rows are written block by block as fixed-width tables (three slots
+        per quad of a vertex, six per edge, four per face), a few thousand rows at a time
+        straight into the CSR arrays (compacted by boolean masks where a row is shorter than
+        its table): the only large arrays touched are the result's, which matters as much as
+        the arithmetic where fresh pages are expensive to fault in.
+        """
+        nV, nE, n, m = self.nV, self.ept.size, self.n_fine, self.qv.size
         idx = np.int32 if 4 * m + n < 2**31 else np.int64
         fi = self.coarse.face_indices.astype(idx, copy=False)
         ws, wr, wf, wc = self._vertex_weights
         fw = face_point_weight(4)
-        interior = self.interior
-        # the two corners of every quad's face away from its e1, the opposite (diagonal) and
-        # the previous one, read through the quads' coarse corners
-        face4 = fi.reshape(nF, 4)
+        interior, crease, nq = self.interior, self.crease, self.nq
+        qv, nb = self.qv, self.nb_next
+        x1, x2 = self.x1, self.x2
+        inner = x1 != x2
         corner = self.corner
         if corner[-1:].tolist() == [m - 1] and np.array_equal(corner, np.arange(m)):
             corner = None  # (quads in coarse corner order, as mr's CatmullClark writes them)
-        diag, prev = (t.reshape(-1) if corner is None else t.reshape(-1)[corner]
-                      for t in (face4[:, [2, 3, 0, 1]], face4[:, [3, 0, 1, 2]]))
-        # vertex rows, three slots per quad of the vertex (quads grouped by vertex): on its
-        # first quad [self, ring, diagonal] (interior) or [self, crease neighbours] (crease)
-        # or [self] (fixed), on the others [ring, diagonal] (interior) or nothing (-1)
-        perm, vptr, _ = self._by_vertex
-        perm = perm.astype(np.intp)
-        starts = vptr[:-1].astype(np.intp)
-        nq = self.nq
-        cols = np.empty((m, 3), idx)
-        cols[:, 0] = -1
-        cols[starts, 0] = np.arange(nV, dtype=idx)
-        cols[:, 1] = self.nb_next[perm]
-        cols[:, 2] = diag[perm]
-        vals = np.empty((m, 3))
-        vals[starts, 0] = ws + wf * (nq * fw)  # self weight and its share of every face point
-        # ring: a share of both face points on the edge; crease: the neighbour weight
-        vals[:, 1] = np.repeat(np.where(interior, wr + wf * (2 * fw), wc), nq)
-        vals[:, 2] = np.repeat(np.where(interior, wf * fw, wc), nq)
-        if not interior.all():
-            cols[segment_positions(vptr, np.flatnonzero(~interior)), 1:] = -1
-            at = starts[self.qv[self.bq1]]
-            c = self.crease[self.qv[self.bq1]]
-            cols[at[c], 1] = self.nb_next[self.bq1][c]
-            at = starts[self.qv[self.bq2]]
-            c = self.crease[self.qv[self.bq2]]
-            cols[at[c], 2] = self.bq2_prev[c]
-        del perm, starts
+
+        def far(q, steps=(2, 3)):
+            """The corners ``steps`` after quad q's on its face: the opposite one (diagonal) and
+            the previous one, the two away from q's e1."""
+            c = q if corner is None else corner.take(q)
+            base = c - (c & 3)
+            return [fi.take(base + ((c + j) & 3)) for j in steps]
+
         # row lengths in block order (V, E, F)
-        x1, x2 = self.x1.astype(np.intp), self.x2.astype(np.intp)
-        inner = x1 != x2
-        closed = bool(inner.all())
         indptr = np.empty(n + 1, idx)
         indptr[0] = 0
         cnt = indptr[1:]
-        cnt[:nV] = np.where(interior, 1 + 2 * nq, np.where(self.crease, 3, 1))
+        cnt[:nV] = np.where(interior, 1 + 2 * nq, np.where(crease, 3, 1))
         cnt[nV:nV + nE] = np.where(inner, 6, 2)
         cnt[nV + nE:] = 4
         np.cumsum(cnt, out=cnt)
         nnz = int(indptr[-1])
         indices = np.empty(nnz, idx)
         data = np.empty(nnz)
-        sv, se = int(indptr[nV]), int(indptr[nV + nE])
-        # the vertex rows compacted by a boolean mask (several times np.compress's speed)
-        keep = cols.reshape(-1) >= 0
-        indices[:sv] = cols.reshape(-1)[keep]
-        data[:sv] = vals.reshape(-1)[keep]
-        del cols, vals, keep
+        at = [0]  # where the next compacted entries go
+
+        def put(cols, vals, full):
+            """Append the table's rows (``-1`` marks an empty slot unless ``full``)."""
+            cols, vals = cols.reshape(-1), vals.reshape(-1)
+            if not full:
+                keep = cols >= 0
+                cols, vals = cols[keep], vals[keep]
+            indices[at[0]:at[0] + cols.size] = cols
+            data[at[0]:at[0] + cols.size] = vals
+            at[0] += cols.size
+
+        # vertex rows, three slots per quad of the vertex (quads grouped by vertex): on its
+        # first quad [self, ring, diagonal] (interior) or [self, crease neighbours] (crease)
+        # or [self] (fixed), on the others [ring, diagonal] (interior) or nothing (-1)
+        perm, vptr, _ = self._by_vertex
+        first = np.zeros(m, bool)
+        first[vptr[:-1]] = True
+        w_self = ws + wf * (nq * fw)  # self weight and its share of every face point
+        w_ring = np.where(interior, wr + wf * (2 * fw), wc)  # a share of both faces on the edge
+        w_diag = np.where(interior, wf * fw, wc)
+        c1 = np.zeros(nV, idx)
+        c1[qv[self.bq1]] = nb[self.bq1]
+        c2 = np.zeros(nV, idx)
+        c2[qv[self.bq2]] = self.bq2_prev
+        closed = bool(interior.all())
+        for i in range(0, m, chunk):
+            q = perm[i:i + chunk]
+            v = qv.take(q)
+            fst = first[i:i + chunk]
+            cols = np.empty((q.size, 3), idx)
+            vals = np.empty((q.size, 3))
+            cols[:, 0] = np.where(fst, v, -1)
+            cols[:, 1] = nb.take(q)
+            cols[:, 2] = far(q, (2,))[0]
+            vals[:, 0] = w_self.take(v)
+            vals[:, 1] = w_ring.take(v)
+            vals[:, 2] = w_diag.take(v)
+            if not closed:
+                cols[~interior.take(v), 1:] = -1
+                cr = np.flatnonzero(fst & crease.take(v))
+                cols[cr, 1] = c1.take(v[cr])
+                cols[cr, 2] = c2.take(v[cr])
+            put(cols, vals, False)
         # edge rows: [a, b, the far corners of the first face, of the second] (interior),
-        # [a, b] (boundary); closed, they are written in place, as an (nE, 6) table
+        # [a, b] (boundary)
+        a, b = self.edge_ends
         w_end, w_face = edge_point_weights(inner)
-        ecols = indices[sv:se].reshape(nE, 6) if closed else np.empty((nE, 6), idx)
-        evals = data[sv:se].reshape(nE, 6) if closed else np.empty((nE, 6))
-        ecols[:, 0], ecols[:, 1] = self.edge_ends
-        for j, x in ((2, x1), (4, x2)):
-            ecols[:, j] = diag[x]
-            ecols[:, j + 1] = prev[x]
-        del diag, prev, x1, x2
-        evals[:, :2] = (w_end + w_face * (2 * fw))[:, None]
-        evals[:, 2:] = (w_face * fw)[:, None]
-        if not closed:
-            ecols[~inner, 2:] = -1
-            keep = ecols.reshape(-1) >= 0
-            indices[sv:se] = ecols.reshape(-1)[keep]
-            data[sv:se] = evals.reshape(-1)[keep]
-            del keep
-        del ecols, evals
+        w_ab = w_end + w_face * (2 * fw)
+        w_far = w_face * fw
+        for i in range(0, nE, chunk):
+            s = slice(i, i + chunk)
+            cols = np.empty((x1[s].size, 6), idx)
+            vals = np.empty((x1[s].size, 6))
+            cols[:, 0], cols[:, 1] = a[s], b[s]
+            cols[:, 2], cols[:, 3] = far(x1[s])
+            cols[:, 4], cols[:, 5] = far(x2[s])
+            vals[:, :2] = w_ab[s, None]
+            vals[:, 2:] = w_far[s, None]
+            full = bool(inner[s].all())
+            if not full:
+                cols[~inner[s], 2:] = -1
+            put(cols, vals, full)
         # face rows: the faces themselves
-        indices[se:] = fi
-        data[se:] = fw
+        indices[at[0]:] = fi
+        data[at[0]:] = fw
         P = sp.csr_array((data, indices, indptr), shape=(n, nV))
         return self._to_fine_order(P)
 
