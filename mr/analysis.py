@@ -77,6 +77,8 @@ __all__ = [
     "reference_table",
 ]
 
+_SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+
 #: Relative tolerance of the divisibility test (remainder / Σ|coefficients|). The masks of the
 #: paper's schemes with dyadic omega are dyadic rationals, exact in float64, so any tolerance
 #: far above 1e-16 and far below the smallest true remainder (1.5e-5 for k = 4, ω = 3/8) works.
@@ -212,23 +214,49 @@ class Mask:
         >>> four_point_mask().fraction_string()
         '(-1, 0, 9, 16, 9, 0, -1)/16'
         """
-        c = self.coefficients
-        for p in range(0, 60):
-            s = c * 2.0 ** p
-            if np.all(np.abs(s - np.round(s)) <= 1e-9 * max(1.0, np.abs(s).max())):
-                body = ", ".join(str(int(v)) for v in np.round(s))
-                return f"({body})" + (f"/{2 ** p}" if p else "")
-        return "(" + ", ".join(f"{v:.6g}" for v in c) + ")"
+        numerators, denominator = self._dyadic()
+        if numerators is None:
+            return "(" + ", ".join(f"{v:.6g}" for v in self.coefficients) + ")"
+        return "(" + ", ".join(str(int(v)) for v in numerators) + ")" + (f"/{denominator}" if denominator > 1 else "")
 
     def symbol_string(self) -> str:
-        """The Laurent symbol as text, e.g. ``z^-2 (1 + 4z + 12z² + 12z³ + 3z⁴)/16``.
+        """The Laurent symbol ``a(z) = Σ a_k z^k`` as text, e.g. ``(1 + 3z + 3z² + z³)/4``.
+
+        A power of ``z`` in front is the exponent of the first coefficient (left out when 0);
+        dyadic coefficients are written as integers over their common denominator.
 
         Examples
         --------
         >>> chaikin_mask().symbol_string()
-        'z^0·(1, 3, 3, 1)/4·[1, z, z², ...]'
+        '(1 + 3z + 3z² + z³)/4'
+        >>> four_point_mask().symbol_string()
+        'z^-3·(-1 + 9z² + 16z³ + 9z⁴ - z⁶)/16'
         """
-        return f"z^{self.first}·{self.fraction_string()}·[1, z, z², ...]"
+        numerators, denominator = self._dyadic()
+        values = numerators if numerators is not None else self.coefficients
+        terms = []
+        for k, v in enumerate(values):
+            if v == 0:
+                continue
+            text = str(int(v)) if numerators is not None else f"{v:.6g}"
+            sign, mag = ("-", text[1:]) if text.startswith("-") else ("+", text)
+            power = "" if k == 0 else "z" if k == 1 else "z" + str(k).translate(_SUPERSCRIPTS)
+            if power and mag == "1":
+                mag = ""
+            terms.append((sign, mag + power))
+        body = " ".join(f"{sign} {t}" for sign, t in terms) or "0"
+        body = body[2:] if body.startswith("+ ") else "-" + body[2:]
+        poly = f"({body})" + (f"/{denominator}" if denominator > 1 else "")
+        return poly if self.first == 0 else f"z^{self.first}·{poly}"
+
+    def _dyadic(self):
+        """(integer numerators, power-of-two denominator), or (None, 1) if not dyadic."""
+        c = self.coefficients
+        for p in range(0, 60):
+            s = c * 2.0 ** p
+            if np.all(np.abs(s - np.round(s)) <= 1e-9 * max(1.0, np.abs(s).max())):
+                return np.round(s), 2 ** p
+        return None, 1
 
     def __str__(self) -> str:
         label = f"{self.name}: " if self.name else ""

@@ -131,6 +131,12 @@ def _prepare(args) -> dict:
 
 
 def _figures(args):
+    try:
+        import matplotlib  # noqa: F401  (the figures' plots; not a dependency of the library)
+    except ImportError:
+        print("mr figures draws its plots with matplotlib, which is not installed; "
+              "install it with: pip install 'mr[notebooks]'", file=sys.stderr)
+        return 2
     from mr import figures
 
     for p in figures.write_all(args.out_dir):

@@ -564,10 +564,14 @@ def iso_semi_regular_drops_it():
 
 
 def iso_surface_filters():
-    bank = filters.surface_filters(_iso_cc())
-    F = _iso_cc().vertices
+    # a torus, not the cube: Catmull–Clark is not injective on the cube, which the bank refuses
+    fine = with_isolated(mr.catmull_clark(shapes.torus(4, 4)))
+    bank = filters.surface_filters(fine)
+    F = np.random.default_rng(0).normal(size=fine.vertices.shape)
     C, D = bank.decompose(F)
     assert np.abs(bank.reconstruct(C, D) - F).max() < 1e-12
+    with pytest.raises(TopologyError, match="not injective"):
+        filters.surface_filters(_iso_cc())
 
 
 ISOLATED = {

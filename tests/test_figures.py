@@ -83,3 +83,14 @@ def test_every_readme_image_is_written_by_mr_figures():
     assert "figure13" in names and len(names) >= 5  # the parser found the links
     missing = sorted(set(names) - set(figures.FIGURES))
     assert not missing, f"README images not produced by mr.figures.FIGURES: {missing}"
+
+
+def test_cli_figures_without_matplotlib_says_what_to_install(tmp_path, monkeypatch, capsys):
+    import sys
+
+    from mr.cli import main
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
+    assert main(["figures", str(tmp_path / "figs")]) == 2
+    assert "pip install 'mr[notebooks]'" in capsys.readouterr().err
+    assert not (tmp_path / "figs").exists()

@@ -349,3 +349,17 @@ def test_biorthogonality_error_detects_a_wrong_coefficient():
     op = mf.cubic_bspline(8, closed=False)  # P (15, 8), Q (15, 7)
     with pytest.raises(ParameterError, match="shapes"):
         mf.Filters(op.A, op.B, op.Q, op.P)
+
+
+def test_surface_filters_refuse_a_mesh_where_catmull_clark_is_not_injective():
+    # the CC cube: P̃ has the alternating null vector, so no Ã with Ã P̃ = I exists and a bank
+    # would reconstruct arbitrary fine points wrongly; a triangular prism (valence 3 but not
+    # bipartite) is injective and gets an exact bank
+    with pytest.raises(mr.TopologyError, match=r"coarse vertex 0 .* not injective"):
+        mf.surface_filters(mr.catmull_clark(mr.shapes.cube()))
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [0, 1, 1]], float)
+    prism = mr.catmull_clark(mr.Mesh(v, [[0, 2, 1], [3, 4, 5], [0, 1, 4, 3], [1, 2, 5, 4], [2, 0, 3, 5]]))
+    bank = mf.surface_filters(prism, omega=0.3)
+    X = np.random.default_rng(0).normal(size=prism.vertices.shape)
+    assert np.abs(bank.reconstruct(*bank.decompose(X)) - X).max() < 1e-12
+    assert max(bank.biorthogonality_error().values()) < 1e-12

@@ -21,13 +21,14 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import mr
 from mr import curves, filters
 from mr.errors import ConditioningWarning, MeshError
 from mr.conditioning import round_trip_error_estimate
+from mr.reverse.rules import null_vectors
 
 TOL = 1e-12
 
@@ -268,6 +269,8 @@ def test_curve_filters_round_trip(kind, closed, smoothing, omega, detail, levels
 @given(data=st.data(), omega=st.floats(0.0, 0.9), it=st.integers(1, 2), seed=st.integers(0, 1000))
 def test_surface_filters_round_trip(data, omega, it, seed):
     mesh = data.draw(meshes(manifold=True, allow_isolated=False))
+    # a closed bipartite all-valence-3 component (a cube) has no biorthogonal bank: refused
+    assume(not null_vectors(mesh))
     fine = mr.catmull_clark(mesh)
     F = fine.vertices + 0.05 * np.random.default_rng(seed).standard_normal(fine.vertices.shape)
     ctx = _quiet()

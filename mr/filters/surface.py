@@ -20,7 +20,7 @@ import scipy.sparse as sp
 from mr._core.sparse import csr_from_triplets
 from mr._core.validation import check_int
 from mr.conditioning import check_mesh_omega
-from mr.errors import ParameterError
+from mr.errors import ParameterError, TopologyError
 
 from .curve import Filters, _compose, _pair
 
@@ -129,8 +129,8 @@ def _pivots(At, own, non_v):
 
     The own V point where the row reads it; otherwise (interior valence 3) a non-V fine vertex
     with the row's largest weight. Weights within ``_PIVOT_TIE`` (relative) of the row maximum
-    are *ties*: the valence-3 rows of a symmetric configuration (a cube: 7/6 on each of the
-    three edge points) are equal in exact arithmetic and differ only in rounding noise of the
+    are *ties*: the valence-3 rows of a symmetric configuration (a cube-like corner: 7/6 on
+    each of the three edge points) are equal in exact arithmetic and differ only in rounding noise of the
     pseudo-inverse, so the choice must not depend on that noise. Among the tied candidates the
     pivots are an injective assignment (a maximum bipartite matching, deterministic), and only
     if the ties admit none, a maximum-weight one over all non-V entries of the rows.
@@ -217,6 +217,13 @@ def surface_filters(fine_mesh, omega=0.5, iterations=1, S=None, T=None, coloring
     -------
     SurfaceFilters
 
+    Raises
+    ------
+    TopologyError
+        If the mesh has no subdivision connectivity, or a coarse component on which
+        Catmull–Clark is not injective (closed, bipartite, every vertex of valence 3: the
+        cube), where no biorthogonal bank exists.
+
     Examples
     --------
     >>> import mr
@@ -227,11 +234,21 @@ def surface_filters(fine_mesh, omega=0.5, iterations=1, S=None, T=None, coloring
     ((16, 3), (48, 3), True)
     """
     from mr.reverse import exact_reverse_matrix, unsubdivide
+    from mr.reverse.rules import null_vectors
 
     # the parameters first: a refused call must not first spend the unsubdivision
     omega = check_mesh_omega(omega)
     iterations = check_int(iterations, "iterations")
     us = unsubdivision if unsubdivision is not None else unsubdivide(fine_mesh, boundary=boundary)
+    singular = null_vectors(us.coarse)
+    if singular:
+        # P̃ has a null vector there, so no Ã with Ã P̃ = I exists: a bank would silently
+        # reconstruct the wrong points (the min-norm reverse loses the alternating component)
+        v = int(singular[0][0][0, 0])
+        raise TopologyError(
+            f"coarse vertex {v} lies on a closed component whose vertices all have valence 3 and whose "
+            f"graph is bipartite (like a cube): Catmull–Clark is not injective there, so no biorthogonal "
+            f"filter bank exists; mr.decompose reverses such meshes exactly (minimum-norm coarse points)")
     At = sp.csr_array(exact_reverse_matrix(us))
     At.eliminate_zeros()
     Pt = sp.csr_array(us.subdivision_matrix())
