@@ -9,8 +9,10 @@ Measured side by side in one process, best of several repeats (time.perf_counter
   ``prefer="auto"`` (candidates ranked by the estimated exact-reverse residual);
 * the pieces: the labeling (graph colourings), the coarse faces with the quad-local
   connectivity checks, the quad-local exact reverse and the ``P̃ C`` of the details (no coarse
-  edge topology or Catmull–Clark operator is built on this path), and for reference the
-  exact reverse as a sparse matrix (which needs the coarse topology);
+  edge topology or Catmull–Clark operator is built on this path), ``P̃`` itself as a sparse
+  matrix (``subdivision_matrix()``, what the editor keeps per level, written from the same
+  quad tables), and for reference the exact reverse as a sparse matrix (which needs the
+  coarse topology);
 * pymeshlab: it has no reverse subdivision; its forward Catmull–Clark
   (``meshing_surface_subdivision_catmull_clark``) of the same coarse mesh is timed for scale
   on the smaller torus (it takes ~16 s and gigabytes on the 1M one, and fails with
@@ -94,11 +96,13 @@ def _case(name, coarse, fine, repeats, pml=False):
         return us.rules
     t_ex, C0 = best_of(lambda: fresh_rules().exact(fine.vertices), repeats)
     t_sub, _ = best_of(lambda: fresh_rules().subdivide(C0), repeats)
+    t_P, _ = best_of(lambda: fresh_rules().matrix(), repeats)
     t_A, A = best_of(lambda: rules.exact_matrix(us.coarse, us.boundary, us.cc_to_fine), repeats)
     rows.append((name, "  piece: labeling (diagonal components, BFS parities)", t_lab))
     rows.append((name, "  piece: coarse faces + quad-local connectivity checks (unsubdivide primal − labeling)", t_build))
     rows.append((name, "  piece: exact reverse C (rule tables, CSR sums over each vertex's quads)", t_ex))
     rows.append((name, "  piece: P̃ C for the details (its CSR operators and products)", t_sub))
+    rows.append((name, "  piece: P̃ as a sparse matrix, subdivision_matrix() (written from the quad tables)", t_P))
     rows.append((name, "  (not on the path) exact reverse as a sparse matrix A, with coarse topology", t_A))
     t_pml = _pymeshlab_forward(coarse, 1) if pml else None
     if isinstance(t_pml, float):
