@@ -21,7 +21,7 @@ def take_rows(A: np.ndarray, rows) -> np.ndarray:
     >>> take_rows(np.arange(6.0).reshape(3, 2), np.array([2, 0])).tolist()
     [[4.0, 5.0], [0.0, 1.0]]
     """
-    return np.take(A, rows, axis=0)
+    return A.take(rows, axis=0)  # the method: np.take's Python wrapper costs as much as a small take
 
 
 def _row_items(A: np.ndarray):

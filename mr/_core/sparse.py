@@ -86,14 +86,19 @@ def segment_positions(indptr: np.ndarray, rows: np.ndarray) -> np.ndarray:
     [3, 4, 5, 0, 1]
     """
     rows = np.asarray(rows)
-    starts = indptr[rows]
-    lens = indptr[rows + 1] - starts
-    total = int(lens.sum())
+    starts = indptr.take(rows)
+    lens = indptr.take(rows + 1)
+    lens -= starts
+    ends = lens.cumsum()
+    total = int(ends[-1]) if ends.size else 0
     if total == 0:
         return np.zeros(0, np.int64)
     # run r starts at starts[r]; within a run positions go up by one
-    shift = np.repeat(starts - np.cumsum(lens) + lens, lens)
-    return shift + np.arange(total, dtype=shift.dtype)
+    starts += lens
+    starts -= ends
+    shift = starts.repeat(lens)
+    shift += np.arange(total, dtype=shift.dtype)
+    return shift
 
 
 def scatter_add_rows(idx: np.ndarray, W: np.ndarray, size: int) -> np.ndarray:
@@ -292,14 +297,14 @@ def row_slices(M, rows: np.ndarray):
     if rows.size >= SMALL_ROWS:
         return M[rows]
     ptr = M.indptr
-    starts = np.take(ptr, rows)
-    lens = np.take(ptr, rows + 1)
+    starts = ptr.take(rows)
+    lens = ptr.take(rows + 1)
     lens -= starts
     # the index dtype of M for the new indptr too: scipy would otherwise convert one of them
     sub_ptr = np.zeros(rows.size + 1, M.indices.dtype)
-    np.cumsum(lens, out=sub_ptr[1:])
+    lens.cumsum(out=sub_ptr[1:])
     starts -= sub_ptr[:-1]  # run r starts at starts[r]; within a run positions go up by one
-    pos = np.repeat(starts, lens)
+    pos = starts.repeat(lens)
     pos += np.arange(pos.size, dtype=pos.dtype)
-    return sp.csr_array((np.take(M.data, pos), np.take(M.indices, pos), sub_ptr),
+    return sp.csr_array((M.data.take(pos), M.indices.take(pos), sub_ptr),
                         shape=(rows.size, M.shape[1]), copy=False)
