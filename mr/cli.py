@@ -131,16 +131,17 @@ def _prepare(args) -> dict:
 
 
 def _figures(args):
+    from mr import figures
+
     try:
-        import matplotlib  # noqa: F401  (the figures' plots; not a dependency of the library)
-    except ImportError:
+        for p in figures.write_all(args.out_dir):
+            print(p)
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").partition(".")[0] != "matplotlib":  # the plots; not a library dependency
+            raise
         print("mr figures draws its plots with matplotlib, which is not installed; "
               "install it with: pip install 'mr[notebooks]'", file=sys.stderr)
         return 2
-    from mr import figures
-
-    for p in figures.write_all(args.out_dir):
-        print(p)
     return 0
 
 

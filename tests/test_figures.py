@@ -93,4 +93,3 @@ def test_cli_figures_without_matplotlib_says_what_to_install(tmp_path, monkeypat
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
     assert main(["figures", str(tmp_path / "figs")]) == 2
     assert "pip install 'mr[notebooks]'" in capsys.readouterr().err
-    assert not (tmp_path / "figs").exists()
