@@ -355,7 +355,7 @@ class Labels:
             # quads with a diagonal in the ball (the balls of the two classes of a component
             # grow from different roots and need not overlap): such a quad has corner 0 or 1
             # in the ball, so test the diagonals only on those
-            cand = np.flatnonzero(inball[QT[0]] | inball[QT[1]])
+            cand = np.flatnonzero(inball.take(QT[0]) | inball.take(QT[1]))
             c = QT[:, cand]
             Qs = Q[cand[(inball[c[0]] & inball[c[2]]) | (inball[c[1]] & inball[c[3]])]]
         # relabel the ball's vertices 0..ns-1 so the estimates cost O(ball), not O(n)

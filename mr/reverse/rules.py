@@ -301,8 +301,8 @@ class QuadRules:
         >>> C = np.random.default_rng(0).normal(size=(9, 3))
         >>> bool(np.allclose(us.rules.matrix() @ C, us.rules.subdivide(C), atol=1e-14))
         True
-        >>> us.rules.matrix().getnnz(axis=1)[us.vertex_of].tolist()  # corners, crease, interior
-        [1, 3, 1, 3, 9, 3, 1, 3, 1]
+        >>> np.diff(us.rules.matrix().indptr)[us.vertex_of].tolist()  # boundary 3, interior 2k + 1
+        [3, 3, 3, 3, 9, 3, 3, 3, 3]
         """
         sizes = np.diff(self.coarse.face_offsets)
         if sizes.size and (sizes == 4).all() and self.nq.min(initial=1) > 0:
