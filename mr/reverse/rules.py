@@ -282,8 +282,8 @@ class QuadRules:
         ``n − 3`` corners of each face not next to it (``2k + 1`` columns at valence ``k``
         among quads); a crease vertex itself and its two boundary neighbours; a fixed one
         itself. Where every coarse face is a quad (every level above the base) the rows are
-        fixed-width tables per quad, edge and face, compacted block by block; other meshes
-        place every entry by its row offset. One compiled per-row sort orders the columns,
+        fixed-width tables per quad, edge and face, written a few thousand rows at a time and
+        compacted; other meshes place every entry by its offset in its row. One compiled per-row sort orders the columns,
         and merges the ones a small closed mesh can repeat (a far corner of one face that is
         a ring neighbour or a far corner of another face, e.g. two quads glued along their
         boundary).
@@ -404,7 +404,6 @@ class QuadRules:
         P = sp.csr_array((data, indices, indptr), shape=(n, nV))
         return _canonical(P)
 
-
     def _matrix_quads(self, chunk=1 << 15):
         """:meth:`matrix` where every coarse face is a quad and every coarse vertex has one.
 
@@ -415,14 +414,18 @@ class QuadRules:
         the arithmetic where fresh pages are expensive to fault in.
         """
         nV, nE, n, m = self.nV, self.ept.size, self.n_fine, self.qv.size
-        idx = np.int32 if 4 * m + n < 2**31 else np.int64
-        fi = self.coarse.face_indices.astype(idx, copy=False)
         ws, wr, wf, wc = self._vertex_weights
         fw = face_point_weight(4)
         interior, crease, nq = self.interior, self.crease, self.nq
         qv, nb = self.qv, self.nb_next
         x1, x2 = self.x1, self.x2
         inner = x1 != x2
+        # row lengths: vertex rows 2k + 1 (interior), 3 (crease), 1 (fixed); edge rows 6 or 2
+        vcnt = np.where(interior, 1 + 2 * nq, np.where(crease, 3, 1))
+        n_in = int(np.count_nonzero(inner))
+        nnz = int(vcnt.sum(dtype=np.int64)) + 6 * n_in + 2 * (nE - n_in) + 4 * self.nF
+        idx = np.int32 if max(nnz, n) < 2**31 else np.int64
+        fi = self.coarse.face_indices.astype(idx, copy=False)
         corner = self.corner
         if corner[-1:].tolist() == [m - 1] and np.array_equal(corner, np.arange(m)):
             corner = None  # (quads in coarse corner order, as mr's CatmullClark writes them)
@@ -434,15 +437,14 @@ class QuadRules:
             base = c - (c & 3)
             return [fi.take(base + ((c + j) & 3)) for j in steps]
 
-        # row lengths in block order (V, E, F)
+        # the rows in block order (V, E, F)
         indptr = np.empty(n + 1, idx)
         indptr[0] = 0
         cnt = indptr[1:]
-        cnt[:nV] = np.where(interior, 1 + 2 * nq, np.where(crease, 3, 1))
+        cnt[:nV] = vcnt
         cnt[nV:nV + nE] = np.where(inner, 6, 2)
         cnt[nV + nE:] = 4
         np.cumsum(cnt, out=cnt)
-        nnz = int(indptr[-1])
         indices = np.empty(nnz, idx)
         data = np.empty(nnz)
         at = [0]  # where the next compacted entries go
