@@ -249,3 +249,51 @@ def test_cad_part_passes_the_thresholds():
     q = r.quality()
     assert r.remesher == "instant"
     assert q["distance_max"] <= 0.005 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005
+
+
+# ----------------------------------------------------------------------------- open scans
+def holed(mesh, centres, radius):
+    """``mesh`` without the faces whose centroid is within ``radius`` of one of ``centres``."""
+    C = mesh.face_centroids()
+    keep = np.ones(mesh.n_faces, bool)
+    for c in centres:
+        keep &= np.linalg.norm(C - c, axis=1) > radius
+    return Mesh(mesh.vertices, mesh.faces[keep])
+
+
+def test_instant_meshes_keeps_the_holes_of_an_open_scan(bone):
+    # two holes several base faces wide: Instant Meshes closes them, the cut opens them again
+    V = bone.vertices
+    scan = holed(bone, [V[np.argmax(V[:, 0])], V[np.argmax(V[:, 1])]], 0.05 * bone.bbox_diagonal)
+    r = mr.semi_regular(scan, 8000, 2)
+    assert r.remesher == "instant" and any("over holes" in x for x in r.repairs)
+    check_hierarchy(r)
+    loops = instant.boundary_loops(r.fine)
+    assert len(loops) == len(instant.boundary_loops(r.scan)) == 2
+    assert r.fine.euler_characteristic == r.scan.euler_characteristic
+    # the rims are on the scan's rims
+    rim = r.scan.edges[r.scan.boundary_edges]
+    P = r.fine.vertices[r.fine.is_boundary_vertex]
+    assert np.linalg.norm(closest_on_lines(r.scan.vertices, rim, P) - P, axis=1).max() < 1e-9 * r.scan.bbox_diagonal
+    q = r.quality()
+    assert q["irregular"] <= 0.15 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005
+
+
+def test_cut_holes_removes_the_faces_over_a_hole():
+    g = mr.shapes.grid(8, 8)
+    inside = np.linalg.norm(g.face_centroids()[:, :2] - g.face_centroids()[:, :2].mean(0), axis=1)
+    hole = inside < np.sort(inside)[4] + 1e-9  # the 4 middle faces
+    scan = Mesh(g.vertices, g.faces[~hole]).triangulate()
+    cut, n = instant.cut_holes(g, scan)
+    assert n == hole.sum() and cut.n_faces == g.n_faces - n
+    assert instant.check_against(cut, scan) == ""
+    # a scan without holes: nothing to cut
+    assert instant.cut_holes(g, g.triangulate())[1] == 0
+
+
+def test_check_against_names_a_lost_hole():
+    g = mr.shapes.grid(8, 8)
+    c = g.face_centroids()
+    hole = np.linalg.norm(c[:, :2] - c[:, :2].mean(0), axis=1) < 0.3 * np.ptp(c[:, 0])
+    scan = Mesh(g.vertices, g.faces[~hole]).triangulate()
+    assert "boundary loops" in instant.check_against(g, scan)

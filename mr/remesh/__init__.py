@@ -306,6 +306,30 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
     return P, moved
 
 
+def _umbrella(mesh: Mesh):
+    """Adjacency and the row-normalised umbrella matrix of ``mesh``."""
+    import scipy.sparse as sp
+
+    A = mesh.adjacency
+    deg = np.asarray(A.sum(axis=1)).ravel()
+    return A, sp.diags(1.0 / np.maximum(deg, 1)) @ A
+
+
+def _relax_around(A, W, scan: Mesh, P, moved, fixed, rings: int, relax: int):
+    """The ``rings`` rings of neighbours of ``moved`` (except ``fixed``) follow them: ``relax``
+    rounds of the umbrella average, each projected onto the scan (``P`` is changed in
+    place). Returns the ring mask (``moved`` included)."""
+    ring = np.asarray(moved, bool)
+    for _ in range(rings):
+        ring = (A @ ring.astype(np.float64) > 0) | ring
+    free = np.flatnonzero(ring & ~fixed)
+    for _ in range(relax):
+        if free.size == 0:
+            break
+        _, P[free] = closest_points(scan, (W @ P)[free])
+    return ring
+
+
 def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float = 0.25,
          rings: int = 2, relax: int = 3):
     """Pull the surface ``mesh.with_vertices(P)`` onto parts of the scan it misses.
@@ -338,17 +362,17 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     moved : int
         Vertices pulled onto scan vertices.
     """
-    import scipy.sparse as sp
     from scipy.spatial import cKDTree
 
-    A = mesh.adjacency
-    deg = np.asarray(A.sum(axis=1)).ravel()
-    W = sp.diags(1.0 / np.maximum(deg, 1)) @ A
+    A, W = _umbrella(mesh)
     E = mesh.edges
     h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
     tris = mesh.triangulate().faces
     region = np.arange(scan.n_vertices)
     fixed = np.asarray(pinned, bool).copy()
+    rim = mesh.is_boundary_vertex & fixed
+    scan_rim = scan.is_boundary_vertex
+    rim_moved = np.zeros(mesh.n_vertices, bool)
     P = np.array(P, np.float64)
     moved_total = 0
     for _ in range(rounds):
@@ -361,6 +385,14 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
         corners = tris[cells[far]]
         v = corners[np.arange(far.size), np.argmin(np.linalg.norm(P[corners] - targets[far, None, :], axis=2), axis=1)]
         ok = ~fixed[v]
+        if rim.any():
+            # a corner of the scan's rim pulls the nearest rim vertex (which stays on the rim)
+            on_rim = scan_rim[region[far]]
+            if on_rim.any():
+                _, k = cKDTree(P[rim]).query(targets[far[on_rim]])
+                v[on_rim] = np.flatnonzero(rim)[k]
+                ok[on_rim] = ~rim_moved[v[on_rim]]
+                rim_moved[v[on_rim]] = True
         far, v = far[ok], v[ok]
         if far.size == 0:
             break
@@ -370,14 +402,7 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
         moved[v] = True
         fixed |= moved
         moved_total += int(moved.sum())
-        ring = moved
-        for _ in range(rings):
-            ring = (A @ ring.astype(np.float64) > 0) | ring
-        free = np.flatnonzero(ring & ~fixed)
-        for _ in range(relax):
-            if free.size == 0:
-                break
-            _, P[free] = closest_points(scan, (W @ P)[free])
+        ring = _relax_around(A, W, scan, P, moved, fixed, rings, relax)
         # only the neighbourhood of what moved can still be far
         dist, _ = cKDTree(P[ring]).query(scan.vertices, distance_upper_bound=3.0 * h)
         region = np.flatnonzero(np.isfinite(dist))
@@ -441,6 +466,9 @@ def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, 
         pinned = cur.is_boundary_vertex.copy()
         if len(feats):
             pinned[np.unique(feats)] = True
+        if pinned.any():  # the neighbours of rim and feature vertices follow them
+            A, W = _umbrella(cur)
+            _relax_around(A, W, scan, P, pinned, pinned, 2, 3)
         P = _along_normals(cur, scan, P, pinned, locator)
         P, n = _fit(cur, scan, P, pinned)
         pulled += n

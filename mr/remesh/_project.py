@@ -52,7 +52,7 @@ def closest_points(surface: Mesh, points):
     return np.asarray(cells, np.int64).reshape(-1), np.asarray(closest, np.float64).reshape(-1, 3)
 
 
-def closest_on_lines(vertices, edges, points):
+def closest_on_lines(vertices, edges, points, *, return_segments: bool = False):
     """Closest points on a set of segments ``vertices[edges]`` (VTK line cells).
 
     Parameters
@@ -61,10 +61,12 @@ def closest_on_lines(vertices, edges, points):
     edges : (k, 2) int
         Segments; k ≥ 1.
     points : (p, 3) float
+    return_segments : bool, default False
+        Also return the index of the closest segment of every point.
 
     Returns
     -------
-    (p, 3) float
+    (p, 3) float, or ((p, 3) float, (p,) int) with ``return_segments``
 
     Examples
     --------
@@ -78,10 +80,13 @@ def closest_on_lines(vertices, edges, points):
     edges = np.asarray(edges, np.int64).reshape(-1, 2)
     pts = np.asarray(points, np.float64).reshape(-1, 3)
     if pts.shape[0] == 0:
-        return np.zeros((0, 3))
+        return (np.zeros((0, 3)), np.zeros(0, np.int64)) if return_segments else np.zeros((0, 3))
     lines = pv.PolyData(np.asarray(vertices, np.float64), lines=np.insert(edges, 0, 2, axis=1).ravel())
-    _, closest = lines.find_closest_cell(pts, return_closest_point=True)
-    return np.asarray(closest, np.float64).reshape(-1, 3)
+    cells, closest = lines.find_closest_cell(pts, return_closest_point=True)
+    closest = np.asarray(closest, np.float64).reshape(-1, 3)
+    if return_segments:
+        return closest, np.asarray(cells, np.int64).reshape(-1)
+    return closest
 
 
 def feature_edges(mesh: Mesh, angle: float) -> np.ndarray:

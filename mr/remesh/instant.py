@@ -194,10 +194,159 @@ def _fill_spurious_holes(q: Mesh, scan: Mesh):
     return _rebuild(q.vertices, q.face_list() + fill), len(fill)
 
 
+def _keep_faces(q: Mesh, keep) -> Mesh:
+    """The faces of ``q`` where ``keep`` is True, unreferenced vertices dropped."""
+    keep = np.asarray(keep, bool)
+    sizes = q.face_sizes[keep]
+    flat = q.face_indices[np.repeat(keep, q.face_sizes)]
+    used, inv = np.unique(flat, return_inverse=True)
+    return Mesh.from_flat(q.vertices[used], inv.astype(np.int64), np.concatenate([[0], np.cumsum(sizes)]),
+                          validate=False)
+
+
+def _rim_loop_ids(scan: Mesh):
+    """Boundary edges of ``scan`` (vertex pairs) and the loop each belongs to, or None."""
+    loops = boundary_loops(scan)
+    if not loops:
+        return None
+    # the loops are few (the holes of a scan): a Python loop over them, not over faces
+    label = np.full(scan.n_vertices, -1, np.int64)
+    for i, loop in enumerate(loops):
+        label[np.asarray(loop)] = i
+    rim = scan.edges[scan.boundary_edges]
+    return rim, label[rim[:, 0]], len(loops)
+
+
+def cut_holes(q: Mesh, scan: Mesh):
+    """Remove the faces of ``q`` that span holes of ``scan``.
+
+    Instant Meshes closes holes of an open scan that are not much larger than its quads (its
+    position field does not stop at a rim). A face spans a hole when the closest point of the
+    scan to its centroid is on the scan's rim and off the centroid (the centroid is over the
+    hole, not over the surface). Every hole of the scan keeps at least one removed face: if
+    none qualifies, the face whose centroid is nearest to the hole's rim goes.
+
+    Parameters
+    ----------
+    q : Mesh
+        Quads over ``scan`` (Instant Meshes' output).
+    scan : Mesh
+        One connected component of the scan.
+
+    Returns
+    -------
+    Mesh
+        ``q`` without those faces (unreferenced vertices dropped); may be non-manifold at
+        vertices, :func:`repair_quads` goes on from there.
+    int
+        Faces removed.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh.instant import cut_holes
+    >>> g = mr.shapes.grid(6, 6)  # a 6×6 quad patch; the scan is the same patch with a hole
+    >>> keep = np.ones(g.n_faces, bool); keep[14] = False
+    >>> holed = mr.Mesh(g.vertices, g.faces[keep]).triangulate()
+    >>> cut, n = cut_holes(g, holed)
+    >>> n, cut.n_faces
+    (1, 35)
+    """
+    rims = _rim_loop_ids(scan)
+    if rims is None or q.n_faces == 0:
+        return q, 0
+    rim, loop_of, n_loops = rims
+    # samples: the centroids of the faces' fan triangles (a large polygon that fills a hole
+    # is judged by all of its parts), weighted by area
+    tri = q.triangulate()
+    owner = np.repeat(np.arange(q.n_faces), q.face_sizes - 2)
+    C = tri.face_centroids()
+    area = np.linalg.norm(face_vector_areas(tri), axis=1)
+    _, P = closest_points(scan, C)
+    R, seg = closest_on_lines(scan.vertices, rim, C, return_segments=True)
+    d_surface = np.linalg.norm(P - C, axis=1)
+    d_rim = np.linalg.norm(R - C, axis=1)
+    E = q.edges
+    h = float(np.median(np.linalg.norm(q.vertices[E[:, 0]] - q.vertices[E[:, 1]], axis=1)))
+    over_tri = (d_rim <= d_surface + 1e-9 * h) & (d_surface > 0.05 * h)
+    total = np.maximum(np.bincount(owner, area, q.n_faces), 1e-300)
+    over = np.bincount(owner, area * over_tri, q.n_faces) / total > 0.5
+    # per face: the sample nearest to the rim names the hole and scores the face
+    order = np.lexsort((d_rim - d_surface, owner))
+    first = order[np.r_[True, owner[order][1:] != owner[order][:-1]]]
+    loop = loop_of[seg[first]]
+    d_rim, d_surface = d_rim[first], d_surface[first]
+    # a hole that is neither open in q nor under a removed face: the face nearest to its rim
+    B = q.vertices[q.is_boundary_vertex]
+    Rb, sb = closest_on_lines(scan.vertices, rim, B, return_segments=True)
+    open_loops = loop_of[sb[np.linalg.norm(Rb - B, axis=1) <= 0.75 * h]]
+    missing = np.setdiff1d(np.arange(n_loops), np.concatenate([loop[over], open_loops]))
+    if missing.size:
+        near = np.where(np.isin(loop, missing), d_rim, np.inf)
+        order = np.lexsort((near, loop))
+        first = order[np.r_[True, loop[order][1:] != loop[order][:-1]]]
+        first = first[np.isin(loop[first], missing) & np.isfinite(near[first])]
+        over[first] = True
+    if not over.any():
+        return q, 0
+    # removed faces that touch the rest of a hole only at a corner leave a non-manifold
+    # vertex: either the kept face there nearest to being over the hole goes too (joining
+    # them along edges) or the removed face least over the hole comes back; whichever
+    # gives the scan's number of holes
+    score = d_rim - d_surface
+    want = n_loops
+    best = None
+    for bridge in (True, False):
+        mask = over.copy()
+        for _ in range(3):
+            out = _keep_faces(q, ~mask)
+            if out.nonmanifold_vertices.size == 0:
+                break
+            used = np.unique(q.face_indices[np.repeat(~mask, q.face_sizes)])
+            bad = np.zeros(q.n_vertices, bool)
+            bad[used[out.nonmanifold_vertices]] = True
+            pick = bad[q.face_indices] & (~mask if bridge else mask)[q.corner_face]
+            corner = np.flatnonzero(pick)
+            f, v = q.corner_face[corner], q.face_indices[corner]
+            order = np.lexsort((score[f] if bridge else -score[f], v))
+            first = order[np.r_[True, v[order][1:] != v[order][:-1]]]
+            mask[f[first]] = bridge
+        out = _keep_faces(q, ~mask)
+        loops = boundary_loops(out) if out.is_manifold else None
+        if best is None or (loops is not None and len(loops) == want):
+            best = (out, int(mask.sum()))
+        if loops is not None and len(loops) == want:
+            break
+    return best
+
+
+
+def snap_rims(q: Mesh, scan: Mesh) -> Mesh:
+    """``q`` with its boundary vertices moved to their closest points on ``scan``'s rim.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh.instant import snap_rims
+    >>> g = mr.shapes.grid(2, 2)
+    >>> above = g.with_vertices(g.vertices + [0.0, 0.0, 0.1])  # the scan, a little higher
+    >>> snapped = snap_rims(g, above).vertices
+    >>> bool(abs(snapped[g.is_boundary_vertex] - above.vertices[g.is_boundary_vertex]).max() < 1e-12)
+    True
+    """
+    b = q.is_boundary_vertex
+    if not b.any() or scan.boundary_edges.size == 0:
+        return q
+    X = q.vertices.copy()
+    X[b] = closest_on_lines(scan.vertices, scan.edges[scan.boundary_edges], X[b])
+    return q.with_vertices(X)
+
+
 def check_against(q: Mesh, scan: Mesh) -> str:
     """Why ``q`` is not a faithful quad copy of the connected ``scan`` ('' if it is): it must
-    be a manifold, coherently oriented, connected mesh with the scan's Euler characteristic and
-    number of boundary loops.
+    be a manifold, coherently oriented, connected mesh of the scan's genus with the scan's
+    boundary loops, except that holes of the scan too small for one face of ``q`` (rim
+    shorter than 4 median edges of ``q``) may be closed.
 
     Examples
     --------
@@ -214,11 +363,21 @@ def check_against(q: Mesh, scan: Mesh) -> str:
         return "incoherent orientation"
     if q.n_components != 1:
         return f"{q.n_components} pieces"
-    if q.euler_characteristic != scan.euler_characteristic:
-        return f"Euler characteristic {q.euler_characteristic} instead of {scan.euler_characteristic}"
     lq, ls = boundary_loops(q), boundary_loops(scan)
-    if lq is None or ls is None or len(lq) != len(ls):
-        return f"{'?' if lq is None else len(lq)} boundary loops instead of {'?' if ls is None else len(ls)}"
+    if lq is None or ls is None:
+        return "a non-manifold boundary"
+    # chi + loops = 2 - 2 genus, whatever holes are open
+    if q.euler_characteristic + len(lq) != scan.euler_characteristic + len(ls):
+        return (f"genus {(2 - q.euler_characteristic - len(lq)) // 2} instead of "
+                f"{(2 - scan.euler_characteristic - len(ls)) // 2}")
+    E = q.edges
+    h = float(np.median(np.linalg.norm(q.vertices[E[:, 0]] - q.vertices[E[:, 1]], axis=1)))
+    V = scan.vertices
+    perimeters = np.array([np.linalg.norm(V[l] - V[np.roll(l, 1)], axis=1).sum() for l in map(np.asarray, ls)])
+    big = int(np.sum(perimeters >= 4 * h))
+    if not big <= len(lq) <= len(ls):
+        return (f"{len(lq)} boundary loops instead of {len(ls)}"
+                + (f" ({len(ls) - big} of them too small for a face may close)" if big < len(ls) else ""))
     return ""
 
 
@@ -231,6 +390,39 @@ def _same_side(q: Mesh, scan: Mesh) -> Mesh:
         return q
     idx = np.concatenate([np.asarray(f[::-1], np.int64) for f in q.face_list()])
     return Mesh.from_flat(q.vertices, idx, q.face_offsets)
+
+
+def _manifold(q: Mesh, scan: Mesh, notes: list, fill: bool):
+    """Faces on non-manifold edges and at non-manifold vertices removed, detached fragments
+    dropped and (``fill``) holes the scan does not have filled, until ``q`` is manifold.
+    Returns ``(q, reason)``, reason '' on success; appends what it did to ``notes``."""
+    for _ in range(3):
+        q, n = _drop_nonmanifold_edges(q)
+        if n:
+            notes.append(f"{n} faces on non-manifold edges removed")
+        if q.n_faces == 0:
+            return q, "no faces"
+        q, k, rest = _largest_piece(q)
+        if k:
+            if rest > 0.1:
+                return q, f"{k + 1} pieces (the smaller ones hold {rest:.0%} of the faces)"
+            notes.append(f"{k} detached fragments ({rest:.1%} of the faces) dropped")
+        if q.nonmanifold_vertices.size:
+            hit = np.zeros(q.n_faces, bool)
+            hit[q.corner_face[np.isin(q.face_indices, q.nonmanifold_vertices)]] = True
+            notes.append(f"{int(hit.sum())} faces at non-manifold vertices removed")
+            q = _keep_faces(q, ~hit)
+            continue
+        if fill:
+            filled, n = _fill_spurious_holes(q, scan)
+            if filled is None:
+                continue
+            q = filled
+            if n:
+                notes.append(f"{n} holes the scan does not have filled")
+        if q.is_manifold:
+            break
+    return q, ""
 
 
 def repair_quads(q: Mesh, scan: Mesh):
@@ -251,41 +443,35 @@ def repair_quads(q: Mesh, scan: Mesh):
     q, n = _drop_degenerate(q)
     if n:
         notes.append(f"{n} degenerate faces dropped")
-    for _ in range(3):
-        q, n = _drop_nonmanifold_edges(q)
+    open_scan = bool(scan.boundary_edges.size)
+    q, why = _manifold(q, scan, notes, fill=True)
+    if why:
+        return q, notes, why
+    if open_scan:
+        # the holes of an open scan that Instant Meshes closed open again, before holes of
+        # its own are filled (one of those can be a real hole it shifted)
+        q, n = cut_holes(q, scan)
         if n:
-            notes.append(f"{n} faces on non-manifold edges removed")
-        if q.n_faces == 0:
-            return q, notes, "no faces"
-        q, k, rest = _largest_piece(q)
-        if k:
-            if rest > 0.1:
-                return q, notes, f"{k + 1} pieces (the smaller ones hold {rest:.0%} of the faces)"
-            notes.append(f"{k} detached fragments ({rest:.1%} of the faces) dropped")
-        if q.nonmanifold_vertices.size:
-            bad = np.isin(q.face_indices, q.nonmanifold_vertices)
-            hit = np.unique(q.corner_face[bad])
-            keep = np.ones(q.n_faces, bool)
-            keep[hit] = False
-            notes.append(f"{hit.size} faces at non-manifold vertices removed")
-            q = _rebuild(q.vertices, [f for f, k2 in zip(q.face_list(), keep) if k2])
-            continue
-        filled, n = _fill_spurious_holes(q, scan)
-        if filled is None:
-            continue
-        q = filled
-        if n:
-            notes.append(f"{n} holes the scan does not have filled")
-        if q.is_manifold:
-            break
+            notes.append(f"{n} faces over holes of the scan removed")
+        q, why = _manifold(q, scan, notes, fill=True)
+        if why:
+            return q, notes, why
     if q.is_manifold and not q.is_consistently_oriented:
         try:
             q, _ = orient_coherently(q)
         except MeshError:
             return q, notes, "non-orientable result"
     why = check_against(q, scan)
+    if not why and open_scan:
+        fill = q.face_sizes > 4
+        touch = np.zeros(q.n_faces, bool)
+        touch[q.corner_face[q.is_boundary_vertex[q.face_indices]]] = True
+        if (fill & touch).any():
+            # a hole of Instant Meshes' own next to a rim of the scan: the scan's hole,
+            # shifted; filled, it spans the hole
+            why = f"{int((fill & touch).sum())} holes of its own next to the scan's rims"
     if not why:
-        q = _same_side(q, scan)
+        q = snap_rims(_same_side(q, scan), scan)
     return q, notes, why
 
 
@@ -359,13 +545,22 @@ RETRY_SCALES = (1.0, 1.3, 1.7)
 
 
 def _coverage(q: Mesh, scan: Mesh) -> str:
-    """'' if every scan vertex is within one median edge length of ``q`` (no part lost)."""
+    """'' if ``q`` and ``scan`` are within one median edge length of ``q`` of each other: every
+    scan vertex near the quads (no part lost) and every face of the quads near the scan (no
+    face spanning a hole; faces are sampled at the centroids of their fan triangles)."""
     X = q.vertices
     h = np.median(np.linalg.norm(X[q.edges[:, 0]] - X[q.edges[:, 1]], axis=1))
-    _, p = closest_points(q.triangulate(), scan.vertices)
+    tri = q.triangulate()
+    _, p = closest_points(tri, scan.vertices)
     d = np.linalg.norm(p - scan.vertices, axis=1)
     worst = float(d.max()) if d.size else 0.0
-    return "" if worst <= h else f"a part of the scan {worst / h:.1f} edge lengths away from the quads"
+    if worst > h:
+        return f"a part of the scan {worst / h:.1f} edge lengths away from the quads"
+    C = tri.face_centroids()
+    _, p = closest_points(scan, C)
+    d = np.linalg.norm(p - C, axis=1)
+    worst = float(d.max()) if d.size else 0.0
+    return "" if worst <= h else f"a face {worst / h:.1f} edge lengths away from the scan"
 
 
 def _split_components(mesh: Mesh):
