@@ -234,8 +234,11 @@ class Labels:
         k, self.dlab, par, droot, self.balls = _diagonal_bfs(G, n)
         # The quad's two corner classes must be different diagonal components, and every
         # diagonal component must face exactly one other (E faces V∪F): the 2-colouring.
-        # (np.take: gathers by int32 ids at about twice the speed of fancy indexing)
-        la, lb = self.dlab.take(QT[0]), self.dlab.take(QT[1])
+        # (np.take: gathers by int32 ids at about twice the speed of fancy indexing; from
+        # int8 labels when there are few components, a table that stays in cache)
+        dl = self.dlab.astype(np.int8) if k <= 127 else self.dlab
+        la, lb = dl.take(QT[0]), dl.take(QT[1])
+        del dl
         same = la == lb
         if np.any(same):
             f = int(np.flatnonzero(same)[0])
