@@ -297,3 +297,21 @@ def test_check_against_names_a_lost_hole():
     hole = np.linalg.norm(c[:, :2] - c[:, :2].mean(0), axis=1) < 0.3 * np.ptp(c[:, 0])
     scan = Mesh(g.vertices, g.faces[~hole]).triangulate()
     assert "boundary loops" in instant.check_against(g, scan)
+
+
+def test_feature_lines_need_smooth_sides():
+    from mr.remesh import _crease_lines, clean_scan
+
+    nut, _ = clean_scan(pv_example("nut"))
+    cow, _ = clean_scan(sample_path("cow.obj"))
+    # a CAD part: every edge sharper than 60° is a line between smooth faces
+    np.testing.assert_array_equal(_crease_lines(nut, 60.0), feature_edges(nut, 60.0))
+    # a coarse organic scan: most of its sharp edges have bent edges beside them
+    assert len(_crease_lines(cow, 60.0)) < 0.5 * len(feature_edges(cow, 60.0))
+    # the kept ones have no edge bent between 20° and 60° in their two triangles
+    from mr.creases import dihedral_angles
+
+    a = dihedral_angles(cow)
+    kept = _crease_lines(cow, 60.0)
+    side = cow.corner_edge.reshape(-1, 3)[cow.corner_face[cow.edge_corners[kept]]].reshape(-1)
+    assert not np.any((a[side] >= 20.0) & (a[side] <= 60.0))

@@ -242,9 +242,31 @@ def _children(mesh: Mesh, pairs):
     return np.vstack([np.stack([P[:, 0], mid], 1), np.stack([mid, P[:, 1]], 1)])
 
 
+def _crease_lines(scan: Mesh, angle: float):
+    """Scan edges sharper than ``angle`` between smooth sides: every other edge of their two
+    triangles that is not itself that sharp bends by less than a third of ``angle``.
+
+    A CAD part's feature lines separate flat or gently curved faces; the sharp edges of a
+    coarsely tessellated organic scan (a horn tip, a leg of a few triangles) have sharp
+    edges next to them on all sides, and tagging them would crease the fine surface there.
+    """
+    from ..creases import dihedral_angles
+
+    a = dihedral_angles(scan)
+    fe = np.flatnonzero(a > angle)
+    if fe.size == 0:
+        return fe
+    ec = scan.edge_corners[fe]
+    faces = scan.corner_face[ec]  # the two triangles of each edge
+    side = scan.corner_edge.reshape(-1, 3)[faces].reshape(len(fe), 6)
+    sa = a[side]
+    smooth = (side == fe[:, None]) | (sa > angle) | (sa < angle / 3.0)
+    return fe[smooth.all(axis=1)]
+
+
 def _base_features(base: Mesh, scan: Mesh, angle: float):
-    """Base edges lying on the scan's feature lines (dihedral > ``angle``), and those lines."""
-    fe = feature_edges(scan, angle)
+    """Base edges lying on the scan's feature lines (:func:`_crease_lines`), and those lines."""
+    fe = _crease_lines(scan, angle)
     if fe.size == 0 or base.n_edges == 0:
         return np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64)
     lines = scan.edges[fe]
