@@ -526,10 +526,10 @@ def _diagonal_bfs(G, n, max_runs=4):
             par[order] = _jump_parity(p, np.array([nxt]), n)[order]
         roots.append(nxt)
         balls.append(order)
-        rest = np.flatnonzero(dlab < 0)
-        if rest.size == 0:
+        unseen = dlab < 0
+        nxt = int(np.argmax(unseen))  # the lowest vertex not reached yet
+        if not unseen[nxt]:
             return run + 1, dlab, par, np.array(roots, np.int64), balls
-        nxt = int(rest[0])
     k, dl = csgraph.connected_components(G, directed=True, connection="weak")
     dlab = dl.astype(np.int64)
     droot = np.full(k, n, np.int64)
