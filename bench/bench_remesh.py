@@ -4,7 +4,9 @@ quadric decimation of the same scan to the base size as the peer (docs/design.md
 
 Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
 valence ≠ 4; mean / max = two-sided scan ↔ fine distance over the bounding-box diagonal;
-folded = fine faces next to a face whose normal differs by more than 120°; ratio = time over
+folded = fine faces next to a face whose normal differs by more than 120°; scan folded = the
+same measure on the (cleaned) scan itself: a scan with edges sharper than 120° (thin wings,
+coarse low-poly legs) has folded faces a faithful fine mesh keeps; ratio = time over
 pymeshlab's decimation of the scan to 2·base triangles.
 """
 
@@ -76,20 +78,22 @@ def main(quick: bool = False) -> str:
             try:
                 r = mr.semi_regular(path, target, levels, remesher=rem)
             except mr.MeshError as exc:
-                rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | |")
+                rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | | |")
                 continue
             dt = time.perf_counter() - t
             q = r.quality()
             peer = _decimation_time(r.scan, 2 * target / 4 ** levels)
             rows.append(
                 f"| {name} | {r.remesher} | {dt:.2f} | {q['base_faces']} | {q['irregular']:.1%} | "
-                f"{q['distance_mean']:.3%} | {q['distance_max']:.3%} | {q['folded']:.3%} | {dt / peer:.1f} |")
+                f"{q['distance_mean']:.3%} | {q['distance_max']:.3%} | {q['folded']:.3%} | "
+                f"{mr.remesh.fold_fraction(r.scan):.3%} | {dt / peer:.1f} |")
     head = (
         f"## Remeshing scans (issue 15): semi_regular(scan, {target}, levels={levels})\n\n"
         "Thresholds: irregular ≤ 15 %, mean ≤ 0.1 %, max ≤ 0.5 %, folded ≤ 0.05 %. "
+        "scan folded = the fold measure on the scan itself (sharp edges a faithful fine mesh keeps). "
         "ratio = time / pymeshlab quadric decimation of the scan to 2·base triangles.\n\n"
-        "| scan | remesher | time (s) | base faces | irregular | mean | max | folded | ratio |\n"
-        "|---|---|---|---|---|---|---|---|---|"
+        "| scan | remesher | time (s) | base faces | irregular | mean | max | folded | scan folded | ratio |\n"
+        "|---|---|---|---|---|---|---|---|---|---|"
     )
     return head + "\n" + "\n".join(rows) + "\n"
 

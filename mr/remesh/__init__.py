@@ -13,9 +13,10 @@ connectivity*: an all-quad mesh that is, topologically, Catmull–Clark of some 
 - ``"remesh"``: a triangle scan is cleaned (:func:`clean_scan`: duplicates, non-manifold
   repairs, coherent orientation), remeshed into a field-aligned quad base with Instant Meshes
   (:mod:`mr.remesh.instant`, checked and repaired per component, with the decimate-and-pair
-  path of :mod:`mr.remesh.pairing` as the fallback), subdivided, and every fine vertex is
-  moved to its closest point on the scan (rim vertices onto the scan's rim, feature-line
-  vertices onto the scan's feature lines).
+  path of :mod:`mr.remesh.pairing` as the fallback), and subdivided one level at a time,
+  each level fitted to the scan before the next step (closest points, or the scan along the
+  normals where those are far; vertices pulled onto parts of the scan the surface misses;
+  rim vertices on the scan's rim, feature-line vertices on its feature lines).
 
 Quality measures (:mod:`mr.remesh.quality`) are on the result: ``result.quality()``.
 """
@@ -565,9 +566,9 @@ def semi_regular(
     boundary : {"edge", "corner"}
         Catmull–Clark boundary rule (see :func:`mr.catmull_clark`).
     project : bool, default True
-        ``"remesh"``: move the fine vertices to their closest points on the scan (rim
-        vertices onto the scan's rim, feature vertices onto its feature lines), then relax the
-        vertices of folded faces and project again. False: the plain subdivision surface.
+        ``"remesh"``: put the fine vertices on the scan (rim vertices on the scan's rim,
+        feature vertices on its feature lines; see ``refine``). False: the plain subdivision
+        surface.
     method : {"auto", "remesh", "subdivide"}
         ``"remesh"``: a scan (clean, quad-remesh, subdivide, project). ``"subdivide"``: the
         mesh is the base as it is (no projection; only an incoherent orientation is fixed, and
@@ -582,15 +583,21 @@ def semi_regular(
         ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``.
     feature_angle : float or None, default 60
         Dihedral angle (degrees between adjacent face normals) above which scan edges are
-        feature lines (``"remesh"``): Instant Meshes aligns its field to them, base edges on
+        feature lines (``"remesh"``; only edges between smooth sides, whose triangles' other
+        edges bend by less than a third of this or are as sharp themselves): Instant Meshes aligns its field to them, base edges on
         them are returned as ``result.base_features`` (the crease edges of the base) and fine
         vertices on their children are projected onto the lines. None: no feature lines.
         ``"subdivide"`` tags base edges sharper than this angle only if it is given explicitly
         as a number other than the default.
     refine : bool, default True
-        After the projection, pull fine vertices onto parts of the scan the fine surface
-        misses (thin tips) and relax the vertices of folded faces (then project them again).
-        False: the plain closest-point projection (what ``data/`` was made with).
+        Fit level by level: every Catmull–Clark step of the fitted previous level is
+        projected onto the scan (vertices the closest point moves far go along their normals
+        instead), pulled onto parts of the scan it misses (thin tips, rim corners; the
+        neighbourhood follows) and untangled where faces fold. A coarse level reaches into a
+        thin part with a few large faces, so the fine level starts there (bunny: max distance
+        0.21 % of the diagonal instead of 2.2 % for the plain projection). False: one
+        closest-point projection of ``catmull_clark(base, levels)`` (what ``data/`` was made
+        with).
     repair : bool, default True
         Repair non-manifold edges/vertices of a scan with pymeshlab; with False a non-manifold
         scan raises :class:`~mr.TopologyError`.

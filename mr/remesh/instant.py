@@ -10,10 +10,13 @@ scans it leaves holes of its own next to the real rims.
 
 :func:`instant_base` therefore runs it **per connected component of the scan** and checks
 every result against that component (:func:`check_against`): manifold, coherently oriented
-(same side as the scan), one connected piece, the same Euler characteristic and the same number
-of boundary loops. On the way it repairs what it can — faces on non-manifold edges removed,
-degenerate faces dropped, detached fragments (< 10 % of the faces) dropped, holes that the scan
-does not have filled with one polygon each. A component that still does not match is handed
+(same side as the scan), one connected piece, the same genus and the same boundary loops. On
+the way it repairs what it can — faces on non-manifold edges removed, degenerate faces
+dropped, detached fragments (< 10 % of the faces) dropped, holes that the scan does not have
+filled with one polygon each, and, on an open scan, the faces over the scan's holes (which
+Instant Meshes closes when they are not much wider than its quads) cut away
+(:func:`cut_holes`) and the new rims snapped onto the scan's (:func:`snap_rims`). Holes of the
+scan narrower than one face may stay closed. A component that still does not match is handed
 back to the caller for the fallback (decimate and pair triangles), with the reason.
 """
 
@@ -28,7 +31,8 @@ from ..errors import MeshError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
-__all__ = ["available", "instant_quads", "instant_base", "boundary_loops", "check_against"]
+__all__ = ["available", "instant_quads", "instant_base", "boundary_loops", "check_against", "cut_holes",
+           "snap_rims", "repair_quads"]
 
 
 def available() -> bool:
