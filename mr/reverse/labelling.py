@@ -222,13 +222,14 @@ class Labels:
         r = QT.reshape(-1)
         c = QT[[2, 3, 0, 1]].reshape(-1)
         # Every corner slot s (of 4m) links vertex r[s] to the opposite corner c[s]. Grouping
-        # the slots by vertex is the CSR of an (n, 4m) incidence with one entry per column,
-        # i.e. a CSC that is canonical by construction; carrying c as its data, the CSR
-        # conversion (one counting pass) leaves each vertex's diagonal neighbours, repeats
-        # included (a breadth-first search reads the lists in any order, with repeats), so no
-        # row is ever sorted or deduplicated. csgraph works on float64 weights and takes
-        # explicit zeros as edges: untouched calloc'd zeros cost nothing.
-        by_vertex = sp.csc_array((c, r, np.arange(r.size + 1, dtype=idx)), shape=(n, r.size)).tocsr()
+        # the slots by vertex is one counting pass: the CSR conversion of the (n, 4) CSC whose
+        # column j holds the j-th corners of all quads (repeats and all: the conversion only
+        # scatters), carrying c as its data, leaves each vertex's diagonal neighbours in slot
+        # order, repeats included (a breadth-first search reads the lists in any order, with
+        # repeats), so no row is ever sorted or deduplicated. csgraph works on float64 weights
+        # and takes explicit zeros as edges: untouched calloc'd zeros cost nothing.
+        cols = np.arange(0, r.size + 1, m, dtype=idx) if m else np.zeros(5, idx)
+        by_vertex = sp.csc_array((c, r, cols), shape=(n, 4)).tocsr()
         G = sp.csr_array((np.zeros(r.size), by_vertex.data, by_vertex.indptr), shape=(n, n))
         del by_vertex
         k, self.dlab, par, droot, self.balls = _diagonal_bfs(G, n)
