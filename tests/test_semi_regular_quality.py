@@ -315,3 +315,17 @@ def test_feature_lines_need_smooth_sides():
     kept = _crease_lines(cow, 60.0)
     side = cow.corner_edge.reshape(-1, 3)[cow.corner_face[cow.edge_corners[kept]]].reshape(-1)
     assert not np.any((a[side] >= 20.0) & (a[side] <= 60.0))
+
+
+def test_maybe_far_never_misses_a_far_point(bone):
+    from mr.remesh import closest_points, maybe_far
+
+    rng = np.random.default_rng(5)
+    h = 0.01 * bone.bbox_diagonal
+    pts = bone.vertices[rng.integers(0, bone.n_vertices, 3000)] + rng.normal(0, h, (3000, 3))
+    d = np.linalg.norm(closest_points(bone, pts)[1] - pts, axis=1)
+    flagged = np.zeros(len(pts), bool)
+    flagged[maybe_far(bone, pts, h)] = True
+    assert np.all(flagged[d > h])  # every far point is flagged
+    assert np.all(d[~flagged] <= h)  # an unflagged point is near
+    assert flagged.sum() < 0.5 * len(pts)  # and the filter spares most exact queries

@@ -37,7 +37,7 @@ from ..creases import INFINITE
 from ..mesh import Mesh
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod
-from ._project import closest_on_lines, closest_points, feature_edges
+from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
 from .clean import _as_scan, clean_scan, orient_coherently
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
 from .quality import fold_fraction, folded_faces, irregular_fraction, two_sided_distance
@@ -399,8 +399,10 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     P = np.array(P, np.float64)
     moved_total = 0
     for _ in range(rounds):
+        surface = Mesh(P, tris, validate=False)
+        region = region[maybe_far(surface, scan.vertices[region], threshold * h)]
         targets = scan.vertices[region]
-        cells, c = closest_points(Mesh(P, tris, validate=False), targets)
+        cells, c = closest_points(surface, targets)
         d = np.linalg.norm(c - targets, axis=1)
         far = np.flatnonzero(d > threshold * h)
         if far.size == 0:

@@ -8,7 +8,7 @@ from .._core.validation import as_points, check_mesh
 from ..errors import ParameterError
 from ..mesh import Mesh
 
-__all__ = ["closest_points", "closest_on_lines", "feature_edges"]
+__all__ = ["closest_points", "closest_on_lines", "feature_edges", "maybe_far"]
 
 
 def closest_points(surface: Mesh, points):
@@ -115,3 +115,41 @@ def feature_edges(mesh: Mesh, angle: float) -> np.ndarray:
     from ..creases import dihedral_angles  # the one home of the dihedral angle
 
     return np.flatnonzero(dihedral_angles(mesh) > angle)
+
+
+def maybe_far(surface: Mesh, points, radius: float) -> np.ndarray:
+    """Indices of the points that may be farther than ``radius`` from ``surface``.
+
+    Every other point is within ``radius`` of a point on the (fan-triangulated) surface — a
+    vertex, an edge midpoint or a triangle centroid — so it is certainly near. A k-d tree
+    query of those samples is much cheaper than exact closest points (VTK's locator answers
+    one point per call), which the caller then needs for the returned points only.
+
+    Parameters
+    ----------
+    surface : Mesh
+    points : (p, 3) float
+    radius : float
+
+    Returns
+    -------
+    (k,) int
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import maybe_far
+    >>> maybe_far(mr.shapes.cube(), [[0.0, 0.0, 1.0], [0.0, 0.0, 3.0]], 0.5).tolist()
+    [1]
+    """
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    if pts.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    X = surface.vertices
+    E = surface.edges
+    tri = surface.triangulate()
+    samples = np.vstack([X, 0.5 * (X[E[:, 0]] + X[E[:, 1]]), X[tri.faces].mean(axis=1)])
+    d, _ = cKDTree(samples).query(pts, distance_upper_bound=radius)
+    return np.flatnonzero(~np.isfinite(d))

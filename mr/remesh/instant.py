@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._project import closest_on_lines, closest_points
+from ._project import closest_on_lines, closest_points, maybe_far
 from ._quiet import quiet_fds
 from .clean import orient_coherently
 from ..errors import MeshError
@@ -555,8 +555,9 @@ def _coverage(q: Mesh, scan: Mesh) -> str:
     X = q.vertices
     h = np.median(np.linalg.norm(X[q.edges[:, 0]] - X[q.edges[:, 1]], axis=1))
     tri = q.triangulate()
-    _, p = closest_points(tri, scan.vertices)
-    d = np.linalg.norm(p - scan.vertices, axis=1)
+    check = maybe_far(tri, scan.vertices, h)
+    _, p = closest_points(tri, scan.vertices[check])
+    d = np.linalg.norm(p - scan.vertices[check], axis=1)
     worst = float(d.max()) if d.size else 0.0
     if worst > h:
         return f"a part of the scan {worst / h:.1f} edge lengths away from the quads"
