@@ -278,7 +278,10 @@ class Labels:
         np.minimum.at(self.d_bad_face, self.dlab[QT[0][bad02]], np.flatnonzero(bad02))
         np.minimum.at(self.d_bad_face, self.dlab[QT[1][bad13]], np.flatnonzero(bad13))
         self.m = m
-        self.comp_size = np.bincount(comp_of_d, weights=np.bincount(self.dlab, minlength=k), minlength=self.ncomp)
+        # diagonal component sizes: one BFS order per component on the fast path
+        d_size = (np.array([o.size for o in self.balls]) if len(self.balls) == k
+                  else np.bincount(self.dlab, minlength=k))
+        self.comp_size = np.bincount(comp_of_d, weights=d_size, minlength=self.ncomp)
         # every root is the lowest vertex of its diagonal component (_diagonal_bfs)
         self.lowest = np.full(self.ncomp, n, np.int64)
         np.minimum.at(self.lowest, comp_of_d, droot)
