@@ -675,7 +675,7 @@ def _build(mesh, QT, roles, vcomp, boundary):
     m = QT.shape[1]
     qi = QT.dtype  # quad ids in the corners' int type (int32 when they fit: half the traffic)
     ar = np.arange(m, dtype=qi)
-    off = np.flatnonzero(roles[QT[0]] != 0)  # quads not starting at their vertex point
+    off = np.flatnonzero(roles.take(QT[0]) != 0)  # quads not starting at their vertex point
     if off.size:  # (none in a mesh mr's CatmullClark wrote)
         QT = QT.copy()
         QT[:, off] = rotate_quads(QT[:, off].T, roles).T
@@ -722,7 +722,8 @@ def _build(mesh, QT, roles, vcomp, boundary):
     s2 = np.where(straight, y2, y1)  # successor of x2 (interior edges)
     succ = np.empty(m, qi)
     succ[x1] = s1
-    xi, si = x2[inner], s2[inner]
+    closed = bool(inner.all())  # (no boundary: the interior-edge selections are everything)
+    xi, si = (x2, s2) if closed else (x2[inner], s2[inner])
     succ[xi] = si
     # (succ is a bijection: every quad is the e1-quad and the e2-quad of exactly one point)
     is_v = roles == 0
@@ -818,8 +819,8 @@ def _build(mesh, QT, roles, vcomp, boundary):
     # fans (cycles, or chains from a quad with a boundary e1 to one with a boundary e2); the
     # coarse mesh is manifold at v iff the fan through one quad of v has all nq[v] of them.
     rot = np.full(m, -1, qi)
-    rot[s1[inner]] = xi
-    rot[si] = x1[inner]
+    rot[s1 if closed else s1[inner]] = xi
+    rot[si] = x1 if closed else x1[inner]
     nq = np.bincount(qv, minlength=nV)
     bad_v = _fan_lengths(rot, qv, nq, x1[~inner]) != nq
     if np.any(bad_v):
