@@ -251,9 +251,10 @@ class SparseRows:
         return row_slices(self.M, rows)
 
 
-# below this many rows a numpy gather of the slices beats scipy's indexing (its Python overhead
-# is ~0.1 ms a call); above it scipy's compiled gather is faster
-SMALL_ROWS = 2048
+# below this many rows a numpy gather of the slices beats scipy's row indexing (measured on a
+# Catmull–Clark matrix: 0.15 vs 0.19 ms at 2,500 rows, 0.84 vs 0.61 ms at 20k); the indices
+# alone (slice_indices) are always gathered with numpy
+SMALL_ROWS = 6000
 
 
 def slice_indices(M, rows: np.ndarray) -> np.ndarray:
@@ -266,9 +267,8 @@ def slice_indices(M, rows: np.ndarray) -> np.ndarray:
     >>> slice_indices(M, np.array([1])).tolist()
     [0, 1]
     """
-    if rows.size < SMALL_ROWS:
-        return M.indices[segment_positions(M.indptr, rows)]
-    return (M[rows] if M.format == "csr" else M[:, rows]).indices
+    # the indices only: scipy's slicing would copy the values too
+    return M.indices.take(segment_positions(M.indptr, rows))
 
 
 def row_product(M, rows, X) -> np.ndarray:
