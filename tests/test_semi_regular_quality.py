@@ -329,3 +329,16 @@ def test_maybe_far_never_misses_a_far_point(bone):
     assert np.all(flagged[d > h])  # every far point is flagged
     assert np.all(d[~flagged] <= h)  # an unflagged point is near
     assert flagged.sum() < 0.5 * len(pts)  # and the filter spares most exact queries
+
+
+def test_open_scan_with_five_holes_keeps_field_aligned_quads():
+    r = mr.semi_regular(sample_path("bunny10k_textured.obj"), 20_000, 2)
+    assert r.remesher == "instant"
+    check_hierarchy(r)
+    n_scan = len(instant.boundary_loops(r.scan))
+    n_fine = len(instant.boundary_loops(r.fine))
+    # same genus; every hole wider than a base face is open
+    assert r.fine.euler_characteristic + n_fine == r.scan.euler_characteristic + n_scan
+    assert n_scan - 1 <= n_fine <= n_scan
+    q = r.quality()
+    assert q["irregular"] <= 0.15 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005

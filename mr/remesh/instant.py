@@ -536,7 +536,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             failed.append((piece, s, "Instant Meshes' quads have " + "; ".join(tried) if tried else why))
             continue
         if scale != 1:
-            n = n + [f"remeshed with {scale:g}x the faces (coarser tries: {'; '.join(tried)})"]
+            n = n + [f"remeshed with {scale:g}x the faces (earlier tries: {'; '.join(tried)})"]
         if n:
             notes.append(f"{label}: " + "; ".join(n))
         parts.append(q)
@@ -544,8 +544,9 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
 
 
 #: Face-count factors Instant Meshes is tried with, in order, until its result passes the checks
-#: (thin parts of a scan survive at finer resolutions).
-RETRY_SCALES = (1.0, 1.3, 1.7)
+#: (thin parts of a scan survive at finer resolutions; whether a given size keeps a hole or a
+#: thin part is erratic, so a size between two failed ones is tried before a much finer one).
+RETRY_SCALES = (1.0, 1.3, 1.15, 1.7)
 
 
 def _coverage(q: Mesh, scan: Mesh) -> str:
