@@ -36,7 +36,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from .._core.sparse import csr_from_triplets, scatter_add_rows, segment_positions
+from .._core.sparse import csr_from_triplets, scatter_add_rows
 from ..errors import TopologyError
 from ..subdivision import (crease_point_weights, creased_vertex_weights, edge_point_weights,
                            face_point_weight, sharp_edge_point_weights, vertex_point_weights)
