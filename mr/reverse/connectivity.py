@@ -655,7 +655,7 @@ def _finish(res, lab):
     # name the chosen labeling by the role it gives the component's lowest fine vertex
     role_low = res.roles[lab.lowest]
     res.labeling = np.array(["primal", "edge-swap", "dual"])[role_low]
-    res.component = lab.vcomp.copy()
+    res.component = lab.vcomp  # (the labelling is dropped after this: no copy needed)
     return res
 
 
