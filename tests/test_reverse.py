@@ -683,7 +683,8 @@ def test_subdivision_matrix_equals_the_catmull_clark_operator(base, levels, rule
     """P̃ written from the quad tables (all-quad tables, or per-entry offsets for n-gon faces
     and isolated vertices) is the CatmullClark matrix in fine order: same pattern, values to
     rounding, canonical with truthful flags, int32; both writers agree wherever both apply,
-    in mr's vertex order and in a shuffled one (rows permuted into fine order)."""
+    in mr's vertex order, in a shuffled one (rows permuted into fine order) and with the
+    faces reordered and rotated (quads out of coarse corner order)."""
     coarse = base if levels == 1 else mr.catmull_clark(base, levels - 1, boundary=rule)
     fine = mr.catmull_clark(coarse, 1, boundary=rule)
     rng = np.random.default_rng(levels)
@@ -691,7 +692,12 @@ def test_subdivision_matrix_equals_the_catmull_clark_operator(base, levels, rule
     inv = np.empty_like(p)
     inv[p] = np.arange(p.size)
     shuffled = Mesh(fine.vertices[p], inv[fine.faces])
-    for mesh, vp in ((fine, np.arange(coarse.n_vertices)), (shuffled, inv[:coarse.n_vertices])):
+    # faces reordered and each quad rotated too: the quads' coarse corners are out of order
+    Q = fine.faces[rng.permutation(fine.n_faces)]
+    Q = np.take_along_axis(Q, (np.arange(4) + rng.integers(0, 4, Q.shape[0])[:, None]) % 4, axis=1)
+    rolled = Mesh(fine.vertices, Q)
+    for mesh, vp in ((fine, np.arange(coarse.n_vertices)), (shuffled, inv[:coarse.n_vertices]),
+                     (rolled, np.arange(coarse.n_vertices))):
         us = unsubdivide(mesh, vertex_points=vp, boundary=rule)
         P = us.subdivision_matrix()
         ref = sp.csr_array(us.subdivision.matrix()[us.fine_to_cc])
