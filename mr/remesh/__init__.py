@@ -400,7 +400,8 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     moved_total = 0
     for _ in range(rounds):
         surface = Mesh(P, tris, validate=False)
-        region = region[maybe_far(surface, scan.vertices[region], threshold * h)]
+        if region.size > mesh.n_vertices // 4:  # few points: the exact query is cheaper
+            region = region[maybe_far(surface, scan.vertices[region], threshold * h)]
         targets = scan.vertices[region]
         cells, c = closest_points(surface, targets)
         d = np.linalg.norm(c - targets, axis=1)
