@@ -382,8 +382,9 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     Returns
     -------
     P : (n, 3) float
-    moved : int
-        Vertices pulled onto scan vertices.
+    pulled : (n,) bool
+        Vertices pulled onto scan vertices (the caller's fold repair keeps them there: they
+        hold the tips the surface would otherwise lose).
     """
     from scipy.spatial import cKDTree
 
@@ -397,7 +398,6 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     scan_rim = scan.is_boundary_vertex
     rim_moved = np.zeros(mesh.n_vertices, bool)
     P = np.array(P, np.float64)
-    moved_total = 0
     for _ in range(rounds):
         surface = Mesh(P, tris, validate=False)
         if region.size > mesh.n_vertices // 4:  # few points: the exact query is cheaper
@@ -409,8 +409,12 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
         if far.size == 0:
             break
         corners = tris[cells[far]]
-        v = corners[np.arange(far.size), np.argmin(np.linalg.norm(P[corners] - targets[far, None, :], axis=2), axis=1)]
-        ok = ~fixed[v]
+        # the nearest corner that may still move (one already pulled keeps its scan vertex)
+        dist = np.linalg.norm(P[corners] - targets[far, None, :], axis=2)
+        dist[fixed[corners]] = np.inf
+        pick = np.argmin(dist, axis=1)
+        v = corners[np.arange(far.size), pick]
+        ok = np.isfinite(dist[np.arange(far.size), pick])
         if rim.any():
             # a corner of the scan's rim pulls the nearest rim vertex (which stays on the rim)
             on_rim = scan_rim[region[far]]
@@ -427,14 +431,13 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
         moved = np.zeros(mesh.n_vertices, bool)
         moved[v] = True
         fixed |= moved
-        moved_total += int(moved.sum())
         ring = _relax_around(A, W, scan, P, moved, fixed, rings, relax)
         # only the neighbourhood of what moved can still be far
         dist, _ = cKDTree(P[ring]).query(scan.vertices, distance_upper_bound=3.0 * h)
         region = np.flatnonzero(np.isfinite(dist))
         if region.size == 0:
             break
-    return P, moved_total
+    return P, fixed & ~np.asarray(pinned, bool)
 
 
 def _along_normals(mesh: Mesh, scan: Mesh, P, pinned, cache: list, *, moved: float = 0.2,
@@ -496,9 +499,9 @@ def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, 
             A, W = _umbrella(cur)
             _relax_around(A, W, scan, P, pinned, pinned, 2, 3)
         P = _along_normals(cur, scan, P, pinned, locator)
-        P, n = _fit(cur, scan, P, pinned)
-        pulled += n
-        P, n = _untangle(cur, scan, P, pinned)
+        P, on_scan = _fit(cur, scan, P, pinned)
+        pulled += int(on_scan.sum())
+        P, n = _untangle(cur, scan, P, pinned | on_scan)
         untangled += n
         cur = cur.with_vertices(P)
     return cur, feats, (pulled, untangled)
