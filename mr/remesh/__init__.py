@@ -364,7 +364,8 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     onto itself (the farthest scan vertex wins a corner), and the ``rings`` rings of
     neighbours around the moved corners follow them: ``relax`` rounds of the umbrella average,
     each projected back onto the scan, so the gap is spanned by several faces instead of one
-    stretched one. Later rounds only look at scan vertices near the vertices that moved.
+    stretched one. A corner of the scan's rim pulls the nearest rim vertex instead (along
+    the rim). Later rounds only look at scan vertices near the vertices that moved.
 
     Parameters
     ----------
@@ -375,7 +376,8 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     P : (n, 3) float
         Current positions (on the scan).
     pinned : (n,) bool
-        Vertices that never move (rim and feature-line vertices).
+        Rim and feature-line vertices: they stay where they are, except that rim vertices
+        may move onto corners of the scan's rim.
     rounds, threshold, rings, relax
         See above.
 
@@ -472,8 +474,10 @@ def _along_normals(mesh: Mesh, scan: Mesh, P, pinned, cache: list, *, moved: flo
 
 def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, lines):
     """Fine positions fitted level by level: every level is the Catmull–Clark step of the
-    previous fitted level, projected onto the scan (:func:`_project`), fitted to the parts
-    it misses (:func:`_fit`) and untangled (:func:`_untangle`). A coarse level reaches into a
+    previous fitted level, projected onto the scan (:func:`_project`; the neighbours of rim
+    and feature vertices relaxed after them, vertices moved far sent along their normals
+    instead, :func:`_along_normals`), fitted to the parts it misses (:func:`_fit`) and
+    untangled (:func:`_untangle`, the pulled vertices kept). A coarse level reaches into a
     thin part with few, large faces; the next step then starts there instead of inside.
 
     Returns
