@@ -79,6 +79,8 @@ def _update(old: str, texts: list[str], names: list[str]) -> str:
             names = [x for x in ln.split(": ", 1)[1].rstrip(".").split(", ") if x not in names] + names
     note = f"Re-run on {today} (the other sections are from the last full run): {', '.join(names)}."
     lines = [ln for ln in lines if not ln.startswith("Re-run on ")]
+    while lines and not lines[-1].strip():  # the blank lines around the old note go with it
+        lines.pop()
     return "\n".join(lines + ["", note, ""] + [x for k in kept for x in (k, "")])
 
 
