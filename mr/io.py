@@ -152,20 +152,115 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
             _write_vtk(tmp, mesh, binary)
 
 
-# ---------------------------------------------------------------------------------- tokens
-def _tokens(data: bytes) -> np.ndarray:
-    """All whitespace-separated tokens, with b";" marking each line end, comments removed."""
-    if b"\x00" in data[:4096]:
-        raise MeshFileError("binary data where text was expected")
-    text = data.decode("utf-8", errors="strict")
-    if "#" in text:
-        text = re.sub(r"#[^\n]*", "", text)  # comments run to the end of their line
-    return np.array(text.replace("\n", " ; ").split())
+# ---------------------------------------------------------------------------------- text
+# Text formats are parsed on the file's bytes. Every word is a byte range (start, end) found
+# with a few numpy passes over the bytes, and numbers are decoded from a (words, width)
+# character matrix, so the work per line or word is all inside numpy.
+
+_WS = np.zeros(256, bool)
+_WS[[9, 10, 11, 12, 13, 32]] = True  # the bytes that bytes.split() treats as whitespace
+_POW10 = np.array([float(10**k) for k in range(23)])  # 10**0 .. 10**22: all exact doubles
+_FAST_WIDTH = 24  # longest word tried on the exact fast float path (a 19-digit mantissa with sign, point and exponent)
+_MAX_WORD = 400  # longer words are not numbers (keeps the character matrices small on garbage)
+
+
+def _where(mask: np.ndarray) -> np.ndarray:
+    """``np.flatnonzero(mask)``; about twice as fast (indexing an int32 range by the mask) when
+    many entries are set, as for the word boundaries of a text file."""
+    if mask.size < 2**31 and np.count_nonzero(mask) > mask.size // 32:
+        return np.arange(mask.size, dtype=np.int32)[mask].astype(np.int64)
+    return np.flatnonzero(mask)
+
+
+class _Words:
+    """The whitespace-separated words of a text file, as byte ranges.
+
+    Parameters
+    ----------
+    data : bytes
+        The file (or the part after a PLY header).
+    continuation : bool
+        Join a line that ends in a backslash with the next one (OBJ).
+
+    Attributes
+    ----------
+    buf : (b,) uint8
+        The text with comments (``#`` to the end of the line) removed, a blank prepended and
+        a newline appended, so that every word has whitespace on both sides.
+    start, end : (w,) int64
+        Byte range ``buf[start:end]`` of each word.
+    heads : (l,) int64
+        Index of the first word of every non-empty line.
+
+    Raises
+    ------
+    MeshFileError
+        If the data holds NUL bytes near its start (a binary file).
+    UnicodeDecodeError
+        If the data is not UTF-8 text.
+    """
+
+    def __init__(self, data: bytes, continuation: bool = False):
+        if b"\x00" in data[:4096]:
+            raise MeshFileError("binary data where text was expected")
+        data.decode("utf-8", errors="strict")  # validation only; the parse stays on bytes
+        if b"#" in data:
+            data = re.sub(rb"#[^\n]*", b"", data)  # comments run to the end of their line
+        if continuation and b"\\" in data:
+            data = re.sub(rb"\\[ \t\r\v\f]*\n", b" ", data)
+        # zero padding lets _char_matrix read any word's first _MAX_WORD bytes as one window
+        buf = np.frombuffer(b" " + data + b"\n" + bytes(_MAX_WORD + 1), np.uint8)
+        n = len(data) + 2
+        text = buf[:n]
+        nl = np.flatnonzero(text == 10)
+        word = text > 32
+        if np.count_nonzero(~word) - np.count_nonzero(text == 32) != nl.size:
+            word = ~_WS[text]  # control bytes other than whitespace stay inside words
+        # text starts and ends with whitespace, so the changes alternate: start, end, start, ...
+        edge = _where(word[1:] != word[:-1]) + 1
+        self.buf = buf
+        self.start = edge[0::2]
+        self.end = edge[1::2]
+        # first word of each non-empty line: word 0 and the first word after each newline
+        first = np.searchsorted(self.start, nl)
+        first = first[first < self.start.size]
+        keep = np.ones(first.size, bool)
+        keep[1:] = first[1:] != first[:-1]
+        first = first[keep]
+        if first.size and first[0] != 0:
+            first = np.append(0, first)
+        self.heads = first
+
+    @property
+    def size(self) -> int:
+        return self.start.size
+
+    def text(self, k: int) -> str:
+        """Word ``k`` as text (for messages)."""
+        return self.buf[self.start[k] : self.end[k]].tobytes().decode("utf-8", errors="replace")
+
+
+def _char_matrix(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
+    """The bytes of each range ``buf[start:end]`` as rows of a zero-padded (n, W) uint8 matrix.
+
+    Returns
+    -------
+    chars : (n, W) uint8
+    inside : (n, W) bool
+        Which entries are bytes of the range (the rest is padding).
+    """
+    length = end - start
+    width = int(length.max()) if length.size else 0
+    inside = np.arange(width) < length[:, None]
+    # rows of a sliding window: one contiguous copy per word (buf ends in _MAX_WORD zero bytes)
+    chars = np.lib.stride_tricks.sliding_window_view(buf, max(width, 1))[start, :width]
+    chars *= inside
+    return chars, inside
 
 
 def _first_bad(tokens: np.ndarray, dtype) -> int:
-    """Position of the first token that does not parse as ``dtype`` (bisection: O(log n) numpy
-    conversions, used on the error path only)."""
+    """Position of the first entry of a string array that does not parse as ``dtype``
+    (bisection: O(log n) numpy conversions, used on the error path only)."""
     lo, hi = 0, tokens.size
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -177,15 +272,136 @@ def _first_bad(tokens: np.ndarray, dtype) -> int:
     return lo
 
 
-def _numbers(tokens: np.ndarray, dtype, what: str, rows_per_item: int = 1) -> np.ndarray:
-    """``tokens.astype(dtype)``, or a MeshFileError naming the item (``what`` + index) whose
-    token is not a number."""
-    try:
-        return tokens.astype(dtype)
-    except (ValueError, OverflowError):
-        k = _first_bad(tokens, dtype)
-        kind = "an integer" if np.dtype(dtype).kind == "i" else "a number"
-        raise MeshFileError(f"{what} {k // rows_per_item}: {str(tokens[k])[:40]!r} is not {kind}") from None
+def _char_columns(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
+    """:func:`_char_matrix` transposed to (W, n), so that the per-column steps and the
+    reductions over a word's characters run along contiguous rows."""
+    chars, inside = _char_matrix(buf, start, end)
+    return np.ascontiguousarray(chars.T), np.ascontiguousarray(inside.T)
+
+
+def _parse_ints(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
+    """Decimal integers ``[+-]digits`` in the byte ranges ``buf[start:end]``.
+
+    Returns
+    -------
+    values : (n,) int64
+    bad : int
+        Index of the first range that is not an integer of at most 18 digits, or -1.
+    """
+    n = start.size
+    length = end - start
+    over = length > 19
+    c, inside = _char_columns(buf, start, np.where(over, start, end))
+    if c.shape[0] == 0:  # no words, or every word empty or too long
+        return np.zeros(n, np.int64), (0 if n else -1)
+    signed = (c[0] == 45) | (c[0] == 43)
+    d = c - np.uint8(48)  # wraps around for bytes below '0', so digits are exactly d < 10
+    digit = d < 10
+    other = inside & ~digit
+    other[0] &= ~signed
+    ok = ~np.any(other, axis=0) & (length - signed >= 1) & (length - signed <= 18)
+    values = np.zeros(n, np.int64)
+    for j in range(c.shape[0]):  # one numpy step per character column (at most 19)
+        values = np.where(digit[j], values * 10 + d[j], values)
+    values = np.where(c[0] == 45, -values, values)
+    bad = np.flatnonzero(~ok)
+    return values, (int(bad[0]) if bad.size else -1)
+
+
+def _parse_floats(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
+    """Exact float64 values of the decimal numbers in the byte ranges ``buf[start:end]``.
+
+    A word ``[+-]digits[.digits][(e|E)[+-]digits]`` whose digits form an integer m <= 2**53
+    and whose decimal exponent e has |e| <= 22 is decoded in numpy as ``m * 10**e`` (or
+    ``m / 10**-e``): m and 10**|e| are exact doubles, so the one IEEE operation rounds the
+    exact decimal value correctly (Clinger's fast path), the same bits as ``float()``. Every
+    other word (17-digit repr output, ``nan``, ``inf``, huge exponents) goes through numpy's
+    string-to-float cast, which is correctly rounded too.
+
+    Returns
+    -------
+    values : (n,) float64
+    bad : int
+        Index of the first range that is not a number, or -1.
+    """
+    n = start.size
+    length = end - start
+    values = np.empty(n)
+    done = np.zeros(n, bool)
+    cand = np.flatnonzero(length <= _FAST_WIDTH)
+    if cand.size:
+        c, inside = _char_columns(buf, start[cand], end[cand])
+        d = c - np.uint8(48)  # wraps around for bytes below '0', so digits are exactly d < 10
+        digit = d < 10
+        is_dot = c == 46
+        is_sign = (c == 43) | (c == 45)
+        is_e = (c | np.uint8(32)) == 101  # e or E
+        has_e = np.any(is_e, axis=0)
+        after_e = np.logical_or.accumulate(is_e, axis=0)
+        mant = digit & ~after_e
+        n_mant = np.count_nonzero(mant, axis=0)
+        allowed = digit | (is_dot & ~after_e) | is_e
+        allowed[0] |= is_sign[0]
+        allowed[1:] |= is_sign[1:] & is_e[:-1]
+        ok = ~np.any(inside & ~allowed, axis=0)
+        ok &= (np.count_nonzero(is_dot, axis=0) <= 1) & (np.count_nonzero(is_e, axis=0) <= 1)
+        ok &= (n_mant >= 1) & (n_mant <= 19)
+        frac = np.count_nonzero(mant & np.logical_or.accumulate(is_dot, axis=0), axis=0)
+        m = np.zeros(cand.size, np.uint64)
+        for j in range(c.shape[0]):  # one numpy step per character column (at most 24)
+            m = np.where(mant[j], m * np.uint64(10) + d[j], m)
+        ex = -frac
+        if np.any(has_e):
+            expo = digit & after_e
+            n_exp = np.count_nonzero(expo, axis=0)
+            ok &= ~has_e | ((n_exp >= 1) & (n_exp <= 4))
+            e_val = np.zeros(cand.size, np.int64)
+            for j in range(c.shape[0]):
+                e_val = np.where(expo[j], e_val * 10 + d[j], e_val)
+            e_neg = np.any(is_e[:-1] & (c[1:] == 45), axis=0)
+            ex = ex + np.where(e_neg, -e_val, e_val)
+        ok &= (m <= np.uint64(2**53)) & (np.abs(ex) <= 22)
+        e = np.clip(ex, -22, 22)
+        mf = m.astype(np.float64)
+        v = np.where(e >= 0, mf * _POW10[np.maximum(e, 0)], mf / _POW10[np.maximum(-e, 0)])
+        v = np.where(c[0] == 45, -v, v)
+        values[cand[ok]] = v[ok]
+        done[cand[ok]] = True
+    rest = np.flatnonzero(~done)
+    if rest.size:
+        too_long = length[rest] > _MAX_WORD
+        if np.any(too_long):
+            first_long = int(np.flatnonzero(too_long)[0])
+            rest = rest[:first_long]  # a bad word before it is reported first
+        else:
+            first_long = -1
+        c, _ = _char_matrix(buf, start[rest], end[rest])
+        s = np.ascontiguousarray(c).view(f"S{max(c.shape[1], 1)}").reshape(-1)
+        try:
+            values[rest] = s.astype(np.float64)
+        except (ValueError, OverflowError):
+            return values, int(rest[_first_bad(s, np.float64)])
+        if first_long >= 0:
+            return values, int(np.flatnonzero(~done)[first_long])
+    return values, -1
+
+
+def _floats(words: _Words, sel: np.ndarray, what: str, rows_per_item: int = 1) -> np.ndarray:
+    """The words at positions ``sel`` as float64, or a MeshFileError naming the item (``what``
+    and its index, ``rows_per_item`` words per item) whose word is not a number."""
+    values, bad = _parse_floats(words.buf, words.start[sel], words.end[sel])
+    if bad >= 0:
+        raise MeshFileError(f"{what} {bad // rows_per_item}: {words.text(sel[bad])[:40]!r} is not a number")
+    return values
+
+
+def _ints(words: _Words, sel: np.ndarray, what: str) -> np.ndarray:
+    """The words at positions ``sel`` as int64, or a MeshFileError naming the item (``what``
+    and its index) whose word is not an integer."""
+    values, bad = _parse_ints(words.buf, words.start[sel], words.end[sel])
+    if bad >= 0:
+        raise MeshFileError(f"{what} {bad}: {words.text(sel[bad])[:40]!r} is not an integer")
+    return values
 
 
 def _line_lengths(first: np.ndarray, n_words: int) -> np.ndarray:
@@ -200,132 +416,103 @@ def _line_starts(line_of_word: np.ndarray) -> np.ndarray:
     return np.flatnonzero(new)
 
 
-def _faces_from_lines(line_of_token, tokens, is_face_token):
-    """Group face-index tokens into faces by the line they sit on.
-
-    Returns flat corner tokens and the per-face offsets.
-    """
-    corner_tokens = tokens[is_face_token]
-    corner_lines = line_of_token[is_face_token]
-    if corner_tokens.size == 0:
-        return corner_tokens, np.zeros(1, np.int64), corner_lines
-    new_face = np.ones(corner_lines.size, bool)
-    new_face[1:] = corner_lines[1:] != corner_lines[:-1]
-    starts = np.flatnonzero(new_face)
-    offsets = np.append(starts, corner_lines.size).astype(np.int64)
-    return corner_tokens, offsets, corner_lines[starts]
-
-
 def _read_obj(data: bytes):
-    tok = _tokens(data)
-    if tok.size == 0:
+    w = _Words(data, continuation=True)
+    if w.size == 0:
         raise MeshFileError("no vertices")
-    end = tok == ";"
-    line = np.cumsum(end)
-    head_pos = np.flatnonzero(np.r_[True, end[:-1]] & ~end)  # first token of each non-empty line
-    head = np.full(tok.size, "", dtype=tok.dtype)
-    head_of_token = np.full(tok.size, -1, np.int64)
-    head_of_token[head_pos] = head_pos
-    head_of_token = np.maximum.accumulate(head_of_token)
-    head = tok[head_of_token]
-    is_head = np.zeros(tok.size, bool)
-    is_head[head_pos] = True
-    vtok = (head == "v") & ~is_head & ~end
-    # a vertex line is "v x y z [w | r g b]"; keep the first three numbers
-    is_vhead = is_head & (tok == "v")
-    nv = int(np.count_nonzero(is_vhead))
+    heads = w.heads  # first word of each non-empty line: its keyword
+    lid = np.repeat(np.arange(heads.size), _line_lengths(heads, w.size))  # line (non-empty lines) of every word
+    key = np.where(w.end[heads] - w.start[heads] == 1, w.buf[w.start[heads]], 0)
+    is_head = np.zeros(w.size, bool)
+    is_head[heads] = True
+    is_vhead = np.zeros(w.size, bool)
+    is_vhead[heads[key == ord("v")]] = True
+    nv = int(np.count_nonzero(key == ord("v")))
     if nv == 0:
         raise MeshFileError("no 'v' lines")
-    vid = (np.cumsum(is_vhead) - 1)[vtok]  # vertex (0-based) of every coordinate token
+    vtok = (key[lid] == ord("v")) & ~is_head
+    v_before = np.cumsum(is_vhead)  # 'v' lines up to each word
+    vid = v_before[vtok] - 1  # vertex (0-based) of every coordinate word
     counts = np.bincount(vid, minlength=nv)
     if np.any(counts < 3):
         bad = int(np.flatnonzero(counts < 3)[0])
         raise MeshFileError(f"vertex {bad} has {counts[bad]} coordinates; expected 3 (truncated or malformed 'v' line)")
-    first = np.ones(vid.size, bool)
-    first[1:] = vid[1:] != vid[:-1]
-    rank = np.arange(vid.size) - np.maximum.accumulate(np.where(first, np.arange(vid.size), 0))
-    verts = _numbers(tok[vtok][rank < 3], np.float64, "vertex", 3).reshape(-1, 3)
-    ftok = (head == "f") & ~is_head & ~end
-    corner_tokens, offsets, _ = _faces_from_lines(line, tok, ftok)
-    # "i/t/n" -> i; negative indices are relative to the vertices defined before the face
-    if corner_tokens.size:
-        idx = np.char.partition(corner_tokens, "/")[:, 0]
-        try:
-            idx = idx.astype(np.int64)
-        except (ValueError, OverflowError):
-            c = _first_bad(idx, np.int64)
-            f = int(np.searchsorted(offsets, c, side="right") - 1)
-            raise MeshFileError(f"face {f}: vertex index {str(corner_tokens[c])[:40]!r} is not an integer") from None
-    else:
-        idx = np.zeros(0, np.int64)
+    # a vertex line is "v x y z [w | r g b]"; keep the first three numbers
+    sel = np.flatnonzero(vtok)
+    if np.any(counts > 3):
+        sel = sel[sel - heads[lid[sel]] <= 3]
+    verts = _floats(w, sel, "vertex", 3).reshape(-1, 3)
+    corners = np.flatnonzero((key[lid] == ord("f")) & ~is_head)
+    if corners.size == 0:
+        return verts, np.zeros(0, np.int64), np.zeros(1, np.int64)
+    face_line = lid[corners]
+    new_face = np.ones(corners.size, bool)
+    new_face[1:] = face_line[1:] != face_line[:-1]
+    offsets = np.append(np.flatnonzero(new_face), corners.size).astype(np.int64)
+    # "i/t/n" -> i: the index ends at the corner's first slash
+    start, end = w.start[corners], w.end[corners]
+    slash = np.flatnonzero(w.buf == ord("/")) if b"/" in data else np.zeros(0, np.int64)
+    if slash.size:
+        j = np.searchsorted(slash, start)
+        first_slash = slash[np.minimum(j, slash.size - 1)]
+        end = np.where((j < slash.size) & (first_slash < end), first_slash, end)
+    idx, c = _parse_ints(w.buf, start, end)
+    if c >= 0:
+        f = int(np.searchsorted(offsets, c, side="right") - 1)
+        raise MeshFileError(f"face {f}: vertex index {w.text(corners[c])[:40]!r} is not an integer")
     if np.any(idx == 0):
         f = int(np.searchsorted(offsets, int(np.flatnonzero(idx == 0)[0]), side="right") - 1)
         raise MeshFileError(f"face {f} uses vertex index 0; OBJ indices start at 1")
-    if np.any(idx < 0):
-        n_before = np.cumsum(is_vhead)[ftok]
-        idx = np.where(idx < 0, n_before + idx, idx - 1)
-    else:
-        idx = idx - 1
+    # negative indices are relative to the vertices defined before the face
+    idx = np.where(idx < 0, v_before[corners] + idx, idx - 1)
     bad = (idx < 0) | (idx >= nv)
     if np.any(bad):
         c = int(np.flatnonzero(bad)[0])
         f = int(np.searchsorted(offsets, c, side="right") - 1)
         raise MeshFileError(
-            f"face {f} refers to vertex {int(idx[c])} (0-based; {str(corner_tokens[c])[:40]} in the file), "
+            f"face {f} refers to vertex {int(idx[c])} (0-based; {w.text(corners[c])[:40]} in the file), "
             f"but the file defines {nv} vertices"
         )
     return verts, idx, offsets
 
 
 def _read_off(data: bytes):
-    tok = _tokens(data)
-    end = tok == ";"
-    words = tok[~end]
-    line = np.cumsum(end)[~end]
-    if words.size == 0 or not words[0].endswith("OFF"):
+    w = _Words(data)
+    if w.size == 0 or not w.text(0).endswith("OFF"):
         raise MeshFileError("missing 'OFF' header")
-    if words[0] != "OFF":
-        raise MeshFileError(f"OFF variant {words[0]!r} is not supported (plain OFF only)")
-    if words.size < 4:
+    if w.text(0) != "OFF":
+        raise MeshFileError(f"OFF variant {w.text(0)!r} is not supported (plain OFF only)")
+    if w.size < 4:
         raise MeshFileError("truncated header: expected 'n_vertices n_faces n_edges'")
-    nv, nf = (int(x) for x in _numbers(words[1:3], np.int64, "header count"))
+    nv, nf = (int(x) for x in _ints(w, np.arange(1, 3), "header count"))
     if nv < 0 or nf < 0:
         raise MeshFileError(f"negative counts in header ({nv} vertices, {nf} faces)")
-    body = words[4:]
-    bline = line[4:]
-    if body.size < 3 * nv:
-        raise MeshFileError(f"truncated: header announces {nv} vertices, file holds {body.size // 3}")
+    n_body = w.size - 4
+    if n_body < 3 * nv:
+        raise MeshFileError(f"truncated: header announces {nv} vertices, file holds {n_body // 3}")
     # vertex lines may carry colours: take the first 3 numbers of each of the next nv lines
-    first = _line_starts(bline)
-    lines_u = first
-    if lines_u.size < nv + nf:
+    first = np.append(4, w.heads[w.heads > 4]) if w.size > 4 else np.zeros(0, np.int64)
+    if first.size < nv + nf:
         raise MeshFileError(
-            f"truncated: header announces {nv} vertices and {nf} faces, file has {lines_u.size} data lines"
+            f"truncated: header announces {nv} vertices and {nf} faces, file has {first.size} data lines"
         )
-    line_len = _line_lengths(first, body.size)
+    line_len = _line_lengths(first, w.size)
     short = line_len[:nv] < 3
     if np.any(short):
         v = int(np.flatnonzero(short)[0])
         raise MeshFileError(f"vertex {v} has {line_len[v]} coordinates; expected 3 (truncated or malformed line)")
-    vstart = first[:nv]
-    verts = _numbers(body[(vstart[:, None] + np.arange(3)).reshape(-1)], np.float64, "vertex", 3).reshape(nv, 3)
-    fstart = first[nv : nv + nf]
-    idx, offsets, pos = _counted_faces(body, fstart, line_len[nv : nv + nf])
-    sizes = np.diff(offsets)
-    # a face's indices must stay on its own line
-    if pos.size and np.any(bline[pos] != np.repeat(bline[fstart], sizes)):
-        f = int(np.flatnonzero(np.add.reduceat(bline[pos] != np.repeat(bline[fstart], sizes), offsets[:-1]))[0])
-        raise MeshFileError(f"face {f} announces {sizes[f]} vertices but its line holds fewer")
+    verts = _floats(w, (first[:nv, None] + np.arange(3)).reshape(-1), "vertex", 3).reshape(nv, 3)
+    idx, offsets, _ = _counted_faces(w, first[nv : nv + nf], line_len[nv : nv + nf])
     return verts, idx, offsets
 
 
-def _counted_faces(words: np.ndarray, starts: np.ndarray, line_len: np.ndarray):
+def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray):
     """Faces written one per line as ``k i_0 .. i_k-1`` (OFF, ASCII PLY).
 
     Parameters
     ----------
-    words : (w,) str
-        The file's words (line ends removed).
+    words : _Words
+        The file's words.
     starts : (m,) int
         Position in ``words`` of each face line's first word (its size k).
     line_len : (m,) int
@@ -337,9 +524,9 @@ def _counted_faces(words: np.ndarray, starts: np.ndarray, line_len: np.ndarray):
         Corner indices, face by face.
     offsets : (m + 1,) int64
     pos : (c,) int64
-        Position in ``words`` of every corner (callers check lines with it).
+        Position in ``words`` of every corner.
     """
-    sizes = _numbers(words[starts], np.int64, "face")
+    sizes = _ints(words, starts, "face")
     if np.any(sizes < 3):
         f = int(np.flatnonzero(sizes < 3)[0])
         raise MeshFileError(f"face {f} has {sizes[f]} vertices (fewer than 3)")
@@ -353,10 +540,8 @@ def _counted_faces(words: np.ndarray, starts: np.ndarray, line_len: np.ndarray):
         )
     offsets = np.zeros(sizes.size + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
-    pos = np.repeat(starts + 1, sizes) + (np.arange(offsets[-1]) - np.repeat(offsets[:-1], sizes))
-    if pos.size and pos.max() >= words.size:
-        raise MeshFileError("truncated face list")
-    return _numbers(words[pos], np.int64, "corner"), offsets, pos
+    pos = np.repeat(starts + 1 - offsets[:-1], sizes) + np.arange(offsets[-1])
+    return _ints(words, pos, "corner"), offsets, pos
 
 
 def _format_obj(mesh: Mesh) -> str:
@@ -541,25 +726,21 @@ def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dt
 
 
 def _read_ply_ascii(body: bytes, elements):
-    tok = _tokens(body)
-    end = tok == ";"
-    words = tok[~end]
-    line = np.cumsum(end)[~end]
-    first = _line_starts(line)
-    lines_u = first
-    line_len = _line_lengths(first, words.size)
+    w = _Words(body)
+    first = w.heads
+    line_len = _line_lengths(first, w.size)
     row = 0
     verts = None
     creases = {}
     idx, offsets = np.zeros(0, np.int64), np.zeros(1, np.int64)
     for name, count, props in elements:
-        if row + count > lines_u.size:
-            raise MeshFileError(f"truncated: element '{name}' announces {count} rows, {lines_u.size - row} left")
+        if row + count > first.size:
+            raise MeshFileError(f"truncated: element '{name}' announces {count} rows, {first.size - row} left")
         starts = first[row : row + count]
         lens = line_len[row : row + count]
         row += count
+        pnames = [p for p, _ in props]
         if name == "vertex":
-            pnames = [p for p, _ in props]
             try:
                 cols = [pnames.index(c) for c in ("x", "y", "z")]
             except ValueError:
@@ -568,22 +749,21 @@ def _read_ply_ascii(body: bytes, elements):
             if np.any(short):
                 v = int(np.flatnonzero(short)[0])
                 raise MeshFileError(f"vertex {v} has {lens[v]} values; the header declares {len(props)} (truncated or malformed line)")
-            verts = _numbers(words[(starts[:, None] + np.array(cols)).reshape(-1)], np.float64, "vertex", 3).reshape(count, 3)
+            verts = _floats(w, (starts[:, None] + np.array(cols)).reshape(-1), "vertex", 3).reshape(count, 3)
             if "crease" in pnames:
-                creases["vertex"] = _numbers(words[starts + pnames.index("crease")], np.float64, "vertex crease")
-        elif name == "edge" and {"vertex1", "vertex2", "crease"} <= {p for p, _ in props}:
-            pnames = [p for p, _ in props]
+                creases["vertex"] = _floats(w, starts + pnames.index("crease"), "vertex crease")
+        elif name == "edge" and {"vertex1", "vertex2", "crease"} <= set(pnames):
             short = lens < len(props)
             if np.any(short):
                 raise MeshFileError(f"edge {int(np.flatnonzero(short)[0])} has too few values")
-            ends = [_numbers(words[starts + pnames.index(c)], np.float64, "edge") for c in ("vertex1", "vertex2")]
+            ends = [_floats(w, starts + pnames.index(c), "edge") for c in ("vertex1", "vertex2")]
             creases["edge"] = (np.stack(ends, 1).astype(np.int64),
-                               _numbers(words[starts + pnames.index("crease")], np.float64, "edge crease"))
+                               _floats(w, starts + pnames.index("crease"), "edge crease"))
         elif name == "face":
             li = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
             if not li or li[0] != 0:
                 raise MeshFileError("face element must start with its vertex index list")
-            idx, offsets, _ = _counted_faces(words, starts, lens)
+            idx, offsets, _ = _counted_faces(w, starts, lens)
     if verts is None:
         raise MeshFileError("no vertex data")
     return verts, idx, offsets, creases
