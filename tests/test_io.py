@@ -145,3 +145,128 @@ def test_write_keeps_permissions_and_refuses_a_missing_folder(tmp_path):
     assert stat.S_IMODE(p.stat().st_mode) == 0o640
     with pytest.raises(mr.MeshFileError, match="no_such_folder"):
         mr.write_mesh(tmp_path / "no_such_folder" / "m.obj", shapes.cube())
+
+
+# ---- the numpy text parsers: exact floats, every OBJ face form, errors that name the item
+TRICKY = ["0", "-0", "-0.0", "+1.5", "-.5", "1.", ".25", "1e5", "1E-5", "-2.5e+3", "007", "1e22", "1e23",
+          "9007199254740993", "9007199254740992", "0.1", "0.30000000000000004", "123456789012345678",
+          "1234567890123456789", "5e-324", "2.2250738585072014e-308", "1.7976931348623157e308",
+          "4.9406564584124654e-324", "nan", "inf", "-inf", "1e-400", "0.000000000000000000001",
+          "3.14159265358979323846264338327950288", "1e0004", "1e-22", "123.456e-20", "8.5e15"]
+
+
+def _bits(a):
+    return np.asarray(a, np.float64).view(np.int64)
+
+
+def test_float_parser_matches_python_float_bit_for_bit():
+    from mr import io
+
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal(3000) * 10.0 ** rng.integers(-30, 30, 3000)
+    words = list(TRICKY)
+    for fmt in ("{!r}", "{:.6f}", "{:.9g}", "{:.15e}", "{:.3E}", "{:.17g}", "{:.1f}", "{:.12f}"):
+        words += [fmt.format(float(v)) for v in x]
+    words += [str(int(v)) for v in rng.integers(-10**15, 10**15, 200)]
+    text = (" ".join(words) + "\n").encode()
+    w = io._Words(text)
+    got, bad = io._parse_floats(w.buf, w.start, w.end)
+    assert bad == -1
+    want = np.array([float(s) for s in words])
+    np.testing.assert_array_equal(_bits(got), _bits(want))
+
+
+@pytest.mark.parametrize("ext", [".obj", ".off", ".ply"])
+@pytest.mark.parametrize("fmt", ["{!r}", "{:.6f}", "{:.8e}", "{:.5g}"])
+def test_text_files_read_the_exact_floats_of_their_digits(tmp_path, ext, fmt):
+    rng = np.random.default_rng(1)
+    v = rng.standard_normal((500, 3)) * 10.0 ** rng.integers(-8, 8, (500, 3))
+    txt = [[fmt.format(float(a)) for a in row] for row in v]
+    faces = "".join(f"{i} {i + 1} {i + 2}\n" for i in range(0, 497))
+    rows = "".join(" ".join(r) + "\n" for r in txt)
+    if ext == ".obj":
+        body = rows.replace("\n", "\nv ")
+        body = "v " + body[:-2] + "".join(f"f {i + 1} {i + 2} {i + 3}\n" for i in range(497))
+    elif ext == ".off":
+        body = f"OFF\n500 497 0\n{rows}" + "".join(f"3 {f}" for f in faces.splitlines(True))
+    else:
+        body = ("ply\nformat ascii 1.0\nelement vertex 500\nproperty double x\nproperty double y\nproperty double z\n"
+                "element face 497\nproperty list uchar int vertex_indices\nend_header\n" + rows
+                + "".join(f"3 {f}" for f in faces.splitlines(True)))
+    p = tmp_path / f"m{ext}"
+    p.write_text(body)
+    m = mr.read_mesh(p)
+    np.testing.assert_array_equal(_bits(m.vertices), _bits([[float(a) for a in r] for r in txt]))
+    assert m.n_faces == 497
+
+
+def test_obj_face_forms_and_layout(tmp_path):
+    # slash forms, negative indices (also with slashes), mixed sizes, tabs, CRLF, leading blanks,
+    # trailing comments, vertex colours / w column, blank and unknown lines, a continued line
+    p = tmp_path / "forms.obj"
+    p.write_bytes(
+        b"# header\r\n"
+        b"mtllib x.mtl\r\n"
+        b"v 0 0 0 1\r\n"
+        b"  v\t1 0 0 0.5 0.5 0.5\r\n"
+        b"v 1 1 0 # a comment\r\n"
+        b"vt 0 0\r\nvn 0 0 1\r\n"
+        b"v 0 1 0\r\n"
+        b"\r\n"
+        b"f 1/1/1 2/1/1 3/1/1 4/1/1\r\n"
+        b"g part\r\n"
+        b"f -4//-1 -2//-1 -1//-1\r\n"
+        b"v 2 0 0\r\n"
+        b"f 2/1 5/1 \\\r\n 3/1\r\n"
+        b"s off\r\n"
+        b"f 1 2 5 3 4\r\n"
+        b"l 1 2\r\n"
+    )
+    m = mr.read_mesh(p)
+    np.testing.assert_array_equal(m.vertices, [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0]])
+    assert m.face_list() == [[0, 1, 2, 3], [0, 2, 3], [1, 4, 2], [0, 1, 4, 2, 3]]
+
+
+def test_large_obj_round_trip_is_exact(tmp_path):
+    rng = np.random.default_rng(3)
+    m = mr.catmull_clark(shapes.mixed_patch(), 3)
+    m = m.with_vertices(rng.standard_normal(m.vertices.shape) * 10.0 ** rng.integers(-12, 12, m.vertices.shape))
+    for ext in (".obj", ".off"):
+        mr.write_mesh(tmp_path / f"big{ext}", m, binary=False)
+        r = mr.read_mesh(tmp_path / f"big{ext}")
+        np.testing.assert_array_equal(_bits(r.vertices), _bits(m.vertices))
+        assert r.face_list() == m.face_list()
+
+
+OBJ4 = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n"
+OFF4 = "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n"
+PLY4 = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n"
+        "3 0 1 2\n3 0 2 3\n")
+
+
+@pytest.mark.parametrize(
+    "name,text,match",
+    [
+        ("a.obj", OBJ4.replace("v 1 1 0", "v 1 1.5.2 0"), r"vertex 2: '1\.5\.2' is not a number"),
+        ("b.obj", OBJ4.replace("v 1 1 0", "v 1 1e 0"), r"vertex 2: '1e' is not a number"),
+        ("c.obj", OBJ4.replace("v 0 1 0", "v 0 1 " + "9" * 500), r"vertex 3: '9{40}' is not a number"),
+        ("d.obj", OBJ4.replace("f 1 3 4", "f 1 3/1 4x/2"), r"face 1: vertex index '4x/2' is not an integer"),
+        ("e.obj", OBJ4.replace("f 1 3 4", "f 1 3 /4"), r"face 1: vertex index '/4' is not an integer"),
+        ("f.obj", OBJ4.replace("f 1 3 4", "f 1 3 -"), r"face 1: vertex index '-' is not an integer"),
+        ("g.obj", OBJ4.replace("f 1 3 4", "f 1 3 " + "1" * 30), r"face 1: vertex index '1{30}' is not an integer"),
+        ("h.obj", OBJ4.replace("f 1 3 4", "f 1 3 -5"), r"face 1 refers to vertex -1 .*-5 in the file"),
+        ("i.obj", OBJ4.replace("v 1 0 0", "v 1 \x01 0"), r"vertex 1: '\\x01' is not a number"),
+        ("j.obj", OBJ4.replace("v 1 1 0", "v 1"), r"vertex 2 has 1 coordinates"),
+        ("a.off", OFF4.replace("1 1 0", "1 one 0"), r"vertex 2: 'one' is not a number"),
+        ("b.off", OFF4.replace("3 0 2 3", "3 0 2.0 3"), r"corner 4: '2\.0' is not an integer"),
+        ("c.off", OFF4.replace("3 0 2 3", "x 0 2 3"), r"face 1: 'x' is not an integer"),
+        ("a.ply", PLY4.replace("1 1 0", "1 1 zero"), r"vertex 2: 'zero' is not a number"),
+        ("b.ply", PLY4.replace("3 0 2 3", "3 0 2 three"), r"corner 5: 'three' is not an integer"),
+    ],
+)
+def test_malformed_text_names_the_item(tmp_path, name, text, match):
+    p = tmp_path / name
+    p.write_text(text)
+    with pytest.raises(mr.MeshFileError, match=match):
+        mr.read_mesh(p)
