@@ -2,11 +2,14 @@
 (the default remesher) against decimate-and-pair (the fallback), and the time of pymeshlab's
 quadric decimation of the same scan to the base size as the peer (docs/design.md §4).
 
-Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
+Where the default falls back to pairing for some component, ``remesher="hybrid"`` (lost thin
+parts patched with paired triangles, opt-in) gets a row too. Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
 valence ≠ 4; mean / max = two-sided scan ↔ fine distance over the bounding-box diagonal;
 folded = fine faces next to a face whose normal differs by more than 120°; scan folded = the
 same measure on the (cleaned) scan itself: a scan with edges sharper than 120° (thin wings,
-coarse low-poly legs) has folded faces a faithful fine mesh keeps; ratio = time over
+coarse low-poly legs) has folded faces a faithful fine mesh keeps; folded off scan = the
+folded fine faces that are not over a fold of the scan (``mr.remesh.folds_off_scan_folds``;
+the folded column counts all of them and stays the issue's measure); ratio = time over
 pymeshlab's decimation of the scan to 2·base triangles.
 """
 
@@ -73,27 +76,33 @@ def main(quick: bool = False) -> str:
     remeshers = ["instant", "pairing"] if instant.available() else ["pairing"]
     rows = []
     for name, path in _scans(quick).items():
-        for rem in remeshers:
+        todo = list(remeshers)
+        while todo:
+            rem = todo.pop(0)
             t = time.perf_counter()
             try:
                 r = mr.semi_regular(path, target, levels, remesher=rem)
             except mr.MeshError as exc:
-                rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | | |")
+                rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | | | |")
                 continue
             dt = time.perf_counter() - t
+            if rem == "instant" and r.remesher != "instant":
+                todo.insert(0, "hybrid")  # where Instant Meshes fell back: the opt-in patch
             q = r.quality()
             peer = _decimation_time(r.scan, 2 * target / 4 ** levels)
             rows.append(
                 f"| {name} | {r.remesher} | {dt:.2f} | {q['base_faces']} | {q['irregular']:.1%} | "
                 f"{q['distance_mean']:.3%} | {q['distance_max']:.3%} | {q['folded']:.3%} | "
-                f"{mr.remesh.fold_fraction(r.scan):.3%} | {dt / peer:.1f} |")
+                f"{mr.remesh.fold_fraction(r.scan):.3%} | {q['folded_off_scan']:.3%} | {dt / peer:.1f} |")
     head = (
         f"## Remeshing scans (issue 15): semi_regular(scan, {target}, levels={levels})\n\n"
         "Thresholds: irregular ≤ 15 %, mean ≤ 0.1 %, max ≤ 0.5 %, folded ≤ 0.05 %. "
-        "scan folded = the fold measure on the scan itself (sharp edges a faithful fine mesh keeps). "
+        "scan folded = the fold measure on the scan itself (sharp edges a faithful fine mesh keeps); "
+        "folded off scan = folded fine faces not over a fold of the scan (closest scan triangle "
+        "within one ring of a folded one; same denominator; folded stays the issue's measure). "
         "ratio = time / pymeshlab quadric decimation of the scan to 2·base triangles.\n\n"
-        "| scan | remesher | time (s) | base faces | irregular | mean | max | folded | scan folded | ratio |\n"
-        "|---|---|---|---|---|---|---|---|---|---|"
+        "| scan | remesher | time (s) | base faces | irregular | mean | max | folded | scan folded | folded off scan | ratio |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|"
     )
     return head + "\n" + "\n".join(rows) + "\n"
 

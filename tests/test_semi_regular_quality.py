@@ -342,3 +342,46 @@ def test_open_scan_with_five_holes_keeps_field_aligned_quads():
     assert n_scan - 1 <= n_fine <= n_scan
     q = r.quality()
     assert q["irregular"] <= 0.15 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005
+
+
+# ----------------------------------------------------------------------------- hybrid bases
+def test_zip_loops_makes_an_oriented_annulus():
+    from mr.remesh.hybrid import zip_loops
+
+    t = np.linspace(0, 2 * np.pi, 11, endpoint=False)
+    A = np.stack([np.cos(t), np.sin(t), 0 * t], 1)
+    s = np.linspace(0, 2 * np.pi, 5, endpoint=False) + 0.3
+    B = np.stack([0.4 * np.cos(s), 0.4 * np.sin(s), 0 * s], 1)
+    T = zip_loops(A, B)
+    strip = Mesh(np.vstack([A, B]), T)
+    assert strip.is_manifold and strip.is_consistently_oriented
+    assert strip.euler_characteristic == 0 and len(instant.boundary_loops(strip)) == 2
+    # A is traversed in its own direction, B backwards (half-edges of the strip)
+    half = {(int(a), int(b)) for f in T for a, b in zip(f, np.roll(f, -1))}
+    assert all((i, (i + 1) % 11) in half for i in range(11))
+    assert all((11 + (j + 1) % 5, 11 + j) in half for j in range(5))
+    # planar: every triangle faces the same way
+    n = np.cross(strip.vertices[T[:, 1]] - strip.vertices[T[:, 0]], strip.vertices[T[:, 2]] - strip.vertices[T[:, 0]])
+    assert np.all(np.sign(n[:, 2]) == np.sign(n[0, 2]))
+
+
+def test_hybrid_base_keeps_the_cows_thin_parts_with_fewer_irregular_vertices():
+    # Instant Meshes loses the cow's tail and horns at every size: the default falls back to
+    # pairing (57 % irregular); the hybrid keeps the quads elsewhere and patches those parts
+    r = mr.semi_regular(sample_path("cow.obj"), 20_000, 2, remesher="hybrid")
+    assert r.remesher == "hybrid"
+    assert any(instant.PATCHED in x for x in r.repairs)
+    check_hierarchy(r)
+    assert instant.check_against(r.base, r.scan) == "" and instant._coverage(r.base, r.scan) == ""
+    q = r.quality()
+    assert q["irregular"] <= 0.3 and q["distance_mean"] <= 0.001 and q["distance_max"] <= 0.01
+    # a scan Instant Meshes covers is not patched
+    bone = mr.semi_regular(sample_path("bone.ply"), 4000, 1, remesher="hybrid")
+    assert bone.remesher == "instant"
+
+
+def test_patch_lost_parts_on_a_mesh_that_lost_nothing():
+    from mr.remesh.hybrid import patch_lost_parts
+
+    sphere = mr.catmull_clark(mr.shapes.cube(), 2)
+    assert patch_lost_parts(sphere, sphere.triangulate()) == (None, "nothing lost")

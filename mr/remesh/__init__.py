@@ -40,17 +40,17 @@ from . import instant, pairing, quality as _quality_mod
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
 from .clean import _as_scan, clean_scan, orient_coherently
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
-from .quality import fold_fraction, folded_faces, irregular_fraction, two_sided_distance
+from .quality import fold_fraction, folded_faces, folds_off_scan_folds, irregular_fraction, two_sided_distance
 
 __all__ = ["SemiRegular", "semi_regular", "clean_scan", "orient_coherently", "pair_triangles",
            "closest_points", "closest_on_lines", "feature_edges", "irregular_fraction",
-           "fold_fraction", "folded_faces", "two_sided_distance", "METHODS", "REMESHERS",
+           "fold_fraction", "folded_faces", "folds_off_scan_folds", "two_sided_distance", "METHODS", "REMESHERS",
            "FEATURE_ANGLE"]
 
 #: Values of ``semi_regular(method=...)``.
 METHODS = ("auto", "remesh", "subdivide")
 #: Values of ``semi_regular(remesher=...)``.
-REMESHERS = ("auto", "instant", "pairing")
+REMESHERS = ("auto", "instant", "hybrid", "pairing")
 #: Default dihedral threshold (degrees between face normals) of a feature line.
 FEATURE_ANGLE = 60.0
 
@@ -88,7 +88,8 @@ class SemiRegular:
     method_used : {"keep", "subdivide", "remesh"}
         What was done (see :func:`semi_regular`).
     remesher : str or None
-        ``"instant"``, ``"pairing"`` or ``"instant+pairing"`` (some components fell back);
+        ``"instant"``, ``"hybrid"`` (lost parts patched), ``"pairing"``, or ``"instant+pairing"``
+        / ``"hybrid+pairing"`` (some components fell back);
         None unless ``method_used == "remesh"``.
     feature_angle : float or None
         Dihedral threshold of the feature lines (None: none tagged).
@@ -162,7 +163,8 @@ class SemiRegular:
         """Issue 15's measures (computed once): ``irregular`` (interior base vertices with
         valence ≠ 4), ``distance_mean`` / ``distance_max`` (two-sided scan ↔ fine distance over
         the bounding-box diagonal), ``folded`` (fraction of fine faces next to a face whose
-        normal differs by more than 120°), ``base_faces``, ``fine_faces``.
+        normal differs by more than 120°), ``folded_off_scan`` (the same, without the fine
+        folds over a fold of the scan itself), ``base_faces``, ``fine_faces``.
 
         Examples
         --------
@@ -589,6 +591,10 @@ def semi_regular(
         How a scan becomes a quad base. ``"instant"``: Instant Meshes' field-aligned quads
         (``pynanoinstantmeshes``), per component, repaired and checked
         (:mod:`mr.remesh.instant`); a component that fails falls back to pairing.
+        ``"hybrid"``: as ``"instant"``, but a component whose quads lose thin parts of it (a
+        tail, horns) keeps the quads elsewhere and gets those parts patched in with paired
+        scan triangles (see ``mr.remesh.instant.instant_base(patch=True)``: fewer irregular
+        vertices than pairing, worse fits of the patched thin parts; not the default).
         ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
         ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``.
     feature_angle : float or None, default 60
@@ -733,10 +739,13 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
             repairs.append(note)
         timings = dict(clean=t_clean, decimate=t_dec, pair=t_pair)
     else:
+        used = "instant"
         n_base = max(1, target_faces / 4 ** levels)
         parts, failed, notes = instant.instant_base(
-            scan_mesh, n_base, crease_angle=feature_angle or 0.0)
+            scan_mesh, n_base, crease_angle=feature_angle or 0.0, patch=remesher == "hybrid")
         repairs += notes
+        if any(instant.PATCHED in note for note in notes):
+            used = "hybrid"
         for piece, share, why in failed:
             want = max(1, int(round(2 * share)))
             b, _, _, note = decimate_and_pair(piece, want if piece.n_faces > want else None,
@@ -747,7 +756,7 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
                 repairs.append(note)
             parts.append(b)
         if failed:
-            used = "instant+pairing" if len(failed) < len(parts) else "pairing"
+            used = f"{used}+pairing" if len(failed) < len(parts) else "pairing"
         base = _concat(parts)
         decimated = True
         timings = dict(clean=t_clean, remesh=time.perf_counter() - t1)
@@ -778,7 +787,10 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
     timings["project"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
     how = {"instant": "Instant Meshes' field-aligned quads", "pairing": "decimated and paired triangles",
-           "instant+pairing": "Instant Meshes' field-aligned quads (some components: paired triangles)"}[used]
+           "hybrid": "Instant Meshes' field-aligned quads, lost thin parts patched with paired triangles",
+           }.get(used.split("+")[0], used)
+    if used.endswith("+pairing"):
+        how += " (some components: paired triangles)"
     lines_txt = [
         f"remeshed: scan {scan_mesh.n_vertices} vertices / {scan_mesh.n_faces} triangles "
         f"({scan_mesh.n_components} component(s), {'closed' if scan_mesh.is_closed else 'open'}) -> base "

@@ -479,7 +479,8 @@ def repair_quads(q: Mesh, scan: Mesh):
     return q, notes, why
 
 
-def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces: int = 24):
+def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces: int = 24,
+                 patch: bool = False):
     """Quad base of a clean manifold triangle ``scan`` by Instant Meshes, component by component.
 
     Parameters
@@ -492,6 +493,14 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         Passed to :func:`instant_quads`.
     min_faces : int
         Components whose share is smaller are not remeshed (returned as failed).
+    patch : bool, default False
+        A component whose quads have its topology but lose parts of it (thin parts: tails,
+        horns) at every size tried gets those parts patched in with paired scan triangles
+        (:func:`mr.remesh.hybrid.patch_lost_parts`; its note then contains
+        :data:`PATCHED`) instead of failing. Off by default: the patched parts are fitted
+        less well than a paired base (on pymeshlab's cow: 18–21 % irregular vertices
+        instead of 57 %, but max distance 0.40–1.0 % instead of 0.25 % and 0.5–1.1 % folded
+        fine faces instead of 0.22 %).
 
     Returns
     -------
@@ -519,7 +528,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         if s < min_faces:
             failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)"))
             continue
-        why, tried = "", []
+        why, tried, partial = "", [], []
         for scale in RETRY_SCALES:
             try:
                 raw = instant_quads(piece, int(round(s * scale)), crease_angle=crease_angle)
@@ -529,9 +538,16 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             q, n, why = repair_quads(raw, piece)
             if not why:
                 why = _coverage(q, piece)
+                if why:  # the right topology, parts of the scan lost: a patch may save it
+                    partial.append((q, n))
             if not why:
                 break
             tried.append(f"x{scale:g}: {why}")
+        if why and partial and patch:
+            q, n, patched = _patched(partial, piece, s)
+            if q is not None:
+                why, scale = "", 1
+                n = n + [patched]
         if why:
             failed.append((piece, s, "Instant Meshes' quads have " + "; ".join(tried) if tried else why))
             continue
@@ -547,6 +563,37 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
 #: (thin parts of a scan survive at finer resolutions; whether a given size keeps a hole or a
 #: thin part is erratic, so a size between two failed ones is tried before a much finer one).
 RETRY_SCALES = (1.0, 1.3, 1.15, 1.7)
+
+
+#: Marks the note of a component whose lost parts were patched (see ``instant_base(patch=True)``).
+PATCHED = "patched with paired scan triangles"
+
+#: ``(far, reach)`` of :func:`mr.remesh.hybrid.patch_lost_parts`, tried in order: cut only
+#: around what is clearly lost first (fewer paired faces), then wider.
+PATCH_SETTINGS = ((1.0, 1.5), (0.5, 1.0))
+
+
+def _patched(partial, scan: Mesh, faces: float):
+    """The best hybrid base over Instant Meshes results that lost parts of ``scan``
+    (fewest irregular vertices, plus half the relative miss of ``faces`` quads; a triangle
+    counts as 3/4 of a quad, the share of the fine quads it makes): ``(mesh, notes, what)``,
+    or ``(None, [], why)``."""
+    from .hybrid import patch_lost_parts
+    from .quality import irregular_fraction
+
+    best, why = None, ""
+    for q, notes in partial:  # a few candidate sizes
+        for far, reach in PATCH_SETTINGS:
+            b, what = patch_lost_parts(q, scan, far=far, reach=reach)
+            if b is None:
+                why = what
+                continue
+            score = irregular_fraction(b) + 0.5 * abs(b.n_corners / 4 / faces - 1)
+            if best is None or score < best[0]:
+                best = (score, b, notes, what)
+    if best is None:
+        return None, [], why
+    return best[1], best[2], f"{best[3]} ({PATCHED})"
 
 
 def _coverage(q: Mesh, scan: Mesh) -> str:

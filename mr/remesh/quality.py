@@ -5,7 +5,10 @@
 - :func:`two_sided_distance`: scan → fine surface and fine → scan, relative to the scan's
   bounding-box diagonal;
 - :func:`fold_fraction`: fine faces with a neighbour across an edge whose normal differs by
-  more than ``angle`` degrees (a crumpled or folded surface).
+  more than ``angle`` degrees (a crumpled or folded surface);
+- :func:`folds_off_scan_folds`: the same, counting only fine folds that are not over a fold
+  of the scan itself (a scan with edges sharper than ``angle`` — a thin wing, a low-poly leg —
+  has folds a faithful fine mesh copies; :func:`fold_fraction` counts those too).
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ from ._project import closest_points
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
-__all__ = ["irregular_fraction", "fold_fraction", "folded_faces", "two_sided_distance", "quality"]
+__all__ = ["irregular_fraction", "fold_fraction", "folded_faces", "folds_off_scan_folds",
+           "two_sided_distance", "quality"]
 
 
 def irregular_fraction(mesh: Mesh) -> float:
@@ -94,6 +98,44 @@ def fold_fraction(mesh: Mesh, angle: float = 120.0) -> float:
     return float(f.mean()) if f.size else 0.0
 
 
+def folds_off_scan_folds(scan: Mesh, fine: Mesh, angle: float = 120.0) -> float:
+    """Fraction of the fine faces that are folded (:func:`folded_faces`) away from the scan's
+    own folds.
+
+    A folded fine face is over a fold of the scan when its centroid's closest scan triangle
+    shares a vertex with a folded scan triangle (the scan's fold, within one ring of scan
+    triangles). Those are copies of the scan's sharp edges; the rest are folds the remesh
+    made. The denominator is all fine faces, as in :func:`fold_fraction`, so the two compare.
+
+    Parameters
+    ----------
+    scan : Mesh
+        Triangle surface.
+    fine : Mesh
+    angle : float, default 120
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh.quality import folds_off_scan_folds
+    >>> c = mr.shapes.cube()
+    >>> folds_off_scan_folds(c.triangulate(), mr.catmull_clark(c))
+    0.0
+    """
+    f = folded_faces(fine, angle)
+    if not f.any():
+        return 0.0
+    tri = scan if _is_tri(scan) else scan.triangulate()
+    near = np.zeros(tri.n_vertices, bool)
+    near[tri.faces[folded_faces(tri, angle)].ravel()] = True
+    cells, _ = closest_points(tri, fine.face_centroids()[f])
+    return float(np.sum(~near[tri.faces[cells]].any(axis=1))) / f.size
+
+
 def two_sided_distance(scan: Mesh, fine: Mesh) -> dict:
     """Distances between two surfaces, both ways, relative to ``scan``'s bounding-box diagonal.
 
@@ -142,7 +184,9 @@ def _is_tri(m: Mesh) -> bool:
 
 def quality(scan: Mesh, base: Mesh, fine: Mesh, *, fold_angle: float = 120.0) -> dict:
     """All of issue 15's measures in one dict: ``irregular`` (base), ``distance_mean``,
-    ``distance_max`` (two-sided, relative), ``folded`` (fraction of fine faces), counts.
+    ``distance_max`` (two-sided, relative), ``folded`` (fraction of fine faces),
+    ``folded_off_scan`` (folded fine faces not over a fold of the scan,
+    :func:`folds_off_scan_folds`), counts.
 
     Examples
     --------
@@ -158,4 +202,5 @@ def quality(scan: Mesh, base: Mesh, fine: Mesh, *, fold_angle: float = 120.0) ->
         base_faces=int(base.n_faces), fine_faces=int(fine.n_faces),
         irregular=irregular_fraction(base), distance_mean=d["mean"], distance_max=d["max"],
         folded=fold_fraction(fine, fold_angle),
+        folded_off_scan=folds_off_scan_folds(scan, fine, fold_angle),
     )

@@ -1,0 +1,288 @@
+"""Hybrid bases: Instant Meshes' quads where they cover the scan, paired triangles where not.
+
+Instant Meshes extracts quads of one size. A part of a scan thinner than that size (a cow's
+tail and horns at 1250 base quads) has no room for a ring of quads, and the extraction
+detaches it or drops it; finer sizes lose it too. Decimate-and-pair adapts its triangle
+sizes and keeps such parts, at the price of 40–60 % irregular vertices everywhere.
+:func:`patch_lost_parts` keeps both where each is good: the quads far from the lost parts
+stay, the quads near them are cut away, and every hole that leaves is filled with the scan's
+own triangles beyond it (joined to the hole's rim by a strip of triangles), decimated to the
+base's density with the rim fixed and paired into quads. Irregular vertices stay confined
+to the patched parts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import face_vector_areas
+from ..mesh import Mesh
+from ._project import closest_on_lines, closest_points, maybe_far
+
+__all__ = ["patch_lost_parts", "zip_loops"]
+
+
+def _median_edge(m: Mesh) -> float:
+    X, E = m.vertices, m.edges
+    return float(np.median(np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)))
+
+
+def zip_loops(A, B) -> np.ndarray:
+    """Triangles of the strip between two closed polylines running the same way round.
+
+    Both loops are parameterised by arc length from their closest pair of points; the
+    strip advances on whichever loop's next edge midpoint comes first, so the triangles
+    follow both loops without crossing. The strip traverses ``A`` in its own direction and
+    ``B`` backwards, which is how a strip between a rim ``A`` (seen from the hole) and the
+    rim ``B`` of a patch inside it must run to be oriented like both.
+
+    Parameters
+    ----------
+    A : (p, 3) float
+        First loop, p >= 2.
+    B : (q, 3) float
+        Second loop, q >= 2.
+
+    Returns
+    -------
+    (p + q, 3) int
+        Triangles; indices ``0 .. p-1`` are ``A``'s points, ``p .. p+q-1`` are ``B``'s.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    >>> A = np.stack([np.cos(t), np.sin(t), 0 * t], 1)
+    >>> T = zip_loops(A, 0.5 * A[::2])
+    >>> T.shape, sorted(set(T.ravel().tolist())) == list(range(12))
+    ((12, 3), True)
+    """
+    A = np.asarray(A, np.float64)
+    B = np.asarray(B, np.float64)
+    p, q = len(A), len(B)
+    j0 = int(np.argmin(np.linalg.norm(B - A[0], axis=1)))
+    rb = np.roll(np.arange(q), -j0)
+    Bs = B[rb]
+
+    def params(P):
+        seg = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)
+        t = np.concatenate([[0.0], np.cumsum(seg)])
+        return t / max(t[-1], 1e-300)
+
+    tA, tB = params(A), params(Bs)
+    keys = np.concatenate([0.5 * (tA[:-1] + tA[1:]), 0.5 * (tB[:-1] + tB[1:])])
+    order = np.argsort(keys, kind="stable")
+    on_a = order < p
+    i = np.cumsum(on_a) - on_a
+    j = np.cumsum(~on_a) - ~on_a
+    a0, a1 = i % p, (i + 1) % p
+    b0, b1 = p + rb[j % q], p + rb[(j + 1) % q]
+    return np.where(on_a[:, None], np.stack([a0, a1, b0], 1), np.stack([a0, b1, b0], 1))
+
+
+def _face_components(m: Mesh) -> np.ndarray:
+    """Label of every face: its edge-connected component (through manifold edges)."""
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    ec = m.edge_corners
+    two = ec[:, 1] >= 0
+    f1, f2 = m.corner_face[ec[two, 0]], m.corner_face[ec[two, 1]]
+    g = sp.csr_array((np.ones(f1.size), (f1, f2)), shape=(m.n_faces, m.n_faces))
+    return csgraph.connected_components(g, directed=False)[1]
+
+
+def _decimate_keeping_rim(V, T, triangles: int):
+    """Quadric decimation of the triangles ``T`` over ``V`` with the boundary vertices kept
+    exactly; None if pymeshlab moved one or the result is not manifold."""
+    import pymeshlab
+    from scipy.spatial import cKDTree
+
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=V, face_matrix=T.astype(np.int32)))
+    if triangles < len(T):
+        ms.meshing_decimation_quadric_edge_collapse(
+            targetfacenum=int(triangles), preserveboundary=True, boundaryweight=10.0,
+            preservetopology=True, autoclean=True)
+    m = ms.current_mesh()
+    out = Mesh(m.vertex_matrix(), m.face_matrix(), validate=False)
+    if out.n_faces == 0 or not out.is_manifold:
+        return None
+    before = Mesh(V, T, validate=False)
+    rim_in = V[before.is_boundary_vertex]
+    rim_out = out.is_boundary_vertex
+    d, _ = cKDTree(rim_in).query(out.vertices[rim_out])
+    if rim_out.sum() != len(rim_in) or d.max() > 1e-9 * max(before.bbox_diagonal, 1e-300):
+        return None
+    return out
+
+
+def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.5, sharp: bool = True):
+    """``q`` with the parts of ``scan`` it lost patched in with paired scan triangles.
+
+    Parameters
+    ----------
+    q : Mesh
+        A checked quad mesh of the connected ``scan`` (same topology) that misses parts of
+        it: scan vertices farther than ``far`` median edge lengths of ``q`` from it.
+    scan : Mesh
+        One connected, manifold, coherently oriented triangle component.
+    reach : float, default 1.5
+        Faces of ``q`` whose centroid is within this many edge lengths of a lost scan
+        vertex are cut away (and the polygons ``q``'s repair filled holes with).
+    far : float, default 0.5
+        Scan vertices farther than this many edge lengths from ``q`` are lost.
+
+    Returns
+    -------
+    mesh : Mesh or None
+        The hybrid base (``q``'s kept faces first, then the patches), or None if no patch
+        fits (the caller falls back).
+    why : str
+        What was patched, or why nothing could be.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh.hybrid import patch_lost_parts
+    >>> c = mr.shapes.cube()
+    >>> patch_lost_parts(c, c.triangulate())
+    (None, 'nothing lost')
+    """
+    from scipy.spatial import cKDTree
+
+    from . import instant
+    from .pairing import pair_triangles
+
+    h = _median_edge(q)
+    tri = q.triangulate()
+    check = maybe_far(tri, scan.vertices, far * h)
+    _, p = closest_points(tri, scan.vertices[check])
+    lost = check[np.linalg.norm(p - scan.vertices[check], axis=1) > far * h]
+    if lost.size and sharp:
+        # rims sharper than a fold (thin ears, fins) are thinner than a quad: quads wrap
+        # across them and crumple when fitted, so they are patched with the lost parts
+        from .quality import folded_faces
+        lost = np.union1d(lost, scan.faces[folded_faces(scan)].ravel())
+    if lost.size == 0:
+        return None, "nothing lost"
+    dc, _ = cKDTree(scan.vertices[lost]).query(q.face_centroids(), distance_upper_bound=reach * h)
+    cut = np.isfinite(dc) | (q.face_sizes > 4)
+    notes = []
+    kept, why = instant._manifold(instant._keep_faces(q, ~cut), scan, notes, fill=False)
+    if why or kept.n_faces == 0:
+        return None, f"the quads left after the cut have {why or 'no faces'}"
+    loops = instant.boundary_loops(kept)
+    if not loops:
+        return None, "the cut left no hole"
+    if scan.boundary_edges.size:  # the scan's own rims are not holes to patch
+        be = scan.edges[scan.boundary_edges]
+        keep = []
+        for loop in loops:  # a Python loop over the few boundary loops
+            P = kept.vertices[loop]
+            if np.median(np.linalg.norm(closest_on_lines(scan.vertices, be, P) - P, axis=1)) > 0.75 * h:
+                keep.append(loop)
+        loops = keep
+        if not loops:
+            return None, "the cut left no hole"
+    # the scan faces beyond the holes: their closest point on the kept quads is on a hole's rim
+    hole_edges = np.concatenate([np.stack([l, np.roll(l, -1)], 1) for l in map(np.asarray, loops)])
+    C = scan.face_centroids()
+    _, P = closest_points(kept.triangulate(), C)
+    R = closest_on_lines(kept.vertices, hole_edges, C)
+    d_surface, d_rim = np.linalg.norm(P - C, axis=1), np.linalg.norm(R - C, axis=1)
+    beyond = d_rim <= d_surface + 1e-9 * h
+    # islands of covered faces inside a patch belong to the patch
+    lab = _face_components(instant._keep_faces(scan, ~beyond)) if (~beyond).any() else np.zeros(0, np.int64)
+    if lab.size:
+        main = np.argmax(np.bincount(lab))
+        covered = np.flatnonzero(~beyond)
+        beyond[covered[lab != main]] = True
+    if not beyond.any():
+        return None, "no scan faces beyond the holes"
+    for _ in range(4):
+        # a patch touching itself at a vertex (a bowtie) takes in the faces around it
+        patch_faces = scan.faces[beyond]
+        patch = Mesh(scan.vertices, patch_faces, validate=False)
+        bad = patch.nonmanifold_vertices
+        if bad.size == 0:
+            break
+        beyond |= np.isin(scan.faces, bad).any(axis=1)
+    if not patch.is_manifold:
+        return None, "the scan beyond the holes is not a manifold patch"
+    # every rim of the patch belongs to the hole nearest to it; where two rims claim one
+    # hole the smaller piece goes back (scan faces just outside a rim, which the kept quads
+    # cover); a hole no rim claims is closed by a fan of its own rim
+    hole_id = np.repeat(np.arange(len(loops)), [len(l) for l in loops])
+    for _ in range(4):
+        piece = _face_components(patch)
+        rims = instant.boundary_loops(patch)
+        if rims is None:
+            return None, "the scan beyond the holes has a non-manifold rim"
+        rim_v = np.concatenate([np.asarray(r, np.int64) for r in rims])
+        rim_of = np.repeat(np.arange(len(rims)), [len(r) for r in rims])
+        _, seg = closest_on_lines(kept.vertices, hole_edges, scan.vertices[rim_v], return_segments=True)
+        votes = np.zeros((len(rims), len(loops)))
+        np.add.at(votes, (rim_of, hole_id[seg]), 1.0)
+        claim = np.argmax(votes, axis=1)
+        if np.unique(claim).size == claim.size:
+            break
+        # the piece of every rim: the face of its first vertex's boundary edge
+        vf = np.zeros(scan.n_vertices, np.int64)
+        vf[patch.faces.ravel()] = np.repeat(np.arange(patch.n_faces), 3)
+        rim_piece = piece[vf[rim_v[np.r_[0, np.cumsum([len(r) for r in rims])[:-1]]]]]
+        size = np.bincount(piece)
+        dup = np.flatnonzero(np.bincount(claim, minlength=len(loops)) > 1)
+        drop = []
+        for hole in dup:  # the few holes claimed twice
+            rs = np.flatnonzero(claim == hole)
+            pcs = rim_piece[rs]
+            drop += pcs[np.argsort(size[pcs])[:-1]].tolist()
+        keep = ~np.isin(piece, drop)
+        if not keep.any():
+            return None, "no scan faces beyond the holes"
+        patch = Mesh(scan.vertices, patch.faces[keep], validate=False)
+    else:
+        return None, "the holes and the patch rims do not pair up"
+    patch_faces = patch.faces
+    n_kept = kept.n_vertices
+    V = np.vstack([kept.vertices, scan.vertices])
+    strips = []
+    rim_for = dict(zip(claim.tolist(), range(len(rims))))
+    for i, loop in enumerate(loops):  # the few holes
+        a = np.asarray(loop[::-1], np.int64)  # the hole's rim, seen from the hole
+        if i not in rim_for:
+            strips.append(np.stack([np.full(len(a) - 2, a[0]), a[1:-1], a[2:]], 1))
+            continue
+        b = np.asarray(rims[rim_for[i]], np.int64)
+        T = zip_loops(V[a], scan.vertices[b])
+        ids = np.concatenate([a, n_kept + b])
+        strips.append(ids[T])
+    T = np.vstack(strips + [patch_faces + n_kept])
+    used, inv = np.unique(T, return_inverse=True)
+    T = inv.reshape(-1, 3)
+    cap = Mesh(V[used], T, validate=False)
+    if not (cap.is_manifold and cap.is_consistently_oriented):
+        return None, "the strips between the holes and the patches fold"
+    quad_area = np.linalg.norm(face_vector_areas(q), axis=1).sum() / q.n_faces
+    want = max(len(loops), int(round(2 * np.linalg.norm(face_vector_areas(cap), axis=1).sum() / quad_area)))
+    dec = _decimate_keeping_rim(cap.vertices, cap.faces, want)
+    if dec is None:
+        return None, "the patches could not be decimated with their rims kept"
+    paired = pair_triangles(dec)
+    # glue: the patches' rim vertices are the kept quads' hole vertices
+    hole_v = np.concatenate([np.asarray(l, np.int64) for l in loops])
+    _, k = cKDTree(kept.vertices[hole_v]).query(paired.vertices)
+    rim = paired.is_boundary_vertex
+    new_id = np.full(paired.n_vertices, -1, np.int64)
+    new_id[rim] = hole_v[k[rim]]
+    new_id[~rim] = n_kept + np.arange(int((~rim).sum()))
+    Vb = np.vstack([kept.vertices, paired.vertices[~rim]])
+    idx = np.concatenate([kept.face_indices, new_id[paired.face_indices]])
+    off = np.concatenate([kept.face_offsets, kept.face_offsets[-1] + paired.face_offsets[1:]])
+    base = Mesh.from_flat(Vb, idx, off, validate=False)
+    why = instant.check_against(base, scan) or instant._coverage(base, scan)
+    if why:
+        return None, f"the patched quads have {why}"
+    return base, (f"{lost.size} scan vertices Instant Meshes lost: {int(cut.sum())} quads near them cut, "
+                  f"{len(loops)} hole(s) filled with {paired.n_faces} faces")
