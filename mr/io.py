@@ -159,8 +159,11 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
 
 _WS = np.zeros(256, bool)
 _WS[[9, 10, 11, 12, 13, 32]] = True  # the bytes that bytes.split() treats as whitespace
+_BLANKS = bytes.maketrans(b"\t\r\v\f", b"    ")
 _POW10 = np.array([float(10**k) for k in range(23)])  # 10**0 .. 10**22: all exact doubles
-_FAST_WIDTH = 24  # longest word tried on the exact fast float path (a 19-digit mantissa with sign, point and exponent)
+# longest word tried on the exact fast float path: longer words almost always hold more than the
+# 15-16 significant digits that fit in 2**53 (17-digit repr output), so trying them costs time for nothing
+_FAST_WIDTH = 18
 _MAX_WORD = 400  # longer words are not numbers (keeps the character matrices small on garbage)
 
 
@@ -206,6 +209,8 @@ class _Words:
         data.decode("utf-8", errors="strict")  # validation only; the parse stays on bytes
         if b"#" in data:
             data = re.sub(rb"#[^\n]*", b"", data)  # comments run to the end of their line
+        if b"\r" in data or b"\t" in data:
+            data = data.translate(_BLANKS)  # CRLF and tabs: one byte-table pass, then the fast space test
         if continuation and b"\\" in data:
             data = re.sub(rb"\\[ \t\r\v\f]*\n", b" ", data)
         # zero padding lets _char_matrix read any word's first _MAX_WORD bytes as one window
