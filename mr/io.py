@@ -7,16 +7,18 @@ Which library does what, and why (measured on pyvista 0.49 / VTK 9.7 and pymeshl
   on unit data, which breaks mr's 1e-12 round trips), and pymeshlab splits polygons into
   triangles with faux edges and rotates each polygon's first vertex. We write binary
   little-endian PLY with ``double`` coordinates and parse PLY with numpy; the one case the numpy
-  parser does not vectorize (binary PLY with faces of mixed sizes or extra face properties) is
-  read through pymeshlab, whose coordinates are exact doubles.
+  parser does not vectorize (binary PLY with list properties other than the faces' index list)
+  is read through pymeshlab, whose coordinates are exact doubles.
 * **OBJ**: VTK's reader splits vertices at texture seams (pymeshlab's textured bunny: 29,997
   points instead of 5,051) and its writer prints 15 significant digits. We parse and write OBJ
   with numpy (17 digits, exact round trip), ignoring texture and normal indices.
 * **OFF**: pyvista has no OFF reader and pymeshlab's OFF import crashed (``std::bad_alloc``) on a
   3-face polygon file; we parse and write OFF with numpy.
 
-Parsing is vectorized: the whole file is split into tokens once and faces are recovered from
-token positions, with no Python loop per face or vertex.
+Parsing is vectorized, with no Python loop per line, face or vertex. Text files are read as
+bytes: numpy finds every word's byte range in a few passes, lines are told apart by their first
+word, and numbers are decoded from a character matrix of the words they need (floats exactly:
+see :func:`_parse_floats`). Binary PLY is read with ``np.frombuffer``.
 """
 
 from __future__ import annotations
@@ -666,10 +668,14 @@ def _read_ply(path: Path):
                 creases["edge"] = (np.stack([arr["vertex1"], arr["vertex2"]], 1).astype(np.int64),
                                    arr["crease"].astype(np.float64))
             continue
-        if name != "face" or len(props) != 1:
-            return (*_read_ply_pymeshlab(path), None)  # lists elsewhere or extra face properties (no creases)
-        _, (_, ct, it) = props[0]
-        idx, offsets, pos = _binary_face_lists(raw, pos, count, np.dtype(order + ct), np.dtype(order + it))
+        lists = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
+        if name != "face" or len(lists) != 1:
+            return (*_read_ply_pymeshlab(path), None)  # lists elsewhere, or several per face (no creases)
+        # fixed-size face properties around the index list (flags, quality, ...) are skipped
+        pre = sum(np.dtype(t).itemsize for _, t in props[: lists[0]])
+        post = sum(np.dtype(t).itemsize for _, t in props[lists[0] + 1 :])
+        _, (_, ct, it) = props[lists[0]]
+        idx, offsets, pos = _binary_face_lists(raw, pos, count, np.dtype(order + ct), np.dtype(order + it), pre, post)
     if verts is None:
         raise MeshFileError("no vertex data")
     return verts, idx, offsets, _crease_spec(creases)
@@ -687,8 +693,9 @@ def _crease_spec(creases):
     return spec
 
 
-def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dtype):
-    """Decode ``count`` binary records [k, i_0 .. i_k-1] starting at byte ``pos``.
+def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dtype, pre: int = 0, post: int = 0):
+    """Decode ``count`` binary records [k, i_0 .. i_k-1] starting at byte ``pos``, each with
+    ``pre`` bytes of other properties before the list and ``post`` bytes after it.
 
     A record's position depends on all earlier sizes, so we walk *runs* of equal size: assume
     every following record has the current size k, check the predicted count bytes in one
@@ -700,16 +707,16 @@ def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dt
     done = 0
     window = 4096  # records checked per step; grows while runs are long, so work stays linear
     while done < count:  # one iteration per run of equal face sizes
-        if pos + ct.itemsize > len(raw):
+        if pos + pre + ct.itemsize > len(raw):
             raise MeshFileError(f"truncated: face {done} of {count} is missing")
-        k = int(np.frombuffer(raw, ct, 1, pos)[0])
+        k = int(np.frombuffer(raw, ct, 1, pos + pre)[0])
         if k < 3:
             raise MeshFileError(f"face {done} has {k} vertices")
-        rec = ct.itemsize + k * it.itemsize
+        rec = pre + ct.itemsize + k * it.itemsize + post
         fit = min(count - done, (len(raw) - pos) // rec, window)
         if fit == 0:
             raise MeshFileError(f"truncated: face {done} of {count} is cut off")
-        heads = pos + rec * np.arange(fit)
+        heads = pos + pre + rec * np.arange(fit)
         cnt = data[(heads[:, None] + np.arange(ct.itemsize)).reshape(-1)].view(ct).reshape(-1)
         bad = np.flatnonzero(cnt != k)
         run = int(bad[0]) if bad.size else fit
@@ -721,7 +728,8 @@ def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dt
         done += run
     idx_parts = []
     for k, start, run in zip(sizes_runs, starts_runs, lens_runs):
-        rec = np.dtype([("n", ct), ("i", it, (k,))])
+        rec = np.dtype({"names": ["i"], "formats": [(it, (k,))], "offsets": [pre + ct.itemsize],
+                        "itemsize": pre + ct.itemsize + k * it.itemsize + post})
         idx_parts.append(np.frombuffer(raw, rec, run, start)["i"].astype(np.int64).reshape(-1))
     sizes = np.repeat(np.asarray(sizes_runs, np.int64), lens_runs)
     offsets = np.zeros(count + 1, np.int64)

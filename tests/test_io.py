@@ -270,3 +270,30 @@ def test_malformed_text_names_the_item(tmp_path, name, text, match):
     p.write_text(text)
     with pytest.raises(mr.MeshFileError, match=match):
         mr.read_mesh(p)
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_binary_ply_face_properties_around_the_list(tmp_path, order):
+    # scanner PLYs (pymeshlab's range maps) carry per-face flags and quality next to the list
+    faces = [[0, 1, 2], [0, 2, 3, 4], [1, 2, 3], [4, 3, 2, 1, 0], [0, 1, 2]]
+    v = np.random.default_rng(2).random((5, 3))
+    fmt = "binary_little_endian" if order == "<" else "binary_big_endian"
+    head = (f"ply\nformat {fmt} 1.0\nelement camera 1\nproperty float view_px\nproperty int w\n"
+            "element vertex 5\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\n"
+            "element face 5\nproperty short tag\nproperty list uchar int vertex_indices\n"
+            "property int flags\nproperty float quality\nend_header\n").encode()
+    body = np.array([1.5], order + "f4").tobytes() + np.array([7], order + "i4").tobytes()
+    vrec = np.zeros(5, [("p", order + "f8", (3,)), ("r", "u1")])
+    vrec["p"] = v
+    body += vrec.tobytes()
+    for k, f in enumerate(faces):
+        body += (np.array([k], order + "i2").tobytes() + bytes([len(f)]) + np.array(f, order + "i4").tobytes()
+                 + np.array([99], order + "i4").tobytes() + np.array([0.5], order + "f4").tobytes())
+    p = tmp_path / "scan.ply"
+    p.write_bytes(head + body)
+    m = mr.read_mesh(p)
+    np.testing.assert_array_equal(m.vertices, v)
+    assert m.face_list() == faces
+    p.write_bytes(head + body[:-3])
+    with pytest.raises(mr.MeshFileError, match="truncated"):
+        mr.read_mesh(p)
