@@ -297,3 +297,20 @@ def test_binary_ply_face_properties_around_the_list(tmp_path, order):
     p.write_bytes(head + body[:-3])
     with pytest.raises(mr.MeshFileError, match="truncated"):
         mr.read_mesh(p)
+
+
+def test_eisel_lemire_matches_python_float():
+    from mr import io
+
+    rng = np.random.default_rng(11)
+    w = rng.integers(1, 10**19, 60000, dtype=np.uint64)
+    w[:20000] = rng.integers(2**53, 10**17, 20000, dtype=np.uint64)  # 17-digit repr mantissas
+    q = rng.integers(-330, 300, w.size)
+    q[:20000] = rng.integers(-25, 25, 20000)
+    ties = np.array([2**53 + 1, 2**53 + 3, 2**54 + 2, 2**63 + 2**10, 18014398509481985], np.uint64)
+    w = np.concatenate([w, ties, ties])
+    q = np.concatenate([q, np.zeros(ties.size, np.int64), np.full(ties.size, 1)])
+    got, ok = io._eisel_lemire(w, q)
+    want = np.array([float(f"{int(a)}e{int(b)}") for a, b in zip(w, q)])
+    assert ok.mean() > 0.9
+    np.testing.assert_array_equal(_bits(got[ok]), _bits(want[ok]))
