@@ -529,9 +529,10 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)"))
             continue
         why, tried, partial = "", [], []
+        field_mesh = _field_input(piece, s)
         for scale in RETRY_SCALES:
             try:
-                raw = instant_quads(piece, int(round(s * scale)), crease_angle=crease_angle)
+                raw = instant_quads(field_mesh, int(round(s * scale)), crease_angle=crease_angle)
             except Exception as exc:  # the binding raises RuntimeError and others
                 why = f"Instant Meshes failed ({type(exc).__name__}: {exc})"
                 continue
@@ -563,6 +564,46 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
 #: (thin parts of a scan survive at finer resolutions; whether a given size keeps a hole or a
 #: thin part is erratic, so a size between two failed ones is tried before a much finer one).
 RETRY_SCALES = (1.0, 1.3, 1.15, 1.7)
+
+
+#: Input vertices per output quad Instant Meshes is given at most (see :func:`_field_input`).
+INPUT_PER_QUAD = 12
+
+
+def _field_input(scan: Mesh, faces: float) -> Mesh:
+    """``scan``, or a vertex-clustered copy of it with about ``INPUT_PER_QUAD`` vertices per
+    wanted quad if it has many more.
+
+    Instant Meshes' time grows with its input (0.8 s for pymeshlab's 28k-vertex bunny) while
+    its fields need only a few samples per output vertex; the quads it returns are checked
+    against, and fitted to, the full scan. The clustering (vertices in one cell of a grid
+    merged at their mean, collapsed and repeated triangles dropped) is deterministic and
+    may pinch the copy; Instant Meshes takes any triangle soup, so the copy is not repaired.
+    """
+    want = INPUT_PER_QUAD * faces
+    if scan.n_vertices <= 1.5 * want:
+        return scan
+    area = float(np.linalg.norm(face_vector_areas(scan), axis=1).sum())
+    X = scan.vertices
+    # a cell of a surface of this area holds about one vertex in ~1.5 cells of a grid
+    cell = np.sqrt(area / want) / 1.2
+    g = np.floor((X - X.min(axis=0)) / cell).astype(np.int64)
+    dims = g.max(axis=0) + 1
+    _, label = np.unique((g[:, 0] * dims[1] + g[:, 1]) * dims[2] + g[:, 2], return_inverse=True)
+    label = label.reshape(-1)
+    n = int(label.max()) + 1
+    V = np.zeros((n, 3))
+    np.add.at(V, label, X)
+    V /= np.bincount(label, minlength=n)[:, None]
+    F = label[scan.faces]
+    F = F[(F[:, 0] != F[:, 1]) & (F[:, 1] != F[:, 2]) & (F[:, 2] != F[:, 0])]
+    S = np.sort(F, axis=1)
+    _, first = np.unique((S[:, 0] * n + S[:, 1]) * n + S[:, 2], return_index=True)
+    F = F[np.sort(first)]
+    if len(F) < 4 * faces:
+        return scan
+    used, inv = np.unique(F, return_inverse=True)
+    return Mesh(V[used], inv.reshape(-1, 3), validate=False)
 
 
 #: Marks the note of a component whose lost parts were patched (see ``instant_base(patch=True)``).
