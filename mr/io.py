@@ -316,6 +316,20 @@ def _parse_ints(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     return values, (int(bad[0]) if bad.size else -1)
 
 
+def _running_or(mask: np.ndarray) -> np.ndarray:
+    """``np.logical_or.accumulate(mask, axis=0)`` for a (W, n) mask, row by row: several times
+    faster than the ufunc's accumulate along axis 0 for these short, wide matrices."""
+    out = mask.copy()
+    for j in range(1, out.shape[0]):
+        np.logical_or(out[j - 1], out[j], out=out[j])
+    return out
+
+
+def _count(mask: np.ndarray) -> np.ndarray:
+    """Number of set entries in each column of a (W, n) mask (W < 256)."""
+    return np.add.reduce(mask.view(np.uint8), axis=0, dtype=np.uint8).astype(np.int64)
+
+
 def _parse_floats(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     """Exact float64 values of the decimal numbers in the byte ranges ``buf[start:end]``.
 
@@ -348,23 +362,23 @@ def _parse_floats(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
         is_sign = (c == 43) | (c == 45)
         is_e = (c | np.uint8(32)) == 101  # e or E
         has_e = np.any(is_e, axis=0)
-        after_e = np.logical_or.accumulate(is_e, axis=0)
+        after_e = _running_or(is_e)
         mant = digit & ~after_e
-        n_mant = np.count_nonzero(mant, axis=0)
+        n_mant = _count(mant)
         allowed = digit | (is_dot & ~after_e) | is_e
         allowed[0] |= is_sign[0]
         allowed[1:] |= is_sign[1:] & is_e[:-1]
         ok = ~np.any(inside & ~allowed, axis=0)
-        ok &= (np.count_nonzero(is_dot, axis=0) <= 1) & (np.count_nonzero(is_e, axis=0) <= 1)
+        ok &= (_count(is_dot) <= 1) & (_count(is_e) <= 1)
         ok &= (n_mant >= 1) & (n_mant <= 19)
-        frac = np.count_nonzero(mant & np.logical_or.accumulate(is_dot, axis=0), axis=0)
+        frac = _count(mant & _running_or(is_dot))
         m = np.zeros(cand.size, np.uint64)
         for j in range(c.shape[0]):  # one numpy step per character column (at most 24)
             m = np.where(mant[j], m * np.uint64(10) + d[j], m)
         ex = -frac
         if np.any(has_e):
             expo = digit & after_e
-            n_exp = np.count_nonzero(expo, axis=0)
+            n_exp = _count(expo)
             ok &= ~has_e | ((n_exp >= 1) & (n_exp <= 4))
             e_val = np.zeros(cand.size, np.int64)
             for j in range(c.shape[0]):
