@@ -385,3 +385,21 @@ def test_patch_lost_parts_on_a_mesh_that_lost_nothing():
 
     sphere = mr.catmull_clark(mr.shapes.cube(), 2)
     assert patch_lost_parts(sphere, sphere.triangulate()) == (None, "nothing lost")
+
+
+def test_instant_meshes_input_is_clustered_deterministically():
+    from scipy.spatial import cKDTree
+
+    scan = mr.datasets.load_scan("bunny")  # 28k vertices: more than 12 per wanted quad
+    a = instant._field_input(scan, 1000)
+    b = instant._field_input(scan, 1000)
+    np.testing.assert_array_equal(a.vertices, b.vertices)
+    np.testing.assert_array_equal(a.faces, b.faces)
+    want = instant.INPUT_PER_QUAD * 1000
+    assert 0.5 * want < a.n_vertices < 2 * want
+    # every clustered vertex is a mean of nearby scan vertices: near the scan
+    h = np.sqrt(np.linalg.norm(mr.geometry.face_vector_areas(scan), axis=1).sum() / want)
+    d, _ = cKDTree(scan.vertices).query(a.vertices)
+    assert d.max() < 2 * h
+    # a scan with few vertices goes in as it is
+    assert instant._field_input(scan, 10_000) is scan
