@@ -283,8 +283,14 @@ def _first_bad(tokens: np.ndarray, dtype) -> int:
 def _char_columns(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     """:func:`_char_matrix` transposed to (W, n), so that the per-column steps and the
     reductions over a word's characters run along contiguous rows."""
-    chars, inside = _char_matrix(buf, start, end)
-    return np.ascontiguousarray(chars.T), np.ascontiguousarray(inside.T)
+    length = end - start
+    width = int(length.max()) if length.size else 0
+    inside = np.arange(width)[:, None] < length
+    chars = np.empty((width, start.size), np.uint8)
+    for j in range(width):  # one gather per character column (buf ends in _MAX_WORD zero bytes)
+        np.take(buf, start + j, out=chars[j])
+    chars *= inside
+    return chars, inside
 
 
 def _parse_ints(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
@@ -533,34 +539,26 @@ def _read_obj(data: bytes):
     if w.size == 0:
         raise MeshFileError("no vertices")
     heads = w.heads  # first word of each non-empty line: its keyword
-    lid = np.repeat(np.arange(heads.size), _line_lengths(heads, w.size))  # line (non-empty lines) of every word
-    key = np.where(w.end[heads] - w.start[heads] == 1, w.buf[w.start[heads]], 0)
-    is_head = np.zeros(w.size, bool)
-    is_head[heads] = True
-    is_vhead = np.zeros(w.size, bool)
-    is_vhead[heads[key == ord("v")]] = True
-    nv = int(np.count_nonzero(key == ord("v")))
+    n_words = _line_lengths(heads, w.size)
+    key = w.buf[w.start[heads]]  # (a copy) first byte of each line's keyword
+    key[w.end[heads] - w.start[heads] != 1] = 0  # only one-letter keywords matter: v and f
+    vl = np.flatnonzero(key == ord("v"))  # the 'v' lines, as indices of non-empty lines
+    nv = vl.size
     if nv == 0:
         raise MeshFileError("no 'v' lines")
-    vtok = (key[lid] == ord("v")) & ~is_head
-    v_before = np.cumsum(is_vhead)  # 'v' lines up to each word
-    vid = v_before[vtok] - 1  # vertex (0-based) of every coordinate word
-    counts = np.bincount(vid, minlength=nv)
+    counts = n_words[vl] - 1
     if np.any(counts < 3):
         bad = int(np.flatnonzero(counts < 3)[0])
         raise MeshFileError(f"vertex {bad} has {counts[bad]} coordinates; expected 3 (truncated or malformed 'v' line)")
     # a vertex line is "v x y z [w | r g b]"; keep the first three numbers
-    sel = np.flatnonzero(vtok)
-    if np.any(counts > 3):
-        sel = sel[sel - heads[lid[sel]] <= 3]
-    verts = _floats(w, sel, "vertex", 3).reshape(-1, 3)
-    corners = np.flatnonzero((key[lid] == ord("f")) & ~is_head)
-    if corners.size == 0:
+    verts = _floats(w, (heads[vl][:, None] + np.arange(1, 4)).reshape(-1), "vertex", 3).reshape(-1, 3)
+    fl = np.flatnonzero((key == ord("f")) & (n_words > 1))  # 'f' lines with at least one corner
+    if fl.size == 0:
         return verts, np.zeros(0, np.int64), np.zeros(1, np.int64)
-    face_line = lid[corners]
-    new_face = np.ones(corners.size, bool)
-    new_face[1:] = face_line[1:] != face_line[:-1]
-    offsets = np.append(np.flatnonzero(new_face), corners.size).astype(np.int64)
+    sizes = n_words[fl] - 1
+    offsets = np.zeros(fl.size + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    corners = np.repeat(heads[fl] + 1 - offsets[:-1], sizes) + np.arange(offsets[-1])
     # "i/t/n" -> i: the index ends at the corner's first slash
     start, end = w.start[corners], w.end[corners]
     slash = np.flatnonzero(w.buf == ord("/")) if b"/" in data else np.zeros(0, np.int64)
@@ -576,7 +574,11 @@ def _read_obj(data: bytes):
         f = int(np.searchsorted(offsets, int(np.flatnonzero(idx == 0)[0]), side="right") - 1)
         raise MeshFileError(f"face {f} uses vertex index 0; OBJ indices start at 1")
     # negative indices are relative to the vertices defined before the face
-    idx = np.where(idx < 0, v_before[corners] + idx, idx - 1)
+    if np.any(idx < 0):
+        v_before = np.repeat(np.searchsorted(vl, fl), sizes)  # 'v' lines before each corner's face
+        idx = np.where(idx < 0, v_before + idx, idx - 1)
+    else:
+        idx = idx - 1
     bad = (idx < 0) | (idx >= nv)
     if np.any(bad):
         c = int(np.flatnonzero(bad)[0])
