@@ -3,7 +3,8 @@
 quadric decimation of the same scan to the base size as the peer (docs/design.md §4).
 
 Where the default falls back to pairing for some component, ``remesher="hybrid"`` (lost thin
-parts patched with paired triangles, opt-in) gets a row too. Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
+parts patched with paired triangles, opt-in) gets a row too; the remesher column reads
+"asked → used" where they differ. Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
 valence ≠ 4; mean / max = two-sided scan ↔ fine distance over the bounding-box diagonal;
 folded = fine faces next to a face whose normal differs by more than 120°; scan folded = the
 same measure on the (cleaned) scan itself: a scan with edges sharper than 120° (thin wings,
@@ -91,7 +92,7 @@ def main(quick: bool = False) -> str:
             q = r.quality()
             peer = _decimation_time(r.scan, 2 * target / 4 ** levels)
             rows.append(
-                f"| {name} | {r.remesher} | {dt:.2f} | {q['base_faces']} | {q['irregular']:.1%} | "
+                f"| {name} | {r.remesher if r.remesher == rem else f'{rem} → {r.remesher}'} | {dt:.2f} | {q['base_faces']} | {q['irregular']:.1%} | "
                 f"{q['distance_mean']:.3%} | {q['distance_max']:.3%} | {q['folded']:.3%} | "
                 f"{mr.remesh.fold_fraction(r.scan):.3%} | {q['folded_off_scan']:.3%} | {dt / peer:.1f} |")
     head = (
