@@ -403,3 +403,24 @@ def test_instant_meshes_input_is_clustered_deterministically():
     assert d.max() < 2 * h
     # a scan with few vertices goes in as it is
     assert instant._field_input(scan, 10_000) is scan
+
+
+def test_orientation_of_randomly_flipped_faces_in_two_components():
+    from mr.remesh import orient_coherently
+
+    m = mr.catmull_clark(mr.shapes.cube(), 3).triangulate()
+    F = m.faces.copy()
+    flip = np.random.default_rng(1).random(len(F)) < 0.3
+    F[flip] = F[flip][:, ::-1]
+    two = Mesh(np.vstack([m.vertices, m.vertices + 5.0]), np.vstack([F, F + m.n_vertices]))
+    fixed, n = orient_coherently(two)
+    assert fixed.is_consistently_oriented
+    assert n == 2 * flip.sum()  # each component keeps its majority's orientation
+    np.testing.assert_array_equal(fixed.faces[: len(F)], m.faces)
+
+
+def test_degenerate_and_duplicate_quads_are_dropped():
+    q = Mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 2, 0]],
+             [[0, 1, 2, 3], [0, 0, 1, 2], [1, 1, 2, 2], [3, 2, 1, 0], [0, 1, 4, 2]], validate=False)
+    d, n = instant._drop_degenerate(q)
+    assert n == 2 and d.face_list() == [[0, 1, 2, 3], [0, 1, 2], [0, 1, 4, 2]]

@@ -200,14 +200,22 @@ def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
     g = sp.csr_array((np.concatenate([same, same]) + 1,
                       (np.concatenate([f1, f2]), np.concatenate([f2, f1]))), shape=(m, m))
     k, comp = csgraph.connected_components(g, directed=False)
+    # parity of every face = parity of its breadth-first tree path to its component's root,
+    # summed by pointer jumping (log depth numpy steps instead of a loop over faces)
+    pred = np.full(m, -1, np.int64)
+    for root in np.unique(comp, return_index=True)[1]:  # one search per component
+        order, p = csgraph.breadth_first_order(g, int(root), directed=False)
+        pred[order[1:]] = p[order[1:]]
+    child = np.flatnonzero(pred >= 0)
     flip = np.zeros(m, np.int8)
-    done = np.zeros(m, bool)
-    for root in np.unique(comp, return_index=True)[1]:
-        order, pred = csgraph.breadth_first_order(g, int(root), directed=False)
-        parity = g[pred[order[1:]], order[1:]] - 1 if order.size > 1 else np.zeros(0)
-        for f, p, s in zip(order[1:].tolist(), pred[order[1:]].tolist(), np.asarray(parity).ravel().tolist()):
-            flip[f] = flip[p] ^ int(s)
-        done[order] = True
+    flip[child] = (np.asarray(g[pred[child], child]).ravel() - 1).astype(np.int8)
+    anc = np.where(pred >= 0, pred, np.arange(m))
+    while True:
+        up = anc[anc]
+        if np.array_equal(up, anc):
+            break
+        flip ^= np.where(anc != np.arange(m), flip[anc], 0).astype(np.int8)
+        anc = up
     ok = (flip[f1] ^ flip[f2]) == same
     if not ok.all():
         bad = int(f1[np.flatnonzero(~ok)[0]])
@@ -219,12 +227,10 @@ def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
     count = np.bincount(comp, weights=flip, minlength=k)
     size = np.bincount(comp, minlength=k)
     flip = np.where(count[comp] * 2 > size[comp], 1 - flip, flip).astype(bool)
-    sizes = mesh.face_sizes
     offsets = mesh.face_offsets
-    idx = a.copy()
-    for f in np.flatnonzero(flip).tolist():
-        idx[offsets[f]:offsets[f + 1]] = a[offsets[f]:offsets[f + 1]][::-1]
-    del sizes
+    f = mesh.corner_face
+    rev = offsets[f] + offsets[f + 1] - 1 - np.arange(a.size)  # the corner's mirror in its face
+    idx = np.where(flip[f], a[rev], a)
     return Mesh.from_flat(mesh.vertices, idx, offsets), int(flip.sum())
 
 

@@ -128,29 +128,39 @@ def boundary_loops(mesh: Mesh):
     return loops
 
 
-def _rebuild(V, faces):
-    """Mesh from a list of faces over V, unreferenced vertices dropped."""
-    if not faces:
-        return Mesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), validate=False)
-    flat = np.concatenate([np.asarray(f, np.int64) for f in faces])
-    offsets = np.concatenate([[0], np.cumsum([len(f) for f in faces])])
-    used, inv = np.unique(flat, return_inverse=True)
-    return Mesh.from_flat(V[used], inv.astype(np.int64), offsets, validate=False)
+def _reversed(q: Mesh) -> Mesh:
+    """``q`` with every face's corners in reverse order (same vertices)."""
+    a, off = q.face_indices, q.face_offsets
+    f = q.corner_face
+    return Mesh.from_flat(q.vertices, a[off[f] + off[f + 1] - 1 - np.arange(a.size)], off, validate=False)
 
 
 def _drop_degenerate(q: Mesh):
     """Quads with a repeated vertex become triangles (or go); duplicate faces go."""
-    faces, dropped = [], 0
-    seen = set()
-    for f in q.face_list():
-        g = [x for i, x in enumerate(f) if x != f[i - 1]]
-        key = tuple(sorted(g))
-        if len(set(g)) < 3 or len(set(g)) != len(g) or key in seen:
-            dropped += 1
-            continue
-        seen.add(key)
-        faces.append(g)
-    return _rebuild(q.vertices, faces), dropped
+    a, f = q.face_indices, q.corner_face
+    keep_c = a != a[q.prev_corner]  # a corner repeating the previous one collapses
+    sizes = np.bincount(f[keep_c], minlength=q.n_faces)
+    flat = a[keep_c]
+    off = np.concatenate([[0], np.cumsum(sizes)])
+    g = np.repeat(np.arange(q.n_faces), sizes)
+    # faces that still visit a vertex twice, or have fewer than 3
+    order = np.lexsort((flat, g))
+    rep = np.zeros(q.n_faces, bool)
+    twice = (g[order][1:] == g[order][:-1]) & (flat[order][1:] == flat[order][:-1])
+    rep[g[order][1:][twice]] = True
+    ok = ~rep & (sizes >= 3)
+    # duplicates: the same sorted vertex set (padded rows; Instant Meshes' faces are small)
+    width = int(sizes.max()) if sizes.size else 0
+    pad = np.full((q.n_faces, max(width, 1)), -1, np.int64)
+    pad[g[order], np.arange(flat.size) - off[g[order]]] = flat[order]
+    idx = np.flatnonzero(ok)
+    _, first = np.unique(pad[idx], axis=0, return_index=True)
+    ok[:] = False
+    ok[idx[first]] = True
+    dropped = int(q.n_faces - ok.sum())
+    keep_flat = np.repeat(ok, sizes)
+    sub = Mesh.from_flat(q.vertices, flat[keep_flat], np.concatenate([[0], np.cumsum(sizes[ok])]), validate=False)
+    return _keep_faces(sub, np.ones(sub.n_faces, bool)), dropped
 
 
 def _drop_nonmanifold_edges(q: Mesh):
@@ -159,8 +169,7 @@ def _drop_nonmanifold_edges(q: Mesh):
         return q, 0
     hit = np.zeros(q.n_faces, bool)
     hit[np.unique(q.corner_face[np.isin(q.corner_edge, bad)])] = True
-    faces = [f for f, h in zip(q.face_list(), hit) if not h]
-    return _rebuild(q.vertices, faces), int(hit.sum())
+    return _keep_faces(q, ~hit), int(hit.sum())
 
 
 def _largest_piece(q: Mesh):
@@ -171,8 +180,7 @@ def _largest_piece(q: Mesh):
     sizes = np.bincount(fl, minlength=k)
     keep = int(np.argmax(sizes))
     rest = float(sizes.sum() - sizes[keep]) / sizes.sum()
-    faces = [f for f, l in zip(q.face_list(), fl) if l == keep]
-    return _rebuild(q.vertices, faces), int(k - 1), rest
+    return _keep_faces(q, fl == keep), int(k - 1), rest
 
 
 def _fill_spurious_holes(q: Mesh, scan: Mesh):
@@ -195,7 +203,9 @@ def _fill_spurious_holes(q: Mesh, scan: Mesh):
         fill.append(loop[::-1])
     if not fill:
         return q, 0
-    return _rebuild(q.vertices, q.face_list() + fill), len(fill)
+    idx = np.concatenate([q.face_indices] + [np.asarray(l, np.int64) for l in fill])
+    off = np.concatenate([q.face_offsets, q.face_offsets[-1] + np.cumsum([len(l) for l in fill])])
+    return Mesh.from_flat(q.vertices, idx, off, validate=False), len(fill)
 
 
 def _keep_faces(q: Mesh, keep) -> Mesh:
@@ -392,8 +402,7 @@ def _same_side(q: Mesh, scan: Mesh) -> Mesh:
     dots = np.einsum("ij,ij->i", face_vector_areas(q), face_vector_areas(scan)[cells])
     if np.sum(dots < 0) <= dots.size / 2:
         return q
-    idx = np.concatenate([np.asarray(f[::-1], np.int64) for f in q.face_list()])
-    return Mesh.from_flat(q.vertices, idx, q.face_offsets)
+    return _reversed(q)
 
 
 def _manifold(q: Mesh, scan: Mesh, notes: list, fill: bool):
@@ -662,10 +671,7 @@ def _split_components(mesh: Mesh):
     k, lab = mesh.n_components, mesh.components
     if k <= 1:
         return [mesh]
-    fl = lab[mesh.faces[:, 0]] if mesh.is_uniform else lab[mesh.face_indices[mesh.face_offsets[:-1]]]
-    order = []
-    for l in fl.tolist():
-        if l not in order:
-            order.append(l)
-    faces = mesh.face_list()
-    return [_rebuild(mesh.vertices, [f for f, x in zip(faces, fl) if x == l]) for l in order]
+    fl = lab[mesh.face_indices[mesh.face_offsets[:-1]]]
+    _, first = np.unique(fl, return_index=True)
+    # a Python loop over the components (a handful), not over faces
+    return [_keep_faces(mesh, fl == l) for l in fl[np.sort(first)]]
