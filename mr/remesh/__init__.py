@@ -13,10 +13,12 @@ connectivity*: an all-quad mesh that is, topologically, Catmull–Clark of some 
 - ``"remesh"``: a triangle scan is cleaned (:func:`clean_scan`: duplicates, non-manifold
   repairs, coherent orientation), remeshed into a field-aligned quad base with Instant Meshes
   (:mod:`mr.remesh.instant`, checked and repaired per component, with the decimate-and-pair
-  path of :mod:`mr.remesh.pairing` as the fallback), and subdivided one level at a time,
-  each level fitted to the scan before the next step (closest points, or the scan along the
-  normals where those are far; vertices pulled onto parts of the scan the surface misses;
-  rim vertices on the scan's rim, feature-line vertices on its feature lines).
+  path of :mod:`mr.remesh.pairing` as the fallback; ``remesher="hybrid"`` patches the thin
+  parts Instant Meshes loses with paired triangles instead, :mod:`mr.remesh.hybrid`), and
+  subdivided one level at a time, each level fitted to the scan before the next step
+  (closest points, or the scan along the normals where those are far; vertices pulled onto
+  parts of the scan the surface misses; rim vertices on the scan's rim, feature-line
+  vertices on its feature lines).
 
 Quality measures (:mod:`mr.remesh.quality`) are on the result: ``result.quality()``.
 """

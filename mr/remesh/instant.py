@@ -17,7 +17,10 @@ filled with one polygon each, and, on an open scan, the faces over the scan's ho
 Instant Meshes closes when they are not much wider than its quads) cut away
 (:func:`cut_holes`) and the new rims snapped onto the scan's (:func:`snap_rims`). Holes of the
 scan narrower than one face may stay closed. A component that still does not match is handed
-back to the caller for the fallback (decimate and pair triangles), with the reason.
+back to the caller for the fallback (decimate and pair triangles), with the reason; with
+``patch=True`` one that matches but lost thin parts is patched instead
+(:func:`mr.remesh.hybrid.patch_lost_parts`). A scan with many more vertices than the quads
+need goes in as a vertex-clustered copy (:func:`_field_input`).
 """
 
 from __future__ import annotations
