@@ -374,7 +374,7 @@ def test_hybrid_base_keeps_the_cows_thin_parts_with_fewer_irregular_vertices():
     check_hierarchy(r)
     assert instant.check_against(r.base, r.scan) == "" and instant._coverage(r.base, r.scan) == ""
     q = r.quality()
-    assert q["irregular"] <= 0.3 and q["distance_mean"] <= 0.001 and q["distance_max"] <= 0.01
+    assert q["irregular"] <= 0.25 and q["distance_mean"] <= 0.001 and q["distance_max"] <= 0.005
     # a scan Instant Meshes covers is not patched
     bone = mr.semi_regular(sample_path("bone.ply"), 4000, 1, remesher="hybrid")
     assert bone.remesher == "instant"

@@ -596,7 +596,7 @@ def semi_regular(
         ``"hybrid"``: as ``"instant"``, but a component whose quads lose thin parts of it (a
         tail, horns) keeps the quads elsewhere and gets those parts patched in with paired
         scan triangles (see ``mr.remesh.instant.instant_base(patch=True)``: fewer irregular
-        vertices than pairing, worse fits of the patched thin parts; not the default).
+        vertices than pairing, more folded fine faces and more faces; not the default).
         ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
         ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``.
     feature_angle : float or None, default 60

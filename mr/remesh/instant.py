@@ -510,9 +510,9 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         horns) at every size tried gets those parts patched in with paired scan triangles
         (:func:`mr.remesh.hybrid.patch_lost_parts`; its note then contains
         :data:`PATCHED`) instead of failing. Off by default: the patched parts are fitted
-        less well than a paired base (on pymeshlab's cow: 18–21 % irregular vertices
-        instead of 57 %, but max distance 0.40–1.0 % instead of 0.25 % and 0.5–1.1 % folded
-        fine faces instead of 0.22 %).
+        less well than a paired base (on pymeshlab's cow: 20 % irregular vertices instead
+        of 57 %, but 0.30 % folded fine faces instead of 0.22 %, and 40 % more faces than
+        asked for).
 
     Returns
     -------
@@ -621,9 +621,11 @@ def _field_input(scan: Mesh, faces: float) -> Mesh:
 #: Marks the note of a component whose lost parts were patched (see ``instant_base(patch=True)``).
 PATCHED = "patched with paired scan triangles"
 
-#: ``(far, reach)`` of :func:`mr.remesh.hybrid.patch_lost_parts`, tried in order: cut only
-#: around what is clearly lost first (fewer paired faces), then wider.
-PATCH_SETTINGS = ((1.0, 1.5), (0.5, 1.0))
+#: ``(far, reach)`` of :func:`mr.remesh.hybrid.patch_lost_parts`: scan vertices a whole edge
+#: length away are lost, and quads within two edge lengths of them go (a narrower cut leaves
+#: quads wrapped around the thin parts' roots, which fold when fitted: on the cow, reach 1.5
+#: gives max 0.67 % and 0.50 % folded fine faces, reach 2 gives 0.30 % and 0.30 %).
+PATCH_SETTINGS = ((1.0, 2.0),)
 
 
 def _patched(partial, scan: Mesh, faces: float):
