@@ -216,7 +216,7 @@ class _Words:
             data = data.translate(_BLANKS)  # CRLF and tabs: one byte-table pass, then the fast space test
         if continuation and b"\\" in data:
             data = re.sub(rb"\\[ \t\r\v\f]*\n", b" ", data)
-        # zero padding lets _char_matrix read any word's first _MAX_WORD bytes as one window
+        # zero padding: the character matrices read up to _MAX_WORD bytes past any word's start
         buf = np.frombuffer(b" " + data + b"\n" + bytes(_MAX_WORD + 1), np.uint8)
         n = len(data) + 2
         text = buf[:n]
@@ -281,8 +281,8 @@ def _first_bad(tokens: np.ndarray, dtype) -> int:
 
 
 def _char_columns(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
-    """:func:`_char_matrix` transposed to (W, n), so that the per-column steps and the
-    reductions over a word's characters run along contiguous rows."""
+    """:func:`_char_matrix` transposed to (W, n) (built column by column), so that the
+    per-column steps and the reductions over a word's characters run along contiguous rows."""
     length = end - start
     width = int(length.max()) if length.size else 0
     inside = np.arange(width)[:, None] < length
@@ -525,13 +525,6 @@ def _ints(words: _Words, sel: np.ndarray, what: str) -> np.ndarray:
 def _line_lengths(first: np.ndarray, n_words: int) -> np.ndarray:
     """Number of words on each line, from the index of each line's first word."""
     return np.diff(np.append(first, n_words))
-
-
-def _line_starts(line_of_word: np.ndarray) -> np.ndarray:
-    """Index of the first word of every non-empty line (``line_of_word`` is non-decreasing)."""
-    new = np.ones(line_of_word.size, bool)
-    new[1:] = line_of_word[1:] != line_of_word[:-1]
-    return np.flatnonzero(new)
 
 
 def _read_obj(data: bytes):
