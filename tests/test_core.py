@@ -1,0 +1,84 @@
+"""The shared helpers of mr/_core: row gathers and scatters, CSR row slices and set helpers,
+and the mesh's vertex pass (incidence and first neighbours) against plain numpy references."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import mr
+from mr._core.rows import put_rows, take_rows
+from mr._core.sparse import RowSet, SMALL_ROWS, row_slices, segment_positions, slice_indices
+
+
+@pytest.mark.parametrize("k", [0, 1, 7, 500])
+def test_take_and_put_rows_equal_fancy_indexing(k):
+    rng = np.random.default_rng(k)
+    A = rng.normal(size=(1000, 3))
+    rows = rng.choice(1000, k, replace=False)
+    np.testing.assert_array_equal(take_rows(A, rows), A[rows])
+    V = rng.normal(size=(k, 3))
+    B, C = A.copy(), A.copy()
+    put_rows(B, rows, V)
+    C[rows] = V
+    np.testing.assert_array_equal(B, C)
+
+
+def test_put_rows_falls_back_where_a_row_view_is_impossible():
+    rng = np.random.default_rng(1)
+    base = rng.normal(size=(50, 6))
+    for A, V in ((base[:, ::2], rng.normal(size=(4, 3))),             # strided target
+                 (np.zeros((50, 3), np.float32), rng.normal(size=(4, 3))),  # other dtype (VTK float32)
+                 (np.zeros((50, 3)), 2.5)):                              # broadcast value
+        ref = A.copy()
+        rows = np.array([3, 9, 0, 49])
+        ref[rows] = V
+        put_rows(A, rows, V)
+        np.testing.assert_array_equal(A, ref)
+
+
+@pytest.mark.parametrize("k", [0, 3, SMALL_ROWS - 1, SMALL_ROWS, 3 * SMALL_ROWS])
+def test_row_slices_and_slice_indices_equal_scipy(k):
+    M = sp.random_array((4 * SMALL_ROWS, 500), density=0.01, format="csr", rng=2)
+    M.indices = M.indices.astype(np.int32)
+    M.indptr = M.indptr.astype(np.int32)
+    rows = np.sort(np.random.default_rng(k).choice(M.shape[0], k, replace=False))
+    ref = M[rows]
+    got = row_slices(M, rows)
+    assert got.shape == ref.shape
+    for a, b in ((got.indptr, ref.indptr), (got.indices, ref.indices), (got.data, ref.data)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(slice_indices(M, rows), ref.indices)
+    X = np.random.default_rng(3).normal(size=(500, 3))
+    np.testing.assert_array_equal(got @ X, (M @ X)[rows])  # the same bits as the full product
+
+
+def test_segment_positions_and_rowset_against_references():
+    rng = np.random.default_rng(4)
+    lens = rng.integers(0, 5, 300)
+    ptr = np.concatenate([[0], np.cumsum(lens)]).astype(np.int32)
+    rows = rng.choice(300, 40, replace=False)
+    ref = np.concatenate([np.arange(ptr[r], ptr[r + 1]) for r in rows])
+    np.testing.assert_array_equal(segment_positions(ptr, rows), ref)
+    assert segment_positions(ptr, np.zeros(0, np.int64)).size == 0
+    s = RowSet(1000)
+    for size in (0, 10, 5000):  # the sort path and the byte-mask path
+        cand = rng.integers(0, 1000, size)
+        np.testing.assert_array_equal(s.unique(cand), np.unique(cand))
+
+
+def test_vertex_pass_matches_the_definitions_on_polygons_and_isolated_vertices():
+    quads = mr.catmull_clark(mr.shapes.torus(5, 4))
+    mixed = mr.shapes.mixed_patch()
+    iso = mr.Mesh(np.vstack([mixed.vertices, [[9.0, 9.0, 9.0]]]), mixed.face_list())  # vertex 10 isolated
+    for m in (quads, mixed, iso):
+        a = m.face_indices
+        first = np.full(m.n_vertices, a.size, np.int64)
+        np.minimum.at(first, a, np.arange(a.size))
+        has = first < a.size
+        ref_nb = np.arange(m.n_vertices)
+        ref_nb[has] = a[m.next_corner[first[has]]]
+        np.testing.assert_array_equal(m.first_neighbour, ref_nb)
+        ref_vf = sp.csr_array((np.ones(a.size), (a, m.corner_face)), shape=(m.n_vertices, m.n_faces))
+        VF = m.vertex_face_incidence
+        assert VF.has_sorted_indices and np.all(VF.data == 1.0)
+        assert (VF != ref_vf).nnz == 0
