@@ -8,7 +8,8 @@ Unit: one CSR product of the finest Catmull–Clark matrix (1.23M × 307k) with 
 positions below it, best of 30 in the same run — the speed limit of one level of a full
 update. Every figure is the wall time of the public call (first call included where said) as
 a multiple of that unit. Peak memory comes from a fresh process that reads, subdivides, builds
-the levels=5 editor and edits once (``ru_maxrss``).
+the levels=5 editor and edits once (its ``VmHWM``: ``ru_maxrss`` would report the benchmark's own
+peak, which a child started by vfork + exec inherits).
 """
 
 from __future__ import annotations
@@ -79,7 +80,11 @@ import mr
 fine = mr.catmull_clark(mr.datasets.load_data("bunny_semiregular"), {extra})
 ed = mr.Editor(fine, levels={levels})
 ed.move([0], [0.0, 0.001, 0.0])
-print(json.dumps(dict(rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, n=fine.n_vertices)))
+try:  # the peak of this process's own memory: ru_maxrss keeps the parent's peak across a vfork + exec
+    rss = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+except OSError:
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps(dict(rss=rss, n=fine.n_vertices)))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
