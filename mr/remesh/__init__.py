@@ -25,7 +25,6 @@ Quality measures (:mod:`mr.remesh.quality`) are on the result: ``result.quality(
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -33,7 +32,7 @@ from functools import cached_property
 import numpy as np
 
 from .._core.validation import check_choice, check_flag, check_int, check_real
-from ..errors import MeshError, ParameterError, TopologyError
+from ..errors import MeshError
 from ..geometry import face_vector_areas
 from ..creases import INFINITE
 from ..mesh import Mesh
