@@ -175,7 +175,7 @@ class VertexNormals:
     def _areas(self, X, faces):
         """:func:`face_vector_areas` of ``faces`` (None: all) for positions ``X``."""
         if self.quads:
-            return _quad_areas(X, *(self.corners if faces is None else (c[faces] for c in self.corners)))
+            return _quad_areas(X, *(self.corners if faces is None else (c.take(faces) for c in self.corners)))
         if faces is None:
             idx, off = self.face_indices, self.face_offsets
         else:
@@ -244,7 +244,7 @@ class VertexNormals:
         """What an update of ``changed`` touches (topology only, kept for the next update)."""
         faces = self._faces.unique(slice_indices(self.vertex_faces, changed))
         if self.quads:
-            corners = tuple(c[faces] for c in self.corners)
+            corners = tuple(c.take(faces) for c in self.corners)
             around = list(corners)
         else:
             corners = None
@@ -289,8 +289,9 @@ def unit_normals(sums, scale: float = 0.0) -> np.ndarray:
     """
     ln = np.sqrt(np.einsum("ij,ij->i", sums, sums))
     bad = ln <= 1e-300 + 1e-14 * scale * scale
-    sums[bad] = (0.0, 0.0, 1.0)
-    ln[bad] = 1.0
+    if bad.any():
+        sums[bad] = (0.0, 0.0, 1.0)
+        ln[bad] = 1.0
     sums /= ln[:, None]
     return sums
 

@@ -390,14 +390,17 @@ class Editor:
         """
         j = self._level_index(level)
         ids = self._ids(ids, j)
-        pos = _as_rows(positions, ids.size, "positions", ids)
+        return self._set(j, ids, _as_rows(positions, ids.size, "positions", ids))
+
+    def _set(self, j: int, ids: np.ndarray, pos: np.ndarray) -> EditResult:
+        """:meth:`set` on validated arguments (level index, int64 ids, finite (k, 3) rows)."""
         if ids.size == 0:
             self.last_edit = self._result(j, ids, time.perf_counter())
             return self.last_edit
-        # duplicates: the last one wins, as with numpy assignment
-        _, last = np.unique(ids[::-1], return_index=True)
-        keep = ids.size - 1 - last
-        ids, pos = ids[keep], pos[keep]
+        if ids.size > 1:  # duplicates: the last one wins, as with numpy assignment
+            _, last = np.unique(ids[::-1], return_index=True)
+            keep = ids.size - 1 - last
+            ids, pos = ids[keep], pos[keep]
         if j == 0:
             entry = _Entry(0, ids, self._smooth[ids].copy(), pos)
         else:
@@ -434,7 +437,8 @@ class Editor:
         j = self._level_index(level)
         ids = self._ids(ids, j)
         d = _as_rows(delta, ids.size, "delta", ids)
-        return self.set(ids, self.level_vertices(j)[ids] + d, level=j)
+        d += self.level_vertices(j)[ids]
+        return self._set(j, ids, d)
 
     def move_region(self, center: int, delta, radius: float, falloff: str = "rings", *,
                     level: int = 0) -> EditResult:
@@ -482,7 +486,7 @@ class Editor:
         d = csgraph.dijkstra(W, indices=c, limit=radius)  # explores only within radius
         ids = np.flatnonzero(d < radius)
         w = (1 - (d[ids] / radius) ** 2) ** 2
-        return self.set(ids, X[ids] + w[:, None] * delta[None, :], level=j)
+        return self._set(j, ids, X[ids] + w[:, None] * delta[None, :])
 
     def _propagate(self, level: int, ids: np.ndarray, t0: float) -> EditResult:
         """Recompute the levels above ``level`` from its changed rows ``ids``."""
