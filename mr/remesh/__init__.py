@@ -588,7 +588,7 @@ def semi_regular(
         reported). ``"auto"``: keep an all-quad mesh that :func:`mr.unsubdivide` accepts
         (``method_used == "keep"``), subdivide a mesh of which at least half the faces are not
         triangles, remesh the rest (triangle meshes).
-    remesher : {"auto", "instant", "pairing"}
+    remesher : {"auto", "instant", "hybrid", "pairing"}
         How a scan becomes a quad base. ``"instant"``: Instant Meshes' field-aligned quads
         (``pynanoinstantmeshes``), per component, repaired and checked
         (:mod:`mr.remesh.instant`); a component that fails falls back to pairing.
@@ -601,8 +601,9 @@ def semi_regular(
     feature_angle : float or None, default 60
         Dihedral angle (degrees between adjacent face normals) above which scan edges are
         feature lines (``"remesh"``; only edges between smooth sides, whose triangles' other
-        edges bend by less than a third of this or are as sharp themselves): Instant Meshes aligns its field to them, base edges on
-        them are returned as ``result.base_features`` (the crease edges of the base) and fine
+        edges bend by less than a third of this or are as sharp themselves): Instant Meshes
+        aligns its field to them, base edges on them are returned as ``result.base_features``
+        (the crease edges of the base) and fine
         vertices on their children are projected onto the lines. None: no feature lines.
         ``"subdivide"`` tags base edges sharper than this angle only if it is given explicitly
         as a number other than the default.
