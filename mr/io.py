@@ -235,7 +235,7 @@ class _Words:
         keep = np.ones(first.size, bool)
         keep[1:] = first[1:] != first[:-1]
         first = first[keep]
-        if first.size and first[0] != 0:
+        if self.start.size and (first.size == 0 or first[0] != 0):  # (a one-line file has no word after a newline)
             first = np.append(0, first)
         self.heads = first
 
@@ -300,7 +300,7 @@ def _parse_ints(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     -------
     values : (n,) int64
     bad : int
-        Index of the first range that is not an integer of at most 18 digits, or -1.
+        Index of the first range that is not an integer (in int64), or -1.
     """
     n = start.size
     length = end - start
@@ -318,6 +318,17 @@ def _parse_ints(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     for j in range(c.shape[0]):  # one numpy step per character column (at most 19)
         values = np.where(digit[j], values * 10 + d[j], values)
     values = np.where(c[0] == 45, -values, values)
+    bad = np.flatnonzero(~ok)
+    # words the digit columns cannot hold (leading zeros, long forms of small numbers) are rare:
+    # Python's int on just those
+    for k in bad[length[bad] > 18].tolist():
+        w = buf[start[k]:end[k]].tobytes()
+        if not (w[1:] if w[:1] in (b"+", b"-") else w).isdigit():
+            continue
+        v = int(w)
+        if -2**63 <= v < 2**63:
+            values[k] = v
+            ok[k] = True
     bad = np.flatnonzero(~ok)
     return values, (int(bad[0]) if bad.size else -1)
 

@@ -314,3 +314,22 @@ def test_eisel_lemire_matches_python_float():
     want = np.array([float(f"{int(a)}e{int(b)}") for a, b in zip(w, q)])
     assert ok.mean() > 0.9
     np.testing.assert_array_equal(_bits(got[ok]), _bits(want[ok]))
+
+
+def test_one_line_files_and_zero_padded_indices(tmp_path):
+    # a file whose only words are on its first line (no word follows a newline)
+    (tmp_path / "one.obj").write_text("v 1 2 3\n")
+    (tmp_path / "one_no_newline.obj").write_text("v 1 2 3")
+    (tmp_path / "one.ply").write_text(
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 0\nproperty list uchar int vertex_indices\nend_header\n1 2 3\n")
+    for name in ("one.obj", "one_no_newline.obj", "one.ply"):
+        m = mr.read_mesh(tmp_path / name)
+        assert m.n_faces == 0
+        np.testing.assert_array_equal(m.vertices, [[1.0, 2.0, 3.0]])
+    # indices longer than the digit columns (leading zeros) are still integers
+    (tmp_path / "lz.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 0000000000000000001 2 3 +00000000000000000004\n")
+    np.testing.assert_array_equal(mr.read_mesh(tmp_path / "lz.obj").faces, [[0, 1, 2, 3]])
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 00000000000000000003_0\n")
+    with pytest.raises(mr.MeshFileError, match="not an integer"):
+        mr.read_mesh(tmp_path / "bad.obj")
