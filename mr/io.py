@@ -23,6 +23,7 @@ see :func:`_parse_floats`). Binary PLY is read with ``np.frombuffer``.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -897,10 +898,13 @@ def _read_ply_pymeshlab(path: Path):
     import pymeshlab
 
     ms = pymeshlab.MeshSet()
+    cwd = os.getcwd()
     try:
         ms.load_new_mesh(str(path))
     except Exception as exc:  # pymeshlab raises its own exception types
         raise MeshFileError(f"pymeshlab could not read it ({exc})") from None
+    finally:
+        os.chdir(cwd)  # pymeshlab leaves the process in the file's folder when a load fails
     m = ms.current_mesh()
     faces = m.polygonal_face_list()
     sizes = np.array([len(f) for f in faces], np.int64) if faces else np.zeros(0, np.int64)

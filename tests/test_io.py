@@ -333,3 +333,20 @@ def test_one_line_files_and_zero_padded_indices(tmp_path):
     (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 00000000000000000003_0\n")
     with pytest.raises(mr.MeshFileError, match="not an integer"):
         mr.read_mesh(tmp_path / "bad.obj")
+
+
+def test_a_failed_pymeshlab_load_keeps_the_working_directory(tmp_path):
+    import os
+    import struct
+
+    # a binary PLY with a second list property goes to pymeshlab, which cannot read it
+    hdr = ("ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+           "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+           "property list uchar float texcoord\nend_header\n").encode()
+    body = b"".join(struct.pack("<3f", *v) for v in [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)])
+    body += struct.pack("<B4i", 4, 0, 1, 2, 3) + struct.pack("<B8f", 8, *range(8))
+    (tmp_path / "tex.ply").write_bytes(hdr + body)
+    before = os.getcwd()
+    with pytest.raises(mr.MeshFileError):
+        mr.read_mesh(tmp_path / "tex.ply")
+    assert os.getcwd() == before
