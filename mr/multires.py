@@ -305,10 +305,7 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
     cur = mesh
     to_top = np.arange(mesh.n_vertices)
     for j in range(levels):
-        try:
-            us = unsubdivide(cur, prefer=prefer, boundary=boundary)
-        except TopologyError as exc:
-            raise TopologyError(f"level {j + 1} of {levels}: {exc}") from None
+        us = _unsubdivide_level(cur, j, levels, levels, boundary, prefer)
         unsubs.append(us)
         to_top = to_top[us.vertex_of]
         cur = us.coarse
