@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import csgraph
 
+from .._core.rows import put_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
@@ -496,7 +497,7 @@ class Editor:
         if level == 0:
             # local inverse: the rows of S⁻¹ reading an edited column (Eq. 18)
             coarse_rows = self._S_inv.rows_of_columns(ids)
-            self._coarse[coarse_rows] = self._S_inv.product(coarse_rows, self._smooth)
+            put_rows(self._coarse, coarse_rows, self._S_inv.product(coarse_rows, self._smooth))
             X, cols = self._coarse, coarse_rows
         else:
             X, cols = self._levels[level - 1].positions, ids

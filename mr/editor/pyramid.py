@@ -238,8 +238,8 @@ class Level:
         >>> bool(np.array_equal(lvl.positions[2], lvl.base[2]))
         True
         """
-        self.details[rows] = details
-        self.positions[rows] = self._positions_at(self.base, rows, self.normals.sums(rows) if self.local else None)
+        put_rows(self.details, rows, np.asarray(details, dtype=np.float64))
+        put_rows(self.positions, rows, self._positions_at(self.base, rows, self.normals.sums(rows) if self.local else None))
 
 
 def _example_level():
