@@ -12,18 +12,19 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ._core.rows import put_rows, take_rows
+from ._core.rows import put_rows, row_blocks, take_rows
 from ._core.sparse import LastCall, RowSet, row_product, row_slices, segment_positions, slice_indices
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
 __all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "tangent_frames",
-           "detail_frames", "local_coordinates", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
+           "frame_vectors", "frame_coordinates", "detail_frames", "local_coordinates", "global_vectors", "to_local",
+           "to_global", "umbrella_operator", "umbrella_energy"]
 
 
-def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise ``u × v`` of two (k, 3) arrays.
+def cross_rows(u: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Row-wise ``u × v`` of two (k, 3) arrays (into ``out`` (k, 3) if given).
 
     Component formulas: ``np.cross`` pays for its generality with copies that dominate the
     frames of a million-vertex mesh.
@@ -33,7 +34,8 @@ def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     >>> cross_rows(np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]])).tolist()
     [[0.0, 0.0, 1.0]]
     """
-    out = np.empty((u.shape[0], 3))
+    if out is None:
+        out = np.empty((u.shape[0], 3))
     np.multiply(u[:, 1], v[:, 2], out=out[:, 0])
     out[:, 0] -= u[:, 2] * v[:, 1]
     np.multiply(u[:, 2], v[:, 0], out=out[:, 1])
@@ -44,12 +46,16 @@ def cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _quad_areas(X, q0, q1, q2, q3):
-    """Diagonal cross products ``(x2 − x0) × (x3 − x1)`` of quads with corners ``q0..q3``."""
-    u = take_rows(X, q2)
-    u -= take_rows(X, q0)
-    v = take_rows(X, q3)
-    v -= take_rows(X, q1)
-    return cross_rows(u, v)
+    """Diagonal cross products ``(x2 − x0) × (x3 − x1)`` of quads with corners ``q0..q3``,
+    block by block (the differences of a block stay in the caches)."""
+    out = np.empty((len(q0), 3))
+    for sl in row_blocks(len(q0)):
+        u = take_rows(X, q2[sl])
+        u -= take_rows(X, q0[sl])
+        v = take_rows(X, q3[sl])
+        v -= take_rows(X, q1[sl])
+        cross_rows(u, v, out[sl])
+    return out
 
 
 def _positions(mesh: Mesh, vertices) -> np.ndarray:
@@ -163,10 +169,18 @@ class VertexNormals:
         self.face_indices, self.face_offsets = mesh.face_indices, mesh.face_offsets
         self.face_sizes = mesh.face_sizes
         self.quads = bool(mesh.n_faces) and bool(np.all(self.face_sizes == 4))
-        if self.quads:  # one contiguous int32 array per corner: strided gathers cost 3-7x more
-            q = self.face_indices.reshape(-1, 4)
-            self.corners = tuple(np.ascontiguousarray(q[:, k], dtype=np.int32) for k in range(4))
         self.vertex_faces = mesh.vertex_face_incidence
+        if self.quads:
+            # one contiguous int32 array per corner (strided gathers cost 3-7x more), the faces
+            # renumbered in the order of their first corners: the sums then read the areas
+            # nearly in order (1.2M Catmull–Clark quads: 34 instead of 58 ms, areas 47 for 40)
+            q = self.face_indices.reshape(-1, 4)
+            order = _stable_order(q[:, 0], self.n)
+            self.corners = tuple(q[:, k].astype(np.int32).take(order) for k in range(4))
+            renumber = np.empty(order.size, np.int32)
+            renumber[order] = np.arange(order.size, dtype=np.int32)
+            VF = self.vertex_faces
+            self.vertex_faces = sp.csr_array((VF.data, renumber.take(VF.indices), VF.indptr), shape=VF.shape, copy=False)
         self._faces = RowSet(mesh.n_faces)
         self._rows = RowSet(self.n)
         self._plan = LastCall()
@@ -266,6 +280,15 @@ class VertexNormals:
         return row_product(self.vertex_faces, rows, self.areas)
 
 
+def _stable_order(keys, n: int) -> np.ndarray:
+    """``np.argsort(keys, kind="stable")`` for int keys in ``0..n-1``, as a counting sort
+    (scipy's CSC → CSR conversion; 35 ms for 1.2M keys against 150 ms for the argsort)."""
+    m = keys.size
+    grouped = sp.csc_array((np.ones(m, np.int8), keys.astype(np.int32), np.arange(m + 1, dtype=np.int32)),
+                           shape=(n, m)).tocsr()
+    return grouped.indices
+
+
 def unit_normals(sums, scale: float = 0.0) -> np.ndarray:
     """Unit normals from normal sums, in place; (0, 0, 1) where a sum's length is at most
     ``1e-14 · scale²`` (a degenerate or isolated vertex).
@@ -287,13 +310,101 @@ def unit_normals(sums, scale: float = 0.0) -> np.ndarray:
     >>> unit_normals(np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]])).tolist()
     [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
     """
-    ln = np.sqrt(np.einsum("ij,ij->i", sums, sums))
+    for sl in row_blocks(len(sums)):
+        _put_components(sums[sl], _normalise(np.ascontiguousarray(sums[sl].T), scale))
+    return sums
+
+
+# The frames are computed block by block in components: a (3, k) array per vector, so that
+# every numpy pass runs over contiguous rows of a block that stays in the caches ((k, 3) rows
+# would make each broadcast and reduction an inner loop of length 3). Each value is a
+# function of its own row only, computed by the same operations in the same order whatever
+# the block or the rows asked for, so frames of a few rows equal those rows of a whole
+# level's frames bit for bit (the editor's incremental updates rely on it).
+
+def _dot(a, b, scratch):
+    """Component-wise dot products of two (3, k) arrays: ``(a0 b0 + a1 b1) + a2 b2``, (k,)."""
+    np.multiply(a, b, out=scratch)
+    out = scratch[0] + scratch[1]
+    out += scratch[2]
+    return out
+
+
+def _normalise(s, scale):
+    """(3, k) normal sums → unit normals in place; (0, 0, 1) where degenerate at ``scale``."""
+    ln = _dot(s, s, np.empty_like(s))
+    np.sqrt(ln, out=ln)
     bad = ln <= 1e-300 + 1e-14 * scale * scale
     if bad.any():
-        sums[bad] = (0.0, 0.0, 1.0)
+        s[:, bad] = ((0.0,), (0.0,), (1.0,))
         ln[bad] = 1.0
-    sums /= ln[:, None]
-    return sums
+    s /= ln
+    return s
+
+
+def _block_frames(X, sums, neighbours, scale, rows, sl):
+    """The frames of one block: positions ``x`` (k, 3) of the block's rows and ``F`` (3, 3, k)
+    with ``F[0], F[1], F[2]`` the (3, k) tangents, bitangents and unit normals."""
+    if rows is None:
+        x, nb = X[sl], neighbours[sl]
+    else:
+        r = rows[sl]
+        x, nb = take_rows(X, r), neighbours.take(r)
+    k = len(nb)
+    d = np.empty((3, k))
+    np.subtract(take_rows(X, nb).T, x.T, out=d)
+    F = np.empty((3, 3, k))
+    t, b, n = F
+    n[...] = sums[sl].T
+    _normalise(n, scale)
+    # t = d − (d·n) n, the edge to the first neighbour in the tangent plane
+    along = _dot(d, n, b)
+    np.multiply(along, n, out=t)
+    np.subtract(d, t, out=t)
+    lt = _dot(t, t, b)
+    # degenerate when the tangent keeps less than 1e-12 of the edge: |t|² ≤ 1e-24 |d|², with
+    # |d|² = |t|² + (d·n)² (one pass less than a second norm; only the threshold uses it)
+    along *= along
+    along += lt
+    along *= 1e-24
+    bad = lt <= along
+    bad |= lt == 0
+    np.sqrt(lt, out=lt)
+    if bad.any():
+        # the coordinate axis least aligned with the normal, projected
+        nb_ = n[:, bad].T
+        ax = np.eye(3)[np.argmin(np.abs(nb_), axis=1)]
+        tt = ax - np.sum(ax * nb_, axis=1)[:, None] * nb_
+        t[:, bad] = tt.T
+        lt[bad] = np.linalg.norm(tt, axis=1)
+    t /= lt
+    # b = n × t
+    np.multiply(n[1], t[2], out=b[0])
+    b[0] -= n[2] * t[1]
+    np.multiply(n[2], t[0], out=b[1])
+    b[1] -= n[0] * t[2]
+    np.multiply(n[0], t[1], out=b[2])
+    b[2] -= n[1] * t[0]
+    return x, F
+
+
+def _frames_times(F, local):
+    """``(l0 t + l1 b) + l2 n`` (3, k) for local coordinates ``local`` (k, 3); consumes ``F``."""
+    F *= np.ascontiguousarray(local.T)[:, None, :]
+    t, b, n = F
+    t += b
+    t += n
+    return t
+
+
+def _put_components(out, V, add=None):
+    """``out[:] = V.T`` (``+ add``) for ``out`` (k, 3) and ``V`` (3, k): column by column,
+    three times faster than numpy's transposed copy into rows of three."""
+    for c in range(3):
+        if add is None:
+            out[:, c] = V[c]
+        else:
+            np.add(V[c], add[:, c], out=out[:, c])
 
 
 def tangent_frames(X, sums, neighbours, scale: float, rows=None):
@@ -308,7 +419,7 @@ def tangent_frames(X, sums, neighbours, scale: float, rows=None):
     ----------
     X : (n, 3) float
     sums : (k, 3) float
-        Normal sums of the rows (overwritten with the unit normals).
+        Normal sums of the rows (not modified).
     neighbours : (n,) int
         :attr:`mr.Mesh.first_neighbour`.
     scale : float
@@ -326,36 +437,86 @@ def tangent_frames(X, sums, neighbours, scale: float, rows=None):
     >>> t[0].tolist(), b[0].tolist(), n[0].tolist()
     ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
     """
-    nrm = unit_normals(sums, scale)
-    # (in place where it gives the same bits: a gather, then − X; t = d0 − (d0·n) n)
-    if rows is None:
-        d0 = take_rows(X, neighbours)
-        d0 -= X
-    else:
-        d0 = take_rows(X, neighbours[rows])
-        d0 -= take_rows(X, rows)
-    along = np.einsum("ij,ij->i", d0, nrm)
-    t = along[:, None] * nrm
-    np.subtract(d0, t, out=t)
-    del d0
-    lt = np.einsum("ij,ij->i", t, t)
-    # degenerate when the tangent keeps less than 1e-12 of the edge: |t|² ≤ 1e-24 |d0|², with
-    # |d0|² = |t|² + (d0·n)² (one pass less than a second norm; only the threshold uses it)
-    along *= along
-    along += lt
-    along *= 1e-24
-    badt = lt <= along
-    badt |= lt == 0
-    del along
-    np.sqrt(lt, out=lt)
-    if np.any(badt):
-        # the coordinate axis least aligned with the normal, projected
-        ax = np.eye(3)[np.argmin(np.abs(nrm[badt]), axis=1)]
-        tt = ax - np.sum(ax * nrm[badt], axis=1)[:, None] * nrm[badt]
-        t[badt] = tt
-        lt[badt] = np.linalg.norm(tt, axis=1)
-    t /= lt[:, None]
-    return t, cross_rows(nrm, t), nrm
+    k = len(sums)
+    out = np.empty((3, k, 3))
+    for sl in row_blocks(k):
+        _, F = _block_frames(X, sums, neighbours, scale, rows, sl)
+        for a in range(3):
+            _put_components(out[a, sl], F[a])
+    return out[0], out[1], out[2]
+
+
+def frame_vectors(X, sums, neighbours, scale: float, local, rows=None, *, add_positions: bool = False):
+    """Global vectors of local coordinates in the :func:`tangent_frames` at ``rows``:
+    ``l0 t + l1 b + l2 n``, without storing the frames.
+
+    Parameters
+    ----------
+    X, sums, neighbours, scale, rows
+        As for :func:`tangent_frames`.
+    local : (k, 3) float
+        Local coordinates (tangent, bitangent, normal), rows aligned with ``rows``.
+    add_positions : bool
+        Return ``X[rows] +`` the vectors (positions displaced by local details).
+
+    Returns
+    -------
+    (k, 3) float64
+
+    Examples
+    --------
+    >>> X = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    >>> sums = np.array([[0.0, 0, 2.0], [0, 0, 2.0]])
+    >>> frame_vectors(X, sums[:1], np.array([1, 0]), 1.0, [[0.0, 0.5, 2.0]], np.array([0])).tolist()
+    [[0.0, 0.5, 2.0]]
+    """
+    local = np.asarray(local, dtype=np.float64)
+    out = np.empty((len(sums), 3))
+    for sl in row_blocks(len(sums)):
+        x, F = _block_frames(X, sums, neighbours, scale, rows, sl)
+        _put_components(out[sl], _frames_times(F, local[sl]), x if add_positions else None)
+    return out
+
+
+def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, positions: bool = False):
+    """Local coordinates of global ``vectors`` in the :func:`tangent_frames` at ``rows`` (the
+    inverse of :func:`frame_vectors`), without storing the frames.
+
+    Parameters
+    ----------
+    X, sums, neighbours, scale, rows
+        As for :func:`tangent_frames`.
+    vectors : (k, 3) float
+        Global vectors, rows aligned with ``rows``.
+    positions : bool
+        Also return the positions these coordinates give, exactly as
+        ``frame_vectors(..., add_positions=True)`` computes them (one frames pass for both).
+
+    Returns
+    -------
+    local : (k, 3) float64
+    positions : (k, 3) float64, if ``positions``
+
+    Examples
+    --------
+    >>> X = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    >>> sums = np.array([[0.0, 0, 2.0], [0, 0, 2.0]])
+    >>> frame_coordinates(X, sums, np.array([1, 0]), 1.0, [[3.0, 0.0, 1.0], [0, 0, 1.0]]).tolist()
+    [[3.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
+    """
+    vectors = np.asarray(vectors, dtype=np.float64)
+    k = len(sums)
+    local = np.empty((k, 3))
+    out = np.empty((k, 3)) if positions else None
+    for sl in row_blocks(k):
+        x, F = _block_frames(X, sums, neighbours, scale, rows, sl)
+        V = np.ascontiguousarray(vectors[sl].T)
+        scratch = np.empty_like(V)
+        for c in range(3):
+            local[sl, c] = _dot(V, F[c], scratch)
+        if positions:
+            _put_components(out[sl], _frames_times(F, local[sl]), x)
+    return (local, out) if positions else local
 
 
 def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> np.ndarray:
@@ -391,18 +552,17 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
     >>> np.allclose(F[0] @ F[0].T, np.eye(3))
     True
     """
-    out = np.empty((mesh.n_vertices, 3, 3))
-    out[:, 0], out[:, 1], out[:, 2] = _mesh_frames(mesh, vertices, scale)
-    return out
+    X, sums, scale = _frame_inputs(mesh, vertices, scale)
+    return np.stack(tangent_frames(X, sums, mesh.first_neighbour, scale), axis=1)
 
 
-def _mesh_frames(mesh, vertices, scale):
-    """(t, b, n) of :func:`detail_frames` (scale: the positions' bounding-box diagonal by default)."""
+def _frame_inputs(mesh, vertices, scale):
+    """Positions, normal sums and scale of :func:`detail_frames` (scale: the positions'
+    bounding-box diagonal by default)."""
     X = _positions(mesh, vertices)
     if scale is None:
         scale = bbox_diagonal(X)
-    sums = mesh.vertex_face_incidence @ face_vector_areas(mesh, X)  # zero rows for isolated vertices
-    return tangent_frames(X, sums, mesh.first_neighbour, scale)
+    return X, mesh.vertex_face_incidence @ face_vector_areas(mesh, X), scale  # zero sums: isolated
 
 
 def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None) -> np.ndarray:
@@ -417,11 +577,25 @@ def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = No
     >>> bool(np.allclose(local_coordinates(m, v, m.vertices), to_local(v, detail_frames(m))))
     True
     """
-    V = np.asarray(vectors, dtype=np.float64)
-    out = np.empty((mesh.n_vertices, 3))
-    for k, axis in enumerate(_mesh_frames(mesh, vertices, scale)):
-        out[:, k] = np.einsum("ij,ij->i", V, axis)
-    return out
+    X, sums, scale = _frame_inputs(mesh, vertices, scale)
+    return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors)
+
+
+def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None) -> np.ndarray:
+    """(n, 3) global vectors of ``local`` coordinates in the :func:`detail_frames` of
+    ``vertices`` on ``mesh``, without the (n, 3, 3) frames (the inverse of
+    :func:`local_coordinates`): ``to_global(local, detail_frames(mesh, vertices))`` to rounding.
+
+    Examples
+    --------
+    >>> import mr
+    >>> m = mr.shapes.grid(2, 2)
+    >>> v = np.random.default_rng(0).normal(size=(9, 3))
+    >>> bool(np.allclose(global_vectors(m, local_coordinates(m, v, m.vertices), m.vertices), v))
+    True
+    """
+    X, sums, scale = _frame_inputs(mesh, vertices, scale)
+    return frame_vectors(X, sums, mesh.first_neighbour, scale, local)
 
 
 def to_local(vectors, frames) -> np.ndarray:

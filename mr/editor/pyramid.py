@@ -24,7 +24,7 @@ import scipy.sparse as sp
 
 from .._core.rows import put_rows, take_rows
 from .._core.sparse import LastCall, SparseRows
-from ..geometry import VertexNormals, tangent_frames, to_local
+from ..geometry import VertexNormals, frame_coordinates, frame_vectors
 
 # a level switches to the full product when an edit touches more than this part of its rows
 FULL_PRODUCT_FRACTION = 0.35
@@ -68,44 +68,14 @@ class Level:
         self._plan = LastCall()  # a drag repeats the same rows: their sets and slices are kept
 
     # ------------------------------------------------------------------ frames
-    def frames(self, rows, normals, B):
-        """Tangent, bitangent, unit normal at ``rows`` (None: every vertex) of ``B`` from their
-        normal sums, as :func:`mr.geometry.detail_frames` computes them.
-
-        Examples
-        --------
-        >>> lvl, X = _example_level()
-        >>> t, b, n = lvl.frames(np.array([0]), lvl.normals.sums(np.array([0])), lvl.base)
-        >>> round(float(np.linalg.norm(n[0])), 12)
-        1.0
-        """
-        return tangent_frames(B, normals, self.first_neighbour, self.scale, rows)
-
-    def _offsets(self, rows, normals, B):
-        """Global detail vectors at ``rows`` (None: every vertex): D · (t, b, n)."""
-        return self._combine(*self.frames(rows, normals, B), self.details if rows is None else take_rows(self.details, rows))
-
-    @staticmethod
-    def _combine(t, b, nrm, D):
-        """``D0 t + D1 b + D2 n`` row by row, in place in the frames (they are consumed)."""
-        t *= D[:, 0:1]
-        b *= D[:, 1:2]
-        t += b
-        del b
-        nrm *= D[:, 2:3]
-        t += nrm
-        return t
-
     def _positions_at(self, B, rows, sums):
         """``X_{j+1}`` at ``rows`` (None: every vertex) from ``B_j`` and the details:
         ``B + D · (t, b, n)`` with the frames from the normal ``sums`` of those rows, or
         ``B + D`` for global details. One formula for every path, so all give the same bits."""
-        Br = B if rows is None else take_rows(B, rows)
+        D = self.details if rows is None else take_rows(self.details, rows)
         if not self.local:
-            return Br + (self.details if rows is None else take_rows(self.details, rows))
-        out = self._offsets(rows, sums, B)
-        out += Br
-        return out
+            return (B if rows is None else take_rows(B, rows)) + D
+        return frame_vectors(B, sums, self.first_neighbour, self.scale, D, rows, add_positions=True)
 
     # ------------------------------------------------------------------ updates
     def evaluate(self, X):
@@ -149,13 +119,8 @@ class Level:
             self.details[...] = offset
             self.positions[...] = self._positions_at(B, None, None)
             return
-        t, b, nrm = self.frames(None, self.normals.full(B), B)
-        for k, axis in enumerate((t, b, nrm)):
-            self.details[:, k] = np.einsum("ij,ij->i", offset, axis)
-        del offset
-        positions = self._combine(t, b, nrm, self.details)
-        positions += B
-        self.positions[...] = positions
+        self.details[...], self.positions[...] = frame_coordinates(
+            B, self.normals.full(B), self.first_neighbour, self.scale, offset, positions=True)
 
     def full(self, X) -> np.ndarray:
         """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
@@ -222,11 +187,10 @@ class Level:
         >>> bool(np.allclose(lvl.positions[3], target[0])), bool(np.array_equal(lvl.positions, lvl.evaluate(X)))
         (True, True)
         """
-        B = self.base
+        offset = positions - take_rows(self.base, rows)
         if not self.local:
-            return positions - B[rows]
-        frames = np.stack(self.frames(rows, self.normals.sums(rows), B), axis=1)
-        return to_local(positions - B[rows], frames)
+            return offset
+        return frame_coordinates(self.base, self.normals.sums(rows), self.first_neighbour, self.scale, offset, rows)
 
     def set_details(self, rows, details):
         """Replace detail rows and the positions they give (no propagation).

@@ -12,7 +12,7 @@ import numpy as np
 
 from .._core.validation import check_choice
 from ..errors import ParameterError
-from ..geometry import detail_frames, to_global
+from ..geometry import global_vectors
 from ..mesh import Mesh
 
 __all__ = ["Details", "DETAIL_FRAMES"]
@@ -76,7 +76,7 @@ class Details:
         """
         if self.frame == "global":
             return np.array(self.vectors)
-        return to_global(self.vectors, detail_frames(fine, base))
+        return global_vectors(fine, self.vectors, base)
 
     def norm(self) -> float:
         """Frobenius norm ``‖D‖`` (frame independent: the frames are orthonormal).
