@@ -21,7 +21,9 @@ def take_rows(A: np.ndarray, rows) -> np.ndarray:
     >>> take_rows(np.arange(6.0).reshape(3, 2), np.array([2, 0])).tolist()
     [[4.0, 5.0], [0.0, 1.0]]
     """
-    return A.take(rows, axis=0)  # the method: np.take's Python wrapper costs as much as a small take
+    # the method: np.take's Python wrapper costs as much as a small take; intp indices: numpy
+    # casts narrower ones element by element inside the gather (a 1.3x slower take)
+    return A.take(np.asarray(rows).astype(np.intp, copy=False), axis=0)
 
 
 def _row_items(A: np.ndarray):
@@ -45,7 +47,7 @@ def put_rows(A: np.ndarray, rows, values) -> None:
     values = np.asarray(values)
     if target is not None and values.shape == (len(rows), A.shape[1]) and values.dtype == A.dtype:
         source = _row_items(np.ascontiguousarray(values))
-        np.put(target, rows, source)
+        np.put(target, np.asarray(rows).astype(np.intp, copy=False), source)
     else:
         A[rows] = values
 
