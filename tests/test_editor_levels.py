@@ -187,3 +187,34 @@ def test_a_drag_reuses_its_row_sets_and_stays_exact(level):
     for _ in range(5):
         ed.undo()
     assert _rel(ed.fine.vertices, Editor(fine, levels=2).fine.vertices, fine) == 0.0
+
+
+def _pentagon_prism():
+    """A closed mesh with two pentagons (Catmull–Clark of it: a level with n-gon coarse faces)."""
+    a = np.linspace(0, 2 * np.pi, 6)[:-1]
+    ring = np.c_[np.cos(a), np.sin(a), np.zeros(5)]
+    V = np.r_[ring, ring + [0, 0, 1]]
+    faces = [[4, 3, 2, 1, 0], [5, 6, 7, 8, 9]] + [[i, (i + 1) % 5, (i + 1) % 5 + 5, i + 5] for i in range(5)]
+    return mr.Mesh(V, faces)
+
+
+@pytest.mark.parametrize("name", ["torus", "grid", "pentagons", "creased cube", "isolated vertex"])
+def test_the_catmull_clark_reach_holds_every_row_a_column_reaches(name):
+    from mr._core.sparse import SparseRows
+    from mr.editor.pyramid import CatmullClarkReach
+
+    cube = mr.shapes.cube()
+    coarse = {"torus": mr.shapes.torus(8, 6), "grid": mr.shapes.grid(6, 5), "pentagons": _pentagon_prism(),
+              "creased cube": cube.with_sharpness(edge_sharpness=(cube.edges[:2], [2.0, 0.5])),
+              "isolated vertex": mr.Mesh(np.r_[cube.vertices, [[5.0, 5, 5]]], cube.faces)}[name]
+    fine = mr.catmull_clark(coarse, 2)
+    us, _ = next(mr.multires.reverse_levels(fine, 1))
+    reach, pattern = CatmullClarkReach(us), SparseRows(us.subdivision_matrix())
+    rng = np.random.default_rng(3)
+    for k in (1, 2, 5, us.n_coarse):
+        cols = np.sort(rng.choice(us.n_coarse, k, replace=False))
+        got, need = reach.rows_of_columns(cols), pattern.rows_of_columns(cols)
+        assert np.all(np.diff(got) > 0)
+        assert np.isin(need, got).all()
+        if name in ("torus", "pentagons"):  # smooth rules everywhere: exactly the pattern's rows
+            assert np.array_equal(got, need)

@@ -7,6 +7,8 @@ arrays only, so their cost follows the rows, never the matrix.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -230,9 +232,13 @@ class SparseRows:
         M = sp.csr_array(M)
         M.sort_indices()
         self.M = M
-        # the transpose's pattern only (bool data): which rows read a column
-        self.pattern = sp.csc_array(sp.csr_array((np.ones(M.nnz, bool), M.indices, M.indptr), shape=M.shape))
         self.rows = RowSet(M.shape[0])
+
+    @cached_property
+    def pattern(self):
+        """The transpose's pattern only (bool data): which rows read a column (made on first use)."""
+        M = self.M
+        return sp.csc_array(sp.csr_array((np.ones(M.nnz, bool), M.indices, M.indptr), shape=M.shape))
 
     @property
     def shape(self):

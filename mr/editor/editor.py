@@ -33,7 +33,7 @@ from ..errors import ParameterError
 from ..fairing import LocalFairing
 from ..mesh import Mesh
 from ..multires import reverse_levels
-from .pyramid import Level, SparseRows
+from .pyramid import CatmullClarkReach, Level, SparseRows
 
 __all__ = ["Editor", "EditResult"]
 
@@ -187,7 +187,7 @@ class Editor:
         for us, C in reverse_levels(fine_mesh, levels, method):
             where = f"{levels - len(built)} of {levels}" if levels != "max" else f"{len(built) + 1} from the fine mesh"
             say(f"operators of level {where} ({us.n_fine:,} vertices)")
-            built.append(Level(us.subdivision_matrix(), us.fine, local, us.fine.bbox_diagonal))
+            built.append(Level(us.subdivision_matrix(), us.fine, local, us.fine.bbox_diagonal, CatmullClarkReach(us)))
             targets.append(C)
             topology = us.coarse
             us = None

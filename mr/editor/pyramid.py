@@ -23,11 +23,65 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._core.rows import put_rows, take_rows
-from .._core.sparse import LastCall, SparseRows
+from .._core.sparse import LastCall, RowSet, SparseRows, segment_positions, slice_indices
 from ..geometry import VertexNormals, frame_coordinates, frame_vectors
 
 # a level switches to the full product when an edit touches more than this part of its rows
 FULL_PRODUCT_FRACTION = 0.35
+
+
+class CatmullClarkReach:
+    """The fine rows of a Catmull–Clark level's ``P̃`` that changed coarse vertices reach, from
+    the level's structure instead of the matrix's transposed pattern.
+
+    A fine vertex reads a coarse vertex ``c`` only if it is a vertex, edge or face point of a
+    coarse face around ``c`` (its face point; the edge points of its edges, which average the
+    face points; the vertex points of its corners, which average the faces around them). These
+    points, found from the coarse faces around the changed vertices (and the vertex points of
+    the changed vertices themselves, for isolated ones), are the rows with a
+    non-zero in their columns where the smooth rules hold, and a few more along boundaries and
+    creases (whose rules read fewer points): recomputing a row that did not change gives its
+    same bits, and the table takes a fifth of the memory of the transposed pattern and no
+    transpose to build.
+
+    Parameters
+    ----------
+    unsubdivision : Unsubdivision
+        The level's topology (:func:`mr.unsubdivide`): coarse faces, and for every coarse
+        corner the fine quad at it.
+
+    Examples
+    --------
+    >>> import mr
+    >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.cube()))
+    >>> CatmullClarkReach(us).rows_of_columns(np.array([0])).size   # 7 vertex, 9 edge, 3 face points
+    19
+    """
+
+    def __init__(self, unsubdivision):
+        us = unsubdivision
+        coarse = us.coarse
+        VF = coarse.vertex_face_incidence
+        self.vertex_faces = sp.csr_array((np.ones(VF.nnz, bool), VF.indices, VF.indptr), shape=VF.shape)
+        self.face_offsets = coarse.face_offsets
+        # per coarse corner: the fine vertex point of its vertex and the edge point of the edge
+        # to the next corner (every edge of a face is the next edge of one of its corners)
+        V, E = us._corners[0], us._corners[1]
+        points = np.empty((coarse.n_corners, 2), np.int32)
+        points[us.corner, 0] = V
+        points[us.corner, 1] = E
+        self.corner_points = points
+        self.face_point = np.asarray(us.face_point, dtype=np.int32)
+        self.vertex_point = np.asarray(us.vertex_of, dtype=np.int32)  # (an isolated vertex has no faces)
+        self.faces = RowSet(coarse.n_faces)
+        self.rows = RowSet(us.n_fine)
+
+    def rows_of_columns(self, cols: np.ndarray) -> np.ndarray:
+        """Sorted fine rows that the coarse vertices ``cols`` may change."""
+        faces = self.faces.unique(slice_indices(self.vertex_faces, cols))
+        corners = segment_positions(self.face_offsets, faces)
+        return self.rows.unique(np.concatenate([self.corner_points.take(corners, axis=0).reshape(-1),
+                                                self.face_point.take(faces), self.vertex_point.take(cols)]))
 
 
 class Level:
@@ -45,6 +99,8 @@ class Level:
         sets them.
     scale : float
         Length scale of the frames' degeneracy test (fixed, so sub-mesh frames equal full ones).
+    reach : CatmullClarkReach, optional
+        Finds the rows that changed coarse vertices reach (default: ``P``'s transposed pattern).
 
     Examples
     --------
@@ -53,8 +109,9 @@ class Level:
     (26, 8)
     """
 
-    def __init__(self, P, mesh, local: bool, scale: float):
+    def __init__(self, P, mesh, local: bool, scale: float, reach=None):
         self.P = SparseRows(P)
+        self.reach = self.P if reach is None else reach
         self.n, self.n_coarse = self.P.shape
         self.details = np.zeros((self.n, 3))
         self.local = bool(local)
@@ -167,7 +224,7 @@ class Level:
 
     def _plan_for(self, cols):
         """The rows ``cols`` reach and their slices of P̃ (None: switch to the full product)."""
-        rows = self.P.rows_of_columns(cols)
+        rows = self.reach.rows_of_columns(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
             return rows, None
         return rows, self.P.rows_matrix(rows)
