@@ -225,8 +225,12 @@ class VertexNormals:
         self.areas = self._areas(X, None)
         return self.vertex_faces @ self.areas
 
-    def update(self, X, changed) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, X, changed, faces=None) -> tuple[np.ndarray, np.ndarray]:
         """Normal sums after the vertices ``changed`` moved to their rows of ``X``.
+
+        ``faces``, if the caller knows them (in this object's numbering: the ids in
+        :attr:`vertex_faces`), are the faces around ``changed`` without repeats, or more
+        faces (recomputing an unchanged face gives its same bits); by default they are found.
 
         Returns
         -------
@@ -247,16 +251,17 @@ class VertexNormals:
         ([0, 1, 2, 3, 4, 5, 6, 7, 8], True)
         """
         changed = np.asarray(changed)
-        faces, corners, rows, rows_faces = self._plan.get(changed, lambda: self._plan_for(changed))
+        faces, corners, rows, rows_faces = self._plan.get(changed, lambda: self._plan_for(changed, faces))
         if corners is not None:
             put_rows(self.areas, faces, _quad_areas(X, *corners))
         else:
             put_rows(self.areas, faces, self._areas(X, faces))
         return rows, rows_faces @ self.areas
 
-    def _plan_for(self, changed):
+    def _plan_for(self, changed, faces=None):
         """What an update of ``changed`` touches (topology only, kept for the next update)."""
-        faces = self._faces.unique(slice_indices(self.vertex_faces, changed))
+        if faces is None:
+            faces = self._faces.unique(slice_indices(self.vertex_faces, changed))
         if self.quads:
             corners = tuple(c.take(faces) for c in self.corners)
             around = list(corners)

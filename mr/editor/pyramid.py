@@ -73,15 +73,30 @@ class CatmullClarkReach:
         self.corner_points = points
         self.face_point = np.asarray(us.face_point, dtype=np.int32)
         self.vertex_point = np.asarray(us.vertex_of, dtype=np.int32)  # (an isolated vertex has no faces)
+        self.face_indices = coarse.face_indices
         self.faces = RowSet(coarse.n_faces)
+        self.corners = RowSet(coarse.n_vertices)
         self.rows = RowSet(us.n_fine)
 
     def rows_of_columns(self, cols: np.ndarray) -> np.ndarray:
         """Sorted fine rows that the coarse vertices ``cols`` may change."""
+        return self.around(cols)[0]
+
+    def around(self, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fine rows that ``cols`` may change (sorted), and the vertex points whose faces
+        hold every fine face with a corner among them.
+
+        A fine face is the quad at one coarse corner ``w`` of a coarse face ``g``; it has a
+        corner among the points of the faces ``F`` around ``cols`` exactly when ``g`` is in
+        ``F`` or ``w`` is a corner of ``F``, that is when ``w`` is a corner of ``F``. Those
+        quads are the fine faces around the vertex points of ``F``'s corners, each once: the
+        normals' update takes them without deduplicating faces.
+        """
         faces = self.faces.unique(slice_indices(self.vertex_faces, cols))
         corners = segment_positions(self.face_offsets, faces)
-        return self.rows.unique(np.concatenate([self.corner_points.take(corners, axis=0).reshape(-1),
+        rows = self.rows.unique(np.concatenate([self.corner_points.take(corners, axis=0).reshape(-1),
                                                 self.face_point.take(faces), self.vertex_point.take(cols)]))
+        return rows, self.vertex_point.take(self.corners.unique(self.face_indices.take(corners)))
 
 
 class Level:
@@ -209,7 +224,7 @@ class Level:
         >>> bool(np.array_equal(lvl.positions, lvl.evaluate(X))), rows.size < lvl.n
         (True, True)
         """
-        rows, P_rows = self._plan.get(cols, lambda: self._plan_for(cols))
+        rows, P_rows, faces = self._plan.get(cols, lambda: self._plan_for(cols))
         if P_rows is None:
             return self.full(X)
         B = self.base
@@ -218,16 +233,21 @@ class Level:
             put_rows(self.positions, rows, self._positions_at(B, rows, None))
             return rows
         # every vertex of a face around a changed row reads it in its normal
-        touched, sums = self.normals.update(B, rows)
+        touched, sums = self.normals.update(B, rows, faces)
         put_rows(self.positions, touched, self._positions_at(B, touched, sums))
         return touched
 
     def _plan_for(self, cols):
-        """The rows ``cols`` reach and their slices of P̃ (None: switch to the full product)."""
-        rows = self.reach.rows_of_columns(cols)
+        """The rows ``cols`` reach, their slices of P̃ (None: switch to the full product) and,
+        when the reach knows them, the faces around those rows (None: the normals find them)."""
+        if self.reach is self.P:
+            rows, faces = self.P.rows_of_columns(cols), None
+        else:
+            rows, centres = self.reach.around(cols)
+            faces = slice_indices(self.normals.vertex_faces, centres) if self.local else None
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
-            return rows, None
-        return rows, self.P.rows_matrix(rows)
+            return rows, None, None
+        return rows, self.P.rows_matrix(rows), faces
 
     def details_for(self, rows, positions):
         """The detail rows that put the level's vertices ``rows`` at ``positions`` (the base
