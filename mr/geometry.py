@@ -483,7 +483,8 @@ def frame_vectors(X, sums, neighbours, scale: float, local, rows=None, *, add_po
     return out
 
 
-def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, positions: bool = False):
+def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, of_points: bool = False,
+                      out=None, positions=None):
     """Local coordinates of global ``vectors`` in the :func:`tangent_frames` at ``rows`` (the
     inverse of :func:`frame_vectors`), without storing the frames.
 
@@ -493,14 +494,19 @@ def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, 
         As for :func:`tangent_frames`.
     vectors : (k, 3) float
         Global vectors, rows aligned with ``rows``.
-    positions : bool
-        Also return the positions these coordinates give, exactly as
+    of_points : bool
+        ``vectors`` are points: the coordinates are those of their offsets from ``X[rows]``
+        (computed block by block, without an array of offsets).
+    out : (k, 3) float64 array, optional
+        Where to write the coordinates.
+    positions : (k, 3) float64 array, optional
+        Also write there the positions the coordinates give, exactly as
         ``frame_vectors(..., add_positions=True)`` computes them (one frames pass for both).
 
     Returns
     -------
-    local : (k, 3) float64
-    positions : (k, 3) float64, if ``positions``
+    (k, 3) float64
+        The coordinates (``out`` if given).
 
     Examples
     --------
@@ -508,20 +514,25 @@ def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, 
     >>> sums = np.array([[0.0, 0, 2.0], [0, 0, 2.0]])
     >>> frame_coordinates(X, sums, np.array([1, 0]), 1.0, [[3.0, 0.0, 1.0], [0, 0, 1.0]]).tolist()
     [[3.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
+    >>> frame_coordinates(X, sums, np.array([1, 0]), 1.0, [[3.0, 0.0, 1.0], [0, 0, 1.0]], of_points=True).tolist()  # (1, 0, 1) from vertex 1, whose tangent points to vertex 0
+    [[3.0, 0.0, 1.0], [1.0, 0.0, 1.0]]
     """
     vectors = np.asarray(vectors, dtype=np.float64)
     k = len(sums)
-    local = np.empty((k, 3))
-    out = np.empty((k, 3)) if positions else None
+    local = np.empty((k, 3)) if out is None else out
     for sl in row_blocks(k):
         x, F = _block_frames(X, sums, neighbours, scale, rows, sl)
-        V = np.ascontiguousarray(vectors[sl].T)
+        V = np.empty((3, x.shape[0]))
+        if of_points:
+            np.subtract(vectors[sl].T, x.T, out=V)
+        else:
+            V[...] = vectors[sl].T
         scratch = np.empty_like(V)
         for c in range(3):
             local[sl, c] = _dot(V, F[c], scratch)
-        if positions:
-            _put_components(out[sl], _frames_times(F, local[sl]), x)
-    return (local, out) if positions else local
+        if positions is not None:
+            _put_components(positions[sl], _frames_times(F, local[sl]), x)
+    return local
 
 
 def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> np.ndarray:

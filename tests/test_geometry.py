@@ -72,8 +72,12 @@ def test_coordinates_invert_vectors_and_give_the_same_positions(big):
     sums = VertexNormals(mesh).full(X)
     nb, scale = mesh.first_neighbour, mesh.bbox_diagonal
     V = np.random.default_rng(2).normal(size=X.shape)
-    local, positions = frame_coordinates(X, sums, nb, scale, V, positions=True)
+    positions = np.empty_like(V)
+    local = frame_coordinates(X, sums, nb, scale, V, positions=positions)
     assert np.array_equal(positions, frame_vectors(X, sums, nb, scale, local, add_positions=True))
+    # of points: the coordinates of their offsets, the same bits as from the offsets
+    assert np.array_equal(frame_coordinates(X, sums, nb, scale, X + V, of_points=True),
+                          frame_coordinates(X, sums, nb, scale, (X + V) - X))
     # orthonormal to rounding, amplified where the first edge is nearly along the normal
     np.testing.assert_allclose(frame_vectors(X, sums, nb, scale, local), V, rtol=0, atol=1e-13)
     t, b, n = tangent_frames(X, sums, nb, scale)

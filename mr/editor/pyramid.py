@@ -184,15 +184,13 @@ class Level:
         >>> bool(np.allclose(lvl.positions, target)), bool(np.array_equal(lvl.positions, lvl.evaluate(X)))
         (True, True)
         """
-        B = self.base
-        B[...] = self.P.M @ X
-        offset = np.subtract(target, B)
+        B = self.base = self.P.M @ X  # (the product's own array: no copy into fresh pages)
         if not self.local:
-            self.details[...] = offset
+            np.subtract(target, B, out=self.details)
             self.positions[...] = self._positions_at(B, None, None)
             return
-        self.details[...], self.positions[...] = frame_coordinates(
-            B, self.normals.full(B), self.first_neighbour, self.scale, offset, positions=True)
+        frame_coordinates(B, self.normals.full(B), self.first_neighbour, self.scale, target, of_points=True,
+                          out=self.details, positions=self.positions)
 
     def full(self, X) -> np.ndarray:
         """Recompute the whole level from ``X_j`` (n_coarse, 3), in place (views stay valid);
