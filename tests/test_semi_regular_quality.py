@@ -341,10 +341,40 @@ def test_open_scan_with_five_holes_keeps_field_aligned_quads():
     assert r.fine.euler_characteristic + n_fine == r.scan.euler_characteristic + n_scan
     assert n_scan - 1 <= n_fine <= n_scan
     q = r.quality()
+    # every threshold: a rim vertex is pulled into the notch of a hole the rim cut across
+    # (0.78 % of the diagonal from the scan without it)
     assert q["irregular"] <= 0.15 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005
+    assert q["distance_max"] <= 0.005
+
+
+def test_a_rim_vertex_is_pulled_into_a_notch_of_the_scans_rim():
+    from mr.remesh import _pull_rim_notches, _umbrella
+
+    # the scan: a fine triangulated square with a notch cut into its top edge around x = 0.5;
+    # the surface: a 3 x 3 quad grid over it, whose top rim cuts straight across the notch
+    tri = mr.shapes.grid(12, 12).triangulate()
+    c = tri.face_centroids()
+    scan = mr.Mesh(tri.vertices, tri.faces[~((np.abs(c[:, 0] - 0.5) < 0.08) & (c[:, 1] > 0.9))])
+    mesh = mr.shapes.grid(3, 3)
+    P = mesh.vertices.copy()
+    rim = mesh.is_boundary_vertex
+    A, W = _umbrella(mesh)
+    pulled = _pull_rim_notches(mesh, scan, P, A, W, rim.copy(), rim, np.zeros(mesh.n_vertices, bool),
+                               0.05, 2 / 3, 2, 3)
+    assert pulled.sum() in (1, 2) and rim[pulled].all()  # the top rim vertices next to the notch
+    for tip in P[pulled]:
+        assert abs(tip[0] - 0.5) < 0.1 and tip[1] < 0.95  # in the notch, on the scan's rim
+        assert np.min(np.linalg.norm(scan.vertices[scan.is_boundary_vertex] - tip, axis=1)) < 1e-12
+    np.testing.assert_array_equal(P[rim & ~pulled], mesh.vertices[rim & ~pulled])  # the rest of the rim stays
+    # no notch deeper than the gap: nothing moves
+    Q = mesh.vertices.copy()
+    assert not _pull_rim_notches(mesh, scan, Q, A, W, rim.copy(), rim, np.zeros(mesh.n_vertices, bool),
+                                 0.5, 2 / 3, 2, 3).any()
+    np.testing.assert_array_equal(Q, mesh.vertices)
 
 
 # ----------------------------------------------------------------------------- hybrid bases
+
 def test_zip_loops_makes_an_oriented_annulus():
     from mr.remesh.hybrid import zip_loops
 

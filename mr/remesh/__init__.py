@@ -357,7 +357,7 @@ def _relax_around(A, W, scan: Mesh, P, moved, fixed, rings: int, relax: int):
 
 
 def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float = 0.25,
-         rings: int = 2, relax: int = 3):
+         rings: int = 2, relax: int = 3, notches: bool = True):
     """Pull the surface ``mesh.with_vertices(P)`` onto parts of the scan it misses.
 
     Closest-point projection of a subdivision surface leaves thin or strongly curved parts
@@ -368,7 +368,10 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     neighbours around the moved corners follow them: ``relax`` rounds of the umbrella average,
     each projected back onto the scan, so the gap is spanned by several faces instead of one
     stretched one. A corner of the scan's rim pulls the nearest rim vertex instead (along
-    the rim). Later rounds only look at scan vertices near the vertices that moved.
+    the rim), and so does, with ``notches``, a scan rim vertex farther than 2 ``threshold``
+    edge lengths from the rim: the tip of a notch of the scan's hole that the rim cuts across
+    (the tip lies under a face spanning the notch, so it is near the surface, but the face is
+    over the hole). Later rounds only look at scan vertices near the vertices that moved.
 
     Parameters
     ----------
@@ -381,7 +384,7 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     pinned : (n,) bool
         Rim and feature-line vertices: they stay where they are, except that rim vertices
         may move onto corners of the scan's rim.
-    rounds, threshold, rings, relax
+    rounds, threshold, rings, relax, notches
         See above.
 
     Returns
@@ -442,7 +445,66 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
         region = np.flatnonzero(np.isfinite(dist))
         if region.size == 0:
             break
+    if notches and rim.any() and scan_rim.any():
+        fixed |= _pull_rim_notches(mesh, scan, P, A, W, fixed, rim, rim_moved, 2 * threshold * h, 2 * h, rings, relax)
     return P, fixed & ~np.asarray(pinned, bool)
+
+
+def _pull_rim_notches(mesh: Mesh, scan: Mesh, P, A, W, fixed, rim, taken, gap: float, reach: float,
+                      rings: int, relax: int):
+    """Pull rim vertices into the notches of the scan's rim that the rim cuts across (a
+    notch's tip lies under a face spanning it: near the surface, but the face is over the
+    hole), their rings following; a pull whose neighbourhood folds (a jagged rim) is undone.
+    ``P`` is changed in place; returns the pulled vertices (n,) bool."""
+    from scipy.spatial import cKDTree
+
+    from .quality import folded_faces
+
+    tips, v = _rim_notches(P, mesh.edges[mesh.boundary_edges], rim, scan, np.flatnonzero(scan.is_boundary_vertex),
+                           taken, gap, reach)
+    pulled = np.zeros(mesh.n_vertices, bool)
+    if v.size == 0:
+        return pulled
+    before = P.copy()
+    folded_before = folded_faces(mesh.with_vertices(P))
+    for _ in range(3):  # pull, then again without the pulls next to new folds
+        P[...] = before
+        P[v] = tips
+        pulled[:] = False
+        pulled[v] = True
+        _relax_around(A, W, scan, P, pulled, fixed | pulled, rings, relax)
+        new = folded_faces(mesh.with_vertices(P)) & ~folded_before
+        if not new.any():
+            return pulled
+        corners = mesh.face_indices[np.isin(mesh.corner_face, np.flatnonzero(new))]
+        near, _ = cKDTree(P[corners]).query(P[v], distance_upper_bound=(rings + 1) * reach)
+        keep = ~np.isfinite(near)
+        tips, v = tips[keep], v[keep]
+        if v.size == 0:
+            break
+    P[...] = before
+    pulled[:] = False
+    return pulled
+
+
+def _rim_notches(P, rim_edges, rim, scan: Mesh, scan_rim_ids, taken, gap: float, reach: float):
+    """Scan rim vertices farther than ``gap`` from the rim ``P[rim_edges]`` and, for each, the
+    nearest rim vertex (within ``reach``, not ``taken``, one tip per vertex: the farthest)."""
+    from scipy.spatial import cKDTree
+
+    q = scan.vertices[scan_rim_ids]
+    dn = np.linalg.norm(closest_on_lines(P, rim_edges, q) - q, axis=1)
+    sel = np.flatnonzero(dn > gap)
+    if sel.size == 0:
+        return np.zeros((0, 3)), np.zeros(0, np.int64)
+    ids = np.flatnonzero(rim)
+    dd, k = cKDTree(P[ids]).query(q[sel])
+    v = ids[k]
+    ok = (dd < reach) & ~taken[v]
+    sel, v = sel[ok], v[ok]
+    order = np.argsort(dn[sel])[::-1]  # the farthest tip first: it keeps the vertex
+    v, first = np.unique(v[order], return_index=True)
+    return q[sel[order[first]]], v
 
 
 def _along_normals(mesh: Mesh, scan: Mesh, P, pinned, cache: list, *, moved: float = 0.2,
@@ -495,7 +557,7 @@ def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, 
     cur, feats = base, np.asarray(base_feats, np.int64).reshape(-1, 2)
     pulled = untangled = 0
     locator = []
-    for _ in range(levels):
+    for lev in range(levels):
         feats = _children(cur, feats)
         cur = catmull_clark(cur, 1, boundary)
         P = _project(cur, scan, feats, lines)
@@ -506,7 +568,10 @@ def _fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, 
             A, W = _umbrella(cur)
             _relax_around(A, W, scan, P, pinned, pinned, 2, 3)
         P = _along_normals(cur, scan, P, pinned, locator)
-        P, on_scan = _fit(cur, scan, P, pinned)
+        # rim notches are pulled on every level but the finest, which then refines them
+        # smoothly (pulled on the finest too, the rim vertices fold their faces: bunny10k's
+        # folded faces 0.047 -> 0.065 %; on no level, one face spans a notch: max 0.78 %)
+        P, on_scan = _fit(cur, scan, P, pinned, notches=lev < levels - 1)
         pulled += int(on_scan.sum())
         P, n = _untangle(cur, scan, P, pinned | on_scan)
         untangled += n
