@@ -1236,13 +1236,14 @@ class _Topology:
         del FV
         ptr = VF.indptr
         v = np.flatnonzero(ptr[1:] > ptr[:-1])
-        first = VF.data[ptr[v]].astype(np.int64)
-        face = VF.indices[ptr[v]]
+        head = ptr.take(v)  # (np.take: the gathers of a million rows at about twice the speed)
+        first = VF.data.take(head).astype(np.int64)
+        face = VF.indices.take(head)
         nxt = first + 1
-        wrap = nxt == off[face + 1]
-        nxt[wrap] = off[face[wrap]]
+        wrap = nxt == off.take(face + 1)
+        nxt[wrap] = off.take(face[wrap])
         nb = np.arange(self._n, dtype=np.int64)
-        nb[v] = a[nxt]
+        nb[v] = a.take(nxt)
         VF.data[:] = 1.0
         self.__dict__.setdefault("vertex_face_incidence", VF)
         self.__dict__.setdefault("first_neighbour", nb)
