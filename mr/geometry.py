@@ -133,7 +133,16 @@ def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
     [0.0, 0.0, 1.0]
     """
     X = _positions(mesh, vertices)
-    return unit_normals(mesh.vertex_face_incidence @ face_vector_areas(mesh, X), bbox_diagonal(X))
+    return unit_normals(_normal_sums(mesh, X), bbox_diagonal(X))
+
+
+def _normal_sums(mesh: Mesh, X) -> np.ndarray:
+    """(n, 3) area-weighted normal sums (zero for isolated vertices): for an all-quad mesh
+    through its cached :class:`VertexNormals` (faces in first-corner order, corners as
+    contiguous arrays: what the editor's levels compute, the same bits)."""
+    if mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 4:
+        return mesh.derived("vertex normals", VertexNormals).evaluate(X)
+    return mesh.vertex_face_incidence @ face_vector_areas(mesh, X)
 
 
 class VertexNormals:
@@ -578,7 +587,7 @@ def _frame_inputs(mesh, vertices, scale):
     X = _positions(mesh, vertices)
     if scale is None:
         scale = bbox_diagonal(X)
-    return X, mesh.vertex_face_incidence @ face_vector_areas(mesh, X), scale  # zero sums: isolated
+    return X, _normal_sums(mesh, X), scale
 
 
 def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None) -> np.ndarray:

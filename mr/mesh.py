@@ -709,6 +709,23 @@ class Mesh:
             f"{'/'.join(map(str, sizes.tolist())) or '-'})"
         )
 
+    def derived(self, key: str, make):
+        """``make(self)``, computed once per face set and kept with the topology cache (so
+        every :meth:`with_vertices` copy shares it): for operators that depend on the faces
+        only, such as :class:`mr.geometry.VertexNormals`.
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube()
+        >>> c.derived("faces", lambda m: m.n_faces), c.with_vertices(2 * c.vertices).derived("faces", None)
+        (6, 6)
+        """
+        cache = self._topology.__dict__.setdefault("_derived", {})
+        if key not in cache:
+            cache[key] = make(self)
+        return cache[key]
+
     def copy(self) -> "Mesh":
         """A mesh with copies of the arrays and a fresh (empty) topology cache.
 

@@ -36,6 +36,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from .._core.rows import put_rows, take_rows
 from .._core.sparse import csr_from_triplets, scatter_add_rows
 from ..errors import TopologyError
 from ..subdivision import (crease_point_weights, creased_vertex_weights, edge_point_weights,
@@ -542,11 +543,22 @@ class QuadRules:
         face_mean, edge_v, edge_f, ring_v, ring_f, (ws, wr, wf, wc) = self._subdivide_ops
         FP = face_mean @ C
         out = np.empty((self.n_fine, C.shape[1]))
-        out[self.face_point] = FP
-        out[self.ept] = edge_v @ C + edge_f @ FP
-        crease = self._boundary_sum(C[self.nb_next[self.bq1]], C[self.bq2_prev])  # the two boundary neighbours
-        # Σ v_j and Σ f_j over the vertex's quads (interior vertices; zero weight elsewhere)
-        out[self.vertex_of] = ws * C + wr * (ring_v @ C) + wf * (ring_f @ FP) + wc * crease
+        put_rows(out, self.face_point, FP)
+        E = edge_v @ C
+        E += edge_f @ FP
+        put_rows(out, self.ept, E)
+        del E
+        # Σ v_j and Σ f_j over the vertex's quads (interior vertices; zero weight elsewhere),
+        # added in place in the order of ws C + wr R + wf F + wc crease
+        V = ws * C
+        for w, term in ((wr, ring_v @ C), (wf, ring_f @ FP)):
+            term *= w
+            V += term
+        if self.bq1.size or self.bq2.size:  # the two boundary neighbours (none on a closed mesh)
+            crease = self._boundary_sum(take_rows(C, self.nb_next[self.bq1]), take_rows(C, self.bq2_prev))
+            crease *= wc
+            V += crease
+        put_rows(out, self.vertex_of, V)
         return out
 
     def exact(self, X: np.ndarray):
