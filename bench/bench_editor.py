@@ -118,6 +118,7 @@ def main(quick: bool = False) -> str:
         if levels == level_sets[-1]:
             viewer_line = _viewer_drag(ed, unit)
         del ed
+    recon_line = _reconstruct(fine, level_sets[-1], unit)
     mem = "" if quick else _memory_text(extra)
     return "\n".join([
         "## Editor: edit cost on a million-face scan",
@@ -139,9 +140,25 @@ def main(quick: bool = False) -> str:
                "fine-level edit (unit)", "changed",
                "build (unit)", "full recompute (unit)", "error"], rows),
         "",
+        recon_line,
+        "",
         viewer_line,
         mem,
     ]).rstrip() + "\n"
+
+
+def _reconstruct(fine, levels, unit):
+    """``Multires.reconstruct()`` of ``decompose(fine, levels)``: first call and best of 3."""
+    mres = mr.decompose(fine, levels)
+    times = []
+    for _ in range(3):
+        t = time.perf_counter()
+        out = mres.reconstruct()
+        times.append(time.perf_counter() - t)
+    err = float(np.abs(out.vertices - fine.vertices).max() / fine.bbox_diagonal)
+    return (f"`Multires.reconstruct()` of `decompose(fine, {levels})` (local details): first call "
+            f"{times[0] * 1e3:.0f} ms = {times[0] / unit:.1f} units, best of 3 {min(times) * 1e3:.0f} ms = "
+            f"{min(times) / unit:.1f} units; the input to {err:.0e} of the diagonal.")
 
 
 def _viewer_drag(ed, unit):
