@@ -91,6 +91,21 @@ class CatmullClarkReach:
         ``F`` or ``w`` is a corner of ``F``, that is when ``w`` is a corner of ``F``. Those
         quads are the fine faces around the vertex points of ``F``'s corners, each once: the
         normals' update takes them without deduplicating faces.
+
+        Returns
+        -------
+        rows : (k,) int64
+            Sorted fine rows.
+        centres : (c,) int32
+            Fine vertex points of the corners of the coarse faces around ``cols``.
+
+        Examples
+        --------
+        >>> import mr
+        >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.cube()))
+        >>> rows, centres = CatmullClarkReach(us).around(np.array([0]))
+        >>> rows.size, centres.size   # three faces around a cube corner: 7 of its 8 corners
+        (19, 7)
         """
         faces = self.faces.unique(slice_indices(self.vertex_faces, cols))
         corners = segment_positions(self.face_offsets, faces)
