@@ -224,3 +224,27 @@ def test_the_catmull_clark_reach_holds_every_row_a_column_reaches(name):
         assert np.unique(faces).size == faces.size
         around = np.unique(mr._core.sparse.slice_indices(us.fine.vertex_face_incidence, got))
         assert np.array_equal(np.sort(faces), around)
+
+
+def test_levels_of_several_blocks_update_bit_for_bit():
+    # a level larger than two blocks of the frame pass: the incremental rows, gathered
+    # anywhere in the level, equal a full evaluation's bit for bit; edits at every level and
+    # one of 40 coarse vertices (a seventh of the coarsest level)
+    from mr._core.rows import BLOCK_ROWS
+
+    fine = _noisy(mr.catmull_clark(mr.shapes.torus(24, 12), 3), seed=5)
+    assert fine.n_vertices > 2 * BLOCK_ROWS
+    ed = Editor(fine, levels=3)
+    rng = np.random.default_rng(7)
+    scale = 0.02 * fine.bbox_diagonal
+    for level, k in ((0, 1), (2, 3), (0, 40), (3, 5), (1, 2)):
+        n = ed.level_vertices(level).shape[0]
+        ed.move(np.unique(rng.integers(0, n, k)), scale * rng.standard_normal(3), level=level)
+        assert _rel(ed.full_recompute().vertices, ed.level_vertices(ed.levels), fine) <= 1e-14
+        # every level evaluated in full from the one below equals the incremental state bit
+        # for bit (from the unfaired coarse positions S⁻¹ C the editor keeps; a full recompute
+        # applies the fairing's own inverse to C, equal to them to rounding)
+        X = ed._coarse
+        for j, lvl in enumerate(ed._levels, start=1):
+            X = lvl.evaluate(X)
+            assert np.array_equal(X, ed.level_vertices(j))
