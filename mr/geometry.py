@@ -386,9 +386,9 @@ def _block_frames(X, sums, neighbours, scale, rows, sl):
     np.sqrt(lt, out=lt)
     if bad.any():
         # the coordinate axis least aligned with the normal, projected
-        nb_ = n[:, bad].T
-        ax = np.eye(3)[np.argmin(np.abs(nb_), axis=1)]
-        tt = ax - np.sum(ax * nb_, axis=1)[:, None] * nb_
+        n_bad = n[:, bad].T
+        ax = np.eye(3)[np.argmin(np.abs(n_bad), axis=1)]
+        tt = ax - np.sum(ax * n_bad, axis=1)[:, None] * n_bad
         t[:, bad] = tt.T
         lt[bad] = np.linalg.norm(tt, axis=1)
     t /= lt
