@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._core.rows import put_rows, row_blocks, take_rows
-from ._core.sparse import LastCall, RowSet, row_product, row_slices, segment_positions, slice_indices
+from ._core.sparse import LastCall, RowSet, group_rows, row_product, row_slices, segment_positions, slice_indices
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
@@ -184,7 +184,7 @@ class VertexNormals:
             # renumbered in the order of their first corners: the sums then read the areas
             # nearly in order (1.2M Catmull–Clark quads: 34 instead of 58 ms, areas 47 for 40)
             q = self.face_indices.reshape(-1, 4)
-            order = _stable_order(q[:, 0], self.n)
+            order = group_rows(q[:, 0], self.n).indices
             self.corners = tuple(q[:, k].astype(np.int32).take(order) for k in range(4))
             renumber = np.empty(order.size, np.int32)
             renumber[order] = np.arange(order.size, dtype=np.int32)
@@ -292,15 +292,6 @@ class VertexNormals:
         [[0.0, 0.0, 0.5], [0.0, 0.0, 2.0]]
         """
         return row_product(self.vertex_faces, rows, self.areas)
-
-
-def _stable_order(keys, n: int) -> np.ndarray:
-    """``np.argsort(keys, kind="stable")`` for int keys in ``0..n-1``, as a counting sort
-    (scipy's CSC → CSR conversion; 35 ms for 1.2M keys against 150 ms for the argsort)."""
-    m = keys.size
-    grouped = sp.csc_array((np.ones(m, np.int8), keys.astype(np.int32), np.arange(m + 1, dtype=np.int32)),
-                           shape=(n, m)).tocsr()
-    return grouped.indices
 
 
 def unit_normals(sums, scale: float = 0.0) -> np.ndarray:

@@ -82,3 +82,12 @@ def test_vertex_pass_matches_the_definitions_on_polygons_and_isolated_vertices()
         VF = m.vertex_face_incidence
         assert VF.has_sorted_indices and np.all(VF.data == 1.0)
         assert (VF != ref_vf).nnz == 0
+
+
+def test_group_rows_is_a_stable_argsort():
+    from mr._core.sparse import group_rows
+
+    keys = np.random.default_rng(3).integers(0, 50, 1000)
+    g = group_rows(keys, 60)
+    assert np.array_equal(g.indices, np.argsort(keys, kind="stable"))
+    assert np.array_equal(g.indptr, np.r_[0, np.cumsum(np.bincount(keys, minlength=60))])

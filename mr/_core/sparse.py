@@ -76,6 +76,34 @@ def symmetric_from_edges(edges, n: int, weights=None, dtype=np.float64) -> sp.cs
     return sp.csr_array((np.concatenate([w, w]), (rows, cols)), shape=(n, n))
 
 
+def group_rows(keys: np.ndarray, n: int, data=None) -> sp.csr_array:
+    """(n, m) CSR whose row v holds, in increasing order, the positions i with ``keys[i] == v``:
+    ``np.argsort(keys, kind="stable")`` as its indices, the group boundaries as its indptr.
+
+    One counting sort: the CSR conversion of a CSC with one entry per column (35 ms for 1.2M
+    keys against 150 ms for the stable argsort).
+
+    Parameters
+    ----------
+    keys : (m,) int
+        Values in ``0 .. n-1``.
+    n : int
+    data : (m,) array, optional
+        Values carried along (default: int8 ones).
+
+    Examples
+    --------
+    >>> g = group_rows(np.array([2, 0, 2, 1]), 3)
+    >>> g.indices.tolist(), g.indptr.tolist()
+    ([1, 3, 0, 2], [0, 1, 2, 4])
+    """
+    m = keys.size
+    idx = np.int32 if max(m, n) < 2**31 - 1 else np.int64
+    if data is None:
+        data = np.ones(m, np.int8)
+    return sp.csc_array((data, keys.astype(idx, copy=False), np.arange(m + 1, dtype=idx)), shape=(n, m)).tocsr()
+
+
 def segment_positions(indptr: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Positions ``indptr[r] .. indptr[r+1]-1`` of every row in ``rows``, concatenated.
 

@@ -37,7 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._core.rows import put_rows, take_rows
-from .._core.sparse import csr_from_triplets, scatter_add_rows
+from .._core.sparse import csr_from_triplets, group_rows, scatter_add_rows
 from ..errors import TopologyError
 from ..subdivision import (crease_point_weights, creased_vertex_weights, edge_point_weights,
                            face_point_weight, sharp_edge_point_weights, vertex_point_weights)
@@ -216,10 +216,7 @@ class QuadRules:
     @cached_property
     def _by_vertex(self):
         """(perm, indptr): the quads grouped by coarse vertex, in quad order within a group."""
-        m = self.qv.size
-        # one entry per column: a canonical CSC, whose CSR conversion is one counting sort
-        ar = np.arange(m + 1, dtype=self.qv.dtype)
-        g = sp.csc_array((np.ones(m), self.qv, ar), shape=(self.nV, m)).tocsr()
+        g = group_rows(self.qv, self.nV, np.ones(self.qv.size))
         return g.indices, g.indptr, g.data
 
     def _vertex_sum(self, cols, n_cols):
