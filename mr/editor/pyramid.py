@@ -130,7 +130,8 @@ class Level:
     scale : float
         Length scale of the frames' degeneracy test (fixed, so sub-mesh frames equal full ones).
     reach : CatmullClarkReach, optional
-        Finds the rows that changed coarse vertices reach (default: ``P``'s transposed pattern).
+        Finds the rows that changed coarse vertices reach, and the vertices whose faces hold
+        the faces around them (default: ``P``'s transposed pattern, which knows no faces).
 
     Examples
     --------
@@ -253,13 +254,10 @@ class Level:
     def _plan_for(self, cols):
         """The rows ``cols`` reach, their slices of P̃ (None: switch to the full product) and,
         when the reach knows them, the faces around those rows (None: the normals find them)."""
-        if self.reach is self.P:
-            rows, faces = self.P.rows_of_columns(cols), None
-        else:
-            rows, centres = self.reach.around(cols)
-            faces = slice_indices(self.normals.vertex_faces, centres) if self.local else None
+        rows, centres = self.reach.around(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
             return rows, None, None
+        faces = slice_indices(self.normals.vertex_faces, centres) if self.local and centres is not None else None
         return rows, self.P.rows_matrix(rows), faces
 
     def details_for(self, rows, positions):
