@@ -460,8 +460,7 @@ def _pull_rim_notches(mesh: Mesh, scan: Mesh, P, A, W, fixed, rim, taken, gap: f
 
     from .quality import folded_faces
 
-    tips, v = _rim_notches(P, mesh.edges[mesh.boundary_edges], rim, scan, np.flatnonzero(scan.is_boundary_vertex),
-                           taken, gap, reach)
+    tips, v = _rim_notches(mesh, scan, P, rim, taken, gap, reach)
     pulled = np.zeros(mesh.n_vertices, bool)
     if v.size == 0:
         return pulled
@@ -476,7 +475,7 @@ def _pull_rim_notches(mesh: Mesh, scan: Mesh, P, A, W, fixed, rim, taken, gap: f
         new = folded_faces(mesh.with_vertices(P)) & ~folded_before
         if not new.any():
             return pulled
-        corners = mesh.face_indices[np.isin(mesh.corner_face, np.flatnonzero(new))]
+        corners = mesh.face_indices[new[mesh.corner_face]]
         near, _ = cKDTree(P[corners]).query(P[v], distance_upper_bound=(rings + 1) * reach)
         keep = ~np.isfinite(near)
         tips, v = tips[keep], v[keep]
@@ -487,13 +486,13 @@ def _pull_rim_notches(mesh: Mesh, scan: Mesh, P, A, W, fixed, rim, taken, gap: f
     return pulled
 
 
-def _rim_notches(P, rim_edges, rim, scan: Mesh, scan_rim_ids, taken, gap: float, reach: float):
-    """Scan rim vertices farther than ``gap`` from the rim ``P[rim_edges]`` and, for each, the
-    nearest rim vertex (within ``reach``, not ``taken``, one tip per vertex: the farthest)."""
+def _rim_notches(mesh: Mesh, scan: Mesh, P, rim, taken, gap: float, reach: float):
+    """Scan rim vertices farther than ``gap`` from the rim of ``mesh`` at ``P`` and, for each,
+    the nearest rim vertex (within ``reach``, not ``taken``, one tip per vertex: the farthest)."""
     from scipy.spatial import cKDTree
 
-    q = scan.vertices[scan_rim_ids]
-    dn = np.linalg.norm(closest_on_lines(P, rim_edges, q) - q, axis=1)
+    q = scan.vertices[scan.is_boundary_vertex]
+    dn = np.linalg.norm(closest_on_lines(P, mesh.edges[mesh.boundary_edges], q) - q, axis=1)
     sel = np.flatnonzero(dn > gap)
     if sel.size == 0:
         return np.zeros((0, 3)), np.zeros(0, np.int64)
