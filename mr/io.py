@@ -163,11 +163,6 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
 _WS = np.zeros(256, bool)
 _WS[[9, 10, 11, 12, 13, 32]] = True  # the bytes that bytes.split() treats as whitespace
 _BLANKS = bytes.maketrans(b"\t\r\v\f", b"    ")
-_POW10 = np.array([float(10**k) for k in range(23)])  # 10**0 .. 10**22: all exact doubles
-# longest word decoded in numpy; longer ones (mostly 17-digit repr output) go to numpy's string
-# cast, which is faster for them than the (width x words) character matrix (measured on 84k
-# words of 19-24 bytes: 30 ms cast, 60 ms matrix)
-_FAST_WIDTH = 18
 _MAX_WORD = 400  # longer words are not numbers (keeps the character matrices small on garbage)
 
 
@@ -334,32 +329,15 @@ def _parse_ints(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     return values, (int(bad[0]) if bad.size else -1)
 
 
-def _running_or(mask: np.ndarray) -> np.ndarray:
-    """``np.logical_or.accumulate(mask, axis=0)`` for a (W, n) mask, row by row: several times
-    faster than the ufunc's accumulate along axis 0 for these short, wide matrices."""
-    out = mask.copy()
-    for j in range(1, out.shape[0]):
-        np.logical_or(out[j - 1], out[j], out=out[j])
-    return out
-
-
-def _count(mask: np.ndarray) -> np.ndarray:
-    """Number of set entries in each column of a (W, n) mask (W < 256)."""
-    return np.add.reduce(mask.view(np.uint8), axis=0, dtype=np.uint8).astype(np.int64)
+# words up to this many bytes share one character matrix; longer ones (rare: 17-digit repr
+# output is 19-24 bytes) get their own, so one long word does not widen the matrix of millions
+_SHORT_WORD = 24
 
 
 def _parse_floats(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
-    """Exact float64 values of the decimal numbers in the byte ranges ``buf[start:end]``.
-
-    A word ``[+-]digits[.digits][(e|E)[+-]digits]`` of at most ``_FAST_WIDTH`` bytes and 19
-    digits is decoded in numpy:
-    its digits form an integer m < 10**19 and it has a decimal exponent e. If m <= 2**53 and
-    |e| <= 22 the value is ``m * 10**e`` (or ``m / 10**-e``): m and 10**|e| are exact doubles,
-    so the one IEEE operation rounds the exact decimal value correctly (Clinger's fast path).
-    Other such words go through :func:`_eisel_lemire`. Both give the same bits as
-    ``float()``. The rest (words longer than ``_FAST_WIDTH`` bytes, ``nan``, ``inf``,
-    subnormal or overflowing results) goes through numpy's string-to-float cast, correctly
-    rounded too.
+    """float64 values of the decimal numbers in the byte ranges ``buf[start:end]``: numpy's
+    string-to-float cast on their character matrix, correctly rounded (the bits of
+    ``float()``; ``nan`` and ``inf`` included).
 
     Returns
     -------
@@ -370,150 +348,19 @@ def _parse_floats(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     n = start.size
     length = end - start
     values = np.empty(n)
-    done = np.zeros(n, bool)
-    cand = np.flatnonzero(length <= _FAST_WIDTH)
-    if cand.size:
-        c, inside = _char_columns(buf, start[cand], end[cand])
-        d = c - np.uint8(48)  # wraps around for bytes below '0', so digits are exactly d < 10
-        digit = d < 10
-        is_dot = c == 46
-        is_sign = (c == 43) | (c == 45)
-        is_e = (c | np.uint8(32)) == 101  # e or E
-        has_e = np.any(is_e, axis=0)
-        after_e = _running_or(is_e)
-        mant = digit & ~after_e
-        n_mant = _count(mant)
-        allowed = digit | (is_dot & ~after_e) | is_e
-        allowed[0] |= is_sign[0]
-        allowed[1:] |= is_sign[1:] & is_e[:-1]
-        ok = ~np.any(inside & ~allowed, axis=0)
-        ok &= (_count(is_dot) <= 1) & (_count(is_e) <= 1)
-        ok &= (n_mant >= 1) & (n_mant <= 19)
-        frac = _count(mant & _running_or(is_dot))
-        m = np.zeros(cand.size, np.uint64)
-        for j in range(c.shape[0]):  # one numpy step per character column (at most 24)
-            m = np.where(mant[j], m * np.uint64(10) + d[j], m)
-        ex = -frac
-        if np.any(has_e):
-            expo = digit & after_e
-            n_exp = _count(expo)
-            ok &= ~has_e | ((n_exp >= 1) & (n_exp <= 4))
-            e_val = np.zeros(cand.size, np.int64)
-            for j in range(c.shape[0]):
-                e_val = np.where(expo[j], e_val * 10 + d[j], e_val)
-            e_neg = np.any(is_e[:-1] & (c[1:] == 45), axis=0)
-            ex = ex + np.where(e_neg, -e_val, e_val)
-        clinger = (m <= np.uint64(2**53)) & (np.abs(ex) <= 22)
-        e = np.clip(ex, -22, 22)
-        mf = m.astype(np.float64)
-        v = np.where(e >= 0, mf * _POW10[np.maximum(e, 0)], mf / _POW10[np.maximum(-e, 0)])
-        good = ok & (clinger | (m == 0))  # 0 times any power of ten is 0
-        v[m == 0] = 0.0
-        lemire = np.flatnonzero(ok & ~good)
-        if lemire.size:
-            v[lemire], good[lemire] = _eisel_lemire(m[lemire], ex[lemire])
-        v = np.where(c[0] == 45, -v, v)
-        values[cand[good]] = v[good]
-        done[cand[good]] = True
-    rest = np.flatnonzero(~done)
-    if rest.size:
-        too_long = length[rest] > _MAX_WORD
-        if np.any(too_long):
-            first_long = int(np.flatnonzero(too_long)[0])
-            rest = rest[:first_long]  # a bad word before it is reported first
-        else:
-            first_long = -1
-        c, _ = _char_matrix(buf, start[rest], end[rest])
-        s = np.ascontiguousarray(c).view(f"S{max(c.shape[1], 1)}").reshape(-1)
+    too_long = np.flatnonzero(length > _MAX_WORD)  # not numbers: the words before the first
+    bad = int(too_long[0]) if too_long.size else n
+    ok = np.arange(bad)
+    for group in (ok[length[ok] <= _SHORT_WORD], ok[length[ok] > _SHORT_WORD]):
+        if group.size == 0:
+            continue
+        c, _ = _char_matrix(buf, start[group], end[group])
+        words = np.ascontiguousarray(c).view(f"S{max(c.shape[1], 1)}").reshape(-1)
         try:
-            values[rest] = s.astype(np.float64)
+            values[group] = words.astype(np.float64)
         except (ValueError, OverflowError):
-            return values, int(rest[_first_bad(s, np.float64)])
-        if first_long >= 0:
-            return values, int(np.flatnonzero(~done)[first_long])
-    return values, -1
-
-
-_POW5_128 = None  # (hi, lo) uint64 tables of 5**q for q = -342 .. 308, built on first use
-
-
-def _pow5_table():
-    """The 128-bit normalized powers of five of the Eisel-Lemire algorithm: 5**q scaled by a
-    power of two into [2**127, 2**128), truncated for q >= 0 and rounded up for q < 0 (the
-    table of the fast_float library, generated the same way)."""
-    global _POW5_128
-    if _POW5_128 is None:
-        rows = []
-        for q in range(-342, 309):
-            if q < 0:
-                p5 = 5**-q
-                z = p5.bit_length() if p5 & (p5 - 1) else p5.bit_length() - 1  # smallest z with 2**z >= p5
-                c = 2 ** (z + 127) // p5 + 1 if q >= -27 else 2 ** (2 * z + 128) // p5 + 1
-                c >>= max(c.bit_length() - 128, 0)
-            else:
-                c = 5**q
-                c = c << (128 - c.bit_length()) if c.bit_length() < 128 else c >> (c.bit_length() - 128)
-            rows.append((c >> 64, c & (2**64 - 1)))
-        t = np.array(rows, np.uint64)
-        _POW5_128 = (t[:, 0].copy(), t[:, 1].copy())
-    return _POW5_128
-
-
-def _mul_64x64(a: np.ndarray, b: np.ndarray):
-    """Full 128-bit products of uint64 arrays, as (high, low) uint64 words (32-bit halves)."""
-    mask, s = np.uint64(0xFFFFFFFF), np.uint64(32)
-    ah, al, bh, bl = a >> s, a & mask, b >> s, b & mask
-    ll, lh, hl, hh = al * bl, al * bh, ah * bl, ah * bh
-    mid = (ll >> s) + (lh & mask) + (hl & mask)
-    return hh + (lh >> s) + (hl >> s) + (mid >> s), (ll & mask) | (mid << s)
-
-
-def _eisel_lemire(w: np.ndarray, q: np.ndarray):
-    """Correctly rounded float64 of ``w * 10**q`` (w: nonzero uint64 decimal digits, q: int64).
-
-    The Eisel-Lemire algorithm (D. Lemire, "Number parsing at a gigabyte per second", 2021,
-    and N. Mushtak, D. Lemire, "Fast number parsing without fallback", 2023), as in the
-    fast_float library, vectorized: multiply the normalized w by a 128-bit approximation of
-    5**q, keep the top 54 bits and round to nearest even. Results that would be subnormal or
-    infinite, and the rare products that the truncated table leaves in doubt, are refused.
-
-    Returns
-    -------
-    values : (n,) float64
-    ok : (n,) bool
-        False where the value was not computed (the caller parses those words another way).
-    """
-    hi5, lo5 = _pow5_table()
-    ok = (q >= -342) & (q <= 308) & (w > 0)
-    qi = np.clip(q, -342, 308)
-    bits = np.frexp(w.astype(np.float64))[1].astype(np.int64)  # bit length, or one more if rounded up
-    bits -= (w >> np.maximum(bits - 1, 0).astype(np.uint64)) == 0
-    lz = 64 - bits
-    wn = w << lz.astype(np.uint64)
-    hi, lo = _mul_64x64(wn, hi5[qi + 342])
-    low9 = np.uint64(0x1FF)
-    second = (hi & low9) == low9  # the low word may carry into the bits that are kept
-    if np.any(second):
-        hi2, _ = _mul_64x64(wn, lo5[qi + 342])
-        lo_sum = lo + hi2
-        hi = np.where(second, hi + (lo_sum < hi2), hi)
-        lo = np.where(second, lo_sum, lo)
-    ok &= ~((lo == np.uint64(2**64 - 1)) & ((qi < -27) | (qi > 55)))  # in doubt: refuse
-    upper = (hi >> np.uint64(63)).astype(np.int64)
-    shift = (upper + 9).astype(np.uint64)
-    mant = hi >> shift
-    power2 = ((217706 * qi) >> 16) + 63 + upper - lz + 1023
-    ok &= power2 > 0  # subnormal results are left to the caller
-    # an exact tie between two doubles rounds to the even one
-    tie = (lo <= np.uint64(1)) & (qi >= -4) & (qi <= 23) & ((mant & np.uint64(3)) == 1) & ((mant << shift) == hi)
-    mant = np.where(tie, mant & ~np.uint64(1), mant)
-    mant = (mant + (mant & np.uint64(1))) >> np.uint64(1)
-    carry = mant >= np.uint64(2**53)
-    mant = np.where(carry, np.uint64(2**52), mant)
-    power2 += carry
-    ok &= power2 < 2047  # infinite results are left to the caller
-    out = (mant & np.uint64(2**52 - 1)) | (np.clip(power2, 0, 2046).astype(np.uint64) << np.uint64(52))
-    return out.view(np.float64), ok
+            bad = min(bad, int(group[_first_bad(words, np.float64)]))
+    return values, (bad if bad < n else -1)
 
 
 def _floats(words: _Words, sel: np.ndarray, what: str, rows_per_item: int = 1) -> np.ndarray:

@@ -299,7 +299,7 @@ def test_binary_ply_face_properties_around_the_list(tmp_path, order):
         mr.read_mesh(p)
 
 
-def test_eisel_lemire_matches_python_float():
+def test_long_mantissas_and_exponents_match_python_float():
     from mr import io
 
     rng = np.random.default_rng(11)
@@ -310,10 +310,12 @@ def test_eisel_lemire_matches_python_float():
     ties = np.array([2**53 + 1, 2**53 + 3, 2**54 + 2, 2**63 + 2**10, 18014398509481985], np.uint64)
     w = np.concatenate([w, ties, ties])
     q = np.concatenate([q, np.zeros(ties.size, np.int64), np.full(ties.size, 1)])
-    got, ok = io._eisel_lemire(w, q)
-    want = np.array([float(f"{int(a)}e{int(b)}") for a, b in zip(w, q)])
-    assert ok.mean() > 0.9
-    np.testing.assert_array_equal(_bits(got[ok]), _bits(want[ok]))
+    words = [f"{int(a)}e{int(b)}" for a, b in zip(w, q)]
+    text = io._Words(" ".join(words).encode())
+    got, bad = io._parse_floats(text.buf, text.start, text.end)
+    want = np.array([float(x) for x in words])
+    assert bad == -1
+    np.testing.assert_array_equal(_bits(got), _bits(want))
 
 
 def test_one_line_files_and_zero_padded_indices(tmp_path):
