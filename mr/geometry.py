@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ._core.rows import put_rows, row_blocks, take_rows
+from ._core.parallel import for_blocks, product
+from ._core.rows import put_rows, take_rows
 from ._core.sparse import LastCall, RowSet, group_rows, row_product, row_slices, segment_positions, slice_indices
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
@@ -49,12 +50,15 @@ def _quad_areas(X, q0, q1, q2, q3):
     """Diagonal cross products ``(x2 − x0) × (x3 − x1)`` of quads with corners ``q0..q3``,
     block by block (the differences of a block stay in the caches)."""
     out = np.empty((len(q0), 3))
-    for sl in row_blocks(len(q0)):
+
+    def block(sl):
         u = take_rows(X, q2[sl])
         u -= take_rows(X, q0[sl])
         v = take_rows(X, q3[sl])
         v -= take_rows(X, q1[sl])
         cross_rows(u, v, out[sl])
+
+    for_blocks(len(q0), block)
     return out
 
 
@@ -142,7 +146,7 @@ def _normal_sums(mesh: Mesh, X) -> np.ndarray:
     contiguous arrays: what the editor's levels compute, the same bits)."""
     if mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 4:
         return mesh.derived("vertex normals", VertexNormals).evaluate(X)
-    return mesh.vertex_face_incidence @ face_vector_areas(mesh, X)
+    return product(mesh.vertex_face_incidence, face_vector_areas(mesh, X))
 
 
 class VertexNormals:
@@ -218,7 +222,7 @@ class VertexNormals:
         >>> VertexNormals(m).evaluate(m.vertices)[:2].tolist()  # corner: one quad, edge: two
         [[0.0, 0.0, 0.5], [0.0, 0.0, 1.0]]
         """
-        return self.vertex_faces @ self._areas(X, None)
+        return product(self.vertex_faces, self._areas(X, None))
 
     def full(self, X) -> np.ndarray:
         """(n, 3) normal sums of every vertex for positions ``X`` (n, 3); stores the face areas.
@@ -232,7 +236,7 @@ class VertexNormals:
         ((9, 3), [0.0, 0.0, 2.0])
         """
         self.areas = self._areas(X, None)
-        return self.vertex_faces @ self.areas
+        return product(self.vertex_faces, self.areas)
 
     def update(self, X, changed, faces=None) -> tuple[np.ndarray, np.ndarray]:
         """Normal sums after the vertices ``changed`` moved to their rows of ``X``.
@@ -315,8 +319,7 @@ def unit_normals(sums, scale: float = 0.0) -> np.ndarray:
     >>> unit_normals(np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]])).tolist()
     [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
     """
-    for sl in row_blocks(len(sums)):
-        _put_components(sums[sl], _normalise(np.ascontiguousarray(sums[sl].T), scale))
+    for_blocks(len(sums), lambda sl: _put_components(sums[sl], _normalise(np.ascontiguousarray(sums[sl].T), scale)))
     return sums
 
 
@@ -444,10 +447,13 @@ def tangent_frames(X, sums, neighbours, scale: float, rows=None):
     """
     k = len(sums)
     out = np.empty((3, k, 3))
-    for sl in row_blocks(k):
+
+    def block(sl):
         _, F = _block_frames(X, sums, neighbours, scale, rows, sl)
         for a in range(3):
             _put_components(out[a, sl], F[a])
+
+    for_blocks(k, block)
     return out[0], out[1], out[2]
 
 
@@ -477,9 +483,12 @@ def frame_vectors(X, sums, neighbours, scale: float, local, rows=None, *, add_po
     """
     local = np.asarray(local, dtype=np.float64)
     out = np.empty((len(sums), 3))
-    for sl in row_blocks(len(sums)):
+
+    def block(sl):
         x, F = _block_frames(X, sums, neighbours, scale, rows, sl)
         _put_components(out[sl], _frames_times(F, local[sl]), x if add_positions else None)
+
+    for_blocks(len(sums), block)
     return out
 
 
@@ -520,7 +529,8 @@ def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, 
     vectors = np.asarray(vectors, dtype=np.float64)
     k = len(sums)
     local = np.empty((k, 3)) if out is None else out
-    for sl in row_blocks(k):
+
+    def block(sl):
         x, F = _block_frames(X, sums, neighbours, scale, rows, sl)
         V = np.empty((3, x.shape[0]))
         if of_points:
@@ -532,6 +542,8 @@ def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, 
             local[sl, c] = _dot(V, F[c], scratch)
         if positions is not None:
             _put_components(positions[sl], _frames_times(F, local[sl]), x)
+
+    for_blocks(k, block)
     return local
 
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import csgraph
 
+from .._core.parallel import product, start
 from .._core.rows import put_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
@@ -178,19 +179,23 @@ class Editor:
         self.input = fine_mesh
         # The pyramid is built in two passes. Finest first, each level is reversed and its
         # operators made, then its unsubdivision (the meshes and their topology caches) is
-        # released: the peak memory is the levels' compact arrays plus one unsubdivision.
-        # Then coarsest first, each level's details are fitted to its reversed positions over
-        # the level above as the editor computes it, so the state is exactly a full update's.
+        # released. A level's operators are made on another thread while the next level is
+        # reversed (they need only its topology). Then coarsest first, each level's details
+        # are fitted to its reversed positions over the level above as the editor computes
+        # it, so the state is exactly a full update's.
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
         local = details == "local"
-        built, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
+        jobs, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
         for us, C in reverse_levels(fine_mesh, levels, method):
-            where = f"{levels - len(built)} of {levels}" if levels != "max" else f"{len(built) + 1} from the fine mesh"
+            where = f"{levels - len(jobs)} of {levels}" if levels != "max" else f"{len(jobs) + 1} from the fine mesh"
             say(f"operators of level {where} ({us.n_fine:,} vertices)")
-            built.append(Level(us.subdivision_matrix(), us.fine, local, us.fine.bbox_diagonal, CatmullClarkReach(us)))
+            jobs.append(start(lambda us=us: Level(us.subdivision_matrix(), us.fine, local, us.fine.bbox_diagonal,
+                                                  CatmullClarkReach(us))))
             targets.append(C)
             topology = us.coarse
             us = None
+        built = [job.result() for job in jobs]
+        del jobs
         self._levels: list[Level] = built[::-1]
         # levels="max" is stored as the number of levels found, so a saved session reloads the same
         self.params = dict(levels=len(built), omega=omega, iterations=iterations, details=details, method=method)
@@ -200,7 +205,7 @@ class Editor:
         self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
         self._S_inv = SparseRows(self.fairing.inverse_matrix())
         self._smooth = self.fairing.apply(self._topology.vertices)
-        self._coarse = self._S_inv.M @ self._smooth
+        self._coarse = product(self._S_inv.M, self._smooth)
         self._level_topology: dict = {0: self._topology}
         self._history: list = []
         self._future: list = []
@@ -328,7 +333,7 @@ class Editor:
     def _full_update(self):
         """Recompute every level from the smooth positions and the details."""
         self._cache = {}
-        self._coarse[...] = self._S_inv.M @ self._smooth
+        product(self._S_inv.M, self._smooth, out=self._coarse)
         X = self._coarse
         for lvl in self._levels:
             lvl.full(X)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from .._core.parallel import product
 from .._core.rows import put_rows, take_rows
 from .._core.sparse import LastCall, RowSet, SparseRows, segment_positions, slice_indices
 from ..geometry import VertexNormals, frame_coordinates, frame_vectors
@@ -175,7 +176,7 @@ class Level:
         >>> bool(np.array_equal(lvl.evaluate(X), lvl.positions))
         True
         """
-        B = self.P.M @ X
+        B = product(self.P.M, X)
         return self._positions_at(B, None, self.normals.evaluate(B) if self.local else None)
 
     def fit(self, X, target) -> None:
@@ -200,7 +201,7 @@ class Level:
         >>> bool(np.allclose(lvl.positions, target)), bool(np.array_equal(lvl.positions, lvl.evaluate(X)))
         (True, True)
         """
-        B = self.base = self.P.M @ X  # (the product's own array: no copy into fresh pages)
+        B = self.base = product(self.P.M, X)  # (the product's own array: no copy into fresh pages)
         if not self.local:
             np.subtract(target, B, out=self.details)
             self.positions[...] = self._positions_at(B, None, None)
@@ -219,7 +220,7 @@ class Level:
         0
         """
         B = self.base
-        B[...] = self.P.M @ X
+        product(self.P.M, X, out=B)
         positions = self._positions_at(B, None, self.normals.full(B) if self.local else None)
         ne = positions != self.positions
         changed = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])

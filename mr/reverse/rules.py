@@ -36,6 +36,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from .._core.parallel import product
 from .._core.rows import put_rows, take_rows
 from .._core.sparse import csr_from_triplets, group_rows, scatter_add_rows
 from ..errors import TopologyError
@@ -538,17 +539,17 @@ class QuadRules:
         True
         """
         face_mean, edge_v, edge_f, ring_v, ring_f, (ws, wr, wf, wc) = self._subdivide_ops
-        FP = face_mean @ C
+        FP = product(face_mean, C)
         out = np.empty((self.n_fine, C.shape[1]))
         put_rows(out, self.face_point, FP)
-        E = edge_v @ C
-        E += edge_f @ FP
+        E = product(edge_v, C)
+        E += product(edge_f, FP)
         put_rows(out, self.ept, E)
         del E
         # Σ v_j and Σ f_j over the vertex's quads (interior vertices; zero weight elsewhere),
         # added in place in the order of ws C + wr R + wf F + wc crease
         V = ws * C
-        for w, term in ((wr, ring_v @ C), (wf, ring_f @ FP)):
+        for w, term in ((wr, product(ring_v, C)), (wf, product(ring_f, FP))):
             term *= w
             V += term
         if self.bq1.size or self.bq2.size:  # the two boundary neighbours (none on a closed mesh)
@@ -576,8 +577,8 @@ class QuadRules:
         Xv = X[self.vertex_of]
         a, be, bf = (w[:, None] for w in inverse_interior_weights(self.k, self.gen))
         c_self, c_edge = inverse_crease_weights()
-        se = sum_e1 @ X
-        sf = sum_f @ X
+        se = product(sum_e1, X)
+        sf = product(sum_f, X)
         sb = self._boundary_sum(X[self.e1[self.bq1]], X[self.e2[self.bq2]])
         C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
                      np.where(self.crease[:, None], c_self * Xv + c_edge * sb, Xv))

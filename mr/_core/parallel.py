@@ -1,0 +1,205 @@
+"""Whole-mesh passes split over the machine's cores: row blocks and CSR row ranges.
+
+numpy's ufuncs and gathers and scipy's CSR products release the GIL inside their loops, so
+threads running them on disjoint row ranges run at the same time. Every row is computed by the
+same operations in the same order whichever thread computes it, so a split pass gives the
+serial pass's bits (tests compare them). Small inputs run serially: below a few tens of
+thousands of rows a block's Python overhead, spent holding the GIL, outweighs its loops
+(measured on 1.2M detail frames, 2 cores: 8,192-row blocks on two threads are no faster than
+one thread, 32,768-row blocks 1.6x faster).
+
+``MR_THREADS`` sets the number of threads (default: the cores this process may run on;
+``MR_THREADS=1`` runs everything serially).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import ParameterError
+from .rows import BLOCK_ROWS, row_blocks
+
+__all__ = ["threads", "for_blocks", "product", "start", "PARALLEL_ROWS", "PARALLEL_NNZ"]
+
+# rows per block when blocks run on several threads (see the module docstring)
+PARALLEL_ROWS = 32768
+# non-zeros of a CSR matrix from which its products are split by rows: a product's setup
+# (one small CSR per range) costs about 20 µs a thread, a 500k-non-zero product about 1.5 ms
+PARALLEL_NNZ = 500_000
+
+_pool: ThreadPoolExecutor | None = None
+_pool_size = 0
+_lock = threading.Lock()
+_worker = threading.local()  # set in pool threads: a pass inside a pass runs serially
+
+
+def threads() -> int:
+    """Threads whole-mesh passes may use: ``MR_THREADS`` if set, else the usable cores.
+
+    Examples
+    --------
+    >>> threads() >= 1
+    True
+    """
+    value = os.environ.get("MR_THREADS", "").strip()
+    if value:
+        try:
+            n = int(value)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise ParameterError(f"MR_THREADS must be a positive integer, got {value!r}")
+        return n
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on every platform)
+        return os.cpu_count() or 1
+
+
+def _executor(n: int) -> ThreadPoolExecutor:
+    global _pool, _pool_size
+    with _lock:
+        if _pool is None or _pool_size != n:
+            if _pool is not None:
+                _pool.shutdown(wait=False)
+            _pool = ThreadPoolExecutor(n, thread_name_prefix="mr", initializer=_mark_worker)
+            _pool_size = n
+        return _pool
+
+
+def _mark_worker():
+    _worker.inside = True
+
+
+def _serial() -> bool:
+    return threads() == 1 or getattr(_worker, "inside", False)
+
+
+def _run(tasks) -> list:
+    """Run the callables ``tasks``, on the pool and this thread; their results in order.
+
+    This thread runs the first task and then every task no pool thread has started (the pool
+    may be busy with :func:`start` jobs), so a pass never waits for a free thread."""
+    if len(tasks) == 1 or _serial():
+        return [task() for task in tasks]
+    pool = _executor(threads())
+    futures = [pool.submit(task) for task in tasks[1:]]
+    results = [tasks[0]()]
+    for task, f in zip(tasks[1:], futures):
+        results.append(task() if f.cancel() else f.result())  # (re-raises a task's exception)
+    return results
+
+
+class _Done:
+    """The result of a job run at once (the interface of a future that :func:`start` needs)."""
+
+    def __init__(self, fn):
+        self._value = fn()
+
+    def result(self):
+        return self._value
+
+
+def start(fn):
+    """Run ``fn()`` on a pool thread while the caller goes on; ``.result()`` waits for it.
+
+    With one thread (or inside a pool thread) ``fn`` runs at once. Its whole-mesh passes run
+    serially on its thread, leaving the other threads to the caller.
+
+    Examples
+    --------
+    >>> job = start(lambda: 6 * 7)
+    >>> job.result()
+    42
+    """
+    if _serial():
+        return _Done(fn)
+    return _executor(threads()).submit(fn)
+
+
+def for_blocks(k: int, fn) -> None:
+    """Call ``fn(sl)`` for consecutive slices ``sl`` covering ``range(k)``.
+
+    ``fn`` must write only its own rows: the slices run on several threads when ``k`` is large
+    (:data:`PARALLEL_ROWS` rows each), else in order on this thread (:data:`BLOCK_ROWS` rows).
+
+    Parameters
+    ----------
+    k : int
+        Number of rows.
+    fn : callable
+        Called once per slice; its return value is ignored.
+
+    Examples
+    --------
+    >>> out = np.zeros(100_000)
+    >>> def square(sl):
+    ...     out[sl] = np.arange(sl.start, sl.stop) ** 2.0
+    >>> for_blocks(out.size, square)
+    >>> bool(np.array_equal(out, np.arange(100_000) ** 2.0))
+    True
+    """
+    if k < 2 * PARALLEL_ROWS or _serial():
+        for sl in row_blocks(k, BLOCK_ROWS):
+            fn(sl)
+        return
+    _run([lambda sl=sl: fn(sl) for sl in row_blocks(k, PARALLEL_ROWS)])
+
+
+def _row_ranges(M, parts: int) -> list:
+    """``parts`` consecutive row ranges of CSR ``M`` with about equal non-zeros each."""
+    cuts = np.searchsorted(M.indptr, np.linspace(0, M.nnz, parts + 1)[1:-1])
+    bounds = np.unique(np.concatenate([[0], cuts, [M.shape[0]]]))
+    return list(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
+
+
+def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``M @ X`` for a CSR matrix ``M`` and a dense ``X`` (n_cols,) or (n_cols, d), split by
+    rows over the threads when ``M`` is large; the same bits as ``M @ X``.
+
+    Parameters
+    ----------
+    M : scipy.sparse CSR array or matrix, (n, n_cols)
+    X : (n_cols,) or (n_cols, d) array
+    out : (n,) or (n, d) float64 array, optional
+        Where to write the product (not overlapping ``X``).
+
+    Returns
+    -------
+    (n,) or (n, d) ndarray
+        ``out`` if given.
+
+    Examples
+    --------
+    >>> M = sp.random_array((300_000, 1000), density=0.004, format="csr", rng=0)
+    >>> X = np.random.default_rng(1).standard_normal((1000, 3))
+    >>> bool(np.array_equal(product(M, X), M @ X))
+    True
+    """
+    n = threads()
+    if M.nnz < PARALLEL_NNZ or _serial() or not isinstance(X, np.ndarray) or M.format != "csr":
+        if out is None:
+            return M @ X
+        out[...] = M @ X
+        return out
+    X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
+    if out is None:
+        out = np.empty((M.shape[0],) + X.shape[1:], np.result_type(M.dtype, X.dtype))
+    indptr = M.indptr
+
+    def part(a, b):
+        s, e = int(indptr[a]), int(indptr[b])
+        # the range as a CSR over views of M's arrays: the constructor would copy any view of
+        # less than half its base (scipy's prune), so the arrays are set on an empty CSR
+        block = sp.csr_array((b - a, M.shape[1]), dtype=M.dtype)
+        block.indptr = indptr[a:b + 1] - s if s else indptr[a:b + 1]
+        block.indices, block.data = M.indices[s:e], M.data[s:e]
+        out[a:b] = block @ X
+
+    _run([lambda a=a, b=b: part(a, b) for a, b in _row_ranges(M, n)])
+    return out

@@ -1,0 +1,114 @@
+"""Whole-mesh passes on several threads give the serial bits (mr._core.parallel)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import mr
+from mr._core import parallel
+from mr.geometry import VertexNormals, frame_coordinates, frame_vectors
+
+
+@pytest.fixture
+def small_split(monkeypatch):
+    """Split even small inputs, so that meshes made in code take the threaded paths."""
+    monkeypatch.setattr(parallel, "PARALLEL_ROWS", 16)
+    monkeypatch.setattr(parallel, "PARALLEL_NNZ", 50)
+    monkeypatch.setenv("MR_THREADS", "3")
+
+
+def test_threads_from_the_environment(monkeypatch):
+    monkeypatch.setenv("MR_THREADS", "2")
+    assert parallel.threads() == 2
+    for bad in ("0", "-1", "two"):
+        monkeypatch.setenv("MR_THREADS", bad)
+        with pytest.raises(mr.ParameterError, match="MR_THREADS"):
+            parallel.threads()
+    monkeypatch.delenv("MR_THREADS")
+    assert parallel.threads() >= 1
+
+
+def test_for_blocks_covers_every_row_once(small_split):
+    seen = np.zeros(1000, int)
+
+    def count(sl):
+        seen[sl] += 1
+
+    parallel.for_blocks(seen.size, count)
+    assert np.all(seen == 1)
+
+
+def test_a_failing_block_raises(small_split):
+    def fail(sl):
+        if sl.start >= 500:
+            raise ValueError("block failed")
+
+    with pytest.raises(ValueError, match="block failed"):
+        parallel.for_blocks(1000, fail)
+
+
+@pytest.mark.parametrize("d", [None, 1, 3])
+def test_product_is_the_scipy_product(small_split, d):
+    rng = np.random.default_rng(3)
+    M = sp.random_array((2000, 300), density=0.02, format="csr", rng=rng)
+    M.indptr[700:900] = M.indptr[700]  # some empty rows in one range
+    M = sp.csr_array((M.data[:M.indptr[-1]], M.indices[:M.indptr[-1]], M.indptr), shape=M.shape)
+    X = rng.standard_normal(300 if d is None else (300, d))
+    assert np.array_equal(parallel.product(M, X), M @ X)
+    out = np.full((2000,) if d is None else (2000, d), np.nan)
+    assert parallel.product(M, X, out=out) is out
+    assert np.array_equal(out, M @ X)
+
+
+def test_start_runs_the_job_and_reraises(small_split):
+    assert parallel.start(lambda: 7).result() == 7
+    job = parallel.start(lambda: 1 / 0)
+    with pytest.raises(ZeroDivisionError):
+        job.result()
+
+
+def _frames(mesh):
+    N = VertexNormals(mesh)
+    X = mesh.vertices
+    sums = N.full(X)
+    nb = np.asarray(mesh.first_neighbour, np.int32)
+    target = X + np.random.default_rng(0).standard_normal(X.shape) * 1e-3
+    positions = np.empty_like(X)
+    local = frame_coordinates(X, sums, nb, 1.0, target, of_points=True, positions=positions)
+    return sums, local, positions, frame_vectors(X, sums, nb, 1.0, local, add_positions=True)
+
+
+def test_frames_and_normals_on_threads_equal_serial(small_split, monkeypatch):
+    mesh = mr.catmull_clark(mr.datasets.load_data("bunny_base"), 1)
+    threaded = _frames(mesh)
+    monkeypatch.setenv("MR_THREADS", "1")
+    serial = _frames(mesh)
+    for a, b in zip(threaded, serial):
+        assert np.array_equal(a, b)
+
+
+def test_editor_on_threads_equals_serial(small_split, monkeypatch):
+    """Build (operators made while the next level is reversed), edits and a full recompute."""
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 3)
+
+    def run():
+        ed = mr.Editor(fine, levels=3)
+        ed.move([5], [0.1, 0.0, 0.05])
+        ed.move([40], [0.0, 0.02, 0.0], level=2)
+        return ed.level_vertices(3).copy(), ed.full_recompute().vertices
+
+    threaded = run()
+    monkeypatch.setenv("MR_THREADS", "1")
+    serial = run()
+    for a, b in zip(threaded, serial):
+        assert np.array_equal(a, b)
+
+
+def test_reconstruct_on_threads_equals_serial(small_split, monkeypatch):
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 2)
+    fine = fine.with_vertices(fine.vertices + np.random.default_rng(2).standard_normal(fine.vertices.shape) * 1e-3)
+    threaded = mr.decompose(fine, 2).reconstruct().vertices
+    monkeypatch.setenv("MR_THREADS", "1")
+    serial = mr.decompose(fine, 2).reconstruct().vertices
+    assert np.array_equal(threaded, serial)
+    assert np.allclose(threaded, fine.vertices, rtol=0, atol=1e-12)
