@@ -9,6 +9,8 @@ the details, see ``docs/design.md`` §5).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -19,7 +21,7 @@ from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
-__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "tangent_frames",
+__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "NormalsPlan", "tangent_frames",
            "frame_vectors", "frame_coordinates", "detail_frames", "local_coordinates", "global_vectors", "to_local",
            "to_global", "umbrella_operator", "umbrella_energy"]
 
@@ -149,6 +151,15 @@ def _normal_sums(mesh: Mesh, X) -> np.ndarray:
     return product(mesh.vertex_face_incidence, face_vector_areas(mesh, X))
 
 
+class NormalsPlan(NamedTuple):
+    """The topology of one :class:`VertexNormals` update (:meth:`VertexNormals.plan`)."""
+
+    faces: np.ndarray  # faces whose areas are recomputed
+    corners: tuple | None  # their four corner arrays (all-quad meshes)
+    rows: np.ndarray  # sorted vertices whose sums are recomputed
+    rows_faces: sp.csr_array  # those rows of the vertex-face incidence
+
+
 class VertexNormals:
     """Area-weighted vertex normal sums on a fixed connectivity, kept up to date in time
     proportional to a change of positions.
@@ -239,11 +250,8 @@ class VertexNormals:
         return product(self.vertex_faces, self.areas)
 
     def update(self, X, changed, faces=None) -> tuple[np.ndarray, np.ndarray]:
-        """Normal sums after the vertices ``changed`` moved to their rows of ``X``.
-
-        ``faces``, if the caller knows them (in this object's numbering: the ids in
-        :attr:`vertex_faces`), are the faces around ``changed`` without repeats, or more
-        faces (recomputing an unchanged face gives its same bits); by default they are found.
+        """Normal sums after the vertices ``changed`` moved to their rows of ``X``:
+        :meth:`apply` of :meth:`plan`.
 
         Returns
         -------
@@ -263,16 +271,26 @@ class VertexNormals:
         >>> rows.tolist(), bool(np.array_equal(sums, VertexNormals(m).full(X)[rows]))
         ([0, 1, 2, 3, 4, 5, 6, 7, 8], True)
         """
-        changed = np.asarray(changed)
-        faces, corners, rows, rows_faces = self._plan.get(changed, lambda: self._plan_for(changed, faces))
-        if corners is not None:
-            put_rows(self.areas, faces, _quad_areas(X, *corners))
-        else:
-            put_rows(self.areas, faces, self._areas(X, faces))
-        return rows, rows_faces @ self.areas
+        return self.apply(X, self.plan(np.asarray(changed), faces))
+
+    def plan(self, changed: np.ndarray, faces=None) -> NormalsPlan:
+        """What an update of the vertices ``changed`` touches: topology only, kept for the next
+        call with the same vertices (a drag).
+
+        ``faces``, if the caller knows them (in this object's numbering: the ids in
+        :attr:`vertex_faces`), are the faces around ``changed`` without repeats, or more
+        faces (recomputing an unchanged face gives its same bits); by default they are found.
+
+        Examples
+        --------
+        >>> import mr
+        >>> N = VertexNormals(mr.shapes.grid(2, 2))
+        >>> N.plan(np.array([0])).rows.tolist()   # the corner's quad
+        [0, 1, 3, 4]
+        """
+        return self._plan.get(changed, lambda: self._plan_for(changed, faces))
 
     def _plan_for(self, changed, faces=None):
-        """What an update of ``changed`` touches (topology only, kept for the next update)."""
         if faces is None:
             faces = self._faces.unique(slice_indices(self.vertex_faces, changed))
         if self.quads:
@@ -282,7 +300,25 @@ class VertexNormals:
             corners = None
             around = [self.face_indices[segment_positions(self.face_offsets, faces)]]
         rows = self._rows.unique(np.concatenate(around + [changed.astype(np.int32)]))
-        return faces, corners, rows, row_slices(self.vertex_faces, rows)
+        return NormalsPlan(faces, corners, rows, row_slices(self.vertex_faces, rows))
+
+    def apply(self, X, plan: NormalsPlan) -> tuple[np.ndarray, np.ndarray]:
+        """Recompute the areas of ``plan``'s faces for positions ``X``; its rows and their sums.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.grid(2, 2)
+        >>> N = VertexNormals(m); _ = N.full(m.vertices)
+        >>> rows, sums = N.apply(m.vertices, N.plan(np.array([0])))
+        >>> sums[0].tolist()   # twice the corner quad's vector area
+        [0.0, 0.0, 0.5]
+        """
+        if plan.corners is not None:
+            put_rows(self.areas, plan.faces, _quad_areas(X, *plan.corners))
+        else:
+            put_rows(self.areas, plan.faces, self._areas(X, plan.faces))
+        return plan.rows, plan.rows_faces @ self.areas
 
     def sums(self, rows) -> np.ndarray:
         """(k, 3) normal sums of vertices ``rows`` from the stored face areas.

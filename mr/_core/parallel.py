@@ -15,6 +15,7 @@ one thread, 32,768-row blocks 1.6x faster).
 from __future__ import annotations
 
 import os
+import queue
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -24,7 +25,7 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from .rows import BLOCK_ROWS, row_blocks
 
-__all__ = ["threads", "for_blocks", "product", "start", "PARALLEL_ROWS", "PARALLEL_NNZ"]
+__all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ"]
 
 # rows per block when blocks run on several threads (see the module docstring)
 PARALLEL_ROWS = 32768
@@ -203,3 +204,46 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
 
     _run([lambda a=a, b=b: part(a, b) for a, b in _row_ranges(M, n)])
     return out
+
+
+def ahead(items):
+    """Iterate over ``items`` with their production running ahead on a pool thread.
+
+    The items are made in order by one pool thread while the caller consumes them; with one
+    thread they are made lazily on the caller's. The producer has finished when the iteration
+    ends, even if the caller stops early, so it never outlives its consumer's use of shared
+    state.
+
+    Examples
+    --------
+    >>> list(ahead(x * x for x in range(4)))
+    [0, 1, 4, 9]
+    """
+    if _serial():
+        yield from items
+        return
+    made = queue.SimpleQueue()
+    stop = threading.Event()
+
+    def produce():
+        try:
+            for item in items:
+                made.put((True, item))
+                if stop.is_set():
+                    break
+            made.put((False, None))
+        except BaseException as exc:  # (handed to the consumer)
+            made.put((None, exc))
+
+    job = _executor(threads()).submit(produce)
+    try:
+        while True:
+            ok, item = made.get()
+            if ok is None:
+                raise item
+            if not ok:
+                return
+            yield item
+    finally:
+        stop.set()
+        job.result()

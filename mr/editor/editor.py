@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import csgraph
 
-from .._core.parallel import product, start
+from .._core.parallel import ahead, product, start
 from .._core.rows import put_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
@@ -506,7 +506,24 @@ class Editor:
             X, cols = self._coarse, coarse_rows
         else:
             X, cols = self._levels[level - 1].positions, ids
-        for k in range(level, self.levels):
+
+        def plans(cols):
+            """Every level's plan, from topology alone, until one takes the full product."""
+            for k in range(level, self.levels):
+                plan = self._levels[k].plan(cols)
+                yield plan
+                if plan.touched is None:
+                    return
+                cols = plan.touched
+
+        # the levels' plans are made on another thread while the levels below them compute
+        k = level
+        for plan in ahead(plans(cols)):
+            cols = self._levels[k].apply(X, plan)
+            X = self._levels[k].positions
+            changed[k + 1] = cols
+            k += 1
+        for k in range(k, self.levels):  # after a full product: the rows that changed
             cols = self._levels[k].update(X, cols)
             X = self._levels[k].positions
             changed[k + 1] = cols

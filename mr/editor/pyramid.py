@@ -19,16 +19,27 @@ the edit touches a sizable part of it.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import scipy.sparse as sp
 
 from .._core.parallel import product
 from .._core.rows import put_rows, take_rows
 from .._core.sparse import LastCall, RowSet, SparseRows, segment_positions, slice_indices
-from ..geometry import VertexNormals, frame_coordinates, frame_vectors
+from ..geometry import NormalsPlan, VertexNormals, frame_coordinates, frame_vectors
 
 # a level switches to the full product when an edit touches more than this part of its rows
 FULL_PRODUCT_FRACTION = 0.35
+
+
+class LevelPlan(NamedTuple):
+    """The topology of one :class:`Level` update (:meth:`Level.plan`)."""
+
+    rows: np.ndarray  # sorted rows of P̃ the changed coarse rows reach
+    P_rows: sp.csr_array | None  # those rows of P̃ (None: the level takes the full product)
+    normals: NormalsPlan | None  # the normal sums' update (local details)
+    touched: np.ndarray | None  # sorted rows whose positions are recomputed (None: found by the full product)
 
 
 class CatmullClarkReach:
@@ -229,7 +240,8 @@ class Level:
         return changed
 
     def update(self, X, cols):
-        """Recompute the rows that ``X_j``'s changed rows ``cols`` reach; return them (sorted).
+        """Recompute the rows that ``X_j``'s changed rows ``cols`` reach; return them (sorted):
+        :meth:`apply` of :meth:`plan`.
 
         Examples
         --------
@@ -239,27 +251,57 @@ class Level:
         >>> bool(np.array_equal(lvl.positions, lvl.evaluate(X))), rows.size < lvl.n
         (True, True)
         """
-        rows, P_rows, faces = self._plan.get(cols, lambda: self._plan_for(cols))
-        if P_rows is None:
+        return self.apply(X, self.plan(cols))
+
+    def plan(self, cols: np.ndarray) -> LevelPlan:
+        """What an update from the coarser level's changed rows ``cols`` touches: topology
+        only, so the editor plans the next levels while this one computes, and kept for the
+        next call with the same rows (a drag repeats them).
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> plan = lvl.plan(np.array([0]))
+        >>> plan.rows.size, plan.P_rows is None   # a cube corner reaches 19 of 26 rows: the full product
+        (19, True)
+        """
+        return self._plan.get(cols, lambda: self._plan_for(cols))
+
+    def _plan_for(self, cols):
+        rows, centres = self.reach.around(cols)
+        if rows.size > FULL_PRODUCT_FRACTION * self.n:
+            return LevelPlan(rows, None, None, None)
+        P_rows = self.P.rows_matrix(rows)
+        if not self.local:
+            return LevelPlan(rows, P_rows, None, rows)
+        # every vertex of a face around a changed row reads it in its normal
+        faces = slice_indices(self.normals.vertex_faces, centres) if centres is not None else None
+        normals = self.normals.plan(rows, faces)
+        return LevelPlan(rows, P_rows, normals, normals.rows)
+
+    def apply(self, X, plan: LevelPlan) -> np.ndarray:
+        """Recompute ``plan``'s rows from ``X_j`` (n_coarse, 3); return the rows whose
+        positions were recomputed (``plan.touched``, or those that changed if the plan is the
+        full product).
+
+        Examples
+        --------
+        >>> lvl, X = _example_level()
+        >>> X[0] += 0.1
+        >>> rows = lvl.apply(X, lvl.plan(np.array([0])))
+        >>> bool(np.array_equal(lvl.positions, lvl.evaluate(X)))
+        True
+        """
+        if plan.P_rows is None:
             return self.full(X)
-        B = self.base
-        put_rows(B, rows, P_rows @ X)
+        rows, B = plan.rows, self.base
+        put_rows(B, rows, plan.P_rows @ X)
         if not self.local:
             put_rows(self.positions, rows, self._positions_at(B, rows, None))
             return rows
-        # every vertex of a face around a changed row reads it in its normal
-        touched, sums = self.normals.update(B, rows, faces)
+        touched, sums = self.normals.apply(B, plan.normals)
         put_rows(self.positions, touched, self._positions_at(B, touched, sums))
         return touched
-
-    def _plan_for(self, cols):
-        """The rows ``cols`` reach, their slices of P̃ (None: switch to the full product) and,
-        when the reach knows them, the faces around those rows (None: the normals find them)."""
-        rows, centres = self.reach.around(cols)
-        if rows.size > FULL_PRODUCT_FRACTION * self.n:
-            return rows, None, None
-        faces = slice_indices(self.normals.vertex_faces, centres) if self.local and centres is not None else None
-        return rows, self.P.rows_matrix(rows), faces
 
     def details_for(self, rows, positions):
         """The detail rows that put the level's vertices ``rows`` at ``positions`` (the base
