@@ -178,7 +178,7 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
 
 
 def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 0.3, boundary: str = "edge",
-                   prefer: str = "auto", edge_sharpness=None, vertex_sharpness=None):
+                   prefer: str = "auto", edge_sharpness=None, vertex_sharpness=None, on_topology=None):
     """Peel Catmull–Clark levels off ``mesh``, finest first: the loop of :func:`decompose`.
 
     Yields each level's topology and reversed coarse positions as soon as they are known,
@@ -189,6 +189,10 @@ def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 
     ----------
     mesh, levels, method, lam, boundary, prefer, edge_sharpness, vertex_sharpness :
         As in :func:`decompose`.
+    on_topology : callable, optional
+        Called with each level's unsubdivision as soon as its topology is known, before its
+        positions are reversed (the editor starts making the level's operators there, on
+        another thread).
 
     Yields
     ------
@@ -236,6 +240,8 @@ def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 
             if us is None:
                 break
         del cur
+        if on_topology is not None:
+            on_topology(us)
         C = reverse_positions(us, method, lam=lam)
         amplification.append(us.amplification)
         yield us, C

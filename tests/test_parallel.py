@@ -6,6 +6,7 @@ import scipy.sparse as sp
 
 import mr
 from mr._core import parallel
+from mr.editor import editor as editor_module
 from mr.geometry import VertexNormals, frame_coordinates, frame_vectors
 
 
@@ -14,6 +15,7 @@ def small_split(monkeypatch):
     """Split even small inputs, so that meshes made in code take the threaded paths."""
     monkeypatch.setattr(parallel, "PARALLEL_ROWS", 16)
     monkeypatch.setattr(parallel, "PARALLEL_NNZ", 50)
+    monkeypatch.setattr(editor_module, "PLAN_AHEAD_ROWS", 0)
     monkeypatch.setenv("MR_THREADS", "3")
 
 
@@ -88,13 +90,17 @@ def test_frames_and_normals_on_threads_equal_serial(small_split, monkeypatch):
 
 
 def test_editor_on_threads_equals_serial(small_split, monkeypatch):
-    """Build (operators made while the next level is reversed), edits and a full recompute."""
+    """Build (operators made while the next level is reversed), edits planned ahead, undo and
+    a full recompute."""
     fine = mr.catmull_clark(mr.shapes.torus(8, 6), 3)
 
     def run():
         ed = mr.Editor(fine, levels=3)
         ed.move([5], [0.1, 0.0, 0.05])
+        ed.move([5], [0.1, 0.0, 0.05])  # (a drag: the kept plans)
         ed.move([40], [0.0, 0.02, 0.0], level=2)
+        ed.move([0, 1, 2], [0.0, 0.0, 0.3])  # (most rows: full products on the way)
+        ed.undo()
         return ed.level_vertices(3).copy(), ed.full_recompute().vertices
 
     threaded = run()

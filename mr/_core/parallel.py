@@ -106,11 +106,23 @@ class _Done:
         return self._value
 
 
+class _Job:
+    """A job on the pool; :meth:`result` runs it on the caller's thread if no pool thread has
+    started it, so a pool thread waiting for a job never waits for a free thread."""
+
+    def __init__(self, fn):
+        self._fn = fn
+        self._future = _executor(threads()).submit(fn)
+
+    def result(self):
+        return self._fn() if self._future.cancel() else self._future.result()
+
+
 def start(fn):
     """Run ``fn()`` on a pool thread while the caller goes on; ``.result()`` waits for it.
 
-    With one thread (or inside a pool thread) ``fn`` runs at once. Its whole-mesh passes run
-    serially on its thread, leaving the other threads to the caller.
+    With one thread ``fn`` runs at once. Its whole-mesh passes run serially on its thread,
+    leaving the other threads to the caller.
 
     Examples
     --------
@@ -118,9 +130,9 @@ def start(fn):
     >>> job.result()
     42
     """
-    if _serial():
+    if threads() == 1:
         return _Done(fn)
-    return _executor(threads()).submit(fn)
+    return _Job(fn)
 
 
 def for_blocks(k: int, fn) -> None:

@@ -32,6 +32,7 @@ from .._core.validation import (as_ids, check_choice, check_int, check_mesh, che
                                 first_nonfinite_row, real_array)
 from ..errors import ParameterError
 from ..fairing import LocalFairing
+from ..geometry import VertexNormals
 from ..mesh import Mesh
 from ..multires import reverse_levels
 from .pyramid import CatmullClarkReach, Level, SparseRows
@@ -41,6 +42,20 @@ __all__ = ["Editor", "EditResult"]
 DETAILS = ("local", "global")
 PREPARE = ("keep", "auto", "remesh", "subdivide")
 FALLOFFS = ("rings", "geodesic")
+
+
+def _make_level(us, local: bool) -> Level:
+    """The editor's level on an unsubdivision's topology: P̃ on one thread (when there is one
+    free), the reach and the normals' tables on this one."""
+    P = start(us.subdivision_matrix)
+    fine = us.fine
+    reach = CatmullClarkReach(us)
+    normals = VertexNormals(fine) if local else None
+    return Level(P.result(), fine, local, fine.bbox_diagonal, reach, normals)
+
+
+# estimated fine rows of an edit from which the editor plans levels ahead on another thread
+PLAN_AHEAD_ROWS = 20_000
 
 
 @dataclass
@@ -179,18 +194,21 @@ class Editor:
         self.input = fine_mesh
         # The pyramid is built in two passes. Finest first, each level is reversed and its
         # operators made, then its unsubdivision (the meshes and their topology caches) is
-        # released. A level's operators are made on another thread while the next level is
-        # reversed (they need only its topology). Then coarsest first, each level's details
-        # are fitted to its reversed positions over the level above as the editor computes
-        # it, so the state is exactly a full update's.
+        # released. A level's operators need only its topology: they are made on other
+        # threads from the moment it is known, while its positions and the next levels are
+        # reversed. Then coarsest first, each level's details are fitted to its reversed
+        # positions over the level above as the editor computes it, so the state is exactly
+        # a full update's.
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
         local = details == "local"
         jobs, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
-        for us, C in reverse_levels(fine_mesh, levels, method):
+
+        def operators(us):
             where = f"{levels - len(jobs)} of {levels}" if levels != "max" else f"{len(jobs) + 1} from the fine mesh"
             say(f"operators of level {where} ({us.n_fine:,} vertices)")
-            jobs.append(start(lambda us=us: Level(us.subdivision_matrix(), us.fine, local, us.fine.bbox_diagonal,
-                                                  CatmullClarkReach(us))))
+            jobs.append(start(lambda: _make_level(us, local)))
+
+        for us, C in reverse_levels(fine_mesh, levels, method, on_topology=operators):
             targets.append(C)
             topology = us.coarse
             us = None
@@ -516,9 +534,14 @@ class Editor:
                     return
                 cols = plan.touched
 
-        # the levels' plans are made on another thread while the levels below them compute
+        # The levels' plans are made on another thread while the levels below them compute,
+        # when the edit is large enough to pay for the handoffs (a small edit's plans take
+        # less than the GIL passing between two threads: 1.9 against 2.8 ms for one coarse
+        # vertex of a levels=2 editor on 1.2M quads). The rows grow about sevenfold a level
+        # (a fourfold refinement and a ring around it: 13 coarse rows, 665 fine rows two levels up).
         k = level
-        for plan in ahead(plans(cols)):
+        large = cols.size * 7.0 ** (self.levels - level) >= PLAN_AHEAD_ROWS
+        for plan in (ahead if large else iter)(plans(cols)):
             cols = self._levels[k].apply(X, plan)
             X = self._levels[k].positions
             changed[k + 1] = cols

@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from .._core.parallel import product
+from .._core.parallel import PARALLEL_ROWS, product, start
 from .._core.rows import put_rows, take_rows
 from .._core.sparse import LastCall, RowSet, SparseRows, segment_positions, slice_indices
 from ..geometry import NormalsPlan, VertexNormals, frame_coordinates, frame_vectors
@@ -144,6 +144,8 @@ class Level:
     reach : CatmullClarkReach, optional
         Finds the rows that changed coarse vertices reach, and the vertices whose faces hold
         the faces around them (default: ``P``'s transposed pattern, which knows no faces).
+    normals : VertexNormals, optional
+        The normal sums' tables of ``mesh`` if already made (local details).
 
     Examples
     --------
@@ -152,7 +154,7 @@ class Level:
     (26, 8)
     """
 
-    def __init__(self, P, mesh, local: bool, scale: float, reach=None):
+    def __init__(self, P, mesh, local: bool, scale: float, reach=None, normals=None):
         self.P = SparseRows(P)
         self.reach = self.P if reach is None else reach
         self.n, self.n_coarse = self.P.shape
@@ -162,7 +164,7 @@ class Level:
         self.first_neighbour = np.asarray(mesh.first_neighbour, dtype=np.int32)
         self.face_indices, self.face_offsets = mesh.face_indices, mesh.face_offsets
         # the frames' normals: area-weighted sums over the faces of B_j, kept incrementally
-        self.normals = VertexNormals(mesh) if self.local else None
+        self.normals = (normals or VertexNormals(mesh)) if self.local else None
         self.base = np.zeros((self.n, 3))
         self.positions = np.zeros((self.n, 3))
         self._plan = LastCall()  # a drag repeats the same rows: their sets and slices are kept
@@ -271,12 +273,15 @@ class Level:
         rows, centres = self.reach.around(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
             return LevelPlan(rows, None, None, None)
-        P_rows = self.P.rows_matrix(rows)
         if not self.local:
-            return LevelPlan(rows, P_rows, None, rows)
+            return LevelPlan(rows, self.P.rows_matrix(rows), None, rows)
+        # P̃'s rows are copied on another thread while the normals are planned, when there are
+        # enough of them to pay for the handoff
+        P_rows = start(lambda: self.P.rows_matrix(rows)) if rows.size >= PARALLEL_ROWS else None
         # every vertex of a face around a changed row reads it in its normal
         faces = slice_indices(self.normals.vertex_faces, centres) if centres is not None else None
         normals = self.normals.plan(rows, faces)
+        P_rows = self.P.rows_matrix(rows) if P_rows is None else P_rows.result()
         return LevelPlan(rows, P_rows, normals, normals.rows)
 
     def apply(self, X, plan: LevelPlan) -> np.ndarray:
