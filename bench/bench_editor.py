@@ -72,19 +72,33 @@ def _drag(ed, scale):
 
 
 def _memory_probe(extra, levels):
-    """Peak RSS (bytes) of read + subdivide + Editor(levels) + one edit, in a fresh process."""
+    """Peak RSS (bytes) of read + subdivide + Editor(levels) + one edit, in a fresh process, and
+    the wall times of that process's first build, edit, full recompute and reconstruct (the
+    last two after the peak is read: they are not part of it)."""
     code = f"""
-import json, resource, sys
+import json, resource, sys, time
 sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r})
 import mr
 fine = mr.catmull_clark(mr.datasets.load_data("bunny_semiregular"), {extra})
+t = time.perf_counter()
 ed = mr.Editor(fine, levels={levels})
+build = time.perf_counter() - t
+t = time.perf_counter()
 ed.move([0], [0.0, 0.001, 0.0])
+edit = time.perf_counter() - t
 try:  # the peak of this process's own memory: ru_maxrss keeps the parent's peak across a vfork + exec
     rss = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
 except OSError:
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-print(json.dumps(dict(rss=rss, n=fine.n_vertices)))
+t = time.perf_counter()
+ed.full_recompute()
+full = time.perf_counter() - t
+del ed
+mres = mr.decompose(fine, {levels})
+t = time.perf_counter()
+mres.reconstruct()
+recon = time.perf_counter() - t
+print(json.dumps(dict(rss=rss, n=fine.n_vertices, build=build, edit=edit, full=full, recon=recon)))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -119,7 +133,7 @@ def main(quick: bool = False) -> str:
             viewer_line = _viewer_drag(ed, unit)
         del ed
     recon_line = _reconstruct(fine, level_sets[-1], unit)
-    mem = "" if quick else _memory_text(extra)
+    mem = "" if quick else _memory_text(extra, unit)
     return "\n".join([
         "## Editor: edit cost on a million-face scan",
         "",
@@ -130,7 +144,7 @@ def main(quick: bool = False) -> str:
         f"`Editor.move` call, median of {EDITS} at random vertices (level 0: one smooth coarse vertex by 1% "
         "of the diagonal; fine level: one fine vertex by 0.1%); 'changed' = fine vertices recomputed "
         "(median); drag = the same smooth coarse vertex moved again (what the viewer does at every mouse "
-        "event; each level reuses the row sets of the previous move). Build = `Editor(...)` wall time, first call; full recompute = `Editor.full_recompute()` "
+        "event; each level reuses the row sets of the previous move). Build = `Editor(...)` wall time, the first of its levels in this process (the last paragraph gives a fresh process's first calls); full recompute = `Editor.full_recompute()` "
         "(S⁻¹ on every coarse vertex, every level's full product and frames, the state untouched); "
         "error = its max difference from the incremental state after all edits, relative to the diagonal. Goals (issue 16): level-0 edit ≤ 0.05 "
         "unit at levels=2, ≤ 0.15 at 3, ≤ 1 at 5; build ≤ 30 units; full recompute ≤ 8 units; ≤ 1 kB per "
@@ -171,11 +185,15 @@ def _viewer_drag(ed, unit):
             f"median of {EDITS} drag events: **{t * 1e3:.1f} ms = {t / unit:.3f} unit**.")
 
 
-def _memory_text(extra):
+def _memory_text(extra, unit):
     probe = _memory_probe(extra, 5)
     per = probe["rss"] / probe["n"]
     return (f"\nPeak resident memory of read + subdivide + `Editor(levels=5)` + one edit, fresh process: "
-            f"**{probe['rss'] / 1e9:.2f} GB = {per:,.0f} bytes per fine vertex** ({probe['n']:,} fine vertices).")
+            f"**{probe['rss'] / 1e9:.2f} GB = {per:,.0f} bytes per fine vertex** ({probe['n']:,} fine vertices). "
+            f"The first calls of that process: build {probe['build']:.2f} s = {probe['build'] / unit:.0f} units, "
+            f"edit (the smooth vertex 0) {probe['edit'] * 1e3:.1f} ms = {probe['edit'] / unit:.2f} unit, "
+            f"full recompute {probe['full'] * 1e3:.0f} ms = {probe['full'] / unit:.1f} units, "
+            f"`decompose(fine, 5).reconstruct()` {probe['recon'] * 1e3:.0f} ms = {probe['recon'] / unit:.1f} units.")
 
 
 if __name__ == "__main__":

@@ -44,14 +44,22 @@ PREPARE = ("keep", "auto", "remesh", "subdivide")
 FALLOFFS = ("rings", "geodesic")
 
 
-def _make_level(us, local: bool) -> Level:
-    """The editor's level on an unsubdivision's topology: P̃ on one thread (when there is one
-    free), the reach and the normals' tables on this one."""
-    P = start(us.subdivision_matrix)
-    fine = us.fine
-    reach = CatmullClarkReach(us)
+def _level_tables(fine: Mesh, local: bool):
+    """What a level needs from its fine mesh alone: the normals' tables (local details), the
+    first neighbours of the frames' tangents and the length scale."""
     normals = VertexNormals(fine) if local else None
-    return Level(P.result(), fine, local, fine.bbox_diagonal, reach, normals)
+    fine.first_neighbour  # (cached with the mesh, where Level reads it)
+    return normals, fine.bbox_diagonal
+
+
+def _make_level(us, local: bool, tables=None) -> Level:
+    """The editor's level on an unsubdivision's topology: P̃ on one thread (when there is one
+    free), the reach and the fine mesh's tables (unless already being made: ``tables``, a
+    job) on this one."""
+    P = start(us.subdivision_matrix)
+    reach = CatmullClarkReach(us)
+    normals, scale = _level_tables(us.fine, local) if tables is None else tables.result()
+    return Level(P.result(), us.fine, local, scale, reach, normals)
 
 
 # estimated fine rows of an edit from which the editor plans levels ahead on another thread
@@ -202,11 +210,14 @@ class Editor:
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
         local = details == "local"
         jobs, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
+        # the finest level's normal tables need only the input's faces: made while it is unsubdivided
+        fine_tables = start(lambda: _level_tables(fine_mesh, local))
 
         def operators(us):
             where = f"{levels - len(jobs)} of {levels}" if levels != "max" else f"{len(jobs) + 1} from the fine mesh"
             say(f"operators of level {where} ({us.n_fine:,} vertices)")
-            jobs.append(start(lambda: _make_level(us, local)))
+            tables = fine_tables if us.fine is fine_mesh else None
+            jobs.append(start(lambda: _make_level(us, local, tables)))
 
         for us, C in reverse_levels(fine_mesh, levels, method, on_topology=operators):
             targets.append(C)
