@@ -645,10 +645,13 @@ def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = No
     return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors)
 
 
-def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None) -> np.ndarray:
+def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None,
+                   add_positions: bool = False) -> np.ndarray:
     """(n, 3) global vectors of ``local`` coordinates in the :func:`detail_frames` of
     ``vertices`` on ``mesh``, without the (n, 3, 3) frames (the inverse of
     :func:`local_coordinates`): ``to_global(local, detail_frames(mesh, vertices))`` to rounding.
+
+    ``add_positions=True`` returns ``vertices +`` the vectors (the same bits, one pass less).
 
     Examples
     --------
@@ -659,7 +662,7 @@ def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None) -
     True
     """
     X, sums, scale = _frame_inputs(mesh, vertices, scale)
-    return frame_vectors(X, sums, mesh.first_neighbour, scale, local)
+    return frame_vectors(X, sums, mesh.first_neighbour, scale, local, add_positions=add_positions)
 
 
 def to_local(vectors, frames) -> np.ndarray:

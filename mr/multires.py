@@ -112,7 +112,7 @@ class Multires:
         mesh = self.coarse.with_vertices(C)
         for us, det in zip(self.unsubdivisions[:n_up], self.details[:n_up]):
             base = us.apply(C)
-            C = base + det.to_global(us.fine, base)
+            C = det.add_to(us.fine, base)
             mesh = us.fine.with_vertices(C)
         return mesh
 

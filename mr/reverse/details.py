@@ -78,6 +78,22 @@ class Details:
             return np.array(self.vectors)
         return global_vectors(fine, self.vectors, base)
 
+    def add_to(self, fine: Mesh, base) -> np.ndarray:
+        """(n_fine, 3) ``base + to_global(fine, base)``: the fine positions, as a fresh array
+        (one pass over the level less than adding the offsets).
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> d = Details(np.ones((26, 3)), "global")
+        >>> bool(np.array_equal(d.add_to(fine, fine.vertices), fine.vertices + d.to_global(fine, fine.vertices)))
+        True
+        """
+        if self.frame == "global":
+            return np.add(base, self.vectors)
+        return global_vectors(fine, self.vectors, base, add_positions=True)
+
     def norm(self) -> float:
         """Frobenius norm ``‖D‖`` (frame independent: the frames are orthonormal).
 
