@@ -223,7 +223,7 @@ class QuadRules:
     def _vertex_sum(self, cols, n_cols):
         """(nV, n_cols) CSR: row v sums the entries ``cols[q]`` over the quads q of v."""
         perm, indptr, ones = self._by_vertex
-        return sp.csr_array((ones, cols[perm], indptr), shape=(self.nV, n_cols))
+        return sp.csr_array((ones, cols.take(perm), indptr), shape=(self.nV, n_cols))
 
     @cached_property
     def _exact_sums(self):
@@ -574,14 +574,24 @@ class QuadRules:
         True
         """
         sum_e1, sum_f = self._exact_sums
-        Xv = X[self.vertex_of]
+        Xv = take_rows(X, self.vertex_of)
         a, be, bf = (w[:, None] for w in inverse_interior_weights(self.k, self.gen))
-        c_self, c_edge = inverse_crease_weights()
+        # (a Xv + be Σe') + bf Σf' in place, in that order; then the rows with other rules
+        C = Xv * a
         se = product(sum_e1, X)
+        se *= be
+        C += se
+        del se
         sf = product(sum_f, X)
-        sb = self._boundary_sum(X[self.e1[self.bq1]], X[self.e2[self.bq2]])
-        C = np.where(self.gen[:, None], a * Xv + be * se + bf * sf,
-                     np.where(self.crease[:, None], c_self * Xv + c_edge * sb, Xv))
+        sf *= bf
+        C += sf
+        del sf
+        other = np.flatnonzero(~self.gen)
+        if other.size:
+            c_self, c_edge = inverse_crease_weights()
+            sb = take_rows(self._boundary_sum(take_rows(X, self.e1[self.bq1]), take_rows(X, self.e2[self.bq2])), other)
+            xo = take_rows(Xv, other)
+            put_rows(C, other, np.where(self.crease[other, None], c_self * xo + c_edge * sb, xo))
         if self.uq.size == 0:
             return C
         # interior valence 3: v = mean over recovered neighbours a of 4 e'_va − f'_1 − f'_2 − a,
