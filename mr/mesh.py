@@ -182,11 +182,23 @@ def bbox_diagonal(X: np.ndarray) -> float:
     """Length of the bounding-box diagonal of the rows of ``X`` (n, d); 1.0 if empty or flat.
 
     Column by column: ``X.max(0)`` on an (n, 3) array runs numpy's inner loop three
-    elements at a time and is about 8× slower at a million rows.
+    elements at a time and is about 8× slower at a million rows. Large arrays are reduced in
+    row blocks on several threads (minima and maxima are exact in any order).
     """
     if X.shape[0] == 0:
         return 1.0
-    d = float(np.sqrt(sum((float(c.max()) - float(c.min())) ** 2 for c in X.T)))
+    from ._core.parallel import for_blocks
+
+    parts = []
+
+    def block(sl):
+        B = X[sl]
+        parts.append([(float(c.min()), float(c.max())) for c in B.T])
+
+    for_blocks(X.shape[0], block)
+    lo = np.min([[p[0] for p in part] for part in parts], axis=0)
+    hi = np.max([[p[1] for p in part] for part in parts], axis=0)
+    d = float(np.sqrt(sum((float(h) - float(l)) ** 2 for l, h in zip(lo, hi))))
     return d if d > 0 else 1.0
 
 

@@ -539,16 +539,22 @@ class QuadRules:
         True
         """
         face_mean, edge_v, edge_f, ring_v, ring_f, (ws, wr, wf, wc) = self._subdivide_ops
-        FP = product(face_mean, C)
-        out = np.empty((self.n_fine, C.shape[1]))
-        put_rows(out, self.face_point, FP)
-        E = product(edge_v, C)
+        d = C.shape[1]
+        out = np.empty((self.n_fine, d))
+        # each block of points is computed in its rows of out where they are consecutive (a
+        # mesh mr's CatmullClark wrote: V, E, F in order), else scattered there
+        blocks = self._fine_blocks
+        FP = product(face_mean, C, out=out[blocks[2]] if blocks else None)
+        if not blocks:
+            put_rows(out, self.face_point, FP)
+        E = product(edge_v, C, out=out[blocks[1]] if blocks else None)
         E += product(edge_f, FP)
-        put_rows(out, self.ept, E)
+        if not blocks:
+            put_rows(out, self.ept, E)
         del E
         # Σ v_j and Σ f_j over the vertex's quads (interior vertices; zero weight elsewhere),
         # added in place in the order of ws C + wr R + wf F + wc crease
-        V = ws * C
+        V = np.multiply(ws, C, out=out[blocks[0]] if blocks else None)
         for w, term in ((wr, product(ring_v, C)), (wf, product(ring_f, FP))):
             term *= w
             V += term
@@ -556,8 +562,21 @@ class QuadRules:
             crease = self._boundary_sum(take_rows(C, self.nb_next[self.bq1]), take_rows(C, self.bq2_prev))
             crease *= wc
             V += crease
-        put_rows(out, self.vertex_of, V)
+        if not blocks:
+            put_rows(out, self.vertex_of, V)
         return out
+
+    @cached_property
+    def _fine_blocks(self):
+        """The slices of the fine vertices that are the vertex, edge and face points, if each
+        set is consecutive and in order (None otherwise)."""
+        nV, nE = self.nV, self.ept.size
+        sets = (self.vertex_of, self.ept, self.face_point)
+        starts = (0, nV, nV + nE)
+        for ids, a in zip(sets, starts):
+            if ids.size and not (ids[0] == a and ids[-1] == a + ids.size - 1 and np.all(np.diff(ids) == 1)):
+                return None
+        return tuple(slice(a, a + ids.size) for ids, a in zip(sets, starts))
 
     def exact(self, X: np.ndarray):
         """(nV, d) exact reverse of fine positions ``X`` (docs/design.md §6), or None where a closed
