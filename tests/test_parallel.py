@@ -118,3 +118,59 @@ def test_reconstruct_on_threads_equals_serial(small_split, monkeypatch):
     serial = mr.decompose(fine, 2).reconstruct().vertices
     assert np.array_equal(threaded, serial)
     assert np.allclose(threaded, fine.vertices, rtol=0, atol=1e-12)
+
+
+def test_ahead_stops_its_producer_and_reraises(small_split):
+    import time
+
+    made = []
+
+    def items():
+        for k in range(100):
+            made.append(k)
+            time.sleep(0.001)
+            yield k
+
+    for k in parallel.ahead(items()):
+        if k == 3:
+            break
+    stopped = len(made)  # the producer has finished when the loop ends ...
+    time.sleep(0.02)
+    assert len(made) == stopped < 100  # ... and makes nothing more
+
+    def failing():
+        yield 1
+        raise ValueError("producer failed")
+
+    with pytest.raises(ValueError, match="producer failed"):
+        list(parallel.ahead(failing()))
+
+
+def test_ahead_with_a_busy_pool(small_split):
+    """The producer runs on the caller's thread when no pool thread is free to take it."""
+    import threading
+
+    release = threading.Event()
+    blockers = [parallel.start(release.wait) for _ in range(parallel.threads())]
+    assert list(parallel.ahead(iter(range(5)))) == list(range(5))
+    release.set()
+    for job in blockers:
+        job.result()
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
+def test_a_forked_child_gets_its_own_pool(small_split):
+    import os
+
+    parallel.product(sp.eye_array(200, format="csr"), np.ones((200, 3)))  # (the pool exists)
+    pid = os.fork()
+    if pid == 0:  # the child: every threaded path must work without the parent's threads
+        try:
+            M = sp.random_array((2000, 300), density=0.02, format="csr", rng=0)
+            X = np.ones((300, 3))
+            ok = np.array_equal(parallel.product(M, X), M @ X)
+            ok &= list(parallel.ahead(iter(range(3)))) == [0, 1, 2]
+        finally:
+            os._exit(0 if ok else 1)
+    _, status = os.waitpid(pid, 0)
+    assert os.WEXITSTATUS(status) == 0

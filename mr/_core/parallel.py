@@ -77,6 +77,16 @@ def _mark_worker():
     _worker.inside = True
 
 
+def _forget_pool():
+    """In a forked child the parent's pool threads do not exist: start a new pool on demand."""
+    global _pool, _pool_size, _lock
+    _pool, _pool_size, _lock = None, 0, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
 def _serial() -> bool:
     return threads() == 1 or getattr(_worker, "inside", False)
 
@@ -250,7 +260,12 @@ def ahead(items):
     job = _executor(threads()).submit(produce)
     try:
         while True:
-            ok, item = made.get()
+            try:
+                ok, item = made.get(timeout=0.01)
+            except queue.Empty:
+                if job.cancel():  # no pool thread took the producer: make the items here
+                    produce()
+                continue
             if ok is None:
                 raise item
             if not ok:
@@ -258,4 +273,5 @@ def ahead(items):
             yield item
     finally:
         stop.set()
-        job.result()
+        if not job.cancelled():
+            job.result()
