@@ -337,13 +337,17 @@ class Mesh:
             mesh._set_sharpness(edge_sharpness, vertex_sharpness)
         return mesh
 
-    def with_vertices(self, vertices) -> "Mesh":
+    def with_vertices(self, vertices, *, copy: bool = True) -> "Mesh":
         """A mesh with the same faces (and shared topology cache) and new positions.
 
         Parameters
         ----------
         vertices : (n, 3) array_like of float
             Finite positions, one row per vertex of this mesh (copied).
+        copy : bool, keyword-only
+            False: a C-contiguous float64 (n, 3) ndarray is taken as it is, without a copy,
+            and made read-only (for a fresh array its maker hands over, e.g. a reconstruction's
+            result); anything else is still copied.
 
         Returns
         -------
@@ -358,7 +362,9 @@ class Mesh:
         >>> big.edges is c.edges, big.bbox_diagonal / c.bbox_diagonal
         (True, 2.0)
         """
-        verts = _as_vertices(vertices, "new vertices")
+        own = (not copy and isinstance(vertices, np.ndarray) and vertices.dtype == np.float64
+               and vertices.ndim == 2 and vertices.shape[1:] == (3,) and vertices.flags.c_contiguous)
+        verts = vertices if own else _as_vertices(vertices, "new vertices")
         if verts.shape != self._vertices.shape:
             raise MeshError(
                 f"new vertices must have shape {self._vertices.shape} (same topology), got {verts.shape}"

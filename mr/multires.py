@@ -109,12 +109,11 @@ class Multires:
         if C.shape != (nc, 3):
             raise ParameterError(f"coarse must have shape {(nc, 3)}, got {C.shape}")
         n_up = self.levels if upto is None else check_int(upto, "upto", 0, self.levels)
-        mesh = self.coarse.with_vertices(C)
+        if n_up == 0:
+            return self.coarse.with_vertices(C)
         for us, det in zip(self.unsubdivisions[:n_up], self.details[:n_up]):
-            base = us.apply(C)
-            C = det.add_to(us.fine, base)
-            mesh = us.fine.with_vertices(C)
-        return mesh
+            C = det.add_to(us.fine, us.apply(C))
+        return us.fine.with_vertices(C, copy=False)  # (C is a fresh array: no copy)
 
 
 def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local", *,

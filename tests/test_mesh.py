@@ -89,6 +89,23 @@ def test_with_vertices_shares_topology_and_never_writes():
     assert m.vertices[0, 0] == 0  # the mesh copied its input
 
 
+def test_with_vertices_without_a_copy_takes_only_a_fresh_float_array():
+    c = shapes.cube()
+    fresh = c.vertices * 2
+    owned = c.with_vertices(fresh, copy=False)
+    assert np.shares_memory(owned.vertices, fresh) and not fresh.flags.writeable
+    ints = np.asarray(c.vertices * 2, dtype=np.int64)
+    assert not np.shares_memory(c.with_vertices(ints, copy=False).vertices, ints)
+    strided = np.asfortranarray(c.vertices * 2)
+    assert not np.shares_memory(c.with_vertices(strided, copy=False).vertices, strided)
+    bad = c.vertices * 2
+    bad[3, 1] = np.nan
+    with pytest.raises(mr.MeshError, match="vertex 3 has a non-finite"):
+        c.with_vertices(bad, copy=False)
+    with pytest.raises(mr.MeshError, match="shape"):
+        c.with_vertices(np.zeros((3, 3)), copy=False)
+
+
 @pytest.mark.parametrize(
     "verts,faces,match",
     [

@@ -390,7 +390,7 @@ class Editor:
         X = self.fairing.inverse(self._smooth)
         for lvl in self._levels:
             X = lvl.evaluate(X)
-        return self.input.with_vertices(X)
+        return self.input.with_vertices(X, copy=self.levels == 0)  # (a fresh array from the levels)
 
     # ------------------------------------------------------------------ edits
     def _ids(self, ids, level: int = 0) -> np.ndarray:
