@@ -62,9 +62,11 @@ def test_product_is_the_scipy_product(small_split, d):
     assert np.array_equal(out, M @ X)
 
 
-def test_start_runs_the_job_and_reraises(small_split):
+@pytest.mark.parametrize("n", ["1", "3"])
+def test_start_runs_the_job_and_reraises_at_its_result(small_split, monkeypatch, n):
+    monkeypatch.setenv("MR_THREADS", n)
     assert parallel.start(lambda: 7).result() == 7
-    job = parallel.start(lambda: 1 / 0)
+    job = parallel.start(lambda: 1 / 0)  # (serially too: not raised before result())
     with pytest.raises(ZeroDivisionError):
         job.result()
 

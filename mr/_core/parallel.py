@@ -29,8 +29,9 @@ __all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS"
 
 # rows per block when blocks run on several threads (see the module docstring)
 PARALLEL_ROWS = 32768
-# non-zeros of a CSR matrix from which its products are split by rows: a product's setup
-# (one small CSR per range) costs about 20 µs a thread, a 500k-non-zero product about 1.5 ms
+# non-zeros of a CSR matrix from which its products are split by rows: the split costs about
+# 50 µs a range (an empty CSR made and given views of the arrays), a 500k-non-zero product of
+# (n, 3) positions about 2.5 ms
 PARALLEL_NNZ = 500_000
 
 _pool: ThreadPoolExecutor | None = None
@@ -107,12 +108,19 @@ def _run(tasks) -> list:
 
 
 class _Done:
-    """The result of a job run at once (the interface of a future that :func:`start` needs)."""
+    """A job run at once, with the interface of :func:`start`'s jobs: its exception, if any,
+    is raised by :meth:`result`, as on a pool thread."""
 
     def __init__(self, fn):
-        self._value = fn()
+        self._value, self._error = None, None
+        try:
+            self._value = fn()
+        except Exception as exc:  # (raised where the threaded job's would be)
+            self._error = exc
 
     def result(self):
+        if self._error is not None:
+            raise self._error
         return self._value
 
 
