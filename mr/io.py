@@ -781,28 +781,42 @@ def _write_ply(path: Path, mesh: Mesh, binary: bool):
         + "end_header\n"
     )
     V = np.c_[mesh.vertices, mesh.vertex_sharpness] if vcrease else mesh.vertices
-    ends, vals = mesh.edges[sharp], mesh.edge_sharpness[sharp]
+    # (the edge topology only when there are sharp edges to write: on 4.9M quads it is seconds
+    # and gigabytes of temporaries)
+    ends, vals = (mesh.edges[sharp], mesh.edge_sharpness[sharp]) if sharp.size else (np.zeros((0, 2), np.int64), np.zeros(0))
     if not binary:
         edges_txt = "".join(f"{a} {b} {v!r}\n" for (a, b), v in zip(ends.tolist(), vals.tolist()))
         _write_text(path, header + _format_rows("", V) + _format_faces("", mesh, 0, True) + edges_txt)
         return
-    # Faces as one byte stream: [k, i0..ik-1] per face, built by scattering into a byte array.
-    c = mesh.n_corners
+    with open(path, "wb") as f:
+        f.write(header.encode("ascii"))
+        f.write(np.ascontiguousarray(V, dtype="<f8").data)  # (the buffer itself: no bytes copy)
+        f.write(_ply_face_records(mesh, sizes).data)
+        if sharp.size:
+            rec = np.zeros(sharp.size, np.dtype([("a", "<i4"), ("b", "<i4"), ("s", "<f8")]))
+            rec["a"], rec["b"], rec["s"] = ends[:, 0], ends[:, 1], vals
+            f.write(rec.data)
+
+
+def _ply_face_records(mesh: Mesh, sizes: np.ndarray) -> np.ndarray:
+    """The binary PLY face list, ``[k, i0 .. ik-1]`` per face (uchar count, int32 indices), as
+    one contiguous array: a record array when every face has the same size, else bytes
+    scattered into place."""
     m = mesh.n_faces
+    if m and mesh.is_uniform:
+        k = int(sizes[0])
+        rec = np.empty(m, np.dtype([("k", "u1"), ("i", "<i4", (k,))], align=False))
+        rec["k"] = k
+        rec["i"] = mesh.face_indices.reshape(m, k)
+        return rec
+    c = mesh.n_corners
     rec_start = mesh.face_offsets[:-1] * 4 + np.arange(m)  # byte offset of each face record
     buf = np.zeros(c * 4 + m, np.uint8)
     buf[rec_start] = sizes.astype(np.uint8)
     corner_byte = np.repeat(rec_start + 1, sizes) + 4 * mesh.corner_local
     idx_bytes = mesh.face_indices.astype("<i4").view(np.uint8).reshape(-1, 4)
     buf[(corner_byte[:, None] + np.arange(4)).reshape(-1)] = idx_bytes.reshape(-1)
-    with open(path, "wb") as f:
-        f.write(header.encode("ascii"))
-        f.write(np.ascontiguousarray(V, dtype="<f8").tobytes())
-        f.write(buf.tobytes())
-        if sharp.size:
-            rec = np.zeros(sharp.size, np.dtype([("a", "<i4"), ("b", "<i4"), ("s", "<f8")]))
-            rec["a"], rec["b"], rec["s"] = ends[:, 0], ends[:, 1], vals
-            f.write(rec.tobytes())
+    return buf
 
 
 # ---------------------------------------------------------------------------------- VTK

@@ -66,6 +66,24 @@ def test_mixed_binary_ply_is_vectorized_and_exact(tmp_path):
     assert r.face_list() == mixed.face_list()
 
 
+@pytest.mark.parametrize("make", [lambda: mr.catmull_clark(shapes.torus(5, 4), 1),
+                                  lambda: mr.catmull_clark(shapes.torus(5, 4), 1).triangulate()])
+def test_uniform_binary_ply_faces_are_the_plain_records(tmp_path, make):
+    """One record array for same-size faces: the bytes of [k, i0..ik-1] per face, and no edge
+    topology computed for a mesh without creases."""
+    import struct
+
+    mesh = make().with_vertices(make().vertices)  # (a fresh topology cache)
+    p = tmp_path / "u.ply"
+    mr.write_mesh(p, mesh)
+    assert "_edge_data" not in mesh._topology.__dict__
+    faces = b"".join(struct.pack(f"<B{len(f)}i", len(f), *f) for f in mesh.face_list())
+    data = p.read_bytes()
+    assert data.endswith(faces)
+    r = mr.read_mesh(p)
+    assert np.array_equal(r.vertices, mesh.vertices) and r.face_list() == mesh.face_list()
+
+
 @pytest.mark.parametrize(
     "name,content,match",
     [
