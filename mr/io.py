@@ -510,45 +510,59 @@ def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray):
     return _ints(words, pos, "corner"), offsets, pos
 
 
-def _format_obj(mesh: Mesh) -> str:
-    v = _format_rows("v ", mesh.vertices)
-    f = _format_faces("f ", mesh, base=1)
-    return "# written by mr\n" + v + f
+def _format_obj(mesh: Mesh):
+    """The OBJ text, as chunks."""
+    yield "# written by mr\n"
+    yield from _format_rows("v ", mesh.vertices)
+    yield from _format_faces("f ", mesh, base=1)
 
 
-def _format_off(mesh: Mesh) -> str:
-    head = f"OFF\n{mesh.n_vertices} {mesh.n_faces} {mesh.n_edges if mesh.n_faces else 0}\n"
-    return head + _format_rows("", mesh.vertices) + _format_faces("", mesh, base=0, with_size=True)
+def _format_off(mesh: Mesh):
+    """The OFF text, as chunks. The edge count, which readers ignore, is written as 0:
+    counting the edges of a large mesh would cost more than writing it."""
+    yield f"OFF\n{mesh.n_vertices} {mesh.n_faces} 0\n"
+    yield from _format_rows("", mesh.vertices)
+    yield from _format_faces("", mesh, base=0, with_size=True)
 
 
-def _format_rows(prefix: str, arr: np.ndarray) -> str:
+# rows formatted per chunk of text: Python's % formatting of one format string for many rows
+# runs in C (1.2M vertices in 2.5 s, where numpy's np.char took 70), and chunks keep the
+# temporary strings and number objects small
+TEXT_ROWS = 65536
+
+
+def _format_rows(prefix: str, arr: np.ndarray):
+    """Rows of ``arr`` as lines ``prefix x y z`` in ``%.17g`` (exact round trip), as chunks."""
     if arr.size == 0:
-        return ""
-    s = np.char.mod("%.17g", arr)
-    lines = np.char.add(prefix, s[:, 0])
-    for j in range(1, arr.shape[1]):  # (3 columns; 4 with a vertex crease column in PLY)
-        lines = np.char.add(np.char.add(lines, " "), s[:, j])
-    return "\n".join(lines.tolist()) + "\n"
+        return
+    line = prefix.replace("%", "%%") + " ".join(["%.17g"] * arr.shape[1]) + "\n"
+    for a in range(0, arr.shape[0], TEXT_ROWS):
+        block = arr[a:a + TEXT_ROWS]
+        yield (line * block.shape[0]) % tuple(block.ravel().tolist())
 
 
-def _format_faces(prefix: str, mesh: Mesh, base: int, with_size: bool = False) -> str:
-    if mesh.n_faces == 0:
-        return ""
-    s = (mesh.face_indices + base).astype(str)
-    # join corners with spaces: put a separator after every corner, newline after last corner
-    sep = np.full(s.size, " ", dtype="<U1")
-    sep[mesh.face_offsets[1:] - 1] = "\n"
-    body = np.char.add(s, sep)
-    heads = np.full(s.size, "", dtype=object)
-    first = mesh.face_offsets[:-1]
-    lead = prefix + (np.char.add(mesh.face_sizes.astype(str), " ") if with_size else np.full(mesh.n_faces, "")).astype(object)
-    heads[first] = lead
-    return "".join((heads + body.astype(object)).tolist())
+def _format_faces(prefix: str, mesh: Mesh, base: int, with_size: bool = False):
+    """Faces as lines ``prefix [k] i0 .. ik-1`` (ids + ``base``), as chunks; one format string
+    per face, picked by its size."""
+    m = mesh.n_faces
+    if m == 0:
+        return
+    sizes, off, idx = mesh.face_sizes, mesh.face_offsets, mesh.face_indices
+    known = np.unique(sizes)
+    lead = prefix.replace("%", "%%")
+    formats = np.array([lead + (f"{k} " if with_size else "") + " ".join(["%d"] * int(k)) + "\n" for k in known],
+                       dtype=object)
+    which = np.searchsorted(known, sizes)
+    for a in range(0, m, TEXT_ROWS):
+        b = min(a + TEXT_ROWS, m)
+        ids = idx[off[a]:off[b]] + base
+        yield "".join(formats[which[a:b]].tolist()) % tuple(ids.tolist())
 
 
-def _write_text(path: Path, text: str):
+def _write_text(path: Path, chunks):
     with open(path, "w", encoding="ascii", newline="\n") as f:
-        f.write(text)
+        for chunk in chunks:
+            f.write(chunk)
 
 
 # ---------------------------------------------------------------------------------- PLY
@@ -786,7 +800,7 @@ def _write_ply(path: Path, mesh: Mesh, binary: bool):
     ends, vals = (mesh.edges[sharp], mesh.edge_sharpness[sharp]) if sharp.size else (np.zeros((0, 2), np.int64), np.zeros(0))
     if not binary:
         edges_txt = "".join(f"{a} {b} {v!r}\n" for (a, b), v in zip(ends.tolist(), vals.tolist()))
-        _write_text(path, header + _format_rows("", V) + _format_faces("", mesh, 0, True) + edges_txt)
+        _write_text(path, [header, *_format_rows("", V), *_format_faces("", mesh, 0, True), edges_txt])
         return
     with open(path, "wb") as f:
         f.write(header.encode("ascii"))

@@ -84,6 +84,24 @@ def test_uniform_binary_ply_faces_are_the_plain_records(tmp_path, make):
     assert np.array_equal(r.vertices, mesh.vertices) and r.face_list() == mesh.face_list()
 
 
+@pytest.mark.parametrize("ext", [".obj", ".off"])
+def test_text_writers_in_chunks_are_exact_and_skip_the_edges(tmp_path, monkeypatch, ext):
+    """Chunks of a few rows (faces of three sizes across their boundaries) give the whole
+    file; OFF's edge count, which readers ignore, is 0 and no edge topology is computed."""
+    from mr import io as mio
+
+    monkeypatch.setattr(mio, "TEXT_ROWS", 4)
+    base = shapes.mixed_patch()
+    mesh = base.with_vertices(base.vertices * 1.2345678901234567 - 0.1)
+    p = tmp_path / f"m{ext}"
+    mr.write_mesh(p, mesh)
+    assert "_edge_data" not in mesh._topology.__dict__
+    r = mr.read_mesh(p)
+    assert np.array_equal(r.vertices, mesh.vertices) and r.face_list() == mesh.face_list()
+    if ext == ".off":
+        assert p.read_text().splitlines()[1] == f"{mesh.n_vertices} {mesh.n_faces} 0"
+
+
 @pytest.mark.parametrize(
     "name,content,match",
     [
