@@ -43,6 +43,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from ._core.parallel import product
 from ._core.sparse import csr_from_triplets
 from ._core.validation import as_points, check_choice, check_int, check_mesh
 from .errors import ParameterError
@@ -516,7 +517,8 @@ class CatmullClark:
         """
         V, squeeze = as_points(vertices, self.n_coarse, "coarse vertices", row="coarse vertex",
                                error=ParameterError)
-        out = self.direct @ V + self.via_faces @ (self.face_points @ V)
+        out = product(self.direct, V)
+        out += product(self.via_faces, product(self.face_points, V))  # (in place: the same bits as +)
         return out[:, 0] if squeeze else out
 
     def subdivide(self, vertices=None) -> Mesh:
