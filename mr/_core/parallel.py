@@ -25,7 +25,7 @@ import scipy.sparse as sp
 from ..errors import ParameterError
 from .rows import BLOCK_ROWS, row_blocks
 
-__all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ"]
+__all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ", "PARALLEL_ROW_NNZ"]
 
 # rows per block when blocks run on several threads (see the module docstring)
 PARALLEL_ROWS = 32768
@@ -33,6 +33,10 @@ PARALLEL_ROWS = 32768
 # 50 µs a range (an empty CSR made and given views of the arrays), a 500k-non-zero product of
 # (n, 3) positions about 2.5 ms
 PARALLEL_NNZ = 500_000
+# non-zeros a row from which a split product pays: each range's result is copied into place
+# (scipy's product has no output argument), which costs about what two non-zeros a row do
+# (1.2M rows of (n, 3) products on 2 cores: 0.97x at 2 a row, 1.13x at 4, 1.28x at 6, 1.36x at 9)
+PARALLEL_ROW_NNZ = 4
 
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
@@ -213,7 +217,8 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     True
     """
     n = threads()
-    if M.nnz < PARALLEL_NNZ or _serial() or not isinstance(X, np.ndarray) or M.format != "csr":
+    if (M.nnz < PARALLEL_NNZ or M.nnz < PARALLEL_ROW_NNZ * M.shape[0] or _serial()
+            or not isinstance(X, np.ndarray) or M.format != "csr"):
         if out is None:
             return M @ X
         out[...] = M @ X
