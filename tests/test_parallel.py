@@ -176,3 +176,149 @@ def test_a_forked_child_gets_its_own_pool(small_split):
             os._exit(0 if ok else 1)
     _, status = os.waitpid(pid, 0)
     assert os.WEXITSTATUS(status) == 0
+
+
+def test_a_failing_pass_leaves_no_block_running(small_split):
+    import time
+
+    finished = []
+
+    def block(sl):
+        if sl.start == 0:
+            raise ValueError("first block failed")
+        time.sleep(0.05)
+        finished.append(sl.start)
+
+    with pytest.raises(ValueError, match="first block failed"):
+        parallel.for_blocks(200, block)
+    done = len(finished)
+    time.sleep(0.1)
+    assert len(finished) == done  # nothing went on writing after the exception
+
+
+def test_a_job_runs_once_and_drops_its_callable(small_split, monkeypatch):
+    import threading
+
+    monkeypatch.setenv("MR_THREADS", "2")
+    release = threading.Event()
+    blockers = [parallel.start(release.wait) for _ in range(2)]  # (the pool busy: the job runs inline)
+    calls = []
+    job = parallel.start(lambda: calls.append(1) or len(calls))
+    assert [job.result(), job.result(), job.result()] == [1, 1, 1] and calls == [1]
+    release.set()
+    for b in blockers:
+        b.result()
+    holder = [np.zeros(10)]
+    import weakref
+
+    class Big:
+        pass
+
+    big = Big()
+    ref = weakref.ref(big)
+    job = parallel.start(lambda big=big: 5)
+    del big
+    assert job.result() == 5
+    import gc
+
+    gc.collect()
+    assert ref() is None  # (the finished job holds nothing of its callable)
+    del holder
+
+
+def test_abandon_cancels_or_waits(small_split):
+    import threading
+    import time
+
+    release = threading.Event()
+    blockers = [parallel.start(release.wait) for _ in range(parallel.threads())]
+    ran = []
+    job = parallel.start(lambda: ran.append(1))
+    job.abandon()  # (not started: cancelled)
+    release.set()
+    for b in blockers:
+        b.result()
+    time.sleep(0.05)
+    assert ran == []
+    slow = parallel.start(lambda: time.sleep(0.05) or ran.append(2))
+    time.sleep(0.01)
+    slow.abandon()  # (started: waited for)
+    assert ran == [2]
+
+
+def test_errstate_reaches_the_pool_threads(small_split):
+    big = np.full(1000, 1e300)
+    big[:16] = 1.0  # (the first block, which runs on this thread, does not overflow)
+
+    def block(sl):
+        big[sl] * 1e10
+
+    import warnings
+
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        with np.errstate(over="raise"):
+            with pytest.raises(FloatingPointError):
+                parallel.for_blocks(big.size, block)
+    assert not [w for w in seen if issubclass(w.category, RuntimeWarning)]  # (no thread just warned)
+    with np.errstate(over="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            parallel.for_blocks(big.size, block)
+
+
+def test_product_of_other_dtypes_is_scipys(small_split):
+    rng = np.random.default_rng(4)
+    M = sp.random_array((2000, 300), density=0.02, format="csr", rng=rng)
+    for Md, Xd in [(np.int8, np.float16), (np.float32, np.float32), (np.int64, np.int64)]:
+        A = M.astype(Md) if Md is not np.int8 else sp.csr_array((np.ones(M.nnz, np.int8), M.indices, M.indptr), shape=M.shape)
+        X = rng.standard_normal((300, 3)).astype(Xd)
+        ref = A @ X
+        got = parallel.product(A, X)
+        assert got.dtype == ref.dtype and np.array_equal(got, ref)
+    assert parallel._run([]) == []
+
+
+def test_threaded_passes_work_at_interpreter_exit(tmp_path):
+    import subprocess
+    import sys
+
+    code = (
+        "import atexit, numpy as np, mr\n"
+        "from mr._core import parallel\n"
+        "parallel.PARALLEL_ROWS, parallel.PARALLEL_NNZ = 16, 50\n"
+        "m = mr.catmull_clark(mr.shapes.torus(40, 40), 2)\n"
+        "mr.geometry.vertex_normals(m)\n"  # (the pool exists)
+        "def late():\n"
+        "    s = mr.geometry.vertex_normals(m)\n"
+        "    print('ok', s.shape)\n"
+        "atexit.register(late)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "ok (25600, 3)" in out.stdout, out.stderr
+
+
+def test_a_failing_build_leaves_no_level_job_running(small_split, monkeypatch):
+    """The levels' jobs are cancelled or waited for before the build's error propagates."""
+    import time
+
+    from mr.editor import editor as ed_mod
+
+    ends = []
+    make = ed_mod._make_level
+
+    def slow_make(us, local, tables=None):
+        time.sleep(0.3)
+        level = make(us, local, tables)
+        ends.append(time.perf_counter())
+        return level
+
+    monkeypatch.setattr(ed_mod, "_make_level", slow_make)
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 1)  # one level only: levels=2 fails
+    with pytest.raises(mr.TopologyError):
+        mr.Editor(fine, levels=3)
+    failed_at = time.perf_counter()
+    time.sleep(0.5)
+    assert all(t <= failed_at for t in ends)

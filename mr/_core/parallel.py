@@ -14,6 +14,8 @@ one thread, 32,768-row blocks 1.6x faster).
 
 from __future__ import annotations
 
+import concurrent.futures
+import contextvars
 import os
 import queue
 import threading
@@ -96,52 +98,100 @@ def _serial() -> bool:
     return threads() == 1 or getattr(_worker, "inside", False)
 
 
+def _submit(fn):
+    """``fn`` on the pool, run in a copy of the caller's context (numpy's ``errstate`` lives
+    there); None when the pool takes no more work (interpreter shutdown): run it here."""
+    try:
+        return _executor(threads()).submit(contextvars.copy_context().run, fn)
+    except RuntimeError:
+        return None
+
+
 def _run(tasks) -> list:
     """Run the callables ``tasks``, on the pool and this thread; their results in order.
 
     This thread runs the first task and then every task no pool thread has started (the pool
-    may be busy with :func:`start` jobs), so a pass never waits for a free thread."""
-    if len(tasks) == 1 or _serial():
+    may be busy with :func:`start` jobs), so a pass never waits for a free thread. If a task
+    raises, the others are cancelled or waited for before the exception propagates: nothing
+    writes into the caller's arrays after it."""
+    if len(tasks) <= 1 or _serial():
         return [task() for task in tasks]
-    pool = _executor(threads())
-    futures = [pool.submit(task) for task in tasks[1:]]
-    results = [tasks[0]()]
-    for task, f in zip(tasks[1:], futures):
-        results.append(task() if f.cancel() else f.result())  # (re-raises a task's exception)
+    futures = [_submit(task) for task in tasks[1:]]
+    try:
+        results = [tasks[0]()]
+        for task, f in zip(tasks[1:], futures):
+            results.append(task() if f is None or f.cancel() else f.result())
+    except BaseException:
+        started = [f for f in futures if f is not None and not f.cancel()]
+        concurrent.futures.wait(started)
+        raise
     return results
 
 
+def _outcome(fn):
+    """``(value, None)`` or ``(None, exception)`` of calling ``fn``."""
+    try:
+        return fn(), None
+    except Exception as exc:  # (raised by the job's result(), where a threaded job's would be)
+        return None, exc
+
+
 class _Done:
-    """A job run at once, with the interface of :func:`start`'s jobs: its exception, if any,
-    is raised by :meth:`result`, as on a pool thread."""
+    """A job run at once, with the interface of :func:`start`'s jobs."""
 
     def __init__(self, fn):
-        self._value, self._error = None, None
-        try:
-            self._value = fn()
-        except Exception as exc:  # (raised where the threaded job's would be)
-            self._error = exc
+        self._outcome = _outcome(fn)
 
     def result(self):
-        if self._error is not None:
-            raise self._error
-        return self._value
+        value, error = self._outcome
+        if error is not None:
+            raise error
+        return value
+
+    def abandon(self):
+        pass
 
 
 class _Job:
-    """A job on the pool; :meth:`result` runs it on the caller's thread if no pool thread has
-    started it, so a pool thread waiting for a job never waits for a free thread."""
+    """A job on the pool. :meth:`result` runs it on the caller's thread if no pool thread has
+    started it (so a pool thread waiting for a job never waits for a free thread), and it runs
+    once: its outcome is kept, and its callable (with what it holds) dropped as soon as it
+    runs."""
 
     def __init__(self, fn):
         self._fn = fn
-        self._future = _executor(threads()).submit(fn)
+        self._lock = threading.Lock()
+        self._kept = None
+        self._future = _submit(self._work)
+
+    def _work(self):
+        fn, self._fn = self._fn, None
+        return fn()
 
     def result(self):
-        return self._fn() if self._future.cancel() else self._future.result()
+        with self._lock:
+            if self._kept is None:
+                if self._future is None or self._future.cancel():
+                    self._kept = _outcome(self._work)
+                else:
+                    self._kept = _outcome(self._future.result)
+                self._future = None
+        value, error = self._kept
+        if error is not None:
+            raise error
+        return value
+
+    def abandon(self):
+        """Cancel the job if it has not started, else wait for it; its outcome is dropped."""
+        with self._lock:
+            if self._kept is None and self._future is not None and not self._future.cancel():
+                concurrent.futures.wait([self._future])
+            self._fn = None
 
 
 def start(fn):
-    """Run ``fn()`` on a pool thread while the caller goes on; ``.result()`` waits for it.
+    """Run ``fn()`` on a pool thread while the caller goes on; ``.result()`` waits for it
+    (and raises its exception), ``.abandon()`` cancels or waits for it without its outcome.
 
     With one thread ``fn`` runs at once. Its whole-mesh passes run serially on its thread,
     leaving the other threads to the caller.
@@ -218,14 +268,15 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """
     n = threads()
     if (M.nnz < PARALLEL_NNZ or M.nnz < PARALLEL_ROW_NNZ * M.shape[0] or _serial()
-            or not isinstance(X, np.ndarray) or M.format != "csr"):
+            or not isinstance(X, np.ndarray) or M.format != "csr"
+            or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other dtypes' result type)
         if out is None:
             return M @ X
         out[...] = M @ X
         return out
     X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
     if out is None:
-        out = np.empty((M.shape[0],) + X.shape[1:], np.result_type(M.dtype, X.dtype))
+        out = np.empty((M.shape[0],) + X.shape[1:])
     indptr = M.indptr
 
     def part(a, b):
@@ -270,13 +321,15 @@ def ahead(items):
         except BaseException as exc:  # (handed to the consumer)
             made.put((None, exc))
 
-    job = _executor(threads()).submit(produce)
+    job = _submit(produce)
+    if job is None:  # (the pool takes no more work: make the items here)
+        produce()
     try:
         while True:
             try:
                 ok, item = made.get(timeout=0.01)
             except queue.Empty:
-                if job.cancel():  # no pool thread took the producer: make the items here
+                if job is not None and job.cancel():  # no pool thread took the producer: make the items here
                     produce()
                 continue
             if ok is None:
@@ -286,5 +339,5 @@ def ahead(items):
             yield item
     finally:
         stop.set()
-        if not job.cancelled():
+        if job is not None and not job.cancelled():
             job.result()

@@ -57,8 +57,12 @@ def _make_level(us, local: bool, tables=None) -> Level:
     free), the reach and the fine mesh's tables (unless already being made: ``tables``, a
     job) on this one."""
     P = start(us.subdivision_matrix)
-    reach = CatmullClarkReach(us)
-    normals, scale = _level_tables(us.fine, local) if tables is None else tables.result()
+    try:
+        reach = CatmullClarkReach(us)
+        normals, scale = _level_tables(us.fine, local) if tables is None else tables.result()
+    except BaseException:
+        P.abandon()
+        raise
     return Level(P.result(), us.fine, local, scale, reach, normals)
 
 
@@ -219,12 +223,17 @@ class Editor:
             tables = fine_tables if us.fine is fine_mesh else None
             jobs.append(start(lambda: _make_level(us, local, tables)))
 
-        for us, C in reverse_levels(fine_mesh, levels, method, on_topology=operators):
-            targets.append(C)
-            topology = us.coarse
-            us = None
-        built = [job.result() for job in jobs]
-        del jobs
+        try:
+            for us, C in reverse_levels(fine_mesh, levels, method, on_topology=operators):
+                targets.append(C)
+                topology = us.coarse
+                us = None
+            built = [job.result() for job in jobs]
+        except BaseException:  # (no job may go on working on the input's caches after the error)
+            for job in jobs + [fine_tables]:
+                job.abandon()
+            raise
+        del jobs, fine_tables
         self._levels: list[Level] = built[::-1]
         # levels="max" is stored as the number of levels found, so a saved session reloads the same
         self.params = dict(levels=len(built), omega=omega, iterations=iterations, details=details, method=method)

@@ -24,7 +24,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from .._core.parallel import PARALLEL_ROWS, product, start
+from .._core import parallel
+from .._core.parallel import product, start
 from .._core.rows import put_rows, take_rows
 from .._core.sparse import LastCall, RowSet, SparseRows, segment_positions, slice_indices
 from ..geometry import NormalsPlan, VertexNormals, frame_coordinates, frame_vectors
@@ -277,7 +278,7 @@ class Level:
             return LevelPlan(rows, self.P.rows_matrix(rows), None, rows)
         # P̃'s rows are copied on another thread while the normals are planned, when there are
         # enough of them to pay for the handoff
-        P_rows = start(lambda: self.P.rows_matrix(rows)) if rows.size >= PARALLEL_ROWS else None
+        P_rows = start(lambda: self.P.rows_matrix(rows)) if rows.size >= parallel.PARALLEL_ROWS else None
         # every vertex of a face around a changed row reads it in its normal
         faces = slice_indices(self.normals.vertex_faces, centres) if centres is not None else None
         normals = self.normals.plan(rows, faces)
