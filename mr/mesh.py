@@ -27,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from ._core.parallel import for_blocks
 from ._core.validation import first_nonfinite_row
 from .errors import MeshError, TopologyError
 
@@ -187,18 +188,14 @@ def bbox_diagonal(X: np.ndarray) -> float:
     """
     if X.shape[0] == 0:
         return 1.0
-    from ._core.parallel import for_blocks
-
-    parts = []
+    extents = []  # (2, d) per block: column minima and maxima
 
     def block(sl):
-        B = X[sl]
-        parts.append([(float(c.min()), float(c.max())) for c in B.T])
+        extents.append([[c.min() for c in X[sl].T], [c.max() for c in X[sl].T]])
 
     for_blocks(X.shape[0], block)
-    lo = np.min([[p[0] for p in part] for part in parts], axis=0)
-    hi = np.max([[p[1] for p in part] for part in parts], axis=0)
-    d = float(np.sqrt(sum((float(h) - float(l)) ** 2 for l, h in zip(lo, hi))))
+    ext = np.array(extents)
+    d = float(np.sqrt(sum((float(h) - float(l)) ** 2 for l, h in zip(ext[:, 0].min(0), ext[:, 1].max(0)))))
     return d if d > 0 else 1.0
 
 

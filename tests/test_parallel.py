@@ -160,22 +160,33 @@ def test_ahead_with_a_busy_pool(small_split):
         job.result()
 
 
-@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
+def _threaded_paths_work():
+    M = sp.random_array((2000, 300), density=0.02, format="csr", rng=0)
+    X = np.ones((300, 3))
+    return bool(np.array_equal(parallel.product(M, X), M @ X)) and list(parallel.ahead(iter(range(3)))) == [0, 1, 2]
+
+
 def test_a_forked_child_gets_its_own_pool(small_split):
+    """The at-fork hook drops the parent's pool (its threads do not exist in a child): a new
+    one is made on demand. Checked directly, and in a real forked child where the OS forks."""
+    import multiprocessing
     import os
 
-    parallel.product(sp.eye_array(200, format="csr"), np.ones((200, 3)))  # (the pool exists)
-    pid = os.fork()
-    if pid == 0:  # the child: every threaded path must work without the parent's threads
-        try:
-            M = sp.random_array((2000, 300), density=0.02, format="csr", rng=0)
-            X = np.ones((300, 3))
-            ok = np.array_equal(parallel.product(M, X), M @ X)
-            ok &= list(parallel.ahead(iter(range(3)))) == [0, 1, 2]
-        finally:
-            os._exit(0 if ok else 1)
-    _, status = os.waitpid(pid, 0)
-    assert os.WEXITSTATUS(status) == 0
+    assert _threaded_paths_work()  # (the pool exists)
+    old = parallel._pool
+    parallel._forget_pool()
+    assert parallel._pool is None and _threaded_paths_work() and parallel._pool is not old
+    old.shutdown()
+    if "fork" in multiprocessing.get_all_start_methods():
+        pid = os.fork()
+        if pid == 0:  # the child: every threaded path must work without the parent's threads
+            ok = False
+            try:
+                ok = _threaded_paths_work()
+            finally:
+                os._exit(0 if ok else 1)
+        _, status = os.waitpid(pid, 0)
+        assert os.WEXITSTATUS(status) == 0
 
 
 def test_a_failing_pass_leaves_no_block_running(small_split):
@@ -208,7 +219,7 @@ def test_a_job_runs_once_and_drops_its_callable(small_split, monkeypatch):
     release.set()
     for b in blockers:
         b.result()
-    holder = [np.zeros(10)]
+    import gc
     import weakref
 
     class Big:
@@ -219,11 +230,8 @@ def test_a_job_runs_once_and_drops_its_callable(small_split, monkeypatch):
     job = parallel.start(lambda big=big: 5)
     del big
     assert job.result() == 5
-    import gc
-
     gc.collect()
     assert ref() is None  # (the finished job holds nothing of its callable)
-    del holder
 
 
 def test_abandon_cancels_or_waits(small_split):

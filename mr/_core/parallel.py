@@ -136,33 +136,22 @@ def _outcome(fn):
         return None, exc
 
 
-class _Done:
-    """A job run at once, with the interface of :func:`start`'s jobs."""
-
-    def __init__(self, fn):
-        self._outcome = _outcome(fn)
-
-    def result(self):
-        value, error = self._outcome
-        if error is not None:
-            raise error
-        return value
-
-    def abandon(self):
-        pass
-
-
 class _Job:
-    """A job on the pool. :meth:`result` runs it on the caller's thread if no pool thread has
-    started it (so a pool thread waiting for a job never waits for a free thread), and it runs
-    once: its outcome is kept, and its callable (with what it holds) dropped as soon as it
-    runs."""
+    """A job of :func:`start`. On the pool, :meth:`result` runs it on the caller's thread if no
+    pool thread has started it (so a pool thread waiting for a job never waits for a free
+    thread); with one thread it runs at once. It runs once: its outcome (value or exception,
+    raised by :meth:`result`) is kept, and its callable, with what it holds, dropped as soon as
+    it runs."""
 
-    def __init__(self, fn):
+    def __init__(self, fn, *, now: bool = False):
         self._fn = fn
         self._lock = threading.Lock()
         self._kept = None
-        self._future = _submit(self._work)
+        self._future = None
+        if now:
+            self._kept = _outcome(self._work)
+        else:
+            self._future = _submit(self._work)
 
     def _work(self):
         fn, self._fn = self._fn, None
@@ -202,9 +191,7 @@ def start(fn):
     >>> job.result()
     42
     """
-    if threads() == 1:
-        return _Done(fn)
-    return _Job(fn)
+    return _Job(fn, now=threads() == 1)
 
 
 def for_blocks(k: int, fn) -> None:

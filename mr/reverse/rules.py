@@ -517,9 +517,7 @@ class QuadRules:
 
     def _to_fine_order(self, P):
         """P with its rows (V, E, F blocks) moved to the fine vertex order, canonical."""
-        nV, nE = self.nV, self.ept.size
-        in_order = (self.vertex_of[-1:] == nV - 1).all() and (self.ept[-1:] == nV + nE - 1).all()
-        if not in_order:  # (the three sets partition the fine vertices, each ascending)
+        if self._fine_blocks is None:
             order = np.empty(self.n_fine, np.int64)
             order[np.concatenate([self.vertex_of, self.ept, self.face_point])] = np.arange(self.n_fine)
             P = P[order]
@@ -568,15 +566,13 @@ class QuadRules:
 
     @cached_property
     def _fine_blocks(self):
-        """The slices of the fine vertices that are the vertex, edge and face points, if each
-        set is consecutive and in order (None otherwise)."""
+        """The slices of the fine vertices that are the vertex, edge and face points when they
+        come in that order (a mesh mr's CatmullClark wrote), else None. The three sets
+        partition the fine vertices, each ascending, so their last ids decide it."""
         nV, nE = self.nV, self.ept.size
-        sets = (self.vertex_of, self.ept, self.face_point)
-        starts = (0, nV, nV + nE)
-        for ids, a in zip(sets, starts):
-            if ids.size and not (ids[0] == a and ids[-1] == a + ids.size - 1 and np.all(np.diff(ids) == 1)):
-                return None
-        return tuple(slice(a, a + ids.size) for ids, a in zip(sets, starts))
+        if (self.vertex_of[-1:] == nV - 1).all() and (self.ept[-1:] == nV + nE - 1).all():
+            return slice(0, nV), slice(nV, nV + nE), slice(nV + nE, self.n_fine)
+        return None
 
     def exact(self, X: np.ndarray):
         """(nV, d) exact reverse of fine positions ``X`` (docs/design.md §6), or None where a closed
