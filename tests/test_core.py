@@ -7,7 +7,8 @@ import scipy.sparse as sp
 
 import mr
 from mr._core.rows import put_rows, take_rows
-from mr._core.sparse import RowSet, SMALL_ROWS, row_slices, segment_positions, slice_indices
+from mr._core import sparse
+from mr._core.sparse import CsrRows, RowSet, SMALL_ROWS, csr_times, row_slices, segment_positions, slice_indices
 
 
 @pytest.mark.parametrize("k", [0, 1, 7, 500])
@@ -50,6 +51,38 @@ def test_row_slices_and_slice_indices_equal_scipy(k):
     np.testing.assert_array_equal(slice_indices(M, rows), ref.indices)
     X = np.random.default_rng(3).normal(size=(500, 3))
     np.testing.assert_array_equal(got @ X, (M @ X)[rows])  # the same bits as the full product
+
+
+def test_scipys_kernel_is_found():
+    # without it every small product takes scipy's public path: the same numbers, about a
+    # quarter slower per editor edit
+    assert sparse._csr_matvecs is not None
+
+
+@pytest.mark.parametrize("index", [np.int32, np.int64])
+def test_csr_times_gives_scipys_bits_for_every_operand(index):
+    rng = np.random.default_rng(5)
+    M = sp.random_array((400, 90), density=0.05, format="csr", rng=rng)
+    M.indptr, M.indices = M.indptr.astype(index), M.indices.astype(index)
+    X = rng.standard_normal((90, 3))
+    args = (M.indptr, M.indices, M.data, M.shape)
+    for Y in (X, np.asfortranarray(X), X[:, 1], X[:, :1], X.astype(np.float32), X.astype(np.int64)):
+        ref = M @ Y
+        got = csr_times(*args, Y)
+        assert got.dtype == ref.dtype and np.array_equal(got, ref)
+    out = np.full((400, 3), np.nan)
+    assert csr_times(*args, X, out) is out and np.array_equal(out, M @ X)  # the kernel adds into a cleared out
+    strided = np.full((400, 6), np.nan)[:, ::2]
+    csr_times(*args, X, strided)
+    assert np.array_equal(strided, M @ X)
+    mixed = (M.indptr.astype(np.int64), M.indices.astype(np.int32), M.data, M.shape)
+    assert np.array_equal(csr_times(*mixed, X), M @ X)
+    assert np.array_equal(CsrRows(*args) @ X, M @ X) and CsrRows(*args).nnz == M.nnz
+    assert (CsrRows(*args).tocsr() != M).nnz == 0
+    with pytest.raises(ValueError, match="dimension mismatch"):
+        csr_times(*args, X[:-1])
+    with pytest.raises(ValueError, match="output of shape"):
+        csr_times(*args, X, np.zeros((399, 3)))
 
 
 def test_segment_positions_and_rowset_against_references():

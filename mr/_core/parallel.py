@@ -26,19 +26,17 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 from .rows import BLOCK_ROWS, row_blocks
+from .sparse import csr_times
 
-__all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ", "PARALLEL_ROW_NNZ"]
+__all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ"]
 
 # rows per block when blocks run on several threads (see the module docstring)
 PARALLEL_ROWS = 32768
-# non-zeros of a CSR matrix from which its products are split by rows: the split costs about
-# 50 µs a range (an empty CSR made and given views of the arrays), a 500k-non-zero product of
-# (n, 3) positions about 2.5 ms
+# non-zeros of a CSR matrix from which its products are split by rows, each range written
+# straight into its rows of the result by scipy's kernel (a 500k-non-zero product of (n, 3)
+# positions takes about 2.5 ms; 1.2M rows on 2 cores: 1.15x at one non-zero a row, 1.24x at
+# 2, 1.41x at 4, 1.58x at 9)
 PARALLEL_NNZ = 500_000
-# non-zeros a row from which a split product pays: each range's result is copied into place
-# (scipy's product has no output argument), which costs about what two non-zeros a row do
-# (1.2M rows of (n, 3) products on 2 cores: 0.97x at 2 a row, 1.13x at 4, 1.28x at 6, 1.36x at 9)
-PARALLEL_ROW_NNZ = 4
 
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
@@ -254,26 +252,23 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     True
     """
     n = threads()
-    if (M.nnz < PARALLEL_NNZ or M.nnz < PARALLEL_ROW_NNZ * M.shape[0] or _serial()
-            or not isinstance(X, np.ndarray) or M.format != "csr"
-            or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other dtypes' result type)
+    if M.format != "csr" or not isinstance(X, np.ndarray):
         if out is None:
             return M @ X
         out[...] = M @ X
         return out
+    if (M.nnz < PARALLEL_NNZ or _serial() or X.ndim != 2
+            or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other dtypes' result type)
+        return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)
     X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
     if out is None:
         out = np.empty((M.shape[0],) + X.shape[1:])
     indptr = M.indptr
 
     def part(a, b):
+        # each range straight into its rows of ``out`` (views of M's arrays, no sparse array made)
         s, e = int(indptr[a]), int(indptr[b])
-        # the range as a CSR over views of M's arrays: the constructor would copy any view of
-        # less than half its base (scipy's prune), so the arrays are set on an empty CSR
-        block = sp.csr_array((b - a, M.shape[1]), dtype=M.dtype)
-        block.indptr = indptr[a:b + 1] - s if s else indptr[a:b + 1]
-        block.indices, block.data = M.indices[s:e], M.data[s:e]
-        out[a:b] = block @ X
+        csr_times(indptr[a:b + 1] - s, M.indices[s:e], M.data[s:e], (b - a, M.shape[1]), X, out[a:b])
 
     _run([lambda a=a, b=b: part(a, b) for a, b in _row_ranges(M, n)])
     return out

@@ -12,6 +12,11 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+try:  # scipy's CSR × dense kernel (what its ``@`` runs after checking and converting operands)
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+except ImportError:  # pragma: no cover - a scipy that moved it: products take the public path
+    _csr_matvecs = None
+
 
 def csr_from_triplets(rows, cols, vals, shape, *, keep_zeros: bool = False) -> sp.csr_array:
     """CSR matrix from COO triplets: duplicates summed, indices sorted, zeros dropped.
@@ -325,26 +330,117 @@ def row_product(M, rows, X) -> np.ndarray:
     return row_slices(M, rows) @ X
 
 
-def row_slices(M, rows: np.ndarray):
+def row_slices(M, rows: np.ndarray) -> CsrRows:
     """``M[rows]`` for a CSR ``M``: numpy gathers for a few rows, scipy's row gather for many.
 
     Examples
     --------
     >>> M = csr_from_triplets([0, 1, 1], [0, 0, 1], [1.0, 2.0, 3.0], (2, 2))
-    >>> row_slices(M, np.array([1])).toarray().tolist()
+    >>> row_slices(M, np.array([1])).tocsr().toarray().tolist()
     [[2.0, 3.0]]
     """
     if rows.size >= SMALL_ROWS:
-        return M[rows]
+        sub = M[rows]
+        return CsrRows(sub.indptr, sub.indices, sub.data, sub.shape)
     ptr = M.indptr
     starts = ptr.take(rows)
     lens = ptr.take(rows + 1)
     lens -= starts
-    # the index dtype of M for the new indptr too: scipy would otherwise convert one of them
+    # the index dtype of M for the new indptr too: the product kernel takes one index type
     sub_ptr = np.zeros(rows.size + 1, M.indices.dtype)
     lens.cumsum(out=sub_ptr[1:])
     starts -= sub_ptr[:-1]  # run r starts at starts[r]; within a run positions go up by one
     pos = starts.repeat(lens)
     pos += np.arange(pos.size, dtype=pos.dtype)
-    return sp.csr_array((M.data.take(pos), M.indices.take(pos), sub_ptr),
-                        shape=(rows.size, M.shape[1]), copy=False)
+    return CsrRows(sub_ptr, M.indices.take(pos), M.data.take(pos), (rows.size, M.shape[1]))
+
+
+class CsrRows:
+    """A CSR matrix held as its three arrays, for products with dense blocks.
+
+    ``A @ X`` runs the kernel that scipy's own CSR × dense product runs, so it adds the same
+    terms in the same order (rows taken from a matrix give the bits of those rows of its full
+    product), without making a scipy sparse array: the constructor's checks cost about 45 µs,
+    a third of a product of 700 rows of positions, and an edit of the editor makes five.
+
+    Parameters
+    ----------
+    indptr : (k + 1,) int
+    indices, data : (nnz,) arrays
+        Column indices (sorted in each row, within ``0 .. n_cols - 1``) and values.
+    shape : (int, int)
+        ``(k, n_cols)``.
+
+    Examples
+    --------
+    >>> A = CsrRows(np.array([0, 1, 3]), np.array([0, 0, 1]), np.array([1.0, 2.0, 3.0]), (2, 2))
+    >>> (A @ np.ones((2, 1))).tolist()
+    [[1.0], [5.0]]
+    """
+
+    __slots__ = ("indptr", "indices", "data", "shape")
+
+    def __init__(self, indptr, indices, data, shape):
+        self.indptr, self.indices, self.data = indptr, indices, data
+        self.shape = (int(shape[0]), int(shape[1]))
+
+    @property
+    def nnz(self) -> int:
+        return int(self.indptr[-1]) if self.shape[0] else 0
+
+    def tocsr(self) -> sp.csr_array:
+        """The same matrix as a scipy CSR array (sharing the arrays)."""
+        return sp.csr_array((self.data, self.indices, self.indptr), shape=self.shape, copy=False)
+
+    def __matmul__(self, X):
+        return csr_times(self.indptr, self.indices, self.data, self.shape, X)
+
+
+def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
+    """``A @ X`` for the CSR matrix ``A = (data, indices, indptr)`` of ``shape`` and a dense
+    ``X``: the bits of scipy's product.
+
+    float64 operands of one index type go straight to scipy's CSR × dense kernel (the
+    ``csr_matvecs`` its ``@`` calls after its checks), writing into ``out`` without a copy;
+    anything else goes through the public product.
+
+    Parameters
+    ----------
+    indptr, indices, data : arrays of a valid CSR matrix
+    shape : (int, int)
+        ``(k, n_cols)``.
+    X : (n_cols,) or (n_cols, d) array
+    out : (k,) or (k, d) float64 array, optional
+        Where to write the product (not overlapping ``X``).
+
+    Returns
+    -------
+    (k,) or (k, d) ndarray
+        ``out`` if given.
+
+    Examples
+    --------
+    >>> csr_times(np.array([0, 2]), np.array([0, 1]), np.array([1.0, 2.0]), (1, 2), np.eye(2)).tolist()
+    [[1.0, 2.0]]
+    """
+    X = np.asarray(X)
+    k, n_cols = shape
+    if X.shape[:1] != (n_cols,):
+        raise ValueError(f"dimension mismatch: a ({k}, {n_cols}) matrix times an array of shape {X.shape}")
+    if out is not None and out.shape != (k,) + X.shape[1:]:
+        raise ValueError(f"output of shape {out.shape} for a product of shape {(k,) + X.shape[1:]}")
+    fast = (_csr_matvecs is not None and X.ndim == 2 and X.dtype == np.float64 and data.dtype == np.float64
+            and indices.dtype == indptr.dtype and (out is None or (out.dtype == np.float64 and out.flags.c_contiguous)))
+    if not fast:
+        result = sp.csr_array((data, indices, indptr), shape=shape, copy=False) @ X
+        if out is None:
+            return result
+        out[...] = result
+        return out
+    X = np.ascontiguousarray(X)  # (as scipy's product does)
+    if out is None:
+        out = np.zeros((k, X.shape[1]))
+    else:
+        out[...] = 0.0  # the kernel adds into its output
+    _csr_matvecs(k, n_cols, X.shape[1], indptr, indices, data, X.reshape(-1), out.reshape(-1))
+    return out
