@@ -315,15 +315,15 @@ def test_a_failing_build_leaves_no_level_job_running(small_split, monkeypatch):
     from mr.editor import editor as ed_mod
 
     ends = []
-    make = ed_mod._make_level
+    make = ed_mod.CatmullClarkReach
 
-    def slow_make(us, local, tables=None):
+    def slow_reach(us):
         time.sleep(0.3)
-        level = make(us, local, tables)
+        reach = make(us)
         ends.append(time.perf_counter())
-        return level
+        return reach
 
-    monkeypatch.setattr(ed_mod, "_make_level", slow_make)
+    monkeypatch.setattr(ed_mod, "CatmullClarkReach", slow_reach)
     fine = mr.catmull_clark(mr.shapes.torus(8, 6), 1)  # one level only: levels=2 fails
     with pytest.raises(mr.TopologyError):
         mr.Editor(fine, levels=3)

@@ -52,18 +52,27 @@ def _level_tables(fine: Mesh, local: bool):
     return normals, fine.bbox_diagonal
 
 
-def _make_level(us, local: bool, tables=None) -> Level:
-    """The editor's level on an unsubdivision's topology: P̃ on one thread (when there is one
-    free), the reach and the fine mesh's tables (unless already being made: ``tables``, a
-    job) on this one."""
-    P = start(us.subdivision_matrix)
-    try:
-        reach = CatmullClarkReach(us)
-        normals, scale = _level_tables(us.fine, local) if tables is None else tables.result()
-    except BaseException:
-        P.abandon()
-        raise
-    return Level(P.result(), us.fine, local, scale, reach, normals)
+class _PendingLevel:
+    """A level's operators being made on the pool from its unsubdivision's topology: P̃, the
+    reach and the fine mesh's tables (unless already being made: ``tables``, a job) as
+    separate jobs, so that no pool thread waits for another; :meth:`result` puts them
+    together on the caller's thread."""
+
+    def __init__(self, us, local: bool, tables=None):
+        self._fine, self._local = us.fine, local
+        self._P = start(us.subdivision_matrix)
+        self._reach = start(lambda: CatmullClarkReach(us))
+        self._tables = tables if tables is not None else start(lambda: _level_tables(us.fine, local))
+
+    def result(self) -> Level:
+        normals, scale = self._tables.result()
+        level = Level(self._P.result(), self._fine, self._local, scale, self._reach.result(), normals)
+        self._fine = None
+        return level
+
+    def abandon(self) -> None:
+        for job in (self._P, self._reach, self._tables):
+            job.abandon()
 
 
 # estimated fine rows of an edit from which the editor plans levels ahead on another thread
@@ -213,47 +222,50 @@ class Editor:
         # a full update's.
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
         local = details == "local"
-        jobs, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
+        pending, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
         # the finest level's normal tables need only the input's faces: made while it is unsubdivided
         fine_tables = start(lambda: _level_tables(fine_mesh, local))
 
         def operators(us):
-            where = f"{levels - len(jobs)} of {levels}" if levels != "max" else f"{len(jobs) + 1} from the fine mesh"
+            where = f"{levels - len(pending)} of {levels}" if levels != "max" else f"{len(pending) + 1} from the fine mesh"
             say(f"operators of level {where} ({us.n_fine:,} vertices)")
-            tables = fine_tables if us.fine is fine_mesh else None
-            jobs.append(start(lambda: _make_level(us, local, tables)))
+            pending.append(_PendingLevel(us, local, fine_tables if us.fine is fine_mesh else None))
 
+        built = []
         try:
             for us, C in reverse_levels(fine_mesh, levels, method, on_topology=operators):
                 targets.append(C)
                 topology = us.coarse
                 us = None
-            built = [job.result() for job in jobs]
+            # levels="max" is stored as the number of levels found, so a saved session reloads the same
+            self.params = dict(levels=len(pending), omega=omega, iterations=iterations, details=details, method=method)
+            self._topology = topology.with_vertices(targets.pop())  # its positions are C̃ before any edit
+            say(f"local fairing of the {self._topology.n_vertices:,}-vertex coarse mesh")
+            self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
+            self._S_inv = SparseRows(self.fairing.inverse_matrix())
+            self._smooth = self.fairing.apply(self._topology.vertices)
+            self._coarse = product(self._S_inv.M, self._smooth)
+            say("details and positions of every level")
+            # coarsest first, each level as soon as its operators are made (the finest ones,
+            # the largest, are still being made while the coarser levels are fitted)
+            X = self._coarse
+            while pending:
+                lvl = pending[-1].result()
+                pending.pop()
+                lvl.fit(X, targets.pop())
+                X = lvl.positions
+                built.append(lvl)
         except BaseException:  # (no job may go on working on the input's caches after the error)
-            for job in jobs + [fine_tables]:
+            for job in pending + [fine_tables]:
                 job.abandon()
             raise
-        del jobs, fine_tables
-        self._levels: list[Level] = built[::-1]
-        # levels="max" is stored as the number of levels found, so a saved session reloads the same
-        self.params = dict(levels=len(built), omega=omega, iterations=iterations, details=details, method=method)
-        del built
-        self._topology = topology.with_vertices(targets.pop())  # its positions are C̃ before any edit
-        say(f"local fairing of the {self._topology.n_vertices:,}-vertex coarse mesh")
-        self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
-        self._S_inv = SparseRows(self.fairing.inverse_matrix())
-        self._smooth = self.fairing.apply(self._topology.vertices)
-        self._coarse = product(self._S_inv.M, self._smooth)
+        del fine_tables
+        self._levels: list[Level] = built
         self._level_topology: dict = {0: self._topology}
         self._history: list = []
         self._future: list = []
         self.last_edit: EditResult | None = None
         self._cache = {}
-        say("details and positions of every level")
-        X = self._coarse
-        for lvl in self._levels:
-            lvl.fit(X, targets.pop())
-            X = lvl.positions
 
     def _prepare(self, mesh, levels, prepare, target_faces, say):
         """Any mesh in (issue 15): a mesh with subdivision connectivity as it is, else through
