@@ -16,7 +16,7 @@ import scipy.sparse as sp
 
 from ._core.parallel import for_blocks, product
 from ._core.rows import put_rows, take_rows
-from ._core.sparse import LastCall, RowSet, group_rows, row_product, row_slices, segment_positions, slice_indices
+from ._core.sparse import CsrRows, LastCall, RowSet, group_rows, row_product, row_slices, segment_positions, slice_indices
 from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
@@ -157,7 +157,7 @@ class NormalsPlan(NamedTuple):
     faces: np.ndarray  # faces whose areas are recomputed
     corners: tuple | None  # their four corner arrays (all-quad meshes)
     rows: np.ndarray  # sorted vertices whose sums are recomputed
-    rows_faces: sp.csr_array  # those rows of the vertex-face incidence
+    rows_faces: CsrRows  # those rows of the vertex-face incidence
 
 
 class VertexNormals:

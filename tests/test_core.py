@@ -85,6 +85,32 @@ def test_csr_times_gives_scipys_bits_for_every_operand(index):
         csr_times(*args, X, np.zeros((399, 3)))
 
 
+def test_csr_times_refuses_arrays_the_kernel_would_read_out_of_bounds():
+    # (the kernel reads its arrays unchecked: these crashed or read garbage before the checks)
+    M = sp.random_array((200, 50), density=0.2, format="csr", rng=6)
+    X = np.ones((50, 3))
+    far = M.indptr.copy()
+    far[-1] = 10**9
+    for args in ((M.indptr[:11].copy(), M.indices, M.data), (M.indptr, M.indices, M.data[:5].copy()),
+                 (far, M.indices, M.data), (M.indptr + 1, M.indices, M.data)):
+        with pytest.raises(ValueError, match="not a CSR matrix"):
+            csr_times(*args, M.shape, X)
+
+
+def test_products_into_an_overlapping_output_and_of_other_operands_are_scipys():
+    from mr._core import parallel
+
+    rng = np.random.default_rng(7)
+    M = sp.random_array((60, 60), density=0.1, format="csr", rng=rng)
+    X = rng.standard_normal((60, 2))
+    for f in (lambda Y: csr_times(M.indptr, M.indices, M.data, M.shape, Y, Y), lambda Y: parallel.product(M, Y, out=Y)):
+        Y = X.copy()
+        f(Y)
+        assert np.array_equal(Y, M @ X)
+    v = sp.csr_array(np.arange(5.0))  # a 1-D sparse array: scipy's own product
+    assert np.array_equal(parallel.product(v, np.ones((5, 2))), v @ np.ones((5, 2)))
+
+
 def test_segment_positions_and_rowset_against_references():
     rng = np.random.default_rng(4)
     lens = rng.integers(0, 5, 300)

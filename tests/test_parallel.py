@@ -315,16 +315,20 @@ def test_a_failing_build_leaves_no_level_job_running(small_split, monkeypatch):
     from mr.editor import editor as ed_mod
 
     ends = []
-    make = ed_mod.CatmullClarkReach
 
-    def slow_reach(us):
-        time.sleep(0.3)
-        reach = make(us)
-        ends.append(time.perf_counter())
-        return reach
+    def slowly(make):
+        def slow(*args):
+            time.sleep(0.3)
+            made = make(*args)
+            ends.append(time.perf_counter())
+            return made
+        return slow
 
-    monkeypatch.setattr(ed_mod, "CatmullClarkReach", slow_reach)
-    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 1)  # one level only: levels=2 fails
+    # every job of a level: its P̃, its reach and its fine mesh's tables
+    monkeypatch.setattr(ed_mod, "CatmullClarkReach", slowly(ed_mod.CatmullClarkReach))
+    monkeypatch.setattr(ed_mod, "_level_tables", slowly(ed_mod._level_tables))
+    monkeypatch.setattr(mr.reverse.Unsubdivision, "subdivision_matrix", slowly(mr.reverse.Unsubdivision.subdivision_matrix))
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 1)  # the 8×6 torus reverses once more: levels=3 fails at the third
     with pytest.raises(mr.TopologyError):
         mr.Editor(fine, levels=3)
     failed_at = time.perf_counter()

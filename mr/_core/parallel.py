@@ -26,7 +26,7 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 from .rows import BLOCK_ROWS, row_blocks
-from .sparse import csr_times
+from .sparse import csr_times, into
 
 __all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ"]
 
@@ -237,7 +237,7 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     M : scipy.sparse CSR array or matrix, (n, n_cols)
     X : (n_cols,) or (n_cols, d) array
     out : (n,) or (n, d) float64 array, optional
-        Where to write the product (not overlapping ``X``).
+        Where to write the product (one overlapping ``X`` is written after the product).
 
     Returns
     -------
@@ -252,14 +252,14 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     True
     """
     n = threads()
-    if M.format != "csr" or not isinstance(X, np.ndarray):
-        if out is None:
-            return M @ X
-        out[...] = M @ X
-        return out
-    if (M.nnz < PARALLEL_NNZ or _serial() or X.ndim != 2
-            or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other dtypes' result type)
+    if (M.format != "csr" or M.ndim != 2 or type(X) is not np.ndarray or X.ndim != 2
+            or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other types' result type)
+        return into(out, M @ X)
+    if M.nnz < PARALLEL_NNZ or _serial():
         return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)
+    if X.shape[0] != M.shape[1] or out is not None and (out.shape != (M.shape[0], X.shape[1])
+                                                       or np.may_share_memory(out, X)):
+        return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)  # (which names the problem)
     X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
     if out is None:
         out = np.empty((M.shape[0],) + X.shape[1:])

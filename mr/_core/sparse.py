@@ -290,9 +290,9 @@ class SparseRows:
         """``M[rows] @ X`` (bit-identical to those rows of the full product)."""
         return row_product(self.M, rows, X)
 
-    def rows_matrix(self, rows: np.ndarray):
-        """``M[rows]`` as a CSR matrix (its slices in order: products with it are bit-identical
-        to those rows of the full product)."""
+    def rows_matrix(self, rows: np.ndarray) -> CsrRows:
+        """``M[rows]`` (its slices in order: products with it are bit-identical to those rows
+        of the full product)."""
         return row_slices(self.M, rows)
 
 
@@ -400,9 +400,10 @@ def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
     """``A @ X`` for the CSR matrix ``A = (data, indices, indptr)`` of ``shape`` and a dense
     ``X``: the bits of scipy's product.
 
-    float64 operands of one index type go straight to scipy's CSR × dense kernel (the
-    ``csr_matvecs`` its ``@`` calls after its checks), writing into ``out`` without a copy;
-    anything else goes through the public product.
+    float64 operands with a 2-D ``X`` go straight to scipy's CSR × dense kernel (the
+    ``csr_matvecs`` its ``@`` calls for (n, d) blocks after its checks, which this function
+    repeats), writing into ``out`` without a copy; anything else, and an ``out`` that may
+    overlap ``X``, goes through the public product.
 
     Parameters
     ----------
@@ -411,7 +412,7 @@ def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
         ``(k, n_cols)``.
     X : (n_cols,) or (n_cols, d) array
     out : (k,) or (k, d) float64 array, optional
-        Where to write the product (not overlapping ``X``).
+        Where to write the product (one overlapping ``X`` is written after the product).
 
     Returns
     -------
@@ -429,18 +430,35 @@ def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
         raise ValueError(f"dimension mismatch: a ({k}, {n_cols}) matrix times an array of shape {X.shape}")
     if out is not None and out.shape != (k,) + X.shape[1:]:
         raise ValueError(f"output of shape {out.shape} for a product of shape {(k,) + X.shape[1:]}")
+    # the checks of scipy's constructor that the kernel, which reads the arrays unchecked, needs
+    if (indptr.shape != (k + 1,) or indices.shape != data.shape or indices.ndim != 1
+            or (k and (indptr[0] != 0 or indptr[-1] > indices.size))):
+        raise ValueError(f"not a CSR matrix of shape {shape}: indptr of shape {indptr.shape} "
+                         f"(from {indptr[:1].tolist()} to {indptr[-1:].tolist()}), {indices.size} indices, "
+                         f"{data.size} values")
     fast = (_csr_matvecs is not None and X.ndim == 2 and X.dtype == np.float64 and data.dtype == np.float64
-            and indices.dtype == indptr.dtype and (out is None or (out.dtype == np.float64 and out.flags.c_contiguous)))
+            and (out is None or (out.dtype == np.float64 and out.flags.c_contiguous
+                                 and not np.may_share_memory(out, X))))
     if not fast:
-        result = sp.csr_array((data, indices, indptr), shape=shape, copy=False) @ X
-        if out is None:
-            return result
-        out[...] = result
-        return out
+        return into(out, CsrRows(indptr, indices, data, shape).tocsr() @ X)
     X = np.ascontiguousarray(X)  # (as scipy's product does)
     if out is None:
         out = np.zeros((k, X.shape[1]))
     else:
         out[...] = 0.0  # the kernel adds into its output
     _csr_matvecs(k, n_cols, X.shape[1], indptr, indices, data, X.reshape(-1), out.reshape(-1))
+    return out
+
+
+def into(out, result):
+    """``result``, or ``out`` with ``result`` written into it if given (the ``out=`` of the products).
+
+    Examples
+    --------
+    >>> into(None, 3), into(np.zeros(2), np.ones(2)).tolist()
+    (3, [1.0, 1.0])
+    """
+    if out is None:
+        return result
+    out[...] = result
     return out

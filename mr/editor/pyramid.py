@@ -27,7 +27,7 @@ import scipy.sparse as sp
 from .._core import parallel
 from .._core.parallel import product, start
 from .._core.rows import put_rows, take_rows
-from .._core.sparse import LastCall, RowSet, SparseRows, segment_positions, slice_indices
+from .._core.sparse import CsrRows, LastCall, RowSet, SparseRows, segment_positions, slice_indices
 from ..geometry import NormalsPlan, VertexNormals, frame_coordinates, frame_vectors
 
 # a level switches to the full product when an edit touches more than this part of its rows
@@ -38,7 +38,7 @@ class LevelPlan(NamedTuple):
     """The topology of one :class:`Level` update (:meth:`Level.plan`)."""
 
     rows: np.ndarray  # sorted rows of P̃ the changed coarse rows reach
-    P_rows: sp.csr_array | None  # those rows of P̃ (None: the level takes the full product)
+    P_rows: CsrRows | None  # those rows of P̃ (None: the level takes the full product)
     normals: NormalsPlan | None  # the normal sums' update (local details)
     touched: np.ndarray | None  # sorted rows whose positions are recomputed (None: found by the full product)
 
