@@ -299,6 +299,12 @@ def test_check_against_names_a_lost_hole():
     assert "boundary loops" in instant.check_against(g, scan)
 
 
+def test_check_against_names_a_topology_change_by_euler_characteristic():
+    # a torus of quads for a sphere-like scan: χ + loops 0 instead of 2 (genus 1 instead of 0)
+    why = instant.check_against(mr.shapes.torus(8, 6), mr.shapes.cube().triangulate())
+    assert why == "Euler characteristic + boundary loops 0 instead of 2 (2 − 2·genus)"
+
+
 def test_feature_lines_need_smooth_sides():
     from mr.remesh import _crease_lines, clean_scan
 

@@ -385,8 +385,9 @@ def check_against(q: Mesh, scan: Mesh) -> str:
         return "a non-manifold boundary"
     # chi + loops = 2 - 2 genus, whatever holes are open
     if q.euler_characteristic + len(lq) != scan.euler_characteristic + len(ls):
-        return (f"genus {(2 - q.euler_characteristic - len(lq)) // 2} instead of "
-                f"{(2 - scan.euler_characteristic - len(ls)) // 2}")
+        # (as χ + loops: an odd one, of a mesh that is not a surface, has no integer genus)
+        return (f"Euler characteristic + boundary loops {q.euler_characteristic + len(lq)} instead of "
+                f"{scan.euler_characteristic + len(ls)} (2 − 2·genus)")
     E = q.edges
     h = float(np.median(np.linalg.norm(q.vertices[E[:, 0]] - q.vertices[E[:, 1]], axis=1)))
     V = scan.vertices
