@@ -29,7 +29,7 @@ import mr  # noqa: E402
 
 from _util import best_of, table  # noqa: E402
 
-EDITS = 9
+EDITS = 25
 
 
 def _fine(extra: int):

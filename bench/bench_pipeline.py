@@ -9,14 +9,15 @@ result as binary PLY.
 
 Each step is run once (they are minutes of work together, not microbenchmarks). Memory is
 reported two ways: the peak of traced allocations during each step (``tracemalloc``; numpy and
-scipy report to it) and the process's peak resident set during the bench (``VmHWM`` after resetting it;
-``ru_maxrss`` where that is not possible) at the end, both per fine vertex.
+scipy report to it) and the peak resident set (``VmHWM``) of the fresh process the bench runs in, both per
+fine vertex.
 """
 
 from __future__ import annotations
 
 import os
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -43,29 +44,25 @@ def _step(name, fn, log):
     return out
 
 
-def _reset_peak_rss() -> bool:
-    """Start the process's peak resident set afresh (Linux ≥ 4.0: ``clear_refs`` 5), so that
-    benches run before this one in the same process (``run_all``) do not count."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
+def main(quick: bool = False) -> str:
+    """The bench in a fresh process, so that its peak resident set is its own (``run_all``
+    runs the other benches in this one, and memory they freed stays resident)."""
+    args = [sys.executable, __file__, "--here"] + (["--quick"] if quick else [])
+    return subprocess.run(args, capture_output=True, text=True, check=True).stdout.rstrip() + "\n"
 
 
 def _peak_rss() -> int:
-    """Peak resident set in bytes since :func:`_reset_peak_rss` (``VmHWM``), else ``ru_maxrss``."""
+    """This process's peak resident set in bytes: ``VmHWM`` (``ru_maxrss`` would keep the
+    parent's peak across the vfork + exec that started it), else ``ru_maxrss``."""
     try:
         return next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
     except (OSError, StopIteration):
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # kB on Linux
 
 
-def main(quick: bool = False) -> str:
+def _run(quick: bool) -> str:
     extra = 1 if quick else 4
     log: list = []
-    fresh = _reset_peak_rss()
     base = _step("read data/bunny_semiregular.ply", lambda: mr.read_mesh(datasets.data_path("bunny_semiregular.ply")), log)
     fine = _step(f"Catmull–Clark ×{extra} (the large input)", lambda: mr.catmull_clark(base, extra), log)
     n = fine.n_vertices
@@ -100,8 +97,8 @@ def main(quick: bool = False) -> str:
         lines.append(f"| {name} | {dt:.2f} | {peak / 1e9:.2f} | {peak / n:,.0f} |")
     lines += [
         "",
-        f"- process peak resident set{' during this bench' if fresh else ''}: {rss / 1e9:.2f} GB = "
-        f"{rss / n:,.0f} bytes per fine vertex (machine: 24 GiB); PLY written: {size / 1e6:.0f} MB",
+        f"- process peak resident set: {rss / 1e9:.2f} GB = {rss / n:,.0f} bytes per fine vertex "
+        f"(machine: 24 GiB); PLY written: {size / 1e6:.0f} MB",
         f"- incremental edit vs full recompute: max difference {err:.1e} of the diagonal"
         + f"; fine vertices recomputed by the second edit: {changed:,} (its incremental update: "
         f"{ed.last_edit.seconds * 1e3:.1f} ms of the step; the rest is finding the region)",
@@ -110,4 +107,4 @@ def main(quick: bool = False) -> str:
 
 
 if __name__ == "__main__":
-    print(main())
+    print(_run("--quick" in sys.argv) if "--here" in sys.argv else main("--quick" in sys.argv))
