@@ -259,7 +259,8 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)
     if X.shape[0] != M.shape[1] or out is not None and (out.shape != (M.shape[0], X.shape[1])
                                                        or np.may_share_memory(out, X)):
-        return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)  # (which names the problem)
+        # (csr_times names a shape that does not fit, and writes an overlapping out after the product)
+        return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)
     X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
     if out is None:
         out = np.empty((M.shape[0],) + X.shape[1:])
