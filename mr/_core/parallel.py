@@ -26,7 +26,7 @@ import scipy.sparse as sp
 
 from ..errors import ParameterError
 from .rows import BLOCK_ROWS, row_blocks
-from .sparse import csr_times, into
+from .sparse import csr_times, into, row_range_product
 
 __all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ"]
 
@@ -264,14 +264,8 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
     if out is None:
         out = np.empty((M.shape[0],) + X.shape[1:])
-    indptr = M.indptr
-
-    def part(a, b):
-        # each range straight into its rows of ``out`` (views of M's arrays, no sparse array made)
-        s, e = int(indptr[a]), int(indptr[b])
-        csr_times(indptr[a:b + 1] - s, M.indices[s:e], M.data[s:e], (b - a, M.shape[1]), X, out[a:b])
-
-    _run([lambda a=a, b=b: part(a, b) for a, b in _row_ranges(M, n)])
+    # each range straight into its rows of ``out`` (views of M's arrays, no sparse array made)
+    _run([lambda a=a, b=b: row_range_product(M, a, b, X, out[a:b]) for a, b in _row_ranges(M, n)])
     return out
 
 

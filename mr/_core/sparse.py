@@ -450,6 +450,21 @@ def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
     return out
 
 
+def row_range_product(M, a: int, b: int, X, out=None) -> np.ndarray:
+    """Rows ``a .. b-1`` of ``M @ X`` for a CSR ``M``, from views of its arrays (nothing is
+    copied): the bits of those rows of the whole product.
+
+    Examples
+    --------
+    >>> M = csr_from_triplets([0, 1, 2], [0, 1, 1], [1.0, 2.0, 3.0], (3, 2))
+    >>> row_range_product(M, 1, 3, np.ones((2, 1))).tolist()
+    [[2.0], [3.0]]
+    """
+    ptr = M.indptr
+    s, e = int(ptr[a]), int(ptr[b])
+    return csr_times(ptr[a:b + 1] - s, M.indices[s:e], M.data[s:e], (b - a, M.shape[1]), X, out)
+
+
 def into(out, result):
     """``result``, or ``out`` with ``result`` written into it if given (the ``out=`` of the products).
 

@@ -191,7 +191,7 @@ class Level:
         True
         """
         B = product(self.P.M, X)
-        return self._positions_at(B, None, self.normals.evaluate(B) if self.local else None)
+        return self._positions_at(B, None, self.normals.evaluate(B, by_rows=True) if self.local else None)
 
     def fit(self, X, target) -> None:
         """Set every detail so that the level reproduces ``target`` over ``X_j``: the build.
@@ -220,7 +220,7 @@ class Level:
             np.subtract(target, B, out=self.details)
             self.positions[...] = self._positions_at(B, None, None)
             return
-        frame_coordinates(B, self.normals.full(B), self.first_neighbour, self.scale, target, of_points=True,
+        frame_coordinates(B, self.normals.full(B, by_rows=True), self.first_neighbour, self.scale, target, of_points=True,
                           out=self.details, positions=self.positions)
 
     def full(self, X) -> np.ndarray:
@@ -235,7 +235,7 @@ class Level:
         """
         B = self.base
         product(self.P.M, X, out=B)
-        positions = self._positions_at(B, None, self.normals.full(B) if self.local else None)
+        positions = self._positions_at(B, None, self.normals.full(B, by_rows=True) if self.local else None)
         ne = positions != self.positions
         changed = np.flatnonzero(ne[:, 0] | ne[:, 1] | ne[:, 2])
         del ne
