@@ -22,9 +22,9 @@ from ._core.validation import as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
-__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "NormalsPlan", "RowSums",
-           "tangent_frames", "frame_vectors", "frame_coordinates", "detail_frames", "local_coordinates", "global_vectors", "to_local",
-           "to_global", "umbrella_operator", "umbrella_energy"]
+__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "NormalsPlan",
+           "RowSums", "tangent_frames", "frame_vectors", "frame_coordinates", "detail_frames", "local_coordinates",
+           "global_vectors", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
 
 
 def cross_rows(u: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

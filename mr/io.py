@@ -23,6 +23,7 @@ see :func:`_parse_floats`). Binary PLY is read with ``np.frombuffer``.
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 from pathlib import Path
@@ -531,11 +532,14 @@ def _format_off(mesh: Mesh):
 TEXT_ROWS = 65536
 
 
-def _format_rows(prefix: str, arr: np.ndarray):
-    """Rows of ``arr`` as lines ``prefix x y z`` in ``%.17g`` (exact round trip), as chunks."""
+def _format_rows(prefix: str, arr: np.ndarray, fields=None):
+    """Rows of ``arr`` (k, d) as lines ``prefix a b c``, as chunks: each column in its
+    ``fields`` format (default ``%.17g``, an exact round trip; an object array carries mixed
+    ints and floats)."""
     if arr.size == 0:
         return
-    line = prefix.replace("%", "%%") + " ".join(["%.17g"] * arr.shape[1]) + "\n"
+    fields = fields or ["%.17g"] * arr.shape[1]
+    line = prefix.replace("%", "%%") + " ".join(fields) + "\n"
     for a in range(0, arr.shape[0], TEXT_ROWS):
         block = arr[a:a + TEXT_ROWS]
         yield (line * block.shape[0]) % tuple(block.ravel().tolist())
@@ -799,8 +803,10 @@ def _write_ply(path: Path, mesh: Mesh, binary: bool):
     # and gigabytes of temporaries)
     ends, vals = (mesh.edges[sharp], mesh.edge_sharpness[sharp]) if sharp.size else (np.zeros((0, 2), np.int64), np.zeros(0))
     if not binary:
-        edges_txt = "".join(f"{a} {b} {v!r}\n" for (a, b), v in zip(ends.tolist(), vals.tolist()))
-        _write_text(path, [header, *_format_rows("", V), *_format_faces("", mesh, 0, True), edges_txt])
+        edges = np.empty((vals.size, 3), object)  # (ids as ints, sharpness as its repr)
+        edges[:, 0], edges[:, 1], edges[:, 2] = ends[:, 0].tolist(), ends[:, 1].tolist(), vals.tolist()
+        _write_text(path, itertools.chain([header], _format_rows("", V), _format_faces("", mesh, 0, True),
+                                          _format_rows("", edges, ["%d", "%d", "%r"])))
         return
     with open(path, "wb") as f:
         f.write(header.encode("ascii"))

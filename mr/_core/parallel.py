@@ -255,11 +255,9 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     if (M.format != "csr" or M.ndim != 2 or type(X) is not np.ndarray or X.ndim != 2
             or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other types' result type)
         return into(out, M @ X)
-    if M.nnz < PARALLEL_NNZ or _serial():
-        return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)
-    if X.shape[0] != M.shape[1] or out is not None and (out.shape != (M.shape[0], X.shape[1])
-                                                       or np.may_share_memory(out, X)):
-        # (csr_times names a shape that does not fit, and writes an overlapping out after the product)
+    split = (M.nnz >= PARALLEL_NNZ and not _serial() and X.shape[0] == M.shape[1]
+             and (out is None or (out.shape == (M.shape[0], X.shape[1]) and not np.may_share_memory(out, X))))
+    if not split:  # (csr_times names a shape that does not fit, and writes an overlapping out after the product)
         return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)
     X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
     if out is None:

@@ -346,7 +346,7 @@ def row_slices(M, rows: np.ndarray) -> CsrRows:
     starts = ptr.take(rows)
     lens = ptr.take(rows + 1)
     lens -= starts
-    # the index dtype of M for the new indptr too: the product kernel takes one index type
+    # the index dtype of M for the new indptr too: the kernel would otherwise convert one of them
     sub_ptr = np.zeros(rows.size + 1, M.indices.dtype)
     lens.cumsum(out=sub_ptr[1:])
     starts -= sub_ptr[:-1]  # run r starts at starts[r]; within a run positions go up by one
