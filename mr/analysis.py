@@ -58,6 +58,7 @@ __all__ = [
     "affinity_sums",
     "is_affine",
     "divide_by_one_plus_z",
+    "tables",
     "factorize",
     "difference_mask",
     "power_symbol",
@@ -1022,8 +1023,13 @@ def _check_iterations(value, name: str = "iterations") -> int:
     return check_int(value, name, 1)
 
 
-if __name__ == "__main__":  # python -m mr.analysis  regenerates the tables of docs/analysis.md
-    print("## Known schemes\n")
-    print(reference_table())
-    print("\n## The paper's schemes (duplication + k steps of S)\n")
-    print(new_scheme_table())
+def tables() -> str:
+    """The two tables of docs/analysis.md as Markdown (``mr analysis`` prints them).
+
+    Examples
+    --------
+    >>> tables().splitlines()[0]
+    '## Known schemes'
+    """
+    return ("## Known schemes\n\n" + reference_table() + "\n\n## The paper's schemes (duplication + k steps of S)\n\n"
+            + new_scheme_table())

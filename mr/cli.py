@@ -1,4 +1,4 @@
-"""The ``mr`` command line: ``mr demo``, ``mr edit``, ``mr view``, ``mr figures``."""
+"""The ``mr`` command line: ``mr demo``, ``mr edit``, ``mr view``, ``mr figures``, ``mr analysis``."""
 
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ def _timed(label, fn, log):
     t = time.perf_counter()
     out = fn()
     log.append((label, time.perf_counter() - t))
-    print(f"  {label:<44s} {log[-1][1] * 1e3:9.1f} ms", flush=True)
+    print(f"  {label:<54s} {log[-1][1] * 1e3:9.1f} ms", flush=True)
     return out
 
 
@@ -69,8 +69,7 @@ def _demo(args):
     print(f"  edited smooth-coarse vertices: {d['edited'].size} of {ed.smooth.n_vertices}")
     print(f"  coarse vertices changed by S^-1: {edit.coarse_changed.size}")
     print(f"  fine vertices changed: {k} of {n} ({100 * k / n:.1f}%); the other {n - k} are bit-identical")
-    print(f"  incremental update {edit.seconds * 1e3:.2f} ms; equals the full recompute to "
-          f"{d['full_error']:.1e} (relative)")
+    print(f"  the incremental update (timed above) equals the full recompute to {d['full_error']:.1e} (relative)")
     png = _timed("render panels a-f", lambda: render_figure13(d, out / "figure13.png"), log)
     mr.write_mesh(out / "edited.ply", ed.fine)
     ed.save(out / "session.npz")
@@ -78,18 +77,46 @@ def _demo(args):
     return 0
 
 
-def _edit(args):
+def _moves(raw):
+    """The ``--move ID DX DY DZ`` arguments as (id, (3,) delta) pairs, checked before any work."""
     import numpy as np
 
+    from mr.errors import ParameterError
+
+    moves = []
+    for mv in raw or []:
+        try:
+            vid, d = int(mv[0]), np.array([float(x) for x in mv[1:]])
+        except ValueError:
+            raise ParameterError(f"--move needs an integer vertex id and three numbers, got {' '.join(mv)!r}") from None
+        if not np.isfinite(d).all():
+            raise ParameterError(f"--move {' '.join(mv)}: the offset must be finite")
+        moves.append((vid, d))
+    return moves
+
+
+def _check_output(path):
+    """Refuse an output path that cannot be written before the build (its format and folder)."""
+    from mr.errors import MeshFileError
+    from mr.io import FORMATS
+
+    out = Path(path)
+    if out.suffix.lower() not in FORMATS:
+        raise MeshFileError(f"unsupported output format {out.suffix!r} for {out}; use one of {', '.join(FORMATS)}")
+    if not out.parent.is_dir():
+        raise MeshFileError(f"cannot write {out}: the folder {out.parent} does not exist")
+
+
+def _edit(args):
     import mr
     from mr.editor import Editor
 
+    moves = _moves(args.move)
+    _check_output(args.output)
     fine = mr.read_mesh(args.input)
     ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations,
                 progress=progress_printer(), **_prepare(args))
-    moves = args.move or []
-    for mv in moves:
-        vid, d = int(mv[0]), np.array([float(x) for x in mv[1:]])
+    for vid, d in moves:
         ed.move([vid], d)
         e = ed.last_edit
         print(f"moved smooth-coarse vertex {vid} by {d.tolist()}: {e.changed.size} fine vertices changed "
@@ -104,6 +131,10 @@ def _view(args):
     from mr.editor import Editor
     from mr.viewer import view
 
+    if not args.screenshot:
+        from mr.viewer import check_display
+
+        check_display()
     say = progress_printer()
     say(f"reading {args.input}")
     fine = mr.read_mesh(args.input)
@@ -111,7 +142,7 @@ def _view(args):
     ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations, progress=say,
                 **_prepare(args))
     say("opening the viewer")
-    kw = dict(level=args.level, brush=args.brush)
+    kw = dict(level=args.level, brush=args.brush, up=args.up)
     if args.screenshot:
         v = view(ed, off_screen=True, **kw)
         v.screenshot(args.screenshot)
@@ -128,6 +159,13 @@ def _prepare(args) -> dict:
     if args.remesh is not None:
         return dict(prepare="remesh", target_faces=args.remesh)
     return dict(prepare="subdivide" if args.subdivide else "auto")
+
+
+def _analysis(args):
+    from mr.analysis import tables
+
+    print(tables())
+    return 0
 
 
 def _figures(args):
@@ -170,37 +208,50 @@ def main(argv=None) -> int:
     wrote ...out.ply
     0
     """
-    parser = argparse.ArgumentParser(prog="mr", description="multiresolution editing with local fairing and local inverse")
+    formats = "mesh formats: .obj .ply .off .vtk .vtp (by the file's suffix)"
+    parser = argparse.ArgumentParser(prog="mr", description="multiresolution editing with local fairing and "
+                                     "local inverse (Sadeghi & Samavati, GI 2013)", epilog=formats)
     sub = parser.add_subparsers(dest="command", required=True)
-    d = sub.add_parser("demo", help="run the demo on the mesh shipped in data/ and write pictures")
-    d.add_argument("--out", default="out/demo")
+    d = sub.add_parser("demo", help="run the Figure-13 demo on the bunny shipped in data/ and write pictures",
+                       description="Figure 13 on the shipped bunny: decompose, fair, edit, local inverse, reconstruct; "
+                                   "writes figure13.png, edited.ply and session.npz")
+    d.add_argument("--out", default="out/demo", help="folder for the pictures, the edited mesh and the session; default %(default)s")
+    d.add_argument("--levels", type=int, default=2, help="Catmull-Clark levels to reverse; default %(default)s")
+    d.add_argument("--omega", type=float, default=0.5, help="mesh fairing omega (Eq. 17); default %(default)s")
+    d.add_argument("--iterations", type=int, default=1, help="fairing iterations; default %(default)s")
+    d.set_defaults(func=_demo)
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--levels", type=int, default=2, help="Catmull-Clark levels to reverse")
-    common.add_argument("--omega", type=float, default=0.5, help="mesh fairing omega (Eq. 17)")
-    common.add_argument("--iterations", type=int, default=1, help="fairing iterations")
+    common.add_argument("--levels", type=int, default=2, help="Catmull-Clark levels to reverse; default %(default)s")
+    common.add_argument("--omega", type=float, default=0.5, help="mesh fairing omega (Eq. 17); default %(default)s")
+    common.add_argument("--iterations", type=int, default=1, help="fairing iterations; default %(default)s")
     how = common.add_mutually_exclusive_group()
     how.add_argument("--remesh", type=int, metavar="N",
-                     help="remesh the input into a semi-regular mesh of about N fine quads first")
+                     help="remesh the input into a semi-regular mesh of about N fine quads first "
+                          "(default for a triangle mesh: 20000)")
     how.add_argument("--subdivide", action="store_true",
                      help="use the input itself as the coarsest level (an artist's base mesh)")
-    d.add_argument("--levels", type=int, default=2)
-    d.add_argument("--omega", type=float, default=0.5)
-    d.add_argument("--iterations", type=int, default=1)
-    d.set_defaults(func=_demo)
-    e = sub.add_parser("edit", parents=[common], help="apply scripted moves to a mesh and write the result")
-    e.add_argument("input")
-    e.add_argument("output")
+    e = sub.add_parser("edit", parents=[common], epilog=formats,
+                       help="apply scripted moves to a mesh and write the result",
+                       description="Build the editor of a mesh (kept, subdivided or remeshed by what it is), "
+                                   "move smooth-coarse vertices and write the fine mesh.")
+    e.add_argument("input", help="mesh to edit")
+    e.add_argument("output", help="where to write the edited fine mesh")
     e.add_argument("--move", nargs=4, action="append", metavar=("ID", "DX", "DY", "DZ"),
                    help="move smooth-coarse vertex ID by (DX, DY, DZ); repeatable")
     e.set_defaults(func=_edit)
-    v = sub.add_parser("view", parents=[common], help="open the interactive editor")
-    v.add_argument("input")
-    v.add_argument("--level", type=int, default=0, help="level edited first (0: the smooth coarse mesh)")
-    v.add_argument("--brush", type=int, default=1, help="brush radius in rings (1: a single vertex)")
+    v = sub.add_parser("view", parents=[common], epilog=formats,
+                       help="open the interactive editor", description="Open the interactive editor of a mesh "
+                       "(keys and mouse: shown in the window and in mr.viewer's documentation).")
+    v.add_argument("input", help="mesh to edit")
+    v.add_argument("--level", type=int, default=0, help="level edited first (0: the smooth coarse mesh); default %(default)s")
+    v.add_argument("--brush", type=int, default=1, help="brush radius in rings (1: a single vertex); default %(default)s")
+    v.add_argument("--up", choices=("x", "y", "z"), help="the model's up axis (default: guessed, y unless it stands along z)")
     v.add_argument("--screenshot", help="render off screen to this PNG instead of opening a window")
     v.set_defaults(func=_view)
+    a = sub.add_parser("analysis", help="print the subdivision-scheme tables of docs/analysis.md (Appendix A)")
+    a.set_defaults(func=_analysis)
     f = sub.add_parser("figures", help="write every figure of the paper as PNG")
-    f.add_argument("out_dir")
+    f.add_argument("out_dir", help="folder for the PNGs")
     f.set_defaults(func=_figures)
     args = parser.parse_args(argv)
     try:

@@ -2,9 +2,10 @@
 
 The window shows the fine mesh and the control cage of the *edited level* (level 0 is the smooth
 coarse mesh of Figure 13, level L the fine mesh; docs/design.md §7). Left-click a cage vertex
-(or hover it and press ``p``) to pick it; a sphere appears on it, and dragging the sphere moves
-the vertex -- or, with a brush radius above 1, its neighbourhood (:meth:`mr.Editor.move_region`)
--- while the fine mesh follows the mouse.
+(or hover it and press ``p``) to pick it: the vertex drawn nearest the mouse among those the mesh
+does not hide (:meth:`Viewer.pick_at`). A sphere appears on it, and dragging the sphere moves the
+vertex -- or, with a brush radius above 1, its neighbourhood (:meth:`mr.Editor.move_region`) --
+while the fine mesh follows the mouse.
 
 Keys
 ----
@@ -17,7 +18,9 @@ drag the sphere        move the picked vertex (or the brush region) live
 ``u`` / ``r``          undo / redo the last drag (a whole drag is one step)
 ``c``                  show or hide the cage
 ``h``                  colour the moved fine vertices or not
-``s``                  save the session (``mr_session.npz``) and mesh (``mr_edited.ply``)
+``s``                  save the session (``mr_session.npz``) and mesh (``mr_edited.ply``) in the
+                       current directory, replacing earlier saves (the status line says where)
+``v``                  reset the camera to the upright view
 ``q``                  close
 =====================  ==========================================================
 
@@ -52,15 +55,21 @@ from .errors import MeshError
 from ._core.rows import put_rows, take_rows
 from .geometry import VertexNormals, unit_normals
 
-__all__ = ["Viewer", "view", "drag_update_times"]
+__all__ = ["Viewer", "view", "drag_update_times", "upright_view", "check_display"]
 
 FRAME_SECONDS = 1 / 60
 """An update slower than this is coalesced: events arriving during its cost are only remembered."""
 TIMER_MS = 30
 """Period of the repeating VTK timer that applies a pending drag position (window only)."""
 
-HELP = ("left-click (or p) a blue vertex, drag the sphere;   ] [ level up/down   + - brush radius;\n"
-        "u undo  r redo  c cage  h highlight  s save  q quit")
+SURFACE, MOVED = "#d8c9a8", "#e4572e"
+"""Colours of the fine surface and of its moved vertices (the highlight)."""
+
+PICK_PIXELS = 12
+"""A click picks among the vertices drawn within this many pixels of the mouse."""
+
+HELP = ("click (or p) a blue vertex, drag the sphere  |  ]/PageUp finer level  [/PageDown coarser\n"
+        "+/- brush radius  |  u undo  r redo  c cage  h highlight  v view  s save  q quit")
 
 # (keysyms, method name) -- VTK key symbols as X11 names them
 KEYS = (
@@ -76,16 +85,37 @@ KEYS = (
 )
 
 
-def upright_view(points):
+def check_display() -> None:
+    """Raise :class:`~mr.MeshError` if there is no display to open a window on (Linux without
+    ``DISPLAY`` or ``WAYLAND_DISPLAY``), instead of VTK's warnings and a window that never opens.
+
+    Examples
+    --------
+    >>> import os
+    >>> if os.environ.get("DISPLAY"): check_display()
+    """
+    import os
+    import sys
+
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise MeshError("no display to open the viewer window on (DISPLAY is not set): render off screen "
+                        "instead (mr view ... --screenshot out.png, or mr.view(editor, off_screen=True))")
+
+
+def upright_view(points, up=None):
     """Camera view-up and viewing direction that show a mesh upright (pure data, no window).
 
-    Scanned meshes (PLY, OBJ: the shipped bunny) are y-up by convention, so the up vector is
-    +y unless the z extent exceeds the y extent by half (a z-up model standing along z). The
-    camera looks from the front (+z for y-up, −y for z-up), raised and turned a little.
+    Scanned and modelled meshes (PLY, OBJ: the shipped bunny, pymeshlab's cow) are y-up by
+    convention, so the up vector is +y unless the model is clearly standing along z: its z
+    extent more than twice its x and y extents (a z-up tower; a y-up animal is long along z
+    too, but not twice as long as it is tall). ``up`` overrides the guess. The camera looks
+    from the front (+z for y-up, −y for z-up, +x for x-up), raised and turned a little.
 
     Parameters
     ----------
     points : (n, 3) float
+    up : {"x", "y", "z"}, optional
+        The model's up axis, if known.
 
     Returns
     -------
@@ -98,14 +128,21 @@ def upright_view(points):
     >>> up, _ = upright_view(mr.datasets.load_data("bunny_semiregular").vertices)
     >>> up.tolist()
     [0.0, 1.0, 0.0]
+    >>> upright_view(np.zeros((1, 3)), up="z")[0].tolist()
+    [0.0, 0.0, 1.0]
     """
-    ext = np.ptp(np.asarray(points, float), axis=0)
-    if ext[2] > 1.5 * ext[1]:
-        up, front, side = np.array([0.0, 0, 1]), np.array([0.0, -1, 0]), np.array([1.0, 0, 0])
-    else:
-        up, front, side = np.array([0.0, 1, 0]), np.array([0.0, 0, 1]), np.array([1.0, 0, 0])
-    d = front + 0.35 * up + 0.45 * side
-    return up, d / np.linalg.norm(d)
+    from ._core.validation import check_choice
+
+    if up is None:
+        ext = np.ptp(np.asarray(points, float).reshape(-1, 3), axis=0)
+        up = "z" if ext[2] > 2.0 * max(ext[0], ext[1]) else "y"
+    axis = "xyz".index(check_choice(up, "up", ("x", "y", "z")))
+    # (up, front, side) as axis indices and signs: a right-handed view for each up axis
+    front, side = {0: ((2, 1.0), (1, 1.0)), 1: ((2, 1.0), (0, 1.0)), 2: ((1, -1.0), (0, 1.0))}[axis]
+    u, f, sd = np.zeros(3), np.zeros(3), np.zeros(3)
+    u[axis], f[front[0]], sd[side[0]] = 1.0, front[1], side[1]
+    d = f + 0.35 * u + 0.45 * sd
+    return u, d / np.linalg.norm(d)
 
 
 class Viewer:
@@ -126,6 +163,8 @@ class Viewer:
         Brush radius in rings of the edited level (1: the picked vertex alone).
     levels : int
         Editor levels when ``editor`` is a Mesh.
+    up : {"x", "y", "z"}, optional
+        The model's up axis (default: guessed by :func:`upright_view`).
 
     Attributes
     ----------
@@ -158,11 +197,13 @@ class Viewer:
     """
 
     def __init__(self, editor, off_screen: bool = False, window_size=(1000, 800), *, level: int = 0,
-                 brush: int = 1, levels: int = 2):
+                 brush: int = 1, levels: int = 2, up=None):
         if off_screen:
             from .render import egl_without_display
 
             egl_without_display()
+        else:
+            check_display()
         import pyvista as pv
 
         from .mesh import Mesh
@@ -186,6 +227,9 @@ class Viewer:
         self.last_rows_written = 0
         self.status = ""
         self._error = ""
+        self._note = ""               # what the last action did (a save, a pick that found nothing)
+        self._off_screen = bool(off_screen)
+        self._update_shown = False    # the status shows the last update's cost (not after a level change)
         self._pending = None          # latest drag position not applied yet
         self._last_end = -np.inf      # perf_counter at the end of the last update
         self._last_cost = 0.0         # its cost
@@ -204,8 +248,9 @@ class Viewer:
         pd.point_data["changed"] = np.zeros(fine.n_vertices)
         pd.point_data["Normals"] = unit_normals(self._normals.full(fine.vertices))
         pd.point_data.active_normals_name = "Normals"
-        self.fine_actor = self.plotter.add_mesh(pd, scalars="changed", cmap=["#d8c9a8", "#e4572e"], clim=[0, 1],
-                                                show_scalar_bar=False, pickable=False, reset_camera=False)
+        self.fine_actor = self.plotter.add_mesh(pd, scalars="changed", cmap=[SURFACE, MOVED], clim=[0, 1],
+                                                show_scalar_bar=False, pickable=False, reset_camera=False,
+                                                color=SURFACE)  # (the colour with the highlight off)
         self.fine_actor.prop.interpolation = "gouraud"
         self.fine_pd = self.fine_actor.mapper.dataset  # the dataset drawn (add_mesh may copy)
         self._fine_pts = self.fine_pd.points                # views of the VTK arrays, kept
@@ -220,15 +265,11 @@ class Viewer:
         self.level = level
         self.brush = brush
         self._set_cage()
-        self.plotter.add_text(HELP, font_size=8, position="lower_left", name="help")
+        self.plotter.add_text(HELP, font_size=9, position="lower_left", name="help")
         self._status_actor = self.plotter.add_text("", font_size=10, position="upper_left", name="status")
-        self.plotter.enable_point_picking(callback=self._on_pick, use_picker=True, show_message=False,
-                                          show_point=False, pickable_window=False, left_clicking=True,
-                                          tolerance=0.015)
+        self._up = upright_view(self._fine0, up)
         self._bind_keys()
-        up, direction = upright_view(self._fine0)
-        self.plotter.view_vector(direction, viewup=up)
-        self.plotter.reset_camera()
+        self.reset_view()
         self._show_status()
 
     # ------------------------------------------------------------------ setup helpers
@@ -239,14 +280,19 @@ class Viewer:
         # pyvista binds + and - to point size and line width: the brush owns them here
         iren.clear_key_event_callbacks()
         iren.add_key_event("q", self.plotter._prep_for_close)
-        iren.add_key_event("v", self.plotter.isometric_view_interactive)
-        owned = set()
+        # a left click picks (the sphere widget, of higher priority, takes the clicks on itself
+        # and aborts the event); the camera still turns on a drag from the same press
+        iren.add_observer("LeftButtonPressEvent", self._on_click)
+        owned = {"p", "v"}
+        iren.add_key_event("p", self._key_pick)
+        iren.add_key_event("v", self._key_view)
         for syms, name in KEYS:
             for sym in syms:
                 iren.add_key_event(sym, getattr(self, "_key_" + name))
                 owned.add(sym)
-        # VTK's own character keys (r: reset camera, s/w: surface/wireframe, u: user event) would
-        # run after ours; an observer of higher priority aborts CharEvent for the keys we own
+        # VTK's own character keys (r: reset camera, s/w: surface/wireframe, u: user event, p: a
+        # pick that also boxes the whole prop in red) would run after ours; an observer of higher
+        # priority aborts CharEvent for the keys we own
         vtk_iren = iren.interactor
 
         def _swallow(obj, _event):
@@ -272,8 +318,10 @@ class Viewer:
         s = f"level {self.level} of {ed.levels} ({'smooth coarse' if self.level == 0 else 'fine' if self.level == ed.levels else 'detail'}): {n} vertices   brush radius {self.brush} ({brush})"
         if self.picked is not None:
             s += f"   picked {self.picked}"
-        if self.drag_update_seconds:
+        if self._update_shown and self.drag_update_seconds:
             s += f"   update {self.drag_update_seconds[-1] * 1e3:.1f} ms"
+        if self._note:
+            s += f"\n{self._note}"
         if self._error:
             s += f"\nerror: {self._error}"
         self.status = s
@@ -282,7 +330,7 @@ class Viewer:
     def _guard(self, fn, *args):
         """Run a user action; a MeshError becomes the status text instead of a traceback."""
         try:
-            self._error = ""
+            self._error = self._note = ""
             return fn(*args)
         except MeshError as exc:
             self._error = str(exc)
@@ -291,16 +339,10 @@ class Viewer:
             self._show_status()
 
     # ------------------------------------------------------------------ callbacks (user path)
-    def _on_pick(self, point, picker=None):
-        """Point-picking callback (left click or ``p``): pick the cage vertex under the mouse."""
-        if point is None:
-            return
-        vid = -1
-        if picker is not None and picker.GetDataSet() is not None:
-            vid = int(picker.GetPointId())
-        if not 0 <= vid < self.cage_pd.n_points:  # a point only: the nearest cage vertex
-            vid = int(np.argmin(np.linalg.norm(np.asarray(self._cage_pts) - np.asarray(point), axis=1)))
-        self._guard(self.pick, vid)
+    def _on_click(self, *args):
+        """Left click: pick the visible cage vertex under the mouse."""
+        x, y = self.plotter.iren.interactor.GetEventPosition()
+        self._guard(self.pick_at, x, y)
         self.plotter.render()
 
     def _on_drag(self, center, *args):
@@ -345,6 +387,7 @@ class Viewer:
             delta = pos - ed.level_vertices(lv)[self.picked]
             res = ed.move_region(self.picked, delta, self.brush, level=lv)
         self._stroke += 1
+        self._update_shown = True
         self._apply(res)
         self._last_end = time.perf_counter()
         self._last_cost = self._last_end - t
@@ -380,6 +423,14 @@ class Viewer:
 
     def _key_save(self):
         self._guard(self.save)
+        self.plotter.render()
+
+    def _key_pick(self):
+        self._on_click()
+
+    def _key_view(self):
+        self.reset_view()
+        self.plotter.render()
 
     # ------------------------------------------------------------------ the in-place update
     def _apply(self, res):
@@ -425,6 +476,115 @@ class Viewer:
         n = self.editor.level_vertices(self.level).shape[0]
         self.picked = check_int(vertex, f"vertex (a vertex id of level {self.level})", 0, n - 1)
         self._place_widget()
+
+    def pick_at(self, x, y):
+        """Pick the vertex of the edited level drawn nearest the window position ``(x, y)``,
+        among those the mesh does not hide: what a click at ``(x, y)`` does.
+
+        The candidates are the vertices projected within :data:`PICK_PIXELS` pixels of
+        ``(x, y)``; a candidate is visible if nothing in the last rendered frame is in front of
+        its marker at its pixel (the z-buffer there is not nearer than the vertex moved towards
+        the camera by the marker's radius and two pixels). A vertex on the far side of a thin
+        wing lies under the near side's surface and is skipped, where a ray-distance picker
+        would take whichever vertex is closest to the ray.
+
+        Parameters
+        ----------
+        x, y : float
+            Window pixels, origin at the lower left (VTK's event positions).
+
+        Returns
+        -------
+        int or None
+            The picked vertex, or None when no visible vertex is near (the pick is unchanged
+            and the status line says so).
+
+        Examples
+        --------
+        >>> v = _example_viewer(); x, y, _ = v.display_positions([3])[0]
+        >>> v.pick_at(x, y) == 3 or v.picked is None
+        True
+        >>> v.plotter.close()
+        """
+        X = self.editor.level_vertices(self.level)
+        D = self._to_display(X)
+        near = np.flatnonzero(((D[:, 0] - x) ** 2 + (D[:, 1] - y) ** 2 <= PICK_PIXELS ** 2) & (D[:, 2] <= 1.0))
+        if near.size:
+            near = near[self._unhidden(take_rows(X, near), D[near])]
+        if not near.size:
+            self._note = f"no visible vertex of level {self.level} within {PICK_PIXELS} pixels of the mouse"
+            return None
+        dist2 = (D[near, 0] - x) ** 2 + (D[near, 1] - y) ** 2
+        vid = int(near[np.lexsort((D[near, 2], dist2))[0]])  # nearest on screen, then nearest the camera
+        self.pick(vid)
+        return vid
+
+    def display_positions(self, vertices=None) -> np.ndarray:
+        """Window positions of vertices of the edited level in the current view.
+
+        Parameters
+        ----------
+        vertices : (k,) int, optional
+            Vertex ids of level :attr:`level` (default: all).
+
+        Returns
+        -------
+        (k, 3) float
+            Pixel x, y (origin lower left, as VTK's event positions) and the depth in the
+            z-buffer's range (0 at the near clipping plane, 1 at the far one; inf behind the
+            camera).
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.display_positions([0, 1]).shape
+        (2, 3)
+        >>> v.plotter.close()
+        """
+        X = self.editor.level_vertices(self.level)
+        return self._to_display(X if vertices is None else X[np.asarray(vertices, np.int64)])
+
+    def _to_display(self, X):
+        ren = self.plotter.renderer
+        m = ren.GetActiveCamera().GetCompositeProjectionTransformMatrix(ren.GetTiledAspectRatio(), 0, 1)
+        M = np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
+        H = X @ M[:, :3].T + M[:, 3]
+        (ox, oy), (w, h) = ren.GetOrigin(), ren.GetSize()
+        out = np.empty((X.shape[0], 3))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ndc = H[:, :3] / H[:, 3:]
+        out[:, 0] = ox + 0.5 * (ndc[:, 0] + 1.0) * w
+        out[:, 1] = oy + 0.5 * (ndc[:, 1] + 1.0) * h
+        out[:, 2] = np.where(H[:, 3] > 0, ndc[:, 2], np.inf)
+        return out
+
+    def _unhidden(self, X, D):
+        """(k,) bool: vertices ``X`` at display positions ``D`` whose markers are in front."""
+        ren, win = self.plotter.renderer, self.plotter.ren_win
+        if self._off_screen:  # (a window shows the frame the user clicked; off screen, draw it)
+            win.Render()
+        (ox, oy), (w, h) = ren.GetOrigin(), ren.GetSize()
+        ix = np.clip(np.floor(D[:, 0]).astype(np.int64), ox, ox + w - 1)
+        iy = np.clip(np.floor(D[:, 1]).astype(np.int64), oy, oy + h - 1)
+        x0, x1, y0, y1 = int(ix.min()), int(ix.max()), int(iy.min()), int(iy.max())
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.vtkCommonCore import vtkFloatArray
+
+        buf = vtkFloatArray()
+        win.GetZbufferData(x0, y0, x1, y1, buf)
+        zbuf = vtk_to_numpy(buf).reshape(y1 - y0 + 1, x1 - x0 + 1)[iy - y0, ix - x0]
+        cam = ren.GetActiveCamera()
+        towards = -np.asarray(cam.GetDirectionOfProjection(), float)
+        if cam.GetParallelProjection():
+            per_pixel = np.full(X.shape[0], 2.0 * cam.GetParallelScale() / h)
+            to_cam = np.broadcast_to(towards, X.shape)
+        else:
+            rel = np.asarray(cam.GetPosition(), float) - X
+            dist = np.linalg.norm(rel, axis=1)
+            per_pixel = 2.0 * (rel @ towards) * np.tan(np.radians(cam.GetViewAngle() / 2)) / h
+            to_cam = rel / np.maximum(dist, 1e-300)[:, None]
+        slack = (0.5 * self.points_actor.prop.point_size + 2.0) * per_pixel
+        front = self._to_display(X + slack[:, None] * to_cam)[:, 2]
+        return zbuf >= front
 
     def _place_widget(self):
         if self.picked is None:
@@ -493,6 +653,7 @@ class Viewer:
         self.level = check_int(level, "level", 0, self.editor.levels)
         self.picked = None
         self._pending = None
+        self._update_shown = False
         self._set_cage()
         self._place_widget()
         self._show_status()
@@ -655,7 +816,22 @@ class Viewer:
 
         self.editor.save(session)
         write_mesh(mesh, self.editor.fine)
-        return Path(session), Path(mesh)
+        session, mesh = Path(session), Path(mesh)
+        self._note = f"saved {session.resolve()} and {mesh.resolve()}"
+        return session, mesh
+
+    def reset_view(self):
+        """Look at the whole mesh upright (key ``v``; :func:`upright_view`).
+
+        Examples
+        --------
+        >>> v = _example_viewer(); v.reset_view(); v.plotter.camera.up
+        (0.0, 1.0, 0.0)
+        >>> v.plotter.close()
+        """
+        up, direction = self._up
+        self.plotter.view_vector(direction, viewup=up)
+        self.plotter.reset_camera()
 
     def screenshot(self, path):
         """Write the current view to a PNG.

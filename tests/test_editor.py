@@ -267,8 +267,9 @@ def test_viewer_pick_and_drag_off_screen(tmp_path):
     ed = Editor(fine, levels=2)
     v = Viewer(ed, off_screen=True, window_size=(300, 240))
     img0 = v.screenshot(tmp_path / "a.png")
-    c = int(np.argmax(ed.smooth.vertices[:, 1]))
-    v._on_pick(ed.smooth.vertices[c] + 1e-6)  # the callback pyvista calls on a click
+    c = int(np.argmin(np.linalg.norm(ed.smooth.vertices - np.asarray(v.plotter.camera.position), axis=1)))
+    x, y, _ = v.display_positions([c])[0]
+    assert v.pick_at(x, y) == c  # what a click at the vertex does
     assert v.picked == c
     v._on_drag(ed.smooth.vertices[c] + np.array([0, 0.1, 0]) * fine.bbox_diagonal)  # sphere widget callback
     assert not np.allclose(ed.fine.vertices, fine.vertices)
@@ -297,3 +298,26 @@ def test_cli_demo_and_edit(tmp_path):
     assert main(["edit", str(src), str(tmp_path / "e.ply"), "--move", "3", "0", "0.01", "0"]) == 0
     assert mr.read_mesh(tmp_path / "e.ply").n_faces == 19200
     assert main(["edit", "/nonexistent.ply", str(tmp_path / "x.ply")]) == 2
+
+
+def test_readme_python_block_runs(monkeypatch):
+    """The README's code block, as written (the viewer it opens is made off screen)."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    opened, real_view = [], mr.view
+
+    def view(editor, **kw):
+        opened.append(real_view(editor, off_screen=True, **kw))
+        return opened[-1]
+
+    monkeypatch.setattr(mr, "view", view)
+    namespace = {}
+    try:
+        exec(compile(block, "README.md", "exec"), namespace)
+    finally:
+        for v in opened:
+            v.plotter.close()
+    assert opened and namespace["ed"].last_edit.level == 1

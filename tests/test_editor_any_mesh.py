@@ -91,3 +91,24 @@ def test_sharp_features_stay_sharp_through_edits_at_every_level(tmp_path):
     back.undo()
     ed.undo()
     assert np.array_equal(back.fine.vertices, ed.fine.vertices)
+
+
+def test_cli_edit_refuses_bad_arguments_before_any_work(tmp_path, capsys):
+    from mr.cli import main
+
+    src = str(mr.datasets.data_path("airplane_semiregular.ply"))
+    for argv, msg in [
+        ([src, str(tmp_path / "o.ply"), "--move", "1", "a", "0", "0"], "--move needs an integer vertex id"),
+        ([src, str(tmp_path / "o.ply"), "--move", "1", "nan", "0", "0"], "finite"),
+        ([src, str(tmp_path / "o.stl")], "unsupported output format '.stl'"),
+        ([src, str(tmp_path / "no" / "o.ply")], "does not exist"),
+    ]:
+        capsys.readouterr()
+        assert main(["edit"] + argv) == 2
+        err = capsys.readouterr().err
+        assert msg in err and "preparing" not in err  # refused before the editor was built
+    # more levels than the mesh has: said at once, with what to do instead
+    assert main(["edit", src, str(tmp_path / "o.ply"), "--levels", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "has 2 level(s)" in err and "--levels 2" in err and "--subdivide" in err
+    assert not (tmp_path / "o.ply").exists()

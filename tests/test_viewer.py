@@ -21,22 +21,55 @@ def viewer():
     v.plotter.close()
 
 
-class _Picker:
-    """What pyvista hands the pick callback: a picker with the picked dataset and point id."""
+def _press(v, x, y):
+    """A left click at window pixel (x, y), as VTK delivers it (press, then release)."""
+    iren = v.plotter.iren.interactor
+    iren.SetEventPosition(int(round(x)), int(round(y)))
+    iren.InvokeEvent("LeftButtonPressEvent")
+    iren.InvokeEvent("LeftButtonReleaseEvent")
 
-    def __init__(self, dataset, pid):
-        self.dataset, self.pid = dataset, pid
 
-    def GetDataSet(self):
-        return self.dataset
-
-    def GetPointId(self):
-        return self.pid
+def _nearest_camera(v, k=1):
+    """The k vertices of the edited level nearest the camera (in front, so visible)."""
+    X = v.editor.level_vertices(v.level)
+    return np.argsort(np.linalg.norm(X - np.asarray(v.plotter.camera.position), axis=1))[:k]
 
 
 def _click(v, vid):
-    p = np.array(v.editor.level_vertices(v.level)[vid])
-    v._on_pick(p, _Picker(v.cage_pd, vid))
+    x, y, _ = v.display_positions([vid])[0]
+    _press(v, x, y)
+
+
+def _click_front(v):
+    """Click the vertex of the edited level nearest the camera; return it (now picked)."""
+    vid = int(_nearest_camera(v)[0])
+    _click(v, vid)
+    assert v.picked == vid
+    return vid
+
+
+def _segment_hits(origin, points, mesh):
+    """(k,) float: for every segment origin → point, the fraction of it before it first crosses
+    ``mesh`` (1.0: it reaches the point; Möller–Trumbore on the triangulated faces)."""
+    T = mesh.triangulate()
+    V = T.vertices[T.faces]
+    e1, e2 = V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]
+    out = np.ones(len(points))
+    for i, p in enumerate(points):
+        d = p - origin
+        h = np.cross(d, e2)
+        a = np.einsum("ij,ij->i", e1, h)
+        ok = np.abs(a) > 1e-14
+        f = np.where(ok, 1.0 / np.where(ok, a, 1.0), 0.0)
+        s = origin - V[:, 0]
+        u = f * np.einsum("ij,ij->i", s, h)
+        q = np.cross(s, e1)
+        w = f * (q @ d)
+        t = f * np.einsum("ij,ij->i", e2, q)
+        hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0) & (t < 1)
+        if hit.any():
+            out[i] = t[hit].min()
+    return out
 
 
 def _pts(v):
@@ -50,20 +83,59 @@ def _key(v, sym):
     iren.key_press_event(None, None)
 
 
-def test_click_picks_the_cage_vertex_and_p_stays(viewer):
-    _click(viewer, 5)
-    assert viewer.picked == 5
-    assert np.allclose(viewer.widget.GetCenter(), viewer.editor.level_vertices(0)[5])
-    # a picked point without a point id (e.g. the p key's world point): the nearest cage vertex
-    viewer._on_pick(viewer.editor.level_vertices(0)[7] + 1e-9)
-    assert viewer.picked == 7
-    assert viewer.plotter.iren.picker is not None  # VTK's p key launches the same pick
+def test_click_and_p_pick_the_visible_vertex_under_the_mouse(viewer):
+    v = viewer
+    a, b = (int(i) for i in _nearest_camera(v, 2))
+    _click(v, a)
+    assert v.picked == a
+    assert np.allclose(v.widget.GetCenter(), v.editor.level_vertices(0)[a])
+    # p over another vertex picks it, and VTK's own p (which would also box the whole cage in
+    # red) does not run: the character event is ours
+    ren = v.plotter.renderer
+    actors = ren.GetActors().GetNumberOfItems()
+    x, y, _ = v.display_positions([b])[0]
+    iren = v.plotter.iren.interactor
+    iren.SetEventPosition(int(round(x)), int(round(y)))
+    _key(v, "p")
+    iren.SetKeyCode("p")
+    iren.InvokeEvent("CharEvent")
+    assert v.picked == b
+    assert ren.GetActors().GetNumberOfItems() == actors
+    # a click where no vertex is drawn picks nothing and says so
+    _press(v, 1, 1)
+    assert v.picked == b and "no visible vertex" in v.status
+
+
+def test_a_click_never_picks_a_vertex_the_surface_hides():
+    # a closed surface seen from outside: the vertex farthest from the camera is behind it
+    ed = mr.Editor(mr.catmull_clark(mr.shapes.cube(), 3), levels=2)
+    v = Viewer(ed, off_screen=True, window_size=(240, 200))
+    try:
+        X = ed.level_vertices(0)
+        dist = np.linalg.norm(X - np.asarray(v.plotter.camera.position), axis=1)
+        back = int(np.argmax(dist))
+        x, y, _ = v.display_positions([back])[0]
+        assert 0 <= x < 240 and 0 <= y < 200  # it projects inside the window, onto the front
+        _press(v, x, y)
+        assert v.picked != back
+        assert v.picked is None or dist[v.picked] < dist[back] - 0.5 * ed.level_mesh(0).bbox_diagonal
+        # a click at any vertex never picks one the fine surface hides (the segment from the
+        # camera to it crosses the surface, by ray-triangle intersection), and a vertex well in
+        # view picks itself
+        seen = _segment_hits(np.asarray(v.plotter.camera.position), X, ed.fine)
+        D = v.display_positions()
+        got = [v.pick_at(D[vid, 0], D[vid, 1]) for vid in range(X.shape[0])]
+        assert all(g is None or seen[g] >= 0.97 for g in got)
+        assert all(g == vid for vid, g in enumerate(got) if seen[vid] >= 1.0)
+        assert (seen < 0.9).sum() >= 8 and (seen >= 1.0).sum() >= 8  # both kinds were tried
+    finally:
+        v.plotter.close()
 
 
 def test_drag_updates_the_fine_mesh_during_the_drag(viewer):
     v, ed = viewer, viewer.editor
-    _click(v, 3)
-    start = np.array(ed.level_vertices(0)[3])
+    a = _click_front(v)
+    start = np.array(ed.level_vertices(0)[a])
     before = _pts(v)
     seen = []
     for k in range(1, 6):
@@ -72,24 +144,24 @@ def test_drag_updates_the_fine_mesh_during_the_drag(viewer):
         np.testing.assert_array_equal(seen[-1], ed.level_vertices(ed.levels))
     assert not np.array_equal(seen[0], before)
     assert all(not np.array_equal(a, b) for a, b in zip(seen, seen[1:]))
-    np.testing.assert_array_equal(ed.level_vertices(0)[3], start + [0, 0, 0.25])
+    np.testing.assert_array_equal(ed.level_vertices(0)[a], start + [0, 0, 0.25])
     np.testing.assert_array_equal(v.cage_pd.points, ed.level_vertices(0))
     v._on_drag_end()
     assert len(v.drag_update_seconds) == 5
     # the whole drag is one undo step
     _key(v, "u")
     np.testing.assert_array_equal(_pts(v), before)
-    np.testing.assert_array_equal(ed.level_vertices(0)[3], start)
+    np.testing.assert_array_equal(ed.level_vertices(0)[a], start)
     _key(v, "r")
-    np.testing.assert_array_equal(ed.level_vertices(0)[3], start + [0, 0, 0.25])
+    np.testing.assert_array_equal(ed.level_vertices(0)[a], start + [0, 0, 0.25])
     np.testing.assert_array_equal(_pts(v), ed.level_vertices(ed.levels))
 
 
 def test_slow_updates_are_coalesced_to_the_latest_position(viewer):
     v, ed = viewer, viewer.editor
     v.coalesce = True
-    _click(v, 3)
-    start = np.array(ed.level_vertices(0)[3])
+    a = _click_front(v)
+    start = np.array(ed.level_vertices(0)[a])
     v._on_drag(start + [0, 0, 0.1])
     assert len(v.drag_update_seconds) == 1
     v._last_cost = 10.0                              # pretend the update took 10 s
@@ -100,13 +172,13 @@ def test_slow_updates_are_coalesced_to_the_latest_position(viewer):
     assert len(v.drag_update_seconds) == 1
     v._on_drag_end()                                 # the release applies the latest one
     assert len(v.drag_update_seconds) == 2
-    np.testing.assert_array_equal(ed.level_vertices(0)[3], start + [0, 0, 0.5])
+    np.testing.assert_array_equal(ed.level_vertices(0)[a], start + [0, 0, 0.5])
     np.testing.assert_array_equal(_pts(v), ed.level_vertices(ed.levels))
     # the timer applies a pending position once the cost has elapsed
     v._last_cost = 0.0
     v._pending = start
     v._on_timer()
-    np.testing.assert_array_equal(ed.level_vertices(0)[3], start)
+    np.testing.assert_array_equal(ed.level_vertices(0)[a], start)
 
 
 @pytest.mark.parametrize("level", [0, 2])
@@ -115,11 +187,11 @@ def test_update_writes_only_the_changed_rows(level):
     v = Viewer(ed, off_screen=True, window_size=(120, 100), level=level)
     v.coalesce = False
     try:
-        _click(v, 3)
+        a = _click_front(v)
         # poison every VTK row: the rows an update does not write keep the poison bit for bit
         v._fine_pts[:] = 7.0
         v._fine_hl[:] = 0.5
-        v._on_drag(np.array(ed.level_vertices(level)[3]) + [0, 0.1, 0])
+        v._on_drag(np.array(ed.level_vertices(level)[a]) + [0, 0.1, 0])
         changed = ed.last_edit.changed
         n = ed.level_vertices(ed.levels).shape[0]
         assert 0 < changed.size < n / 4
@@ -150,12 +222,12 @@ def test_level_keys_show_that_level_and_edit_it(viewer):
     _key(v, "Next")
     assert v.level == 1
     l0 = np.array(ed.level_vertices(0))
-    _click(v, 10)
-    p = np.array(ed.level_vertices(1)[10]) + [0, 0, 0.05]
+    a = _click_front(v)
+    p = np.array(ed.level_vertices(1)[a]) + [0, 0, 0.05]
     v._on_drag(p)
     v._on_drag_end()
     assert ed.last_edit.level == 1
-    np.testing.assert_allclose(ed.level_vertices(1)[10], p, atol=1e-12)  # through the details
+    np.testing.assert_allclose(ed.level_vertices(1)[a], p, atol=1e-12)  # through the details
     np.testing.assert_array_equal(ed.level_vertices(0), l0)   # the level below is kept
     np.testing.assert_array_equal(v.cage_pd.points, ed.level_vertices(1))
     np.testing.assert_array_equal(_pts(v), ed.level_vertices(2))
@@ -171,13 +243,13 @@ def test_brush_keys_change_the_radius_and_move_a_region(viewer):
     assert v.brush == 4 and "brush radius 4" in v.status
     _key(v, "minus")
     assert v.brush == 3
-    _click(v, 3)
+    a = _click_front(v)
     before = np.array(ed.level_vertices(0))
-    v._on_drag(before[3] + [0, 0, 0.1])
+    v._on_drag(before[a] + [0, 0, 0.1])
     v._on_drag_end()
     moved = np.flatnonzero(np.any(ed.level_vertices(0) != before, axis=1))
-    assert moved.size > 5 and 3 in moved
-    np.testing.assert_allclose(ed.level_vertices(0)[3], before[3] + [0, 0, 0.1], atol=1e-15)
+    assert moved.size > 5 and a in moved
+    np.testing.assert_allclose(ed.level_vertices(0)[a], before[a] + [0, 0, 0.1], atol=1e-15)
     for _ in range(5):
         _key(v, "minus")
     assert v.brush == 1
@@ -185,16 +257,14 @@ def test_brush_keys_change_the_radius_and_move_a_region(viewer):
 
 def test_user_errors_show_in_the_status_and_leave_the_editor(viewer):
     v, ed = viewer, viewer.editor
-    _click(v, 3)
+    a = _click_front(v)
     before = np.array(ed.level_vertices(ed.levels))
     v._on_drag([np.nan, 0.0, 0.0])                     # a NaN from the widget
     assert "error:" in v.status
     np.testing.assert_array_equal(ed.level_vertices(ed.levels), before)
     assert not ed.can_undo
-    v._on_drag(np.array(ed.level_vertices(0)[3]) + [0, 0, 0.1])  # the next event works again
+    v._on_drag(np.array(ed.level_vertices(0)[a]) + [0, 0, 0.1])  # the next event works again
     assert "error:" not in v.status and ed.can_undo
-    v._on_pick(np.zeros(3), _Picker(v.cage_pd, 10 ** 6))  # an out-of-range id falls back to nearest
-    assert v.picked is not None
     with pytest.raises(mr.ParameterError, match="vertex"):
         v.pick(ed.level_vertices(0).shape[0])
 
@@ -283,3 +353,53 @@ def test_bad_level_or_brush_is_refused_with_the_value():
         v.set_brush(-1)
     assert v.brush == 2
     v.plotter.close()
+
+
+def test_the_camera_guess_is_y_up_unless_the_model_stands_along_z_and_up_overrides():
+    # pymeshlab's cow: y-up, longer along z than it is tall (but not twice)
+    assert upright_view(np.array([[0, 0, 0], [0.33, 0.61, 1.0]]))[0].tolist() == [0.0, 1.0, 0.0]
+    assert upright_view(np.array([[0, 0, 0], [1, 1, 2.5]]))[0].tolist() == [0.0, 0.0, 1.0]
+    for axis in "xyz":
+        up, d = upright_view(np.zeros((1, 3)), up=axis)
+        assert up["xyz".index(axis)] == 1.0 and abs(d @ up) < 0.5
+    with pytest.raises(mr.ParameterError, match="up"):
+        upright_view(np.zeros((1, 3)), up="w")
+    ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(8, 6), 1), levels=1)
+    v = Viewer(ed, off_screen=True, window_size=(120, 100), up="z")
+    try:
+        np.testing.assert_allclose(v.plotter.camera.up, [0, 0, 1], atol=1e-9)
+        v.plotter.camera.azimuth = 70.0                  # the user turns the camera; v resets it
+        _key(v, "v")
+        np.testing.assert_allclose(v.plotter.camera.up, [0, 0, 1], atol=1e-9)
+    finally:
+        v.plotter.close()
+
+
+def test_save_says_where_highlight_off_keeps_the_colour_and_a_level_change_clears_the_timing(viewer, tmp_path,
+                                                                                               monkeypatch):
+    v = viewer
+    monkeypatch.chdir(tmp_path)
+    _key(v, "s")
+    assert (tmp_path / "mr_session.npz").is_file() and (tmp_path / "mr_edited.ply").is_file()
+    assert f"saved {tmp_path / 'mr_session.npz'}" in v.status
+    _key(v, "h")
+    assert not v.fine_actor.mapper.GetScalarVisibility()
+    np.testing.assert_allclose(pv.Color(v.fine_actor.prop.color).float_rgb, pv.Color("#d8c9a8").float_rgb, atol=1e-6)
+    a = _click_front(v)
+    v._on_drag(np.array(v.editor.level_vertices(0)[a]) + [0, 0, 0.05])
+    assert "update" in v.status
+    _key(v, "bracketright")
+    assert "update" not in v.status
+
+
+def test_no_display_is_a_clear_error(monkeypatch):
+    from mr.viewer import check_display
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(mr.MeshError, match="screenshot"):
+        check_display()
+    from mr.cli import main
+
+    assert main(["view", str(mr.datasets.data_path("bunny_base.ply"))]) == 2

@@ -30,7 +30,7 @@ from .._core.rows import put_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
-from ..errors import ParameterError
+from ..errors import ParameterError, TopologyError
 from ..fairing import LocalFairing
 from ..geometry import VertexNormals
 from ..mesh import Mesh
@@ -278,6 +278,12 @@ class Editor:
         self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, **kw)
         for line in str(self.preparation.report).splitlines():
             say(line)
+        kept = self.preparation.levels
+        if self.preparation.method_used == "keep" and levels != "max" and kept < n_levels:
+            raise TopologyError(
+                f"the mesh has {kept} level(s) of Catmull–Clark subdivision connectivity, {n_levels} asked: "
+                f"use levels={kept} (mr edit/view: --levels {kept}), or build {n_levels} levels over the mesh "
+                f"itself with prepare='subdivide' (--subdivide) or over a remesh with prepare='remesh' (--remesh N)")
         return self.preparation.fine, levels if self.preparation.method_used == "keep" else self.preparation.levels
 
     # ------------------------------------------------------------------ state
