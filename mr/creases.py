@@ -64,7 +64,10 @@ def from_blender(crease):
     >>> from_blender(1.0), from_blender(0.1)
     (10.0, 0.1)
     """
-    c = np.asarray(crease, dtype=np.float64)
+    try:
+        c = np.asarray(crease, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise MeshError(f"Blender crease values must be numbers in [0, 1], got {crease!r:.60}") from None
     if np.any(~np.isfinite(c)) or np.any((c < 0) | (c > 1)):
         raise MeshError(f"Blender crease values must lie in [0, 1], got {c.ravel()[~((c >= 0) & (c <= 1)).ravel()][:1].tolist()}")
     s = np.round(INFINITE * c * c, 12)

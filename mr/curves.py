@@ -53,7 +53,7 @@ import scipy.sparse as sp
 
 from mr._core.sparse import csr_from_triplets, repeated_product
 from mr._core.validation import (as_points, check_choice, check_flag, check_in_range, check_int,
-                                 first_nonfinite_row, real_array)
+                                 check_output_size, first_nonfinite_row, real_array)
 from mr.conditioning import check_round_trip
 from mr.errors import MeshError, ParameterError
 
@@ -1244,6 +1244,7 @@ def subdivide(points, levels=1, iterations=1, averaging="fairing", omega=0.25, c
     closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 2)
+    check_output_size(X.size * 2.0 ** levels, f"subdivide(levels={levels}) of {X.shape[0]} points", 24)
     if levels == 0:
         X = X.copy()  # never hand back (a view of) the caller's buffer
     for _ in range(levels):

@@ -305,6 +305,9 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
     topology first, then the sharpness top-down (docs/design.md §8); the reverse follows."""
     from .creases import decrement, sharpness_array
 
+    for given, what in ((edge_s, "edge_sharpness"), (vertex_s, "vertex_sharpness")):
+        if given is not None and not (isinstance(given, (tuple, list)) and len(given) == 2):
+            raise ParameterError(f"{what} must be a pair (ids, sharpness values), got {given!r:.60}")
     # 1. topology of every level (finest first); positions of the vertex points only
     unsubs: list[Unsubdivision] = []
     cur = mesh

@@ -45,7 +45,7 @@ import scipy.sparse as sp
 
 from ._core.parallel import product
 from ._core.sparse import csr_from_triplets
-from ._core.validation import as_points, check_choice, check_int, check_mesh
+from ._core.validation import as_points, check_choice, check_int, check_mesh, check_output_size
 from .errors import ParameterError
 from .mesh import Mesh
 
@@ -609,6 +609,9 @@ def catmull_clark(mesh: Mesh, levels: int = 1, boundary: str = "edge") -> Mesh:
     """
     levels = check_int(levels, "levels")
     _check_boundary(boundary)
+    if levels:  # each level makes a quad per corner (first) and four per quad (then); ~200 B a quad
+        quads = float(check_mesh(mesh).n_corners) * 4.0 ** (levels - 1)
+        check_output_size(quads, f"catmull_clark(levels={levels}) of {mesh.n_faces} faces ({quads:.3g} quads)", 200)
     for _ in range(levels):
         mesh = CatmullClark(mesh, boundary).subdivide()
     return mesh

@@ -372,3 +372,33 @@ def test_shipped_bunny_is_on_the_scan():
     # float32 storage: within single-precision rounding of the scan
     assert np.abs(P - fine.vertices).max() < 1e-6 * bunny.bbox_diagonal
     assert fine.n_faces == 19_200
+
+
+@pytest.mark.parametrize("scale, offset", [(1.0, (5e5, 5e6, 100.0)), (1e-15, (0.0, 0.0, 0.0)), (1e-120, (0.0, 0.0, 0.0))])
+def test_a_scan_in_world_coordinates_or_at_extreme_size_remeshes_in_a_unit_frame(scale, offset):
+    # Instant Meshes works in float32 (at a 5e6 offset a unit sphere has no digits left and its
+    # field grew until the process was killed); pymeshlab's null-face test is absolute
+    import warnings
+
+    sphere = mr.Mesh(*_pymeshlab_sphere())
+    ref = mr.semi_regular(sphere, 500)
+    moved = sphere.with_vertices(sphere.vertices * scale + np.array(offset))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = mr.semi_regular(moved, 500)
+    assert abs(r.fine.n_faces / ref.fine.n_faces - 1) < 0.25
+    q = r.quality()
+    assert q["distance_max"] < 0.01 and q["folded"] == 0.0
+    # everything is handed back where the scan is, in its units
+    np.testing.assert_allclose(r.scan.bbox_diagonal, moved.bbox_diagonal, rtol=1e-6)
+    np.testing.assert_allclose(r.fine.vertices.mean(axis=0), moved.vertices.mean(axis=0), atol=0.05 * moved.bbox_diagonal)
+    assert r.distance.max() <= 2.0 * ref.distance.max() * scale  # projection distances in the scan's units
+
+
+def _pymeshlab_sphere():
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.create_sphere(subdiv=3)
+    m = ms.current_mesh()
+    return m.vertex_matrix(), m.face_matrix()

@@ -202,3 +202,26 @@ def check_in_range(value, name: str, *, low: float, high: float, high_open: bool
         if outside is None or not real or not np.isfinite(float(value)):
             raise
         raise ParameterError(outside(value)) from None
+
+
+def check_output_size(count: float, what: str, bytes_each: int) -> None:
+    """ParameterError if an output of ``count`` items of about ``bytes_each`` bytes would not fit
+    in this machine's memory (asked before the work, instead of running out of memory in it).
+
+    Examples
+    --------
+    >>> check_output_size(1e3, "catmull_clark(levels=2): 1000 quads", 200)
+    >>> check_output_size(4.0 ** 40, "catmull_clark(levels=40)", 200)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mr.errors.ParameterError: catmull_clark(levels=40) would need about 2.4e+26 bytes; this machine has ...
+    """
+    import os
+
+    need = float(count) * bytes_each
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):  # (no sysconf: Windows)
+        have = 2.0 ** 40
+    if need > have:
+        raise ParameterError(f"{what} would need about {need:.2g} bytes; this machine has {have:.2g}")

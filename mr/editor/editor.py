@@ -26,7 +26,7 @@ import numpy as np
 from scipy.sparse import csgraph
 
 from .._core.parallel import ahead, product, start
-from .._core.rows import put_rows
+from .._core.rows import put_rows, take_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
@@ -117,6 +117,11 @@ class EditResult:
     def changed(self) -> np.ndarray:
         """(k,) int64 fine vertices whose position was recomputed (the support of the edit)."""
         return self.changed_levels[-1]
+
+
+MAX_COORDINATE = 1e60
+"""Largest coordinate an edit may give a vertex: the frames' normals sum cross products (squared
+lengths) and normalise them (their squares), which overflow beyond about 1e77."""
 
 
 @dataclass
@@ -463,15 +468,33 @@ class Editor:
             _, last = np.unique(ids[::-1], return_index=True)
             keep = ids.size - 1 - last
             ids, pos = ids[keep], pos[keep]
-        if j == 0:
-            entry = _Entry(0, ids, self._smooth[ids].copy(), pos)
-        else:
-            lvl = self._levels[j - 1]
-            entry = _Entry(j, ids, lvl.details[ids].copy(), lvl.details_for(ids, pos))
-        self._history.append(entry)
-        self._future.clear()
-        self.last_edit = self._restore(entry, entry.new)  # an edit is a redo of its own entry
-        return self.last_edit
+        far = np.abs(pos).max(axis=1) > MAX_COORDINATE
+        if far.any():
+            k = int(np.flatnonzero(far)[0])
+            raise ParameterError(f"vertex {int(ids[k])} of level {j} would move to {pos[k].tolist()}, beyond "
+                                 f"±{MAX_COORDINATE:g} (the frames square areas, whose squares would overflow)")
+        # (if the frames still overflow, to inf or NaN: the edit is undone and refused below,
+        # with nothing changed and no warning)
+        with np.errstate(over="ignore", invalid="ignore"):
+            if j == 0:
+                entry = _Entry(0, ids, self._smooth[ids].copy(), pos)
+            else:
+                lvl = self._levels[j - 1]
+                entry = _Entry(j, ids, lvl.details[ids].copy(), lvl.details_for(ids, pos))
+            future = list(self._future)
+            self._history.append(entry)
+            self._future.clear()
+            self.last_edit = self._restore(entry, entry.new)  # an edit is a redo of its own entry
+            top = self.last_edit.changed_levels[-1]
+            if np.isfinite(entry.new).all() and np.isfinite(take_rows(self.level_vertices(self.levels), top)).all():
+                return self.last_edit
+            self._history.pop()
+            self._restore(entry, entry.old)
+        self._future[:] = future
+        self.last_edit = None
+        raise ParameterError(
+            f"moving vertex {int(ids[0])} of level {j} to {pos[0].tolist()} overflows the level's frames "
+            f"(coordinates near the square root of the float range): refused, nothing changed")
 
     def move(self, ids, delta, *, level: int = 0) -> EditResult:
         """Translate vertices ``ids`` of ``level`` by ``delta`` and update every level above.

@@ -226,7 +226,7 @@ def load_session(path, cls=None):
         raise MeshFileError(f"{path}: unknown session format {str(data['format'])[:40]!r}, expected {FORMAT!r}")
     try:
         params = json.loads(str(data["params"]))
-    except ValueError as exc:
+    except (ValueError, RecursionError) as exc:  # (a crafted "[[[…]]]" nests deeper than the parser goes)
         raise MeshFileError(f"{path}: params are not valid JSON ({exc})") from None
     if not isinstance(params, dict) or not set(params) <= set(_PARAMS):
         extra = sorted(set(params) - set(_PARAMS)) if isinstance(params, dict) else type(params).__name__

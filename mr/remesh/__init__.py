@@ -26,7 +26,7 @@ Quality measures (:mod:`mr.remesh.quality`) are on the result: ``result.quality(
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -743,8 +743,32 @@ def semi_regular(
     if decision[0] == "subdivide":
         return _subdivide(src, levels, boundary, feature_angle if explicit_angle else None, t0)
     refine = check_flag(refine, "refine")
+    frame = _unit_frame(src)
+    if frame is not None:  # remeshed in a unit frame, the result put back where the scan is
+        c, d = frame
+        res = _remesh(src.with_vertices((src.vertices - c) / d), target_faces, levels, boundary, project,
+                      remesher, feature_angle, repair, pairing, preserve_boundary, tolerance, t0, refine)
+        back = {k: getattr(res, k).with_vertices(getattr(res, k).vertices * d + c)
+                for k in ("fine", "base", "subdivided", "scan")}
+        return replace(res, distance=res.distance * d, **back)
     return _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
                    pairing, preserve_boundary, tolerance, t0, refine)
+
+
+def _unit_frame(mesh: Mesh):
+    """(centre, diagonal) of a scan far from the origin or of extreme size, else None.
+
+    Instant Meshes works in float32 (a scan 10⁶ of its sizes from the origin, in world
+    coordinates, has no digits left for its shape: its field grows without end), and
+    pymeshlab's null-face test is absolute (a 10⁻¹²⁰-sized scan is all null faces): such a
+    scan is remeshed centred and scaled to a unit diagonal. Scans of ordinary size near the
+    origin are remeshed as they are (the same bits as ever).
+    """
+    lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+    c, d = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+    if d == 0.0 or (1e-4 <= d <= 1e6 and float(np.abs(c).max()) <= 100.0 * d):
+        return None
+    return c, d
 
 
 def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):

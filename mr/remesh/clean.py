@@ -43,6 +43,10 @@ def _as_scan(scan) -> Mesh:
         )
     if mesh.n_faces == 0:
         raise MeshError(f"the scan has no faces ({mesh.n_vertices} vertices); nothing to remesh")
+    bad = ~np.isfinite(mesh.vertices).all(axis=1)
+    if bad.any():  # (a mesh made with validate=False)
+        v = int(np.flatnonzero(bad)[0])
+        raise MeshError(f"the scan's vertex {v} has a non-finite coordinate {mesh.vertices[v].tolist()}")
     return mesh
 
 
