@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._core.validation import check_mesh, check_real
+from ._core.validation import check_choice, check_mesh, check_real
 from .errors import MeshError
 
 __all__ = ["INFINITE", "from_blender", "to_blender", "decrement", "sharpness_array", "VertexRules",
@@ -64,10 +64,7 @@ def from_blender(crease):
     >>> from_blender(1.0), from_blender(0.1)
     (10.0, 0.1)
     """
-    try:
-        c = np.asarray(crease, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise MeshError(f"Blender crease values must be numbers in [0, 1], got {crease!r:.60}") from None
+    c = _numbers(crease, "Blender crease values (in [0, 1])")
     if np.any(~np.isfinite(c)) or np.any((c < 0) | (c > 1)):
         raise MeshError(f"Blender crease values must lie in [0, 1], got {c.ravel()[~((c >= 0) & (c <= 1)).ravel()][:1].tolist()}")
     s = np.round(INFINITE * c * c, 12)
@@ -82,7 +79,7 @@ def to_blender(sharpness):
     >>> to_blender(10.0), to_blender(40.0)
     (1.0, 1.0)
     """
-    s = np.clip(np.asarray(sharpness, dtype=np.float64), 0.0, INFINITE)
+    s = np.clip(_sharpness_numbers(sharpness), 0.0, INFINITE)
     c = np.round(np.sqrt(s / INFINITE), 12)
     return float(c) if c.ndim == 0 else c
 
@@ -105,15 +102,30 @@ def decrement(sharpness):
     >>> decrement(np.array([1.5, 0.3, 12.0])).tolist()
     [0.5, 0.0, 10.0]
     """
-    s = np.asarray(sharpness, dtype=np.float64)
+    s = _sharpness_numbers(sharpness)
     return np.where(s >= INFINITE, INFINITE, np.where(s > 1.0, s - 1.0, 0.0))
 
 
-def _values(values, k: int, what: str) -> np.ndarray:
+def _numbers(values, what: str) -> np.ndarray:
+    """``values`` as float64, refusing what is not numbers (strings, which numpy would parse)."""
     try:
-        v = np.asarray(values, dtype=np.float64)
+        raw = np.asarray(values)
+        if raw.dtype.kind not in "biuf":
+            raise TypeError
+        return raw.astype(np.float64)
     except (TypeError, ValueError):
-        raise MeshError(f"{what} values must be numbers, got {values!r:.60}") from None
+        raise MeshError(f"{what} must be numbers, got {values!r:.60}") from None
+
+
+def _sharpness_numbers(sharpness) -> np.ndarray:
+    s = _numbers(sharpness, "sharpness")
+    if np.isnan(s).any():
+        raise MeshError(f"sharpness must not be NaN, got {sharpness!r:.60}")
+    return s
+
+
+def _values(values, k: int, what: str) -> np.ndarray:
+    v = _numbers(values, f"{what} values")
     if v.ndim == 0:
         v = np.full(k, float(v))
     if v.shape != (k,):
@@ -285,6 +297,7 @@ def vertex_rules(mesh, boundary: str = "edge") -> VertexRules:
     >>> vertex_rules(c).parent.tolist() == [RULE_CORNER] * 8
     True
     """
+    check_choice(boundary, "boundary", ("edge", "corner"))
     n = mesh.n_vertices
     edges = mesh.edges
     es = np.array(mesh.edge_sharpness)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._core.validation import as_vector, check_int, check_real
+from .errors import ParameterError
 from .mesh import Mesh
 
 
@@ -85,6 +86,8 @@ def grid(nu: int, nv: int, size=(1.0, 1.0), height=None) -> Mesh:
     nu, nv = check_int(nu, "nu", 1), check_int(nv, "nv", 1)
     sx, sy = as_vector(size, "size", 2)
     x, y = np.meshgrid(np.linspace(0, sx, nu + 1), np.linspace(0, sy, nv + 1))
+    if height is not None and not callable(height):
+        raise ParameterError(f"height must be a function of (x, y) arrays, got {type(height).__name__}")
     z = np.zeros_like(x) if height is None else np.broadcast_to(height(x, y), x.shape)
     v = np.stack([x.ravel(), y.ravel(), np.ravel(z)], 1)
     i, j = np.meshgrid(np.arange(nu), np.arange(nv))
