@@ -271,3 +271,26 @@ def test_an_edit_whose_frames_overflow_is_undone_and_refused(monkeypatch):
     assert ed.can_undo and ed.can_redo
     ed.redo()
     assert np.abs(ed.full_recompute().vertices - ed.fine.vertices).max() <= 1e-14 * ed.fine.bbox_diagonal
+
+
+def test_a_session_whose_history_was_changed_is_refused(tmp_path):
+    # the checksum catches a changed file; a crafted file with a fresh checksum must still
+    # not let undo or redo put foreign rows in
+    from mr.editor.session import _checksum
+
+    ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
+    ed.move([1], [0.0, 0.0, 0.1])
+    ed.move([1], [0.0, 0.1, 0.0], level=1)
+    ed.move([2], [0.1, 0.0, 0.0])
+    ed.undo()
+    path = ed.save(tmp_path / "s.npz")
+    assert np.array_equal(mr.Editor.load(path).fine.vertices, ed.fine.vertices)  # the real one loads
+    for key, what in (("h1_old", "undo step 1"), ("f0_old", "redo step 0")):
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+        arrays[key] = arrays[key] + 1.0
+        arrays.pop("checksum")
+        arrays["checksum"] = np.array(_checksum(arrays))
+        np.savez(tmp_path / "t.npz", **arrays)
+        with pytest.raises(mr.MeshFileError, match=what):
+            mr.Editor.load(tmp_path / "t.npz")

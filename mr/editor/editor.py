@@ -30,7 +30,7 @@ from .._core.rows import put_rows, take_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
-from ..errors import ParameterError, TopologyError
+from ..errors import MeshFileError, ParameterError, TopologyError
 from ..fairing import LocalFairing
 from ..geometry import VertexNormals
 from ..mesh import Mesh
@@ -675,12 +675,29 @@ class Editor:
 
     def _replace_history(self, history: list, future: list) -> None:
         """Start from the built state, put every undo step's new rows back in order, recompute
-        the levels once and take the given undo and redo stacks (:mod:`mr.editor.session`)."""
-        for e in history:
-            if e.level == 0:
-                self._smooth[e.ids] = e.new
-            else:
-                self._levels[e.level - 1].details[e.ids] = e.new
+        the levels once and take the given undo and redo stacks (:mod:`mr.editor.session`).
+
+        Every step's rows before it must be, bit for bit, what the steps before it leave (undo
+        steps in order, then the redo steps in the order a redo takes them): a step that does
+        not fit would make undo or redo put foreign values in (MeshFileError).
+        """
+        def rows(e):
+            return self._smooth if e.level == 0 else self._levels[e.level - 1].details
+
+        def fit(steps, what):
+            for k, e in steps:
+                if not np.array_equal(rows(e)[e.ids], e.old):
+                    raise MeshFileError(f"{what} step {k}: its rows before the edit are not the state the steps "
+                                        f"before it leave (a session whose history was changed)")
+                rows(e)[e.ids] = e.new
+
+        fit(enumerate(history), "undo")
+        kept = [(e, rows(e)[e.ids].copy()) for e in future]
+        try:  # (the redo steps are checked by taking them, then put back)
+            fit(((len(future) - 1 - k, e) for k, e in enumerate(reversed(future))), "redo")
+        finally:
+            for e, old in kept:
+                rows(e)[e.ids] = old
         self._history, self._future = list(history), list(future)
         self._full_update()
 
