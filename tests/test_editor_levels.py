@@ -250,27 +250,23 @@ def test_levels_of_several_blocks_update_bit_for_bit():
             assert np.array_equal(X, ed.level_vertices(j))
 
 
-def test_an_edit_whose_frames_overflow_is_undone_and_refused(monkeypatch):
-    # past the coordinate bound's first line of defence: the state is rolled back bit for bit
+def test_an_edit_at_the_coordinate_bound_overflows_nothing():
+    # the bound (mr.editor.editor.MAX_COORDINATE) is the whole overflow check: at it, every
+    # level's update stays finite and warns of nothing, at every level
     import warnings
 
-    from mr.editor import editor as editor_module
+    from mr.editor.editor import MAX_COORDINATE
 
-    monkeypatch.setattr(editor_module, "MAX_COORDINATE", np.inf)
     ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
-    ed.move([2], [0.0, 0.0, 0.1])
-    ed.move([3], [0.0, 0.1, 0.0])
-    ed.undo()                                          # a redo step that must survive
-    before = [ed.level_vertices(k).copy() for k in range(ed.levels + 1)]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(mr.ParameterError, match="overflows"):
-            ed.move([1], [0.0, 0.0, 1.7e308])
-    for k in range(ed.levels + 1):
-        np.testing.assert_array_equal(ed.level_vertices(k), before[k])
-    assert ed.can_undo and ed.can_redo
-    ed.redo()
-    assert np.abs(ed.full_recompute().vertices - ed.fine.vertices).max() <= 1e-14 * ed.fine.bbox_diagonal
+        for level in (0, 1, 2):
+            ed.set([1], [0.0, 0.0, MAX_COORDINATE], level=level)
+            assert np.isfinite(ed.fine.vertices).all()
+            full = ed.full_recompute().vertices
+            assert np.abs(full - ed.fine.vertices).max() <= 1e-14 * np.abs(full).max()
+        with pytest.raises(mr.ParameterError, match="beyond"):
+            ed.set([1], [0.0, 0.0, 1.01 * MAX_COORDINATE])
 
 
 def test_a_session_whose_history_was_changed_is_refused(tmp_path):

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.sparse import csgraph
 
 from .._core.parallel import ahead, product, start
-from .._core.rows import put_rows, take_rows
+from .._core.rows import put_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
@@ -120,8 +120,10 @@ class EditResult:
 
 
 MAX_COORDINATE = 1e60
-"""Largest coordinate an edit may give a vertex: the frames' normals sum cross products (squared
-lengths) and normalise them (their squares), which overflow beyond about 1e77."""
+"""Largest coordinate an edit may give a vertex. The frames' normals sum cross products (squared
+lengths, ~1e121 here) and normalise them (their squares, ~1e243), which overflow beyond about
+1e77; details are offsets within the level, and subdivision averages: below this bound no
+step of an update can overflow, so the bound is the whole check (no pass over the result)."""
 
 
 @dataclass
@@ -473,28 +475,15 @@ class Editor:
             k = int(np.flatnonzero(far)[0])
             raise ParameterError(f"vertex {int(ids[k])} of level {j} would move to {pos[k].tolist()}, beyond "
                                  f"±{MAX_COORDINATE:g} (the frames square areas, whose squares would overflow)")
-        # (if the frames still overflow, to inf or NaN: the edit is undone and refused below,
-        # with nothing changed and no warning)
-        with np.errstate(over="ignore", invalid="ignore"):
-            if j == 0:
-                entry = _Entry(0, ids, self._smooth[ids].copy(), pos)
-            else:
-                lvl = self._levels[j - 1]
-                entry = _Entry(j, ids, lvl.details[ids].copy(), lvl.details_for(ids, pos))
-            future = list(self._future)
-            self._history.append(entry)
-            self._future.clear()
-            self.last_edit = self._restore(entry, entry.new)  # an edit is a redo of its own entry
-            top = self.last_edit.changed_levels[-1]
-            if np.isfinite(entry.new).all() and np.isfinite(take_rows(self.level_vertices(self.levels), top)).all():
-                return self.last_edit
-            self._history.pop()
-            self._restore(entry, entry.old)
-        self._future[:] = future
-        self.last_edit = None
-        raise ParameterError(
-            f"moving vertex {int(ids[0])} of level {j} to {pos[0].tolist()} overflows the level's frames "
-            f"(coordinates near the square root of the float range): refused, nothing changed")
+        if j == 0:
+            entry = _Entry(0, ids, self._smooth[ids].copy(), pos)
+        else:
+            lvl = self._levels[j - 1]
+            entry = _Entry(j, ids, lvl.details[ids].copy(), lvl.details_for(ids, pos))
+        self._history.append(entry)
+        self._future.clear()
+        self.last_edit = self._restore(entry, entry.new)  # an edit is a redo of its own entry
+        return self.last_edit
 
     def move(self, ids, delta, *, level: int = 0) -> EditResult:
         """Translate vertices ``ids`` of ``level`` by ``delta`` and update every level above.
