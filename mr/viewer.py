@@ -68,8 +68,8 @@ SURFACE, MOVED = "#d8c9a8", "#e4572e"
 PICK_PIXELS = 12
 """A click picks among the vertices drawn within this many pixels of the mouse."""
 
-HELP = ("click (or p) a blue vertex, drag the sphere  |  ]/PageUp finer level  [/PageDown coarser\n"
-        "+/- brush radius  |  u undo  r redo  c cage  h highlight  v view  s save  q quit")
+HELP = ("click (or p) a blue vertex, drag the sphere;   ]/PageUp finer level,  [/PageDown coarser\n"
+        "+/- brush radius;   u undo,  r redo,  c cage,  h highlight,  v view,  s save,  q quit")
 
 # (keysyms, method name) -- VTK key symbols as X11 names them
 KEYS = (
