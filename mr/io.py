@@ -5,10 +5,10 @@ Which library does what, and why (measured on pyvista 0.49 / VTK 9.7 and pymeshl
 * **VTK, VTP** go through pyvista: exact float64 and polygons both ways.
 * **PLY**: VTK's reader returns float32 points even for ``double`` properties (errors of 2e-8
   on unit data, which breaks mr's 1e-12 round trips), and pymeshlab splits polygons into
-  triangles with faux edges and rotates each polygon's first vertex. We write binary
-  little-endian PLY with ``double`` coordinates and parse PLY with numpy; the one case the numpy
-  parser does not vectorize (binary PLY with list properties other than the faces' index list)
-  is read through pymeshlab, whose coordinates are exact doubles.
+  triangles with faux edges and rotates each polygon's first vertex; it also aborts the whole
+  process (``buffer overflow detected``) on some malformed files. We write binary
+  little-endian PLY with ``double`` coordinates and parse every PLY with numpy, list properties
+  in any element (normals per vertex, texture coordinates per face) included.
 * **OBJ**: VTK's reader splits vertices at texture seams (pymeshlab's textured bunny: 29,997
   points instead of 5,051) and its writer prints 15 significant digits. We parse and write OBJ
   with numpy (17 digits, exact round trip), ignoring texture and normal indices.
@@ -18,7 +18,9 @@ Which library does what, and why (measured on pyvista 0.49 / VTK 9.7 and pymeshl
 Parsing is vectorized, with no Python loop per line, face or vertex. Text files are read as
 bytes: numpy finds every word's byte range in a few passes, lines are told apart by their first
 word, and numbers are decoded from a character matrix of the words they need (floats exactly:
-see :func:`_parse_floats`). Binary PLY is read with ``np.frombuffer``.
+see :func:`_parse_floats`); lines may end in ``\n``, ``\r\n`` or ``\r``, and a UTF-8 byte order
+mark is skipped. Binary PLY is read with ``np.frombuffer`` (records with lists in runs of equal
+counts: see :func:`_binary_list_records`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ from .mesh import Mesh
 __all__ = ["read_mesh", "write_mesh", "FORMATS"]
 
 FORMATS = (".obj", ".ply", ".off", ".vtk", ".vtp")
+
+_BOM = b"\xef\xbb\xbf"  # UTF-8 byte order mark
 
 
 def _as_path(path) -> Path:
@@ -90,12 +94,18 @@ def read_mesh(path) -> Mesh:
     if path.stat().st_size == 0:
         raise MeshFileError(f"{path} is empty")
     try:
+        if suffix in (".obj", ".off", ".ply"):
+            data = path.read_bytes()
+            if data.startswith(_BOM):
+                # a UTF-8 byte order mark (Windows editors) would otherwise be part of the first
+                # word: OBJ would miss its first 'v' line and shift every index
+                data = data[len(_BOM):]
         if suffix == ".obj":
-            verts, idx, off = _read_obj(path.read_bytes())
+            verts, idx, off = _read_obj(data)
         elif suffix == ".off":
-            verts, idx, off = _read_off(path.read_bytes())
+            verts, idx, off = _read_off(data)
         elif suffix == ".ply":
-            verts, idx, off, creases = _read_ply(path)
+            verts, idx, off, creases = _read_ply(data)
         else:
             verts, idx, off = _read_vtk(path)
     except MeshFileError as exc:
@@ -128,10 +138,14 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
 
     Raises
     ------
+    MeshError
+        If ``mesh`` is not a Mesh or has no vertices (an empty mesh is written in no format:
+        OBJ, VTK and VTP could not read it back), or a face has more than 255 vertices (PLY).
     MeshFileError
         If the file cannot be written (naming the path and the cause). The file is written
         to a temporary file in the same folder and renamed into place (docs/design.md §3,
-        *Files*), so a failed write leaves the previous file intact.
+        *Files*), so a failed write leaves the previous file intact. A symbolic link is
+        written through: its target gets the new content and the link stays.
 
     Examples
     --------
@@ -145,6 +159,13 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
         raise MeshError(f"write_mesh needs an mr.Mesh, got {type(mesh).__name__}")
     path = _as_path(path)
     suffix = _suffix(path)
+    if mesh.n_vertices == 0:
+        # OBJ, VTK and VTP files without points read as "no vertices" (the readers cannot tell
+        # them from truncated files), so no format writes one: every written file reads back
+        raise MeshError(f"cannot write {path}: the mesh has no vertices (an empty mesh is not written in any format)")
+    if path.is_symlink():
+        # write the link's target: the atomic rename would replace the link itself by a file
+        path = Path(os.path.realpath(path))
     with atomic_path(path, "mesh file") as tmp:
         if suffix == ".obj":
             _write_text(tmp, _format_obj(mesh))
@@ -153,7 +174,7 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
         elif suffix == ".ply":
             _write_ply(tmp, mesh, binary)
         else:
-            _write_vtk(tmp, mesh, binary)
+            _write_vtk(tmp, mesh, binary, suffix)
 
 
 # ---------------------------------------------------------------------------------- text
@@ -181,7 +202,7 @@ class _Words:
     Parameters
     ----------
     data : bytes
-        The file (or the part after a PLY header).
+        The file (or the part after a PLY header). Lines end in ``\n``, ``\r\n`` or ``\r``.
     continuation : bool
         Join a line that ends in a backslash with the next one (OBJ).
 
@@ -207,6 +228,11 @@ class _Words:
         if b"\x00" in data[:4096]:
             raise MeshFileError("binary data where text was expected")
         data.decode("utf-8", errors="strict")  # validation only; the parse stays on bytes
+        if b"\r" in data and data.count(b"\r") != data.count(b"\r\n"):
+            # lone CRs (classic Mac OS line ends) end lines: make every line end a \n before the
+            # comments (which run to the end of their line) are cut; CRLF alone needs no copy,
+            # its \r becomes a blank below
+            data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
         if b"#" in data:
             data = re.sub(rb"#[^\n]*", b"", data)  # comments run to the end of their line
         if b"\r" in data or b"\t" in data:
@@ -473,7 +499,7 @@ def _read_off(data: bytes):
     return verts, idx, offsets
 
 
-def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray):
+def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray, floats: bool = False):
     """Faces written one per line as ``k i_0 .. i_k-1`` (OFF, ASCII PLY).
 
     Parameters
@@ -483,7 +509,10 @@ def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray):
     starts : (m,) int
         Position in ``words`` of each face line's first word (its size k).
     line_len : (m,) int
-        Number of words on each face line.
+        Number of words from each face's first word to the end of its line.
+    floats : bool
+        The indices are declared as floats (a PLY list of float): parse them as numbers and
+        accept whole numbers only (``2.0``, not ``2.5``).
 
     Returns
     -------
@@ -508,6 +537,12 @@ def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray):
     offsets = np.zeros(sizes.size + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
     pos = np.repeat(starts + 1 - offsets[:-1], sizes) + np.arange(offsets[-1])
+    if floats:
+        idx, bad = _whole(_floats(words, pos, "corner"))
+        if bad >= 0:
+            f = int(np.searchsorted(offsets, bad, side="right") - 1)
+            raise MeshFileError(f"face {f}: vertex index {words.text(pos[bad])[:40]!r} is not a whole number")
+        return idx, offsets, pos
     return _ints(words, pos, "corner"), offsets, pos
 
 
@@ -576,25 +611,54 @@ _PLY_TYPES = {
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }
 
+# the elements mr reads: a second one of these would silently replace the first
+_PLY_READ = ("vertex", "face", "edge")
+
+# the end of the header is a line of its own: "comment end_header" or a property named
+# end_header_x must not end it; any line ending (\n, \r\n, lone \r), or the end of the file
+_END_HEADER = re.compile(rb"(?:\A|[\r\n])[ \t]*end_header[ \t]*(?:\r\n|\r|\n|\Z)")
+
 
 def _parse_ply_header(raw: bytes):
-    end = raw.find(b"end_header")
-    if not raw.startswith(b"ply") or end < 0:
+    """Parse a PLY header.
+
+    Returns
+    -------
+    fmt : str
+        ``ascii``, ``binary_little_endian`` or ``binary_big_endian``.
+    elements : list of (name, count, props)
+        ``props`` lists ``(name, dtype)`` for a scalar property and
+        ``(name, ("list", count_dtype, item_dtype))`` for a list (numpy type codes).
+    body_start : int
+        Byte where the data starts (after the ``end_header`` line).
+
+    Raises
+    ------
+    MeshFileError
+        If the magic or the ``end_header`` line is missing, a line is malformed, an element
+        mr reads (vertex, face, edge) is declared twice, or an element declares a property twice.
+    """
+    m = _END_HEADER.search(raw) if raw.startswith(b"ply") else None
+    if m is None:
         raise MeshFileError("missing 'ply' magic or 'end_header'")
-    nl = raw.find(b"\n", end)
-    body_start = nl + 1 if nl >= 0 else len(raw)
-    lines = raw[:end].decode("ascii", errors="replace").splitlines()
+    body_start = m.end()
+    lines = raw[: m.start()].decode("ascii", errors="replace").splitlines()
     fmt = None
     elements = []  # (name, count, [(prop_name, dtype) | (prop_name, ("list", count_t, item_t))])
-    for line in lines:  # header lines: a handful
+    seen = {}  # element name -> header line, for the duplicate check
+    for no, line in enumerate(lines, 1):  # header lines: a handful
         parts = line.split()
         if not parts:
             continue
         if parts[0] == "format":
-            fmt = parts[1]
+            fmt = parts[1] if len(parts) > 1 else None
         elif parts[0] == "element":
             if len(parts) != 3 or not parts[2].isdigit():
                 raise MeshFileError(f"malformed PLY header line {line.strip()[:60]!r} (expected 'element <name> <count>')")
+            if parts[1] in _PLY_READ and parts[1] in seen:
+                raise MeshFileError(f"header line {no} declares a second '{parts[1]}' element (the first is on "
+                                    f"line {seen[parts[1]]}); a PLY file has one '{parts[1]}' element")
+            seen[parts[1]] = no
             elements.append((parts[1], int(parts[2]), []))
         elif parts[0] == "property":
             if not elements:
@@ -602,59 +666,115 @@ def _parse_ply_header(raw: bytes):
             types = parts[2:4] if len(parts) > 1 and parts[1] == "list" else parts[1:2]
             if len(parts) < (5 if parts[1:2] == ["list"] else 3) or any(t not in _PLY_TYPES for t in types):
                 raise MeshFileError(f"malformed PLY header line {line.strip()[:60]!r} (unknown property type or missing name)")
+            props = elements[-1][2]
+            pname = parts[4] if parts[1] == "list" else parts[2]
+            if any(p == pname for p, _ in props):
+                raise MeshFileError(f"header line {no}: element '{elements[-1][0]}' declares property '{pname}' twice")
             if parts[1] == "list":
-                elements[-1][2].append((parts[4], ("list", _PLY_TYPES[parts[2]], _PLY_TYPES[parts[3]])))
+                props.append((pname, ("list", _PLY_TYPES[parts[2]], _PLY_TYPES[parts[3]])))
             else:
-                elements[-1][2].append((parts[2], _PLY_TYPES[parts[1]]))
+                props.append((pname, _PLY_TYPES[parts[1]]))
     if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
         raise MeshFileError(f"unknown PLY format {fmt!r}")
     return fmt, elements, body_start
 
 
-def _read_ply(path: Path):
-    raw = path.read_bytes()
+def _is_list(t) -> bool:
+    return isinstance(t, tuple)
+
+
+def _ply_index_list(props) -> str | None:
+    """Name of the face element's vertex index list: ``vertex_indices`` (or ``vertex_index``),
+    else its only list; None if it has no list."""
+    lists = [p for p, t in props if _is_list(t)]
+    for name in ("vertex_indices", "vertex_index"):
+        if name in lists:
+            return name
+    if len(lists) > 1:
+        raise MeshFileError(f"the face element has several lists ({', '.join(lists)}) and none is named vertex_indices")
+    return lists[0] if lists else None
+
+
+def _ply_wanted(name: str, count: int, props) -> set:
+    """The properties of element ``name`` that mr reads (empty: the element is skipped).
+
+    Vertex: x, y, z and crease; face: its vertex index list; edge: vertex1, vertex2 and crease
+    (creases, when all three are there). Checked on the header, before any data is read.
+    """
+    pnames = {p for p, _ in props}
+    if name == "vertex":
+        if not {"x", "y", "z"} <= pnames:
+            raise MeshFileError("vertex element lacks x, y, z")
+        wanted = {"x", "y", "z"} | ({"crease"} & pnames)
+    elif name == "edge" and {"vertex1", "vertex2", "crease"} <= pnames:
+        wanted = {"vertex1", "vertex2", "crease"}
+    elif name == "face":
+        index = _ply_index_list(props)
+        if index is None:
+            if count:
+                raise MeshFileError("the face element has no vertex index list (property list ... vertex_indices)")
+            return set()
+        return {index}
+    else:
+        return set()
+    for p, t in props:
+        if p in wanted and _is_list(t):
+            raise MeshFileError(f"{name} property '{p}' is a list; it must be a single number")
+    return wanted
+
+
+def _read_ply(raw: bytes):
+    """Vertices, corner indices, face offsets and crease keywords (or None) of a PLY file.
+
+    Every PLY is parsed here with numpy (lists anywhere included): nothing hands a file to a
+    library that could crash the process on a malformed one.
+    """
     fmt, elements, start = _parse_ply_header(raw)
-    names = [e[0] for e in elements]
-    if "vertex" not in names:
+    if "vertex" not in [e[0] for e in elements]:
         raise MeshFileError("no vertex element")
     if fmt == "ascii":
-        verts, idx, off, creases = _read_ply_ascii(raw[start:], elements)
-        return verts, idx, off, _crease_spec(creases)
-    order = "<" if fmt == "binary_little_endian" else ">"
+        tables = _read_ply_ascii(raw[start:], elements)
+    else:
+        tables = _read_ply_binary(raw, start, elements, "<" if fmt == "binary_little_endian" else ">")
+    return _ply_arrays(tables)
+
+
+def _whole(values: np.ndarray):
+    """``values`` (ids, maybe stored as floats) as int64, and the position of the first that is
+    not a whole number in int64 range (-1 if none). A plain cast would truncate 2.9 to 2 and
+    warn on NaN or 1e30; the comparisons below raise no warning on NaN or inf."""
+    if values.dtype.kind in "iu":  # (PLY has no 64-bit integers: every value fits)
+        return values.astype(np.int64, copy=False), -1
+    ok = np.isfinite(values) & (np.floor(values) == values) & (np.abs(values) < 2.0**63)
+    if not np.all(ok):
+        return None, int(np.flatnonzero(~ok)[0])
+    return values.astype(np.int64), -1
+
+
+def _ply_arrays(tables: dict):
+    """Mesh arrays from the decoded PLY elements: ``tables[element][property]`` is an array
+    (scalar property) or ``(values, offsets)`` (list)."""
+    v = tables["vertex"]
+    verts = np.stack([v["x"], v["y"], v["z"]], axis=1).astype(np.float64, copy=False)
     creases = {}
-    pos = start
-    verts = None
-    idx = np.zeros(0, np.int64)
-    offsets = np.zeros(1, np.int64)
-    for name, count, props in elements:
-        if all(not isinstance(t, tuple) for _, t in props):
-            dt = np.dtype([(p, order + t) for p, t in props])
-            nbytes = dt.itemsize * count
-            if pos + nbytes > len(raw):
-                raise MeshFileError(f"truncated: element '{name}' needs {nbytes} bytes, {len(raw) - pos} left")
-            arr = np.frombuffer(raw, dtype=dt, count=count, offset=pos)
-            pos += nbytes
-            if name == "vertex":
-                try:
-                    verts = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
-                except (KeyError, ValueError):
-                    raise MeshFileError("vertex element lacks x, y, z") from None
-                if "crease" in arr.dtype.names:
-                    creases["vertex"] = arr["crease"].astype(np.float64)
-            elif name == "edge" and {"vertex1", "vertex2", "crease"} <= set(arr.dtype.names):
-                creases["edge"] = (np.stack([arr["vertex1"], arr["vertex2"]], 1).astype(np.int64),
-                                   arr["crease"].astype(np.float64))
-            continue
-        lists = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
-        if name != "face" or len(lists) != 1:
-            return (*_read_ply_pymeshlab(path), None)  # lists elsewhere, or several per face (no creases)
-        # fixed-size face properties around the index list (flags, quality, ...) are skipped
-        pre = sum(np.dtype(t).itemsize for _, t in props[: lists[0]])
-        post = sum(np.dtype(t).itemsize for _, t in props[lists[0] + 1 :])
-        _, (_, ct, it) = props[lists[0]]
-        idx, offsets, pos = _binary_face_lists(raw, pos, count, np.dtype(order + ct), np.dtype(order + it), pre, post)
-    if verts is None:
-        raise MeshFileError("no vertex data")
+    if "crease" in v:
+        creases["vertex"] = v["crease"].astype(np.float64)
+    idx, offsets = np.zeros(0, np.int64), np.zeros(1, np.int64)
+    if tables.get("face"):
+        ((values, offsets),) = tables["face"].values()
+        idx, bad = _whole(values)
+        if bad >= 0:
+            f = int(np.searchsorted(offsets, bad, side="right") - 1)
+            raise MeshFileError(f"face {f}: vertex index {values[bad]!s} is not a whole number")
+    if tables.get("edge"):
+        e = tables["edge"]
+        ends = []
+        for c in ("vertex1", "vertex2"):
+            ids, bad = _whole(e[c])
+            if bad >= 0:
+                raise MeshFileError(f"edge {bad}: {c} {e[c][bad]!s} is not a whole number (a vertex id)")
+            ends.append(ids)
+        creases["edge"] = (np.stack(ends, 1), e["crease"].astype(np.float64))
     return verts, idx, offsets, _crease_spec(creases)
 
 
@@ -670,113 +790,212 @@ def _crease_spec(creases):
     return spec
 
 
-def _binary_face_lists(raw: bytes, pos: int, count: int, ct: np.dtype, it: np.dtype, pre: int = 0, post: int = 0):
-    """Decode ``count`` binary records [k, i_0 .. i_k-1] starting at byte ``pos``, each with
-    ``pre`` bytes of other properties before the list and ``post`` bytes after it.
+def _read_ply_binary(raw: bytes, pos: int, elements, order: str) -> dict:
+    """The wanted properties (:func:`_ply_wanted`) of every element of a binary PLY body
+    starting at byte ``pos``; ``order`` is ``<`` or ``>``."""
+    tables = {}
+    for name, count, props in elements:
+        wanted = _ply_wanted(name, count, props)
+        if any(_is_list(t) for _, t in props):
+            table, pos = _binary_list_records(raw, pos, name, count, props, order, wanted)
+        else:  # fixed-size records: one structured view of the whole element
+            dt = np.dtype([(p, order + t) for p, t in props])
+            nbytes = dt.itemsize * count
+            if pos + nbytes > len(raw):
+                raise MeshFileError(f"truncated: element '{name}' needs {nbytes} bytes, {len(raw) - pos} left")
+            arr = np.frombuffer(raw, dtype=dt, count=count, offset=pos)
+            table = {p: arr[p] for p in wanted}
+            pos += nbytes
+        if wanted:
+            tables[name] = table
+    return tables
 
-    A record's position depends on all earlier sizes, so we walk *runs* of equal size: assume
-    every following record has the current size k, check the predicted count bytes in one
-    vectorized comparison, and accept the records up to the first mismatch. That is one numpy
-    step per run of equal-size faces (one step for a quad mesh).
+
+def _list_count(value, ct: np.dtype, name: str, i: int, prop: str, least: int) -> int:
+    """The count of list ``prop`` of record ``i`` as an int, checked: a float count must be a
+    whole number (``int(3.5)`` would misplace every following record), and at least ``least``
+    (3 for a face's vertex list, else 0)."""
+    if ct.kind == "f" and not (np.isfinite(value) and value == np.floor(value)):
+        raise MeshFileError(f"{name} {i}: list '{prop}' has count {value!s}, not a whole number")
+    k = int(value)
+    if k < least:
+        if least == 3:
+            raise MeshFileError(f"{name} {i} has {k} vertices (fewer than 3)")
+        raise MeshFileError(f"{name} {i}: list '{prop}' has a negative count ({k})")
+    return k
+
+
+def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, order: str, wanted: set):
+    """Decode ``count`` binary records of element ``name`` that hold list properties, starting
+    at byte ``pos``.
+
+    A record's position depends on all earlier list counts, so we walk *runs* of records with
+    equal counts: assume every following record has the current record's counts (hence its
+    size), check the predicted count bytes of every list in one vectorized comparison each, and
+    accept the records up to the first mismatch. That is one numpy step per run (one step for a
+    quad mesh, also with per-face texture coordinates), and every step accepts at least the
+    current record, whose counts are exact whole numbers by construction.
+
+    Returns
+    -------
+    table : dict
+        For each property in ``wanted``: its values (scalar), or ``(values, offsets)`` (list;
+        values as int64 or float64).
+    pos : int
+        The byte after the element.
     """
     data = np.frombuffer(raw, np.uint8)
-    sizes_runs, starts_runs, lens_runs = [], [], []
+    index = _ply_index_list(props) if name == "face" else None
+    layout = [(p, np.dtype(order + t[1]), np.dtype(order + t[2])) if _is_list(t) else (p, np.dtype(order + t), None)
+              for p, t in props]
+    runs = []  # (first byte, records, counts of the lists in order)
     done = 0
-    window = 4096  # records checked per step; grows while runs are long, so work stays linear
-    while done < count:  # one iteration per run of equal face sizes
-        if pos + pre + ct.itemsize > len(raw):
-            raise MeshFileError(f"truncated: face {done} of {count} is missing")
-        k = int(np.frombuffer(raw, ct, 1, pos + pre)[0])
-        if k < 3:
-            raise MeshFileError(f"face {done} has {k} vertices")
-        rec = pre + ct.itemsize + k * it.itemsize + post
+    # records checked per step: doubles while runs fill it, and after a shorter run starts
+    # from twice that run's length, so a step costs about its run (faces of alternating sizes
+    # check a few records per step, not thousands)
+    window = 4096
+    while done < count:  # one iteration per run of records with the same list counts
+        ks, at, off = [], [], 0
+        for p, t, it in layout:
+            if it is None:
+                off += t.itemsize
+                continue
+            if pos + off + t.itemsize > len(raw):
+                raise MeshFileError(f"truncated: {name} {done} of {count} is missing")
+            k = _list_count(np.frombuffer(raw, t, 1, pos + off)[0], t, name, done, p, 3 if p == index else 0)
+            ks.append(k)
+            at.append((off, t))
+            off += t.itemsize + k * it.itemsize
+        rec = off
         fit = min(count - done, (len(raw) - pos) // rec, window)
         if fit == 0:
-            raise MeshFileError(f"truncated: face {done} of {count} is cut off")
-        heads = pos + pre + rec * np.arange(fit)
-        cnt = data[(heads[:, None] + np.arange(ct.itemsize)).reshape(-1)].view(ct).reshape(-1)
-        bad = np.flatnonzero(cnt != k)
-        run = int(bad[0]) if bad.size else fit
-        window = 2 * window if run == fit else 4096
-        sizes_runs.append(k)
-        starts_runs.append(pos)
-        lens_runs.append(run)
+            raise MeshFileError(f"truncated: {name} {done} of {count} is cut off")
+        heads = pos + rec * np.arange(fit)
+        run = fit
+        for (o, t), k in zip(at, ks):
+            cnt = data[((heads[:run] + o)[:, None] + np.arange(t.itemsize)).reshape(-1)].view(t)
+            bad = np.flatnonzero(cnt != k)
+            if bad.size:
+                run = int(bad[0])
+        if run == 0:  # (cannot happen: record 0 is where the counts were read)
+            raise MeshFileError(f"{name} {done}: list counts could not be decoded")
+        window = 2 * window if run == fit else 2 * run + 8
+        runs.append((pos, run, ks))
         pos += run * rec
         done += run
-    idx_parts = []
-    for k, start, run in zip(sizes_runs, starts_runs, lens_runs):
-        rec = np.dtype({"names": ["i"], "formats": [(it, (k,))], "offsets": [pre + ct.itemsize],
-                        "itemsize": pre + ct.itemsize + k * it.itemsize + post})
-        idx_parts.append(np.frombuffer(raw, rec, run, start)["i"].astype(np.int64).reshape(-1))
-    sizes = np.repeat(np.asarray(sizes_runs, np.int64), lens_runs)
-    offsets = np.zeros(count + 1, np.int64)
-    np.cumsum(sizes, out=offsets[1:])
-    idx = np.concatenate(idx_parts) if idx_parts else np.zeros(0, np.int64)
-    return idx, offsets, pos
+    if not wanted:  # an element mr does not read: only its end was needed
+        return {}, pos
+    lists = [p for p, _, it in layout if it is not None]
+    parts = {p: [] for p in wanted}
+    record_types = {}  # one record dtype per distinct list counts (faces of alternating sizes reuse two)
+    for start, run, ks in runs:
+        key = tuple(ks)
+        if key not in record_types:
+            fields, off, kk = [], 0, dict(zip(lists, ks))  # (name, format, byte offset) of the wanted properties
+            for p, t, it in layout:
+                if it is None:
+                    if p in wanted:
+                        fields.append((p, t, off))
+                    off += t.itemsize
+                else:
+                    if p in wanted:
+                        fields.append((p, (it, (kk[p],)), off + t.itemsize))
+                    off += t.itemsize + kk[p] * it.itemsize
+            names, formats, offsets = zip(*fields) if fields else ((), (), ())
+            record_types[key] = np.dtype({"names": list(names), "formats": list(formats), "offsets": list(offsets),
+                                          "itemsize": off})
+        arr = np.frombuffer(raw, record_types[key], run, start)
+        for p in wanted:
+            if p in lists:  # a list: its items (integers widened to the mesh's int64 in the same copy)
+                items = arr[p].astype(np.int64) if arr[p].dtype.kind in "iu" else np.ascontiguousarray(arr[p])
+                parts[p].append(items.reshape(-1))
+            else:
+                parts[p].append(arr[p])
+    table = {}
+    for p in wanted:
+        values = (np.concatenate(parts[p]) if len(parts[p]) > 1 else parts[p][0]) if runs else np.zeros(0)
+        if p in lists:
+            j = lists.index(p)
+            sizes = np.repeat(np.asarray([ks[j] for _, _, ks in runs], np.int64),
+                              np.asarray([run for _, run, _ in runs], np.int64))
+            offsets = np.zeros(count + 1, np.int64)
+            np.cumsum(sizes, out=offsets[1:])
+            table[p] = (values, offsets)
+        else:
+            table[p] = values
+    return table, pos
 
 
-def _read_ply_ascii(body: bytes, elements):
+def _read_ply_ascii(body: bytes, elements) -> dict:
+    """The wanted properties (:func:`_ply_wanted`) of every element of an ASCII PLY body, one
+    record per line."""
     w = _Words(body)
     first = w.heads
     line_len = _line_lengths(first, w.size)
     row = 0
-    verts = None
-    creases = {}
-    idx, offsets = np.zeros(0, np.int64), np.zeros(1, np.int64)
+    tables = {}
     for name, count, props in elements:
         if row + count > first.size:
             raise MeshFileError(f"truncated: element '{name}' announces {count} rows, {first.size - row} left")
         starts = first[row : row + count]
         lens = line_len[row : row + count]
         row += count
-        pnames = [p for p, _ in props]
-        if name == "vertex":
-            try:
-                cols = [pnames.index(c) for c in ("x", "y", "z")]
-            except ValueError:
-                raise MeshFileError("vertex element lacks x, y, z") from None
-            short = lens < len(props)
+        wanted = _ply_wanted(name, count, props)
+        if wanted:
+            tables[name] = _ascii_records(w, name, props, wanted, starts, lens)
+    return tables
+
+
+def _ascii_records(w: _Words, name: str, props, wanted: set, starts: np.ndarray, lens: np.ndarray) -> dict:
+    """The ``wanted`` properties of the ASCII records of element ``name`` (line ``r`` starts at
+    word ``starts[r]`` and has ``lens[r]`` words).
+
+    Without lists, property ``j`` is word ``j`` of every line. A list takes ``1 + count`` words,
+    so the words of the properties after it move per line: the position of each property is
+    an array over the lines, advanced one property at a time (a few numpy steps per property).
+    """
+    end = starts + lens
+    table, col = {}, {}
+    if not any(_is_list(t) for _, t in props):
+        short = lens < len(props)
+        if np.any(short):
+            v = int(np.flatnonzero(short)[0])
+            raise MeshFileError(f"{name} {v} has {lens[v]} values; the header declares {len(props)} (truncated or malformed line)")
+        col = {p: starts + j for j, (p, _) in enumerate(props)}
+    else:
+        at = starts
+        for j, (p, t) in enumerate(props):
+            short = at >= end  # the property's (first) word is not on the line
             if np.any(short):
                 v = int(np.flatnonzero(short)[0])
-                raise MeshFileError(f"vertex {v} has {lens[v]} values; the header declares {len(props)} (truncated or malformed line)")
-            verts = _floats(w, (starts[:, None] + np.array(cols)).reshape(-1), "vertex", 3).reshape(count, 3)
-            if "crease" in pnames:
-                creases["vertex"] = _floats(w, starts + pnames.index("crease"), "vertex crease")
-        elif name == "edge" and {"vertex1", "vertex2", "crease"} <= set(pnames):
-            short = lens < len(props)
-            if np.any(short):
-                raise MeshFileError(f"edge {int(np.flatnonzero(short)[0])} has too few values")
-            ends = [_floats(w, starts + pnames.index(c), "edge") for c in ("vertex1", "vertex2")]
-            creases["edge"] = (np.stack(ends, 1).astype(np.int64),
-                               _floats(w, starts + pnames.index("crease"), "edge crease"))
-        elif name == "face":
-            li = [i for i, (_, t) in enumerate(props) if isinstance(t, tuple)]
-            if not li or li[0] != 0:
-                raise MeshFileError("face element must start with its vertex index list")
-            idx, offsets, _ = _counted_faces(w, starts, lens)
-    if verts is None:
-        raise MeshFileError("no vertex data")
-    return verts, idx, offsets, creases
-
-
-def _read_ply_pymeshlab(path: Path):
-    import pymeshlab
-
-    ms = pymeshlab.MeshSet()
-    cwd = os.getcwd()
-    try:
-        ms.load_new_mesh(str(path))
-    except Exception as exc:  # pymeshlab raises its own exception types
-        raise MeshFileError(f"pymeshlab could not read it ({exc})") from None
-    finally:
-        os.chdir(cwd)  # pymeshlab leaves the process in the file's folder when a load fails
-    m = ms.current_mesh()
-    faces = m.polygonal_face_list()
-    sizes = np.array([len(f) for f in faces], np.int64) if faces else np.zeros(0, np.int64)
-    offsets = np.zeros(sizes.size + 1, np.int64)
-    np.cumsum(sizes, out=offsets[1:])
-    idx = np.concatenate(faces).astype(np.int64) if faces else np.zeros(0, np.int64)
-    return m.vertex_matrix().astype(np.float64), idx, offsets
+                raise MeshFileError(f"{name} {v} has {lens[v]} values, too few for its properties up to '{p}' "
+                                    f"(truncated or malformed line)")
+            if not _is_list(t):
+                col[p] = at
+                at = at + 1
+            elif p in wanted:  # the face's vertex index list
+                values, offsets, _ = _counted_faces(w, at, end - at, floats=np.dtype(t[2]).kind == "f")
+                table[p] = (values, offsets)
+                at = at + 1 + np.diff(offsets)
+            else:  # a list mr does not read: only its count, to find the next property
+                k, bad = _parse_ints(w.buf, w.start[at], w.end[at])
+                if bad >= 0:
+                    raise MeshFileError(f"{name} {bad}: list '{p}' count {w.text(at[bad])[:40]!r} is not an integer")
+                if np.any(k < 0):
+                    v = int(np.flatnonzero(k < 0)[0])
+                    raise MeshFileError(f"{name} {v}: list '{p}' has a negative count ({k[v]})")
+                at = at + 1 + k
+        short = at > end
+        if np.any(short):
+            v = int(np.flatnonzero(short)[0])
+            raise MeshFileError(f"{name} {v} has {lens[v]} values; its lists need {at[v] - starts[v]} "
+                                f"(truncated or malformed line)")
+    if "x" in wanted:
+        xyz = _floats(w, np.stack([col["x"], col["y"], col["z"]], axis=1).reshape(-1), name, 3).reshape(-1, 3)
+        table.update(x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2])
+    for p in wanted - {"x", "y", "z"} - set(table):
+        table[p] = _floats(w, col[p], f"{name} {p}")
+    return table
 
 
 def _write_ply(path: Path, mesh: Mesh, binary: bool):
@@ -840,9 +1059,21 @@ def _ply_face_records(mesh: Mesh, sizes: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------- VTK
-def _write_vtk(path: Path, mesh: Mesh, binary: bool):
-    """Legacy VTK or XML VTP by the suffix of ``path``, through pyvista."""
-    mesh.to_pyvista().save(str(path), binary=binary)
+def _write_vtk(path: Path, mesh: Mesh, binary: bool, suffix: str | None = None):
+    """Legacy VTK or XML VTP (``suffix``, default the suffix of ``path``), through pyvista."""
+    suffix = suffix or path.suffix.lower()
+    data = mesh.to_pyvista()
+    if path.suffix.lower() == suffix:
+        data.save(str(path), binary=binary)
+        return
+    # the temporary file has the suffix of a symlink's target (m.vtk -> data.bin), and pyvista
+    # picks its writer by the suffix: write a side file with the right one, then move it over
+    side = path.with_name(path.name + suffix)
+    try:
+        data.save(str(side), binary=binary)
+        os.replace(side, path)
+    finally:
+        side.unlink(missing_ok=True)
 
 
 def _check_legacy_ascii_points(path: Path) -> None:

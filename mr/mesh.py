@@ -73,6 +73,7 @@ def _index_array(flat: np.ndarray, offsets: np.ndarray, what: str = "faces") -> 
     if kind in "USV" or kind not in "iuf":
         raise MeshError(f"{what} must hold integer vertex indices, got dtype {flat.dtype}")
     if kind == "f":
+        flat = flat.astype(np.float64, copy=False)  # (float16 and float32 cannot hold the limit below)
         with np.errstate(invalid="ignore"):
             bad = ~np.isfinite(flat) | (flat != np.round(flat))
             big = np.abs(flat) >= _INDEX_LIMIT
@@ -167,9 +168,11 @@ def _as_vertices(vertices, what: str = "vertices") -> np.ndarray:
         raise MeshError(f"{what} must be real, got complex dtype {arr.dtype}")
     if arr.dtype.kind == "b":
         raise MeshError(f"{what} must be numbers, got booleans")
+    if arr.dtype.kind in "mM":
+        raise MeshError(f"{what} must be numbers, got dates or durations (dtype {arr.dtype})")
     try:
         verts = np.array(arr, dtype=np.float64)  # always a copy
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:  # (OverflowError: a Python int beyond float)
         raise MeshError(f"{what} could not be read as an (n, 3) float array: {exc}") from None
     if verts.ndim != 2 or verts.shape[1] != 3:
         if verts.size == 0:
@@ -301,7 +304,8 @@ class Mesh:
         mesh._vertices.setflags(write=False)
         off = np.asarray(face_offsets)
         if off.ndim != 1 or off.size == 0 or off.dtype.kind not in "iu":
-            if off.ndim == 1 and off.size and off.dtype.kind == "f" and np.all(np.isfinite(off)) and np.all(off == np.round(off)):
+            if (off.ndim == 1 and off.size and off.dtype.kind == "f" and np.all(np.isfinite(off))
+                    and np.all(off == np.round(off)) and np.all(np.abs(off) < _INDEX_LIMIT)):
                 off = off.astype(np.int64)
             else:
                 raise MeshError(
@@ -1147,31 +1151,63 @@ class Mesh:
 
     @classmethod
     def from_pyvista(cls, polydata, *, validate=True) -> "Mesh":
-        """Build a Mesh from a ``pyvista.PolyData`` with polygon cells (lines/verts ignored).
+        """Build a Mesh from a ``pyvista.PolyData``: its polygons as they are, then its triangle
+        strips as triangles (lines and verts ignored).
+
+        A strip ``p0 p1 p2 p3 ...`` is the triangles ``(p0 p1 p2), (p2 p1 p3), (p2 p3 p4), ...``:
+        every second one is flipped, as VTK defines strips, so they all face the same way.
+        Zero-area triangles of a strip that repeats a point (how strips turn or restart) are
+        left out.
 
         Parameters
         ----------
-        polydata : pyvista.PolyData or pyvista.DataSet
-            Other datasets are reduced to their surface first.
+        polydata : pyvista.PolyData, pyvista.DataSet or vtkDataSet
+            Other datasets are reduced to their surface first; a VTK object is wrapped.
         validate : bool, default True
+
+        Raises
+        ------
+        MeshError
+            If ``polydata`` is not a pyvista or VTK dataset (naming its type), or (with
+            ``validate``) the cells are not a valid mesh.
 
         Examples
         --------
         >>> import mr, pyvista
         >>> mr.Mesh.from_pyvista(pyvista.Cube()).face_sizes.tolist()
         [4, 4, 4, 4, 4, 4]
+        >>> strips = pyvista.Plane(i_resolution=2, j_resolution=1).triangulate().strip()
+        >>> strips.n_strips, mr.Mesh.from_pyvista(strips).face_sizes.tolist()
+        (2, [3, 3, 3, 3])
         """
         import pyvista as pv
+        from vtkmodules.vtkCommonDataModel import vtkDataSet
 
+        if not isinstance(polydata, pv.DataSet):
+            if not isinstance(polydata, vtkDataSet):
+                raise MeshError(f"Mesh.from_pyvista needs a pyvista.PolyData (or another pyvista or VTK dataset), "
+                                f"got {type(polydata).__name__}")
+            polydata = pv.wrap(polydata)
         if not isinstance(polydata, pv.PolyData):
             polydata = polydata.extract_surface()
         # pyvista >= 0.44 exposes VTK's offsets/connectivity arrays directly: no cell walk
-        return cls.from_flat(
-            np.asarray(polydata.points, dtype=np.float64),
-            np.asarray(polydata.face_connectivity, dtype=np.int64),
-            np.asarray(polydata.face_offsets, dtype=np.int64),
-            validate=validate,
-        )
+        idx = np.asarray(polydata.face_connectivity, dtype=np.int64)
+        off = np.asarray(polydata.face_offsets, dtype=np.int64)
+        if polydata.n_strips:
+            # triangle i of a strip is its points i, i+1, i+2, the first two swapped for odd i
+            # (VTK's vtkTriangleStrip::DecomposeStrip), all strips at once
+            sc = np.asarray(polydata.strip_connectivity, dtype=np.int64)
+            so = np.asarray(polydata.strip_offsets, dtype=np.int64)
+            n_tri = np.maximum(np.diff(so) - 2, 0)
+            local = np.arange(int(n_tri.sum())) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
+            first = np.repeat(so[:-1], n_tri) + local
+            odd = local % 2 == 1
+            a, b, c = sc[first], sc[first + 1], sc[first + 2]
+            tri = np.stack([np.where(odd, b, a), np.where(odd, a, b), c], axis=1)
+            tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+            idx = np.concatenate([idx, tri.reshape(-1)])
+            off = np.concatenate([off, off[-1] + 3 * np.arange(1, tri.shape[0] + 1)])
+        return cls.from_flat(np.asarray(polydata.points, dtype=np.float64), idx, off, validate=validate)
 
     def to_pymeshlab(self):
         """This mesh as a ``pymeshlab.Mesh`` (pymeshlab keeps polygons as triangles with faux edges).
@@ -1195,9 +1231,15 @@ class Mesh:
 
         Parameters
         ----------
+        mesh : pymeshlab.Mesh
         polygons : bool
             If True, rebuild the polygons pymeshlab stores as triangles joined by faux edges
             (``polygonal_face_list``); otherwise return its triangles.
+
+        Raises
+        ------
+        MeshError
+            If ``mesh`` is not a ``pymeshlab.Mesh`` (naming its type).
 
         Examples
         --------
@@ -1206,6 +1248,11 @@ class Mesh:
         >>> mr.Mesh.from_pymeshlab(pm).n_faces, mr.Mesh.from_pymeshlab(pm, polygons=False).n_faces
         (6, 12)
         """
+        import pymeshlab
+
+        if not isinstance(mesh, pymeshlab.Mesh):
+            hint = " (pass ms.current_mesh())" if isinstance(mesh, pymeshlab.MeshSet) else ""
+            raise MeshError(f"Mesh.from_pymeshlab needs a pymeshlab.Mesh{hint}, got {type(mesh).__name__}")
         verts = mesh.vertex_matrix()
         if polygons:
             faces = mesh.polygonal_face_list()

@@ -1,5 +1,10 @@
 """IO: polygons and float64 coordinates survive every format; bad files give MeshFileError."""
 
+import contextlib
+import signal
+import struct
+import warnings
+
 import numpy as np
 import pytest
 
@@ -373,18 +378,290 @@ def test_one_line_files_and_zero_padded_indices(tmp_path):
         mr.read_mesh(tmp_path / "bad.obj")
 
 
-def test_a_failed_pymeshlab_load_keeps_the_working_directory(tmp_path):
-    import os
-    import struct
+# ---- input robustness: every PLY is parsed by mr, odd but valid files read right, bad ones
+# give a MeshFileError naming the item (never a crash, a hang, a warning or a wrong mesh)
+SQUARE = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
 
-    # a binary PLY with a second list property goes to pymeshlab, which cannot read it
-    hdr = ("ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
-           "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-           "property list uchar float texcoord\nend_header\n").encode()
-    body = b"".join(struct.pack("<3f", *v) for v in [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)])
-    body += struct.pack("<B4i", 4, 0, 1, 2, 3) + struct.pack("<B8f", 8, *range(8))
-    (tmp_path / "tex.ply").write_bytes(hdr + body)
+
+@contextlib.contextmanager
+def _no_hang_no_warning(seconds=20):
+    """Warnings are errors, and a loop that makes no progress fails instead of hanging."""
+    import threading
+
+    def _raise(signum, frame):
+        raise TimeoutError(f"did not finish within {seconds} s (hang)")
+
+    alarm = hasattr(signal, "SIGALRM") and threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGALRM, _raise) if alarm else None
+    if alarm:
+        signal.alarm(seconds)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            yield
+    finally:
+        if alarm:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, old)
+
+
+def _ply(fmt, vertex_props, face_props, extra=""):
+    return (f"ply\nformat {fmt} 1.0\nelement vertex 4\n{vertex_props}element face 1\n{face_props}{extra}"
+            "end_header\n").encode()
+
+
+XYZ = "property float x\nproperty float y\nproperty float z\n"
+INDEX = "property list uchar int vertex_indices\n"
+VB = b"".join(struct.pack("<3f", *v) for v in SQUARE)  # the square's vertices, binary float32
+
+
+def _read(tmp_path, data, name="m.ply"):
+    p = tmp_path / name
+    p.write_bytes(data)
+    with _no_hang_no_warning():
+        return mr.read_mesh(p)
+
+
+def _fails(tmp_path, data, match, name="m.ply"):
+    with pytest.raises(mr.MeshFileError, match=match):
+        _read(tmp_path, data, name)
+
+
+def test_binary_ply_garbage_with_a_vertex_list_is_an_error_not_a_crash(tmp_path):
+    """Regression: lists outside the face element went to pymeshlab, which aborted the process
+    (``*** buffer overflow detected ***``) on this file. In a subprocess, so that a crash fails
+    the test instead of killing the run; pymeshlab is never loaded to read a PLY."""
+    import subprocess
+    import sys
+
+    hdr = (b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty list uchar float n\n" + XYZ.encode()
+           + b"element face 1\n" + INDEX.encode() + b"end_header\n")
+    p = tmp_path / "c.ply"
+    p.write_bytes(hdr + b"\xff" * 40)
+    code = ("import sys, mr\n"
+            "try:\n    mr.read_mesh(sys.argv[1])\nexcept mr.MeshFileError as e:\n    print('MeshFileError:', e)\n"
+            "print('pymeshlab loaded' if 'pymeshlab' in sys.modules else 'pymeshlab not loaded')\n")
+    r = subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "MeshFileError:" in r.stdout and "truncated: vertex 0 of 3" in r.stdout, r.stdout
+    assert "pymeshlab not loaded" in r.stdout
+
+
+@pytest.mark.parametrize("count,match", [(3.5, r"face 0: list 'vertex_indices' has count 3\.5, not a whole number"),
+                                         (float("nan"), r"face 0: list 'vertex_indices' has count nan"),
+                                         (float("inf"), r"face 0: list 'vertex_indices' has count inf"),
+                                         (-4.0, r"face 0 has -4 vertices")])
+def test_binary_ply_float_face_count_must_be_whole(tmp_path, count, match):
+    """Regression: a float count 3.5 made the face walk loop forever (int(3.5) records of 3
+    never matched the 3.5 in the file: no progress)."""
+    head = _ply("binary_little_endian", XYZ, "property list float int vertex_indices\n")
+    _fails(tmp_path, head + VB + struct.pack("<f4i", count, 0, 1, 2, 3), match)
+    m = _read(tmp_path, head + VB + struct.pack("<f4i", 4.0, 0, 1, 2, 3))  # a whole float count is fine
+    assert m.face_list() == [[0, 1, 2, 3]]
+
+
+@pytest.mark.parametrize("bad,match", [(2.9, r"face 0: vertex index 2\.9 is not a whole number"),
+                                       (float("nan"), r"face 0: vertex index nan is not a whole number"),
+                                       (1e30, r"face 0: vertex index 1(\.0*)?e\+30 is not a whole number")])
+def test_binary_ply_float_vertex_indices_must_be_whole(tmp_path, bad, match):
+    """Regression: float indices were truncated (2.9 -> 2) and NaN leaked a cast RuntimeWarning."""
+    head = _ply("binary_little_endian", XYZ, "property list uchar float vertex_indices\n")
+    _fails(tmp_path, head + VB + struct.pack("<B3f", 3, 0, 1, bad), match)
+    assert _read(tmp_path, head + VB + struct.pack("<B3f", 3, 0, 1, 2.0)).face_list() == [[0, 1, 2]]
+    # the ASCII reader applies the same rule to a float index list
+    ascii_head = _ply("ascii", XYZ, "property list uchar float vertex_indices\n")
+    square = "".join(f"{x} {y} {z}\n" for x, y, z in SQUARE)
+    _fails(tmp_path, ascii_head + (square + "3 0 1 2.9\n").encode(), r"face 0: vertex index '2\.9' is not a whole number")
+    assert _read(tmp_path, ascii_head + (square + "3 0 1.0 2\n").encode()).face_list() == [[0, 1, 2]]
+
+
+def test_ascii_ply_lists_anywhere_in_an_element(tmp_path):
+    """Regression: the ASCII reader took word j of a line as property j, so a list before x
+    shifted the coordinates (wrong vertices, no error)."""
+    head = _ply("ascii", "property list uchar float n\n" + XYZ + "property uchar red\n",
+                "property uchar flags\n" + INDEX + "property list uchar float texcoord\nproperty float quality\n")
+    body = b"2 5 5 0 0 0 7\n1 5 1 0 0 7\n0 1 1 0 7\n3 5 5 5 0 1 0 7\n9 4 0 1 2 3 8 0 0 1 0 1 1 0 1 0.5\n"
+    m = _read(tmp_path, head + body)
+    np.testing.assert_array_equal(m.vertices, SQUARE)
+    assert m.face_list() == [[0, 1, 2, 3]]
+    # a line too short for what its lists announce is named
+    _fails(tmp_path, head + body.replace(b"3 5 5 5 0 1 0 7", b"3 5 5 5 0 1"), r"vertex 3 has 6 values")
+    _fails(tmp_path, head + body.replace(b"\n9 4 0 1 2 3 8", b"\n9 4 0 1 2 3 9"), r"face 0 has 16 values, too few for its properties up to 'quality'")
+    _fails(tmp_path, head + body.replace(b"0 1 1 0 7", b"-1 1 1 0 7"), r"vertex 2: list 'n' has a negative count")
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+@pytest.mark.parametrize("element", ["vertex", "face"])
+def test_ply_duplicate_element_is_refused(tmp_path, fmt, element):
+    """Regression: a second face (or vertex) element silently replaced the first."""
+    face = "element face 1\n" + INDEX
+    vertex = "element vertex 4\n" + XYZ
+    second = face if element == "face" else vertex
+    head = f"ply\nformat {fmt} 1.0\n{vertex}{face}{second}end_header\n".encode()
+    if fmt == "ascii":
+        body = "".join(f"{x} {y} {z}\n" for x, y, z in SQUARE) + "3 0 1 2\n"
+        body += "3 2 3 0\n" if element == "face" else body[: body.index("3 0 1 2")]
+        body = body.encode()
+    else:
+        body = VB + struct.pack("<B3i", 3, 0, 1, 2) + (struct.pack("<B3i", 3, 2, 3, 0) if element == "face" else VB)
+    first = 7 if element == "face" else 3
+    _fails(tmp_path, head + body, rf"header line 9 declares a second '{element}' element \(the first is on line {first}\)")
+
+
+def test_ply_duplicate_property_is_refused(tmp_path):
+    head = _ply("ascii", XYZ + "property float x\n", INDEX)
+    _fails(tmp_path, head + b"0 0 0 1\n" * 4 + b"3 0 1 2\n", r"element 'vertex' declares property 'x' twice")
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+@pytest.mark.parametrize("a,b,match", [(0.7, 1.2, r"edge 0: vertex1 0\.7 is not a whole number"),
+                                       (0.0, float("nan"), r"edge 0: vertex2 nan is not a whole number"),
+                                       (1e30, 1.0, r"edge 0: vertex1 1(\.0*)?e\+30 is not a whole number")])
+def test_ply_crease_edge_ids_must_be_whole(tmp_path, fmt, a, b, match):
+    """Regression: float edge ids were truncated (0.7, 1.2 -> edge (0, 1)); NaN and 1e30 leaked
+    a cast RuntimeWarning."""
+    edge = "element edge 1\nproperty float vertex1\nproperty float vertex2\nproperty float crease\n"
+    head = _ply(fmt, XYZ, INDEX, edge)
+
+    def body(u, v):
+        if fmt == "ascii":
+            return ("".join(f"{x} {y} {z}\n" for x, y, z in SQUARE) + f"4 0 1 2 3\n{u!r} {v!r} 2.5\n").encode()
+        return VB + struct.pack("<B4i", 4, 0, 1, 2, 3) + struct.pack("<3f", u, v, 2.5)
+
+    _fails(tmp_path, head + body(a, b), match)
+    m = _read(tmp_path, head + body(1.0, 2.0))
+    assert m.edge_sharpness[np.flatnonzero(m.edge_sharpness)].tolist() == [2.5]
+    assert m.edges[np.flatnonzero(m.edge_sharpness)].tolist() == [[1, 2]]
+
+
+@pytest.mark.parametrize("ending", ["\n", "\r\n", "\r"])
+def test_ply_end_header_is_a_line_of_its_own(tmp_path, ending):
+    """Regression: the header ended at the first ``end_header`` bytes, also inside a comment."""
+    text = ("ply\nformat ascii 1.0\ncomment end_header\ncomment not the end_header\nelement vertex 3\n" + XYZ
+            + "element face 1\n" + INDEX + "end_header  \n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+    m = _read(tmp_path, text.replace("\n", ending).encode())
+    assert m.n_vertices == 3 and m.face_list() == [[0, 1, 2]]
+    binary = _ply("binary_little_endian", XYZ, INDEX).replace(b"ply\n", b"ply\ncomment end_header\n")
+    assert _read(tmp_path, binary + VB + struct.pack("<B4i", 4, 0, 1, 2, 3)).face_list() == [[0, 1, 2, 3]]
+
+
+TEXT_SQUARES = {
+    ".obj": "v 0 0 0\n# a square\nv 1 0 0 # second\nv 1 1 0\nv 0 1 0\nf 1 2 \\\n3 4\n",
+    ".off": "OFF\n# a square\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n",
+    ".ply": ("ply\nformat ascii 1.0\ncomment a square\nelement vertex 4\n" + XYZ + "element face 1\n" + INDEX
+             + "end_header\n0 0 0\n1 0 0 # second\n1 1 0\n0 1 0\n4 0 1 2 3\n"),
+}
+
+
+@pytest.mark.parametrize("ext", list(TEXT_SQUARES))
+@pytest.mark.parametrize("ending", ["\n", "\r\n", "\r"])
+@pytest.mark.parametrize("bom", [b"", b"\xef\xbb\xbf"])
+def test_text_line_endings_and_byte_order_mark(tmp_path, ext, ending, bom):
+    """Regression: CR-only line ends (classic Mac OS) read as one line (OBJ: 1 vertex, no face),
+    and a UTF-8 byte order mark hid the first OBJ vertex (every index shifted)."""
+    data = bom + TEXT_SQUARES[ext].replace("\n", ending).encode()
+    m = _read(tmp_path, data, "m" + ext)
+    np.testing.assert_array_equal(m.vertices, SQUARE)
+    assert m.face_list() == [[0, 1, 2, 3]]
+
+
+@pytest.mark.parametrize("ext", [".vtk", ".vtp"])
+def test_vtk_triangle_strips_become_triangles(tmp_path, ext):
+    """Regression: strips were ignored (a stripped sphere read as 0 faces). Every second
+    triangle of a strip is flipped, as VTK defines strips: the result is VTK's own
+    triangulation, consistently oriented; polygons stay as they are."""
+    import pyvista as pv
+
+    sphere = pv.Sphere(theta_resolution=8, phi_resolution=8)
+    strips = sphere.strip()
+    assert strips.n_strips == 18 and strips.face_offsets.tolist() == [0]  # strips only, no polygons
+    p = tmp_path / f"s{ext}"
+    strips.save(p)
+    m = _read(tmp_path, p.read_bytes(), p.name)
+
+    def canon(mesh):  # each triangle from its smallest vertex (orientation kept)
+        return sorted(tuple(np.roll(f, -int(np.argmin(f)))) for f in mesh.face_list())
+
+    assert m.n_faces == sphere.n_cells and m.is_closed and m.is_consistently_oriented
+    assert canon(m) == canon(mr.Mesh.from_pyvista(sphere)) == canon(mr.Mesh.from_pyvista(strips.triangulate()))
+    # polygons and strips in one file: the polygons first, as they are
+    quad = pv.PolyData(np.array(SQUARE, float) + [5, 0, 0], faces=[4, 0, 1, 2, 3])
+    # (the first strip repeats a point, as strips do to turn: its two flat triangles are left out)
+    both = pv.PolyData(np.vstack([np.array(SQUARE, float), quad.points]), faces=[4, 4, 5, 6, 7],
+                       strips=[5, 0, 1, 3, 3, 2, 3, 1, 2, 3])
+    both.save(p)
+    m = _read(tmp_path, p.read_bytes(), p.name)
+    assert m.face_list() == [[4, 5, 6, 7], [0, 1, 3], [1, 2, 3]] and m.is_consistently_oriented
+
+
+def test_write_through_a_symlink_keeps_the_link(tmp_path):
+    """Regression: the atomic rename replaced a symlink by a regular file and left its target
+    unchanged; the target is written (atomically), the link stays."""
+    import os
+
+    for ext, target_name in ((".ply", "data.ply"), (".vtk", "data.bin"), (".obj", "sub/data.obj")):
+        target = tmp_path / target_name
+        target.parent.mkdir(exist_ok=True)
+        mr.write_mesh(target, shapes.cube()) if target.suffix == ext else target.write_bytes(b"old")
+        link = tmp_path / f"link{ext}"
+        os.symlink(target, link)
+        mr.write_mesh(link, shapes.torus(6, 4))
+        assert link.is_symlink() and os.readlink(link) == str(target)
+        assert mr.read_mesh(link).n_vertices == 24
+        assert not [x.name for x in target.parent.iterdir() if x.name.startswith(".")]  # no temporary files left
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_an_empty_mesh_is_not_written(tmp_path, ext):
+    """One rule for all formats: OBJ, VTK and VTP files without vertices cannot be read back,
+    so no format writes a mesh without vertices (and the old file stays)."""
+    p = tmp_path / f"e{ext}"
+    with pytest.raises(mr.MeshError, match=r"has no vertices"):
+        mr.write_mesh(p, mr.Mesh(np.zeros((0, 3)), []))
+    assert not p.exists() and not list(tmp_path.iterdir())
+    # a mesh with vertices and no faces still round-trips in every format
+    pts = mr.Mesh(np.arange(12.0).reshape(4, 3), [])
+    mr.write_mesh(p, pts)
+    r = mr.read_mesh(p)
+    assert r.n_faces == 0 and np.array_equal(r.vertices, pts.vertices)
+
+
+@pytest.mark.parametrize("bad", ["x", 3, None, np.zeros((3, 3))])
+def test_bridges_name_what_they_got(bad):
+    """Regression: Mesh.from_pyvista("x") and Mesh.from_pymeshlab("x") raised AttributeError."""
+    name = type(bad).__name__
+    with pytest.raises(mr.MeshError, match=rf"from_pyvista needs a pyvista\.PolyData.*got {name}"):
+        mr.Mesh.from_pyvista(bad)
+    with pytest.raises(mr.MeshError, match=rf"from_pymeshlab needs a pymeshlab\.Mesh, got {name}"):
+        mr.Mesh.from_pymeshlab(bad)
+    import pymeshlab
+
+    with pytest.raises(mr.MeshError, match=r"pass ms\.current_mesh\(\)"):
+        mr.Mesh.from_pymeshlab(pymeshlab.MeshSet())
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_binary_ply_lists_anywhere_read_right(tmp_path, order):
+    """Regression: a second face list (texture coordinates) made pymeshlab refuse quads
+    ("Face with more than 3 vertices") and a vertex list gave "Unexpected EOF"; mr reads both,
+    with faces of changing sizes (one run of records per size), and keeps the working folder."""
+    import os
+
+    fmt = "binary_little_endian" if order == "<" else "binary_big_endian"
+    head = _ply(fmt, "property list uchar float normal\n" + XYZ.replace("float", "double"), "property uchar flags\n"
+                + INDEX + "property list uchar float texcoord\nproperty float quality\n").replace(b"face 1", b"face 3")
+    v = np.random.default_rng(4).random((4, 3))
+    body = b"".join(struct.pack(f"{order}B3f3d", 3, 0, 0, 1, *p) for p in v)
+    faces = [[0, 1, 2, 3], [0, 1, 2], [3, 2, 1, 0]]
+    for f in faces:
+        body += struct.pack(f"{order}BB{len(f)}i", 5, len(f), *f)
+        body += struct.pack(f"{order}B{2 * len(f)}f", 2 * len(f), *range(2 * len(f))) + struct.pack(f"{order}f", 0.5)
     before = os.getcwd()
-    with pytest.raises(mr.MeshFileError):
-        mr.read_mesh(tmp_path / "tex.ply")
+    m = _read(tmp_path, head + body)
     assert os.getcwd() == before
+    np.testing.assert_array_equal(m.vertices, v)
+    assert m.face_list() == faces
+    _fails(tmp_path, head + body[:-5], r"truncated: face 2 of 3 is cut off")
+    # a list count no record can hold (garbage) is a truncation, found without reading past the end
+    bad = head + body.replace(struct.pack(f"{order}B3f", 3, 0, 0, 1), struct.pack(f"{order}B3f", 255, 0, 0, 1), 1)
+    _fails(tmp_path, bad, r"truncated: vertex 0 of 4 is cut off")

@@ -154,3 +154,13 @@ def test_triangulate_and_padded():
     assert t.n_faces == int((m.face_sizes - 2).sum()) and t.euler_characteristic == m.euler_characteristic
     p = m.padded_faces()
     assert p.shape == (5, 5) and (p[2, 3:] == -1).all()
+
+
+def test_float16_faces_are_read_without_a_cast_warning():
+    import warnings
+
+    cube = mr.shapes.cube()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = mr.Mesh(cube.vertices, cube.faces.astype(np.float16))
+    np.testing.assert_array_equal(m.faces, cube.faces)
