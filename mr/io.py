@@ -378,10 +378,15 @@ def _parse_floats(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
     too_long = np.flatnonzero(length > _MAX_WORD)  # not numbers: the words before the first
     bad = int(too_long[0]) if too_long.size else n
     ok = np.arange(bad)
+    underscores = bool(n) and bool((buf[int(start.min()):int(end.max())] == ord("_")).any())
     for group in (ok[length[ok] <= _SHORT_WORD], ok[length[ok] > _SHORT_WORD]):
         if group.size == 0:
             continue
         c, _ = _char_matrix(buf, start[group], end[group])
+        if underscores:  # (the cast, like float(), reads "1_0" as 10: no mesh format writes one)
+            under = np.flatnonzero((c == ord("_")).any(axis=1))
+            if under.size:
+                bad = min(bad, int(group[under[0]]))
         words = np.ascontiguousarray(c).view(f"S{max(c.shape[1], 1)}").reshape(-1)
         try:
             values[group] = words.astype(np.float64)

@@ -665,3 +665,13 @@ def test_binary_ply_lists_anywhere_read_right(tmp_path, order):
     # a list count no record can hold (garbage) is a truncation, found without reading past the end
     bad = head + body.replace(struct.pack(f"{order}B3f", 3, 0, 0, 1), struct.pack(f"{order}B3f", 255, 0, 0, 1), 1)
     _fails(tmp_path, bad, r"truncated: vertex 0 of 4 is cut off")
+
+
+def test_a_number_with_an_underscore_is_not_a_number(tmp_path):
+    # numpy's float cast, like float(), reads "1_0" as 10; names may still hold underscores
+    p = tmp_path / "u.obj"
+    p.write_text("o part_1\nv 1_0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(mr.MeshFileError, match=r"vertex 0: '1_0' is not a number"):
+        mr.read_mesh(p)
+    p.write_text("o part_1\nv 10 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    assert mr.read_mesh(p).vertices[0].tolist() == [10.0, 0.0, 0.0]
