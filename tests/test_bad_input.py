@@ -436,6 +436,7 @@ CASES = [
     C("remesh-no-faces", call(lambda: mr.semi_regular(mr.Mesh(V4, []))), MeshError, r"no faces"),
     C("remesh-nonmanifold-no-repair", call(lambda: mr.semi_regular(NONMANIFOLD_EDGE, 100, repair=False)), TopologyError, r"edge 0 .* 3 faces"),
     C("remesh-missing-file", lambda tmp: (lambda: mr.semi_regular(tmp / "scan.ply")), FileNotFoundError, r"scan\.ply"),
+    C("remesh-levels-beyond-the-target", call(lambda: mr.semi_regular(TET, 500, levels=12)), ParameterError, r"target_faces=500 at levels=12 leaves .* use levels <= 3"),
     C("remesh-tolerance-nan", call(lambda: mr.semi_regular(TET, 100, tolerance=np.nan)), ParameterError, r"tolerance"),
     # ---------------------------------------------------------------- Editor
     C("editor-id-out-of-range", editor_case(lambda ed: ed.move([8], [0, 0, 1])), ParameterError, r"coarse vertex ids: id 8 is out of range 0\.\.7"),

@@ -32,7 +32,7 @@ from functools import cached_property
 import numpy as np
 
 from .._core.validation import check_choice, check_flag, check_int, check_real
-from ..errors import MeshError
+from ..errors import MeshError, ParameterError
 from ..geometry import face_vector_areas
 from ..creases import INFINITE
 from ..mesh import Mesh
@@ -197,6 +197,12 @@ class SemiRegular:
             f"{s['rel_mean']:.3%} max {s['rel_max']:.3%} of the bbox diagonal; "
             f"flipped faces {int(self.flipped.sum())} ({self.flip_fraction:.4%})"
         )
+
+
+MIN_BASE_FACES = 4
+"""Fewest base faces a remesh may ask for (``target_faces / 4**levels``): fewer would round the
+base up, and the fine mesh with it to many times the quads asked for (500 quads at levels=12:
+even a 6-face base makes 6·4¹² ≈ 10⁸ fine quads; it ran for minutes)."""
 
 
 def _check_params(target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary):
@@ -743,6 +749,11 @@ def semi_regular(
     if decision[0] == "subdivide":
         return _subdivide(src, levels, boundary, feature_angle if explicit_angle else None, t0)
     refine = check_flag(refine, "refine")
+    if target_faces < MIN_BASE_FACES * 4 ** levels:  # (the base would round up to far more fine quads)
+        most = max(0, int(np.floor(np.log(target_faces / MIN_BASE_FACES) / np.log(4))))
+        raise ParameterError(f"target_faces={target_faces} at levels={levels} leaves {target_faces / 4 ** levels:.2g} "
+                             f"base faces (a base needs at least {MIN_BASE_FACES}): use levels <= {most}"
+                             + (f", or target_faces >= {MIN_BASE_FACES * 4 ** levels}" if levels <= 12 else ""))
     frame = _unit_frame(src)
     if frame is not None:  # remeshed in a unit frame, the result put back where the scan is
         c, d = frame
