@@ -141,7 +141,12 @@ def _ids(ids, what: str) -> np.ndarray:
     a = np.asarray(ids)
     if a.size == 0:
         return np.zeros((0,) if what == "vertex" else (0, 2), np.int64)
-    if a.dtype.kind == "f" and np.all(np.isfinite(a)) and np.all(a == np.round(a)):
+    if a.dtype.kind == "f":  # whole numbers only, not truncated, and no cast warning on NaN or 1e30
+        ok = np.isfinite(a) & (np.round(a) == a) & (np.abs(a) < 2.0**62)
+        if not ok.all():
+            k = np.unravel_index(int(np.flatnonzero(~ok.reshape(-1))[0]), a.shape)
+            where = f"{'edge' if a.ndim == 2 else 'entry'} {int(k[0])}" + (f", end {int(k[1]) + 1}" if a.ndim == 2 else "")
+            raise MeshError(f"{what} sharpness id {float(a[k])!r} ({where}) is not a whole number (a vertex id)")
         a = a.astype(np.int64)
     if a.dtype.kind not in "iu":
         raise MeshError(f"{what} sharpness ids must be integers, got dtype {a.dtype}")

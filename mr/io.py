@@ -516,12 +516,12 @@ def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray, floa
     line_len : (m,) int
         Number of words from each face's first word to the end of its line.
     floats : bool
-        The indices are declared as floats (a PLY list of float): parse them as numbers and
-        accept whole numbers only (``2.0``, not ``2.5``).
+        The indices are declared as floats (a PLY list of float): parse them as numbers (the
+        Mesh they make accepts whole numbers only, ``2.0`` but not ``2.5``, naming the face).
 
     Returns
     -------
-    idx : (c,) int64
+    idx : (c,) int64 (float64 if ``floats``)
         Corner indices, face by face.
     offsets : (m + 1,) int64
     pos : (c,) int64
@@ -543,11 +543,7 @@ def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray, floa
     np.cumsum(sizes, out=offsets[1:])
     pos = np.repeat(starts + 1 - offsets[:-1], sizes) + np.arange(offsets[-1])
     if floats:
-        idx, bad = _whole(_floats(words, pos, "corner"))
-        if bad >= 0:
-            f = int(np.searchsorted(offsets, bad, side="right") - 1)
-            raise MeshFileError(f"face {f}: vertex index {words.text(pos[bad])[:40]!r} is not a whole number")
-        return idx, offsets, pos
+        return _floats(words, pos, "corner"), offsets, pos
     return _ints(words, pos, "corner"), offsets, pos
 
 
@@ -744,18 +740,6 @@ def _read_ply(raw: bytes):
     return _ply_arrays(tables)
 
 
-def _whole(values: np.ndarray):
-    """``values`` (ids, maybe stored as floats) as int64, and the position of the first that is
-    not a whole number in int64 range (-1 if none). A plain cast would truncate 2.9 to 2 and
-    warn on NaN or 1e30; the comparisons below raise no warning on NaN or inf."""
-    if values.dtype.kind in "iu":  # (PLY has no 64-bit integers: every value fits)
-        return values.astype(np.int64, copy=False), -1
-    ok = np.isfinite(values) & (np.floor(values) == values) & (np.abs(values) < 2.0**63)
-    if not np.all(ok):
-        return None, int(np.flatnonzero(~ok)[0])
-    return values.astype(np.int64), -1
-
-
 def _ply_arrays(tables: dict):
     """Mesh arrays from the decoded PLY elements: ``tables[element][property]`` is an array
     (scalar property) or ``(values, offsets)`` (list)."""
@@ -764,22 +748,14 @@ def _ply_arrays(tables: dict):
     creases = {}
     if "crease" in v:
         creases["vertex"] = v["crease"].astype(np.float64)
+    # (ids stored as floats go on as they are: the Mesh and its creases accept whole numbers
+    # only and name the face or edge, where a cast here would truncate 2.9 to 2)
     idx, offsets = np.zeros(0, np.int64), np.zeros(1, np.int64)
     if tables.get("face"):
-        ((values, offsets),) = tables["face"].values()
-        idx, bad = _whole(values)
-        if bad >= 0:
-            f = int(np.searchsorted(offsets, bad, side="right") - 1)
-            raise MeshFileError(f"face {f}: vertex index {values[bad]!s} is not a whole number")
+        ((idx, offsets),) = tables["face"].values()
     if tables.get("edge"):
         e = tables["edge"]
-        ends = []
-        for c in ("vertex1", "vertex2"):
-            ids, bad = _whole(e[c])
-            if bad >= 0:
-                raise MeshFileError(f"edge {bad}: {c} {e[c][bad]!s} is not a whole number (a vertex id)")
-            ends.append(ids)
-        creases["edge"] = (np.stack(ends, 1), e["crease"].astype(np.float64))
+        creases["edge"] = (np.stack([e["vertex1"], e["vertex2"]], 1), e["crease"].astype(np.float64))
     return verts, idx, offsets, _crease_spec(creases)
 
 

@@ -466,6 +466,7 @@ CASES = [
     C("decompose-edge-sharpness-not-a-pair", call(lambda: mr.decompose(mr.catmull_clark(CUBE, 2), 2, edge_sharpness=3.0)), ParameterError, r"edge_sharpness must be a pair"),
     C("creases-from-blender-string", call(lambda: mr.creases.from_blender("a")), MeshError, r"Blender crease values \(in \[0, 1\]\) must be numbers, got 'a'"),
     C("creases-sharpness-as-strings", call(lambda: CUBE.with_sharpness(edge_sharpness=([[0, 1]], ["1"]))), MeshError, r"edge_sharpness values must be numbers"),
+    C("creases-edge-id-huge-float", call(lambda: CUBE.with_sharpness(edge_sharpness=(np.array([[0.0, 1e30]]), 1.0))), MeshError, r"edge sharpness id 1e\+30 \(edge 0, end 2\) is not a whole number"),
     C("creases-to-blender-nan", call(lambda: mr.creases.to_blender(np.nan)), MeshError, r"sharpness must not be NaN"),
     C("creases-decrement-nan", call(lambda: mr.creases.decrement([1.0, np.nan])), MeshError, r"sharpness must not be NaN"),
     C("creases-vertex-rules-boundary", call(lambda: mr.creases.vertex_rules(CUBE, "x")), ParameterError, r"boundary must be one of"),

@@ -460,9 +460,9 @@ def test_binary_ply_float_face_count_must_be_whole(tmp_path, count, match):
     assert m.face_list() == [[0, 1, 2, 3]]
 
 
-@pytest.mark.parametrize("bad,match", [(2.9, r"face 0: vertex index 2\.9 is not a whole number"),
-                                       (float("nan"), r"face 0: vertex index nan is not a whole number"),
-                                       (1e30, r"face 0: vertex index 1(\.0*)?e\+30 is not a whole number")])
+@pytest.mark.parametrize("bad,match", [(2.9, r"face 0 has a non-integer vertex index 2\.9"),
+                                       (float("nan"), r"face 0 has a non-integer vertex index nan"),
+                                       (1e30, r"face 0 refers to vertex 1(\.0*\d*)?e\+30, which is out of range")])
 def test_binary_ply_float_vertex_indices_must_be_whole(tmp_path, bad, match):
     """Regression: float indices were truncated (2.9 -> 2) and NaN leaked a cast RuntimeWarning."""
     head = _ply("binary_little_endian", XYZ, "property list uchar float vertex_indices\n")
@@ -471,7 +471,7 @@ def test_binary_ply_float_vertex_indices_must_be_whole(tmp_path, bad, match):
     # the ASCII reader applies the same rule to a float index list
     ascii_head = _ply("ascii", XYZ, "property list uchar float vertex_indices\n")
     square = "".join(f"{x} {y} {z}\n" for x, y, z in SQUARE)
-    _fails(tmp_path, ascii_head + (square + "3 0 1 2.9\n").encode(), r"face 0: vertex index '2\.9' is not a whole number")
+    _fails(tmp_path, ascii_head + (square + "3 0 1 2.9\n").encode(), r"face 0 has a non-integer vertex index 2\.9")
     assert _read(tmp_path, ascii_head + (square + "3 0 1.0 2\n").encode()).face_list() == [[0, 1, 2]]
 
 
@@ -514,9 +514,9 @@ def test_ply_duplicate_property_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
-@pytest.mark.parametrize("a,b,match", [(0.7, 1.2, r"edge 0: vertex1 0\.7 is not a whole number"),
-                                       (0.0, float("nan"), r"edge 0: vertex2 nan is not a whole number"),
-                                       (1e30, 1.0, r"edge 0: vertex1 1(\.0*)?e\+30 is not a whole number")])
+@pytest.mark.parametrize("a,b,match", [(0.7, 1.2, r"edge sharpness id 0\.(7|6999\d*) \(edge 0, end 1\) is not a whole number"),
+                                       (0.0, float("nan"), r"edge sharpness id nan \(edge 0, end 2\) is not a whole number"),
+                                       (1e30, 1.0, r"edge sharpness id 1(\.0*\d*)?e\+30 \(edge 0, end 1\) is not a whole number")])
 def test_ply_crease_edge_ids_must_be_whole(tmp_path, fmt, a, b, match):
     """Regression: float edge ids were truncated (0.7, 1.2 -> edge (0, 1)); NaN and 1e30 leaked
     a cast RuntimeWarning."""
