@@ -98,11 +98,10 @@ def _moves(raw):
 def _check_output(path):
     """Refuse an output path that cannot be written before the build (its format and folder)."""
     from mr.errors import MeshFileError
-    from mr.io import FORMATS
+    from mr.io import mesh_format
 
     out = Path(path)
-    if out.suffix.lower() not in FORMATS:
-        raise MeshFileError(f"unsupported output format {out.suffix!r} for {out}; use one of {', '.join(FORMATS)}")
+    mesh_format(out)
     if not out.parent.is_dir():
         raise MeshFileError(f"cannot write {out}: the folder {out.parent} does not exist")
 

@@ -36,7 +36,7 @@ from ._core.files import atomic_path
 from .errors import MeshError, MeshFileError
 from .mesh import Mesh
 
-__all__ = ["read_mesh", "write_mesh", "FORMATS"]
+__all__ = ["read_mesh", "write_mesh", "mesh_format", "FORMATS"]
 
 FORMATS = (".obj", ".ply", ".off", ".vtk", ".vtp")
 
@@ -51,7 +51,19 @@ def _as_path(path) -> Path:
     return Path(path)
 
 
-def _suffix(path) -> str:
+def mesh_format(path) -> str:
+    """The format of a mesh file path, by its suffix (lower case, one of :data:`FORMATS`).
+
+    Raises
+    ------
+    MeshFileError
+        For any other suffix, naming the path and the formats.
+
+    Examples
+    --------
+    >>> mesh_format("scan.PLY")
+    '.ply'
+    """
     s = Path(path).suffix.lower()
     if s not in FORMATS:
         raise MeshFileError(f"unsupported mesh format {s!r} for {path}; use one of {', '.join(FORMATS)}")
@@ -85,7 +97,7 @@ def read_mesh(path) -> Mesh:
     (19200, 4)
     """
     path = _as_path(path)
-    suffix = _suffix(path)
+    suffix = mesh_format(path)
     creases = None
     if not path.exists():
         raise FileNotFoundError(f"no such mesh file: {path}")
@@ -158,7 +170,7 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
     if not isinstance(mesh, Mesh):
         raise MeshError(f"write_mesh needs an mr.Mesh, got {type(mesh).__name__}")
     path = _as_path(path)
-    suffix = _suffix(path)
+    suffix = mesh_format(path)
     if mesh.n_vertices == 0:
         # OBJ, VTK and VTP files without points read as "no vertices" (the readers cannot tell
         # them from truncated files), so no format writes one: every written file reads back

@@ -100,7 +100,7 @@ def test_cli_edit_refuses_bad_arguments_before_any_work(tmp_path, capsys):
     for argv, msg in [
         ([src, str(tmp_path / "o.ply"), "--move", "1", "a", "0", "0"], "--move needs an integer vertex id"),
         ([src, str(tmp_path / "o.ply"), "--move", "1", "nan", "0", "0"], "finite"),
-        ([src, str(tmp_path / "o.stl")], "unsupported output format '.stl'"),
+        ([src, str(tmp_path / "o.stl")], "unsupported mesh format '.stl'"),
         ([src, str(tmp_path / "no" / "o.ply")], "does not exist"),
     ]:
         capsys.readouterr()
