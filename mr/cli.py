@@ -130,9 +130,13 @@ def _view(args):
     from mr.editor import Editor
     from mr.viewer import view
 
-    if not args.screenshot:
-        from mr.viewer import check_display
+    from mr.viewer import check_display, check_screenshot_path, check_start
 
+    # everything that can be refused is, before the mesh is read and the editor built
+    check_start(args.level, args.brush, args.levels)
+    if args.screenshot:
+        check_screenshot_path(args.screenshot)
+    else:
         check_display()
     say = progress_printer()
     say(f"reading {args.input}")
@@ -245,7 +249,7 @@ def main(argv=None) -> int:
     v.add_argument("--level", type=int, default=0, help="level edited first (0: the smooth coarse mesh); default %(default)s")
     v.add_argument("--brush", type=int, default=1, help="brush radius in rings (1: a single vertex); default %(default)s")
     v.add_argument("--up", choices=("x", "y", "z"), help="the model's up axis (default: guessed, y unless it stands along z)")
-    v.add_argument("--screenshot", help="render off screen to this PNG instead of opening a window")
+    v.add_argument("--screenshot", help="render off screen to this image (.png, .jpg, .bmp, .tif) instead of opening a window")
     v.set_defaults(func=_view)
     a = sub.add_parser("analysis", help="print the subdivision-scheme tables of docs/analysis.md (Appendix A)")
     a.set_defaults(func=_analysis)

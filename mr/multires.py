@@ -20,6 +20,7 @@ from ._core.validation import check_choice, check_int, real_array
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError, TopologyError
 from .mesh import Mesh
 from .reverse import DETAIL_FRAMES, REVERSE_METHODS, Details, Unsubdivision, fine_details, reverse_positions, unsubdivide
+from .reverse.connectivity import sharpness_vertex_points
 
 __all__ = ["Multires", "decompose", "reverse_levels"]
 
@@ -249,18 +250,19 @@ def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 
     _warn_amplification(method, amplification)
 
 
-def _unsubdivide_level(cur, n, want, levels, boundary, prefer):
+def _unsubdivide_level(cur, n, want, levels, boundary, prefer, vertex_points=None):
     """The unsubdivision of ``cur``, the fine mesh of level ``n`` (0 = the input); None where
-    ``levels="max"`` stops."""
+    ``levels="max"`` stops. ``vertex_points``: fine vertices that must be vertex points (the
+    ones given creases name)."""
     if want is None and (cur.n_faces == 0 or np.any(cur.face_sizes != 4)):
         return None
     try:
-        us = unsubdivide(cur, prefer=prefer, boundary=boundary)
+        us = unsubdivide(cur, prefer=prefer, boundary=boundary, vertex_points=vertex_points)
     except TopologyError as exc:
         if want is None and n:
             return None
         raise TopologyError(f"level {n + 1} of {levels}: {exc}") from None
-    if prefer == "auto" and (want is None or n + 1 < want):
+    if prefer == "auto" and vertex_points is None and (want is None or n + 1 < want):
         us = _deepest(cur, us, boundary)
     return us
 
@@ -308,14 +310,21 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
     for given, what in ((edge_s, "edge_sharpness"), (vertex_s, "vertex_sharpness")):
         if given is not None and not (isinstance(given, (tuple, list)) and len(given) == 2):
             raise ParameterError(f"{what} must be a pair (ids, sharpness values), got {given!r:.60}")
-    # 1. topology of every level (finest first); positions of the vertex points only
+    # 1. topology of every level (finest first); positions of the vertex points only. The
+    # vertices the creases name must be vertex points at every level (the base's own vertices),
+    # which fixes each level's labeling where several fit.
     unsubs: list[Unsubdivision] = []
     cur = mesh
     to_top = np.arange(mesh.n_vertices)
+    named = sharpness_vertex_points(mesh.n_vertices, edge_s, vertex_s)
     for j in range(levels):
-        us = _unsubdivide_level(cur, j, levels, levels, boundary, prefer)
+        us = _unsubdivide_level(cur, j, levels, levels, boundary, prefer, named)
         unsubs.append(us)
         to_top = to_top[us.vertex_of]
+        if named is not None:  # (vertex points by construction: their coarse ids)
+            at = np.full(us.n_fine, -1, np.int64)
+            at[us.vertex_of] = np.arange(us.n_coarse)
+            named = at[named]
         cur = us.coarse
     # 2. the coarsest sharpness: read, then the caller's (input ids -> coarsest ids)
     base = unsubs[-1].coarse

@@ -85,6 +85,53 @@ KEYS = (
 )
 
 
+SCREENSHOT_FORMATS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+"""The image formats a screenshot can be written in (pyvista's, by the file's suffix)."""
+
+
+def check_screenshot_path(path) -> Path:
+    """``path`` as a Path if a screenshot can be written there (its suffix and its folder),
+    checked before anything is built or rendered.
+
+    Raises
+    ------
+    MeshFileError
+        Naming the path and what is wrong with it.
+
+    Examples
+    --------
+    >>> check_screenshot_path("shot.png").name
+    'shot.png'
+    >>> check_screenshot_path("shot.txt")
+    Traceback (most recent call last):
+    ...
+    mr.errors.MeshFileError: cannot write a screenshot to shot.txt: the suffix must be one of .png .jpg .jpeg .bmp .tif .tiff
+    """
+    from .errors import MeshFileError
+
+    out = Path(path)
+    if out.suffix.lower() not in SCREENSHOT_FORMATS:
+        raise MeshFileError(f"cannot write a screenshot to {out}: the suffix must be one of {' '.join(SCREENSHOT_FORMATS)}")
+    if not out.parent.is_dir():
+        raise MeshFileError(f"cannot write a screenshot to {out}: the folder {out.parent} does not exist")
+    return out
+
+
+def check_start(level, brush, levels: int) -> tuple[int, int]:
+    """The viewer's first edited ``level`` (0 … ``levels``) and ``brush`` radius (rings, ≥ 1),
+    checked (before an editor is built from a mesh, and by ``mr view`` before it reads one).
+
+    Examples
+    --------
+    >>> check_start(1, 2, levels=2)
+    (1, 2)
+    """
+    from ._core.validation import check_int
+
+    return (check_int(level, "level", 0, levels),
+            check_int(brush, "brush radius (rings, 1 = the picked vertex alone)", 1))
+
+
 def check_display() -> None:
     """Raise :class:`~mr.MeshError` if there is no display to open a window on (Linux without
     ``DISPLAY`` or ``WAYLAND_DISPLAY``), instead of VTK's warnings and a window that never opens.
@@ -208,17 +255,15 @@ class Viewer:
 
         from .mesh import Mesh
 
-        if isinstance(editor, Mesh):
+        given_mesh = isinstance(editor, Mesh)
+        if not given_mesh and not all(hasattr(editor, a) for a in ("level_vertices", "level_mesh", "move_region")):
+            raise MeshError(f"Viewer needs an mr.Editor (or a Mesh to build one from), got {type(editor).__name__}")
+        level, brush = check_start(level, brush, levels if given_mesh else editor.levels)  # (before a build)
+        if given_mesh:
             from .cli import progress_printer
             from .editor import Editor
 
             editor = Editor(editor, levels=levels, progress=progress_printer())
-        if not all(hasattr(editor, a) for a in ("level_vertices", "level_mesh", "move_region")):
-            raise MeshError(f"Viewer needs an mr.Editor (or a Mesh to build one from), got {type(editor).__name__}")
-        from ._core.validation import check_int
-
-        level = check_int(level, "level", 0, editor.levels)
-        brush = check_int(brush, "brush radius (rings, 1 = the picked vertex alone)", 1)
         self.editor = editor
         self.picked: int | None = None
         self.highlight = True
@@ -852,6 +897,7 @@ class Viewer:
         3
         >>> v.plotter.close()
         """
+        path = check_screenshot_path(path)
         self.plotter.render()
         return self.plotter.screenshot(str(path), return_img=True)
 

@@ -320,7 +320,7 @@ def test_decayed_crease_needs_the_caller():
     coarse, det = mr.reverse_catmull_clark(fine, unsubdivision=us)
     assert np.abs(coarse.vertices - base.vertices).max() <= 1e-12 and det.norm() <= 1e-12
     assert np.array_equal(coarse.edge_sharpness, base.edge_sharpness)
-    with pytest.raises(mr.MeshError, match="not a vertex point"):
+    with pytest.raises(mr.MeshError, match="cannot be a vertex point together"):
         mr.unsubdivide(fine, edge_sharpness=([[0, fine.n_vertices - 1]], 1.0))
     # decompose passes it to the coarsest level
     fine2 = mr.catmull_clark(base, 2)
@@ -397,3 +397,25 @@ def test_tag_sharp_edges():
     assert np.all(half.edge_sharpness == 2.0)
     with pytest.raises(mr.ParameterError):
         creases.tag_sharp_edges(shapes.cube(), angle=-1)
+
+
+@pytest.mark.parametrize("levels", [1, 2])
+@pytest.mark.parametrize("s", [1.0, 1.5, 2.0])
+def test_given_sharpness_fixes_the_labeling(levels, s):
+    # A torus has several fitting labelings; without its faded creases the smallest-details
+    # choice is another one, in which the base's own ids are not vertex points. The given
+    # sharpness names vertex points, so only labelings that make them so are considered.
+    t = noisy(shapes.torus(8, 6), 13)
+    line = t.edges[:10]
+    fine = mr.catmull_clark(t.with_sharpness(edge_sharpness=(line, s)), levels)
+    mres = mr.decompose(fine, levels, edge_sharpness=(line, [s] * len(line)))
+    assert np.abs(mres.coarse.vertices - t.vertices).max() <= 1e-12 * t.bbox_diagonal
+    np.testing.assert_array_equal(mres.coarse.face_indices, t.face_indices)
+    assert max(d.norm() for d in mres.details) <= 1e-12 * t.bbox_diagonal
+    if levels == 1:
+        us = mr.unsubdivide(fine, edge_sharpness=(line, s))
+        assert us.labeling.tolist() == ["primal"]
+        # ids that no labeling makes vertex points together (a vertex and an edge point) are
+        # named as the sharpness' fault
+        with pytest.raises(mr.TopologyError, match="edge_sharpness/vertex_sharpness: fine vertex"):
+            mr.unsubdivide(fine, vertex_sharpness=([0, t.n_vertices], [1.0, 1.0]))

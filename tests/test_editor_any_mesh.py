@@ -112,3 +112,60 @@ def test_cli_edit_refuses_bad_arguments_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "has 2 level(s)" in err and "--levels 2" in err and "--subdivide" in err
     assert not (tmp_path / "o.ply").exists()
+
+
+@pytest.mark.parametrize("levels", [1, 2])
+def test_a_base_with_faded_creases_is_the_coarsest_level_exactly(levels, tmp_path):
+    # semi-sharp creases of sharpness <= levels have faded to 0 at the fine level: the editor
+    # reverses with the base's own sharpness, so the coarsest level is the base, creases and all
+    t = mr.shapes.torus(8, 6)
+    torus = t.with_sharpness(edge_sharpness=(t.edges[:10], 1.0), vertex_sharpness=([0, 5], [1.5, 2.0]))
+    cube = mr.shapes.cube().with_sharpness(edge_sharpness=np.full(12, 1.0))
+    for base in (torus, cube):
+        ed = Editor(base, levels=levels, prepare="subdivide")
+        np.testing.assert_array_equal(ed.coarse.face_indices, base.face_indices)
+        assert np.abs(ed.coarse.vertices - base.vertices).max() <= 1e-12 * base.bbox_diagonal
+        np.testing.assert_array_equal(ed.coarse.edge_sharpness, base.edge_sharpness)
+        np.testing.assert_array_equal(ed.coarse.vertex_sharpness, base.vertex_sharpness)
+    # with omega = 0 a level-0 edit is an edit of the base itself: Catmull–Clark of the edited base
+    g = mr.shapes.grid(5, 4)
+    g = g.with_sharpness(edge_sharpness=(g.edges[:6], 1.0))
+    ed = Editor(g, levels=levels, prepare="subdivide", omega=0.0)
+    ed.move([12], [0.0, 0.0, 0.5])
+    V = g.vertices.copy()
+    V[12] += [0.0, 0.0, 0.5]
+    assert np.abs(ed.fine.vertices - mr.catmull_clark(g.with_vertices(V), levels).vertices).max() <= 1e-12
+    # a saved session rebuilds with the same creases
+    ed.save(tmp_path / "s.npz")
+    again = Editor.load(tmp_path / "s.npz")
+    assert again.params == ed.params and "edge_sharpness" in ed.params
+    np.testing.assert_array_equal(again.fine.vertices, ed.fine.vertices)
+
+
+def test_the_corner_boundary_rule_reaches_the_editor(tmp_path):
+    g = mr.shapes.grid(5, 4)
+    r = mr.semi_regular(g, levels=2, method="subdivide", boundary="corner")
+    for ed in (Editor(r.fine, levels=2, boundary="corner"),
+               Editor(g, levels=2, prepare="subdivide", boundary="corner")):
+        assert ed.params["boundary"] == "corner"
+        assert np.abs(ed.coarse.vertices - g.vertices).max() <= 1e-12
+        ed.move([7], [0.0, 0.0, 0.3])
+        assert np.abs(ed.full_recompute().vertices - ed.fine.vertices).max() <= 1e-14 * ed.fine.bbox_diagonal
+    ed.save(tmp_path / "c.npz")
+    np.testing.assert_array_equal(Editor.load(tmp_path / "c.npz").fine.vertices, ed.fine.vertices)
+    with pytest.raises(mr.ParameterError, match="boundary"):
+        Editor(r.fine, levels=2, boundary="sharp")
+
+
+def test_subdivide_tags_feature_edges_as_creases():
+    cube = mr.shapes.cube()
+    r = mr.semi_regular(cube, levels=1, method="subdivide", feature_angle=45)
+    assert len(r.base_features) == 12 and r.base.has_creases and "tagged" in r.report
+    np.testing.assert_array_equal(
+        r.fine.vertices, mr.catmull_clark(cube.with_sharpness(edge_sharpness=np.full(12, creases.INFINITE)), 1).vertices)
+    # the input's own sharpness is kept beside the tags
+    own = cube.with_sharpness(edge_sharpness=([[0, 1]], 2.0), vertex_sharpness=([0], [3.0]))
+    r = mr.semi_regular(own, levels=1, method="subdivide", feature_angle=100)  # (no 90° edge is above 100°)
+    assert len(r.base_features) == 0
+    np.testing.assert_array_equal(r.base.edge_sharpness, own.edge_sharpness)
+    np.testing.assert_array_equal(r.base.vertex_sharpness, own.vertex_sharpness)

@@ -2,6 +2,8 @@
 interaction events, keys): live drag, coalescing, level and brush keys, in-place updates of only
 the changed VTK rows, undo/redo, the upright camera, errors shown instead of raised."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -403,3 +405,24 @@ def test_no_display_is_a_clear_error(monkeypatch):
     from mr.cli import main
 
     assert main(["view", str(mr.datasets.data_path("bunny_base.ply"))]) == 2
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--screenshot", "shot.txt"], "suffix must be one of .png"),
+    (["--screenshot", "noext"], "suffix must be one of .png"),
+    (["--screenshot", "/no/such/folder/x.png"], "folder /no/such/folder does not exist"),
+    (["--level", "5", "--screenshot", "a.png"], r"level must be an integer in 0\.\.2, got 5"),
+    (["--brush", "0", "--screenshot", "a.png"], "brush radius"),
+])
+def test_cli_view_refuses_bad_options_before_reading_the_mesh(tmp_path, capsys, args, match):
+    from mr.cli import main
+
+    missing = tmp_path / "not_there.ply"  # never read: the options are refused first
+    assert main(["view", str(missing), "--levels", "2"] + args) == 2
+    err = capsys.readouterr().err
+    assert re.search(match, err) and "not_there" not in err
+
+
+def test_screenshot_refuses_a_format_it_cannot_write(viewer, tmp_path):
+    with pytest.raises(mr.MeshFileError, match="suffix"):
+        viewer.screenshot(tmp_path / "v.txt")

@@ -35,6 +35,7 @@ from ..fairing import LocalFairing
 from ..geometry import VertexNormals
 from ..mesh import Mesh
 from ..multires import reverse_levels
+from ..subdivision import BOUNDARY_RULES
 from .pyramid import CatmullClarkReach, Level, SparseRows
 
 __all__ = ["Editor", "EditResult"]
@@ -50,6 +51,21 @@ def _level_tables(fine: Mesh, local: bool):
     normals = VertexNormals(fine) if local else None
     fine.first_neighbour  # (cached with the mesh, where Level reads it)
     return normals, fine.bbox_diagonal
+
+
+def _own_sharpness(base: Mesh):
+    """A mesh's own creases as ``(edge_sharpness, vertex_sharpness)`` pairs of its vertex ids
+    (None where it has none): for the reverse of its Catmull–Clark subdivision, whose vertex
+    points carry the base's ids."""
+    es = vs = None
+    if base.has_creases:
+        sharp = np.flatnonzero(base.edge_sharpness > 0)
+        if sharp.size:
+            es = (base.edges[sharp], base.edge_sharpness[sharp])
+        corner = np.flatnonzero(base.vertex_sharpness > 0)
+        if corner.size:
+            vs = (corner, base.vertex_sharpness[corner])
+    return es, vs
 
 
 class _PendingLevel:
@@ -175,6 +191,17 @@ class Editor:
         :attr:`preparation` and reported through ``progress``.
     target_faces : int, optional, keyword-only
         Base faces of a remesh (:func:`mr.semi_regular`'s default otherwise).
+    boundary : {"edge", "corner"}, keyword-only
+        Catmull–Clark boundary rule of the fine mesh (:func:`mr.catmull_clark`); with a
+        ``prepare`` other than ``"keep"``, the preparation's.
+    edge_sharpness, vertex_sharpness : pair, optional, keyword-only
+        Crease sharpness of the coarsest mesh that the fine mesh cannot show (a semi-sharp
+        crease of sharpness ``s <= levels`` has faded to 0 there; docs/design.md §8), as in
+        :func:`mr.decompose`: ``(ids, values)`` with fine vertex ids of the coarsest vertices
+        (for a mesh made by :func:`mr.catmull_clark`, the base's own ids). With
+        ``prepare="subdivide"`` (or ``"auto"`` subdividing) the input's own sharpness is
+        used when these are not given, so the coarsest level is exactly the input, creases
+        included.
 
     Attributes
     ----------
@@ -185,7 +212,9 @@ class Editor:
     fairing : LocalFairing
         S and S⁻¹ on the coarse topology.
     params : dict
-        ``levels``, ``omega``, ``iterations``, ``details``, ``method`` (``levels`` as a number).
+        ``levels``, ``omega``, ``iterations``, ``details``, ``method`` (``levels`` as a
+        number), ``boundary``, and the given ``edge_sharpness``/``vertex_sharpness`` (as
+        lists) if any: what a saved session rebuilds the editor with.
     last_edit : EditResult or None
         What the last edit, undo or redo changed; None before the first one.
 
@@ -206,10 +235,12 @@ class Editor:
 
     def __init__(self, fine_mesh: Mesh, levels=1, omega: float = 0.5, iterations: int = 1,
                  details: str = "local", method: str = "exact", coloring=None, *, progress=None,
-                 prepare: str = "keep", target_faces: int | None = None):
+                 prepare: str = "keep", target_faces: int | None = None, boundary: str = "edge",
+                 edge_sharpness=None, vertex_sharpness=None):
         check_mesh(fine_mesh, "fine_mesh")
         prepare = check_choice(prepare, "prepare", PREPARE)
         details = check_choice(details, "details", DETAILS)
+        boundary = check_choice(boundary, "boundary", BOUNDARY_RULES)
         # validate before anything is built; reverse_levels checks levels and method
         omega = check_real(omega, "omega", low=0.0, high=1.0, high_open=True, why="the mesh ω of Eq. 17")
         iterations = check_int(iterations, "iterations")
@@ -218,7 +249,10 @@ class Editor:
         say = progress or (lambda message: None)
         self.preparation = None
         if prepare != "keep":
-            fine_mesh, levels = self._prepare(fine_mesh, levels, prepare, target_faces, say)
+            fine_mesh, levels = self._prepare(fine_mesh, levels, prepare, target_faces, boundary, say)
+            boundary = self.preparation.boundary
+            if edge_sharpness is None and vertex_sharpness is None and self.preparation.method_used == "subdivide":
+                edge_sharpness, vertex_sharpness = _own_sharpness(self.preparation.base)
         self.input = fine_mesh
         # The pyramid is built in two passes. Finest first, each level is reversed and its
         # operators made, then its unsubdivision (the meshes and their topology caches) is
@@ -240,12 +274,17 @@ class Editor:
 
         built = []
         try:
-            for us, C in reverse_levels(fine_mesh, levels, method, on_topology=operators):
+            for us, C in reverse_levels(fine_mesh, levels, method, boundary=boundary, edge_sharpness=edge_sharpness,
+                                        vertex_sharpness=vertex_sharpness, on_topology=operators):
                 targets.append(C)
                 topology = us.coarse
                 us = None
             # levels="max" is stored as the number of levels found, so a saved session reloads the same
-            self.params = dict(levels=len(pending), omega=omega, iterations=iterations, details=details, method=method)
+            self.params = dict(levels=len(pending), omega=omega, iterations=iterations, details=details, method=method,
+                               boundary=boundary)
+            for key, given in (("edge_sharpness", edge_sharpness), ("vertex_sharpness", vertex_sharpness)):
+                if given is not None:  # (as JSON lists: a saved session rebuilds with them)
+                    self.params[key] = [np.asarray(part).tolist() for part in given]
             self._topology = topology.with_vertices(targets.pop())  # its positions are C̃ before any edit
             say(f"local fairing of the {self._topology.n_vertices:,}-vertex coarse mesh")
             self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
@@ -274,7 +313,7 @@ class Editor:
         self.last_edit: EditResult | None = None
         self._cache = {}
 
-    def _prepare(self, mesh, levels, prepare, target_faces, say):
+    def _prepare(self, mesh, levels, prepare, target_faces, boundary, say):
         """Any mesh in (issue 15): a mesh with subdivision connectivity as it is, else through
         :func:`mr.semi_regular` (``"auto"`` subdivides a quad-dominant base, remeshes a scan)."""
         from ..remesh import semi_regular
@@ -282,7 +321,7 @@ class Editor:
         n_levels = 1 if levels == "max" else check_int(levels, "levels", 1)
         kw = {} if target_faces is None else dict(target_faces=check_int(target_faces, "target_faces", 1))
         say(f"preparing {mesh} for editing ({prepare})")
-        self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, **kw)
+        self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, boundary=boundary, **kw)
         for line in str(self.preparation.report).splitlines():
             say(line)
         kept = self.preparation.levels

@@ -13,7 +13,7 @@ array              content
 ``sharp_edges``    (k, 2) int64, its creased edges (vertex pairs) ...
 ``edge_sharpness`` ... (k,) float64, their OpenSubdiv sharpness (docs/design.md §8)
 ``vertex_sharpness`` (n,) float64, vertex sharpness (0: none)
-``params``         JSON of :attr:`mr.Editor.params` (levels, omega, iterations, details, method)
+``params``         JSON of :attr:`mr.Editor.params` (levels, omega, iterations, details, method, boundary, given creases)
 ``coloring``       (n_coarse,) int64, the colour classes of the local fairing (Eq. 17)
 ``smooth``         (n_coarse, 3) float64, the edited smooth coarse positions C'
 ``n_history``      number of undo steps, stored as ``h{k}_level``, ``h{k}_ids``, ``h{k}_old``, ``h{k}_new``
@@ -50,7 +50,8 @@ from ..mesh import Mesh
 __all__ = ["FORMAT", "save_session", "load_session"]
 
 FORMAT = "mr-editor-session 4"
-_PARAMS = ("levels", "omega", "iterations", "details", "method")
+# (sessions written before boundary and the coarsest creases were parameters have none: the defaults)
+_PARAMS = ("levels", "omega", "iterations", "details", "method", "boundary", "edge_sharpness", "vertex_sharpness")
 _REQUIRED = {"format", "vertices", "face_indices", "face_offsets", "sharp_edges", "edge_sharpness",
              "vertex_sharpness", "params", "coloring", "smooth", "n_history", "n_future", "fine_sha256",
              "checksum"}

@@ -790,13 +790,22 @@ def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
         base, n = orient_coherently(src, what="the input mesh")
         repairs = (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
     t1 = time.perf_counter()
+    sharp = feature_edges(base, feature_angle) if feature_angle is not None else np.zeros(0, np.int64)
+    feats = base.edges[sharp]
+    if feats.size:
+        # the feature edges become infinitely sharp creases of the base, as on the remesh path
+        # (on top of the input's own sharpness, which is kept)
+        es = np.array(base.edge_sharpness)
+        es[sharp] = INFINITE
+        base = base.with_sharpness(edge_sharpness=es, vertex_sharpness=np.array(base.vertex_sharpness))
     fine = catmull_clark(base, levels, boundary)
-    feats = base.edges[feature_edges(base, feature_angle)] if feature_angle is not None else np.zeros((0, 2), np.int64)
     sizes = np.bincount(base.face_sizes)
     mix = ", ".join(f"{c} {'triangles' if k == 3 else 'quads' if k == 4 else f'{k}-gons'}"
                     for k, c in enumerate(sizes) if c)
     report = (f"subdivided: the input ({base.n_vertices} vertices; {mix}) is the base, "
               f"{levels} Catmull–Clark level(s) -> {fine.n_faces} quads (no projection)")
+    if feats.size:
+        report += f"; {len(feats)} edges sharper than {feature_angle:g}° tagged as infinitely sharp creases"
     if repairs:
         report += "; " + "; ".join(repairs)
     return SemiRegular(

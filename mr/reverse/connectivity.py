@@ -359,7 +359,9 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         infinite), and a fine smooth edge is taken as a smooth coarse edge — a coarse edge of
         sharpness in ``(0, 1]`` decayed to 0 and is recovered as 0, so the exact reverse then
         inverts the wrong (smooth) edge rule there and the details absorb the difference
-        (still lossless). Given pairs replace what was read. For a mesh made by
+        (still lossless). Given pairs replace what was read, and their ids fix the labeling
+        (as ``vertex_points`` would, unless it is given): only labelings that make them vertex
+        points are considered. For a mesh made by
         :func:`~mr.catmull_clark` the vertex points are the first fine vertices in the coarse
         order, so the coarse mesh's own pairs and ids work as they are.
     vertex_sharpness : ((k,) int, (k,) float), optional
@@ -395,8 +397,14 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
             f"face {f} has {int(sizes[f])} vertices; a Catmull–Clark mesh is all quads, so this "
             f"mesh has no subdivision connectivity (subdivide it once, or remesh it)"
         )
+    forced_by = "vertex_points"
+    if vertex_points is None and (edge_sharpness is not None or vertex_sharpness is not None):
+        # the given creases name vertex points: only labelings that make them vertex points fit
+        # (the smallest-details choice is made without the creases, and can pick another one)
+        vertex_points = sharpness_vertex_points(mesh.n_vertices, edge_sharpness, vertex_sharpness)
+        forced_by = "edge_sharpness/vertex_sharpness"
     try:
-        res = _unsubdivide(mesh, prefer, vertex_points, boundary)
+        res = _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by)
     except TopologyError:
         # Name the basic defect if there is one (checked only on failure: the fine mesh's edge
         # topology is not needed on the success path, where the quad-local checks imply both).
@@ -406,6 +414,27 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
     if edge_sharpness is not None or vertex_sharpness is not None:
         _override_sharpness(res, edge_sharpness, vertex_sharpness)
     return res
+
+
+def sharpness_vertex_points(n: int, edge_sharpness, vertex_sharpness):
+    """The fine vertex ids that given crease sharpness names (they must be vertex points), or
+    None if it names none.
+
+    Only well-formed ids in ``0 .. n - 1`` are taken: :func:`unsubdivide` reports malformed
+    sharpness once the labeling is known, naming what is wrong.
+
+    Examples
+    --------
+    >>> sharpness_vertex_points(10, ([[0, 1], [1, 2]], [1.0, 2.0]), None).tolist()
+    [0, 1, 1, 2]
+    """
+    ids = []
+    for given in (edge_sharpness, vertex_sharpness):
+        if isinstance(given, (tuple, list)) and len(given) == 2:
+            a = np.asarray(given[0])
+            if a.dtype.kind in "iu" and a.size and int(a.min()) >= 0 and int(a.max()) < n:
+                ids.append(a.reshape(-1).astype(np.int64))
+    return np.concatenate(ids) if ids else None
 
 
 def _override_sharpness(res, edge_sharpness, vertex_sharpness):
@@ -451,11 +480,11 @@ def _override_sharpness(res, edge_sharpness, vertex_sharpness):
     res._cache.clear()
 
 
-def _unsubdivide(mesh, prefer, vertex_points, boundary):
+def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points"):
     n, m = mesh.n_vertices, mesh.n_faces
     Q = mesh.face_indices.reshape(m, 4)
     lab = Labels(Q, n)
-    cands = lab.candidate_table(prefer, vertex_points)  # (ncomp, 4, 2) preference order
+    cands = lab.candidate_table(prefer, vertex_points, forced_by)  # (ncomp, 4, 2) preference order
     valid = lab.candidate_valid(cands)  # (ncomp, 4)
     if mesh.has_creases:
         valid = _sharpness_consistent(mesh, lab, cands, valid)

@@ -289,8 +289,9 @@ class Labels:
         self.d_of = np.full((self.ncomp, 2), -1, np.int64)  # [lo class, hi class]
         self.d_of[comp_of_d, (~self.is_lo_d).astype(np.int64)] = np.arange(k)
 
-    def candidate_table(self, prefer, vertex_points):
-        """(ncomp, 4, 2) candidates (x_is_lo, v_parity) in preference order.
+    def candidate_table(self, prefer, vertex_points, forced_by="vertex_points"):
+        """(ncomp, 4, 2) candidates (x_is_lo, v_parity) in preference order; ``forced_by``
+        names the argument the ``vertex_points`` came from (in errors).
 
         Examples
         --------
@@ -312,7 +313,7 @@ class Labels:
         self.forced = np.zeros(self.ncomp, bool)
         self.prefer = prefer
         if vertex_points is not None:
-            vp = np.unique(as_ids(vertex_points, self.n, "vertex_points (fine vertex ids)"))
+            vp = np.unique(as_ids(vertex_points, self.n, f"{forced_by} (fine vertex ids)"))
             if vp.size == 0:
                 vertex_points = None  # nothing forced
         if vertex_points is not None:
@@ -324,7 +325,7 @@ class Labels:
             if not np.all(agree):
                 v = int(vp[np.flatnonzero(~agree)[0]])
                 raise TopologyError(
-                    f"vertex_points: fine vertex {v} cannot be a vertex point together with "
+                    f"{forced_by}: fine vertex {v} cannot be a vertex point together with "
                     f"{int(vp[first][np.searchsorted(uc, self.vcomp[v])])} (same component, "
                     f"different classes)"
                 )
