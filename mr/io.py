@@ -790,7 +790,8 @@ def _read_ply_binary(raw: bytes, pos: int, elements, order: str) -> dict:
     for name, count, props in elements:
         wanted = _ply_wanted(name, count, props)
         if any(_is_list(t) for _, t in props):
-            table, pos = _binary_list_records(raw, pos, name, count, props, order, wanted)
+            table, pos = _binary_list_records(raw, pos, name, count, props, order, wanted,
+                                              next((c for e, c, _ in elements if e == "vertex"), None))
         else:  # fixed-size records: one structured view of the whole element
             dt = np.dtype([(p, order + t) for p, t in props])
             nbytes = dt.itemsize * count
@@ -818,7 +819,8 @@ def _list_count(value, ct: np.dtype, name: str, i: int, prop: str, least: int) -
     return k
 
 
-def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, order: str, wanted: set):
+def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, order: str, wanted: set,
+                         n_vertices=None):
     """Decode ``count`` binary records of element ``name`` that hold list properties, starting
     at byte ``pos``.
 
@@ -827,7 +829,9 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
     size), check the predicted count bytes of every list in one vectorized comparison each, and
     accept the records up to the first mismatch. That is one numpy step per run (one step for a
     quad mesh, also with per-face texture coordinates), and every step accepts at least the
-    current record, whose counts are exact whole numbers by construction.
+    current record, whose counts are exact whole numbers by construction. Where the runs are
+    short (a quad-dominant mesh with scattered triangles: a step per few faces),
+    :func:`_chase_records` finds the remaining records in about √count steps.
 
     Returns
     -------
@@ -842,12 +846,24 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
     layout = [(p, np.dtype(order + t[1]), np.dtype(order + t[2])) if _is_list(t) else (p, np.dtype(order + t), None)
               for p, t in props]
     runs = []  # (first byte, records, counts of the lists in order)
+    chased = None  # (starts, counts) of the records found by _chase_records, after the runs
     done = 0
+    longest = 0  # the longest record walked (the chase's bound on where a block's first record starts)
     # records checked per step: doubles while runs fill it, and after a shorter run starts
     # from twice that run's length, so a step costs about its run (faces of alternating sizes
     # check a few records per step, not thousands)
     window = 4096
     while done < count:  # one iteration per run of records with the same list counts
+        if chased is None and len(runs) >= CHASE_AFTER_RUNS and count - done >= CHASE_MIN_RECORDS \
+                and done < CHASE_RUN_LENGTH * len(runs):
+            # short runs (a quad-dominant mesh with scattered triangles): one step per run
+            # would be one Python step per few faces; the chase takes the rest in blocks
+            chased = _chase_records(data, pos, count - done, layout, index, max(2 * longest, 64), n_vertices)
+            if chased is not None:
+                pos = chased[2]
+                done = count
+                break
+            chased = ()  # (not chaseable: a record longer than the bound; walk on)
         ks, at, off = [], [], 0
         for p, t, it in layout:
             if it is None:
@@ -874,11 +890,14 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
             raise MeshFileError(f"{name} {done}: list counts could not be decoded")
         window = 2 * window if run == fit else 2 * run + 8
         runs.append((pos, run, ks))
+        longest = max(longest, rec)
         pos += run * rec
         done += run
     if not wanted:  # an element mr does not read: only its end was needed
         return {}, pos
     lists = [p for p, _, it in layout if it is not None]
+    if chased:
+        return _decode_records(data, *_with_runs(runs, layout, chased), layout, wanted, count), pos
     parts = {p: [] for p in wanted}
     record_types = {}  # one record dtype per distinct list counts (faces of alternating sizes reuse two)
     for start, run, ks in runs:
@@ -917,6 +936,222 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
         else:
             table[p] = values
     return table, pos
+
+
+# The chase (_chase_records) takes over from the run walk after this many runs, if they average
+# fewer than CHASE_RUN_LENGTH records and at least CHASE_MIN_RECORDS records are left (1M faces
+# with 1 % scattered triangles: 20k runs, 1.9 s walked).
+CHASE_AFTER_RUNS = 64
+CHASE_RUN_LENGTH = 512
+CHASE_MIN_RECORDS = 16384
+CHASE_BLOCK_SCALE = 1.0
+
+
+def _bytes_at(data: np.ndarray, at: np.ndarray, size: int) -> np.ndarray:
+    """(k, size) uint8: the ``size`` bytes from each offset ``at`` (k,), all inside ``data``;
+    one row copy each from a strided view of every window (not a gather byte by byte)."""
+    windows = np.lib.stride_tricks.as_strided(data, shape=(data.size - size + 1, size), strides=(1, 1),
+                                              writeable=False)
+    return windows[at]
+
+
+def _measure_records(data: np.ndarray, at: np.ndarray, layout, index, n_vertices=None):
+    """Byte lengths (k,) int64 and list counts (k, n_lists) int64 of records starting at the
+    byte offsets ``at`` (k,), and whether each can be a record: its counts lie in the file, are
+    whole numbers (float counts) and reach the minimum (3 for a face's vertex list, else 0),
+    and with ``n_vertices``, the first three vertex ids of a face are vertex ids."""
+    length = np.zeros(at.size, np.int64)
+    ok = np.ones(at.size, bool)
+    ks = []
+    for p, t, it in layout:
+        if it is None:
+            length += t.itemsize
+            continue
+        where = at + length
+        inside = where + t.itemsize <= data.size
+        ok &= inside
+        where = np.where(inside, where, 0)
+        cnt = _bytes_at(data, where, t.itemsize).view(t).reshape(-1)
+        if t.kind == "f":
+            whole = np.isfinite(cnt) & (cnt == np.floor(cnt)) & (np.abs(cnt) < 2.0**40)
+            ok &= whole
+            cnt = np.where(whole, cnt, 0)
+        k = cnt.astype(np.int64)
+        ok &= k >= (3 if p == index else 0)
+        if p == index and n_vertices is not None:
+            # (a chain read out of step with the records reads parts of two ids as one: not an id)
+            first = where + t.itemsize
+            ok &= first + 3 * it.itemsize <= data.size
+            ids = _bytes_at(data, np.where(ok, first, 0), 3 * it.itemsize).view(it)
+            ok &= ((ids >= 0) & (ids < n_vertices)).all(axis=1)
+        k = np.where(ok, k, 0)
+        ks.append(k)
+        length += t.itemsize + k * it.itemsize
+    ok &= at + length <= data.size  # (the whole record, its last properties too)
+    return length, np.stack(ks, axis=1), ok
+
+
+def _chase_records(data: np.ndarray, pos: int, count: int, layout, index, max_len: int, n_vertices=None):
+    """Start bytes and list counts of the ``count`` records from byte ``pos``, in a number of
+    numpy steps that grows with the square root of ``count`` (not with its runs).
+
+    The bytes from ``pos`` are cut into blocks. Pass 1 walks, in lockstep over all blocks at
+    once, a chain of records from every offset below ``max_len`` into every block (the first
+    record of a block starts within one record of its cut) to the block's end, dropping chains
+    that read something that is not a record; pass 2 links the blocks, the exit of each one's
+    chain from its true entry being the next one's entry, and walks the true chains again,
+    keeping their records. Every record is read by the same rules as the run walk, so the
+    results are the same.
+
+    Returns
+    -------
+    (starts (count,) int64, counts (count, n_lists) int64, end) or None
+        None if some record is longer than ``max_len`` or not readable (the run walk then
+        goes on from where it was, and names the record).
+    """
+    min_len = sum(t.itemsize for _, t, _ in layout) + 3 * next(
+        (it.itemsize for p, _, it in layout if p == index), 0)
+    # blocks of about √count records: as many lockstep steps as records in a block
+    block = max(4 * max_len, int(CHASE_BLOCK_SCALE * min_len * np.sqrt(count)))
+    nb = max(1, -(-(data.size - pos) // block))
+    cuts = pos + block * np.arange(nb + 1, dtype=np.int64)
+    # pass 1: every chain's exit (the first record start at or after the next cut) and records
+    chain = np.arange(nb * max_len, dtype=np.int64)  # (block, offset) as block * max_len + offset
+    cur = cuts[chain // max_len] + chain % max_len
+    live = cur < data.size
+    chain, cur = chain[live], cur[live]
+    exits = np.full(nb * max_len, -1, np.int64)
+    records = np.zeros(nb * max_len, np.int64)
+    # A chain that reaches where another one is, or where another one started, goes on as that
+    # one (the chains of a block fall in step with its true one within a few records): it is
+    # dropped, and its exit and records are the other's, plus the records it had walked more.
+    parent = np.arange(nb * max_len, dtype=np.int64)
+    extra = np.zeros(nb * max_len, np.int64)
+    while chain.size:
+        length, _, ok = _measure_records(data, cur, layout, index, n_vertices)
+        chain, cur = chain[ok], cur[ok] + length[ok]
+        records[chain] += 1
+        out = (cur >= cuts[chain // max_len + 1]) | (cur >= data.size)
+        exits[chain[out]] = cur[out]
+        chain, cur = chain[~out], cur[~out]
+        gone = np.zeros(chain.size, bool)
+        rel = cur - cuts[chain // max_len]
+        onto = np.flatnonzero(rel < max_len)  # onto the start of a chain of the same block
+        if onto.size:
+            met = chain[onto] - chain[onto] % max_len + rel[onto]
+            parent[chain[onto]], extra[chain[onto]] = met, records[chain[onto]]
+            gone[onto] = True
+        order = np.argsort(cur, kind="stable")
+        same = (cur[order][1:] == cur[order][:-1]) & ~gone[order][1:] & ~gone[order][:-1]
+        if same.any():  # onto another chain
+            head = np.maximum.accumulate(np.where(np.r_[True, ~same], np.arange(order.size), 0))
+            g, m = chain[order[1:][same]], chain[order[head[1:][same]]]
+            parent[g], extra[g] = m, records[g] - records[m]
+            gone[order[1:][same]] = True
+        chain, cur = chain[~gone], cur[~gone]
+    # settle every dropped chain from the chain it met (pointer jumping: those may have met others)
+    while True:
+        up = parent[parent]
+        if np.array_equal(up, parent):
+            break
+        extra += extra[parent]
+        parent = up
+    exits = exits[parent]
+    records = records[parent] + extra
+    # link the blocks from the true entry of the first
+    entries, takes, total, at = [], [], 0, pos
+    for b in range(nb):
+        o = at - int(cuts[b])
+        if not 0 <= o < max_len:
+            return None
+        c = b * max_len + o
+        n = min(int(records[c]), count - total)
+        entries.append(at)
+        takes.append(n)
+        total += n
+        if total == count:
+            break
+        if exits[c] < 0:
+            return None
+        at = int(exits[c])
+    if total < count:
+        return None
+    # pass 2: the true chains again, keeping their records (block-major, so in file order)
+    entries, takes = np.asarray(entries, np.int64), np.asarray(takes, np.int64)
+    steps = int(takes.max())
+    starts = np.empty((entries.size, steps), np.int64)
+    counts = np.empty((entries.size, steps, sum(it is not None for _, _, it in layout)), np.int64)
+    cur, act = entries.copy(), np.arange(entries.size)
+    for j in range(steps):
+        act = act[takes[act] > j]
+        length, ks, ok = _measure_records(data, cur[act], layout, index, n_vertices)
+        if not ok.all():
+            return None
+        starts[act, j] = cur[act]
+        counts[act, j] = ks
+        cur[act] += length
+    keep = np.arange(steps) < takes[:, None]
+    end = int(cur[entries.size - 1])
+    return starts[keep], counts[keep], end
+
+
+def _with_runs(runs, layout, chased):
+    """Start bytes and list counts of every record: the walked runs', then the chased ones."""
+    if not runs:
+        return chased[0], chased[1]
+    ks = np.array([k for _, _, k in runs], np.int64)
+    n = np.array([r for _, r, _ in runs], np.int64)
+    size = sum(t.itemsize for _, t, _ in layout) + ks @ np.array([it.itemsize for _, _, it in layout if it is not None])
+    first = np.repeat(np.array([s for s, _, _ in runs], np.int64), n)
+    within = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    starts = first + within * np.repeat(size, n)
+    return np.concatenate([starts, chased[0]]), np.concatenate([np.repeat(ks, n, axis=0), chased[1]])
+
+
+def _decode_records(data, starts, counts, layout, wanted, count):
+    """The wanted properties of records at byte offsets ``starts`` (count,) with list counts
+    ``counts`` (count, n_lists): one structured gather per distinct list counts (a few for any
+    mesh: faces of 3 and 4 corners make two), written into each record's place."""
+    lists = [p for p, _, it in layout if it is not None]
+    # (the counts of a record as one number: a 1-D unique, where rows sort several times slower)
+    key = counts[:, 0].copy()
+    for j in range(1, counts.shape[1]):
+        key = key * (int(counts[:, j].max()) + 1) + counts[:, j]
+    _, first, which = np.unique(key, return_index=True, return_inverse=True)
+    keys = counts[first]
+    sizes = {p: counts[:, j] for j, p in enumerate(lists)}
+    offsets = {p: np.concatenate([[0], np.cumsum(sizes[p])]) for p in lists}
+    table = {}
+    for p in wanted:
+        if p in lists:
+            it = next(it for q, _, it in layout if q == p)
+            table[p] = np.empty(int(offsets[p][-1]), np.int64 if it.kind in "iu" else it.newbyteorder("="))
+        else:
+            t = next(t for q, t, _ in layout if q == p)
+            table[p] = np.empty(count, t.newbyteorder("="))
+    for g, key in enumerate(keys):
+        rows = np.flatnonzero(which == g)
+        kk = dict(zip(lists, key.tolist()))
+        fields, off = [], 0
+        for p, t, it in layout:
+            if it is None:
+                if p in wanted:
+                    fields.append((p, t, off))
+                off += t.itemsize
+            else:
+                if p in wanted:
+                    fields.append((p, (it, (kk[p],)), off + t.itemsize))
+                off += t.itemsize + kk[p] * it.itemsize
+        names, formats, offs = zip(*fields)
+        dt = np.dtype({"names": list(names), "formats": list(formats), "offsets": list(offs), "itemsize": off})
+        arr = _bytes_at(data, starts[rows], off).view(dt).reshape(-1)
+        for p in wanted:
+            if p in lists:
+                k = kk[p]
+                table[p][(offsets[p][rows, None] + np.arange(k)).reshape(-1)] = arr[p].reshape(-1)
+            else:
+                table[p][rows] = arr[p]
+    return {p: (table[p], offsets[p]) if p in lists else table[p] for p in wanted}
 
 
 def _read_ply_ascii(body: bytes, elements) -> dict:

@@ -675,3 +675,50 @@ def test_a_number_with_an_underscore_is_not_a_number(tmp_path):
         mr.read_mesh(p)
     p.write_text("o part_1\nv 10 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     assert mr.read_mesh(p).vertices[0].tolist() == [10.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+@pytest.mark.parametrize("count_type", ["B", "f"])
+def test_binary_ply_faces_of_scattered_sizes_are_chased_exactly(tmp_path, monkeypatch, order, count_type):
+    """A quad-dominant mesh with scattered triangles and n-gons: after a few runs of equal sizes
+    the records are found block by block (io._chase_records) instead of one numpy step per run
+    (1M faces, 1 % triangles: 20k runs). Same result as the walk, with a per-face flag before
+    the list, a texture-coordinate list after it, a float count type and an edge element after
+    the faces; a damaged record deep in the chased part is named as the walk names it."""
+    from mr import io
+
+    rng = np.random.default_rng(7)
+    n, m = 499, 20_000  # (n prime: the faces below repeat no vertex)
+    sizes = np.where(rng.random(m) < 0.1, rng.integers(3, 7, m), 4)
+    step = rng.integers(1, 50, m)
+    faces = [[(s + j * d) % n for j in range(k)] for s, d, k in zip(rng.integers(0, n, m).tolist(), step.tolist(),
+                                                                    sizes.tolist())]
+    fmt = "binary_little_endian" if order == "<" else "binary_big_endian"
+    ctype = {"B": "uchar", "f": "float"}[count_type]
+    head = (f"ply\nformat {fmt} 1.0\nelement vertex {n}\n{XYZ}element face {m}\nproperty uchar flags\n"
+            f"property list {ctype} int vertex_indices\nproperty list uchar float texcoord\n"
+            f"element edge 1\nproperty int vertex1\nproperty int vertex2\nproperty double crease\nend_header\n").encode()
+    V = rng.random((n, 3)).astype(np.float32)
+    body = V.astype(order + "f4").tobytes()
+    body += b"".join(struct.pack(f"{order}B{count_type}{len(f)}iB{len(f)}f", 1, len(f), *f, len(f), *([0.5] * len(f)))
+                     for f in faces)
+    a, b = faces[0][:2]
+    body += struct.pack(f"{order}iid", a, b, 2.0)
+    calls = []
+    chase = io._chase_records
+    monkeypatch.setattr(io, "_chase_records", lambda *args: calls.append(1) or chase(*args))
+    m1 = _read(tmp_path, head + body)
+    assert calls, "the chase was not used"
+    assert m1.face_list() == faces and np.array_equal(m1.vertices, V.astype(np.float64))
+    assert m1.edge_sharpness.max() == 2.0
+    monkeypatch.setattr(io, "CHASE_AFTER_RUNS", 10**9)  # the walk alone
+    m2 = _read(tmp_path, head + body)
+    assert m2.face_list() == faces and np.array_equal(m2.edge_sharpness, m1.edge_sharpness)
+    # a vertex list cut to 2 corners in face 15000: the same error from both
+    at = len(head) + len(V.astype(order + "f4").tobytes()) + sum(
+        1 + 4 + 4 * len(f) + 1 + 4 * len(f) if count_type == "f" else 1 + 1 + 4 * len(f) + 1 + 4 * len(f)
+        for f in faces[:15_000])
+    bad = bytearray(head + body)
+    bad[at + 1:at + 1 + struct.calcsize(count_type)] = struct.pack(order + count_type, 2)
+    monkeypatch.setattr(io, "CHASE_AFTER_RUNS", 64)
+    _fails(tmp_path, bytes(bad), "face 15000 has 2 vertices")
