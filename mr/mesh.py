@@ -23,6 +23,8 @@ from __future__ import annotations
 
 from functools import cached_property
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
@@ -198,7 +200,8 @@ def bbox_diagonal(X: np.ndarray) -> float:
 
     for_blocks(X.shape[0], block)
     ext = np.array(extents)
-    d = float(np.sqrt(sum((float(h) - float(l)) ** 2 for l, h in zip(ext[:, 0].min(0), ext[:, 1].max(0)))))
+    # (math.hypot scales: no overflow or underflow of the squares, at 1e200 or at 1e-200)
+    d = math.hypot(*(float(h) - float(l) for l, h in zip(ext[:, 0].min(0), ext[:, 1].max(0))))
     return d if d > 0 else 1.0
 
 

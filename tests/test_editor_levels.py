@@ -269,6 +269,22 @@ def test_an_edit_at_the_coordinate_bound_overflows_nothing():
             ed.set([1], [0.0, 0.0, 1.01 * MAX_COORDINATE])
 
 
+def test_a_fine_mesh_beyond_the_coordinate_bound_is_refused_and_one_at_it_builds():
+    import warnings
+
+    from mr.editor.editor import MAX_COORDINATE
+
+    fine = mr.catmull_clark(mr.shapes.torus(6, 4), 2)
+    V = fine.vertices / np.abs(fine.vertices).max() * MAX_COORDINATE  # (a coordinate exactly at the bound)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ed = mr.Editor(fine.with_vertices(V), levels=2)
+    assert np.abs(ed.full_recompute().vertices - V).max() <= 1e-12 * MAX_COORDINATE
+    V[7] *= 1.5
+    with pytest.raises(mr.MeshError, match="vertex 7 is at .* beyond"):
+        mr.Editor(fine.with_vertices(V), levels=2)
+
+
 def test_a_session_whose_history_was_changed_is_refused(tmp_path):
     # the checksum catches a changed file; a crafted file with a fresh checksum must still
     # not let undo or redo put foreign rows in

@@ -374,7 +374,8 @@ def test_shipped_bunny_is_on_the_scan():
     assert fine.n_faces == 19_200
 
 
-@pytest.mark.parametrize("scale, offset", [(1.0, (5e5, 5e6, 100.0)), (1e-15, (0.0, 0.0, 0.0)), (1e-120, (0.0, 0.0, 0.0))])
+@pytest.mark.parametrize("scale, offset", [(1.0, (5e5, 5e6, 100.0)), (1e-15, (0.0, 0.0, 0.0)), (1e-120, (0.0, 0.0, 0.0)),
+                                          (1e-300, (0.0, 0.0, 0.0))])
 def test_a_scan_in_world_coordinates_or_at_extreme_size_remeshes_in_a_unit_frame(scale, offset):
     # Instant Meshes works in float32 (at a 5e6 offset a unit sphere has no digits left and its
     # field grew until the process was killed); pymeshlab's null-face test is absolute

@@ -30,7 +30,7 @@ from .._core.rows import put_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
-from ..errors import MeshFileError, ParameterError, TopologyError
+from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
 from ..fairing import LocalFairing
 from ..geometry import VertexNormals
 from ..mesh import Mesh
@@ -253,6 +253,12 @@ class Editor:
             boundary = self.preparation.boundary
             if edge_sharpness is None and vertex_sharpness is None and self.preparation.method_used == "subdivide":
                 edge_sharpness, vertex_sharpness = _own_sharpness(self.preparation.base)
+        V = fine_mesh.vertices
+        if V.size and max(-float(V.min()), float(V.max())) > MAX_COORDINATE:  # (two flat passes: ~3 ms at 1.2M)
+            k = int(np.flatnonzero(np.abs(V).max(axis=1) > MAX_COORDINATE)[0])
+            raise MeshError(f"fine_mesh vertex {k} is at {V[k].tolist()}, beyond ±{MAX_COORDINATE:g}, the largest "
+                            f"coordinate the editor handles (its frames square areas, whose squares would "
+                            f"overflow): scale the mesh down")
         self.input = fine_mesh
         # The pyramid is built in two passes. Finest first, each level is reversed and its
         # operators made, then its unsubdivision (the meshes and their topology caches) is

@@ -35,7 +35,7 @@ from .._core.validation import check_choice, check_flag, check_int, check_real
 from ..errors import MeshError, ParameterError
 from ..geometry import face_vector_areas
 from ..creases import INFINITE
-from ..mesh import Mesh
+from ..mesh import Mesh, bbox_diagonal
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
@@ -776,7 +776,7 @@ def _unit_frame(mesh: Mesh):
     origin are remeshed as they are (the same bits as ever).
     """
     lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
-    c, d = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+    c, d = 0.5 * lo + 0.5 * hi, bbox_diagonal(np.stack([lo, hi]))
     if d == 0.0 or (1e-4 <= d <= 1e6 and float(np.abs(c).max()) <= 100.0 * d):
         return None
     return c, d
