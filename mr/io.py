@@ -944,7 +944,7 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
 CHASE_AFTER_RUNS = 64
 CHASE_RUN_LENGTH = 512
 CHASE_MIN_RECORDS = 16384
-CHASE_BLOCK_SCALE = 1.0
+CHASE_BLOCK_SCALE = 0.2  # blocks of 0.2 √count records (1M faces: 0.87 s at 0.2, 0.88 at 0.5, 1.1 at 0.05)
 
 
 def _bytes_at(data: np.ndarray, at: np.ndarray, size: int) -> np.ndarray:
@@ -971,7 +971,8 @@ def _measure_records(data: np.ndarray, at: np.ndarray, layout, index, n_vertices
         inside = where + t.itemsize <= data.size
         ok &= inside
         where = np.where(inside, where, 0)
-        cnt = _bytes_at(data, where, t.itemsize).view(t).reshape(-1)
+        # (one-byte counts, PLY's usual uchar: a plain gather)
+        cnt = data.take(where).view(t) if t.itemsize == 1 else _bytes_at(data, where, t.itemsize).view(t).reshape(-1)
         if t.kind == "f":
             whole = np.isfinite(cnt) & (cnt == np.floor(cnt)) & (np.abs(cnt) < 2.0**40)
             ok &= whole
@@ -1076,7 +1077,8 @@ def _chase_records(data: np.ndarray, pos: int, count: int, layout, index, max_le
         at = int(exits[c])
     if total < count:
         return None
-    # pass 2: the true chains again, keeping their records (block-major, so in file order)
+    # pass 2: the true chains again, keeping their records (block-major, so in file order); pass 1
+    # read every one of them (each chain's, or the one it went on as), so no vertex ids again
     entries, takes = np.asarray(entries, np.int64), np.asarray(takes, np.int64)
     steps = int(takes.max())
     starts = np.empty((entries.size, steps), np.int64)
@@ -1084,7 +1086,7 @@ def _chase_records(data: np.ndarray, pos: int, count: int, layout, index, max_le
     cur, act = entries.copy(), np.arange(entries.size)
     for j in range(steps):
         act = act[takes[act] > j]
-        length, ks, ok = _measure_records(data, cur[act], layout, index, n_vertices)
+        length, ks, ok = _measure_records(data, cur[act], layout, index)
         if not ok.all():
             return None
         starts[act, j] = cur[act]
