@@ -403,3 +403,34 @@ def _pymeshlab_sphere():
     ms.create_sphere(subdiv=3)
     m = ms.current_mesh()
     return m.vertex_matrix(), m.face_matrix()
+
+
+def test_orientation_fix_with_faces_sharing_two_edges():
+    # two faces around a valence-2 vertex share two edges: one link between them, not a
+    # doubled weight (which read every flip there as a Möbius band)
+    from mr.remesh import orient_coherently
+
+    f = mr.datasets.load_data("bunny_semiregular")  # 46 valence-2 vertices
+    for i in (10, 500, 1100):
+        F = f.faces.copy()
+        F[i] = F[i][::-1]
+        fixed, n = orient_coherently(mr.Mesh(f.vertices, F))
+        assert n == 1 and np.array_equal(fixed.faces, f.faces)
+    # and "auto" keeps such a mesh's hierarchy, reversing the face back (reported)
+    r = mr.semi_regular(mr.Mesh(f.vertices, F), levels=2)
+    assert r.method_used == "keep" and r.levels == 2 and np.array_equal(r.fine.faces, f.faces)
+    assert "1 faces of the input reversed" in r.report
+
+
+def test_a_vertex_joining_many_fans_is_split_into_all_of_them():
+    from scipy.spatial.transform import Rotation
+
+    b = mr.datasets.load_scan("bunny", 2000)
+    V0 = b.vertices - b.vertices[0]
+    K = 6  # six copies of the bunny meeting at one vertex
+    V = np.vstack([V0 @ Rotation.from_euler("z", 360 / K * k, degrees=True).as_matrix().T for k in range(K)])
+    F = np.vstack([b.faces + k * len(V0) for k in range(K)])
+    F[np.isin(F, np.arange(K) * len(V0))] = 0
+    scan, repairs = mr.remesh.clean_scan(mr.Mesh(V, F))
+    assert scan.is_manifold and scan.n_components == K
+    assert any(f"+{K - 1} vertices in {K - 1} rounds" in r for r in repairs)

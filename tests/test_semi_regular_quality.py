@@ -168,13 +168,41 @@ def test_nonmanifold_fan_is_repaired(bone):
 
 def test_holes_and_two_components(bone):
     keep = np.ones(bone.n_faces, bool)
-    keep[[5, 900, 1800]] = False  # three holes
+    keep[[5, 900, 1800]] = False  # three one-triangle holes: too small for any base, closed
+    centre = bone.vertices[bone.faces[1200, 0]]
+    near = np.linalg.norm(bone.face_centroids() - centre, axis=1) < 0.08 * bone.bbox_diagonal
+    keep[near] = False  # and one hole a few base faces wide, kept
     holed = Mesh(bone.vertices, bone.faces[keep])
     two = Mesh(np.vstack([holed.vertices, holed.vertices + [holed.bbox_diagonal, 0, 0]]),
                np.vstack([holed.faces, holed.faces + holed.n_vertices]))
     r = mr.semi_regular(two, 4000, 1)
     check_hierarchy(r)
     assert r.fine.n_components == 2 and not r.fine.is_closed
+    from mr.remesh.pairing import topology_signature
+
+    assert topology_signature(r.fine)[2] == 2  # the wide hole of each copy
+    assert any("closed 6 hole(s)" in note for note in r.repairs)
+
+
+def test_small_holes_are_closed_and_decimation_that_changes_topology_is_refused():
+    # a scan riddled with one-triangle holes (a base of a few hundred faces cannot keep them):
+    # they are closed and the result has the scan's topology otherwise
+    from mr.remesh.pairing import topology_signature
+
+    s = mr.datasets.load_scan("bunny", 6000)
+    keep = np.random.default_rng(1).random(s.n_faces) > 0.02
+    r = mr.semi_regular(Mesh(s.vertices, s.faces[keep]), target_faces=4000)
+    check_hierarchy(r)
+    assert topology_signature(r.fine)[0] == topology_signature(r.scan)[0] == 1
+    assert any("hole(s) of the scan with rims shorter than" in note for note in r.repairs)
+    assert topology_signature(r.scan)[2] <= 3  # (of ~100 holes, the few wider ones stay)
+    # a thin closed box decimated below its thickness: the repaired decimation is another
+    # surface, so no base is made from it and the error says why, in the scan's terms
+    import pyvista as pv
+
+    box = Mesh.from_pyvista(pv.Box(bounds=(0, 1, 0, 1, 0, 0.05), level=30, quads=False).triangulate().clean())
+    with pytest.raises(TopologyError, match="cannot be decimated to .* without changing its topology"):
+        mr.semi_regular(box, target_faces=4000, remesher="pairing")
 
 
 def test_non_orientable_input_is_named():

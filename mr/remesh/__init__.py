@@ -32,14 +32,14 @@ from functools import cached_property
 import numpy as np
 
 from .._core.validation import check_choice, check_flag, check_int, check_real
-from ..errors import MeshError, ParameterError
+from ..errors import MeshError, ParameterError, TopologyError
 from ..geometry import face_vector_areas
 from ..creases import INFINITE
 from ..mesh import Mesh, bbox_diagonal
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
-from .clean import _as_scan, clean_scan, orient_coherently
+from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
 from .quality import fold_fraction, folded_faces, folds_off_scan_folds, irregular_fraction, two_sided_distance
 
@@ -200,6 +200,8 @@ class SemiRegular:
 
 
 MIN_BASE_FACES = 4
+# holes whose rims are shorter than this many base edges are closed before remeshing
+SMALL_HOLE_EDGES = 1.5
 """Fewest base faces a remesh may ask for (``target_faces / 4**levels``): fewer would round the
 base up, and the fine mesh with it to many times the quads asked for (500 quads at levels=12:
 even a 6-face base makes 6·4¹² ≈ 10⁸ fine quads; it ran for minutes)."""
@@ -589,6 +591,14 @@ def _decide(mesh: Mesh, levels: int, boundary: str):
     from ..reverse import unsubdivide
 
     sizes = mesh.face_sizes
+    repairs = ()
+    if sizes.size and np.all(sizes == 4) and mesh.is_manifold and not mesh.is_consistently_oriented:
+        # a few flipped faces do not take a mesh's subdivision connectivity away
+        try:
+            mesh, n = orient_coherently(mesh, what="the input mesh")
+            repairs = (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
+        except TopologyError:
+            pass  # (non-orientable: subdivide or remesh say so)
     if sizes.size and np.all(sizes == 4) and mesh.is_manifold and mesh.is_consistently_oriented:
         cur, k = mesh, 0
         while k < levels:
@@ -600,7 +610,7 @@ def _decide(mesh: Mesh, levels: int, boundary: str):
             if not (np.all(cur.face_sizes == 4)):
                 break
         if k:
-            return "keep", k, cur
+            return "keep", k, cur, mesh, repairs
     if sizes.size and np.mean(sizes != 3) >= 0.5:
         return ("subdivide",)
     return ("remesh",)
@@ -738,14 +748,15 @@ def semi_regular(
     src = _as_scan(mesh)
     decision = _decide(src, levels, boundary) if method == "auto" else (method,)
     if decision[0] == "keep":
-        _, k, coarse = decision
+        _, k, coarse, fine, repairs = decision
         n = src.n_faces
         return SemiRegular(
-            fine=src, base=coarse, levels=k, boundary=boundary, subdivided=src, scan=src,
-            distance=np.zeros(src.n_vertices), flipped=np.zeros(n, bool), decimated=False,
+            fine=fine, base=coarse, levels=k, boundary=boundary, subdivided=fine, scan=src,
+            distance=np.zeros(src.n_vertices), flipped=np.zeros(n, bool), decimated=False, repairs=repairs,
             timings=dict(detect=time.perf_counter() - t0), method_used="keep",
             report=(f"kept: the mesh ({src.n_vertices} vertices, {n} quads) already has {k} level(s) "
-                    f"of subdivision connectivity (base {coarse.n_faces} faces); nothing changed"))
+                    f"of subdivision connectivity (base {coarse.n_faces} faces); "
+                    + ("; ".join(repairs) if repairs else "nothing changed")))
     if decision[0] == "subdivide":
         return _subdivide(src, levels, boundary, feature_angle if explicit_angle else None, t0)
     refine = check_flag(refine, "refine")
@@ -837,6 +848,14 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
             pairing_mode, preserve_boundary, tolerance, t0, refine=True):
     scan_mesh, repairs = clean_scan(src, repair=repair)
     repairs = list(repairs)
+    # holes shorter than a base face's rim cannot stay holes in the base (its decimation tears
+    # at them): they are closed, and said so
+    area = float(np.linalg.norm(face_vector_areas(scan_mesh, scan_mesh.vertices), axis=1).sum())
+    base_edge = np.sqrt(area / max(1.0, target_faces / 4 ** levels))
+    scan_mesh, closed = fill_small_holes(scan_mesh, SMALL_HOLE_EDGES * base_edge)
+    if closed:
+        repairs.append(f"closed {closed} hole(s) of the scan with rims shorter than {SMALL_HOLE_EDGES:g} base edges "
+                       f"({SMALL_HOLE_EDGES * base_edge:.3g}): a base cannot keep them")
     t_clean = time.perf_counter() - t0
     if remesher == "auto":
         remesher = "instant" if instant.available() else "pairing"

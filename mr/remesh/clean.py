@@ -50,6 +50,10 @@ def _as_scan(scan) -> Mesh:
     return mesh
 
 
+# non-manifold repair rounds at most (each splits one more fan off every non-manifold vertex)
+MAX_REPAIR_ROUNDS = 64
+
+
 def _nonmanifold_counts(mesh: Mesh):
     ne = int(mesh.nonmanifold_edges.size)
     nv = 0 if ne else int(mesh.nonmanifold_vertices.size)
@@ -63,8 +67,8 @@ def clean_scan(scan, *, repair: bool = True):
     OBJ/PLY scans carry along texture seams), duplicate faces, zero-area faces and
     unreferenced vertices are removed. With ``repair=True`` non-manifold edges are repaired
     by removing faces (``meshing_repair_non_manifold_edges``) and non-manifold vertices by
-    splitting them (``meshing_repair_non_manifold_vertices``), repeated until clean (at most
-    3 rounds).
+    splitting them (``meshing_repair_non_manifold_vertices``, which splits off one fan a round),
+    repeated while the rounds make progress (a vertex joining k fans takes k − 1 rounds).
 
     Parameters
     ----------
@@ -99,6 +103,12 @@ def clean_scan(scan, *, repair: bool = True):
     mesh = _as_scan(scan)
     if not (mesh.is_uniform and mesh.face_sizes[0] == 3):
         mesh = mesh.triangulate()
+    # defects are named in the input's own vertices and faces (the cleaned copy renumbers
+    # them): a non-manifold edge or vertex when it may not be repaired, a non-orientable part
+    if not repair:
+        mesh.require_manifold("semi_regular (repair=False)")
+    if mesh.is_manifold and not mesh.is_consistently_oriented:
+        orient_coherently(mesh, what="the scan")  # (raises for a Möbius band; the fix is made below)
     repairs = []
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(mesh.vertices), face_matrix=mesh.faces.astype(np.int32)))
@@ -122,23 +132,31 @@ def clean_scan(scan, *, repair: bool = True):
     if m.face_number() == 0:
         raise MeshError("the scan has no faces left after removing duplicate and zero-area faces")
     out = Mesh(m.vertex_matrix(), m.face_matrix(), validate=False)
-    for _ in range(3):
+    last, edge_rounds, vertex_rounds = None, [], []
+    for _ in range(MAX_REPAIR_ROUNDS):
         ne, nv = _nonmanifold_counts(out)
-        if ne == 0 and nv == 0:
-            break
+        if (ne == 0 and nv == 0) or (last is not None and (ne, nv) >= last and counts() == last_counts):
+            break  # (clean, or a round that changed nothing)
+        last, last_counts = (ne, nv), counts()
         if not repair:
             out.require_manifold("semi_regular (repair=False)")
         before = counts()
         if ne:
             ms.meshing_repair_non_manifold_edges(method="Remove Faces")
-            repairs.append(f"non-manifold edges: {ne} repaired by removing faces")
+            edge_rounds.append(ne)
         ms.meshing_repair_non_manifold_vertices(vertdispratio=0)
         ms.meshing_remove_unreferenced_vertices()
         after = counts()
         if nv:
-            repairs.append(f"non-manifold vertices: {nv} split ({after[0] - before[0]:+d} vertices)")
+            vertex_rounds.append((nv, after[0] - before[0]))
         m = ms.current_mesh()
         out = Mesh(m.vertex_matrix(), m.face_matrix(), validate=False)
+    rounds = lambda k: f" in {k} rounds" if k > 1 else ""  # noqa: E731
+    if edge_rounds:
+        repairs.append(f"non-manifold edges: {edge_rounds[0]} repaired by removing faces{rounds(len(edge_rounds))}")
+    if vertex_rounds:
+        repairs.append(f"non-manifold vertices: {vertex_rounds[0][0]} split "
+                       f"({sum(d for _, d in vertex_rounds):+d} vertices{rounds(len(vertex_rounds))})")
     out.require_manifold("semi_regular (after pymeshlab's non-manifold repairs)")
     if out.n_faces == 0:
         raise MeshError("the scan has no faces left after the non-manifold repairs")
@@ -200,9 +218,14 @@ def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
     f1, f2 = mesh.corner_face[h1], mesh.corner_face[h2]
     same = (a[h1] == a[h2]).astype(np.int8)  # 1: the faces disagree across this edge
     m = mesh.n_faces
-    # signed dual graph: parity of a path = number of disagreeing edges along it (mod 2)
-    g = sp.csr_array((np.concatenate([same, same]) + 1,
-                      (np.concatenate([f1, f2]), np.concatenate([f2, f1]))), shape=(m, m))
+    # signed dual graph: parity of a path = number of disagreeing edges along it (mod 2). One
+    # link per pair of faces: two faces around a valence-2 vertex share two edges, and the
+    # sparse constructor would add their weights (whether the two edges agree is checked below,
+    # with every other edge)
+    key = np.minimum(f1, f2).astype(np.int64) * m + np.maximum(f1, f2)
+    one = np.unique(key, return_index=True)[1]
+    g = sp.csr_array((np.concatenate([same[one], same[one]]) + 1,
+                      (np.concatenate([f1[one], f2[one]]), np.concatenate([f2[one], f1[one]]))), shape=(m, m))
     k, comp = csgraph.connected_components(g, directed=False)
     # parity of every face = parity of its breadth-first tree path to its component's root,
     # summed by pointer jumping (log depth numpy steps instead of a loop over faces)
@@ -238,3 +261,70 @@ def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
     return Mesh.from_flat(mesh.vertices, idx, offsets), int(flip.sum())
 
 
+
+
+def fill_small_holes(mesh: Mesh, max_perimeter: float):
+    """Close the holes of a manifold mesh whose rims are shorter than ``max_perimeter``: each
+    by a fan of triangles from a new vertex at the rim's centroid, oriented with the faces.
+
+    A base mesh cannot keep a hole whose rim is shorter than about one of its faces' edges (a
+    real scan's small gaps, a few missing triangles): :func:`mr.semi_regular` closes such
+    holes before remeshing, instead of a base whose decimation tears at them. Rims through a
+    vertex that starts two rim edges (a pinched hole) are left open.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Manifold mesh.
+    max_perimeter : float
+        Rims of at most this length are closed.
+
+    Returns
+    -------
+    mesh : Mesh
+        The mesh with the new vertices after its own and the fans' triangles after its faces
+        (the input itself if no hole is closed).
+    closed : int
+        Number of holes closed.
+
+    Examples
+    --------
+    >>> import mr
+    >>> g = mr.shapes.grid(3, 3)  # the unit square in 3 × 3 quads
+    >>> holed = mr.Mesh(g.vertices, np.delete(g.faces, 4, axis=0))  # the middle quad removed: a rim of 4/3
+    >>> filled, n = fill_small_holes(holed, 2.0)
+    >>> n, filled.n_faces, len(filled.boundary_edges)   # 4 triangles close it; the outer rim (4) stays
+    (1, 12, 12)
+    """
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    ec = mesh.edge_corners
+    c = ec[np.flatnonzero(ec[:, 1] < 0), 0]
+    if c.size == 0:
+        return mesh, 0
+    a = mesh.face_indices
+    u, v = a[c], a[mesh.next_corner[c]]  # every rim edge u -> v, in the direction of its face
+    ends, inv = np.unique(np.concatenate([u, v]), return_inverse=True)
+    iu, iv = inv[: u.size], inv[u.size:]
+    k, loop_of = csgraph.connected_components(
+        sp.coo_array((np.ones(u.size), (iu, iv)), shape=(ends.size, ends.size)), directed=False)
+    loop = loop_of[iu]
+    X = mesh.vertices
+    perimeter = np.bincount(loop, weights=np.linalg.norm(X[v] - X[u], axis=1), minlength=k)
+    starts = np.bincount(iu, minlength=ends.size)  # rim edges starting at each rim vertex
+    pinched = np.zeros(k, bool)
+    pinched[loop_of[starts != 1]] = True
+    small = (perimeter <= max_perimeter) & ~pinched
+    if not small.any():
+        return mesh, 0
+    new = np.full(k, -1, np.int64)
+    new[small] = mesh.n_vertices + np.arange(int(small.sum()))
+    size = np.bincount(loop, minlength=k)
+    centre = np.stack([np.bincount(loop, weights=X[u, j], minlength=k) for j in range(3)], axis=1)
+    centre = centre[small] / size[small, None]
+    fan = np.flatnonzero(small[loop])
+    tris = np.stack([v[fan], u[fan], new[loop[fan]]], axis=1)  # (traverses its rim edge v -> u)
+    idx = np.concatenate([a, tris.reshape(-1)])
+    offsets = np.concatenate([mesh.face_offsets, mesh.face_offsets[-1] + 3 * np.arange(1, len(tris) + 1)])
+    return Mesh.from_flat(np.vstack([X, centre]), idx, offsets), int(small.sum())

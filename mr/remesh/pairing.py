@@ -99,6 +99,34 @@ def pair_triangles(mesh: Mesh, *, max_rounds: int = 64) -> Mesh:
 PAIRINGS = ("auto", "pymeshlab", "greedy")
 
 
+def topology_signature(mesh: Mesh) -> tuple[int, int, int]:
+    """(components, Euler characteristic, boundary loops) of a manifold mesh: what a base must
+    share with its scan.
+
+    Examples
+    --------
+    >>> import mr
+    >>> topology_signature(mr.shapes.torus(6, 4)), topology_signature(mr.shapes.grid(3, 2))
+    ((1, 0, 0), (1, 1, 1))
+    """
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    rim = mesh.edges[mesh.boundary_edges]
+    loops = 0
+    if rim.size:
+        ends, inverse = np.unique(rim, return_inverse=True)
+        e = inverse.reshape(-1, 2)
+        g = sp.coo_array((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(ends.size, ends.size))
+        loops = csgraph.connected_components(g, directed=False)[0]
+    return int(mesh.n_components), int(mesh.euler_characteristic), int(loops)
+
+
+def _describe(signature) -> str:
+    c, chi, b = signature
+    return f"{c} component(s), Euler characteristic {chi}, {b} boundary loop(s)"
+
+
 def _manifold_triangles(ms) -> Mesh | None:
     """The MeshSet's current triangles as a Mesh, or None if they are not a clean manifold."""
     m = ms.current_mesh()
@@ -164,6 +192,23 @@ def decimate_and_pair(scan: Mesh, triangles: int | None, pairing: str, preserve_
             "semi_regular: the scan cannot be decimated to "
             f"{triangles} triangles without pinching it into a non-manifold surface (thin parts "
             "thinner than the target edge length); ask for more target_faces")
+    if repaired:
+        # the repair removes faces and splits vertices: it may have cut the surface apart,
+        # opened holes or reversed a patch; a base of another topology than the scan's is no base
+        want, got = topology_signature(scan), topology_signature(tri)
+        if want == got and not tri.is_consistently_oriented:
+            from .clean import orient_coherently
+
+            try:
+                tri = orient_coherently(tri, what="the decimated scan")[0]
+            except TopologyError:  # (a repair can even turn a patch over into a Möbius band)
+                got = (*got[:2], -1)
+        if want != got:
+            raise TopologyError(
+                f"semi_regular: the scan cannot be decimated to {triangles} triangles without changing its "
+                f"topology (the scan: {_describe(want)}; decimated and repaired: {_describe(got) if got[2] >= 0 else 'non-orientable'}): parts "
+                "thinner than the target edge length, or more holes or handles than so few faces can "
+                "keep; ask for more target_faces, or close the scan's small holes first")
     t1 = time.perf_counter()
     use_pymeshlab = pairing == "pymeshlab" or (pairing == "auto" and tri.is_closed)
     note = ""
