@@ -777,6 +777,21 @@ def semi_regular(
                    pairing, preserve_boundary, tolerance, t0, refine)
 
 
+def _counted(notes) -> list:
+    """The notes in order of first appearance, repeats counted (``"… (× 12)"``): a scan of
+    many specks gets one line per kind of repair, not one per speck.
+
+    Examples
+    --------
+    >>> _counted(["a", "b", "a"])
+    ['a (× 2)', 'b']
+    """
+    seen: dict = {}
+    for note in notes:
+        seen[note] = seen.get(note, 0) + 1
+    return [note if k == 1 else f"{note} (× {k})" for note, k in seen.items()]
+
+
 def _unit_frame(mesh: Mesh):
     """(centre, diagonal) of a scan far from the origin or of extreme size, else None.
 
@@ -933,7 +948,12 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
         lines_txt.append(f"{attracted} fine vertices pulled onto parts of the scan the fine surface missed")
     if untangled:
         lines_txt.append(f"fold repair: {untangled} fine vertex moves")
+    repairs = _counted(repairs)
     lines_txt += [f"repair: {r}" for r in repairs]
+    if fine.n_faces > 2 * target_faces:
+        lines_txt.append(f"note: {fine.n_faces} fine quads, {fine.n_faces / target_faces:.1f}× the {target_faces} asked "
+                         f"for: every one of the scan's {scan_mesh.n_components} component(s) needs a base of its own "
+                         "(weld the scan's vertices if its parts should be one surface)")
     return SemiRegular(
         fine=fine, base=base, levels=levels, boundary=boundary, subdivided=subdivided, scan=scan_mesh,
         distance=distance, flipped=flipped, decimated=bool(decimated), repairs=tuple(repairs),

@@ -8,6 +8,7 @@ import numpy as np
 
 from .._core.validation import check_flag
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
+from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
 __all__ = ["clean_scan", "orient_coherently"]
@@ -270,7 +271,9 @@ def fill_small_holes(mesh: Mesh, max_perimeter: float):
     A base mesh cannot keep a hole whose rim is shorter than about one of its faces' edges (a
     real scan's small gaps, a few missing triangles): :func:`mr.semi_regular` closes such
     holes before remeshing, instead of a base whose decimation tears at them. Rims through a
-    vertex that starts two rim edges (a pinched hole) are left open.
+    vertex that starts two rim edges (a pinched hole) are left open, and so is the rim of a
+    part not much larger than a disc of that rim (area below perimeter² / π: a speck's outline
+    is no hole).
 
     Parameters
     ----------
@@ -316,6 +319,17 @@ def fill_small_holes(mesh: Mesh, max_perimeter: float):
     pinched = np.zeros(k, bool)
     pinched[loop_of[starts != 1]] = True
     small = (perimeter <= max_perimeter) & ~pinched
+    if not small.any():
+        return mesh, 0
+    # the area of the part each rim bounds (the mesh component of its vertices)
+    E = mesh.edges
+    _, part = csgraph.connected_components(
+        sp.coo_array((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(mesh.n_vertices,) * 2), directed=False)
+    areas = np.linalg.norm(face_vector_areas(mesh, X), axis=1)
+    part_area = np.bincount(part[a[mesh.face_offsets[:-1]]], weights=areas, minlength=part.max() + 1)
+    first_of_loop = np.zeros(k, np.int64)
+    first_of_loop[loop] = u
+    small &= part_area[part[first_of_loop]] > perimeter**2 / np.pi
     if not small.any():
         return mesh, 0
     new = np.full(k, -1, np.int64)
