@@ -43,8 +43,8 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.polynomial import Polynomial
 
-from ._core.validation import check_int
-from .errors import ParameterError
+from ._core.validation import as_points, check_int, real_array
+from .errors import MeshError, ParameterError
 
 __all__ = [
     "Mask",
@@ -85,6 +85,13 @@ _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 #: far above 1e-16 and far below the smallest true remainder (1.5e-5 for k = 4, ω = 3/8) works.
 DIVISION_TOL = 1e-12
 
+#: Largest p for which a mask counts as dyadic (entries exactly k/2^p) in fraction_string and
+#: symbol_string. Every float is k/2^p for some p ≤ 1074, so "dyadic" needs a bound; the paper's
+#: masks with dyadic ω need p ≤ 24 (k = 4 steps at ω = 3/8 and their difference masks).
+MAX_DYADIC_POWER = 32
+#: Largest |first| accepted: far beyond any mask, small enough that exponents stay exact ints.
+_MAX_FIRST = 2**31
+
 
 # ----------------------------------------------------------------------------------- masks --
 
@@ -98,9 +105,11 @@ class Mask:
     Parameters
     ----------
     coefficients : (ℓ,) float
-        ``a_first, ..., a_{first+ℓ-1}``. Exact zeros at both ends are trimmed.
+        ``a_first, ..., a_{first+ℓ-1}``: a non-empty 1-D array of finite real numbers, not all
+        zero (anything else raises ParameterError). Exact zeros at both ends are trimmed.
     first : int
-        Exponent of ``coefficients[0]`` (kept, so the even/odd rules stay right).
+        Exponent of ``coefficients[0]`` (kept, so the even/odd rules stay right); an integer,
+        not a float (``first=0.5`` raises ParameterError instead of being truncated).
     name : str
         Label for reports.
 
@@ -116,13 +125,24 @@ class Mask:
     name: str = ""
 
     def __post_init__(self):
-        c = np.array(self.coefficients, dtype=float).ravel()  # a copy: never alias the caller
-        if c.size == 0 or not np.all(np.isfinite(c)):
-            raise ParameterError(f"Mask coefficients must be a non-empty finite 1-D array, got {self.coefficients!r}")
+        what = "Mask coefficients"
+        arr = real_array(self.coefficients, what, kinds="iuf")
+        if arr.ndim != 1:  # a 2-D array is no mask: never flatten it silently
+            raise ParameterError(f"{what} must be a 1-D array, got shape {arr.shape}")
+        if arr.size == 0:
+            raise ParameterError(f"{what} must not be empty")
+        # a copy (never alias the caller), finite, the bad entry named
+        c = as_points(arr, what=what, row="coefficient", copy=True, error=ParameterError)[0][:, 0]
         nz = np.flatnonzero(c)
         if nz.size == 0:
             raise ParameterError("Mask coefficients are all zero")
-        first = int(self.first) + int(nz[0])
+        try:
+            first = check_int(self.first, "first", -_MAX_FIRST, _MAX_FIRST)
+        except ParameterError:
+            shown = self.first.item() if isinstance(self.first, np.generic) else self.first
+            raise ParameterError(f"Mask first (the exponent of coefficients[0]) must be an integer "
+                                 f"with |first| <= 2^31, got {shown!r}") from None
+        first += int(nz[0])
         c = c[nz[0]:nz[-1] + 1]
         c.setflags(write=False)
         object.__setattr__(self, "coefficients", c)
@@ -251,17 +271,29 @@ class Mask:
         return poly if self.first == 0 else f"z^{self.first}·{poly}"
 
     def _dyadic(self):
-        """(integer numerators, power-of-two denominator), or (None, 1) if not dyadic."""
-        c = self.coefficients
-        for p in range(0, 60):
-            s = c * 2.0 ** p
-            if np.all(np.abs(s - np.round(s)) <= 1e-9 * max(1.0, np.abs(s).max())):
-                return np.round(s), 2 ** p
-        return None, 1
+        """(integer numerators, power-of-two denominator), or (None, 1) if not dyadic.
+
+        Dyadic means every entry is *exactly* k/2^p with p <= MAX_DYADIC_POWER: the test is on
+        the float's own value (``float.as_integer_ratio``), never a tolerance, so 1/3 (stored
+        as 6004799503160661/2^54) is not dyadic and is printed in decimals."""
+        ratios = [float(v).as_integer_ratio() for v in self.coefficients]
+        powers = [den.bit_length() - 1 for _, den in ratios]  # den is always a power of two
+        p = max(powers)
+        if p > MAX_DYADIC_POWER:
+            return None, 1
+        return [num << (p - q) for (num, _), q in zip(ratios, powers)], 2 ** p
 
     def __str__(self) -> str:
         label = f"{self.name}: " if self.name else ""
         return f"{label}{self.fraction_string()} from z^{self.first}"
+
+
+def _check_mask(mask, what: str = "mask") -> Mask:
+    """``mask`` if it is a :class:`Mask`, else ParameterError saying how to make one."""
+    if not isinstance(mask, Mask):
+        raise ParameterError(f"{what} must be an mr.analysis.Mask, got {type(mask).__name__}; "
+                             f"build one with Mask(coefficients, first)")
+    return mask
 
 
 def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str = "") -> Mask:
@@ -678,6 +710,14 @@ def linear_speed_ratio(mask: Mask, levels: int = 8, tol: float = DIVISION_TOL) -
     Returns
     -------
     (levels,) float
+        ``inf`` at a level where some divided difference is ≤ 0 (the parametrization stops
+        or folds back: e.g. plain duplication ``(1, 1)``).
+
+    Raises
+    ------
+    ParameterError
+        If the mask is not affine (``Σ a_even = Σ a_odd = 1``: it does not reproduce a line,
+        so there is no speed to compare) or has no factor ``(1+z)``.
 
     Examples
     --------
@@ -686,16 +726,23 @@ def linear_speed_ratio(mask: Mask, levels: int = 8, tol: float = DIVISION_TOL) -
     >>> bool(linear_speed_ratio(scheme_mask(1, "fairing", 0.25), 3)[-1] > 1)  # the paper's k = 1
     True
     """
+    mask = _check_mask(mask)
+    levels = check_int(levels, "levels", 0)
+    if not is_affine(mask):
+        e, o = affinity_sums(mask)
+        raise ParameterError(f"mask {mask} is not affine (Σ a_even = {e:.6g}, Σ a_odd = {o:.6g}, both must "
+                             f"be 1): it does not map a line to a line, so its speed is undefined")
     q = difference_mask(mask, 1, tol)
     if q is None:
         raise ParameterError(f"mask {mask} has no factor (1+z): not a convergent scheme")
     # divided differences of linear data are the constant sequence 1, refined by S_{2q};
     # a one-point periodic sequence is exactly constant data.
     g = np.ones((1, 1))
-    out = np.empty(int(levels))
-    for L in range(int(levels)):
+    out = np.empty(levels)
+    for L in range(levels):
         g = apply_mask(g, q.scaled(2.0))
-        out[L] = g.max() / g.min()
+        lo, hi = g.min(), g.max()
+        out[L] = hi / lo if lo > 0 else math.inf  # a zero or negative speed: no ratio to take
     return out
 
 
@@ -706,13 +753,16 @@ def apply_mask(points, mask: Mask, levels: int = 1) -> np.ndarray:
 
     Parameters
     ----------
-    points : (n, d) float
+    points : (n, d) or (n,) float
+        Finite (a NaN or inf raises MeshError naming the point), ``n >= 1``.
     mask : Mask
     levels : int
+        ``>= 0``.
 
     Returns
     -------
     (2^levels n, d) float
+        A new array (also for ``levels = 0``), 1-D for 1-D ``points``.
 
     Examples
     --------
@@ -721,11 +771,11 @@ def apply_mask(points, mask: Mask, levels: int = 1) -> np.ndarray:
     >>> fine.shape, fine[:2].tolist()
     ((8, 2), [[0.0, 0.75], [0.0, 0.25]])
     """
-    x = np.asarray(points, dtype=float)
-    squeeze = x.ndim == 1
-    x = x.reshape(x.shape[0], -1)
+    mask = _check_mask(mask)
+    levels = check_int(levels, "levels", 0)
+    x, squeeze = as_points(points, what="points", minimum=1, row="point", copy=True, error=MeshError)
     c = mask.coefficients
-    for _ in range(int(levels)):
+    for _ in range(levels):
         n = x.shape[0]
         f = np.zeros((2 * n, x.shape[1]))
         base = 2 * np.arange(n) + mask.first
@@ -776,9 +826,11 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
     >>> np.degrees(turning_angles(square, 3, chaikin_mask())).round(1).tolist()
     [90.0, 45.0, 26.6, 14.0]
     """
-    x = np.asarray(points, dtype=float)
+    levels = check_int(levels, "levels", 0)
+    x = real_array(points, "points", error=MeshError)
     if x.ndim != 2 or x.shape[0] < 3:
         raise ParameterError(f"points must be an (n, d) closed polygon with n >= 3, got shape {x.shape}")
+    x, _ = as_points(x, what="points", row="point", error=MeshError)  # finite, the bad point named
     if isinstance(scheme, Mask):
         step = lambda p: apply_mask(p, scheme)  # noqa: E731
     elif callable(scheme):
@@ -915,8 +967,8 @@ def analyze(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL,
     >>> report.symmetric, report.factors, report.continuity
     (True, 4, 1)
     """
-    if not isinstance(mask, Mask):
-        mask = Mask(np.asarray(mask, dtype=float))
+    if not isinstance(mask, Mask):  # coefficients from z^0; Mask checks them
+        mask = Mask(mask)
     affine = is_affine(mask)
     N, b = factorize(mask, tol)
     q = difference_mask(mask, 1, tol)

@@ -367,7 +367,8 @@ def check_coloring(mesh, labels) -> np.ndarray:
                 bad = next((i for i, x in enumerate(arr.tolist())
                             if isinstance(x, bool) or not isinstance(x, (int, np.integer))), 0)
             raise ParameterError(
-                f"coloring must hold integer labels; got dtype {arr.dtype} (vertex {bad}: {arr[bad]!r})"
+                # tolist(): a plain Python value (0.25, not np.float64(0.25)), also for objects
+                f"coloring must hold integer labels; got dtype {arr.dtype} (vertex {bad}: {arr[bad:bad + 1].tolist()[0]!r})"
             )
     _, compact = np.unique(arr, return_inverse=True)
     compact = compact.reshape(-1).astype(np.int64)
@@ -376,7 +377,7 @@ def check_coloring(mesh, labels) -> np.ndarray:
         if same.size:
             i, j = (int(x) for x in edges[same[0]])
             raise ParameterError(
-                f"invalid coloring: edge ({i}, {j}) joins two vertices of class {arr[i]!r} "
+                f"invalid coloring: edge ({i}, {j}) joins two vertices of class {int(arr[i])} "
                 f"({same.size} such edges); a class must be an independent set so that its "
                 f"neighbours are held while it moves"
             )

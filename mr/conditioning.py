@@ -41,7 +41,7 @@ def check_mesh_omega(omega) -> float:
     return check_in_range(
         omega, "omega", low=0.0, high=1.0, why="the mesh omega of Eq. 17",
         outside=lambda w: (f"omega must satisfy 0 <= omega < 1 (Eq. 17; at omega = 1 a vertex lands on "
-                           f"M(P) and Eq. 18 divides by zero), got {w!r}"))
+                           f"M(P) and Eq. 18 divides by zero), got {float(w)!r}"))
 
 
 # (ROUND_TRIP_TOLERANCE, from mr.errors: the error above which construction warns)
@@ -123,9 +123,13 @@ def amplification_estimate(omega: float, iterations: int = 1, n_classes: int = 2
     small model graphs with K classes — the cliques K_2 … K_K (one vertex per class, each
     averaging the others; K_2 is the red/green pair of a bipartite mesh) and the cycles
     C_3 … C_K coloured in order (see ``mr.conditioning._model_pass_inverse``). For a 2-colouring it equals
-    ``2·c·(1 − ω)^(−2·iterations)`` with c ∈ [1.03, 1.42] — the rough red/green mode is damped
-    by (1 − ω)² per pass and must be amplified back — and matches the measured ‖S⁻¹‖₂ of
-    grids, tori and Catmull–Clark meshes to 2–45 %. With K ≥ 3 classes it is an upper
+    ``2·c·(1 − ω)^(−2·iterations)`` — the rough red/green mode is damped by (1 − ω)² per pass
+    and must be amplified back — with c measured from 1.000 (ω = 0.01) to 1.400 (ω = 0.99)
+    over ω ∈ [0.01, 0.99] and 1–1000 iterations: c grows with ω (1.03–1.05 at ω = 0.5, 1.29
+    at ω = 0.9) and tends to √2 as ω → 1, and hardly depends on the iterations. That c is
+    within −2 % … +20 % of the measured ‖S⁻¹‖₂·(1 − ω)^(2·iterations) of 16×16 tori and
+    grids, small Catmull–Clark meshes and the Catmull–Clark bunny (2002 vertices; ω = 0.1–0.99,
+    1–5 iterations), so the estimate is 1.96–2.4 times the measured norm. With K ≥ 3 classes it is an upper
     envelope, conservative by up to 10^1.5 per pass at ω ≈ 0.9 on greedy-coloured scans
     (docs/numerical_limits.md); 16 classes at most are modelled.
 
@@ -194,13 +198,17 @@ def _largest_ok(pred, lo: float, hi: float, rounds: int = 40) -> float:
 
 
 def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: list, *,
-                     omega_scale: float = 1.0, stacklevel: int = 3) -> float:
+                     omega_scale: float = 1.0, stacklevel: int = 3, tensor: bool = False) -> float:
     """Estimate the round-trip error of ``passes`` inverse passes; warn once above 1e-9.
 
+    The one home of the rule: :class:`mr.LocalFairing`, :class:`mr.AdaptiveFairing`,
+    ``curves.unfair``, ``curves.CurveFairing.inverse`` and ``curves.unfair_grid`` call it.
+
     The estimate is an upper one: it assumes the rounding errors line up with the mode the
-    inverse amplifies most, while measured round trips land at 0.01–0.5 of it
-    (docs/numerical_limits.md; e.g. ``curves.unfair`` after 20 steps at curve ω = 1/4: estimate
-    5e-4, measured 5e-6). The warning says so.
+    inverse amplifies most, while measured round trips land at 0.01–0.5 of it on meshes and
+    curves and at 0.004–0.4 of it on tensor-product grids of 9 or more points a side
+    (docs/numerical_limits.md; e.g. ``curves.unfair`` after 20 steps at curve ω = 1/4:
+    estimate 5e-4, measured 5e-6). The warning says so.
 
     Parameters
     ----------
@@ -217,6 +225,11 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
         the message.
     stacklevel : int
         Passed to :func:`warnings.warn`.
+    tensor : bool
+        A tensor product of curve operators (``curves.unfair_grid``): ``classes_per_pass`` then
+        holds one class count per axis, every axis runs ``passes`` passes, and the estimate is
+        the product of the axes' estimates — the 2-norm of ``S_u^-p ⊗ S_v^-p`` is the product
+        of the axes' norms.
 
     Returns
     -------
@@ -227,8 +240,12 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
     --------
     >>> check_round_trip("LocalFairing", 0.5, 1, [2]) < 1e-14
     True
+    >>> check_round_trip("unfair_grid", 0.5, 1, [2, 3], tensor=True) < 1e-13
+    True
     """
     def log_est(w, p):
+        if tensor:  # one curve operator per axis: the norms (and their estimates) multiply
+            return math.log10(_EPS) + sum(_log10_amplification(w, p, k) for k in classes_per_pass)
         if len(set(classes_per_pass)) == 1:  # LocalFairing: K classes, p passes
             return math.log10(_EPS) + _log10_amplification(w, p, classes_per_pass[0])
         return math.log10(_EPS) + sum(_log10_amplification(w, 1, k) for k in classes_per_pass[:p])
@@ -242,15 +259,18 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
         while p_ok < passes and log_est(omega, p_ok + 1) <= limit:
             p_ok += 1
         factor = f"10^{lg - math.log10(_EPS):.1f}"
+        measured = "0.004-0.4" if tensor else "0.01-0.5"  # docs/numerical_limits.md
         if w_ok > 0:  # round the suggestion down (3 significant digits) so that it is quiet
             scale = 10.0 ** (2 - math.floor(math.log10(w_ok)))
             w_ok = math.floor(w_ok * scale) / scale
         warnings.warn(
             f"{what}: the inverse (Eq. 18) amplifies rounding by about {factor}, so "
             f"inverse(apply(V)) may differ from V by up to about {est:.1e} relative (an upper "
-            f"estimate: measured round trips land at 0.01-0.5 of it), above "
-            f"{ROUND_TRIP_TOLERANCE:g} (omega = {omega * omega_scale:g}, {passes} pass(es), classes per pass "
-            f"{sorted(set(classes_per_pass))}). For an exact round trip use omega <= {w_ok:.3g} "
+            f"estimate: measured round trips land at {measured} of it), above "
+            f"{ROUND_TRIP_TOLERANCE:g} (omega = {omega * omega_scale:g}, {passes} pass(es), classes per "
+            f"{'axis' if tensor else 'pass'} {list(classes_per_pass) if tensor else sorted(set(classes_per_pass))}). "
+            f"For an exact round trip "
+            f"use omega <= {w_ok:.3g} "
             f"at this number of passes, or at most {p_ok} pass(es) at this omega "
             f"(docs/numerical_limits.md).",
             ConditioningWarning,

@@ -119,7 +119,7 @@ def check_curve_omega(omega):
         if float(w) == 0.5:
             return ("omega = 1/2 makes the fairing singular (a moved point goes to the midpoint of its "
                     "neighbours and its own position is lost); use omega in [0, 1/2)")
-        return f"omega must lie in [0, 1/2) (the curve omega of Eq. 14), got {w!r}"
+        return f"omega must lie in [0, 1/2) (the curve omega of Eq. 14), got {float(w)!r}"
 
     return check_in_range(omega, "omega", low=0.0, high=0.5, why="the curve omega of Eq. 14", outside=outside)
 
@@ -129,6 +129,22 @@ _check_omega = check_curve_omega
 
 def _check_order(order):
     return check_choice(order, "order (\"12\": S = S1·S2, S2 acts first)", ("12", "21"))
+
+
+def _n_classes(n, closed):
+    """Colour classes of a curve of n points: 3 for a closed odd curve, else 2 (module notes)."""
+    return 3 if closed and n % 2 else 2
+
+
+def _check_inverse(what, omega, iterations, sizes, closed, stacklevel):
+    """The round-trip check of every curve inverse (:func:`mr.conditioning.check_round_trip`):
+    curve ω is mesh ω / 2 (a point has two neighbours, each weighted ω; docs/design.md §6).
+
+    ``sizes`` lists the curve length along each axis: one for a curve, two for a grid, whose
+    inverse is a tensor product of curve inverses. Warns (ConditioningWarning) above 1e-9 and
+    returns the estimate; ``stacklevel`` counts from the caller of this helper."""
+    return check_round_trip(what, 2 * omega, iterations, [_n_classes(n, closed) for n in sizes],
+                            omega_scale=0.5, stacklevel=stacklevel + 1, tensor=len(sizes) > 1)
 
 
 def _as_points(points, minimum, name="points"):
@@ -640,7 +656,8 @@ def fairing_matrix(n, omega=0.25, closed=True, order="12"):
     -------
     S : (n, n) csr_array
         Closed, even n, order "12": even rows ``[ω², (1-2ω)ω, 1-2ω+2ω², (1-2ω)ω, ω²]``, odd rows
-        ``[ω, 1-2ω, ω]``; at ω = 1/4 this is Eq. 16. Cyclic bandwidth 2 for every even n.
+        ``[ω, 1-2ω, ω]``; at ω = 1/4 this is Eq. 16. Cyclic bandwidth 2 for every even n
+        and 3 for every closed odd n ≥ 7 (the third class, vertex n-1); 2 for open curves.
 
     Examples
     --------
@@ -670,7 +687,8 @@ def fairing_inverse(n, omega=0.25, closed=True, order="12"):
     -------
     S_inv : (n, n) csr_array
         Closed, even n, order "12", with ``c = 1-2ω``: even rows ``[-ω, 1, -ω]/c``, odd rows
-        ``[ω², -ω, c + 2ω², -ω, ω²]/c²``. Cyclic bandwidth 2 for every even n.
+        ``[ω², -ω, c + 2ω², -ω, ω²]/c²``. Cyclic bandwidth 2 for every even n and 3 for
+        every closed odd n ≥ 7, as for :func:`fairing_matrix`.
 
     Examples
     --------
@@ -894,7 +912,7 @@ def unfair(points, omega=0.25, iterations=1, closed=True, order="12"):
     closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
-    check_round_trip("unfair", 2 * w, iterations, [3 if closed and X.shape[0] % 2 else 2], omega_scale=0.5)
+    _check_inverse("unfair", w, iterations, [X.shape[0]], closed, stacklevel=3)
     return _finish(_apply(X, w, iterations, closed, order, inverse=True), squeeze)
 
 
@@ -985,13 +1003,16 @@ class CurveFairing:
         """
         return self._S_inv.copy()
 
-    def _run(self, M, points, iterations):
+    def _run(self, M, points, iterations, inverse=False):
         iterations = check_int(iterations, "iterations", 0)
         X, squeeze = _as_points(points, 3)
         if X.shape[0] != self.n:
             raise MeshError(
                 f"points has {X.shape[0]} rows, this CurveFairing was built for n = {self.n}"
             )
+        if inverse:  # the same rule as unfair: S⁻¹ is the same operator, as a matrix
+            _check_inverse("CurveFairing.inverse", self.omega, iterations, [self.n], self.closed,
+                           stacklevel=4)
         Y = X.copy() if iterations == 0 else X
         for _ in range(iterations):
             Y = M @ Y
@@ -1010,6 +1031,12 @@ class CurveFairing:
     def inverse(self, points, iterations=1):
         """``S^-iterations @ points`` for (n, d) or (n,) points; a new array.
 
+        Warns
+        -----
+        ConditioningWarning
+            As :func:`unfair` (the same rule and estimate): when the estimated round-trip
+            error passes 1e-9 (docs/numerical_limits.md).
+
         Examples
         --------
         >>> cf = CurveFairing(6)
@@ -1017,7 +1044,7 @@ class CurveFairing:
         >>> bool(np.allclose(cf.inverse(cf.apply(x, iterations=2), iterations=2), x))
         True
         """
-        return self._run(self._S_inv, points, iterations)
+        return self._run(self._S_inv, points, iterations, inverse=True)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1080,6 +1107,8 @@ def _grid(grid, omega, iterations, interpolating, order, inverse):
     order = _check_order(order)
     G, squeeze = _as_grid(grid)
     closed = not interpolating
+    if inverse:  # stack: check_round_trip ← _check_inverse ← _grid ← unfair_grid ← caller
+        _check_inverse("unfair_grid", w, iterations, G.shape[:2], closed, stacklevel=4)
     for _ in range(iterations):
         axes = (1, 0) if inverse else (0, 1)
         for ax in axes:
@@ -1124,6 +1153,13 @@ def unfair_grid(grid, omega=0.25, iterations=1, interpolating=True, order="12"):
     """Undo :func:`fair_grid` exactly (per step: undo v, then undo u, each with local S⁻¹).
 
     Parameters and returns as in :func:`fair_grid`.
+
+    Warns
+    -----
+    ConditioningWarning
+        When the estimated round-trip error passes 1e-9. The inverse is the tensor product of
+        the u and v curve inverses, so its amplification is the product of theirs, each
+        estimated as :func:`unfair` estimates it (docs/numerical_limits.md).
 
     Examples
     --------

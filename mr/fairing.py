@@ -28,9 +28,11 @@ exact because ``W_c`` reads no vertex of class c. Each step is one public CSR pr
 By default (``layout="global"``) the product's rows are put back at the class's global rows.
 ``layout="permuted"`` renumbers the vertices so that each class is one contiguous block (one
 gather and one scatter of V per application, a block copy per step). Without scipy's private
-in-place kernel the block copy makes ``permuted`` the slower of the two (1.70× vs 1.56× a plain
-CSR matvec on the 2M-vertex bunny, 2.56× vs 2.36× on a 1M torus; ``bench/bench_fairing.py``).
-Python loops run over classes × iterations only.
+in-place kernel the gather and scatter make ``permuted`` the slower of the two for one iteration
+(1.80× vs 1.59× a plain CSR matvec on the 2M-vertex bunny, 2.52× vs 2.05× on a 1M torus;
+BENCHMARKS.md, ``bench/bench_fairing.py``). Both layouts sum every row of a step in the same
+(global column) order, so their results are bit-identical. Python loops run over
+classes × iterations only.
 """
 
 from __future__ import annotations
@@ -295,7 +297,7 @@ def _check_explicit_weights(mesh: Mesh, W) -> sp.csr_array:
     if np.any(bad):
         v = int(np.flatnonzero(bad)[0])
         raise ParameterError(
-            f"explicit weights: row {v} sums to {s[v]!r}; every row must sum to 1 (normalize it) "
+            f"explicit weights: row {v} sums to {float(s[v])!r}; every row must sum to 1 (normalize it) "
             f"or be empty (vertex held)"
         )
     return csr_from_triplets(r, c, d, (n, n))
@@ -380,7 +382,9 @@ class _Steps:
         the self weight of Eq. 17/18 folded into the matrix) — exact, because W_k reads no row
         of its own block, so the product reads only values of the previous state. The pass
         costs one gather and one scatter of V. ``"global"``: global indices, the same product
-        and one row scatter per step.
+        and one row scatter per step. Each ``G_k`` keeps its entries in global column order in
+        both layouts (renumbered, not re-sorted, for ``"permuted"``), so every row sums the same
+        products in the same order and the two layouts agree bit for bit.
     """
 
     def __init__(self, n: int, rows: list, W: sp.csr_array, omega: float, layout: str = "global"):
@@ -391,7 +395,6 @@ class _Steps:
         self.layout = layout
         self.coef = {False: (1.0 - omega, omega), True: (1.0 / (1.0 - omega), -omega / (1.0 - omega))}
         idt = _index_dtype(max(n, 1))
-        own = self.rows
         if layout == "permuted":
             moved = np.concatenate(self.rows) if self.rows else np.zeros(0, np.int64)
             flag = np.zeros(n, bool)
@@ -402,23 +405,29 @@ class _Steps:
             self.pos = np.empty(n, np.int64)
             self.pos[self.perm] = np.arange(n)
             self.bounds = np.concatenate([[0], np.cumsum([r.size for r in self.rows])]).astype(np.int64)
-            own = [np.arange(self.bounds[k], self.bounds[k + 1]) for k in range(len(self.rows))]
         self.W = []  # W_k, columns in the layout's numbering, sorted
         self.G = {False: [], True: []}  # G_k = a E_k + b W_k, int32 indices when they fit
-        for r, o in zip(self.rows, own):
+        for r in self.rows:
             Wr = sp.csr_array(W[r])
-            cols = Wr.indices.astype(np.int64)
-            if layout == "permuted":
-                cols = self.pos[cols]
-            Wk = sp.csr_array((Wr.data.astype(np.float64), cols, Wr.indptr.astype(np.int64)), shape=(r.size, n))
-            Wk.sort_indices()  # ascending columns: better locality in the gather of V
+            Wg = sp.csr_array((Wr.data.astype(np.float64), Wr.indices.astype(np.int64),
+                               Wr.indptr.astype(np.int64)), shape=(r.size, n))
+            Wg.sort_indices()  # ascending columns: better locality in the gather of V
+            Wk = Wg
+            if layout == "permuted":  # (copies: sort_indices permutes data in place)
+                Wk = sp.csr_array((Wg.data.copy(), self.pos[Wg.indices], Wg.indptr.copy()), shape=(r.size, n))
+                Wk.sort_indices()
             self.W.append(Wk)
-            C = Wk.tocoo()
+            C = Wg.tocoo()
             for inverse, (a, b) in self.coef.items():
                 G = sp.csr_array((np.concatenate([b * C.data, np.full(r.size, a)]),
-                                  (np.concatenate([C.row, np.arange(r.size)]), np.concatenate([C.col, o]))),
+                                  (np.concatenate([C.row, np.arange(r.size)]), np.concatenate([C.col, r]))),
                                  shape=(r.size, n))
-                G.sort_indices()
+                G.sort_indices()  # global column order = the order each row of G @ V sums in
+                if layout == "permuted":
+                    # Renumber the columns but keep that order (no re-sort): every row then
+                    # sums the same products in the same order as layout="global", so the two
+                    # layouts give bit-identical results, not just equal ones to rounding.
+                    G = sp.csr_array((G.data, self.pos[G.indices], G.indptr), shape=G.shape)
                 G.indices, G.indptr = G.indices.astype(idt), G.indptr.astype(idt)
                 self.G[inverse].append(G)
 
@@ -568,7 +577,8 @@ class LocalFairing(_FairingBase):
         once from ``mesh.vertices`` at construction and frozen, so ``apply`` is linear and the
         inverse stays exact for any input. Cotangents are clamped at 0 (triangle meshes only).
     layout : {"global", "permuted"}, default "global"
-        Internal vertex order of the steps (performance only; results are identical).
+        Internal vertex order of the steps (performance only). The results are bit-identical:
+        both layouts sum each vertex's products in the same order (``tests/test_fairing.py``).
 
     Attributes
     ----------

@@ -6,6 +6,7 @@ measured both parametrically (symbol) and geometrically (turning angles).
 """
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from numpy.polynomial import Polynomial
 
 from mr import analysis as A
 from mr import curves
-from mr.errors import ParameterError
+from mr.errors import MeshError, ParameterError
 
 OMEGAS = (0.125, 0.25, 0.375)
 
@@ -279,3 +280,76 @@ def test_new_scheme_table_is_markdown():
     lines = md.splitlines()
     assert len(lines) == 3 and lines[0].startswith("| k | order | ω")
     assert "C^0" in lines[2] and "G¹" in lines[2]
+
+
+# ------------------------------------------------------------------ printing and bad input --
+
+def test_fraction_string_only_for_exact_dyadic_masks():
+    """Dyadic = every entry exactly k/2^p (p <= MAX_DYADIC_POWER), decided on the float's own
+    value; anything else is printed in decimals, never as a huge fraction that only looks exact."""
+    assert A.Mask(np.ones(3) / 3).fraction_string() == "(0.333333, 0.333333, 0.333333)"
+    assert A.Mask(np.ones(3) / 3).symbol_string() == "(0.333333 + 0.333333z + 0.333333z²)"
+    m = A.scheme_mask(1, "fairing", 0.3)  # ω = 0.3 is no dyadic rational
+    assert m.fraction_string() == "(0.09, 0.3, 0.7, 0.7, 0.21)"
+    text = str(A.analyze(m))
+    assert "(0.09, 0.3, 0.7, 0.7, 0.21), first exponent -2" in text and "/1073741824" not in text
+    # the real dyadic masks print as before
+    assert A.scheme_mask(1).fraction_string() == "(1, 4, 12, 12, 3)/16"
+    assert A.scheme_mask(4, "fairing", 0.375).fraction_string().endswith("/16777216")  # p = 24
+    assert A.four_point_mask().fraction_string() == "(-1, 0, 9, 16, 9, 0, -1)/16"
+    # the bound on p, both sides, and one entry that is not dyadic spoils the mask
+    p = A.MAX_DYADIC_POWER
+    assert A.Mask([1.0, 2.0 ** -p]).fraction_string() == f"({2 ** p}, 1)/{2 ** p}"
+    assert "/" not in A.Mask([1.0, 2.0 ** -(p + 1)]).fraction_string()
+    assert A.Mask([0.5, 0.1]).fraction_string() == "(0.5, 0.1)"
+
+
+def test_tables_still_match_docs_analysis_md():
+    """docs/analysis.md's tables are `mr analysis` output (they did not change with the exact
+    dyadic test: every mask printed there is exactly dyadic)."""
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "analysis.md").read_text(encoding="utf-8")
+    rows = [ln for ln in A.tables().splitlines() if ln.startswith("|")]
+    doc_rows = [ln for ln in doc.splitlines() if ln.startswith("|")]
+    assert rows and all(r in doc_rows for r in rows)
+
+
+@pytest.mark.parametrize("kwargs,pattern", [
+    (dict(coefficients=[1, 1], first=0.5), r"first .* must be an integer .*got 0\.5"),
+    (dict(coefficients=[1, 1], first=np.float64(1.5)), r"got 1\.5$"),
+    (dict(coefficients=[1, 1], first="a"), r"first .* must be an integer .*got 'a'"),
+    (dict(coefficients=[1, 1], first=True), r"first .* must be an integer"),
+    (dict(coefficients=np.ones((2, 2))), r"must be a 1-D array, got shape \(2, 2\)"),
+    (dict(coefficients=[]), r"must not be empty"),
+    (dict(coefficients=[0.5, np.nan]), r"coefficient 1 has a non-finite"),
+    (dict(coefficients="abc"), r"real numbers, got a string"),
+    (dict(coefficients=[1j, 1]), r"real numbers, got an array of dtype complex"),
+])
+def test_mask_refuses_bad_input(kwargs, pattern):
+    with pytest.raises(ParameterError, match=pattern):
+        A.Mask(**kwargs)
+
+
+def test_mask_accepts_integer_first_of_any_integer_type():
+    assert A.Mask([1.0, 1.0], first=np.int64(-3)).first == -3
+    assert A.Mask([0.0, 1.0, 1.0], first=-3).first == -2  # leading zeros trimmed
+
+
+def test_linear_speed_ratio_and_apply_mask_refuse_bad_input():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy divide-by-zero RuntimeWarning either
+        with pytest.raises(ParameterError, match=r"not affine \(Σ a_even = 0\.2, Σ a_odd = 0\.2"):
+            A.linear_speed_ratio(A.Mask([0.2, 0.2]))
+        assert np.all(A.linear_speed_ratio(A.Mask([1.0, 1.0]), 3) == np.inf)  # duplication: speed 0
+        with pytest.raises(MeshError, match=r"point 0 has a non-finite coordinate"):
+            A.apply_mask(np.full((4, 2), np.nan), A.chaikin_mask())
+        with pytest.raises(MeshError, match=r"point 2 has a non-finite"):
+            A.turning_angles(np.array([[0, 0], [1, 0], [np.inf, 1], [0, 1.0]]), 2, A.chaikin_mask())
+        with pytest.raises(ParameterError, match="must be an mr.analysis.Mask, got list"):
+            A.apply_mask(np.ones((4, 2)), [0.25, 0.75, 0.75, 0.25])
+        with pytest.raises(ParameterError, match="levels"):
+            A.apply_mask(np.ones((4, 2)), A.chaikin_mask(), levels=1.5)
+    x = np.ones((4, 2))
+    out = A.apply_mask(x, A.chaikin_mask(), levels=0)
+    assert out is not x and not np.shares_memory(out, x)

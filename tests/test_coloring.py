@@ -236,6 +236,22 @@ def test_check_coloring_errors_name_the_problem():
     assert m.adjacency[i, j] == 1
 
 
+@pytest.mark.parametrize("labels,pattern", [
+    (np.zeros(16, np.int64), r"joins two vertices of class 0 \("),
+    (np.full(16, 7, np.uint8), r"joins two vertices of class 7 \("),
+    (np.full(16, 0.25), r"\(vertex 0: 0\.25\)$"),
+    (np.array([0] * 15 + [np.nan]), r"\(vertex 15: nan\)$"),
+    (np.array([0] * 3 + ["a"] + [0] * 12, dtype=object), r"\(vertex 3: 'a'\)$"),
+])
+def test_coloring_errors_show_plain_numbers(labels, pattern):
+    """Messages show the label as the user wrote it, never numpy's repr (np.int64(0), np.float64(0.25))."""
+    with pytest.raises(ParameterError, match=pattern) as info:
+        check_coloring(mr.shapes.torus(4, 4), labels)
+    assert "np." not in str(info.value)
+    with pytest.raises(ParameterError, match=pattern):  # and through LocalFairing, the tester's call
+        mr.LocalFairing(mr.shapes.torus(4, 4), coloring=labels)
+
+
 def test_invalid_method():
     with pytest.raises(ParameterError, match="method"):
         vertex_coloring(mr.shapes.torus(4, 4), "red-green")

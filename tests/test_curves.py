@@ -430,6 +430,69 @@ def test_curve_fairing_object():
         F.apply(X[:40])
 
 
+def _conditioning_warnings(call):
+    """(result, [ConditioningWarning records]) of ``call()``, every warning recorded."""
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        out = call()
+    return out, [r for r in rec if issubclass(r.category, mr.ConditioningWarning)]
+
+
+def test_every_curve_inverse_warns_like_unfair():
+    """unfair_grid and CurveFairing.inverse warn by the same rule as unfair (one check,
+    mr.conditioning.check_round_trip), at the caller's line; the forward passes never warn."""
+    G = np.random.default_rng(0).random((33, 33))
+    Y, rec = _conditioning_warnings(lambda: C.fair_grid(G, 0.25, 15))
+    assert rec == []
+    R, rec = _conditioning_warnings(lambda: C.unfair_grid(Y, 0.25, 15))
+    assert np.abs(R - G).max() / np.abs(G).max() > 1e-3  # the tester's case: far from exact
+    assert len(rec) == 1 and str(rec[0].message).startswith("unfair_grid:")
+    assert "classes per axis [2, 2]" in str(rec[0].message) and rec[0].filename == __file__
+    x = np.random.default_rng(1).standard_normal((64, 3))
+    cf = C.CurveFairing(64, 0.25)
+    y, rec = _conditioning_warnings(lambda: cf.apply(x, 25))
+    assert rec == []
+    back, rec = _conditioning_warnings(lambda: cf.inverse(y, 25))
+    assert np.abs(back - x).max() / np.abs(x).max() > 1e-6
+    assert len(rec) == 1 and str(rec[0].message).startswith("CurveFairing.inverse:")
+    assert rec[0].filename == __file__
+    # the same operator as unfair, so the same estimate (the text after the operation's name)
+    _, ref = _conditioning_warnings(lambda: C.unfair(y, 0.25, 25))
+    assert str(rec[0].message).split(":", 1)[1] == str(ref[0].message).split(":", 1)[1]
+
+
+@pytest.mark.parametrize("interpolating", [True, False])
+@pytest.mark.parametrize("shape", [(33, 33), (16, 21), (9, 12)])
+def test_grid_inverse_never_misses_silently_and_is_quiet_when_exact(shape, interpolating):
+    G = np.random.default_rng(7).standard_normal(shape)
+    for w in (0.1, 0.25, 0.4):
+        for it in (1, 2, 3, 5, 8, 12):
+            R, rec = _conditioning_warnings(
+                lambda: C.unfair_grid(C.fair_grid(G, w, it, interpolating), w, it, interpolating))
+            err = np.abs(R - G).max() / np.abs(G).max()
+            assert err <= 1e-9 or rec, (w, it, err)
+            assert len(rec) <= 1
+    # well conditioned: no warning at all (warnings are errors here)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", mr.ConditioningWarning)
+        R = C.unfair_grid(C.fair_grid(G, 0.25, 2, interpolating), 0.25, 2, interpolating)
+        assert np.abs(R - G).max() <= 1e-12 * np.abs(G).max()
+        cf = C.CurveFairing(shape[0], 0.25, closed=not interpolating)
+        X = np.random.default_rng(2).standard_normal((shape[0], 2))
+        assert np.abs(cf.inverse(cf.apply(X, 3), 3) - X).max() <= 1e-12 * np.abs(X).max()
+
+
+def test_curve_fairing_inverse_never_misses_silently():
+    x = np.random.default_rng(3).standard_normal((65, 2))
+    for closed in (True, False):
+        for w in (0.25, 0.4):
+            cf = C.CurveFairing(65, w, closed=closed)
+            for it in (1, 5, 10, 20):
+                back, rec = _conditioning_warnings(lambda: cf.inverse(cf.apply(x, it), it))
+                err = np.abs(back - x).max() / np.abs(x).max()
+                assert err <= 1e-9 or rec, (closed, w, it, err)
+
+
 # ------------------------------------------------------------------------------------------
 # errors
 # ------------------------------------------------------------------------------------------

@@ -163,13 +163,26 @@ def test_inverse_of_apply_and_apply_of_inverse(cc_bunny):
     assert np.abs(f.inverse(f.apply(X)) - X).max() <= 1e-12 * np.abs(X).max()
 
 
-def test_layouts_agree(cc_bunny, bone):
-    for m in (cc_bunny, bone):
-        a = LocalFairing(m, 0.4, 3, layout="permuted")
-        b = LocalFairing(m, 0.4, 3, layout="global")
-        V = m.vertices
-        np.testing.assert_allclose(a.apply(V), b.apply(V), rtol=0, atol=1e-14 * m.bbox_diagonal)
-        np.testing.assert_allclose(a.inverse(V), b.inverse(V), rtol=0, atol=1e-13 * m.bbox_diagonal)
+def test_layouts_are_bit_identical(cc_bunny, bone, open_cc):
+    """layout is performance only: both layouts sum every row in the same order, so apply,
+    inverse and the single steps agree bit for bit (2 classes, 5 greedy classes, a boundary,
+    geometric weights; the tester's catmull_clark(torus(20, 20)) differed in 1217 entries)."""
+    cases = [(mr.catmull_clark(mr.shapes.torus(20, 20), 1), {}), (cc_bunny, {}), (bone, {}),
+             (bone, {"weights": "inverse-distance"}), (open_cc, {"boundary": "curve"})]
+    X = np.random.default_rng(4).standard_normal((max(m.n_vertices for m, _ in cases), 2))
+    for m, kw in cases:
+        for omega, it in ((0.4, 3), (0.5, 1), (0.9, 2)):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", mr.ConditioningWarning)
+                a = LocalFairing(m, omega, it, layout="permuted", **kw)
+                b = LocalFairing(m, omega, it, layout="global", **kw)
+            for V in (m.vertices, X[: m.n_vertices]):
+                np.testing.assert_array_equal(a.apply(V), b.apply(V))
+                np.testing.assert_array_equal(a.inverse(V), b.inverse(V))
+                for k in range(a.n_classes):
+                    np.testing.assert_array_equal(a.step(V, k), b.step(V, k))
+                    np.testing.assert_array_equal(a.step(V, k, inverse=True), b.step(V, k, inverse=True))
+        assert abs(a.matrix() - b.matrix()).max() == 0
 
 
 # ---------------------------------------------------------------------------- vs reference
@@ -426,8 +439,9 @@ def test_explicit_weights(bone):
     bad.data[0] = -bad.data[0]
     with pytest.raises(ParameterError, match="negative"):
         LocalFairing(bone, weights=bad)
-    with pytest.raises(ParameterError, match="sums to"):
+    with pytest.raises(ParameterError, match=r"row 0 sums to 2\.0; every row must sum to 1") as info:
         LocalFairing(bone, weights=sp.csr_array(2 * W))
+    assert "np." not in str(info.value)  # a plain number, not numpy's repr np.float64(2.0)
     far = int(np.argmax(ring_distance(bone, 0)))
     bad = sp.lil_array(W)
     bad[0, far] = 0.5

@@ -167,6 +167,41 @@ def test_bandwidth_independent_of_n(kind, closed):
     assert s["B"] == t["B"] and s["Q"] == t["Q"]
 
 
+@pytest.mark.parametrize("m", [6, 7, 8, 9, 64, 65, 1024, 1025])
+def test_smooth_bandwidth_for_even_and_odd_n(m):
+    """Closed banks: the band depends on the parity of m, not on its size. Odd m needs S's third
+    colour class (vertex m-1 alone, mr.curves), whose row reaches one coarse point further."""
+    S, Si = curves.fairing_matrix(m), curves.fairing_inverse(m)
+    assert curves.cyclic_bandwidth(S) == curves.cyclic_bandwidth(Si) == (2 if m % 2 == 0 else 3)
+    chaikin = mf.smooth_filters(mf.chaikin(m), omega=0.25).bandwidth()
+    cubic = mf.smooth_filters(mf.cubic_bspline(m), omega=0.25).bandwidth()
+    if m % 2 == 0:
+        assert chaikin == {"A": 6, "B": 2, "P": 6, "Q": 2}
+        assert cubic == {"A": 5, "B": 3, "P": 6, "Q": 2}
+    else:
+        assert chaikin == {"A": 7, "B": 2, "P": 7, "Q": 2}
+        assert cubic == ({"A": 7, "B": 3, "P": 7, "Q": 2} if m == 7 else {"A": 7, "B": 3, "P": 8, "Q": 2})
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_anchored_laplacian_names_the_singular_parity(kind):
+    """Closed anchored S_l is singular for every even n, open for every odd n; the message says
+    which case it is and which parity works, and that advice is right."""
+    for n in (5, 6, 7, 8, 9):
+        for closed in (True, False):
+            trial = mf.trial_filters(kind, n, closed)
+            singular = (n % 2 == 0) if closed else (n % 2 == 1)
+            if not singular:
+                bank = mf.laplacian_filters(trial, variant="anchored")
+                assert max(bank.biorthogonality_error().values()) < 1e-10
+                continue
+            kind_word, bad, good = ("closed", "even", "odd") if closed else ("open", "odd", "even")
+            with pytest.raises(ParameterError, match=rf"{kind_word} bank is singular for n = {n} coarse points.*"
+                                                     rf"{kind_word} curve is singular for every {bad} n; "
+                                                     rf"use a bank with an {good} number of coarse points"):
+                mf.laplacian_filters(trial, variant="anchored")
+
+
 def test_laplacian_version_has_dense_P():
     n = 256
     trial = mf.chaikin(n)
@@ -227,6 +262,53 @@ def test_factory_checks_sizes():
         bank.decompose(np.full((16, 3), np.nan))
     with pytest.raises(ParameterError):
         mf.chaikin(1)
+
+
+@pytest.mark.parametrize("kind,closed,smoothing,detail_omega,smallest", [
+    ("chaikin", True, "fairing", None, 6), ("chaikin", True, None, None, 4),
+    ("chaikin", False, "fairing", None, 6), ("chaikin", False, "laplacian", None, 6),
+    ("cubic_bspline", True, "fairing", 0.2, 6), ("cubic_bspline", False, None, None, 5),
+    ("cubic_bspline", False, "fairing", 0.2, 7)])
+def test_factory_too_small_is_named_in_fine_points(kind, closed, smoothing, detail_omega, smallest):
+    """A too small level names the caller's n_fine and the smallest one that works, never the
+    inner operators' own sizes (coarse points, details)."""
+    fac = mf.filters_factory(kind, closed, smoothing=smoothing, detail_omega=detail_omega)
+    fac(smallest)  # the smallest bank is built
+    step = 2  # the parity the scheme accepts
+    for n_fine in range(smallest - step, 0, -step):
+        with pytest.raises(MeshError, match=rf"at least {smallest} fine points .*got {n_fine} fine points"):
+            fac(n_fine)
+
+
+def test_decompose_levels_too_deep_names_the_level_in_fine_points():
+    F = np.random.default_rng(0).standard_normal((8, 2))
+    with pytest.raises(MeshError, match=r"level 2 of 2 \(4 fine points\): .*needs at least 6 fine points "
+                                        r"\(3 coarse points.*\), got 4 fine points"):
+        mf.decompose_levels(F, mf.filters_factory("chaikin"), 2)
+
+
+def test_trial_banks_name_n_as_coarse_points():
+    with pytest.raises(ParameterError, match=r"n \(coarse points of an open Chaikin bank\) must be an integer >= 3, got 2"):
+        mf.chaikin(2, closed=False)
+    with pytest.raises(ParameterError, match=r"coarse points of a cubic B-spline bank"):
+        mf.cubic_bspline(2)
+
+
+def test_reconstruct_levels_names_the_level_and_the_order():
+    F = np.random.default_rng(0).standard_normal((32, 2))
+    fac = mf.filters_factory("chaikin")
+    C, details = mf.decompose_levels(F, fac, 2)
+    with pytest.raises(MeshError, match=r"level 1 of 2 \(details\[0\]\): 8 coarse points and 16 details .*"
+                                        r"coarsest first"):
+        mf.reconstruct_levels(C, details[::-1], fac)
+    with pytest.raises(MeshError, match=r"level 2 of 2 \(details\[1\]\).*even number of fine points"):
+        mf.reconstruct_levels(C, [details[0], details[1][:-1]], fac)
+    with pytest.raises(MeshError, match=r"details\[1\]: point 3 has a non-finite"):
+        bad = details[1].copy()
+        bad[3, 0] = np.nan
+        mf.reconstruct_levels(C, [details[0], bad], fac)
+    with pytest.raises(ParameterError, match="callable"):
+        mf.reconstruct_levels(C, details, "chaikin")
 
 
 # ------------------------------------------------------------------------ real curves

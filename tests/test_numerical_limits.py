@@ -273,3 +273,41 @@ def test_curve_unfair_warns_past_the_bound(steps, expect):
     assert bool(got) == expect
     err = np.abs(back - x).max() / np.abs(x).max()
     assert err <= max(1e-15, round_trip_error_estimate(0.5, steps, 2))
+
+
+def test_two_colour_constant_of_the_model():
+    """amplification_estimate(ω, it, 2) = 2·c·(1 − ω)^(−2·it): c from 1.000 (ω = 0.01) to 1.400
+    (ω = 0.99) over ω ∈ [0.01, 0.99] and 1–1000 iterations, increasing in ω, below √2 (its limit
+    as ω → 1), 1.03–1.05 at ω = 0.5 — the numbers of the docstring."""
+    from mr.conditioning import _log10_amplification  # in log space: 1000 passes overflow a double
+
+    def c(w, it):
+        return 10 ** (_log10_amplification(w, it, 2) - math.log10(2) + 2 * it * math.log10(1 - w))
+
+    table = {(w, it): c(w, it) for w in np.round(np.r_[0.01, np.arange(0.05, 0.96, 0.05), 0.99], 2)
+             for it in (1, 3, 29, 100, 1000)}
+    values = np.array(list(table.values()))
+    assert 1.0 <= values.min() < 1.0005 and 1.395 < values.max() < 1.405 < math.sqrt(2)
+    assert 1.03 <= table[(0.5, 1)] <= table[(0.5, 1000)] <= 1.06
+    per_w = [min(v for (w, _), v in table.items() if w == ww) for ww in (0.1, 0.5, 0.9, 0.99)]
+    assert per_w == sorted(per_w)
+    for it in (1, 5, 1000):  # the limit ω → 1
+        assert 1.41 < c(0.9999, it) < math.sqrt(2)
+    for (w, it), v in table.items():  # the public function agrees where it does not overflow
+        if 2 * it * -math.log10(1 - w) < 300:
+            assert amplification_estimate(w, it, 2) / (2 * (1 - w) ** (-2 * it)) == pytest.approx(v, rel=1e-9)
+
+
+def test_tensor_estimate_is_the_product_of_the_axes():
+    """check_round_trip(tensor=True) (curves.unfair_grid): ‖S_u^-p ⊗ S_v^-p‖₂ = ‖S_u^-p‖₂‖S_v^-p‖₂,
+    so the estimate is eps × the product of the two axes' amplifications."""
+    from mr.conditioning import check_round_trip
+
+    for w, p, axes in ((0.5, 1, [2, 2]), (0.5, 3, [2, 3]), (0.3, 2, [3, 3])):
+        est = check_round_trip("grid", w, p, axes, tensor=True)
+        product = EPS * amplification_estimate(w, p, axes[0]) * amplification_estimate(w, p, axes[1])
+        assert est == pytest.approx(product, rel=1e-12)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_round_trip("grid", 0.5, 12, [2, 3], tensor=True, omega_scale=0.5)
+    assert len(rec) == 1 and "classes per axis [2, 3]" in str(rec[0].message)

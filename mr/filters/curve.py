@@ -425,7 +425,8 @@ def chaikin(n, closed=True):
       ``c_1: 3/8 - 3/8``), ``B Q_0 = 9/8 - 1/8 = 1``, ``B Q_1 = -3/8 + 3/8 = 0``.
     """
     closed = check_flag(closed, "closed")
-    n = check_int(n, "n", 2 if closed else 3)
+    n = check_int(n, f"n (coarse points of a{' closed' if closed else 'n open'} Chaikin bank)",
+                  2 if closed else 3)
     if closed:
         N = 2 * n
         i = np.arange(n)
@@ -507,7 +508,7 @@ def cubic_bspline(n, closed=True):
       ``BP = 0`` and ``BQ = e_0``.
     """
     closed = check_flag(closed, "closed")
-    n = check_int(n, "n", 3)
+    n = check_int(n, "n (coarse points of a cubic B-spline bank)", 3)
     if closed:
         N = 2 * n
         i = np.arange(n)
@@ -607,8 +608,10 @@ def smooth_filters(trial, S=None, T=None, omega=0.25, order="12", detail_omega=N
     ``A = S Ã``, ``P = P̃ S⁻¹``, ``B = T B̃``, ``Q = Q̃ T⁻¹``. Biorthogonality of the trial bank
     carries over for any invertible ``S``, ``T``:
     ``[SÃ; TB̃][P̃S⁻¹ Q̃T⁻¹] = diag(S, T) [Ã; B̃][P̃ Q̃] diag(S⁻¹, T⁻¹) = I`` and
-    ``P̃S⁻¹SÃ + Q̃T⁻¹TB̃ = P̃Ã + Q̃B̃ = I``. With ``S = S1·S2`` (Eqs. 14–16, bandwidth 2, banded
-    inverse) every filter keeps a bandwidth independent of ``n``.
+    ``P̃S⁻¹SÃ + Q̃T⁻¹TB̃ = P̃Ã + Q̃B̃ = I``. With ``S = S1·S2`` (Eqs. 14–16, bandwidth 2 — 3 for a
+    closed odd number of coarse points — and a banded inverse) every filter keeps a bandwidth
+    independent of ``n``: closed Chaikin A/B/P/Q 6/2/6/2 for even n ≥ 6 and 7/2/7/2 for odd
+    n ≥ 7; closed cubic B-spline 5/3/6/2 for even n ≥ 6 and 7/3/8/2 for odd n ≥ 9.
 
     Parameters
     ----------
@@ -679,12 +682,19 @@ def laplacian_filters(trial, lam=0.25, variant="damped", detail_lam=None):
       dense Green's function of a tridiagonal matrix. For an open bank the end rows of ``K`` are
       zero (ends fixed).
     * ``variant="anchored"``: ``S_l`` with its first row replaced by ``e_0`` (the anchor point
-      of §2 / [18], §3.1). For a closed curve it is singular for **every even n**: ``S_l`` only
-      couples points of opposite parity, so the matrix is ``[[D, M1], [M2, 0]]`` in (even, odd)
-      blocks and the odd block ``M1`` has the anchor's zero row; ``det = ±det M1 det M2 = 0``
-      whatever the anchor row says (a singular anchor raises ``ParameterError``). For odd n it
-      is invertible and its inverse does not decay at all (entries up to 2 at any distance;
-      about 50% non-zero, the parity structure again).
+      of §2 / [18], §3.1). Whether it is invertible depends on the parity of ``n`` (the number
+      of coarse points), in opposite ways for closed and open banks; a singular case raises
+      ``ParameterError`` saying which parity works:
+
+      - closed: singular for **every even n**. ``S_l`` only couples points of opposite parity,
+        so the matrix is ``[[D, M1], [M2, 0]]`` in (even, odd) blocks and the odd block ``M1``
+        has the anchor's zero row; ``det = ±det M1 det M2 = 0`` whatever the anchor row says.
+        For odd n it is invertible and its inverse does not decay at all (entries up to 2 at
+        any distance; about 50% non-zero, the parity structure again).
+      - open: singular for **every odd n** (its end rows are already ``e_0`` and
+        ``e_{n-1}``, so the anchor changes nothing): rows 0, n − 1 and the (n − 1)/2 odd rows
+        read only the (n + 1)/2 even points, (n + 3)/2 rows in an (n + 1)/2-dimensional
+        space. Even n is invertible.
 
     ``S⁻¹`` is formed densely (``numpy.linalg.inv``) — that is the point: ``P = P̃ S⁻¹`` is dense
     and ``n`` is limited to 8192 coarse points. Biorthogonality still holds (to rounding).
@@ -752,9 +762,16 @@ def laplacian_filters(trial, lam=0.25, variant="damped", detail_lam=None):
         except np.linalg.LinAlgError:
             bad = True
     if bad:
-        raise ParameterError(f"the {variant} Laplacian smoothing is singular for n = {m}: the "
-                             f"anchored S_l of a closed curve is singular for every even n; use "
-                             f"an odd n or variant='damped'")
+        kind = "closed" if trial.closed else "open"
+        singular = "even" if trial.closed else "odd"  # the parity rule of the docstring
+        if variant == "anchored" and m % 2 == (0 if trial.closed else 1):
+            why = (f"the anchored S_l of {'a' if trial.closed else 'an'} {kind} curve is singular for "
+                   f"every {singular} n; use a bank with an {'odd' if trial.closed else 'even'} "
+                   f"number of coarse points or variant='damped'")
+        else:  # (not expected: the damped S is invertible for 0 <= lam < 1/2)
+            why = "use variant='damped' with 0 <= lam < 1/2"
+        raise ParameterError(f"the {variant} Laplacian smoothing of this {kind} bank is singular for "
+                             f"n = {m} coarse points: {why}")
     T = T_inv = None
     if detail_lam is not None:
         T = damped(nd, detail_lam, "detail_lam")
@@ -835,9 +852,12 @@ def optimal_detail_omega(trial, F, S=None, omega=0.25, order="12", detail_order=
     """
     from scipy.optimize import minimize_scalar
 
-    lo, hi = (float(b) for b in bounds)
+    try:
+        lo, hi = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise ParameterError(f"bounds must be two numbers (lo, hi), got {bounds!r}") from None
     if not 0.0 <= lo < hi < 0.5:
-        raise ParameterError(f"bounds must satisfy 0 <= lo < hi < 1/2, got {bounds!r}")
+        raise ParameterError(f"bounds must satisfy 0 <= lo < hi < 1/2, got ({lo!r}, {hi!r})")
     X, _ = _as_points(F, trial.n_fine, "F")
     nd = trial.n_details
     D0 = trial.B @ X  # B = T B̃: only T changes with w, so apply T to fixed trial details
@@ -881,7 +901,9 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
     -------
     callable
         ``factory(n_fine) -> Filters``; raises ``MeshError`` if ``n_fine`` does not fit the
-        scheme (periodic and open Chaikin need even ``N``; open cubic B-spline odd ``N``).
+        scheme (periodic and open Chaikin need even ``N``; open cubic B-spline odd ``N``) or
+        is below the smallest bank, named in fine points: 6 (closed Chaikin without smoothing:
+        4; open cubic B-spline: 5, or 7 with ``detail_omega``).
 
     Examples
     --------
@@ -904,12 +926,25 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
             curves._check_omega(detail_omega)
     elif smoothing == "laplacian":
         _check_lam(lam)
+    # The smallest bank, in coarse points m, and why: the inner operators would otherwise
+    # refuse their own sizes (m coarse points, m or m - 1 details), not the caller's n_fine.
+    trial_name = f"{'closed' if closed else 'open'} {'Chaikin' if kind == 'chaikin' else 'cubic B-spline'} trial bank"
+    min_m, why = (2 if kind == "chaikin" and closed else 3), f"the {trial_name}"
+    if smoothing is not None and min_m < 3:
+        min_m, why = 3, f"the {'fairing' if smoothing == 'fairing' else 'Laplacian'} S of the coarse points"
+    if smoothing == "fairing" and detail_omega is not None and odd:
+        min_m, why = 4, "the detail fairing T (3 details; an open cubic bank has m - 1)"
+    min_fine = 2 * min_m - 1 if odd else 2 * min_m
+    label = f"filters_factory({kind!r}, closed={closed}, smoothing={smoothing!r})"
 
     def factory(n_fine):
-        n_fine = check_int(n_fine, "n_fine", 4)
+        n_fine = check_int(n_fine, "n_fine (the number of fine points)", 0)
         if odd != (n_fine % 2 == 1):
             raise MeshError(f"{kind} ({'closed' if closed else 'open'}) needs an "
                             f"{'odd' if odd else 'even'} number of fine points, got {n_fine}")
+        if n_fine < min_fine:
+            raise MeshError(f"{label} needs at least {min_fine} fine points ({min_m} coarse points, the "
+                            f"fewest {why} takes), got {n_fine} fine points")
         m = (n_fine + 1) // 2
         trial = _TRIALS[kind](m, closed)
         if smoothing is None:
@@ -975,7 +1010,9 @@ def reconstruct_levels(C, details, filters_factory):
     C : (m_0, d) or (m_0,) array_like
         Coarsest points.
     details : list of arrays
-        As returned by :func:`decompose_levels`, coarsest first.
+        As returned by :func:`decompose_levels`, coarsest first. A level whose sizes do not
+        match the factory's bank (e.g. details finest first) raises ``MeshError`` naming the
+        level.
     filters_factory : callable
         The same factory; each level's fine size is ``len(C) + len(D)``.
 
@@ -992,10 +1029,26 @@ def reconstruct_levels(C, details, filters_factory):
     >>> bool(np.abs(reconstruct_levels(C, details, fac) - F).max() < 1e-12)
     True
     """
+    if not callable(filters_factory):
+        raise ParameterError(f"filters_factory must be a callable n_fine -> Filters, got {type(filters_factory).__name__}")
     X, squeeze = _as_points(C, None, "C")
-    for D in details:
-        Dx, _ = _as_points(D, None, "details")
-        bank = filters_factory(X.shape[0] + Dx.shape[0])
+    levels = len(details)
+    for lvl, D in enumerate(details):
+        where = f"level {lvl + 1} of {levels} (details[{lvl}])"
+        Dx, _ = _as_points(D, None, f"details[{lvl}]")
+        n_fine = X.shape[0] + Dx.shape[0]
+        try:
+            bank = filters_factory(n_fine)
+        except MeshError as exc:
+            raise type(exc)(f"{where}: {X.shape[0]} coarse points + {Dx.shape[0]} details = {n_fine} "
+                            f"fine points: {exc}") from None
+        if (bank.n_coarse, bank.n_details) != (X.shape[0], Dx.shape[0]):
+            # the usual cause: details finest first, so the sizes pair up with the wrong level
+            raise MeshError(
+                f"{where}: {X.shape[0]} coarse points and {Dx.shape[0]} details make {n_fine} fine points, "
+                f"but the bank for {n_fine} fine points has {bank.n_coarse} coarse points and "
+                f"{bank.n_details} details; details must be coarsest first (details[0] next to C), "
+                f"as decompose_levels returns them")
         X = bank.reconstruct(X, Dx)
     return X[:, 0] if squeeze else X
 
