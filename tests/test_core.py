@@ -150,3 +150,14 @@ def test_group_rows_is_a_stable_argsort():
     g = group_rows(keys, 60)
     assert np.array_equal(g.indices, np.argsort(keys, kind="stable"))
     assert np.array_equal(g.indptr, np.r_[0, np.cumsum(np.bincount(keys, minlength=60))])
+
+
+def test_parameter_errors_show_numpy_scalars_as_plain_numbers():
+    from mr._core.validation import check_choice, check_int, check_real
+
+    for check, value, shown in ((lambda v: check_int(v, "level"), np.int64(-1), "got -1"),
+                                (lambda v: check_real(v, "omega", low=0.0), np.float64("nan"), "got nan"),
+                                (lambda v: check_choice(v, "method", ("a",)), np.str_("b"), "got 'b'")):
+        with pytest.raises(mr.ParameterError) as err:
+            check(value)
+        assert str(err.value).endswith(shown) and "np." not in str(err.value)

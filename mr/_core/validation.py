@@ -107,13 +107,25 @@ def as_vector(value, what: str, size: int = 3) -> np.ndarray:
     return a
 
 
+def shown(value) -> str:
+    """``repr`` of a value for an error message, numpy scalars as the Python numbers they are
+    (``-1``, not ``np.int64(-1)``).
+
+    Examples
+    --------
+    >>> shown(np.int64(-1)), shown(np.float64("nan")), shown("x")
+    ('-1', 'nan', "'x'")
+    """
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
 def check_int(value, name: str, minimum: int = 0, maximum: int | None = None) -> int:
     """``value`` as a Python int in [minimum, maximum] (bools and floats refused), else ParameterError."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise ParameterError(f"{name} must be an integer >= {minimum}, got {shown(value)}")
     if value < minimum or (maximum is not None and value > maximum):
         span = f">= {minimum}" if maximum is None else f"in {minimum}..{maximum}"
-        raise ParameterError(f"{name} must be an integer {span}, got {value!r}")
+        raise ParameterError(f"{name} must be an integer {span}, got {shown(value)}")
     return int(value)
 
 
@@ -131,7 +143,7 @@ def check_real(value, name: str, *, low: float | None = None, high: float | None
     span = f"{'(' if low_open else '['}{lo}, {hi}{')' if high_open or high is None else ']'}"
     suffix = f" ({why})" if why else ""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ParameterError(f"{name} must be a real number in {span}{suffix}, got {value!r}")
+        raise ParameterError(f"{name} must be a real number in {span}{suffix}, got {shown(value)}")
     v = float(value)
     ok = np.isfinite(v)
     if ok and low is not None:
@@ -139,21 +151,21 @@ def check_real(value, name: str, *, low: float | None = None, high: float | None
     if ok and high is not None:
         ok = v < high if high_open else v <= high
     if not ok:
-        raise ParameterError(f"{name} must be a finite number in {span}{suffix}, got {value!r}")
+        raise ParameterError(f"{name} must be a finite number in {span}{suffix}, got {shown(value)}")
     return v
 
 
 def check_flag(value, name: str) -> bool:
     """``value`` as a bool (True/False only), else ParameterError."""
     if not isinstance(value, (bool, np.bool_)):
-        raise ParameterError(f"{name} must be True or False, got {value!r}")
+        raise ParameterError(f"{name} must be True or False, got {shown(value)}")
     return bool(value)
 
 
 def check_choice(value, name: str, choices) -> str:
     """``value`` if it is one of ``choices`` (strings), else ParameterError listing them."""
     if not isinstance(value, str) or value not in choices:
-        raise ParameterError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+        raise ParameterError(f"{name} must be one of {tuple(choices)}, got {shown(value)}")
     return value
 
 
