@@ -206,13 +206,12 @@ def bbox_diagonal(X: np.ndarray) -> float:
 
 
 def _faces_repeating_a_vertex(idx: np.ndarray, offsets: np.ndarray, sizes: np.ndarray,
-                              max_shift: int = 4) -> np.ndarray:
+                              max_size: int = 8) -> np.ndarray:
     """Sorted ids of the faces that use a vertex twice.
 
-    Every corner is compared with the ones 1 … k // 2 places ahead in its face (cyclically), a
-    few column comparisons for the usual small faces (1.2M quads: 20 ms, where sorting the
-    (face, vertex) pairs took 0.9 s); faces of more than ``2 · max_shift`` corners sort their
-    pairs instead.
+    The faces of each size k ≤ ``max_size`` form an (n_k, k) table whose columns are compared
+    pairwise (1.2M quads: 20 ms, where sorting every (face, vertex) pair took 0.9 s); larger
+    faces sort their (face, vertex) pairs.
 
     Examples
     --------
@@ -220,28 +219,32 @@ def _faces_repeating_a_vertex(idx: np.ndarray, offsets: np.ndarray, sizes: np.nd
     [1]
     """
     m = sizes.size
-    k = int(sizes.max(initial=0))
-    if m and k <= 2 * max_shift and int(sizes.min()) == k:  # one size: compare the columns
-        Q = idx.reshape(m, k)
-        bad = np.zeros(m, bool)
-        for sh in range(1, k // 2 + 1):
-            for j in range(k if 2 * sh < k else sh):
-                bad |= Q[:, j] == Q[:, (j + sh) % k]
-        return np.flatnonzero(bad)
-    face = np.repeat(np.arange(m), sizes)
-    at = np.arange(idx.size) - np.repeat(offsets[:-1], sizes)  # a corner's place in its face
-    size = sizes[face]
-    small = size <= 2 * max_shift
+    if m == 0:
+        return np.zeros(0, np.int64)
+    lo, hi = int(sizes.min()), int(sizes.max())
     bad = np.zeros(m, bool)
-    for sh in range(1, max_shift + 1):
-        ahead = np.where(at + sh < size, np.arange(idx.size) + sh, np.arange(idx.size) + sh - size)
-        hit = small & (2 * sh <= size) & (idx == idx[ahead.clip(max=idx.size - 1)])
-        bad[face[hit]] = True
-    big = np.flatnonzero(~small)
-    if big.size:  # (faces of more than 2 · max_shift corners: sort their (face, vertex) pairs)
-        order = np.lexsort((idx[big], face[big]))
-        fb, ib = face[big][order], idx[big][order]
-        bad[fb[1:][(fb[1:] == fb[:-1]) & (ib[1:] == ib[:-1])]] = True
+    for k in range(lo, min(hi, max_size) + 1):
+        faces = None if lo == hi else np.flatnonzero(sizes == k)
+        if faces is not None and faces.size == 0:
+            continue
+        Q = idx.reshape(m, k) if faces is None else idx[offsets[faces][:, None] + np.arange(k)]
+        hit = np.zeros(len(Q), bool)
+        for sh in range(1, k // 2 + 1):  # every pair of columns once
+            for j in range(k if 2 * sh < k else sh):
+                hit |= Q[:, j] == Q[:, (j + sh) % k]
+        if faces is None:
+            bad = hit
+        else:
+            bad[faces[hit]] = True
+    if hi > max_size:
+        big = np.flatnonzero(sizes > max_size)
+        nb = sizes[big]
+        face = np.repeat(big, nb)
+        corner = np.repeat(offsets[big], nb) + np.arange(face.size) - np.repeat(np.cumsum(nb) - nb, nb)
+        vertex = idx[corner]
+        order = np.lexsort((vertex, face))
+        fs, vs = face[order], vertex[order]
+        bad[fs[1:][(fs[1:] == fs[:-1]) & (vs[1:] == vs[:-1])]] = True
     return np.flatnonzero(bad)
 
 
