@@ -903,19 +903,7 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
     for start, run, ks in runs:
         key = tuple(ks)
         if key not in record_types:
-            fields, off, kk = [], 0, dict(zip(lists, ks))  # (name, format, byte offset) of the wanted properties
-            for p, t, it in layout:
-                if it is None:
-                    if p in wanted:
-                        fields.append((p, t, off))
-                    off += t.itemsize
-                else:
-                    if p in wanted:
-                        fields.append((p, (it, (kk[p],)), off + t.itemsize))
-                    off += t.itemsize + kk[p] * it.itemsize
-            names, formats, offsets = zip(*fields) if fields else ((), (), ())
-            record_types[key] = np.dtype({"names": list(names), "formats": list(formats), "offsets": list(offsets),
-                                          "itemsize": off})
+            record_types[key] = _record_dtype(layout, wanted, dict(zip(lists, ks)))
         arr = np.frombuffer(raw, record_types[key], run, start)
         for p in wanted:
             if p in lists:  # a list: its items (integers widened to the mesh's int64 in the same copy)
@@ -945,6 +933,23 @@ CHASE_AFTER_RUNS = 64
 CHASE_RUN_LENGTH = 512
 CHASE_MIN_RECORDS = 16384
 CHASE_BLOCK_SCALE = 0.2  # blocks of 0.2 √count records (1M faces: 0.87 s at 0.2, 0.88 at 0.5, 1.1 at 0.05)
+
+
+def _record_dtype(layout, wanted, counts: dict) -> np.dtype:
+    """The structured dtype of one record whose lists have ``counts`` items (list name -> k):
+    the ``wanted`` properties at their byte offsets, the record's whole size as itemsize."""
+    fields, off = [], 0  # (name, format, byte offset) of the wanted properties
+    for p, t, it in layout:
+        if it is None:
+            if p in wanted:
+                fields.append((p, t, off))
+            off += t.itemsize
+        else:
+            if p in wanted:
+                fields.append((p, (it, (counts[p],)), off + t.itemsize))
+            off += t.itemsize + counts[p] * it.itemsize
+    names, formats, offsets = zip(*fields) if fields else ((), (), ())
+    return np.dtype({"names": list(names), "formats": list(formats), "offsets": list(offsets), "itemsize": off})
 
 
 def _bytes_at(data: np.ndarray, at: np.ndarray, size: int) -> np.ndarray:
@@ -1134,19 +1139,8 @@ def _decode_records(data, starts, counts, layout, wanted, count):
     for g, key in enumerate(keys):
         rows = np.flatnonzero(which == g)
         kk = dict(zip(lists, key.tolist()))
-        fields, off = [], 0
-        for p, t, it in layout:
-            if it is None:
-                if p in wanted:
-                    fields.append((p, t, off))
-                off += t.itemsize
-            else:
-                if p in wanted:
-                    fields.append((p, (it, (kk[p],)), off + t.itemsize))
-                off += t.itemsize + kk[p] * it.itemsize
-        names, formats, offs = zip(*fields)
-        dt = np.dtype({"names": list(names), "formats": list(formats), "offsets": list(offs), "itemsize": off})
-        arr = _bytes_at(data, starts[rows], off).view(dt).reshape(-1)
+        dt = _record_dtype(layout, wanted, kk)
+        arr = _bytes_at(data, starts[rows], dt.itemsize).view(dt).reshape(-1)
         for p in wanted:
             if p in lists:
                 k = kk[p]
