@@ -132,8 +132,10 @@ def _view(args):
 
     from mr.viewer import check_display, check_screenshot_path, check_start
 
+    from mr._core.validation import check_int
+
     # everything that can be refused is, before the mesh is read and the editor built
-    check_start(args.level, args.brush, args.levels)
+    check_start(args.level, args.brush, check_int(args.levels, "levels", 1))
     if args.screenshot:
         check_screenshot_path(args.screenshot)
     else:

@@ -979,7 +979,8 @@ def _measure_records(data: np.ndarray, at: np.ndarray, layout, index, n_vertices
         # (one-byte counts, PLY's usual uchar: a plain gather)
         cnt = data.take(where).view(t) if t.itemsize == 1 else _bytes_at(data, where, t.itemsize).view(t).reshape(-1)
         if t.kind == "f":
-            whole = np.isfinite(cnt) & (cnt == np.floor(cnt)) & (np.abs(cnt) < 2.0**40)
+            with np.errstate(invalid="ignore"):  # (chains out of step read any bytes: NaNs too)
+                whole = np.isfinite(cnt) & (cnt == np.floor(cnt)) & (np.abs(cnt) < 2.0**40)
             ok &= whole
             cnt = np.where(whole, cnt, 0)
         k = cnt.astype(np.int64)

@@ -261,7 +261,9 @@ def _unsubdivide_level(cur, n, want, levels, boundary, prefer, vertex_points=Non
     except TopologyError as exc:
         if want is None and n:
             return None
-        raise TopologyError(f"level {n + 1} of {levels}: {exc}") from None
+        err = TopologyError(f"level {n + 1} of {levels}: {exc}")
+        err.vertex_points = getattr(exc, "vertex_points", None)
+        raise err from None
     if prefer == "auto" and vertex_points is None and (want is None or n + 1 < want):
         us = _deepest(cur, us, boundary)
     return us
@@ -317,8 +319,18 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
     cur = mesh
     to_top = np.arange(mesh.n_vertices)
     named = sharpness_vertex_points(mesh.n_vertices, edge_s, vertex_s)
+    given = named  # (their input ids, in the order of named)
     for j in range(levels):
-        us = _unsubdivide_level(cur, j, levels, levels, boundary, prefer, named)
+        try:
+            us = _unsubdivide_level(cur, j, levels, levels, boundary, prefer, named)
+        except TopologyError as exc:
+            if getattr(exc, "vertex_points", None) is None:
+                raise
+            a, b = (int(given[np.flatnonzero(named == v)[0]]) for v in exc.vertex_points)
+            raise TopologyError(
+                f"edge_sharpness/vertex_sharpness: vertices {a} and {b} of the input cannot both be "
+                f"coarsest-level vertices (no labelling of level {j + 1} of {levels} makes both vertex "
+                "points)") from None
         unsubs.append(us)
         to_top = to_top[us.vertex_of]
         if named is not None:  # (vertex points by construction: their coarse ids)
@@ -333,6 +345,8 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
 
     def ids(a, what):
         a = np.asarray(a)
+        if a.size == 0:  # (none: [] or an empty float array, as a saved session writes them)
+            return np.zeros((0, 2) if what == "edge_sharpness" else 0, np.int64)
         if a.dtype.kind not in "iu" or np.any(a < 0) or np.any(a >= mesh.n_vertices) or np.any(from_top[a] < 0):
             raise MeshError(f"{what}: the ids must be vertices of the input mesh that are coarsest-level vertices")
         return from_top[a]

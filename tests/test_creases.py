@@ -419,3 +419,13 @@ def test_given_sharpness_fixes_the_labeling(levels, s):
         # named as the sharpness' fault
         with pytest.raises(mr.TopologyError, match="edge_sharpness/vertex_sharpness: fine vertex"):
             mr.unsubdivide(fine, vertex_sharpness=([0, t.n_vertices], [1.0, 1.0]))
+
+
+def test_crease_ids_that_cannot_be_coarse_vertices_are_named_in_the_callers_ids():
+    fine = mr.catmull_clark(shapes.torus(6, 4), 2)
+    with pytest.raises(mr.TopologyError, match=r"edge_sharpness/vertex_sharpness: vertices 0 and 24 of the input "
+                                               r"cannot both be coarsest-level vertices .*level 2 of 2"):
+        mr.decompose(fine, 2, vertex_sharpness=([0, 24], [1.0, 1.0]))
+    # no creases given as empty arrays (a saved session writes them as []) is no creases
+    m = mr.decompose(fine, 2, edge_sharpness=([], []))
+    assert not m.coarse.has_creases

@@ -169,3 +169,10 @@ def test_subdivide_tags_feature_edges_as_creases():
     assert len(r.base_features) == 0
     np.testing.assert_array_equal(r.base.edge_sharpness, own.edge_sharpness)
     np.testing.assert_array_equal(r.base.vertex_sharpness, own.vertex_sharpness)
+
+
+def test_an_editor_with_empty_crease_arrays_saves_and_reloads(tmp_path):
+    fine = mr.catmull_clark(mr.shapes.torus(6, 4), 1)
+    ed = Editor(fine, levels=1, edge_sharpness=(np.zeros((0, 2), np.int64), np.zeros(0)))
+    ed.save(tmp_path / "s.npz")
+    np.testing.assert_array_equal(Editor.load(tmp_path / "s.npz").fine.vertices, ed.fine.vertices)

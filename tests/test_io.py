@@ -722,3 +722,22 @@ def test_binary_ply_faces_of_scattered_sizes_are_chased_exactly(tmp_path, monkey
     bad[at + 1:at + 1 + struct.calcsize(count_type)] = struct.pack(order + count_type, 2)
     monkeypatch.setattr(io, "CHASE_AFTER_RUNS", 64)
     _fails(tmp_path, bytes(bad), "face 15000 has 2 vertices")
+
+
+def test_the_chase_reads_float_counts_without_warnings(tmp_path, monkeypatch):
+    # chains out of step with the records read any bytes as float counts, NaNs included:
+    # a valid file must read without a RuntimeWarning (warnings are errors in _read)
+    from mr import io
+
+    monkeypatch.setattr(io, "CHASE_AFTER_RUNS", 2)
+    monkeypatch.setattr(io, "CHASE_MIN_RECORDS", 5)
+    rng = np.random.default_rng(5)
+    for trial in range(40):
+        m, n = int(rng.integers(50, 400)), 97
+        faces = [[int((s + j * d) % n) for j in range(k)] for s, d, k in
+                 zip(rng.integers(0, n, m), rng.integers(1, 9, m), np.where(rng.random(m) < 0.3, 3, 4))]
+        head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {n}\n{XYZ}element face {m}\n"
+                "property list float float vertex_indices\nend_header\n").encode()
+        body = rng.random((n, 3)).astype("<f4").tobytes()
+        body += b"".join(struct.pack(f"<f{len(f)}f", len(f), *f) for f in faces)
+        assert _read(tmp_path, head + body).face_list() == faces

@@ -434,3 +434,23 @@ def test_a_vertex_joining_many_fans_is_split_into_all_of_them():
     scan, repairs = mr.remesh.clean_scan(mr.Mesh(V, F))
     assert scan.is_manifold and scan.n_components == K
     assert any(f"+{K - 1} vertices in {K - 1} rounds" in r for r in repairs)
+
+
+def test_clean_scan_without_repairs_still_removes_duplicate_faces():
+    # (the input's own manifold check waits for the cleaned copy when there are duplicates)
+    c = mr.shapes.cube()
+    twice = mr.Mesh(c.vertices, np.vstack([c.faces, c.faces]))
+    mesh, repairs = mr.remesh.clean_scan(twice, repair=False)
+    assert mesh.n_faces == 12 and repairs == ("duplicate faces removed: 0 vertices, 12 faces",)
+
+
+def test_reversing_flipped_faces_keeps_the_creases():
+    c = mr.catmull_clark(mr.shapes.cube(), 2)
+    F = c.faces.copy()
+    F[0] = F[0, ::-1]
+    flipped = mr.Mesh(c.vertices, F).with_sharpness(edge_sharpness=(c.edges[:10], 3.0))
+    for method in ("auto", "subdivide"):
+        r = mr.semi_regular(flipped, levels=2, method=method)
+        kept = r.fine if method == "auto" else r.base
+        assert kept.is_consistently_oriented and kept.sharp_edges.size == 10
+        assert np.all(kept.edge_sharpness[kept.sharp_edges] == 3.0)

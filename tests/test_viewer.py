@@ -413,12 +413,13 @@ def test_no_display_is_a_clear_error(monkeypatch):
     (["--screenshot", "/no/such/folder/x.png"], "folder /no/such/folder does not exist"),
     (["--level", "5", "--screenshot", "a.png"], r"level must be an integer in 0\.\.2, got 5"),
     (["--brush", "0", "--screenshot", "a.png"], "brush radius"),
+    (["--levels", "-1", "--screenshot", "a.png"], r"levels must be an integer >= 1, got -1"),
 ])
 def test_cli_view_refuses_bad_options_before_reading_the_mesh(tmp_path, capsys, args, match):
     from mr.cli import main
 
     missing = tmp_path / "not_there.ply"  # never read: the options are refused first
-    assert main(["view", str(missing), "--levels", "2"] + args) == 2
+    assert main(["view", str(missing), "--levels", "2"] + args) == 2  # (a second --levels wins)
     err = capsys.readouterr().err
     assert re.search(match, err) and "not_there" not in err
 

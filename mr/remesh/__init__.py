@@ -200,11 +200,13 @@ class SemiRegular:
 
 
 MIN_BASE_FACES = 4
-# holes whose rims are shorter than this many base edges are closed before remeshing
-SMALL_HOLE_EDGES = 1.5
 """Fewest base faces a remesh may ask for (``target_faces / 4**levels``): fewer would round the
 base up, and the fine mesh with it to many times the quads asked for (500 quads at levels=12:
 even a 6-face base makes 6·4¹² ≈ 10⁸ fine quads; it ran for minutes)."""
+
+SMALL_HOLE_EDGES = 1.5
+"""Holes of a scan whose rims are shorter than this many base edges are closed before remeshing
+(:func:`mr.remesh.clean.fill_small_holes`): a base cannot keep them."""
 
 
 def _check_params(target_faces, levels, boundary, pairing, tolerance, project, repair, preserve_boundary):

@@ -106,7 +106,8 @@ def clean_scan(scan, *, repair: bool = True):
         mesh = mesh.triangulate()
     # defects are named in the input's own vertices and faces (the cleaned copy renumbers
     # them): a non-manifold edge or vertex when it may not be repaired, a non-orientable part
-    if not repair:
+    if not repair and np.unique(np.sort(mesh.faces, axis=1), axis=0).shape[0] == mesh.n_faces:
+        # (with duplicate faces, which the cleaning removes, the check waits for the cleaned copy)
         mesh.require_manifold("semi_regular (repair=False)")
     if mesh.is_manifold and not mesh.is_consistently_oriented:
         orient_coherently(mesh, what="the scan")  # (raises for a Möbius band; the fix is made below)
@@ -259,7 +260,12 @@ def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
     f = mesh.corner_face
     rev = offsets[f] + offsets[f + 1] - 1 - np.arange(a.size)  # the corner's mirror in its face
     idx = np.where(flip[f], a[rev], a)
-    return Mesh.from_flat(mesh.vertices, idx, offsets), int(flip.sum())
+    out = Mesh.from_flat(mesh.vertices, idx, offsets)
+    if mesh.has_creases:  # (the same edges and vertices: their sharpness goes along)
+        sharp = mesh.sharp_edges
+        out = out.with_sharpness(edge_sharpness=(mesh.edges[sharp], mesh.edge_sharpness[sharp]),
+                                 vertex_sharpness=np.array(mesh.vertex_sharpness))
+    return out, int(flip.sum())
 
 
 

@@ -324,11 +324,11 @@ class Labels:
             agree = np.all(want == want[first][np.searchsorted(uc, cw)], axis=1)
             if not np.all(agree):
                 v = int(vp[np.flatnonzero(~agree)[0]])
-                raise TopologyError(
-                    f"{forced_by}: fine vertex {v} cannot be a vertex point together with "
-                    f"{int(vp[first][np.searchsorted(uc, self.vcomp[v])])} (same component, "
-                    f"different classes)"
-                )
+                u = int(vp[first][np.searchsorted(uc, self.vcomp[v])])
+                err = TopologyError(f"{forced_by}: fine vertex {v} cannot be a vertex point together with "
+                                    f"{u} (same component, different classes)")
+                err.vertex_points = (u, v)  # (a caller that forced them under other ids renames them)
+                raise err
             cands[uc] = want[first][:, None, :]
             cands[uc, 1:] = -1  # only the forced candidate
             self.forced[uc] = True
