@@ -859,6 +859,11 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
             # short runs (a quad-dominant mesh with scattered triangles): one step per run
             # would be one Python step per few faces; the chase takes the rest in blocks
             chased = _chase_records(data, pos, count - done, layout, index, max(2 * longest, 64), n_vertices)
+            widest = _longest_record(layout)
+            if chased is None and 2 * longest < widest <= CHASE_MAX_OFFSETS:
+                # (an n-gon longer than any record walked so far: chase from every offset a
+                # record can span, before walking the rest)
+                chased = _chase_records(data, pos, count - done, layout, index, widest, n_vertices)
             if chased is not None:
                 pos = chased[2]
                 done = count
@@ -932,6 +937,7 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
 CHASE_AFTER_RUNS = 64
 CHASE_RUN_LENGTH = 512
 CHASE_MIN_RECORDS = 16384
+CHASE_MAX_OFFSETS = 4096  # the widest records the chase takes (uchar-counted faces: 1,021 bytes)
 CHASE_BLOCK_SCALE = 0.2  # blocks of 0.2 √count records (1M faces: 0.87 s at 0.2, 0.88 at 0.5, 1.1 at 0.05)
 
 
@@ -958,6 +964,18 @@ def _bytes_at(data: np.ndarray, at: np.ndarray, size: int) -> np.ndarray:
     windows = np.lib.stride_tricks.as_strided(data, shape=(data.size - size + 1, size), strides=(1, 1),
                                               writeable=False)
     return windows[at]
+
+
+def _longest_record(layout) -> int:
+    """Bytes of the longest record the layout allows (every list at its count type's largest
+    count; PLY's usual uchar counts: 255 items)."""
+    size = 0
+    for _, t, it in layout:
+        size += t.itemsize
+        if it is not None:
+            most = np.iinfo(t).max if t.kind in "iu" else 2**31
+            size += int(most) * it.itemsize
+    return size
 
 
 def _measure_records(data: np.ndarray, at: np.ndarray, layout, index, n_vertices=None):

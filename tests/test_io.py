@@ -741,3 +741,25 @@ def test_the_chase_reads_float_counts_without_warnings(tmp_path, monkeypatch):
         body = rng.random((n, 3)).astype("<f4").tobytes()
         body += b"".join(struct.pack(f"<f{len(f)}f", len(f), *f) for f in faces)
         assert _read(tmp_path, head + body).face_list() == faces
+
+
+def test_a_long_face_after_the_chase_starts_is_chased_from_wider_offsets():
+    # the chase looks for a block's first record within max_len bytes of the cut; a face far
+    # longer than those walked before it can straddle a cut: a chase over every offset a record
+    # can span (io._longest_record) then finds the same records as the walk
+    from mr import io
+
+    rng = np.random.default_rng(8)
+    n, m = 500, 6000
+    sizes = np.where(rng.random(m) < 0.2, 3, 4)
+    sizes[3000:3010] = 150  # ten 150-gons together: 6 kB of long records, across several cuts
+    faces = [rng.integers(0, n, k).tolist() for k in sizes]
+    body = b"".join(struct.pack(f"<B{len(f)}i", len(f), *f) for f in faces)
+    data = np.frombuffer(body, np.uint8)
+    layout = [("vertex_indices", np.dtype("<u1"), np.dtype("<i4"))]
+    narrow = io._chase_records(data, 0, m, layout, "vertex_indices", 64, n)
+    wide = io._chase_records(data, 0, m, layout, "vertex_indices", io._longest_record(layout), n)
+    assert narrow is None and io._longest_record(layout) == 1 + 255 * 4
+    starts, counts, end = wide
+    assert end == len(body) and counts[:, 0].tolist() == sizes.tolist()
+    assert starts.tolist() == np.concatenate([[0], np.cumsum(1 + 4 * sizes)[:-1]]).tolist()
