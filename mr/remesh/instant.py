@@ -25,6 +25,8 @@ need goes in as a vertex-clustered copy (:func:`_field_input`).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from ._project import closest_on_lines, closest_points, maybe_far
@@ -543,12 +545,20 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             continue
         why, tried, partial = "", [], []
         field_mesh = _field_input(piece, s)
+        budget = RETRY_SECONDS[0] + RETRY_SECONDS[1] * field_mesh.n_vertices
         for scale in RETRY_SCALES:
+            t0 = time.perf_counter()
             try:
                 raw = instant_quads(field_mesh, int(round(s * scale)), crease_angle=crease_angle)
             except Exception as exc:  # the binding raises RuntimeError and others
                 why = f"Instant Meshes failed ({type(exc).__name__}: {exc})"
+                seconds = time.perf_counter() - t0
+                if seconds > budget:
+                    tried.append(f"x{scale:g}: {why}, after {seconds:.0f} s (Instant Meshes' usual time here is "
+                                 f"below {budget:.0f} s: not tried at other sizes)")
+                    break
                 continue
+            seconds = time.perf_counter() - t0
             q, n, why = repair_quads(raw, piece)
             if not why:
                 why = _coverage(q, piece)
@@ -557,6 +567,10 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             if not why:
                 break
             tried.append(f"x{scale:g}: {why}")
+            if seconds > budget:  # (a thin sheet with creases: 31 s a try, where 0.2-1 s is usual)
+                tried.append(f"not tried at other sizes: that took {seconds:.0f} s, Instant Meshes' "
+                             f"usual time here is below {budget:.0f} s")
+                break
         if why and partial and patch:
             q, n, patched = _patched(partial, piece, s)
             if q is not None:
@@ -577,6 +591,11 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
 #: (thin parts of a scan survive at finer resolutions; whether a given size keeps a hole or a
 #: thin part is erratic, so a size between two failed ones is tried before a much finer one).
 RETRY_SCALES = (1.0, 1.3, 1.15, 1.7)
+
+
+#: A failed try slower than ``a + b · (input vertices)`` seconds is not retried at other sizes:
+#: such a scan (a thin sheet with creases: 31 s a try) would spend minutes before its fallback.
+RETRY_SECONDS = (5.0, 2e-4)
 
 
 #: Input vertices per output quad Instant Meshes is given at most (see :func:`_field_input`).
