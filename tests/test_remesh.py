@@ -454,3 +454,24 @@ def test_reversing_flipped_faces_keeps_the_creases():
         kept = r.fine if method == "auto" else r.base
         assert kept.is_consistently_oriented and kept.sharp_edges.size == 10
         assert np.all(kept.edge_sharpness[kept.sharp_edges] == 3.0)
+
+
+def test_a_failed_instant_meshes_try_slower_than_usual_is_not_retried(monkeypatch):
+    # (a thin sheet with creases: a try took 68 s and ended in std::bad_alloc; three more sizes
+    # would have followed)
+    from mr.remesh import instant
+
+    calls = []
+
+    def failing(*args, **kw):
+        calls.append(args[1])
+        raise RuntimeError("std::bad_alloc")
+
+    monkeypatch.setattr(instant, "instant_quads", failing)
+    monkeypatch.setattr(instant, "RETRY_SECONDS", (0.0, 0.0))  # every try is "slow"
+    parts, failed, notes = instant.instant_base(mr.datasets.load_scan("bone", 3000), 400)
+    assert len(calls) == 1 and not parts and "not tried at other sizes" in failed[0][2]
+    monkeypatch.setattr(instant, "RETRY_SECONDS", (1e9, 0.0))
+    calls.clear()
+    instant.instant_base(mr.datasets.load_scan("bone", 3000), 400)
+    assert len(calls) == len(instant.RETRY_SCALES)
