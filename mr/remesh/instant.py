@@ -28,6 +28,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
 
 from ._project import closest_on_lines, closest_points, maybe_far
 from ._quiet import quiet_fds
@@ -115,22 +117,37 @@ def boundary_loops(mesh: Mesh):
     c = ec[one, 0]
     a = mesh.face_indices
     u, v = a[c], a[mesh.next_corner[c]]
-    if np.unique(u).size != u.size:
+    if u.size == 0:
+        return []
+    ends, iu = np.unique(u, return_inverse=True)
+    if ends.size != u.size:
         return None
-    nxt = dict(zip(u.tolist(), v.tolist()))
-    loops, seen = [], set()
-    for s in u.tolist():
-        if s in seen:
-            continue
-        loop, x = [], s
-        while x not in seen:
-            seen.add(x)
-            loop.append(x)
-            x = nxt.get(x)
-            if x is None:
-                return None
-        loops.append(loop)
-    return loops
+    at = np.searchsorted(ends, v).clip(max=ends.size - 1)
+    if np.any(ends[at] != v) or np.unique(at).size != at.size:
+        return None  # (a rim edge ends where no rim edge starts, or two end at one vertex)
+    # The rim as a permutation of its vertices (in ``ends`` order), each loop one cycle, listed
+    # from the start of its first rim edge as a walk along the rim edges in order would: the
+    # steps from that start to every vertex come from pointer doubling on the cycles cut there.
+    m = ends.size
+    nxt = np.empty(m, np.int64)
+    nxt[iu] = at
+    k, label = csgraph.connected_components(
+        sp.coo_array((np.ones(m), (np.arange(m), nxt)), shape=(m, m)), directed=False)
+    first = np.full(k, u.size, np.int64)
+    np.minimum.at(first, label[iu], np.arange(u.size))  # each loop's first rim edge
+    is_start = np.zeros(m, bool)
+    is_start[iu[first]] = True
+    up = np.empty(m, np.int64)
+    up[nxt] = np.arange(m)  # the previous vertex
+    up[is_start] = np.flatnonzero(is_start)
+    dist = (~is_start).astype(np.int64)  # steps from a vertex back to ``up``
+    while not np.array_equal(up[up], up):  # (starts are fixed points: after log2 of a loop's length)
+        dist, up = dist + dist[up], up[up]
+    loop_order = np.empty(k, np.int64)
+    loop_order[np.argsort(first)] = np.arange(k)
+    order = np.lexsort((dist, loop_order[label]))
+    sizes = np.bincount(loop_order[label], minlength=k)
+    return [loop.tolist() for loop in np.split(ends[order], np.cumsum(sizes)[:-1])]
 
 
 def _reversed(q: Mesh) -> Mesh:
