@@ -475,3 +475,33 @@ def test_a_failed_instant_meshes_try_slower_than_usual_is_not_retried(monkeypatc
     calls.clear()
     instant.instant_base(mr.datasets.load_scan("bone", 3000), 400)
     assert len(calls) == len(instant.RETRY_SCALES)
+
+
+def test_boundary_loops_match_a_walk_along_the_rim():
+    from mr.remesh.instant import boundary_loops
+
+    def walk(mesh):  # the reference: follow each rim edge's successor, loops in rim-edge order
+        ec = mesh.edge_corners
+        c = ec[np.flatnonzero(ec[:, 1] < 0), 0]
+        u, v = mesh.face_indices[c], mesh.face_indices[mesh.next_corner[c]]
+        if np.unique(u).size != u.size or np.unique(v).size != v.size:
+            return None
+        nxt, loops, seen = dict(zip(u.tolist(), v.tolist())), [], set()
+        for s in u.tolist():
+            loop, x = [], s
+            while x not in seen:
+                seen.add(x)
+                loop.append(x)
+                x = nxt[x]
+            if loop:
+                loops.append(loop)
+        return loops
+
+    s = mr.datasets.load_scan("bunny", 3000)
+    g = mr.shapes.grid(8, 8)
+    meshes = [mr.shapes.grid(3, 2), mr.shapes.cube(), mr.shapes.torus(6, 4)]
+    meshes += [mr.Mesh(s.vertices, s.faces[np.random.default_rng(k).random(s.n_faces) > 0.05]) for k in range(10)]
+    meshes += [mr.Mesh(g.vertices, g.faces[np.random.default_rng(k).random(g.n_faces) > 0.3]) for k in range(10)]
+    for m in meshes:
+        assert boundary_loops(m) == walk(m)
+    assert [len(loop) for loop in boundary_loops(mr.shapes.grid(3, 2))] == [10]
