@@ -310,7 +310,8 @@ class Viewer:
         self.level = level
         self.brush = brush
         self._set_cage()
-        self.plotter.add_text(HELP, font_size=9, position="lower_left", name="help")
+        self.plotter.add_text(HELP, font_size=10, position="lower_left", name="help",
+                              font="courier")  # (arial draws ] like ) at this size: the keys must read right)
         self._status_actor = self.plotter.add_text("", font_size=10, position="upper_left", name="status")
         self._up = upright_view(self._fine0, up)
         self._bind_keys()

@@ -427,3 +427,11 @@ def test_cli_view_refuses_bad_options_before_reading_the_mesh(tmp_path, capsys, 
 def test_screenshot_refuses_a_format_it_cannot_write(viewer, tmp_path):
     with pytest.raises(mr.MeshFileError, match="suffix"):
         viewer.screenshot(tmp_path / "v.txt")
+
+
+def test_the_help_is_set_in_a_font_whose_brackets_read_as_brackets(viewer):
+    # (VTK's default Arial draws "]" like ")" at the help's size: a user would press the wrong key)
+    help_actor = viewer.plotter.actors["help"]
+    assert help_actor.GetTextProperty().GetFontFamilyAsString() == "Courier"
+    text = help_actor.GetText(0)  # (a corner annotation: lower left)
+    assert "]/PageUp" in text and "[/PageDown" in text
