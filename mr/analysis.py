@@ -43,7 +43,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.polynomial import Polynomial
 
-from ._core.validation import as_points, check_int, real_array
+from ._core.validation import as_points, check_int, real_array, shown
 from .errors import MeshError, ParameterError
 
 __all__ = [
@@ -139,9 +139,8 @@ class Mask:
         try:
             first = check_int(self.first, "first", -_MAX_FIRST, _MAX_FIRST)
         except ParameterError:
-            shown = self.first.item() if isinstance(self.first, np.generic) else self.first
             raise ParameterError(f"Mask first (the exponent of coefficients[0]) must be an integer "
-                                 f"with |first| <= 2^31, got {shown!r}") from None
+                                 f"with |first| <= 2^31, got {shown(self.first)}") from None
         first += int(nz[0])
         c = c[nz[0]:nz[-1] + 1]
         c.setflags(write=False)

@@ -205,7 +205,7 @@ def bbox_diagonal(X: np.ndarray) -> float:
     return d if d > 0 else 1.0
 
 
-def _faces_repeating_a_vertex(idx: np.ndarray, offsets: np.ndarray, sizes: np.ndarray,
+def faces_repeating_a_vertex(idx: np.ndarray, offsets: np.ndarray, sizes: np.ndarray,
                               max_size: int = 8) -> np.ndarray:
     """Sorted ids of the faces that use a vertex twice.
 
@@ -215,7 +215,7 @@ def _faces_repeating_a_vertex(idx: np.ndarray, offsets: np.ndarray, sizes: np.nd
 
     Examples
     --------
-    >>> _faces_repeating_a_vertex(np.array([0, 1, 2, 0, 2, 0]), np.array([0, 3, 6]), np.array([3, 3])).tolist()
+    >>> faces_repeating_a_vertex(np.array([0, 1, 2, 0, 2, 0]), np.array([0, 3, 6]), np.array([3, 3])).tolist()
     [1]
     """
     m = sizes.size
@@ -577,7 +577,7 @@ class Mesh:
                     f"face {f} refers to vertex {int(idx[c])}, but the mesh has {n} vertices "
                     f"(valid indices 0..{n - 1})"
                 )
-            repeats = _faces_repeating_a_vertex(idx, self._offsets, sizes)
+            repeats = faces_repeating_a_vertex(idx, self._offsets, sizes)
             if repeats.size:
                 f = int(repeats[0])
                 corners = self.face(f)

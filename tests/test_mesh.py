@@ -169,7 +169,7 @@ def test_float16_faces_are_read_without_a_cast_warning():
 def test_repeated_vertex_check_matches_a_face_by_face_reference():
     # the check compares each corner with the next ones of its face (sorting only faces of
     # more than 8 corners); against a set per face on random faces of 3 to 13 corners
-    from mr.mesh import _faces_repeating_a_vertex
+    from mr.mesh import faces_repeating_a_vertex
 
     rng = np.random.default_rng(3)
     for trial in range(200):
@@ -178,4 +178,4 @@ def test_repeated_vertex_check_matches_a_face_by_face_reference():
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         idx = rng.integers(0, int(rng.integers(3, 60)), offsets[-1])
         want = [f for f in range(m) if len(set(idx[offsets[f]:offsets[f + 1]].tolist())) < sizes[f]]
-        assert _faces_repeating_a_vertex(idx, offsets, sizes).tolist() == want
+        assert faces_repeating_a_vertex(idx, offsets, sizes).tolist() == want

@@ -270,6 +270,42 @@ def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
 
 
 
+def rim_edges(mesh: Mesh):
+    """Every boundary edge ``u → v`` in the direction of its face, the loop (connected part of
+    the rim) it belongs to, and the number of loops; one home for the boundary's loops.
+
+    Returns
+    -------
+    u, v : (r,) int64
+        The rim edges' vertices.
+    loop : (r,) int64
+        Each rim edge's loop, 0 … k − 1 (a pinched rim, through a vertex that starts two rim
+        edges, is one loop).
+    k : int
+
+    Examples
+    --------
+    >>> import mr
+    >>> u, v, loop, k = rim_edges(mr.shapes.grid(3, 2))
+    >>> len(u), k
+    (10, 1)
+    """
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    ec = mesh.edge_corners
+    c = ec[np.flatnonzero(ec[:, 1] < 0), 0]
+    a = mesh.face_indices
+    u, v = a[c], a[mesh.next_corner[c]]
+    if u.size == 0:
+        return u, v, np.zeros(0, np.int64), 0
+    ends, inv = np.unique(np.concatenate([u, v]), return_inverse=True)
+    iu, iv = inv[: u.size], inv[u.size:]
+    k, label = csgraph.connected_components(
+        sp.coo_array((np.ones(u.size), (iu, iv)), shape=(ends.size, ends.size)), directed=False)
+    return u, v, label[iu].astype(np.int64), int(k)
+
+
 def fill_small_holes(mesh: Mesh, max_perimeter: float):
     """Close the holes of a manifold mesh whose rims are shorter than ``max_perimeter``: each
     by a fan of triangles from a new vertex at the rim's centroid, oriented with the faces.
@@ -305,32 +341,20 @@ def fill_small_holes(mesh: Mesh, max_perimeter: float):
     >>> n, filled.n_faces, len(filled.boundary_edges)   # 4 triangles close it; the outer rim (4) stays
     (1, 12, 12)
     """
-    import scipy.sparse as sp
-    from scipy.sparse import csgraph
-
-    ec = mesh.edge_corners
-    c = ec[np.flatnonzero(ec[:, 1] < 0), 0]
-    if c.size == 0:
+    u, v, loop, k = rim_edges(mesh)
+    if k == 0:
         return mesh, 0
     a = mesh.face_indices
-    u, v = a[c], a[mesh.next_corner[c]]  # every rim edge u -> v, in the direction of its face
-    ends, inv = np.unique(np.concatenate([u, v]), return_inverse=True)
-    iu, iv = inv[: u.size], inv[u.size:]
-    k, loop_of = csgraph.connected_components(
-        sp.coo_array((np.ones(u.size), (iu, iv)), shape=(ends.size, ends.size)), directed=False)
-    loop = loop_of[iu]
     X = mesh.vertices
     perimeter = np.bincount(loop, weights=np.linalg.norm(X[v] - X[u], axis=1), minlength=k)
-    starts = np.bincount(iu, minlength=ends.size)  # rim edges starting at each rim vertex
+    ids, starts = np.unique(u, return_counts=True)  # rim edges starting at each rim vertex
     pinched = np.zeros(k, bool)
-    pinched[loop_of[starts != 1]] = True
+    pinched[loop[np.isin(u, ids[starts > 1])]] = True
     small = (perimeter <= max_perimeter) & ~pinched
     if not small.any():
         return mesh, 0
     # the area of the part each rim bounds (the mesh component of its vertices)
-    E = mesh.edges
-    _, part = csgraph.connected_components(
-        sp.coo_array((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(mesh.n_vertices,) * 2), directed=False)
+    part = mesh.components
     areas = np.linalg.norm(face_vector_areas(mesh, X), axis=1)
     part_area = np.bincount(part[a[mesh.face_offsets[:-1]]], weights=areas, minlength=part.max() + 1)
     first_of_loop = np.zeros(k, np.int64)

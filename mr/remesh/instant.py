@@ -28,12 +28,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse import csgraph
 
 from ._project import closest_on_lines, closest_points, maybe_far
 from ._quiet import quiet_fds
-from .clean import orient_coherently
+from .clean import orient_coherently, rim_edges
 from ..errors import MeshError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
@@ -112,29 +110,23 @@ def boundary_loops(mesh: Mesh):
     >>> [len(l) for l in boundary_loops(mr.shapes.grid(3, 2))]
     [10]
     """
-    ec = mesh.edge_corners
-    one = np.flatnonzero(ec[:, 1] < 0)
-    c = ec[one, 0]
-    a = mesh.face_indices
-    u, v = a[c], a[mesh.next_corner[c]]
-    if u.size == 0:
+    u, v, loop, k = rim_edges(mesh)
+    if k == 0:
         return []
     ends, iu = np.unique(u, return_inverse=True)
-    if ends.size != u.size:
-        return None
     at = np.searchsorted(ends, v).clip(max=ends.size - 1)
-    if np.any(ends[at] != v) or np.unique(at).size != at.size:
-        return None  # (a rim edge ends where no rim edge starts, or two end at one vertex)
+    if ends.size != u.size or np.any(ends[at] != v) or np.unique(at).size != at.size:
+        return None  # (a vertex that starts or ends two rim edges: a pinched rim)
     # The rim as a permutation of its vertices (in ``ends`` order), each loop one cycle, listed
     # from the start of its first rim edge as a walk along the rim edges in order would: the
     # steps from that start to every vertex come from pointer doubling on the cycles cut there.
     m = ends.size
     nxt = np.empty(m, np.int64)
     nxt[iu] = at
-    k, label = csgraph.connected_components(
-        sp.coo_array((np.ones(m), (np.arange(m), nxt)), shape=(m, m)), directed=False)
+    label = np.empty(m, np.int64)
+    label[iu] = loop
     first = np.full(k, u.size, np.int64)
-    np.minimum.at(first, label[iu], np.arange(u.size))  # each loop's first rim edge
+    np.minimum.at(first, loop, np.arange(u.size))  # each loop's first rim edge
     is_start = np.zeros(m, bool)
     is_start[iu[first]] = True
     up = np.empty(m, np.int64)
@@ -147,7 +139,7 @@ def boundary_loops(mesh: Mesh):
     loop_order[np.argsort(first)] = np.arange(k)
     order = np.lexsort((dist, loop_order[label]))
     sizes = np.bincount(loop_order[label], minlength=k)
-    return [loop.tolist() for loop in np.split(ends[order], np.cumsum(sizes)[:-1])]
+    return [part.tolist() for part in np.split(ends[order], np.cumsum(sizes)[:-1])]
 
 
 def _reversed(q: Mesh) -> Mesh:

@@ -9,6 +9,7 @@ import numpy as np
 from .._core.validation import check_int, check_mesh
 from ..errors import MeshError, TopologyError
 from ..mesh import Mesh
+from .clean import orient_coherently, rim_edges
 
 __all__ = ["pair_triangles", "PAIRINGS", "decimate_and_pair"]
 
@@ -109,17 +110,7 @@ def topology_signature(mesh: Mesh) -> tuple[int, int, int]:
     >>> topology_signature(mr.shapes.torus(6, 4)), topology_signature(mr.shapes.grid(3, 2))
     ((1, 0, 0), (1, 1, 1))
     """
-    import scipy.sparse as sp
-    from scipy.sparse import csgraph
-
-    rim = mesh.edges[mesh.boundary_edges]
-    loops = 0
-    if rim.size:
-        ends, inverse = np.unique(rim, return_inverse=True)
-        e = inverse.reshape(-1, 2)
-        g = sp.coo_array((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(ends.size, ends.size))
-        loops = csgraph.connected_components(g, directed=False)[0]
-    return int(mesh.n_components), int(mesh.euler_characteristic), int(loops)
+    return int(mesh.n_components), int(mesh.euler_characteristic), rim_edges(mesh)[3]
 
 
 def _describe(signature) -> str:
@@ -197,8 +188,6 @@ def decimate_and_pair(scan: Mesh, triangles: int | None, pairing: str, preserve_
         # opened holes or reversed a patch; a base of another topology than the scan's is no base
         want, got = topology_signature(scan), topology_signature(tri)
         if want == got and not tri.is_consistently_oriented:
-            from .clean import orient_coherently
-
             try:
                 tri = orient_coherently(tri, what="the decimated scan")[0]
             except TopologyError:  # (a repair can even turn a patch over into a Möbius band)

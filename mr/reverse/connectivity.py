@@ -25,7 +25,7 @@ from scipy.sparse import csgraph
 
 from .._core.validation import as_points, check_choice, check_mesh
 from ..errors import ParameterError, TopologyError
-from ..mesh import Mesh, bbox_diagonal
+from ..mesh import Mesh, bbox_diagonal, faces_repeating_a_vertex
 from ..subdivision import BOUNDARY_RULES, CatmullClark
 from .labelling import PREFER, Labels, estimate_scores, rotate_quads
 from .rules import QuadRules
@@ -812,16 +812,10 @@ def _build(mesh, QT, roles, vcomp, boundary):
         q_bad = bad_face[qf]
         raise _Fail(q_bad, [(q_bad, "the quads around its face point form more than one fan (non-manifold)")])
     nb = qv.take(succ)  # the coarse vertex at the other end of e1
-    if uniform:  # compare the table's columns (every pair of corners of every face)
+    repeats = faces_repeating_a_vertex(face_indices, offsets, sizes)  # (the Mesh check, on the coarse faces)
+    if repeats.size:
         bad_face = np.zeros(nF, bool)
-        for sh in range(1, kmax // 2 + 1):
-            for j in range(kmax if 2 * sh < kmax else sh):
-                bad_face |= table[:, j] == table[:, (j + sh) % kmax]
-    else:
-        dupq = _repeated_corners(qv, nb, succ, qf, sizes)
-        bad_face = np.zeros(nF, bool)
-        bad_face[qf[dupq]] = True
-    if np.any(bad_face):
+        bad_face[repeats] = True
         dup = bad_face[qf]
         raise _Fail(dup, [(dup, "its coarse face would use the same vertex twice")])
     # The coarse mesh must be manifold and its edges must be the edge points one to one; all
@@ -905,34 +899,6 @@ def _coarse_sharpness(fine, coarse, roles, vid, ept, a, b):
         vs = np.zeros(coarse.n_vertices)
         vs[vid[vpts]] = np.where(cv >= INFINITE, INFINITE, np.where(cv > 0, cv + 1.0, 0.0))
     return coarse.with_sharpness(edge_sharpness=(pairs, val[has]), vertex_sharpness=vs)
-
-
-def _repeated_corners(qv, nb, succ, qf, face_sizes, max_shift=4):
-    """(m,) bool, True at one or more corners of every face that uses a vertex twice.
-
-    ``qv`` (m,) the corner's vertex, ``nb`` = ``qv[succ]``, ``succ`` (m,) the next corner of
-    its face, ``qf`` its face, ``face_sizes`` (nF,). Compares every corner with the ones
-    1 .. k // 2 ahead, which covers every pair of a k-gon (a few gathers for the usual small
-    faces); faces larger than ``2 · max_shift`` sort their (face, vertex) pairs instead.
-    """
-    kmax = int(face_sizes.max(initial=0))
-    uniform = kmax <= 2 * max_shift and int(face_sizes.min(initial=0)) == kmax  # no masks needed
-    size = None if uniform else face_sizes[qf]
-    dup = nb == qv
-    nxt = succ
-    for sh in range(2, min(kmax, 2 * max_shift) // 2 + 1):
-        nxt = succ[nxt]
-        same = qv[nxt] == qv
-        dup |= same if uniform else same & (2 * sh <= size)
-    if uniform:
-        return dup
-    big = np.flatnonzero(size > 2 * max_shift)
-    if big.size:
-        dup[big] = False  # (their shifts stopped short) sort their (face, vertex) pairs
-        key = qf[big].astype(np.int64) * (int(qv.max()) + 1) + qv[big]
-        ks = np.sort(key)
-        dup[big[np.isin(key, ks[1:][ks[1:] == ks[:-1]])]] = True
-    return dup
 
 
 def _fan_lengths(rot, qv, nq, chain_starts, max_steps=256):
