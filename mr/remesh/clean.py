@@ -109,9 +109,9 @@ def clean_scan(scan, *, repair: bool = True):
     if not repair and np.unique(np.sort(mesh.faces, axis=1), axis=0).shape[0] == mesh.n_faces:
         # (with duplicate faces, which the cleaning removes, the check waits for the cleaned copy)
         mesh.require_manifold("semi_regular (repair=False)")
-    if mesh.is_manifold and not mesh.is_consistently_oriented:
-        orient_coherently(mesh, what="the scan")  # (raises for a Möbius band; the fix is made below)
     repairs = []
+    if mesh.is_manifold and not mesh.is_consistently_oriented:  # (else the cleaned copy is, below)
+        mesh = _oriented(mesh, repairs)
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(mesh.vertices), face_matrix=mesh.faces.astype(np.int32)))
 
@@ -163,11 +163,17 @@ def clean_scan(scan, *, repair: bool = True):
     if out.n_faces == 0:
         raise MeshError("the scan has no faces left after the non-manifold repairs")
     if not out.is_consistently_oriented:
-        n_bad = int(out.orientation_conflicts.size)
-        out, flipped = orient_coherently(out, what="the scan")
-        repairs.append(f"orientation: {flipped} faces reversed ({n_bad} edges had two faces "
-                       "traversing them the same way)")
+        out = _oriented(out, repairs)
     return out, tuple(repairs)
+
+
+def _oriented(mesh: Mesh, repairs: list) -> Mesh:
+    """``mesh`` coherently oriented (:func:`orient_coherently`, naming its faces if it cannot
+    be), the repair noted in ``repairs``."""
+    n_bad = int(mesh.orientation_conflicts.size)
+    out, flipped = orient_coherently(mesh, what="the scan")
+    repairs.append(f"orientation: {flipped} faces reversed ({n_bad} edges had two faces traversing them the same way)")
+    return out
 
 
 def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
