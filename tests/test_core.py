@@ -8,7 +8,7 @@ import scipy.sparse as sp
 import mr
 from mr._core.rows import put_rows, take_rows
 from mr._core import sparse
-from mr._core.sparse import CsrRows, RowSet, SMALL_ROWS, csr_times, row_slices, segment_positions, slice_indices
+from mr._core.sparse import CsrRows, RowSet, csr_times, row_slices, segment_positions, slice_indices
 
 
 @pytest.mark.parametrize("k", [0, 1, 7, 500])
@@ -37,9 +37,9 @@ def test_put_rows_falls_back_where_a_row_view_is_impossible():
         np.testing.assert_array_equal(A, ref)
 
 
-@pytest.mark.parametrize("k", [0, 3, SMALL_ROWS - 1, SMALL_ROWS, 3 * SMALL_ROWS])
+@pytest.mark.parametrize("k", [0, 1, 3, 5999, 18000])
 def test_row_slices_and_slice_indices_equal_scipy(k):
-    M = sp.random_array((4 * SMALL_ROWS, 500), density=0.01, format="csr", rng=2)
+    M = sp.random_array((24000, 500), density=0.01, format="csr", rng=2)
     M.indices = M.indices.astype(np.int32)
     M.indptr = M.indptr.astype(np.int32)
     rows = np.sort(np.random.default_rng(k).choice(M.shape[0], k, replace=False))
@@ -53,10 +53,24 @@ def test_row_slices_and_slice_indices_equal_scipy(k):
     np.testing.assert_array_equal(got @ X, (M @ X)[rows])  # the same bits as the full product
 
 
+def test_row_slices_unsorted_repeated_and_bad_rows():
+    M = sp.random_array((50, 20), density=0.2, format="csr", rng=4)
+    M.indices = M.indices.astype(np.int32)
+    M.indptr = M.indptr.astype(np.int32)
+    rows = np.array([7, 3, 7, 49, 0])
+    got = row_slices(M, rows).tocsr()
+    np.testing.assert_array_equal(got.toarray(), M[rows].toarray())
+    for bad in ([50], [-1], [3, 60]):
+        with pytest.raises(IndexError, match="row ids"):
+            row_slices(M, np.array(bad))
+    B = sp.csr_array((np.ones(M.nnz, bool), M.indices, M.indptr), shape=M.shape)  # (bool data: the incidences)
+    np.testing.assert_array_equal(row_slices(B, rows).tocsr().toarray(), B[rows].toarray())
+
+
 def test_scipys_kernel_is_found():
     # without it every small product takes scipy's public path: the same numbers, about a
     # quarter slower per editor edit
-    assert sparse._csr_matvecs is not None
+    assert sparse._csr_matvecs is not None and sparse._csr_row_index is not None
 
 
 @pytest.mark.parametrize("index", [np.int32, np.int64])

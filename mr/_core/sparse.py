@@ -12,10 +12,11 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-try:  # scipy's CSR × dense kernel (what its ``@`` runs after checking and converting operands)
-    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
-except ImportError:  # pragma: no cover - a scipy that moved it: products take the public path
-    _csr_matvecs = None
+try:  # scipy's CSR kernels: the × dense product and the row gather (what its ``@`` and ``M[rows]``
+    # run after checking and converting operands)
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs, csr_row_index as _csr_row_index
+except ImportError:  # pragma: no cover - a scipy that moved them: products and gathers take the public path
+    _csr_matvecs = _csr_row_index = None
 
 
 def csr_from_triplets(rows, cols, vals, shape, *, keep_zeros: bool = False) -> sp.csr_array:
@@ -296,12 +297,6 @@ class SparseRows:
         return row_slices(self.M, rows)
 
 
-# below this many rows a numpy gather of the slices beats scipy's row indexing (measured on a
-# Catmull–Clark matrix: 0.15 vs 0.19 ms at 2,500 rows, 0.84 vs 0.61 ms at 20k); the indices
-# alone (slice_indices) are always gathered with numpy
-SMALL_ROWS = 6000
-
-
 def slice_indices(M, rows: np.ndarray) -> np.ndarray:
     """The stored indices of the compressed slices ``rows`` of a CSR (CSC) matrix, concatenated:
     the columns (rows) those rows (columns) touch, with repeats.
@@ -331,7 +326,12 @@ def row_product(M, rows, X) -> np.ndarray:
 
 
 def row_slices(M, rows: np.ndarray) -> CsrRows:
-    """``M[rows]`` for a CSR ``M``: numpy gathers for a few rows, scipy's row gather for many.
+    """``M[rows]`` for a CSR ``M``, by scipy's row-gather kernel.
+
+    ``M[rows]`` runs the same kernel after index checks, conversions and a sparse array's
+    construction that cost as much as the gather itself: called directly it is 1.6–2× faster
+    at every size (100 to 65k rows of a Catmull–Clark matrix), and faster than numpy gathers
+    of the slices. The kernel reads unchecked, so the ids are checked here (one pass over them).
 
     Examples
     --------
@@ -339,20 +339,22 @@ def row_slices(M, rows: np.ndarray) -> CsrRows:
     >>> row_slices(M, np.array([1])).tocsr().toarray().tolist()
     [[2.0, 3.0]]
     """
-    if rows.size >= SMALL_ROWS:
+    ptr, idx = M.indptr, M.indices
+    rows = np.asarray(rows)
+    if _csr_row_index is None or ptr.dtype != idx.dtype or idx.dtype not in (np.int32, np.int64):
         sub = M[rows]
         return CsrRows(sub.indptr, sub.indices, sub.data, sub.shape)
-    ptr = M.indptr
-    starts = ptr.take(rows)
+    if rows.size and (rows.min() < 0 or rows.max() >= M.shape[0]):
+        raise IndexError(f"row ids must be in 0..{M.shape[0] - 1}, got {int(rows.min())}..{int(rows.max())}")
+    rows = rows.astype(idx.dtype, copy=False)
     lens = ptr.take(rows + 1)
-    lens -= starts
-    # the index dtype of M for the new indptr too: the kernel would otherwise convert one of them
-    sub_ptr = np.zeros(rows.size + 1, M.indices.dtype)
+    lens -= ptr.take(rows)
+    sub_ptr = np.zeros(rows.size + 1, idx.dtype)
     lens.cumsum(out=sub_ptr[1:])
-    starts -= sub_ptr[:-1]  # run r starts at starts[r]; within a run positions go up by one
-    pos = starts.repeat(lens)
-    pos += np.arange(pos.size, dtype=pos.dtype)
-    return CsrRows(sub_ptr, M.indices.take(pos), M.data.take(pos), (rows.size, M.shape[1]))
+    nnz = int(sub_ptr[-1])
+    indices, data = np.empty(nnz, idx.dtype), np.empty(nnz, M.data.dtype)
+    _csr_row_index(rows.size, rows, ptr, idx, M.data, indices, data)
+    return CsrRows(sub_ptr, indices, data, (rows.size, M.shape[1]))
 
 
 class CsrRows:
