@@ -312,9 +312,9 @@ def slice_indices(M, rows: np.ndarray) -> np.ndarray:
 
 
 def row_product(M, rows, X) -> np.ndarray:
-    """``M[rows] @ X`` for a CSR ``M``: the rows' slices copied in order (numpy for a few rows,
-    scipy's row gather for many), so the product adds the same terms in the same order as the
-    full product (bit-identical rows); work ∝ their non-zeros.
+    """``M[rows] @ X`` for a CSR ``M``: the rows' slices copied in order (:func:`row_slices`),
+    so the product adds the same terms in the same order as the full product (bit-identical
+    rows); work ∝ their non-zeros.
 
     Examples
     --------

@@ -5,12 +5,13 @@ Level 0 holds the coarse positions ``X_0 = C̃ = S⁻¹ C``; level j + 1 holds
 a few rows of one level; :meth:`Pyramid.propagate` recomputes, level by level, only the rows
 that can change:
 
-1. the rows of ``P̃_j`` with a non-zero in a changed column (a gather over the transposed
-   pattern, deduplicated by counting);
+1. the rows of ``P̃_j`` with a non-zero in a changed column (found from the coarse faces
+   around the changed vertices, deduplicated by sorting or a byte mask); with local details,
+   every vertex of the fine faces around them, whose normals read those rows (one set for
+   all three steps: it holds the first);
 2. ``B_j`` on those rows, as a CSR product of their slices of ``indptr``/``indices``/``data``
    (the same additions in the same order as the full product, so the result is bit-identical);
-3. with local details, the vector areas of the faces around those rows and the frames of every
-   vertex of those faces (their normals read the changed faces).
+3. with local details, the vector areas of those faces and the frames of those vertices.
 
 A level whose touched rows are a large part of it switches to the full product, which computes
 the same numbers. Nothing here ever loops over vertices in Python or scans a whole level unless
@@ -24,8 +25,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from .._core import parallel
-from .._core.parallel import product, start
+from .._core.parallel import product
 from .._core.rows import put_rows, take_rows
 from .._core.sparse import CsrRows, LastCall, RowSet, SparseRows, segment_positions, slice_indices
 from ..geometry import NormalsPlan, VertexNormals, frame_coordinates, frame_vectors
@@ -102,8 +102,7 @@ class CatmullClarkReach:
         A fine face is the quad at one coarse corner ``w`` of a coarse face ``g``; it has a
         corner among the points of the faces ``F`` around ``cols`` exactly when ``g`` is in
         ``F`` or ``w`` is a corner of ``F``, that is when ``w`` is a corner of ``F``. Those
-        quads are the fine faces around the vertex points of ``F``'s corners, each once: the
-        normals' update takes them without deduplicating faces.
+        quads are the fine faces around the vertex points of ``F``'s corners, each once.
 
         Returns
         -------
@@ -120,11 +119,36 @@ class CatmullClarkReach:
         >>> rows.size, centres.size   # three faces around a cube corner: 7 of its 8 corners
         (19, 7)
         """
-        faces = self.faces.unique(slice_indices(self.vertex_faces, cols))
-        corners = segment_positions(self.face_offsets, faces)
+        faces, corners = self._faces_and_corners(cols)
         rows = self.rows.unique(np.concatenate([self.corner_points.take(corners, axis=0).reshape(-1),
                                                 self.face_point.take(faces), self.vertex_point.take(cols)]))
-        return rows, self.vertex_point.take(self.corners.unique(self.face_indices.take(corners)))
+        return rows, self._centres(corners)
+
+    def centres(self, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`around` without its rows: the centres, and the vertex points of ``cols``.
+
+        The rows are among the vertices of the fine faces around the centres (every point of
+        a face around ``cols`` is a corner of one of its fine quads), or vertex points of
+        ``cols`` themselves (an isolated vertex has no faces), so the normals' update, which
+        finds those vertices anyway, finds the rows too.
+
+        Examples
+        --------
+        >>> import mr
+        >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.cube()))
+        >>> centres, own = CatmullClarkReach(us).centres(np.array([0]))
+        >>> centres.size, own.tolist() == us.vertex_of[[0]].tolist()
+        (7, True)
+        """
+        return self._centres(self._faces_and_corners(cols)[1]), self.vertex_point.take(cols)
+
+    def _faces_and_corners(self, cols):
+        """The coarse faces around ``cols`` (sorted, once each) and their corners' positions."""
+        faces = self.faces.unique(slice_indices(self.vertex_faces, cols))
+        return faces, segment_positions(self.face_offsets, faces)
+
+    def _centres(self, corners):
+        return self.vertex_point.take(self.corners.unique(self.face_indices.take(corners)))
 
 
 class Level:
@@ -271,19 +295,25 @@ class Level:
         return self._plan.get(cols, lambda: self._plan_for(cols))
 
     def _plan_for(self, cols):
+        if self.local and hasattr(self.reach, "centres"):
+            # the normals' rows hold the rows P̃ reaches (CatmullClarkReach.centres): one set
+            # for the product, the normals and the frames
+            centres, own = self.reach.centres(cols)
+            faces = slice_indices(self.normals.vertex_faces, centres)
+            normals = self.normals.plan(own, faces)
+            rows = normals.rows
+            if rows.size > FULL_PRODUCT_FRACTION * self.n:
+                return LevelPlan(rows, None, None, None)
+            return LevelPlan(rows, self.P.rows_matrix(rows), normals, rows)
         rows, centres = self.reach.around(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
             return LevelPlan(rows, None, None, None)
         if not self.local:
             return LevelPlan(rows, self.P.rows_matrix(rows), None, rows)
-        # P̃'s rows are copied on another thread while the normals are planned, when there are
-        # enough of them to pay for the handoff
-        P_rows = start(lambda: self.P.rows_matrix(rows)) if rows.size >= parallel.PARALLEL_ROWS else None
-        # every vertex of a face around a changed row reads it in its normal
-        faces = slice_indices(self.normals.vertex_faces, centres) if centres is not None else None
-        normals = self.normals.plan(rows, faces)
-        P_rows = self.P.rows_matrix(rows) if P_rows is None else P_rows.result()
-        return LevelPlan(rows, P_rows, normals, normals.rows)
+        # every vertex of a face around a changed row reads it in its normal (P's pattern
+        # knows no faces: the normals find them from the rows)
+        normals = self.normals.plan(rows, None)
+        return LevelPlan(rows, self.P.rows_matrix(rows), normals, normals.rows)
 
     def apply(self, X, plan: LevelPlan) -> np.ndarray:
         """Recompute ``plan``'s rows from ``X_j`` (n_coarse, 3); return the rows whose
