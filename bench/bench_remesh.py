@@ -5,7 +5,8 @@ quadric decimation of the same scan to the base size as the peer (docs/design.md
 Where the default falls back to pairing for some component, ``remesher="hybrid"`` (lost thin
 parts patched with paired triangles, opt-in) gets a row too; the remesher column reads
 "asked → used" where they differ. Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
-valence ≠ 4; mean / max = two-sided scan ↔ fine distance over the bounding-box diagonal;
+valence ≠ 4; floor = the fewest an all-quad base with the same components can have
+(``mr.remesh.irregular_floor``); mean / max = two-sided scan ↔ fine distance over the bounding-box diagonal;
 folded = fine faces next to a face whose normal differs by more than 120°; scan folded = the
 same measure on the (cleaned) scan itself: a scan with edges sharper than 120° (thin wings,
 coarse low-poly legs) has folded faces a faithful fine mesh keeps; folded off scan = the
@@ -84,7 +85,7 @@ def main(quick: bool = False) -> str:
             try:
                 r = mr.semi_regular(path, target, levels, remesher=rem)
             except mr.MeshError as exc:
-                rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | | | |")
+                rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | | | | |")
                 continue
             dt = time.perf_counter() - t
             if rem == "instant" and r.remesher != "instant":
@@ -93,6 +94,7 @@ def main(quick: bool = False) -> str:
             peer = _decimation_time(r.scan, 2 * target / 4 ** levels)
             rows.append(
                 f"| {name} | {r.remesher if r.remesher == rem else f'{rem} → {r.remesher}'} | {dt:.2f} | {q['base_faces']} | {q['irregular']:.1%} | "
+                f"{mr.remesh.irregular_floor(r.base):.1%} | "
                 f"{q['distance_mean']:.3%} | {q['distance_max']:.3%} | {q['folded']:.3%} | "
                 f"{mr.remesh.fold_fraction(r.scan):.3%} | {q['folded_off_scan']:.3%} | {dt / peer:.1f} |")
     head = (
@@ -101,9 +103,11 @@ def main(quick: bool = False) -> str:
         "scan folded = the fold measure on the scan itself (sharp edges a faithful fine mesh keeps); "
         "folded off scan = folded fine faces not over a fold of the scan (closest scan triangle "
         "within one ring of a folded one; same denominator; folded stays the issue's measure). "
+        "floor = the fewest irregular vertices any all-quad base with this base's components has "
+        "(`mr.remesh.irregular_floor`: 8 in every closed part of genus 0), as a fraction of its interior vertices. "
         "ratio = time / pymeshlab quadric decimation of the scan to 2·base triangles.\n\n"
-        "| scan | remesher | time (s) | base faces | irregular | mean | max | folded | scan folded | folded off scan | ratio |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|"
+        "| scan | remesher | time (s) | base faces | irregular | floor | mean | max | folded | scan folded | folded off scan | ratio |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|"
     )
     return head + "\n" + "\n".join(rows) + "\n"
 

@@ -488,3 +488,33 @@ def test_degenerate_and_duplicate_quads_are_dropped():
              [[0, 1, 2, 3], [0, 0, 1, 2], [1, 1, 2, 2], [3, 2, 1, 0], [0, 1, 4, 2]], validate=False)
     d, n = instant._drop_degenerate(q)
     assert n == 2 and d.face_list() == [[0, 1, 2, 3], [0, 1, 2], [0, 1, 4, 2]]
+
+
+def test_irregular_floor_is_a_floor_and_exact_for_quad_topologies():
+    from mr.remesh import irregular_floor, irregular_fraction
+
+    cube = mr.shapes.cube()
+    two = Mesh(np.vstack([cube.vertices, cube.vertices + 3.0]), np.vstack([cube.faces, cube.faces + 8]))
+    torus = mr.shapes.torus(8, 6)
+    for m, floor in ((cube, 8), (two, 16), (mr.catmull_clark(cube, 2), 8), (torus, 0), (mr.shapes.grid(3, 3), 0),
+                     (mr.catmull_clark(mr.shapes.cube(), 1).triangulate(), 8)):
+        interior = int(np.count_nonzero((m.vertex_face_count > 0) & ~m.is_boundary_vertex))
+        assert irregular_floor(m) * interior == pytest.approx(floor)
+        if np.all(m.face_sizes == 4):
+            assert irregular_fraction(m) >= irregular_floor(m)
+    # Σ (4 − valence) = 4χ on closed quad meshes: the identity behind the floor
+    for m in (cube, mr.catmull_clark(cube, 2), torus, mr.unsubdivide(mr.datasets.load_data("bunny_semiregular")).coarse):
+        assert int(np.sum(4 - m.valence)) == 4 * m.euler_characteristic
+
+
+def test_the_ants_small_parts_set_its_irregular_floor():
+    # pyvista's ant: 912 triangles in 15 closed parts of genus 0, each of which needs 8
+    # irregular vertices in any quad base: 12 % of this base's interior vertices are forced by
+    # the topology (the rest of its 29 % come from pairing the 12 small parts: legs, antennae)
+    from mr.remesh import irregular_floor
+
+    r = mr.semi_regular(pv_example("ant"), target_faces=20_000, levels=2)
+    q = r.quality()
+    floor = irregular_floor(r.base)
+    assert r.base.n_components == 15
+    assert 0.10 < floor <= q["irregular"]

@@ -41,10 +41,11 @@ from . import instant, pairing, quality as _quality_mod
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
 from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
-from .quality import fold_fraction, folded_faces, folds_off_scan_folds, irregular_fraction, two_sided_distance
+from .quality import (fold_fraction, folded_faces, folds_off_scan_folds, irregular_floor, irregular_fraction,
+                      two_sided_distance)
 
 __all__ = ["SemiRegular", "semi_regular", "clean_scan", "orient_coherently", "pair_triangles",
-           "closest_points", "closest_on_lines", "feature_edges", "irregular_fraction",
+           "closest_points", "closest_on_lines", "feature_edges", "irregular_fraction", "irregular_floor",
            "fold_fraction", "folded_faces", "folds_off_scan_folds", "two_sided_distance", "METHODS", "REMESHERS",
            "FEATURE_ANGLE"]
 

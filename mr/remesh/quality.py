@@ -1,7 +1,8 @@
 """Quality measures of a semi-regular remesh (issue 15's thresholds).
 
 - :func:`irregular_fraction`: interior base vertices whose valence is not 4 (each one is an
-  extraordinary point of every finer level);
+  extraordinary point of every finer level); :func:`irregular_floor`: the fewest any all-quad
+  base of the same topology has (a closed part of genus 0 has at least 8);
 - :func:`two_sided_distance`: scan → fine surface and fine → scan, relative to the scan's
   bounding-box diagonal;
 - :func:`fold_fraction`: fine faces with a neighbour across an edge whose normal differs by
@@ -19,7 +20,7 @@ from ._project import closest_points
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
-__all__ = ["irregular_fraction", "fold_fraction", "folded_faces", "folds_off_scan_folds",
+__all__ = ["irregular_fraction", "irregular_floor", "fold_fraction", "folded_faces", "folds_off_scan_folds",
            "two_sided_distance", "quality"]
 
 
@@ -48,6 +49,54 @@ def irregular_fraction(mesh: Mesh) -> float:
     if not interior.any():
         return 0.0
     return float(np.mean(mesh.valence[interior] != 4))
+
+
+def irregular_floor(mesh: Mesh) -> float:
+    """The fewest irregular interior vertices an all-quad mesh of ``mesh``'s topology can have,
+    as a fraction of ``mesh``'s interior vertices: a floor for :func:`irregular_fraction`
+    at this size.
+
+    In a closed all-quad component ``4V − 2E = 4χ`` (``F = E/2`` in Euler's formula), that
+    is ``Σ (4 − valence) = 4χ``: with valences of at least 3, a component of Euler
+    characteristic ``χ > 0`` has at least ``4χ`` vertices of valence 3 (a sphere: 8, the
+    corners of a cube), and one with ``χ < 0`` at least one of valence above 4. Open
+    components and tori can be regular. Scans made of many small closed parts (a low-poly
+    model's legs and antennae) have a floor no remesher can beat.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Any manifold mesh (its faces need not be quads: the floor is that of a quad mesh
+        with its components, closedness and Euler characteristics).
+
+    Returns
+    -------
+    float
+        0.0 for a mesh with no interior vertex.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh import irregular_floor
+    >>> irregular_floor(mr.shapes.cube())      # 8 corners, all of valence 3
+    1.0
+    >>> irregular_floor(mr.catmull_clark(mr.shapes.cube(), 2))   # still 8, of 98
+    0.08163265306122448
+    >>> irregular_floor(mr.shapes.torus(8, 6)), irregular_floor(mr.shapes.grid(3, 3))
+    (0.0, 0.0)
+    """
+    interior = (mesh.vertex_face_count > 0) & ~mesh.is_boundary_vertex
+    if not interior.any():
+        return 0.0
+    k, labels = mesh.n_components, mesh.components
+    V = np.bincount(labels[mesh.vertex_face_count > 0], minlength=k)
+    E = np.bincount(labels[mesh.edges[:, 0]], minlength=k)
+    F = np.bincount(labels[mesh.face_indices[mesh.face_offsets[:-1]]], minlength=k)
+    open_part = np.zeros(k, bool)
+    open_part[labels[mesh.is_boundary_vertex]] = True
+    chi = V - E + F
+    need = np.where(open_part, 0, np.where(chi > 0, 4 * chi, (chi < 0).astype(np.int64)))
+    return float(need.sum() / np.count_nonzero(interior))
 
 
 def folded_faces(mesh: Mesh, angle: float = 120.0) -> np.ndarray:
