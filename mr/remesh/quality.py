@@ -24,6 +24,11 @@ __all__ = ["irregular_fraction", "irregular_floor", "fold_fraction", "folded_fac
            "two_sided_distance", "quality"]
 
 
+def _interior_vertices(mesh: Mesh) -> np.ndarray:
+    """(n,) bool: vertices in a face and not on a boundary (the ones whose valence counts)."""
+    return (mesh.vertex_face_count > 0) & ~mesh.is_boundary_vertex
+
+
 def irregular_fraction(mesh: Mesh) -> float:
     """Fraction of the interior vertices (in a face, not on a boundary) with valence ≠ 4.
 
@@ -45,7 +50,7 @@ def irregular_fraction(mesh: Mesh) -> float:
     >>> irregular_fraction(mr.shapes.grid(4, 4))
     0.0
     """
-    interior = (mesh.vertex_face_count > 0) & ~mesh.is_boundary_vertex
+    interior = _interior_vertices(mesh)
     if not interior.any():
         return 0.0
     return float(np.mean(mesh.valence[interior] != 4))
@@ -85,7 +90,7 @@ def irregular_floor(mesh: Mesh) -> float:
     >>> irregular_floor(mr.shapes.torus(8, 6)), irregular_floor(mr.shapes.grid(3, 3))
     (0.0, 0.0)
     """
-    interior = (mesh.vertex_face_count > 0) & ~mesh.is_boundary_vertex
+    interior = _interior_vertices(mesh)
     if not interior.any():
         return 0.0
     k, labels = mesh.n_components, mesh.components
