@@ -104,7 +104,7 @@ def main(quick: bool = False) -> str:
         "folded off scan = folded fine faces not over a fold of the scan (closest scan triangle "
         "within one ring of a folded one; same denominator; folded stays the issue's measure). "
         "floor = the fewest irregular vertices any all-quad base with this base's components has "
-        "(`mr.remesh.irregular_floor`: 8 in every closed part of genus 0), as a fraction of its interior vertices. "
+        "(`mr.remesh.irregular_floor`: 4 in every closed part of genus 0, 8 without valence 2), as a fraction of its interior vertices. "
         "ratio = time / pymeshlab quadric decimation of the scan to 2·base triangles.\n\n"
         "| scan | remesher | time (s) | base faces | irregular | floor | mean | max | folded | scan folded | folded off scan | ratio |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|"

@@ -135,7 +135,9 @@ def _view(args):
     from mr._core.validation import check_int
 
     # everything that can be refused is, before the mesh is read and the editor built
-    check_start(args.level, args.brush, check_int(args.levels, "levels", 1))
+    # (with --levels max the number is known after the build: the viewer checks the level then)
+    check_start(args.level if args.levels != "max" else 0, args.brush,
+                check_int(args.levels, "levels", 1) if args.levels != "max" else 1)
     if args.screenshot:
         check_screenshot_path(args.screenshot)
     else:
@@ -155,6 +157,16 @@ def _view(args):
     else:
         view(ed, **kw)
     return 0
+
+
+def _levels(text: str):
+    """``--levels``: a positive integer or ``max``."""
+    if text.strip().lower() == "max":
+        return "max"
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer or max, got {text!r}") from None
 
 
 def _prepare(args) -> dict:
@@ -226,7 +238,9 @@ def main(argv=None) -> int:
     d.add_argument("--iterations", type=int, default=1, help="fairing iterations; default %(default)s")
     d.set_defaults(func=_demo)
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--levels", type=int, default=2, help="Catmull-Clark levels to reverse; default %(default)s")
+    common.add_argument("--levels", type=_levels, default=2,
+                        help="Catmull-Clark levels to reverse (a number, or max: as many as the mesh has); "
+                             "default %(default)s")
     common.add_argument("--omega", type=float, default=0.5, help="mesh fairing omega (Eq. 17); default %(default)s")
     common.add_argument("--iterations", type=int, default=1, help="fairing iterations; default %(default)s")
     how = common.add_mutually_exclusive_group()

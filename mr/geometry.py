@@ -18,7 +18,7 @@ from ._core.parallel import for_blocks, product
 from ._core.rows import put_rows, take_rows
 from ._core.sparse import (CsrRows, LastCall, RowSet, group_rows, row_product, row_range_product, row_slices,
                            segment_positions, slice_indices)
-from ._core.validation import as_points, check_mesh
+from ._core.validation import as_ids, as_points, check_mesh
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
@@ -306,7 +306,7 @@ class VertexNormals:
         >>> rows.tolist(), bool(np.array_equal(sums, VertexNormals(m).full(X)[rows]))
         ([0, 1, 2, 3, 4, 5, 6, 7, 8], True)
         """
-        return self.apply(X, self.plan(np.asarray(changed), faces))
+        return self.apply(X, self.plan(changed, faces))
 
     def plan(self, changed: np.ndarray, faces=None) -> NormalsPlan:
         """What an update of the vertices ``changed`` touches: topology only, kept for the next
@@ -323,6 +323,7 @@ class VertexNormals:
         >>> N.plan(np.array([0])).rows.tolist()   # the corner's quad
         [0, 1, 3, 4]
         """
+        changed = as_ids(changed, self.n, "changed vertex ids")
         return self._plan.get(changed, lambda: self._plan_for(changed, faces))
 
     def _plan_for(self, changed, faces=None):

@@ -898,9 +898,12 @@ class Viewer:
         3
         >>> v.plotter.close()
         """
+        from ._core.files import atomic_path
+
         path = check_screenshot_path(path)
         self.plotter.render()
-        return self.plotter.screenshot(str(path), return_img=True)
+        with atomic_path(path, "screenshot") as tmp:  # (also gives pyvista a lower-case suffix: .PNG works)
+            return self.plotter.screenshot(str(tmp), return_img=True)
 
     def show(self):
         """Open the window and block until it is closed (not off screen).

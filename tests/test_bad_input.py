@@ -679,3 +679,71 @@ def test_valid_inputs_still_accepted():
         assert CUBE.face(-1).tolist() == CUBE.faces[-1].tolist()
         assert mr.catmull_clark(EMPTY).n_vertices == 0
         assert mr.LocalFairing(EMPTY).apply().shape == (0, 3)
+
+
+# ----------------------------------------------------------------------------- found by testing as a user (2026-12-17)
+def test_editor_refuses_a_mesh_too_small_for_its_frames():
+    fine = mr.datasets.load_data("bunny_semiregular")
+    with pytest.raises(mr.MeshError, match="bounding-box diagonal is .* below 1e-60"):
+        mr.Editor(fine.with_vertices(fine.vertices * 1e-90), levels=1)
+    # just above the bound the editor works and scales: the same edit, scaled, gives the same mesh
+    tiny = mr.Editor(fine.with_vertices(fine.vertices * 1e-55), levels=2)
+    unit = mr.Editor(fine, levels=2)
+    tiny.move([701], np.array([0.0, 0.01, 0.0]) * 1e-55)
+    unit.move([701], [0.0, 0.01, 0.0])
+    assert np.abs(tiny.level_vertices(2) / 1e-55 - unit.level_vertices(2)).max() <= 1e-14 * fine.bbox_diagonal
+
+
+def test_full_recompute_is_the_state_at_any_omega():
+    # the state applies the rows of the assembled S⁻¹; the full recompute applies all of it
+    for omega, iterations in ((0.9, 3), (0.7, 3), (0.5, 1)):
+        ed = mr.Editor(mr.catmull_clark(mr.shapes.grid(5, 4), 2), levels=2, omega=omega, iterations=iterations)
+        ed.move([3], [0.0, 0.0, 0.1])
+        ed.move([7], [0.1, 0.0, 0.1], level=1)
+        ed.move([2], [0.1, 0.0, 0.0], level=2)
+        np.testing.assert_array_equal(ed.full_recompute().vertices, ed.level_vertices(2))
+
+
+def test_nonfinite_rows_name_the_vertex_of_their_level():
+    ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
+    with pytest.raises(mr.MeshError, match="vertex 5 of level 2 would move"):
+        ed.move([5], [0, -np.inf, 0], level=2)
+    with pytest.raises(mr.MeshError, match="coarse vertex 5 would move"):
+        ed.move([5], [0, np.nan, 0])
+
+
+def test_session_paths_and_crafted_rows(tmp_path):
+    from mr.editor.session import _checksum
+
+    ed = mr.Editor(mr.catmull_clark(mr.shapes.torus(6, 4), 2), levels=2)
+    ed.move([0], [0, 0, 0.1])
+    ed.move([4], [0, 0.05, 0], level=1)
+    for bad in ("", "."):
+        with pytest.raises(mr.MeshFileError, match="must name a file"):
+            ed.save(bad)
+    upper = ed.save(tmp_path / "s.NPZ")  # an upper-case suffix is the suffix
+    assert upper.name == "s.NPZ"
+    np.testing.assert_array_equal(mr.Editor.load(upper).fine.vertices, ed.fine.vertices)
+    ed.undo()
+    ed.undo()
+    z = dict(np.load(ed.save(tmp_path / "src.npz")))
+    for key, value in (("f0_new", 1e200), ("f1_new", 1e70)):  # a crafted redo with a fresh checksum
+        c = dict(z)
+        c.pop("checksum")
+        c[key] = np.full_like(c[key], value)
+        c["checksum"] = np.array(_checksum(c))
+        np.savez_compressed(tmp_path / "crafted.npz", **c)
+        with pytest.raises(mr.MeshFileError, match="beyond"):
+            mr.Editor.load(tmp_path / "crafted.npz")
+
+
+def test_vertex_normals_updates_check_their_ids():
+    from mr.geometry import VertexNormals
+
+    m = mr.catmull_clark(mr.shapes.torus(6, 4), 1)
+    N = VertexNormals(m)
+    N.full(m.vertices)
+    assert N.update(m.vertices, [])[0].size == 0
+    for bad, what in (([-1], "out of range"), ([m.n_vertices], "out of range"), ([1.5], "integers"), ([-2, 3], "out of range")):
+        with pytest.raises(mr.MeshError, match=what):
+            N.update(m.vertices, bad)

@@ -490,31 +490,52 @@ def test_degenerate_and_duplicate_quads_are_dropped():
     assert n == 2 and d.face_list() == [[0, 1, 2, 3], [0, 1, 2], [0, 1, 4, 2]]
 
 
+def _pillow(n):
+    """Two n × n grids glued along their rims: a closed all-quad sphere with 4 valence-2 corners."""
+    g = mr.shapes.grid(n, n)
+    V, F, rim = g.vertices, g.face_list(), g.is_boundary_vertex
+    inner = np.flatnonzero(~rim)
+    remap = np.arange(len(V))
+    remap[inner] = len(V) + np.arange(len(inner))
+    return Mesh(np.vstack([V, V[inner] - [0, 0, 1]]),
+                [list(f) for f in F] + [[int(remap[i]) for i in f[::-1]] for f in F])
+
+
 def test_irregular_floor_is_a_floor_and_exact_for_quad_topologies():
     from mr.remesh import irregular_floor, irregular_fraction
 
     cube = mr.shapes.cube()
     two = Mesh(np.vstack([cube.vertices, cube.vertices + 3.0]), np.vstack([cube.faces, cube.faces + 8]))
     torus = mr.shapes.torus(8, 6)
-    for m, floor in ((cube, 8), (two, 16), (mr.catmull_clark(cube, 2), 8), (torus, 0), (mr.shapes.grid(3, 3), 0),
-                     (mr.catmull_clark(mr.shapes.cube(), 1).triangulate(), 8)):
+    cases = ((cube, 4), (two, 8), (mr.catmull_clark(cube, 2), 4), (torus, 0), (mr.shapes.grid(3, 3), 0),
+             (mr.catmull_clark(mr.shapes.cube(), 1).triangulate(), 4), (_pillow(1), 4), (_pillow(2), 4), (_pillow(3), 4))
+    for m, floor in cases:
         interior = int(np.count_nonzero((m.vertex_face_count > 0) & ~m.is_boundary_vertex))
         assert irregular_floor(m) * interior == pytest.approx(floor)
         if np.all(m.face_sizes == 4):
             assert irregular_fraction(m) >= irregular_floor(m)
+    assert irregular_fraction(_pillow(2)) == irregular_floor(_pillow(2))  # the pillows reach it
     # Σ (4 − valence) = 4χ on closed quad meshes: the identity behind the floor
-    for m in (cube, mr.catmull_clark(cube, 2), torus, mr.unsubdivide(mr.datasets.load_data("bunny_semiregular")).coarse):
+    for m in (cube, mr.catmull_clark(cube, 2), torus, _pillow(3),
+              mr.unsubdivide(mr.datasets.load_data("bunny_semiregular")).coarse):
         assert int(np.sum(4 - m.valence)) == 4 * m.euler_characteristic
+    bowtie = Mesh(np.vstack([cube.vertices, cube.vertices + cube.vertices[6] - cube.vertices[0]]),
+                  np.vstack([cube.faces, cube.faces + 8]))
+    bowtie = Mesh(bowtie.vertices, np.where(bowtie.faces == 8, 6, bowtie.faces))  # the cubes share a corner
+    with pytest.raises(TopologyError, match="irregular_floor needs a manifold"):
+        irregular_floor(bowtie)
 
 
 def test_the_ants_small_parts_set_its_irregular_floor():
-    # pyvista's ant: 912 triangles in 15 closed parts of genus 0, each of which needs 8
-    # irregular vertices in any quad base: 12 % of this base's interior vertices are forced by
-    # the topology (the rest of its 29 % come from pairing the 12 small parts: legs, antennae)
+    # pyvista's ant: 912 triangles in 15 closed parts of genus 0, each of which needs 4
+    # irregular vertices in any quad base (8 without valence 2): 6 % of this base's interior
+    # vertices are forced by the topology (most of the rest of its 29 % come from pairing
+    # the six legs, which Instant Meshes breaks into pieces)
     from mr.remesh import irregular_floor
 
     r = mr.semi_regular(pv_example("ant"), target_faces=20_000, levels=2)
     q = r.quality()
     floor = irregular_floor(r.base)
     assert r.base.n_components == 15
-    assert 0.10 < floor <= q["irregular"]
+    assert floor == pytest.approx(60 / np.count_nonzero(~r.base.is_boundary_vertex & (r.base.vertex_face_count > 0)))
+    assert floor < q["irregular"]

@@ -429,6 +429,26 @@ def test_screenshot_refuses_a_format_it_cannot_write(viewer, tmp_path):
         viewer.screenshot(tmp_path / "v.txt")
 
 
+def test_screenshot_suffix_in_upper_case(viewer, tmp_path):
+    # (pyvista knows only lower-case suffixes; the check accepted .PNG, then pyvista raised)
+    img = viewer.screenshot(tmp_path / "v.PNG")
+    assert img.ndim == 3 and (tmp_path / "v.PNG").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.PNG"]  # no temporary left
+
+
+def test_cli_levels_max(tmp_path, capsys):
+    from mr.cli import main
+
+    src = tmp_path / "t.ply"
+    mr.write_mesh(src, mr.catmull_clark(mr.shapes.torus(6, 4), 2))
+    assert main(["edit", str(src), str(tmp_path / "o.ply"), "--levels", "max", "--move", "3", "0", "0", "0.01"]) == 0
+    assert main(["view", str(src), "--levels", "max", "--level", "2", "--screenshot", str(tmp_path / "v.png")]) == 0
+    assert main(["view", str(src), "--levels", "max", "--level", "3", "--screenshot", str(tmp_path / "w.png")]) == 2
+    assert "level must be an integer in 0..2, got 3" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["edit", str(src), str(tmp_path / "o.ply"), "--levels", "abc"])
+
+
 def test_the_help_is_set_in_a_font_whose_brackets_read_as_brackets(viewer):
     # (VTK's default Arial draws "]" like ")" at the help's size: a user would press the wrong key)
     help_actor = viewer.plotter.actors["help"]

@@ -29,8 +29,8 @@ def _default_mode(target: Path) -> int:
 def atomic_path(path, what: str = "file"):
     """Yield a temporary path next to ``path``; on success rename it onto ``path``.
 
-    The temporary name ends with the target's suffix, so writers that choose the format by the
-    suffix (pyvista) write the right format. If the body raises, the temporary file is removed
+    The temporary name ends with the target's suffix in lower case, so writers that choose the
+    format by the suffix (pyvista, which knows only lower-case suffixes) write the right format. If the body raises, the temporary file is removed
     and the target is left as it was: a :class:`~mr.MeshError` raised by the writer (bad input)
     propagates unchanged, any other exception becomes a :class:`~mr.MeshFileError` naming the
     path and the cause.
@@ -59,7 +59,7 @@ def atomic_path(path, what: str = "file"):
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
     try:
-        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp" + target.suffix)
+        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp" + target.suffix.lower())
     except OSError as exc:
         raise MeshFileError(f"could not write the {what} {target}: {exc.strerror or exc}") from exc
     os.close(fd)

@@ -141,6 +141,13 @@ lengths, ~1e121 here) and normalise them (their squares, ~1e243), which overflow
 1e77; details are offsets within the level, and subdivision averages: below this bound no
 step of an update can overflow, so the bound is the whole check (no pass over the result)."""
 
+MIN_DIAGONAL = 1e-60
+"""Smallest bounding-box diagonal of a fine mesh the editor takes. The frames' normals are
+normalised through squared lengths of sums of cross products (fourth powers of edge
+lengths), which underflow below about 1e-77: every frame would then count as degenerate and
+the details would stop turning with the surface (an edit of a bunny at 1e-90 differed from the
+same edit at unit scale by 25 % of the edit). The margin leaves room for edges 1e-4 of it."""
+
 
 @dataclass
 class _Entry:
@@ -190,7 +197,8 @@ class Editor:
         exactly that mesh) and remeshes a triangle scan; what was done is in
         :attr:`preparation` and reported through ``progress``.
     target_faces : int, optional, keyword-only
-        Base faces of a remesh (:func:`mr.semi_regular`'s default otherwise).
+        Fine quads of a remesh (:func:`mr.semi_regular`'s ``target_faces``; its default
+        otherwise).
     boundary : {"edge", "corner"}, keyword-only
         Catmull–Clark boundary rule of the fine mesh (:func:`mr.catmull_clark`); with a
         ``prepare`` other than ``"keep"``, the preparation's.
@@ -259,6 +267,10 @@ class Editor:
             raise MeshError(f"fine_mesh vertex {k} is at {V[k].tolist()}, beyond ±{MAX_COORDINATE:g}, the largest "
                             f"coordinate the editor handles (its frames square areas, whose squares would "
                             f"overflow): scale the mesh down")
+        if V.size and fine_mesh.bbox_diagonal < MIN_DIAGONAL:
+            raise MeshError(f"fine_mesh's bounding-box diagonal is {fine_mesh.bbox_diagonal:g}, below {MIN_DIAGONAL:g}, "
+                            f"the smallest the editor handles (its frames square areas, whose squares would "
+                            f"underflow): scale the mesh up")
         self.input = fine_mesh
         # The pyramid is built in two passes. Finest first, each level is reversed and its
         # operators made, then its unsubdivision (the meshes and their topology caches) is
@@ -450,9 +462,12 @@ class Editor:
     def full_recompute(self) -> Mesh:
         """The fine mesh recomputed from scratch from :attr:`smooth` and the current details.
 
-        S⁻¹ on every coarse vertex (:meth:`mr.LocalFairing.inverse`, Eq. 18), then every
+        S⁻¹ on every coarse vertex (the local inverse of Eq. 18 as the sparse matrix
+        :meth:`mr.LocalFairing.inverse_matrix`, whose rows every edit applies), then every
         level's full product and frames; the editor's state is not touched. The incremental
-        state equals it to rounding (bit for bit in practice).
+        state equals it bit for bit, at any ω and number of iterations (the class-by-class
+        sweep of :meth:`mr.LocalFairing.inverse` gives the same numbers up to its rounding,
+        which grows with ω: 9e-12 of the diagonal at ω = 0.9 and 3 iterations).
 
         Returns
         -------
@@ -466,7 +481,7 @@ class Editor:
         >>> ed.full_recompute().n_vertices == ed.fine.n_vertices
         True
         """
-        X = self.fairing.inverse(self._smooth)
+        X = product(self._S_inv.M, self._smooth)
         for lvl in self._levels:
             X = lvl.evaluate(X)
         return self.input.with_vertices(X, copy=self.levels == 0)  # (a fresh array from the levels)
@@ -504,7 +519,7 @@ class Editor:
         """
         j = self._level_index(level)
         ids = self._ids(ids, j)
-        return self._set(j, ids, _as_rows(positions, ids.size, "positions", ids))
+        return self._set(j, ids, _as_rows(positions, ids.size, "positions", ids, j))
 
     def _set(self, j: int, ids: np.ndarray, pos: np.ndarray) -> EditResult:
         """:meth:`set` on validated arguments (level index, int64 ids, finite (k, 3) rows)."""
@@ -555,7 +570,7 @@ class Editor:
         """
         j = self._level_index(level)
         ids = self._ids(ids, j)
-        d = _as_rows(delta, ids.size, "delta", ids)
+        d = _as_rows(delta, ids.size, "delta", ids, j)
         d += self.level_vertices(j)[ids]
         return self._set(j, ids, d)
 
@@ -595,7 +610,7 @@ class Editor:
         c = check_int(center, "center (a vertex id of the edited level)", 0, n - 1)
         radius = check_real(radius, "radius", low=0.0, low_open=True)
         falloff = check_choice(falloff, "falloff", FALLOFFS)
-        delta = _as_rows(delta, 1, "delta", [c])[0]
+        delta = _as_rows(delta, 1, "delta", [c], j)[0]
         topo = self._topology_of(j)
         if falloff == "rings":
             W = topo.adjacency.astype(np.float64)
@@ -794,8 +809,9 @@ class Editor:
         return load_session(path, cls)
 
 
-def _as_rows(values, k: int, name: str, ids=None) -> np.ndarray:
-    """``values`` as a fresh finite (k, 3) float array; (3,) and (1, 3) broadcast to k rows."""
+def _as_rows(values, k: int, name: str, ids=None, level: int = 0) -> np.ndarray:
+    """``values`` as a fresh finite (k, 3) float array; (3,) and (1, 3) broadcast to k rows
+    (errors name the vertex of ``ids`` at ``level``)."""
     arr = np.array(real_array(values, f"{name} (shape (3,) or ({k}, 3))", kinds="iuf"))
     if arr.shape in ((3,), (1, 3)):
         arr = np.repeat(arr.reshape(1, 3), k, axis=0)
@@ -803,6 +819,7 @@ def _as_rows(values, k: int, name: str, ids=None) -> np.ndarray:
         raise ParameterError(f"{name} must have shape (3,) or ({k}, 3), got {arr.shape}")
     r = first_nonfinite_row(arr)
     if r is not None:
-        who = f"coarse vertex {int(ids[r])}" if ids is not None else f"row {r}"
+        who = (f"row {r}" if ids is None else f"coarse vertex {int(ids[r])}" if level == 0
+               else f"vertex {int(ids[r])} of level {level}")
         raise ParameterError(f"{name} must be finite: {who} would move to/by {arr[r].tolist()}")
     return arr

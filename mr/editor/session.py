@@ -106,7 +106,9 @@ def save_session(editor, path) -> Path:
     if not isinstance(path, (str, os.PathLike)):
         raise MeshFileError(f"a session path must be a str or os.PathLike, got {type(path).__name__}")
     path = Path(path)
-    if path.suffix != ".npz":
+    if not path.name or path.name in (".", ".."):
+        raise MeshFileError(f"a session path must name a file, got {str(path)!r}")
+    if path.suffix.lower() != ".npz":
         path = path.with_name(path.name + ".npz")
     mesh = editor.input
     arrays = dict(
@@ -146,7 +148,7 @@ def _stack(path, data, prefix, count_key, name, sizes) -> list:
     """One edit stack (history or redo) of undo steps, checked as untrusted input.
 
     ``sizes[j]`` is the number of vertices of level j."""
-    from .editor import _Entry
+    from .editor import MAX_COORDINATE, _Entry
 
     nh = data[count_key]
     if nh.shape != () or nh.dtype.kind not in "iu" or int(nh) < 0:
@@ -163,12 +165,19 @@ def _stack(path, data, prefix, count_key, name, sizes) -> list:
         if ids.ndim != 1 or ids.dtype.kind not in "iu" or np.any((ids < 0) | (ids >= n)):
             raise MeshFileError(f"{path}: {name} entry {k} has invalid vertex ids of level {int(level)} "
                                 f"(valid 0..{n - 1})")
+        # the rows are positions (level 0) or details, bounded as a live edit bounds them (a
+        # detail is an offset between two positions within ±MAX_COORDINATE)
+        bound = MAX_COORDINATE if int(level) == 0 else 4 * MAX_COORDINATE
         for what, arr in (("old", old), ("new", new)):
             if arr.shape != (ids.size, 3) or arr.dtype.kind != "f" or not np.all(np.isfinite(arr)):
                 raise MeshFileError(
                     f"{path}: {name} entry {k}: {what} rows must be finite, shape ({ids.size}, 3); "
                     f"got {arr.shape} {arr.dtype}"
                 )
+            if arr.size and np.abs(arr).max() > bound:
+                r = int(np.flatnonzero(np.abs(arr).max(axis=1) > bound)[0])
+                raise MeshFileError(f"{path}: {name} entry {k}: {what} row of vertex {int(ids[r])} of level "
+                                    f"{int(level)} is {arr[r].tolist()}, beyond ±{bound:g} (what an edit may give)")
         out.append(_Entry(int(level), ids.astype(np.int64), old.astype(np.float64), new.astype(np.float64)))
     return out
 

@@ -2,7 +2,8 @@
 
 - :func:`irregular_fraction`: interior base vertices whose valence is not 4 (each one is an
   extraordinary point of every finer level); :func:`irregular_floor`: the fewest any all-quad
-  base of the same topology has (a closed part of genus 0 has at least 8);
+  base of the same topology has (a closed part of genus 0 has at least 4, 8 without
+  valence-2 vertices);
 - :func:`two_sided_distance`: scan → fine surface and fine → scan, relative to the scan's
   bounding-box diagonal;
 - :func:`fold_fraction`: fine faces with a neighbour across an edge whose normal differs by
@@ -62,34 +63,41 @@ def irregular_floor(mesh: Mesh) -> float:
     at this size.
 
     In a closed all-quad component ``4V − 2E = 4χ`` (``F = E/2`` in Euler's formula), that
-    is ``Σ (4 − valence) = 4χ``: with valences of at least 3, a component of Euler
-    characteristic ``χ > 0`` has at least ``4χ`` vertices of valence 3 (a sphere: 8, the
-    corners of a cube), and one with ``χ < 0`` at least one of valence above 4. Open
-    components and tori can be regular. Scans made of many small closed parts (a low-poly
-    model's legs and antennae) have a floor no remesher can beat.
+    is ``Σ (4 − valence) = 4χ``. A vertex of valence 2 adds 2 to the sum, one of valence 3
+    adds 1, so a component of Euler characteristic ``χ > 0`` has at least ``2χ`` irregular
+    vertices (a sphere: 4 of valence 2, as in a pillow of two quads; ``4χ`` = 8 if every
+    valence is at least 3, the corners of a cube), and one with ``χ < 0`` at least one of
+    valence above 4. Open components and tori can be regular. A scan made of many small
+    closed parts (a low-poly model's legs and antennae) has a floor no remesher can beat.
 
     Parameters
     ----------
     mesh : Mesh
-        Any manifold mesh (its faces need not be quads: the floor is that of a quad mesh
-        with its components, closedness and Euler characteristics).
+        A manifold mesh (its faces need not be quads: the floor is that of a quad mesh with
+        its components, closedness and Euler characteristics).
 
     Returns
     -------
     float
         0.0 for a mesh with no interior vertex.
 
+    Raises
+    ------
+    TopologyError
+        If ``mesh`` is not manifold (its components' Euler characteristics mean nothing).
+
     Examples
     --------
     >>> import mr
     >>> from mr.remesh import irregular_floor
-    >>> irregular_floor(mr.shapes.cube())      # 8 corners, all of valence 3
-    1.0
-    >>> irregular_floor(mr.catmull_clark(mr.shapes.cube(), 2))   # still 8, of 98
-    0.08163265306122448
+    >>> irregular_floor(mr.shapes.cube())      # 4 of its 8 corners (valence 2 would do)
+    0.5
+    >>> irregular_floor(mr.catmull_clark(mr.shapes.cube(), 2))   # still 4, of 98
+    0.04081632653061224
     >>> irregular_floor(mr.shapes.torus(8, 6)), irregular_floor(mr.shapes.grid(3, 3))
     (0.0, 0.0)
     """
+    mesh.require_manifold("irregular_floor")
     interior = _interior_vertices(mesh)
     if not interior.any():
         return 0.0
@@ -100,7 +108,7 @@ def irregular_floor(mesh: Mesh) -> float:
     open_part = np.zeros(k, bool)
     open_part[labels[mesh.is_boundary_vertex]] = True
     chi = V - E + F
-    need = np.where(open_part, 0, np.where(chi > 0, 4 * chi, (chi < 0).astype(np.int64)))
+    need = np.where(open_part, 0, np.where(chi > 0, 2 * chi, (chi < 0).astype(np.int64)))
     return float(need.sum() / np.count_nonzero(interior))
 
 
