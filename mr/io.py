@@ -2,7 +2,9 @@
 
 Which library does what, and why (measured on pyvista 0.49 / VTK 9.7 and pymeshlab 2025.7):
 
-* **VTK, VTP** go through pyvista: exact float64 and polygons both ways.
+* **VTK, VTP** go through pyvista: exact float64 and polygons both ways. The VTP writer records
+  the range of the vertex lengths, which VTK's sum of squares overflows to ``inf`` beyond
+  7.7e153 and its reader then rejects: we compute it (see :func:`_cache_points_norm_range`).
 * **PLY**: VTK's reader returns float32 points even for ``double`` properties (errors of 2e-8
   on unit data, which breaks mr's 1e-12 round trips), and pymeshlab splits polygons into
   triangles with faux edges and rotates each polygon's first vertex; it also aborts the whole
@@ -19,8 +21,10 @@ Parsing is vectorized, with no Python loop per line, face or vertex. Text files 
 bytes: numpy finds every word's byte range in a few passes, lines are told apart by their first
 word, and numbers are decoded from a character matrix of the words they need (floats exactly:
 see :func:`_parse_floats`); lines may end in ``\n``, ``\r\n`` or ``\r``, and a UTF-8 byte order
-mark is skipped. Binary PLY is read with ``np.frombuffer`` (records with lists in runs of equal
-counts: see :func:`_binary_list_records`).
+mark is skipped. Only ASCII is parsed, so comments and names (groups, materials) may hold bytes
+of any encoding (Windows-1252 from exporters); a non-ASCII byte in a number or an OBJ keyword is
+an error naming the line. Binary PLY is read with ``np.frombuffer`` (records with lists in runs
+of equal counts: see :func:`_binary_list_records`).
 """
 
 from __future__ import annotations
@@ -154,10 +158,12 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
         If ``mesh`` is not a Mesh or has no vertices (an empty mesh is written in no format:
         OBJ, VTK and VTP could not read it back), or a face has more than 255 vertices (PLY).
     MeshFileError
-        If the file cannot be written (naming the path and the cause). The file is written
-        to a temporary file in the same folder and renamed into place (docs/design.md §3,
-        *Files*), so a failed write leaves the previous file intact. A symbolic link is
-        written through: its target gets the new content and the link stays.
+        If the file cannot be written (naming the path and the cause), or would not read back:
+        a VTP with a vertex longer than the largest float64, or an ASCII VTK with a coordinate
+        within 5e297 of it (printed to 11 digits, it rounds past it); PLY and OBJ keep both.
+        The file is written to a temporary file in the same folder and renamed into place
+        (docs/design.md §3, *Files*), so a failed write leaves the previous file intact. A
+        symbolic link is written through: its target gets the new content and the link stays.
 
     Examples
     --------
@@ -198,6 +204,7 @@ _WS = np.zeros(256, bool)
 _WS[[9, 10, 11, 12, 13, 32]] = True  # the bytes that bytes.split() treats as whitespace
 _BLANKS = bytes.maketrans(b"\t\r\v\f", b"    ")
 _MAX_WORD = 400  # longer words are not numbers (keeps the character matrices small on garbage)
+_CONTINUATION = re.compile(rb"\\[ \t\r\v\f]*\n")  # a backslash that ends its line (OBJ)
 
 
 def _where(mask: np.ndarray) -> np.ndarray:
@@ -217,6 +224,12 @@ class _Words:
         The file (or the part after a PLY header). Lines end in ``\n``, ``\r\n`` or ``\r``.
     continuation : bool
         Join a line that ends in a backslash with the next one (OBJ).
+    line0 : int
+        Number of lines before ``data`` in its file (a PLY header), for :meth:`line`.
+
+    Any bytes are accepted: only ASCII bytes are ever parsed (numbers, keywords), so bytes of
+    other encodings (Windows-1252 names from exporters, UTF-8) in comments and names, which are
+    skipped, do no harm, and inside a number or keyword they make it a word that does not parse.
 
     Attributes
     ----------
@@ -232,14 +245,13 @@ class _Words:
     ------
     MeshFileError
         If the data holds NUL bytes near its start (a binary file).
-    UnicodeDecodeError
-        If the data is not UTF-8 text.
     """
 
-    def __init__(self, data: bytes, continuation: bool = False):
+    def __init__(self, data: bytes, continuation: bool = False, line0: int = 0):
         if b"\x00" in data[:4096]:
             raise MeshFileError("binary data where text was expected")
-        data.decode("utf-8", errors="strict")  # validation only; the parse stays on bytes
+        self.line0 = line0
+        self._unjoined = None  # the text before continuations were joined, for line()
         if b"\r" in data and data.count(b"\r") != data.count(b"\r\n"):
             # lone CRs (classic Mac OS line ends) end lines: make every line end a \n before the
             # comments (which run to the end of their line) are cut; CRLF alone needs no copy,
@@ -250,7 +262,10 @@ class _Words:
         if b"\r" in data or b"\t" in data:
             data = data.translate(_BLANKS)  # CRLF and tabs: one byte-table pass, then the fast space test
         if continuation and b"\\" in data:
-            data = re.sub(rb"\\[ \t\r\v\f]*\n", b" ", data)
+            joined = _CONTINUATION.sub(b" ", data)
+            if len(joined) != len(data):
+                self._unjoined = data
+            data = joined
         # zero padding: the character matrices read up to _MAX_WORD bytes past any word's start
         buf = np.frombuffer(b" " + data + b"\n" + bytes(_MAX_WORD + 1), np.uint8)
         n = len(data) + 2
@@ -279,8 +294,36 @@ class _Words:
         return self.start.size
 
     def text(self, k: int) -> str:
-        """Word ``k`` as text (for messages)."""
-        return self.buf[self.start[k] : self.end[k]].tobytes().decode("utf-8", errors="replace")
+        """Word ``k`` as text (for messages; bytes that are not UTF-8 as ``\\xNN``)."""
+        return self.buf[self.start[k] : self.end[k]].tobytes().decode("utf-8", errors="backslashreplace")
+
+    def show(self, k: int, limit: int = 40) -> str:
+        """Word ``k`` quoted for a message, cut to ``limit`` characters: its text if it is UTF-8,
+        else its bytes (``'1\\xe9'``), so that the message shows the offending byte."""
+        raw = self.buf[self.start[k] : self.end[k]].tobytes()
+        try:
+            return repr(raw.decode("utf-8")[:limit])
+        except UnicodeDecodeError:
+            return repr(raw[:limit])[1:]  # (the bytes' repr without its b prefix)
+
+    def line(self, k: int) -> int:
+        """1-based line number, in the file, of word ``k`` (for messages: a pass over the text
+        before it)."""
+        pos = int(self.start[k])
+        joins = 0
+        if self._unjoined is not None:
+            # each joined continuation removed a newline and shrank the text by its length - 1:
+            # count those that end before the word (its position in the joined text: pos - 1,
+            # buf starts with a blank)
+            spans = np.array([m.span() for m in _CONTINUATION.finditer(self._unjoined)], np.int64)
+            joined_at = spans[:, 0] - np.append(0, np.cumsum(spans[:-1, 1] - spans[:-1, 0] - 1))
+            joins = int(np.searchsorted(joined_at, pos - 1))
+        return self.line0 + 1 + int(np.count_nonzero(self.buf[:pos] == 10)) + joins
+
+    def non_ascii(self) -> np.ndarray:
+        """Sorted indices of the words that hold a byte above 127 (comments are gone already)."""
+        pos = np.flatnonzero(self.buf >= 128)
+        return np.unique(np.searchsorted(self.start, pos, side="right") - 1)
 
 
 def _char_matrix(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
@@ -409,19 +452,21 @@ def _parse_floats(buf: np.ndarray, start: np.ndarray, end: np.ndarray):
 
 def _floats(words: _Words, sel: np.ndarray, what: str, rows_per_item: int = 1) -> np.ndarray:
     """The words at positions ``sel`` as float64, or a MeshFileError naming the item (``what``
-    and its index, ``rows_per_item`` words per item) whose word is not a number."""
+    and its index, ``rows_per_item`` words per item) and the line whose word is not a number."""
     values, bad = _parse_floats(words.buf, words.start[sel], words.end[sel])
     if bad >= 0:
-        raise MeshFileError(f"{what} {bad // rows_per_item}: {words.text(sel[bad])[:40]!r} is not a number")
+        k = sel[bad]
+        raise MeshFileError(f"{what} {bad // rows_per_item}: {words.show(k)} is not a number (line {words.line(k)})")
     return values
 
 
 def _ints(words: _Words, sel: np.ndarray, what: str) -> np.ndarray:
     """The words at positions ``sel`` as int64, or a MeshFileError naming the item (``what``
-    and its index) whose word is not an integer."""
+    and its index) and the line whose word is not an integer."""
     values, bad = _parse_ints(words.buf, words.start[sel], words.end[sel])
     if bad >= 0:
-        raise MeshFileError(f"{what} {bad}: {words.text(sel[bad])[:40]!r} is not an integer")
+        k = sel[bad]
+        raise MeshFileError(f"{what} {bad}: {words.show(k)} is not an integer (line {words.line(k)})")
     return values
 
 
@@ -435,6 +480,15 @@ def _read_obj(data: bytes):
     if w.size == 0:
         raise MeshFileError("no vertices")
     heads = w.heads  # first word of each non-empty line: its keyword
+    if not data.isascii():
+        # names and comments may hold any bytes (Windows-1252 from exporters), but a keyword
+        # with a non-ASCII byte (a no-break space before 'v') would be an unknown keyword,
+        # its line skipped and every later index shifted: an error instead
+        odd = w.non_ascii()
+        odd = odd[np.isin(odd, heads)]
+        if odd.size:
+            k = int(odd[0])
+            raise MeshFileError(f"line {w.line(k)}: {w.show(k)} is not an OBJ keyword (it holds non-ASCII bytes)")
     n_words = _line_lengths(heads, w.size)
     key = w.buf[w.start[heads]]  # (a copy) first byte of each line's keyword
     key[w.end[heads] - w.start[heads] != 1] = 0  # only one-letter keywords matter: v and f
@@ -445,7 +499,8 @@ def _read_obj(data: bytes):
     counts = n_words[vl] - 1
     if np.any(counts < 3):
         bad = int(np.flatnonzero(counts < 3)[0])
-        raise MeshFileError(f"vertex {bad} has {counts[bad]} coordinates; expected 3 (truncated or malformed 'v' line)")
+        raise MeshFileError(f"vertex {bad} has {counts[bad]} coordinates; expected 3 (truncated or malformed 'v' line "
+                            f"{w.line(heads[vl[bad]])})")
     # a vertex line is "v x y z [w | r g b]"; keep the first three numbers
     verts = _floats(w, (heads[vl][:, None] + np.arange(1, 4)).reshape(-1), "vertex", 3).reshape(-1, 3)
     fl = np.flatnonzero((key == ord("f")) & (n_words > 1))  # 'f' lines with at least one corner
@@ -465,10 +520,11 @@ def _read_obj(data: bytes):
     idx, c = _parse_ints(w.buf, start, end)
     if c >= 0:
         f = int(np.searchsorted(offsets, c, side="right") - 1)
-        raise MeshFileError(f"face {f}: vertex index {w.text(corners[c])[:40]!r} is not an integer")
+        raise MeshFileError(f"face {f}: vertex index {w.show(corners[c])} is not an integer (line {w.line(corners[c])})")
     if np.any(idx == 0):
-        f = int(np.searchsorted(offsets, int(np.flatnonzero(idx == 0)[0]), side="right") - 1)
-        raise MeshFileError(f"face {f} uses vertex index 0; OBJ indices start at 1")
+        c = int(np.flatnonzero(idx == 0)[0])
+        f = int(np.searchsorted(offsets, c, side="right") - 1)
+        raise MeshFileError(f"face {f} uses vertex index 0; OBJ indices start at 1 (line {w.line(corners[c])})")
     # negative indices are relative to the vertices defined before the face
     if np.any(idx < 0):
         v_before = np.repeat(np.searchsorted(vl, fl), sizes)  # 'v' lines before each corner's face
@@ -480,8 +536,8 @@ def _read_obj(data: bytes):
         c = int(np.flatnonzero(bad)[0])
         f = int(np.searchsorted(offsets, c, side="right") - 1)
         raise MeshFileError(
-            f"face {f} refers to vertex {int(idx[c])} (0-based; {w.text(corners[c])[:40]} in the file), "
-            f"but the file defines {nv} vertices"
+            f"face {f} refers to vertex {int(idx[c])} (0-based; {w.text(corners[c])[:40]} in the file, line "
+            f"{w.line(corners[c])}), but the file defines {nv} vertices"
         )
     return verts, idx, offsets
 
@@ -492,8 +548,16 @@ def _read_off(data: bytes):
         raise MeshFileError("missing 'OFF' header")
     if w.text(0) != "OFF":
         raise MeshFileError(f"OFF variant {w.text(0)!r} is not supported (plain OFF only)")
-    if w.size < 4:
+    if w.size < 2:
         raise MeshFileError("truncated header: expected 'n_vertices n_faces n_edges'")
+    # the counts are one line (after 'OFF', on its line or the next): a line with fewer would
+    # take the first vertex's numbers as counts, and every vertex after it would be misread
+    line = int(np.searchsorted(w.heads, 1, side="right")) - 1  # the line of the first count
+    n_counts = (int(w.heads[line + 1]) if line + 1 < w.heads.size else w.size) - 1
+    if n_counts < 3:
+        held = " ".join(w.text(k)[:20] for k in range(1, 1 + n_counts))
+        raise MeshFileError(f"line {w.line(1)}: the count line {held!r} holds {n_counts} number{'s' * (n_counts != 1)}; "
+                            f"expected 'n_vertices n_faces n_edges' (the edge count may be 0)")
     nv, nf = (int(x) for x in _ints(w, np.arange(1, 3), "header count"))
     if nv < 0 or nf < 0:
         raise MeshFileError(f"negative counts in header ({nv} vertices, {nf} faces)")
@@ -510,7 +574,8 @@ def _read_off(data: bytes):
     short = line_len[:nv] < 3
     if np.any(short):
         v = int(np.flatnonzero(short)[0])
-        raise MeshFileError(f"vertex {v} has {line_len[v]} coordinates; expected 3 (truncated or malformed line)")
+        raise MeshFileError(f"vertex {v} has {line_len[v]} coordinates; expected 3 (truncated or malformed line "
+                            f"{w.line(first[v])})")
     verts = _floats(w, (first[:nv, None] + np.arange(3)).reshape(-1), "vertex", 3).reshape(nv, 3)
     idx, offsets, _ = _counted_faces(w, first[nv : nv + nf], line_len[nv : nv + nf])
     return verts, idx, offsets
@@ -542,21 +607,31 @@ def _counted_faces(words: _Words, starts: np.ndarray, line_len: np.ndarray, floa
     sizes = _ints(words, starts, "face")
     if np.any(sizes < 3):
         f = int(np.flatnonzero(sizes < 3)[0])
-        raise MeshFileError(f"face {f} has {sizes[f]} vertices (fewer than 3)")
+        raise MeshFileError(f"face {f} has {sizes[f]} vertices (fewer than 3; line {words.line(starts[f])})")
     # a face's indices must stay on its own line (checked before allocating anything)
     short = line_len < sizes + 1
     if np.any(short):
         f = int(np.flatnonzero(short)[0])
         raise MeshFileError(
             f"face {f} announces {sizes[f]} vertices but its line holds {line_len[f] - 1} "
-            f"(truncated or malformed line)"
+            f"(truncated or malformed line {words.line(starts[f])})"
         )
     offsets = np.zeros(sizes.size + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
     pos = np.repeat(starts + 1 - offsets[:-1], sizes) + np.arange(offsets[-1])
     if floats:
-        return _floats(words, pos, "corner"), offsets, pos
-    return _ints(words, pos, "corner"), offsets, pos
+        idx, bad = _parse_floats(words.buf, words.start[pos], words.end[pos])
+        kind = "a number"
+    else:
+        idx, bad = _parse_ints(words.buf, words.start[pos], words.end[pos])
+        kind = "an integer"
+    if bad >= 0:
+        # "corner c" (in mr's flat corner order) alone would send the reader counting indices
+        # by hand: name the face, the corner within it and the line too
+        f = int(np.searchsorted(offsets, bad, side="right") - 1)
+        raise MeshFileError(f"corner {bad}: {words.show(pos[bad])} is not {kind} (face {f}, position {bad - offsets[f]} "
+                            f"(0-based) in its list of {sizes[f]}; line {words.line(pos[bad])})")
+    return idx, offsets, pos
 
 
 def _format_obj(mesh: Mesh):
@@ -746,7 +821,9 @@ def _read_ply(raw: bytes):
     if "vertex" not in [e[0] for e in elements]:
         raise MeshFileError("no vertex element")
     if fmt == "ascii":
-        tables = _read_ply_ascii(raw[start:], elements)
+        head = raw[:start]
+        # (lines of the header, so that messages name the file's lines: \n, \r\n or lone \r)
+        tables = _read_ply_ascii(raw[start:], elements, head.count(b"\n") + head.count(b"\r") - head.count(b"\r\n"))
     else:
         tables = _read_ply_binary(raw, start, elements, "<" if fmt == "binary_little_endian" else ">")
     return _ply_arrays(tables)
@@ -1169,10 +1246,10 @@ def _decode_records(data, starts, counts, layout, wanted, count):
     return {p: (table[p], offsets[p]) if p in lists else table[p] for p in wanted}
 
 
-def _read_ply_ascii(body: bytes, elements) -> dict:
+def _read_ply_ascii(body: bytes, elements, header_lines: int = 0) -> dict:
     """The wanted properties (:func:`_ply_wanted`) of every element of an ASCII PLY body, one
-    record per line."""
-    w = _Words(body)
+    record per line (``header_lines`` lines after the file's start, for messages)."""
+    w = _Words(body, line0=header_lines)
     first = w.heads
     line_len = _line_lengths(first, w.size)
     row = 0
@@ -1203,7 +1280,8 @@ def _ascii_records(w: _Words, name: str, props, wanted: set, starts: np.ndarray,
         short = lens < len(props)
         if np.any(short):
             v = int(np.flatnonzero(short)[0])
-            raise MeshFileError(f"{name} {v} has {lens[v]} values; the header declares {len(props)} (truncated or malformed line)")
+            raise MeshFileError(f"{name} {v} has {lens[v]} values; the header declares {len(props)} (truncated or malformed "
+                                f"line {w.line(starts[v])})")
         col = {p: starts + j for j, (p, _) in enumerate(props)}
     else:
         at = starts
@@ -1212,7 +1290,7 @@ def _ascii_records(w: _Words, name: str, props, wanted: set, starts: np.ndarray,
             if np.any(short):
                 v = int(np.flatnonzero(short)[0])
                 raise MeshFileError(f"{name} {v} has {lens[v]} values, too few for its properties up to '{p}' "
-                                    f"(truncated or malformed line)")
+                                    f"(truncated or malformed line {w.line(starts[v])})")
             if not _is_list(t):
                 col[p] = at
                 at = at + 1
@@ -1223,16 +1301,17 @@ def _ascii_records(w: _Words, name: str, props, wanted: set, starts: np.ndarray,
             else:  # a list mr does not read: only its count, to find the next property
                 k, bad = _parse_ints(w.buf, w.start[at], w.end[at])
                 if bad >= 0:
-                    raise MeshFileError(f"{name} {bad}: list '{p}' count {w.text(at[bad])[:40]!r} is not an integer")
+                    raise MeshFileError(f"{name} {bad}: list '{p}' count {w.show(at[bad])} is not an integer "
+                                        f"(line {w.line(at[bad])})")
                 if np.any(k < 0):
                     v = int(np.flatnonzero(k < 0)[0])
-                    raise MeshFileError(f"{name} {v}: list '{p}' has a negative count ({k[v]})")
+                    raise MeshFileError(f"{name} {v}: list '{p}' has a negative count ({k[v]}; line {w.line(starts[v])})")
                 at = at + 1 + k
         short = at > end
         if np.any(short):
             v = int(np.flatnonzero(short)[0])
             raise MeshFileError(f"{name} {v} has {lens[v]} values; its lists need {at[v] - starts[v]} "
-                                f"(truncated or malformed line)")
+                                f"(truncated or malformed line {w.line(starts[v])})")
     if "x" in wanted:
         xyz = _floats(w, np.stack([col["x"], col["y"], col["z"]], axis=1).reshape(-1), name, 3).reshape(-1, 3)
         table.update(x=xyz[:, 0], y=xyz[:, 1], z=xyz[:, 2])
@@ -1303,25 +1382,107 @@ def _ply_face_records(mesh: Mesh, sizes: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------- VTK
 def _write_vtk(path: Path, mesh: Mesh, binary: bool, suffix: str | None = None):
-    """Legacy VTK or XML VTP (``suffix``, default the suffix of ``path``), through pyvista."""
+    """Legacy VTK or XML VTP (``suffix``, default the suffix of ``path``), through pyvista.
+
+    Raises
+    ------
+    MeshFileError
+        If VTK would write a file it cannot read back: a VTP with a vertex whose length is
+        beyond float64, or an ASCII legacy VTK with a coordinate that rounds past it.
+    """
     suffix = suffix or path.suffix.lower()
+    if suffix == ".vtk" and not binary:
+        _check_legacy_ascii_range(mesh.vertices)
     data = mesh.to_pyvista()
+    if suffix == ".vtp":
+        _cache_points_norm_range(data, mesh.vertices)
     if path.suffix.lower() == suffix:
         data.save(str(path), binary=binary)
+    else:
+        # the temporary file has the suffix of a symlink's target (m.vtk -> data.bin), and pyvista
+        # picks its writer by the suffix: write a side file with the right one, then move it over
+        side = path.with_name(path.name + suffix)
+        try:
+            data.save(str(side), binary=binary)
+            os.replace(side, path)
+        finally:
+            side.unlink(missing_ok=True)
+    if suffix == ".vtp":
+        from vtkmodules.vtkCommonCore import vtkDataArray
+
+        # (in case a VTK version recomputes the range instead of using the cache: a file that
+        # would not read back is an error, and atomic_path leaves the previous file in place)
+        info = data.GetPoints().GetData().GetInformation()
+        if info.Has(vtkDataArray.L2_NORM_RANGE()) and not np.all(np.isfinite(info.Get(vtkDataArray.L2_NORM_RANGE()))):
+            raise MeshFileError(f"VTK wrote an infinite range of vertex lengths, which it cannot read back; write "
+                                f"{_EXACT_FORMATS} instead")
+
+
+_EXACT_FORMATS = "PLY or OBJ, which keep every float64 bit-exact,"
+
+# VTK computes a vector's length as sqrt(x² + y² + z²): the squares can overflow for coordinates
+# beyond sqrt(max / 3) = 7.7e153 (with a margin for the sum's rounding)
+_NORM_SAFE = 1e153
+
+
+def _cache_points_norm_range(data, vertices: np.ndarray) -> None:
+    """Store the range of the vertex lengths in the points array of ``data``, computed without
+    overflow, where VTK's own would overflow.
+
+    The XML writer records that range (the ``L2_NORM_RANGE`` information key) in the file, and
+    the XML reader rejects the file when a value is ``inf``: VTK's sum of squares overflows for
+    coordinates beyond 7.7e153, where the length itself is still finite. VTK uses a range cached
+    after the array's last change instead of computing it.
+
+    Raises
+    ------
+    MeshFileError
+        If a vertex's length itself exceeds float64 (no range could be written), naming it.
+    """
+    if vertices.size == 0 or max(vertices.max(), -vertices.min()) <= _NORM_SAFE:
         return
-    # the temporary file has the suffix of a symlink's target (m.vtk -> data.bin), and pyvista
-    # picks its writer by the suffix: write a side file with the right one, then move it over
-    side = path.with_name(path.name + suffix)
-    try:
-        data.save(str(side), binary=binary)
-        os.replace(side, path)
-    finally:
-        side.unlink(missing_ok=True)
+    from vtkmodules.vtkCommonCore import vtkDataArray
+
+    with np.errstate(over="ignore"):  # (hypot scales, so only a length beyond float64 is inf)
+        norm = np.hypot(np.hypot(vertices[:, 0], vertices[:, 1]), vertices[:, 2])
+    if not np.all(np.isfinite(norm)):
+        v = int(np.flatnonzero(~np.isfinite(norm))[0])
+        raise MeshFileError(f"vertex {v} at ({', '.join('%.17g' % x for x in vertices[v])}) is longer than the largest "
+                            f"float64; a VTP file records the range of the vertex lengths and VTK could not read it back: "
+                            f"write {_EXACT_FORMATS} instead")
+    # the key is written with 11 significant digits: a length within 5e297 of the largest
+    # float64 would be written rounded past it, so it is recorded as the 11-digit number below
+    # (as close as the file's 11 digits are to any length)
+    hi = min(float(norm.max()), _LARGEST_11_DIGITS)
+    data.GetPoints().GetData().GetInformation().Set(vtkDataArray.L2_NORM_RANGE(), (float(norm.min()), hi), 2)
 
 
-def _check_legacy_ascii_points(path: Path) -> None:
+# VTK prints doubles in ASCII with "%.11g": the largest 11-digit number below the largest float64
+# (1.7976931348623157e308); only a coordinate above it can be printed rounded past it
+_LARGEST_11_DIGITS = 1.7976931348e308
+
+
+def _check_legacy_ascii_range(vertices: np.ndarray) -> None:
+    """VTK's legacy ASCII writer prints 11 significant digits, so a coordinate within 5e297 of
+    the largest float64 is written rounded past it, and the reader drops every point ("No points
+    read!"): refuse such a mesh, naming the vertex."""
+    big = np.flatnonzero(np.abs(vertices.reshape(-1)) > _LARGEST_11_DIGITS)  # the only ones that can round up
+    for k in big.tolist():  # (a handful at most)
+        x = float(vertices.reshape(-1)[k])
+        if not np.isfinite(float("%.11g" % x)):
+            raise MeshFileError(f"vertex {k // 3} has coordinate {x!r}, which ASCII VTK writes rounded to 11 digits, "
+                                f"beyond the largest float64, and cannot read back: write binary VTK, or "
+                                f"{_EXACT_FORMATS} instead")
+
+
+def _check_legacy_ascii_points(path: Path, finite: bool = False) -> None:
     """VTK's legacy ASCII reader fills a POINTS block cut short by the end of the file without
-    any message; check that the file holds the announced number of coordinates."""
+    any message; check that the file holds the announced number of coordinates.
+
+    With ``finite`` (after VTK failed: it reads no points at all when one overflows, and says
+    only "No points read!"), also check that every coordinate is a finite float64, naming the
+    point of the first that is not.
+    """
     with open(path, "rb") as f:
         head = f.read(256)
     lines = head.split(b"\n")
@@ -1343,6 +1504,16 @@ def _check_legacy_ascii_points(path: Path) -> None:
     trailing = len(body) == 3 * n  # the file ends right after the coordinates
     if trailing and not data.endswith((b"\n", b" ")):
         raise MeshFileError(f"truncated: the file ends inside point {n - 1} ({last.decode(errors='replace')!r})")
+    if finite and coords:
+        try:
+            values = np.array(coords).astype(np.float64)  # (overflow gives inf)
+        except ValueError:  # words that are not numbers: VTK's own message says enough
+            return
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            k = int(bad[0])
+            raise MeshFileError(f"point {k // 3}: coordinate {coords[k].decode(errors='backslashreplace')[:40]!r} is not "
+                                f"a finite float64 (VTK reads no points then)")
 
 
 def _read_vtk(path: Path):
@@ -1378,6 +1549,8 @@ def _read_vtk(path: Path):
     finally:
         vtkLogger.SetStderrVerbosity(cutoff)
     if catcher.events:
+        if path.suffix.lower() == ".vtk":
+            _check_legacy_ascii_points(path, finite=True)
         msg = str(catcher.events[0].message if hasattr(catcher.events[0], "message") else catcher.events[0])
         msg = " ".join(msg.split())[:200]
         raise MeshFileError(f"VTK could not read it: truncated or corrupt ({msg})")
