@@ -323,8 +323,15 @@ class VertexNormals:
         >>> N.plan(np.array([0])).rows.tolist()   # the corner's quad
         [0, 1, 3, 4]
         """
-        changed = as_ids(changed, self.n, "changed vertex ids")
-        return self._plan.get(changed, lambda: self._plan_for(changed, faces))
+        if not (isinstance(changed, np.ndarray) and changed.ndim == 1 and changed.dtype.kind in "iu"):
+            changed = as_ids(changed, self.n, "changed vertex ids")
+        # the ids' range is checked when a plan is made (a drag's repeated ids pay nothing)
+        return self._plan.get(changed, lambda: self._plan_for(self._in_range(changed), faces))
+
+    def _in_range(self, changed: np.ndarray) -> np.ndarray:
+        if changed.size and (changed.min() < 0 or changed.max() >= self.n):
+            as_ids(changed, self.n, "changed vertex ids")  # (raises, naming the first bad id)
+        return changed
 
     def _plan_for(self, changed, faces=None):
         if faces is None:
