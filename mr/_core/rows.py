@@ -26,11 +26,18 @@ def take_rows(A: np.ndarray, rows) -> np.ndarray:
     return A.take(np.asarray(rows).astype(np.intp, copy=False), axis=0)
 
 
+_ROW_DTYPES: dict = {}  # opaque row dtypes by width: making one costs more than the view itself
+
+
 def _row_items(A: np.ndarray):
     """A 1-D view of C-contiguous ``A`` with one opaque item per row (None if not possible)."""
     if A.ndim != 2 or not A.flags.c_contiguous:
         return None
-    return A.view(np.dtype((np.void, A.shape[1] * A.itemsize))).reshape(-1)
+    width = A.shape[1] * A.itemsize
+    row = _ROW_DTYPES.get(width)
+    if row is None:
+        row = _ROW_DTYPES[width] = np.dtype((np.void, width))
+    return A.view(row).ravel()
 
 
 def put_rows(A: np.ndarray, rows, values) -> None:
