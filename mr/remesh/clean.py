@@ -61,13 +61,93 @@ def _nonmanifold_counts(mesh: Mesh):
     return ne, nv
 
 
+def _remove_fins(mesh: Mesh):
+    """``mesh`` without the fins and flaps that hang off its non-manifold edges.
+
+    At an edge with more than two faces, a face with a boundary edge of its own hangs off
+    the surface (a fin: scanners and hand edits leave them; pymeshlab's
+    ``meshing_repair_non_manifold_edges`` removes *some* face of the edge, often a surface
+    face, which opens a closed scan). Such a face is a *flap* at that edge when its sheet
+    (the faces joined to it across edges with exactly two faces) has fewer faces than the
+    sheet of every face at the edge without a boundary edge. Where the faces that are not
+    flaps are one or two (the edge becomes a rim or interior edge), the flaps' sheets are
+    removed whole (a fin of several triangles goes entirely, not leaving a triangle
+    attached at a vertex), unless a sheet is itself surface (not a flap) at another
+    non-manifold edge. Edges where nothing dangles (three sheets meeting) are left to
+    pymeshlab.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Triangle mesh, duplicates removed (``m`` faces, ``n`` vertices).
+
+    Returns
+    -------
+    mesh : Mesh
+        The mesh without the removed faces, unreferenced vertices dropped (the input itself
+        if nothing is removed); vertex and face order otherwise kept.
+    edges : int
+        Non-manifold edges that became manifold.
+    faces : int
+        Faces removed.
+    vertices : int
+        Vertices removed.
+
+    Examples
+    --------
+    >>> import mr
+    >>> c = mr.shapes.cube().triangulate()
+    >>> a, b = c.faces[0, :2]
+    >>> fin = mr.Mesh(np.vstack([c.vertices, [[2.0, 2, 2]]]), np.vstack([c.faces, [[a, b, 8]]]))
+    >>> out, edges, faces, vertices = _remove_fins(fin)
+    >>> out.is_closed, out.n_faces, (edges, faces, vertices)
+    (True, 12, (1, 1, 1))
+    """
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    count = mesh.edge_face_count
+    nm = count > 2
+    if not nm.any():
+        return mesh, 0, 0, 0
+    ce, cf = mesh.corner_edge, mesh.corner_face
+    m, n_edges = mesh.n_faces, count.size
+    has_rim = np.zeros(m, bool)
+    has_rim[cf[count[ce] == 1]] = True
+    # sheets: faces joined across edges with exactly two faces (non-manifold edges cut them)
+    ec = mesh.edge_corners[count == 2]
+    k, sheet = csgraph.connected_components(
+        sp.coo_array((np.ones(len(ec)), (cf[ec[:, 0]], cf[ec[:, 1]])), shape=(m, m)), directed=False)
+    size = np.bincount(sheet, minlength=k)
+    at = np.flatnonzero(nm[ce])  # the corners (face incidences) of the non-manifold edges
+    e, s = ce[at], sheet[cf[at]]
+    dangles = has_rim[cf[at]]
+    surface = np.full(n_edges, np.inf)  # the smallest surface sheet at each edge
+    np.minimum.at(surface, e[~dangles], size[s[~dangles]])
+    flap = dangles & (size[s] < surface[e])
+    left = np.bincount(e[~flap], minlength=n_edges)
+    fixed = (left >= 1) & (left <= 2)
+    remove = np.zeros(k, bool)
+    remove[s[flap & fixed[e]]] = True
+    remove[s[~flap]] = False  # (a sheet that is surface at another non-manifold edge stays)
+    if not remove.any():
+        return mesh, 0, 0, 0
+    keep = ~remove[sheet]
+    F = mesh.faces[keep]
+    used, inv = np.unique(F, return_inverse=True)
+    out = Mesh(mesh.vertices[used], inv.reshape(F.shape), validate=False)
+    return out, int(nm.sum() - out.nonmanifold_edges.size), int(m - keep.sum()), int(mesh.n_vertices - used.size)
+
+
 def clean_scan(scan, *, repair: bool = True):
     """Clean a triangle scan for decimation and projection, with pymeshlab.
 
     Polygons are fanned into triangles; duplicate vertices (exactly coincident points, as
     OBJ/PLY scans carry along texture seams), duplicate faces, zero-area faces and
-    unreferenced vertices are removed. With ``repair=True`` non-manifold edges are repaired
-    by removing faces (``meshing_repair_non_manifold_edges``) and non-manifold vertices by
+    unreferenced vertices are removed. With ``repair=True`` the fins and flaps hanging off
+    non-manifold edges (faces there with a boundary edge, see :func:`_remove_fins`) are
+    removed first; the remaining non-manifold edges are repaired by removing faces
+    (``meshing_repair_non_manifold_edges``) and non-manifold vertices by
     splitting them (``meshing_repair_non_manifold_vertices``, which splits off one fan a round),
     repeated while the rounds make progress (a vertex joining k fans takes k − 1 rounds).
 
@@ -134,6 +214,14 @@ def clean_scan(scan, *, repair: bool = True):
     if m.face_number() == 0:
         raise MeshError("the scan has no faces left after removing duplicate and zero-area faces")
     out = Mesh(m.vertex_matrix(), m.face_matrix(), validate=False)
+    if repair:
+        # fins first: pymeshlab's edge repair removes some face of a non-manifold edge, often
+        # a surface face next to the fin (a closed scan comes out open)
+        out, ne, nf, nv = _remove_fins(out)
+        if nf:
+            repairs.append(f"non-manifold edges: {ne} repaired by removing the faces hanging off them: "
+                           f"{nv} vertices, {nf} faces")
+            ms.add_mesh(pymeshlab.Mesh(vertex_matrix=out.vertices, face_matrix=out.faces.astype(np.int32)))
     last, edge_rounds, vertex_rounds = None, [], []
     for _ in range(MAX_REPAIR_ROUNDS):
         ne, nv = _nonmanifold_counts(out)

@@ -12,13 +12,17 @@ scans it leaves holes of its own next to the real rims.
 every result against that component (:func:`check_against`): manifold, coherently oriented
 (same side as the scan), one connected piece, the same genus and the same boundary loops. On
 the way it repairs what it can — faces on non-manifold edges removed, degenerate faces
-dropped, detached fragments (< 10 % of the faces) dropped, holes that the scan does not have
-filled with one polygon each, and, on an open scan, the faces over the scan's holes (which
-Instant Meshes closes when they are not much wider than its quads) cut away
-(:func:`cut_holes`) and the new rims snapped onto the scan's (:func:`snap_rims`). Holes of the
-scan narrower than one face may stay closed. A component that still does not match is handed
-back to the caller for the fallback (decimate and pair triangles), with the reason; with
-``patch=True`` one that matches but lost thin parts is patched instead
+dropped, detached fragments (< 10 % of the faces) dropped, holes that follow no rim of the
+scan filled with one polygon each (:func:`match_rims`: a rim of Instant Meshes that lies a
+quad row inside the scan's, as on a flat open scan, follows it), and, on an open scan, the
+faces over the scan's holes (which Instant Meshes closes when they are not much wider than
+its quads) cut away (:func:`cut_holes`) and the new rims snapped onto the scan's
+(:func:`snap_rims`). Holes of the scan narrower than one face may stay closed. Quads whose
+rims lay a row inside the scan's are tried again with the field aligned to the rims (a
+staircase across a straight rim, snapped, leaves degenerate faces and cuts corners off), and
+kept, snapped, only if no size matches the rims as they are. A component that still does
+not match is handed back to the caller for the fallback (decimate and pair triangles), with
+the reason; with ``patch=True`` one that matches but lost thin parts is patched instead
 (:func:`mr.remesh.hybrid.patch_lost_parts`). A scan with many more vertices than the quads
 need goes in as a vertex-clustered copy (:func:`_field_input`).
 """
@@ -36,8 +40,8 @@ from ..errors import MeshError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
-__all__ = ["available", "instant_quads", "instant_base", "boundary_loops", "check_against", "cut_holes",
-           "snap_rims", "repair_quads"]
+__all__ = ["available", "instant_quads", "instant_base", "boundary_loops", "match_rims", "check_against",
+           "cut_holes", "snap_rims", "repair_quads"]
 
 
 def available() -> bool:
@@ -56,7 +60,8 @@ def available() -> bool:
     return True
 
 
-def instant_quads(mesh: Mesh, faces: int, *, crease_angle: float = 0.0, smooth_iterations: int = 2) -> Mesh:
+def instant_quads(mesh: Mesh, faces: int, *, crease_angle: float = 0.0, smooth_iterations: int = 2,
+                  align_to_boundaries: bool = False) -> Mesh:
     """Raw Instant Meshes output: a pure-quad mesh of about ``faces`` quads (not checked).
 
     Parameters
@@ -70,6 +75,9 @@ def instant_quads(mesh: Mesh, faces: int, *, crease_angle: float = 0.0, smooth_i
         Dihedral angle (degrees) above which edges constrain the orientation field (0: none).
     smooth_iterations : int, default 2
         Instant Meshes' ``smooth_iter`` (tangential smoothing of the extracted mesh).
+    align_to_boundaries : bool, default False
+        Instant Meshes' ``align_to_boundaries``: the orientation field follows the rims of an
+        open mesh (quad rows along the rim instead of a staircase across it).
 
     Returns
     -------
@@ -92,7 +100,7 @@ def instant_quads(mesh: Mesh, faces: int, *, crease_angle: float = 0.0, smooth_i
         V, F = pnim.remesh(np.ascontiguousarray(mesh.vertices, np.float32),
                            np.ascontiguousarray(mesh.faces, np.uint32), n,
                            creaseAngle=float(crease_angle), smooth_iter=int(smooth_iterations),
-                           deterministic=True)
+                           align_to_boundaries=bool(align_to_boundaries), deterministic=True)
     V = np.asarray(V, np.float64).reshape(-1, 3)
     F = np.asarray(F, np.int64).reshape(-1, 4)
     return Mesh(V, F, validate=False)
@@ -197,24 +205,115 @@ def _largest_piece(q: Mesh):
     return _keep_faces(q, fl == keep), int(k - 1), rest
 
 
+#: A boundary loop of Instant Meshes' quads is a rim of the scan when the median distance from
+#: its vertices to the scan's rim is at most this many median quad edges ...
+NEAR_RIM_EDGES = 0.75
+
+#: ... or when it runs along one rim loop of the scan at most this many median quad edges
+#: away (the median distance from each to the other): Instant Meshes' own rim of a flat or
+#: nearly flat open scan lies about one quad row inside the scan's (on a disk: 1.07 edges,
+#: at most 1.9 edges).
+RIM_MATCH_EDGES = 2.0
+
+
+def match_rims(q: Mesh, loops, scan: Mesh, *, return_far: bool = False):
+    """The rim loop of ``scan`` each boundary loop of ``q`` follows, or -1 (a loop of its own).
+
+    A loop ``i`` of ``q`` follows the rim loop ``j`` of ``scan`` (a connected part of its
+    rim, :func:`mr.remesh.clean.rim_edges`)
+
+    * when the median distance from the vertices of ``i`` to the scan's rim is at most
+      :data:`NEAR_RIM_EDGES` median edges of ``q`` (``j``: the rim loop with the smallest
+      such median), or else
+    * when ``i`` runs along ``j`` at most :data:`RIM_MATCH_EDGES` edges away: the median
+      distance from the vertices of ``i`` to ``j`` and the median distance from the vertices
+      of ``j`` to ``i`` are both that small. Such pairs are matched one to one, closest first:
+      Instant Meshes' rim that lies a quad row inside the scan's rim follows it, while a hole
+      of its own next to a rim is near only a stretch of it (the median from the rim's side
+      is large) and a second loop next to a rim already followed is no rim.
+
+    Parameters
+    ----------
+    q : Mesh
+        Manifold mesh over ``scan`` (Instant Meshes' quads).
+    loops : list of list of int
+        Boundary loops of ``q`` (:func:`boundary_loops`), ``l`` of them.
+    scan : Mesh
+        The scan (one connected component), with ``k`` rim loops.
+    return_far : bool, default False
+        Also return which loops follow a rim only by the second rule (a quad row inside it).
+
+    Returns
+    -------
+    (l,) int64
+        The rim loop of ``scan`` (a label ``0 … k − 1`` of :func:`~mr.remesh.clean.rim_edges`)
+        each loop of ``q`` follows, -1 for a loop of ``q``'s own.
+    (l,) bool
+        With ``return_far``: the loops matched by the second rule.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh.instant import boundary_loops, match_rims
+    >>> scan = mr.shapes.grid(12, 12).triangulate()  # the unit square
+    >>> g = mr.shapes.grid(8, 8)  # quads of edge 0.1 over [0.1, 0.9]^2: a rim one row inside
+    >>> q = mr.Mesh(g.vertices * [0.8, 0.8, 1] + [0.1, 0.1, 0], g.faces[np.arange(64) != 18])
+    >>> match_rims(q, boundary_loops(q), scan).tolist()  # its outer rim; a hole of its own
+    [0, -1]
+    """
+    out = np.full(len(loops), -1, np.int64)
+    u, v, lab, k = rim_edges(scan)
+    if k == 0 or not loops:
+        return (out, np.zeros(len(loops), bool)) if return_far else out
+    X, S = q.vertices, scan.vertices
+    h = float(np.median(np.linalg.norm(X[q.edges[:, 0]] - X[q.edges[:, 1]], axis=1)))
+    n_q = len(loops)
+    own = np.concatenate([np.full(len(l), i) for i, l in enumerate(loops)])
+    P = X[np.concatenate([np.asarray(l, np.int64) for l in loops])]
+
+    def medians(d, group, n):
+        # per group (a loop) by one sort: the middle of each group's run
+        d = d[np.lexsort((d, group))]
+        size = np.bincount(group, minlength=n)
+        start = np.concatenate([[0], np.cumsum(size)[:-1]])
+        return 0.5 * (d[start + (size - 1) // 2] + d[start + size // 2])
+
+    # the loops on either side are few (a scan's rims and holes): Python loops over them,
+    # not over vertices
+    to_rim = np.zeros((n_q, k))  # median distance from loop i of q to rim loop j
+    for j in range(k):
+        d = np.linalg.norm(closest_on_lines(S, np.stack([u[lab == j], v[lab == j]], axis=1), P) - P, axis=1)
+        to_rim[:, j] = medians(d, own, n_q)
+    R = S[u]  # (a rim vertex that starts two rim edges, at a pinch, counts twice)
+    from_rim = np.zeros((n_q, k))  # median distance from rim loop j to loop i of q
+    for i, l in enumerate(loops):
+        l = np.asarray(l, np.int64)
+        d = np.linalg.norm(closest_on_lines(X, np.stack([l, np.roll(l, -1)], axis=1), R) - R, axis=1)
+        from_rim[i] = medians(d, lab, k)
+    d = np.linalg.norm(closest_on_lines(S, np.stack([u, v], axis=1), P) - P, axis=1)
+    near = medians(d, own, n_q) <= NEAR_RIM_EDGES * h
+    out[near] = np.argmin(to_rim[near], axis=1)
+    cost = np.maximum(to_rim, from_rim)
+    ok = (cost <= RIM_MATCH_EDGES * h) & ~near[:, None]
+    ok[:, np.unique(out[near])] = False  # (a rim already followed)
+    free_q, free_s = np.ones(n_q, bool), np.ones(k, bool)
+    for c in np.argsort(np.where(ok, cost, np.inf), axis=None)[: int(ok.sum())]:
+        i, j = divmod(int(c), k)
+        if free_q[i] and free_s[j]:
+            out[i], free_q[i], free_s[j] = j, False, False
+    return (out, (out >= 0) & ~near) if return_far else out
+
+
 def _fill_spurious_holes(q: Mesh, scan: Mesh):
-    """Fill the loops of ``q`` that do not follow a boundary of ``scan`` (one polygon each)."""
+    """Fill the loops of ``q`` that follow no rim of ``scan`` (:func:`match_rims`; one polygon
+    each). A loop that follows a rim is kept, however far inside the scan's rim it lies
+    (:func:`snap_rims` moves it there later)."""
     loops = boundary_loops(q)
     if loops is None:
         return None, 0
     if not loops:
         return q, 0
-    if scan.boundary_edges.size:
-        be = scan.edges[scan.boundary_edges]
-        h = np.median(np.linalg.norm(q.vertices[q.edges[:, 0]] - q.vertices[q.edges[:, 1]], axis=1))
-    fill = []
-    for loop in loops:
-        if scan.boundary_edges.size:
-            P = q.vertices[loop]
-            d = np.linalg.norm(closest_on_lines(scan.vertices, be, P) - P, axis=1)
-            if np.median(d) <= 0.75 * h:
-                continue  # a real rim of the scan
-        fill.append(loop[::-1])
+    fill = [loop[::-1] for loop, j in zip(loops, match_rims(q, loops, scan)) if j < 0]
     if not fill:
         return q, 0
     idx = np.concatenate([q.face_indices] + [np.asarray(l, np.int64) for l in fill])
@@ -498,9 +597,40 @@ def repair_quads(q: Mesh, scan: Mesh):
             # a hole of Instant Meshes' own next to a rim of the scan: the scan's hole,
             # shifted; filled, it spans the hole
             why = f"{int((fill & touch).sum())} holes of its own next to the scan's rims"
+    if not why and open_scan:
+        _, far = match_rims(q, boundary_loops(q), scan, return_far=True)
+        if far.any():  # (instant_base tries a field aligned to the rims then)
+            notes.append(f"{int(far.sum())} of its rims {RECEDED}")
     if not why:
         q = snap_rims(_same_side(q, scan), scan)
     return q, notes, why
+
+
+#: Marks the note of :func:`repair_quads` on rims of Instant Meshes that lay a quad row inside
+#: the scan's (a flat or nearly flat open scan: its quads cross the rim as a staircase, whose
+#: steps snapped onto the rim are degenerate faces).
+RECEDED = "a quad row inside the scan's, snapped onto them"
+
+#: Instant Meshes' quads with a field aligned to the rims replace unaligned ones with this many
+#: times their degenerate faces or more (a staircase rim: 7–23 against 0–1; the holed bone's
+#: sporadic ones: 8 against 3).
+ALIGNED_SLIVERS = 4
+
+#: Faces with an interior angle above this many degrees are degenerate (see :func:`_slivers`).
+SLIVER_DEGREES = 160.0
+
+
+def _slivers(q: Mesh) -> int:
+    """Number of faces of ``q`` with an interior angle above :data:`SLIVER_DEGREES` (a step of
+    a staircase rim snapped onto a straight rim: a triangle with a vertex on one side) or a
+    zero-length edge."""
+    a, X = q.face_indices, q.vertices
+    p, n = X[a[q.prev_corner]] - X[a], X[a[q.next_corner]] - X[a]
+    lengths = np.linalg.norm(p, axis=1) * np.linalg.norm(n, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.einsum("ij,ij->i", p, n) / lengths
+    bad = ~(cos > np.cos(np.radians(SLIVER_DEGREES)))  # (NaN: a zero-length edge)
+    return int(np.unique(q.corner_face[bad]).size)
 
 
 def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces: int = 24,
@@ -552,7 +682,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         if s < min_faces:
             failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)"))
             continue
-        why, tried, partial = "", [], []
+        why, tried, partial, receded_rims = "", [], [], []
         field_mesh = _field_input(piece, s)
         budget = RETRY_SECONDS[0] + RETRY_SECONDS[1] * field_mesh.n_vertices
         for scale in RETRY_SCALES:
@@ -569,10 +699,20 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
                 continue
             seconds = time.perf_counter() - t0
             q, n, why = repair_quads(raw, piece)
+            receded = not why and any(RECEDED in x for x in n)
             if not why:
                 why = _coverage(q, piece)
                 if why:  # the right topology, parts of the scan lost: a patch may save it
                     partial.append((q, n))
+            if receded:  # (a flat open scan: its corners may be lost too)
+                q, n, why = _aligned(q, n, why, field_mesh, piece, int(round(s * scale)), crease_angle)
+                if not why and any(RECEDED in x for x in n):
+                    # the unaligned quads, their rims snapped a quad row outwards: the last
+                    # resort, after every size (the 1.3x try of a bone with two holes at 4000
+                    # fine quads matches its rims as they are: 4.3 % irregular, max 0.49 %, no
+                    # fold, against 7.5 %, 0.66 % and 0.1 % folded with the snapped rims)
+                    receded_rims.append((q, n, scale))
+                    why = f"rims {RECEDED.split(',')[0]}"
             if not why:
                 break
             tried.append(f"x{scale:g}: {why}")
@@ -580,6 +720,10 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
                 tried.append(f"not tried at other sizes: that took {seconds:.0f} s, Instant Meshes' "
                              f"usual time here is below {budget:.0f} s")
                 break
+        if why and receded_rims:
+            q, n, kept = receded_rims[0]
+            n = n + [f"kept the x{kept:g} try: no size matched the scan's rims as they are ({'; '.join(tried)})"]
+            why, scale = "", 1  # (the note names the size)
         if why and partial and patch:
             q, n, patched = _patched(partial, piece, s)
             if q is not None:
@@ -594,6 +738,33 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             notes.append(f"{label}: " + "; ".join(n))
         parts.append(q)
     return parts, failed, notes
+
+
+def _aligned(q: Mesh, notes, why: str, field_mesh: Mesh, piece: Mesh, faces: int, crease_angle: float):
+    """``(q, notes, why)`` of quads whose rims lay a quad row inside the scan's (:data:`RECEDED`;
+    ``why`` is '' or what :func:`_coverage` found), or ``(quads, notes, '')`` of Instant
+    Meshes' quads with the field aligned to the rims at the same size, if those pass every
+    check and ``q`` did not, or has :data:`ALIGNED_SLIVERS` times their degenerate faces
+    (:func:`_slivers`) or more. (Unaligned quads of a flat square lose its corners: the
+    staircase's rim, snapped, cuts them off by 1.3–1.8 edge lengths.)
+
+    Aligned fields are not the default: on curved open scans they cost irregular vertices
+    and fit no better (pymeshlab's open bunny at 20 000 fine quads: 7.0 % irregular instead of
+    5.5 %, 0.09 % folded fine faces instead of 0.05 %); on a flat or nearly flat open scan, whose unaligned quads cross
+    the rim as a staircase, they remove the degenerate steps (on a 40 × 40 square at 250
+    quads: 15 degenerate faces, none aligned; folded fine faces 0.23 % → 0). They need
+    more quads for the same size (10–60 % on a disk and a square).
+    """
+    try:
+        raw = instant_quads(field_mesh, faces, crease_angle=crease_angle, align_to_boundaries=True)
+    except Exception:  # the binding raises RuntimeError and others: keep the unaligned quads
+        return q, notes, why
+    q2, n2, why2 = repair_quads(raw, piece)
+    if why2 or _coverage(q2, piece) or (not why and ALIGNED_SLIVERS * _slivers(q2) > _slivers(q)):
+        return q, notes, why
+    without = why or f"{_slivers(q)} degenerate faces"
+    return q2, [x for x in n2 if RECEDED not in x] + [
+        f"field aligned to the scan's rims (without: rims {RECEDED.split(',')[0]}, {without})"], ""
 
 
 #: Face-count factors Instant Meshes is tried with, in order, until its result passes the checks

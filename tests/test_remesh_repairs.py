@@ -1,0 +1,215 @@
+"""Repairs of remeshing input and of Instant Meshes' output: fins on non-manifold edges
+(``clean_scan``), and the rims of flat or nearly flat open scans (``match_rims``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mr
+from mr.errors import TopologyError
+from mr.remesh import clean_scan, closest_on_lines, instant
+from mr.remesh.clean import _remove_fins
+
+FIN_NOTE = "repaired by removing the faces hanging off them"
+
+
+def sphere():
+    import pyvista as pv
+
+    return mr.Mesh.from_pyvista(pv.Sphere(theta_resolution=30, phi_resolution=30).triangulate().clean())
+
+
+def with_faces(mesh, new_vertices, new_faces):
+    """``mesh`` (uniform faces) with extra vertices (numbered after its own) and faces."""
+    V = np.vstack([mesh.vertices, np.reshape(new_vertices, (-1, 3))])
+    return mr.Mesh(V, [list(f) for f in mesh.face_list()] + [list(f) for f in new_faces])
+
+
+def assert_fins_removed(mesh, original, notes):
+    assert mesh.is_closed and mesh.is_manifold
+    assert mesh.n_faces == original.n_faces and mesh.n_vertices == original.n_vertices
+    assert sum(FIN_NOTE in x for x in notes) == 1
+    assert not any("repaired by removing faces" in x for x in notes)  # (pymeshlab had nothing left)
+
+
+# ----------------------------------------------------------------------------- fins
+def test_a_fin_on_a_sphere_is_removed_and_the_scan_stays_closed():
+    s = sphere()
+    a, b = s.faces[100, :2]
+    m = with_faces(s, (s.vertices[a] + s.vertices[b]) * 0.75, [[a, b, s.n_vertices]])
+    c, notes = clean_scan(m)
+    assert_fins_removed(c, s, notes)
+    assert notes == ("non-manifold edges: 1 repaired by removing the faces hanging off them: 1 vertices, 1 faces",)
+    np.testing.assert_array_equal(c.vertices, s.vertices)  # (the sphere's own, in order)
+    # the scan stays closed: field-aligned quads, not the open-scan fallback
+    r = mr.semi_regular(m, target_faces=2000, levels=2)
+    assert r.remesher == "instant" and r.scan.is_closed
+    assert r.quality()["irregular"] <= 0.15
+
+
+def test_a_fin_of_two_triangles_goes_whole():
+    # a quad fin split into two triangles: the second touches the surface only at a vertex,
+    # and goes with the first (not left as a fan that pymeshlab splits into a component)
+    s = sphere()
+    a, b = s.faces[300, :2]
+    out = (s.vertices[a] + s.vertices[b]) * 0.8
+    n = s.n_vertices
+    m = with_faces(s, [out, out + 0.5 * (s.vertices[a] - s.vertices[b])], [[a, b, n], [a, n, n + 1]])
+    c, notes = clean_scan(m)
+    assert_fins_removed(c, s, notes)
+    assert c.n_components == 1
+
+
+def test_two_fins_on_one_edge():
+    s = sphere()
+    a, b = s.faces[50, :2]
+    n = s.n_vertices
+    mid = (s.vertices[a] + s.vertices[b]) / 2
+    m = with_faces(s, [mid * 1.3, mid * 1.3 + [0, 0, 0.2]], [[a, b, n], [b, a, n + 1]])
+    assert m.edge_face_count.max() == 4
+    c, notes = clean_scan(m)
+    assert_fins_removed(c, s, notes)
+
+
+def test_a_fin_on_a_quad_dominant_mesh():
+    q = mr.catmull_clark(mr.shapes.cube(), 2)  # 96 quads, closed; made quad-dominant
+    tri = mr.Mesh(q.vertices, q.faces[:10]).triangulate()
+    mixed = mr.Mesh(q.vertices, [list(f) for f in tri.faces] + [list(f) for f in q.faces[10:]])
+    a, b = q.faces[50, :2]
+    up = 0.3 * (q.vertices[a] + q.vertices[b])
+    m = with_faces(mixed, [q.vertices[a] + up, q.vertices[b] + up],
+                   [[a, b, q.n_vertices + 1, q.n_vertices]])  # a quad fin on edge (a, b)
+    assert m.nonmanifold_edges.size == 1
+    c, notes = clean_scan(m)
+    assert c.is_closed and c.is_manifold and c.n_faces == 2 * q.n_faces and c.n_vertices == q.n_vertices
+    assert notes == ("non-manifold edges: 1 repaired by removing the faces hanging off them: 2 vertices, 2 faces",)
+
+
+def test_the_quad_bunny_stays_closed():
+    # mr.datasets' quad bunny, triangulated, has 7 fins (after its 7 duplicate faces go);
+    # pymeshlab's repair alone left it open, with a face reversed
+    c, notes = clean_scan(mr.datasets.quad_scan("bunny", 600))
+    assert c.is_closed and c.is_consistently_oriented
+    assert notes == ("duplicate faces removed: 0 vertices, 7 faces",
+                     "non-manifold edges: 7 repaired by removing the faces hanging off them: 7 vertices, 7 faces")
+
+
+def three_sheets():
+    """Three 4 × 4 triangulated sheets at 120° meeting along the z axis (4 edges with three
+    faces each, none of those faces on a sheet's outer rim)."""
+    g = mr.shapes.grid(4, 4).triangulate()  # x in [0, 1] away from the axis, y along it
+    parts, offset = [], 0
+    V = []
+    for k in range(3):
+        t = 2 * np.pi * k / 3
+        X = g.vertices
+        V.append(np.stack([X[:, 0] * np.cos(t), X[:, 0] * np.sin(t), X[:, 1]], axis=1))
+        parts.append(g.faces + offset)
+        offset += g.n_vertices
+    V = np.vstack(V)
+    F = np.vstack(parts)
+    # weld the three copies of the axis (x = 0)
+    axis = np.flatnonzero(np.isclose(g.vertices[:, 0], 0))
+    for k in (1, 2):
+        F[np.isin(F, axis + k * g.n_vertices)] -= k * g.n_vertices
+    used, inv = np.unique(F, return_inverse=True)
+    return mr.Mesh(V[used], inv.reshape(F.shape))
+
+
+def test_three_sheets_meeting_at_an_edge_are_left_to_pymeshlab():
+    m = three_sheets()
+    assert m.nonmanifold_edges.size == 4
+    out, edges, faces, vertices = _remove_fins(m)
+    assert out is m and (edges, faces, vertices) == (0, 0, 0)  # nothing dangles: unchanged
+    c, notes = clean_scan(m)
+    assert c.is_manifold
+    assert not any(FIN_NOTE in x for x in notes)
+    assert any("non-manifold edges: 4 repaired by removing faces" in x for x in notes)
+
+
+def test_a_fin_is_refused_without_repairs():
+    s = sphere()
+    a, b = s.faces[100, :2]
+    m = with_faces(s, (s.vertices[a] + s.vertices[b]) * 0.75, [[a, b, s.n_vertices]])
+    with pytest.raises(TopologyError, match="edge"):
+        clean_scan(m, repair=False)
+
+
+# ----------------------------------------------------------------------------- flat open scans
+def disk():
+    import pyvista as pv
+
+    return mr.Mesh.from_pyvista(pv.Disc(inner=0, outer=1, r_res=15, c_res=60).triangulate().clean())
+
+
+def square():
+    import pyvista as pv
+
+    return mr.Mesh.from_pyvista(pv.Plane(i_resolution=40, j_resolution=40).triangulate().clean())
+
+
+def check_rims_on_the_scan(r):
+    rim = r.scan.edges[r.scan.boundary_edges]
+    P = r.fine.vertices[r.fine.is_boundary_vertex]
+    assert np.linalg.norm(closest_on_lines(r.scan.vertices, rim, P) - P, axis=1).max() < 1e-9 * r.scan.bbox_diagonal
+
+
+def check_quality(r):
+    q = r.quality()
+    assert r.remesher == "instant", r.report
+    assert q["irregular"] <= 0.15
+    assert q["distance_mean"] <= 0.001 and q["distance_max"] <= 0.005 and q["folded"] <= 0.0005
+
+
+@pytest.mark.parametrize("target", [2000, 8000])
+def test_a_flat_disk_gets_field_aligned_quads(target):
+    r = mr.semi_regular(disk(), target_faces=target, levels=2)
+    check_quality(r)
+    check_rims_on_the_scan(r)
+    assert len(instant.boundary_loops(r.fine)) == 1
+
+
+@pytest.mark.parametrize("target", [1000, 2000, 4000, 8000])
+def test_a_flat_square_gets_field_aligned_quads(target):
+    r = mr.semi_regular(square(), target_faces=target, levels=2)
+    check_quality(r)
+    check_rims_on_the_scan(r)
+    assert len(instant.boundary_loops(r.fine)) == 1
+
+
+def test_a_wavy_square_gets_field_aligned_quads():
+    s = square()
+    X = s.vertices.copy()
+    X[:, 2] = 0.1 * np.sin(3 * X[:, 0]) * np.cos(2 * X[:, 1])
+    check_quality(mr.semi_regular(s.with_vertices(X), target_faces=4000, levels=2))
+
+
+def test_a_small_hole_inside_a_disk_is_kept():
+    d = disk()
+    keep = np.linalg.norm(d.face_centroids() - [0.4, 0.0, 0.0], axis=1) > 0.15
+    holed = mr.Mesh(d.vertices, d.faces[keep])
+    r = mr.semi_regular(holed, target_faces=2000, levels=2)
+    check_quality(r)
+    check_rims_on_the_scan(r)
+    assert len(instant.boundary_loops(r.scan)) == len(instant.boundary_loops(r.fine)) == 2
+    assert r.fine.euler_characteristic == r.scan.euler_characteristic == 0
+    # the fine mesh's inner rim is the hole's
+    inner = min(instant.boundary_loops(r.fine), key=len)
+    assert np.abs(np.linalg.norm(r.fine.vertices[inner] - [0.4, 0, 0], axis=1) - 0.15).max() < 0.05
+
+
+def test_match_rims_keeps_a_receded_rim_and_fills_a_hole_next_to_it():
+    scan = mr.shapes.grid(12, 12).triangulate()  # the unit square
+    g = mr.shapes.grid(10, 10)  # quads of edge 0.09 over [0.05, 0.95]^2: a rim about one edge inside
+    holes = [12, 55]  # one row in from its rim; in the middle
+    q = mr.Mesh(g.vertices * [0.9, 0.9, 1] + [0.05, 0.05, 0], g.faces[~np.isin(np.arange(100), holes)])
+    loops = instant.boundary_loops(q)
+    matched = instant.match_rims(q, loops, scan)
+    outer = int(np.argmax([len(l) for l in loops]))
+    assert matched[outer] == 0 and np.all(np.delete(matched, outer) == -1)
+    filled, n = instant._fill_spurious_holes(q, scan)
+    assert n == 2 and len(instant.boundary_loops(filled)) == 1
+    # a rim 3 edges inside the scan's follows no rim of it
+    far = mr.Mesh(g.vertices * [0.625, 0.625, 1] + [0.1875, 0.1875, 0], g.faces)
+    assert instant.match_rims(far, instant.boundary_loops(far), scan).tolist() == [-1]
