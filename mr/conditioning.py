@@ -19,12 +19,13 @@ import warnings
 import numpy as np
 
 from ._core.validation import check_in_range, check_int
-from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, ParameterError
+from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 
 __all__ = [
     "amplification_estimate",
     "round_trip_error_estimate",
     "check_round_trip",
+    "inverse_result",
     "check_mesh_omega",
     "ROUND_TRIP_TOLERANCE",
 ]
@@ -198,7 +199,8 @@ def _largest_ok(pred, lo: float, hi: float, rounds: int = 40) -> float:
 
 
 def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: list, *,
-                     omega_scale: float = 1.0, stacklevel: int = 3, tensor: bool = False) -> float:
+                     omega_scale: float = 1.0, stacklevel: int = 3, tensor: bool = False,
+                     inverse: str = "the inverse (Eq. 18)") -> float:
     """Estimate the round-trip error of ``passes`` inverse passes; warn once above 1e-9.
 
     The one home of the rule: :class:`mr.LocalFairing`, :class:`mr.AdaptiveFairing`,
@@ -264,7 +266,7 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
             scale = 10.0 ** (2 - math.floor(math.log10(w_ok)))
             w_ok = math.floor(w_ok * scale) / scale
         warnings.warn(
-            f"{what}: the inverse (Eq. 18) amplifies rounding by about {factor}, so "
+            f"{what}: {inverse} amplifies rounding by about {factor}, so "
             f"inverse(apply(V)) may differ from V by up to about {est:.1e} relative (an upper "
             f"estimate: measured round trips land at {measured} of it), above "
             f"{ROUND_TRIP_TOLERANCE:g} (omega = {omega * omega_scale:g}, {passes} pass(es), classes per "
@@ -279,3 +281,31 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
     return est
 
 
+
+
+def inverse_result(what: str, compute):
+    """``compute()``, the result of a fairing inverse, checked: a :class:`~mr.MeshError` if it
+    is not finite.
+
+    The inverse amplifies what the fairing damped by a factor that grows exponentially with
+    the iterations (:func:`amplification_estimate`; :func:`check_round_trip` warns about the
+    rounding long before): far enough (a cube faired 1000 times: about 10^602) its values
+    overflow to ±inf. numpy's overflow warnings are held back and the result refused instead.
+
+    Examples
+    --------
+    >>> inverse_result("unfair", lambda: np.ones(3)).tolist()
+    [1.0, 1.0, 1.0]
+    >>> inverse_result("unfair", lambda: np.array([1.0, np.inf]))
+    Traceback (most recent call last):
+    ...
+    mr.errors.MeshError: unfair: the inverse overflowed (1 of 2 values are not finite): it amplifies what the fairing damped exponentially in the iterations; use fewer iterations or a smaller omega
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        Y = compute()
+    bad = ~np.isfinite(Y)
+    if bad.any():
+        raise MeshError(f"{what}: the inverse overflowed ({int(bad.sum())} of {bad.size} values are not finite): it "
+                        f"amplifies what the fairing damped exponentially in the iterations; use fewer iterations "
+                        f"or a smaller omega")
+    return Y

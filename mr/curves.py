@@ -54,7 +54,7 @@ import scipy.sparse as sp
 from mr._core.sparse import csr_from_triplets, repeated_product
 from mr._core.validation import (as_points, check_choice, check_flag, check_in_range, check_int,
                                  check_output_size, first_nonfinite_row, real_array)
-from mr.conditioning import check_round_trip
+from mr.conditioning import check_round_trip, inverse_result
 from mr.errors import MeshError, ParameterError
 
 __all__ = [
@@ -144,7 +144,8 @@ def _check_inverse(what, omega, iterations, sizes, closed, stacklevel):
     inverse is a tensor product of curve inverses. Warns (ConditioningWarning) above 1e-9 and
     returns the estimate; ``stacklevel`` counts from the caller of this helper."""
     return check_round_trip(what, 2 * omega, iterations, [_n_classes(n, closed) for n in sizes],
-                            omega_scale=0.5, stacklevel=stacklevel + 1, tensor=len(sizes) > 1)
+                            omega_scale=0.5, stacklevel=stacklevel + 1, tensor=len(sizes) > 1,
+                            inverse="the inverse S⁻¹ (Eqs. 14–16 undone)")
 
 
 def _as_points(points, minimum, name="points"):
@@ -913,7 +914,7 @@ def unfair(points, omega=0.25, iterations=1, closed=True, order="12"):
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
     _check_inverse("unfair", w, iterations, [X.shape[0]], closed, stacklevel=3)
-    return _finish(_apply(X, w, iterations, closed, order, inverse=True), squeeze)
+    return _finish(inverse_result("unfair", lambda: _apply(X, w, iterations, closed, order, inverse=True)), squeeze)
 
 
 def energy(points, closed=True):
@@ -1013,10 +1014,13 @@ class CurveFairing:
         if inverse:  # the same rule as unfair: S⁻¹ is the same operator, as a matrix
             _check_inverse("CurveFairing.inverse", self.omega, iterations, [self.n], self.closed,
                            stacklevel=4)
-        Y = X.copy() if iterations == 0 else X
-        for _ in range(iterations):
-            Y = M @ Y
-        return _finish(Y, squeeze)
+        def run():
+            Y = X.copy() if iterations == 0 else X
+            for _ in range(iterations):
+                Y = M @ Y
+            return Y
+
+        return _finish(inverse_result("CurveFairing.inverse", run) if inverse else run(), squeeze)
 
     def apply(self, points, iterations=1):
         """``S^iterations @ points`` for (n, d) or (n,) points; a new array.
@@ -1109,10 +1113,13 @@ def _grid(grid, omega, iterations, interpolating, order, inverse):
     closed = not interpolating
     if inverse:  # stack: check_round_trip ← _check_inverse ← _grid ← unfair_grid ← caller
         _check_inverse("unfair_grid", w, iterations, G.shape[:2], closed, stacklevel=4)
-    for _ in range(iterations):
-        axes = (1, 0) if inverse else (0, 1)
-        for ax in axes:
-            G = _grid_pass(G, ax, w, 1, closed, order, inverse)
+    def run(G):
+        for _ in range(iterations):
+            for ax in (1, 0) if inverse else (0, 1):
+                G = _grid_pass(G, ax, w, 1, closed, order, inverse)
+        return G
+
+    G = inverse_result("unfair_grid", lambda: run(G)) if inverse else run(G)
     return G[:, :, 0] if squeeze else G
 
 

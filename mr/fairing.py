@@ -44,7 +44,7 @@ from ._core.sparse import csr_from_triplets, repeated_product, symmetric_from_ed
 from ._core.validation import as_points, check_choice, check_int, check_mesh, check_real
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
 from .conditioning import (ROUND_TRIP_TOLERANCE, amplification_estimate, check_mesh_omega,
-                           check_round_trip, round_trip_error_estimate)
+                           check_round_trip, inverse_result, round_trip_error_estimate)
 from .errors import MeshError, ParameterError
 from .mesh import Mesh
 
@@ -495,7 +495,10 @@ class _FairingBase:
 
     def _run(self, V, inverse: bool) -> np.ndarray:
         X, squeeze = self._positions(V)
-        Y = self._steps.run(X, self._repeats, inverse=inverse)
+        if inverse:
+            Y = inverse_result(type(self).__name__, lambda: self._steps.run(X, self._repeats, inverse=True))
+        else:
+            Y = self._steps.run(X, self._repeats, inverse=False)
         return Y[:, 0] if squeeze else Y
 
     def apply(self, V=None) -> np.ndarray:

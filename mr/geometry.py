@@ -19,7 +19,7 @@ from ._core.rows import put_rows, take_rows
 from ._core.sparse import (CsrRows, LastCall, RowSet, group_rows, row_product, row_range_product, row_slices,
                            segment_positions, slice_indices)
 from ._core.validation import as_ids, as_points, check_mesh
-from .errors import ParameterError
+from .errors import MeshError, ParameterError
 from .mesh import Mesh, bbox_diagonal
 
 __all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "NormalsPlan",
@@ -663,12 +663,23 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
     return np.stack(tangent_frames(X, sums, mesh.first_neighbour, scale), axis=1)
 
 
+#: Largest bounding-box diagonal whose detail frames are computed (:func:`detail_frames` and
+#: the functions built on it): the normals square sums of cross products of edge vectors
+#: (fourth powers of lengths), which overflow beyond about 1e77, and the frames would be
+#: NaN, or degenerate where the squares are infinite (with numpy's overflow warnings).
+MAX_FRAME_EXTENT = 1e60
+
+
 def _frame_inputs(mesh, vertices, scale):
     """Positions, normal sums and scale of :func:`detail_frames` (scale: the positions'
-    bounding-box diagonal by default)."""
+    bounding-box diagonal by default, then checked against :data:`MAX_FRAME_EXTENT`)."""
     X = _positions(mesh, vertices)
     if scale is None:
         scale = bbox_diagonal(X)
+        if scale > MAX_FRAME_EXTENT:
+            raise MeshError(f"the positions span {scale:g} (bounding-box diagonal), beyond {MAX_FRAME_EXTENT:g}, the "
+                            f"largest whose detail frames can be computed (their normals square areas, whose squares "
+                            f"overflow): scale the mesh down, or use global details (details='global')")
     return X, _normal_sums(mesh, X, by_rows=True), scale
 
 

@@ -747,3 +747,44 @@ def test_vertex_normals_updates_check_their_ids():
     for bad, what in (([-1], "out of range"), ([m.n_vertices], "out of range"), ([1.5], "integers"), ([-2, 3], "out of range")):
         with pytest.raises(mr.MeshError, match=what):
             N.update(m.vertices, bad)
+
+
+def test_inverses_that_overflow_are_refused():
+    import warnings
+
+    P = np.random.default_rng(0).standard_normal((10, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mr.ConditioningWarning)
+        F = mr.LocalFairing(mr.shapes.cube(), 0.5, iterations=1000)
+        calls = ((lambda: F.inverse(F.apply()), "LocalFairing"),
+                 (lambda: mr.curves.unfair(P, iterations=1000), "unfair"),
+                 (lambda: mr.curves.CurveFairing(10).inverse(P, iterations=2000), "CurveFairing.inverse"),
+                 (lambda: mr.curves.unfair_grid(np.ones((9, 9)) + np.eye(9), iterations=2000), "unfair_grid"))
+        for call, who in calls:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", RuntimeWarning)  # (numpy's overflow warnings are held back)
+                with pytest.raises(mr.MeshError, match=f"{who}: the inverse overflowed"):
+                    call()
+
+
+def test_the_curve_inverse_warning_names_the_curve_inverse():
+    with pytest.warns(mr.ConditioningWarning, match=r"the inverse S⁻¹ \(Eqs. 14–16 undone\)"):
+        mr.curves.unfair(np.random.default_rng(0).standard_normal((10, 2)), iterations=30)
+
+
+def test_huge_and_tiny_meshes_unsubdivide_and_decompose():
+    import warnings
+
+    f = mr.catmull_clark(mr.shapes.torus(6, 8), 2)
+    ref = mr.unsubdivide(f)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for s in (1e155, 1e300, 1e-200):
+            big = f.with_vertices(f.vertices * s)
+            us = mr.unsubdivide(big)  # (the labelling's scores overflowed: an OverflowError)
+            np.testing.assert_array_equal(us.coarse.faces, ref.coarse.faces)
+            g = mr.decompose(big, 2, details="global")
+            assert np.abs(g.reconstruct().vertices - big.vertices).max() <= 1e-14 * big.bbox_diagonal
+        big = f.with_vertices(f.vertices * 1e155)
+        with pytest.raises(mr.MeshError, match="beyond 1e\\+60, the largest whose detail frames"):
+            mr.decompose(big, 2)  # (local details: NaN frames before, found only by reconstruct)

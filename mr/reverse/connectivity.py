@@ -515,6 +515,15 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
         return None, choice
 
     X = mesh.vertices
+    # The candidates are ranked by sums of squared residuals, which overflow for positions
+    # beyond ~1e154 (and underflow below ~1e-154): such a mesh is ranked at unit scale (the
+    # ranking does not depend on it). Its extent from every k-th vertex is close enough for
+    # that and for the tie slack, and costs 0.3 ms instead of 5 at 1M.
+    extent = bbox_diagonal(X[::max(1, n // 65536)])
+    rescaled = not 1e-100 < extent < 1e100
+    if rescaled:  # (then no exact reverse of these positions is kept for the mesh's own)
+        X = X / extent
+        extent = 1.0
     full_eval = np.zeros(lab.ncomp, bool)
     if prefer == "auto":
         # Rank the fitting candidates of every component by a cheap, quad-local version of
@@ -553,9 +562,8 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
             key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
             return np.where(valid, key, np.inf)
 
-        # tie slack relative to the whole mesh (a flat sample may nearly tie); its extent from
-        # every k-th vertex is close enough for a slack and costs 0.3 ms instead of 5 at 1M
-        tol = 1e-24 * bbox_diagonal(X[::max(1, n // 65536)])**2 * lab.comp_size
+        # tie slack relative to the whole mesh (a flat sample may nearly tie)
+        tol = 1e-24 * extent * extent * lab.comp_size
         Qs, sv, whole = lab.sample_quads()
         score(np.ones(lab.ncomp, bool), Qs, whole, sv, X[sv], lab.vcomp[sv])
         rank_key = ranking()
@@ -590,7 +598,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
     # the details of its exact reverse.
     scores = np.full((lab.ncomp, 4), np.inf)
     built = {tuple(choice.tolist()): res}
-    scores[np.arange(lab.ncomp), choice] = _component_scores(res, X, lab)
+    scores[np.arange(lab.ncomp), choice] = _component_scores(res, X, lab, keep=not rescaled)
     tried = np.zeros((lab.ncomp, 4), bool)
     tried[np.arange(lab.ncomp), choice] = True
     for _ in range(3):
@@ -605,13 +613,13 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
         if res_alt is None:
             continue
         ok = valid[np.arange(lab.ncomp), alt2]
-        sc = _component_scores(res_alt, X, lab)
+        sc = _component_scores(res_alt, X, lab, keep=not rescaled)
         sel = ok & has & (alt2 == alt)
         scores[np.flatnonzero(sel), alt2[sel]] = sc[sel]
         built[tuple(alt2.tolist())] = res_alt
     # smallest details; a later slot must win by a clear margin (ties -> preference order)
     floor = scores.min(axis=1)
-    tol = 1e-24 * mesh.bbox_diagonal**2 * lab.comp_size
+    tol = 1e-24 * extent * extent * lab.comp_size
     slack = scores <= floor[:, None] * (1 + 1e-6) + tol[:, None]
     best = np.where(full_eval, np.argmax(slack, axis=1), choice)
     key = tuple(best.tolist())
@@ -942,11 +950,13 @@ def _fan_lengths(rot, qv, nq, chain_starts, max_steps=256):
     return out
 
 
-def _component_scores(res: Unsubdivision, X, lab) -> np.ndarray:
-    """Σ |D|² of the exact reverse per component (the 'smallest details' criterion)."""
+def _component_scores(res: Unsubdivision, X, lab, keep: bool = True) -> np.ndarray:
+    """Σ |D|² of the exact reverse per component (the 'smallest details' criterion); with
+    ``keep`` (``X`` are the mesh's own positions, not rescaled ones) the reverse is kept."""
     from .solvers import exact_reverse_matrix  # (solvers builds on this module)
 
     C = exact_reverse_matrix(res) @ X
     D = X - res.apply(C)
-    res.memo("exact_positions", lambda: C)  # what reverse_positions would compute next
+    if keep:
+        res.memo("exact_positions", lambda: C)  # what reverse_positions would compute next
     return np.bincount(lab.vcomp, weights=np.einsum("ij,ij->i", D, D), minlength=lab.ncomp)
