@@ -24,6 +24,12 @@ drag the sphere        move the picked vertex (or the brush region) live
 ``q``                  close
 =====================  ==========================================================
 
+The vertex stays under the mouse. VTK's sphere widget moves by the mouse's motion unprojected
+at the depth of the camera's focal point (``vtkSphereWidget::OnMouseMove``), so a vertex in
+front of it ran ahead of the cursor (11 % on the near side of the bunny) and one behind it
+lagged; :meth:`Viewer._on_widget_move` replaces that position by the motion unprojected at the
+depth of the vertex where it was grabbed, and puts the sphere there.
+
 Live drag and coalescing. The sphere widget's ``InteractionEvent`` (every mouse move of a drag)
 calls :meth:`Viewer._on_drag`. It stores the position as *pending*; the update runs at once
 unless the previous update took longer than a frame (:data:`FRAME_SECONDS`) and less than that
@@ -276,6 +282,7 @@ class Viewer:
         self._off_screen = bool(off_screen)
         self._update_shown = False    # the status shows the last update's cost (not after a level change)
         self._pending = None          # latest drag position not applied yet
+        self._grab = None             # (vertex position, mouse x, y, display depth) where a drag started
         self._last_end = -np.inf      # perf_counter at the end of the last update
         self._last_cost = 0.0         # its cost
         self._stroke = 0              # editor edits made by the current drag
@@ -336,13 +343,15 @@ class Viewer:
             for sym in syms:
                 iren.add_key_event(sym, getattr(self, "_key_" + name))
                 owned.add(sym)
-        # VTK's own character keys (r: reset camera, s/w: surface/wireframe, u: user event, p: a
-        # pick that also boxes the whole prop in red) would run after ours; an observer of higher
-        # priority aborts CharEvent for the keys we own
+        # VTK's own character keys (r: reset camera, s/w: surface/wireframe, e: exit without
+        # pyvista's clean-up, u: user event, p: a pick that also boxes the whole prop in red, f,
+        # j, t, 3) would run after ours or do what the help does not say (w turned everything to
+        # wireframe, with no key back); an observer of higher priority aborts CharEvent for all
+        # of them but q, whose exit pyvista's clean-up above prepares
         vtk_iren = iren.interactor
 
         def _swallow(obj, _event):
-            if obj.GetKeySym() in owned:
+            if obj.GetKeySym() != "q":
                 vtk_iren.GetCommand(self._char_tag).SetAbortFlag(1)
 
         self._char_tag = vtk_iren.AddObserver("CharEvent", _swallow, 10.0)
@@ -391,6 +400,28 @@ class Viewer:
         self._guard(self.pick_at, x, y)
         self.plotter.render()
 
+    def _on_grab(self, *args):
+        """Sphere-widget ``StartInteractionEvent``: where the drag starts, in the display and
+        in the world (the picked vertex, its display depth)."""
+        if self.picked is None or self.plotter.iren is None:
+            self._grab = None
+            return
+        P = np.array(self.editor.level_vertices(self.level)[self.picked], float)
+        x, y = self.plotter.iren.interactor.GetEventPosition()
+        self._grab = (P, float(x), float(y), float(self._to_display(P[None])[0, 2]))
+
+    def _on_widget_move(self, center, *args):
+        """Sphere-widget ``InteractionEvent``: the position under the mouse at the grabbed
+        vertex's depth (not the widget's, which moves at the focal point's), then
+        :meth:`_on_drag`."""
+        if self._grab is not None and self.plotter.iren is not None:
+            P, x0, y0, z = self._grab
+            x, y = self.plotter.iren.interactor.GetEventPosition()
+            center = P + self._to_world(float(x), float(y), z) - self._to_world(x0, y0, z)
+            if self.widget is not None and np.isfinite(center).all():
+                self.widget.SetCenter(*map(float, center))
+        self._on_drag(center)
+
     def _on_drag(self, center, *args):
         """Sphere-widget ``InteractionEvent`` (every mouse move of a drag): coalesced update."""
         if self.picked is None:
@@ -404,6 +435,7 @@ class Viewer:
 
     def _on_drag_end(self, *args):
         """Sphere-widget ``EndInteractionEvent`` (release): apply the latest position, end the drag."""
+        self._grab = None
         self._guard(self._flush)
         self._end_stroke()
         self.plotter.render()
@@ -452,7 +484,7 @@ class Viewer:
         self.plotter.render()
 
     def _key_brush_down(self):
-        self._guard(self.set_brush, self.brush - 1)
+        self._guard(self.brush_down)
         self.plotter.render()
 
     def _key_undo(self):
@@ -589,10 +621,23 @@ class Viewer:
         X = self.editor.level_vertices(self.level)
         return self._to_display(X if vertices is None else X[np.asarray(vertices, np.int64)])
 
-    def _to_display(self, X):
+    def _projection(self) -> np.ndarray:
+        """(4, 4) world → normalized device coordinates of the current camera."""
         ren = self.plotter.renderer
         m = ren.GetActiveCamera().GetCompositeProjectionTransformMatrix(ren.GetTiledAspectRatio(), 0, 1)
-        M = np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
+        return np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
+
+    def _to_world(self, x: float, y: float, depth: float) -> np.ndarray:
+        """(3,) world point at display position ``(x, y)`` and normalized depth ``depth`` (the
+        third coordinate of :meth:`_to_display`): its inverse."""
+        ren = self.plotter.renderer
+        (ox, oy), (w, h) = ren.GetOrigin(), ren.GetSize()
+        H = np.linalg.solve(self._projection(), [2.0 * (x - ox) / w - 1.0, 2.0 * (y - oy) / h - 1.0, depth, 1.0])
+        return H[:3] / H[3]
+
+    def _to_display(self, X):
+        ren = self.plotter.renderer
+        M = self._projection()
         H = X @ M[:, :3].T + M[:, 3]
         (ox, oy), (w, h) = ren.GetOrigin(), ren.GetSize()
         out = np.empty((X.shape[0], 3))
@@ -639,9 +684,10 @@ class Viewer:
             return
         center = self.editor.level_vertices(self.level)[self.picked]
         if self.widget is None:
-            self.widget = self.plotter.add_sphere_widget(self._on_drag, center=center, radius=self._widget_radius,
-                                                         color="#e4572e", interaction_event="always",
-                                                         test_callback=False)
+            self.widget = self.plotter.add_sphere_widget(self._on_widget_move, center=center,
+                                                         radius=self._widget_radius, color="#e4572e",
+                                                         interaction_event="always", test_callback=False)
+            self.widget.AddObserver("StartInteractionEvent", self._on_grab)
             self.widget.AddObserver("EndInteractionEvent", self._on_drag_end)
         self.widget.SetRadius(self._widget_radius)
         self.widget.SetCenter(*map(float, center))

@@ -455,3 +455,48 @@ def test_the_help_is_set_in_a_font_whose_brackets_read_as_brackets(viewer):
     assert help_actor.GetTextProperty().GetFontFamilyAsString() == "Courier"
     text = help_actor.GetText(0)  # (a corner annotation: lower left)
     assert "]/PageUp" in text and "[/PageDown" in text
+
+
+def test_the_dragged_vertex_stays_under_the_mouse(viewer):
+    # VTK's sphere widget moves at the focal point's depth: a vertex nearer the camera ran ahead
+    # of the cursor (11 % on the bunny). The viewer unprojects the mouse at the vertex's depth.
+    v = viewer
+    a = int(_nearest_camera(v)[0])
+    v.pick(a)
+    X0 = np.array(v.editor.level_vertices(0)[a])
+    d0 = v._to_display(X0[None])[0]
+    np.testing.assert_allclose(v._to_world(d0[0], d0[1], d0[2]), X0, atol=1e-9 * v.editor.fine.bbox_diagonal)
+    iren = v.plotter.iren.interactor
+    x0, y0 = int(round(d0[0])), int(round(d0[1]))
+    iren.SetEventPosition(x0, y0)
+    v.widget.InvokeEvent("StartInteractionEvent")        # the grab
+    for dx, dy in ((5, 0), (12, -7), (20, -15)):
+        iren.SetEventPosition(x0 + dx, y0 + dy)
+        v._on_widget_move(np.zeros(3))                    # (whatever the widget computed)
+        d = v._to_display(np.array(v.editor.level_vertices(0)[a])[None])[0]
+        assert abs(d[0] - (d0[0] + dx)) < 1e-6 and abs(d[1] - (d0[1] + dy)) < 1e-6  # under the mouse
+        assert abs(d[2] - d0[2]) < 1e-9                   # at the grabbed depth
+        np.testing.assert_allclose(v.widget.GetCenter(), v.editor.level_vertices(0)[a])
+    v._on_drag_end()
+    assert v._grab is None and v.editor.can_undo
+
+
+def test_brush_minus_at_one_stays_at_one_and_vtk_keys_do_nothing(viewer):
+    v = viewer
+    v.set_brush(1)
+    iren = v.plotter.iren.interactor
+    iren.SetKeySym("minus")
+    iren.InvokeEvent("KeyPressEvent")
+    assert v.brush == 1 and "error" not in v.status
+    def representations():
+        return [a.GetProperty().GetRepresentation() for a in v.plotter.renderer.actors.values()
+                if hasattr(a.GetProperty(), "GetRepresentation")]  # (3-D actors: text has none)
+
+    reps = representations()
+    assert reps
+    for key in ("w", "e", "3", "j", "f"):                 # VTK's own keys: wireframe, exit, stereo, ...
+        iren.SetKeySym(key)
+        iren.SetKeyCode(key)
+        iren.InvokeEvent("CharEvent")
+    assert representations() == reps
+    assert v.plotter.iren is not None and v.plotter.render_window is not None  # (e would have closed it)
