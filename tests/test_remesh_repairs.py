@@ -213,3 +213,15 @@ def test_match_rims_keeps_a_receded_rim_and_fills_a_hole_next_to_it():
     # a rim 3 edges inside the scan's follows no rim of it
     far = mr.Mesh(g.vertices * [0.625, 0.625, 1] + [0.1875, 0.1875, 0], g.faces)
     assert instant.match_rims(far, instant.boundary_loops(far), scan).tolist() == [-1]
+
+
+def test_semi_regular_reports_its_stages_as_they_start():
+    said = []
+    r = mr.semi_regular(mr.datasets.load_scan("bone"), 4000, 1, progress=said.append)
+    assert [m.split(" ")[0] for m in said] == ["cleaning", "quad", "1"]
+    assert "Instant Meshes" in said[1] and "fitted level by level" in said[2]
+    said.clear()
+    mr.semi_regular(mr.datasets.load_scan("bone"), 4000, 1, remesher="pairing", progress=said.append)
+    assert "decimation and triangle pairing" in said[1]
+    with pytest.raises(mr.MeshError, match="progress must be a callable"):
+        mr.semi_regular(mr.datasets.load_scan("bone"), 4000, 1, progress="yes")

@@ -339,7 +339,7 @@ class Editor:
         n_levels = 1 if levels == "max" else check_int(levels, "levels", 1)
         kw = {} if target_faces is None else dict(target_faces=check_int(target_faces, "target_faces", 1))
         say(f"preparing {mesh} for editing ({prepare})")
-        self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, boundary=boundary, **kw)
+        self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, boundary=boundary, progress=say, **kw)
         for line in str(self.preparation.report).splitlines():
             say(line)
         kept = self.preparation.levels

@@ -643,6 +643,7 @@ def semi_regular(
     pairing: str = "auto",
     preserve_boundary: bool = False,
     tolerance: float = 0.05,
+    progress=None,
 ) -> SemiRegular:
     """Any mesh in, an all-quad fine mesh with subdivision connectivity out.
 
@@ -708,6 +709,10 @@ def semi_regular(
         pymeshlab's ``preserveboundary`` for the ``"pairing"`` remesher's decimation.
     tolerance : float, default 0.05
         ``"pairing"``: relative miss of ``target_faces`` that triggers one corrected decimation.
+    progress : callable, optional
+        ``progress(message)`` is called as each stage of a remesh starts (cleaning, the quad
+        base, the fit), so that a caller can show where a long remesh is (:class:`mr.Editor`
+        and ``mr edit`` / ``mr view`` pass theirs).
 
     Returns
     -------
@@ -747,6 +752,9 @@ def semi_regular(
     if feature_angle is not None:
         feature_angle = check_real(feature_angle, "feature_angle", low=0.0, high=180.0,
                                    why="degrees between face normals")
+    if progress is not None and not callable(progress):
+        raise ParameterError(f"progress must be a callable taking a message, got {type(progress).__name__}")
+    say = progress or (lambda message: None)
     t0 = time.perf_counter()
     src = _as_scan(mesh)
     decision = _decide(src, levels, boundary) if method == "auto" else (method,)
@@ -772,12 +780,12 @@ def semi_regular(
     if frame is not None:  # remeshed in a unit frame, the result put back where the scan is
         c, d = frame
         res = _remesh(src.with_vertices((src.vertices - c) / d), target_faces, levels, boundary, project,
-                      remesher, feature_angle, repair, pairing, preserve_boundary, tolerance, t0, refine)
+                      remesher, feature_angle, repair, pairing, preserve_boundary, tolerance, t0, refine, say)
         back = {k: getattr(res, k).with_vertices(getattr(res, k).vertices * d + c)
                 for k in ("fine", "base", "subdivided", "scan")}
         return replace(res, distance=res.distance * d, **back)
     return _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
-                   pairing, preserve_boundary, tolerance, t0, refine)
+                   pairing, preserve_boundary, tolerance, t0, refine, say)
 
 
 def _counted(notes) -> list:
@@ -863,7 +871,8 @@ def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, t
 
 
 def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
-            pairing_mode, preserve_boundary, tolerance, t0, refine=True):
+            pairing_mode, preserve_boundary, tolerance, t0, refine=True, say=lambda message: None):
+    say(f"cleaning the scan ({src.n_vertices:,} vertices, {src.n_faces:,} faces)")
     scan_mesh, repairs = clean_scan(src, repair=repair)
     repairs = list(repairs)
     # holes shorter than a base face's rim cannot stay holes in the base (its decimation tears
@@ -879,7 +888,10 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
         remesher = "instant" if instant.available() else "pairing"
     t1 = time.perf_counter()
     used = remesher
+    n_base = max(1, target_faces / 4 ** levels)
+    parts_text = f" in {scan_mesh.n_components} components" if scan_mesh.n_components > 1 else ""
     if remesher == "pairing":
+        say(f"quad base of about {n_base:,.0f} faces{parts_text}: quadric decimation and triangle pairing")
         base, decimated, t_dec, t_pair, note = _pairing_base(
             scan_mesh, target_faces, levels, pairing_mode, preserve_boundary, tolerance)
         if note:
@@ -887,7 +899,7 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
         timings = dict(clean=t_clean, decimate=t_dec, pair=t_pair)
     else:
         used = "instant"
-        n_base = max(1, target_faces / 4 ** levels)
+        say(f"quad base of about {n_base:,.0f} faces{parts_text}: Instant Meshes' field-aligned quads")
         parts, failed, notes = instant.instant_base(
             scan_mesh, n_base, crease_angle=feature_angle or 0.0, patch=remesher == "hybrid")
         repairs += notes
@@ -919,6 +931,8 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
     t3 = time.perf_counter()
     untangled = attracted = 0
     if project:
+        say(f"{levels} Catmull–Clark level(s) of the {base.n_faces:,}-face base, "
+            f"{'fitted level by level' if refine else 'projected'} to the scan")
         if refine:
             fine, _, (attracted, untangled) = _fit_levels(base, scan_mesh, levels, boundary, base_feats, lines)
             P = fine.vertices
