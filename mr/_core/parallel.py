@@ -228,7 +228,7 @@ def _row_ranges(M, parts: int) -> list:
     return list(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
 
 
-def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+def product(M, X: np.ndarray, out: np.ndarray | None = None, *, add: bool = False) -> np.ndarray:
     """``M @ X`` for a CSR matrix ``M`` and a dense ``X`` (n_cols,) or (n_cols, d), split by
     rows over the threads when ``M`` is large; the same bits as ``M @ X``.
 
@@ -238,6 +238,9 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     X : (n_cols,) or (n_cols, d) array
     out : (n,) or (n, d) float64 array, optional
         Where to write the product (one overlapping ``X`` is written after the product).
+    add : bool, default False
+        ``out += M @ X`` without a temporary (:func:`~mr._core.sparse.csr_times`); the bits
+        of the kernel adding every row's terms to ``out``'s value in order.
 
     Returns
     -------
@@ -254,16 +257,19 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     n = threads()
     if (M.format != "csr" or M.ndim != 2 or type(X) is not np.ndarray or X.ndim != 2
             or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other types' result type)
+        if add:
+            out += M @ X
+            return out
         return into(out, M @ X)
     split = (M.nnz >= PARALLEL_NNZ and not _serial() and X.shape[0] == M.shape[1]
              and (out is None or (out.shape == (M.shape[0], X.shape[1]) and not np.may_share_memory(out, X))))
     if not split:  # (csr_times names a shape that does not fit, and writes an overlapping out after the product)
-        return csr_times(M.indptr, M.indices, M.data, M.shape, X, out)
+        return csr_times(M.indptr, M.indices, M.data, M.shape, X, out, add=add)
     X = np.ascontiguousarray(X)  # (as scipy's product would; once, not once a range)
     if out is None:
         out = np.empty((M.shape[0],) + X.shape[1:])
     # each range straight into its rows of ``out`` (views of M's arrays, no sparse array made)
-    _run([lambda a=a, b=b: row_range_product(M, a, b, X, out[a:b]) for a, b in _row_ranges(M, n)])
+    _run([lambda a=a, b=b: row_range_product(M, a, b, X, out[a:b], add=add) for a, b in _row_ranges(M, n)])
     return out
 
 

@@ -398,7 +398,7 @@ class CsrRows:
         return csr_times(self.indptr, self.indices, self.data, self.shape, X)
 
 
-def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
+def csr_times(indptr, indices, data, shape, X, out=None, *, add: bool = False) -> np.ndarray:
     """``A @ X`` for the CSR matrix ``A = (data, indices, indptr)`` of ``shape`` and a dense
     ``X``: the bits of scipy's product.
 
@@ -415,6 +415,9 @@ def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
     X : (n_cols,) or (n_cols, d) array
     out : (k,) or (k, d) float64 array, optional
         Where to write the product (one overlapping ``X`` is written after the product).
+    add : bool, default False
+        Add the product to ``out`` instead (scipy's kernel adds every row's terms to its
+        start value in order: ``out`` needs no zeroing and no temporary holds the product).
 
     Returns
     -------
@@ -441,18 +444,24 @@ def csr_times(indptr, indices, data, shape, X, out=None) -> np.ndarray:
     fast = (_csr_matvecs is not None and X.ndim == 2 and X.dtype == np.float64 and data.dtype == np.float64
             and (out is None or (out.dtype == np.float64 and out.flags.c_contiguous
                                  and not np.may_share_memory(out, X))))
+    if add and out is None:
+        raise ValueError("add=True needs an out to add to")
     if not fast:
-        return into(out, CsrRows(indptr, indices, data, shape).tocsr() @ X)
+        result = CsrRows(indptr, indices, data, shape).tocsr() @ X
+        if add:
+            out += result
+            return out
+        return into(out, result)
     X = np.ascontiguousarray(X)  # (as scipy's product does)
     if out is None:
         out = np.zeros((k, X.shape[1]))
-    else:
+    elif not add:
         out[...] = 0.0  # the kernel adds into its output
     _csr_matvecs(k, n_cols, X.shape[1], indptr, indices, data, X.reshape(-1), out.reshape(-1))
     return out
 
 
-def row_range_product(M, a: int, b: int, X, out=None) -> np.ndarray:
+def row_range_product(M, a: int, b: int, X, out=None, *, add: bool = False) -> np.ndarray:
     """Rows ``a .. b-1`` of ``M @ X`` for a CSR ``M``, from views of its arrays (nothing is
     copied): the bits of those rows of the whole product.
 
@@ -464,7 +473,7 @@ def row_range_product(M, a: int, b: int, X, out=None) -> np.ndarray:
     """
     ptr = M.indptr
     s, e = int(ptr[a]), int(ptr[b])
-    return csr_times(ptr[a:b + 1] - s, M.indices[s:e], M.data[s:e], (b - a, M.shape[1]), X, out)
+    return csr_times(ptr[a:b + 1] - s, M.indices[s:e], M.data[s:e], (b - a, M.shape[1]), X, out, add=add)
 
 
 def into(out, result):

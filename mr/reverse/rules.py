@@ -220,10 +220,12 @@ class QuadRules:
         g = group_rows(self.qv, self.nV, np.ones(self.qv.size))
         return g.indices, g.indptr, g.data
 
-    def _vertex_sum(self, cols, n_cols):
-        """(nV, n_cols) CSR: row v sums the entries ``cols[q]`` over the quads q of v."""
+    def _vertex_sum(self, cols, n_cols, weights=None):
+        """(nV, n_cols) CSR: row v sums the entries ``cols[q]`` over the quads q of v (times
+        ``weights[v]``, (nV,), if given)."""
         perm, indptr, ones = self._by_vertex
-        return sp.csr_array((ones, cols.take(perm), indptr), shape=(self.nV, n_cols))
+        data = ones if weights is None else np.repeat(weights, np.diff(indptr))
+        return sp.csr_array((data, cols.take(perm), indptr), shape=(self.nV, n_cols))
 
     @cached_property
     def _exact_sums(self):
@@ -246,10 +248,12 @@ class QuadRules:
                               shape=(nE, self.nV))
         edge_f = sp.csr_array((np.repeat(w_face, 2),
                                np.stack([self.qf[x1], self.qf[x2]], 1).reshape(-1), two), shape=(nE, self.nF))
-        # vertex points: Σ neighbours + Σ face points over the vertex's quads
-        ring_v = self._vertex_sum(self.nb_next, self.nV)
-        ring_f = self._vertex_sum(self.qf, self.nF)
+        # vertex points: the ring and face-point weights times Σ neighbours and Σ face points
+        # over the vertex's quads
         weights = tuple(w[:, None] for w in self._vertex_weights)
+        _, wr, wf, _ = self._vertex_weights
+        ring_v = self._vertex_sum(self.nb_next, self.nV, wr)
+        ring_f = self._vertex_sum(self.qf, self.nF, wf)
         return face_mean, edge_v, edge_f, ring_v, ring_f, weights
 
     @cached_property
@@ -545,17 +549,19 @@ class QuadRules:
         FP = product(face_mean, C, out=out[blocks[2]] if blocks else None)
         if not blocks:
             put_rows(out, self.face_point, FP)
+        # the products add into their rows of out (no temporaries: on a million fine
+        # vertices they were 29 MB of fresh memory a level, which a first call faults in)
         E = product(edge_v, C, out=out[blocks[1]] if blocks else None)
-        E += product(edge_f, FP)
+        product(edge_f, FP, out=E, add=True)
         if not blocks:
             put_rows(out, self.ept, E)
         del E
-        # Σ v_j and Σ f_j over the vertex's quads (interior vertices; zero weight elsewhere),
-        # added in place in the order of ws C + wr R + wf F + wc crease
+        # Σ v_j and Σ f_j over the vertex's quads (interior vertices; zero weight elsewhere;
+        # the weights are in the rows of ring_v and ring_f), added in place in the order of
+        # ws C + wr R + wf F + wc crease
         V = np.multiply(ws, C, out=out[blocks[0]] if blocks else None)
-        for w, term in ((wr, product(ring_v, C)), (wf, product(ring_f, FP))):
-            term *= w
-            V += term
+        product(ring_v, C, out=V, add=True)
+        product(ring_f, FP, out=V, add=True)
         if self.bq1.size or self.bq2.size:  # the two boundary neighbours (none on a closed mesh)
             crease = self._boundary_sum(take_rows(C, self.nb_next[self.bq1]), take_rows(C, self.bq2_prev))
             crease *= wc
