@@ -229,7 +229,10 @@ class QuadRules:
 
     @cached_property
     def _exact_sums(self):
-        return self._vertex_sum(self.e1, self.n_fine), self._vertex_sum(self.f, self.n_fine)
+        """The exact reverse's weights of ``X_v`` (nV, 1), and its Σ e' and Σ f' over each
+        vertex's quads with their weights in the rows (interior vertices; zero elsewhere)."""
+        a, be, bf = inverse_interior_weights(self.k, self.gen)
+        return a[:, None], self._vertex_sum(self.e1, self.n_fine, be), self._vertex_sum(self.f, self.n_fine, bf)
 
     @cached_property
     def _subdivide_ops(self):
@@ -594,19 +597,13 @@ class QuadRules:
         >>> cube.rules.exact(cube.fine.vertices) is None  # all valence 3: needs the global solve
         True
         """
-        sum_e1, sum_f = self._exact_sums
+        a, sum_e1, sum_f = self._exact_sums
         Xv = take_rows(X, self.vertex_of)
-        a, be, bf = (w[:, None] for w in inverse_interior_weights(self.k, self.gen))
-        # (a Xv + be Σe') + bf Σf' in place, in that order; then the rows with other rules
+        # (a Xv + be Σe') + bf Σf', the products added in place (no temporaries); then the
+        # rows with other rules
         C = Xv * a
-        se = product(sum_e1, X)
-        se *= be
-        C += se
-        del se
-        sf = product(sum_f, X)
-        sf *= bf
-        C += sf
-        del sf
+        product(sum_e1, X, out=C, add=True)
+        product(sum_f, X, out=C, add=True)
         other = np.flatnonzero(~self.gen)
         if other.size:
             c_self, c_edge = inverse_crease_weights()
