@@ -518,7 +518,9 @@ class CatmullClark:
         V, squeeze = as_points(vertices, self.n_coarse, "coarse vertices", row="coarse vertex",
                                error=ParameterError)
         out = product(self.direct, V)
-        out += product(self.via_faces, product(self.face_points, V))  # (in place: the same bits as +)
+        # added into out by the kernel: no (n_fine, d) temporary (30 MB of fresh memory on a
+        # million fine vertices, which the first call of a level faults in)
+        product(self.via_faces, product(self.face_points, V), out=out, add=True)
         return out[:, 0] if squeeze else out
 
     def subdivide(self, vertices=None) -> Mesh:
