@@ -281,8 +281,6 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
     return est
 
 
-
-
 def inverse_result(what: str, compute):
     """``compute()``, the result of a fairing inverse, checked: a :class:`~mr.MeshError` if it
     is not finite.

@@ -687,6 +687,8 @@ class Viewer:
             self.widget = self.plotter.add_sphere_widget(self._on_widget_move, center=center,
                                                          radius=self._widget_radius, color="#e4572e",
                                                          interaction_event="always", test_callback=False)
+            # (a right drag would scale the sphere and, through the same events, move the vertex)
+            self.widget.ScaleOff()
             self.widget.AddObserver("StartInteractionEvent", self._on_grab)
             self.widget.AddObserver("EndInteractionEvent", self._on_drag_end)
         self.widget.SetRadius(self._widget_radius)

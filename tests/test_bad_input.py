@@ -788,3 +788,24 @@ def test_huge_and_tiny_meshes_unsubdivide_and_decompose():
         big = f.with_vertices(f.vertices * 1e155)
         with pytest.raises(mr.MeshError, match="beyond 1e\\+60, the largest whose detail frames"):
             mr.decompose(big, 2)  # (local details: NaN frames before, found only by reconstruct)
+
+
+def test_a_session_of_a_mesh_near_the_coordinate_bound_reloads(tmp_path):
+    # the reversed coarse mesh lies outside the fine one's box: smooth positions beyond ±1e60
+    # are the state, not an edit, and a session holding them as undo rows must reload
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 2)
+    fine = fine.with_vertices(fine.vertices * (0.99e60 / np.abs(fine.vertices).max()))
+    ed = mr.Editor(fine, levels=2)
+    assert np.abs(ed.level_vertices(0)).max() > 1e60
+    ed.set([6], [[0.0, 0.0, 0.0]])
+    back = mr.Editor.load(ed.save(tmp_path / "s.npz"))
+    np.testing.assert_array_equal(back.fine.vertices, ed.fine.vertices)
+
+
+def test_an_editor_whose_local_inverse_overflows_is_refused():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mr.ConditioningWarning)
+        with pytest.raises(mr.MeshError, match="local inverse S⁻¹ puts coarse vertex .* use fewer iterations"):
+            mr.Editor(mr.catmull_clark(mr.shapes.cube(), 2), levels=1, iterations=400)

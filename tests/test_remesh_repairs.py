@@ -8,6 +8,7 @@ import pytest
 
 import mr
 from mr.errors import TopologyError
+from mr.mesh import Mesh
 from mr.remesh import clean_scan, closest_on_lines, instant
 from mr.remesh.clean import _remove_fins
 
@@ -225,3 +226,27 @@ def test_semi_regular_reports_its_stages_as_they_start():
     assert "decimation and triangle pairing" in said[1]
     with pytest.raises(mr.MeshError, match="progress must be a callable"):
         mr.semi_regular(mr.datasets.load_scan("bone"), 4000, 1, progress="yes")
+
+
+def test_a_large_sheet_hanging_off_an_edge_is_not_a_fin():
+    # a 128-triangle panel glued to a 200-triangle sheet by one edge: left to pymeshlab (which
+    # removes a face there), not deleted whole as a fin would be
+    from mr.remesh.clean import MAX_FIN_FACES
+
+    g = mr.shapes.grid(10, 10).triangulate()
+    g = Mesh(g.vertices, g.faces[:200])
+    p = mr.shapes.grid(8, 8).triangulate()
+    a, b = g.edges[np.flatnonzero(g.edge_face_count == 2)[0]]  # an interior edge of the sheet
+    # the panel's first rim edge is put on the sheet's edge (a, b), its other vertices above it
+    pa, pb = p.edges[p.boundary_edges[0]]
+    P = p.vertices.copy()
+    P[:, 2] = P[:, 1]
+    P += g.vertices[a] - P[pa]
+    P[pb] = g.vertices[b]
+    idx = np.arange(p.n_vertices) + g.n_vertices
+    idx[pa], idx[pb] = a, b
+    m = Mesh(np.vstack([g.vertices, P]), np.vstack([g.faces, idx[p.faces]]))
+    assert m.nonmanifold_edges.size == 1
+    out, edges, faces, vertices = _remove_fins(m)
+    assert faces == 0 and p.n_faces > MAX_FIN_FACES
+

@@ -481,6 +481,12 @@ def test_the_dragged_vertex_stays_under_the_mouse(viewer):
     assert v._grab is None and v.editor.can_undo
 
 
+def test_a_right_drag_does_not_scale_the_sphere(viewer):
+    # (vtkSphereWidget scales on a right drag, through the events that move the vertex)
+    viewer.pick(int(_nearest_camera(viewer)[0]))
+    assert not viewer.widget.GetScale()
+
+
 def test_brush_minus_at_one_stays_at_one_and_vtk_keys_do_nothing(viewer):
     v = viewer
     v.set_brush(1)

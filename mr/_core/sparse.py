@@ -344,6 +344,8 @@ def row_slices(M, rows: np.ndarray) -> CsrRows:
     if _csr_row_index is None or ptr.dtype != idx.dtype or idx.dtype not in (np.int32, np.int64):
         sub = M[rows]
         return CsrRows(sub.indptr, sub.indices, sub.data, sub.shape)
+    if rows.dtype.kind not in "iu":
+        raise IndexError(f"row ids must be integers, got dtype {rows.dtype}")
     if rows.size and (rows.min() < 0 or rows.max() >= M.shape[0]):
         raise IndexError(f"row ids must be in 0..{M.shape[0] - 1}, got {int(rows.min())}..{int(rows.max())}")
     rows = rows.astype(idx.dtype, copy=False)

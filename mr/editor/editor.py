@@ -31,6 +31,7 @@ from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, real_array)
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
+from ..conditioning import inverse_result
 from ..fairing import LocalFairing
 from ..geometry import VertexNormals
 from ..mesh import Mesh
@@ -140,6 +141,11 @@ MAX_COORDINATE = 1e60
 lengths, ~1e121 here) and normalise them (their squares, ~1e243), which overflow beyond about
 1e77; details are offsets within the level, and subdivision averages: below this bound no
 step of an update can overflow, so the bound is the whole check (no pass over the result)."""
+
+OVERFLOWING_COORDINATE = 1e70
+"""Coarse positions beyond this (what S⁻¹ gives, not what an edit may give: a mesh near
+:data:`MAX_COORDINATE` reverses to coarse positions a little beyond it) make the frames
+overflow: the local inverse amplified the faired positions (too many iterations at this ω)."""
 
 MIN_DIAGONAL = 1e-60
 """Smallest bounding-box diagonal of a fine mesh the editor takes. The frames' normals are
@@ -308,7 +314,17 @@ class Editor:
             self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
             self._S_inv = SparseRows(self.fairing.inverse_matrix())
             self._smooth = self.fairing.apply(self._topology.vertices)
-            self._coarse = product(self._S_inv.M, self._smooth)
+            self._coarse = inverse_result("the editor's local inverse S⁻¹",
+                                          lambda: product(self._S_inv.M, self._smooth))
+            # the inverse amplifies what the fairing damped: far enough, the frames of the levels
+            # above would overflow (NaN fine positions, blamed on the input)
+            far = np.abs(self._coarse).max(axis=1) > OVERFLOWING_COORDINATE
+            if far.any():
+                v = int(np.flatnonzero(far)[0])
+                raise MeshError(f"the editor's local inverse S⁻¹ puts coarse vertex {v} at {self._coarse[v].tolist()}, "
+                                f"beyond ±{OVERFLOWING_COORDINATE:g}, where the frames overflow: it amplifies what the "
+                                f"fairing damped exponentially in the iterations ({iterations} at omega = {omega:g}); "
+                                f"use fewer iterations or a smaller omega")
             say("details and positions of every level")
             # coarsest first, each level as soon as its operators are made (the finest ones,
             # the largest, are still being made while the coarser levels are fitted)

@@ -37,7 +37,8 @@ FULL_PRODUCT_FRACTION = 0.35
 class LevelPlan(NamedTuple):
     """The topology of one :class:`Level` update (:meth:`Level.plan`)."""
 
-    rows: np.ndarray  # sorted rows of P̃ the changed coarse rows reach
+    rows: np.ndarray  # sorted rows recomputed: those of P̃ the changed coarse rows reach, or with local
+    # details on a Catmull–Clark level every vertex of the fine faces around them (which hold those)
     P_rows: CsrRows | None  # those rows of P̃ (None: the level takes the full product)
     normals: NormalsPlan | None  # the normal sums' update (local details)
     touched: np.ndarray | None  # sorted rows whose positions are recomputed (None: found by the full product)

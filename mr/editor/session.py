@@ -165,8 +165,10 @@ def _stack(path, data, prefix, count_key, name, sizes) -> list:
         if ids.ndim != 1 or ids.dtype.kind not in "iu" or np.any((ids < 0) | (ids >= n)):
             raise MeshFileError(f"{path}: {name} entry {k} has invalid vertex ids of level {int(level)} "
                                 f"(valid 0..{n - 1})")
-        # the rows are positions (level 0) or details, bounded as a live edit bounds them (a
-        # detail is an offset between two positions within ±MAX_COORDINATE)
+        # the new rows are positions (level 0) or details, bounded as a live edit bounds them
+        # (a detail is an offset between two positions within ±MAX_COORDINATE); the old rows are
+        # the state before, which the replay checks (a mesh near the bound reverses to smooth
+        # positions beyond it)
         bound = MAX_COORDINATE if int(level) == 0 else 4 * MAX_COORDINATE
         for what, arr in (("old", old), ("new", new)):
             if arr.shape != (ids.size, 3) or arr.dtype.kind != "f" or not np.all(np.isfinite(arr)):
@@ -174,7 +176,7 @@ def _stack(path, data, prefix, count_key, name, sizes) -> list:
                     f"{path}: {name} entry {k}: {what} rows must be finite, shape ({ids.size}, 3); "
                     f"got {arr.shape} {arr.dtype}"
                 )
-            if arr.size and np.abs(arr).max() > bound:
+            if what == "new" and arr.size and np.abs(arr).max() > bound:
                 r = int(np.flatnonzero(np.abs(arr).max(axis=1) > bound)[0])
                 raise MeshFileError(f"{path}: {name} entry {k}: {what} row of vertex {int(ids[r])} of level "
                                     f"{int(level)} is {arr[r].tolist()}, beyond ±{bound:g} (what an edit may give)")

@@ -61,6 +61,12 @@ def _nonmanifold_counts(mesh: Mesh):
     return ne, nv
 
 
+#: Largest sheet of faces removed as a fin (:func:`_remove_fins`): scanners and hand edits leave
+#: fins of a few triangles; a larger sheet hanging off an edge (a panel glued on by one edge)
+#: is left to pymeshlab's repair, which removes a face there.
+MAX_FIN_FACES = 16
+
+
 def _remove_fins(mesh: Mesh):
     """``mesh`` without the fins and flaps that hang off its non-manifold edges.
 
@@ -70,11 +76,11 @@ def _remove_fins(mesh: Mesh):
     face, which opens a closed scan). Such a face is a *flap* at that edge when its sheet
     (the faces joined to it across edges with exactly two faces) has fewer faces than the
     sheet of every face at the edge without a boundary edge. Where the faces that are not
-    flaps are one or two (the edge becomes a rim or interior edge), the flaps' sheets are
-    removed whole (a fin of several triangles goes entirely, not leaving a triangle
-    attached at a vertex), unless a sheet is itself surface (not a flap) at another
-    non-manifold edge. Edges where nothing dangles (three sheets meeting) are left to
-    pymeshlab.
+    flaps are one or two (the edge becomes a rim or interior edge), the flaps' sheets of at
+    most :data:`MAX_FIN_FACES` faces are removed whole (a fin of several triangles goes
+    entirely, not leaving a triangle attached at a vertex), unless a sheet is itself surface
+    (not a flap) at another non-manifold edge. Edges where nothing dangles (three sheets
+    meeting), and larger sheets, are left to pymeshlab.
 
     Parameters
     ----------
@@ -128,7 +134,7 @@ def _remove_fins(mesh: Mesh):
     left = np.bincount(e[~flap], minlength=n_edges)
     fixed = (left >= 1) & (left <= 2)
     remove = np.zeros(k, bool)
-    remove[s[flap & fixed[e]]] = True
+    remove[s[flap & fixed[e] & (size[s] <= MAX_FIN_FACES)]] = True
     remove[s[~flap]] = False  # (a sheet that is surface at another non-manifold edge stays)
     if not remove.any():
         return mesh, 0, 0, 0

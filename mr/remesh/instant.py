@@ -744,14 +744,14 @@ def _aligned(q: Mesh, notes, why: str, field_mesh: Mesh, piece: Mesh, faces: int
     """``(q, notes, why)`` of quads whose rims lay a quad row inside the scan's (:data:`RECEDED`;
     ``why`` is '' or what :func:`_coverage` found), or ``(quads, notes, '')`` of Instant
     Meshes' quads with the field aligned to the rims at the same size, if those pass every
-    check and ``q`` did not, or has :data:`ALIGNED_SLIVERS` times their degenerate faces
-    (:func:`_slivers`) or more. (Unaligned quads of a flat square lose its corners: the
-    staircase's rim, snapped, cuts them off by 1.3–1.8 edge lengths.)
+    check and ``q`` did not, or has degenerate faces (:func:`_slivers`), at least
+    :data:`ALIGNED_SLIVERS` times theirs. (Unaligned quads of a flat square lose its corners:
+    the staircase's rim, snapped, cuts them off by 1.3–1.8 edge lengths.)
 
     Aligned fields are not the default: on curved open scans they cost irregular vertices
     and fit no better (pymeshlab's open bunny at 20 000 fine quads: 7.0 % irregular instead of
-    5.5 %, 0.09 % folded fine faces instead of 0.05 %); on a flat or nearly flat open scan, whose unaligned quads cross
-    the rim as a staircase, they remove the degenerate steps (on a 40 × 40 square at 250
+    5.5 %, 0.09 % folded fine faces instead of 0.05 %); on a flat or nearly flat open scan,
+    whose unaligned quads cross the rim as a staircase, they remove the degenerate steps (on a 40 × 40 square at 250
     quads: 15 degenerate faces, none aligned; folded fine faces 0.23 % → 0). They need
     more quads for the same size (10–60 % on a disk and a square).
     """
@@ -760,8 +760,12 @@ def _aligned(q: Mesh, notes, why: str, field_mesh: Mesh, piece: Mesh, faces: int
     except Exception:  # the binding raises RuntimeError and others: keep the unaligned quads
         return q, notes, why
     q2, n2, why2 = repair_quads(raw, piece)
-    if why2 or _coverage(q2, piece) or (not why and ALIGNED_SLIVERS * _slivers(q2) > _slivers(q)):
+    if why2 or _coverage(q2, piece):
         return q, notes, why
+    if not why:  # (both pass: the aligned ones only if they remove most of the degenerate faces)
+        slivers = _slivers(q)
+        if slivers == 0 or ALIGNED_SLIVERS * _slivers(q2) > slivers:
+            return q, notes, why
     without = why or f"{_slivers(q)} degenerate faces"
     return q2, [x for x in n2 if RECEDED not in x] + [
         f"field aligned to the scan's rims (without: rims {RECEDED.split(',')[0]}, {without})"], ""
