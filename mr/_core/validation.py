@@ -50,6 +50,24 @@ def first_nonfinite_row(arr: np.ndarray) -> int | None:
     return int(np.flatnonzero(bad)[0])
 
 
+def first_row_beyond(arr: np.ndarray, bound: float) -> int | None:
+    """Index of the first row of ``arr`` ((n, d)) with a value beyond ``±bound`` or not a
+    number, or None.
+
+    Examples
+    --------
+    >>> first_row_beyond(np.array([[1.0, 2.0], [0.0, -5.0], [np.nan, 0.0]]), 3.0)
+    1
+    >>> first_row_beyond(np.array([[np.nan, 0.0]]), 3.0), first_row_beyond(np.zeros((2, 2)), 3.0)
+    (0, None)
+    """
+    if arr.size == 0:
+        return None
+    if -bound <= arr.min() and arr.max() <= bound:  # flat passes first: the per-row test is slower
+        return None
+    return int(np.flatnonzero(~(np.abs(arr) <= bound).reshape(arr.shape[0], -1).all(axis=1))[0])
+
+
 def as_points(values, n: int | None = None, what: str = "points", *, minimum: int = 0,
               row: str = "vertex", copy: bool = False, error=MeshError) -> tuple[np.ndarray, bool]:
     """Per-point data as a finite float64 ``(n, d)`` array, and whether the input was 1-D.

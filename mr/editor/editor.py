@@ -29,9 +29,8 @@ from .._core.parallel import ahead, product, start
 from .._core.rows import put_rows
 from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
-                                first_nonfinite_row, real_array)
+                                first_nonfinite_row, first_row_beyond, real_array)
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
-from ..conditioning import inverse_result
 from ..fairing import LocalFairing
 from ..geometry import VertexNormals
 from ..mesh import Mesh
@@ -268,8 +267,8 @@ class Editor:
             if edge_sharpness is None and vertex_sharpness is None and self.preparation.method_used == "subdivide":
                 edge_sharpness, vertex_sharpness = _own_sharpness(self.preparation.base)
         V = fine_mesh.vertices
-        if V.size and max(-float(V.min()), float(V.max())) > MAX_COORDINATE:  # (two flat passes: ~3 ms at 1.2M)
-            k = int(np.flatnonzero(np.abs(V).max(axis=1) > MAX_COORDINATE)[0])
+        k = first_row_beyond(V, MAX_COORDINATE)  # (two flat passes: ~3 ms at 1.2M)
+        if k is not None:
             raise MeshError(f"fine_mesh vertex {k} is at {V[k].tolist()}, beyond ±{MAX_COORDINATE:g}, the largest "
                             f"coordinate the editor handles (its frames square areas, whose squares would "
                             f"overflow): scale the mesh down")
@@ -314,13 +313,11 @@ class Editor:
             self.fairing = LocalFairing(self._topology, omega=omega, iterations=iterations, coloring=coloring)
             self._S_inv = SparseRows(self.fairing.inverse_matrix())
             self._smooth = self.fairing.apply(self._topology.vertices)
-            self._coarse = inverse_result("the editor's local inverse S⁻¹",
-                                          lambda: product(self._S_inv.M, self._smooth))
-            # the inverse amplifies what the fairing damped: far enough, the frames of the levels
-            # above would overflow (NaN fine positions, blamed on the input)
-            far = np.abs(self._coarse).max(axis=1) > OVERFLOWING_COORDINATE
-            if far.any():
-                v = int(np.flatnonzero(far)[0])
+            self._coarse = product(self._S_inv.M, self._smooth)
+            # the inverse amplifies what the fairing damped: far enough (or to ±inf), the frames of
+            # the levels above would overflow (NaN fine positions, blamed on the input)
+            v = first_row_beyond(self._coarse, OVERFLOWING_COORDINATE)
+            if v is not None:
                 raise MeshError(f"the editor's local inverse S⁻¹ puts coarse vertex {v} at {self._coarse[v].tolist()}, "
                                 f"beyond ±{OVERFLOWING_COORDINATE:g}, where the frames overflow: it amplifies what the "
                                 f"fairing damped exponentially in the iterations ({iterations} at omega = {omega:g}); "
@@ -546,9 +543,8 @@ class Editor:
             _, last = np.unique(ids[::-1], return_index=True)
             keep = ids.size - 1 - last
             ids, pos = ids[keep], pos[keep]
-        far = np.abs(pos).max(axis=1) > MAX_COORDINATE
-        if far.any():
-            k = int(np.flatnonzero(far)[0])
+        k = first_row_beyond(pos, MAX_COORDINATE)
+        if k is not None:
             raise ParameterError(f"vertex {int(ids[k])} of level {j} would move to {pos[k].tolist()}, beyond "
                                  f"±{MAX_COORDINATE:g} (the frames square areas, whose squares would overflow)")
         if j == 0:

@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from .._core.files import atomic_path
+from .._core.validation import first_row_beyond
 from ..errors import MeshError, MeshFileError
 from ..mesh import Mesh
 
@@ -176,8 +177,8 @@ def _stack(path, data, prefix, count_key, name, sizes) -> list:
                     f"{path}: {name} entry {k}: {what} rows must be finite, shape ({ids.size}, 3); "
                     f"got {arr.shape} {arr.dtype}"
                 )
-            if what == "new" and arr.size and np.abs(arr).max() > bound:
-                r = int(np.flatnonzero(np.abs(arr).max(axis=1) > bound)[0])
+            r = first_row_beyond(arr, bound) if what == "new" else None
+            if r is not None:
                 raise MeshFileError(f"{path}: {name} entry {k}: {what} row of vertex {int(ids[r])} of level "
                                     f"{int(level)} is {arr[r].tolist()}, beyond ±{bound:g} (what an edit may give)")
         out.append(_Entry(int(level), ids.astype(np.int64), old.astype(np.float64), new.astype(np.float64)))
