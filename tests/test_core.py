@@ -175,3 +175,18 @@ def test_parameter_errors_show_numpy_scalars_as_plain_numbers():
         with pytest.raises(mr.ParameterError) as err:
             check(value)
         assert str(err.value).endswith(shown) and "np." not in str(err.value)
+
+
+def test_products_add_into_their_output():
+    from mr._core.parallel import product
+
+    rng = np.random.default_rng(5)
+    for shape, X in (((300_000, 1000), rng.standard_normal((1000, 3))),   # split over the threads
+                     ((40, 10), rng.standard_normal((10, 3))),             # one kernel call
+                     ((40, 10), rng.standard_normal(10).astype(np.float32))):  # the public product
+        M = sp.random_array(shape, density=0.004 if shape[0] > 1000 else 0.3, format="csr", rng=1)
+        start = rng.standard_normal((shape[0],) + X.shape[1:])
+        got = product(M, X, out=start.copy(), add=True)
+        np.testing.assert_allclose(got, start + M @ X, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="needs an out"):
+        product(M, X, add=True)

@@ -254,13 +254,12 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None, *, add: bool = Fals
     >>> bool(np.array_equal(product(M, X), M @ X))
     True
     """
+    if add and out is None:
+        raise ValueError("add=True needs an out to add to")
     n = threads()
     if (M.format != "csr" or M.ndim != 2 or type(X) is not np.ndarray or X.ndim != 2
             or M.dtype != np.float64 or X.dtype != np.float64):  # (scipy picks other types' result type)
-        if add:
-            out += M @ X
-            return out
-        return into(out, M @ X)
+        return into(out, M @ X, add=add)
     split = (M.nnz >= PARALLEL_NNZ and not _serial() and X.shape[0] == M.shape[1]
              and (out is None or (out.shape == (M.shape[0], X.shape[1]) and not np.may_share_memory(out, X))))
     if not split:  # (csr_times names a shape that does not fit, and writes an overlapping out after the product)

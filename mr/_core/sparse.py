@@ -449,11 +449,7 @@ def csr_times(indptr, indices, data, shape, X, out=None, *, add: bool = False) -
     if add and out is None:
         raise ValueError("add=True needs an out to add to")
     if not fast:
-        result = CsrRows(indptr, indices, data, shape).tocsr() @ X
-        if add:
-            out += result
-            return out
-        return into(out, result)
+        return into(out, CsrRows(indptr, indices, data, shape).tocsr() @ X, add=add)
     X = np.ascontiguousarray(X)  # (as scipy's product does)
     if out is None:
         out = np.zeros((k, X.shape[1]))
@@ -478,15 +474,19 @@ def row_range_product(M, a: int, b: int, X, out=None, *, add: bool = False) -> n
     return csr_times(ptr[a:b + 1] - s, M.indices[s:e], M.data[s:e], (b - a, M.shape[1]), X, out, add=add)
 
 
-def into(out, result):
-    """``result``, or ``out`` with ``result`` written into it if given (the ``out=`` of the products).
+def into(out, result, *, add: bool = False):
+    """``result``, or ``out`` with ``result`` written (``add``: added) into it if given (the
+    ``out=`` and ``add=`` of the products).
 
     Examples
     --------
-    >>> into(None, 3), into(np.zeros(2), np.ones(2)).tolist()
-    (3, [1.0, 1.0])
+    >>> into(None, 3), into(np.zeros(2), np.ones(2)).tolist(), into(np.ones(2), np.ones(2), add=True).tolist()
+    (3, [1.0, 1.0], [2.0, 2.0])
     """
     if out is None:
         return result
-    out[...] = result
+    if add:
+        out += result
+    else:
+        out[...] = result
     return out
