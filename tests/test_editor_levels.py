@@ -220,7 +220,7 @@ def test_the_catmull_clark_reach_holds_every_row_a_column_reaches(name):
             assert np.array_equal(got, need)
         # the fine faces around the returned vertex points: each once, and every face with a
         # corner among the rows
-        faces = mr._core.sparse.slice_indices(us.fine.vertex_face_incidence, reach.around(cols)[1])
+        faces = mr._core.sparse.slice_indices(us.fine.vertex_face_incidence, reach.centres(cols)[0])
         assert np.unique(faces).size == faces.size
         around = np.unique(mr._core.sparse.slice_indices(us.fine.vertex_face_incidence, got))
         assert np.array_equal(np.sort(faces), around)

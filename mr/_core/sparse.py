@@ -282,11 +282,6 @@ class SparseRows:
         """Sorted rows with a non-zero in any of ``cols``."""
         return self.rows.unique(slice_indices(self.pattern, cols))
 
-    def around(self, cols: np.ndarray):
-        """:meth:`rows_of_columns` in the shape of the editor's reach (``rows``, None: no
-        vertices whose faces are known to hold the faces around the rows)."""
-        return self.rows_of_columns(cols), None
-
     def product(self, rows: np.ndarray, X: np.ndarray) -> np.ndarray:
         """``M[rows] @ X`` (bit-identical to those rows of the full product)."""
         return row_product(self.M, rows, X)

@@ -93,63 +93,55 @@ class CatmullClarkReach:
         self.rows = RowSet(us.n_fine)
 
     def rows_of_columns(self, cols: np.ndarray) -> np.ndarray:
-        """Sorted fine rows that the coarse vertices ``cols`` may change."""
-        return self.around(cols)[0]
-
-    def around(self, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The fine rows that ``cols`` may change (sorted), and the vertex points whose faces
-        hold every fine face with a corner among them.
-
-        A fine face is the quad at one coarse corner ``w`` of a coarse face ``g``; it has a
-        corner among the points of the faces ``F`` around ``cols`` exactly when ``g`` is in
-        ``F`` or ``w`` is a corner of ``F``, that is when ``w`` is a corner of ``F``. Those
-        quads are the fine faces around the vertex points of ``F``'s corners, each once.
-
-        Returns
-        -------
-        rows : (k,) int64
-            Sorted fine rows.
-        centres : (c,) int32
-            Fine vertex points of the corners of the coarse faces around ``cols``.
+        """Sorted fine rows that the coarse vertices ``cols`` may change: the points of the
+        coarse faces ``F`` around them (vertex and edge points of their corners, their face
+        points) and the vertex points of ``cols`` themselves (an isolated vertex has no faces).
 
         Examples
         --------
         >>> import mr
         >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.cube()))
-        >>> rows, centres = CatmullClarkReach(us).around(np.array([0]))
-        >>> rows.size, centres.size   # three faces around a cube corner: 7 of its 8 corners
-        (19, 7)
+        >>> CatmullClarkReach(us).rows_of_columns(np.array([0])).size   # 7 vertex, 9 edge, 3 face points
+        19
         """
         faces, corners = self._faces_and_corners(cols)
-        rows = self.rows.unique(np.concatenate([self.corner_points.take(corners, axis=0).reshape(-1),
+        return self.rows.unique(np.concatenate([self.corner_points.take(corners, axis=0).reshape(-1),
                                                 self.face_point.take(faces), self.vertex_point.take(cols)]))
-        return rows, self._centres(corners)
 
     def centres(self, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`around` without its rows: the centres, and the vertex points of ``cols``.
+        """The vertex points whose fine faces hold every fine face with a corner among the
+        points of the coarse faces ``F`` around ``cols``, and the vertex points of ``cols``.
 
-        The rows are among the vertices of the fine faces around the centres (every point of
-        a face around ``cols`` is a corner of one of its fine quads), or vertex points of
-        ``cols`` themselves (an isolated vertex has no faces), so the normals' update, which
-        finds those vertices anyway, finds the rows too.
+        A fine face is the quad at one coarse corner ``w`` of a coarse face ``g``; it has a
+        corner among the points of ``F`` exactly when ``g`` is in ``F`` or ``w`` is a corner
+        of ``F``, that is when ``w`` is a corner of ``F``: those quads are the fine faces
+        around the vertex points of ``F``'s corners, each once. Their vertices hold
+        :meth:`rows_of_columns` (every point of ``F`` is a corner of one of its fine quads),
+        with the vertex points of ``cols`` (an isolated vertex has no faces), so the normals'
+        update, which finds those vertices anyway, finds the rows too.
+
+        Returns
+        -------
+        centres : (c,) int32
+            Fine vertex points of the corners of the coarse faces around ``cols``.
+        own : (k,) int32
+            Fine vertex points of ``cols``.
 
         Examples
         --------
         >>> import mr
         >>> us = mr.unsubdivide(mr.catmull_clark(mr.shapes.cube()))
         >>> centres, own = CatmullClarkReach(us).centres(np.array([0]))
-        >>> centres.size, own.tolist() == us.vertex_of[[0]].tolist()
+        >>> centres.size, own.tolist() == us.vertex_of[[0]].tolist()   # 7 of the cube's 8 corners
         (7, True)
         """
-        return self._centres(self._faces_and_corners(cols)[1]), self.vertex_point.take(cols)
+        corners = self._faces_and_corners(cols)[1]
+        return self.vertex_point.take(self.corners.unique(self.face_indices.take(corners))), self.vertex_point.take(cols)
 
     def _faces_and_corners(self, cols):
         """The coarse faces around ``cols`` (sorted, once each) and their corners' positions."""
         faces = self.faces.unique(slice_indices(self.vertex_faces, cols))
         return faces, segment_positions(self.face_offsets, faces)
-
-    def _centres(self, corners):
-        return self.vertex_point.take(self.corners.unique(self.face_indices.take(corners)))
 
 
 class Level:
@@ -306,7 +298,7 @@ class Level:
             if rows.size > FULL_PRODUCT_FRACTION * self.n:
                 return LevelPlan(rows, None, None, None)
             return LevelPlan(rows, self.P.rows_matrix(rows), normals, rows)
-        rows, centres = self.reach.around(cols)
+        rows = self.reach.rows_of_columns(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
             return LevelPlan(rows, None, None, None)
         if not self.local:
