@@ -30,6 +30,8 @@ import mr  # noqa: E402
 from _util import best_of, table  # noqa: E402
 
 EDITS = 25
+IDLE = 3.0  # seconds of rest before the rested calls
+TOUCH_MB = 512
 
 
 def _fine(extra: int):
@@ -132,8 +134,8 @@ def main(quick: bool = False) -> str:
         if levels == level_sets[-1]:
             viewer_line = _viewer_drag(ed, unit)
         del ed
-    recon_line = _reconstruct(fine, level_sets[-1], unit)
-    mem = "" if quick else _memory_text(extra, unit)
+    recon_line = _reconstruct(fine, level_sets[-1], unit, 0 if quick else 3)
+    mem = "" if quick else _memory_text(extra, unit) + "\n" + _touch_text()
     return "\n".join([
         "## Editor: edit cost on a million-face scan",
         "",
@@ -161,18 +163,64 @@ def main(quick: bool = False) -> str:
     ]).rstrip() + "\n"
 
 
-def _reconstruct(fine, levels, unit):
-    """``Multires.reconstruct()`` of ``decompose(fine, levels)``: first call and best of 3."""
+def _reconstruct(fine, levels, unit, rests: int = 3):
+    """``Multires.reconstruct()`` of ``decompose(fine, levels)``: first call, best of 3, and
+    ``rests`` calls each after IDLE seconds of rest (what the machine does to freed memory then)."""
     mres = mr.decompose(fine, levels)
-    times = []
+    times, rested = [], []
     for _ in range(3):
         t = time.perf_counter()
         out = mres.reconstruct()
         times.append(time.perf_counter() - t)
     err = float(np.abs(out.vertices - fine.vertices).max() / fine.bbox_diagonal)
+    del out
+    for _ in range(rests):
+        time.sleep(IDLE)
+        t = time.perf_counter()
+        mres.reconstruct()
+        rested.append(time.perf_counter() - t)
+    after = (f"; after {IDLE:g} s of rest {min(rested) / unit:.1f}–{max(rested) / unit:.1f} units ({rests} calls)"
+             if rested else "")
     return (f"`Multires.reconstruct()` of `decompose(fine, {levels})` (local details): first call "
             f"{times[0] * 1e3:.0f} ms = {times[0] / unit:.1f} units, best of 3 {min(times) * 1e3:.0f} ms = "
-            f"{min(times) / unit:.1f} units; the input to {err:.0e} of the diagonal.")
+            f"{min(times) / unit:.1f} units{after}; the input to {err:.0e} of the diagonal.")
+
+
+def _touch_probe():
+    """Seconds to write TOUCH_MB of memory in a fresh process: first, again at once after
+    freeing it, and again after IDLE seconds of rest (twice each, in one child)."""
+    code = f"""
+import json, time
+import numpy as np
+def write():
+    t = time.perf_counter(); a = np.ones({TOUCH_MB} << 17); t = time.perf_counter() - t; del a; return t
+out = dict(first=write(), again=[], rested=[])
+for _ in range(2):
+    out["again"].append(write())
+    time.sleep({IDLE})
+    out["rested"].append(write())
+print(json.dumps(out))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _touch_text():
+    """Why first calls and calls after a rest cost more here: the kernel's free page reporting."""
+    try:
+        cmdline = Path("/proc/cmdline").read_text()
+    except OSError:
+        cmdline = ""
+    reporting = next((w for w in cmdline.split() if w.startswith("page_reporting")), None)
+    p = _touch_probe()
+    ms = lambda s: f"{s / TOUCH_MB * 1e3:.2f}"  # noqa: E731  (ms per MB)
+    return (f"\nFresh memory on this machine: writing {TOUCH_MB} MB took {ms(p['first'])} ms per MB as a "
+            f"process's first, {'–'.join(ms(s) for s in sorted(p['again']))} again at once after freeing it, and "
+            f"{'–'.join(ms(s) for s in sorted(p['rested']))} again after {IDLE:g} s of rest. "
+            + (f"Its kernel reports free pages to the hypervisor (`{reporting}` in `/proc/cmdline`), which takes "
+               "them back: memory a process freed and left for a second or two faults in from the host again, "
+               "so a first call, or a call after a pause, pays for the fresh memory it writes."
+               if reporting else "Its kernel does not report free pages to a hypervisor."))
 
 
 def _viewer_drag(ed, unit):
