@@ -57,7 +57,7 @@ def check_hierarchy(r):
 @pytest.mark.parametrize("name", sorted(SAMPLES))
 def test_every_sample_scan(name):
     r = mr.semi_regular(SAMPLES[name](), target_faces=4000, levels=1)
-    assert r.method_used == "remesh" and r.remesher in ("instant", "pairing", "instant+pairing")
+    assert r.method_used == "remesh" and set(r.remesher.split("+")) <= {"instant", "tube", "pairing"}
     check_hierarchy(r)
     assert r.report.startswith("remeshed:")
     q = r.quality()

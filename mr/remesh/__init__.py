@@ -37,7 +37,7 @@ from ..geometry import face_vector_areas
 from ..creases import INFINITE
 from ..mesh import Mesh, bbox_diagonal
 from ..subdivision import BOUNDARY_RULES, catmull_clark
-from . import instant, pairing, quality as _quality_mod
+from . import instant, pairing, quality as _quality_mod, tubes
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
 from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
@@ -53,6 +53,8 @@ __all__ = ["SemiRegular", "semi_regular", "clean_scan", "orient_coherently", "pa
 METHODS = ("auto", "remesh", "subdivide")
 #: Values of ``semi_regular(remesher=...)``.
 REMESHERS = ("auto", "instant", "hybrid", "pairing")
+#: What a component Instant Meshes fails on becomes, as named in :attr:`SemiRegular.remesher`.
+FALLBACKS = {"tube": "tubes of quad rings from tip to tip", "pairing": "paired triangles"}
 #: Default dihedral threshold (degrees between face normals) of a feature line.
 FEATURE_ANGLE = 60.0
 
@@ -90,8 +92,11 @@ class SemiRegular:
     method_used : {"keep", "subdivide", "remesh"}
         What was done (see :func:`semi_regular`).
     remesher : str or None
-        ``"instant"``, ``"hybrid"`` (lost parts patched), ``"pairing"``, or ``"instant+pairing"``
-        / ``"hybrid+pairing"`` (some components fell back);
+        ``"instant"``, ``"hybrid"`` (lost parts patched) or ``"pairing"``, followed by what the
+        components Instant Meshes failed on became: ``"+tube"`` (closed parts: tubes of quad
+        rings from tip to tip) and ``"+pairing"`` (paired triangles); e.g.
+        ``"instant+tube+pairing"``. Without a leading ``"instant"`` / ``"hybrid"`` every
+        component fell back (``"tube"``, ``"pairing"``, ``"tube+pairing"``).
         None unless ``method_used == "remesh"``.
     feature_angle : float or None
         Dihedral threshold of the feature lines (None: none tagged).
@@ -905,17 +910,29 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
         repairs += notes
         if any(instant.PATCHED in note for note in notes):
             used = "hybrid"
+        kinds = []  # what each failed component became: "tube" or "pairing"
         for piece, share, why in failed:
+            where = "the scan" if scan_mesh.n_components == 1 else f"a component of {piece.n_faces} triangles"
+            # a closed genus-0 part that is not branching gets a tube of quad rings from tip to
+            # tip with 8 irregular vertices, the fewest a quad mesh of it can have (pairing
+            # leaves about half of them irregular)
+            b, note = tubes.closed_tube(piece, share)
+            if b is not None:
+                repairs.append(f"{where}: {why}; {note} instead")
+                parts.append(b)
+                kinds.append("tube")
+                continue
             want = max(1, int(round(2 * share)))
             b, _, _, note = decimate_and_pair(piece, want if piece.n_faces > want else None,
                                               pairing_mode, preserve_boundary)
-            where = "the scan" if scan_mesh.n_components == 1 else f"a component of {piece.n_faces} triangles"
             repairs.append(f"{where}: {why}; decimated and paired instead")
             if note:
                 repairs.append(note)
             parts.append(b)
+            kinds.append("pairing")
         if failed:
-            used = f"{used}+pairing" if len(failed) < len(parts) else "pairing"
+            fell = [kind for kind in ("tube", "pairing") if kind in kinds]
+            used = "+".join(([used] if len(failed) < len(parts) else []) + fell)
         base = _concat(parts)
         decimated = True
         timings = dict(clean=t_clean, remesh=time.perf_counter() - t1)
@@ -947,11 +964,12 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
         flipped = np.zeros(subdivided.n_faces, bool)
     timings["project"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
-    how = {"instant": "Instant Meshes' field-aligned quads", "pairing": "decimated and paired triangles",
+    how = {**FALLBACKS, "instant": "Instant Meshes' field-aligned quads", "pairing": "decimated and paired triangles",
            "hybrid": "Instant Meshes' field-aligned quads, lost thin parts patched with paired triangles",
            }.get(used.split("+")[0], used)
-    if used.endswith("+pairing"):
-        how += " (some components: paired triangles)"
+    fallbacks = used.split("+")[1:]
+    if fallbacks:
+        how += " (some components: " + ", ".join(FALLBACKS[x] for x in fallbacks) + ")"
     lines_txt = [
         f"remeshed: scan {scan_mesh.n_vertices} vertices / {scan_mesh.n_faces} triangles "
         f"({scan_mesh.n_components} component(s), {'closed' if scan_mesh.is_closed else 'open'}) -> base "

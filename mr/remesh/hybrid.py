@@ -8,7 +8,9 @@ sizes and keeps such parts, at the price of 40–60 % irregular vertices everywh
 stay, the quads near them are cut away, and every hole that leaves is filled with the scan's
 own triangles beyond it (joined to the hole's rim by a strip of triangles), decimated to the
 base's density with the rim fixed and paired into quads. Irregular vertices stay confined
-to the patched parts.
+to the patched parts. A patch that is a tube with a tip (one level loop of its distance from
+the hole at every ring) is filled with rings of quads and a grid cap instead
+(:mod:`mr.remesh.tubes`): 4 irregular vertices inside it instead of about half of them.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
+from . import instant
 from ._project import closest_on_lines, closest_points, maybe_far
 
 __all__ = ["patch_lost_parts", "zip_loops"]
@@ -117,7 +120,8 @@ def _decimate_keeping_rim(V, T, triangles: int):
     return out
 
 
-def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.5, sharp: bool = True):
+def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.5, sharp: bool = True,
+                     tube: bool = True):
     """``q`` with the parts of ``scan`` it lost patched in with paired scan triangles.
 
     Parameters
@@ -132,6 +136,13 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
         vertex are cut away (and the polygons ``q``'s repair filled holes with).
     far : float, default 0.5
         Scan vertices farther than this many edge lengths from ``q`` are lost.
+    sharp : bool, default True
+        Also patch the scan's folded triangles (rims sharper than a fold: thin ears, fins).
+    tube : bool, default True
+        Fill a patch that is a tube with a tip (its distance from the hole has one level loop
+        at every ring) with rings of quads continuing the hole's rim and a grid cap
+        (:func:`mr.remesh.tubes.tube_fill`) instead of paired triangles; the other patches,
+        and all of them if the tubes make the result fail a check, are paired.
 
     Returns
     -------
@@ -150,9 +161,6 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
     (None, 'nothing lost')
     """
     from scipy.spatial import cKDTree
-
-    from . import instant
-    from .pairing import pair_triangles
 
     h = _median_edge(q)
     tri = q.triangulate()
@@ -264,25 +272,108 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
     cap = Mesh(V[used], T, validate=False)
     if not (cap.is_manifold and cap.is_consistently_oriented):
         return None, "the strips between the holes and the patches fold"
-    quad_area = np.linalg.norm(face_vector_areas(q), axis=1).sum() / q.n_faces
-    want = max(len(loops), int(round(2 * np.linalg.norm(face_vector_areas(cap), axis=1).sum() / quad_area)))
-    dec = _decimate_keeping_rim(cap.vertices, cap.faces, want)
-    if dec is None:
-        return None, "the patches could not be decimated with their rims kept"
-    paired = pair_triangles(dec)
-    # glue: the patches' rim vertices are the kept quads' hole vertices
     hole_v = np.concatenate([np.asarray(l, np.int64) for l in loops])
-    _, k = cKDTree(kept.vertices[hole_v]).query(paired.vertices)
-    rim = paired.is_boundary_vertex
-    new_id = np.full(paired.n_vertices, -1, np.int64)
-    new_id[rim] = hole_v[k[rim]]
-    new_id[~rim] = n_kept + np.arange(int((~rim).sum()))
-    Vb = np.vstack([kept.vertices, paired.vertices[~rim]])
-    idx = np.concatenate([kept.face_indices, new_id[paired.face_indices]])
-    off = np.concatenate([kept.face_offsets, kept.face_offsets[-1] + paired.face_offsets[1:]])
-    base = Mesh.from_flat(Vb, idx, off, validate=False)
-    why = instant.check_against(base, scan) or instant._coverage(base, scan)
+    quad_area = np.linalg.norm(face_vector_areas(q), axis=1).sum() / q.n_faces
+    tubes, tube_notes = _tubes(cap, used, n_kept, h) if tube else ([], [])
+    base, made = _assemble(kept, cap, tubes, hole_v, quad_area, len(loops))
+    why = "" if base is None else instant.check_against(base, scan) or instant._coverage(base, scan)
+    if tubes and (base is None or why):
+        # the tubes made the patched quads fail a check: pair every patch instead
+        tube_notes.append(f"tubes dropped: the patched quads had {why or made}")
+        tubes = []
+        base, made = _assemble(kept, cap, tubes, hole_v, quad_area, len(loops))
+        why = "" if base is None else instant.check_against(base, scan) or instant._coverage(base, scan)
+    if base is None:
+        return None, made
     if why:
         return None, f"the patched quads have {why}"
+    said = f"; {'; '.join(tube_notes)}" if tube_notes else ""
     return base, (f"{lost.size} scan vertices Instant Meshes lost: {int(cut.sum())} quads near them cut, "
-                  f"{len(loops)} hole(s) filled with {paired.n_faces} faces")
+                  f"{len(loops)} hole(s) filled with {made}{said}")
+
+
+def _tubes(cap: Mesh, used, n_kept: int, h: float):
+    """Quad tubes (:func:`mr.remesh.tubes.tube_fill`) for the patches of ``cap`` that are
+    tube-like: ``[(rim, points, quads)]`` with ``rim`` the kept quads' hole vertices in the
+    order the tube's quads number them, and notes on the patches left to pairing.
+
+    ``cap`` is the triangles filling the holes (strips and scan triangles), its vertex ``i``
+    being ``used[i]`` of the kept quads' vertices followed by the scan's (``n_kept`` of the
+    former); a patch is one of its edge-connected components."""
+    from .tubes import tube_fill
+
+    lab = _face_components(cap)
+    out, notes = [], []
+    for c in range(int(lab.max()) + 1):  # a Python loop over the few patches
+        faces = cap.faces[lab == c]
+        ids, inv = np.unique(faces, return_inverse=True)
+        sub = Mesh(cap.vertices[ids], inv.reshape(-1, 3), validate=False)
+        loops = instant.boundary_loops(sub)
+        chi = sub.n_vertices - sub.n_edges + sub.n_faces
+        if loops is None or len(loops) != 1 or chi != 1:
+            notes.append(f"a patch with {0 if loops is None else len(loops)} rim(s) and Euler characteristic "
+                         f"{chi} paired (not a disk)")
+            continue
+        rim = np.asarray(loops[0], np.int64)
+        glob = used[ids[rim]]
+        if np.any(glob >= n_kept):  # (the rim is not all the hole's: no tube can continue it)
+            notes.append("a patch whose rim is not a hole's paired")
+            continue
+        points, quads, why = tube_fill(sub.vertices, sub.faces, rim, h)
+        if points is None:
+            notes.append(f"a patch paired: {why}")
+            continue
+        out.append((c, glob, points, quads))
+    return [(glob, points, quads, lab == c) for c, glob, points, quads in out], notes
+
+
+def _assemble(kept: Mesh, cap: Mesh, tubes, hole_v, quad_area: float, n_holes: int):
+    """The hybrid base: ``kept``'s faces, then the paired patches (the faces of ``cap`` no
+    tube replaces, decimated with their rims kept and paired), then the tubes;
+    ``(mesh, what)`` or ``(None, why)``."""
+    from scipy.spatial import cKDTree
+
+    from .pairing import pair_triangles
+
+    n_kept = kept.n_vertices
+    pieces_V, pieces_idx, pieces_off = [kept.vertices], [kept.face_indices], [kept.face_offsets]
+    n_v, n_c = n_kept, int(kept.face_offsets[-1])
+    rest = np.ones(cap.n_faces, bool)
+    for _, _, _, faces in tubes:
+        rest &= ~faces
+    what = []
+    if rest.any():
+        used, inv = np.unique(cap.faces[rest], return_inverse=True)
+        left = Mesh(cap.vertices[used], inv.reshape(-1, 3), validate=False)
+        area = np.linalg.norm(face_vector_areas(left), axis=1).sum()
+        want = max(n_holes - len(tubes), int(round(2 * area / quad_area)))
+        dec = _decimate_keeping_rim(left.vertices, left.faces, want)
+        if dec is None:
+            return None, "the patches could not be decimated with their rims kept"
+        paired = pair_triangles(dec)
+        # glue: the patches' rim vertices are the kept quads' hole vertices
+        _, k = cKDTree(kept.vertices[hole_v]).query(paired.vertices)
+        rim = paired.is_boundary_vertex
+        new_id = np.full(paired.n_vertices, -1, np.int64)
+        new_id[rim] = hole_v[k[rim]]
+        new_id[~rim] = n_v + np.arange(int((~rim).sum()))
+        pieces_V.append(paired.vertices[~rim])
+        pieces_idx.append(new_id[paired.face_indices])
+        pieces_off.append(n_c + paired.face_offsets[1:])
+        n_v += int((~rim).sum())
+        n_c += int(paired.face_offsets[-1])
+        what.append(f"{paired.n_faces} paired faces")
+    for glob, points, quads, _ in tubes:  # the few tubes
+        k = len(glob)
+        ids = np.where(quads < k, glob[np.minimum(quads, k - 1)], n_v + quads - k)
+        pieces_V.append(points)
+        pieces_idx.append(ids.ravel())
+        pieces_off.append(n_c + 4 * np.arange(1, len(quads) + 1))
+        n_v += len(points)
+        n_c += 4 * len(quads)
+    if tubes:
+        what.append(f"{len(tubes)} quad tube(s) of {sum(len(t[2]) for t in tubes)} quads")
+    pieces_off[0] = np.asarray(pieces_off[0])
+    base = Mesh.from_flat(np.vstack(pieces_V), np.concatenate(pieces_idx),
+                          np.concatenate(pieces_off), validate=False)
+    return base, " and ".join(what)

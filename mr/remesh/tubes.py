@@ -1,0 +1,621 @@
+"""Quad tubes: rings of quads along a distance field, closed by grids of quads.
+
+Two uses, one construction. :func:`tube_fill` meshes a *tube with a tip*: a disk whose rim is
+a hole in a quad mesh and whose distance from the rim grows towards one tip.
+:func:`mr.remesh.hybrid.patch_lost_parts` cuts Instant Meshes' quads away near the thin parts
+they lost (a cow's tail, horns, hoof tips, ears) and fills each hole with the scan's own
+triangles beyond it; pairing those triangles into quads leaves about half of their vertices
+irregular. :func:`closed_tube` meshes a whole closed part from tip to tip, for the parts
+Instant Meshes cannot remesh (too small, or thin and bent: the legs of pyvista's ant).
+
+The level sets of the distance (from the rim, or from a tip) are single closed loops; each
+is resampled at the same even number of points, consecutive rings are joined by bands of
+quads, and an open end is closed by a grid of quads (:func:`grid_cap`). Every ring vertex has
+valence 4; a cap adds 4 irregular vertices (its corners), the fewest a quad disk whose rim
+vertices all get one inward edge can have (``Σ (4 − valence) = 4`` inside a quad disk), so a
+closed tube has 8, the fewest a quad mesh of a sphere can have without valence 2. A part
+whose level sets split into several long loops (a branching part) or whose quads would be
+degenerate or face into the tube is refused, and the caller pairs its triangles instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Quad counts a closed part's tube is tried at, as multiples of the share asked for (the
+#: first that builds is kept).
+SIZE_RETRIES = (1.0, 1.3, 0.8, 1.6)
+
+__all__ = ["distance_from_rim", "iso_loops", "resample_loop", "grid_cap", "tube_fill", "closed_tube"]
+
+
+def distance_from_rim(X, T, rim) -> np.ndarray:
+    """Shortest-path distance along the edges of the triangles ``T`` from the vertices ``rim``.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertex positions.
+    T : (t, 3) int
+        Triangles.
+    rim : (k,) int
+        Source vertices (distance 0).
+
+    Returns
+    -------
+    (n,) float
+        ``inf`` for vertices not connected to ``rim``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[0., 0, 0], [1, 0, 0], [2, 0, 0], [1, 1, 0]])
+    >>> distance_from_rim(X, np.array([[0, 1, 3], [1, 2, 3]]), [0]).tolist()
+    [0.0, 1.0, 2.0, 1.4142135623730951]
+    """
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    X = np.asarray(X, np.float64)
+    T = np.asarray(T, np.int64)
+    E = np.unique(np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    w = np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)
+    # a zero-length edge would be dropped as "no edge" by the sparse graph: give it a floor
+    w = np.maximum(w, 1e-12 * max(float(w.max(initial=0.0)), 1e-300))
+    g = sp.csr_array((w, (E[:, 0], E[:, 1])), shape=(len(X), len(X)))
+    return csgraph.dijkstra(g, directed=False, indices=np.asarray(rim, np.int64), min_only=True)
+
+
+def iso_loops(X, T, f, t: float):
+    """The level set ``f = t`` of a piecewise-linear field on oriented triangles, as loops.
+
+    A vertex with ``f >= t`` counts as above the level, so no crossing falls on a vertex
+    twice. Every loop runs with the side where ``f`` is larger on its left (seen from the
+    triangles' normals): the direction in which a disk's boundary runs when ``f`` grows
+    inwards, so rings of a disk's distance field run the way its rim does.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+    T : (t, 3) int
+        Consistently oriented triangles of a manifold surface.
+    f : (n,) float
+    t : float
+
+    Returns
+    -------
+    list of (m_i, 3) float
+        Closed polylines (the last point joins the first); open level sets (ones reaching the
+        surface's boundary) are not returned.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[0., 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]])
+    >>> T = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]])
+    >>> f = np.array([1.0, 0, 0, 0, 0])          # a peak in the middle
+    >>> [len(l) for l in iso_loops(X, T, f, 0.5)]
+    [4]
+    """
+    X = np.asarray(X, np.float64)
+    T = np.asarray(T, np.int64)
+    f = np.asarray(f, np.float64)
+    above = f >= t
+    u = T  # corner c's edge runs from T[:, c] to T[:, c + 1]
+    w = np.roll(T, -1, axis=1)
+    down = above[u] & ~above[w]
+    up = ~above[u] & above[w]
+    cross = (down.sum(1) == 1) & (up.sum(1) == 1)
+    if not cross.any():
+        return []
+    # crossing points are identified by their (undirected) edge
+    key_of = lambda a, b: np.minimum(a, b) * len(X) + np.maximum(a, b)  # noqa: E731
+    rows = np.flatnonzero(cross)
+    cd, cu = np.argmax(down[rows], 1), np.argmax(up[rows], 1)
+    k_start = key_of(u[rows, cd], w[rows, cd])  # the loop leaves the triangle's "above" part here
+    k_end = key_of(u[rows, cu], w[rows, cu])
+    keys, inv = np.unique(np.concatenate([k_start, k_end]), return_inverse=True)
+    start, end = inv[:rows.size], inv[rows.size:]
+    a, b = keys // len(X), keys % len(X)
+    s = (t - f[a]) / np.where(f[b] != f[a], f[b] - f[a], 1.0)
+    P = X[a] + np.clip(s, 0.0, 1.0)[:, None] * (X[b] - X[a])
+    nxt = np.full(keys.size, -1, np.int64)
+    nxt[start] = end
+    has_prev = np.zeros(keys.size, bool)
+    has_prev[end] = True
+    loops, seen = [], np.zeros(keys.size, bool)
+    for p0 in np.flatnonzero(has_prev & (nxt >= 0)):  # a walk per loop: loops are short
+        if seen[p0]:
+            continue
+        walk, p = [], p0
+        while p >= 0 and not seen[p]:
+            seen[p] = True
+            walk.append(p)
+            p = nxt[p]
+        if p == p0:
+            loops.append(P[walk])
+    return loops
+
+
+def _cumulative(P) -> np.ndarray:
+    """(m + 1,) arc length along the closed polyline ``P`` from its first point, back to it."""
+    seg = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def _closest_fractions(P, Q) -> np.ndarray:
+    """(q,) arc-length fraction along the closed polyline ``P`` (m, 3) of the closest point
+    of every point of ``Q`` (q, 3) (all segments against all points: rings are short)."""
+    A = P
+    B = np.roll(P, -1, axis=0)
+    D = B - A
+    dd = np.maximum(np.einsum("ij,ij->i", D, D), 1e-300)
+    s = np.clip(np.einsum("qmj,mj->qm", Q[:, None] - A[None], D) / dd, 0.0, 1.0)  # (q, m)
+    C = A[None] + s[..., None] * D[None]
+    best = np.argmin(np.sum((C - Q[:, None]) ** 2, axis=2), axis=1)
+    cum = _cumulative(P)
+    seg = cum[1:] - cum[:-1]
+    return (cum[best] + s[np.arange(len(Q)), best] * seg[best]) / max(cum[-1], 1e-300)
+
+
+def resample_loop(P, previous, evenness: float = 0.0, *, min_step: float = 0.25) -> np.ndarray:
+    """``len(previous)`` points of the closed polyline ``P`` following the ring ``previous``.
+
+    Every point of ``previous`` goes to its closest point on ``P``; the steps between them
+    along ``P`` are made positive (at least ``min_step`` of an even step, so consecutive
+    rings do not twist or collapse quads between them) and blended with even steps by
+    ``evenness`` (0: the closest points, 1: even spacing from the first of them). If the
+    closest points do not go round ``P`` once in ``previous``'s direction (the rings are too
+    different: a notch of ``previous``), the points are spaced evenly from the one nearest to
+    ``previous[0]``.
+
+    Parameters
+    ----------
+    P : (m, 3) float
+        Closed polyline (its last point joins the first), m >= 2, running the same way round
+        as ``previous``.
+    previous : (k, 3) float
+        The ring before.
+    evenness : float, default 0
+    min_step : float, default 0.25
+
+    Returns
+    -------
+    (k, 3) float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.array([[0., 0, 0], [2, 0, 0], [2, 2, 0], [0, 2, 0]])
+    >>> resample_loop(P, P + [0, 0, 1]).tolist()
+    [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 2.0, 0.0], [0.0, 2.0, 0.0]]
+    """
+    P = np.asarray(P, np.float64)
+    Q = np.asarray(previous, np.float64)
+    k = len(Q)
+    u = _closest_fractions(P, Q)
+    step = (np.roll(u, -1) - u + 0.5) % 1.0 - 0.5  # signed steps, each within half a loop
+    if abs(step.sum() - 1.0) > 1e-6:
+        step = np.full(k, 1.0 / k)  # (they do not wind once: even spacing)
+    step = np.maximum(step, min_step / k)
+    step = (1.0 - evenness) * step / step.sum() + evenness / k
+    fractions = u[0] + np.concatenate([[0.0], np.cumsum(step)[:-1]])
+    s = _cumulative(P)
+    total = max(s[-1], 1e-300)
+    closed = np.vstack([P, P[:1]])
+    x = (fractions % 1.0) * total
+    i = np.clip(np.searchsorted(s, x, side="right") - 1, 0, len(P) - 1)
+    seg = np.maximum(s[i + 1] - s[i], 1e-300)
+    return closed[i] + ((x - s[i]) / seg)[:, None] * (closed[i + 1] - closed[i])
+
+
+def _quad_shape(Xq, normal=None) -> np.ndarray:
+    """(q,) smallest scaled Jacobian of every quad ``Xq`` (q, 4, 3): the sine of its corner
+    angles, signed by the quad's normal (its vector area, or ``normal`` (3,) / (q, 3)):
+    1 for a rectangle, <= 0 for a twisted or degenerate quad."""
+    N = np.cross(Xq[:, 2] - Xq[:, 0], Xq[:, 3] - Xq[:, 1]) if normal is None else np.broadcast_to(normal, (len(Xq), 3))
+    N = N / np.maximum(np.linalg.norm(N, axis=-1, keepdims=True), 1e-300)
+    e_next = np.roll(Xq, -1, axis=1) - Xq
+    e_prev = np.roll(Xq, 1, axis=1) - Xq
+    c = np.einsum("qij,qj->qi", np.cross(e_next, e_prev), N)
+    lengths = np.linalg.norm(e_next, axis=-1) * np.linalg.norm(e_prev, axis=-1)
+    return (c / np.maximum(lengths, 1e-300)).min(axis=1)
+
+
+def _grid_nodes(ring, start: int, a: int):
+    """The ``(a + 1) x (b + 1)`` grid (b = k/2 − a) spanned by ``ring`` with corners at ring
+    indices ``start``, ``start + a``, ``start + a + b``, ``start + 2a + b``: ring index of every
+    boundary node (−1 inside), and every node's Coons-patch position. The grid's (i, j) order
+    runs round its boundary the way the ring does, so quads ``(i, j), (i+1, j), (i+1, j+1),
+    (i, j+1)`` are oriented like the surface the ring bounds."""
+    k = len(ring)
+    b = k // 2 - a
+    idx = np.full((a + 1, b + 1), -1, np.int64)
+    i, j = np.arange(a + 1), np.arange(b + 1)
+    idx[i, 0] = start + i
+    idx[a, j] = start + a + j
+    idx[i, b] = start + a + b + (a - i)
+    idx[0, j] = (start + 2 * a + b + (b - j))
+    idx[idx >= 0] %= k
+    R = ring
+    bottom, top = R[idx[:, 0]], R[idx[:, b]]          # (a+1, 3), along i
+    left, right = R[idx[0, :]], R[idx[a, :]]          # (b+1, 3), along j
+    U = (i / a)[:, None, None]
+    W = (j / b)[None, :, None]
+    coons = ((1 - W) * bottom[:, None] + W * top[:, None] + (1 - U) * left[None] + U * right[None]
+             - ((1 - U) * (1 - W) * R[idx[0, 0]] + U * (1 - W) * R[idx[a, 0]]
+                + U * W * R[idx[a, b]] + (1 - U) * W * R[idx[0, b]]))
+    return idx, coons
+
+
+def _grid_quads(a: int, b: int) -> np.ndarray:
+    """(a*b, 4) node numbers ``i * (b + 1) + j`` of the quads of an (a + 1) x (b + 1) grid."""
+    i, j = np.meshgrid(np.arange(a), np.arange(b), indexing="ij")
+    n = (i * (b + 1) + j).ravel()
+    return np.stack([n, n + (b + 1), n + (b + 1) + 1, n + 1], 1)
+
+
+def grid_cap(ring, tip=None):
+    """Quads closing the ring ``ring`` (k even): an ``a x b`` grid with ``a + b = k/2``.
+
+    Every ring point but the grid's 4 corners gets one inward edge (valence 4 next to a band
+    of quads), and the grid's inner nodes have valence 4: 4 irregular vertices, the fewest a
+    quad cap can have when every ring point of a tube has one edge below it. Of all corner
+    choices (``k`` starts × ``k/2 − 1`` side lengths) the one whose worst quad is the least
+    skewed (largest smallest scaled Jacobian, against the ring's mean normal) wins.
+
+    Parameters
+    ----------
+    ring : (k,) array of (3,) float
+        Closed loop, k even, k >= 4, running round the surface it closes anticlockwise.
+    tip : (3,) float, optional
+        The tip the cap covers: the inner nodes (Coons-patch interpolation of the ring) are
+        lifted towards it, most in the middle, so the caller's projection finds the tip.
+
+    Returns
+    -------
+    points : (p, 3) float
+        The grid's inner nodes ((a − 1)(b − 1) of them).
+    quads : (a*b, 4) int
+        Indices ``0 .. k-1`` are ring points, ``k ..`` the inner nodes.
+    score : float
+        The worst quad's scaled Jacobian (<= 0: a degenerate cap).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    >>> ring = np.stack([np.cos(t), np.sin(t), 0 * t], 1)
+    >>> points, quads, score = grid_cap(ring)
+    >>> points.shape, quads.shape, round(score, 3)   # a 1 x 3 strip: corners of 135 degrees
+    ((0, 3), (3, 4), 0.707)
+    """
+    R = np.asarray(ring, np.float64)
+    k = len(R)
+    if k < 4 or k % 2:
+        raise ValueError(f"a grid cap needs an even ring of at least 4 points, not {k}")
+    # the ring's mean normal (Newell): the direction the cap faces
+    n = np.cross(R, np.roll(R, -1, axis=0)).sum(axis=0)
+    n = n / max(np.linalg.norm(n), 1e-300)
+    best = None
+    for a in range(1, k // 2):  # a Python loop over the few side lengths; starts vectorized below
+        b = k // 2 - a
+        if a > b:
+            break  # (a, b) and (b, a) are the same grids turned by a corner
+        quads = _grid_quads(a, b)
+        nodes = [_grid_nodes(R, s, a) for s in range(k if a < b else k // 2)]
+        C = np.stack([c.reshape(-1, 3) for _, c in nodes])           # (starts, nodes, 3)
+        score = _quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(nodes), -1).min(axis=1)
+        s = int(np.argmax(score))
+        if best is None or score[s] > best[0] + 1e-9:
+            best = (float(score[s]), a, b, nodes[s][0], nodes[s][1])
+    score, a, b, idx, coons = best
+    inner = idx.ravel() < 0
+    P = coons.reshape(-1, 3)
+    if tip is not None and inner.any():
+        # a bump that is 1 in the middle of the grid and 0 on its boundary
+        U, W = np.meshgrid(np.arange(a + 1) / a, np.arange(b + 1) / b, indexing="ij")
+        bump = (np.sin(np.pi * U) * np.sin(np.pi * W)).ravel()
+        lift = np.asarray(tip, np.float64) - R.mean(axis=0)
+        P = P + bump[:, None] * lift
+    number = np.where(inner, k + np.cumsum(inner) - 1, idx.ravel())
+    return P[inner], number[_grid_quads(a, b)], score
+
+
+def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop: float = 1.0):
+    """Quads filling a disk of triangles as a tube from its rim to its tip, or why not.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertex positions of the disk.
+    T : (t, 3) int
+        Its triangles: a consistently oriented topological disk whose boundary is ``rim``.
+    rim : (k,) int
+        The disk's boundary loop in the direction its triangles run along it (the disk on
+        the loop's left), k even.
+    h : float
+        Wanted edge length across the rings (the neighbouring quads' edge length).
+    min_shape : float, optional
+        Refuse the tube if a quad's smallest scaled Jacobian (against its own vector-area
+        normal) is below this. None (default): no such test, only degenerate quads (an edge
+        shorter than ``1e-3 h``, an area below ``1e-4 h²``) and quads folded against a
+        neighbour (normals more than 120° apart) are refused. The first band joins the hole's
+        rim, a jagged loop of the kept quads that is often far from planar, to a level loop
+        of the scan, and its quads are then non-planar (negative corners against their mean
+        normal) without folding; on pymeshlab's cow a test at 0.1 refused every tube but one,
+        and the fit of the fine levels to the scan irons those quads out.
+    small_loop : float, default 1.0
+        Level loops shorter than this many ``h`` (bumps of the distance field) are ignored;
+        two or more longer ones make the part branching (not a tube).
+
+    Returns
+    -------
+    points : (p, 3) float or None
+        New vertices (ring points on the disk, then the cap's inner nodes, lifted but not
+        projected), None if the disk is not tube-like.
+    quads : (f, 4) int or None
+        Indices ``0 .. k-1`` are ``rim``'s vertices in order, ``k ..`` are ``points``;
+        oriented like ``T``.
+    why : str
+        What was built, or why no tube fits.
+
+    Examples
+    --------
+    A closed cylinder's side and cap, cut open at the bottom: 8 rim points, 3 rings.
+
+    >>> import numpy as np
+    >>> from mr.remesh.tubes import tube_fill
+    >>> t = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    >>> rings = [np.stack([np.cos(t), np.sin(t), np.full(8, z)], 1) for z in (0.0, 1.0, 2.0)]
+    >>> X = np.vstack(rings + [[[0.0, 0.0, 2.5]]])
+    >>> j = np.arange(8); jn = (j + 1) % 8
+    >>> side = [np.stack([r * 8 + j, r * 8 + jn, (r + 1) * 8 + jn], 1) for r in (0, 1)]
+    >>> side += [np.stack([r * 8 + j, (r + 1) * 8 + jn, (r + 1) * 8 + j], 1) for r in (0, 1)]
+    >>> top = np.stack([16 + j, 16 + jn, np.full(8, 24)], 1)
+    >>> points, quads, why = tube_fill(X, np.vstack(side + [top]), j, 1.0)
+    >>> quads.shape[1], why.startswith("tube")
+    (4, True)
+    """
+    X = np.asarray(X, np.float64)
+    T = np.asarray(T, np.int64)
+    rim = np.asarray(rim, np.int64)
+    k = rim.size
+    if k < 4 or k % 2:
+        return None, None, f"a rim of {k} vertices (a tube needs an even number, at least 4)"
+    f = distance_from_rim(X, T, rim)
+    if not np.all(np.isfinite(f)):
+        return None, None, "the patch is not connected to its rim"
+    length = float(f.max())
+    R0 = X[rim]
+    n_rings = int(round(length / h)) if length > 0.25 * h else 0
+    # ring i at i·L/(n + 1/2): even bands of about h, the last half band left for the cap
+    levels = np.arange(1, n_rings + 1) * length / (n_rings + 0.5)
+    rings = [R0]
+    for i, t in enumerate(levels, 1):  # a Python loop over the few rings
+        loops = iso_loops(X, T, f, t)
+        # loops shorter than an edge round small bumps of the distance field (a graph distance
+        # from a jagged rim has some): the ring bands pass over them
+        lengths = np.array([_cumulative(l)[-1] for l in loops])
+        if lengths.size == 0 or np.sum(lengths >= small_loop * h) > 1:
+            big = int(np.sum(lengths >= small_loop * h))
+            return None, None, (f"the distance {t / h:.2f} edge lengths from the rim has {big} level "
+                                f"loops (a branching part, not a tube)")
+        loops = [loops[int(np.argmax(lengths))]]
+        # each ring follows the one before (closest points), spaced more evenly towards the
+        # tip, where the rim's unevenness (a jagged cut) means nothing
+        rings.append(resample_loop(loops[0], rings[-1], evenness=i / (n_rings + 1)))
+    tip = X[int(np.argmax(f))] if n_rings else None
+    cap_pts, cap_quads, _ = grid_cap(rings[-1], tip)
+    if tip is not None and len(cap_pts):
+        # the lifted inner nodes go onto the part of the disk beyond the last ring
+        beyond = (f[T] > levels[-1]).any(axis=1)
+        cap_pts = _closest_on_triangles(X, T[beyond], cap_pts)
+    # numbering: rim 0..k-1, ring r >= 1 at k*r .. k*r + k-1, then the cap's inner nodes
+    j = np.arange(k)
+    bands = [np.stack([r * k + j, r * k + (j + 1) % k, (r + 1) * k + (j + 1) % k, (r + 1) * k + j], 1)
+             for r in range(n_rings)]
+    last = n_rings * k
+    cap = np.where(cap_quads < k, last + cap_quads, (n_rings + 1) * k + cap_quads - k)
+    quads = np.vstack(bands + [cap])
+    points = np.vstack(rings[1:] + [cap_pts]) if (n_rings or len(cap_pts)) else np.zeros((0, 3))
+    Xall = np.vstack([R0, points])
+    Q = Xall[quads]
+    edge = np.linalg.norm(np.roll(Q, -1, axis=1) - Q, axis=2).min()
+    area = 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1).min()
+    if edge < 1e-3 * h or area < 1e-4 * h * h:
+        return None, None, f"a quad of the tube is degenerate (edge {edge / h:.2g} h, area {area / h / h:.2g} h²)"
+    if min_shape is not None:
+        shape = _quad_shape(Q)
+        if shape.min() < min_shape:
+            return None, None, f"a quad of the tube is twisted (scaled Jacobian {shape.min():.2f})"
+    fold = _folds(quads, Xall)
+    if fold:
+        return None, None, f"{fold} quads of the tube fold against a neighbour"
+    return points, quads, f"tube: {n_rings} ring(s) of {k} vertices and a {len(cap)}-quad cap"
+
+
+def _closest_on_triangles(X, T, points) -> np.ndarray:
+    """Closest points of ``points`` on the triangles ``X[T]`` (VTK's locator, as the rest of
+    the package)."""
+    from ..mesh import Mesh
+    from ._project import closest_points
+
+    used, inv = np.unique(T, return_inverse=True)
+    _, P = closest_points(Mesh(X[used], inv.reshape(-1, 3), validate=False), points)
+    return P
+
+
+def _folds(quads, X, angle: float = 120.0) -> int:
+    """Number of edges between two of ``quads`` whose normals differ by more than ``angle``."""
+    Q = X[quads]
+    N = np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1])
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    e = np.stack([quads, np.roll(quads, -1, axis=1)], -1).reshape(-1, 2)
+    face = np.repeat(np.arange(len(quads)), 4)
+    key = np.minimum(e[:, 0], e[:, 1]) * (len(X) + 1) + np.maximum(e[:, 0], e[:, 1])
+    order = np.argsort(key, kind="stable")
+    ks, fs = key[order], face[order]
+    pair = np.flatnonzero(ks[1:] == ks[:-1])
+    return int(np.sum(np.einsum("ij,ij->i", N[fs[pair]], N[fs[pair + 1]]) < np.cos(np.radians(angle))))
+
+
+def _signed_volume(X, T) -> float:
+    """Six times the signed volume enclosed by the triangles ``T`` (positive: facing out)."""
+    return float(np.einsum("ij,ij->i", X[T[:, 0]], np.cross(X[T[:, 1]], X[T[:, 2]])).sum())
+
+
+def _even_ring(P, k: int) -> np.ndarray:
+    """``k`` points evenly spaced by arc length along the closed polyline ``P`` from its first."""
+    s = _cumulative(P)
+    closed = np.vstack([P, P[:1]])
+    x = np.arange(k) * (s[-1] / k)
+    i = np.clip(np.searchsorted(s, x, side="right") - 1, 0, len(P) - 1)
+    seg = np.maximum(s[i + 1] - s[i], 1e-300)
+    return closed[i] + ((x - s[i]) / seg)[:, None] * (closed[i + 1] - closed[i])
+
+
+def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
+    """Quad base of a closed, elongated genus-0 triangle part: a tube of rings from tip to tip,
+    closed by a grid cap at each end.
+
+    The tips are the ends of a longest shortest path (the vertex farthest from any vertex,
+    then the vertex farthest from it); the rings are level loops of the distance from the
+    first tip, each with the same even number ``k`` of points (about the part's largest level
+    loop over the quad size), joined by bands of quads; :func:`grid_cap` closes both ends.
+    Every vertex but the caps' 8 corners has valence 4: ``Σ (4 − valence) = 4χ = 8`` makes 8
+    the fewest irregular vertices a quad mesh of a sphere can have when none has valence 2.
+    :func:`mr.semi_regular` gives it to a closed part Instant Meshes cannot remesh: too small
+    for field-aligned quads, or thin and bent (the legs and antennae of pyvista's ant, which
+    it breaks into pieces).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        One closed, manifold, consistently oriented triangle component of genus 0.
+    faces : float
+        Wanted quads: the quad size is ``sqrt(area / faces)``.
+    small_loop : float, default 1.0
+        Level loops shorter than this many quad sizes are ignored (see :func:`tube_fill`).
+
+    Returns
+    -------
+    base : Mesh or None
+        All quads, closed, oriented like ``mesh``; None when the part branches (a level set
+        with two long loops) or the quads are degenerate or fold.
+    note : str
+        What was made, or why not.
+
+    Examples
+    --------
+    >>> import numpy as np, mr
+    >>> from mr.remesh.tubes import closed_tube
+    >>> rod = mr.catmull_clark(mr.shapes.cube(), 3).triangulate()
+    >>> rod = rod.with_vertices(rod.vertices * [4.0, 1.0, 1.0])   # a 4 x 1 x 1 box, rounded
+    >>> base, note = closed_tube(rod, 24)
+    >>> bool(base.is_closed), int((base.valence != 4).sum()), note.startswith("a tube")
+    (True, 8, True)
+    """
+    from ..mesh import Mesh
+
+    if not (mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 3 and mesh.is_manifold
+            and mesh.is_closed and mesh.n_components == 1 and mesh.euler_characteristic == 2):
+        return None, "not a closed genus-0 triangle component"
+    if not mesh.is_consistently_oriented:
+        return None, "not consistently oriented"
+    X, T = mesh.vertices, mesh.faces
+    area = 0.5 * float(np.linalg.norm(np.cross(X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]), axis=1).sum())
+    used = np.unique(T)
+    first = distance_from_rim(X, T, used[:1])
+    tip_a = int(used[np.argmax(first[used])])
+    f = distance_from_rim(X, T, [tip_a])
+    tip_b = int(used[np.argmax(f[used])])
+    whys = []
+    # a coarse part can put a ring across a sharp turn at one size and not at another: a few
+    # sizes, as Instant Meshes is retried (a loop over at most 4 sizes)
+    for scale in SIZE_RETRIES:
+        base, why = _tube(mesh, f, tip_a, tip_b, np.sqrt(area / max(float(faces) * scale, 1.0)), small_loop)
+        if base is not None:
+            return base, why
+        whys.append(f"x{scale:g}: {why}")
+    return None, "; ".join(whys)
+
+
+def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
+    """:func:`closed_tube` at quad size ``h``, ``f`` the distance from ``tip_a``."""
+    from ..mesh import Mesh
+
+    X, T = mesh.vertices, mesh.faces
+    length = float(f[tip_b])
+    n_rings = max(1, int(round(length / h)))
+    # rings at the middles of n equal spans: the half spans at the ends are the caps'
+    levels = (np.arange(n_rings) + 0.5) * length / n_rings
+    loops = []
+    for t in levels:  # a Python loop over the few rings
+        ls = iso_loops(X, T, f, t)
+        lengths = np.array([_cumulative(l)[-1] for l in ls])
+        if lengths.size == 0 or np.sum(lengths >= small_loop * h) > 1:
+            return None, (f"the distance {t / h:.2f} quad sizes from a tip has "
+                          f"{int(np.sum(lengths >= small_loop * h))} long level loops (a branching part)")
+        loops.append((ls[int(np.argmax(lengths))], float(lengths.max())))
+    k = max(4, 2 * int(round(max(l for _, l in loops) / (2 * h))))
+    rings = [_even_ring(loops[0][0], k)]
+    for i, (loop, _) in enumerate(loops[1:], 1):
+        rings.append(resample_loop(loop, rings[-1], evenness=0.5))
+    # the loops run with the side farther from tip a on their left, like the bands below;
+    # the cap at tip a closes the first ring from its other side: the ring reversed
+    cap_b_pts, cap_b, _ = grid_cap(rings[-1], X[tip_b])
+    rev = rings[0][::-1]
+    cap_a_pts, cap_a, _ = grid_cap(rev, X[tip_a])
+    for pts, tip_side in ((cap_a_pts, f < levels[0]), (cap_b_pts, f > levels[-1])):
+        beyond = tip_side[T].any(axis=1)
+        if len(pts) and beyond.any():
+            pts[...] = _closest_on_triangles(X, T[beyond], pts)
+    j = np.arange(k)
+    bands = [np.stack([r * k + j, r * k + (j + 1) % k, (r + 1) * k + (j + 1) % k, (r + 1) * k + j], 1)
+             for r in range(n_rings - 1)]
+    n_ring_pts = n_rings * k
+    last = (n_rings - 1) * k
+    qb = np.where(cap_b < k, last + cap_b, n_ring_pts + cap_b - k)
+    qa = np.where(cap_a < k, k - 1 - cap_a, n_ring_pts + len(cap_b_pts) + cap_a - k)  # (reversed ring)
+    quads = np.vstack(bands + [qb, qa])
+    P = np.vstack(rings + [cap_b_pts, cap_a_pts])
+    Q = P[quads]
+    edge = np.linalg.norm(np.roll(Q, -1, axis=1) - Q, axis=2).min()
+    qarea = 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1).min()
+    if edge < 1e-3 * h or qarea < 1e-4 * h * h:
+        return None, f"a quad of the tube is degenerate (edge {edge / h:.2g} h, area {qarea / h / h:.2g} h²)"
+    base = Mesh(P, quads, validate=False)
+    if not (base.is_manifold and base.is_closed and base.is_consistently_oriented):
+        return None, "the tube's quads do not close a consistently oriented surface"
+    # oriented like the part: their signed volumes agree
+    if _signed_volume(P, np.vstack([quads[:, :3], quads[:, [0, 2, 3]]])) * _signed_volume(X, T) <= 0:
+        return None, "the tube's quads face the other way from the part's triangles"
+    # every quad faces out of the tube: a band's quad away from the middle of its two rings'
+    # centres, a cap's away from its ring's centre and towards its tip
+    N = np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1])
+    centres = np.array([r.mean(axis=0) for r in rings])
+    axis = np.vstack([0.5 * (centres[:-1] + centres[1:]).repeat(k, axis=0),
+                      np.repeat(centres[-1:], len(qb), axis=0), np.repeat(centres[:1], len(qa), axis=0)])
+    outward = Q.mean(axis=1) - axis
+    # (a cap's middle quads sit on their ring's centre, its side quads face sideways: for the
+    # caps, the direction to the quad and the direction to the tip, each of unit length)
+    unit = lambda v: v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)  # noqa: E731
+    n_bands = k * (n_rings - 1)
+    for sl, tip, c in ((slice(n_bands, n_bands + len(qb)), tip_b, centres[-1]),
+                       (slice(n_bands + len(qb), None), tip_a, centres[0])):
+        outward[sl] = unit(outward[sl]) + unit(X[tip] - c)
+    into = np.einsum("ij,ij->i", N, outward) * np.sign(_signed_volume(X, T)) <= 0
+    if into.any():
+        # and against the part under it: only a quad both tests call flipped is (each alone is
+        # ambiguous: this one across a thin plate, the first on a cap's flat sides)
+        from ._project import closest_points
+
+        cells, _ = closest_points(mesh, Q[into].mean(axis=1))
+        M = np.cross(X[T[cells, 1]] - X[T[cells, 0]], X[T[cells, 2]] - X[T[cells, 0]])
+        into[into] = np.einsum("ij,ij->i", N[into], M) <= 0
+    flipped = int(into.sum())
+    if flipped:
+        return None, f"{flipped} quads of the tube face into it"
+    return Mesh(P, quads), (f"a tube of {n_rings} ring(s) of {k} points between two grid caps "
+                            f"({len(quads)} quads)")
