@@ -58,7 +58,10 @@ def distance_from_rim(X, T, rim) -> np.ndarray:
 
     X = np.asarray(X, np.float64)
     T = np.asarray(T, np.int64)
-    E = np.unique(np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    # the undirected edges, as unique int64 keys (a row-wise unique sorts 10-50x slower)
+    pairs = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    keys = np.unique(pairs[:, 0] * len(X) + pairs[:, 1])
+    E = np.stack([keys // len(X), keys % len(X)], 1)
     w = np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)
     # a zero-length edge would be dropped as "no edge" by the sparse graph: give it a floor
     w = np.maximum(w, 1e-12 * max(float(w.max(initial=0.0)), 1e-300))
@@ -551,8 +554,10 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
     # rings at the middles of n equal spans: the half spans at the ends are the caps'
     levels = (np.arange(n_rings) + 0.5) * length / n_rings
     loops = []
+    fT = f[T]
+    low, high = fT.min(axis=1), fT.max(axis=1)
     for t in levels:  # a Python loop over the few rings
-        ls = iso_loops(X, T, f, t)
+        ls = iso_loops(X, T[(low < t) & (high >= t)], f, t)  # (only triangles the level crosses)
         lengths = np.array([_cumulative(l)[-1] for l in ls])
         if lengths.size == 0 or np.sum(lengths >= small_loop * h) > 1:
             return None, (f"the distance {t / h:.2f} quad sizes from a tip has "
