@@ -12,9 +12,11 @@ connectivity*: an all-quad mesh that is, topologically, Catmull–Clark of some 
   projection, so the coarsest editable level is exactly the artist's mesh;
 - ``"remesh"``: a triangle scan is cleaned (:func:`clean_scan`: duplicates, non-manifold
   repairs, coherent orientation), remeshed into a field-aligned quad base with Instant Meshes
-  (:mod:`mr.remesh.instant`, checked and repaired per component, with the decimate-and-pair
-  path of :mod:`mr.remesh.pairing` as the fallback; ``remesher="hybrid"`` patches the thin
-  parts Instant Meshes loses with paired triangles instead, :mod:`mr.remesh.hybrid`), and
+  (:mod:`mr.remesh.instant`, checked and repaired per component; a closed part it cannot
+  remesh becomes a tube of quad rings, :mod:`mr.remesh.tubes`, anything else falls back to
+  the decimate-and-pair path of :mod:`mr.remesh.pairing`; ``remesher="hybrid"`` patches the
+  thin parts Instant Meshes loses with tubes or paired triangles instead,
+  :mod:`mr.remesh.hybrid`), and
   subdivided one level at a time, each level fitted to the scan before the next step
   (closest points, or the scan along the normals where those are far; vertices pulled onto
   parts of the scan the surface misses; rim vertices on the scan's rim, feature-line
@@ -680,11 +682,14 @@ def semi_regular(
     remesher : {"auto", "instant", "hybrid", "pairing"}
         How a scan becomes a quad base. ``"instant"``: Instant Meshes' field-aligned quads
         (``pynanoinstantmeshes``), per component, repaired and checked
-        (:mod:`mr.remesh.instant`); a component that fails falls back to pairing.
+        (:mod:`mr.remesh.instant`); a closed genus-0 component that fails becomes a tube of
+        quad rings from tip to tip if it does not branch (:func:`mr.remesh.tubes.closed_tube`),
+        any other falls back to pairing.
         ``"hybrid"``: as ``"instant"``, but a component whose quads lose thin parts of it (a
-        tail, horns) keeps the quads elsewhere and gets those parts patched in with paired
-        scan triangles (see ``mr.remesh.instant.instant_base(patch=True)``: fewer irregular
-        vertices than pairing, more folded fine faces and more faces; not the default).
+        tail, horns) keeps the quads elsewhere and gets those parts patched in, as tubes with
+        a tip where they are tube-like and with paired scan triangles elsewhere (see
+        ``mr.remesh.instant.instant_base(patch=True)``: fewer irregular vertices than
+        pairing, more folded fine faces and more faces; not the default).
         ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
         ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``.
     feature_angle : float or None, default 60
@@ -965,7 +970,7 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
     timings["project"] = time.perf_counter() - t3
     timings["total"] = time.perf_counter() - t0
     how = {**FALLBACKS, "instant": "Instant Meshes' field-aligned quads", "pairing": "decimated and paired triangles",
-           "hybrid": "Instant Meshes' field-aligned quads, lost thin parts patched with paired triangles",
+           "hybrid": "Instant Meshes' field-aligned quads, lost thin parts patched with tubes or paired triangles",
            }.get(used.split("+")[0], used)
     fallbacks = used.split("+")[1:]
     if fallbacks:
