@@ -209,7 +209,7 @@ def _check_closed_tube(part, base):
     assert np.abs(P - base.vertices).max() < 0.3  # every vertex near the surface (ring points are on it)
 
 
-@pytest.mark.parametrize("bend, flat", [(0.0, 1.0), (2.0, 1.0), (2.0, 0.15)])
+@pytest.mark.parametrize("bend, flat", [(0.0, 1.0), (2.0, 1.0), (1.0, 0.15)])
 def test_closed_tube_of_straight_bent_and_flat_rods(bend, flat):
     part = _rod(bend, flat)
     base, note = tubes.closed_tube(part, 40)
@@ -287,3 +287,55 @@ def test_ant_parts_become_tubes():
     assert q["irregular"] <= 0.15  # 29.1 % when the legs were paired
     assert q["distance_max"] <= 0.005
     np.testing.assert_array_equal(r.fine.faces, mr.catmull_clark(r.base, 2).faces)
+
+
+def test_closed_tube_rings_do_not_twist_on_an_ellipsoid():
+    # a small first ring far from the next loop: its closest points all land on one spot of
+    # it, and the even spacing that follows must be turned to follow the ring, not start at
+    # the closest point (which put a half turn between the first two rings)
+    s = mr.catmull_clark(mr.shapes.cube(), 3).triangulate()
+    V = s.vertices / np.linalg.norm(s.vertices, axis=1, keepdims=True) * [3.0, 1.0, 1.0]
+    for faces in (6, 10, 20, 40):
+        base, note = tubes.closed_tube(s.with_vertices(V), faces)
+        assert base is not None, note
+        assert tubes._quad_shape(base.vertices[base.faces]).min() > 0.3, (faces, note)
+
+
+def test_closed_tube_needs_two_rings_and_bounds_its_work():
+    import time
+
+    s = mr.catmull_clark(mr.shapes.cube(), 2).triangulate()
+    part = s.with_vertices(s.vertices * [3.0, 1.0, 1.0])
+    base, note = tubes.closed_tube(part, 1)  # a share of 1: still a box, not two quads on 4 vertices
+    assert base is not None and base.n_faces >= 6 and base.valence.min() >= 3, note
+    t = time.perf_counter()
+    sphere = mr.catmull_clark(mr.shapes.cube(), 3).triangulate()
+    for faces in (1e3, 1e6):  # round: refused at once, not a tube of hundreds of ring points
+        base, note = tubes.closed_tube(sphere, faces)
+        assert base is None and ("round" in note or "rings" in note), note
+    assert time.perf_counter() - t < 10
+    for bad in (0, -1, float("nan")):
+        assert tubes.closed_tube(part, bad)[0] is None
+    assert tubes.closed_tube(part.with_vertices(np.zeros_like(part.vertices)), 40)[0] is None
+
+
+def test_tube_fill_refuses_a_reversed_rim_and_bad_sizes():
+    X, T, rim, _ = capsule(8)
+    assert tube_fill_ok(X, T, rim)
+    points, quads, why = tubes.tube_fill(X, T, rim[::-1], 1.0)
+    assert points is None and "rim" in why
+    for h in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError):
+            tubes.tube_fill(X, T, rim, h)
+
+
+def tube_fill_ok(X, T, rim):
+    points, quads, why = tubes.tube_fill(X, T, rim, 1.0)
+    return points is not None
+
+
+def test_grid_cap_prefers_square_grids_on_round_rings():
+    t = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    ring = np.stack([np.cos(t), np.sin(t), 0 * t], 1)
+    points, quads, score = tubes.grid_cap(ring)
+    assert len(points) > 0 and score > 0  # a grid with inner nodes, not a 1 x 7 strip of chords

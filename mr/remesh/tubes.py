@@ -26,6 +26,25 @@ import numpy as np
 #: first that builds is kept).
 SIZE_RETRIES = (1.0, 1.3, 0.8, 1.6)
 
+#: Most points a closed tube's rings may have: a part whose largest level loop is more quad
+#: sizes round than this is round, not thin, and a tube of it would put as many points on
+#: the tiny rings next to its tips (slivers, about twice the quads asked for).
+MAX_CLOSED_RING = 16
+
+#: Most points a ring of :func:`tube_fill` may have (the rim's): :func:`grid_cap` compares
+#: every corner choice, O(k⁴) work.
+MAX_RING = 64
+
+#: Most rings a tube may have (the work grows with them; a tube of more rings is a part far
+#: longer than wide at a tiny quad size, better left to the fallback).
+MAX_RINGS = 512
+
+#: Smallest scaled Jacobian (sine of the worst corner angle, against the quad's own normal) a
+#: closed tube's quads may have. Quads of rings round a thin bent plate are not planar and
+#: reach -0.1 at the bends of pyvista's ant's legs, which fit well; a corner folded back by
+#: more than about 15° (-0.25) is a twist or a quad folded over itself.
+MIN_CLOSED_SHAPE = -0.25
+
 __all__ = ["distance_from_rim", "iso_loops", "resample_loop", "grid_cap", "tube_fill", "closed_tube"]
 
 
@@ -169,8 +188,9 @@ def resample_loop(P, previous, evenness: float = 0.0, *, min_step: float = 0.25)
     rings do not twist or collapse quads between them) and blended with even steps by
     ``evenness`` (0: the closest points, 1: even spacing from the first of them). If the
     closest points do not go round ``P`` once in ``previous``'s direction (the rings are too
-    different: a notch of ``previous``), the points are spaced evenly from the one nearest to
-    ``previous[0]``.
+    different: a notch of ``previous``, or a small ring far from a larger loop, whose closest
+    points all land on one spot), the points are spaced evenly, turned to follow
+    ``previous`` about the rings' centres (:func:`_aligned_ring`).
 
     Parameters
     ----------
@@ -198,8 +218,8 @@ def resample_loop(P, previous, evenness: float = 0.0, *, min_step: float = 0.25)
     k = len(Q)
     u = _closest_fractions(P, Q)
     step = (np.roll(u, -1) - u + 0.5) % 1.0 - 0.5  # signed steps, each within half a loop
-    if abs(step.sum() - 1.0) > 1e-6:
-        step = np.full(k, 1.0 / k)  # (they do not wind once: even spacing)
+    if abs(step.sum() - 1.0) > 1e-6:  # (they do not wind once: even spacing, turned to follow)
+        return _aligned_ring(P, Q, k)
     step = np.maximum(step, min_step / k)
     step = (1.0 - evenness) * step / step.sum() + evenness / k
     fractions = u[0] + np.concatenate([[0.0], np.cumsum(step)[:-1]])
@@ -265,7 +285,8 @@ def grid_cap(ring, tip=None):
     of quads), and the grid's inner nodes have valence 4: 4 irregular vertices, the fewest a
     quad cap can have when every ring point of a tube has one edge below it. Of all corner
     choices (``k`` starts × ``k/2 − 1`` side lengths) the one whose worst quad is the least
-    skewed (largest smallest scaled Jacobian, against the ring's mean normal) wins.
+    skewed wins: the largest smallest scaled Jacobian against the ring's mean normal (to 0.01),
+    then the largest mean.
 
     Parameters
     ----------
@@ -308,11 +329,15 @@ def grid_cap(ring, tip=None):
         quads = _grid_quads(a, b)
         nodes = [_grid_nodes(R, s, a) for s in range(k if a < b else k // 2)]
         C = np.stack([c.reshape(-1, 3) for _, c in nodes])           # (starts, nodes, 3)
-        score = _quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(nodes), -1).min(axis=1)
-        s = int(np.argmax(score))
-        if best is None or score[s] > best[0] + 1e-9:
-            best = (float(score[s]), a, b, nodes[s][0], nodes[s][1])
-    score, a, b, idx, coons = best
+        shapes = _quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(nodes), -1)
+        # the worst quad first; among grids within 0.01 of the best worst quad, the better
+        # average (on a round ring every grid's worst quad is a corner one of about the same
+        # angle, and the worst alone would pick a 1 x (k/2 - 1) strip of long chords)
+        rank = np.round(shapes.min(axis=1), 2) + 1e-3 * shapes.mean(axis=1)
+        s = int(np.argmax(rank))
+        if best is None or rank[s] > best[0] + 1e-12:
+            best = (float(rank[s]), float(shapes[s].min()), a, b, nodes[s][0], nodes[s][1])
+    _, score, a, b, idx, coons = best
     inner = idx.ravel() < 0
     P = coons.reshape(-1, 3)
     if tip is not None and inner.any():
@@ -384,14 +409,28 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
     T = np.asarray(T, np.int64)
     rim = np.asarray(rim, np.int64)
     k = rim.size
+    if not (np.isfinite(h) and h > 0):
+        raise ValueError(f"tube_fill needs a positive edge length h, got {h!r}")
+    if not np.isfinite(X).all():
+        return None, None, "non-finite vertex coordinates"
     if k < 4 or k % 2:
         return None, None, f"a rim of {k} vertices (a tube needs an even number, at least 4)"
+    if k > MAX_RING:
+        return None, None, f"a rim of {k} vertices (more than {MAX_RING}: a hole too large for one tube)"
+    # the disk on the rim's left: each rim edge runs the way one of the triangles runs it
+    n = len(X)
+    directed = np.unique(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2) @ np.array([n, 1]))
+    rim_edges = rim * n + np.roll(rim, -1)
+    if not np.isin(rim_edges, directed).all():
+        return None, None, "the rim does not run the way the triangles run along it"
     f = distance_from_rim(X, T, rim)
     if not np.all(np.isfinite(f)):
         return None, None, "the patch is not connected to its rim"
     length = float(f.max())
     R0 = X[rim]
-    n_rings = int(round(length / h)) if length > 0.25 * h else 0
+    n_rings = int(min(round(length / h), MAX_RINGS + 1)) if length > 0.25 * h else 0
+    if n_rings > MAX_RINGS:
+        return None, None, f"more than {MAX_RINGS} rings (length {length / h:.3g} edge lengths)"
     # ring i at i·L/(n + 1/2): even bands of about h, the last half band left for the cap
     levels = np.arange(1, n_rings + 1) * length / (n_rings + 0.5)
     rings = [R0]
@@ -463,6 +502,22 @@ def _folds(quads, X, angle: float = 120.0) -> int:
     return int(np.sum(np.einsum("ij,ij->i", N[fs[pair]], N[fs[pair + 1]]) < np.cos(np.radians(angle))))
 
 
+def _aligned_ring(P, previous, k: int, oversample: int = 8) -> np.ndarray:
+    """``k`` points evenly spaced along the closed polyline ``P``, turned to follow the ring
+    ``previous``: of ``oversample * k`` starts, the one whose points point from their ring's
+    centre most nearly as ``previous``'s points do from its (so rings that shrink towards a
+    tip, or lie far from the one before, join without a twist, which closest points do not
+    guarantee)."""
+    m = oversample * k
+    E = _even_ring(P, m)
+    idx = (np.arange(m)[:, None] + oversample * np.arange(k)[None, :]) % m  # (starts, k)
+    unit = lambda v: v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)  # noqa: E731
+    D = unit(E - E.mean(axis=0))[idx]  # (starts, k, 3)
+    Dp = unit(previous - previous.mean(axis=0))
+    best = int(np.argmax(np.einsum("skc,kc->s", D, Dp)))
+    return E[idx[best]]
+
+
 def _signed_volume(X, T) -> float:
     """Six times the signed volume enclosed by the triangles ``T`` (positive: facing out)."""
     return float(np.einsum("ij,ij->i", X[T[:, 0]], np.cross(X[T[:, 1]], X[T[:, 2]])).sum())
@@ -527,7 +582,12 @@ def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
     if not mesh.is_consistently_oriented:
         return None, "not consistently oriented"
     X, T = mesh.vertices, mesh.faces
-    area = 0.5 * float(np.linalg.norm(np.cross(X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]), axis=1).sum())
+    if not np.isfinite(X).all():
+        return None, "non-finite vertex coordinates"
+    with np.errstate(over="ignore", invalid="ignore"):
+        area = 0.5 * float(np.linalg.norm(np.cross(X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]), axis=1).sum())
+    if not (np.isfinite(area) and area > 0 and np.isfinite(faces) and faces > 0):
+        return None, f"no tube of {faces:g} quads over a part of area {area:g}"
     used = np.unique(T)
     first = distance_from_rim(X, T, used[:1])
     tip_a = int(used[np.argmax(first[used])])
@@ -550,7 +610,11 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
 
     X, T = mesh.vertices, mesh.faces
     length = float(f[tip_b])
-    n_rings = max(1, int(round(length / h)))
+    # at least two rings: one ring of 4 points would give two caps on the same 4 vertices
+    # (valence 2 everywhere), two give the 6 faces of a box
+    n_rings = max(2, int(min(round(length / h), MAX_RINGS + 1)))
+    if n_rings > MAX_RINGS:
+        return None, f"more than {MAX_RINGS} rings (length {length / h:.3g} quad sizes)"
     # rings at the middles of n equal spans: the half spans at the ends are the caps'
     levels = (np.arange(n_rings) + 0.5) * length / n_rings
     loops = []
@@ -563,15 +627,18 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
             return None, (f"the distance {t / h:.2f} quad sizes from a tip has "
                           f"{int(np.sum(lengths >= small_loop * h))} long level loops (a branching part)")
         loops.append((ls[int(np.argmax(lengths))], float(lengths.max())))
-    k = max(4, 2 * int(round(max(l for _, l in loops) / (2 * h))))
+    round_ = max(l for _, l in loops) / h
+    k = max(4, 2 * int(round(round_ / 2)))
+    if k > MAX_CLOSED_RING:
+        return None, (f"a round part, not a thin one (its largest level loop is {round_:.1f} quad sizes "
+                      f"round: more than {MAX_CLOSED_RING} ring points)")
     rings = [_even_ring(loops[0][0], k)]
-    for i, (loop, _) in enumerate(loops[1:], 1):
+    for loop, _ in loops[1:]:
         rings.append(resample_loop(loop, rings[-1], evenness=0.5))
     # the loops run with the side farther from tip a on their left, like the bands below;
     # the cap at tip a closes the first ring from its other side: the ring reversed
     cap_b_pts, cap_b, _ = grid_cap(rings[-1], X[tip_b])
-    rev = rings[0][::-1]
-    cap_a_pts, cap_a, _ = grid_cap(rev, X[tip_a])
+    cap_a_pts, cap_a, _ = grid_cap(rings[0][::-1], X[tip_a])
     for pts, tip_side in ((cap_a_pts, f < levels[0]), (cap_b_pts, f > levels[-1])):
         beyond = tip_side[T].any(axis=1)
         if len(pts) and beyond.any():
@@ -590,6 +657,9 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
     qarea = 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1).min()
     if edge < 1e-3 * h or qarea < 1e-4 * h * h:
         return None, f"a quad of the tube is degenerate (edge {edge / h:.2g} h, area {qarea / h / h:.2g} h²)"
+    shape = float(_quad_shape(Q).min())
+    if shape < MIN_CLOSED_SHAPE:  # (a twist between rings, a sliver at a tip, a cap folded over)
+        return None, f"a quad of the tube is twisted or a sliver (scaled Jacobian {shape:.2f})"
     base = Mesh(P, quads, validate=False)
     if not (base.is_manifold and base.is_closed and base.is_consistently_oriented):
         return None, "the tube's quads do not close a consistently oriented surface"
