@@ -9,6 +9,7 @@ the details, see ``docs/design.md`` §5).
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from typing import NamedTuple
 
 import numpy as np
@@ -16,6 +17,7 @@ import scipy.sparse as sp
 
 from ._core.parallel import for_blocks, product
 from ._core.rows import put_rows, take_rows
+from ._core.scratch import Scratch
 from ._core.sparse import (CsrRows, LastCall, RowSet, group_rows, row_product, row_range_product, row_slices,
                            segment_positions, slice_indices)
 from ._core.validation import as_ids, as_points, check_mesh
@@ -49,10 +51,11 @@ def cross_rows(u: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> n
     return out
 
 
-def _quad_areas(X, q0, q1, q2, q3):
+def _quad_areas(X, q0, q1, q2, q3, out=None):
     """Diagonal cross products ``(x2 − x0) × (x3 − x1)`` of quads with corners ``q0..q3``,
-    block by block (the differences of a block stay in the caches)."""
-    out = np.empty((len(q0), 3))
+    block by block (the differences of a block stay in the caches), into ``out`` if given."""
+    if out is None:
+        out = np.empty((len(q0), 3))
 
     def block(sl):
         u = take_rows(X, q2[sl])
@@ -143,14 +146,28 @@ def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
     return unit_normals(_normal_sums(mesh, X), bbox_diagonal(X))
 
 
-def _normal_sums(mesh: Mesh, X, by_rows: bool = False):
+def _is_quads(mesh: Mesh) -> bool:
+    return bool(mesh.n_faces) and mesh.is_uniform and int(mesh.face_sizes[0]) == 4
+
+
+def _normal_sums(mesh: Mesh, X):
     """(n, 3) area-weighted normal sums (zero for isolated vertices): for an all-quad mesh
     through its cached :class:`VertexNormals` (faces in first-corner order, corners as
-    contiguous arrays: what the editor's levels compute, the same bits), then as
-    :class:`RowSums` if ``by_rows`` (for a frames pass)."""
-    if mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 4:
-        return mesh.derived("vertex normals", VertexNormals).evaluate(X, by_rows=by_rows)
+    contiguous arrays: what the editor's levels compute, the same bits)."""
+    if _is_quads(mesh):
+        return mesh.derived("vertex normals", VertexNormals).evaluate(X)
     return product(mesh.vertex_face_incidence, face_vector_areas(mesh, X))
+
+
+@contextmanager
+def _row_sums(mesh: Mesh, X):
+    """:func:`_normal_sums` for one frames pass in the ``with`` block: an all-quad mesh's as
+    :meth:`VertexNormals.row_sums` (its areas in a kept buffer, the same bits)."""
+    if _is_quads(mesh):
+        with mesh.derived("vertex normals", VertexNormals).row_sums(X) as sums:
+            yield sums
+    else:
+        yield _normal_sums(mesh, X)
 
 
 class NormalsPlan(NamedTuple):
@@ -172,8 +189,8 @@ class RowSums:
     --------
     >>> import mr
     >>> m = mr.shapes.grid(2, 2)
-    >>> S = VertexNormals(m).evaluate(m.vertices, by_rows=True)
-    >>> len(S), S[0:2].tolist()
+    >>> with VertexNormals(m).row_sums(m.vertices) as S:
+    ...     len(S), S[0:2].tolist()
     (9, [[0.0, 0.0, 0.5], [0.0, 0.0, 1.0]])
     """
 
@@ -241,11 +258,13 @@ class VertexNormals:
         self._rows = RowSet(self.n)
         self._plan = LastCall()
         self.areas = np.zeros((mesh.n_faces, 3))
+        self._scratch = Scratch()  # the face areas of row_sums' passes
 
-    def _areas(self, X, faces):
-        """:func:`face_vector_areas` of ``faces`` (None: all) for positions ``X``."""
+    def _areas(self, X, faces, out=None):
+        """:func:`face_vector_areas` of ``faces`` (None: all) for positions ``X`` (into ``out``,
+        (k, 3) float64, if given)."""
         if self.quads:
-            return _quad_areas(X, *(self.corners if faces is None else (c.take(faces) for c in self.corners)))
+            return _quad_areas(X, *(self.corners if faces is None else (c.take(faces) for c in self.corners)), out=out)
         if faces is None:
             idx, off = self.face_indices, self.face_offsets
         else:
@@ -253,11 +272,15 @@ class VertexNormals:
             off = np.zeros(faces.size + 1, np.int64)
             np.cumsum(self.face_sizes[faces], out=off[1:])
         sub = Mesh.from_flat(np.zeros((self.n, 3)), idx.astype(np.int64), off, validate=False)
-        return face_vector_areas(sub, X)
+        areas = face_vector_areas(sub, X)
+        if out is None:
+            return areas
+        out[...] = areas
+        return out
 
-    def evaluate(self, X, *, by_rows: bool = False):
-        """(n, 3) normal sums for positions ``X``, leaving the stored state alone; with
-        ``by_rows``, as :class:`RowSums` for a frames pass.
+    def evaluate(self, X):
+        """(n, 3) normal sums for positions ``X``, leaving the stored state alone (for a frames
+        pass: :meth:`row_sums`).
 
         Examples
         --------
@@ -266,8 +289,26 @@ class VertexNormals:
         >>> VertexNormals(m).evaluate(m.vertices)[:2].tolist()  # corner: one quad, edge: two
         [[0.0, 0.0, 0.5], [0.0, 0.0, 1.0]]
         """
-        areas = self._areas(X, None)
-        return RowSums(self.vertex_faces, areas) if by_rows else product(self.vertex_faces, areas)
+        return product(self.vertex_faces, self._areas(X, None))
+
+    @contextmanager
+    def row_sums(self, X):
+        """The normal sums of every vertex for positions ``X`` as :class:`RowSums`, for one
+        frames pass in the ``with`` block: the face areas are written into a buffer this
+        object keeps between calls (:class:`mr._core.scratch.Scratch`), not into fresh
+        memory. The stored state is left alone, as by :meth:`evaluate`.
+
+        Examples
+        --------
+        >>> import mr
+        >>> m = mr.shapes.grid(2, 2)
+        >>> N = VertexNormals(m)
+        >>> with N.row_sums(m.vertices) as sums:
+        ...     sums[4:5].tolist()
+        [[0.0, 0.0, 2.0]]
+        """
+        with self._scratch.lend(self.areas.shape) as areas:
+            yield RowSums(self.vertex_faces, self._areas(X, None, out=areas))
 
     def full(self, X, *, by_rows: bool = False):
         """(n, 3) normal sums of every vertex for positions ``X`` (n, 3); stores the face areas.
@@ -659,8 +700,8 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
     >>> np.allclose(F[0] @ F[0].T, np.eye(3))
     True
     """
-    X, sums, scale = _frame_inputs(mesh, vertices, scale)
-    return np.stack(tangent_frames(X, sums, mesh.first_neighbour, scale), axis=1)
+    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
+        return np.stack(tangent_frames(X, sums, mesh.first_neighbour, scale), axis=1)
 
 
 #: Largest bounding-box diagonal whose detail frames are computed (:func:`detail_frames` and
@@ -670,9 +711,11 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
 MAX_FRAME_EXTENT = 1e60
 
 
+@contextmanager
 def _frame_inputs(mesh, vertices, scale):
-    """Positions, normal sums and scale of :func:`detail_frames` (scale: the positions'
-    bounding-box diagonal by default, then checked against :data:`MAX_FRAME_EXTENT`)."""
+    """Positions, normal sums (:func:`_row_sums`) and scale of :func:`detail_frames` for the
+    ``with`` block (scale: the positions' bounding-box diagonal by default, then checked
+    against :data:`MAX_FRAME_EXTENT`)."""
     X = _positions(mesh, vertices)
     if scale is None:
         scale = bbox_diagonal(X)
@@ -680,7 +723,8 @@ def _frame_inputs(mesh, vertices, scale):
             raise MeshError(f"the positions span {scale:g} (bounding-box diagonal), beyond {MAX_FRAME_EXTENT:g}, the "
                             f"largest whose detail frames can be computed (their normals square areas, whose squares "
                             f"overflow): scale the mesh down, or use global details (details='global')")
-    return X, _normal_sums(mesh, X, by_rows=True), scale
+    with _row_sums(mesh, X) as sums:
+        yield X, sums, scale
 
 
 def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None) -> np.ndarray:
@@ -695,8 +739,8 @@ def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = No
     >>> bool(np.allclose(local_coordinates(m, v, m.vertices), to_local(v, detail_frames(m))))
     True
     """
-    X, sums, scale = _frame_inputs(mesh, vertices, scale)
-    return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors)
+    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
+        return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors)
 
 
 def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None,
@@ -715,8 +759,8 @@ def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None,
     >>> bool(np.allclose(global_vectors(m, local_coordinates(m, v, m.vertices), m.vertices), v))
     True
     """
-    X, sums, scale = _frame_inputs(mesh, vertices, scale)
-    return frame_vectors(X, sums, mesh.first_neighbour, scale, local, add_positions=add_positions)
+    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
+        return frame_vectors(X, sums, mesh.first_neighbour, scale, local, add_positions=add_positions)
 
 
 def to_local(vectors, frames) -> np.ndarray:

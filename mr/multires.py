@@ -12,10 +12,11 @@ frame details following the edit.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._core.scratch import Scratch
 from ._core.validation import check_choice, check_int, real_array
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError, TopologyError
 from .mesh import Mesh
@@ -60,6 +61,9 @@ class Multires:
     unsubdivisions: list
     fine: Mesh
     method: str
+    # per level, the buffer P̃_j C_j is written into by reconstruct (memory the pyramid keeps:
+    # only the result is fresh memory, see mr._core.scratch)
+    _bases: list = field(default_factory=list, init=False, repr=False)
 
     @property
     def levels(self) -> int:
@@ -112,8 +116,11 @@ class Multires:
         n_up = self.levels if upto is None else check_int(upto, "upto", 0, self.levels)
         if n_up == 0:
             return self.coarse.with_vertices(C)
-        for us, det in zip(self.unsubdivisions[:n_up], self.details[:n_up]):
-            C = det.add_to(us.fine, us.apply(C))
+        while len(self._bases) < self.levels:
+            self._bases.append(Scratch())
+        for us, det, scratch in zip(self.unsubdivisions[:n_up], self.details[:n_up], self._bases):
+            with scratch.lend((us.n_fine, 3)) as base:
+                C = det.add_to(us.fine, us.apply(C, out=base))
         return us.fine.with_vertices(C, copy=False)  # (C is a fresh array: no copy)
 
 

@@ -103,16 +103,19 @@ def test_row_sums_of_a_frames_pass_are_the_bits_of_the_whole_product(big):
     mesh, X = big
     N = VertexNormals(mesh)
     sums = N.evaluate(X)
-    by_rows = N.evaluate(X, by_rows=True)
-    assert isinstance(by_rows, RowSums) and len(by_rows) == len(sums)
-    sl = slice(7, BLOCK_ROWS + 13)
-    assert np.array_equal(by_rows[sl], sums[sl]) and np.array_equal(by_rows[-3:], sums[-3:])
     nb, scale = mesh.first_neighbour, mesh.bbox_diagonal
     local = np.random.default_rng(8).normal(size=X.shape)
-    for f in (lambda S: frame_vectors(X, S, nb, scale, local, add_positions=True),
+    passes = (lambda S: frame_vectors(X, S, nb, scale, local, add_positions=True),
               lambda S: frame_coordinates(X, S, nb, scale, X + local, of_points=True),
-              lambda S: np.stack(tangent_frames(X, S, nb, scale))):
-        assert np.array_equal(f(by_rows), f(sums))
+              lambda S: np.stack(tangent_frames(X, S, nb, scale)))
+    for _ in range(2):  # the second pass writes its areas into the buffer the first one made
+        with N.row_sums(X) as by_rows:
+            assert isinstance(by_rows, RowSums) and len(by_rows) == len(sums)
+            sl = slice(7, BLOCK_ROWS + 13)
+            assert np.array_equal(by_rows[sl], sums[sl]) and np.array_equal(by_rows[-3:], sums[-3:])
+            for f in passes:
+                assert np.array_equal(f(by_rows), f(sums))
+    assert np.array_equal(N.full(X), sums)  # the stored state is its own
     assert np.array_equal(N.full(X, by_rows=True)[0:5], sums[:5]) and np.array_equal(N.areas, N._areas(X, None))
     with pytest.raises(ValueError, match="consecutive row ranges"):
         by_rows[::2]

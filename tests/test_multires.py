@@ -170,3 +170,37 @@ def test_more_levels_take_the_labelling_whose_coarse_mesh_is_all_quads():
     assert mres.levels == 2 and mres.coarse.n_faces == r.base.n_faces
     assert np.all(mres.coarse.face_sizes == 4)
     assert np.abs(mres.reconstruct().vertices - r.fine.vertices).max() < 1e-12 * r.fine.bbox_diagonal
+
+
+def test_reconstruct_writes_its_levels_into_kept_buffers_and_stays_exact():
+    # P̃_j C_j goes into a buffer the pyramid keeps (fresh memory costs more than the pass on
+    # some machines): calls must not see each other's values, from one thread or several
+    import pickle
+    from concurrent.futures import ThreadPoolExecutor
+
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 3)
+    fine = fine.with_vertices(fine.vertices + 0.01 * np.random.default_rng(3).normal(size=fine.vertices.shape))
+    mres = mr.decompose(fine, 3)
+    first = mres.reconstruct().vertices
+    again = mres.reconstruct().vertices
+    assert first is not again and np.array_equal(first, again)
+    assert np.abs(first - fine.vertices).max() <= 1e-12 * fine.bbox_diagonal
+    edited = mres.coarse.vertices + 0.1
+    want = mres.reconstruct(edited).vertices
+    with ThreadPoolExecutor(4) as pool:
+        outs = list(pool.map(lambda c: mres.reconstruct(c).vertices, [edited, mres.coarse.vertices] * 4))
+    for i, out in enumerate(outs):
+        assert np.array_equal(out, want if i % 2 == 0 else first)
+    copy = pickle.loads(pickle.dumps(mres))
+    assert np.array_equal(copy.reconstruct().vertices, first)
+
+
+def test_unsubdivision_apply_into_out():
+    us = mr.unsubdivide(mr.catmull_clark(mr.shapes.cube(), 1))
+    C = np.random.default_rng(0).normal(size=(us.n_coarse, 3))
+    out = np.empty((us.n_fine, 3))
+    assert us.apply(C, out=out) is out and np.array_equal(out, us.apply(C))
+    with pytest.raises(ValueError):
+        us.apply(C, out=np.empty((us.n_fine, 2)))
+    with pytest.raises(mr.ParameterError):
+        us.apply(C[:, 0], out=out)

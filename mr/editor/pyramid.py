@@ -27,6 +27,7 @@ import scipy.sparse as sp
 
 from .._core.parallel import product
 from .._core.rows import put_rows, take_rows
+from .._core.scratch import Scratch
 from .._core.sparse import CsrRows, LastCall, RowSet, SparseRows, segment_positions, slice_indices
 from ..geometry import NormalsPlan, VertexNormals, frame_coordinates, frame_vectors
 
@@ -186,6 +187,7 @@ class Level:
         self.base = np.zeros((self.n, 3))
         self.positions = np.zeros((self.n, 3))
         self._plan = LastCall()  # a drag repeats the same rows: their sets and slices are kept
+        self._scratch = Scratch()  # evaluate's B_j (memory the level keeps, mr._core.scratch)
 
     # ------------------------------------------------------------------ frames
     def _positions_at(self, B, rows, sums):
@@ -207,8 +209,12 @@ class Level:
         >>> bool(np.array_equal(lvl.evaluate(X), lvl.positions))
         True
         """
-        B = product(self.P.M, X)
-        return self._positions_at(B, None, self.normals.evaluate(B, by_rows=True) if self.local else None)
+        with self._scratch.lend((self.n, 3)) as B:
+            product(self.P.M, X, out=B)
+            if not self.local:
+                return self._positions_at(B, None, None)
+            with self.normals.row_sums(B) as sums:  # (the face areas, too, in memory kept)
+                return self._positions_at(B, None, sums)
 
     def fit(self, X, target) -> None:
         """Set every detail so that the level reproduces ``target`` over ``X_j``: the build.

@@ -258,7 +258,7 @@ class Unsubdivision:
         return QuadRules(self.coarse, self.boundary, self._corners, self.vertex_of, self.face_point,
                          self._tables, self.n_fine)
 
-    def apply(self, coarse_vertices) -> np.ndarray:
+    def apply(self, coarse_vertices, out: np.ndarray | None = None) -> np.ndarray:
         """Fine positions ``P̃ C`` in the fine mesh's vertex order (docs/design.md §6).
 
         Evaluated quad-locally (CSR products over the fine quads, the rules of
@@ -268,10 +268,13 @@ class Unsubdivision:
         Parameters
         ----------
         coarse_vertices : (n_coarse,) or (n_coarse, d) array_like of float
+        out : (n_fine, d) float64 array, optional
+            Where to write the result (C-contiguous; a caller's work buffer, for 2-D input).
 
         Returns
         -------
         (n_fine,) or (n_fine, d) float64
+            ``out`` if given.
 
         Examples
         --------
@@ -282,10 +285,16 @@ class Unsubdivision:
         """
         C, squeeze = as_points(coarse_vertices, self.n_coarse, "coarse vertices", row="coarse vertex",
                                error=ParameterError)
+        if out is not None and squeeze:
+            raise ParameterError("out is for (n_coarse, d) coarse vertices")
         if self.coarse.has_creases:  # OpenSubdiv's creased masks: the CC operator, permuted
-            out = self.subdivision.apply(C)[self.fine_to_cc]
+            F = self.subdivision.apply(C)[self.fine_to_cc]
+            if out is None:
+                out = F
+            else:
+                out[...] = F
         else:
-            out = self.rules.subdivide(C)
+            out = self.rules.subdivide(C, out=out)
         return out[:, 0] if squeeze else out
 
     def subdivide(self, coarse_vertices) -> Mesh:

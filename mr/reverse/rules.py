@@ -530,8 +530,9 @@ class QuadRules:
             P = P[order]
         return _canonical(P)
 
-    def subdivide(self, C: np.ndarray) -> np.ndarray:
-        """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`).
+    def subdivide(self, C: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """(n_fine, d) ``P̃ C`` (face, edge and vertex rules of :mod:`mr.subdivision`), into
+        ``out`` (a C-contiguous (n_fine, d) float64 array) if given.
 
         Examples
         --------
@@ -545,7 +546,10 @@ class QuadRules:
         """
         face_mean, edge_v, edge_f, ring_v, ring_f, (ws, wr, wf, wc) = self._subdivide_ops
         d = C.shape[1]
-        out = np.empty((self.n_fine, d))
+        if out is None:
+            out = np.empty((self.n_fine, d))
+        elif out.shape != (self.n_fine, d) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a C-contiguous ({self.n_fine}, {d}) float64 array")
         # each block of points is computed in its rows of out where they are consecutive (a
         # mesh mr's CatmullClark wrote: V, E, F in order), else scattered there
         blocks = self._fine_blocks
