@@ -847,8 +847,8 @@ def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
         base = base.with_sharpness(edge_sharpness=es, vertex_sharpness=np.array(base.vertex_sharpness))
     fine = catmull_clark(base, levels, boundary)
     sizes = np.bincount(base.face_sizes)
-    mix = ", ".join(f"{c} {'triangles' if k == 3 else 'quads' if k == 4 else f'{k}-gons'}"
-                    for k, c in enumerate(sizes) if c)
+    names = {3: "triangle", 4: "quad"}
+    mix = ", ".join(f"{c} {names.get(k, f'{k}-gon')}{'s' if c != 1 else ''}" for k, c in enumerate(sizes) if c)
     report = (f"subdivided: the input ({base.n_vertices} vertices; {mix}) is the base, "
               f"{levels} Catmull–Clark level(s) -> {fine.n_faces} quads (no projection)")
     if feats.size:
