@@ -194,15 +194,19 @@ class RowSums:
     (9, [[0.0, 0.0, 0.5], [0.0, 0.0, 1.0]])
     """
 
-    __slots__ = ("incidence", "areas")
+    __slots__ = ("incidence", "areas", "valid")
 
     def __init__(self, incidence, areas):
         self.incidence, self.areas = incidence, areas
+        self.valid = True  # (False once the buffer it reads is lent again: VertexNormals.row_sums)
 
     def __len__(self) -> int:
         return self.incidence.shape[0]
 
     def __getitem__(self, rows: slice) -> np.ndarray:
+        if not self.valid:
+            raise ValueError("these RowSums were read after their with block (VertexNormals.row_sums): "
+                             "their areas have been reused; use VertexNormals.evaluate for sums to keep")
         a, b, step = rows.indices(len(self))
         if step != 1:
             raise ValueError("RowSums are read by consecutive row ranges")
@@ -295,8 +299,20 @@ class VertexNormals:
     def row_sums(self, X):
         """The normal sums of every vertex for positions ``X`` as :class:`RowSums`, for one
         frames pass in the ``with`` block: the face areas are written into a buffer this
-        object keeps between calls (:class:`mr._core.scratch.Scratch`), not into fresh
-        memory. The stored state is left alone, as by :meth:`evaluate`.
+        object keeps between calls (:class:`mr._core.scratch.Scratch`, one (n_faces, 3) float64
+        array for as long as the mesh's topology cache lives), not into fresh memory. The
+        stored state is left alone, as by :meth:`evaluate`; the sums cannot be read after the
+        block (they raise ``ValueError``): :meth:`evaluate` gives sums to keep.
+
+        Parameters
+        ----------
+        X : (n, 3) float
+            Positions.
+
+        Yields
+        ------
+        RowSums
+            The sums, read by consecutive row ranges.
 
         Examples
         --------
@@ -308,7 +324,11 @@ class VertexNormals:
         [[0.0, 0.0, 2.0]]
         """
         with self._scratch.lend(self.areas.shape) as areas:
-            yield RowSums(self.vertex_faces, self._areas(X, None, out=areas))
+            sums = RowSums(self.vertex_faces, self._areas(X, None, out=areas))
+            try:
+                yield sums
+            finally:
+                sums.valid = False
 
     def full(self, X, *, by_rows: bool = False):
         """(n, 3) normal sums of every vertex for positions ``X`` (n, 3); stores the face areas.

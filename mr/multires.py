@@ -61,9 +61,12 @@ class Multires:
     unsubdivisions: list
     fine: Mesh
     method: str
-    # per level, the buffer P̃_j C_j is written into by reconstruct (memory the pyramid keeps:
-    # only the result is fresh memory, see mr._core.scratch)
+    # per level, the buffer P̃_j C_j is written into by reconstruct (memory the pyramid keeps,
+    # 24 bytes per vertex of the level: see mr._core.scratch)
     _bases: list = field(default_factory=list, init=False, repr=False)
+
+    def __post_init__(self):
+        self._bases = [Scratch() for _ in self.details]
 
     @property
     def levels(self) -> int:
@@ -116,8 +119,6 @@ class Multires:
         n_up = self.levels if upto is None else check_int(upto, "upto", 0, self.levels)
         if n_up == 0:
             return self.coarse.with_vertices(C)
-        while len(self._bases) < self.levels:
-            self._bases.append(Scratch())
         for us, det, scratch in zip(self.unsubdivisions[:n_up], self.details[:n_up], self._bases):
             with scratch.lend((us.n_fine, 3)) as base:
                 C = det.add_to(us.fine, us.apply(C, out=base))

@@ -116,9 +116,11 @@ def test_row_sums_of_a_frames_pass_are_the_bits_of_the_whole_product(big):
             for f in passes:
                 assert np.array_equal(f(by_rows), f(sums))
     assert np.array_equal(N.full(X), sums)  # the stored state is its own
+    with pytest.raises(ValueError, match="after their with block"):
+        by_rows[0:1]  # its areas are lent again by the next pass
     assert np.array_equal(N.full(X, by_rows=True)[0:5], sums[:5]) and np.array_equal(N.areas, N._areas(X, None))
     with pytest.raises(ValueError, match="consecutive row ranges"):
-        by_rows[::2]
+        N.full(X, by_rows=True)[::2]
 
 
 def test_unit_normals_blocks_equal_the_plain_formula(big):

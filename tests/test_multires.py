@@ -200,7 +200,8 @@ def test_unsubdivision_apply_into_out():
     C = np.random.default_rng(0).normal(size=(us.n_coarse, 3))
     out = np.empty((us.n_fine, 3))
     assert us.apply(C, out=out) is out and np.array_equal(out, us.apply(C))
-    with pytest.raises(ValueError):
-        us.apply(C, out=np.empty((us.n_fine, 2)))
+    for bad in (np.empty((us.n_fine, 2)), np.empty((us.n_fine, 3), np.float32), np.empty((3, us.n_fine)).T):
+        with pytest.raises(mr.ParameterError):
+            us.apply(C, out=bad)
     with pytest.raises(mr.ParameterError):
         us.apply(C[:, 0], out=out)

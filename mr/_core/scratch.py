@@ -5,8 +5,10 @@ fresh pages. On this machine that is cheap when the memory was freed a moment be
 several times dearer once it has been free for a second or two: its kernel reports free
 pages to the hypervisor, which takes them back (``bench/bench_editor.py`` measures both, and a
 reconstruction called after a rest). A reconstruction writes three (n, 3) arrays per level:
-the subdivided positions, the face areas of their normals and the result. The first two are
-written into buffers their owner keeps; only the result, which the caller keeps, is new.
+the subdivided positions, the face areas of their normals and the level's positions. The
+first two are written into buffers their owner keeps (the pyramid, and the level's normals in
+its mesh's topology cache: about 48 bytes per fine vertex over all levels, for as long as
+they live); the positions, which the next level reads and the caller keeps, are new.
 """
 
 from __future__ import annotations
@@ -48,7 +50,17 @@ class Scratch:
 
     @contextmanager
     def lend(self, shape):
-        """The kept (``shape``) float64 buffer for the ``with`` block (its values undefined)."""
+        """The kept float64 buffer for the ``with`` block (its values undefined).
+
+        Parameters
+        ----------
+        shape : tuple of int
+
+        Yields
+        ------
+        ndarray
+            The kept buffer of that shape, or a fresh one while it is lent elsewhere.
+        """
         shape = tuple(int(s) for s in shape)
         if not self._lock.acquire(blocking=False):
             yield np.empty(shape)

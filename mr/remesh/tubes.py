@@ -380,8 +380,8 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
     Returns
     -------
     points : (p, 3) float or None
-        New vertices (ring points on the disk, then the cap's inner nodes, lifted but not
-        projected), None if the disk is not tube-like.
+        New vertices (ring points on the disk, then the cap's inner nodes, lifted towards the
+        tip and projected onto the disk), None if the disk is not tube-like.
     quads : (f, 4) int or None
         Indices ``0 .. k-1`` are ``rim``'s vertices in order, ``k ..`` are ``points``;
         oriented like ``T``.
@@ -537,9 +537,10 @@ def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
     """Quad base of a closed, elongated genus-0 triangle part: a tube of rings from tip to tip,
     closed by a grid cap at each end.
 
-    The tips are the ends of a longest shortest path (the vertex farthest from any vertex,
-    then the vertex farthest from it); the rings are level loops of the distance from the
-    first tip, each with the same even number ``k`` of points (about the part's largest level
+    The tips come from a double sweep of shortest paths along the edges (the vertex farthest
+    from the part's first vertex, then the vertex farthest from that one: about the ends of a
+    longest shortest path); the rings are level loops of the distance from the first tip, at
+    least two, each with the same even number ``k`` of points (about the part's largest level
     loop over the quad size), joined by bands of quads; :func:`grid_cap` closes both ends.
     Every vertex but the caps' 8 corners has valence 4: ``Σ (4 − valence) = 4χ = 8`` makes 8
     the fewest irregular vertices a quad mesh of a sphere can have when none has valence 2.
@@ -560,7 +561,10 @@ def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
     -------
     base : Mesh or None
         All quads, closed, oriented like ``mesh``; None when the part branches (a level set
-        with two long loops) or the quads are degenerate or fold.
+        with two long loops), a ring would need more than :data:`MAX_CLOSED_RING` points or
+        the tube more than :data:`MAX_RINGS` rings, or a quad is degenerate, twisted (scaled
+        Jacobian below :data:`MIN_CLOSED_SHAPE`) or faces into the tube, at every size of
+        :data:`SIZE_RETRIES`.
     note : str
         What was made, or why not.
 
@@ -626,12 +630,11 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
         if lengths.size == 0 or np.sum(lengths >= small_loop * h) > 1:
             return None, (f"the distance {t / h:.2f} quad sizes from a tip has "
                           f"{int(np.sum(lengths >= small_loop * h))} long level loops (a branching part)")
+        if lengths.max() > (MAX_CLOSED_RING + 1) * h:  # (known at once: no more loops are made)
+            return None, (f"a level loop {lengths.max() / h:.1f} quad sizes round: a ring of more than "
+                          f"{MAX_CLOSED_RING} points (a round part, or quads far smaller than the part is thick)")
         loops.append((ls[int(np.argmax(lengths))], float(lengths.max())))
-    round_ = max(l for _, l in loops) / h
-    k = max(4, 2 * int(round(round_ / 2)))
-    if k > MAX_CLOSED_RING:
-        return None, (f"a round part, not a thin one (its largest level loop is {round_:.1f} quad sizes "
-                      f"round: more than {MAX_CLOSED_RING} ring points)")
+    k = max(4, 2 * int(round(max(l for _, l in loops) / h / 2)))
     rings = [_even_ring(loops[0][0], k)]
     for loop, _ in loops[1:]:
         rings.append(resample_loop(loop, rings[-1], evenness=0.5))

@@ -285,8 +285,12 @@ class Unsubdivision:
         """
         C, squeeze = as_points(coarse_vertices, self.n_coarse, "coarse vertices", row="coarse vertex",
                                error=ParameterError)
-        if out is not None and squeeze:
-            raise ParameterError("out is for (n_coarse, d) coarse vertices")
+        if out is not None:
+            want = (self.n_fine, C.shape[1])
+            if squeeze or not isinstance(out, np.ndarray) or out.shape != want or out.dtype != np.float64 \
+                    or not out.flags.c_contiguous:
+                raise ParameterError(f"out must be a C-contiguous {want} float64 array for (n_coarse, d) "
+                                     f"coarse vertices")
         if self.coarse.has_creases:  # OpenSubdiv's creased masks: the CC operator, permuted
             F = self.subdivision.apply(C)[self.fine_to_cc]
             if out is None:
