@@ -22,6 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import face_vector_areas
+from ..mesh import Mesh
+from .quality import folded_faces
+
 #: Quad counts a closed part's tube is tried at, as multiples of the share asked for (the
 #: first that builds is kept).
 SIZE_RETRIES = (1.0, 1.3, 0.8, 1.6)
@@ -223,13 +227,73 @@ def resample_loop(P, previous, evenness: float = 0.0, *, min_step: float = 0.25)
     step = np.maximum(step, min_step / k)
     step = (1.0 - evenness) * step / step.sum() + evenness / k
     fractions = u[0] + np.concatenate([[0.0], np.cumsum(step)[:-1]])
+    return _points_at(P, fractions % 1.0)
+
+
+def _points_at(P, fractions) -> np.ndarray:
+    """(q, 3) points of the closed polyline ``P`` at arc-length ``fractions`` (q,) in [0, 1)."""
     s = _cumulative(P)
-    total = max(s[-1], 1e-300)
     closed = np.vstack([P, P[:1]])
-    x = (fractions % 1.0) * total
+    x = np.asarray(fractions) * s[-1]
     i = np.clip(np.searchsorted(s, x, side="right") - 1, 0, len(P) - 1)
     seg = np.maximum(s[i + 1] - s[i], 1e-300)
     return closed[i] + ((x - s[i]) / seg)[:, None] * (closed[i + 1] - closed[i])
+
+
+def _even_ring(P, k: int) -> np.ndarray:
+    """``k`` points evenly spaced by arc length along the closed polyline ``P`` from its first."""
+    return _points_at(P, np.arange(k) / k)
+
+
+def _unit(v) -> np.ndarray:
+    """``v`` (..., 3) scaled to unit length along its last axis (zero rows stay zero)."""
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
+def _level_loop(X, T, f, t: float, h: float, small_loop: float, span=None):
+    """The one long level loop ``f = t`` of a tube, ``(loop, length, "")``, or
+    ``(None, 0, why)`` when the level set has none or several (a branching part).
+
+    Loops shorter than ``small_loop * h`` round small bumps of the distance field (a graph
+    distance has some): the bands pass over them. ``span``: the (low, high) of ``f`` over each
+    triangle, to pass :func:`iso_loops` only the triangles the level crosses."""
+    if span is not None:
+        T = T[(span[0] < t) & (span[1] >= t)]
+    loops = iso_loops(X, T, f, t)
+    lengths = np.array([_cumulative(l)[-1] for l in loops])
+    long = int(np.sum(lengths >= small_loop * h))
+    if lengths.size == 0 or long > 1:
+        return None, 0.0, (f"the distance {t / h:.2f} edge lengths from the start has {long} long level loops "
+                           f"(a branching part, not a tube)")
+    i = int(np.argmax(lengths))
+    return loops[i], float(lengths[i]), ""
+
+
+def _bands(k: int, n: int) -> np.ndarray:
+    """(k n, 4) quads joining ring r to ring r + 1 (r < n) of k points each, numbered r k + j:
+    oriented like the surface when the rings run with it on their left, each ring farther on."""
+    r = np.repeat(np.arange(n), k)
+    j = np.tile(np.arange(k), n)
+    jn = (j + 1) % k
+    return np.stack([r * k + j, r * k + jn, (r + 1) * k + jn, (r + 1) * k + j], 1)
+
+
+def _degenerate(Q, h: float) -> str:
+    """Why the quads ``Q`` (q, 4, 3) are degenerate at edge length ``h`` (an edge shorter than
+    ``1e-3 h`` or an area below ``1e-4 h²``), or ``""``."""
+    edge = np.linalg.norm(np.roll(Q, -1, axis=1) - Q, axis=2).min()
+    area = 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1).min()
+    if edge < 1e-3 * h or area < 1e-4 * h * h:
+        return f"a quad of the tube is degenerate (edge {edge / h:.2g} h, area {area / h / h:.2g} h²)"
+    return ""
+
+
+def _onto_tip(X, T, beyond, points) -> np.ndarray:
+    """A cap's inner nodes ``points`` onto the triangles ``T[beyond]`` past its ring (as they are
+    if there are none)."""
+    if len(points) and beyond.any():
+        return _closest_on_triangles(X, T[beyond], points)
+    return points
 
 
 def _quad_shape(Xq, normal=None) -> np.ndarray:
@@ -434,44 +498,34 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
     # ring i at i·L/(n + 1/2): even bands of about h, the last half band left for the cap
     levels = np.arange(1, n_rings + 1) * length / (n_rings + 0.5)
     rings = [R0]
+    fT = f[T]
+    span = fT.min(axis=1), fT.max(axis=1)
     for i, t in enumerate(levels, 1):  # a Python loop over the few rings
-        loops = iso_loops(X, T, f, t)
-        # loops shorter than an edge round small bumps of the distance field (a graph distance
-        # from a jagged rim has some): the ring bands pass over them
-        lengths = np.array([_cumulative(l)[-1] for l in loops])
-        if lengths.size == 0 or np.sum(lengths >= small_loop * h) > 1:
-            big = int(np.sum(lengths >= small_loop * h))
-            return None, None, (f"the distance {t / h:.2f} edge lengths from the rim has {big} level "
-                                f"loops (a branching part, not a tube)")
-        loops = [loops[int(np.argmax(lengths))]]
+        loop, _, why = _level_loop(X, T, f, t, h, small_loop, span)
+        if loop is None:
+            return None, None, why
         # each ring follows the one before (closest points), spaced more evenly towards the
         # tip, where the rim's unevenness (a jagged cut) means nothing
-        rings.append(resample_loop(loops[0], rings[-1], evenness=i / (n_rings + 1)))
+        rings.append(resample_loop(loop, rings[-1], evenness=i / (n_rings + 1)))
     tip = X[int(np.argmax(f))] if n_rings else None
     cap_pts, cap_quads, _ = grid_cap(rings[-1], tip)
-    if tip is not None and len(cap_pts):
-        # the lifted inner nodes go onto the part of the disk beyond the last ring
-        beyond = (f[T] > levels[-1]).any(axis=1)
-        cap_pts = _closest_on_triangles(X, T[beyond], cap_pts)
+    if tip is not None:  # the lifted inner nodes go onto the part of the disk beyond the last ring
+        cap_pts = _onto_tip(X, T, span[1] > levels[-1], cap_pts)
     # numbering: rim 0..k-1, ring r >= 1 at k*r .. k*r + k-1, then the cap's inner nodes
-    j = np.arange(k)
-    bands = [np.stack([r * k + j, r * k + (j + 1) % k, (r + 1) * k + (j + 1) % k, (r + 1) * k + j], 1)
-             for r in range(n_rings)]
     last = n_rings * k
     cap = np.where(cap_quads < k, last + cap_quads, (n_rings + 1) * k + cap_quads - k)
-    quads = np.vstack(bands + [cap])
+    quads = np.vstack([_bands(k, n_rings), cap])
     points = np.vstack(rings[1:] + [cap_pts]) if (n_rings or len(cap_pts)) else np.zeros((0, 3))
     Xall = np.vstack([R0, points])
     Q = Xall[quads]
-    edge = np.linalg.norm(np.roll(Q, -1, axis=1) - Q, axis=2).min()
-    area = 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1).min()
-    if edge < 1e-3 * h or area < 1e-4 * h * h:
-        return None, None, f"a quad of the tube is degenerate (edge {edge / h:.2g} h, area {area / h / h:.2g} h²)"
+    why = _degenerate(Q, h)
+    if why:
+        return None, None, why
     if min_shape is not None:
         shape = _quad_shape(Q)
         if shape.min() < min_shape:
             return None, None, f"a quad of the tube is twisted (scaled Jacobian {shape.min():.2f})"
-    fold = _folds(quads, Xall)
+    fold = int(folded_faces(Mesh(Xall, quads, validate=False)).sum())
     if fold:
         return None, None, f"{fold} quads of the tube fold against a neighbour"
     return points, quads, f"tube: {n_rings} ring(s) of {k} vertices and a {len(cap)}-quad cap"
@@ -480,26 +534,11 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
 def _closest_on_triangles(X, T, points) -> np.ndarray:
     """Closest points of ``points`` on the triangles ``X[T]`` (VTK's locator, as the rest of
     the package)."""
-    from ..mesh import Mesh
     from ._project import closest_points
 
     used, inv = np.unique(T, return_inverse=True)
     _, P = closest_points(Mesh(X[used], inv.reshape(-1, 3), validate=False), points)
     return P
-
-
-def _folds(quads, X, angle: float = 120.0) -> int:
-    """Number of edges between two of ``quads`` whose normals differ by more than ``angle``."""
-    Q = X[quads]
-    N = np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1])
-    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-    e = np.stack([quads, np.roll(quads, -1, axis=1)], -1).reshape(-1, 2)
-    face = np.repeat(np.arange(len(quads)), 4)
-    key = np.minimum(e[:, 0], e[:, 1]) * (len(X) + 1) + np.maximum(e[:, 0], e[:, 1])
-    order = np.argsort(key, kind="stable")
-    ks, fs = key[order], face[order]
-    pair = np.flatnonzero(ks[1:] == ks[:-1])
-    return int(np.sum(np.einsum("ij,ij->i", N[fs[pair]], N[fs[pair + 1]]) < np.cos(np.radians(angle))))
 
 
 def _aligned_ring(P, previous, k: int, oversample: int = 8) -> np.ndarray:
@@ -511,9 +550,8 @@ def _aligned_ring(P, previous, k: int, oversample: int = 8) -> np.ndarray:
     m = oversample * k
     E = _even_ring(P, m)
     idx = (np.arange(m)[:, None] + oversample * np.arange(k)[None, :]) % m  # (starts, k)
-    unit = lambda v: v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)  # noqa: E731
-    D = unit(E - E.mean(axis=0))[idx]  # (starts, k, 3)
-    Dp = unit(previous - previous.mean(axis=0))
+    D = _unit(E - E.mean(axis=0))[idx]  # (starts, k, 3)
+    Dp = _unit(previous - previous.mean(axis=0))
     best = int(np.argmax(np.einsum("skc,kc->s", D, Dp)))
     return E[idx[best]]
 
@@ -521,16 +559,6 @@ def _aligned_ring(P, previous, k: int, oversample: int = 8) -> np.ndarray:
 def _signed_volume(X, T) -> float:
     """Six times the signed volume enclosed by the triangles ``T`` (positive: facing out)."""
     return float(np.einsum("ij,ij->i", X[T[:, 0]], np.cross(X[T[:, 1]], X[T[:, 2]])).sum())
-
-
-def _even_ring(P, k: int) -> np.ndarray:
-    """``k`` points evenly spaced by arc length along the closed polyline ``P`` from its first."""
-    s = _cumulative(P)
-    closed = np.vstack([P, P[:1]])
-    x = np.arange(k) * (s[-1] / k)
-    i = np.clip(np.searchsorted(s, x, side="right") - 1, 0, len(P) - 1)
-    seg = np.maximum(s[i + 1] - s[i], 1e-300)
-    return closed[i] + ((x - s[i]) / seg)[:, None] * (closed[i + 1] - closed[i])
 
 
 def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
@@ -578,8 +606,6 @@ def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
     >>> bool(base.is_closed), int((base.valence != 4).sum()), note.startswith("a tube")
     (True, 8, True)
     """
-    from ..mesh import Mesh
-
     if not (mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 3 and mesh.is_manifold
             and mesh.is_closed and mesh.n_components == 1 and mesh.euler_characteristic == 2):
         return None, "not a closed genus-0 triangle component"
@@ -589,7 +615,7 @@ def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
     if not np.isfinite(X).all():
         return None, "non-finite vertex coordinates"
     with np.errstate(over="ignore", invalid="ignore"):
-        area = 0.5 * float(np.linalg.norm(np.cross(X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]), axis=1).sum())
+        area = 0.5 * float(np.linalg.norm(face_vector_areas(mesh), axis=1).sum())
     if not (np.isfinite(area) and area > 0 and np.isfinite(faces) and faces > 0):
         return None, f"no tube of {faces:g} quads over a part of area {area:g}"
     used = np.unique(T)
@@ -597,21 +623,21 @@ def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
     tip_a = int(used[np.argmax(first[used])])
     f = distance_from_rim(X, T, [tip_a])
     tip_b = int(used[np.argmax(f[used])])
+    outward = np.sign(_signed_volume(X, T))  # (+1: the part's triangles face out)
     whys = []
     # a coarse part can put a ring across a sharp turn at one size and not at another: a few
     # sizes, as Instant Meshes is retried (a loop over at most 4 sizes)
     for scale in SIZE_RETRIES:
-        base, why = _tube(mesh, f, tip_a, tip_b, np.sqrt(area / max(float(faces) * scale, 1.0)), small_loop)
+        base, why = _tube(mesh, f, tip_a, tip_b, outward, np.sqrt(area / max(float(faces) * scale, 1.0)), small_loop)
         if base is not None:
             return base, why
         whys.append(f"x{scale:g}: {why}")
     return None, "; ".join(whys)
 
 
-def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
-    """:func:`closed_tube` at quad size ``h``, ``f`` the distance from ``tip_a``."""
-    from ..mesh import Mesh
-
+def _tube(mesh, f, tip_a: int, tip_b: int, outward: float, h: float, small_loop: float):
+    """:func:`closed_tube` at quad size ``h``, ``f`` the distance from ``tip_a``, ``outward``
+    the sign of the part's signed volume."""
     X, T = mesh.vertices, mesh.faces
     length = float(f[tip_b])
     # at least two rings: one ring of 4 points would give two caps on the same 4 vertices
@@ -623,17 +649,15 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
     levels = (np.arange(n_rings) + 0.5) * length / n_rings
     loops = []
     fT = f[T]
-    low, high = fT.min(axis=1), fT.max(axis=1)
+    span = fT.min(axis=1), fT.max(axis=1)
     for t in levels:  # a Python loop over the few rings
-        ls = iso_loops(X, T[(low < t) & (high >= t)], f, t)  # (only triangles the level crosses)
-        lengths = np.array([_cumulative(l)[-1] for l in ls])
-        if lengths.size == 0 or np.sum(lengths >= small_loop * h) > 1:
-            return None, (f"the distance {t / h:.2f} quad sizes from a tip has "
-                          f"{int(np.sum(lengths >= small_loop * h))} long level loops (a branching part)")
-        if lengths.max() > (MAX_CLOSED_RING + 1) * h:  # (known at once: no more loops are made)
-            return None, (f"a level loop {lengths.max() / h:.1f} quad sizes round: a ring of more than "
+        loop, length_t, why = _level_loop(X, T, f, t, h, small_loop, span)
+        if loop is None:
+            return None, why
+        if length_t > (MAX_CLOSED_RING + 1) * h:  # (known at once: no more loops are made)
+            return None, (f"a level loop {length_t / h:.1f} quad sizes round: a ring of more than "
                           f"{MAX_CLOSED_RING} points (a round part, or quads far smaller than the part is thick)")
-        loops.append((ls[int(np.argmax(lengths))], float(lengths.max())))
+        loops.append((loop, length_t))
     k = max(4, 2 * int(round(max(l for _, l in loops) / h / 2)))
     rings = [_even_ring(loops[0][0], k)]
     for loop, _ in loops[1:]:
@@ -642,24 +666,18 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
     # the cap at tip a closes the first ring from its other side: the ring reversed
     cap_b_pts, cap_b, _ = grid_cap(rings[-1], X[tip_b])
     cap_a_pts, cap_a, _ = grid_cap(rings[0][::-1], X[tip_a])
-    for pts, tip_side in ((cap_a_pts, f < levels[0]), (cap_b_pts, f > levels[-1])):
-        beyond = tip_side[T].any(axis=1)
-        if len(pts) and beyond.any():
-            pts[...] = _closest_on_triangles(X, T[beyond], pts)
-    j = np.arange(k)
-    bands = [np.stack([r * k + j, r * k + (j + 1) % k, (r + 1) * k + (j + 1) % k, (r + 1) * k + j], 1)
-             for r in range(n_rings - 1)]
+    cap_a_pts = _onto_tip(X, T, span[0] < levels[0], cap_a_pts)
+    cap_b_pts = _onto_tip(X, T, span[1] > levels[-1], cap_b_pts)
     n_ring_pts = n_rings * k
     last = (n_rings - 1) * k
     qb = np.where(cap_b < k, last + cap_b, n_ring_pts + cap_b - k)
     qa = np.where(cap_a < k, k - 1 - cap_a, n_ring_pts + len(cap_b_pts) + cap_a - k)  # (reversed ring)
-    quads = np.vstack(bands + [qb, qa])
+    quads = np.vstack([_bands(k, n_rings - 1), qb, qa])
     P = np.vstack(rings + [cap_b_pts, cap_a_pts])
     Q = P[quads]
-    edge = np.linalg.norm(np.roll(Q, -1, axis=1) - Q, axis=2).min()
-    qarea = 0.5 * np.linalg.norm(np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1]), axis=1).min()
-    if edge < 1e-3 * h or qarea < 1e-4 * h * h:
-        return None, f"a quad of the tube is degenerate (edge {edge / h:.2g} h, area {qarea / h / h:.2g} h²)"
+    why = _degenerate(Q, h)
+    if why:
+        return None, why
     shape = float(_quad_shape(Q).min())
     if shape < MIN_CLOSED_SHAPE:  # (a twist between rings, a sliver at a tip, a cap folded over)
         return None, f"a quad of the tube is twisted or a sliver (scaled Jacobian {shape:.2f})"
@@ -667,7 +685,7 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
     if not (base.is_manifold and base.is_closed and base.is_consistently_oriented):
         return None, "the tube's quads do not close a consistently oriented surface"
     # oriented like the part: their signed volumes agree
-    if _signed_volume(P, np.vstack([quads[:, :3], quads[:, [0, 2, 3]]])) * _signed_volume(X, T) <= 0:
+    if _signed_volume(P, np.vstack([quads[:, :3], quads[:, [0, 2, 3]]])) * outward <= 0:
         return None, "the tube's quads face the other way from the part's triangles"
     # every quad faces out of the tube: a band's quad away from the middle of its two rings'
     # centres, a cap's away from its ring's centre and towards its tip
@@ -675,15 +693,14 @@ def _tube(mesh, f, tip_a: int, tip_b: int, h: float, small_loop: float):
     centres = np.array([r.mean(axis=0) for r in rings])
     axis = np.vstack([0.5 * (centres[:-1] + centres[1:]).repeat(k, axis=0),
                       np.repeat(centres[-1:], len(qb), axis=0), np.repeat(centres[:1], len(qa), axis=0)])
-    outward = Q.mean(axis=1) - axis
+    away = Q.mean(axis=1) - axis
     # (a cap's middle quads sit on their ring's centre, its side quads face sideways: for the
     # caps, the direction to the quad and the direction to the tip, each of unit length)
-    unit = lambda v: v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)  # noqa: E731
     n_bands = k * (n_rings - 1)
     for sl, tip, c in ((slice(n_bands, n_bands + len(qb)), tip_b, centres[-1]),
                        (slice(n_bands + len(qb), None), tip_a, centres[0])):
-        outward[sl] = unit(outward[sl]) + unit(X[tip] - c)
-    into = np.einsum("ij,ij->i", N, outward) * np.sign(_signed_volume(X, T)) <= 0
+        away[sl] = _unit(away[sl]) + _unit(X[tip] - c)
+    into = np.einsum("ij,ij->i", N, away) * outward <= 0
     if into.any():
         # and against the part under it: only a quad both tests call flipped is (each alone is
         # ambiguous: this one across a thin plate, the first on a cap's flat sides)
