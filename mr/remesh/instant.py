@@ -653,7 +653,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         (:func:`mr.remesh.hybrid.patch_lost_parts`; its note then contains
         :data:`PATCHED`) instead of failing. Off by default: the patched parts are fitted
         less well than a paired base (on pymeshlab's cow: 17.5 % irregular vertices instead
-        of 57 %, but 0.27 % folded fine faces instead of 0.22 %, and 42 % more faces than
+        of 57 %, but 0.24 % folded fine faces instead of 0.22 %, and 42 % more faces than
         asked for).
 
     Returns

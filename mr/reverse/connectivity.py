@@ -292,11 +292,8 @@ class Unsubdivision:
                 raise ParameterError(f"out must be a C-contiguous {want} float64 array for (n_coarse, d) "
                                      f"coarse vertices")
         if self.coarse.has_creases:  # OpenSubdiv's creased masks: the CC operator, permuted
-            F = self.subdivision.apply(C)[self.fine_to_cc]
-            if out is None:
-                out = F
-            else:
-                out[...] = F
+            F = self.subdivision.apply(C)
+            out = F[self.fine_to_cc] if out is None else np.take(F, self.fine_to_cc, axis=0, out=out)
         else:
             out = self.rules.subdivide(C, out=out)
         return out[:, 0] if squeeze else out
