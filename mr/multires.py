@@ -265,35 +265,17 @@ def _unsubdivide_level(cur, n, want, levels, boundary, prefer, vertex_points=Non
     if want is None and (cur.n_faces == 0 or np.any(cur.face_sizes != 4)):
         return None
     try:
-        us = unsubdivide(cur, prefer=prefer, boundary=boundary, vertex_points=vertex_points)
+        # where more levels are wanted, "auto" takes an all-quad coarse mesh when there is one
+        # (on a noisy scan the dual with n-gons can have the smaller details, and then no
+        # further level could be removed)
+        us = unsubdivide(cur, prefer=prefer, boundary=boundary, vertex_points=vertex_points,
+                         coarse_quads=want is None or n + 1 < want)
     except TopologyError as exc:
         if want is None and n:
             return None
         err = TopologyError(f"level {n + 1} of {levels}: {exc}")
         err.vertex_points = getattr(exc, "vertex_points", None)
         raise err from None
-    if prefer == "auto" and vertex_points is None and (want is None or n + 1 < want):
-        us = _deepest(cur, us, boundary)
-    return us
-
-
-def _deepest(mesh, us, boundary):
-    """``us``, or the other labelling where more levels are wanted and only that one can give them.
-
-    Both labellings of a quad base are Catmull–Clark connectivity (one coarse mesh is the dual
-    of the other); ``prefer="auto"`` takes the one with the smaller details, which on a noisy
-    scan can be the dual with n-gons, a mesh that cannot be reversed again. When more levels are
-    asked for, an all-quad coarse mesh is needed, so the other labelling is taken if it gives one.
-    """
-    if us.coarse.n_faces and np.all(us.coarse.face_sizes == 4):
-        return us
-    for other in ("primal", "dual"):
-        try:
-            alt = unsubdivide(mesh, prefer=other, boundary=boundary)
-        except TopologyError:
-            continue
-        if alt.coarse.n_faces and np.all(alt.coarse.face_sizes == 4):
-            return alt
     return us
 
 

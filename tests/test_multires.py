@@ -162,8 +162,9 @@ def test_default_details_are_local_and_levels_coarsest_first(semi_regular):
 
 
 def test_more_levels_take_the_labelling_whose_coarse_mesh_is_all_quads():
-    # a remeshed scan: "auto" alone picks the dual labelling (n-gons) on its noisy fine mesh,
-    # which cannot be reversed a second time; asking for two levels must find the quad base
+    # a remeshed scan (its noisy fine mesh could make "auto" alone take the dual labelling,
+    # with n-gons, which cannot be reversed a second time: tests/test_reverse.py makes one):
+    # asking for two levels must find the quad base
     scan = mr.datasets.load_scan("bone", target_faces=3000)
     r = mr.semi_regular(scan, target_faces=6000, levels=2)
     mres = decompose(r.fine, 2)

@@ -717,3 +717,33 @@ def test_subdivision_matrix_equals_the_catmull_clark_operator(base, levels, rule
             G = us.rules._matrix_general()
             assert np.array_equal(G.indptr, P.indptr) and np.array_equal(G.indices, P.indices)
             assert np.abs(G.data - P.data).max() <= 1e-15
+
+
+def _dual_preferring_mesh():
+    """A twice-subdivided cube with random positions on which "auto" takes the dual labelling
+    (triangles around the cube's valence-3 corners: smaller details, found by trying seeds)."""
+    fine = mr.catmull_clark(shapes.cube(), 2)
+    return fine.with_vertices(np.random.default_rng(4).normal(size=fine.vertices.shape))
+
+
+def test_coarse_quads_ranks_only_labellings_whose_coarse_mesh_is_all_quads():
+    # coarse_quads takes the quad base where "auto" alone takes the dual, and leaves a
+    # component that has no all-quad labelling (a subdivided tetrahedron: every face point on
+    # 3 quads) to "auto"
+    fine = _dual_preferring_mesh()
+    tet = mr.catmull_clark(Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]) * 5 + 20,
+                                [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
+    both = Mesh(np.vstack([fine.vertices, tet.vertices]),
+                np.vstack([fine.face_indices.reshape(-1, 4), tet.face_indices.reshape(-1, 4) + fine.n_vertices]))
+    auto = unsubdivide(both)
+    quads = unsubdivide(both, coarse_quads=True)
+    assert auto.labeling[0] == "dual" and np.any(auto.coarse.face_sizes == 3)
+    assert list(quads.labeling) == ["primal", auto.labeling[1]]
+    assert np.array_equal(quads.roles[:fine.n_vertices], unsubdivide(fine, prefer="primal").roles)
+    assert np.array_equal(quads.roles[fine.n_vertices:], auto.roles[fine.n_vertices:])
+    sizes = np.sort(quads.coarse.face_sizes)
+    assert sizes[:4].tolist() == [3, 3, 3, 3] and np.all(sizes[4:] == 4)  # the tetrahedron's own base
+    # decompose asks for it on every level but the last, so two levels come off
+    mres = mr.decompose(fine, 2)
+    assert np.all(mres.meshes[1].face_sizes == 4) and mres.coarse.n_faces == 6
+    assert np.abs(mres.reconstruct().vertices - fine.vertices).max() < 1e-12 * fine.bbox_diagonal

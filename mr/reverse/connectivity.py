@@ -330,7 +330,7 @@ class _Fail(Exception):
 
 
 def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundary: str = "edge",
-                edge_sharpness=None, vertex_sharpness=None) -> Unsubdivision:
+                edge_sharpness=None, vertex_sharpness=None, coarse_quads: bool = False) -> Unsubdivision:
     """Detect Catmull–Clark subdivision connectivity of an all-quad mesh (docs/design.md §6).
 
     The first step of the paper's Figure 13 pipeline (§5.2): the coarse topology whose
@@ -376,6 +376,12 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         order, so the coarse mesh's own pairs and ids work as they are.
     vertex_sharpness : ((k,) int, (k,) float), optional
         The same for vertex sharpness (fine ids of vertex points).
+    coarse_quads : bool, default False
+        With ``prefer="auto"``: rank only the labelings whose coarse mesh is all quads, in the
+        components that have one (the others are used only if those fail to build), so that
+        another level can be removed from the result. On a closed component the dual of a
+        base with extraordinary vertices has n-gons: with this, it is not even scored.
+        :func:`~mr.decompose` sets it on every level but the last.
 
     Returns
     -------
@@ -414,7 +420,7 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         vertex_points = sharpness_vertex_points(mesh.n_vertices, edge_sharpness, vertex_sharpness)
         forced_by = "edge_sharpness/vertex_sharpness"
     try:
-        res = _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by)
+        res = _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by, coarse_quads=bool(coarse_quads))
     except TopologyError:
         # Name the basic defect if there is one (checked only on failure: the fine mesh's edge
         # topology is not needed on the success path, where the quad-local checks imply both).
@@ -490,7 +496,7 @@ def _override_sharpness(res, edge_sharpness, vertex_sharpness):
     res._cache.clear()
 
 
-def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points"):
+def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points", coarse_quads=False):
     n, m = mesh.n_vertices, mesh.n_faces
     Q = mesh.face_indices.reshape(m, 4)
     lab = Labels(Q, n)
@@ -501,6 +507,12 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
     # why candidates failed, as arrays (comp, x_is_lo, v_parity, face) per message; turned into
     # text only if a component ends up with no labeling
     reasons = [lab.bipartite_reasons(cands, valid)]
+    # the candidates "auto" ranks: where another level is wanted, those that give an all-quad
+    # coarse mesh if a component has one (the others stay as fallbacks, in preference order)
+    ranked = valid
+    if coarse_quads:
+        quads = valid & lab.quad_coarse(cands)
+        ranked = np.where(quads.any(axis=1)[:, None], quads, valid)
 
     def build_first(slot_choice):
         """Build with slot_choice per comp, demoting failing comps to their next valid slot."""
@@ -535,7 +547,13 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
         X = X / extent
         extent = 1.0
     full_eval = np.zeros(lab.ncomp, bool)
-    if prefer == "auto":
+    if prefer == "auto" and ranked.sum(axis=1).max() <= 1:
+        # one candidate to rank per component (a boundary, or all-quad coarse meshes wanted):
+        # nothing to score; it goes first, the other valid ones after it in preference order
+        perm = np.argsort(~ranked, axis=1, kind="stable")
+        rows = np.arange(lab.ncomp)[:, None]
+        cands, valid = cands[rows, perm], valid[rows, perm]
+    elif prefer == "auto":
         # Rank the fitting candidates of every component by a cheap, quad-local version of
         # the exact-reverse residual (no coarse mesh needed); reorder the preference table by
         # it, so the first candidate that builds is the best one. Components where that
@@ -545,10 +563,10 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
         low_cover = np.zeros((lab.ncomp, 4), bool)
 
         def score(comps, Qs, whole, at, Xs, cs):
-            slots = [slot for slot in range(4) if (valid[:, slot] & comps).any()]  # ≤ 4 candidates
+            slots = [slot for slot in range(4) if (ranked[:, slot] & comps).any()]  # ≤ 4 candidates
             if not slots:
                 return
-            rls = [lab.roles(cands, np.where(valid[:, slot], slot, np.argmax(valid, axis=1)), at=at)
+            rls = [lab.roles(cands, np.where(ranked[:, slot], slot, np.argmax(ranked, axis=1)), at=at)
                    for slot in slots]
             if at is not None:
                 # the sample is small: score all candidates in one call on stacked copies of
@@ -562,7 +580,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
             else:
                 res = [estimate_scores(Qs, whole, r, Xs, cs, lab.ncomp, boundary) for r in rls]
             for slot, (sc, cover, ok) in zip(slots, res):
-                sel = valid[:, slot] & comps
+                sel = ranked[:, slot] & comps
                 est[sel, slot] = np.where(ok[sel], sc[sel], np.inf)
                 low_cover[sel, slot] = cover[sel] < 0.5
                 # (a failing estimate only ranks the candidate last: the build names the face)
@@ -570,7 +588,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
         def ranking():
             floor = est.min(axis=1)
             key = np.where(est <= floor[:, None] * (1 + 1e-6) + tol[:, None], -1.0, est)
-            return np.where(valid, key, np.inf)
+            return np.where(ranked, key, np.inf)
 
         # tie slack relative to the whole mesh (a flat sample may nearly tie)
         tol = 1e-24 * extent * extent * lab.comp_size
@@ -589,11 +607,10 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
         # and building is cheap: the estimate leaves out the vertex points' residuals and can
         # misrank candidates within a few per cent (found by fuzzing small noisy meshes).
         small = Qs.shape[0] == m
-        full_eval = ((low_cover & valid).any(axis=1) | small) & (valid.sum(axis=1) > 1)
+        full_eval = ((low_cover & ranked).any(axis=1) | small) & (ranked.sum(axis=1) > 1)
         perm = np.argsort(rank_key, axis=1, kind="stable")
         rows = np.arange(lab.ncomp)[:, None]
-        cands = cands[rows, perm]
-        valid = valid[rows, perm]
+        cands, valid, ranked = cands[rows, perm], valid[rows, perm], ranked[rows, perm]
     first_valid = _next_valid(valid, np.full(lab.ncomp, -1))
     if np.any(first_valid < 0):
         _raise_no_labeling(lab, np.flatnonzero(first_valid < 0)[0], reasons)
@@ -612,7 +629,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
     tried = np.zeros((lab.ncomp, 4), bool)
     tried[np.arange(lab.ncomp), choice] = True
     for _ in range(3):
-        pending = valid & ~tried & full_eval[:, None]
+        pending = ranked & valid & ~tried & full_eval[:, None]
         has = pending.any(axis=1)
         if not has.any():
             break

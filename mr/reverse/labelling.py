@@ -418,6 +418,32 @@ class Labels:
         ok[iso, 0] = True
         return ok
 
+    def quad_coarse(self, cands):
+        """(ncomp, 4) bool: candidates under which every face point is on 4 fine quads.
+
+        A face point's quads are the corners of its coarse face, so these are the candidates
+        whose coarse mesh is all quads: the ones another level can be removed from. (A face
+        point on fewer quads is on the boundary, which the build refuses anyway.)
+
+        Examples
+        --------
+        >>> import mr
+        >>> fine = mr.catmull_clark(mr.shapes.cube())
+        >>> lab = Labels(fine.face_indices.reshape(-1, 4), fine.n_vertices)
+        >>> lab.quad_coarse(lab.candidate_table("primal", None))[0, :2].tolist()  # the dual's face points are on 3
+        [True, False]
+        """
+        # the few vertices on other than 4 quads (extraordinary vertex points, the boundary),
+        # counted per (component, diagonal class, parity): one table for all candidates
+        odd = np.flatnonzero((self.degree != 4) & ~self.isolated)
+        key = (self.vcomp.take(odd).astype(np.int64) * 2 + self.vis_lo.take(odd)) * 2 + self.par.take(odd)
+        count = np.bincount(key, minlength=4 * self.ncomp).reshape(self.ncomp, 2, 2)
+        x, vp = cands[:, :, 0], cands[:, :, 1]
+        filled = x >= 0
+        # face points: the non-edge class (vis_lo == x) at the other parity than vertex points
+        n_odd = count[np.arange(self.ncomp)[:, None], np.clip(x, 0, 1), 1 - np.clip(vp, 0, 1)]
+        return filled & (n_odd == 0)
+
     def bipartite_reasons(self, cands, valid):
         """Candidates whose V∪F class is not 2-colourable, as (comps, x, vpar, faces, msg).
 
