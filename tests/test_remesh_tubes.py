@@ -172,8 +172,8 @@ def test_hybrid_patches_become_tubes_or_pairs():
     used = np.concatenate([2 * k + np.arange(k), n_kept + np.arange(k, len(X))])
     cap = mr.Mesh(X, T, validate=False)
     found, notes = hybrid._tubes(cap, used, n_kept, 2 * np.pi / k)
-    assert len(found) == 1 and notes == []
-    glob, points, quads, faces = found[0]
+    assert len(found.tubes) == 1 and found.whole == 1 and notes == [] and len(found.ring_points) == 0
+    glob, points, quads, faces = found.tubes[0]
     assert faces.all()
     quad_area = 2 * np.pi / k
     base, what = hybrid._assemble(kept, cap, found, 2 * k + np.arange(k), quad_area, 1)

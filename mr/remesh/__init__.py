@@ -687,9 +687,10 @@ def semi_regular(
         any other falls back to pairing.
         ``"hybrid"``: as ``"instant"``, but a component whose quads lose thin parts of it (a
         tail, horns) keeps the quads elsewhere and gets those parts patched in, as tubes with
-        a tip where they are tube-like and with paired scan triangles elsewhere (see
-        ``mr.remesh.instant.instant_base(patch=True)``: fewer irregular vertices than
-        pairing, more folded fine faces and more faces; not the default).
+        a tip where they are tube-like (also the tubes cut off a patch that branches or
+        folds), and with paired scan triangles elsewhere (see
+        ``mr.remesh.instant.instant_base(patch=True)``: far fewer irregular vertices than
+        pairing, about as many folded fine faces, more faces; not the default).
         ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
         ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``.
     feature_angle : float or None, default 60

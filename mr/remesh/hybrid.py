@@ -10,7 +10,11 @@ own triangles beyond it (joined to the hole's rim by a strip of triangles), deci
 base's density with the rim fixed and paired into quads. Irregular vertices stay confined
 to the patched parts. A patch that is a tube with a tip (one level loop of its distance from
 the hole at every ring) is filled with rings of quads and a grid cap instead
-(:mod:`mr.remesh.tubes`): 4 irregular vertices inside it instead of about half of them.
+(:mod:`mr.remesh.tubes`): 4 irregular vertices inside it instead of about half of them. A
+patch that is not (it branches: a cow's head with horns and ears; it is a wide root before a
+thin tail; its tube folds) has the tubes cut off it that a level loop of that distance
+allows (:func:`mr.remesh.tubes.split_tubes`), and only the rest is paired. On pymeshlab's
+cow at 20 000 fine quads this takes the hybrid base from 17.5 % irregular vertices to 14.4 %.
 """
 
 from __future__ import annotations
@@ -23,6 +27,14 @@ from . import instant
 from ._project import closest_on_lines, closest_points, maybe_far
 
 __all__ = ["patch_lost_parts", "zip_loops"]
+
+#: Faces per kept quad's area the paired patches are decimated again to when the first
+#: decimation (two triangles per quad area) pairs into more. A quarter of the triangles find
+#: no partner and stay triangles, so that gives about 1.2 faces per quad area, and about 2 in
+#: 3 paired vertices are irregular. On pymeshlab's cow at 20 000 fine quads the correction
+#: takes the hybrid base from 15.2 % irregular vertices to 14.4 %, with 0.229 % folded fine
+#: faces instead of 0.195 % (correcting to 1.0 face per quad area: 13.7 %, but 0.263 %).
+PAIRED_EXCESS = 1.1
 
 
 def _median_edge(m: Mesh) -> float:
@@ -141,8 +153,9 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
     tube : bool, default True
         Fill a patch that is a tube with a tip (its distance from the hole has one level loop
         at every ring) with rings of quads continuing the hole's rim and a grid cap
-        (:func:`mr.remesh.tubes.tube_fill`) instead of paired triangles; the other patches,
-        and all of them if the tubes make the result fail a check, are paired.
+        (:func:`mr.remesh.tubes.tube_fill`) instead of paired triangles, and cut the tubes
+        with tips off the other patches (:func:`mr.remesh.tubes.split_tubes`); the rest,
+        and everything if the tubes make the result fail a check, is paired.
 
     Returns
     -------
@@ -274,14 +287,14 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
         return None, "the strips between the holes and the patches fold"
     hole_v = np.concatenate([np.asarray(l, np.int64) for l in loops])
     quad_area = np.linalg.norm(face_vector_areas(q), axis=1).sum() / q.n_faces
-    tubes, tube_notes = _tubes(cap, used, n_kept, h) if tube else ([], [])
-    base, made = _assemble(kept, cap, tubes, hole_v, quad_area, len(loops))
+    fill, tube_notes = _tubes(cap, used, n_kept, h) if tube else (_Fill(), [])
+    base, made = _assemble(kept, cap, fill, hole_v, quad_area, len(loops))
     why = "" if base is None else instant.check_against(base, scan) or instant._coverage(base, scan)
-    if tubes and (base is None or why):
+    if fill.tubes and (base is None or why):
         # the tubes made the patched quads fail a check: pair every patch instead
         tube_notes.append(f"tubes dropped: the patched quads had {why or made}")
-        tubes = []
-        base, made = _assemble(kept, cap, tubes, hole_v, quad_area, len(loops))
+        fill = _Fill()
+        base, made = _assemble(kept, cap, fill, hole_v, quad_area, len(loops))
         why = "" if base is None else instant.check_against(base, scan) or instant._coverage(base, scan)
     if base is None:
         return None, made
@@ -292,20 +305,36 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
                   f"{len(loops)} hole(s) filled with {made}{said}")
 
 
+class _Fill:
+    """How the patches of a hybrid base are filled besides pairing.
+
+    ``tubes``: ``[(ring, points, quads, faces)]``, ``ring`` the ids of a tube's first ring in
+    the base (ids below the kept quads' vertex count are theirs; from there on, rows of
+    ``ring_points``), ``faces`` the mask of the patch faces (of ``cap``) the tube replaces;
+    ``ring_points``: the rings split-off tubes start from (:func:`mr.remesh.tubes.split_tubes`);
+    ``extra``: triangles to pair in place of the replaced faces (ids into the patch triangles'
+    vertices, then ``ring_points``); ``whole``: how many patches a tube fills alone."""
+
+    def __init__(self):
+        self.tubes, self.ring_points, self.extra, self.whole = [], np.zeros((0, 3)), np.zeros((0, 3), np.int64), 0
+
+
 def _tubes(cap: Mesh, used, n_kept: int, h: float):
-    """Quad tubes (:func:`mr.remesh.tubes.tube_fill`) for the patches of ``cap`` that are
-    tube-like: ``[(rim, points, quads)]`` with ``rim`` the kept quads' hole vertices in the
-    order the tube's quads number them, and notes on the patches left to pairing.
+    """Quad tubes for the patches of ``cap`` that are tube-like (:func:`mr.remesh.tubes.tube_fill`)
+    or have tube-like parts (:func:`mr.remesh.tubes.split_tubes`): a :class:`_Fill` and notes
+    on the patches left to pairing.
 
     ``cap`` is the triangles filling the holes (strips and scan triangles), its vertex ``i``
     being ``used[i]`` of the kept quads' vertices followed by the scan's (``n_kept`` of the
     former); a patch is one of its edge-connected components."""
-    from .tubes import tube_fill
+    from .tubes import split_tubes, tube_fill
 
     lab = _face_components(cap)
-    out, notes = [], []
+    fill, notes = _Fill(), []
+    rings, extra, n_ring = [], [], 0
     for c in range(int(lab.max()) + 1):  # a Python loop over the few patches
-        faces = cap.faces[lab == c]
+        mask = lab == c
+        faces = cap.faces[mask]
         ids, inv = np.unique(faces, return_inverse=True)
         sub = Mesh(cap.vertices[ids], inv.reshape(-1, 3), validate=False)
         loops = instant.boundary_loops(sub)
@@ -320,42 +349,65 @@ def _tubes(cap: Mesh, used, n_kept: int, h: float):
             notes.append("a patch whose rim is not a hole's paired")
             continue
         points, quads, why = tube_fill(sub.vertices, sub.faces, rim, h)
-        if points is None:
+        if points is not None:
+            fill.tubes.append((glob, points, quads, mask))
+            fill.whole += 1
+            continue
+        # not one tube: tubes cut off it where its level loops allow, the rest paired
+        V, rest, split, said = split_tubes(sub.vertices, sub.faces, rim, h)
+        if V is None:
             notes.append(f"a patch paired: {why}")
             continue
-        out.append((c, glob, points, quads))
-    return [(glob, points, quads, lab == c) for c, glob, points, quads in out], notes
+        m = sub.n_vertices
+        fill.tubes += [(n_kept + n_ring + ring - m, points, quads, mask) for ring, points, quads in split]
+        rings.append(V[m:])
+        # the rest's ids: the patch's own vertices as cap's, its rings' after all of cap's
+        extra.append(np.where(rest < m, ids[np.minimum(rest, m - 1)], cap.n_vertices + n_ring + rest - m))
+        n_ring += len(V) - m
+        notes.append(f"a patch with {said}, the rest paired (as one tube: {why})")
+    if rings:
+        fill.ring_points, fill.extra = np.vstack(rings), np.vstack(extra)
+    return fill, notes
 
 
-def _assemble(kept: Mesh, cap: Mesh, tubes, hole_v, quad_area: float, n_holes: int):
+def _assemble(kept: Mesh, cap: Mesh, fill: _Fill, hole_v, quad_area: float, n_holes: int):
     """The hybrid base: ``kept``'s faces, then the paired patches (the faces of ``cap`` no
-    tube replaces, decimated with their rims kept and paired), then the tubes;
-    ``(mesh, what)`` or ``(None, why)``."""
+    tube replaces and ``fill.extra``, decimated with their rims kept and paired), then the
+    tubes; ``(mesh, what)`` or ``(None, why)``."""
     from scipy.spatial import cKDTree
 
     from .pairing import pair_triangles
 
     n_kept = kept.n_vertices
-    pieces_V, pieces_idx, pieces_off = [kept.vertices], [kept.face_indices], [kept.face_offsets]
-    n_v, n_c = n_kept, int(kept.face_offsets[-1])
+    tubes, R = fill.tubes, fill.ring_points
+    pieces_V, pieces_idx, pieces_off = [kept.vertices, R], [kept.face_indices], [kept.face_offsets]
+    n_v, n_c = n_kept + len(R), int(kept.face_offsets[-1])
     rest = np.ones(cap.n_faces, bool)
     for _, _, _, faces in tubes:
         rest &= ~faces
     what = []
-    if rest.any():
-        used, inv = np.unique(cap.faces[rest], return_inverse=True)
-        left = Mesh(cap.vertices[used], inv.reshape(-1, 3), validate=False)
+    if rest.any() or len(fill.extra):
+        used, inv = np.unique(np.vstack([cap.faces[rest], fill.extra]), return_inverse=True)
+        left = Mesh(np.vstack([cap.vertices, R])[used], inv.reshape(-1, 3), validate=False)
         area = np.linalg.norm(face_vector_areas(left), axis=1).sum()
-        want = max(n_holes - len(tubes), int(round(2 * area / quad_area)))
+        want = max(n_holes - fill.whole, int(round(2 * area / quad_area)))
         dec = _decimate_keeping_rim(left.vertices, left.faces, want)
         if dec is None:
             return None, "the patches could not be decimated with their rims kept"
         paired = pair_triangles(dec)
-        # glue: the patches' rim vertices are the kept quads' hole vertices
-        _, k = cKDTree(kept.vertices[hole_v]).query(paired.vertices)
+        excess = paired.n_faces * quad_area / max(area, 1e-300)
+        if excess > PAIRED_EXCESS:
+            # one correction to the quads' density (the triangles left unpaired made it denser)
+            dec2 = _decimate_keeping_rim(left.vertices, left.faces,
+                                         max(n_holes - fill.whole, int(round(want * PAIRED_EXCESS / excess))))
+            if dec2 is not None:
+                paired = pair_triangles(dec2)
+        # glue: the patches' rim vertices are the kept quads' hole vertices and the rings'
+        _, k = cKDTree(np.vstack([kept.vertices[hole_v], R])).query(paired.vertices)
+        glue = np.concatenate([hole_v, n_kept + np.arange(len(R))])
         rim = paired.is_boundary_vertex
         new_id = np.full(paired.n_vertices, -1, np.int64)
-        new_id[rim] = hole_v[k[rim]]
+        new_id[rim] = glue[k[rim]]
         new_id[~rim] = n_v + np.arange(int((~rim).sum()))
         pieces_V.append(paired.vertices[~rim])
         pieces_idx.append(new_id[paired.face_indices])

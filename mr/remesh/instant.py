@@ -651,10 +651,10 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         A component whose quads have its topology but lose parts of it (thin parts: tails,
         horns) at every size tried gets those parts patched in with paired scan triangles
         (:func:`mr.remesh.hybrid.patch_lost_parts`; its note then contains
-        :data:`PATCHED`) instead of failing. Off by default: the patched parts are fitted
-        less well than a paired base (on pymeshlab's cow: 17.5 % irregular vertices instead
-        of 57 %, but 0.24 % folded fine faces instead of 0.22 %, and 42 % more faces than
-        asked for).
+        :data:`PATCHED`) instead of failing. Off by default: the patched parts fold about as
+        often as a paired base and the base has more faces (on pymeshlab's cow at 20 000 fine
+        quads: 14.4 % irregular vertices instead of 57 %, 0.23 % folded fine faces instead of
+        0.22 %, max distance 0.31 % instead of 0.25 %, and 46 % more faces than asked for).
 
     Returns
     -------

@@ -15,7 +15,10 @@ valence 4; a cap adds 4 irregular vertices (its corners), the fewest a quad disk
 vertices all get one inward edge can have (``Σ (4 − valence) = 4`` inside a quad disk), so a
 closed tube has 8, the fewest a quad mesh of a sphere can have without valence 2. A part
 whose level sets split into several long loops (a branching part) or whose quads would be
-degenerate or face into the tube is refused, and the caller pairs its triangles instead.
+degenerate or face into the tube is refused. :func:`split_tubes` then cuts such a patch
+along one level loop of its distance from the rim (a pants decomposition at one level: a
+cow's head at its horns and ears, its tail's wide root from the tail) and makes a tube of
+every piece beyond the loop that is a tube with a tip; the caller pairs the rest.
 """
 
 from __future__ import annotations
@@ -49,7 +52,8 @@ MAX_RINGS = 512
 #: more than about 15° (-0.25) is a twist or a quad folded over itself.
 MIN_CLOSED_SHAPE = -0.25
 
-__all__ = ["distance_from_rim", "iso_loops", "resample_loop", "grid_cap", "tube_fill", "closed_tube"]
+__all__ = ["distance_from_rim", "iso_loops", "resample_loop", "grid_cap", "tube_fill", "split_tubes",
+           "closed_tube"]
 
 
 def distance_from_rim(X, T, rim) -> np.ndarray:
@@ -335,6 +339,20 @@ def _grid_nodes(ring, start: int, a: int):
     return idx, coons
 
 
+def _coons_many(Rs, idx, a: int, b: int) -> np.ndarray:
+    """(s, a + 1, b + 1, 3) Coons-patch nodes of the grids with boundary ring indices ``idx``
+    (:func:`_grid_nodes` at start 0) over each ring of ``Rs`` (s, k, 3)."""
+    i, j = np.arange(a + 1), np.arange(b + 1)
+    bottom, top = Rs[:, idx[:, 0]], Rs[:, idx[:, b]]          # (s, a+1, 3)
+    left, right = Rs[:, idx[0, :]], Rs[:, idx[a, :]]          # (s, b+1, 3)
+    U = (i / a)[None, :, None, None]
+    W = (j / b)[None, None, :, None]
+    c00, c10 = Rs[:, idx[0, 0]][:, None, None], Rs[:, idx[a, 0]][:, None, None]
+    c11, c01 = Rs[:, idx[a, b]][:, None, None], Rs[:, idx[0, b]][:, None, None]
+    return ((1 - W) * bottom[:, :, None] + W * top[:, :, None] + (1 - U) * left[:, None] + U * right[:, None]
+            - ((1 - U) * (1 - W) * c00 + U * (1 - W) * c10 + U * W * c11 + (1 - U) * W * c01))
+
+
 def _grid_quads(a: int, b: int) -> np.ndarray:
     """(a*b, 4) node numbers ``i * (b + 1) + j`` of the quads of an (a + 1) x (b + 1) grid."""
     i, j = np.meshgrid(np.arange(a), np.arange(b), indexing="ij")
@@ -391,16 +409,20 @@ def grid_cap(ring, tip=None):
         if a > b:
             break  # (a, b) and (b, a) are the same grids turned by a corner
         quads = _grid_quads(a, b)
-        nodes = [_grid_nodes(R, s, a) for s in range(k if a < b else k // 2)]
-        C = np.stack([c.reshape(-1, 3) for _, c in nodes])           # (starts, nodes, 3)
-        shapes = _quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(nodes), -1)
+        # every start at once: the grid from start s is the one from start 0 of the ring
+        # turned by s (a batch of rings, not a Python loop over the starts)
+        starts = np.arange(k if a < b else k // 2)
+        idx0, _ = _grid_nodes(R, 0, a)
+        Rs = R[(np.arange(k)[None, :] + starts[:, None]) % k]          # (starts, k, 3)
+        C = _coons_many(Rs, idx0, a, b).reshape(len(starts), -1, 3)    # (starts, nodes, 3)
+        shapes = _quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(starts), -1)
         # the worst quad first; among grids within 0.01 of the best worst quad, the better
         # average (on a round ring every grid's worst quad is a corner one of about the same
         # angle, and the worst alone would pick a 1 x (k/2 - 1) strip of long chords)
         rank = np.round(shapes.min(axis=1), 2) + 1e-3 * shapes.mean(axis=1)
         s = int(np.argmax(rank))
         if best is None or rank[s] > best[0] + 1e-12:
-            best = (float(rank[s]), float(shapes[s].min()), a, b, nodes[s][0], nodes[s][1])
+            best = (float(rank[s]), float(shapes[s].min()), a, b, *_grid_nodes(R, int(starts[s]), a))
     _, score, a, b, idx, coons = best
     inner = idx.ravel() < 0
     P = coons.reshape(-1, 3)
@@ -414,7 +436,8 @@ def grid_cap(ring, tip=None):
     return P[inner], number[_grid_quads(a, b)], score
 
 
-def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop: float = 1.0):
+def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop: float = 1.0,
+              over_folds=None):
     """Quads filling a disk of triangles as a tube from its rim to its tip, or why not.
 
     Parameters
@@ -440,6 +463,12 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
     small_loop : float, default 1.0
         Level loops shorter than this many ``h`` (bumps of the distance field) are ignored;
         two or more longer ones make the part branching (not a tube).
+    over_folds : callable, optional
+        ``over_folds(points) -> bool array``: whether quads centred at ``points`` (q, 3) lie
+        over folds of the scan (a thin plate's rim, such as an ear's), where a tube folds as
+        the scan does and may. None (default): no quad may fold. If quads fold elsewhere and
+        the tube has two rings or more, it is tried once more with its cap on the ring before
+        the last (a pointed tip folds its last band against the cap).
 
     Returns
     -------
@@ -508,6 +537,20 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
         # tip, where the rim's unevenness (a jagged cut) means nothing
         rings.append(resample_loop(loop, rings[-1], evenness=i / (n_rings + 1)))
     tip = X[int(np.argmax(f))] if n_rings else None
+    why = ""
+    # a pointed tip can fold its last band against the cap: the cap then goes on the ring
+    # before (a loop over at most two tries)
+    for n in ([n_rings, n_rings - 1] if n_rings > 1 else [n_rings]):
+        points, quads, why = _close_tube(X, T, rings[:n + 1], levels[:n], tip, span, h, min_shape, over_folds)
+        if points is not None or "fold" not in why:
+            break
+    return points, quads, why
+
+
+def _close_tube(X, T, rings, levels, tip, span, h: float, min_shape, over_folds):
+    """:func:`tube_fill`'s quads from its ``rings`` (the rim first) and a cap on the last:
+    ``(points, quads, what)`` or ``(None, None, why)``."""
+    n_rings, R0, k = len(rings) - 1, rings[0], len(rings[0])
     cap_pts, cap_quads, _ = grid_cap(rings[-1], tip)
     if tip is not None:  # the lifted inner nodes go onto the part of the disk beyond the last ring
         cap_pts = _onto_tip(X, T, span[1] > levels[-1], cap_pts)
@@ -525,7 +568,10 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
         shape = _quad_shape(Q)
         if shape.min() < min_shape:
             return None, None, f"a quad of the tube is twisted (scaled Jacobian {shape.min():.2f})"
-    fold = int(folded_faces(Mesh(Xall, quads, validate=False)).sum())
+    folded = folded_faces(Mesh(Xall, quads, validate=False))
+    if over_folds is not None and folded.any():
+        folded[folded] = ~over_folds(Q[folded].mean(axis=1))
+    fold = int(folded.sum())
     if fold:
         return None, None, f"{fold} quads of the tube fold against a neighbour"
     return points, quads, f"tube: {n_rings} ring(s) of {k} vertices and a {len(cap)}-quad cap"
@@ -714,3 +760,218 @@ def _tube(mesh, f, tip_a: int, tip_b: int, outward: float, h: float, small_loop:
         return None, f"{flipped} quads of the tube face into it"
     return Mesh(P, quads), (f"a tube of {n_rings} ring(s) of {k} points between two grid caps "
                             f"({len(quads)} quads)")
+
+
+#: Fewest points of the first ring of a tube cut off by :func:`split_tubes`. Rings of 4 points
+#: are squares whose neighbouring quads already meet at 90°: any twist between rings folds
+#: them past 120° (on pymeshlab's cow every tail tube of 4-point rings folded but one, cut off
+#: 7 edge lengths down the tail).
+MIN_SPLIT_RING = 6
+
+
+#: Most points of the first ring of a tube cut off by :func:`split_tubes`: pieces rounder
+#: than that are not thin parts, and their caps' corner search (O(k⁴), :func:`grid_cap`) took
+#: most of the hybrid remesher's time on pymeshlab's cow; 16, as for closed tubes (:data:`MAX_CLOSED_RING`).
+MAX_SPLIT_RING = 16
+
+
+def _even_ring_size(length: float, h: float, least: int = 4) -> int:
+    """The even number of points, at least ``least``, of a ring ``length`` long at spacing ``h``."""
+    return max(least, 2 * int(round(length / h / 2)))
+
+
+def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float = 0.0, over_folds=None):
+    """:func:`split_tubes` at the one level ``t``: ``(V, rest, tubes, area)`` (``area``: of the
+    pieces the tubes replace) or None, also when the disks beyond the level have no more
+    area than ``beat``."""
+    from .hybrid import _face_components, zip_loops
+    from .instant import boundary_loops
+
+    n = len(X)
+    fa = (f >= t)[T]
+    A = fa.all(axis=1)
+    S = fa.any(axis=1) & ~A  # the triangles the level crosses
+    if not A.any():
+        return None
+    loops = [l for l in iso_loops(X, T[S], f, t) if _cumulative(l)[-1] >= small_loop * h]
+    if not loops:
+        return None
+    above = np.flatnonzero(A)
+    lab = _face_components(Mesh(X, T[above], validate=False))
+    areas = np.bincount(lab, 0.5 * np.linalg.norm(np.cross(X[T[above, 1]] - X[T[above, 0]],
+                                                           X[T[above, 2]] - X[T[above, 0]]), axis=1))
+    if areas.sum() <= beat:
+        return None
+    found = []  # (component faces, ring, tube points, tube quads, area)
+    taken = np.zeros(len(loops), bool)
+    for c in np.argsort(-areas):  # a Python loop over the few pieces beyond the level, largest first
+        faces = above[lab == c]
+        ids, inv = np.unique(T[faces], return_inverse=True)
+        piece = Mesh(X[ids], inv.reshape(-1, 3), validate=False)
+        rims = boundary_loops(piece)
+        if rims is None or len(rims) != 1 or piece.n_vertices - piece.n_edges + piece.n_faces != 1:
+            continue  # (not a disk beyond one loop: a branch still to come, left to pairing)
+        edge = np.asarray(rims[0], np.int64)
+        # the level loop it lies beyond: the one nearest to its rim
+        d = np.array([np.linalg.norm(piece.vertices[edge][:, None] - l[None], axis=2).min(axis=1).mean()
+                      for l in loops])
+        j = int(np.argmin(d))
+        if taken[j] or d[j] > h:
+            continue
+        loop = loops[j]
+        k = _even_ring_size(_cumulative(loop)[-1], h, MIN_SPLIT_RING)
+        if k > MAX_SPLIT_RING:
+            continue  # (a piece that round is no thin part; its cap alone would cost O(k⁴))
+        # a ring a little finer can pass a bend the first folds at (a third try with bands of
+        # 1.3 edge lengths cost more than it saved on pymeshlab's cow: 16.0 % irregular
+        # vertices instead of 15.7 %, 0.24 % folded fine faces instead of 0.20 %)
+        for k in (k, k + 2):
+            ring = _even_ring(loop, k)
+            Z = zip_loops(ring, piece.vertices[edge])
+            ids_z = np.concatenate([np.arange(k), k + edge])
+            Xd = np.vstack([ring, piece.vertices])
+            Td = np.vstack([ids_z[Z], k + piece.faces])
+            points, quads, _ = tube_fill(Xd, Td, np.arange(k), h, small_loop=small_loop, over_folds=over_folds)
+            if points is not None:
+                break
+        if points is None:
+            continue
+        taken[j] = True
+        found.append((faces, ids, ring, points, quads, float(areas[c])))
+    if not found:
+        return None
+    # the rest: every triangle but the tubes' pieces and the crossed triangles next to them
+    drop = np.zeros(len(T), bool)
+    touched = np.zeros((len(found), len(T)), bool)
+    for i, (faces, ids, *_) in enumerate(found):  # (the few tubes)
+        drop[faces] = True
+        touched[i] = S & np.isin(T, ids).any(axis=1)
+    if (touched.sum(axis=0) > 1).any():
+        return None  # (two tubes' loops cross the same triangle: too close to part)
+    drop |= touched.any(axis=0)
+    rest = Mesh(X, T[~drop], validate=False)
+    rims = boundary_loops(rest) if rest.n_faces else None
+    if rims is None or len(rims) != 1 + len(found) or not rest.is_manifold:
+        return None
+    rims = [np.asarray(r, np.int64) for r in rims]
+    # the loop that is not a tube's: the original rim (distance 0), whole (no triangle on it
+    # went with a tube)
+    first = int(np.argmin([f[r].max() for r in rims]))
+    if rims[first].size != rim.size or not np.isin(rim, rims[first]).all():
+        return None
+    others = [r for i, r in enumerate(rims) if i != first]
+    V = [X]
+    strips = [T[~drop]]
+    off = n
+    tubes = []
+    for faces, ids, ring, points, quads, area in found:  # (the few tubes)
+        k = len(ring)
+        d = [np.linalg.norm(X[r][:, None] - ring[None], axis=2).min(axis=1).mean() for r in others]
+        r = others.pop(int(np.argmin(d)))
+        Z = zip_loops(ring[::-1], X[r])
+        ring_ids = off + np.arange(k)
+        strips.append(np.concatenate([ring_ids[::-1], r])[Z])
+        V.append(ring)
+        tubes.append((ring_ids, points, quads, area))
+        off += k
+    V = np.vstack(V)
+    rest = Mesh(V, np.vstack(strips), validate=False)
+    if not (rest.is_manifold and rest.is_consistently_oriented):
+        return None
+    return V, rest.faces, tubes, sum(t[3] for t in tubes)
+
+
+def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1.0):
+    """Tubes with tips cut off a disk that is not one (it branches, or its tube folds), and the
+    rest of it left to pair.
+
+    A level loop of the distance from the rim cuts the disk into the part before it and the
+    pieces beyond it; every piece beyond one long loop that is a tube with a tip gets rings of
+    quads and a cap (:func:`tube_fill`), starting from a ring of evenly spaced points on that
+    loop. The level tried are ``step``, ``2 step``, ... edge lengths from the rim; the one
+    whose tubes cover the most area wins. A cow's head is a disk whose level loops split into
+    horns and ears two edge lengths from the cut: the horns and ears become tubes, the head
+    between them is paired; its tail's patch is a wide band round the root, then a long
+    single tube.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertex positions of the disk.
+    T : (t, 3) int
+        Its triangles: a consistently oriented topological disk whose boundary is ``rim``.
+    rim : (k,) int
+        The disk's boundary loop in the direction its triangles run along it.
+    h : float
+        Wanted edge length (the quad size).
+    small_loop : float, default 1.0
+        Level loops shorter than this many ``h`` are ignored (see :func:`tube_fill`).
+    step : float, default 1.0
+        Spacing of the levels tried, in ``h``.
+
+    Returns
+    -------
+    V : (n + r, 3) float or None
+        ``X`` followed by the points of the tubes' first rings; None if no level gives a tube.
+    rest : (m, 3) int or None
+        Triangles over ``V`` of the part to pair (the disk before the level, the pieces that
+        are not tubes, and strips from it to the rings): its rims are ``rim`` and the rings.
+    tubes : list of (ring, points, quads)
+        Per tube: ``ring`` (k,) its first ring's indices in ``V``, ``points`` its other
+        vertices, ``quads`` (f, 4) with indices ``0 .. k-1`` for ``ring``'s points in order
+        and ``k ..`` for ``points`` (as :func:`tube_fill`).
+    why : str
+        What was split, or why nothing was.
+
+    Examples
+    --------
+    A flat unit square with a finger rising from its middle (no tube from the square's rim:
+    its first rings would be 80 points round): the finger is cut off where it is thin.
+
+    >>> import numpy as np, mr
+    >>> from mr.remesh.tubes import split_tubes
+    >>> m = mr.shapes.grid(40, 40).triangulate()
+    >>> X = m.vertices.copy()
+    >>> r = np.linalg.norm(X[:, :2] - 0.5, axis=1)
+    >>> X[:, 2] = 0.6 * np.clip(1 - (r / 0.15) ** 2, 0, 1) ** 0.5
+    >>> rim = np.array(mr.remesh.instant.boundary_loops(m)[0])
+    >>> V, rest, tubes, why = split_tubes(X, m.faces, rim, 0.05)
+    >>> [len(ring) for ring, points, quads in tubes], why.startswith("1 tube(s) cut off")
+    ([14], True)
+    """
+    X = np.asarray(X, np.float64)
+    T = np.asarray(T, np.int64)
+    rim = np.asarray(rim, np.int64)
+    if not (np.isfinite(h) and h > 0):
+        raise ValueError(f"split_tubes needs a positive edge length h, got {h!r}")
+    if not np.isfinite(X).all() or len(T) == 0:
+        return None, None, [], "no finite triangles"
+    f = distance_from_rim(X, T, rim)
+    if not np.all(np.isfinite(f[np.unique(T)])):
+        return None, None, [], "the patch is not connected to its rim"
+    length = float(f.max())
+    over_folds = None
+    folded = folded_faces(Mesh(X, T, validate=False))
+    if folded.any():
+        # a tube round a thin plate (an ear) folds where the plate's rim does: quads within
+        # an edge length of a folded triangle may fold
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(X[T[folded]].mean(axis=1))
+        over_folds = lambda P: tree.query(P)[0] <= h  # noqa: E731
+    best = None
+    # levels from one edge length (a band to pair next to the rim) to one before the tip
+    total = 0.5 * np.linalg.norm(np.cross(X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]), axis=1)
+    fmin = f[T].min(axis=1)
+    for t in np.arange(max(step, 1.0), length / h - 1.0 + 1e-9, step) * h:  # (a few dozen levels)
+        beat = 0.0 if best is None else best[1][3] * (1 + 1e-9)
+        if total[fmin >= t].sum() <= beat:
+            break  # (the area beyond the levels only shrinks: no later level can win)
+        got = _split_at(X, T, rim, f, float(t), h, small_loop, beat, over_folds)
+        if got is not None and got[3] > beat:
+            best = (t, got)
+    if best is None:
+        return None, None, [], "no level loop cuts off a tube with a tip"
+    t, (V, rest, tubes, area) = best
+    return V, rest, [tb[:3] for tb in tubes], (f"{len(tubes)} tube(s) cut off {t / h:.1f} edge lengths from the rim "
+                                              f"({sum(len(tb[2]) for tb in tubes)} quads)")
