@@ -2,9 +2,9 @@
 (the default remesher) against decimate-and-pair (the fallback), and the time of pymeshlab's
 quadric decimation of the same scan to the base size as the peer (docs/design.md §4).
 
-Where the default falls back to pairing for some component, ``remesher="hybrid"`` (lost thin
-parts patched with paired triangles, opt-in) gets a row too; the remesher column reads
-"asked → used" where they differ. Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
+The default is ``remesher="auto"``; where it falls back to pairing for some component and
+keeps that, ``remesher="hybrid"`` (lost thin parts patched with tubes and paired triangles)
+gets a row too; the remesher column reads "asked → used" where they differ. Columns: time (s) of ``mr.semi_regular``; base faces; irregular = interior base vertices with
 valence ≠ 4; floor = the fewest an all-quad base with the same components can have
 (``mr.remesh.irregular_floor``); mean / max = two-sided scan ↔ fine distance over the bounding-box diagonal;
 folded = fine faces next to a face whose normal differs by more than 120°; scan folded = the
@@ -75,7 +75,7 @@ def main(quick: bool = False) -> str:
     True
     """
     target, levels = (4000, 1) if quick else (20_000, 2)
-    remeshers = ["instant", "pairing"] if instant.available() else ["pairing"]
+    remeshers = ["auto", "pairing"] if instant.available() else ["pairing"]
     rows = []
     for name, path in _scans(quick).items():
         todo = list(remeshers)
@@ -88,8 +88,8 @@ def main(quick: bool = False) -> str:
                 rows.append(f"| {name} | {rem} | failed: {exc} | | | | | | | | | |")
                 continue
             dt = time.perf_counter() - t
-            if rem == "instant" and r.remesher != "instant":
-                todo.insert(0, "hybrid")  # where Instant Meshes fell back: the opt-in patch
+            if rem == "auto" and r.remesher != "instant" and "hybrid" not in r.remesher:
+                todo.insert(0, "hybrid")  # where Instant Meshes fell back and the default kept that
             q = r.quality()
             peer = _decimation_time(r.scan, 2 * target / 4 ** levels)
             rows.append(
@@ -99,7 +99,10 @@ def main(quick: bool = False) -> str:
                 f"{mr.remesh.fold_fraction(r.scan):.3%} | {q['folded_off_scan']:.3%} | {dt / peer:.1f} |")
     head = (
         f"## Remeshing scans (issue 15): semi_regular(scan, {target}, levels={levels})\n\n"
-        "Thresholds: irregular ≤ 15 %, mean ≤ 0.1 %, max ≤ 0.5 %, folded ≤ 0.05 %. "
+        "Thresholds (`mr.remesh.quality.GOALS`): irregular ≤ {irregular:.0%}, mean ≤ {distance_mean:.1%}, "
+        "max ≤ {distance_max:.1%}, folded ≤ {folded:.2%}. ".format(**mr.remesh.quality.GOALS).replace("%", " %") +
+        "auto = the default (Instant Meshes; where it lost thin parts of a component, the hybrid base is made too and "
+        "the one meeting more of the goals kept). "
         "scan folded = the fold measure on the scan itself (sharp edges a faithful fine mesh keeps); "
         "folded off scan = folded fine faces not over a fold of the scan (closest scan triangle "
         "within one ring of a folded one; same denominator; folded stays the issue's measure). "

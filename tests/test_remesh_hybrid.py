@@ -185,17 +185,19 @@ def test_tube_fill_may_fold_over_folds_of_the_scan(fork):
     np.testing.assert_array_equal(nowhere[2][0][2], quads)
 
 
-def test_cows_hybrid_base_meets_the_irregular_goal():
+def test_cows_hybrid_base_meets_the_irregular_goal_and_is_the_default_there():
     """pymeshlab's cow (Instant Meshes loses its tail, horns and hoof tips): its patches
     branch or have a wide root, and the tubes cut off them take the base under 15 %
-    irregular vertices (17.5 % with whole-patch tubes only; 57 % paired)."""
+    irregular vertices (17.5 % with whole-patch tubes only; 57 % paired). The default makes
+    both bases and keeps this one: it meets 3 of the 4 quality goals, the paired one 2."""
     import os
 
     import pymeshlab
 
     cow = os.path.join(os.path.dirname(pymeshlab.__file__), "tests", "sample_meshes", "cow.obj")
-    r = mr.semi_regular(cow, 20_000, 2, remesher="hybrid")
-    assert r.remesher == "hybrid"
+    r = mr.semi_regular(cow, 20_000, 2)
+    assert r.remesher == "hybrid" and "kept the patched one" in r.report
+    assert "meets 3 of the 4 quality goals, the paired one 2" in r.repairs[-1]
     notes = next(x for x in r.repairs if instant.PATCHED in x)
     assert "tube(s) cut off" in notes
     q = r.quality()

@@ -57,8 +57,10 @@ def check_hierarchy(r):
 @pytest.mark.parametrize("name", sorted(SAMPLES))
 def test_every_sample_scan(name):
     r = mr.semi_regular(SAMPLES[name](), target_faces=4000, levels=1)
-    assert r.method_used == "remesh" and set(r.remesher.split("+")) <= {"instant", "tube", "pairing"}
+    assert r.method_used == "remesh" and set(r.remesher.split("+")) <= {"instant", "tube", "pairing", "hybrid"}
     check_hierarchy(r)
+    if name == "cow":  # Instant Meshes loses its thin parts: the patched base is made too, and here loses
+        assert r.remesher == "pairing" and "kept the paired one" in r.report
     assert r.report.startswith("remeshed:")
     q = r.quality()
     assert q["distance_mean"] < 0.005  # every scan: the fine mesh is on the scan

@@ -690,9 +690,15 @@ def semi_regular(
         a tip where they are tube-like (also the tubes cut off a patch that branches or
         folds), and with paired scan triangles elsewhere (see
         ``mr.remesh.instant.instant_base(patch=True)``: far fewer irregular vertices than
-        pairing, about as many folded fine faces, more faces; not the default).
+        pairing, about as many folded fine faces, more faces).
         ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
-        ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``.
+        ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``; where
+        Instant Meshes' quads had a component's topology but lost thin parts of it, so that
+        it was paired, the ``"hybrid"`` base is made too and the one that meets more of
+        :data:`mr.remesh.quality.GOALS` is kept (the paired one on a tie; the report says
+        which). That costs a second remesh: pymeshlab's cow at 20 000 fine quads takes
+        about 8 s instead of 2, and keeps the hybrid base (14.4 % irregular vertices instead
+        of 57 %); at 8000 or fewer it keeps the paired one.
     feature_angle : float or None, default 60
         Dihedral angle (degrees between adjacent face normals) above which scan edges are
         feature lines (``"remesh"``; only edges between smooth sides, whose triangles' other
@@ -883,6 +889,36 @@ def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, t
 
 def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
             pairing_mode, preserve_boundary, tolerance, t0, refine=True, say=lambda message: None):
+    """The remesh path of :func:`semi_regular`. Where the default's Instant Meshes quads had a
+    component's topology but lost thin parts of it (a tail, horns) at every size, that
+    component was paired; the hybrid base (those quads, the lost parts patched) is then made
+    too, and the one that meets more of the quality goals is kept (the paired one on a tie:
+    on pymeshlab's cow at 20 000 fine quads the hybrid meets 3 of 4, the paired 2; at 4000
+    and 8000 the paired one meets more)."""
+    args = (target_faces, levels, boundary, project)
+    rest = (feature_angle, repair, pairing_mode, preserve_boundary, tolerance)
+    res, patchable = _remesh_once(src, *args, remesher, *rest, t0, refine, say)
+    if remesher != "auto" or not patchable:
+        return res
+    say("Instant Meshes lost thin parts of the scan: its quads with those parts patched, to compare")
+    alt, _ = _remesh_once(src, *args, "hybrid", *rest, time.perf_counter(), refine, say)
+    if alt.remesher.split("+")[0] != "hybrid":  # (no patch held: the same base again)
+        return res
+    met, met_alt = _quality_mod.goals_met(res.quality()), _quality_mod.goals_met(alt.quality())
+    keep = alt if met_alt > met else res
+    note = (f"compared with the base whose lost thin parts were patched ({alt.remesher}, {alt.base.n_faces} faces): "
+            f"it meets {met_alt} of the {len(_quality_mod.GOALS)} quality goals, the paired one {met}; kept the "
+            f"{'patched' if keep is alt else 'paired'} one")
+    timings = dict(keep.timings, total=res.timings["total"] + alt.timings["total"])
+    out = replace(keep, repairs=keep.repairs + (note,), report=keep.report + f"\nrepair: {note}", timings=timings)
+    out.__dict__["_quality"] = keep.__dict__["_quality"]  # (measured above: not again)
+    return out
+
+
+def _remesh_once(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
+                 pairing_mode, preserve_boundary, tolerance, t0, refine=True, say=lambda message: None):
+    """One remesh: ``(SemiRegular, patchable)``, ``patchable`` if a component was paired
+    where patching could have kept Instant Meshes' quads (``remesher="hybrid"``)."""
     say(f"cleaning the scan ({src.n_vertices:,} vertices, {src.n_faces:,} faces)")
     scan_mesh, repairs = clean_scan(src, repair=repair)
     repairs = list(repairs)
@@ -917,7 +953,7 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
         if any(instant.PATCHED in note for note in notes):
             used = "hybrid"
         kinds = []  # what each failed component became: "tube" or "pairing"
-        for piece, share, why in failed:
+        for piece, share, why, _ in failed:
             where = "the scan" if scan_mesh.n_components == 1 else f"a component of {piece.n_faces} triangles"
             # a closed genus-0 part that is not branching gets a tube of quad rings from tip to
             # tip with 8 irregular vertices, the fewest a quad mesh of it can have (pairing
@@ -995,8 +1031,9 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
         lines_txt.append(f"note: {fine.n_faces} fine quads, {fine.n_faces / target_faces:.1f}× the {target_faces} asked "
                          f"for: every one of the scan's {scan_mesh.n_components} component(s) needs a base of its own "
                          "(weld the scan's vertices if its parts should be one surface)")
+    patchable = remesher == "instant" and any(p for *_, p in failed)
     return SemiRegular(
         fine=fine, base=base, levels=levels, boundary=boundary, subdivided=subdivided, scan=scan_mesh,
         distance=distance, flipped=flipped, decimated=bool(decimated), repairs=tuple(repairs),
         timings=timings, method_used="remesh", remesher=used, feature_angle=feature_angle,
-        base_features=base_feats, fine_features=fine_feats, report="\n".join(lines_txt))
+        base_features=base_feats, fine_features=fine_feats, report="\n".join(lines_txt)), patchable

@@ -651,7 +651,8 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         A component whose quads have its topology but lose parts of it (thin parts: tails,
         horns) at every size tried gets those parts patched in with paired scan triangles
         (:func:`mr.remesh.hybrid.patch_lost_parts`; its note then contains
-        :data:`PATCHED`) instead of failing. Off by default: the patched parts fold about as
+        :data:`PATCHED`) instead of failing. Off by default (:func:`mr.semi_regular`'s
+        ``remesher="auto"`` tries it where a component failed so, and compares): the patched parts fold about as
         often as a paired base and the base has more faces (on pymeshlab's cow at 20 000 fine
         quads: 14.4 % irregular vertices instead of 57 %, 0.23 % folded fine faces instead of
         0.22 %, max distance 0.31 % instead of 0.25 %, and 46 % more faces than asked for).
@@ -660,8 +661,9 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
     -------
     parts : list of Mesh
         Checked quad meshes, one per component that succeeded.
-    failed : list of (component_mesh, share, reason)
-        Components left to the fallback.
+    failed : list of (component_mesh, share, reason, patchable)
+        Components left to the fallback; ``patchable``: some try had the component's topology
+        and lost only parts of it, so ``patch=True`` could have kept those quads.
     notes : list of str
         Repairs done.
 
@@ -680,7 +682,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
     for i, (piece, s) in enumerate(zip(pieces, share)):
         label = f"component {i}" if len(pieces) > 1 else "the scan"
         if s < min_faces:
-            failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)"))
+            failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)", False))
             continue
         why, tried, partial, receded_rims = "", [], [], []
         field_mesh = _field_input(piece, s)
@@ -730,7 +732,8 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
                 why, scale = "", 1
                 n = n + [patched]
         if why:
-            failed.append((piece, s, "Instant Meshes' quads have " + "; ".join(tried) if tried else why))
+            failed.append((piece, s, "Instant Meshes' quads have " + "; ".join(tried) if tried else why,
+                           bool(partial) and not patch))
             continue
         if scale != 1:
             n = n + [f"remeshed with {scale:g}x the faces (earlier tries: {'; '.join(tried)})"]

@@ -11,6 +11,8 @@
 - :func:`folds_off_scan_folds`: the same, counting only fine folds that are not over a fold
   of the scan itself (a scan with edges sharper than ``angle`` — a thin wing, a low-poly leg —
   has folds a faithful fine mesh copies; :func:`fold_fraction` counts those too).
+
+:data:`GOALS` are issue 15's thresholds on them; :func:`goals_met` counts the ones a result meets.
 """
 
 from __future__ import annotations
@@ -22,7 +24,12 @@ from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
 __all__ = ["irregular_fraction", "irregular_floor", "fold_fraction", "folded_faces", "folds_off_scan_folds",
-           "two_sided_distance", "quality"]
+           "two_sided_distance", "quality", "GOALS", "goals_met"]
+
+#: The most of each :func:`quality` measure a remeshed scan should have (issue 15): interior
+#: irregular base vertices, mean and max two-sided distance over the bounding-box diagonal,
+#: folded fine faces.
+GOALS = {"irregular": 0.15, "distance_mean": 0.001, "distance_max": 0.005, "folded": 0.0005}
 
 
 def _interior_vertices(mesh: Mesh) -> np.ndarray:
@@ -266,3 +273,14 @@ def quality(scan: Mesh, base: Mesh, fine: Mesh, *, fold_angle: float = 120.0) ->
         folded=fold_fraction(fine, fold_angle),
         folded_off_scan=folds_off_scan_folds(scan, fine, fold_angle),
     )
+
+
+def goals_met(measures: dict) -> int:
+    """How many of :data:`GOALS` the measures of :func:`quality` meet (0 … 4).
+
+    Examples
+    --------
+    >>> goals_met(dict(irregular=0.57, distance_mean=0.0004, distance_max=0.0025, folded=0.0022))
+    2
+    """
+    return sum(int(measures[name] <= most) for name, most in GOALS.items())
