@@ -889,36 +889,15 @@ def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, t
 
 def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
             pairing_mode, preserve_boundary, tolerance, t0, refine=True, say=lambda message: None):
-    """The remesh path of :func:`semi_regular`. Where the default's Instant Meshes quads had a
-    component's topology but lost thin parts of it (a tail, horns) at every size, that
-    component was paired; the hybrid base (those quads, the lost parts patched) is then made
-    too, and the one that meets more of the quality goals is kept (the paired one on a tie:
-    on pymeshlab's cow at 20 000 fine quads the hybrid meets 3 of 4, the paired 2; at 4000
-    and 8000 the paired one meets more)."""
-    args = (target_faces, levels, boundary, project)
-    rest = (feature_angle, repair, pairing_mode, preserve_boundary, tolerance)
-    res, patchable = _remesh_once(src, *args, remesher, *rest, t0, refine, say)
-    if remesher != "auto" or not patchable:
-        return res
-    say("Instant Meshes lost thin parts of the scan: its quads with those parts patched, to compare")
-    alt, _ = _remesh_once(src, *args, "hybrid", *rest, time.perf_counter(), refine, say)
-    if alt.remesher.split("+")[0] != "hybrid":  # (no patch held: the same base again)
-        return res
-    met, met_alt = _quality_mod.goals_met(res.quality()), _quality_mod.goals_met(alt.quality())
-    keep = alt if met_alt > met else res
-    note = (f"compared with the base whose lost thin parts were patched ({alt.remesher}, {alt.base.n_faces} faces): "
-            f"it meets {met_alt} of the {len(_quality_mod.GOALS)} quality goals, the paired one {met}; kept the "
-            f"{'patched' if keep is alt else 'paired'} one")
-    timings = dict(keep.timings, total=res.timings["total"] + alt.timings["total"])
-    out = replace(keep, repairs=keep.repairs + (note,), report=keep.report + f"\nrepair: {note}", timings=timings)
-    out.__dict__["_quality"] = keep.__dict__["_quality"]  # (measured above: not again)
-    return out
+    """The remesh path of :func:`semi_regular`: clean the scan, make a quad base, fit it.
 
-
-def _remesh_once(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
-                 pairing_mode, preserve_boundary, tolerance, t0, refine=True, say=lambda message: None):
-    """One remesh: ``(SemiRegular, patchable)``, ``patchable`` if a component was paired
-    where patching could have kept Instant Meshes' quads (``remesher="hybrid"``)."""
+    With ``remesher="auto"``, where Instant Meshes' quads had a component's topology but lost
+    thin parts of it (a tail, horns) at every size, so that it was paired, the hybrid base
+    (those quads, the lost parts patched: :func:`mr.remesh.instant.patched_part`) is fitted
+    too, and the one that meets more of :data:`mr.remesh.quality.GOALS` is kept (the paired
+    one on a tie: on pymeshlab's cow at 20 000 fine quads the hybrid meets 3 of 4, the paired
+    one 2; at 4000 and 8000 the paired one meets more).
+    """
     say(f"cleaning the scan ({src.n_vertices:,} vertices, {src.n_faces:,} faces)")
     scan_mesh, repairs = clean_scan(src, repair=repair)
     repairs = list(repairs)
@@ -931,53 +910,93 @@ def _remesh_once(src, target_faces, levels, boundary, project, remesher, feature
         repairs.append(f"closed {closed} hole(s) of the scan with rims shorter than {SMALL_HOLE_EDGES:g} base edges "
                        f"({SMALL_HOLE_EDGES * base_edge:.3g}): a base cannot keep them")
     t_clean = time.perf_counter() - t0
+    compare = remesher == "auto"
     if remesher == "auto":
         remesher = "instant" if instant.available() else "pairing"
     t1 = time.perf_counter()
-    used = remesher
     n_base = max(1, target_faces / 4 ** levels)
     parts_text = f" in {scan_mesh.n_components} components" if scan_mesh.n_components > 1 else ""
     if remesher == "pairing":
         say(f"quad base of about {n_base:,.0f} faces{parts_text}: quadric decimation and triangle pairing")
         base, decimated, t_dec, t_pair, note = _pairing_base(
             scan_mesh, target_faces, levels, pairing_mode, preserve_boundary, tolerance)
-        if note:
-            repairs.append(note)
+        bases = [(base, "pairing", [note] if note else [])]
         timings = dict(clean=t_clean, decimate=t_dec, pair=t_pair)
     else:
-        used = "instant"
         say(f"quad base of about {n_base:,.0f} faces{parts_text}: Instant Meshes' field-aligned quads")
-        parts, failed, notes = instant.instant_base(
-            scan_mesh, n_base, crease_angle=feature_angle or 0.0, patch=remesher == "hybrid")
-        repairs += notes
-        if any(instant.PATCHED in note for note in notes):
-            used = "hybrid"
-        kinds = []  # what each failed component became: "tube" or "pairing"
-        for piece, share, why, _ in failed:
-            where = "the scan" if scan_mesh.n_components == 1 else f"a component of {piece.n_faces} triangles"
-            # a closed genus-0 part that is not branching gets a tube of quad rings from tip to
-            # tip with 8 irregular vertices, the fewest a quad mesh of it can have (pairing
-            # leaves about half of them irregular)
-            b, note = tubes.closed_tube(piece, share)
-            if b is not None:
-                repairs.append(f"{where}: {why}; {note} instead")
-                parts.append(b)
-                kinds.append("tube")
-                continue
+        bases = _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, preserve_boundary, compare)
+        decimated = True
+        timings = dict(clean=t_clean, remesh=time.perf_counter() - t1)
+    fitted = [_fitted(scan_mesh, base, used, decimated, repairs + notes, dict(timings), target_faces, levels,
+                      boundary, project, feature_angle, refine, t0, say)
+              for base, used, notes in bases]
+    if len(fitted) == 1:
+        return fitted[0]
+    paired, patched = fitted
+    met, met_alt = _quality_mod.goals_met(paired.quality()), _quality_mod.goals_met(patched.quality())
+    keep = patched if met_alt > met else paired
+    note = (f"compared with the base whose lost thin parts were patched ({patched.remesher}, {patched.base.n_faces} "
+            f"faces): it meets {met_alt} of the {len(_quality_mod.GOALS)} quality goals, the paired one {met}; kept "
+            f"the {'patched' if keep is patched else 'paired'} one")
+    out = replace(keep, repairs=keep.repairs + (note,), report=keep.report + f"\nrepair: {note}",
+                  timings=dict(keep.timings, total=time.perf_counter() - t0))
+    out.__dict__["_quality"] = keep.__dict__["_quality"]  # (measured above: not again)
+    return out
+
+
+def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, preserve_boundary, compare):
+    """Instant Meshes' quads per component, failed components as closed tubes or paired:
+    ``[(base, used, notes)]``, and with ``compare`` a second entry where the paired
+    components whose quads only lost parts are patched instead (if any patch holds)."""
+    parts, failed, notes = instant.instant_base(
+        scan_mesh, n_base, crease_angle=feature_angle or 0.0, patch=remesher == "hybrid")
+    used = "hybrid" if any(instant.PATCHED in note for note in notes) else "instant"
+    kinds, fell_notes, patches = [], [], []  # patches: (part index, quads, note)
+    for piece, share, why, partial in failed:
+        where = "the scan" if scan_mesh.n_components == 1 else f"a component of {piece.n_faces} triangles"
+        # a closed genus-0 part that is not branching gets a tube of quad rings from tip to
+        # tip with 8 irregular vertices, the fewest a quad mesh of it can have (pairing
+        # leaves about half of them irregular)
+        b, note = tubes.closed_tube(piece, share)
+        if b is not None:
+            fell_notes.append([f"{where}: {why}; {note} instead"])
+            kinds.append("tube")
+        else:
             want = max(1, int(round(2 * share)))
             b, _, _, note = decimate_and_pair(piece, want if piece.n_faces > want else None,
                                               pairing_mode, preserve_boundary)
-            repairs.append(f"{where}: {why}; decimated and paired instead")
-            if note:
-                repairs.append(note)
-            parts.append(b)
+            fell_notes.append([f"{where}: {why}; decimated and paired instead"] + ([note] if note else []))
             kinds.append("pairing")
-        if failed:
-            fell = [kind for kind in ("tube", "pairing") if kind in kinds]
-            used = "+".join(([used] if len(failed) < len(parts) else []) + fell)
-        base = _concat(parts)
-        decimated = True
-        timings = dict(clean=t_clean, remesh=time.perf_counter() - t1)
+            if compare and partial:
+                q, what = instant.patched_part(piece, share, partial, where)
+                if q is not None:
+                    patches.append((len(parts), q, what))
+        parts.append(b)
+    n_ok = len(parts) - len(failed)
+
+    def named(first, kinds):
+        return "+".join(([first] if n_ok else []) + [kind for kind in ("tube", "pairing") if kind in kinds])
+
+    bases = [(_concat(parts), named(used, kinds), notes + [x for f in fell_notes for x in f])]
+    if patches:
+        alt, alt_notes, alt_kinds = list(parts), list(notes), []
+        at = {i: (q, what) for i, q, what in patches}
+        for j, (kind, fell) in enumerate(zip(kinds, fell_notes)):
+            if n_ok + j in at:
+                alt[n_ok + j], what = at[n_ok + j]
+                alt_notes.append(what)
+            else:
+                alt_kinds.append(kind)
+                alt_notes += fell
+        bases.append((_concat(alt), "+".join(["hybrid"] + [k for k in ("tube", "pairing") if k in alt_kinds]),
+                      alt_notes))
+    return bases
+
+
+def _fitted(scan_mesh, base, used, decimated, repairs, timings, target_faces, levels, boundary, project,
+            feature_angle, refine, t0, say):
+    """The :class:`SemiRegular` of a quad ``base`` of ``scan_mesh``: features tagged,
+    subdivided, fitted to the scan, reported."""
     base.require_manifold("semi_regular: the quad base")  # never fails for a checked base
     base_feats, lines = (_base_features(base, scan_mesh, feature_angle) if feature_angle is not None
                          else (np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64)))
@@ -1031,9 +1050,8 @@ def _remesh_once(src, target_faces, levels, boundary, project, remesher, feature
         lines_txt.append(f"note: {fine.n_faces} fine quads, {fine.n_faces / target_faces:.1f}× the {target_faces} asked "
                          f"for: every one of the scan's {scan_mesh.n_components} component(s) needs a base of its own "
                          "(weld the scan's vertices if its parts should be one surface)")
-    patchable = remesher == "instant" and any(p for *_, p in failed)
     return SemiRegular(
         fine=fine, base=base, levels=levels, boundary=boundary, subdivided=subdivided, scan=scan_mesh,
         distance=distance, flipped=flipped, decimated=bool(decimated), repairs=tuple(repairs),
         timings=timings, method_used="remesh", remesher=used, feature_angle=feature_angle,
-        base_features=base_feats, fine_features=fine_feats, report="\n".join(lines_txt)), patchable
+        base_features=base_feats, fine_features=fine_feats, report="\n".join(lines_txt))

@@ -41,7 +41,7 @@ from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
 __all__ = ["available", "instant_quads", "instant_base", "boundary_loops", "match_rims", "check_against",
-           "cut_holes", "snap_rims", "repair_quads"]
+           "cut_holes", "snap_rims", "repair_quads", "patched_part"]
 
 
 def available() -> bool:
@@ -661,9 +661,10 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
     -------
     parts : list of Mesh
         Checked quad meshes, one per component that succeeded.
-    failed : list of (component_mesh, share, reason, patchable)
-        Components left to the fallback; ``patchable``: some try had the component's topology
-        and lost only parts of it, so ``patch=True`` could have kept those quads.
+    failed : list of (component_mesh, share, reason, partial)
+        Components left to the fallback; ``partial``: the tries that had the component's
+        topology and lost only parts of it, as ``(quads, notes)`` (empty with ``patch=True``),
+        for :func:`patched_part`.
     notes : list of str
         Repairs done.
 
@@ -682,7 +683,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
     for i, (piece, s) in enumerate(zip(pieces, share)):
         label = f"component {i}" if len(pieces) > 1 else "the scan"
         if s < min_faces:
-            failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)", False))
+            failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)", []))
             continue
         why, tried, partial, receded_rims = "", [], [], []
         field_mesh = _field_input(piece, s)
@@ -727,13 +728,14 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             n = n + [f"kept the x{kept:g} try: no size matched the scan's rims as they are ({'; '.join(tried)})"]
             why, scale = "", 1  # (the note names the size)
         if why and partial and patch:
-            q, n, patched = _patched(partial, piece, s)
+            q, note = patched_part(piece, s, partial, label)
             if q is not None:
-                why, scale = "", 1
-                n = n + [patched]
+                notes.append(note)
+                parts.append(q)
+                continue
         if why:
             failed.append((piece, s, "Instant Meshes' quads have " + "; ".join(tried) if tried else why,
-                           bool(partial) and not patch))
+                           [] if patch else partial))
             continue
         if scale != 1:
             n = n + [f"remeshed with {scale:g}x the faces (earlier tries: {'; '.join(tried)})"]
@@ -833,6 +835,24 @@ PATCHED = "patched with paired scan triangles"
 #: quads wrapped around the thin parts' roots, which fold when fitted: on the cow, reach 1.5
 #: gives max 0.67 % and 0.50 % folded fine faces, reach 2 gives 0.30 % and 0.30 %).
 PATCH_SETTINGS = ((1.0, 2.0),)
+
+
+def patched_part(piece: Mesh, faces: float, partial, label: str):
+    """The hybrid quads of a component whose Instant Meshes tries ``partial`` (``(quads,
+    notes)``, :func:`instant_base`'s failed entries) lost parts of it: ``(mesh, note)`` with
+    the note naming ``label``, or ``(None, why)``.
+
+    Examples
+    --------
+    >>> patched_part(None, 100.0, [], "the scan")
+    (None, 'no quads to patch')
+    """
+    if not partial:
+        return None, "no quads to patch"
+    q, n, what = _patched(partial, piece, faces)
+    if q is None:
+        return None, what
+    return q, f"{label}: " + "; ".join(n + [what])
 
 
 def _patched(partial, scan: Mesh, faces: float):
