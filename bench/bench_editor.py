@@ -86,7 +86,7 @@ t = time.perf_counter()
 ed = mr.Editor(fine, levels={levels})
 build = time.perf_counter() - t
 t = time.perf_counter()
-ed.move([0], [0.0, 0.001, 0.0])
+changed = ed.move([0], [0.0, 0.001, 0.0]).changed.size
 edit = time.perf_counter() - t
 try:  # the peak of this process's own memory: ru_maxrss keeps the parent's peak across a vfork + exec
     rss = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
@@ -100,7 +100,7 @@ mres = mr.decompose(fine, {levels})
 t = time.perf_counter()
 mres.reconstruct()
 recon = time.perf_counter() - t
-print(json.dumps(dict(rss=rss, n=fine.n_vertices, build=build, edit=edit, full=full, recon=recon)))
+print(json.dumps(dict(rss=rss, n=fine.n_vertices, build=build, edit=edit, changed=int(changed), full=full, recon=recon)))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -239,7 +239,8 @@ def _memory_text(extra, unit):
     return (f"\nPeak resident memory of read + subdivide + `Editor(levels=5)` + one edit, fresh process: "
             f"**{probe['rss'] / 1e9:.2f} GB = {per:,.0f} bytes per fine vertex** ({probe['n']:,} fine vertices). "
             f"The first calls of that process: build {probe['build']:.2f} s = {probe['build'] / unit:.0f} units, "
-            f"edit (the smooth vertex 0) {probe['edit'] * 1e3:.1f} ms = {probe['edit'] / unit:.2f} unit, "
+            f"edit (the smooth vertex 0, {probe['changed']:,} fine vertices change) {probe['edit'] * 1e3:.1f} ms = "
+            f"{probe['edit'] / unit:.2f} unit, "
             f"full recompute {probe['full'] * 1e3:.0f} ms = {probe['full'] / unit:.1f} units, "
             f"`decompose(fine, 5).reconstruct()` {probe['recon'] * 1e3:.0f} ms = {probe['recon'] / unit:.1f} units.")
 
