@@ -888,7 +888,7 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
     A level loop of the distance from the rim cuts the disk into the part before it and the
     pieces beyond it; every piece beyond one long loop that is a tube with a tip gets rings of
     quads and a cap (:func:`tube_fill`), starting from a ring of evenly spaced points on that
-    loop. The level tried are ``step``, ``2 step``, ... edge lengths from the rim; the one
+    loop. The levels tried are ``step``, ``2 step``, ... edge lengths from the rim; the one
     whose tubes cover the most area wins. A cow's head is a disk whose level loops split into
     horns and ears two edge lengths from the cut: the horns and ears become tubes, the head
     between them is paired; its tail's patch is a wide band round the root, then a long
