@@ -747,3 +747,18 @@ def test_coarse_quads_ranks_only_labellings_whose_coarse_mesh_is_all_quads():
     mres = mr.decompose(fine, 2)
     assert np.all(mres.meshes[1].face_sizes == 4) and mres.coarse.n_faces == 6
     assert np.abs(mres.reconstruct().vertices - fine.vertices).max() < 1e-12 * fine.bbox_diagonal
+
+
+def test_semi_regular_keeps_every_level_of_a_mesh_whose_auto_labelling_is_the_dual():
+    # semi_regular's "keep" path counts the levels as decompose finds them (all-quad levels)
+    fine = _dual_preferring_mesh()
+    r = mr.semi_regular(fine, levels=2)
+    assert r.method_used == "keep" and r.levels == 2 and r.base.n_faces == 6
+    ed = mr.Editor(fine, levels=2, prepare="auto")
+    assert ed.levels == 2 and np.all(ed.level_mesh(0).face_sizes == 4)
+
+
+@pytest.mark.parametrize("bad", ["no", np.array([1, 0]), 1])
+def test_coarse_quads_must_be_a_flag(bad):
+    with pytest.raises(ParameterError, match="coarse_quads must be True or False"):
+        unsubdivide(mr.catmull_clark(shapes.cube()), coarse_quads=bad)

@@ -613,7 +613,8 @@ def _decide(mesh: Mesh, levels: int, boundary: str):
         cur, k = mesh, 0
         while k < levels:
             try:
-                cur = unsubdivide(cur, boundary=boundary).coarse
+                # (an all-quad coarse mesh where more levels are wanted, as decompose takes)
+                cur = unsubdivide(cur, boundary=boundary, coarse_quads=k + 1 < levels).coarse
             except MeshError:
                 break
             k += 1
@@ -694,11 +695,13 @@ def semi_regular(
         ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
         ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``; where
         Instant Meshes' quads had a component's topology but lost thin parts of it, so that
-        it was paired, the ``"hybrid"`` base is made too and the one that meets more of
+        it was paired, the ``"hybrid"`` base is made too (from the same Instant Meshes
+        tries), both are fitted, and the one that meets more of
         :data:`mr.remesh.quality.GOALS` is kept (the paired one on a tie; the report says
-        which). That costs a second remesh: pymeshlab's cow at 20 000 fine quads takes
-        about 8 s instead of 2, and keeps the hybrid base (14.4 % irregular vertices instead
-        of 57 %); at 8000 or fewer it keeps the paired one.
+        which). On pymeshlab's cow at 20 000 fine quads that takes about 5 s instead of 2
+        and keeps the hybrid base (14.4 % irregular vertices instead of 57 %); at 8000 or
+        fewer it keeps the paired one. Instant Meshes' quads change with the input's bits:
+        the same cow moved or scaled (not by a power of 2) keeps the paired base.
     feature_angle : float or None, default 60
         Dihedral angle (degrees between adjacent face normals) above which scan edges are
         feature lines (``"remesh"``; only edges between smooth sides, whose triangles' other
@@ -800,7 +803,10 @@ def semi_regular(
                       remesher, feature_angle, repair, pairing, preserve_boundary, tolerance, t0, refine, say)
         back = {k: getattr(res, k).with_vertices(getattr(res, k).vertices * d + c)
                 for k in ("fine", "base", "subdivided", "scan")}
-        return replace(res, distance=res.distance * d, **back)
+        out = replace(res, distance=res.distance * d, **back)
+        if "_quality" in res.__dict__:  # (the measures are relative: the unit frame's, with its digits)
+            out.__dict__["_quality"] = res.__dict__["_quality"]
+        return out
     return _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
                    pairing, preserve_boundary, tolerance, t0, refine, say)
 
@@ -933,13 +939,17 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
     if len(fitted) == 1:
         return fitted[0]
     paired, patched = fitted
+    t_compare = time.perf_counter()
     met, met_alt = _quality_mod.goals_met(paired.quality()), _quality_mod.goals_met(patched.quality())
     keep = patched if met_alt > met else paired
     note = (f"compared with the base whose lost thin parts were patched ({patched.remesher}, {patched.base.n_faces} "
             f"faces): it meets {met_alt} of the {len(_quality_mod.GOALS)} quality goals, the paired one {met}; kept "
             f"the {'patched' if keep is patched else 'paired'} one")
-    out = replace(keep, repairs=keep.repairs + (note,), report=keep.report + f"\nrepair: {note}",
-                  timings=dict(keep.timings, total=time.perf_counter() - t0))
+    # (compare: the other base's fit and both bases' quality measures)
+    other = patched if keep is paired else paired
+    timings = dict(keep.timings, compare=other.timings["project"] + other.timings["subdivide"]
+                   + time.perf_counter() - t_compare, total=time.perf_counter() - t0)
+    out = replace(keep, repairs=keep.repairs + (note,), report=keep.report + f"\nrepair: {note}", timings=timings)
     out.__dict__["_quality"] = keep.__dict__["_quality"]  # (measured above: not again)
     return out
 
@@ -971,6 +981,8 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
                 q, what = instant.patched_part(piece, share, partial, where)
                 if q is not None:
                     patches.append((len(parts), q, what))
+                else:
+                    fell_notes[-1].append(f"{where}: its lost thin parts could not be patched instead ({what})")
         parts.append(b)
     n_ok = len(parts) - len(failed)
 

@@ -24,6 +24,7 @@ every piece beyond the loop that is a tube with a tip; the caller pairs the rest
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
@@ -704,7 +705,7 @@ def _tube(mesh, f, tip_a: int, tip_b: int, outward: float, h: float, small_loop:
             return None, (f"a level loop {length_t / h:.1f} quad sizes round: a ring of more than "
                           f"{MAX_CLOSED_RING} points (a round part, or quads far smaller than the part is thick)")
         loops.append((loop, length_t))
-    k = max(4, 2 * int(round(max(l for _, l in loops) / h / 2)))
+    k = _even_ring_size(max(l for _, l in loops), h)
     rings = [_even_ring(loops[0][0], k)]
     for loop, _ in loops[1:]:
         rings.append(resample_loop(loop, rings[-1], evenness=0.5))
@@ -769,6 +770,11 @@ def _tube(mesh, f, tip_a: int, tip_b: int, outward: float, h: float, small_loop:
 MIN_SPLIT_RING = 6
 
 
+#: Most levels :func:`split_tubes` tries (a patch longer than that many quad edges gets them
+#: spread over its length: each level costs a pass over the patch).
+MAX_SPLIT_LEVELS = 64
+
+
 #: Most points of the first ring of a tube cut off by :func:`split_tubes`: pieces rounder
 #: than that are not thin parts, and their caps' corner search (O(k⁴), :func:`grid_cap`) took
 #: most of the hybrid remesher's time on pymeshlab's cow; 16, as for closed tubes (:data:`MAX_CLOSED_RING`).
@@ -793,13 +799,16 @@ def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float =
     S = fa.any(axis=1) & ~A  # the triangles the level crosses
     if not A.any():
         return None
-    loops = [l for l in iso_loops(X, T[S], f, t) if _cumulative(l)[-1] >= small_loop * h]
+    # the long loops a ring of at most MAX_SPLIT_RING points can follow (a piece beyond a
+    # rounder one is no thin part; its cap alone would cost O(k⁴))
+    loops = [l for l in iso_loops(X, T[S], f, t) if small_loop * h <= _cumulative(l)[-1]
+             and _even_ring_size(_cumulative(l)[-1], h, MIN_SPLIT_RING) <= MAX_SPLIT_RING]
     if not loops:
         return None
     above = np.flatnonzero(A)
-    lab = _face_components(Mesh(X, T[above], validate=False))
-    areas = np.bincount(lab, 0.5 * np.linalg.norm(np.cross(X[T[above, 1]] - X[T[above, 0]],
-                                                           X[T[above, 2]] - X[T[above, 0]]), axis=1))
+    beyond = Mesh(X, T[above], validate=False)
+    lab = _face_components(beyond)
+    areas = np.bincount(lab, 0.5 * np.linalg.norm(face_vector_areas(beyond, X), axis=1))
     if areas.sum() <= beat:
         return None
     found = []  # (component faces, ring, tube points, tube quads, area)
@@ -812,20 +821,17 @@ def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float =
         if rims is None or len(rims) != 1 or piece.n_vertices - piece.n_edges + piece.n_faces != 1:
             continue  # (not a disk beyond one loop: a branch still to come, left to pairing)
         edge = np.asarray(rims[0], np.int64)
-        # the level loop it lies beyond: the one nearest to its rim
-        d = np.array([np.linalg.norm(piece.vertices[edge][:, None] - l[None], axis=2).min(axis=1).mean()
-                      for l in loops])
+        # the level loop it lies beyond: the one nearest to its rim (mean closest distance)
+        d = np.array([cKDTree(l).query(piece.vertices[edge])[0].mean() for l in loops])
         j = int(np.argmin(d))
         if taken[j] or d[j] > h:
             continue
         loop = loops[j]
         k = _even_ring_size(_cumulative(loop)[-1], h, MIN_SPLIT_RING)
-        if k > MAX_SPLIT_RING:
-            continue  # (a piece that round is no thin part; its cap alone would cost O(k⁴))
         # a ring a little finer can pass a bend the first folds at (a third try with bands of
         # 1.3 edge lengths cost more than it saved on pymeshlab's cow: 16.0 % irregular
         # vertices instead of 15.7 %, 0.24 % folded fine faces instead of 0.20 %)
-        for k in (k, k + 2):
+        for k in ((k, k + 2) if k + 2 <= MAX_SPLIT_RING else (k,)):
             ring = _even_ring(loop, k)
             Z = zip_loops(ring, piece.vertices[edge])
             ids_z = np.concatenate([np.arange(k), k + edge])
@@ -955,15 +961,15 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
     if folded.any():
         # a tube round a thin plate (an ear) folds where the plate's rim does: quads within
         # an edge length of a folded triangle may fold
-        from scipy.spatial import cKDTree
-
         tree = cKDTree(X[T[folded]].mean(axis=1))
         over_folds = lambda P: tree.query(P)[0] <= h  # noqa: E731
     best = None
     # levels from one edge length (a band to pair next to the rim) to one before the tip
-    total = 0.5 * np.linalg.norm(np.cross(X[T[:, 1]] - X[T[:, 0]], X[T[:, 2]] - X[T[:, 0]]), axis=1)
+    total = 0.5 * np.linalg.norm(face_vector_areas(Mesh(X, T, validate=False), X), axis=1)
     fmin = f[T].min(axis=1)
-    for t in np.arange(max(step, 1.0), length / h - 1.0 + 1e-9, step) * h:  # (a few dozen levels)
+    # (a patch far longer than its quads is tried at MAX_SPLIT_LEVELS levels spread over it)
+    step = max(step, (length / h - 2.0) / MAX_SPLIT_LEVELS)
+    for t in np.arange(max(step, 1.0), length / h - 1.0 + 1e-9, step) * h:
         beat = 0.0 if best is None else best[1][3] * (1 + 1e-9)
         if total[fmin >= t].sum() <= beat:
             break  # (the area beyond the levels only shrinks: no later level can win)

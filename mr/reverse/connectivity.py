@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from .._core.validation import as_points, check_choice, check_mesh
+from .._core.validation import as_points, check_choice, check_flag, check_mesh
 from ..errors import ParameterError, TopologyError
 from ..mesh import Mesh, bbox_diagonal, faces_repeating_a_vertex
 from ..subdivision import BOUNDARY_RULES, CatmullClark
@@ -403,6 +403,7 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
     """
     check_choice(prefer, "prefer", PREFER)
     check_choice(boundary, "boundary", BOUNDARY_RULES)
+    coarse_quads = check_flag(coarse_quads, "coarse_quads")
     check_mesh(mesh)
     if mesh.n_faces == 0:
         raise TopologyError("unsubdivide needs at least one face; the mesh has none")
@@ -420,7 +421,7 @@ def unsubdivide(mesh: Mesh, *, prefer: str = "auto", vertex_points=None, boundar
         vertex_points = sharpness_vertex_points(mesh.n_vertices, edge_sharpness, vertex_sharpness)
         forced_by = "edge_sharpness/vertex_sharpness"
     try:
-        res = _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by, coarse_quads=bool(coarse_quads))
+        res = _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by, coarse_quads=coarse_quads)
     except TopologyError:
         # Name the basic defect if there is one (checked only on failure: the fine mesh's edge
         # topology is not needed on the success path, where the quad-local checks imply both).
@@ -552,7 +553,7 @@ def _unsubdivide(mesh, prefer, vertex_points, boundary, forced_by="vertex_points
         # nothing to score; it goes first, the other valid ones after it in preference order
         perm = np.argsort(~ranked, axis=1, kind="stable")
         rows = np.arange(lab.ncomp)[:, None]
-        cands, valid = cands[rows, perm], valid[rows, perm]
+        cands, valid, ranked = cands[rows, perm], valid[rows, perm], ranked[rows, perm]
     elif prefer == "auto":
         # Rank the fitting candidates of every component by a cheap, quad-local version of
         # the exact-reverse residual (no coarse mesh needed); reorder the preference table by
