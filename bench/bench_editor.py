@@ -75,8 +75,9 @@ def _drag(ed, scale):
 
 def _memory_probe(extra, levels):
     """Peak RSS (bytes) of read + subdivide + Editor(levels) + one edit, in a fresh process, and
-    the wall times of that process's first build, edit, full recompute and reconstruct (the
-    last two after the peak is read: they are not part of it)."""
+    the wall times of that process's first build, edit, the same edit again after five others,
+    full recompute and reconstruct (all after the first edit come after the peak is read: they
+    are not part of it)."""
     code = f"""
 import json, resource, sys, time
 sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r})
@@ -92,6 +93,11 @@ try:  # the peak of this process's own memory: ru_maxrss keeps the parent's peak
     rss = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
 except OSError:
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+for v in (5, 100, 400, 777, 1000):  # other edits, then vertex 0 again: its plans made anew
+    ed.move([v], [0.0, 0.001, 0.0])
+t = time.perf_counter()
+ed.move([0], [0.0, -0.001, 0.0])
+again = time.perf_counter() - t
 t = time.perf_counter()
 ed.full_recompute()
 full = time.perf_counter() - t
@@ -100,7 +106,7 @@ mres = mr.decompose(fine, {levels})
 t = time.perf_counter()
 mres.reconstruct()
 recon = time.perf_counter() - t
-print(json.dumps(dict(rss=rss, n=fine.n_vertices, build=build, edit=edit, changed=int(changed), full=full, recon=recon)))
+print(json.dumps(dict(rss=rss, n=fine.n_vertices, build=build, edit=edit, again=again, changed=int(changed), full=full, recon=recon)))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -240,7 +246,8 @@ def _memory_text(extra, unit):
             f"**{probe['rss'] / 1e9:.2f} GB = {per:,.0f} bytes per fine vertex** ({probe['n']:,} fine vertices). "
             f"The first calls of that process: build {probe['build']:.2f} s = {probe['build'] / unit:.0f} units, "
             f"edit (the smooth vertex 0, {probe['changed']:,} fine vertices change) {probe['edit'] * 1e3:.1f} ms = "
-            f"{probe['edit'] / unit:.2f} unit, "
+            f"{probe['edit'] / unit:.2f} unit (the same edit after five others at other vertices: "
+            f"{probe['again'] * 1e3:.1f} ms = {probe['again'] / unit:.2f} unit), "
             f"full recompute {probe['full'] * 1e3:.0f} ms = {probe['full'] / unit:.1f} units, "
             f"`decompose(fine, 5).reconstruct()` {probe['recon'] * 1e3:.0f} ms = {probe['recon'] / unit:.1f} units.")
 

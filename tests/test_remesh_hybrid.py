@@ -205,3 +205,60 @@ def test_cows_hybrid_base_meets_the_irregular_goal_and_is_the_default_there():
     assert q["distance_mean"] <= 0.001 and q["distance_max"] <= 0.005
     assert q["folded"] <= 0.003
     assert r.fine.is_manifold and np.all(r.fine.face_sizes == 4)
+
+
+@pytest.fixture(scope="module")
+def plate():
+    """A thin plate (an ellipsoid 2 × 0.08 × 4) cut open at the bottom: an ear's shape, whose
+    rim folds (its two sides meet at more than 120°)."""
+    field = lambda P: P[:, 0] ** 2 + (P[:, 1] / 0.04) ** 2 + (P[:, 2] / 2.0) ** 2 - 1  # noqa: E731
+    m = _implicit(field, (-1.2, -0.3, -2.2), (1.2, 0.3, 2.2), 0.02)
+    return _disk(m, -1.0)
+
+
+def test_tube_round_a_thin_plate_folds_only_where_the_scan_does(plate):
+    """A tube round a thin plate folds as the plate's rim does: refused when no quad may fold,
+    built when ``over_folds`` says the scan folds there, and found by ``split_tubes`` itself,
+    which asks the scan's own folded triangles."""
+    from mr.remesh.quality import folded_faces
+
+    disk, rim = plate
+    X, T = disk.vertices, disk.faces
+    assert folded_faces(disk).any()  # the scan folds at its rim
+    h, t = 0.5, 1.0
+    f = tubes.distance_from_rim(X, T, rim)
+    assert tubes._split_at(X, T, rim, f, t, h, 1.0) is None
+    assert tubes._split_at(X, T, rim, f, t, h, 1.0, over_folds=lambda P: np.zeros(len(P), bool)) is None
+    got = tubes._split_at(X, T, rim, f, t, h, 1.0, over_folds=lambda P: np.ones(len(P), bool))
+    assert got is not None and len(got[2]) == 1
+    V, rest, found, why = tubes.split_tubes(X, T, rim, h)
+    assert V is not None and len(found) == 1, why
+    ring, points, quads = found[0]
+    P = np.vstack([V[ring], points])
+    tube = mr.Mesh(P, quads)
+    assert folded_faces(tube).any()  # it does fold, where the plate does
+    assert P[:, 2].max() > 1.5  # and reaches the plate's tip (z = 2)
+
+
+def test_tubes_name_malformed_input():
+    g = mr.shapes.grid(4, 4).triangulate()
+    X, T = g.vertices, g.faces
+    rim = np.asarray(instant.boundary_loops(g)[0])
+    for call in (tubes.split_tubes, tubes.tube_fill):
+        with pytest.raises(mr.MeshError, match="triangle 3 .* outside"):
+            bad = T.copy(); bad[3, 1] = len(X)  # noqa: E702
+            call(X, bad, rim, 0.3)
+        with pytest.raises(mr.MeshError, match=r"shape \(t, 3\)"):
+            call(X, T[:, :2], rim, 0.3)
+        with pytest.raises(mr.MeshError, match="rim entry 0"):
+            call(X, T, np.r_[-1, rim[1:]], 0.3)
+        with pytest.raises(mr.MeshError, match="integer"):
+            call(X, T.astype(float), rim, 0.3)
+        with pytest.raises(mr.MeshError, match=r"\(n, 3\)"):
+            call(X[:, :2], T, rim, 0.3)
+        with pytest.raises(mr.MeshError, match="edge length"):
+            call(X, T, rim, "0.3")
+    with pytest.raises(mr.MeshError, match="triangle 0"):
+        tubes.distance_from_rim(X, T - 1, rim)
+    with pytest.raises(mr.MeshError, match="even ring"):
+        tubes.grid_cap(X[:5])

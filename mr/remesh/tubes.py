@@ -26,6 +26,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._core.validation import as_points, check_real, real_array
+from ..errors import MeshError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from .quality import folded_faces
@@ -57,6 +59,31 @@ __all__ = ["distance_from_rim", "iso_loops", "resample_loop", "grid_cap", "tube_
            "closed_tube"]
 
 
+def _triangles(X, T, rim, caller: str):
+    """``X`` (n, 3) float64, ``T`` (t, 3) and ``rim`` (k,) int64 indexing ``X``, or a
+    MeshError naming ``caller`` and the first offending entry (X's values are not checked:
+    the callers report non-finite positions as a reason, not an error)."""
+    X = real_array(X, f"{caller}: X", kinds="iuf")
+    if X.ndim != 2 or X.shape[1] != 3:
+        raise MeshError(f"{caller}: X must have shape (n, 3), got {X.shape}")
+    out = [X]
+    for name, a, shape in (("T", T, "(t, 3)"), ("rim", rim, "(k,)")):
+        a = np.asarray(a)
+        if a.size == 0 and a.dtype.kind == "f":
+            a = a.astype(np.int64)  # (an empty list)
+        if a.dtype.kind not in "iu":
+            raise MeshError(f"{caller}: {name} must be integer vertex indices, got dtype {a.dtype}")
+        if a.ndim != (2 if name == "T" else 1) or (name == "T" and a.shape[1] != 3):
+            raise MeshError(f"{caller}: {name} must have shape {shape}, got {a.shape}")
+        bad = np.flatnonzero(((a < 0) | (a >= len(X))).reshape(len(a), -1).any(axis=1))
+        if bad.size:
+            what = "triangle" if name == "T" else "rim entry"
+            raise MeshError(f"{caller}: {what} {int(bad[0])} ({a[bad[0]].tolist()}) indexes a vertex outside "
+                            f"0..{len(X) - 1}")
+        out.append(a.astype(np.int64, copy=False))
+    return tuple(out)
+
+
 def distance_from_rim(X, T, rim) -> np.ndarray:
     """Shortest-path distance along the edges of the triangles ``T`` from the vertices ``rim``.
 
@@ -84,8 +111,7 @@ def distance_from_rim(X, T, rim) -> np.ndarray:
     import scipy.sparse as sp
     from scipy.sparse import csgraph
 
-    X = np.asarray(X, np.float64)
-    T = np.asarray(T, np.int64)
+    X, T, rim = _triangles(X, T, rim, "distance_from_rim")
     # the undirected edges, as unique int64 keys (a row-wise unique sorts 10-50x slower)
     pairs = np.sort(T[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     keys = np.unique(pairs[:, 0] * len(X) + pairs[:, 1])
@@ -94,7 +120,7 @@ def distance_from_rim(X, T, rim) -> np.ndarray:
     # a zero-length edge would be dropped as "no edge" by the sparse graph: give it a floor
     w = np.maximum(w, 1e-12 * max(float(w.max(initial=0.0)), 1e-300))
     g = sp.csr_array((w, (E[:, 0], E[:, 1])), shape=(len(X), len(X)))
-    return csgraph.dijkstra(g, directed=False, indices=np.asarray(rim, np.int64), min_only=True)
+    return csgraph.dijkstra(g, directed=False, indices=rim, min_only=True)
 
 
 def iso_loops(X, T, f, t: float):
@@ -397,10 +423,10 @@ def grid_cap(ring, tip=None):
     >>> points.shape, quads.shape, round(score, 3)   # a 1 x 3 strip: corners of 135 degrees
     ((0, 3), (3, 4), 0.707)
     """
-    R = np.asarray(ring, np.float64)
+    R, _ = as_points(ring, what="grid_cap: ring", row="ring point")
     k = len(R)
-    if k < 4 or k % 2:
-        raise ValueError(f"a grid cap needs an even ring of at least 4 points, not {k}")
+    if R.shape[1] != 3 or k < 4 or k % 2:
+        raise MeshError(f"a grid cap needs an even ring of at least 4 points in 3-D, got shape {R.shape}")
     # the ring's mean normal (Newell): the direction the cap faces
     n = np.cross(R, np.roll(R, -1, axis=0)).sum(axis=0)
     n = n / max(np.linalg.norm(n), 1e-300)
@@ -499,12 +525,9 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
     >>> quads.shape[1], why.startswith("tube")
     (4, True)
     """
-    X = np.asarray(X, np.float64)
-    T = np.asarray(T, np.int64)
-    rim = np.asarray(rim, np.int64)
+    X, T, rim = _triangles(X, T, rim, "tube_fill")
     k = rim.size
-    if not (np.isfinite(h) and h > 0):
-        raise ValueError(f"tube_fill needs a positive edge length h, got {h!r}")
+    h = check_real(h, "tube_fill: the edge length h", low=0.0, low_open=True)
     if not np.isfinite(X).all():
         return None, None, "non-finite vertex coordinates"
     if k < 4 or k % 2:
@@ -945,11 +968,8 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
     >>> [len(ring) for ring, points, quads in tubes], why.startswith("1 tube(s) cut off")
     ([14], True)
     """
-    X = np.asarray(X, np.float64)
-    T = np.asarray(T, np.int64)
-    rim = np.asarray(rim, np.int64)
-    if not (np.isfinite(h) and h > 0):
-        raise ValueError(f"split_tubes needs a positive edge length h, got {h!r}")
+    X, T, rim = _triangles(X, T, rim, "split_tubes")
+    h = check_real(h, "split_tubes: the edge length h", low=0.0, low_open=True)
     if not np.isfinite(X).all() or len(T) == 0:
         return None, None, [], "no finite triangles"
     f = distance_from_rim(X, T, rim)
