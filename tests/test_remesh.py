@@ -6,6 +6,7 @@ import re
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 import mr
 from mr.datasets import DATA_DIR, load_scan
@@ -233,7 +234,11 @@ def test_tiny_scan_skips_decimation():
     small = load_scan("bone", target_faces=200)
     r = semi_regular(small, target_faces=100_000)
     assert not r.decimated
-    assert r.base.n_vertices == small.n_vertices
+    # the scan's own vertices, but for those of two faces after pairing (dissolved)
+    dissolved = sum(int(note.split()[0]) for note in r.repairs if "with two faces dissolved" in note)
+    assert r.base.n_vertices == small.n_vertices - dissolved
+    d, _ = cKDTree(small.vertices).query(r.base.vertices)
+    assert d.max() == 0.0
     check_semi_regular(r, 2)
     assert r.fine.n_faces == r.base.n_corners * 4
 

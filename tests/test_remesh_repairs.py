@@ -250,3 +250,82 @@ def test_a_large_sheet_hanging_off_an_edge_is_not_a_fin():
     out, edges, faces, vertices = _remove_fins(m)
     assert faces == 0 and p.n_faces > MAX_FIN_FACES
 
+
+
+# --------------------------------------------------------------- base vertices of two faces
+
+def _cyclic(faces):
+    """Faces as a set of tuples, each rotated to start at its smallest vertex (orientation kept)."""
+    out = set()
+    for f in faces:
+        k = int(np.argmin(f))
+        out.add(tuple(int(v) for v in np.roll(f, -k)))
+    return out
+
+
+def _split(mesh, quads):
+    """``mesh`` with each of ``quads`` cut in two by a new vertex at its centre joined to two
+    opposite corners: the new vertices have two faces each."""
+    faces = [list(f) for f in mesh.face_list()]
+    V = [mesh.vertices]
+    n = mesh.n_vertices
+    for q in quads:
+        p0, p1, p2, p3 = faces[q]
+        V.append(mesh.vertices[[p0, p1, p2, p3]].mean(axis=0, keepdims=True))
+        faces[q] = [n, p0, p1, p2]
+        faces.append([n, p2, p3, p0])
+        n += 1
+    return mr.Mesh(np.vstack(V), faces)
+
+
+def test_dissolving_two_valent_vertices_gives_the_quads_back():
+    from mr.remesh.clean import dissolve_two_valent
+
+    cube = mr.catmull_clark(mr.shapes.cube())  # 24 quads
+    split = _split(cube, [0, 5, 11, 17])
+    assert split.is_manifold and split.is_consistently_oriented
+    out, k = dissolve_two_valent(split)
+    assert k == 4 and out.is_consistently_oriented and out.is_closed
+    np.testing.assert_array_equal(out.vertices, cube.vertices)
+    assert _cyclic(out.face_list()) == _cyclic(cube.face_list())
+    assert dissolve_two_valent(cube) == (cube, 0)  # nothing to do: the same mesh
+
+
+def test_dissolving_cascades_to_a_neighbour_left_with_two_faces():
+    from mr.remesh.clean import dissolve_two_valent
+
+    X = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0], [0.75, 0.5, 0]])
+    # the square (0, 1, 2, 3) cut by 4 into (4, 0, 1, 2) and (4, 2, 3, 0), the first cut again
+    # by 5 between 4 and 1: 5 has two faces, and 4 has two once 5 is gone
+    m = mr.Mesh(X, [[5, 4, 0, 1], [5, 1, 2, 4], [4, 2, 3, 0]])
+    assert m.is_manifold and m.is_consistently_oriented
+    out, k = dissolve_two_valent(m)
+    assert k == 2 and _cyclic(out.face_list()) == {(0, 1, 2, 3)}
+
+
+def test_dissolving_leaves_rims_pillows_and_triangle_pairs():
+    from mr.remesh.clean import dissolve_two_valent
+
+    g = mr.shapes.grid(3, 3)  # boundary vertices with two faces stay
+    assert dissolve_two_valent(g)[1] == 0
+    X = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    pillow = mr.Mesh(X, [[0, 1, 2, 3], [0, 3, 2, 1]])  # every vertex has two faces
+    assert dissolve_two_valent(pillow)[1] == 0
+    X = np.array([[0.0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, 0.4, 0]])
+    # a triangle and a quad round vertex 3: one triangle
+    tri_quad = mr.Mesh(X, [[3, 0, 1], [3, 1, 2, 0]])
+    out, k = dissolve_two_valent(tri_quad)
+    assert k == 1 and _cyclic(out.face_list()) == {(0, 1, 2)}
+
+
+def test_remeshed_bases_have_no_interior_vertex_of_two_faces():
+    """The paired base of the decimated bone at 4000 fine quads has 12 of them; they are
+    dissolved, and the base still meets the size asked for (3808 fine quads)."""
+    from mr.remesh import semi_regular
+
+    scan = mr.datasets.load_scan("bone")
+    r = semi_regular(scan, 4000, remesher="pairing")
+    b = r.base
+    assert not np.any((b.vertex_face_count == 2) & ~b.is_boundary_vertex)
+    assert any("with two faces dissolved" in note for note in r.repairs)
+    assert abs(r.fine.n_faces / 4000 - 1) <= 0.05

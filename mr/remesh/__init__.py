@@ -41,7 +41,7 @@ from ..mesh import Mesh, bbox_diagonal
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod, tubes
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
-from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently
+from .clean import _as_scan, clean_scan, dissolve_two_valent, fill_small_holes, orient_coherently
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
 from .quality import (fold_fraction, folded_faces, folds_off_scan_folds, irregular_floor, irregular_fraction,
                       two_sided_distance)
@@ -876,12 +876,25 @@ def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
         fine_features=_result_features(base, levels, boundary, feats), report=report)
 
 
+def _dissolved(base: Mesh, notes: list) -> Mesh:
+    """``base`` without interior vertices of two faces, said in ``notes``: such a vertex is a
+    flat corner of the quad layout on both sides, and the fine faces round it fold
+    (:func:`mr.remesh.clean.dissolve_two_valent`)."""
+    base, dissolved = dissolve_two_valent(base)
+    if dissolved:
+        notes.append(f"{dissolved} base vertices with two faces dissolved (their faces merged)")
+    return base
+
+
 def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, tolerance):
-    """The decimate-and-pair base of the whole scan (the remesher before Instant Meshes)."""
+    """The decimate-and-pair base of the whole scan (the remesher before Instant Meshes),
+    its vertices of two faces dissolved before its size is checked."""
     per_tri = 2 * 4 ** (levels - 1)  # fine quads per decimated triangle when all pair up
     want = max(1, int(round(target_faces / per_tri)))
     decimated = scan_mesh.n_faces > want
     base, t_dec, t_pair, note = decimate_and_pair(scan_mesh, want if decimated else None, pairing, preserve_boundary)
+    notes = [note] if note else []
+    base = _dissolved(base, notes)
     if decimated:
         got = int(base.n_corners) * 4 ** (levels - 1)
         if abs(got / target_faces - 1) > tolerance:
@@ -890,7 +903,9 @@ def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, t
                 base, t_dec2, t_pair2, note = decimate_and_pair(scan_mesh, want2, pairing, preserve_boundary)
                 t_dec += t_dec2
                 t_pair += t_pair2
-    return base, decimated, t_dec, t_pair, note
+                notes = [note] if note else []
+                base = _dissolved(base, notes)
+    return base, decimated, t_dec, t_pair, "; ".join(notes)
 
 
 def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
@@ -1010,6 +1025,8 @@ def _fitted(scan_mesh, base, used, decimated, repairs, timings, target_faces, le
     """The :class:`SemiRegular` of a quad ``base`` of ``scan_mesh``: features tagged,
     subdivided, fitted to the scan, reported."""
     base.require_manifold("semi_regular: the quad base")  # never fails for a checked base
+    repairs = list(repairs)
+    base = _dissolved(base, repairs)
     base_feats, lines = (_base_features(base, scan_mesh, feature_angle) if feature_angle is not None
                          else (np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64)))
     if len(base_feats):  # the feature lines become infinitely sharp creases of the base

@@ -6,10 +6,11 @@ import os
 
 import numpy as np
 
+from .._core.sparse import segment_positions
 from .._core.validation import check_flag
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
 from ..geometry import face_vector_areas
-from ..mesh import Mesh
+from ..mesh import Mesh, faces_repeating_a_vertex
 
 __all__ = ["clean_scan", "orient_coherently"]
 
@@ -472,3 +473,98 @@ def fill_small_holes(mesh: Mesh, max_perimeter: float):
     idx = np.concatenate([a, tris.reshape(-1)])
     offsets = np.concatenate([mesh.face_offsets, mesh.face_offsets[-1] + 3 * np.arange(1, len(tris) + 1)])
     return Mesh.from_flat(np.vstack([X, centre]), idx, offsets), int(small.sum())
+
+
+def dissolve_two_valent(mesh: Mesh, *, max_rounds: int = 32):
+    """Remove interior vertices with two faces by merging each one's two faces.
+
+    Two quads that share two consecutive edges, ``(v, a, x, b)`` and ``(v, b, y, a)``, become
+    the quad ``(a, x, b, y)`` (a quad and a triangle: a triangle; two n-gons: an
+    ``(n + m − 4)``-gon). Such a vertex is a degenerate corner of the quad layout: its two
+    faces meet at it at an angle near 180° on both sides, and after Catmull–Clark the fine
+    faces around it fold (on pymeshlab's cow at 20 000 fine quads, 6 such base vertices gave
+    32 of the 66 folded fine faces). Its two neighbours ``a`` and ``b`` lose an edge each; one
+    that is left with two faces is dissolved in the next round. A merge that would repeat a
+    vertex in a face (two triangles, or a pillow of two quads) is not made.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Manifold, consistently oriented polygon mesh (vertex order kept, unused ones dropped).
+    max_rounds : int, default 32
+        Rounds of merges (each makes only merges whose faces no other merge of the round
+        touches).
+
+    Returns
+    -------
+    mesh : Mesh
+        The mesh without such vertices (``mesh`` itself if there were none).
+    dissolved : int
+        How many vertices were removed.
+
+    Examples
+    --------
+    A square cut into two quads by a vertex ``v`` inside it (``v`` has two faces):
+
+    >>> import numpy as np, mr
+    >>> from mr.remesh.clean import dissolve_two_valent
+    >>> X = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0]])
+    >>> out, k = dissolve_two_valent(mr.Mesh(X, [[4, 0, 1, 2], [4, 2, 3, 0]]))
+    >>> k, out.face_list()
+    (1, [[0, 1, 2, 3]])
+    """
+    dissolved = 0
+    for _ in range(max_rounds):
+        interior = (mesh.vertex_face_count == 2) & ~mesh.is_boundary_vertex & (mesh.valence == 2)
+        cand = np.flatnonzero(interior)
+        if cand.size == 0:
+            break
+        # the two corners at each candidate, in face order (a manifold vertex with two faces
+        # has exactly two corners)
+        corners = np.flatnonzero(interior[mesh.face_indices])
+        corners = corners[np.argsort(mesh.face_indices[corners], kind="stable")].reshape(-1, 2)
+        faces = mesh.corner_face[corners]  # (k, 2)
+        sizes = mesh.face_sizes[faces]
+        # f1 keeps its corners after v up to the one before v (a .. b), f2 adds those strictly
+        # between b and a: a valid merge repeats no vertex
+        keep = (sizes[:, 0] + sizes[:, 1] - 4 >= 3) & (faces[:, 0] != faces[:, 1])
+        # one merge per face a round: a candidate goes if it is the first one at both faces
+        first = np.full(mesh.n_faces, len(cand), np.int64)
+        idx = np.arange(len(cand))
+        np.minimum.at(first, faces[keep].ravel(), np.repeat(idx[keep], 2))
+        keep &= (first[faces[:, 0]] == idx) & (first[faces[:, 1]] == idx)
+        if not keep.any():
+            break
+        corners, faces, sizes = corners[keep], faces[keep], sizes[keep]
+        local = mesh.corner_local[corners]
+        offsets = mesh.face_offsets[faces]
+        L1, L2 = sizes[:, 0] - 1, sizes[:, 1] - 3
+        new_sizes = L1 + L2
+        new_off = np.concatenate([[0], np.cumsum(new_sizes)])
+        merged = np.empty(int(new_off[-1]), np.int64)
+        for part, (lengths, start) in enumerate(((L1, 1), (L2, 2))):
+            seg = np.repeat(np.arange(len(lengths)), lengths)
+            j = np.arange(seg.size) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+            src = offsets[seg, part] + (local[seg, part] + start + j) % sizes[seg, part]
+            merged[new_off[seg] + (0 if part == 0 else L1[seg]) + j] = mesh.face_indices[src]
+        bad = faces_repeating_a_vertex(merged, new_off, new_sizes)
+        if bad.size:  # (merged faces that repeat a vertex are left as they were)
+            ok = np.ones(len(new_sizes), bool)
+            ok[bad] = False
+            keep_faces = np.ones(mesh.n_faces, bool)
+            keep_faces[faces[ok].ravel()] = False
+            seg = np.repeat(np.arange(len(new_sizes)), new_sizes)
+            merged, new_sizes = merged[ok[seg]], new_sizes[ok]
+            if new_sizes.size == 0:
+                break
+        else:
+            keep_faces = np.ones(mesh.n_faces, bool)
+            keep_faces[faces.ravel()] = False
+        kept = np.flatnonzero(keep_faces)
+        idx_all = np.concatenate([mesh.face_indices[segment_positions(mesh.face_offsets, kept)], merged])
+        sizes_all = np.concatenate([mesh.face_sizes[kept], new_sizes])
+        used, inverse = np.unique(idx_all, return_inverse=True)
+        dissolved += mesh.n_vertices - used.size
+        mesh = Mesh.from_flat(mesh.vertices[used], inverse.astype(np.int64),
+                              np.concatenate([[0], np.cumsum(sizes_all)]), validate=False)
+    return mesh, dissolved
