@@ -291,7 +291,7 @@ def test_dissolving_two_valent_vertices_gives_the_quads_back():
     assert dissolve_two_valent(cube) == (cube, 0)  # nothing to do: the same mesh
 
 
-def test_dissolving_cascades_to_a_neighbour_left_with_two_faces():
+def test_dissolving_goes_on_to_a_neighbour_left_with_two_faces_if_asked():
     from mr.remesh.clean import dissolve_two_valent
 
     X = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0], [0.75, 0.5, 0]])
@@ -299,7 +299,9 @@ def test_dissolving_cascades_to_a_neighbour_left_with_two_faces():
     # by 5 between 4 and 1: 5 has two faces, and 4 has two once 5 is gone
     m = mr.Mesh(X, [[5, 4, 0, 1], [5, 1, 2, 4], [4, 2, 3, 0]])
     assert m.is_manifold and m.is_consistently_oriented
-    out, k = dissolve_two_valent(m)
+    out, k = dissolve_two_valent(m)  # one round: 4 is left with two faces
+    assert k == 1 and _cyclic(out.face_list()) == {(0, 1, 2, 4), (0, 4, 2, 3)}
+    out, k = dissolve_two_valent(m, max_rounds=2)
     assert k == 2 and _cyclic(out.face_list()) == {(0, 1, 2, 3)}
 
 
@@ -319,8 +321,8 @@ def test_dissolving_leaves_rims_pillows_and_triangle_pairs():
 
 
 def test_remeshed_bases_have_no_interior_vertex_of_two_faces():
-    """The paired base of the decimated bone at 4000 fine quads has 12 of them; they are
-    dissolved, and the base still meets the size asked for (3808 fine quads)."""
+    """The paired base of the decimated bone at 4000 fine quads has some; they are dissolved,
+    and the base still meets the size asked for."""
     from mr.remesh import semi_regular
 
     scan = mr.datasets.load_scan("bone")

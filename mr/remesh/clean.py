@@ -475,25 +475,30 @@ def fill_small_holes(mesh: Mesh, max_perimeter: float):
     return Mesh.from_flat(np.vstack([X, centre]), idx, offsets), int(small.sum())
 
 
-def dissolve_two_valent(mesh: Mesh, *, max_rounds: int = 32):
+def dissolve_two_valent(mesh: Mesh, *, max_rounds: int = 1):
     """Remove interior vertices with two faces by merging each one's two faces.
 
     Two quads that share two consecutive edges, ``(v, a, x, b)`` and ``(v, b, y, a)``, become
     the quad ``(a, x, b, y)`` (a quad and a triangle: a triangle; two n-gons: an
-    ``(n + m − 4)``-gon). Such a vertex is a degenerate corner of the quad layout: its two
-    faces meet at it at an angle near 180° on both sides, and after Catmull–Clark the fine
-    faces around it fold (on pymeshlab's cow at 20 000 fine quads, 6 such base vertices gave
-    32 of the 66 folded fine faces). Its two neighbours ``a`` and ``b`` lose an edge each; one
-    that is left with two faces is dissolved in the next round. A merge that would repeat a
-    vertex in a face (two triangles, or a pillow of two quads) is not made.
+    ``(n + m − 4)``-gon). Such a vertex is a dart of the quad layout: its two faces lie
+    folded onto each other at it, and after Catmull–Clark the fine faces round it fold (on
+    pymeshlab's cow at 20 000 fine quads its 6 such base vertices gave 32 of the 66 folded
+    fine faces). A merge that would repeat a vertex in a face (two triangles, or a pillow of
+    two quads) is not made.
+
+    The two neighbours ``a`` and ``b`` lose an edge each, and one can be left with two faces.
+    By default that one stays: on the cow both such vertices were tips of thin parts (a
+    vertex 1.1 base edges off the plane of its merged face), and dissolving them too left
+    part of the scan 1.9 base edges from the base (and its fine mesh's max distance 0.29 →
+    0.40 % of the diagonal, for 0.111 → 0.094 % folded fine faces).
 
     Parameters
     ----------
     mesh : Mesh
         Manifold, consistently oriented polygon mesh (vertex order kept, unused ones dropped).
-    max_rounds : int, default 32
-        Rounds of merges (each makes only merges whose faces no other merge of the round
-        touches).
+    max_rounds : int, default 1
+        Rounds of merges, each on the vertices with two faces that the round before left;
+        a round makes only merges whose faces no other merge of it touches.
 
     Returns
     -------
