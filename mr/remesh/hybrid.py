@@ -32,8 +32,8 @@ __all__ = ["patch_lost_parts", "zip_loops"]
 #: decimation (two triangles per quad area) pairs into more. A quarter of the triangles find
 #: no partner and stay triangles, so that gives about 1.2 faces per quad area, and about 2 in
 #: 3 paired vertices are irregular. On pymeshlab's cow at 20 000 fine quads the correction
-#: takes the hybrid base from 15.2 % irregular vertices to 14.4 %, with 0.229 % folded fine
-#: faces instead of 0.195 % (correcting to 1.0 face per quad area: 13.7 %, but 0.263 %).
+#: takes the hybrid base from 14.8 % irregular vertices to 14.4 %, with 0.111 % folded fine
+#: faces instead of 0.124 % (correcting to 1.0 face per quad area: 13.6 %, but 0.130 %).
 PAIRED_EXCESS = 1.1
 
 
