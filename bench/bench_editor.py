@@ -239,18 +239,29 @@ def _viewer_drag(ed, unit):
             f"median of {EDITS} drag events: **{t * 1e3:.1f} ms = {t / unit:.3f} unit**.")
 
 
-def _memory_text(extra, unit):
-    probe = _memory_probe(extra, 5)
-    per = probe["rss"] / probe["n"]
-    return (f"\nPeak resident memory of read + subdivide + `Editor(levels=5)` + one edit, fresh process: "
-            f"**{probe['rss'] / 1e9:.2f} GB = {per:,.0f} bytes per fine vertex** ({probe['n']:,} fine vertices). "
-            f"The first calls of that process: build {probe['build']:.2f} s = {probe['build'] / unit:.0f} units, "
-            f"edit (the smooth vertex 0, {probe['changed']:,} fine vertices change) {probe['edit'] * 1e3:.1f} ms = "
-            f"{probe['edit'] / unit:.2f} unit (the same edit after five others at other vertices: "
-            f"{probe['again'] * 1e3:.1f} ms = {probe['again'] / unit:.2f} unit), "
-            f"full recompute {probe['full'] * 1e3:.0f} ms = {probe['full'] / unit:.1f} units, "
-            f"`decompose(fine, 5).reconstruct()` {probe['recon'] * 1e3:.0f} ms = {probe['recon'] / unit:.1f} units.")
+FRESH_RUNS = 3  # fresh processes: one first call is noisy here (the same edit varies by ±50 % between calls)
 
+
+def _memory_text(extra, unit):
+    probes = [_memory_probe(extra, 5) for _ in range(FRESH_RUNS)]
+    n = probes[0]["n"]
+    rss = max(p["rss"] for p in probes)
+
+    def spread(key, scale=1.0, fmt="{:.0f}", unit_fmt="{:.0f}"):
+        v = sorted(p[key] for p in probes)
+        mid = v[len(v) // 2]
+        return (f"{fmt.format(mid * scale)} = {unit_fmt.format(mid / unit)} "
+                f"({unit_fmt.format(v[0] / unit)}–{unit_fmt.format(v[-1] / unit)})")
+
+    return (f"\nPeak resident memory of read + subdivide + `Editor(levels=5)` + one edit, fresh process (the "
+            f"largest of {FRESH_RUNS}): **{rss / 1e9:.2f} GB = {rss / n:,.0f} bytes per fine vertex** ({n:,} fine "
+            f"vertices). The first calls of those {FRESH_RUNS} processes, median in seconds or ms = units "
+            f"(range in units): build {spread('build', 1, '{:.2f} s')}, "
+            f"edit (the smooth vertex 0, {probes[0]['changed']:,} fine vertices change) "
+            f"{spread('edit', 1e3, '{:.1f} ms', '{:.2f}')} (the same edit after five others at other vertices: "
+            f"{spread('again', 1e3, '{:.1f} ms', '{:.2f}')}), "
+            f"full recompute {spread('full', 1e3, '{:.0f} ms', '{:.1f}')}, "
+            f"`decompose(fine, 5).reconstruct()` {spread('recon', 1e3, '{:.0f} ms', '{:.1f}')}.")
 
 if __name__ == "__main__":
     print(main("--quick" in sys.argv))
