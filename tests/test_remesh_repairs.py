@@ -299,10 +299,62 @@ def test_dissolving_goes_on_to_a_neighbour_left_with_two_faces_if_asked():
     # by 5 between 4 and 1: 5 has two faces, and 4 has two once 5 is gone
     m = mr.Mesh(X, [[5, 4, 0, 1], [5, 1, 2, 4], [4, 2, 3, 0]])
     assert m.is_manifold and m.is_consistently_oriented
-    out, k = dissolve_two_valent(m)  # one round: 4 is left with two faces
+    out, k = dissolve_two_valent(m)  # 4 was no dart of the input: it stays
     assert k == 1 and _cyclic(out.face_list()) == {(0, 1, 2, 4), (0, 4, 2, 3)}
-    out, k = dissolve_two_valent(m, max_rounds=2)
+    out, k = dissolve_two_valent(m, cascade=True)
     assert k == 2 and _cyclic(out.face_list()) == {(0, 1, 2, 3)}
+
+
+def test_a_chain_of_darts_sharing_faces_goes_in_rounds():
+    """Darts u, w, x, each sharing a face with the next: no two merges of a round share a
+    face, and every dart of the input goes (u and x first, then w)."""
+    from mr.remesh.clean import dissolve_two_valent
+
+    cube = mr.catmull_clark(mr.shapes.cube())
+    faces = [list(f) for f in cube.face_list()]
+    p0, p1, p2, p3 = faces[0]
+    n = cube.n_vertices
+    u, w, x = n, n + 1, n + 2
+    centre = cube.vertices[faces[0]].mean(axis=0)
+    faces[0] = [u, p0, p1, p2]
+    faces += [[w, p0, u, p2], [x, p2, p3, p0], [x, p0, w, p2]]
+    m = mr.Mesh(np.vstack([cube.vertices, [centre, centre, centre]]), faces)
+    assert m.is_manifold and m.is_consistently_oriented
+    assert np.flatnonzero(m.vertex_face_count == 2).tolist() == [u, w, x]
+    out, k = dissolve_two_valent(m)
+    assert k == 3 and _cyclic(out.face_list()) == _cyclic(cube.face_list())
+
+
+def test_dissolving_n_gons_components_and_unused_vertices():
+    from mr.remesh.clean import dissolve_two_valent
+
+    # a pentagon and a hexagon round v = 7 make a 7-gon; a second component (a split square
+    # far away) and an unused vertex keep their order
+    X = np.vstack([np.random.default_rng(0).random((8, 3)), [[9.0, 9, 9]],
+                   [[10.0, 0, 0], [11, 0, 0], [11, 1, 0], [10, 1, 0], [10.5, 0.5, 0]]])
+    faces = [[7, 0, 1, 2, 3], [7, 3, 4, 5, 6, 0], [13, 9, 10, 11], [13, 11, 12, 9]]
+    m = mr.Mesh(X, faces)
+    assert m.is_manifold and m.is_consistently_oriented
+    out, k = dissolve_two_valent(m)
+    assert k == 2 and out.n_vertices == 12 and out.n_components == 3  # (the unused vertex counts)
+    np.testing.assert_array_equal(out.vertices, np.delete(X, [7, 13], axis=0))
+    assert _cyclic(out.face_list()) == _cyclic([[0, 1, 2, 3, 4, 5, 6], [8, 9, 10, 11]])
+
+
+def test_dissolving_refuses_unoriented_input_and_keeps_closed_triples():
+    from mr.remesh.clean import dissolve_two_valent
+
+    X = np.random.default_rng(1).random((5, 3))
+    # a closed surface of three quads: merging two of them would make a pillow of two faces
+    # on the same four vertices
+    triple = mr.Mesh(X, [[4, 3, 2, 1], [0, 1, 2, 3], [0, 3, 4, 1]])
+    assert triple.is_manifold and triple.is_consistently_oriented
+    assert dissolve_two_valent(triple)[1] == 0
+    flipped = mr.Mesh(X[:5], [[4, 0, 1, 2], [4, 0, 3, 2]])  # the second face turned over
+    with pytest.raises(mr.MeshError, match="dissolve_two_valent"):
+        dissolve_two_valent(flipped)
+    with pytest.raises(mr.MeshError, match="cascade"):
+        dissolve_two_valent(triple, cascade="yes")
 
 
 def test_dissolving_leaves_rims_pillows_and_triangle_pairs():

@@ -877,9 +877,11 @@ def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
 
 
 def _dissolved(base: Mesh, notes: list) -> Mesh:
-    """``base`` without interior vertices of two faces, said in ``notes``: such a vertex is a
-    flat corner of the quad layout on both sides, and the fine faces round it fold
-    (:func:`mr.remesh.clean.dissolve_two_valent`)."""
+    """``base`` without its darts (interior vertices of two faces, whose faces lie folded onto
+    each other: the fine faces round them fold), said in ``notes``
+    (:func:`mr.remesh.clean.dissolve_two_valent`). Every base maker's last step."""
+    if not (base.is_manifold and base.is_consistently_oriented):
+        return base  # (the fit's checks name what is wrong)
     base, dissolved = dissolve_two_valent(base)
     if dissolved:
         notes.append(f"{dissolved} base vertices with two faces dissolved (their faces merged)")
@@ -1004,7 +1006,8 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
     def named(first, kinds):
         return "+".join(([first] if n_ok else []) + [kind for kind in ("tube", "pairing") if kind in kinds])
 
-    bases = [(_concat(parts), named(used, kinds), notes + [x for f in fell_notes for x in f])]
+    first_notes = notes + [x for f in fell_notes for x in f]
+    bases = [(_dissolved(_concat(parts), first_notes), named(used, kinds), first_notes)]
     if patches:
         alt, alt_notes, alt_kinds = list(parts), list(notes), []
         at = {i: (q, what) for i, q, what in patches}
@@ -1015,8 +1018,8 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
             else:
                 alt_kinds.append(kind)
                 alt_notes += fell
-        bases.append((_concat(alt), "+".join(["hybrid"] + [k for k in ("tube", "pairing") if k in alt_kinds]),
-                      alt_notes))
+        bases.append((_dissolved(_concat(alt), alt_notes),
+                      "+".join(["hybrid"] + [k for k in ("tube", "pairing") if k in alt_kinds]), alt_notes))
     return bases
 
 
@@ -1025,8 +1028,6 @@ def _fitted(scan_mesh, base, used, decimated, repairs, timings, target_faces, le
     """The :class:`SemiRegular` of a quad ``base`` of ``scan_mesh``: features tagged,
     subdivided, fitted to the scan, reported."""
     base.require_manifold("semi_regular: the quad base")  # never fails for a checked base
-    repairs = list(repairs)
-    base = _dissolved(base, repairs)
     base_feats, lines = (_base_features(base, scan_mesh, feature_angle) if feature_angle is not None
                          else (np.zeros((0, 2), np.int64), np.zeros((0, 2), np.int64)))
     if len(base_feats):  # the feature lines become infinitely sharp creases of the base

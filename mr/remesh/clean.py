@@ -475,37 +475,45 @@ def fill_small_holes(mesh: Mesh, max_perimeter: float):
     return Mesh.from_flat(np.vstack([X, centre]), idx, offsets), int(small.sum())
 
 
-def dissolve_two_valent(mesh: Mesh, *, max_rounds: int = 1):
-    """Remove interior vertices with two faces by merging each one's two faces.
+def dissolve_two_valent(mesh: Mesh, *, cascade: bool = False):
+    """Remove the darts of a polygon mesh: merge the two faces round each interior vertex that
+    has only two.
 
     Two quads that share two consecutive edges, ``(v, a, x, b)`` and ``(v, b, y, a)``, become
-    the quad ``(a, x, b, y)`` (a quad and a triangle: a triangle; two n-gons: an
+    the quad ``(a, x, b, y)`` (a quad and a triangle: a triangle; an n-gon and an m-gon: an
     ``(n + m − 4)``-gon). Such a vertex is a dart of the quad layout: its two faces lie
     folded onto each other at it, and after Catmull–Clark the fine faces round it fold (on
-    pymeshlab's cow at 20 000 fine quads its 6 such base vertices gave 32 of the 66 folded
-    fine faces). A merge that would repeat a vertex in a face (two triangles, or a pillow of
-    two quads) is not made.
+    pymeshlab's cow at 20 000 fine quads, dissolving its 6 darts took the folded fine faces
+    from 66 to 32). A merge that would repeat a vertex in a face (two triangles, a pillow of
+    two quads) or make a face on the same vertices as another one (a closed mesh of three
+    faces) is not made.
 
     The two neighbours ``a`` and ``b`` lose an edge each, and one can be left with two faces.
-    By default that one stays: on the cow both such vertices were tips of thin parts (a
-    vertex 1.1 base edges off the plane of its merged face), and dissolving them too left
-    part of the scan 1.9 base edges from the base (and its fine mesh's max distance 0.29 →
-    0.40 % of the diagonal, for 0.111 → 0.094 % folded fine faces).
+    By default such a vertex stays: on the cow both were tips of thin parts (1.1 base edges
+    off the plane of their merged face), and dissolving them too left part of the scan 1.9
+    base edges from the base (and its fine mesh's max distance went 0.29 → 0.40 % of the
+    diagonal, for 0.111 → 0.094 % folded fine faces).
 
     Parameters
     ----------
     mesh : Mesh
-        Manifold, consistently oriented polygon mesh (vertex order kept, unused ones dropped).
-    max_rounds : int, default 1
-        Rounds of merges, each on the vertices with two faces that the round before left;
-        a round makes only merges whose faces no other merge of it touches.
+        Manifold, consistently oriented polygon mesh.
+    cascade : bool, default False
+        Dissolve the vertices a merge leaves with two faces as well.
 
     Returns
     -------
     mesh : Mesh
-        The mesh without such vertices (``mesh`` itself if there were none).
+        The mesh without those vertices, the others in their order (``mesh`` itself if
+        nothing was merged).
     dissolved : int
         How many vertices were removed.
+
+    Raises
+    ------
+    MeshError
+        ``mesh`` is not manifold or not consistently oriented (the merge follows the faces'
+        order round each vertex).
 
     Examples
     --------
@@ -518,58 +526,93 @@ def dissolve_two_valent(mesh: Mesh, *, max_rounds: int = 1):
     >>> k, out.face_list()
     (1, [[0, 1, 2, 3]])
     """
+    check_flag(cascade, "cascade")
+    mesh.require_manifold("dissolve_two_valent")
+    mesh.require_consistent_orientation("dissolve_two_valent")
+    eligible = None  # the input's darts (by their ids in the current mesh) unless cascading
     dissolved = 0
-    for _ in range(max_rounds):
-        interior = (mesh.vertex_face_count == 2) & ~mesh.is_boundary_vertex & (mesh.valence == 2)
-        cand = np.flatnonzero(interior)
-        if cand.size == 0:
+    while True:  # a round per layer of darts; every round removes one vertex at least
+        darts = (mesh.vertex_face_count == 2) & ~mesh.is_boundary_vertex & (mesh.valence == 2)
+        if eligible is None:
+            eligible = darts.copy()
+        if not cascade:
+            darts &= eligible
+        merges = _dart_merges(mesh, darts)
+        if merges is None:
             break
-        # the two corners at each candidate, in face order (a manifold vertex with two faces
-        # has exactly two corners)
-        corners = np.flatnonzero(interior[mesh.face_indices])
-        corners = corners[np.argsort(mesh.face_indices[corners], kind="stable")].reshape(-1, 2)
-        faces = mesh.corner_face[corners]  # (k, 2)
-        sizes = mesh.face_sizes[faces]
-        # f1 keeps its corners after v up to the one before v (a .. b), f2 adds those strictly
-        # between b and a: a valid merge repeats no vertex
-        keep = (sizes[:, 0] + sizes[:, 1] - 4 >= 3) & (faces[:, 0] != faces[:, 1])
-        # one merge per face a round: a candidate goes if it is the first one at both faces
-        first = np.full(mesh.n_faces, len(cand), np.int64)
-        idx = np.arange(len(cand))
-        np.minimum.at(first, faces[keep].ravel(), np.repeat(idx[keep], 2))
-        keep &= (first[faces[:, 0]] == idx) & (first[faces[:, 1]] == idx)
-        if not keep.any():
-            break
-        corners, faces, sizes = corners[keep], faces[keep], sizes[keep]
-        local = mesh.corner_local[corners]
-        offsets = mesh.face_offsets[faces]
-        L1, L2 = sizes[:, 0] - 1, sizes[:, 1] - 3
-        new_sizes = L1 + L2
-        new_off = np.concatenate([[0], np.cumsum(new_sizes)])
-        merged = np.empty(int(new_off[-1]), np.int64)
-        for part, (lengths, start) in enumerate(((L1, 1), (L2, 2))):
-            seg = np.repeat(np.arange(len(lengths)), lengths)
-            j = np.arange(seg.size) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-            src = offsets[seg, part] + (local[seg, part] + start + j) % sizes[seg, part]
-            merged[new_off[seg] + (0 if part == 0 else L1[seg]) + j] = mesh.face_indices[src]
-        bad = faces_repeating_a_vertex(merged, new_off, new_sizes)
-        if bad.size:  # (merged faces that repeat a vertex are left as they were)
-            ok = np.ones(len(new_sizes), bool)
-            ok[bad] = False
-            keep_faces = np.ones(mesh.n_faces, bool)
-            keep_faces[faces[ok].ravel()] = False
-            seg = np.repeat(np.arange(len(new_sizes)), new_sizes)
-            merged, new_sizes = merged[ok[seg]], new_sizes[ok]
-            if new_sizes.size == 0:
-                break
-        else:
-            keep_faces = np.ones(mesh.n_faces, bool)
-            keep_faces[faces.ravel()] = False
-        kept = np.flatnonzero(keep_faces)
-        idx_all = np.concatenate([mesh.face_indices[segment_positions(mesh.face_offsets, kept)], merged])
-        sizes_all = np.concatenate([mesh.face_sizes[kept], new_sizes])
-        used, inverse = np.unique(idx_all, return_inverse=True)
-        dissolved += mesh.n_vertices - used.size
-        mesh = Mesh.from_flat(mesh.vertices[used], inverse.astype(np.int64),
-                              np.concatenate([[0], np.cumsum(sizes_all)]), validate=False)
+        faces, merged, sizes, removed = merges
+        keep_face = np.ones(mesh.n_faces, bool)
+        keep_face[faces.ravel()] = False
+        kept = np.flatnonzero(keep_face)
+        keep_vertex = np.ones(mesh.n_vertices, bool)
+        keep_vertex[removed] = False
+        new_id = np.cumsum(keep_vertex) - 1
+        idx = new_id[np.concatenate([mesh.face_indices[segment_positions(mesh.face_offsets, kept)], merged])]
+        offsets = np.concatenate([[0], np.cumsum(np.concatenate([mesh.face_sizes[kept], sizes]))])
+        mesh = Mesh.from_flat(mesh.vertices[keep_vertex], idx, offsets, validate=False)
+        eligible = eligible[keep_vertex]
+        dissolved += removed.size
     return mesh, dissolved
+
+
+def _dart_merges(mesh: Mesh, darts):
+    """One round of :func:`dissolve_two_valent`: ``(faces (k, 2), merged face indices, their
+    sizes (k,), dissolved vertices (k,))`` for merges no two of which share a face, or None."""
+    cand = np.flatnonzero(darts)
+    if cand.size == 0:
+        return None
+    # the two corners at each dart, in face order (a manifold vertex with two faces has
+    # exactly two corners)
+    corners = np.flatnonzero(darts[mesh.face_indices])
+    corners = corners[np.argsort(mesh.face_indices[corners], kind="stable")].reshape(-1, 2)
+    faces = mesh.corner_face[corners]  # (k, 2)
+    sizes = mesh.face_sizes[faces]
+    local = mesh.corner_local[corners]
+    offsets = mesh.face_offsets[faces]
+    # the merged face: f1's corners after v up to the one before it (a .. b), then f2's
+    # strictly between b and a
+    L1, L2 = sizes[:, 0] - 1, sizes[:, 1] - 3
+    new_sizes = L1 + L2
+    new_off = np.concatenate([[0], np.cumsum(new_sizes)])
+    merged = np.empty(int(new_off[-1]), np.int64)
+    for part, (lengths, start) in enumerate(((L1, 1), (L2, 2))):  # (two parts)
+        seg = np.repeat(np.arange(len(lengths)), lengths)
+        j = np.arange(seg.size) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+        src = offsets[seg, part] + (local[seg, part] + start + j) % sizes[seg, part]
+        merged[new_off[seg] + (0 if part == 0 else L1[seg]) + j] = mesh.face_indices[src]
+    ok = (new_sizes >= 3) & (faces[:, 0] != faces[:, 1])
+    ok[faces_repeating_a_vertex(merged, new_off, new_sizes)] = False
+    ok &= ~_same_vertices_as_a_face(mesh, merged, new_off, new_sizes)
+    # merges that share no face: a candidate goes when it is the lowest-numbered one left at
+    # both its faces; the faces of those taken block the rest (a few passes: chains of darts)
+    take = np.zeros(cand.size, bool)
+    left = ok.copy()
+    idx = np.arange(cand.size)
+    while left.any():
+        first = np.full(mesh.n_faces, cand.size, np.int64)
+        np.minimum.at(first, faces[left].ravel(), np.repeat(idx[left], 2))
+        now = left & (first[faces[:, 0]] == idx) & (first[faces[:, 1]] == idx)
+        take |= now
+        claimed = np.zeros(mesh.n_faces, bool)
+        claimed[faces[now].ravel()] = True
+        left &= ~now & ~claimed[faces].any(axis=1)
+    if not take.any():
+        return None
+    seg = np.repeat(np.arange(cand.size), new_sizes)
+    return faces[take], merged[take[seg]], new_sizes[take], cand[take]
+
+
+def _same_vertices_as_a_face(mesh: Mesh, merged, offsets, sizes) -> np.ndarray:
+    """(k,) bool: merged faces of at most 8 corners whose vertex set is that of a face of
+    ``mesh`` (never one of the two they replace: those hold the dissolved vertex)."""
+    out = np.zeros(sizes.size, bool)
+    for k in np.unique(sizes[(sizes >= 3) & (sizes <= 8)]):  # (a few sizes)
+        sel = np.flatnonzero(sizes == k)
+        mine = np.sort(merged[offsets[sel][:, None] + np.arange(k)], axis=1)
+        theirs_ids = np.flatnonzero(mesh.face_sizes == k)
+        theirs = np.sort(mesh.face_indices[mesh.face_offsets[theirs_ids][:, None] + np.arange(k)], axis=1)
+        row = np.dtype((np.void, 8 * k))
+        key_m = np.ascontiguousarray(mine.astype(np.int64)).view(row).ravel()
+        key_t = np.ascontiguousarray(theirs.astype(np.int64)).view(row).ravel()
+        out[sel[np.isin(key_m, key_t)]] = True
+    return out

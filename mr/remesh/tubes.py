@@ -67,15 +67,16 @@ def _triangles(X, T, rim, caller: str):
     if X.ndim != 2 or X.shape[1] != 3:
         raise MeshError(f"{caller}: X must have shape (n, 3), got {X.shape}")
     out = [X]
-    for name, a, shape in (("T", T, "(t, 3)"), ("rim", rim, "(k,)")):
+    for name, a, shape in (("T", T, (-1, 3)), ("rim", rim, (-1,))):
         a = np.asarray(a)
-        if a.size == 0 and a.dtype.kind == "f":
-            a = a.astype(np.int64)  # (an empty list)
+        if a.size == 0:
+            a = np.zeros((0,) + shape[1:], np.int64)  # (an empty list: nothing to fill)
         if a.dtype.kind not in "iu":
             raise MeshError(f"{caller}: {name} must be integer vertex indices, got dtype {a.dtype}")
-        if a.ndim != (2 if name == "T" else 1) or (name == "T" and a.shape[1] != 3):
-            raise MeshError(f"{caller}: {name} must have shape {shape}, got {a.shape}")
-        bad = np.flatnonzero(((a < 0) | (a >= len(X))).reshape(len(a), -1).any(axis=1))
+        if a.ndim != len(shape) or a.shape[1:] != shape[1:]:
+            raise MeshError(f"{caller}: {name} must have shape {'(t, 3)' if name == 'T' else '(k,)'}, got {a.shape}")
+        out_of_range = (a < 0) | (a >= len(X))
+        bad = np.flatnonzero(out_of_range.any(axis=1) if a.ndim == 2 else out_of_range)
         if bad.size:
             what = "triangle" if name == "T" else "rim entry"
             raise MeshError(f"{caller}: {what} {int(bad[0])} ({a[bad[0]].tolist()}) indexes a vertex outside "
