@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -372,14 +374,18 @@ def test_dissolving_leaves_rims_pillows_and_triangle_pairs():
     assert k == 1 and _cyclic(out.face_list()) == {(0, 1, 2)}
 
 
-def test_remeshed_bases_have_no_interior_vertex_of_two_faces():
-    """The paired base of the decimated bone at 4000 fine quads has some; they are dissolved,
-    and the base still meets the size asked for."""
+def test_instant_bases_lose_their_darts_and_paired_bases_keep_them():
+    """Instant Meshes' base of pymeshlab's airplane at 20 000 fine quads has 2 darts; they are
+    dissolved. A paired base keeps its own (dissolving them folded more fine faces)."""
     from mr.remesh import semi_regular
 
-    scan = mr.datasets.load_scan("bone")
-    r = semi_regular(scan, 4000, remesher="pairing")
-    b = r.base
-    assert not np.any((b.vertex_face_count == 2) & ~b.is_boundary_vertex)
-    assert any("with two faces dissolved" in note for note in r.repairs)
-    assert abs(r.fine.n_faces / 4000 - 1) <= 0.05
+    def darts(b):
+        return int(np.count_nonzero((b.vertex_face_count == 2) & ~b.is_boundary_vertex))
+
+    r = semi_regular(mr.datasets.load_scan("airplane"), 20000)
+    assert r.remesher == "instant"
+    assert any(re.search(r"\d+ base vertices with two faces dissolved", note) for note in r.repairs)
+    assert darts(r.base) == 0
+    paired = semi_regular(mr.datasets.load_scan("bone"), 4000, remesher="pairing")
+    assert darts(paired.base) > 0 and not any("dissolved" in note for note in paired.repairs)
+    assert abs(paired.fine.n_faces / 4000 - 1) <= 0.05

@@ -876,27 +876,29 @@ def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
         fine_features=_result_features(base, levels, boundary, feats), report=report)
 
 
-def _dissolved(base: Mesh, notes: list) -> Mesh:
-    """``base`` without its darts (interior vertices of two faces, whose faces lie folded onto
-    each other: the fine faces round them fold), said in ``notes``
-    (:func:`mr.remesh.clean.dissolve_two_valent`). Every base maker's last step."""
-    if not (base.is_manifold and base.is_consistently_oriented):
-        return base  # (the fit's checks name what is wrong)
-    base, dissolved = dissolve_two_valent(base)
-    if dissolved:
-        notes.append(f"{dissolved} base vertices with two faces dissolved (their faces merged)")
-    return base
+def _without_darts(parts, notes: list, where: str = ""):
+    """``parts`` (quad meshes of Instant Meshes, or their patches) without their darts:
+    interior vertices of two faces, whose faces lie folded onto each other, so that the fine
+    faces round them fold (:func:`mr.remesh.clean.dissolve_two_valent`); said in ``notes``.
+    Paired bases keep theirs: dissolving them folded more fine faces, not fewer (pymeshlab's
+    cow paired at 20 000 fine quads: 0.220 → 0.235 %, max distance 0.251 → 0.332 %)."""
+    out, total = [], 0
+    for part in parts:  # (a few components)
+        if part.is_manifold and part.is_consistently_oriented:  # (else the fit's checks name it)
+            part, k = dissolve_two_valent(part)
+            total += k
+        out.append(part)
+    if total:
+        notes.append(f"{total} base vertices with two faces dissolved{where} (their faces merged)")
+    return out
 
 
 def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, tolerance):
-    """The decimate-and-pair base of the whole scan (the remesher before Instant Meshes),
-    its vertices of two faces dissolved before its size is checked."""
+    """The decimate-and-pair base of the whole scan (the remesher before Instant Meshes)."""
     per_tri = 2 * 4 ** (levels - 1)  # fine quads per decimated triangle when all pair up
     want = max(1, int(round(target_faces / per_tri)))
     decimated = scan_mesh.n_faces > want
     base, t_dec, t_pair, note = decimate_and_pair(scan_mesh, want if decimated else None, pairing, preserve_boundary)
-    notes = [note] if note else []
-    base = _dissolved(base, notes)
     if decimated:
         got = int(base.n_corners) * 4 ** (levels - 1)
         if abs(got / target_faces - 1) > tolerance:
@@ -905,9 +907,7 @@ def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, t
                 base, t_dec2, t_pair2, note = decimate_and_pair(scan_mesh, want2, pairing, preserve_boundary)
                 t_dec += t_dec2
                 t_pair += t_pair2
-                notes = [note] if note else []
-                base = _dissolved(base, notes)
-    return base, decimated, t_dec, t_pair, "; ".join(notes)
+    return base, decimated, t_dec, t_pair, note
 
 
 def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
@@ -977,6 +977,7 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
     components whose quads only lost parts are patched instead (if any patch holds)."""
     parts, failed, notes = instant.instant_base(
         scan_mesh, n_base, crease_angle=feature_angle or 0.0, patch=remesher == "hybrid")
+    parts = _without_darts(parts, notes)
     used = "hybrid" if any(instant.PATCHED in note for note in notes) else "instant"
     kinds, fell_notes, patches = [], [], []  # patches: (part index, quads, note)
     for piece, share, why, partial in failed:
@@ -997,7 +998,9 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
             if compare and partial:
                 q, what = instant.patched_part(piece, share, partial, where)
                 if q is not None:
-                    patches.append((len(parts), q, what))
+                    more = []
+                    q = _without_darts([q], more, " in the patched part")[0]
+                    patches.append((len(parts), q, "; ".join([what] + more)))
                 else:
                     fell_notes[-1].append(f"{where}: its lost thin parts could not be patched instead ({what})")
         parts.append(b)
@@ -1006,8 +1009,7 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
     def named(first, kinds):
         return "+".join(([first] if n_ok else []) + [kind for kind in ("tube", "pairing") if kind in kinds])
 
-    first_notes = notes + [x for f in fell_notes for x in f]
-    bases = [(_dissolved(_concat(parts), first_notes), named(used, kinds), first_notes)]
+    bases = [(_concat(parts), named(used, kinds), notes + [x for f in fell_notes for x in f])]
     if patches:
         alt, alt_notes, alt_kinds = list(parts), list(notes), []
         at = {i: (q, what) for i, q, what in patches}
@@ -1018,8 +1020,8 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
             else:
                 alt_kinds.append(kind)
                 alt_notes += fell
-        bases.append((_dissolved(_concat(alt), alt_notes),
-                      "+".join(["hybrid"] + [k for k in ("tube", "pairing") if k in alt_kinds]), alt_notes))
+        bases.append((_concat(alt), "+".join(["hybrid"] + [k for k in ("tube", "pairing") if k in alt_kinds]),
+                      alt_notes))
     return bases
 
 
