@@ -235,7 +235,7 @@ def test_tiny_scan_skips_decimation():
     r = semi_regular(small, target_faces=100_000)
     assert not r.decimated
     # the scan's own vertices, but for those of two faces after pairing (dissolved)
-    dissolved = sum(int(k) for note in r.repairs for k in re.findall(r"(\d+) base vertices with two faces dissolved", note))
+    dissolved = sum(int(k) for note in r.repairs for k in re.findall(r"(\d+) base vert(?:ex|ices) with two faces dissolved", note))
     assert r.base.n_vertices == small.n_vertices - dissolved
     d, _ = cKDTree(small.vertices).query(r.base.vertices)
     assert d.max() == 0.0

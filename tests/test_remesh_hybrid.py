@@ -208,7 +208,7 @@ def test_cows_hybrid_base_meets_the_irregular_goal_and_is_the_default_there():
     # its darts (interior vertices of two faces: half its folds, 0.229 %) are dissolved;
     # 2 tips of thin parts that the dissolve left with two faces stay (dissolve_two_valent);
     # what still folds is over the scan's own folds (0.758 % of the scan), nearly all of it
-    assert re.search(r"\d+ base vertices with two faces dissolved", r.report)
+    assert re.search(r"\d+ base vert(?:ex|ices) with two faces dissolved", r.report)
     b = r.base
     assert np.count_nonzero((b.vertex_face_count == 2) & ~b.is_boundary_vertex) <= 2
     assert q["folded"] <= 0.0015 and q["folded_off_scan"] <= 0.0005

@@ -384,8 +384,30 @@ def test_instant_bases_lose_their_darts_and_paired_bases_keep_them():
 
     r = semi_regular(mr.datasets.load_scan("airplane"), 20000)
     assert r.remesher == "instant"
-    assert any(re.search(r"\d+ base vertices with two faces dissolved", note) for note in r.repairs)
+    assert any(re.search(r"\d+ base vert(?:ex|ices) with two faces dissolved", note) for note in r.repairs)
     assert darts(r.base) == 0
     paired = semi_regular(mr.datasets.load_scan("bone"), 4000, remesher="pairing")
     assert darts(paired.base) > 0 and not any("dissolved" in note for note in paired.repairs)
     assert abs(paired.fine.n_faces / 4000 - 1) <= 0.05
+
+
+def test_darts_on_both_sides_of_a_face_make_no_pillow_and_creases_stay():
+    from mr.remesh.clean import dissolve_two_valent
+
+    X = np.random.default_rng(2).random((6, 3))
+    # the quad (0, 1, 2, 3) split by a dart on top and one underneath: merging both in one
+    # round would give two faces on the same four vertices
+    m = mr.Mesh(X, [[4, 0, 1, 2], [4, 2, 3, 0], [5, 0, 3, 2], [5, 2, 1, 0]])
+    out, k = dissolve_two_valent(m)
+    assert k == 1 and out.n_faces == 3 and out.is_manifold and out.is_consistently_oriented
+    sets = [frozenset(f) for f in out.face_list()]
+    assert len(set(sets)) == len(sets)
+    # an edge's sharpness and a vertex's stay where their vertices do
+    g = mr.shapes.grid(3, 3)
+    split = _split(g, [4])  # the middle quad, cut by a dart
+    sharp = split.with_sharpness(edge_sharpness=([[0, 1]], [2.0]), vertex_sharpness=([15], [10.0]))
+    out, k = dissolve_two_valent(sharp)
+    assert k == 1
+    e = out.edges[out.sharp_edges]
+    assert e.tolist() == [[0, 1]] and out.edge_sharpness[out.sharp_edges].tolist() == [2.0]
+    assert np.flatnonzero(out.vertex_sharpness).tolist() == [15] and out.vertex_sharpness[15] == 10.0

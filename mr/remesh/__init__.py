@@ -889,7 +889,8 @@ def _without_darts(parts, notes: list, where: str = ""):
             total += k
         out.append(part)
     if total:
-        notes.append(f"{total} base vertices with two faces dissolved{where} (their faces merged)")
+        notes.append(f"{total} base {'vertex' if total == 1 else 'vertices'} with two faces dissolved{where} "
+                     "(their faces merged)")
     return out
 
 

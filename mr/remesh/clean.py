@@ -504,8 +504,8 @@ def dissolve_two_valent(mesh: Mesh, *, cascade: bool = False):
     Returns
     -------
     mesh : Mesh
-        The mesh without those vertices, the others in their order (``mesh`` itself if
-        nothing was merged).
+        The mesh without those vertices, the others in their order, the sharpness of every
+        edge and vertex that stays kept (``mesh`` itself if nothing was merged).
     dissolved : int
         How many vertices were removed.
 
@@ -549,7 +549,15 @@ def dissolve_two_valent(mesh: Mesh, *, cascade: bool = False):
         new_id = np.cumsum(keep_vertex) - 1
         idx = new_id[np.concatenate([mesh.face_indices[segment_positions(mesh.face_offsets, kept)], merged])]
         offsets = np.concatenate([[0], np.cumsum(np.concatenate([mesh.face_sizes[kept], sizes]))])
-        mesh = Mesh.from_flat(mesh.vertices[keep_vertex], idx, offsets, validate=False)
+        sharp = mesh.sharp_edges if mesh.has_creases else None
+        out = Mesh.from_flat(mesh.vertices[keep_vertex], idx, offsets, validate=False)
+        if sharp is not None:  # every edge but the dissolved vertices' own stays, and its sharpness
+            pairs = mesh.edges[sharp]
+            stays = keep_vertex[pairs].all(axis=1)
+            vs = np.flatnonzero(mesh.vertex_sharpness[keep_vertex] > 0)
+            out = out.with_sharpness(edge_sharpness=(new_id[pairs[stays]], mesh.edge_sharpness[sharp][stays]),
+                                     vertex_sharpness=(vs, mesh.vertex_sharpness[keep_vertex][vs]))
+        mesh = out
         eligible = eligible[keep_vertex]
         dissolved += removed.size
     return mesh, dissolved
@@ -583,23 +591,37 @@ def _dart_merges(mesh: Mesh, darts):
     ok = (new_sizes >= 3) & (faces[:, 0] != faces[:, 1])
     ok[faces_repeating_a_vertex(merged, new_off, new_sizes)] = False
     ok &= ~_same_vertices_as_a_face(mesh, merged, new_off, new_sizes)
-    # merges that share no face: a candidate goes when it is the lowest-numbered one left at
-    # both its faces; the faces of those taken block the rest (a few passes: chains of darts)
+    # merges that share no face: a candidate goes when its priority is the lowest left at both
+    # its faces, and the faces of those taken block the rest. Priorities are hashed ids, so a
+    # chain of darts numbered in order takes about log(k) passes, not one per dart.
+    hashed = np.arange(cand.size, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)  # (odd: a permutation)
+    priority = np.empty(cand.size, np.int64)
+    priority[np.argsort(hashed, kind="stable")] = np.arange(cand.size)
     take = np.zeros(cand.size, bool)
     left = ok.copy()
-    idx = np.arange(cand.size)
+    first = np.full(mesh.n_faces, cand.size, np.int64)
+    claimed = np.zeros(mesh.n_faces, bool)
     while left.any():
-        first = np.full(mesh.n_faces, cand.size, np.int64)
-        np.minimum.at(first, faces[left].ravel(), np.repeat(idx[left], 2))
-        now = left & (first[faces[:, 0]] == idx) & (first[faces[:, 1]] == idx)
+        at = faces[left].ravel()
+        first[at] = cand.size
+        np.minimum.at(first, at, np.repeat(priority[left], 2))
+        now = left & (first[faces[:, 0]] == priority) & (first[faces[:, 1]] == priority)
         take |= now
-        claimed = np.zeros(mesh.n_faces, bool)
         claimed[faces[now].ravel()] = True
         left &= ~now & ~claimed[faces].any(axis=1)
+    # two merges of a round may make faces on the same vertices (a face split by darts on
+    # both sides): the first of them goes, the others wait for the next round's test
+    take[np.flatnonzero(take)[_repeated_vertex_sets(merged, new_off, new_sizes, np.flatnonzero(take))]] = False
     if not take.any():
         return None
     seg = np.repeat(np.arange(cand.size), new_sizes)
     return faces[take], merged[take[seg]], new_sizes[take], cand[take]
+
+
+def _vertex_set_keys(idx, offsets, rows, k: int) -> np.ndarray:
+    """One opaque key per face ``rows`` of size ``k`` of a flat face table: its sorted vertices."""
+    table = np.sort(idx[offsets[rows][:, None] + np.arange(k)].astype(np.int64), axis=1)
+    return np.ascontiguousarray(table).view(np.dtype((np.void, 8 * k))).ravel()
 
 
 def _same_vertices_as_a_face(mesh: Mesh, merged, offsets, sizes) -> np.ndarray:
@@ -608,11 +630,19 @@ def _same_vertices_as_a_face(mesh: Mesh, merged, offsets, sizes) -> np.ndarray:
     out = np.zeros(sizes.size, bool)
     for k in np.unique(sizes[(sizes >= 3) & (sizes <= 8)]):  # (a few sizes)
         sel = np.flatnonzero(sizes == k)
-        mine = np.sort(merged[offsets[sel][:, None] + np.arange(k)], axis=1)
-        theirs_ids = np.flatnonzero(mesh.face_sizes == k)
-        theirs = np.sort(mesh.face_indices[mesh.face_offsets[theirs_ids][:, None] + np.arange(k)], axis=1)
-        row = np.dtype((np.void, 8 * k))
-        key_m = np.ascontiguousarray(mine.astype(np.int64)).view(row).ravel()
-        key_t = np.ascontiguousarray(theirs.astype(np.int64)).view(row).ravel()
-        out[sel[np.isin(key_m, key_t)]] = True
+        theirs = _vertex_set_keys(mesh.face_indices, mesh.face_offsets, np.flatnonzero(mesh.face_sizes == k), k)
+        out[sel[np.isin(_vertex_set_keys(merged, offsets, sel, k), theirs)]] = True
+    return out
+
+
+def _repeated_vertex_sets(merged, offsets, sizes, rows) -> np.ndarray:
+    """(len(rows),) bool: merged faces ``rows`` (of at most 8 corners) on the vertex set of
+    an earlier one of them."""
+    out = np.zeros(rows.size, bool)
+    for k in np.unique(sizes[rows][(sizes[rows] >= 3) & (sizes[rows] <= 8)]):  # (a few sizes)
+        sel = np.flatnonzero(sizes[rows] == k)
+        _, first = np.unique(_vertex_set_keys(merged, offsets, rows[sel], k), return_index=True)
+        later = np.ones(sel.size, bool)
+        later[first] = False
+        out[sel[later]] = True
     return out
