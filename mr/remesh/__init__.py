@@ -41,7 +41,7 @@ from ..mesh import Mesh, bbox_diagonal
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod, tubes
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
-from .clean import _as_scan, clean_scan, dissolve_two_valent, fill_small_holes, orient_coherently
+from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
 from .quality import (fold_fraction, folded_faces, folds_off_scan_folds, irregular_floor, irregular_fraction,
                       two_sided_distance)
@@ -876,24 +876,6 @@ def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
         fine_features=_result_features(base, levels, boundary, feats), report=report)
 
 
-def _without_darts(parts, notes: list, where: str = ""):
-    """``parts`` (quad meshes of Instant Meshes, or their patches) without their darts:
-    interior vertices of two faces, whose faces lie folded onto each other, so that the fine
-    faces round them fold (:func:`mr.remesh.clean.dissolve_two_valent`); said in ``notes``.
-    Paired bases keep theirs: dissolving them folded more fine faces, not fewer (pymeshlab's
-    cow paired at 20 000 fine quads: 0.220 → 0.235 %, max distance 0.251 → 0.332 %)."""
-    out, total = [], 0
-    for part in parts:  # (a few components)
-        if part.is_manifold and part.is_consistently_oriented:  # (else the fit's checks name it)
-            part, k = dissolve_two_valent(part)
-            total += k
-        out.append(part)
-    if total:
-        notes.append(f"{total} base {'vertex' if total == 1 else 'vertices'} with two faces dissolved{where} "
-                     "(their faces merged)")
-    return out
-
-
 def _pairing_base(scan_mesh, target_faces, levels, pairing, preserve_boundary, tolerance):
     """The decimate-and-pair base of the whole scan (the remesher before Instant Meshes)."""
     per_tri = 2 * 4 ** (levels - 1)  # fine quads per decimated triangle when all pair up
@@ -978,7 +960,6 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
     components whose quads only lost parts are patched instead (if any patch holds)."""
     parts, failed, notes = instant.instant_base(
         scan_mesh, n_base, crease_angle=feature_angle or 0.0, patch=remesher == "hybrid")
-    parts = _without_darts(parts, notes)
     used = "hybrid" if any(instant.PATCHED in note for note in notes) else "instant"
     kinds, fell_notes, patches = [], [], []  # patches: (part index, quads, note)
     for piece, share, why, partial in failed:
@@ -999,9 +980,7 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
             if compare and partial:
                 q, what = instant.patched_part(piece, share, partial, where)
                 if q is not None:
-                    more = []
-                    q = _without_darts([q], more, " in the patched part")[0]
-                    patches.append((len(parts), q, "; ".join([what] + more)))
+                    patches.append((len(parts), q, what))
                 else:
                     fell_notes[-1].append(f"{where}: its lost thin parts could not be patched instead ({what})")
         parts.append(b)

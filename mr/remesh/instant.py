@@ -35,7 +35,7 @@ import numpy as np
 
 from ._project import closest_on_lines, closest_points, maybe_far
 from ._quiet import quiet_fds
-from .clean import orient_coherently, rim_edges
+from .clean import dissolve_two_valent, orient_coherently, rim_edges
 from ..errors import MeshError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
@@ -660,7 +660,8 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
     Returns
     -------
     parts : list of Mesh
-        Checked quad meshes, one per component that succeeded.
+        Checked quad meshes, one per component that succeeded, without darts (interior
+        vertices of two faces: :func:`mr.remesh.clean.dissolve_two_valent`).
     failed : list of (component_mesh, share, reason, partial)
         Components left to the fallback; ``partial``: the tries that had the component's
         topology and lost only parts of it, as ``(quads, notes)`` (empty with ``patch=True``),
@@ -739,10 +740,27 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             continue
         if scale != 1:
             n = n + [f"remeshed with {scale:g}x the faces (earlier tries: {'; '.join(tried)})"]
+        n = list(n)  # (its own list: the dissolve may add to it)
+        q = _without_darts(q, n)
         if n:
             notes.append(f"{label}: " + "; ".join(n))
         parts.append(q)
     return parts, failed, notes
+
+
+def _without_darts(q: Mesh, notes: list) -> Mesh:
+    """Finished quads ``q`` without their darts: interior vertices of two faces, which lie
+    folded onto each other, so that the fine faces round them fold
+    (:func:`mr.remesh.clean.dissolve_two_valent`); said in ``notes``. Only Instant Meshes'
+    quads and their patches lose them: a paired base's darts, dissolved, folded more fine
+    faces, not fewer (pymeshlab's cow paired at 20 000 fine quads: 0.220 → 0.235 %, max
+    distance 0.251 → 0.332 %)."""
+    if not (q.is_manifold and q.is_consistently_oriented):  # (the caller's checks name it)
+        return q
+    q, k = dissolve_two_valent(q)
+    if k:
+        notes.append(f"{k} base {'vertex' if k == 1 else 'vertices'} with two faces dissolved (their faces merged)")
+    return q
 
 
 def _aligned(q: Mesh, notes, why: str, field_mesh: Mesh, piece: Mesh, faces: int, crease_angle: float):
@@ -852,7 +870,9 @@ def patched_part(piece: Mesh, faces: float, partial, label: str):
     q, n, what = _patched(partial, piece, faces)
     if q is None:
         return None, what
-    return q, f"{label}: " + "; ".join(n + [what])
+    n = n + [what]
+    q = _without_darts(q, n)
+    return q, f"{label}: " + "; ".join(n)
 
 
 def _patched(partial, scan: Mesh, faces: float):
