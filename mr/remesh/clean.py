@@ -532,7 +532,8 @@ def dissolve_two_valent(mesh: Mesh, *, cascade: bool = False):
     eligible = None  # the input's darts (by their ids in the current mesh) unless cascading
     dissolved = 0
     while True:  # a round per layer of darts; every round removes one vertex at least
-        darts = (mesh.vertex_face_count == 2) & ~mesh.is_boundary_vertex & (mesh.valence == 2)
+        # (an interior manifold vertex with two faces has two edges)
+        darts = (mesh.vertex_face_count == 2) & ~mesh.is_boundary_vertex
         if eligible is None:
             eligible = darts.copy()
         if not cascade:
