@@ -926,12 +926,8 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
 
     Parameters
     ----------
-    X : (n, 3) float
-        Vertex positions of the disk.
-    T : (t, 3) int
-        Its triangles: a consistently oriented topological disk whose boundary is ``rim``.
-    rim : (k,) int
-        The disk's boundary loop in the direction its triangles run along it.
+    X, T, rim
+        The disk, as for :func:`tube_fill` (``rim`` of any length).
     h : float
         Wanted edge length (the quad size).
     small_loop : float, default 1.0
