@@ -1340,10 +1340,12 @@ class _Topology:
     def _vertex_pass(self):
         """:attr:`vertex_face_incidence` and :attr:`first_neighbour` from one transpose, both cached.
 
-        The face → vertex CSR carries the corner ids as its data; its transpose (a linear,
-        stable conversion) lists each vertex's faces in increasing order with the corner each
-        holds, so the first entry of a row is the vertex's lowest-numbered corner. The data
-        become ones afterwards.
+        The flat face arrays are the (n, F) CSC of the incidence as they are; carrying the
+        corner ids as its data, its conversion to CSR (a linear, stable counting sort) lists
+        each vertex's faces in increasing order with the corner each holds, so the first entry
+        of a row is the vertex's lowest-numbered corner. The corner ids travel as int32 (half
+        the traffic of float64 data: 1.2M quads, 120 instead of 200 ms); the incidence gets its
+        ones afterwards.
         """
         if "vertex_face_incidence" in self.__dict__ and "first_neighbour" in self.__dict__:
             return self.__dict__["vertex_face_incidence"], self.__dict__["first_neighbour"]
@@ -1352,21 +1354,21 @@ class _Topology:
 
         a, off, c = m.face_indices, m.face_offsets, m.n_corners
         index = np.int32 if max(c, self._n, m.n_faces) < 2**31 - 1 else np.int64
-        FV = sp.csr_array((np.arange(c, dtype=np.float64), a.astype(index), off.astype(index)),
-                          shape=(m.n_faces, self._n))
-        VF = sp.csr_array(FV.T.tocsr())
-        del FV
+        VF = sp.csc_array((np.arange(c, dtype=index), a.astype(index), off.astype(index)),
+                          shape=(self._n, m.n_faces)).tocsr()
         ptr = VF.indptr
         v = np.flatnonzero(ptr[1:] > ptr[:-1])
-        head = ptr.take(v)  # (np.take: the gathers of a million rows at about twice the speed)
-        first = VF.data.take(head).astype(np.int64)
-        face = VF.indices.take(head)
+        first = VF.data.take(ptr.take(v)).astype(np.int64)  # (np.take: twice the speed of [] here)
         nxt = first + 1
-        wrap = nxt == off.take(face + 1)
-        nxt[wrap] = off.take(face[wrap])
+        if m.n_faces and bool(np.all(m.face_sizes == 4)):  # the corners of quad f are 4f .. 4f + 3
+            nxt[(first & 3) == 3] -= 4
+        else:
+            face = VF.indices.take(ptr.take(v))
+            wrap = nxt == off.take(face + 1)
+            nxt[wrap] = off.take(face[wrap])
         nb = np.arange(self._n, dtype=np.int64)
         nb[v] = a.take(nxt)
-        VF.data[:] = 1.0
+        VF = sp.csr_array((np.ones(c), VF.indices, VF.indptr), shape=VF.shape, copy=False)
         self.__dict__.setdefault("vertex_face_incidence", VF)
         self.__dict__.setdefault("first_neighbour", nb)
         return self.__dict__["vertex_face_incidence"], self.__dict__["first_neighbour"]
