@@ -116,7 +116,11 @@ def main(quick: bool = False) -> str:
     extra = 0 if quick else 3
     fine0 = mr.datasets.load_data("bunny_semiregular")
     fine = _fine(extra)
-    unit, shape, nnz = _unit(fine0, max(extra, 1)) if not quick else _unit(mr.datasets.load_data("bunny_base"), 1)
+
+    def measure_unit():
+        return _unit(fine0, max(extra, 1)) if not quick else _unit(mr.datasets.load_data("bunny_base"), 1)
+
+    unit, shape, nnz = measure_unit()
     rng = np.random.default_rng(16)
     scale = 0.01 * fine.bbox_diagonal
     rows = []
@@ -142,13 +146,17 @@ def main(quick: bool = False) -> str:
         del ed
     recon_line = _reconstruct(fine, level_sets[-1], unit, 0 if quick else 3)
     mem = "" if quick else _memory_text(extra, unit) + "\n" + _touch_text()
+    # the unit again at the end: it drifts with the machine within minutes, while the editor's
+    # own calls (sorting, searching, Python) move far less; every ratio above uses the first
+    unit_end = measure_unit()[0]
     return "\n".join([
         "## Editor: edit cost on a million-face scan",
         "",
         f"Fine mesh: the shipped semi-regular bunny{f' subdivided {extra} more times' if extra else ''} "
         f"({fine.n_faces:,} quads, {fine.n_vertices:,} vertices). Unit = one CSR product of the finest "
         f"Catmull–Clark matrix ({shape[0]:,} × {shape[1]:,}, {nnz:,} non-zeros) with the (n, 3) positions "
-        f"below it, best of 30 in this run: **{unit * 1e3:.1f} ms**. Edits: wall time of the public "
+        f"below it, best of 30 in this run: **{unit * 1e3:.1f} ms** (measured again at the end of the run: "
+        f"{unit_end * 1e3:.1f} ms). Edits: wall time of the public "
         f"`Editor.move` call, median of {EDITS} at random vertices (level 0: one smooth coarse vertex by 1% "
         "of the diagonal; fine level: one fine vertex by 0.1%); 'changed' = fine vertices recomputed "
         "(median); drag = the same smooth coarse vertex moved again (what the viewer does at every mouse "
