@@ -250,7 +250,8 @@ class VertexNormals:
         if self.quads:
             # one contiguous int32 array per corner (strided gathers cost 3-7x more), the faces
             # renumbered in the order of their first corners: the sums then read the areas
-            # nearly in order (1.2M Catmull–Clark quads: 34 instead of 58 ms, areas 47 for 40)
+            # nearly in order (1.2M Catmull–Clark quads, three calls each: sums 57–64 instead of
+            # 87–103 ms, the areas 70–78 for 69–90)
             q = self.face_indices.reshape(-1, 4)
             order = group_rows(q[:, 0], self.n).indices
             self.corners = tuple(q[:, k].astype(np.int32).take(order) for k in range(4))
