@@ -266,6 +266,19 @@ def test_tubes_name_malformed_input():
             call(X[:, :2], T, rim, 0.3)
         with pytest.raises(mr.MeshError, match="edge length"):
             call(X, T, rim, "0.3")
+        with pytest.raises(mr.MeshError, match="T could not be read"):
+            call(X, [[0, 1, 2], [0, 1]], rim, 0.3)  # ragged
+        with pytest.raises(mr.MeshError, match="small_loop"):
+            call(X, T, rim, 0.3, small_loop="1")
+    for step in (0, float("nan"), "1"):
+        with pytest.raises(mr.MeshError, match="step"):
+            tubes.split_tubes(X, T, rim, 0.3, step=step)
+    with pytest.raises(mr.MeshError, match="min_shape"):
+        tubes.tube_fill(X, T, rim, 0.3, min_shape="x")
+    with pytest.raises(mr.MeshError, match="mr.Mesh"):
+        tubes.closed_tube("a mesh", 10)
+    with pytest.raises(mr.MeshError, match="faces"):
+        tubes.closed_tube(g, "10")
     with pytest.raises(mr.MeshError, match="triangle 0"):
         tubes.distance_from_rim(X, T - 1, rim)
     with pytest.raises(mr.MeshError, match="even ring"):

@@ -357,6 +357,8 @@ def test_dissolving_refuses_unoriented_input_and_keeps_closed_triples():
         dissolve_two_valent(flipped)
     with pytest.raises(mr.MeshError, match="cascade"):
         dissolve_two_valent(triple, cascade="yes")
+    with pytest.raises(mr.MeshError, match="mr.Mesh"):
+        dissolve_two_valent("a mesh")
 
 
 def test_dissolving_leaves_rims_pillows_and_triangle_pairs():

@@ -7,7 +7,7 @@ import os
 import numpy as np
 
 from .._core.sparse import segment_positions
-from .._core.validation import check_flag
+from .._core.validation import check_flag, check_mesh
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh, faces_repeating_a_vertex
@@ -526,6 +526,7 @@ def dissolve_two_valent(mesh: Mesh, *, cascade: bool = False):
     >>> k, out.face_list()
     (1, [[0, 1, 2, 3]])
     """
+    check_mesh(mesh)
     check_flag(cascade, "cascade")
     mesh.require_manifold("dissolve_two_valent")
     mesh.require_consistent_orientation("dissolve_two_valent")

@@ -23,11 +23,13 @@ every piece beyond the loop that is a tube with a tip; the caller pairs the rest
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .._core.validation import as_points, check_real, real_array
-from ..errors import MeshError
+from .._core.validation import as_points, check_mesh, check_real, real_array
+from ..errors import MeshError, ParameterError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from .quality import folded_faces
@@ -68,7 +70,10 @@ def _triangles(X, T, rim, caller: str):
         raise MeshError(f"{caller}: X must have shape (n, 3), got {X.shape}")
     out = [X]
     for name, a, shape in (("T", T, (-1, 3)), ("rim", rim, (-1,))):
-        a = np.asarray(a)
+        try:
+            a = np.asarray(a)
+        except (TypeError, ValueError) as exc:  # (ragged lists)
+            raise MeshError(f"{caller}: {name} could not be read as an integer array: {exc}") from None
         if a.size == 0:
             a = np.zeros((0,) + shape[1:], np.int64)  # (an empty list: nothing to fill)
         if a.dtype.kind not in "iu":
@@ -529,6 +534,9 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
     X, T, rim = _triangles(X, T, rim, "tube_fill")
     k = rim.size
     h = check_real(h, "tube_fill: the edge length h", low=0.0, low_open=True)
+    small_loop = check_real(small_loop, "tube_fill: small_loop", low=0.0)
+    if min_shape is not None:
+        min_shape = check_real(min_shape, "tube_fill: min_shape", low=-1.0, high=1.0, why="a scaled Jacobian")
     if not np.isfinite(X).all():
         return None, None, "non-finite vertex coordinates"
     if k < 4 or k % 2:
@@ -677,6 +685,11 @@ def closed_tube(mesh, faces: float, *, small_loop: float = 1.0):
     >>> bool(base.is_closed), int((base.valence != 4).sum()), note.startswith("a tube")
     (True, 8, True)
     """
+    check_mesh(mesh)
+    if isinstance(faces, (bool, np.bool_)) or not isinstance(faces, numbers.Real):
+        # (a number ≤ 0 or not finite is a reason, as for any part without a tube)
+        raise ParameterError(f"closed_tube: faces must be a real number, got {faces!r:.40}")
+    small_loop = check_real(small_loop, "closed_tube: small_loop", low=0.0)
     if not (mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 3 and mesh.is_manifold
             and mesh.is_closed and mesh.n_components == 1 and mesh.euler_characteristic == 2):
         return None, "not a closed genus-0 triangle component"
@@ -967,6 +980,8 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
     """
     X, T, rim = _triangles(X, T, rim, "split_tubes")
     h = check_real(h, "split_tubes: the edge length h", low=0.0, low_open=True)
+    small_loop = check_real(small_loop, "split_tubes: small_loop", low=0.0)
+    step = check_real(step, "split_tubes: step", low=0.0, low_open=True, why="the spacing of the levels tried, in h")
     if not np.isfinite(X).all() or len(T) == 0:
         return None, None, [], "no finite triangles"
     f = distance_from_rim(X, T, rim)
