@@ -346,13 +346,12 @@ def _quad_shape(Xq, normal=None) -> np.ndarray:
     return (c / np.maximum(lengths, 1e-300)).min(axis=1)
 
 
-def _grid_nodes(ring, start: int, a: int):
-    """The ``(a + 1) x (b + 1)`` grid (b = k/2 − a) spanned by ``ring`` with corners at ring
-    indices ``start``, ``start + a``, ``start + a + b``, ``start + 2a + b``: ring index of every
-    boundary node (−1 inside), and every node's Coons-patch position. The grid's (i, j) order
-    runs round its boundary the way the ring does, so quads ``(i, j), (i+1, j), (i+1, j+1),
-    (i, j+1)`` are oriented like the surface the ring bounds."""
-    k = len(ring)
+def _grid_index(k: int, start: int, a: int) -> np.ndarray:
+    """(a + 1, b + 1) ring index of every boundary node of the grid (b = k/2 − a) spanned by a
+    ring of ``k`` points with corners at ring indices ``start``, ``start + a``, ``start + a +
+    b``, ``start + 2a + b`` (−1 inside). The grid's (i, j) order runs round its boundary the
+    way the ring does, so quads ``(i, j), (i+1, j), (i+1, j+1), (i, j+1)`` are oriented like
+    the surface the ring bounds."""
     b = k // 2 - a
     idx = np.full((a + 1, b + 1), -1, np.int64)
     i, j = np.arange(a + 1), np.arange(b + 1)
@@ -361,20 +360,12 @@ def _grid_nodes(ring, start: int, a: int):
     idx[i, b] = start + a + b + (a - i)
     idx[0, j] = (start + 2 * a + b + (b - j))
     idx[idx >= 0] %= k
-    R = ring
-    bottom, top = R[idx[:, 0]], R[idx[:, b]]          # (a+1, 3), along i
-    left, right = R[idx[0, :]], R[idx[a, :]]          # (b+1, 3), along j
-    U = (i / a)[:, None, None]
-    W = (j / b)[None, :, None]
-    coons = ((1 - W) * bottom[:, None] + W * top[:, None] + (1 - U) * left[None] + U * right[None]
-             - ((1 - U) * (1 - W) * R[idx[0, 0]] + U * (1 - W) * R[idx[a, 0]]
-                + U * W * R[idx[a, b]] + (1 - U) * W * R[idx[0, b]]))
-    return idx, coons
+    return idx
 
 
 def _coons_many(Rs, idx, a: int, b: int) -> np.ndarray:
-    """(s, a + 1, b + 1, 3) Coons-patch nodes of the grids with boundary ring indices ``idx``
-    (:func:`_grid_nodes` at start 0) over each ring of ``Rs`` (s, k, 3)."""
+    """(s, a + 1, b + 1, 3) Coons-patch nodes of the grid with boundary ring indices ``idx``
+    (:func:`_grid_index`) over each ring of ``Rs`` (s, k, 3)."""
     i, j = np.arange(a + 1), np.arange(b + 1)
     bottom, top = Rs[:, idx[:, 0]], Rs[:, idx[:, b]]          # (s, a+1, 3)
     left, right = Rs[:, idx[0, :]], Rs[:, idx[a, :]]          # (s, b+1, 3)
@@ -445,7 +436,7 @@ def grid_cap(ring, tip=None):
         # every start at once: the grid from start s is the one from start 0 of the ring
         # turned by s (a batch of rings, not a Python loop over the starts)
         starts = np.arange(k if a < b else k // 2)
-        idx0, _ = _grid_nodes(R, 0, a)
+        idx0 = _grid_index(k, 0, a)
         Rs = R[(np.arange(k)[None, :] + starts[:, None]) % k]          # (starts, k, 3)
         C = _coons_many(Rs, idx0, a, b).reshape(len(starts), -1, 3)    # (starts, nodes, 3)
         shapes = _quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(starts), -1)
@@ -455,8 +446,10 @@ def grid_cap(ring, tip=None):
         rank = np.round(shapes.min(axis=1), 2) + 1e-3 * shapes.mean(axis=1)
         s = int(np.argmax(rank))
         if best is None or rank[s] > best[0] + 1e-12:
-            best = (float(rank[s]), float(shapes[s].min()), a, b, *_grid_nodes(R, int(starts[s]), a))
-    _, score, a, b, idx, coons = best
+            best = (float(rank[s]), float(shapes[s].min()), a, b, int(starts[s]))
+    _, score, a, b, start = best
+    idx = _grid_index(k, start, a)
+    coons = _coons_many(R[None], idx, a, b)[0]
     inner = idx.ravel() < 0
     P = coons.reshape(-1, 3)
     if tip is not None and inner.any():
