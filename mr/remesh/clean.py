@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from .._core.matching import match_face_pairs
 from .._core.sparse import segment_positions
 from .._core.validation import check_flag, check_mesh
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
@@ -593,24 +594,12 @@ def _dart_merges(mesh: Mesh, darts):
     ok = (new_sizes >= 3) & (faces[:, 0] != faces[:, 1])
     ok[faces_repeating_a_vertex(merged, new_off, new_sizes)] = False
     ok &= ~_same_vertices_as_a_face(mesh, merged, new_off, new_sizes)
-    # merges that share no face: a candidate goes when its priority is the lowest left at both
-    # its faces, and the faces of those taken block the rest. Priorities are hashed ids, so a
-    # chain of darts numbered in order takes about log(k) passes, not one per dart.
+    # merges that share no face (:func:`match_face_pairs`). The ranks are hashed ids, so a
+    # chain of darts numbered in order takes about log(k) rounds, not one per dart.
     hashed = np.arange(cand.size, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)  # (odd: a permutation)
-    priority = np.empty(cand.size, np.int64)
-    priority[np.argsort(hashed, kind="stable")] = np.arange(cand.size)
-    take = np.zeros(cand.size, bool)
-    left = ok.copy()
-    first = np.full(mesh.n_faces, cand.size, np.int64)
-    claimed = np.zeros(mesh.n_faces, bool)
-    while left.any():
-        at = faces[left].ravel()
-        first[at] = cand.size
-        np.minimum.at(first, at, np.repeat(priority[left], 2))
-        now = left & (first[faces[:, 0]] == priority) & (first[faces[:, 1]] == priority)
-        take |= now
-        claimed[faces[now].ravel()] = True
-        left &= ~now & ~claimed[faces].any(axis=1)
+    rank = np.empty(cand.size, np.int64)
+    rank[np.argsort(hashed, kind="stable")] = np.arange(cand.size)[::-1]
+    take, _ = match_face_pairs(faces[:, 0], faces[:, 1], rank, mesh.n_faces, ok)
     # two merges of a round may make faces on the same vertices (a face split by darts on
     # both sides): the first of them goes, the others wait for the next round's test
     take[np.flatnonzero(take)[_repeated_vertex_sets(merged, new_off, new_sizes, np.flatnonzero(take))]] = False

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from .._core.matching import match_face_pairs
 from .._core.validation import check_int, check_mesh
 from ..errors import MeshError, TopologyError
 from ..mesh import Mesh
@@ -77,19 +78,7 @@ def pair_triangles(mesh: Mesh, *, max_rounds: int = 64) -> Mesh:
     order = np.lexsort((-np.arange(inner.size), np.where(ok, score, -np.inf)))
     rank = np.empty(inner.size, np.int64)
     rank[order] = np.arange(inner.size)
-    matched = np.zeros(mesh.n_faces, bool)
-    chosen = np.zeros(inner.size, bool)
-    for _ in range(max_rounds):
-        cand = ok & ~chosen & ~matched[f1] & ~matched[f2]
-        if not cand.any():
-            break
-        best = np.full(mesh.n_faces, -1, np.int64)
-        np.maximum.at(best, f1[cand], rank[cand])
-        np.maximum.at(best, f2[cand], rank[cand])
-        win = cand & (best[f1] == rank) & (best[f2] == rank)
-        chosen |= win
-        matched[f1[win]] = True
-        matched[f2[win]] = True
+    chosen, matched = match_face_pairs(f1, f2, rank, mesh.n_faces, ok, max_rounds)
     q = quads[chosen]
     t = mesh.faces[~matched]
     indices = np.concatenate([q.reshape(-1), t.reshape(-1)])
