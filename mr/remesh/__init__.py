@@ -168,6 +168,15 @@ class SemiRegular:
     def _quality(self) -> dict:
         return _quality_mod.quality(self.scan, self.base, self.fine)
 
+    def _replaced(self, **changes) -> "SemiRegular":
+        """``dataclasses.replace`` keeping the quality measures if they were computed: they are
+        relative (to the bounding-box diagonal, fractions), so a result moved, scaled or with
+        another report measures the same (to rounding)."""
+        out = replace(self, **changes)
+        if "_quality" in self.__dict__:
+            out.__dict__["_quality"] = self.__dict__["_quality"]
+        return out
+
     def quality(self) -> dict:
         """Issue 15's measures (computed once): ``irregular`` (interior base vertices with
         valence ≠ 4), ``distance_mean`` / ``distance_max`` (two-sided scan ↔ fine distance over
@@ -691,7 +700,7 @@ def semi_regular(
         a tip where they are tube-like (also the tubes cut off a patch that branches or
         folds), and with paired scan triangles elsewhere (see
         ``mr.remesh.instant.instant_base(patch=True)``: far fewer irregular vertices than
-        pairing, about as many folded fine faces, more faces).
+        pairing, more faces; on pymeshlab's cow half the folded fine faces, a larger max distance).
         ``"pairing"``: quadric decimation and triangle pairing (41–59 % irregular vertices).
         ``"auto"``: ``"instant"`` when the binding is installed, else ``"pairing"``; where
         Instant Meshes' quads had a component's topology but lost thin parts of it, so that
@@ -803,10 +812,7 @@ def semi_regular(
                       remesher, feature_angle, repair, pairing, preserve_boundary, tolerance, t0, refine, say)
         back = {k: getattr(res, k).with_vertices(getattr(res, k).vertices * d + c)
                 for k in ("fine", "base", "subdivided", "scan")}
-        out = replace(res, distance=res.distance * d, **back)
-        if "_quality" in res.__dict__:  # (the measures are relative: the unit frame's, with its digits)
-            out.__dict__["_quality"] = res.__dict__["_quality"]
-        return out
+        return res._replaced(distance=res.distance * d, **back)
     return _remesh(src, target_faces, levels, boundary, project, remesher, feature_angle, repair,
                    pairing, preserve_boundary, tolerance, t0, refine, say)
 
@@ -949,9 +955,7 @@ def _remesh(src, target_faces, levels, boundary, project, remesher, feature_angl
     other = patched if keep is paired else paired
     timings = dict(keep.timings, compare=other.timings["project"] + other.timings["subdivide"]
                    + time.perf_counter() - t_compare, total=time.perf_counter() - t0)
-    out = replace(keep, repairs=keep.repairs + (note,), report=keep.report + f"\nrepair: {note}", timings=timings)
-    out.__dict__["_quality"] = keep.__dict__["_quality"]  # (measured above: not again)
-    return out
+    return keep._replaced(repairs=keep.repairs + (note,), report=keep.report + f"\nrepair: {note}", timings=timings)
 
 
 def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, preserve_boundary, compare):
@@ -961,7 +965,7 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
     parts, failed, notes = instant.instant_base(
         scan_mesh, n_base, crease_angle=feature_angle or 0.0, patch=remesher == "hybrid")
     used = "hybrid" if any(instant.PATCHED in note for note in notes) else "instant"
-    kinds, fell_notes, patches = [], [], []  # patches: (part index, quads, note)
+    fell = []  # per failed component: (its base, "tube" or "pairing", notes, (patch, note) or None)
     for piece, share, why, partial in failed:
         where = "the scan" if scan_mesh.n_components == 1 else f"a component of {piece.n_faces} triangles"
         # a closed genus-0 part that is not branching gets a tube of quad rings from tip to
@@ -969,39 +973,30 @@ def _instant_bases(scan_mesh, n_base, remesher, feature_angle, pairing_mode, pre
         # leaves about half of them irregular)
         b, note = tubes.closed_tube(piece, share)
         if b is not None:
-            fell_notes.append([f"{where}: {why}; {note} instead"])
-            kinds.append("tube")
-        else:
-            want = max(1, int(round(2 * share)))
-            b, _, _, note = decimate_and_pair(piece, want if piece.n_faces > want else None,
-                                              pairing_mode, preserve_boundary)
-            fell_notes.append([f"{where}: {why}; decimated and paired instead"] + ([note] if note else []))
-            kinds.append("pairing")
-            if compare and partial:
-                q, what = instant.patched_part(piece, share, partial, where)
-                if q is not None:
-                    patches.append((len(parts), q, what))
-                else:
-                    fell_notes[-1].append(f"{where}: its lost thin parts could not be patched instead ({what})")
-        parts.append(b)
-    n_ok = len(parts) - len(failed)
+            fell.append((b, "tube", [f"{where}: {why}; {note} instead"], None))
+            continue
+        want = max(1, int(round(2 * share)))
+        b, _, _, note = decimate_and_pair(piece, want if piece.n_faces > want else None,
+                                          pairing_mode, preserve_boundary)
+        said = [f"{where}: {why}; decimated and paired instead"] + ([note] if note else [])
+        patch = None
+        if compare and partial:
+            q, what = instant.patched_part(piece, share, partial, where)
+            if q is not None:
+                patch = (q, what)
+            else:
+                said.append(f"{where}: its lost thin parts could not be patched instead ({what})")
+        fell.append((b, "pairing", said, patch))
 
     def named(first, kinds):
-        return "+".join(([first] if n_ok else []) + [kind for kind in ("tube", "pairing") if kind in kinds])
+        return "+".join(([first] if first else []) + [kind for kind in ("tube", "pairing") if kind in kinds])
 
-    bases = [(_concat(parts), named(used, kinds), notes + [x for f in fell_notes for x in f])]
-    if patches:
-        alt, alt_notes, alt_kinds = list(parts), list(notes), []
-        at = {i: (q, what) for i, q, what in patches}
-        for j, (kind, fell) in enumerate(zip(kinds, fell_notes)):
-            if n_ok + j in at:
-                alt[n_ok + j], what = at[n_ok + j]
-                alt_notes.append(what)
-            else:
-                alt_kinds.append(kind)
-                alt_notes += fell
-        bases.append((_concat(alt), "+".join(["hybrid"] + [k for k in ("tube", "pairing") if k in alt_kinds]),
-                      alt_notes))
+    bases = [(_concat(parts + [b for b, _, _, _ in fell]), named(used if parts else None, [k for _, k, _, _ in fell]),
+              notes + [x for _, _, said, _ in fell for x in said])]
+    if any(patch for _, _, _, patch in fell):
+        alt = [(patch[0], None, [patch[1]]) if patch else (b, kind, said) for b, kind, said, patch in fell]
+        bases.append((_concat(parts + [b for b, _, _ in alt]), named("hybrid", [k for _, k, _ in alt if k]),
+                      notes + [x for _, _, said in alt for x in said]))
     return bases
 
 
