@@ -28,6 +28,7 @@ import numbers
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._core.sparse import group_rows
 from .._core.validation import as_points, check_mesh, check_real, real_array
 from ..errors import MeshError, ParameterError
 from ..geometry import face_vector_areas
@@ -816,10 +817,11 @@ def _even_ring_size(length: float, h: float, least: int = 4) -> int:
     return max(least, 2 * int(round(length / h / 2)))
 
 
-def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float = 0.0, over_folds=None):
+def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float = 0.0, over_folds=None,
+              face_areas=None):
     """:func:`split_tubes` at the one level ``t``: ``(V, rest, tubes, area)`` (``area``: of the
     pieces the tubes replace) or None, also when the disks beyond the level have no more
-    area than ``beat``."""
+    area than ``beat``. ``face_areas``: the triangles' areas, if the caller has them."""
     from .hybrid import _face_components, zip_loops
     from .instant import boundary_loops
 
@@ -831,20 +833,28 @@ def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float =
         return None
     # the long loops a ring of at most MAX_SPLIT_RING points can follow (a piece beyond a
     # rounder one is no thin part; its cap alone would cost O(k⁴))
-    loops = [l for l in iso_loops(X, T[S], f, t) if small_loop * h <= _cumulative(l)[-1]
-             and _even_ring_size(_cumulative(l)[-1], h, MIN_SPLIT_RING) <= MAX_SPLIT_RING]
+    loops, sizes = [], []
+    for l in iso_loops(X, T[S], f, t):
+        length = _cumulative(l)[-1]
+        k = _even_ring_size(length, h, MIN_SPLIT_RING)
+        if small_loop * h <= length and k <= MAX_SPLIT_RING:
+            loops.append(l)
+            sizes.append(k)
     if not loops:
         return None
     above = np.flatnonzero(A)
-    beyond = Mesh(X, T[above], validate=False)
-    lab = _face_components(beyond)
-    areas = np.bincount(lab, 0.5 * np.linalg.norm(face_vector_areas(beyond, X), axis=1))
+    lab = _face_components(Mesh(X, T[above], validate=False))
+    if face_areas is None:
+        face_areas = 0.5 * np.linalg.norm(face_vector_areas(Mesh(X, T, validate=False)), axis=1)
+    areas = np.bincount(lab, face_areas[above])
     if areas.sum() <= beat:
         return None
+    by_piece = group_rows(lab, areas.size)  # (the faces of every piece at once, in order)
+    trees = [cKDTree(l) for l in loops]
     found = []  # (component faces, ring, tube points, tube quads, area)
     taken = np.zeros(len(loops), bool)
     for c in np.argsort(-areas):  # a Python loop over the few pieces beyond the level, largest first
-        faces = above[lab == c]
+        faces = above[by_piece.indices[by_piece.indptr[c]:by_piece.indptr[c + 1]]]
         ids, inv = np.unique(T[faces], return_inverse=True)
         piece = Mesh(X[ids], inv.reshape(-1, 3), validate=False)
         rims = boundary_loops(piece)
@@ -852,12 +862,11 @@ def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float =
             continue  # (not a disk beyond one loop: a branch still to come, left to pairing)
         edge = np.asarray(rims[0], np.int64)
         # the level loop it lies beyond: the one nearest to its rim (mean closest distance)
-        d = np.array([cKDTree(l).query(piece.vertices[edge])[0].mean() for l in loops])
+        d = np.array([tree.query(piece.vertices[edge])[0].mean() for tree in trees])
         j = int(np.argmin(d))
         if taken[j] or d[j] > h:
             continue
-        loop = loops[j]
-        k = _even_ring_size(_cumulative(loop)[-1], h, MIN_SPLIT_RING)
+        loop, k = loops[j], sizes[j]
         # a ring a little finer can pass a bend the first folds at (a third try with bands of
         # 1.3 edge lengths cost more than it saved on pymeshlab's cow: 16.0 % irregular
         # vertices instead of 15.7 %, 0.24 % folded fine faces instead of 0.20 %)
@@ -982,7 +991,8 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
         return None, None, [], "the patch is not connected to its rim"
     length = float(f.max())
     over_folds = None
-    folded = folded_faces(Mesh(X, T, validate=False))
+    disk = Mesh(X, T, validate=False)
+    folded = folded_faces(disk)
     if folded.any():
         # a tube round a thin plate (an ear) folds where the plate's rim does: quads within
         # an edge length of a folded triangle may fold
@@ -990,7 +1000,7 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
         over_folds = lambda P: tree.query(P)[0] <= h  # noqa: E731
     best = None
     # levels from one edge length (a band to pair next to the rim) to one before the tip
-    total = 0.5 * np.linalg.norm(face_vector_areas(Mesh(X, T, validate=False), X), axis=1)
+    total = 0.5 * np.linalg.norm(face_vector_areas(disk), axis=1)
     fmin = f[T].min(axis=1)
     # (a patch far longer than its quads is tried at MAX_SPLIT_LEVELS levels spread over it)
     step = max(step, (length / h - 2.0) / MAX_SPLIT_LEVELS)
@@ -998,7 +1008,7 @@ def split_tubes(X, T, rim, h: float, *, small_loop: float = 1.0, step: float = 1
         beat = 0.0 if best is None else best[1][3] * (1 + 1e-9)
         if total[fmin >= t].sum() <= beat:
             break  # (the area beyond the levels only shrinks: no later level can win)
-        got = _split_at(X, T, rim, f, float(t), h, small_loop, beat, over_folds)
+        got = _split_at(X, T, rim, f, float(t), h, small_loop, beat, over_folds, total)
         if got is not None and got[3] > beat:
             best = (t, got)
     if best is None:
