@@ -24,9 +24,10 @@ import numpy as np
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from . import instant
+from .tubes import face_components, split_tubes, tube_fill, zip_loops
 from ._project import closest_on_lines, closest_points, maybe_far
 
-__all__ = ["patch_lost_parts", "zip_loops"]
+__all__ = ["patch_lost_parts"]
 
 #: Faces per kept quad's area the paired patches are decimated again to when the first
 #: decimation (two triangles per quad area) pairs into more. A quarter of the triangles find
@@ -40,71 +41,6 @@ PAIRED_EXCESS = 1.1
 def _median_edge(m: Mesh) -> float:
     X, E = m.vertices, m.edges
     return float(np.median(np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)))
-
-
-def zip_loops(A, B) -> np.ndarray:
-    """Triangles of the strip between two closed polylines running the same way round.
-
-    Both loops are parameterised by arc length from their closest pair of points; the
-    strip advances on whichever loop's next edge midpoint comes first, so the triangles
-    follow both loops without crossing. The strip traverses ``A`` in its own direction and
-    ``B`` backwards, which is how a strip between a rim ``A`` (seen from the hole) and the
-    rim ``B`` of a patch inside it must run to be oriented like both.
-
-    Parameters
-    ----------
-    A : (p, 3) float
-        First loop, p >= 2.
-    B : (q, 3) float
-        Second loop, q >= 2.
-
-    Returns
-    -------
-    (p + q, 3) int
-        Triangles; indices ``0 .. p-1`` are ``A``'s points, ``p .. p+q-1`` are ``B``'s.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> t = np.linspace(0, 2 * np.pi, 8, endpoint=False)
-    >>> A = np.stack([np.cos(t), np.sin(t), 0 * t], 1)
-    >>> T = zip_loops(A, 0.5 * A[::2])
-    >>> T.shape, sorted(set(T.ravel().tolist())) == list(range(12))
-    ((12, 3), True)
-    """
-    A = np.asarray(A, np.float64)
-    B = np.asarray(B, np.float64)
-    p, q = len(A), len(B)
-    j0 = int(np.argmin(np.linalg.norm(B - A[0], axis=1)))
-    rb = np.roll(np.arange(q), -j0)
-    Bs = B[rb]
-
-    def params(P):
-        seg = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)
-        t = np.concatenate([[0.0], np.cumsum(seg)])
-        return t / max(t[-1], 1e-300)
-
-    tA, tB = params(A), params(Bs)
-    keys = np.concatenate([0.5 * (tA[:-1] + tA[1:]), 0.5 * (tB[:-1] + tB[1:])])
-    order = np.argsort(keys, kind="stable")
-    on_a = order < p
-    i = np.cumsum(on_a) - on_a
-    j = np.cumsum(~on_a) - ~on_a
-    a0, a1 = i % p, (i + 1) % p
-    b0, b1 = p + rb[j % q], p + rb[(j + 1) % q]
-    return np.where(on_a[:, None], np.stack([a0, a1, b0], 1), np.stack([a0, b1, b0], 1))
-
-
-def _face_components(m: Mesh) -> np.ndarray:
-    """Label of every face: its edge-connected component (through manifold edges)."""
-    import scipy.sparse as sp
-    from scipy.sparse import csgraph
-
-    ec = m.edge_corners
-    two = ec[:, 1] >= 0
-    f1, f2 = m.corner_face[ec[two, 0]], m.corner_face[ec[two, 1]]
-    g = sp.csr_array((np.ones(f1.size), (f1, f2)), shape=(m.n_faces, m.n_faces))
-    return csgraph.connected_components(g, directed=False)[1]
 
 
 def _decimate_keeping_rim(V, T, triangles: int):
@@ -214,7 +150,7 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
     d_surface, d_rim = np.linalg.norm(P - C, axis=1), np.linalg.norm(R - C, axis=1)
     beyond = d_rim <= d_surface + 1e-9 * h
     # islands of covered faces inside a patch belong to the patch
-    lab = _face_components(instant._keep_faces(scan, ~beyond)) if (~beyond).any() else np.zeros(0, np.int64)
+    lab = face_components(instant._keep_faces(scan, ~beyond)) if (~beyond).any() else np.zeros(0, np.int64)
     if lab.size:
         main = np.argmax(np.bincount(lab))
         covered = np.flatnonzero(~beyond)
@@ -236,7 +172,7 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
     # cover); a hole no rim claims is closed by a fan of its own rim
     hole_id = np.repeat(np.arange(len(loops)), [len(l) for l in loops])
     for _ in range(4):
-        piece = _face_components(patch)
+        piece = face_components(patch)
         rims = instant.boundary_loops(patch)
         if rims is None:
             return None, "the scan beyond the holes has a non-manifold rim"
@@ -327,9 +263,8 @@ def _tubes(cap: Mesh, used, n_kept: int, h: float):
     ``cap`` is the triangles filling the holes (strips and scan triangles), its vertex ``i``
     being ``used[i]`` of the kept quads' vertices followed by the scan's (``n_kept`` of the
     former); a patch is one of its edge-connected components."""
-    from .tubes import split_tubes, tube_fill
 
-    lab = _face_components(cap)
+    lab = face_components(cap)
     fill, notes = _Fill(), []
     rings, extra, n_ring = [], [], 0
     for c in range(int(lab.max()) + 1):  # a Python loop over the few patches

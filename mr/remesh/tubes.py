@@ -26,6 +26,8 @@ from __future__ import annotations
 import numbers
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
 from .._core.sparse import group_rows
@@ -59,7 +61,7 @@ MAX_RINGS = 512
 MIN_CLOSED_SHAPE = -0.25
 
 __all__ = ["distance_from_rim", "iso_loops", "resample_loop", "grid_cap", "tube_fill", "split_tubes",
-           "closed_tube"]
+           "closed_tube", "zip_loops", "face_components"]
 
 
 def _triangles(X, T, rim, caller: str):
@@ -817,12 +819,83 @@ def _even_ring_size(length: float, h: float, least: int = 4) -> int:
     return max(least, 2 * int(round(length / h / 2)))
 
 
+def zip_loops(A, B) -> np.ndarray:
+    """Triangles of the strip between two closed polylines running the same way round.
+
+    Both loops are parameterised by arc length from their closest pair of points; the
+    strip advances on whichever loop's next edge midpoint comes first, so the triangles
+    follow both loops without crossing. The strip traverses ``A`` in its own direction and
+    ``B`` backwards, which is how a strip between a rim ``A`` (seen from the hole) and the
+    rim ``B`` of a patch inside it must run to be oriented like both.
+
+    Parameters
+    ----------
+    A : (p, 3) float
+        First loop, p >= 2.
+    B : (q, 3) float
+        Second loop, q >= 2.
+
+    Returns
+    -------
+    (p + q, 3) int
+        Triangles; indices ``0 .. p-1`` are ``A``'s points, ``p .. p+q-1`` are ``B``'s.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    >>> A = np.stack([np.cos(t), np.sin(t), 0 * t], 1)
+    >>> T = zip_loops(A, 0.5 * A[::2])
+    >>> T.shape, sorted(set(T.ravel().tolist())) == list(range(12))
+    ((12, 3), True)
+    """
+    A = np.asarray(A, np.float64)
+    B = np.asarray(B, np.float64)
+    p, q = len(A), len(B)
+    j0 = int(np.argmin(np.linalg.norm(B - A[0], axis=1)))
+    rb = np.roll(np.arange(q), -j0)
+    Bs = B[rb]
+
+    def params(P):
+        seg = np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)
+        t = np.concatenate([[0.0], np.cumsum(seg)])
+        return t / max(t[-1], 1e-300)
+
+    tA, tB = params(A), params(Bs)
+    keys = np.concatenate([0.5 * (tA[:-1] + tA[1:]), 0.5 * (tB[:-1] + tB[1:])])
+    order = np.argsort(keys, kind="stable")
+    on_a = order < p
+    i = np.cumsum(on_a) - on_a
+    j = np.cumsum(~on_a) - ~on_a
+    a0, a1 = i % p, (i + 1) % p
+    b0, b1 = p + rb[j % q], p + rb[(j + 1) % q]
+    return np.where(on_a[:, None], np.stack([a0, a1, b0], 1), np.stack([a0, b1, b0], 1))
+
+
+def face_components(m: Mesh) -> np.ndarray:
+    """Label of every face: its edge-connected component (through manifold edges, unlike
+    :attr:`mr.Mesh.components`, whose faces also join at a vertex).
+
+    Examples
+    --------
+    >>> import mr
+    >>> bowtie = mr.Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], [[0, 1, 2], [0, 3, 4]])
+    >>> face_components(bowtie).tolist()
+    [0, 1]
+    """
+
+    ec = m.edge_corners
+    two = ec[:, 1] >= 0
+    f1, f2 = m.corner_face[ec[two, 0]], m.corner_face[ec[two, 1]]
+    g = sp.csr_array((np.ones(f1.size), (f1, f2)), shape=(m.n_faces, m.n_faces))
+    return csgraph.connected_components(g, directed=False)[1]
+
+
 def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float = 0.0, over_folds=None,
               face_areas=None):
     """:func:`split_tubes` at the one level ``t``: ``(V, rest, tubes, area)`` (``area``: of the
     pieces the tubes replace) or None, also when the disks beyond the level have no more
     area than ``beat``. ``face_areas``: the triangles' areas, if the caller has them."""
-    from .hybrid import _face_components, zip_loops
     from .instant import boundary_loops
 
     n = len(X)
@@ -843,7 +916,7 @@ def _split_at(X, T, rim, f, t: float, h: float, small_loop: float, beat: float =
     if not loops:
         return None
     above = np.flatnonzero(A)
-    lab = _face_components(Mesh(X, T[above], validate=False))
+    lab = face_components(Mesh(X, T[above], validate=False))
     if face_areas is None:
         face_areas = 0.5 * np.linalg.norm(face_vector_areas(Mesh(X, T, validate=False)), axis=1)
     areas = np.bincount(lab, face_areas[above])
