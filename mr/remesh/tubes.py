@@ -570,15 +570,16 @@ def tube_fill(X, T, rim, h: float, *, min_shape: float | None = None, small_loop
     # a pointed tip can fold its last band against the cap: the cap then goes on the ring
     # before (a loop over at most two tries)
     for n in ([n_rings, n_rings - 1] if n_rings > 1 else [n_rings]):
-        points, quads, why = _close_tube(X, T, rings[:n + 1], levels[:n], tip, span, h, min_shape, over_folds)
-        if points is not None or "fold" not in why:
+        points, quads, why, folds = _close_tube(X, T, rings[:n + 1], levels[:n], tip, span, h, min_shape, over_folds)
+        if not folds:
             break
     return points, quads, why
 
 
 def _close_tube(X, T, rings, levels, tip, span, h: float, min_shape, over_folds):
     """:func:`tube_fill`'s quads from its ``rings`` (the rim first) and a cap on the last:
-    ``(points, quads, what)`` or ``(None, None, why)``."""
+    ``(points, quads, what, False)``, or ``(None, None, why, folds)`` with ``folds`` True if
+    it failed only because quads fold."""
     n_rings, R0, k = len(rings) - 1, rings[0], len(rings[0])
     cap_pts, cap_quads, _ = grid_cap(rings[-1], tip)
     if tip is not None:  # the lifted inner nodes go onto the part of the disk beyond the last ring
@@ -592,18 +593,18 @@ def _close_tube(X, T, rings, levels, tip, span, h: float, min_shape, over_folds)
     Q = Xall[quads]
     why = _degenerate(Q, h)
     if why:
-        return None, None, why
+        return None, None, why, False
     if min_shape is not None:
         shape = _quad_shape(Q)
         if shape.min() < min_shape:
-            return None, None, f"a quad of the tube is twisted (scaled Jacobian {shape.min():.2f})"
+            return None, None, f"a quad of the tube is twisted (scaled Jacobian {shape.min():.2f})", False
     folded = folded_faces(Mesh(Xall, quads, validate=False))
     if over_folds is not None and folded.any():
         folded[folded] = ~over_folds(Q[folded].mean(axis=1))
     fold = int(folded.sum())
     if fold:
-        return None, None, f"{fold} quads of the tube fold against a neighbour"
-    return points, quads, f"tube: {n_rings} ring(s) of {k} vertices and a {len(cap)}-quad cap"
+        return None, None, f"{fold} quads of the tube fold against a neighbour", True
+    return points, quads, f"tube: {n_rings} ring(s) of {k} vertices and a {len(cap)}-quad cap", False
 
 
 def _closest_on_triangles(X, T, points) -> np.ndarray:
