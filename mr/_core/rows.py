@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["take_rows", "put_rows", "row_blocks", "BLOCK_ROWS"]
+__all__ = ["take_rows", "put_rows", "row_items", "row_blocks", "BLOCK_ROWS"]
 
 
 def take_rows(A: np.ndarray, rows) -> np.ndarray:
@@ -29,8 +29,17 @@ def take_rows(A: np.ndarray, rows) -> np.ndarray:
 _ROW_DTYPES: dict = {}  # opaque row dtypes by width: making one costs more than the view itself
 
 
-def _row_items(A: np.ndarray):
-    """A 1-D view of C-contiguous ``A`` with one opaque item per row (None if not possible)."""
+def row_items(A: np.ndarray):
+    """A 1-D view of C-contiguous ``A`` with one opaque item per row (None if not possible):
+    rows compared, sorted or looked up as single values.
+
+    Examples
+    --------
+    >>> A = np.array([[1, 2], [3, 4], [1, 2]])
+    >>> items = row_items(A)
+    >>> items.shape, bool(items[0] == items[2]), bool(items[0] == items[1])
+    ((3,), True, False)
+    """
     if A.ndim != 2 or not A.flags.c_contiguous:
         return None
     width = A.shape[1] * A.itemsize
@@ -50,10 +59,10 @@ def put_rows(A: np.ndarray, rows, values) -> None:
     >>> A.tolist()
     [[0.0, 0.0], [0.0, 0.0], [1.0, 2.0]]
     """
-    target = _row_items(A)
+    target = row_items(A)
     values = np.asarray(values)
     if target is not None and values.shape == (len(rows), A.shape[1]) and values.dtype == A.dtype:
-        source = _row_items(np.ascontiguousarray(values))
+        source = row_items(np.ascontiguousarray(values))
         np.put(target, np.asarray(rows).astype(np.intp, copy=False), source)
     else:
         A[rows] = values

@@ -7,6 +7,7 @@ import os
 import numpy as np
 
 from .._core.matching import match_face_pairs
+from .._core.rows import row_items
 from .._core.sparse import segment_positions
 from .._core.validation import check_flag, check_mesh
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
@@ -611,8 +612,7 @@ def _dart_merges(mesh: Mesh, darts):
 
 def _vertex_set_keys(idx, offsets, rows, k: int) -> np.ndarray:
     """One opaque key per face ``rows`` of size ``k`` of a flat face table: its sorted vertices."""
-    table = np.sort(idx[offsets[rows][:, None] + np.arange(k)].astype(np.int64), axis=1)
-    return np.ascontiguousarray(table).view(np.dtype((np.void, 8 * k))).ravel()
+    return row_items(np.sort(idx[offsets[rows][:, None] + np.arange(k)].astype(np.int64), axis=1))
 
 
 def _same_vertices_as_a_face(mesh: Mesh, merged, offsets, sizes) -> np.ndarray:
