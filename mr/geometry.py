@@ -648,7 +648,7 @@ def frame_coordinates(X, sums, neighbours, scale: float, vectors, rows=None, *, 
         ``vectors`` are points: the coordinates are those of their offsets from ``X[rows]``
         (computed block by block, without an array of offsets).
     out : (k, 3) float64 array, optional
-        Where to write the coordinates.
+        Where to write the coordinates (may be ``vectors``: a block is read before it is written).
     positions : (k, 3) float64 array, optional
         Also write there the positions the coordinates give, exactly as
         ``frame_vectors(..., add_positions=True)`` computes them (one frames pass for both).
@@ -748,9 +748,11 @@ def _frame_inputs(mesh, vertices, scale):
         yield X, sums, scale
 
 
-def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None) -> np.ndarray:
+def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None, out=None) -> np.ndarray:
     """(n, 3) ``vectors`` in the :func:`detail_frames` of ``vertices`` on ``mesh``, without the
     (n, 3, 3) frames: ``to_local(vectors, detail_frames(mesh, vertices))`` to rounding.
+
+    ``out`` (an (n, 3) float64 array, which may be ``vectors`` itself) receives the coordinates.
 
     Examples
     --------
@@ -761,7 +763,7 @@ def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = No
     True
     """
     with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
-        return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors)
+        return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors, out=out)
 
 
 def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None,

@@ -62,11 +62,13 @@ class Multires:
     fine: Mesh
     method: str
     # per level, the buffer P̃_j C_j is written into by reconstruct (memory the pyramid keeps,
-    # 24 bytes per vertex of the level: see mr._core.scratch)
-    _bases: list = field(default_factory=list, init=False, repr=False)
+    # 24 bytes per vertex of the level: see mr._core.scratch); decompose hands over the ones
+    # it wrote its own P̃_j C_j into, so that a first reconstruction maps no fresh memory there
+    _bases: list | None = field(default=None, repr=False)
 
     def __post_init__(self):
-        self._bases = [Scratch() for _ in self.details]
+        if self._bases is None:
+            self._bases = [Scratch() for _ in self.details]
 
     @property
     def levels(self) -> int:
@@ -176,13 +178,17 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
     check_choice(details, "details", DETAIL_FRAMES)
     dets: list[Details] = []
     unsubs: list[Unsubdivision] = []
+    bases: list[Scratch] = []
     cur = mesh
     for us, C in reverse_levels(mesh, levels, method, lam=lam, boundary=boundary, prefer=prefer,
                                 edge_sharpness=edge_sharpness, vertex_sharpness=vertex_sharpness):
-        dets.append(fine_details(us, C, details))
+        bases.append(Scratch())
+        with bases[-1].lend((us.n_fine, 3)) as base:
+            dets.append(fine_details(us, C, details, base_out=base))
         unsubs.append(us)
         cur = us.coarse.with_vertices(C)
-    return Multires(coarse=cur, details=dets[::-1], unsubdivisions=unsubs[::-1], fine=mesh, method=method)
+    return Multires(coarse=cur, details=dets[::-1], unsubdivisions=unsubs[::-1], fine=mesh, method=method,
+                    _bases=bases[::-1])
 
 
 def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 0.3, boundary: str = "edge",

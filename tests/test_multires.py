@@ -182,7 +182,11 @@ def test_reconstruct_writes_its_levels_into_kept_buffers_and_stays_exact():
     fine = mr.catmull_clark(mr.shapes.torus(8, 6), 3)
     fine = fine.with_vertices(fine.vertices + 0.01 * np.random.default_rng(3).normal(size=fine.vertices.shape))
     mres = mr.decompose(fine, 3)
+    # decompose hands over the buffers it wrote its own P̃_j C_j into: a first call maps none
+    kept = [s._buffer for s in mres._bases]
+    assert [b.shape for b in kept] == [(us.n_fine, 3) for us in mres.unsubdivisions]
     first = mres.reconstruct().vertices
+    assert all(s._buffer is b for s, b in zip(mres._bases, kept))
     again = mres.reconstruct().vertices
     assert first is not again and np.array_equal(first, again)
     assert np.abs(first - fine.vertices).max() <= 1e-12 * fine.bbox_diagonal

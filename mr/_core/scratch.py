@@ -8,7 +8,10 @@ reconstruction called after a rest). A reconstruction writes three (n, 3) arrays
 the subdivided positions, the face areas of their normals and the level's positions. The
 first two are written into buffers their owner keeps (the pyramid, and the level's normals in
 its mesh's topology cache: about 48 bytes per fine vertex over all levels, for as long as
-they live); the positions, which the next level reads and the caller keeps, are new.
+they live); the positions, which the next level reads and the caller keeps, are new. Where
+the maker of the pyramid wrote the same arrays already (``decompose`` computes every level's
+``P̃ C`` and its normals for the details), it writes them into those buffers, so that even a
+first reconstruction maps no fresh memory for them.
 """
 
 from __future__ import annotations

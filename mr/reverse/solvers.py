@@ -125,7 +125,7 @@ def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local"
     return us.coarse.with_vertices(C), fine_details(us, C, details)
 
 
-def fine_details(unsub: Unsubdivision, C: np.ndarray, details: str = "local") -> Details:
+def fine_details(unsub: Unsubdivision, C: np.ndarray, details: str = "local", *, base_out=None) -> Details:
     """The details ``D = F − P̃ C`` of the fine positions ``F`` over coarse positions ``C``.
 
     Parameters
@@ -136,6 +136,9 @@ def fine_details(unsub: Unsubdivision, C: np.ndarray, details: str = "local") ->
         Coarse positions (any, not only the reversed ones: the details absorb the difference).
     details : {"local", "global"}
         Local frames of ``P̃ C`` (:func:`~mr.geometry.detail_frames`) or global vectors.
+    base_out : (n_fine, 3) float64 array, optional
+        Where to write ``P̃ C`` (a work buffer the caller keeps, so that a reconstruction
+        later writes into memory already mapped: :class:`mr.Multires`).
 
     Returns
     -------
@@ -152,10 +155,10 @@ def fine_details(unsub: Unsubdivision, C: np.ndarray, details: str = "local") ->
     ('local', True)
     """
     check_choice(details, "details", DETAIL_FRAMES)
-    base = unsub.apply(C)
+    base = unsub.apply(C, out=base_out)
     D = unsub.fine.vertices - base
     if details == "local":
-        D = local_coordinates(unsub.fine, D, base)
+        D = local_coordinates(unsub.fine, D, base, out=D)
     return Details(D, details)
 
 
