@@ -788,6 +788,26 @@ class Mesh:
             cache[key] = make(self)
         return cache[key]
 
+    def derived_from_positions(self, key: str, make):
+        """``make(self)``, computed once per mesh object and kept with it: for structures of
+        its geometry (positions and faces, both fixed for the object's life), such as the VTK
+        surface and cell locator of :func:`mr.remesh.closest_points`. A :meth:`with_vertices`
+        copy starts without them.
+
+        Examples
+        --------
+        >>> import mr
+        >>> c = mr.shapes.cube()
+        >>> c.derived_from_positions("top", lambda m: float(m.vertices[:, 2].max()))
+        1.0
+        >>> c.with_vertices(2 * c.vertices).derived_from_positions("top", lambda m: float(m.vertices[:, 2].max()))
+        2.0
+        """
+        cache = self.__dict__.setdefault("_derived_from_positions", {})
+        if key not in cache:
+            cache[key] = make(self)
+        return cache[key]
+
     def copy(self) -> "Mesh":
         """A mesh with copies of the arrays and a fresh (empty) topology cache.
 

@@ -179,3 +179,13 @@ def test_repeated_vertex_check_matches_a_face_by_face_reference():
         idx = rng.integers(0, int(rng.integers(3, 60)), offsets[-1])
         want = [f for f in range(m) if len(set(idx[offsets[f]:offsets[f + 1]].tolist())) < sizes[f]]
         assert faces_repeating_a_vertex(idx, offsets, sizes).tolist() == want
+
+
+def test_derived_from_positions_is_kept_per_mesh_object():
+    c = mr.shapes.cube()
+    calls = []
+    make = lambda m: calls.append(1) or float(m.vertices[:, 0].max())  # noqa: E731
+    assert c.derived_from_positions("x", make) == 1.0
+    assert c.derived_from_positions("x", make) == 1.0 and len(calls) == 1
+    moved = c.with_vertices(c.vertices + 1.0)  # same faces, other positions: computed anew
+    assert moved.derived_from_positions("x", make) == 2.0 and len(calls) == 2

@@ -47,7 +47,9 @@ def closest_points(surface: Mesh, points):
         raise ParameterError(f"points must have shape (p, 3), got {np.shape(points)}")
     if pts.shape[0] == 0:
         return np.zeros(0, np.int64), np.zeros((0, 3))
-    pd = surface.to_pyvista()
+    # the same PolyData every time: pyvista keeps its cell locator with it (a 56k-triangle
+    # scan: 10 ms to convert and build, asked about 30 times by one semi_regular call)
+    pd = surface.derived_from_positions("pyvista", Mesh.to_pyvista)
     cells, closest = pd.find_closest_cell(pts, return_closest_point=True)
     return np.asarray(cells, np.int64).reshape(-1), np.asarray(closest, np.float64).reshape(-1, 3)
 
