@@ -110,15 +110,20 @@ def _edit(args):
     import mr
     from mr.editor import Editor
 
+    from mr._core.validation import check_int
+
     moves = _moves(args.move)
+    # refused before the mesh is read (with --levels max the editor checks it after the build)
+    check_int(args.level, "level", 0, args.levels if args.levels != "max" else None)
     _check_output(args.output)
     fine = mr.read_mesh(args.input)
     ed = Editor(fine, levels=args.levels, omega=args.omega, iterations=args.iterations,
                 progress=progress_printer(), **_prepare(args))
+    what = "smooth-coarse vertex" if args.level == 0 else f"vertex of level {args.level}"
     for vid, d in moves:
-        ed.move([vid], d)
+        ed.move([vid], d, level=args.level)
         e = ed.last_edit
-        print(f"moved smooth-coarse vertex {vid} by {d.tolist()}: {e.changed.size} fine vertices changed "
+        print(f"moved {what} {vid} by {d.tolist()}: {e.changed.size} fine vertices changed "
               f"in {e.seconds * 1e3:.2f} ms")
     mr.write_mesh(args.output, ed.fine)
     print(f"wrote {args.output}")
@@ -252,11 +257,14 @@ def main(argv=None) -> int:
     e = sub.add_parser("edit", parents=[common], epilog=formats,
                        help="apply scripted moves to a mesh and write the result",
                        description="Build the editor of a mesh (kept, subdivided or remeshed by what it is), "
-                                   "move smooth-coarse vertices and write the fine mesh.")
+                                   "move vertices of one level and write the fine mesh.")
     e.add_argument("input", help="mesh to edit")
     e.add_argument("output", help="where to write the edited fine mesh")
     e.add_argument("--move", nargs=4, action="append", metavar=("ID", "DX", "DY", "DZ"),
-                   help="move smooth-coarse vertex ID by (DX, DY, DZ); repeatable")
+                   help="move vertex ID of the edited level by (DX, DY, DZ); repeatable")
+    e.add_argument("--level", type=int, default=0,
+                   help="level the moves edit (0: the smooth coarse mesh, LEVELS: the fine mesh; the levels "
+                        "between absorb a finer edit in their details); default %(default)s")
     e.set_defaults(func=_edit)
     v = sub.add_parser("view", parents=[common], epilog=formats,
                        help="open the interactive editor", description="Open the interactive editor of a mesh "

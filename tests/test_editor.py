@@ -300,6 +300,23 @@ def test_cli_demo_and_edit(tmp_path):
     assert main(["edit", "/nonexistent.ply", str(tmp_path / "x.ply")]) == 2
 
 
+def test_cli_edit_moves_vertices_of_any_level(tmp_path, capsys):
+    from mr.cli import main
+
+    src = mr.datasets.data_path("bunny_semiregular.ply")
+    fine = mr.read_mesh(src)
+    # a fine-level move changes that fine vertex alone; a level-1 move only its neighbourhood
+    assert main(["edit", str(src), str(tmp_path / "f.ply"), "--level", "2", "--move", "7", "0", "0.01", "0"]) == 0
+    assert "moved vertex of level 2 7 by [0.0, 0.01, 0.0]: 1 fine vertices changed" in capsys.readouterr().out
+    out = mr.read_mesh(tmp_path / "f.ply")
+    ed = Editor(fine, levels=2)  # (its fine mesh is the input to rounding)
+    moved = np.flatnonzero(np.any(out.vertices != ed.fine.vertices, axis=1))
+    assert moved.tolist() == [7] and np.allclose(out.vertices[7] - ed.fine.vertices[7], [0, 0.01, 0])
+    ed.move([5], [0.0, 0.0, 0.01], level=1)
+    assert main(["edit", str(src), str(tmp_path / "l1.ply"), "--level", "1", "--move", "5", "0", "0", "0.01"]) == 0
+    assert np.array_equal(mr.read_mesh(tmp_path / "l1.ply").vertices, ed.fine.vertices)
+
+
 def test_readme_python_block_runs(monkeypatch):
     """The README's code block, as written (the viewer it opens is made off screen)."""
     import re

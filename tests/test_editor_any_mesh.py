@@ -102,6 +102,7 @@ def test_cli_edit_refuses_bad_arguments_before_any_work(tmp_path, capsys):
         ([src, str(tmp_path / "o.ply"), "--move", "1", "nan", "0", "0"], "finite"),
         ([src, str(tmp_path / "o.stl")], "unsupported mesh format '.stl'"),
         ([src, str(tmp_path / "no" / "o.ply")], "does not exist"),
+        ([src, str(tmp_path / "o.ply"), "--level", "3", "--move", "1", "0", "0", "0"], "level must be an integer in 0..2"),
     ]:
         capsys.readouterr()
         assert main(["edit"] + argv) == 2
