@@ -336,25 +336,27 @@ def test_check_against_names_a_topology_change_by_euler_characteristic():
 
 
 def test_feature_lines_need_smooth_sides():
-    from mr.remesh import _crease_lines, clean_scan
+    from mr.remesh import clean_scan
+    from mr.remesh.fitting import crease_lines
 
     nut, _ = clean_scan(pv_example("nut"))
     cow, _ = clean_scan(sample_path("cow.obj"))
     # a CAD part: every edge sharper than 60° is a line between smooth faces
-    np.testing.assert_array_equal(_crease_lines(nut, 60.0), feature_edges(nut, 60.0))
+    np.testing.assert_array_equal(crease_lines(nut, 60.0), feature_edges(nut, 60.0))
     # a coarse organic scan: most of its sharp edges have bent edges beside them
-    assert len(_crease_lines(cow, 60.0)) < 0.5 * len(feature_edges(cow, 60.0))
+    assert len(crease_lines(cow, 60.0)) < 0.5 * len(feature_edges(cow, 60.0))
     # the kept ones have no edge bent between 20° and 60° in their two triangles
     from mr.creases import dihedral_angles
 
     a = dihedral_angles(cow)
-    kept = _crease_lines(cow, 60.0)
+    kept = crease_lines(cow, 60.0)
     side = cow.corner_edge.reshape(-1, 3)[cow.corner_face[cow.edge_corners[kept]]].reshape(-1)
     assert not np.any((a[side] >= 20.0) & (a[side] <= 60.0))
 
 
 def test_maybe_far_never_misses_a_far_point(bone):
-    from mr.remesh import closest_points, maybe_far
+    from mr.remesh import closest_points
+    from mr.remesh._project import maybe_far
 
     rng = np.random.default_rng(5)
     h = 0.01 * bone.bbox_diagonal
@@ -384,7 +386,7 @@ def test_open_scan_with_five_holes_keeps_field_aligned_quads():
 
 
 def test_a_rim_vertex_is_pulled_into_a_notch_of_the_scans_rim():
-    from mr.remesh import _pull_rim_notches, _umbrella
+    from mr.remesh.fitting import _pull_rim_notches, _umbrella
 
     # the scan: a fine triangulated square with a notch cut into its top edge around x = 0.5;
     # the surface: a 3 x 3 quad grid over it, whose top rim cuts straight across the notch

@@ -140,7 +140,7 @@ def maybe_far(surface: Mesh, points, radius: float) -> np.ndarray:
     Examples
     --------
     >>> import mr
-    >>> from mr.remesh import maybe_far
+    >>> from mr.remesh._project import maybe_far
     >>> maybe_far(mr.shapes.cube(), [[0.0, 0.0, 1.0], [0.0, 0.0, 3.0]], 0.5).tolist()
     [1]
     """

@@ -231,7 +231,7 @@ def clean_scan(scan, *, repair: bool = True):
             repairs.append(f"non-manifold edges: {ne} repaired by removing the faces hanging off them: "
                            f"{nv} vertices, {nf} faces")
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=out.vertices, face_matrix=out.faces.astype(np.int32)))
-    last, edge_rounds, vertex_rounds = None, [], []
+    last, last_counts, edge_rounds, vertex_rounds = None, None, [], []
     for _ in range(MAX_REPAIR_ROUNDS):
         ne, nv = _nonmanifold_counts(out)
         if (ne == 0 and nv == 0) or (last is not None and (ne, nv) >= last and counts() == last_counts):
