@@ -194,12 +194,8 @@ def sharpness_array(mesh, spec, kind: str) -> np.ndarray:
             out_of = np.flatnonzero((ids < 0).any(1) | (ids >= n).any(1))
             if out_of.size:
                 raise MeshError(f"{what}: edge {ids[out_of[0]].tolist()} refers to a vertex outside 0..{n - 1}")
-            lo, hi = ids.min(axis=1), ids.max(axis=1)
-            key = lo * max(n, 1) + hi
-            E = mesh.edges
-            ekey = E[:, 0] * max(n, 1) + E[:, 1]  # sorted: edges are in lexicographic order
-            pos = np.minimum(np.searchsorted(ekey, key), max(ekey.size - 1, 0))
-            miss = np.flatnonzero((ekey.size == 0) | (ekey[pos] != key) if ekey.size else np.ones(key.size, bool))
+            pos = mesh.edge_ids(ids)
+            miss = np.flatnonzero(pos < 0)
             if miss.size:
                 raise MeshError(f"{what}: {ids[miss[0]].tolist()} (entry {int(miss[0])}) is not an edge of the mesh")
         else:

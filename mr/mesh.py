@@ -788,6 +788,34 @@ class Mesh:
             cache[key] = make(self)
         return cache[key]
 
+    def edge_ids(self, pairs) -> np.ndarray:
+        """(k,) int64: the index in :attr:`edges` of every vertex pair ``(i, j)`` (either
+        order), -1 where the pair is not an edge of the mesh.
+
+        Parameters
+        ----------
+        pairs : (k, 2) array_like of int
+
+        Examples
+        --------
+        >>> import mr
+        >>> mr.shapes.cube().edge_ids([[1, 0], [0, 7]]).tolist()
+        [0, -1]
+        """
+        P = np.asarray(pairs, np.int64).reshape(-1, 2)
+        n = max(self.n_vertices, 1)
+        lo, hi = P.min(axis=1), P.max(axis=1)
+        key = lo * n + hi
+        E = self.edges
+        out = np.full(len(P), -1, np.int64)
+        if E.size == 0 or P.size == 0:
+            return out
+        ekey = E[:, 0] * n + E[:, 1]  # ascending: the edges are sorted
+        pos = np.minimum(np.searchsorted(ekey, key), ekey.size - 1)
+        hit = (ekey[pos] == key) & (lo >= 0) & (hi < self.n_vertices)
+        out[hit] = pos[hit]
+        return out
+
     def derived_from_positions(self, key: str, make):
         """``make(self)``, computed once per mesh object and kept with it: for structures of
         its geometry (positions and faces, both fixed for the object's life), such as the VTK

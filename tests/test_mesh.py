@@ -189,3 +189,17 @@ def test_derived_from_positions_is_kept_per_mesh_object():
     assert c.derived_from_positions("x", make) == 1.0 and len(calls) == 1
     moved = c.with_vertices(c.vertices + 1.0)  # same faces, other positions: computed anew
     assert moved.derived_from_positions("x", make) == 2.0 and len(calls) == 2
+
+
+def test_edge_ids_find_pairs_in_either_order_and_refuse_the_rest():
+    m = mr.shapes.mixed_patch()
+    E = m.edges
+    assert np.array_equal(m.edge_ids(E[:, ::-1]), np.arange(m.n_edges))
+    n = m.n_vertices
+    # not edges: a pair of vertices no edge joins, ids out of range (whose keys could alias edges)
+    joined = {tuple(e) for e in E.tolist()}
+    apart = next((i, j) for i in range(n) for j in range(i + 1, n) if (i, j) not in joined)
+    far = [apart, [E[0, 0], E[0, 1] + n], [-1, 0], [n, n + 1]]
+    assert m.edge_ids(far).tolist() == [-1] * 4
+    assert m.edge_ids(np.zeros((0, 2), int)).shape == (0,)
+    assert mr.Mesh(np.zeros((3, 3)), np.zeros((0, 3), int)).edge_ids([[0, 1]]).tolist() == [-1]

@@ -22,22 +22,11 @@ from .quality import folded_faces
 __all__ = ["base_features", "crease_lines", "fit_levels", "level_features", "project_onto"]
 
 
-def _edge_ids(mesh: Mesh, pairs):
-    """Indices in ``mesh.edges`` of the vertex pairs ``pairs`` (each must be an edge)."""
-    n = mesh.n_vertices
-    E = np.sort(mesh.edges, axis=1)
-    keys = E[:, 0] * n + E[:, 1]
-    order = np.argsort(keys)
-    P = np.sort(np.asarray(pairs, np.int64).reshape(-1, 2), axis=1)
-    pos = np.searchsorted(keys[order], P[:, 0] * n + P[:, 1])
-    return order[np.minimum(pos, len(order) - 1)]
-
-
 def _child_edges(mesh: Mesh, pairs):
     """The fine edges (vertex pairs of ``catmull_clark(mesh, 1)``) that halve ``pairs``."""
     if len(pairs) == 0:
         return np.zeros((0, 2), np.int64)
-    e = _edge_ids(mesh, pairs)
+    e = mesh.edge_ids(pairs)  # (each pair is an edge)
     mid = mesh.n_vertices + e  # fine order: vertex points, then edge points in mesh.edges order
     P = np.asarray(pairs, np.int64)
     return np.vstack([np.stack([P[:, 0], mid], 1), np.stack([mid, P[:, 1]], 1)])
