@@ -30,6 +30,17 @@ def test_threads_from_the_environment(monkeypatch):
     assert parallel.threads() >= 1
 
 
+def test_a_bad_thread_count_is_an_error_everywhere_not_a_different_answer(monkeypatch):
+    # semi_regular's search for subdivision levels must not read it as "no more levels"
+    fine = mr.datasets.load_data("bunny_semiregular")  # (its second level asks for threads)
+    monkeypatch.setenv("MR_THREADS", "abc")
+    for call in (lambda: mr.semi_regular(fine, levels=2), lambda: mr.Editor(fine, levels=2, prepare="auto")):
+        with pytest.raises(mr.ParameterError, match="MR_THREADS"):
+            call()
+    monkeypatch.delenv("MR_THREADS")
+    assert mr.semi_regular(fine, levels=2).method_used == "keep"
+
+
 def test_for_blocks_covers_every_row_once(small_split):
     seen = np.zeros(1000, int)
 

@@ -272,7 +272,7 @@ def _decide(mesh: Mesh, levels: int, boundary: str):
             try:
                 # (an all-quad coarse mesh where more levels are wanted, as decompose takes)
                 cur = unsubdivide(cur, boundary=boundary, coarse_quads=k + 1 < levels).coarse
-            except MeshError:
+            except TopologyError:  # (no more levels; any other error is the caller's to see)
                 break
             k += 1
             if not (np.all(cur.face_sizes == 4)):
