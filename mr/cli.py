@@ -169,9 +169,12 @@ def _levels(text: str):
     if text.strip().lower() == "max":
         return "max"
     try:
-        return int(text)
+        n = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer or max, got {text!r}") from None
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer or max, got {text!r}")
+    return n
 
 
 def _prepare(args) -> dict:

@@ -108,6 +108,11 @@ def test_cli_edit_refuses_bad_arguments_before_any_work(tmp_path, capsys):
         assert main(["edit"] + argv) == 2
         err = capsys.readouterr().err
         assert msg in err and "preparing" not in err  # refused before the editor was built
+    for bad in ("-1", "0"):  # (argparse's own refusal: exit status 2, the option named)
+        with pytest.raises(SystemExit) as exit_:
+            main(["edit", src, str(tmp_path / "o.ply"), "--levels", bad])
+        assert exit_.value.code == 2
+        assert f"--levels: must be a positive integer or max, got '{bad}'" in capsys.readouterr().err
     # more levels than the mesh has: said at once, with what to do instead
     assert main(["edit", src, str(tmp_path / "o.ply"), "--levels", "3"]) == 2
     err = capsys.readouterr().err
