@@ -247,7 +247,8 @@ def main(argv=None) -> int:
     d.set_defaults(func=_demo)
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--levels", type=_levels, default=2,
-                        help="Catmull-Clark levels to reverse (a number, or max: as many as the mesh has); "
+                        help="Catmull-Clark levels to reverse (a number, or max: as many as the mesh has, 2 over "
+                             "a mesh that is subdivided or remeshed first); "
                              "default %(default)s")
     common.add_argument("--omega", type=float, default=0.5, help="mesh fairing omega (Eq. 17); default %(default)s")
     common.add_argument("--iterations", type=int, default=1, help="fairing iterations; default %(default)s")

@@ -182,3 +182,9 @@ def test_an_editor_with_empty_crease_arrays_saves_and_reloads(tmp_path):
     ed = Editor(fine, levels=1, edge_sharpness=(np.zeros((0, 2), np.int64), np.zeros(0)))
     ed.save(tmp_path / "s.npz")
     np.testing.assert_array_equal(Editor.load(tmp_path / "s.npz").fine.vertices, ed.fine.vertices)
+
+
+def test_levels_max_builds_the_default_levels_over_a_mesh_it_subdivides_and_all_of_a_kept_one():
+    base = mr.shapes.cube()
+    assert mr.Editor(base, levels="max", prepare="auto").levels == mr.remesh.LEVELS  # subdivided
+    assert mr.Editor(mr.catmull_clark(base, 3), levels="max", prepare="auto").levels == 3  # kept: all three

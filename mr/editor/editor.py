@@ -180,7 +180,8 @@ class Editor:
     fine_mesh : Mesh
         All-quad mesh with subdivision connectivity (e.g. from :func:`mr.semi_regular`).
     levels : int or "max"
-        Catmull–Clark levels to peel off (:func:`mr.decompose`).
+        Catmull–Clark levels to peel off (:func:`mr.decompose`); ``"max"``: as many as the mesh
+        has (over a mesh that ``prepare`` subdivides or remeshes, :data:`mr.remesh.LEVELS`).
     omega : float
         Mesh ω of the local fairing (Eq. 17), 0 ≤ ω < 1.
     iterations : int
@@ -347,9 +348,11 @@ class Editor:
     def _prepare(self, mesh, levels, prepare, target_faces, boundary, say):
         """Any mesh in (issue 15): a mesh with subdivision connectivity as it is, else through
         :func:`mr.semi_regular` (``"auto"`` subdivides a quad-dominant base, remeshes a scan)."""
-        from ..remesh import semi_regular
+        from ..remesh import LEVELS, semi_regular
 
-        n_levels = 1 if levels == "max" else check_int(levels, "levels", 1)
+        # "max": as many as a kept mesh has; a mesh subdivided or remeshed first has none of its
+        # own, and gets semi_regular's default
+        n_levels = LEVELS if levels == "max" else check_int(levels, "levels", 1)
         kw = {} if target_faces is None else dict(target_faces=check_int(target_faces, "target_faces", 1))
         say(f"preparing {mesh} for editing ({prepare})")
         self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, boundary=boundary, progress=say, **kw)

@@ -60,6 +60,9 @@ REMESHERS = ("auto", "instant", "hybrid", "pairing")
 FALLBACKS = {"tube": "tubes of quad rings from tip to tip", "pairing": "paired triangles"}
 #: Default dihedral threshold (degrees between face normals) of a feature line.
 FEATURE_ANGLE = 60.0
+#: Default Catmull–Clark levels of ``semi_regular`` (also what the editor builds over a mesh it
+#: subdivides or remeshes when asked for ``levels="max"``: such a mesh has no levels of its own).
+LEVELS = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -287,7 +290,7 @@ def _decide(mesh: Mesh, levels: int, boundary: str):
 def semi_regular(
     mesh,
     target_faces: int = 20_000,
-    levels: int = 2,
+    levels: int = LEVELS,
     boundary: str = "edge",
     project: bool = True,
     *,
