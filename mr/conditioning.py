@@ -25,6 +25,7 @@ __all__ = [
     "amplification_estimate",
     "round_trip_error_estimate",
     "check_round_trip",
+    "check_inverse_fits",
     "inverse_result",
     "check_mesh_omega",
     "ROUND_TRIP_TOLERANCE",
@@ -279,6 +280,55 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
             stacklevel=stacklevel,
         )
     return est
+
+
+#: How far the model's rounding estimate may pass the largest value an inverse can hold
+#: before :func:`check_inverse_fits` refuses it: measured round trips land at 0.01–0.5 of it.
+_MODEL_MARGIN = 100.0
+
+
+def check_inverse_fits(what: str, omega: float, iterations: int, n_classes: int, magnitude: float,
+                       limit: float) -> None:
+    """Refuse, before any work, an inverse whose amplified rounding would overflow.
+
+    The inverse of ``iterations`` passes amplifies the rounding of values of size
+    ``magnitude`` to about ``eps × amplification × magnitude`` (:func:`amplification_estimate`);
+    past ``limit`` (times a margin of 100 for the estimate's excess) its result would be
+    garbage or ±inf, which many iterations would take minutes to compute. The estimate grows
+    with the classes, so a caller that does not know them yet passes 2 (a lower bound).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``iterations`` and ``omega`` and the most iterations that fit at this ω.
+
+    Examples
+    --------
+    >>> check_inverse_fits("Editor", 0.5, 10, 2, 1.0, 1e70)
+    >>> check_inverse_fits("Editor", 0.5, 10**6, 2, 1.0, 1e70)
+    Traceback (most recent call last):
+    ...
+    mr.errors.ParameterError: Editor: iterations = 1000000 at omega = 0.5: the local inverse (Eq. 18) would amplify rounding by about 10^602060.3 and overflow (beyond ±1e+70 for values of size 1); at this omega at most 145 iterations fit: use fewer iterations or a smaller omega
+    """
+    w = check_mesh_omega(omega)
+    passes = check_int(iterations, "iterations")
+    k = check_int(n_classes, "n_classes", 1)
+    # (in logarithms: limit may be the largest double)
+    room = math.log10(limit) + math.log10(_MODEL_MARGIN) - math.log10(max(magnitude, 1e-300)) - math.log10(_EPS)
+
+    def fits(p):
+        return _log10_amplification(w, p, k) <= room
+
+    if fits(passes):
+        return
+    lo, hi = 0, passes  # fits(lo), not fits(hi): the most passes that fit, by bisection
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    raise ParameterError(
+        f"{what}: iterations = {passes} at omega = {w:g}: the local inverse (Eq. 18) would amplify rounding by "
+        f"about 10^{_log10_amplification(w, passes, k):.1f} and overflow (beyond ±{limit:g} for values of size "
+        f"{magnitude:g}); at this omega at most {lo} iterations fit: use fewer iterations or a smaller omega")
 
 
 def inverse_result(what: str, compute):

@@ -43,7 +43,7 @@ import scipy.sparse as sp
 from ._core.sparse import csr_from_triplets, repeated_product, symmetric_from_edges
 from ._core.validation import as_points, check_choice, check_int, check_mesh, check_real
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
-from .conditioning import (ROUND_TRIP_TOLERANCE, amplification_estimate, check_mesh_omega,
+from .conditioning import (ROUND_TRIP_TOLERANCE, amplification_estimate, check_inverse_fits, check_mesh_omega,
                            check_round_trip, inverse_result, round_trip_error_estimate)
 from .errors import MeshError, ParameterError
 from .mesh import Mesh
@@ -496,10 +496,14 @@ class _FairingBase:
     def _run(self, V, inverse: bool) -> np.ndarray:
         X, squeeze = self._positions(V)
         if inverse:
+            self._check_inverse_fits(X)
             Y = inverse_result(type(self).__name__, lambda: self._steps.run(X, self._repeats, inverse=True))
         else:
             Y = self._steps.run(X, self._repeats, inverse=False)
         return Y[:, 0] if squeeze else Y
+
+    def _check_inverse_fits(self, X) -> None:
+        """Refuse an inverse of ``X`` whose amplified rounding would overflow (before its passes)."""
 
     def apply(self, V=None) -> np.ndarray:
         """Fair positions: every step of Eq. 17 in order.
@@ -659,6 +663,11 @@ class LocalFairing(_FairingBase):
         #: :func:`round_trip_error_estimate`); a ConditioningWarning was emitted if > 1e-9.
         self.round_trip_error_estimate = check_round_trip(
             "LocalFairing", self.omega, self.iterations, [len(self._steps.rows)])
+
+    def _check_inverse_fits(self, X) -> None:
+        if X.size and self._steps.rows:
+            check_inverse_fits(type(self).__name__, self.omega, self.iterations, len(self._steps.rows),
+                               float(np.abs(X).max()), np.finfo(np.float64).max)
 
     @property
     def n_classes(self) -> int:

@@ -756,8 +756,10 @@ def test_inverses_that_overflow_are_refused():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mr.ConditioningWarning)
         F = mr.LocalFairing(mr.shapes.cube(), 0.5, iterations=1000)
-        calls = ((lambda: F.inverse(F.apply()), "LocalFairing"),
-                 (lambda: mr.curves.unfair(P, iterations=1000), "unfair"),
+        # (refused before its passes: the estimate says it would overflow)
+        with pytest.raises(mr.ParameterError, match="LocalFairing: iterations = 1000 at omega = 0.5: .* use fewer"):
+            F.inverse(F.apply())
+        calls = ((lambda: mr.curves.unfair(P, iterations=1000), "unfair"),
                  (lambda: mr.curves.CurveFairing(10).inverse(P, iterations=2000), "CurveFairing.inverse"),
                  (lambda: mr.curves.unfair_grid(np.ones((9, 9)) + np.eye(9), iterations=2000), "unfair_grid"))
         for call, who in calls:
@@ -802,10 +804,17 @@ def test_a_session_of_a_mesh_near_the_coordinate_bound_reloads(tmp_path):
     np.testing.assert_array_equal(back.fine.vertices, ed.fine.vertices)
 
 
-def test_an_editor_whose_local_inverse_overflows_is_refused():
+def test_an_editor_whose_local_inverse_overflows_is_refused(monkeypatch):
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", mr.ConditioningWarning)
+        fine = mr.catmull_clark(mr.shapes.cube(), 2)
+        with pytest.raises(mr.ParameterError, match="Editor: iterations = 400 at omega = 0.5: .* use fewer iterations"):
+            mr.Editor(fine, levels=1, iterations=400)  # (refused before the build)
+        # and what the estimate lets through is still checked after the inverse
+        from mr.editor import editor as editor_module
+
+        monkeypatch.setattr(editor_module, "check_inverse_fits", lambda *args: None)
         with pytest.raises(mr.MeshError, match="local inverse S⁻¹ puts coarse vertex .* use fewer iterations"):
-            mr.Editor(mr.catmull_clark(mr.shapes.cube(), 2), levels=1, iterations=400)
+            mr.Editor(fine, levels=1, iterations=400)

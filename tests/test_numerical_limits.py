@@ -13,6 +13,7 @@ levels, the reconstruction of the pyramid none at all (the details absorb it).
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import numpy as np
@@ -311,3 +312,22 @@ def test_tensor_estimate_is_the_product_of_the_axes():
         warnings.simplefilter("always")
         check_round_trip("grid", 0.5, 12, [2, 3], tensor=True, omega_scale=0.5)
     assert len(rec) == 1 and "classes per axis [2, 3]" in str(rec[0].message)
+
+
+def test_an_inverse_that_would_overflow_is_refused_before_its_passes():
+    import time
+
+    fine = mr.catmull_clark(mr.shapes.torus(6, 4), 2)
+    t = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConditioningWarning)
+        with pytest.raises(ParameterError, match=r"iterations = 1000000 at omega = 0.5.*at most 14\d iterations fit"):
+            mr.Editor(fine, levels=2, iterations=10**6)  # (minutes of passes before: 192 s)
+        F = mr.LocalFairing(fine, 0.5, iterations=10**6)
+        with pytest.raises(ParameterError, match=r"iterations = 1000000.*at most \d+ iterations fit"):
+            F.inverse(fine.vertices)
+        assert time.perf_counter() - t < 10
+        # at the most that fit, the inverse still runs (its rounding is another matter: the warning)
+        most = int(re.search(r"at most (\d+)", str(pytest.raises(ParameterError, F.inverse, fine.vertices).value)).group(1))
+        G = mr.LocalFairing(fine, 0.5, iterations=most)
+        assert np.isfinite(G.inverse(G.apply(fine.vertices))).all()

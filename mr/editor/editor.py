@@ -31,6 +31,7 @@ from .._core.sparse import symmetric_from_edges
 from .._core.validation import (as_ids, check_choice, check_int, check_mesh, check_real,
                                 first_nonfinite_row, first_row_beyond, real_array)
 from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
+from ..conditioning import check_inverse_fits
 from ..fairing import LocalFairing
 from ..geometry import VertexNormals
 from ..mesh import Mesh
@@ -268,6 +269,10 @@ class Editor:
             if edge_sharpness is None and vertex_sharpness is None and self.preparation.method_used == "subdivide":
                 edge_sharpness, vertex_sharpness = _own_sharpness(self.preparation.base)
         V = fine_mesh.vertices
+        # refused before the build: an S⁻¹ whose amplified rounding overflows (the estimate's
+        # lower bound, two colour classes; thousands of iterations would take minutes for nothing)
+        check_inverse_fits("Editor", omega, iterations, 2, float(np.abs(V).max()) if V.size else 1.0,
+                           OVERFLOWING_COORDINATE)
         k = first_row_beyond(V, MAX_COORDINATE)  # (two flat passes: ~3 ms at 1.2M)
         if k is not None:
             raise MeshError(f"fine_mesh vertex {k} is at {V[k].tolist()}, beyond ±{MAX_COORDINATE:g}, the largest "
