@@ -413,3 +413,31 @@ def test_darts_on_both_sides_of_a_face_make_no_pillow_and_creases_stay():
     e = out.edges[out.sharp_edges]
     assert e.tolist() == [[0, 1]] and out.edge_sharpness[out.sharp_edges].tolist() == [2.0]
     assert np.flatnonzero(out.vertex_sharpness).tolist() == [15] and out.vertex_sharpness[15] == 10.0
+
+
+def test_split_seams_are_welded_on_the_paths_that_keep_or_subdivide_the_mesh():
+    from mr.remesh import weld_coincident
+
+    cube = mr.shapes.cube()
+    closed, merged = weld_coincident(cube)
+    assert closed is cube and merged == 0  # (nothing on a closed mesh's boundary to look at)
+    # a quad soup, as exporters write split normals: every face its own four corners
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 1)
+    soup = mr.Mesh(fine.vertices[fine.faces].reshape(-1, 3), np.arange(4 * fine.n_faces).reshape(-1, 4))
+    r = mr.semi_regular(soup, levels=2)
+    assert r.method_used == "keep" and r.levels == 2 and r.fine.is_closed and r.fine.n_components == 1
+    assert any("576 duplicate boundary vertices merged" in x for x in r.repairs)
+    ed = mr.Editor(soup, levels=2, prepare="auto")
+    assert ed.fine.n_vertices == fine.n_vertices and ed.move([0], [0.0, 0.01, 0.0]).changed.size > 25
+    base = mr.Mesh(cube.vertices[cube.faces].reshape(-1, 3), np.arange(24).reshape(6, 4))
+    s = mr.semi_regular(base, levels=1, method="subdivide")
+    assert s.base.n_vertices == 8 and s.base.is_closed and "16 duplicate boundary vertices merged" in s.report
+    # creases follow the weld (a sharp edge of the soup's first face)
+    creased = base.with_sharpness(edge_sharpness=([[0, 1]], [2.0]))
+    welded, _ = weld_coincident(creased)
+    assert np.count_nonzero(welded.edge_sharpness == 2.0) == 1
+    # a merge that would make the mesh non-manifold is not made: two squares touching at a corner
+    bow = mr.Mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1, 1, 0], [2, 1, 0], [2, 2, 0], [1, 2, 0]],
+                  [[0, 1, 2, 3], [4, 5, 6, 7]])
+    same, merged = weld_coincident(bow)
+    assert same is bow and merged == 0

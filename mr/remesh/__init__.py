@@ -42,12 +42,12 @@ from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod, tubes
 from ._project import closest_on_lines, closest_points, feature_edges
 from .fitting import base_features, fit_levels, level_features, project_onto
-from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently
+from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently, weld_coincident
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
 from .quality import (fold_fraction, folded_faces, folds_off_scan_folds, irregular_floor, irregular_fraction,
                       two_sided_distance)
 
-__all__ = ["SemiRegular", "semi_regular", "clean_scan", "orient_coherently", "pair_triangles",
+__all__ = ["SemiRegular", "semi_regular", "clean_scan", "orient_coherently", "weld_coincident", "pair_triangles",
            "closest_points", "closest_on_lines", "feature_edges", "irregular_fraction", "irregular_floor",
            "fold_fraction", "folded_faces", "folds_off_scan_folds", "two_sided_distance", "METHODS", "REMESHERS",
            "FEATURE_ANGLE"]
@@ -256,17 +256,18 @@ def _concat(meshes):
     return Mesh.from_flat(V, idx, off)
 
 
-def _decide(mesh: Mesh, levels: int, boundary: str):
-    """("keep", unsubdivision levels, coarse) / ("subdivide",) / ("remesh",) for ``method="auto"``."""
+def _decide(mesh: Mesh, levels: int, boundary: str, repairs=()):
+    """("keep", unsubdivision levels, coarse, mesh, repairs) / ("subdivide",) / ("remesh",) for
+    ``method="auto"`` (``repairs``: those already made, kept with a "keep")."""
     from ..reverse import unsubdivide
 
     sizes = mesh.face_sizes
-    repairs = ()
+    repairs = tuple(repairs)
     if sizes.size and np.all(sizes == 4) and mesh.is_manifold and not mesh.is_consistently_oriented:
         # a few flipped faces do not take a mesh's subdivision connectivity away
         try:
             mesh, n = orient_coherently(mesh, what="the input mesh")
-            repairs = (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
+            repairs += (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
         except TopologyError:
             pass  # (non-orientable: subdivide or remesh say so)
     if sizes.size and np.all(sizes == 4) and mesh.is_manifold and mesh.is_consistently_oriented:
@@ -428,7 +429,14 @@ def semi_regular(
     say = progress or (lambda message: None)
     t0 = time.perf_counter()
     src = _as_scan(mesh)
-    decision = _decide(src, levels, boundary) if method == "auto" else (method,)
+    welded, seams = src, ()
+    if method != "remesh":  # (a remesh's cleaning merges duplicate vertices itself, and says so)
+        welded, merged = weld_coincident(src)
+        if merged:
+            seams = (f"seams: {merged} duplicate boundary vertices merged, joining the faces that met there",)
+    decision = _decide(welded, levels, boundary, seams) if method == "auto" else (method,)
+    if decision[0] != "remesh":
+        src = welded
     if decision[0] == "keep":
         _, k, coarse, fine, repairs = decision
         n = src.n_faces
@@ -440,7 +448,7 @@ def semi_regular(
                     f"of subdivision connectivity (base {coarse.n_faces} faces); "
                     + ("; ".join(repairs) if repairs else "nothing changed")))
     if decision[0] == "subdivide":
-        return _subdivide(src, levels, boundary, feature_angle if explicit_angle else None, t0)
+        return _subdivide(src, levels, boundary, feature_angle if explicit_angle else None, t0, seams)
     refine = check_flag(refine, "refine")
     if target_faces < MIN_BASE_FACES * 4 ** levels:  # (the base would round up to far more fine quads)
         most = max(0, int(np.floor(np.log(target_faces / MIN_BASE_FACES) / np.log(4))))
@@ -490,13 +498,13 @@ def _unit_frame(mesh: Mesh):
     return c, d
 
 
-def _subdivide(src: Mesh, levels, boundary, feature_angle, t0):
+def _subdivide(src: Mesh, levels, boundary, feature_angle, t0, repairs=()):
     src.require_manifold("semi_regular(method='subdivide') on the input mesh")
-    repairs = ()
+    repairs = tuple(repairs)
     base = src
     if not src.is_consistently_oriented:
         base, n = orient_coherently(src, what="the input mesh")
-        repairs = (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
+        repairs += (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
     t1 = time.perf_counter()
     sharp = feature_edges(base, feature_angle) if feature_angle is not None else np.zeros(0, np.int64)
     feats = base.edges[sharp]

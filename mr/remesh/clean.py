@@ -14,7 +14,7 @@ from ..errors import MeshError, MeshFileError, ParameterError, TopologyError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh, faces_repeating_a_vertex
 
-__all__ = ["clean_scan", "orient_coherently"]
+__all__ = ["clean_scan", "orient_coherently", "weld_coincident"]
 
 
 def _read_scan(path) -> Mesh:
@@ -52,6 +52,65 @@ def _as_scan(scan) -> Mesh:
         v = int(np.flatnonzero(bad)[0])
         raise MeshError(f"the scan's vertex {v} has a non-finite coordinate {mesh.vertices[v].tolist()}")
     return mesh
+
+
+def weld_coincident(mesh: Mesh):
+    """Boundary vertices at exactly the same position merged into one: the split vertices an
+    exporter writes along normal or texture seams (a quad soup: every face with its own
+    corners) joined back into one surface.
+
+    Only boundary vertices can be such copies (a vertex inside a surface merged with another
+    would make it non-manifold), so a closed mesh costs one look at its boundary. The merge
+    is kept only if every face keeps distinct corners and the result is manifold; else, or
+    if no two coincide, the mesh comes back as it is. Merged vertices keep the first one's
+    id and the rest are renumbered in order; edge and vertex sharpness follow them.
+
+    Returns
+    -------
+    mesh : Mesh
+    merged : int
+        Vertices merged away (0: ``mesh`` itself).
+
+    Examples
+    --------
+    >>> import mr
+    >>> c = mr.shapes.cube()
+    >>> soup = mr.Mesh(c.vertices[c.faces].reshape(-1, 3), np.arange(24).reshape(6, 4))  # faces apart
+    >>> welded, merged = weld_coincident(soup)
+    >>> welded.n_vertices, merged, welded.is_closed
+    (8, 16, True)
+    """
+    n = mesh.n_vertices
+    b = np.unique(mesh.edges[mesh.boundary_edges]) if mesh.boundary_edges.size else np.zeros(0, np.int64)
+    if b.size < 2:
+        return mesh, 0
+    _, first, inv = np.unique(mesh.vertices[b], axis=0, return_index=True, return_inverse=True)
+    if first.size == b.size:
+        return mesh, 0
+    rep = np.arange(n)
+    rep[b] = b[first][inv.reshape(-1)]  # (b ascending: each position's smallest id)
+    keep = rep == np.arange(n)
+    remap = (np.cumsum(keep) - 1)[rep]
+    es = vs = None
+    if mesh.has_creases:
+        sharp = np.flatnonzero(mesh.edge_sharpness > 0)
+        if sharp.size:
+            pairs = remap[mesh.edges[sharp]]
+            key, at = np.unique(np.sort(pairs, axis=1), axis=0, return_inverse=True)
+            value = np.zeros(len(key))
+            np.maximum.at(value, at.reshape(-1), mesh.edge_sharpness[sharp])
+            es = (key, value)
+        vsh = np.zeros(int(keep.sum()))
+        np.maximum.at(vsh, remap, mesh.vertex_sharpness)
+        vs = vsh if vsh.any() else None
+    try:
+        welded = Mesh.from_flat(mesh.vertices[keep], remap[mesh.face_indices], mesh.face_offsets,
+                                edge_sharpness=es, vertex_sharpness=vs)
+    except MeshError:  # (a face would repeat a vertex, or a crease fall between two faces' seams)
+        return mesh, 0
+    if not welded.is_manifold:
+        return mesh, 0
+    return welded, n - welded.n_vertices
 
 
 # non-manifold repair rounds at most (each splits one more fan off every non-manifold vertex)
