@@ -97,13 +97,11 @@ def _moves(raw):
 
 def _check_output(path):
     """Refuse an output path that cannot be written before the build (its format and folder)."""
-    from mr.errors import MeshFileError
+    from mr._core.files import check_destination
     from mr.io import mesh_format
 
-    out = Path(path)
-    mesh_format(out)
-    if not out.parent.is_dir():
-        raise MeshFileError(f"cannot write {out}: the folder {out.parent} does not exist")
+    mesh_format(path)
+    check_destination(path, "mesh file")
 
 
 def _edit(args):

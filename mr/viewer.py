@@ -59,6 +59,7 @@ import numpy as np
 
 from .errors import MeshError
 from ._core.rows import put_rows, take_rows
+from ._core.validation import as_ids
 from .geometry import VertexNormals, unit_normals
 
 __all__ = ["Viewer", "view", "drag_update_times", "upright_view", "check_display"]
@@ -619,7 +620,9 @@ class Viewer:
         >>> v.plotter.close()
         """
         X = self.editor.level_vertices(self.level)
-        return self._to_display(X if vertices is None else X[np.asarray(vertices, np.int64)])
+        if vertices is None:
+            return self._to_display(X)
+        return self._to_display(X[as_ids(vertices, X.shape[0], f"vertex ids of level {self.level}")])
 
     def _projection(self) -> np.ndarray:
         """(4, 4) world → normalized device coordinates of the current camera."""
@@ -906,8 +909,13 @@ class Viewer:
         ['s.npz', 'm.ply']
         >>> v.plotter.close()
         """
-        from .io import write_mesh
+        from ._core.files import check_destination
+        from .io import mesh_format, write_mesh
 
+        # both refused before either is written: no session without its mesh
+        mesh_format(mesh)
+        check_destination(mesh, "mesh file")
+        check_destination(session, "editing session")
         self.editor.save(session)
         write_mesh(mesh, self.editor.fine)
         session, mesh = Path(session), Path(mesh)

@@ -289,6 +289,24 @@ def test_toggles_and_save(viewer, tmp_path):
     s, m = v.save(tmp_path / "v.npz", tmp_path / "v.ply")
     assert mr.read_mesh(m).n_vertices == v.editor.level_vertices(v.editor.levels).shape[0]
     assert s.exists()
+    # a pair is written whole or not at all: both destinations are checked before either is written
+    (tmp_path / "d.ply").mkdir()
+    for session, mesh, msg in ((tmp_path / "w.npz", tmp_path / "w.xyz", "unsupported mesh format"),
+                               (tmp_path / "w.npz", tmp_path / "no" / "w.ply", "does not exist"),
+                               (tmp_path / "no" / "w.npz", tmp_path / "w.ply", "does not exist"),
+                               (tmp_path / "w.npz", tmp_path / "d.ply", "it is a folder")):
+        with pytest.raises(mr.MeshFileError, match=msg):
+            v.save(session, mesh)
+        assert not (tmp_path / "w.npz").exists() and not (tmp_path / "w.ply").exists()
+
+
+def test_display_positions_refuse_ids_that_are_not_vertices_of_the_level(viewer):
+    n = viewer.editor.level_vertices(viewer.level).shape[0]
+    for bad, msg in (([n], f"id {n} is out of range 0..{n - 1}"), ([-1], "id -1 is out of range"),
+                     ("a", "integers"), ([[0]], "1-D"), ([1.5], "integers")):
+        with pytest.raises(mr.ParameterError, match=msg):
+            viewer.display_positions(bad)
+    assert viewer.display_positions([0, n - 1]).shape == (2, 3)
 
 
 def test_camera_is_upright_for_the_bunny():
@@ -413,7 +431,6 @@ def test_no_display_is_a_clear_error(monkeypatch):
     (["--screenshot", "/no/such/folder/x.png"], "folder /no/such/folder does not exist"),
     (["--level", "5", "--screenshot", "a.png"], r"level must be an integer in 0\.\.2, got 5"),
     (["--brush", "0", "--screenshot", "a.png"], "brush radius"),
-    (["--levels", "-1", "--screenshot", "a.png"], r"levels must be an integer >= 1, got -1"),
 ])
 def test_cli_view_refuses_bad_options_before_reading_the_mesh(tmp_path, capsys, args, match):
     from mr.cli import main
@@ -422,6 +439,14 @@ def test_cli_view_refuses_bad_options_before_reading_the_mesh(tmp_path, capsys, 
     assert main(["view", str(missing), "--levels", "2"] + args) == 2  # (a second --levels wins)
     err = capsys.readouterr().err
     assert re.search(match, err) and "not_there" not in err
+
+
+def test_cli_view_refuses_a_non_positive_levels_when_it_parses_it(tmp_path, capsys):
+    from mr.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["view", str(tmp_path / "not_there.ply"), "--levels", "-1", "--screenshot", "a.png"])
+    assert exit_.value.code == 2 and "--levels: must be a positive integer or max, got '-1'" in capsys.readouterr().err
 
 
 def test_screenshot_refuses_a_format_it_cannot_write(viewer, tmp_path):

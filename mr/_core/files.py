@@ -25,6 +25,28 @@ def _default_mode(target: Path) -> int:
         return 0o666 & ~umask
 
 
+def check_destination(path, what: str = "file") -> Path:
+    """``path`` as a Path, refused (:class:`~mr.MeshFileError`) if it cannot be written: a
+    folder, or in a folder that does not exist. For callers that check every destination
+    before they write any (or before hours of work).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> check_destination(tempfile.mkdtemp())  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mr.errors.MeshFileError: cannot write the file ...: it is a folder
+    """
+    target = Path(path)
+    if target.is_dir():
+        raise MeshFileError(f"cannot write the {what} {target}: it is a folder")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise MeshFileError(f"cannot write the {what} {target}: the folder {folder} does not exist")
+    return target
+
+
 @contextmanager
 def atomic_path(path, what: str = "file"):
     """Yield a temporary path next to ``path``; on success rename it onto ``path``.
