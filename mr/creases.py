@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._core.validation import check_choice, check_mesh, check_real
+from ._core.validation import check_choice, check_mesh, check_real, shown
 from .errors import MeshError
 
 __all__ = ["INFINITE", "from_blender", "to_blender", "decrement", "sharpness_array", "VertexRules",
@@ -132,7 +132,7 @@ def _values(values, k: int, what: str) -> np.ndarray:
         raise MeshError(f"{what} values must be a scalar or have shape ({k},), got {v.shape}")
     bad = np.flatnonzero(~(v >= 0))  # negative or NaN
     if bad.size:
-        raise MeshError(f"{what} value {v[bad[0]]!r} (entry {int(bad[0])}) is negative or NaN; "
+        raise MeshError(f"{what} value {shown(v[bad[0]])} (entry {int(bad[0])}) is negative or NaN; "
                         f"sharpness is 0 (smooth) to 10 (infinitely sharp)")
     return np.minimum(v, INFINITE)
 

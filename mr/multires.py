@@ -343,8 +343,16 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
         a = np.asarray(a)
         if a.size == 0:  # (none: [] or an empty float array, as a saved session writes them)
             return np.zeros((0, 2) if what == "edge_sharpness" else 0, np.int64)
-        if a.dtype.kind not in "iu" or np.any(a < 0) or np.any(a >= mesh.n_vertices) or np.any(from_top[a] < 0):
-            raise MeshError(f"{what}: the ids must be vertices of the input mesh that are coarsest-level vertices")
+        if a.dtype.kind not in "iu":
+            raise MeshError(f"{what}: the ids must be integer vertex ids of the input mesh, got dtype {a.dtype}")
+        out = np.flatnonzero(((a < 0) | (a >= mesh.n_vertices)).reshape(-1))
+        if out.size:
+            raise MeshError(f"{what}: id {int(a.reshape(-1)[out[0]])} is not a vertex of the input mesh "
+                            f"(0..{mesh.n_vertices - 1})")
+        finer = np.flatnonzero((from_top[a] < 0).reshape(-1))
+        if finer.size:
+            raise MeshError(f"{what}: vertex {int(a.reshape(-1)[finer[0]])} of the input mesh is not a vertex of the "
+                            f"coarsest level (the ids must be coarsest-level vertices)")
         return from_top[a]
 
     es, vs = np.array(base.edge_sharpness), np.array(base.vertex_sharpness)

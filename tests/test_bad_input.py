@@ -30,6 +30,8 @@ import sys
 import threading
 import warnings
 
+import re
+
 import numpy as np
 import pytest
 
@@ -734,6 +736,18 @@ def test_session_paths_and_crafted_rows(tmp_path):
         c["checksum"] = np.array(_checksum(c))
         np.savez_compressed(tmp_path / "crafted.npz", **c)
         with pytest.raises(mr.MeshFileError, match="beyond"):
+            mr.Editor.load(tmp_path / "crafted.npz")
+    # crafted fields with a fresh checksum: every message names the file
+    n = z["vertices"].shape[0]
+    for key, value, msg in (("f0_old", lambda a: a + 1.0, r"redo step 0: its rows before the edit"),
+                            ("vertex_sharpness", lambda a: np.zeros((n, 2)), rf"one number per vertex, shape \({n},\)"),
+                            ("vertex_sharpness", lambda a: np.ones(5), rf"one number per vertex, shape \({n},\)")):
+        c = dict(z)
+        c.pop("checksum")
+        c[key] = value(c[key])
+        c["checksum"] = np.array(_checksum(c))
+        np.savez_compressed(tmp_path / "crafted.npz", **c)
+        with pytest.raises(mr.MeshFileError, match=re.escape(str(tmp_path / "crafted.npz")) + ": .*" + msg):
             mr.Editor.load(tmp_path / "crafted.npz")
 
 

@@ -429,3 +429,11 @@ def test_crease_ids_that_cannot_be_coarse_vertices_are_named_in_the_callers_ids(
     # no creases given as empty arrays (a saved session writes them as []) is no creases
     m = mr.decompose(fine, 2, edge_sharpness=([], []))
     assert not m.coarse.has_creases
+
+
+def test_sharpness_messages_name_the_offending_id_and_value():
+    fine = mr.catmull_clark(mr.shapes.torus(6, 4), 2)
+    with pytest.raises(mr.MeshError, match=r"vertex_sharpness: id 1000000 is not a vertex of the input mesh \(0\.\.383\)"):
+        mr.decompose(fine, 2, vertex_sharpness=(np.array([10**6]), np.array([1.0])))
+    with pytest.raises(mr.MeshError, match=r"edge_sharpness value nan \(entry 0\) is negative or NaN"):
+        mr.decompose(fine, 2, edge_sharpness=(np.array([[0, 1]]), np.array([np.nan])))

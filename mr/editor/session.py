@@ -247,8 +247,11 @@ def load_session(path, cls=None):
     coloring = data["coloring"]
     if coloring.ndim != 1 or coloring.dtype.kind not in "iu":
         raise MeshFileError(f"{path}: coloring must be a 1-D integer array, got {coloring.shape} {coloring.dtype}")
+    vs, n = data["vertex_sharpness"], int(np.shape(data["vertices"])[0]) if np.ndim(data["vertices"]) else -1
+    if vs.shape != (n,) or vs.dtype.kind not in "fiu":
+        raise MeshFileError(f"{path}: vertex_sharpness must be one number per vertex, shape ({n},), got "
+                            f"{vs.shape} {vs.dtype}")
     try:
-        vs = data["vertex_sharpness"]
         fine = Mesh.from_flat(data["vertices"], data["face_indices"], data["face_offsets"],
                               edge_sharpness=(data["sharp_edges"], data["edge_sharpness"]) if data["sharp_edges"].size else None,
                               vertex_sharpness=(np.flatnonzero(vs), vs[vs != 0]) if np.any(vs != 0) else None)
@@ -265,7 +268,10 @@ def load_session(path, cls=None):
         raise MeshFileError(f"{path}: smooth position of coarse vertex {v} is not finite: {smooth[v].tolist()}")
     sizes = [ed.level_vertices(j).shape[0] for j in range(ed.levels + 1)]
     history, future = (_stack(path, data, p, key, name, sizes) for p, key, name in _STACKS)
-    ed._replace_history(history, future)
+    try:
+        ed._replace_history(history, future)
+    except MeshFileError as exc:
+        raise MeshFileError(f"{path}: {exc}") from None
     if not np.array_equal(ed._smooth, smooth):
         raise MeshFileError(f"{path}: the smooth positions differ from what the stored edits give "
                             f"(the file was crafted or written by a different mr)")
