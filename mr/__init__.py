@@ -3,7 +3,7 @@
 Implements Sadeghi & Samavati, "Local Fairing with Local Inverse" (Graphics Interface 2013).
 """
 
-from .errors import ConditioningWarning, MeshError, MeshFileError, ParameterError, TopologyError
+from .errors import ConditioningWarning, FormatWarning, MeshError, MeshFileError, ParameterError, TopologyError
 from .mesh import Mesh
 from .subdivision import CatmullClark, catmull_clark, catmull_clark_matrix
 from .io import read_mesh, write_mesh
@@ -55,5 +55,5 @@ __all__ = [
     "remesh",
     "semi_regular",
     "SemiRegular",
-    "MeshError", "MeshFileError", "ParameterError", "TopologyError", "ConditioningWarning"]
+    "MeshError", "MeshFileError", "ParameterError", "TopologyError", "ConditioningWarning", "FormatWarning"]
 __version__ = "0.1.0"

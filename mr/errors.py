@@ -4,7 +4,8 @@ Every problem with user input is reported as a :class:`MeshError` (a ``ValueErro
 message names the offending element (vertex, face, edge, parameter) and says what to do.
 """
 
-__all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError", "ConditioningWarning", "ROUND_TRIP_TOLERANCE"]
+__all__ = ["MeshError", "TopologyError", "ParameterError", "MeshFileError", "ConditioningWarning", "FormatWarning",
+           "ROUND_TRIP_TOLERANCE"]
 
 
 class MeshError(ValueError):
@@ -77,6 +78,22 @@ class ConditioningWarning(UserWarning):
     ...     _ = mr.curves.unfair(np.arange(8.0), 0.25, iterations=20, closed=False)
     >>> [w.category.__name__ for w in caught]
     ['ConditioningWarning']
+    """
+
+
+class FormatWarning(UserWarning):
+    """A file format cannot hold part of what is written: :func:`mr.write_mesh` of a creased
+    mesh to OBJ, OFF, VTK or VTP, which have no creases (PLY keeps them).
+
+    Examples
+    --------
+    >>> import warnings, tempfile, pathlib, mr
+    >>> creased = mr.shapes.cube().with_sharpness(edge_sharpness=([[0, 1]], [2.0]))
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     mr.write_mesh(pathlib.Path(tempfile.mkdtemp()) / "c.obj", creased)
+    >>> [w.category.__name__ for w in caught]
+    ['FormatWarning']
     """
 
 

@@ -32,12 +32,13 @@ from __future__ import annotations
 import itertools
 import os
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ._core.files import atomic_path
-from .errors import MeshError, MeshFileError
+from .errors import FormatWarning, MeshError, MeshFileError
 from .mesh import Mesh
 
 __all__ = ["read_mesh", "write_mesh", "mesh_format", "FORMATS"]
@@ -152,6 +153,12 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
         with 17 significant digits so that they read back bit-identical. ASCII legacy VTK is
         lossy: VTK prints 11 significant digits (errors up to 5e-11 measured).
 
+    Warns
+    -----
+    FormatWarning
+        If ``mesh`` has creases and the format cannot hold them (all but PLY, which writes a
+        ``crease`` vertex property and an ``edge`` element).
+
     Raises
     ------
     MeshError
@@ -181,6 +188,12 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
         # OBJ, VTK and VTP files without points read as "no vertices" (the readers cannot tell
         # them from truncated files), so no format writes one: every written file reads back
         raise MeshError(f"cannot write {path}: the mesh has no vertices (an empty mesh is not written in any format)")
+    if suffix != ".ply" and mesh.has_creases:
+        k, c = int(np.count_nonzero(mesh.edge_sharpness)), int(np.count_nonzero(mesh.vertex_sharpness))
+        if k or c:
+            warnings.warn(f"write_mesh: {path.name} ({suffix[1:].upper()}) cannot hold creases: the mesh's {k} sharp "
+                          f"edge(s) and {c} sharp vertex(es) are not written (.ply keeps them)", FormatWarning,
+                          stacklevel=2)
     if path.is_symlink():
         # write the link's target: the atomic rename would replace the link itself by a file
         path = Path(os.path.realpath(path))
@@ -796,6 +809,9 @@ def _ply_wanted(name: str, count: int, props) -> set:
         wanted = {"x", "y", "z"} | ({"crease"} & pnames)
     elif name == "edge" and {"vertex1", "vertex2", "crease"} <= pnames:
         wanted = {"vertex1", "vertex2", "crease"}
+    elif name == "tristrips" and count:
+        raise MeshFileError("the file holds triangle strips (element tristrips), which mr does not read: "
+                            "write the mesh with a face element (pyvista: mesh.triangulate().save(...))")
     elif name == "face":
         index = _ply_index_list(props)
         if index is None:

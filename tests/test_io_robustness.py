@@ -1,6 +1,8 @@
 """Robustness of mr.io on real-world files: bytes of any encoding in comments and names, huge
 coordinates in VTK/VTP files, malformed OFF count lines, and errors that name the line."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -186,3 +188,21 @@ def test_ascii_vtk_with_an_overflowing_coordinate_names_the_point(tmp_path):
     _fails(tmp_path, "m.vtk", text, r"point 2: coordinate '1\.7976931349e\+308' is not a finite float64")
     m = _read(tmp_path, "ok.vtk", text.replace(b"1.7976931349e+308", b"1"))
     np.testing.assert_array_equal(m.vertices, TRI)
+
+
+def test_creases_that_a_format_cannot_hold_are_warned_about_and_strips_are_refused(tmp_path):
+    creased = mr.shapes.cube().with_sharpness(edge_sharpness=([[0, 1]], [2.0]))
+    for suffix in (".obj", ".off", ".vtk", ".vtp"):
+        with pytest.warns(mr.FormatWarning, match=rf"{suffix[1:].upper()}\) cannot hold creases: the mesh's 1 sharp edge"):
+            mr.write_mesh(tmp_path / f"c{suffix}", creased)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mr.write_mesh(tmp_path / "c.ply", creased)  # (PLY keeps them: no warning)
+        mr.write_mesh(tmp_path / "plain.obj", mr.shapes.cube())
+    assert mr.read_mesh(tmp_path / "c.ply").edge_sharpness.max() == 2.0
+    strips = (b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+              b"element tristrips 1\nproperty list int int vertex_indices\nend_header\n"
+              b"0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 2 3\n")
+    (tmp_path / "strips.ply").write_bytes(strips)
+    with pytest.raises(mr.MeshFileError, match="strips.ply: the file holds triangle strips"):
+        mr.read_mesh(tmp_path / "strips.ply")
