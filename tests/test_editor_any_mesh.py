@@ -188,3 +188,12 @@ def test_levels_max_builds_the_default_levels_over_a_mesh_it_subdivides_and_all_
     base = mr.shapes.cube()
     assert mr.Editor(base, levels="max", prepare="auto").levels == mr.remesh.LEVELS  # subdivided
     assert mr.Editor(mr.catmull_clark(base, 3), levels="max", prepare="auto").levels == 3  # kept: all three
+
+
+def test_target_faces_is_checked_and_refused_where_nothing_is_remeshed():
+    fine = mr.catmull_clark(mr.shapes.torus(6, 4), 2)
+    with pytest.raises(mr.ParameterError, match="target_faces must be an integer >= 1, got -5"):
+        Editor(fine, levels=2, prepare="keep", target_faces=-5)
+    for prepare in ("keep", "subdivide"):
+        with pytest.raises(mr.ParameterError, match=f"with prepare='{prepare}' nothing is remeshed"):
+            Editor(fine, levels=2, prepare=prepare, target_faces=100)

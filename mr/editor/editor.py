@@ -262,6 +262,11 @@ class Editor:
         if progress is not None and not callable(progress):
             raise ParameterError(f"progress must be a callable taking a message, got {type(progress).__name__}")
         say = progress or (lambda message: None)
+        if target_faces is not None:
+            check_int(target_faces, "target_faces", 1)
+            if prepare in ("keep", "subdivide"):
+                raise ParameterError(f"target_faces is the size of a remesh (prepare='auto' or 'remesh'); with "
+                                     f"prepare={prepare!r} nothing is remeshed")
         self.preparation = None
         if prepare != "keep":
             fine_mesh, levels = self._prepare(fine_mesh, levels, prepare, target_faces, boundary, say)
