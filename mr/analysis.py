@@ -43,7 +43,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.polynomial import Polynomial
 
-from ._core.validation import as_points, check_int, real_array, shown
+from ._core.validation import as_matrix, as_points, check_int, check_real, real_array, shown
 from .errors import MeshError, ParameterError
 
 __all__ = [
@@ -91,6 +91,13 @@ DIVISION_TOL = 1e-12
 MAX_DYADIC_POWER = 32
 #: Largest |first| accepted: far beyond any mask, small enough that exponents stay exact ints.
 _MAX_FIRST = 2**31
+
+#: Largest number of values (coefficients of a symbol, or points × coordinates of a polygon) a
+#: function of this module builds: 2^26 float64 values, 512 MiB. The level-L symbol of a mask of
+#: ℓ coefficients has about 2^L·ℓ of them, so this allows L ≈ 24 for the paper's masks; the
+#: defaults need far less (holder_level = 14: 2^14·ℓ). A larger request raises ParameterError
+#: before the work (instead of running for minutes and out of memory).
+MAX_OUTPUT_SIZE = 2**26
 
 
 # ----------------------------------------------------------------------------------- masks --
@@ -180,16 +187,22 @@ class Mask:
     def is_symmetric(self, tol: float = 1e-12) -> bool:
         """True if the mask reads the same backwards (a(z) = z^s a(1/z) for some s).
 
+        ``tol`` (>= 0, relative to ``Σ|a|``; a negative one raises ParameterError) bounds the
+        difference of mirrored coefficients.
+
         Examples
         --------
         >>> chaikin_mask().is_symmetric(), asymmetric_mask().is_symmetric()
         (True, False)
         """
+        tol = _check_tol(tol)
         c = self.coefficients
         return bool(np.allclose(c, c[::-1], rtol=0, atol=tol * np.abs(c).sum()))
 
     def shifted(self, s: int) -> "Mask":
         """The mask of ``z^s a(z)`` (same scheme, fine indices shifted by ``s``).
+
+        ``s`` is an integer (anything else raises ParameterError).
 
         Examples
         --------
@@ -197,6 +210,7 @@ class Mask:
         >>> m.first, m.fraction_string()
         (2, '(1, 3, 3, 1)/4')
         """
+        s = check_int(s, "s (the shift of the exponents)", -2 * _MAX_FIRST, 2 * _MAX_FIRST)
         return Mask(self.coefficients, self.first + s, self.name)
 
     def __mul__(self, other: "Mask") -> "Mask":
@@ -206,15 +220,20 @@ class Mask:
     def scaled(self, factor: float) -> "Mask":
         """The mask of ``factor · a(z)``.
 
+        ``factor`` is a finite real number (anything else raises ParameterError).
+
         Examples
         --------
         >>> chaikin_mask().scaled(2).fraction_string()
         '(1, 3, 3, 1)/2'
         """
+        factor = check_real(factor, "factor")
         return Mask(factor * self.coefficients, self.first, self.name)
 
     def isclose(self, other: "Mask", tol: float = 1e-12) -> bool:
         """Same exponents and coefficients equal to ``tol`` (absolute).
+
+        ``other`` must be a :class:`Mask` and ``tol`` a number >= 0 (else ParameterError).
 
         Examples
         --------
@@ -223,6 +242,8 @@ class Mask:
         >>> chaikin_mask().isclose(chaikin_mask().shifted(1))
         False
         """
+        other = _check_mask(other, "other")
+        tol = _check_tol(tol)
         return (self.first == other.first and self.coefficients.size == other.coefficients.size
                 and bool(np.allclose(self.coefficients, other.coefficients, rtol=0, atol=tol)))
 
@@ -295,6 +316,30 @@ def _check_mask(mask, what: str = "mask") -> Mask:
     return mask
 
 
+def _check_tol(tol, name: str = "tol") -> float:
+    """A tolerance: a finite real number >= 0, else ParameterError naming it."""
+    return check_real(tol, name, low=0.0)
+
+
+def _check_levels(levels, name: str, minimum: int, width: int, call: str) -> int:
+    """``levels`` as an int >= ``minimum`` whose level-``levels`` sequence (``2^levels · width``
+    values) fits :data:`MAX_OUTPUT_SIZE`, else ParameterError saying what was asked, how large it
+    would be and the largest size allowed (asked before the work)."""
+    levels = check_int(levels, name, minimum)
+    count = 2.0 ** min(levels, 1000) * max(int(width), 1)  # (min: no float overflow)
+    if count > MAX_OUTPUT_SIZE:
+        raise ParameterError(f"{call} with {name} = {levels} would build about {count:.3g} values "
+                             f"(2^{levels} × {max(int(width), 1)}); the largest allowed is "
+                             f"MAX_OUTPUT_SIZE = {MAX_OUTPUT_SIZE} (2^26); use a smaller {name}")
+    return levels
+
+
+def _symbol_width(mask: Mask) -> int:
+    """Growth per level of a power symbol of ``mask``: ``q^{[L]}`` has ``(ℓ-1)(2^L-1)+1 <= 2^L (ℓ-1)``
+    coefficients and ``‖S_q^L‖∞`` sums ``2^L`` residues."""
+    return max(mask.coefficients.size - 1, 1)
+
+
 def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str = "") -> Mask:
     """Read the mask of a stationary binary scheme from its periodic subdivision matrix.
 
@@ -303,9 +348,10 @@ def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str
     P : (2n, n) sparse or dense
         Periodic subdivision matrix, ``P[m, j] = a_{m-2j}`` (indices mod 2n).
     column : int, optional
-        Column to read; default ``n // 2`` (far from the ends, though a periodic matrix has none).
+        Column to read, in ``-n..n-1`` (negative counts from the end); default ``n // 2`` (far
+        from the ends, though a periodic matrix has none).
     tol : float
-        Entries with ``|P| <= tol · max|column|`` are zero.
+        Entries with ``|P| <= tol · max|column|`` are zero; ``>= 0``.
     name : str
         Label for the mask.
 
@@ -318,8 +364,9 @@ def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str
     Raises
     ------
     ParameterError
-        If ``P`` is not ``(2n, n)``, the column is empty, the support wraps, or the next
-        column is not the same mask shifted by two rows (the matrix is then not stationary).
+        If ``P`` is not a real ``(2n, n)`` matrix of finite numbers, ``column`` or ``tol`` is
+        not one of the above, the column is empty, the support wraps, or the next column is not
+        the same mask shifted by two rows (the matrix is then not stationary).
 
     Examples
     --------
@@ -328,11 +375,12 @@ def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str
     >>> mask_from_matrix(P).fraction_string()  # duplication + one average: the linear B-spline
     '(1, 2, 1)/2'
     """
-    P = sp.csc_array(P) if sp.issparse(P) else sp.csc_array(np.asarray(P, dtype=float))
+    P = sp.csc_array(as_matrix(P, "subdivision matrix P"))
     rows, n = P.shape
     if rows != 2 * n or n < 2:
         raise ParameterError(f"subdivision matrix must be (2n, n) with n >= 2, got shape {P.shape}")
-    j = n // 2 if column is None else int(column) % n
+    tol = _check_tol(tol)
+    j = n // 2 if column is None else check_int(column, "column", -n, n - 1) % n
 
     def read(jj):
         col = P[:, [jj]].toarray().ravel()
@@ -423,12 +471,16 @@ def chaikin_mask() -> Mask:
 def four_point_mask(w: float = 1.0 / 16.0) -> Mask:
     """Dyn-Levin-Gregory interpolating 4-point scheme, ``(-w, 0, 1/2+w, 1, 1/2+w, 0, -w)``.
 
+    ``w`` is a finite real number (anything else raises ParameterError); 1/16 is the classical
+    choice, ``0 < w < (√5 - 1)/8`` gives C¹ limits.
+
     Examples
     --------
     >>> m = four_point_mask()
     >>> m.fraction_string(), m.first
     ('(-1, 0, 9, 16, 9, 0, -1)/16', -3)
     """
+    w = check_real(w, "w")
     return Mask(np.array([-w, 0.0, 0.5 + w, 1.0, 0.5 + w, 0.0, -w]), -3, f"4-point (w={w:g})")
 
 
@@ -455,6 +507,7 @@ def affinity_sums(mask: Mask) -> tuple[float, float]:
     >>> affinity_sums(chaikin_mask())
     (1.0, 1.0)
     """
+    mask = _check_mask(mask)
     return float(mask.even.sum()), float(mask.odd.sum())
 
 
@@ -466,6 +519,7 @@ def is_affine(mask: Mask, tol: float = 1e-12) -> bool:
     >>> is_affine(chaikin_mask()), is_affine(chaikin_mask().scaled(2))
     (True, False)
     """
+    tol = _check_tol(tol)
     e, o = affinity_sums(mask)
     return abs(e - 1.0) <= tol and abs(o - 1.0) <= tol
 
@@ -477,7 +531,7 @@ def divide_by_one_plus_z(mask: Mask, tol: float = DIVISION_TOL) -> tuple[Mask | 
     ----------
     mask : Mask
     tol : float
-        Relative tolerance on the remainder.
+        Relative tolerance on the remainder, ``>= 0``.
 
     Returns
     -------
@@ -494,6 +548,7 @@ def divide_by_one_plus_z(mask: Mask, tol: float = DIVISION_TOL) -> tuple[Mask | 
     >>> divide_by_one_plus_z(Mask(np.array([1.0, 1.0, 1.0]) / 3))[0] is None
     True
     """
+    mask, tol = _check_mask(mask), _check_tol(tol)
     c = mask.coefficients
     # p(-1) evaluated directly is the exact remainder; the quotient comes from the recurrence
     # q_0 = c_0, q_i = c_i - q_{i-1}, which is exact for dyadic masks.
@@ -513,7 +568,8 @@ def factorize(mask: Mask, tol: float = DIVISION_TOL) -> tuple[int, Mask]:
     >>> N, b.fraction_string()
     (3, '(1)/4')
     """
-    N, b = 0, mask
+    N, b = 0, _check_mask(mask)
+    tol = _check_tol(tol)
     while True:
         q, _ = divide_by_one_plus_z(b, tol)
         if q is None:
@@ -534,16 +590,22 @@ def difference_mask(mask: Mask, n: int = 1, tol: float = DIVISION_TOL) -> Mask |
     >>> difference_mask(chaikin_mask(), 4) is None  # only three factors (1+z)
     True
     """
-    b = mask
-    for _ in range(int(n)):
+    b, n, tol = _check_mask(mask), check_int(n, "n", 0), _check_tol(tol)
+    for _ in range(n):
         b, _ = divide_by_one_plus_z(b, tol)
         if b is None:
             return None
-    return b.scaled(2.0 ** (int(n) - 1))
+    return b.scaled(2.0 ** (n - 1))
 
 
 def power_symbol(mask: Mask, L: int) -> Mask:
     """``q^{[L]}(z) = q(z) q(z²) ··· q(z^{2^{L-1}})``, the symbol of ``S_q^L``.
+
+    Raises
+    ------
+    ParameterError
+        If ``L`` is not an integer >= 0, or the symbol (about ``2^L (ℓ-1)`` coefficients for a
+        mask of ``ℓ``) would exceed :data:`MAX_OUTPUT_SIZE` values.
 
     Examples
     --------
@@ -551,8 +613,10 @@ def power_symbol(mask: Mask, L: int) -> Mask:
     >>> power_symbol(q, 2).fraction_string()
     '(1, 2, 3, 4, 3, 2, 1)/16'
     """
+    mask = _check_mask(mask)
+    L = _check_levels(L, "L", 0, _symbol_width(mask), "power_symbol")
     c, first = np.array([1.0]), 0
-    for _ in range(int(L)):
+    for _ in range(L):
         # q^{[l+1]}(z) = q(z) · q^{[l]}(z²): upsample the long factor, convolve with the short one
         up = np.zeros(2 * c.size - 1)
         up[::2] = c
@@ -570,14 +634,22 @@ def scheme_norms(mask: Mask, max_level: int = 10) -> np.ndarray:
     -------
     (max_level,) float
 
+    Raises
+    ------
+    ParameterError
+        If ``max_level`` is not an integer >= 1, or the level-``max_level`` symbol would exceed
+        :data:`MAX_OUTPUT_SIZE` values (``max_level = 40`` would need terabytes).
+
     Examples
     --------
     >>> scheme_norms(difference_mask(chaikin_mask()), 3).tolist()
     [0.5, 0.25, 0.125]
     """
-    out = np.empty(int(max_level))
+    mask = _check_mask(mask)
+    max_level = _check_levels(max_level, "max_level", 1, _symbol_width(mask), "scheme_norms")
+    out = np.empty(max_level)
     c, first = np.array([1.0]), 0
-    for L in range(1, int(max_level) + 1):
+    for L in range(1, max_level + 1):
         up = np.zeros(2 * c.size - 1)
         up[::2] = c
         c, first = np.convolve(mask.coefficients, up), mask.first + 2 * first
@@ -590,22 +662,37 @@ def scheme_norms(mask: Mask, max_level: int = 10) -> np.ndarray:
 def is_contractive(mask: Mask, max_level: int = 10) -> bool:
     """True if ``‖S_q^L‖∞ < 1`` for some ``L <= max_level``.
 
+    Raises
+    ------
+    ParameterError
+        If ``max_level`` is not an integer >= 1 (or too large for :data:`MAX_OUTPUT_SIZE`).
+
     Examples
     --------
     >>> is_contractive(difference_mask(chaikin_mask())), is_contractive(chaikin_mask())
     (True, False)
     """
+    mask = _check_mask(mask)
+    max_level = _check_levels(max_level, "max_level", 1, _symbol_width(mask), "is_contractive")
     return bool(scheme_norms(mask, max_level).min() < 1.0 - 1e-12)
 
 
 def is_convergent(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL) -> bool:
     """Uniform convergence: affine and ``a/(1+z)`` contractive (for some ``L <= max_level``).
 
+    Raises
+    ------
+    ParameterError
+        If ``max_level`` is not an integer >= 1 or ``tol`` is not a number >= 0 (or
+        ``max_level`` too large for :data:`MAX_OUTPUT_SIZE`).
+
     Examples
     --------
     >>> is_convergent(chaikin_mask()), is_convergent(chaikin_mask().scaled(2))
     (True, False)
     """
+    mask, tol = _check_mask(mask), _check_tol(tol)
+    max_level = _check_levels(max_level, "max_level", 1, _symbol_width(mask), "is_convergent")
     if not is_affine(mask):
         return False
     q = difference_mask(mask, 1, tol)
@@ -620,11 +707,19 @@ def continuity_order(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL)
     ``L <= max_level``, so this is a certified lower bound; it is exact whenever the first
     failing ``m`` fails for lack of a factor ``(1+z)`` (as for all of the paper's schemes).
 
+    Raises
+    ------
+    ParameterError
+        If ``max_level`` is not an integer >= 1 or ``tol`` is not a number >= 0 (or
+        ``max_level`` too large for :data:`MAX_OUTPUT_SIZE`).
+
     Examples
     --------
     >>> continuity_order(chaikin_mask()), continuity_order(bspline_mask(3))
     (1, 2)
     """
+    mask, tol = _check_mask(mask), _check_tol(tol)
+    max_level = _check_levels(max_level, "max_level", 1, _symbol_width(mask), "continuity_order")
     if not is_affine(mask):
         return -1
     N, _ = factorize(mask, tol)
@@ -652,12 +747,20 @@ def holder_exponent(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL) 
     rho : (N,) float
         ``ρ_n`` for ``n = 1..N``.
 
+    Raises
+    ------
+    ParameterError
+        If ``max_level`` is not an integer >= 1 or ``tol`` is not a number >= 0 (or
+        ``max_level`` too large for :data:`MAX_OUTPUT_SIZE`).
+
     Examples
     --------
     >>> alpha, rho = holder_exponent(chaikin_mask())
     >>> round(alpha, 6), rho.round(6).tolist()
     (2.0, [0.5, 0.5, 1.0])
     """
+    mask, tol = _check_mask(mask), _check_tol(tol)
+    max_level = _check_levels(max_level, "max_level", 1, _symbol_width(mask), "holder_exponent")
     if not is_affine(mask):
         return math.nan, np.array([])
     N, _ = factorize(mask, tol)
@@ -677,11 +780,20 @@ def holder_from_data(mask: Mask, levels: int = 12, tol: float = DIVISION_TOL) ->
     which tends to ``min(α, N)``. It is one data set's rate, so it estimates the exponent from
     above where :func:`holder_exponent` bounds it from below.
 
+    Raises
+    ------
+    ParameterError
+        If ``levels`` is not an integer >= 2 (the rate compares two levels), ``tol`` is not a
+        number >= 0, or the level-``levels`` sequence (about ``2^levels (ℓ-1)`` values) would
+        exceed :data:`MAX_OUTPUT_SIZE`.
+
     Examples
     --------
     >>> round(holder_from_data(chaikin_mask()), 6)
     2.0
     """
+    mask, tol = _check_mask(mask), _check_tol(tol)
+    levels = _check_levels(levels, "levels", 2, _symbol_width(mask), "holder_from_data")
     N, b = factorize(mask, tol)
     if N == 0:
         return math.nan
@@ -689,7 +801,7 @@ def holder_from_data(mask: Mask, levels: int = 12, tol: float = DIVISION_TOL) ->
     # differencing f^L would cancel catastrophically (Δ^N f^L ~ 2^{-L α}, f^L ~ 1).
     g = np.array([math.comb(N, i) * (-1.0) ** i for i in range(N + 1)])  # Δ^N δ
     d = []
-    for _ in range(int(levels)):
+    for _ in range(levels):
         up = np.zeros(2 * g.size - 1)
         up[::2] = g
         g = np.convolve(up, b.coefficients)
@@ -716,7 +828,8 @@ def linear_speed_ratio(mask: Mask, levels: int = 8, tol: float = DIVISION_TOL) -
     ------
     ParameterError
         If the mask is not affine (``Σ a_even = Σ a_odd = 1``: it does not reproduce a line,
-        so there is no speed to compare) or has no factor ``(1+z)``.
+        so there is no speed to compare) or has no factor ``(1+z)``; if ``levels`` is not an
+        integer >= 0 or ``2^levels`` values would exceed :data:`MAX_OUTPUT_SIZE`.
 
     Examples
     --------
@@ -725,8 +838,8 @@ def linear_speed_ratio(mask: Mask, levels: int = 8, tol: float = DIVISION_TOL) -
     >>> bool(linear_speed_ratio(scheme_mask(1, "fairing", 0.25), 3)[-1] > 1)  # the paper's k = 1
     True
     """
-    mask = _check_mask(mask)
-    levels = check_int(levels, "levels", 0)
+    mask, tol = _check_mask(mask), _check_tol(tol)
+    levels = _check_levels(levels, "levels", 0, 1, "linear_speed_ratio")
     if not is_affine(mask):
         e, o = affinity_sums(mask)
         raise ParameterError(f"mask {mask} is not affine (Σ a_even = {e:.6g}, Σ a_odd = {o:.6g}, both must "
@@ -763,6 +876,12 @@ def apply_mask(points, mask: Mask, levels: int = 1) -> np.ndarray:
     (2^levels n, d) float
         A new array (also for ``levels = 0``), 1-D for 1-D ``points``.
 
+    Raises
+    ------
+    ParameterError
+        If ``mask`` is not a :class:`Mask`, ``levels`` not an integer >= 0, or the result
+        (``2^levels n d`` values) would exceed :data:`MAX_OUTPUT_SIZE`.
+
     Examples
     --------
     >>> square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
@@ -773,6 +892,7 @@ def apply_mask(points, mask: Mask, levels: int = 1) -> np.ndarray:
     mask = _check_mask(mask)
     levels = check_int(levels, "levels", 0)
     x, squeeze = as_points(points, what="points", minimum=1, row="point", copy=True, error=MeshError)
+    levels = _check_levels(levels, "levels", 0, x.size, f"apply_mask of {x.shape[0]} points × {x.shape[1]}")
     c = mask.coefficients
     for _ in range(levels):
         n = x.shape[0]
@@ -819,6 +939,15 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
     (levels + 1,) float
         Max turning angle in radians of the control polygon and of each level.
 
+    Raises
+    ------
+    MeshError
+        If ``points`` is not an ``(n, d)`` polygon of finite numbers with ``n >= 3``, or all its
+        points coincide (no edge, so no angle).
+    ParameterError
+        If ``levels`` is not an integer >= 0, or (for a Mask or None ``scheme``) the finest
+        polygon, ``2^levels n d`` values, would exceed :data:`MAX_OUTPUT_SIZE`.
+
     Examples
     --------
     >>> square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
@@ -830,6 +959,11 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
     if x.ndim != 2 or x.shape[0] < 3:
         raise ParameterError(f"points must be an (n, d) closed polygon with n >= 3, got shape {x.shape}")
     x, _ = as_points(x, what="points", row="point", error=MeshError)  # finite, the bad point named
+    if not (x != x[0]).any():
+        raise MeshError(f"points: all {x.shape[0]} points coincide (every edge has length 0), so the "
+                        f"polygon has no turning angle; give a polygon with distinct points")
+    if isinstance(scheme, Mask) or scheme is None:  # binary schemes: 2^levels n points
+        _check_levels(levels, "levels", 0, x.size, f"turning_angles of {x.shape[0]} points × {x.shape[1]}")
     if isinstance(scheme, Mask):
         step = lambda p: apply_mask(p, scheme)  # noqa: E731
     elif callable(scheme):
@@ -840,8 +974,8 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
         step = lambda p: curves.subdivide(p, levels=1, closed=True, **scheme_kwargs)  # noqa: E731
     else:
         raise ParameterError(f"scheme must be a Mask, a callable or None, got {type(scheme).__name__}")
-    out = np.empty(int(levels) + 1)
-    for L in range(int(levels) + 1):
+    out = np.empty(levels + 1)
+    for L in range(levels + 1):
         out[L] = _edge_turning(x).max()
         if L < levels:
             x = np.asarray(step(x), dtype=float)
@@ -851,18 +985,44 @@ def turning_angles(points, levels: int = 8, scheme: Mask | Callable | None = Non
 def angle_decay_rate(angles, last: int = 4) -> float:
     """Mean decay ratio per level over the last ``last`` levels, ``(θ_L/θ_{L-last})^{1/last}``.
 
+    Parameters
+    ----------
+    angles : (L + 1,) float
+        Turning angles level by level (:func:`turning_angles`), at least two, finite.
+    last : int
+        Number of levels to average over, ``>= 1``; at most ``L`` are used.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        If ``angles`` is not a 1-D sequence of at least two finite numbers or ``last`` is not an
+        integer >= 1.
+
     Examples
     --------
     >>> round(angle_decay_rate([1.0, 0.5, 0.25, 0.125, 0.0625]), 6)
     0.5
     """
-    a = np.asarray(angles, dtype=float)
-    last = min(int(last), a.size - 1)
+    a = real_array(angles, "angles", kinds="iuf")
+    if a.ndim != 1 or a.size < 2:
+        raise ParameterError(f"angles must be a 1-D sequence of at least two angles (one per level), "
+                             f"got shape {a.shape}")
+    a = as_points(a, what="angles", row="angle", error=ParameterError)[0][:, 0]  # finite, the bad one named
+    last = min(check_int(last, "last", 1), a.size - 1)
     return float((a[-1] / a[-1 - last]) ** (1.0 / last))
 
 
 def test_polygons(seed: int = 7) -> dict[str, np.ndarray]:
     """Planar control polygons for the turning-angle test: a square, a random polygon, a star.
+
+    Parameters
+    ----------
+    seed : int
+        Seed (an integer >= 0, else ParameterError) of the random polygon.
 
     Returns
     -------
@@ -873,6 +1033,7 @@ def test_polygons(seed: int = 7) -> dict[str, np.ndarray]:
     >>> {name: p.shape for name, p in test_polygons().items()}
     {'square': (4, 2), 'random': (9, 2), 'star': (10, 2)}
     """
+    seed = check_int(seed, "seed", 0)
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     # random polygon: sorted random angles, random radii (simple, but with uneven edges and
     # angles; fully random vertices make hairpins that need many levels before they resolve)
@@ -960,6 +1121,12 @@ def analyze(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL,
     -------
     SchemeReport
 
+    Raises
+    ------
+    ParameterError
+        If ``max_level`` or ``holder_level`` is not an integer >= 1 (or needs more than
+        :data:`MAX_OUTPUT_SIZE` values), or ``tol`` is not a number >= 0.
+
     Examples
     --------
     >>> report = analyze(four_point_mask())
@@ -968,6 +1135,9 @@ def analyze(mask: Mask, max_level: int = 10, tol: float = DIVISION_TOL,
     """
     if not isinstance(mask, Mask):  # coefficients from z^0; Mask checks them
         mask = Mask(mask)
+    tol = _check_tol(tol)
+    max_level = _check_levels(max_level, "max_level", 1, _symbol_width(mask), "analyze")
+    holder_level = _check_levels(holder_level, "holder_level", 1, _symbol_width(mask), "analyze")
     affine = is_affine(mask)
     N, b = factorize(mask, tol)
     q = difference_mask(mask, 1, tol)
@@ -1029,6 +1199,11 @@ def new_scheme_table(iterations: Sequence[int] = (1, 2, 3, 4), orders: Sequence[
     str
         Markdown (header + one row per scheme).
 
+    Raises
+    ------
+    ParameterError
+        If ``levels`` or ``max_level`` is not an integer >= 1.
+
     Examples
     --------
     >>> table = new_scheme_table(iterations=(1,), orders=("12",), omegas=(0.25,), levels=4, max_level=4)
@@ -1037,6 +1212,7 @@ def new_scheme_table(iterations: Sequence[int] = (1, 2, 3, 4), orders: Sequence[
     >>> table.splitlines()[2].startswith("| 1 | 12 | 1/4 |")
     True
     """
+    levels, max_level = check_int(levels, "levels", 1), check_int(max_level, "max_level", 1)
     head = ["k", "order", "ω"] + [c.format(levels=levels) for c in _COLUMNS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for k in iterations:
@@ -1053,12 +1229,16 @@ def reference_table(levels: int = 10, max_level: int = 10) -> str:
     """Markdown table of known schemes, the tool's calibration: B-splines (chasing game),
     Chaikin, the 4-point scheme.
 
+    ``levels`` (turning-angle levels) and ``max_level`` (norm levels) are integers >= 1 (else
+    ParameterError).
+
     Examples
     --------
     >>> rows = reference_table(levels=4, max_level=4).splitlines()
     >>> len(rows), rows[7].split(" | ")[0]
     (10, '| Chaikin')
     """
+    levels, max_level = check_int(levels, "levels", 1), check_int(max_level, "max_level", 1)
     head = ["scheme", "mask"] + [c.format(levels=levels) for c in _COLUMNS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     masks = ([scheme_mask(k, "chasing") for k in range(1, 6)]

@@ -52,8 +52,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from mr._core.sparse import csr_from_triplets, repeated_product
-from mr._core.validation import (as_points, check_choice, check_flag, check_in_range, check_int,
-                                 check_output_size, first_nonfinite_row, real_array)
+from mr._core.validation import (as_matrix, as_points, check_choice, check_flag, check_in_range, check_int,
+                                 check_output_size, check_real, first_nonfinite_row, real_array)
 from mr.conditioning import check_round_trip, inverse_result
 from mr.errors import MeshError, ParameterError
 
@@ -719,6 +719,11 @@ def cyclic_bandwidth(A, tol=0.0):
     int
         0 for a diagonal (or zero) matrix.
 
+    Raises
+    ------
+    ParameterError
+        If ``A`` is not a 2-D matrix of finite real numbers or ``tol`` is not a number >= 0.
+
     Examples
     --------
     >>> cyclic_bandwidth(fairing_matrix(6)), cyclic_bandwidth(fairing_inverse(6))
@@ -726,7 +731,8 @@ def cyclic_bandwidth(A, tol=0.0):
     >>> cyclic_bandwidth(np.eye(4))
     0
     """
-    C = sp.coo_array(A)
+    tol = check_real(tol, "tol", low=0.0)
+    C = as_matrix(A, "A")
     n = C.shape[0]
     keep = np.abs(C.data) > tol
     if not keep.any():

@@ -115,6 +115,33 @@ def as_points(values, n: int | None = None, what: str = "points", *, minimum: in
     return X, squeeze
 
 
+def as_matrix(values, what: str):
+    """A real 2-D matrix (dense array_like or scipy.sparse) as a float64 ``scipy.sparse.coo_array``
+    of finite entries, else ParameterError naming the shape, the dtype or the first non-finite
+    entry. The one check of matrices handed in by the user (bandwidths, masks, filter pairs).
+
+    Examples
+    --------
+    >>> as_matrix([[1, 0], [0, 2]], "A").nnz
+    2
+    >>> as_matrix([[1.0, float("nan")]], "A")
+    Traceback (most recent call last):
+    ...
+    mr.errors.ParameterError: A has a non-finite entry nan at (0, 1)
+    """
+    import scipy.sparse as sp
+
+    M = values if sp.issparse(values) else real_array(values, what)
+    if len(M.shape) != 2 or M.dtype.kind not in "biuf":
+        raise ParameterError(f"{what} must be a 2-D real matrix, got shape {M.shape} and dtype {M.dtype}")
+    C = sp.coo_array(M, dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(C.data))
+    if bad.size:
+        k = int(bad[0])
+        raise ParameterError(f"{what} has a non-finite entry {shown(C.data[k])} at ({int(C.row[k])}, {int(C.col[k])})")
+    return C
+
+
 def as_vector(value, what: str, size: int = 3) -> np.ndarray:
     """A finite real ``(size,)`` vector (a fresh array), or ParameterError naming ``what``."""
     a = np.array(real_array(value, f"{what} (a ({size},) vector)", kinds="iuf"))

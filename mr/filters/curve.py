@@ -54,7 +54,7 @@ import scipy.sparse as sp
 
 from mr import curves
 from mr._core.sparse import csr_from_triplets
-from mr._core.validation import as_points, as_vector, check_choice, check_flag, check_int, check_real
+from mr._core.validation import as_matrix, as_points, as_vector, check_choice, check_flag, check_int, check_real
 from mr.errors import MeshError, ParameterError
 
 __all__ = [
@@ -101,6 +101,14 @@ def _as_points(X, n_rows, name):
     return as_points(X, n_rows, name, row="point", copy=True, error=MeshError)
 
 
+def _check_bank(bank, name):
+    """``bank`` if it is a :class:`Filters` bank, else ParameterError naming ``name``."""
+    if not isinstance(bank, Filters):
+        raise ParameterError(f"{name} must be a Filters bank (e.g. chaikin(n), smooth_filters(...)), "
+                             f"got {type(bank).__name__}")
+    return bank
+
+
 def _check_lam(lam, name="lam"):
     """λ of a damped Laplacian step ``I − λK`` (Eq. 5–6), in [0, 1/2) (invertible for every n)."""
     return check_real(lam, name, low=0.0, high=0.5, high_open=True, why="I - lam K is invertible")
@@ -126,6 +134,12 @@ def rect_bandwidth(M, cyclic=True, factor=None, tol=0.0):
         ``max |i - k j|`` over non-zeros for tall ``M`` (``R >= C``), ``max |k i - j|`` for wide ``M``
         (cyclic: ``min(d mod L, L - d mod L)`` with ``L = max(R, C)``); 0 for a zero matrix.
 
+    Raises
+    ------
+    ParameterError
+        If ``M`` is not a 2-D matrix of finite real numbers, ``cyclic`` not a bool, ``factor``
+        not an integer >= 1 or ``tol`` not a number >= 0.
+
     Examples
     --------
     >>> bank = chaikin(4)
@@ -134,7 +148,11 @@ def rect_bandwidth(M, cyclic=True, factor=None, tol=0.0):
     >>> rect_bandwidth(np.eye(4))
     0
     """
-    C = sp.coo_array(M)
+    cyclic = check_flag(cyclic, "cyclic")
+    tol = check_real(tol, "tol", low=0.0)
+    if factor is not None:
+        factor = check_int(factor, "factor", 1)
+    C = as_matrix(M, "M")
     R, Cn = C.shape
     keep = np.abs(C.data) > tol
     if not keep.any():
@@ -179,6 +197,12 @@ class Filters:
     name : str
         Human-readable description ("chaikin", "cubic_bspline+S(0.25)", ...).
 
+    Raises
+    ------
+    ParameterError
+        If ``A``, ``B``, ``P`` or ``Q`` is not a 2-D scipy.sparse matrix, or their shapes do not
+        fit together.
+
     Examples
     --------
     >>> bank = chaikin(4)
@@ -195,6 +219,11 @@ class Filters:
     meta: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self):
+        for k in ("A", "B", "P", "Q"):
+            M = getattr(self, k)
+            if not sp.issparse(M) or len(M.shape) != 2:
+                raise ParameterError(f"Filters.{k} must be a 2-D scipy.sparse matrix (a csr_array), got "
+                                     f"{type(M).__name__}")
         m, N = self.A.shape
         if self.B.shape != (N - m, N) or self.P.shape != (N, m) or self.Q.shape != (N, N - m):
             raise ParameterError(
@@ -272,13 +301,21 @@ class Filters:
             check dense filters — e.g. :func:`laplacian_filters` — at large n).
             ``"auto"``: sparse when the filters hold fewer than 5·10⁶ non-zeros.
         probes : int
+            Number of random vectors of ``"probe"``, ``>= 1``.
         seed : int
+            Seed of those vectors, ``>= 0``.
 
         Returns
         -------
         dict
             ``{"dual": float, "complete": float}``: ``dual`` for ``[A;B][P Q] - I`` (the four
             blocks ``AP - I, AQ, BP, BQ - I``), ``complete`` for ``PA + QB - I``.
+
+        Raises
+        ------
+        ParameterError
+            If ``method`` is not one of the above, ``probes`` not an integer >= 1 or ``seed``
+            not an integer >= 0.
 
         Examples
         --------
@@ -290,6 +327,8 @@ class Filters:
         """
         if method not in ("auto", "sparse", "probe"):
             raise ParameterError(f'method must be "auto", "sparse" or "probe", got {method!r}')
+        probes = check_int(probes, "probes", 1)
+        seed = check_int(seed, "seed", 0)
         nnz = self.A.nnz + self.B.nnz + self.P.nnz + self.Q.nnz
         if method == "auto":
             method = "sparse" if nnz < 5_000_000 else "probe"
@@ -553,8 +592,7 @@ def trial_filters(kind, n, closed=True):
     >>> trial_filters("chaikin", 4).P.shape
     (8, 4)
     """
-    if kind not in _TRIALS:
-        raise ParameterError(f'kind must be "chaikin" or "cubic_bspline", got {kind!r}')
+    kind = check_choice(kind, "kind", tuple(_TRIALS))
     return _TRIALS[kind](n, closed)
 
 
@@ -576,8 +614,10 @@ def _pair(M, name, size):
             f"{name} must be a (matrix, inverse) pair or an object with matrix() and "
             f"inverse_matrix() (e.g. mr.curves.CurveFairing), got {type(M).__name__}"
         )
-    X, Xi = (sp.csr_array(x if sp.issparse(x) else np.asarray(x, dtype=np.float64))
-             for x in pair)
+    mats = []
+    for x, what in zip(pair, (name, f"{name}⁻¹")):
+        mats.append(sp.csr_array(as_matrix(x, what)))
+    X, Xi = mats
     for mat, what in ((X, name), (Xi, f"{name}⁻¹")):
         if mat.shape != (size, size):
             raise ParameterError(f"{what} has shape {mat.shape}; it must be ({size}, {size})")
@@ -645,8 +685,7 @@ def smooth_filters(trial, S=None, T=None, omega=0.25, order="12", detail_omega=N
     >>> bool(max(bank.biorthogonality_error().values()) < 1e-12)
     True
     """
-    if not isinstance(trial, Filters):
-        raise ParameterError(f"trial must be a Filters bank, got {type(trial).__name__}")
+    trial = _check_bank(trial, "trial")
     m, nd = trial.n_coarse, trial.n_details
     if S is None:
         S_pair = (curves.fairing_matrix(m, omega, trial.closed, order),
@@ -734,8 +773,7 @@ def laplacian_filters(trial, lam=0.25, variant="damped", detail_lam=None):
     >>> bank.density()["P"] > 0.9  # S^-1 is dense, and so is P
     True
     """
-    if not isinstance(trial, Filters):
-        raise ParameterError(f"trial must be a Filters bank, got {type(trial).__name__}")
+    trial = _check_bank(trial, "trial")
     check_choice(variant, "variant", ("damped", "anchored"))
     m, nd = trial.n_coarse, trial.n_details
     if m > _DENSE_LIMIT:
@@ -797,6 +835,11 @@ def detail_energy(filters, F, criterion="norm"):
     -------
     float
 
+    Raises
+    ------
+    ParameterError
+        If ``filters`` is not a :class:`Filters` bank or ``criterion`` not one of the above.
+
     Examples
     --------
     >>> t = np.linspace(0, 2 * np.pi, 16, endpoint=False)
@@ -804,6 +847,7 @@ def detail_energy(filters, F, criterion="norm"):
     >>> round(detail_energy(chaikin(8), circle), 6), round(detail_energy(chaikin(8), np.ones((16, 2))), 6)
     (0.001764, 0.0)
     """
+    filters = _check_bank(filters, "filters")
     if criterion not in ("norm", "energy"):
         raise ParameterError(f'criterion must be "norm" or "energy", got {criterion!r}')
     _, D = filters.decompose(F)
@@ -842,6 +886,12 @@ def optimal_detail_omega(trial, F, S=None, omega=0.25, order="12", detail_order=
     identity_value : float
         The detail energy with ``T = I`` (``omega_T = 0``), for comparison.
 
+    Raises
+    ------
+    ParameterError
+        If ``trial`` is not a :class:`Filters` bank, ``bounds`` not ``0 <= lo < hi < 1/2`` or
+        ``criterion`` / ``detail_order`` not one of the above.
+
     Examples
     --------
     >>> t = np.linspace(0, 2 * np.pi, 16, endpoint=False)
@@ -852,12 +902,16 @@ def optimal_detail_omega(trial, F, S=None, omega=0.25, order="12", detail_order=
     """
     from scipy.optimize import minimize_scalar
 
+    trial = _check_bank(trial, "trial")
     try:
         lo, hi = (float(b) for b in bounds)
     except (TypeError, ValueError):
         raise ParameterError(f"bounds must be two numbers (lo, hi), got {bounds!r}") from None
     if not 0.0 <= lo < hi < 0.5:
         raise ParameterError(f"bounds must satisfy 0 <= lo < hi < 1/2, got ({lo!r}, {hi!r})")
+    if criterion not in ("norm", "energy"):
+        raise ParameterError(f'criterion must be "norm" or "energy", got {criterion!r}')
+    check_choice(detail_order, "detail_order", ("12", "21"))
     X, _ = _as_points(F, trial.n_fine, "F")
     nd = trial.n_details
     D0 = trial.B @ X  # B = T B̃: only T changes with w, so apply T to fixed trial details
@@ -867,8 +921,6 @@ def optimal_detail_omega(trial, F, S=None, omega=0.25, order="12", detail_order=
         D = T @ D0
         return float(np.sum(D * D)) if criterion == "norm" else curves.energy(D, trial.closed)
 
-    if criterion not in ("norm", "energy"):
-        raise ParameterError(f'criterion must be "norm" or "energy", got {criterion!r}')
     res = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
     w, val = float(res.x), float(res.fun)
     for edge in (lo, hi):  # the bounded method never evaluates the end points themselves
@@ -912,8 +964,7 @@ def filters_factory(kind="chaikin", closed=True, smoothing="fairing", omega=0.25
     >>> bank.name, bank.A.shape
     ('chaikin+S12(ω=0.25)', (8, 16))
     """
-    if kind not in _TRIALS:
-        raise ParameterError(f'kind must be "chaikin" or "cubic_bspline", got {kind!r}')
+    kind = check_choice(kind, "kind", tuple(_TRIALS))
     if smoothing not in ("fairing", "laplacian", None):
         raise ParameterError(f'smoothing must be "fairing", "laplacian" or None, got {smoothing!r}')
     closed = check_flag(closed, "closed")
@@ -1010,9 +1061,9 @@ def reconstruct_levels(C, details, filters_factory):
     C : (m_0, d) or (m_0,) array_like
         Coarsest points.
     details : list of arrays
-        As returned by :func:`decompose_levels`, coarsest first. A level whose sizes do not
-        match the factory's bank (e.g. details finest first) raises ``MeshError`` naming the
-        level.
+        As returned by :func:`decompose_levels`, coarsest first (anything but a sequence of
+        arrays raises ``ParameterError``). A level whose sizes do not match the factory's bank
+        (e.g. details finest first) raises ``MeshError`` naming the level.
     filters_factory : callable
         The same factory; each level's fine size is ``len(C) + len(D)``.
 
@@ -1031,6 +1082,9 @@ def reconstruct_levels(C, details, filters_factory):
     """
     if not callable(filters_factory):
         raise ParameterError(f"filters_factory must be a callable n_fine -> Filters, got {type(filters_factory).__name__}")
+    if isinstance(details, (str, bytes)) or not hasattr(details, "__len__"):
+        raise ParameterError(f"details must be a list of detail arrays, coarsest first (as decompose_levels "
+                             f"returns them), got {type(details).__name__}")
     X, squeeze = _as_points(C, None, "C")
     levels = len(details)
     for lvl, D in enumerate(details):
