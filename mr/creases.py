@@ -341,8 +341,7 @@ def dihedral_angles(mesh, vertices=None) -> np.ndarray:
     """
     from .geometry import face_vector_areas
 
-    X = mesh.vertices if vertices is None else np.asarray(vertices, dtype=np.float64)
-    N = face_vector_areas(mesh, X)
+    N = face_vector_areas(check_mesh(mesh), vertices)  # (which checks the positions)
     N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
     ef = mesh.edge_faces
     inner = (ef[:, 0] >= 0) & (ef[:, 1] >= 0)

@@ -41,7 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._core.sparse import csr_from_triplets, repeated_product, symmetric_from_edges
-from ._core.validation import as_points, check_choice, check_int, check_mesh, check_real
+from ._core.validation import as_points, check_choice, check_flag, check_int, check_mesh, check_real
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
 from .conditioning import (ROUND_TRIP_TOLERANCE, amplification_estimate, check_inverse_fits, check_mesh_omega,
                            check_round_trip, inverse_result, round_trip_error_estimate)
@@ -163,7 +163,7 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     kind = "uniform" if weights is None else weights
     explicit = not isinstance(kind, str)
     if explicit:
-        K = _check_explicit_weights(mesh, kind)
+        K = check_averaging_weights(mesh, kind)
     elif kind == "uniform":
         K = _symmetric(mesh, np.ones(mesh.n_edges))
     elif kind == "inverse-distance":
@@ -256,7 +256,19 @@ def _replace_rows(A: sp.csr_array, B: sp.csr_array, mask: np.ndarray) -> sp.csr_
     return out
 
 
-def _check_explicit_weights(mesh: Mesh, W) -> sp.csr_array:
+def check_averaging_weights(mesh: Mesh, W) -> sp.csr_array:
+    """``W`` checked as an averaging matrix M of ``mesh`` (Eq. 17's M(P) = W P): an (n, n)
+    sparse matrix of finite weights >= 0 on the mesh's edges only, each row summing to 1 (or
+    all zero: a vertex that does not move), as CSR. Else a ParameterError naming the entry.
+
+    Examples
+    --------
+    >>> import mr
+    >>> check_averaging_weights(mr.shapes.cube(), "x")
+    Traceback (most recent call last):
+    ...
+    mr.errors.ParameterError: weights must be one of ('uniform', 'cotangent', 'inverse-distance'), an (n, n) sparse matrix or None, got str
+    """
     n = mesh.n_vertices
     if not sp.issparse(W):
         raise ParameterError(
@@ -330,8 +342,7 @@ def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
     mesh = check_mesh(mesh)
     n = mesh.n_vertices
     V = mesh.vertices if V is None else as_points(V, n, "V", error=MeshError)[0]
-    if W is None:
-        W = fairing_weights(mesh, boundary="free")
+    W = fairing_weights(mesh, boundary="free") if W is None else check_averaging_weights(mesh, W)
     lap = np.linalg.norm(V - W @ V, axis=1)
     e = mesh.edges
     length = np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1)
@@ -702,6 +713,7 @@ class LocalFairing(_FairingBase):
         """
         X, squeeze = self._positions(V)
         k = check_int(k, "class index k", 0, len(self.classes) - 1)
+        inverse = check_flag(inverse, "inverse")
         Y = np.array(X, dtype=np.float64, copy=True)
         j = self._class_step[k]
         if j >= 0:

@@ -20,7 +20,7 @@ from ._core.rows import put_rows, take_rows
 from ._core.scratch import Scratch
 from ._core.sparse import (CsrRows, LastCall, RowSet, group_rows, row_product, row_range_product, row_slices,
                            segment_positions, slice_indices)
-from ._core.validation import as_ids, as_points, check_mesh
+from ._core.validation import as_ids, as_points, check_mesh, check_real, real_array
 from .errors import MeshError, ParameterError
 from .mesh import Mesh, bbox_diagonal
 
@@ -69,12 +69,21 @@ def _quad_areas(X, q0, q1, q2, q3, out=None):
 
 
 def _positions(mesh: Mesh, vertices) -> np.ndarray:
+    """``vertices`` (default: the mesh's) checked as finite (n, 3) positions on ``mesh``."""
     if vertices is None:
         return mesh.vertices
-    X = np.asarray(vertices, dtype=np.float64)
-    if X.shape != (mesh.n_vertices, 3):
-        raise ParameterError(f"vertices must have shape {(mesh.n_vertices, 3)}, got {X.shape}")
+    X, _ = as_points(vertices, mesh.n_vertices, "vertices", error=ParameterError)
+    if X.shape[1] != 3:
+        raise ParameterError(f"vertices must have shape {(mesh.n_vertices, 3)}, got {np.shape(vertices)}")
     return X
+
+
+def _vectors(values, n: int, what: str) -> np.ndarray:
+    """``values`` checked as finite (n, 3) per-vertex vectors."""
+    V, _ = as_points(values, n, what, error=ParameterError)
+    if V.shape[1] != 3:
+        raise ParameterError(f"{what} must have shape ({n}, 3), got {np.shape(values)}")
+    return V
 
 
 def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
@@ -738,7 +747,9 @@ def _frame_inputs(mesh, vertices, scale):
     ``with`` block (scale: the positions' bounding-box diagonal by default, then checked
     against :data:`MAX_FRAME_EXTENT`)."""
     X = _positions(mesh, vertices)
-    if scale is None:
+    if scale is not None:
+        scale = check_real(scale, "scale", low=0.0, low_open=True, why="a length")
+    else:
         scale = bbox_diagonal(X)
         if scale > MAX_FRAME_EXTENT:
             raise MeshError(f"the positions span {scale:g} (bounding-box diagonal), beyond {MAX_FRAME_EXTENT:g}, the "
@@ -762,6 +773,7 @@ def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = No
     >>> bool(np.allclose(local_coordinates(m, v, m.vertices), to_local(v, detail_frames(m))))
     True
     """
+    vectors = _vectors(vectors, mesh.n_vertices, "vectors")
     with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
         return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors, out=out)
 
@@ -782,6 +794,7 @@ def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None,
     >>> bool(np.allclose(global_vectors(m, local_coordinates(m, v, m.vertices), m.vertices), v))
     True
     """
+    local = _vectors(local, mesh.n_vertices, "local")
     with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
         return frame_vectors(X, sums, mesh.first_neighbour, scale, local, add_positions=add_positions)
 
@@ -794,7 +807,8 @@ def to_local(vectors, frames) -> np.ndarray:
     >>> to_local([[1.0, 2.0, 3.0]], np.eye(3)[None]).tolist()
     [[1.0, 2.0, 3.0]]
     """
-    return np.einsum("nij,nj->ni", frames, np.asarray(vectors, dtype=np.float64))
+    frames, vectors = _frames_and(frames, vectors, "vectors")
+    return np.einsum("nij,nj->ni", frames, vectors)
 
 
 def to_global(local, frames) -> np.ndarray:
@@ -805,7 +819,16 @@ def to_global(local, frames) -> np.ndarray:
     >>> to_global([[1.0, 2.0, 3.0]], np.eye(3)[None]).tolist()
     [[1.0, 2.0, 3.0]]
     """
-    return np.einsum("nji,nj->ni", frames, np.asarray(local, dtype=np.float64))
+    frames, local = _frames_and(frames, local, "local")
+    return np.einsum("nji,nj->ni", frames, local)
+
+
+def _frames_and(frames, values, what: str):
+    """(n, 3, 3) ``frames`` and (n, 3) ``values`` checked for :func:`to_local` / :func:`to_global`."""
+    F = real_array(frames, "frames")
+    if F.ndim != 3 or F.shape[1:] != (3, 3):
+        raise ParameterError(f"frames must have shape (n, 3, 3), got {F.shape}")
+    return F, _vectors(values, F.shape[0], what)
 
 
 def umbrella_operator(mesh: Mesh) -> sp.csr_array:
@@ -854,6 +877,9 @@ def umbrella_energy(mesh: Mesh, vertices=None, *, weights=None) -> float:
     V = mesh.vertices if vertices is None else as_points(vertices, mesh.n_vertices, "vertices")[0]
     if weights is None:
         return float(np.sum((umbrella_operator(mesh) @ V) ** 2))
+    from .fairing import check_averaging_weights  # (fairing builds on geometry)
+
+    weights = check_averaging_weights(mesh, weights)
     active = np.asarray(weights.sum(axis=1)).ravel() > 0
     L = V - weights @ V
     return float(np.sum(L[active] ** 2))

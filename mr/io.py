@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ._core.files import atomic_path
+from ._core.validation import check_flag
 from .errors import FormatWarning, MeshError, MeshFileError
 from .mesh import Mesh
 
@@ -182,6 +183,7 @@ def write_mesh(path, mesh: Mesh, *, binary: bool = True) -> None:
     """
     if not isinstance(mesh, Mesh):
         raise MeshError(f"write_mesh needs an mr.Mesh, got {type(mesh).__name__}")
+    binary = check_flag(binary, "binary")
     path = _as_path(path)
     suffix = mesh_format(path)
     if mesh.n_vertices == 0:

@@ -31,7 +31,7 @@ from scipy.sparse import csgraph
 
 from ._core.parallel import for_blocks
 from ._core.validation import first_nonfinite_row
-from .errors import MeshError, TopologyError
+from .errors import MeshError, ParameterError, TopologyError
 
 __all__ = ["Mesh"]
 
@@ -246,6 +246,31 @@ def faces_repeating_a_vertex(idx: np.ndarray, offsets: np.ndarray, sizes: np.nda
         fs, vs = face[order], vertex[order]
         bad[fs[1:][(fs[1:] == fs[:-1]) & (vs[1:] == vs[:-1])]] = True
     return np.flatnonzero(bad)
+
+
+def _freeze(value):
+    """Make the arrays of a cached value read-only (an array, a sparse array's three arrays, or
+    a tuple of them): the caches are shared by every mesh with the same faces, and a write
+    through one would change all of them."""
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    elif isinstance(value, tuple):
+        for item in value:
+            _freeze(item)
+    elif hasattr(value, "indptr") and hasattr(value, "data"):  # (a scipy CSR/CSC array)
+        for part in (value.data, value.indices, value.indptr):
+            part.flags.writeable = False
+
+
+class _frozen_cached_property(cached_property):
+    """``functools.cached_property`` whose value's arrays are made read-only when computed."""
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        value = super().__get__(instance, owner)
+        _freeze(value)
+        return value
 
 
 def _topology_property(name: str, doc: str) -> property:
@@ -627,7 +652,7 @@ class Mesh:
         """
         return self._offsets
 
-    @cached_property
+    @_frozen_cached_property
     def face_sizes(self) -> np.ndarray:
         """(m,) int64: number of vertices of each face.
 
@@ -670,7 +695,7 @@ class Mesh:
         """Number of unique undirected edges (see :attr:`n_vertices`)."""
         return int(self.edges.shape[0])
 
-    @cached_property
+    @_frozen_cached_property
     def is_uniform(self) -> bool:
         """True if all faces have the same size (then :attr:`faces` is an (m, k) array).
 
@@ -758,6 +783,8 @@ class Mesh:
         >>> mr.shapes.mixed_patch().padded_faces()[2].tolist()
         [3, 4, 6, -1, -1]
         """
+        if isinstance(fill, (bool, np.bool_)) or not isinstance(fill, (int, np.integer)):
+            raise ParameterError(f"fill must be an integer (a vertex id or a marker such as -1), got {fill!r:.40}")
         m = self.n_faces
         kmax = int(self.face_sizes.max()) if m else 0
         out = np.full((m, kmax), fill, np.int64)
@@ -802,7 +829,10 @@ class Mesh:
         >>> mr.shapes.cube().edge_ids([[1, 0], [0, 7]]).tolist()
         [0, -1]
         """
-        P = np.asarray(pairs, np.int64).reshape(-1, 2)
+        P = np.asarray(pairs)
+        if P.size and P.dtype.kind not in "iu" or (P.size and P.shape[-1] != 2):
+            raise ParameterError(f"pairs must be a (k, 2) array of vertex ids, got {P.dtype} of shape {P.shape}")
+        P = P.astype(np.int64, copy=False).reshape(-1, 2)
         n = max(self.n_vertices, 1)
         lo, hi = P.min(axis=1), P.max(axis=1)
         key = lo * n + hi
@@ -853,7 +883,7 @@ class Mesh:
         return m
 
     # ------------------------------------------------------------------ per-corner arrays
-    @cached_property
+    @_frozen_cached_property
     def corner_face(self) -> np.ndarray:
         """(c,) int64: face of every corner.
 
@@ -873,12 +903,12 @@ class Mesh:
         """
         return np.repeat(np.arange(self.n_faces, dtype=np.int64), self.face_sizes)
 
-    @cached_property
+    @_frozen_cached_property
     def corner_local(self) -> np.ndarray:
         """(c,) int64: position of every corner inside its face (0 .. size-1); see :attr:`corner_face`."""
         return np.arange(self.n_corners, dtype=np.int64) - self._offsets[:-1][self.corner_face]
 
-    @cached_property
+    @_frozen_cached_property
     def next_corner(self) -> np.ndarray:
         """(c,) int64: the next corner of the same face (wrapping); see :attr:`corner_face`."""
         nxt = np.arange(1, self.n_corners + 1, dtype=np.int64)
@@ -886,7 +916,7 @@ class Mesh:
             nxt[self._offsets[1:] - 1] = self._offsets[:-1]
         return nxt
 
-    @cached_property
+    @_frozen_cached_property
     def prev_corner(self) -> np.ndarray:
         """(c,) int64: the previous corner of the same face (wrapping); see :attr:`corner_face`."""
         prv = np.arange(-1, self.n_corners - 1, dtype=np.int64)
@@ -1103,7 +1133,7 @@ class Mesh:
         used = int(np.count_nonzero(self.vertex_face_count))
         return used - self.n_edges + self.n_faces
 
-    @cached_property
+    @_frozen_cached_property
     def is_consistently_oriented(self) -> bool:
         """True if every interior edge is used once in each direction (see :attr:`is_manifold`)."""
         return self.orientation_conflicts.size == 0
@@ -1178,7 +1208,7 @@ class Mesh:
             )
 
     # ------------------------------------------------------------------ geometry helpers
-    @cached_property
+    @_frozen_cached_property
     def bbox_diagonal(self) -> float:
         """Length of the bounding-box diagonal (1.0 for an empty or degenerate mesh).
 
@@ -1365,13 +1395,13 @@ class _Topology:
         self._mesh = mesh  # only faces are read
         self._n = mesh.n_vertices
 
-    @cached_property
+    @_frozen_cached_property
     def vertex_face_incidence(self):
         """(n, F) csr_array of ones: vertex i is a corner of face f (sums over a vertex's faces
         as one sparse product)."""
         return self._vertex_pass()[0]
 
-    @cached_property
+    @_frozen_cached_property
     def face_vertex_incidence(self):
         """(F, n) csr_array of ones: row f holds the corners of face f (the flat face arrays as CSR)."""
         m = self._mesh
@@ -1379,7 +1409,7 @@ class _Topology:
 
         return sp.csr_array((np.ones(m.n_corners), m.face_indices, m.face_offsets), shape=(m.n_faces, self._n))
 
-    @cached_property
+    @_frozen_cached_property
     def first_neighbour(self) -> np.ndarray:
         """(n,) int64: the next corner's vertex of each vertex's lowest-numbered corner (itself
         for isolated vertices) — a deterministic neighbour, used for tangent frames."""
@@ -1417,11 +1447,12 @@ class _Topology:
         nb = np.arange(self._n, dtype=np.int64)
         nb[v] = a.take(nxt)
         VF = sp.csr_array((np.ones(c), VF.indices, VF.indptr), shape=VF.shape, copy=False)
+        _freeze((VF, nb))  # (cached here for both properties, whichever was asked)
         self.__dict__.setdefault("vertex_face_incidence", VF)
         self.__dict__.setdefault("first_neighbour", nb)
         return self.__dict__["vertex_face_incidence"], self.__dict__["first_neighbour"]
 
-    @cached_property
+    @_frozen_cached_property
     def _edge_data(self):
         m = self._mesh
         a = m.face_indices
@@ -1454,7 +1485,7 @@ class _Topology:
     def edge_face_count(self):
         return self._edge_data[2]
 
-    @cached_property
+    @_frozen_cached_property
     def edge_faces(self):
         """(E, 2) the first two faces of each edge (-1 where missing)."""
         edges, corner_edge, count, order, starts = self._edge_data
@@ -1465,7 +1496,7 @@ class _Topology:
         out[two, 1] = cf[order[starts[two] + 1]]
         return out
 
-    @cached_property
+    @_frozen_cached_property
     def edge_corners(self):
         """(E, 2) the first two half-edges (corners) of each edge (-1 where missing)."""
         edges, corner_edge, count, order, starts = self._edge_data
@@ -1475,7 +1506,7 @@ class _Topology:
         out[two, 1] = order[starts[two] + 1]
         return out
 
-    @cached_property
+    @_frozen_cached_property
     def adjacency(self):
         e = self.edges
         n = self._n
@@ -1484,26 +1515,26 @@ class _Topology:
         cols = np.concatenate([e[:, 1], e[:, 0]])
         return sp.csr_array((data, (rows, cols)), shape=(n, n))
 
-    @cached_property
+    @_frozen_cached_property
     def valence(self):
         e = self.edges
         return np.bincount(e.reshape(-1), minlength=self._n).astype(np.int64)
 
-    @cached_property
+    @_frozen_cached_property
     def boundary_edges(self):
         return np.flatnonzero(self.edge_face_count == 1)
 
-    @cached_property
+    @_frozen_cached_property
     def is_boundary_vertex(self):
         out = np.zeros(self._n, bool)
         out[self.edges[self.boundary_edges].reshape(-1)] = True
         return out
 
-    @cached_property
+    @_frozen_cached_property
     def vertex_face_count(self):
         return np.bincount(self._mesh.face_indices, minlength=self._n).astype(np.int64)
 
-    @cached_property
+    @_frozen_cached_property
     def _components(self):
         if self._n == 0:
             return 0, np.zeros(0, np.int64)
@@ -1518,11 +1549,11 @@ class _Topology:
     def n_components(self):
         return self._components[0]
 
-    @cached_property
+    @_frozen_cached_property
     def nonmanifold_edges(self):
         return np.flatnonzero(self.edge_face_count > 2)
 
-    @cached_property
+    @_frozen_cached_property
     def orientation_conflicts(self):
         """Interior edges whose two half-edges point the same way."""
         ec = self.edge_corners
@@ -1530,7 +1561,7 @@ class _Topology:
         a = self._mesh.face_indices
         return two[a[ec[two, 0]] == a[ec[two, 1]]]
 
-    @cached_property
+    @_frozen_cached_property
     def fans_per_vertex(self):
         """(n,) number of edge-connected fans of faces around each vertex."""
         m = self._mesh
@@ -1557,7 +1588,7 @@ class _Topology:
         fan_vertex[lab] = a
         return np.bincount(fan_vertex, minlength=self._n).astype(np.int64)
 
-    @cached_property
+    @_frozen_cached_property
     def nonmanifold_vertices(self):
         if self.nonmanifold_edges.size:
             # fan counting is only meaningful once every edge has <= 2 faces

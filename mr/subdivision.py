@@ -611,8 +611,9 @@ def catmull_clark(mesh: Mesh, levels: int = 1, boundary: str = "edge") -> Mesh:
     """
     levels = check_int(levels, "levels")
     _check_boundary(boundary)
+    check_mesh(mesh)  # (also at levels=0, which returns it)
     if levels:  # each level makes a quad per corner (first) and four per quad (then); ~200 B a quad
-        quads = float(check_mesh(mesh).n_corners) * 4.0 ** (levels - 1)
+        quads = float(mesh.n_corners) * 4.0 ** (levels - 1)
         check_output_size(quads, f"catmull_clark(levels={levels}) of {mesh.n_faces} faces ({quads:.3g} quads)", 200)
     for _ in range(levels):
         mesh = CatmullClark(mesh, boundary).subdivide()

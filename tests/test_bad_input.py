@@ -25,15 +25,15 @@ from __future__ import annotations
 import contextlib
 import gc
 import json
+import re
 import signal
 import sys
 import threading
 import warnings
 
-import re
-
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import mr
 from mr import curves, datasets, filters, remesh, shapes
@@ -493,6 +493,39 @@ CASES = [
     C("datasets-path-traversal", call(lambda: datasets.data_path("../pyproject.toml")), MeshError, r"not a file name inside"),
     C("shapes-torus-too-small", call(lambda: shapes.torus(2, 4)), ParameterError, r"nu must be an integer >= 3"),
     C("viewer-not-an-editor", call(lambda: mr.Viewer("editor", off_screen=True)), MeshError, r"needs an mr\.Editor"),
+    # found by a user-style test of the public API (each was a raw exception or a silent NaN)
+    C("cc-levels-0-not-a-mesh", call(lambda: mr.catmull_clark(None, 0)), MeshError, r"mesh must be an mr\.Mesh"),
+    C("fairing-step-inverse-flag", call(lambda: mr.LocalFairing(CUBE, 0.5).step(CUBE.vertices, 0, inverse="yes")),
+      ParameterError, r"inverse must be True or False, got 'yes'"),
+    C("coarseness-weights-shape", call(lambda: mr.fairing.coarseness(CUBE, W=sp.eye_array(3))), ParameterError,
+      r"explicit weights must have shape \(8, 8\)"),
+    C("umbrella-energy-weights-string", call(lambda: mr.umbrella_energy(CUBE, weights="x")), ParameterError,
+      r"weights must be one of"),
+    C("surface-filters-other-unsubdivision",
+      call(lambda: mr.filters.surface_filters(CC1, unsubdivision=mr.unsubdivide(mr.catmull_clark(TET))), ),
+      ParameterError, r"unsubdivision is of a mesh with 14 vertices and 12 faces, not of this one \(26 vertices"),
+    C("reverse-unsubdivision-string", call(lambda: mr.reverse_catmull_clark(CC1, unsubdivision="x")), ParameterError,
+      r"unsubdivision must be an mr\.Unsubdivision"),
+    C("exact-reverse-matrix-none", call(lambda: mr.exact_reverse_matrix(None)), ParameterError, r"got NoneType"),
+    C("detail-frames-nan", call(lambda: mr.detail_frames(CUBE, nan_row(CUBE.vertices, 3))), ParameterError,
+      r"vertices: vertex 3 has a non-finite coordinate"),
+    C("detail-frames-negative-scale", call(lambda: mr.detail_frames(CUBE, scale=-1.0)), ParameterError,
+      r"scale must be a finite number in \(0, inf\)"),
+    C("vector-areas-string", call(lambda: mr.geometry.face_vector_areas(CUBE, "x")), ParameterError,
+      r"vertices must be real numbers"),
+    C("to-local-shapes", call(lambda: mr.geometry.to_local(np.zeros((3, 3)), np.zeros((2, 3, 3)))), ParameterError,
+      r"vectors must have 2 rows"),
+    C("local-coordinates-rows", call(lambda: mr.geometry.local_coordinates(CUBE, np.zeros((3, 3)), CUBE.vertices)),
+      ParameterError, r"vectors must have 8 rows"),
+    C("details-nan", call(lambda: mr.Details(np.full((3, 3), np.nan))), ParameterError,
+      r"details: fine vertex 0 has a non-finite coordinate"),
+    C("details-string", call(lambda: mr.Details("x")), ParameterError, r"details must be real numbers"),
+    C("dihedral-angles-nan", call(lambda: mr.creases.dihedral_angles(CUBE, np.full((8, 3), np.nan))), ParameterError,
+      r"vertex 0 has a non-finite coordinate"),
+    C("edge-ids-string", call(lambda: CUBE.edge_ids("x")), ParameterError, r"pairs must be a \(k, 2\) array"),
+    C("padded-faces-fill-string", call(lambda: CUBE.padded_faces(fill="x")), ParameterError, r"fill must be an integer"),
+    C("write-mesh-binary-flag", lambda tmp: (lambda: mr.write_mesh(tmp / "c.ply", CUBE, binary="x"), []),
+      ParameterError, r"binary must be True or False, got 'x'"),
 ]
 
 

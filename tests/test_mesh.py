@@ -203,3 +203,18 @@ def test_edge_ids_find_pairs_in_either_order_and_refuse_the_rest():
     assert m.edge_ids(far).tolist() == [-1] * 4
     assert m.edge_ids(np.zeros((0, 2), int)).shape == (0,)
     assert mr.Mesh(np.zeros((3, 3)), np.zeros((0, 3), int)).edge_ids([[0, 1]]).tolist() == [-1]
+
+
+def test_cached_topology_is_read_only_so_no_mesh_can_change_another():
+    t = mr.shapes.torus(4, 4)
+    twin = t.with_vertices(t.vertices * 2)  # (shares the topology cache)
+    for name in ("edges", "valence", "boundary_edges", "is_boundary_vertex", "edge_faces", "edge_corners",
+                 "corner_edge", "face_sizes", "first_neighbour", "edge_face_count", "vertex_face_count",
+                 "next_corner", "prev_corner", "corner_face"):
+        value = getattr(t, name)
+        with pytest.raises(ValueError, match="read-only"):
+            value[...] = 0
+    for name in ("adjacency", "vertex_face_incidence"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(t, name).data[...] = 0
+    assert twin.valence.min() == 4 and mr.LocalFairing(twin, 0.5).apply().shape == (16, 3)

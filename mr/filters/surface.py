@@ -239,7 +239,12 @@ def surface_filters(fine_mesh, omega=0.5, iterations=1, S=None, T=None, coloring
     # the parameters first: a refused call must not first spend the unsubdivision
     omega = check_mesh_omega(omega)
     iterations = check_int(iterations, "iterations")
-    us = unsubdivision if unsubdivision is not None else unsubdivide(fine_mesh, boundary=boundary)
+    if unsubdivision is not None:
+        from mr.reverse.connectivity import check_unsubdivision
+
+        us = check_unsubdivision(unsubdivision, fine_mesh)
+    else:
+        us = unsubdivide(fine_mesh, boundary=boundary)
     singular = null_vectors(us.coarse)
     if singular:
         # P̃ has a null vector there, so no Ã with Ã P̃ = I exists: a bank would silently

@@ -321,6 +321,26 @@ class Unsubdivision:
         return self.fine.with_vertices(self.apply(coarse_vertices))
 
 
+def check_unsubdivision(value, mesh=None, what: str = "unsubdivision") -> "Unsubdivision":
+    """``value`` if it is an :class:`Unsubdivision` (of ``mesh``, when one is given: the same
+    number of fine vertices and faces), else a ParameterError saying what it is.
+
+    Examples
+    --------
+    >>> import mr
+    >>> check_unsubdivision("x")
+    Traceback (most recent call last):
+    ...
+    mr.errors.ParameterError: unsubdivision must be an mr.Unsubdivision (from mr.unsubdivide), got str
+    """
+    if not isinstance(value, Unsubdivision):
+        raise ParameterError(f"{what} must be an mr.Unsubdivision (from mr.unsubdivide), got {type(value).__name__}")
+    if mesh is not None and (check_mesh(mesh).n_vertices, mesh.n_faces) != (value.fine.n_vertices, value.fine.n_faces):
+        raise ParameterError(f"{what} is of a mesh with {value.fine.n_vertices} vertices and {value.fine.n_faces} "
+                             f"faces, not of this one ({mesh.n_vertices} vertices, {mesh.n_faces} faces)")
+    return value
+
+
 class _Fail(Exception):
     """Internal: a candidate labeling failed on some components (with a face and a reason)."""
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._core.validation import check_choice
+from .._core.validation import as_points, check_choice
 from ..errors import ParameterError
 from ..geometry import global_vectors
 from ..mesh import Mesh
@@ -46,9 +46,14 @@ class Details:
 
     def __post_init__(self):
         check_choice(self.frame, "frame", DETAIL_FRAMES)
-        vec = np.array(self.vectors, dtype=np.float64)
-        if vec.ndim != 2 or vec.shape[1] != 3:
-            raise ParameterError(f"details must have shape (n_fine, 3), got {vec.shape}")
+        given = self.vectors
+        # a read-only float64 array is kept as it is (the reverse hands over its own); any other
+        # input is copied, so that the caller's array is never frozen or shared
+        keep = (isinstance(given, np.ndarray) and given.dtype == np.float64 and not given.flags.writeable
+                and given.flags.c_contiguous)
+        vec, _ = as_points(given, what="details", row="fine vertex", copy=not keep, error=ParameterError)
+        if np.ndim(given) != 2 or vec.shape[1] != 3:
+            raise ParameterError(f"details must have shape (n_fine, 3), got {np.shape(given)}")
         vec.setflags(write=False)
         object.__setattr__(self, "vectors", vec)
 
@@ -91,7 +96,8 @@ class Details:
         True
         """
         if self.frame == "global":
-            return np.add(base, self.vectors)
+            B, _ = as_points(base, self.vectors.shape[0], "base", row="fine vertex", error=ParameterError)
+            return np.add(B, self.vectors)
         return global_vectors(fine, self.vectors, base, add_positions=True)
 
     def norm(self) -> float:

@@ -15,7 +15,7 @@ from scipy.sparse import linalg as spla
 from .._core.validation import as_points, check_choice, check_real
 from ..errors import ParameterError
 from ..geometry import local_coordinates, umbrella_operator
-from .connectivity import Unsubdivision, unsubdivide
+from .connectivity import Unsubdivision, check_unsubdivision, unsubdivide
 from .details import DETAIL_FRAMES, Details
 from .rules import exact_matrix, null_vectors
 
@@ -65,6 +65,7 @@ def exact_reverse_matrix(unsub: Unsubdivision) -> sp.csr_array:
     >>> A.shape, bool(np.allclose((A @ us.subdivision_matrix()).toarray(), np.eye(16)))
     ((16, 64), True)
     """
+    check_unsubdivision(unsub, what="exact_reverse_matrix's argument")
     return unsub.memo("exact_reverse_matrix",
                       lambda: exact_matrix(unsub.coarse, unsub.boundary, unsub.cc_to_fine))
 
@@ -119,7 +120,7 @@ def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local"
     check_choice(method, "method", REVERSE_METHODS)
     check_choice(details, "details", DETAIL_FRAMES)
     lam = check_real(lam, "lam", low=0.0)
-    us = unsubdivision if unsubdivision is not None else unsubdivide(
+    us = check_unsubdivision(unsubdivision) if unsubdivision is not None else unsubdivide(
         mesh, prefer=prefer, vertex_points=vertex_points, boundary=boundary)
     C = reverse_positions(us, method, lam=lam)
     return us.coarse.with_vertices(C), fine_details(us, C, details)
@@ -159,6 +160,7 @@ def fine_details(unsub: Unsubdivision, C: np.ndarray, details: str = "local", *,
     D = unsub.fine.vertices - base
     if details == "local":
         D = local_coordinates(unsub.fine, D, base, out=D)
+    D.setflags(write=False)  # (Details keeps a read-only array as it is: no copy)
     return Details(D, details)
 
 
@@ -187,6 +189,7 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
     >>> bool(np.allclose(reverse_positions(us), base.vertices))
     True
     """
+    check_unsubdivision(unsub, what="reverse_positions' unsub")
     check_choice(method, "method", REVERSE_METHODS)
     lam = check_real(lam, "lam", low=0.0)
     if vertices is None:
