@@ -42,7 +42,22 @@ def _scans(quick):
     }
     if quick:
         return {k: full[k] for k in ("bone", "pv sphere")}
+    full["bunny 100k (re-tessellated)"] = _bunny_100k(full["bunny"])
     return full
+
+
+def _bunny_100k(path):
+    """pymeshlab's bunny scan (56,172 triangles) re-tessellated to the 100,000 triangles of the
+    scan issue 15's speed goal names: one midpoint subdivision (the same surface, 224,688
+    triangles), then quadric decimation to 100,000."""
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(path)
+    ms.meshing_surface_subdivision_midpoint(iterations=1, threshold=pymeshlab.PercentageValue(0.0))
+    ms.meshing_decimation_quadric_edge_collapse(targetfacenum=100_000, preservetopology=True)
+    m = ms.current_mesh()
+    return mr.Mesh(m.vertex_matrix(), m.face_matrix())
 
 
 def _decimation_time(scan, triangles):
