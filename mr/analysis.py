@@ -1013,6 +1013,10 @@ def angle_decay_rate(angles, last: int = 4) -> float:
                              f"got shape {a.shape}")
     a = as_points(a, what="angles", row="angle", error=ParameterError)[0][:, 0]  # finite, the bad one named
     last = min(check_int(last, "last", 1), a.size - 1)
+    if not a[-1 - last] > 0 or a[-1] < 0:
+        raise ParameterError(f"angles[{a.size - 1 - last}] = {shown(a[-1 - last])} and angles[{a.size - 1}] = "
+                             f"{shown(a[-1])}: a decay rate needs a positive earlier angle and a final one >= 0 "
+                             f"(a polygon already straight at level {a.size - 1 - last} has none)")
     return float((a[-1] / a[-1 - last]) ** (1.0 / last))
 
 

@@ -54,7 +54,8 @@ import scipy.sparse as sp
 
 from mr import curves
 from mr._core.sparse import csr_from_triplets
-from mr._core.validation import as_matrix, as_points, as_vector, check_choice, check_flag, check_int, check_real
+from mr._core.validation import (as_matrix, as_points, as_vector, check_choice, check_flag, check_int,
+                                 check_output_size, check_real)
 from mr.errors import MeshError, ParameterError
 
 __all__ = [
@@ -329,6 +330,8 @@ class Filters:
             raise ParameterError(f'method must be "auto", "sparse" or "probe", got {method!r}')
         probes = check_int(probes, "probes", 1)
         seed = check_int(seed, "seed", 0)
+        # the probe vectors: (N, probes) float64 twice at once, asked before they are drawn
+        check_output_size(2.0 * self.A.shape[1] * probes, f"biorthogonality_error(probes={probes})", 8)
         nnz = self.A.nnz + self.B.nnz + self.P.nnz + self.Q.nnz
         if method == "auto":
             method = "sparse" if nnz < 5_000_000 else "probe"
