@@ -287,12 +287,11 @@ def check_round_trip(what: str, omega: float, passes: int, classes_per_pass: lis
 _MODEL_MARGIN = 100.0
 
 
-def check_inverse_fits(what: str, omega: float, iterations: int, n_classes: int, magnitude: float,
-                       limit: float) -> None:
-    """Refuse, before any work, an inverse whose amplified rounding would overflow.
+def check_inverse_fits(what: str, omega: float, iterations: int, n_classes: int, values, limit: float) -> None:
+    """Refuse, before any work, an inverse of ``values`` whose amplified rounding would overflow.
 
     The inverse of ``iterations`` passes amplifies the rounding of values of size
-    ``magnitude`` to about ``eps × amplification × magnitude`` (:func:`amplification_estimate`);
+    ``magnitude = max|values|`` to about ``eps × amplification × magnitude`` (:func:`amplification_estimate`);
     past ``limit`` (times a margin of 100 for the estimate's excess) its result would be
     garbage or ±inf, which many iterations would take minutes to compute. The estimate grows
     with the classes, so a caller that does not know them yet passes 2 (a lower bound).
@@ -304,8 +303,8 @@ def check_inverse_fits(what: str, omega: float, iterations: int, n_classes: int,
 
     Examples
     --------
-    >>> check_inverse_fits("Editor", 0.5, 10, 2, 1.0, 1e70)
-    >>> check_inverse_fits("Editor", 0.5, 10**6, 2, 1.0, 1e70)
+    >>> check_inverse_fits("Editor", 0.5, 10, 2, np.ones(3), 1e70)
+    >>> check_inverse_fits("Editor", 0.5, 10**6, 2, np.ones(3), 1e70)
     Traceback (most recent call last):
     ...
     mr.errors.ParameterError: Editor: iterations = 1000000 at omega = 0.5: the local inverse (Eq. 18) would amplify rounding by about 10^602060.3 and overflow (beyond ±1e+70 for values of size 1); at this omega at most 145 iterations fit: use fewer iterations or a smaller omega
@@ -313,6 +312,10 @@ def check_inverse_fits(what: str, omega: float, iterations: int, n_classes: int,
     w = check_mesh_omega(omega)
     passes = check_int(iterations, "iterations")
     k = check_int(n_classes, "n_classes", 1)
+    X = np.asarray(values)
+    if X.size == 0:
+        return
+    magnitude = max(-float(X.min()), float(X.max()))  # (two flat passes, no |X| array)
     # (in logarithms: limit may be the largest double)
     room = math.log10(limit) + math.log10(_MODEL_MARGIN) - math.log10(max(magnitude, 1e-300)) - math.log10(_EPS)
 

@@ -676,9 +676,9 @@ class LocalFairing(_FairingBase):
             "LocalFairing", self.omega, self.iterations, [len(self._steps.rows)])
 
     def _check_inverse_fits(self, X) -> None:
-        if X.size and self._steps.rows:
-            check_inverse_fits(type(self).__name__, self.omega, self.iterations, len(self._steps.rows),
-                               float(np.abs(X).max()), np.finfo(np.float64).max)
+        if self._steps.rows:
+            check_inverse_fits(type(self).__name__, self.omega, self.iterations, len(self._steps.rows), X,
+                               np.finfo(np.float64).max)
 
     @property
     def n_classes(self) -> int:

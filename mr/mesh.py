@@ -830,7 +830,7 @@ class Mesh:
         [0, -1]
         """
         P = np.asarray(pairs)
-        if P.size and P.dtype.kind not in "iu" or (P.size and P.shape[-1] != 2):
+        if P.size and (P.dtype.kind not in "iu" or P.shape[-1] != 2):
             raise ParameterError(f"pairs must be a (k, 2) array of vertex ids, got {P.dtype} of shape {P.shape}")
         P = P.astype(np.int64, copy=False).reshape(-1, 2)
         n = max(self.n_vertices, 1)

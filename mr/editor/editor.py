@@ -276,8 +276,7 @@ class Editor:
         V = fine_mesh.vertices
         # refused before the build: an S⁻¹ whose amplified rounding overflows (the estimate's
         # lower bound, two colour classes; thousands of iterations would take minutes for nothing)
-        check_inverse_fits("Editor", omega, iterations, 2, float(np.abs(V).max()) if V.size else 1.0,
-                           OVERFLOWING_COORDINATE)
+        check_inverse_fits("Editor", omega, iterations, 2, V, OVERFLOWING_COORDINATE)
         k = first_row_beyond(V, MAX_COORDINATE)  # (two flat passes: ~3 ms at 1.2M)
         if k is not None:
             raise MeshError(f"fine_mesh vertex {k} is at {V[k].tolist()}, beyond ±{MAX_COORDINATE:g}, the largest "
@@ -363,7 +362,7 @@ class Editor:
         # "max": as many as a kept mesh has; a mesh subdivided or remeshed first has none of its
         # own, and gets semi_regular's default
         n_levels = LEVELS if levels == "max" else check_int(levels, "levels", 1)
-        kw = {} if target_faces is None else dict(target_faces=check_int(target_faces, "target_faces", 1))
+        kw = {} if target_faces is None else dict(target_faces=target_faces)  # (checked by __init__)
         say(f"preparing {mesh} for editing ({prepare})")
         self.preparation = semi_regular(mesh, levels=n_levels, method=prepare, boundary=boundary, progress=say, **kw)
         for line in str(self.preparation.report).splitlines():

@@ -617,10 +617,7 @@ def _pair(M, name, size):
             f"{name} must be a (matrix, inverse) pair or an object with matrix() and "
             f"inverse_matrix() (e.g. mr.curves.CurveFairing), got {type(M).__name__}"
         )
-    mats = []
-    for x, what in zip(pair, (name, f"{name}⁻¹")):
-        mats.append(sp.csr_array(as_matrix(x, what)))
-    X, Xi = mats
+    X, Xi = (sp.csr_array(as_matrix(x, what)) for x, what in zip(pair, (name, f"{name}⁻¹")))
     for mat, what in ((X, name), (Xi, f"{name}⁻¹")):
         if mat.shape != (size, size):
             raise ParameterError(f"{what} has shape {mat.shape}; it must be ({size}, {size})")
