@@ -69,14 +69,18 @@ def test_every_sample_scan(name):
 # ----------------------------------------------------------------------------- quality
 @pytest.fixture(scope="module")
 def results():
-    return {n: mr.semi_regular(SAMPLES[n](), target_faces=20_000, levels=2) for n in ("bone", "pv_sphere", "airplane")}
+    return {n: mr.semi_regular(SAMPLES[n](), target_faces=20_000, levels=2)
+            for n in ("bone", "pv_sphere", "airplane", "pv_ant_15_components")}
 
 
-@pytest.mark.parametrize("name", ["bone", "pv_sphere", "airplane"])
-def test_quality_thresholds(results, name):
+@pytest.mark.parametrize("name, remesher", [("bone", "instant"), ("pv_sphere", "instant"), ("airplane", "instant"),
+                                            ("pv_ant_15_components", "instant+tube")])
+def test_quality_thresholds(results, name, remesher):
+    """Every goal of issue 15 (the ant's scan folds itself on 5.7 % of its triangles, at its
+    knife-thin legs: the fine copies of those folds are smoothed out within the budget)."""
     r = results[name]
     q = r.quality()
-    assert r.remesher == "instant"
+    assert r.remesher == remesher
     assert q["irregular"] <= 0.15
     assert q["distance_mean"] <= 0.001
     assert q["distance_max"] <= 0.005
@@ -543,3 +547,46 @@ def test_the_ants_small_parts_set_its_irregular_floor():
     assert r.base.n_components == 15
     assert floor == pytest.approx(60 / np.count_nonzero(~r.base.is_boundary_vertex & (r.base.vertex_face_count > 0)))
     assert floor < q["irregular"]
+
+
+# ----------------------------------------------------------------------------- folds the scan has
+def _ridge():
+    """A 12 × 12 grid with a knife-thin ridge (7 vertices raised 8 edge lengths): a scan that
+    folds itself (12 faces), and the fine mesh that copies it."""
+    g = mr.shapes.grid(12, 12)
+    P = g.vertices.copy()
+    P[np.arange(3, 10) + 6 * 13, 2] += 8 / 12
+    return g, P, g.with_vertices(P).triangulate()
+
+
+def test_unfold_smooths_out_a_fold_of_the_scan_within_the_budget():
+    from mr.remesh.fitting import _unfold
+    from mr.remesh.quality import folded_faces, two_sided_distance
+
+    g, P, scan = _ridge()
+    assert folded_faces(g.with_vertices(P)).sum() == 12
+    Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, 0.5)
+    fine = g.with_vertices(Q)
+    assert moved > 0 and not folded_faces(fine).any()
+    assert two_sided_distance(scan, fine)["max"] * scan.bbox_diagonal <= 0.5
+    np.testing.assert_array_equal(Q[g.is_boundary_vertex], P[g.is_boundary_vertex])
+
+
+@pytest.mark.parametrize("budget", [0.0, 0.05, 0.2])
+def test_unfold_keeps_a_fold_whose_removal_costs_more_than_the_budget(budget):
+    """Flattening the ridge opens 0.45 between the surfaces: under a smaller budget nothing moves."""
+    from mr.remesh.fitting import _unfold
+
+    g, P, scan = _ridge()
+    Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, budget)
+    assert moved == 0
+    np.testing.assert_array_equal(Q, P)
+
+
+def test_unfold_moves_no_pinned_vertex():
+    from mr.remesh.fitting import _unfold
+
+    g, P, scan = _ridge()
+    Q, moved = _unfold(g, scan, P, np.ones(g.n_vertices, bool), 1.0)
+    assert moved == 0
+    np.testing.assert_array_equal(Q, P)

@@ -41,7 +41,7 @@ from ..mesh import Mesh, bbox_diagonal
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod, tubes
 from ._project import closest_on_lines, closest_points, feature_edges
-from .fitting import base_features, fit_levels, level_features, project_onto
+from .fitting import UNFOLD_BUDGET, base_features, fit_levels, level_features, project_onto
 from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently, weld_coincident
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
 from .quality import (fold_fraction, folded_faces, folds_off_scan_folds, irregular_floor, irregular_fraction,
@@ -664,12 +664,12 @@ def _fitted(scan_mesh, base, used, decimated, repairs, timings, target_faces, le
     fine_feats = level_features(base, levels, boundary, base_feats)
     timings["subdivide"] = time.perf_counter() - t2
     t3 = time.perf_counter()
-    untangled = attracted = 0
+    untangled = attracted = unfolded = 0
     if project:
         say(f"{levels} Catmull–Clark level(s) of the {base.n_faces:,}-face base, "
             f"{'fitted level by level' if refine else 'projected'} to the scan")
         if refine:
-            fine, _, (attracted, untangled) = fit_levels(base, scan_mesh, levels, boundary, base_feats, lines)
+            fine, _, (attracted, untangled, unfolded) = fit_levels(base, scan_mesh, levels, boundary, base_feats, lines)
             P = fine.vertices
         else:
             P = project_onto(subdivided, scan_mesh, fine_feats, lines)
@@ -701,6 +701,9 @@ def _fitted(scan_mesh, base, used, decimated, repairs, timings, target_faces, le
         lines_txt.append(f"{attracted} fine vertices pulled onto parts of the scan the fine surface missed")
     if untangled:
         lines_txt.append(f"fold repair: {untangled} fine vertex moves")
+    if unfolded:
+        lines_txt.append(f"{unfolded} fine vertices moved off the scan (within {UNFOLD_BUDGET:.2%} of the diagonal) "
+                         "to smooth out folds the scan has itself")
     repairs = _counted(repairs)
     lines_txt += [f"repair: {r}" for r in repairs]
     if fine.n_faces > 2 * target_faces:

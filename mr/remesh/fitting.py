@@ -4,7 +4,9 @@
 semi-regular remeshing): every Catmull–Clark level of the base is projected onto the scan
 (:func:`project_onto`: closest points, the rim on the scan's rim, feature vertices on the
 scan's feature lines), moved along its normals where the closest points crowd, pulled onto
-the parts of the scan it misses (thin tips, rim notches) and untangled where faces fold.
+the parts of the scan it misses (thin tips, rim notches) and untangled where faces fold; the
+fine level's remaining folds, copies of the scan's own, are smoothed out off the scan within a
+distance budget (:func:`_unfold`).
 :func:`base_features` finds the base edges on the scan's feature lines (tagged as creases by
 the caller) and :func:`level_features` their children on the finer levels.
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._core.sparse import segment_positions
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from ..subdivision import catmull_clark
@@ -112,6 +115,120 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
         moved += int(mask.sum())
         fine = subdivided.with_vertices(P)
     return P, moved
+
+
+#: How far (a fraction of the scan's bounding-box diagonal) :func:`_unfold` may take the fine
+#: surface from the scan, both ways, to smooth out a fold the scan itself has: under issue 15's
+#: 0.5 % max distance with room for the float32 of a file.
+UNFOLD_BUDGET = 0.0045
+
+
+def _fold_vertices(mesh: Mesh, P, A, rings: int):
+    """(n,) bool: the corners of ``mesh``'s faces folded at positions ``P`` and ``rings``
+    rings of neighbours around them (None when nothing folds)."""
+    bad = folded_faces(mesh.with_vertices(P), 120.0)
+    if not bad.any():
+        return None
+    mask = np.zeros(mesh.n_vertices, bool)
+    mask[mesh.face_indices[np.repeat(bad, mesh.face_sizes)]] = True
+    for _ in range(rings):
+        mask = (A @ mask.astype(np.float64) > 0) | mask
+    return mask
+
+
+def _relaxed(mesh: Mesh, P, A, W, pinned, rounds: int, rings: int):
+    """``P`` after up to ``rounds`` rounds of the umbrella average on the folded faces' vertices
+    and ``rings`` rings around them (not ``pinned``), off the scan, until nothing folds."""
+    P = P.copy()
+    for _ in range(rounds):
+        mask = _fold_vertices(mesh, P, A, rings)
+        if mask is None:
+            break
+        mask &= ~pinned
+        if not mask.any():
+            break
+        P[mask] = (W @ P)[mask]
+    return P
+
+
+def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 10, rings: int = 1,
+            tries: int = 8):
+    """Smooth out the folds the projection copied from the scan, as far as ``budget`` allows.
+
+    Where the scan itself folds (a knife-thin ear, a low-poly leg), its closest points fold
+    the fine surface the same way, and projecting again after each relaxation
+    (:func:`_untangle`) brings the fold back. Here the folded faces' vertices (and one ring)
+    take the umbrella average without the projection, a few rounds, until nothing folds. The
+    smoothed surface leaves the scan's thin tips uncovered; wherever a scan vertex ends up
+    farther than ``budget`` from it (and farther than before), or a moved vertex farther than
+    ``budget`` from the scan, the moved vertices within two edge lengths are pinned and the
+    relaxation starts again from ``P``: the folds that remain are those whose removal costs
+    more distance than the budget. Only the scan vertices near moved vertices are measured.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Connectivity (all quads).
+    scan : Mesh
+        Triangle surface.
+    P : (n, 3) float
+        Fitted positions.
+    pinned : (n,) bool
+        Vertices that stay (rim, feature lines, vertices pulled onto tips).
+    budget : float
+        Largest distance (scan units) a move may open between the surfaces.
+
+    Returns
+    -------
+    P : (n, 3) float
+        New positions (``P`` itself when nothing folds or nothing may move).
+    moved : int
+        Vertices moved.
+    """
+    from scipy.spatial import cKDTree
+
+    A, W = _umbrella(mesh)
+    if _fold_vertices(mesh, P, A, 0) is None:
+        return P, 0
+    E = mesh.edges
+    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
+    tris = mesh.triangulate().faces
+    pin = np.asarray(pinned, bool).copy()
+    scan_tree = cKDTree(scan.vertices)
+    for _ in range(tries):
+        Q = _relaxed(mesh, P, A, W, pin, rounds, rings)
+        moved = np.any(Q != P, axis=1)
+        if not moved.any():
+            return P, 0
+        ids = np.flatnonzero(moved)
+        # a scan vertex within the budget of the surface before or after the moves whose
+        # distance they change is within the budget of a moved face: within budget + the
+        # longest edge there, twice, of a moved vertex, at P or at Q
+        at = moved[E[:, 0]] | moved[E[:, 1]]
+        reach = budget + 2.0 * max(float(np.max(np.linalg.norm(X[E[at, 0]] - X[E[at, 1]], axis=1))) for X in (P, Q))
+        s = np.unique(np.concatenate([np.asarray(x, np.int64) for X in (P, Q)
+                                      for x in scan_tree.query_ball_point(X[ids], reach, return_sorted=False)]))
+        pts = scan.vertices[s]
+        before = np.linalg.norm(closest_points(Mesh(P, tris, validate=False), pts)[1] - pts, axis=1)
+        after = np.linalg.norm(closest_points(Mesh(Q, tris, validate=False), pts)[1] - pts, axis=1)
+        far_scan = pts[(after > budget) & (after > before)]
+        # and the moved vertices and the centroids of their faces within the budget of the scan
+        faces = np.unique(mesh.corner_face[moved[mesh.face_indices]])
+        probes = np.vstack([Q[ids], mesh.with_vertices(Q).face_centroids()[faces]])
+        off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
+        if far_scan.shape[0] == 0 and not off.any():
+            return Q, int(ids.size)
+        # pin what moved near the violations, and start again
+        hold = [ids[off[:ids.size]], mesh.face_indices[segment_positions(mesh.face_offsets, faces[off[ids.size:]])]]
+        if far_scan.shape[0]:
+            got = cKDTree(Q[ids]).query_ball_point(far_scan, 2.0 * h, return_sorted=False)
+            hold += [ids[np.asarray(x, np.int64)] for x in got]
+        hold = np.concatenate(hold)
+        new = hold[moved[hold] & ~pin[hold]]
+        if new.size == 0:  # nothing more to pin near the violations: every fold stays
+            return P, 0
+        pin[new] = True
+    return P, 0
 
 
 def _umbrella(mesh: Mesh):
@@ -330,11 +447,12 @@ def fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, l
         Faces of ``catmull_clark(base, levels, boundary)``, fitted positions.
     fine_feats : (k, 2) int
         Feature edges of ``fine``.
-    moves : (int, int)
-        Vertices pulled onto the scan, vertex moves of the fold repair (all levels).
+    moves : (int, int, int)
+        Vertices pulled onto the scan, vertex moves of the fold repair (all levels), fine
+        vertices moved off the scan to smooth out its folds (:func:`_unfold`).
     """
     cur, feats = base, np.asarray(base_feats, np.int64).reshape(-1, 2)
-    pulled = untangled = 0
+    pulled = untangled = unfolded = 0
     locator = []
     for lev in range(levels):
         feats = _child_edges(cur, feats)
@@ -354,8 +472,11 @@ def fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, l
         pulled += int(on_scan.sum())
         P, n = _untangle(cur, scan, P, pinned | on_scan)
         untangled += n
+        if lev == levels - 1:
+            P, n = _unfold(cur, scan, P, pinned, UNFOLD_BUDGET * scan.bbox_diagonal)
+            unfolded += n
         cur = cur.with_vertices(P)
-    return cur, feats, (pulled, untangled)
+    return cur, feats, (pulled, untangled, unfolded)
 
 
 def level_features(base, levels, boundary, pairs):
