@@ -654,8 +654,8 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         :data:`PATCHED`) instead of failing. Off by default (:func:`mr.semi_regular`'s
         ``remesher="auto"`` tries it where a component failed so, and compares): the patched base
         has more faces and can lie farther from the scan (on pymeshlab's cow at 20 000 fine
-        quads: 14.4 % irregular vertices instead of 57 %, 0.111 % folded fine faces instead of
-        0.220 %, max distance 0.286 % instead of 0.251 %, and 46 % more faces than asked for).
+        quads: 14.4 % irregular vertices instead of 57 %, 0.042 % folded fine faces instead of
+        0.220 %, max distance 0.433 % instead of 0.251 %, and 46 % more faces than asked for).
 
     Returns
     -------
