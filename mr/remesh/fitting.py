@@ -181,14 +181,16 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
     Returns
     -------
     P : (n, 3) float
-        New positions (``P`` itself when nothing folds or nothing may move).
+        New positions (``P`` itself when nothing folds, nothing may move, or the moves allowed
+        unfold no face).
     moved : int
         Vertices moved.
     """
     from scipy.spatial import cKDTree
 
     A, W = _umbrella(mesh)
-    if _fold_vertices(mesh, P, A, 0) is None:
+    folds = int(folded_faces(mesh.with_vertices(P), 120.0).sum())
+    if folds == 0:
         return P, 0
     E = mesh.edges
     h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
@@ -217,7 +219,10 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
         probes = np.vstack([Q[ids], mesh.with_vertices(Q).face_centroids()[faces]])
         off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
         if far_scan.shape[0] == 0 and not off.any():
-            return Q, int(ids.size)
+            # (moves that unfold nothing, next to pinned rims or creases, are not kept)
+            if folded_faces(mesh.with_vertices(Q), 120.0).sum() < folds:
+                return Q, int(ids.size)
+            return P, 0
         # pin what moved near the violations, and start again
         hold = [ids[off[:ids.size]], mesh.face_indices[segment_positions(mesh.face_offsets, faces[off[ids.size:]])]]
         if far_scan.shape[0]:
