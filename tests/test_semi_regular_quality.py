@@ -463,8 +463,8 @@ def test_instant_meshes_input_is_clustered_deterministically():
     from scipy.spatial import cKDTree
 
     scan = mr.datasets.load_scan("bunny")  # 28k vertices: more than 12 per wanted quad
-    a = instant._field_input(scan, 1000)
-    b = instant._field_input(scan, 1000)
+    a = instant._clustered(scan, 1000)
+    b = instant._clustered(scan, 1000)
     np.testing.assert_array_equal(a.vertices, b.vertices)
     np.testing.assert_array_equal(a.faces, b.faces)
     want = instant.INPUT_PER_QUAD * 1000
@@ -474,7 +474,46 @@ def test_instant_meshes_input_is_clustered_deterministically():
     d, _ = cKDTree(scan.vertices).query(a.vertices)
     assert d.max() < 2 * h
     # a scan with few vertices goes in as it is
-    assert instant._field_input(scan, 10_000) is scan
+    assert instant._clustered(scan, 10_000) is scan
+    assert instant._field_inputs(scan, 10_000) == [scan]
+
+
+def test_instant_meshes_gets_the_cleaned_copy_first_then_the_copy_as_it_is():
+    scan = mr.datasets.load_scan("bunny")
+    cleaned, raw = instant._field_inputs(scan, 1250)
+    assert cleaned.is_manifold and cleaned.is_consistently_oriented
+    assert not raw.is_manifold  # the clustering pinched it
+    np.testing.assert_array_equal(raw.faces, instant._clustered(scan, 1250).faces)
+    # at 1000 quads a pinch makes the copy non-orientable: only the copy as it is
+    (only,) = instant._field_inputs(scan, 1000)
+    np.testing.assert_array_equal(only.faces, instant._clustered(scan, 1000).faces)
+
+
+def _bunny_100k():
+    """pymeshlab's bunny re-tessellated to 100k triangles (as bench/bench_remesh.py makes it)."""
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(sample_path("bunny.obj"))
+    ms.meshing_surface_subdivision_midpoint(iterations=1, threshold=pymeshlab.PercentageValue(0.0))
+    ms.meshing_decimation_quadric_edge_collapse(targetfacenum=100_000, preservetopology=True)
+    m = ms.current_mesh()
+    return mr.Mesh(m.vertex_matrix(), m.face_matrix())
+
+
+@pytest.mark.slow
+def test_a_scan_whose_clustered_copy_pinches_remeshes_the_same_at_every_call():
+    """Instant Meshes returns other quads at every call on the pinched copy of this scan (four
+    calls, four meshes); on the cleaned copy the whole remesh repeats bit for bit."""
+    scan = _bunny_100k()
+    a = mr.semi_regular(scan, 20_000, 2)
+    b = mr.semi_regular(scan, 20_000, 2)
+    assert a.remesher == "instant"
+    np.testing.assert_array_equal(a.fine.vertices, b.fine.vertices)
+    np.testing.assert_array_equal(a.fine.faces, b.fine.faces)
+    q = a.quality()
+    assert q["irregular"] <= 0.15 and q["distance_mean"] <= 0.001 and q["distance_max"] <= 0.005
+    assert q["folded"] <= 0.0005
 
 
 def test_orientation_of_randomly_flipped_faces_in_two_components():

@@ -24,7 +24,7 @@ kept, snapped, only if no size matches the rims as they are. A component that st
 not match is handed back to the caller for the fallback (decimate and pair triangles), with
 the reason; with ``patch=True`` one that matches but lost thin parts is patched instead
 (:func:`mr.remesh.hybrid.patch_lost_parts`). A scan with many more vertices than the quads
-need goes in as a vertex-clustered copy (:func:`_field_input`).
+need goes in as a vertex-clustered copy (:func:`_field_inputs`).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import numpy as np
 
 from ._project import closest_on_lines, closest_points, maybe_far
 from ._quiet import quiet_fds
-from .clean import dissolve_two_valent, orient_coherently, rim_edges
+from .clean import clean_scan, dissolve_two_valent, orient_coherently, rim_edges
 from ..errors import MeshError
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
@@ -687,42 +687,51 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
             failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)", []))
             continue
         why, tried, partial, receded_rims = "", [], [], []
-        field_mesh = _field_input(piece, s)
-        budget = RETRY_SECONDS[0] + RETRY_SECONDS[1] * field_mesh.n_vertices
+        copies = _field_inputs(piece, s)
+        budget = RETRY_SECONDS[0] + RETRY_SECONDS[1] * copies[0].n_vertices
+        slow = False
         for scale in RETRY_SCALES:
-            t0 = time.perf_counter()
-            try:
-                raw = instant_quads(field_mesh, int(round(s * scale)), crease_angle=crease_angle)
-            except Exception as exc:  # the binding raises RuntimeError and others
-                why = f"Instant Meshes failed ({type(exc).__name__}: {exc})"
+            for k, field_mesh in enumerate(copies):
+                # (the second copy, the clustered one as it is, only where the cleaned one
+                # lost part of the scan at this size: see _field_inputs)
+                which = " (cleaned copy)" if len(copies) > 1 and k == 0 else ""
+                t0 = time.perf_counter()
+                try:
+                    raw = instant_quads(field_mesh, int(round(s * scale)), crease_angle=crease_angle)
+                except Exception as exc:  # the binding raises RuntimeError and others
+                    why = f"Instant Meshes failed ({type(exc).__name__}: {exc})"
+                    seconds = time.perf_counter() - t0
+                    if seconds > budget:
+                        tried.append(f"x{scale:g}{which}: {why}, after {seconds:.0f} s (Instant Meshes' usual time "
+                                     f"here is below {budget:.0f} s: not tried at other sizes)")
+                        slow = True
+                        break
+                    continue
                 seconds = time.perf_counter() - t0
-                if seconds > budget:
-                    tried.append(f"x{scale:g}: {why}, after {seconds:.0f} s (Instant Meshes' usual time here is "
-                                 f"below {budget:.0f} s: not tried at other sizes)")
+                q, n, why = repair_quads(raw, piece)
+                receded = not why and any(RECEDED in x for x in n)
+                if not why:
+                    why = _coverage(q, piece)
+                    if why:  # the right topology, parts of the scan lost: a patch may save it
+                        partial.append((q, n))
+                if receded:  # (a flat open scan: its corners may be lost too)
+                    q, n, why = _aligned(q, n, why, field_mesh, piece, int(round(s * scale)), crease_angle)
+                    if not why and any(RECEDED in x for x in n):
+                        # the unaligned quads, their rims snapped a quad row outwards: the last
+                        # resort, after every size (the 1.3x try of a bone with two holes at 4000
+                        # fine quads matches its rims as they are: 4.3 % irregular, max 0.49 %, no
+                        # fold, against 7.5 %, 0.66 % and 0.1 % folded with the snapped rims)
+                        receded_rims.append((q, n, scale))
+                        why = f"rims {RECEDED.split(',')[0]}"
+                if not why:
                     break
-                continue
-            seconds = time.perf_counter() - t0
-            q, n, why = repair_quads(raw, piece)
-            receded = not why and any(RECEDED in x for x in n)
-            if not why:
-                why = _coverage(q, piece)
-                if why:  # the right topology, parts of the scan lost: a patch may save it
-                    partial.append((q, n))
-            if receded:  # (a flat open scan: its corners may be lost too)
-                q, n, why = _aligned(q, n, why, field_mesh, piece, int(round(s * scale)), crease_angle)
-                if not why and any(RECEDED in x for x in n):
-                    # the unaligned quads, their rims snapped a quad row outwards: the last
-                    # resort, after every size (the 1.3x try of a bone with two holes at 4000
-                    # fine quads matches its rims as they are: 4.3 % irregular, max 0.49 %, no
-                    # fold, against 7.5 %, 0.66 % and 0.1 % folded with the snapped rims)
-                    receded_rims.append((q, n, scale))
-                    why = f"rims {RECEDED.split(',')[0]}"
-            if not why:
-                break
-            tried.append(f"x{scale:g}: {why}")
-            if seconds > budget:  # (a thin sheet with creases: 31 s a try, where 0.2-1 s is usual)
-                tried.append(f"not tried at other sizes: that took {seconds:.0f} s, Instant Meshes' "
-                             f"usual time here is below {budget:.0f} s")
+                tried.append(f"x{scale:g}{which}: {why}")
+                if seconds > budget:  # (a thin sheet with creases: 31 s a try, where 0.2-1 s is usual)
+                    tried.append(f"not tried at other sizes: that took {seconds:.0f} s, Instant Meshes' "
+                                 f"usual time here is below {budget:.0f} s")
+                    slow = True
+                    break
+            if not why or slow:
                 break
         if why and receded_rims:
             q, n, kept = receded_rims[0]
@@ -805,20 +814,51 @@ RETRY_SCALES = (1.0, 1.3, 1.15, 1.7)
 RETRY_SECONDS = (5.0, 2e-4)
 
 
-#: Input vertices per output quad Instant Meshes is given at most (see :func:`_field_input`).
+#: Input vertices per output quad Instant Meshes is given at most (see :func:`_field_inputs`).
 INPUT_PER_QUAD = 12
 
 
-def _field_input(scan: Mesh, faces: float) -> Mesh:
-    """``scan``, or a vertex-clustered copy of it with about ``INPUT_PER_QUAD`` vertices per
-    wanted quad if it has many more.
+def _field_inputs(scan: Mesh, faces: float) -> list:
+    """What Instant Meshes is given for ``faces`` quads of ``scan``, in the order to try them:
+    ``[scan]``, or, if it has many more than ``INPUT_PER_QUAD`` vertices per wanted quad, a
+    vertex-clustered copy of it, cleaned, then the same copy as it is.
 
     Instant Meshes' time grows with its input (0.8 s for pymeshlab's 28k-vertex bunny) while
     its fields need only a few samples per output vertex; the quads it returns are checked
     against, and fitted to, the full scan. The clustering (vertices in one cell of a grid
-    merged at their mean, collapsed and repeated triangles dropped) is deterministic and
-    may pinch the copy; Instant Meshes takes any triangle soup, so the copy is not repaired.
+    merged at their mean, collapsed and repeated triangles dropped) is deterministic, but it
+    pinches the copy where the surface is thin or its triangles are slivers, and turns a few
+    faces there against their neighbours. Instant Meshes takes such a soup, but then returns
+    other quads at every call: on pymeshlab's bunny re-tessellated to 100k triangles (a copy
+    with 239 non-manifold edges, 6 faces turned), four calls gave four quad meshes, also pinned
+    to one CPU and in fresh processes, while on the scan itself, on a quadric decimation of it
+    and on the copy cleaned like a scan (:func:`mr.remesh.clean.clean_scan`: 0.15 s there) four
+    calls give one. So the cleaned copy is tried first. The cleaning cuts off what hangs off a
+    pinch, though, and on pymeshlab's bunny that is the tips of its ears, which the quads then
+    miss at every size; the copy as it is, which keeps them, is tried at the same size next. A
+    copy the cleaning cannot make manifold and coherently oriented (a pinch can make it
+    non-orientable) is only tried as it is.
+
+    Examples
+    --------
+    >>> import mr
+    >>> scan = mr.datasets.load_scan("bunny")        # 28k vertices: more than 12 per quad
+    >>> [(c.n_vertices < scan.n_vertices, c.is_manifold) for c in _field_inputs(scan, 1250)]
+    [(True, True), (True, False)]
     """
+    copy = _clustered(scan, faces)
+    if copy is scan:
+        return [scan]
+    try:
+        cleaned = clean_scan(copy)[0]  # (oriented, too)
+    except MeshError:
+        return [copy]
+    return [cleaned, copy] if cleaned.n_faces >= 4 * faces else [copy]
+
+
+def _clustered(scan: Mesh, faces: float) -> Mesh:
+    """``scan``, or a vertex-clustered copy of it with about ``INPUT_PER_QUAD`` vertices per
+    wanted quad if it has many more (see :func:`_field_inputs`)."""
     want = INPUT_PER_QUAD * faces
     if scan.n_vertices <= 1.5 * want:
         return scan
