@@ -196,7 +196,6 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
     h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
     tris = mesh.triangulate().faces
     pin = np.asarray(pinned, bool).copy()
-    scan_tree = cKDTree(scan.vertices)
     for _ in range(tries):
         Q = _relaxed(mesh, P, A, W, pin, rounds, rings)
         moved = np.any(Q != P, axis=1)
@@ -208,9 +207,8 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
         # longest edge there, twice, of a moved vertex, at P or at Q
         at = moved[E[:, 0]] | moved[E[:, 1]]
         reach = budget + 2.0 * max(float(np.max(np.linalg.norm(X[E[at, 0]] - X[E[at, 1]], axis=1))) for X in (P, Q))
-        s = np.unique(np.concatenate([np.asarray(x, np.int64) for X in (P, Q)
-                                      for x in scan_tree.query_ball_point(X[ids], reach, return_sorted=False)]))
-        pts = scan.vertices[s]
+        near, _ = cKDTree(np.vstack([P[ids], Q[ids]])).query(scan.vertices, distance_upper_bound=reach)
+        pts = scan.vertices[np.isfinite(near)]
         before = np.linalg.norm(closest_points(Mesh(P, tris, validate=False), pts)[1] - pts, axis=1)
         after = np.linalg.norm(closest_points(Mesh(Q, tris, validate=False), pts)[1] - pts, axis=1)
         far_scan = pts[(after > budget) & (after > before)]
@@ -226,8 +224,8 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
         # pin what moved near the violations, and start again
         hold = [ids[off[:ids.size]], mesh.face_indices[segment_positions(mesh.face_offsets, faces[off[ids.size:]])]]
         if far_scan.shape[0]:
-            got = cKDTree(Q[ids]).query_ball_point(far_scan, 2.0 * h, return_sorted=False)
-            hold += [ids[np.asarray(x, np.int64)] for x in got]
+            near, _ = cKDTree(far_scan).query(Q[ids], distance_upper_bound=2.0 * h)
+            hold.append(ids[np.isfinite(near)])
         hold = np.concatenate(hold)
         new = hold[moved[hold] & ~pin[hold]]
         if new.size == 0:  # nothing more to pin near the violations: every fold stays
