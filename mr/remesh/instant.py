@@ -693,7 +693,7 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         for scale in RETRY_SCALES:
             for k, field_mesh in enumerate(copies):
                 # (the second copy, the clustered one as it is, only where the cleaned one
-                # lost part of the scan at this size: see _field_inputs)
+                # failed at this size: see _field_inputs)
                 which = " (cleaned copy)" if len(copies) > 1 and k == 0 else ""
                 t0 = time.perf_counter()
                 try:
