@@ -611,15 +611,44 @@ def test_unfold_smooths_out_a_fold_of_the_scan_within_the_budget():
     np.testing.assert_array_equal(Q[g.is_boundary_vertex], P[g.is_boundary_vertex])
 
 
-@pytest.mark.parametrize("budget", [0.0, 0.05, 0.2])
+@pytest.mark.parametrize("budget", [0.0, 0.05])
 def test_unfold_keeps_a_fold_whose_removal_costs_more_than_the_budget(budget):
-    """Flattening the ridge opens 0.45 between the surfaces: under a smaller budget nothing moves."""
+    """Even its least flattening opens more than these budgets between the surfaces: nothing moves."""
     from mr.remesh.fitting import _unfold
 
     g, P, scan = _ridge()
     Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, budget)
     assert moved == 0
     np.testing.assert_array_equal(Q, P)
+
+
+def test_unfold_smooths_out_what_the_budget_allows():
+    """Flattening the whole ridge opens 0.45; under 0.2 part of it is smoothed out."""
+    from mr.remesh.fitting import _unfold
+    from mr.remesh.quality import folded_faces, two_sided_distance
+
+    g, P, scan = _ridge()
+    Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, 0.2)
+    fine = g.with_vertices(Q)
+    assert moved > 0 and 0 < folded_faces(fine).sum() < 12
+    assert two_sided_distance(scan, fine)["max"] * scan.bbox_diagonal <= 0.2
+
+
+def test_fold_tracker_follows_moves_as_a_full_measure_does():
+    from mr.remesh.fitting import _Folds
+    from mr.remesh.quality import folded_faces
+
+    g, P, _ = _ridge()
+    folds = _Folds(g, P)
+    np.testing.assert_array_equal(folds.faces, folded_faces(g.with_vertices(P)))
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        ids = rng.choice(g.n_vertices, 20, replace=False)
+        P = P.copy()
+        P[ids] += rng.normal(scale=0.3, size=(20, 3))
+        folds.moved(P, ids)
+        np.testing.assert_array_equal(folds.faces, folded_faces(g.with_vertices(P)))
+    assert folds.faces.any()
 
 
 def test_unfold_moves_no_pinned_vertex():

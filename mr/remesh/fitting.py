@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._core.sparse import segment_positions
-from ..geometry import face_vector_areas
+from .._core.sparse import segment_positions, slice_indices
+from ..geometry import _quad_areas, face_vector_areas
 from ..mesh import Mesh
 from ..subdivision import catmull_clark
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
@@ -123,31 +123,88 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
 UNFOLD_BUDGET = 0.0045
 
 
-def _fold_vertices(mesh: Mesh, P, A, rings: int):
-    """(n,) bool: the corners of ``mesh``'s faces folded at positions ``P`` and ``rings``
-    rings of neighbours around them (None when nothing folds)."""
-    bad = folded_faces(mesh.with_vertices(P), 120.0)
-    if not bad.any():
-        return None
+class _Folds:
+    """The folded faces of ``mesh`` (:func:`folded_faces` at 120°) for positions that change a
+    few vertices at a time: after a move only the faces around the moved vertices and their
+    edges are measured again (a fold relaxation round on 115k fine quads: a full pass costs
+    about 15 ms; the cow's fold neighbourhoods a fraction of that)."""
+
+    def __init__(self, mesh: Mesh, P):
+        self.mesh = mesh
+        self.quads = bool(mesh.n_faces) and bool(np.all(mesh.face_sizes == 4))
+        if self.quads:
+            q = mesh.face_indices.reshape(-1, 4)
+            self.corners = tuple(np.ascontiguousarray(q[:, k]) for k in range(4))
+        self.areas = face_vector_areas(mesh, P)
+        self.edge_faces = mesh.edge_faces  # (E, 2), -1 where an edge has one face
+        self.cos = np.cos(np.radians(120.0))
+        inner = np.flatnonzero(self.edge_faces[:, 1] >= 0)
+        self.edge_bad = np.zeros(mesh.n_edges, bool)
+        self.edge_bad[inner] = self._bent(inner)
+        self.count = np.zeros(mesh.n_faces, np.int64)  # folded edges of every face
+        for k in range(2):
+            np.add.at(self.count, self.edge_faces[inner, k], self.edge_bad[inner].astype(np.int64))
+
+    def _bent(self, edges):
+        """Whether the normals of the two faces of ``edges`` differ by more than 120°."""
+        n1, n2 = (self.areas[self.edge_faces[edges, k]] for k in range(2))
+        n1 = n1 / np.maximum(np.linalg.norm(n1, axis=1, keepdims=True), 1e-300)
+        n2 = n2 / np.maximum(np.linalg.norm(n2, axis=1, keepdims=True), 1e-300)
+        return np.einsum("ij,ij->i", n1, n2) < self.cos
+
+    @property
+    def faces(self) -> np.ndarray:
+        """(m,) bool: the folded faces."""
+        return self.count > 0
+
+    def copy(self) -> "_Folds":
+        out = object.__new__(_Folds)
+        out.__dict__.update(self.__dict__)
+        out.areas, out.edge_bad, out.count = self.areas.copy(), self.edge_bad.copy(), self.count.copy()
+        return out
+
+    def moved(self, P, vertices) -> None:
+        """Measure again after ``vertices`` moved to their rows of ``P``."""
+        mesh = self.mesh
+        faces = np.unique(slice_indices(mesh.vertex_face_incidence, vertices))
+        if self.quads:
+            self.areas[faces] = _quad_areas(P, *(c[faces] for c in self.corners))
+        else:  # (not on the fitting's quads: every face again)
+            self.areas = face_vector_areas(mesh, P)
+        edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
+        edges = edges[self.edge_faces[edges, 1] >= 0]
+        new = self._bent(edges)
+        delta = new.astype(np.int64) - self.edge_bad[edges]
+        self.edge_bad[edges] = new
+        for k in range(2):
+            np.add.at(self.count, self.edge_faces[edges, k], delta)
+
+
+def _fold_vertices(mesh: Mesh, folded, A, rings: int):
+    """(n,) bool: the corners of the ``folded`` faces ((m,) bool) and ``rings`` rings of
+    neighbours around them."""
     mask = np.zeros(mesh.n_vertices, bool)
-    mask[mesh.face_indices[np.repeat(bad, mesh.face_sizes)]] = True
+    mask[mesh.face_indices[np.repeat(folded, mesh.face_sizes)]] = True
     for _ in range(rings):
         mask = (A @ mask.astype(np.float64) > 0) | mask
     return mask
 
 
-def _relaxed(mesh: Mesh, P, A, W, pinned, rounds: int, rings: int):
+def _relaxed(mesh: Mesh, P, folds: _Folds, A, W, pinned, rounds: int, rings: int):
     """``P`` after up to ``rounds`` rounds of the umbrella average on the folded faces' vertices
-    and ``rings`` rings around them (not ``pinned``), off the scan, until nothing folds."""
+    and ``rings`` rings around them (not ``pinned``), off the scan, until nothing folds
+    (``folds``, the folds at ``P``, follows the moves)."""
     P = P.copy()
     for _ in range(rounds):
-        mask = _fold_vertices(mesh, P, A, rings)
-        if mask is None:
+        bad = folds.faces
+        if not bad.any():
             break
-        mask &= ~pinned
+        mask = _fold_vertices(mesh, bad, A, rings) & ~pinned
         if not mask.any():
             break
-        P[mask] = (W @ P)[mask]
+        ids = np.flatnonzero(mask)
+        P[ids] = (W @ P)[ids]
+        folds.moved(P, ids)
     return P
 
 
@@ -161,9 +218,11 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
     take the umbrella average without the projection, a few rounds, until nothing folds. The
     smoothed surface leaves the scan's thin tips uncovered; wherever a scan vertex ends up
     farther than ``budget`` from it (and farther than before), or a moved vertex farther than
-    ``budget`` from the scan, the moved vertices within two edge lengths are pinned and the
-    relaxation starts again from ``P``: the folds that remain are those whose removal costs
-    more distance than the budget. Only the scan vertices near moved vertices are measured.
+    ``budget`` from the scan, the moved vertices within two edge lengths of it (and the one
+    nearest to it) are pinned and the relaxation starts again from ``P``: the folds that remain
+    are those whose removal costs more distance than the budget. Only the scan vertices near
+    moved vertices are measured, and only the faces around moved vertices again
+    (:class:`_Folds`).
 
     Parameters
     ----------
@@ -189,15 +248,18 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
     from scipy.spatial import cKDTree
 
     A, W = _umbrella(mesh)
-    folds = int(folded_faces(mesh.with_vertices(P), 120.0).sum())
+    at_P = _Folds(mesh, P)
+    folds = int(at_P.faces.sum())
     if folds == 0:
         return P, 0
     E = mesh.edges
     h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
     tris = mesh.triangulate().faces
+    surface = Mesh(P, tris, validate=False)  # (one VTK locator for every try: closest_points keeps it)
     pin = np.asarray(pinned, bool).copy()
     for _ in range(tries):
-        Q = _relaxed(mesh, P, A, W, pin, rounds, rings)
+        after_moves = at_P.copy()
+        Q = _relaxed(mesh, P, after_moves, A, W, pin, rounds, rings)
         moved = np.any(Q != P, axis=1)
         if not moved.any():
             return P, 0
@@ -209,7 +271,7 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
         reach = budget + 2.0 * max(float(np.max(np.linalg.norm(X[E[at, 0]] - X[E[at, 1]], axis=1))) for X in (P, Q))
         near, _ = cKDTree(np.vstack([P[ids], Q[ids]])).query(scan.vertices, distance_upper_bound=reach)
         pts = scan.vertices[np.isfinite(near)]
-        before = np.linalg.norm(closest_points(Mesh(P, tris, validate=False), pts)[1] - pts, axis=1)
+        before = np.linalg.norm(closest_points(surface, pts)[1] - pts, axis=1)
         after = np.linalg.norm(closest_points(Mesh(Q, tris, validate=False), pts)[1] - pts, axis=1)
         far_scan = pts[(after > budget) & (after > before)]
         # and the moved vertices and the centroids of their faces within the budget of the scan
@@ -218,7 +280,7 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
         off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
         if far_scan.shape[0] == 0 and not off.any():
             # (moves that unfold nothing, next to pinned rims or creases, are not kept)
-            if folded_faces(mesh.with_vertices(Q), 120.0).sum() < folds:
+            if after_moves.faces.sum() < folds:
                 return Q, int(ids.size)
             return P, 0
         # pin what moved near the violations, and start again
@@ -226,6 +288,8 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
         if far_scan.shape[0]:
             near, _ = cKDTree(far_scan).query(Q[ids], distance_upper_bound=2.0 * h)
             hold.append(ids[np.isfinite(near)])
+            # (and the moved vertex nearest to each: a long face's violation may have none within 2h)
+            hold.append(ids[cKDTree(Q[ids]).query(far_scan)[1]])
         hold = np.concatenate(hold)
         new = hold[moved[hold] & ~pin[hold]]
         if new.size == 0:  # nothing more to pin near the violations: every fold stays
