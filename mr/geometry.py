@@ -86,7 +86,7 @@ def _vectors(values, n: int, what: str) -> np.ndarray:
     return V
 
 
-def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
+def face_vector_areas(mesh: Mesh, vertices=None, faces=None) -> np.ndarray:
     """Twice the vector area of every face, Σ p_i × p_{i+1} (Newell; exact for non-planar polygons).
 
     For a quad this is the cross product of its diagonals (one cross per face instead of
@@ -98,10 +98,13 @@ def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
     mesh : Mesh
     vertices : (n, 3) float, optional
         Positions on the mesh's connectivity (default ``mesh.vertices``).
+    faces : (k,) int, optional
+        Only these faces, in this order (on an all-quad mesh in time ∝ k: an update after a
+        few vertices moved).
 
     Returns
     -------
-    (m, 3) float64
+    (m, 3) or (k, 3) float64
         Not normalised; its length is twice the face area for planar faces.
 
     Examples
@@ -110,14 +113,20 @@ def face_vector_areas(mesh: Mesh, vertices=None) -> np.ndarray:
     >>> sq = mr.Mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2, 3]])
     >>> (face_vector_areas(sq) + 0.0).tolist()
     [[0.0, 0.0, 2.0]]
+    >>> face_vector_areas(mr.shapes.cube(), faces=[2, 0]).shape
+    (2, 3)
     """
     X = _positions(mesh, vertices)
     a = mesh.face_indices
     quad = mesh.face_sizes == 4
+    if faces is not None:
+        faces = as_ids(faces, mesh.n_faces, "face ids")
+        if not (mesh.n_faces and quad.all()):
+            return face_vector_areas(mesh, X)[faces]
     if mesh.n_faces and quad.all():
         A = a.reshape(-1, 4)
         # contiguous corner columns: gathers through strided index arrays cost several times more
-        q0, q1, q2, q3 = (np.ascontiguousarray(A[:, k]) for k in range(4))
+        q0, q1, q2, q3 = (np.ascontiguousarray(A[:, k] if faces is None else A[faces, k]) for k in range(4))
         return _quad_areas(X, q0, q1, q2, q3)
     fa = np.zeros((mesh.n_faces, 3))
     if quad.any():

@@ -130,3 +130,12 @@ def test_unit_normals_blocks_equal_the_plain_formula(big):
     want = sums / np.linalg.norm(sums, axis=1, keepdims=True).clip(1e-300)
     want[[2, BLOCK_ROWS + 1]] = (0.0, 0.0, 1.0)
     np.testing.assert_allclose(unit_normals(sums.copy(), 1.0), want, rtol=0, atol=1e-15)
+
+
+def test_face_vector_areas_of_some_faces_are_those_of_the_whole_mesh():
+    for mesh in (mr.catmull_clark(mr.shapes.torus(6, 4)), mr.shapes.mixed_patch()):
+        X = mesh.vertices + np.random.default_rng(0).normal(scale=0.1, size=mesh.vertices.shape)
+        faces = np.array([mesh.n_faces - 1, 0, 2])
+        np.testing.assert_array_equal(face_vector_areas(mesh, X, faces), face_vector_areas(mesh, X)[faces])
+    with pytest.raises(mr.MeshError, match="face ids"):
+        face_vector_areas(mesh, faces=[mesh.n_faces])

@@ -13,10 +13,12 @@ the caller) and :func:`level_features` their children on the finer levels.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from .._core.sparse import segment_positions, slice_indices
-from ..geometry import _quad_areas, face_vector_areas
+from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from ..subdivision import catmull_clark
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
@@ -126,15 +128,11 @@ UNFOLD_BUDGET = 0.0045
 class _Folds:
     """The folded faces of ``mesh`` (:func:`folded_faces` at 120°) for positions that change a
     few vertices at a time: after a move only the faces around the moved vertices and their
-    edges are measured again (a fold relaxation round on 115k fine quads: a full pass costs
-    about 15 ms; the cow's fold neighbourhoods a fraction of that)."""
+    edges are measured again (a full :func:`folded_faces` pass costs about 30 ms on 77k fine
+    quads, and a relaxation makes up to 80 of them)."""
 
     def __init__(self, mesh: Mesh, P):
         self.mesh = mesh
-        self.quads = bool(mesh.n_faces) and bool(np.all(mesh.face_sizes == 4))
-        if self.quads:
-            q = mesh.face_indices.reshape(-1, 4)
-            self.corners = tuple(np.ascontiguousarray(q[:, k]) for k in range(4))
         self.areas = face_vector_areas(mesh, P)
         self.edge_faces = mesh.edge_faces  # (E, 2), -1 where an edge has one face
         self.cos = np.cos(np.radians(120.0))
@@ -158,8 +156,8 @@ class _Folds:
         return self.count > 0
 
     def copy(self) -> "_Folds":
-        out = object.__new__(_Folds)
-        out.__dict__.update(self.__dict__)
+        """A tracker that starts from this one's state (the topology shared)."""
+        out = copy.copy(self)
         out.areas, out.edge_bad, out.count = self.areas.copy(), self.edge_bad.copy(), self.count.copy()
         return out
 
@@ -167,10 +165,7 @@ class _Folds:
         """Measure again after ``vertices`` moved to their rows of ``P``."""
         mesh = self.mesh
         faces = np.unique(slice_indices(mesh.vertex_face_incidence, vertices))
-        if self.quads:
-            self.areas[faces] = _quad_areas(P, *(c[faces] for c in self.corners))
-        else:  # (not on the fitting's quads: every face again)
-            self.areas = face_vector_areas(mesh, P)
+        self.areas[faces] = face_vector_areas(mesh, P, faces)
         edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
         edges = edges[self.edge_faces[edges, 1] >= 0]
         new = self._bent(edges)
