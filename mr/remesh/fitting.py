@@ -103,11 +103,8 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
                                                       face_vector_areas(fine)) < 0)
         if not bad.any():
             break
-        mask = np.zeros(subdivided.n_vertices, bool)
-        mask[subdivided.face_indices[np.repeat(bad, subdivided.face_sizes)]] = True
         # one ring more, so the neighbourhood relaxes together
-        mask = (A @ mask.astype(float) > 0) | mask
-        mask &= ~pinned
+        mask = _fold_vertices(subdivided, bad, A, 1) & ~pinned
         if not mask.any():
             break
         Q = P.copy()
