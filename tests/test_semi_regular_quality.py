@@ -635,11 +635,10 @@ def test_unfold_smooths_out_what_the_budget_allows():
 
 
 def test_fold_tracker_follows_moves_as_a_full_measure_does():
-    from mr.remesh.fitting import _Folds
-    from mr.remesh.quality import folded_faces
+    from mr.remesh.quality import FoldedFaces, folded_faces
 
     g, P, _ = _ridge()
-    folds = _Folds(g, P)
+    folds = FoldedFaces(g, P)
     np.testing.assert_array_equal(folds.faces, folded_faces(g.with_vertices(P)))
     rng = np.random.default_rng(0)
     for _ in range(5):

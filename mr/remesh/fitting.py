@@ -13,16 +13,14 @@ the caller) and :func:`level_features` their children on the finer levels.
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
-from .._core.sparse import segment_positions, slice_indices
+from .._core.sparse import segment_positions
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from ..subdivision import catmull_clark
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
-from .quality import folded_faces
+from .quality import FoldedFaces, folded_faces
 
 __all__ = ["base_features", "crease_lines", "fit_levels", "level_features", "project_onto"]
 
@@ -122,56 +120,6 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
 UNFOLD_BUDGET = 0.0045
 
 
-class _Folds:
-    """The folded faces of ``mesh`` (:func:`folded_faces` at 120°) for positions that change a
-    few vertices at a time: after a move only the faces around the moved vertices and their
-    edges are measured again (a full :func:`folded_faces` pass costs about 30 ms on 77k fine
-    quads, and a relaxation makes up to 80 of them)."""
-
-    def __init__(self, mesh: Mesh, P):
-        self.mesh = mesh
-        self.areas = face_vector_areas(mesh, P)
-        self.edge_faces = mesh.edge_faces  # (E, 2), -1 where an edge has one face
-        self.cos = np.cos(np.radians(120.0))
-        inner = np.flatnonzero(self.edge_faces[:, 1] >= 0)
-        self.edge_bad = np.zeros(mesh.n_edges, bool)
-        self.edge_bad[inner] = self._bent(inner)
-        self.count = np.zeros(mesh.n_faces, np.int64)  # folded edges of every face
-        for k in range(2):
-            np.add.at(self.count, self.edge_faces[inner, k], self.edge_bad[inner].astype(np.int64))
-
-    def _bent(self, edges):
-        """Whether the normals of the two faces of ``edges`` differ by more than 120°."""
-        n1, n2 = (self.areas[self.edge_faces[edges, k]] for k in range(2))
-        n1 = n1 / np.maximum(np.linalg.norm(n1, axis=1, keepdims=True), 1e-300)
-        n2 = n2 / np.maximum(np.linalg.norm(n2, axis=1, keepdims=True), 1e-300)
-        return np.einsum("ij,ij->i", n1, n2) < self.cos
-
-    @property
-    def faces(self) -> np.ndarray:
-        """(m,) bool: the folded faces."""
-        return self.count > 0
-
-    def copy(self) -> "_Folds":
-        """A tracker that starts from this one's state (the topology shared)."""
-        out = copy.copy(self)
-        out.areas, out.edge_bad, out.count = self.areas.copy(), self.edge_bad.copy(), self.count.copy()
-        return out
-
-    def moved(self, P, vertices) -> None:
-        """Measure again after ``vertices`` moved to their rows of ``P``."""
-        mesh = self.mesh
-        faces = np.unique(slice_indices(mesh.vertex_face_incidence, vertices))
-        self.areas[faces] = face_vector_areas(mesh, P, faces)
-        edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
-        edges = edges[self.edge_faces[edges, 1] >= 0]
-        new = self._bent(edges)
-        delta = new.astype(np.int64) - self.edge_bad[edges]
-        self.edge_bad[edges] = new
-        for k in range(2):
-            np.add.at(self.count, self.edge_faces[edges, k], delta)
-
-
 def _fold_vertices(mesh: Mesh, folded, A, rings: int):
     """(n,) bool: the corners of the ``folded`` faces ((m,) bool) and ``rings`` rings of
     neighbours around them."""
@@ -182,7 +130,7 @@ def _fold_vertices(mesh: Mesh, folded, A, rings: int):
     return mask
 
 
-def _relaxed(mesh: Mesh, P, folds: _Folds, A, W, pinned, rounds: int, rings: int):
+def _relaxed(mesh: Mesh, P, folds: FoldedFaces, A, W, pinned, rounds: int, rings: int):
     """``P`` after up to ``rounds`` rounds of the umbrella average on the folded faces' vertices
     and ``rings`` rings around them (not ``pinned``), off the scan, until nothing folds
     (``folds``, the folds at ``P``, follows the moves)."""
@@ -214,7 +162,7 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
     nearest to it) are pinned and the relaxation starts again from ``P``: the folds that remain
     are those whose removal costs more distance than the budget. Only the scan vertices near
     moved vertices are measured, and only the faces around moved vertices again
-    (:class:`_Folds`).
+    (:class:`mr.remesh.quality.FoldedFaces`).
 
     Parameters
     ----------
@@ -240,7 +188,7 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
     from scipy.spatial import cKDTree
 
     A, W = _umbrella(mesh)
-    at_P = _Folds(mesh, P)
+    at_P = FoldedFaces(mesh, P)
     folds = int(at_P.faces.sum())
     if folds == 0:
         return P, 0

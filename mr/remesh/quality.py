@@ -7,7 +7,8 @@
 - :func:`two_sided_distance`: scan → fine surface and fine → scan, relative to the scan's
   bounding-box diagonal;
 - :func:`fold_fraction`: fine faces with a neighbour across an edge whose normal differs by
-  more than ``angle`` degrees (a crumpled or folded surface);
+  more than ``angle`` degrees (a crumpled or folded surface; :class:`FoldedFaces` keeps them
+  up to date as vertices move);
 - :func:`folds_off_scan_folds`: the same, counting only fine folds that are not over a fold
   of the scan itself (a scan with edges sharper than ``angle`` — a thin wing, a low-poly leg —
   has folds a faithful fine mesh copies; :func:`fold_fraction` counts those too).
@@ -17,13 +18,16 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from ._project import closest_points
+from .._core.sparse import segment_positions, slice_indices
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
-__all__ = ["irregular_fraction", "irregular_floor", "fold_fraction", "folded_faces", "folds_off_scan_folds",
+__all__ = ["irregular_fraction", "irregular_floor", "fold_fraction", "folded_faces", "FoldedFaces", "folds_off_scan_folds",
            "two_sided_distance", "quality", "GOALS", "goals_met"]
 
 #: The most of each :func:`quality` measure a remeshed scan should have (issue 15): interior
@@ -140,17 +144,77 @@ def folded_faces(mesh: Mesh, angle: float = 120.0) -> np.ndarray:
     >>> bool(folded_faces(mr.shapes.cube()).any())  # 90° between neighbours
     False
     """
-    N = face_vector_areas(mesh)
-    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-    ec = mesh.edge_corners
-    two = ec[:, 1] >= 0
-    f1 = mesh.corner_face[ec[two, 0]]
-    f2 = mesh.corner_face[ec[two, 1]]
-    bad = np.einsum("ij,ij->i", N[f1], N[f2]) < np.cos(np.radians(angle))
-    out = np.zeros(mesh.n_faces, bool)
-    out[f1[bad]] = True
-    out[f2[bad]] = True
-    return out
+    return FoldedFaces(mesh, mesh.vertices, angle).faces
+
+
+def _unit(N):
+    """Rows of ``N`` scaled to unit length (zero rows stay zero)."""
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+
+
+class FoldedFaces:
+    """:func:`folded_faces` for positions that change a few vertices at a time: after a move
+    only the faces around the moved vertices and their edges are measured again (a full pass
+    costs about 30 ms on 77k quads; the fitting's fold relaxation makes up to 80 of them).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The connectivity.
+    P : (n, 3) float
+        The positions to start from.
+    angle : float, default 120
+
+    Examples
+    --------
+    >>> import mr
+    >>> cube = mr.shapes.cube()
+    >>> folds = FoldedFaces(cube, cube.vertices)
+    >>> P = cube.vertices.copy(); P[0] = -2 * P[0]        # a corner pushed through the cube
+    >>> folds.moved(P, [0])
+    >>> int(folds.faces.sum()) > 0, bool(np.array_equal(folds.faces, folded_faces(cube.with_vertices(P))))
+    (True, True)
+    """
+
+    def __init__(self, mesh: Mesh, P, angle: float = 120.0):
+        self.mesh = mesh
+        self.normals = _unit(face_vector_areas(mesh, P))
+        self.edge_faces = mesh.edge_faces  # (E, 2), -1 where an edge has one face
+        self.cos = np.cos(np.radians(angle))
+        inner = np.flatnonzero(self.edge_faces[:, 1] >= 0)
+        self.edge_bad = np.zeros(mesh.n_edges, bool)
+        self.edge_bad[inner] = self._bent(inner)
+        bent = self.edge_faces[inner[self.edge_bad[inner]]]
+        self.count = np.bincount(bent.ravel(), minlength=mesh.n_faces)  # folded edges of every face
+
+    def _bent(self, edges):
+        """Whether the normals of the two faces of ``edges`` differ by more than the angle."""
+        n1, n2 = (self.normals[self.edge_faces[edges, k]] for k in range(2))
+        return np.einsum("ij,ij->i", n1, n2) < self.cos
+
+    @property
+    def faces(self) -> np.ndarray:
+        """(m,) bool: the folded faces."""
+        return self.count > 0
+
+    def copy(self) -> "FoldedFaces":
+        """A tracker that starts from this one's state (the topology shared)."""
+        out = copy.copy(self)
+        out.normals, out.edge_bad, out.count = self.normals.copy(), self.edge_bad.copy(), self.count.copy()
+        return out
+
+    def moved(self, P, vertices) -> None:
+        """Measure again after ``vertices`` moved to their rows of ``P`` (n, 3)."""
+        mesh = self.mesh
+        faces = np.unique(slice_indices(mesh.vertex_face_incidence, np.asarray(vertices, np.int64)))
+        self.normals[faces] = _unit(face_vector_areas(mesh, P, faces))
+        edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
+        edges = edges[self.edge_faces[edges, 1] >= 0]
+        new = self._bent(edges)
+        delta = new.astype(np.int64) - self.edge_bad[edges]
+        self.edge_bad[edges] = new
+        for k in range(2):
+            np.add.at(self.count, self.edge_faces[edges, k], delta)
 
 
 def fold_fraction(mesh: Mesh, angle: float = 120.0) -> float:
