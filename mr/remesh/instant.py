@@ -689,49 +689,42 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         why, tried, partial, receded_rims = "", [], [], []
         copies = _field_inputs(piece, s)
         budget = RETRY_SECONDS[0] + RETRY_SECONDS[1] * copies[0].n_vertices
-        slow = False
-        for scale in RETRY_SCALES:
-            for k, field_mesh in enumerate(copies):
-                # (the second copy, the clustered one as it is, only where the cleaned one
-                # failed at this size: see _field_inputs)
-                which = " (cleaned copy)" if len(copies) > 1 and k == 0 else ""
-                t0 = time.perf_counter()
-                try:
-                    raw = instant_quads(field_mesh, int(round(s * scale)), crease_angle=crease_angle)
-                except Exception as exc:  # the binding raises RuntimeError and others
-                    why = f"Instant Meshes failed ({type(exc).__name__}: {exc})"
-                    seconds = time.perf_counter() - t0
-                    if seconds > budget:
-                        tried.append(f"x{scale:g}{which}: {why}, after {seconds:.0f} s (Instant Meshes' usual time "
-                                     f"here is below {budget:.0f} s: not tried at other sizes)")
-                        slow = True
-                        break
-                    continue
+        # at every size the cleaned copy first, the copy as it is if that fails (_field_inputs)
+        for scale, field_mesh in ((scale, c) for scale in RETRY_SCALES for c in copies):
+            which = " (cleaned copy)" if len(copies) > 1 and field_mesh is copies[0] else ""
+            t0 = time.perf_counter()
+            try:
+                raw = instant_quads(field_mesh, int(round(s * scale)), crease_angle=crease_angle)
+            except Exception as exc:  # the binding raises RuntimeError and others
+                why = f"Instant Meshes failed ({type(exc).__name__}: {exc})"
                 seconds = time.perf_counter() - t0
-                q, n, why = repair_quads(raw, piece)
-                receded = not why and any(RECEDED in x for x in n)
-                if not why:
-                    why = _coverage(q, piece)
-                    if why:  # the right topology, parts of the scan lost: a patch may save it
-                        partial.append((q, n))
-                if receded:  # (a flat open scan: its corners may be lost too)
-                    q, n, why = _aligned(q, n, why, field_mesh, piece, int(round(s * scale)), crease_angle)
-                    if not why and any(RECEDED in x for x in n):
-                        # the unaligned quads, their rims snapped a quad row outwards: the last
-                        # resort, after every size (the 1.3x try of a bone with two holes at 4000
-                        # fine quads matches its rims as they are: 4.3 % irregular, max 0.49 %, no
-                        # fold, against 7.5 %, 0.66 % and 0.1 % folded with the snapped rims)
-                        receded_rims.append((q, n, scale))
-                        why = f"rims {RECEDED.split(',')[0]}"
-                if not why:
+                if seconds > budget:
+                    tried.append(f"x{scale:g}{which}: {why}, after {seconds:.0f} s (Instant Meshes' usual time here "
+                                 f"is below {budget:.0f} s: not tried at other sizes)")
                     break
-                tried.append(f"x{scale:g}{which}: {why}")
-                if seconds > budget:  # (a thin sheet with creases: 31 s a try, where 0.2-1 s is usual)
-                    tried.append(f"not tried at other sizes: that took {seconds:.0f} s, Instant Meshes' "
-                                 f"usual time here is below {budget:.0f} s")
-                    slow = True
-                    break
-            if not why or slow:
+                continue
+            seconds = time.perf_counter() - t0
+            q, n, why = repair_quads(raw, piece)
+            receded = not why and any(RECEDED in x for x in n)
+            if not why:
+                why = _coverage(q, piece)
+                if why:  # the right topology, parts of the scan lost: a patch may save it
+                    partial.append((q, n))
+            if receded:  # (a flat open scan: its corners may be lost too)
+                q, n, why = _aligned(q, n, why, field_mesh, piece, int(round(s * scale)), crease_angle)
+                if not why and any(RECEDED in x for x in n):
+                    # the unaligned quads, their rims snapped a quad row outwards: the last
+                    # resort, after every size (the 1.3x try of a bone with two holes at 4000
+                    # fine quads matches its rims as they are: 4.3 % irregular, max 0.49 %, no
+                    # fold, against 7.5 %, 0.66 % and 0.1 % folded with the snapped rims)
+                    receded_rims.append((q, n, scale))
+                    why = f"rims {RECEDED.split(',')[0]}"
+            if not why:
+                break
+            tried.append(f"x{scale:g}{which}: {why}")
+            if seconds > budget:  # (a thin sheet with creases: 31 s a try, where 0.2-1 s is usual)
+                tried.append(f"not tried at other sizes: that took {seconds:.0f} s, Instant Meshes' "
+                             f"usual time here is below {budget:.0f} s")
                 break
         if why and receded_rims:
             q, n, kept = receded_rims[0]
