@@ -133,7 +133,7 @@ class Mask:
 
     def __post_init__(self):
         what = "Mask coefficients"
-        arr = real_array(self.coefficients, what, kinds="iuf")
+        arr = real_array(self.coefficients, what)
         if arr.ndim != 1:  # a 2-D array is no mask: never flatten it silently
             raise ParameterError(f"{what} must be a 1-D array, got shape {arr.shape}")
         if arr.size == 0:
@@ -358,15 +358,29 @@ def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str
     Returns
     -------
     Mask
-        The coefficients read down the column, the first exponent ``m - 2j`` of its first
-        non-zero row (taken in ``(-n, n]``, so the support must be shorter than ``2n``).
+        The coefficients read down the column, with exponents ``m - 2j``.
 
     Raises
     ------
     ParameterError
         If ``P`` is not a real ``(2n, n)`` matrix of finite numbers, ``column`` or ``tol`` is
-        not one of the above, the column is empty, the support wraps, or the next column is not
-        the same mask shifted by two rows (the matrix is then not stationary).
+        not one of the above, the column is empty, the support is too wide (no zero row) or
+        where it wraps is ambiguous (see Notes), or the next column is not the same mask
+        shifted by two rows (the matrix is then not stationary).
+
+    Notes
+    -----
+    Column ``j`` holds ``a_k`` at row ``(2j + k) mod 2n``, so the coefficients of a support of
+    ``ℓ`` exponents land on distinct rows exactly when ``ℓ <= 2n`` (wider, two of them add up in
+    one row and the mask is lost), and the exponents are known only modulo ``2n``. The support
+    is read as the shortest cyclic run of rows holding every non-zero entry, i.e. the rows
+    outside the longest run of zero rows, which must be unique; it is placed with its centre
+    in ``(-n, n]``. That is the true mask whenever ``ℓ < 2n`` (a zero row marks the wrap), the
+    zeros inside the mask come in runs shorter than the ``2n - ℓ`` zero rows around it (always
+    true without inner zeros, and for any mask with ``ℓ <= n``), and its centre
+    ``(first + last)/2`` lies in ``(-n, n]``. So the mask of duplication and ``k`` fairing
+    steps (``4k + 1`` coefficients, centred on 0) is read from any ``n >= 2k + 1``, and that of
+    ``k`` chasing steps (exponents ``-k..1``) from any ``n > k/2 + 1``.
 
     Examples
     --------
@@ -388,13 +402,25 @@ def mask_from_matrix(P, column: int | None = None, tol: float = 1e-13, name: str
         if big == 0:
             raise ParameterError(f"column {jj} of the subdivision matrix is zero")
         r = np.flatnonzero(np.abs(col) > tol * big)
-        k = (r - 2 * jj + n) % (2 * n) - n  # exponent m - 2j, centred in (-n, n]
-        if k.max() - k.min() >= n:
-            raise ParameterError(f"mask support ({k.max() - k.min() + 1} rows) too wide for n = {n}; "
-                                 "use a larger periodic matrix")
-        coeffs = np.zeros(k.max() - k.min() + 1)
-        coeffs[k - k.min()] = col[r]
-        return Mask(coeffs, int(k.min()), name)
+        # zero rows after each non-zero row, cyclically: the longest run is where the support wraps
+        gaps = np.diff(np.append(r, r[0] + rows)) - 1
+        longest = int(gaps.max())
+        if longest == 0:
+            raise ParameterError(f"mask support too wide for n = {n}: column {jj} has no zero row among its "
+                                 f"{rows}, so its coefficients may overlap; use a larger periodic matrix")
+        ends = np.flatnonzero(gaps == longest)
+        if ends.size > 1:
+            raise ParameterError(f"mask support too wide for n = {n} to read unambiguously: column {jj} has "
+                                 f"{ends.size} runs of {longest} zero rows, each of which could be where the "
+                                 f"support wraps; use a larger periodic matrix")
+        start = int(r[(ends[0] + 1) % r.size])
+        length = rows - longest
+        first = (start - 2 * jj) % rows  # exponent m - 2j of the first row, modulo 2n ...
+        if 2 * first + length - 1 > 2 * n:  # ... taken so that the centre lies in (-n, n]
+            first -= rows
+        coeffs = col[(start + np.arange(length)) % rows]
+        coeffs[np.abs(coeffs) <= tol * big] = 0.0
+        return Mask(coeffs, first, name)
 
     a, b = read(j), read((j + 1) % n)
     if not a.isclose(b, tol=1e3 * tol * np.abs(a.coefficients).max()):
@@ -1007,7 +1033,7 @@ def angle_decay_rate(angles, last: int = 4) -> float:
     >>> round(angle_decay_rate([1.0, 0.5, 0.25, 0.125, 0.0625]), 6)
     0.5
     """
-    a = real_array(angles, "angles", kinds="iuf")
+    a = real_array(angles, "angles")
     if a.ndim != 1 or a.size < 2:
         raise ParameterError(f"angles must be a 1-D sequence of at least two angles (one per level), "
                              f"got shape {a.shape}")

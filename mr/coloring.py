@@ -321,9 +321,11 @@ def check_coloring(mesh, labels) -> np.ndarray:
     ----------
     mesh : Mesh (or an (n, n) sparse adjacency)
     labels : (n,) array_like of int
-        Any integer labels (e.g. 0/1 for red/green); equal labels form one class. Classes are
-        renumbered 0..K-1 in increasing order of the given labels, so the fairing order of
-        classes is the order of the label values.
+        Any integer labels (e.g. 0/1 for red/green), of any size: integer arrays, Python ints
+        (also beyond 64 bits) or whole-number floats (also beyond the int64 range, compared as
+        the floats they are); equal labels form one class. Classes are renumbered 0..K-1 in
+        increasing order of the given labels, so the fairing order of classes is the order of
+        the label values.
 
     Returns
     -------
@@ -357,15 +359,19 @@ def check_coloring(mesh, labels) -> np.ndarray:
     if arr.dtype == bool:
         arr = arr.astype(np.int64)
     if not np.issubdtype(arr.dtype, np.integer):
-        if np.issubdtype(arr.dtype, np.floating) and np.all(np.isfinite(arr)) and np.all(arr == np.round(arr)):
-            arr = arr.astype(np.int64)
-        else:
+        # Whole-number floats and Python ints (those beyond 64 bits stay objects) are labelled as
+        # they are: np.unique orders them exactly, where a cast to int64 would wrap the labels
+        # beyond its range (1e20 becomes -2^63, with a warning) and merge distinct classes.
+        floats = np.issubdtype(arr.dtype, np.floating)
+        bad = None
+        if floats and not (np.all(np.isfinite(arr)) and np.all(arr == np.round(arr))):
+            bad = int(np.flatnonzero(~np.isfinite(arr) | (arr != np.round(arr)))[0])
+        elif arr.dtype == object:  # the first element that is not an integer (Python's or numpy's)
+            bad = next((i for i, x in enumerate(arr.tolist())
+                        if isinstance(x, bool) or not isinstance(x, (int, np.integer))), None)
+        elif not floats:
             bad = 0
-            if np.issubdtype(arr.dtype, np.floating):
-                bad = int(np.flatnonzero(~np.isfinite(arr) | (arr != np.round(arr)))[0])
-            elif arr.dtype == object:  # error path only: the first element that is not an integer
-                bad = next((i for i, x in enumerate(arr.tolist())
-                            if isinstance(x, bool) or not isinstance(x, (int, np.integer))), 0)
+        if bad is not None:
             raise ParameterError(
                 # tolist(): a plain Python value (0.25, not np.float64(0.25)), also for objects
                 f"coloring must hold integer labels; got dtype {arr.dtype} (vertex {bad}: {arr[bad:bad + 1].tolist()[0]!r})"

@@ -18,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from ._core.validation import check_in_range, check_int
+from ._core.validation import SAFE_MAGNITUDE, all_finite, check_in_range, check_int, finite_result, largest_magnitude
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 
 __all__ = [
@@ -334,7 +334,7 @@ def check_inverse_fits(what: str, omega: float, iterations: int, n_classes: int,
         f"{magnitude:g}); at this omega at most {lo} iterations fit: use fewer iterations or a smaller omega")
 
 
-def inverse_result(what: str, compute):
+def inverse_result(what: str, compute, inputs: np.ndarray | None = None):
     """``compute()``, the result of a fairing inverse, checked: a :class:`~mr.MeshError` if it
     is not finite.
 
@@ -342,6 +342,9 @@ def inverse_result(what: str, compute):
     the iterations (:func:`amplification_estimate`; :func:`check_round_trip` warns about the
     rounding long before): far enough (a cube faired 1000 times: about 10^602) its values
     overflow to ±inf. numpy's overflow warnings are held back and the result refused instead.
+    Given the ``inputs``, an input beyond :data:`~mr._core.validation.SAFE_MAGNITUDE` that
+    overflows is named as the cause instead (:func:`~mr._core.validation.finite_result`): a
+    constant, which every fairing keeps, overflows there too.
 
     Examples
     --------
@@ -352,11 +355,12 @@ def inverse_result(what: str, compute):
     ...
     mr.errors.MeshError: unfair: the inverse overflowed (1 of 2 values are not finite): it amplifies what the fairing damped exponentially in the iterations; use fewer iterations or a smaller omega
     """
+    if inputs is not None and largest_magnitude(inputs) > SAFE_MAGNITUDE:  # (then it is the input's size)
+        return finite_result(what, compute, inputs)
     with np.errstate(over="ignore", invalid="ignore"):
         Y = compute()
-    bad = ~np.isfinite(Y)
-    if bad.any():
-        raise MeshError(f"{what}: the inverse overflowed ({int(bad.sum())} of {bad.size} values are not finite): it "
-                        f"amplifies what the fairing damped exponentially in the iterations; use fewer iterations "
-                        f"or a smaller omega")
-    return Y
+    if all_finite(Y):
+        return Y
+    bad = int(np.count_nonzero(~np.isfinite(Y)))
+    raise MeshError(f"{what}: the inverse overflowed ({bad} of {Y.size} values are not finite): it amplifies what "
+                    f"the fairing damped exponentially in the iterations; use fewer iterations or a smaller omega")

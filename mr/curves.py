@@ -51,9 +51,10 @@ from functools import reduce
 import numpy as np
 import scipy.sparse as sp
 
-from mr._core.sparse import csr_from_triplets, repeated_product
+from mr._core.sparse import repeated_product
 from mr._core.validation import (as_matrix, as_points, check_choice, check_flag, check_in_range, check_int,
-                                 check_output_size, check_real, first_nonfinite_row, real_array)
+                                 check_output_size, check_real, finite_result, first_nonfinite_row,
+                                 largest_magnitude, real_array)
 from mr.conditioning import check_round_trip, inverse_result
 from mr.errors import MeshError, ParameterError
 
@@ -267,10 +268,8 @@ def chasing_game_matrix(n, closed=True):
 
 
 def _block(x, name):
-    try:
-        B = np.array(x, dtype=np.float64)
-    except Exception as exc:
-        raise ParameterError(f"{name} must be a real 2×2 array: {exc}") from exc
+    """A finite real 2×2 block as a fresh float64 array (strings, bools, objects refused, not cast)."""
+    B = np.array(real_array(x, f"{name} (a 2×2 block)"))
     if B.shape != (2, 2):
         raise ParameterError(f"{name} must be a 2×2 block, got shape {B.shape}")
     if not np.isfinite(B).all():
@@ -376,7 +375,31 @@ def block_bidiagonal(R, R_prime, n):
     return M
 
 
+def _check_tol(tol):
+    return check_real(tol, "tol", low=0.0, why="a relative tolerance")
+
+
+def _normalised(M):
+    """``(M / 2^e, e)`` with the largest entry of ``M / 2^e`` in [1/2, 1) (``(M, 0)`` if M = 0).
+
+    A power of two scales exactly (no rounding, no overflow or underflow of normal entries), and
+    makes the rank tests relative to the block's own size: the SVD or ``det`` of a block of size
+    1e200 would overflow, and one of size 1e-13 would pass any absolute tolerance."""
+    e = int(np.frexp(largest_magnitude(M))[1])
+    return np.ldexp(M, -e), e
+
+
+def _unit(v):
+    """``v / |v|`` (zeros for v = 0), normalised by a power of two first so that |v|² cannot
+    overflow or underflow."""
+    w, _ = _normalised(v)
+    return w / np.sqrt(w @ w) if w.any() else w
+
+
 def _rank2x2(M, tol):
+    """Numerical rank of a 2×2 block of size about 1 (a :func:`_normalised` block or an outer
+    product of unit vectors), so that the tolerance is relative: singular values ``<= tol``
+    (rank 0) or ``<= tol·s₀`` (rank 1) count as zero."""
     s = np.linalg.svd(M, compute_uv=False)
     if s[0] <= tol:
         return 0
@@ -392,12 +415,23 @@ def has_banded_inverse(a, b, tol=1e-12):
     Parameters
     ----------
     a, b : (2, 2) array_like
+        Finite real blocks.
     tol : float
-        Relative tolerance for the rank and determinant tests.
+        Relative tolerance for the rank and determinant tests, a finite number ``>= 0``. They
+        are made on the columns of ``a`` and the rows of ``b`` scaled to length 1: ``det a``
+        singular means ``|det a| <= tol·|a[:,0]|·|a[:,1]|`` (the sine of the angle between the
+        columns), and likewise for the rows of ``b``. So the answer does not change when a block
+        is scaled, nor when a column of ``a`` is scaled against the matching row of ``b`` (which
+        leaves ``F1 F2`` as it is).
 
     Returns
     -------
     bool
+
+    Raises
+    ------
+    ParameterError
+        If a block is not a finite real 2×2 array, or ``tol`` is not a finite number ``>= 0``.
 
     Notes
     -----
@@ -415,13 +449,15 @@ def has_banded_inverse(a, b, tol=1e-12):
     """
     a = _block(a, "a")
     b = _block(b, "b")
-    R = np.outer(a[:, 0], b[1, :])
-    Rp = np.outer(a[:, 1], b[0, :])
-    scale_a = max(np.abs(a).max(), np.finfo(float).tiny)
-    scale_b = max(np.abs(b).max(), np.finfo(float).tiny)
-    dets_ok = (
-        abs(np.linalg.det(a)) > tol * scale_a**2 and abs(np.linalg.det(b)) > tol * scale_b**2
-    )
+    tol = _check_tol(tol)
+    # unit columns of a and rows of b: F1 F2 depends on a and b only up to scaling a column
+    # against its row, so the test must not depend on those sizes (nor overflow on them)
+    a0, a1 = _unit(a[:, 0]), _unit(a[:, 1])
+    b0, b1 = _unit(b[0]), _unit(b[1])
+    R = np.outer(a0, b1)
+    Rp = np.outer(a1, b0)
+    dets_ok = (abs(np.linalg.det(np.column_stack([a0, a1]))) > tol
+               and abs(np.linalg.det(np.vstack([b0, b1]))) > tol)
     return bool(dets_ok and _rank2x2(R, tol) == 1 and _rank2x2(Rp, tol) == 1)
 
 
@@ -431,8 +467,12 @@ def factor_block_bidiagonal(R, R_prime, tol=1e-12):
     Parameters
     ----------
     R, R_prime : (2, 2) array_like
+        Finite real blocks.
     tol : float
-        Relative tolerance for the rank tests.
+        Relative tolerance, a finite number ``>= 0``. ``R`` (and ``R'``) has rank 1 when its
+        second singular value is ``<= tol`` times its first; the factors are singular when the
+        column spaces of ``R`` and ``R'`` (or their row spaces) are parallel to within ``tol``
+        (the sine of their angle). Both tests are unchanged when ``R`` or ``R'`` is scaled.
 
     Returns
     -------
@@ -446,6 +486,7 @@ def factor_block_bidiagonal(R, R_prime, tol=1e-12):
     ParameterError
         If ``rank R ≠ 1`` or ``rank R' ≠ 1`` or the resulting ``det a`` or ``det b`` is zero:
         then the matrix has no banded inverse (it is singular, or its inverse is not banded).
+        Also if a block is not a finite real 2×2 array or ``tol`` is not a finite number ``>= 0``.
 
     Examples
     --------
@@ -458,25 +499,39 @@ def factor_block_bidiagonal(R, R_prime, tol=1e-12):
     """
     R = _block(R, "R")
     Rp = _block(R_prime, "R_prime")
+    tol = _check_tol(tol)
+    factors = []  # per block: (unit column, singular value of the normalised block, exponent, unit row)
     for name, M in (("R", R), ("R_prime", Rp)):
-        rk = _rank2x2(M, tol)
+        Mn, e = _normalised(M)  # the rank is a property of each block at its own scale
+        rk = _rank2x2(Mn, tol)
         if rk != 1:
             raise ParameterError(
                 f"rank({name}) = {rk}, Raghavan's condition needs rank 1: "
                 "this block-bidiagonal matrix has no banded inverse of this form"
             )
-    U, s, Vt = np.linalg.svd(R)
-    u, v = U[:, 0] * s[0], Vt[0]
-    U2, s2, Vt2 = np.linalg.svd(Rp)
-    u2, v2 = U2[:, 0] * s2[0], Vt2[0]
-    # R = a[:,0] b[1,:]ᵀ, R' = a[:,1] b[0,:]ᵀ
-    a = np.column_stack([u, u2])
-    b = np.vstack([v2, v])
-    if not has_banded_inverse(a, b, tol):
+        U, s, Vt = np.linalg.svd(Mn)
+        factors.append((U[:, 0], s[0], e, Vt[0]))
+    (u, s, e, v), (u2, s2, e2, v2) = factors
+    # R = a[:,0] b[1,:]ᵀ, R' = a[:,1] b[0,:]ᵀ. det a and det b on the unit vectors are the sines
+    # of the angles between the column (row) spaces: free of the blocks' sizes, which only scale
+    # the columns of a against the rows of b.
+    det_a = np.linalg.det(np.column_stack([u, u2]))
+    det_b = np.linalg.det(np.vstack([v2, v]))
+    if not (abs(det_a) > tol and abs(det_b) > tol):
         raise ParameterError(
-            f"det a = {np.linalg.det(a):.3g}, det b = {np.linalg.det(b):.3g}: the factors are "
-            "singular, so the block-bidiagonal matrix is singular"
+            f"det a = {det_a:.3g}, det b = {det_b:.3g} (of the unit columns of a and rows of b, so "
+            f"at most 1 in size): the factors are singular, so the block-bidiagonal matrix is singular"
         )
+
+    def column(unit, sv, e):
+        # the block's size goes into a's column, as 2^e (exact); past 2^1022 that could overflow
+        # (s₀ < 2), so two powers of two go to b's row instead
+        ea = min(e, 1022)
+        return np.ldexp(unit * sv, ea), e - ea
+
+    (ca, ra), (ca2, ra2) = column(u, s, e), column(u2, s2, e2)
+    a = np.column_stack([ca, ca2])
+    b = np.vstack([np.ldexp(v2, ra2), np.ldexp(v, ra)])
     return a, b
 
 
@@ -861,6 +916,12 @@ def fair(points, omega=0.25, iterations=1, closed=True, order="12"):
     faired : (n, d) or (n,) ndarray
         A new array (the input is not modified).
 
+    Raises
+    ------
+    ParameterError
+        If the result overflowed: values near the float64 limit (beyond ``SAFE_MAGNITUDE`` =
+        1e300), whose sums of neighbours pass 1.8e308.
+
     Examples
     --------
     >>> import numpy as np
@@ -874,7 +935,8 @@ def fair(points, omega=0.25, iterations=1, closed=True, order="12"):
     closed = check_flag(closed, "closed")
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
-    return _finish(_apply(X, w, iterations, closed, order, inverse=False), squeeze)
+    # the sum of two neighbours is formed before it is scaled: near 1e308 it overflows
+    return _finish(finite_result("fair", lambda: _apply(X, w, iterations, closed, order, inverse=False), X), squeeze)
 
 
 def unfair(points, omega=0.25, iterations=1, closed=True, order="12"):
@@ -920,7 +982,9 @@ def unfair(points, omega=0.25, iterations=1, closed=True, order="12"):
     order = _check_order(order)
     X, squeeze = _as_points(points, 3)
     _check_inverse("unfair", w, iterations, [X.shape[0]], closed, stacklevel=3)
-    return _finish(inverse_result("unfair", lambda: _apply(X, w, iterations, closed, order, inverse=True)), squeeze)
+    # given X, an overflow of a huge input is blamed on its size, not on the iterations
+    return _finish(inverse_result("unfair", lambda: _apply(X, w, iterations, closed, order, inverse=True), X),
+                   squeeze)
 
 
 def energy(points, closed=True):
@@ -937,6 +1001,13 @@ def energy(points, closed=True):
     -------
     float
 
+    Raises
+    ------
+    ParameterError
+        If the energy itself is beyond the largest float64 (second differences of ~1e154 and
+        more); an energy inside float64 is returned even when ``2x`` or the squares overflow on
+        the way (the points are then rescaled by a power of two).
+
     Examples
     --------
     >>> energy([0.0, 1.0, 0.0, 1.0])  # closed: four second differences of size 2
@@ -946,11 +1017,31 @@ def energy(points, closed=True):
     """
     closed = check_flag(closed, "closed")
     X, _ = _as_points(points, 3)
-    if closed:
-        D = np.roll(X, 1, axis=0) - 2.0 * X + np.roll(X, -1, axis=0)
-    else:
-        D = X[:-2] - 2.0 * X[1:-1] + X[2:]
-    return float(np.einsum("ij,ij->", D, D))
+
+    def second_differences_squared(Y):
+        if closed:
+            D = np.roll(Y, 1, axis=0) - 2.0 * Y + np.roll(Y, -1, axis=0)
+        else:
+            D = Y[:-2] - 2.0 * Y[1:-1] + Y[2:]
+        return float(np.einsum("ij,ij->", D, D))
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = second_differences_squared(X)
+    if np.isfinite(e):  # (a scalar: the check costs nothing)
+        return e
+    # Overflowed somewhere: the squares (points past ~1e154), or 2x and the differences (~1e308,
+    # where the true energy may even be 0). Redo it on the points scaled by a power of two, which
+    # is exact, so that only the final rescaling can overflow: then the energy itself does.
+    k = int(np.frexp(largest_magnitude(X))[1])
+    with np.errstate(under="ignore"):
+        e = second_differences_squared(np.ldexp(X, -k))
+    with np.errstate(over="ignore"):
+        scaled = float(np.ldexp(e, 2 * k))
+    if np.isfinite(scaled):
+        return scaled
+    raise ParameterError(f"energy overflows float64 for this input: the sum of squared second differences is "
+                         f"about 1e{np.log10(e) + 2 * k * np.log10(2.0):.0f} (the largest float64 is 1.8e+308); "
+                         f"the points reach {largest_magnitude(X):g} in magnitude")
 
 
 class CurveFairing:
@@ -1026,7 +1117,8 @@ class CurveFairing:
                 Y = M @ Y
             return Y
 
-        return _finish(inverse_result("CurveFairing.inverse", run) if inverse else run(), squeeze)
+        Y = inverse_result("CurveFairing.inverse", run, X) if inverse else finite_result("CurveFairing.apply", run, X)
+        return _finish(Y, squeeze)
 
     def apply(self, points, iterations=1):
         """``S^iterations @ points`` for (n, d) or (n,) points; a new array.
@@ -1075,6 +1167,8 @@ def _as_grid(grid):
     nu, nv, d = G.shape
     if nu < 3 or nv < 3:
         raise MeshError(f"grid of shape {G.shape[:2]} is too small: need nu, nv >= 3")
+    if d == 0:  # (here, not in as_points, which would name the flattened (nu·nv, 0) shape)
+        raise MeshError(f"grid has shape {G.shape}: each grid point needs at least one coordinate")
     try:
         X, _ = as_points(G.reshape(nu * nv, d), what="grid", row="grid point", copy=True, error=MeshError)
     except MeshError as exc:
@@ -1125,7 +1219,11 @@ def _grid(grid, omega, iterations, interpolating, order, inverse):
                 G = _grid_pass(G, ax, w, 1, closed, order, inverse)
         return G
 
-    G = inverse_result("unfair_grid", lambda: run(G)) if inverse else run(G)
+    # as for curves: a sum of two neighbours overflows near 1e308, and is then blamed on the input
+    if inverse:
+        G = inverse_result("unfair_grid", lambda: run(G), G)
+    else:
+        G = finite_result("fair_grid", lambda: run(G), G)
     return G[:, :, 0] if squeeze else G
 
 
@@ -1151,6 +1249,12 @@ def fair_grid(grid, omega=0.25, iterations=1, interpolating=True, order="12"):
     Returns
     -------
     faired : ndarray, same shape as ``grid``
+
+    Raises
+    ------
+    ParameterError
+        If the result overflowed: values near the float64 limit (beyond ``SAFE_MAGNITUDE`` =
+        1e300), whose sums of neighbours pass 1.8e308.
 
     Examples
     --------
@@ -1279,6 +1383,12 @@ def subdivide(points, levels=1, iterations=1, averaging="fairing", omega=0.25, c
     -------
     fine : (n · 2**levels, d) or (n · 2**levels,) ndarray
 
+    Raises
+    ------
+    ParameterError
+        If the result overflowed: values near the float64 limit (beyond ``SAFE_MAGNITUDE`` =
+        1e300), whose sums of neighbours pass 1.8e308.
+
     Examples
     --------
     >>> import numpy as np
@@ -1294,12 +1404,16 @@ def subdivide(points, levels=1, iterations=1, averaging="fairing", omega=0.25, c
     order = _check_order(order)
     X, squeeze = _as_points(points, 2)
     check_output_size(X.size * 2.0 ** levels, f"subdivide(levels={levels}) of {X.shape[0]} points", 24)
-    if levels == 0:
-        X = X.copy()  # never hand back (a view of) the caller's buffer
-    for _ in range(levels):
-        X = np.repeat(X, 2, axis=0)
-        if averaging == "fairing":
-            X = _apply(X, w, iterations, closed, order, inverse=False)
-        else:
-            X = _chase(X, iterations, closed)
-    return _finish(X, squeeze)
+
+    def run():
+        Y = X.copy() if levels == 0 else X  # never hand back (a view of) the caller's buffer
+        for _ in range(levels):
+            Y = np.repeat(Y, 2, axis=0)
+            if averaging == "fairing":
+                Y = _apply(Y, w, iterations, closed, order, inverse=False)
+            else:
+                Y = _chase(Y, iterations, closed)
+        return Y
+
+    # both averagings add two neighbours before halving or weighting them: near 1e308 that overflows
+    return _finish(finite_result("subdivide", run, X), squeeze)

@@ -41,12 +41,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._core.sparse import csr_from_triplets, repeated_product, symmetric_from_edges
-from ._core.validation import as_points, check_choice, check_flag, check_int, check_mesh, check_real
+from ._core.validation import as_points, check_choice, check_flag, check_int, check_mesh, check_real, finite_result
 from .coloring import check_coloring, color_classes, greedy_coloring, vertex_coloring
 from .conditioning import (ROUND_TRIP_TOLERANCE, amplification_estimate, check_inverse_fits, check_mesh_omega,
                            check_round_trip, inverse_result, round_trip_error_estimate)
 from .errors import MeshError, ParameterError
-from .mesh import Mesh
+from .geometry import rescaled
+from .mesh import Mesh, bbox_diagonal
 
 __all__ = [
     "LocalFairing",
@@ -160,6 +161,7 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     boundary = _check_boundary(boundary)
     n = mesh.n_vertices
     P = mesh.vertices if vertices is None else as_points(vertices, n, "vertices")[0]
+    P = rescaled(P)[0]  # (the weights do not depend on the scale; their squares of lengths would)
     kind = "uniform" if weights is None else weights
     explicit = not isinstance(kind, str)
     if explicit:
@@ -167,7 +169,7 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     elif kind == "uniform":
         K = _symmetric(mesh, np.ones(mesh.n_edges))
     elif kind == "inverse-distance":
-        length = np.maximum(_edge_lengths(mesh, P), 1e-12 * mesh.bbox_diagonal)
+        length = np.maximum(_edge_lengths(mesh, P), 1e-12 * bbox_diagonal(P))
         K = _symmetric(mesh, 1.0 / length)
     elif kind == "cotangent":
         w = np.maximum(_cotangent_edge_weights(mesh, P), 0.0)
@@ -190,7 +192,7 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
                 wb = np.asarray(K[be[:, 0], be[:, 1]]).ravel()
                 wb2 = np.asarray(K[be[:, 1], be[:, 0]]).ravel()
             else:
-                wb = wb2 = 1.0 / np.maximum(np.linalg.norm(P[be[:, 1]] - P[be[:, 0]], axis=1), 1e-12 * mesh.bbox_diagonal)
+                wb = wb2 = 1.0 / np.maximum(np.linalg.norm(P[be[:, 1]] - P[be[:, 0]], axis=1), 1e-12 * bbox_diagonal(P))
         else:
             wb = wb2 = np.ones(be.shape[0])
         B = csr_from_triplets([be[:, 0], be[:, 1]], [be[:, 1], be[:, 0]], [wb, wb2], (n, n), keep_zeros=True)
@@ -342,6 +344,7 @@ def coarseness(mesh: Mesh, V=None, W=None) -> np.ndarray:
     mesh = check_mesh(mesh)
     n = mesh.n_vertices
     V = mesh.vertices if V is None else as_points(V, n, "V", error=MeshError)[0]
+    V = rescaled(V)[0]  # (a ratio of lengths: the same at any scale, without overflowing norms)
     W = fairing_weights(mesh, boundary="free") if W is None else check_averaging_weights(mesh, W)
     lap = np.linalg.norm(V - W @ V, axis=1)
     e = mesh.edges
@@ -508,9 +511,9 @@ class _FairingBase:
         X, squeeze = self._positions(V)
         if inverse:
             self._check_inverse_fits(X)
-            Y = inverse_result(type(self).__name__, lambda: self._steps.run(X, self._repeats, inverse=True))
+            Y = inverse_result(type(self).__name__, lambda: self._steps.run(X, self._repeats, inverse=True), X)
         else:
-            Y = self._steps.run(X, self._repeats, inverse=False)
+            Y = finite_result(type(self).__name__, lambda: self._steps.run(X, self._repeats, inverse=False), X)
         return Y[:, 0] if squeeze else Y
 
     def _check_inverse_fits(self, X) -> None:
@@ -712,6 +715,8 @@ class LocalFairing(_FairingBase):
         True
         """
         X, squeeze = self._positions(V)
+        if not self.classes:
+            raise ParameterError("step: the mesh has no colour classes (no vertices), so there is no class k to step")
         k = check_int(k, "class index k", 0, len(self.classes) - 1)
         inverse = check_flag(inverse, "inverse")
         Y = np.array(X, dtype=np.float64, copy=True)

@@ -20,8 +20,9 @@ from ._core.rows import put_rows, take_rows
 from ._core.scratch import Scratch
 from ._core.sparse import (CsrRows, LastCall, RowSet, group_rows, row_product, row_range_product, row_slices,
                            segment_positions, slice_indices)
-from ._core.validation import as_ids, as_points, check_mesh, check_real, real_array
-from .errors import MeshError, ParameterError
+from ._core.validation import (as_ids, as_points, check_mesh, check_real, finite_result, first_nonfinite_row,
+                               real_array)
+from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
 __all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "NormalsPlan",
@@ -141,6 +142,41 @@ def face_vector_areas(mesh: Mesh, vertices=None, faces=None) -> np.ndarray:
     return fa
 
 
+#: Bounding-box diagonals within which normals and frames are computed on the positions as
+#: they are. Outside it the positions are first scaled by a power of two (exact: the same
+#: bits of mantissa) to a diagonal near 1: normal sums are squares of lengths and their
+#: norms fourth powers, which overflow beyond about 1e77 and lose their digits to subnormal
+#: numbers below about 1e-77, while the unit normals and frames do not depend on the scale.
+FRAME_EXTENTS = (1e-30, 1e30)
+
+
+def rescaled(X: np.ndarray, diagonal: float | None = None) -> tuple[np.ndarray, float]:
+    """``X`` and 1, or ``X · f`` and ``f`` for the power of two ``f`` that brings the
+    bounding-box diagonal of ``X`` (``diagonal``, computed if None) near 1 when it is outside
+    :data:`FRAME_EXTENTS` (to a diagonal in [0.5, 1)).
+
+    Quantities that do not depend on the scale (unit normals, frames, cotangent and
+    normalised inverse-distance weights, coarseness) are computed on the result: the scaling
+    is exact, so they are those of ``X``, without the overflow of squares and fourth powers
+    of lengths or their loss to subnormal numbers. Lengths compared with them scale by ``f``.
+
+    Examples
+    --------
+    >>> X, f = rescaled(np.array([[0.0, 0, 0], [3e200, 4e200, 0]]))
+    >>> f == 2.0 ** -667, round(bbox_diagonal(X), 4)  # (in [0.5, 1))
+    (True, 0.8165)
+    >>> rescaled(np.eye(3))[1]
+    1.0
+    """
+    if diagonal is None:
+        diagonal = bbox_diagonal(X)
+    lo, hi = FRAME_EXTENTS
+    if lo <= diagonal <= hi or diagonal == 0.0 or not np.isfinite(diagonal):
+        return X, 1.0
+    factor = float(np.ldexp(1.0, -int(np.frexp(diagonal)[1])))
+    return X * factor, factor
+
+
 def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
     """Area-weighted unit vertex normals (sum of the incident faces' vector areas).
 
@@ -161,7 +197,9 @@ def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
     [0.0, 0.0, 1.0]
     """
     X = _positions(mesh, vertices)
-    return unit_normals(_normal_sums(mesh, X), bbox_diagonal(X))
+    diagonal = bbox_diagonal(X)
+    X, factor = rescaled(X, diagonal)
+    return unit_normals(_normal_sums(mesh, X), diagonal * factor)
 
 
 def _is_quads(mesh: Mesh) -> bool:
@@ -739,33 +777,24 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
     >>> np.allclose(F[0] @ F[0].T, np.eye(3))
     True
     """
-    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
+    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale, _):
         return np.stack(tangent_frames(X, sums, mesh.first_neighbour, scale), axis=1)
-
-
-#: Largest bounding-box diagonal whose detail frames are computed (:func:`detail_frames` and
-#: the functions built on it): the normals square sums of cross products of edge vectors
-#: (fourth powers of lengths), which overflow beyond about 1e77, and the frames would be
-#: NaN, or degenerate where the squares are infinite (with numpy's overflow warnings).
-MAX_FRAME_EXTENT = 1e60
 
 
 @contextmanager
 def _frame_inputs(mesh, vertices, scale):
     """Positions, normal sums (:func:`_row_sums`) and scale of :func:`detail_frames` for the
-    ``with`` block (scale: the positions' bounding-box diagonal by default, then checked
-    against :data:`MAX_FRAME_EXTENT`)."""
+    ``with`` block (scale: the positions' bounding-box diagonal by default); positions and
+    scale times a power of two where the diagonal is outside :data:`FRAME_EXTENTS`
+    (:func:`rescaled`: the same frames), and the positions as given."""
     X = _positions(mesh, vertices)
     if scale is not None:
         scale = check_real(scale, "scale", low=0.0, low_open=True, why="a length")
-    else:
-        scale = bbox_diagonal(X)
-        if scale > MAX_FRAME_EXTENT:
-            raise MeshError(f"the positions span {scale:g} (bounding-box diagonal), beyond {MAX_FRAME_EXTENT:g}, the "
-                            f"largest whose detail frames can be computed (their normals square areas, whose squares "
-                            f"overflow): scale the mesh down, or use global details (details='global')")
-    with _row_sums(mesh, X) as sums:
-        yield X, sums, scale
+    diagonal = bbox_diagonal(X)
+    Xs, factor = rescaled(X, diagonal)
+    scale = (diagonal if scale is None else scale) * factor
+    with _row_sums(mesh, Xs) as sums:
+        yield Xs, sums, scale, X
 
 
 def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = None, out=None) -> np.ndarray:
@@ -783,7 +812,12 @@ def local_coordinates(mesh: Mesh, vectors, vertices, *, scale: float | None = No
     True
     """
     vectors = _vectors(vectors, mesh.n_vertices, "vectors")
-    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
+    if out is not None and not (isinstance(out, np.ndarray) and out.shape == vectors.shape
+                                and out.dtype == np.float64 and out.flags.c_contiguous and out.flags.writeable):
+        raise ParameterError(f"out must be a writeable C-contiguous {vectors.shape} float64 array, got "
+                             f"{type(out).__name__}" + (f" of shape {out.shape} and dtype {out.dtype}"
+                                                        if isinstance(out, np.ndarray) else ""))
+    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale, _):
         return frame_coordinates(X, sums, mesh.first_neighbour, scale, vectors, out=out)
 
 
@@ -804,8 +838,11 @@ def global_vectors(mesh: Mesh, local, vertices, *, scale: float | None = None,
     True
     """
     local = _vectors(local, mesh.n_vertices, "local")
-    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale):
-        return frame_vectors(X, sums, mesh.first_neighbour, scale, local, add_positions=add_positions)
+    with _frame_inputs(mesh, vertices, scale) as (X, sums, scale, given):
+        if X is given:
+            return frame_vectors(X, sums, mesh.first_neighbour, scale, local, add_positions=add_positions)
+        vectors = frame_vectors(X, sums, mesh.first_neighbour, scale, local)  # (X is rescaled: add the given positions)
+        return vectors + given if add_positions else vectors
 
 
 def to_local(vectors, frames) -> np.ndarray:
@@ -837,6 +874,9 @@ def _frames_and(frames, values, what: str):
     F = real_array(frames, "frames")
     if F.ndim != 3 or F.shape[1:] != (3, 3):
         raise ParameterError(f"frames must have shape (n, 3, 3), got {F.shape}")
+    bad = first_nonfinite_row(F)
+    if bad is not None:
+        raise ParameterError(f"frames: frame {bad} has a non-finite entry {F[bad].tolist()}")
     return F, _vectors(values, F.shape[0], what)
 
 
@@ -885,10 +925,12 @@ def umbrella_energy(mesh: Mesh, vertices=None, *, weights=None) -> float:
     mesh = check_mesh(mesh)
     V = mesh.vertices if vertices is None else as_points(vertices, mesh.n_vertices, "vertices")[0]
     if weights is None:
-        return float(np.sum((umbrella_operator(mesh) @ V) ** 2))
-    from .fairing import check_averaging_weights  # (fairing builds on geometry)
+        L = umbrella_operator(mesh) @ V
+    else:
+        from .fairing import check_averaging_weights  # (fairing builds on geometry)
 
-    weights = check_averaging_weights(mesh, weights)
-    active = np.asarray(weights.sum(axis=1)).ravel() > 0
-    L = V - weights @ V
-    return float(np.sum(L[active] ** 2))
+        weights = check_averaging_weights(mesh, weights)
+        L = (V - weights @ V)[np.asarray(weights.sum(axis=1)).ravel() > 0]
+    # an energy beyond float64 (positions near 1e154 and up) is refused, not returned as inf
+    return float(finite_result("umbrella_energy", lambda: np.sum(L * L), V,
+                               why="the sum of squares passes the largest float64 (1.8e+308)"))

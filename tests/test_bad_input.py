@@ -834,9 +834,12 @@ def test_huge_and_tiny_meshes_unsubdivide_and_decompose():
             np.testing.assert_array_equal(us.coarse.faces, ref.coarse.faces)
             g = mr.decompose(big, 2, details="global")
             assert np.abs(g.reconstruct().vertices - big.vertices).max() <= 1e-14 * big.bbox_diagonal
-        big = f.with_vertices(f.vertices * 1e155)
-        with pytest.raises(mr.MeshError, match="beyond 1e\\+60, the largest whose detail frames"):
-            mr.decompose(big, 2)  # (local details: NaN frames before, found only by reconstruct)
+            # local details: the frames are computed on the positions scaled by a power of two
+            # (NaN frames at 1e155 before, then a refusal beyond 1e60)
+            loc = mr.decompose(big, 2)
+            assert np.abs(loc.reconstruct().vertices - big.vertices).max() <= 1e-14 * big.bbox_diagonal
+            np.testing.assert_allclose(loc.details[-1].vectors / s, mr.decompose(f, 2).details[-1].vectors,
+                                       rtol=0, atol=1e-14 * f.bbox_diagonal)
 
 
 def test_a_session_of_a_mesh_near_the_coordinate_bound_reloads(tmp_path):
@@ -865,3 +868,100 @@ def test_an_editor_whose_local_inverse_overflows_is_refused(monkeypatch):
         monkeypatch.setattr(editor_module, "check_inverse_fits", lambda *args: None)
         with pytest.raises(mr.MeshError, match="local inverse S⁻¹ puts coarse vertex .* use fewer iterations"):
             mr.Editor(fine, levels=1, iterations=400)
+
+
+# ---------------------------------------------------------------- magnitudes near float64's limits
+def test_operators_refuse_inputs_whose_sums_overflow():
+    torus = mr.shapes.torus(4, 6)
+    huge = np.full((24, 3), 1e308)  # a constant: every fairing keeps it, but its sums of neighbours overflow
+    for call in (lambda: mr.LocalFairing(torus).inverse(huge),
+                 lambda: mr.filters.curve.chaikin(8).decompose(np.full(16, 1.7e308)),
+                 lambda: mr.filters.curve.smooth_filters(mr.filters.curve.chaikin(8)).decompose(np.full(16, 1.7e308))):
+        with pytest.raises(mr.ParameterError, match=r"overflowed: its input reaches 1\.?7?e\+308 in magnitude"):
+            call()
+    bank = mr.filters.curve.chaikin(8)
+    with pytest.raises(mr.ParameterError, match=r"reconstruct overflowed: its input reaches 1\.7e\+308"):
+        bank.reconstruct(np.full(8, 1.7e308), np.full(8, 1.7e308))
+    # the exact reverse: finite coarse positions exist (6.9e307), but the rules' sums overflow
+    f0 = mr.catmull_clark(torus)
+    f = f0.with_vertices(f0.vertices * (5e307 / np.abs(f0.vertices).max()))
+    for call in (lambda: mr.reverse_catmull_clark(f, details="global"), lambda: mr.decompose(f, 1)):
+        with pytest.raises(mr.ParameterError, match=r"the reverse Catmull–Clark overflowed: its input reaches 5e\+307"):
+            call()
+    with pytest.raises(mr.ParameterError, match=r"umbrella_energy overflowed: its input reaches 1e\+160.*sum of squares"):
+        mr.umbrella_energy(mr.shapes.cube().with_vertices(mr.shapes.cube().vertices * 1e160))
+    # an inverse that overflows on moderate input still names the amplification
+    with pytest.raises(mr.MeshError, match="amplifies what the fairing damped"):
+        mr.conditioning.inverse_result("unfair", lambda: np.array([np.inf]), np.ones(1))
+
+
+def test_normals_frames_and_weights_do_not_depend_on_the_scale():
+    rng = np.random.default_rng(1)
+    quads = mr.catmull_clark(mr.shapes.cube())
+    quads = quads.with_vertices(quads.vertices + 0.05 * rng.normal(size=quads.vertices.shape))
+    tris = mr.shapes.torus(6, 8).triangulate()
+    tris = tris.with_vertices(tris.vertices + 0.05 * rng.normal(size=tris.vertices.shape))
+    N0, F0 = mr.geometry.vertex_normals(quads), mr.detail_frames(quads)
+    W0 = {k: mr.fairing.fairing_weights(tris, k) for k in ("cotangent", "inverse-distance")}
+    c0 = mr.fairing.coarseness(quads)
+    A0 = mr.AdaptiveFairing(quads, 0.5)
+    for s in (2.0 ** -700, 1e-200, 1e-80, 1e80, 1e155, 1e300):
+        # (before: (0, 0, 1) normals below 1e-77, NaN above 1e154, uniform weights, NaN coarseness)
+        m = quads.with_vertices(quads.vertices * s)
+        np.testing.assert_allclose(mr.geometry.vertex_normals(m), N0, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(mr.detail_frames(m), F0, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(mr.fairing.coarseness(m), c0, rtol=1e-14, atol=1e-15)
+        for kind, W in W0.items():
+            assert abs(mr.fairing.fairing_weights(tris.with_vertices(tris.vertices * s), kind) - W).max() < 1e-14
+        if s < 1e300:  # (the fairing's own sums of neighbours overflow at 1e300)
+            A = mr.AdaptiveFairing(m, 0.5)
+            assert [x.tolist() for x in A.stack] == [x.tolist() for x in A0.stack]
+        v = rng.normal(size=(m.n_vertices, 3))
+        back = mr.geometry.global_vectors(m, mr.geometry.local_coordinates(m, v, m.vertices), m.vertices,
+                                          add_positions=True)
+        np.testing.assert_allclose(back, m.vertices + v, rtol=1e-14, atol=1e-14)
+    # within the range nothing is scaled: the same bits
+    assert np.array_equal(mr.geometry.vertex_normals(quads.with_vertices(quads.vertices * 1e20)),
+                          mr.geometry.vertex_normals(quads.with_vertices(quads.vertices * 1e20)))
+    assert mr.geometry.rescaled(quads.vertices * 1e20)[1] == 1.0
+
+
+def test_details_frames_and_out_arrays_are_checked():
+    fine = mr.catmull_clark(mr.shapes.cube())
+    d = mr.Details(np.ones((26, 3)), "global")
+    for base in (np.arange(26.0)[:, None], np.zeros((26, 2))):
+        with pytest.raises(mr.ParameterError, match=r"base must have shape \(26, 3\), like the details"):
+            d.add_to(fine, base)
+    assert mr.Details(np.full((2, 3), 1e300), "global").norm() == pytest.approx(np.sqrt(6) * 1e300, rel=1e-15)
+    assert mr.Details(np.full((2, 3), 1e-300), "global").norm() == pytest.approx(np.sqrt(6) * 1e-300, rel=1e-15)
+    with pytest.raises(mr.ParameterError, match=r"frames: frame 0 has a non-finite entry"):
+        mr.geometry.to_local(np.ones((1, 3)), np.full((1, 3, 3), np.nan))
+    with pytest.raises(mr.ParameterError, match=r"frames: frame 1 has a non-finite entry"):
+        mr.geometry.to_global(np.ones((2, 3)), np.stack([np.eye(3), np.full((3, 3), np.inf)]))
+    cube = mr.shapes.cube()
+    for out in (np.zeros((8, 3), int), np.zeros((8, 3), np.float32), np.zeros((3, 3)), [0.0] * 24,
+                np.zeros((3, 8)).T):
+        with pytest.raises(mr.ParameterError, match=r"out must be a writeable C-contiguous \(8, 3\) float64 array"):
+            mr.geometry.local_coordinates(cube, np.full((8, 3), 0.9), cube.vertices, out=out)
+
+
+def test_boolean_coordinates_are_refused():
+    cube = mr.shapes.cube()
+    flags = np.ones((8, 3), bool)
+    for call in (lambda: mr.LocalFairing(cube).apply(flags), lambda: mr.CatmullClark(cube).apply(flags),
+                 lambda: mr.geometry.vertex_normals(cube, flags)):
+        with pytest.raises(mr.MeshError, match="must be real numbers, got an array of dtype bool"):
+            call()
+    mres = mr.decompose(mr.catmull_clark(cube, 2), 1)
+    with pytest.raises(mr.MeshError, match="dtype bool"):
+        mres.reconstruct(np.ones(mres.coarse.vertices.shape, bool))
+    # a 0/1 pattern is still a matrix
+    assert mr.curves.cyclic_bandwidth(np.eye(4, dtype=bool)) == 0
+
+
+def test_messages_of_empty_class_lists_and_short_detail_sequences():
+    empty = mr.Mesh(np.zeros((0, 3)), [])
+    with pytest.raises(mr.ParameterError, match="no colour classes"):
+        mr.LocalFairing(empty).step(np.zeros((0, 3)), 0)
+    with pytest.raises(mr.ParameterError, match="detail sequence of cubic_bspline has 2 points"):
+        mr.filters.curve.smooth_filters(mr.filters.curve.cubic_bspline(3, closed=False), detail_omega=0.2)

@@ -134,3 +134,191 @@ def test_output_size_guard_leaves_large_valid_requests_alone():
     assert A.linear_speed_ratio(MASK, 0).size == 0
     assert A.angle_decay_rate([1.0, 0.5], last=10) == 0.5  # last is clipped to the levels there are
     assert A.mask_from_matrix(P8, column=-1).isclose(A.mask_from_matrix(P8))
+
+
+# ------------------------------------------------------------------------------------------
+# values near the float64 limit: a ParameterError naming the input's size, never inf
+# ------------------------------------------------------------------------------------------
+
+HUGE = np.full(6, 1e308)
+HUGE_GRID = np.full((4, 4), 1e308)
+OVERFLOWS = {
+    "fair": lambda: curves.fair(HUGE),
+    "unfair": lambda: curves.unfair(HUGE),
+    "fair_grid": lambda: curves.fair_grid(HUGE_GRID),
+    "unfair_grid": lambda: curves.unfair_grid(HUGE_GRID),
+    "subdivide": lambda: curves.subdivide(np.full(4, 1e308)),
+    "subdivide-chasing": lambda: curves.subdivide(np.full(4, 1e308), averaging="chasing"),
+    "CurveFairing.inverse": lambda: curves.CurveFairing(6).inverse(HUGE),
+}
+
+
+@pytest.mark.parametrize("name", list(OVERFLOWS))
+def test_overflow_near_float64_limit_is_refused_naming_the_input_size(name):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning on the way to the error
+        with pytest.raises(mr.ParameterError, match=r"overflowed: its input reaches 1e\+308 in magnitude"):
+            OVERFLOWS[name]()
+
+
+def test_curve_fairing_apply_is_checked_and_large_finite_inputs_stay_exact():
+    cf = curves.CurveFairing(6)
+    x = np.tile([1e300, -1e300], 3)  # finite result: returned as is
+    assert np.isfinite(cf.apply(x)).all()
+    assert np.array_equal(cf.apply(np.arange(6.0)), [1.125, 1.0, 2.0, 3.0, 3.625, 3.5])
+    # the checks change no bits of ordinary inputs: compare with the unchecked matrix product
+    y = np.random.default_rng(1).standard_normal((32, 3))
+    assert np.array_equal(curves.fair(y), curves._apply(y, 0.25, 1, True, "12", False))
+    assert np.array_equal(curves.unfair(y), curves._apply(y, 0.25, 1, True, "12", True))
+
+
+def test_energy_beyond_float64_is_refused_and_scaled_energy_is_exact():
+    with pytest.raises(mr.ParameterError, match=r"energy overflows float64 for this input.*about 1e321.*1e\+160"):
+        curves.energy(np.array([0, 1e160, 0, 1e160]))
+    # inside float64 although the squares (or 2x) overflow on the way: the right value, no warning
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert curves.energy(np.full(5, 1e308)) == 0.0  # a constant is perfectly fair
+        assert curves.energy(np.ldexp([0.5, 0.75, 1.0, 1.25, 1.5], 1023), closed=False) == 0.0  # 2x overflows
+    assert curves.energy(np.array([0, 1e153, 0, 1e153])) == pytest.approx(1.6e307, rel=1e-12)
+    assert curves.energy([0.0, 1.0, 0.0, 1.0]) == 16.0
+
+
+# ------------------------------------------------------------------------------------------
+# Raghavan's conditions: relative to each block's own size, tol and the blocks checked
+# ------------------------------------------------------------------------------------------
+
+BLOCK = np.array([[0.5, 0.5], [0.0, 1.0]])
+R_BLOCK, RP_BLOCK = np.outer(BLOCK[:, 0], BLOCK[1, :]), np.outer(BLOCK[:, 1], BLOCK[0, :])
+
+
+@pytest.mark.parametrize("scale", [1e-13, 1e-200, 1e200, 1e-310, 1.7e308 / 1.0])
+def test_has_banded_inverse_is_scale_invariant(scale):
+    assert curves.has_banded_inverse(BLOCK * scale, BLOCK)
+    assert curves.has_banded_inverse(BLOCK, BLOCK * scale)
+    # a column of a scaled against the matching row of b leaves F1 F2 unchanged
+    t = scale if 1e-300 < scale < 1e300 else 1e-100  # (1/t must be finite too)
+    a, b = BLOCK.copy(), BLOCK.copy()
+    a[:, 0] *= t
+    b[1] /= t
+    assert curves.has_banded_inverse(a, b)
+    assert not curves.has_banded_inverse(np.ones((2, 2)) * scale, BLOCK)  # det = 0 at every scale
+
+
+@pytest.mark.parametrize("scale", [1e-13, 1e155, 1e-300, 1e300, 1.7e308, 1e-310])
+def test_factor_block_bidiagonal_is_scale_invariant(scale):
+    R, Rp = R_BLOCK * scale, RP_BLOCK * scale
+    a, b = curves.factor_block_bidiagonal(R, Rp)
+    assert np.isfinite(a).all() and np.isfinite(b).all()
+    assert curves.has_banded_inverse(a, b)
+    F1, F2 = curves.block_diagonal_factors(a, b, 6)
+    ref = curves.block_bidiagonal(R, Rp, 6).toarray()
+    assert np.abs((F1 @ F2).toarray() - ref).max() <= 1e-15 * np.abs(ref).max()
+    a2, b2 = curves.factor_block_bidiagonal(R_BLOCK * scale, RP_BLOCK)  # one block scaled alone
+    assert curves.has_banded_inverse(a2, b2)
+
+
+BLOCK_CASES = {
+    "hbi-tol-nan": (lambda: curves.has_banded_inverse(BLOCK, BLOCK, np.nan), r"tol must be a finite number .*got nan"),
+    "hbi-tol-neg": (lambda: curves.has_banded_inverse(BLOCK, BLOCK, -1), r"tol must be a finite number .*got -1"),
+    "hbi-tol-string": (lambda: curves.has_banded_inverse(BLOCK, BLOCK, "x"), r"tol must be a real number .*got 'x'"),
+    "hbi-tol-inf": (lambda: curves.has_banded_inverse(BLOCK, BLOCK, np.inf), r"tol must be a finite number .*got inf"),
+    "fbb-tol-nan": (lambda: curves.factor_block_bidiagonal(R_BLOCK, RP_BLOCK, np.nan), r"tol must be a finite number .*got nan"),
+    "fbb-tol-neg": (lambda: curves.factor_block_bidiagonal(R_BLOCK, RP_BLOCK, -1), r"tol .*got -1"),
+    "fbb-tol-string": (lambda: curves.factor_block_bidiagonal(R_BLOCK, RP_BLOCK, "x"), r"tol must be a real number .*got 'x'"),
+    "hbi-strings": (lambda: curves.has_banded_inverse([["1", "2"], ["3", "4"]], BLOCK), r"a \(a 2×2 block\) must be real numbers, got an array of dtype <U1"),
+    "hbi-string-b": (lambda: curves.has_banded_inverse(BLOCK, "ab"), r"b \(a 2×2 block\) must be real numbers, got a string 'ab'"),
+    "hbi-none": (lambda: curves.has_banded_inverse([[1, None], [0, 1]], BLOCK), r"a \(a 2×2 block\) must be real numbers, got an array of dtype object"),
+    "hbi-bool": (lambda: curves.has_banded_inverse(np.eye(2, dtype=bool), BLOCK), r"must be real numbers, got an array of dtype bool"),
+    "hbi-shape": (lambda: curves.has_banded_inverse(np.eye(3), BLOCK), r"a must be a 2×2 block, got shape \(3, 3\)"),
+    "fbb-strings": (lambda: curves.factor_block_bidiagonal([["1", "0"], ["0", "0"]], RP_BLOCK), r"R \(a 2×2 block\) must be real numbers"),
+    "fbb-zero": (lambda: curves.factor_block_bidiagonal(np.zeros((2, 2)), RP_BLOCK), r"rank\(R\) = 0"),
+    "fbb-rank-2": (lambda: curves.factor_block_bidiagonal(R_BLOCK, np.eye(2) * 1e-200), r"rank\(R_prime\) = 2"),
+    "fbb-singular-huge": (lambda: curves.factor_block_bidiagonal(np.outer([1.0, 2.0], [1.0, 0.0]) * 1e300,
+                                                                 np.outer([2.0, 4.0], [0.0, 1.0]) * 1e300),
+                          r"det a = [-0-9.e]+, det b = 1 .*singular"),
+    # 5: the grid's own shape, not the flattened (9, 0)
+    "fair-grid-no-coordinates": (lambda: curves.fair_grid(np.zeros((3, 3, 0))), r"grid has shape \(3, 3, 0\): each grid point"),
+    "unfair-grid-no-coordinates": (lambda: curves.unfair_grid(np.zeros((4, 3, 0))), r"grid has shape \(4, 3, 0\)"),
+}
+
+
+@pytest.mark.parametrize("name", list(BLOCK_CASES))
+def test_bad_blocks_and_tolerances_are_refused_by_name(name):
+    call, match = BLOCK_CASES[name]
+    with pytest.raises(mr.MeshError, match=match):
+        call()
+
+
+def test_zero_tolerance_is_exact():
+    assert curves.has_banded_inverse(BLOCK, BLOCK, 0)
+    assert not curves.has_banded_inverse([[1.0, 2.0], [2.0, 4.0]], BLOCK, 0.0)
+
+
+# ------------------------------------------------------------------------------------------
+# check_coloring: integer labels of any size
+# ------------------------------------------------------------------------------------------
+
+
+def test_check_coloring_accepts_labels_beyond_int64():
+    import warnings
+
+    cube = mr.shapes.cube()
+    c = mr.vertex_coloring(cube)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "invalid value encountered in cast"
+        assert np.array_equal(mr.check_coloring(cube, c * 1e20 + 1e19), c)
+        assert np.array_equal(mr.check_coloring(cube, [int(x) * 10**30 - 5 for x in c]), c)
+        assert np.array_equal(mr.check_coloring(cube, -1e300 * (1 - c)), c)
+        with pytest.raises(mr.ParameterError, match=r"edge \(0, 1\) joins two vertices of class 100000000000000000000 "):
+            mr.check_coloring(cube, np.full(8, 1e20))
+        with pytest.raises(mr.ParameterError, match=r"class 1000000000000000000000000000000 "):
+            mr.check_coloring(cube, [10**30] * 8)
+    with pytest.raises(mr.ParameterError, match=r"integer labels; got dtype float64 \(vertex 3: 1e\+20\)|vertex 3: 0.5"):
+        mr.check_coloring(cube, np.r_[c[:3] * 1e20, 0.5, c[4:]])
+    with pytest.raises(mr.ParameterError, match=r"integer labels; got dtype object \(vertex 2: 'x'\)"):
+        mr.check_coloring(cube, [10**30, 0, "x", 0, 0, 0, 0, 0])
+
+
+# ------------------------------------------------------------------------------------------
+# mask_from_matrix: every support shorter than 2n is read, as from a larger matrix
+# ------------------------------------------------------------------------------------------
+
+def _same_mask(m, ref):
+    return m.first == ref.first and np.allclose(m.coefficients, ref.coefficients, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("n, iterations, averaging", [(8, 2, "fairing"), (4, 4, "chasing"), (5, 2, "fairing"),
+                                                      (3, 3, "chasing"), (9, 4, "fairing"), (7, 11, "chasing")])
+def test_mask_from_matrix_reads_supports_wider_than_n(n, iterations, averaging):
+    small = A.mask_from_matrix(curves.subdivision_matrix(n, iterations, averaging=averaging))
+    large = A.mask_from_matrix(curves.subdivision_matrix(64, iterations, averaging=averaging))
+    assert large.coefficients.size > n  # the cases the old rule (support < n) refused
+    assert _same_mask(small, large)
+    for order in ("12", "21"):  # every column, and an off-centre (order "21") fairing
+        P = curves.subdivision_matrix(n, iterations, averaging=averaging, order=order)
+        ref = A.mask_from_matrix(curves.subdivision_matrix(64, iterations, averaging=averaging, order=order))
+        assert all(_same_mask(A.mask_from_matrix(P, column=j), ref) for j in range(n))
+
+
+def test_mask_from_matrix_refuses_what_one_column_cannot_tell():
+    # 2n rows all non-zero: the coefficients overlap (13 of them in 8 rows)
+    with pytest.raises(mr.ParameterError, match=r"too wide for n = 4: column 2 has no zero row among its 8"):
+        A.mask_from_matrix(curves.subdivision_matrix(4, 3))
+    # the 4-point mask (-1, 0, 9, 16, 9, 0, -1)/16 in 8 rows: its inner zeros look like the wrap
+    four = A.four_point_mask()
+    P = np.zeros((8, 4))
+    for j in range(4):
+        for k, c in zip(four.exponents, four.coefficients):
+            P[(2 * j + k) % 8, j] += c
+    with pytest.raises(mr.ParameterError, match=r"too wide for n = 4 to read unambiguously: .*3 runs of 1 zero rows"):
+        A.mask_from_matrix(P)
+    P10 = np.zeros((10, 5))
+    for j in range(5):
+        for k, c in zip(four.exponents, four.coefficients):
+            P10[(2 * j + k) % 10, j] += c
+    assert _same_mask(A.mask_from_matrix(P10), four)  # 7 < 2n = 10 coefficients, centred: read

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import MeshError, ParameterError
 
 
-def real_array(values, what: str, *, error=ParameterError, kinds: str = "biuf") -> np.ndarray:
+def real_array(values, what: str, *, error=ParameterError, kinds: str = "iuf") -> np.ndarray:
     """``values`` as a float64 array (no copy if already float64), or ``error`` naming ``what``.
 
     Parameters
@@ -26,7 +26,8 @@ def real_array(values, what: str, *, error=ParameterError, kinds: str = "biuf") 
     error : type
         Exception class (a :class:`~mr.MeshError` subclass).
     kinds : str
-        Accepted numpy dtype kinds (default: bool, signed, unsigned, float).
+        Accepted numpy dtype kinds (default: signed, unsigned, float; booleans are flags, not
+        coordinates: ``"biuf"`` accepts them where a 0/1 pattern is meant).
     """
     if isinstance(values, (str, bytes)):
         raise error(f"{what} must be real numbers, got a string {values!r:.40}")
@@ -48,6 +49,62 @@ def first_nonfinite_row(arr: np.ndarray) -> int | None:
     fin = np.isfinite(arr)
     bad = ~fin if arr.ndim == 1 else ~fin.reshape(arr.shape[0], -1).all(axis=1)
     return int(np.flatnonzero(bad)[0])
+
+
+#: Largest input magnitude no linear operator of the package can overflow on: their rows
+#: add a handful of terms with weights of a few units before (or after) scaling, so sums of
+#: values below this stay far inside float64 (whose largest value is 1.8e308).
+SAFE_MAGNITUDE = 1e300
+
+
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every value of ``arr`` is finite: one sum (NaN or inf if any value is) and, only
+    if that sum is not finite, the element-wise test (the sum of large finite values may
+    overflow on its own). Twice the speed of ``np.isfinite(arr).all()``, with no temporary.
+
+    Examples
+    --------
+    >>> all_finite(np.array([1.0, 2.0])), all_finite(np.array([1e308, 1e308])), all_finite(np.array([0.0, np.nan]))
+    (True, True, False)
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.add.reduce(arr, axis=None)):
+            return True
+    return bool(np.isfinite(arr).all())
+
+
+def largest_magnitude(arr: np.ndarray) -> float:
+    """``max |arr|`` (0 for an empty array) without an array of absolute values."""
+    if arr.size == 0:
+        return 0.0
+    return float(max(-arr.min(), arr.max()))
+
+
+def finite_result(what: str, compute, inputs, why: str = "its sums of neighbours pass the largest float64 (1.8e+308)"):
+    """``compute()`` (an array or a tuple of arrays), checked: a ParameterError when it
+    overflowed (a NaN or inf in a result of finite ``inputs``, an array or a tuple of arrays),
+    naming the inputs' largest magnitude and ``why`` it overflows, instead of inf with a warning.
+
+    Linear operators overflow only on inputs near float64's limit (:data:`SAFE_MAGNITUDE`):
+    intermediate sums of neighbours pass 1.8e308 although the exact result may not.
+
+    Examples
+    --------
+    >>> finite_result("fair", lambda: np.ones(2), np.ones(2)).tolist()
+    [1.0, 1.0]
+    >>> finite_result("fair", lambda: np.full(2, np.inf), np.full(2, 1e308))
+    Traceback (most recent call last):
+    ...
+    mr.errors.ParameterError: fair overflowed: its input reaches 1e+308 in magnitude, and its sums of neighbours pass the largest float64 (1.8e+308); scale the input down
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = compute()
+    for Y in out if isinstance(out, tuple) else (out,):
+        if not all_finite(Y):
+            reach = max(largest_magnitude(x) for x in (inputs if isinstance(inputs, tuple) else (inputs,)))
+            raise ParameterError(f"{what} overflowed: its input reaches {reach:g} in magnitude, and {why}; "
+                                 f"scale the input down")
+    return out
 
 
 def first_row_beyond(arr: np.ndarray, bound: float) -> int | None:
@@ -131,7 +188,7 @@ def as_matrix(values, what: str):
     """
     import scipy.sparse as sp
 
-    M = values if sp.issparse(values) else real_array(values, what)
+    M = values if sp.issparse(values) else real_array(values, what, kinds="biuf")  # (a 0/1 pattern is a matrix)
     if len(M.shape) != 2 or M.dtype.kind not in "biuf":
         raise ParameterError(f"{what} must be a 2-D real matrix, got shape {M.shape} and dtype {M.dtype}")
     C = sp.coo_array(M, dtype=np.float64)
@@ -144,7 +201,7 @@ def as_matrix(values, what: str):
 
 def as_vector(value, what: str, size: int = 3) -> np.ndarray:
     """A finite real ``(size,)`` vector (a fresh array), or ParameterError naming ``what``."""
-    a = np.array(real_array(value, f"{what} (a ({size},) vector)", kinds="iuf"))
+    a = np.array(real_array(value, f"{what} (a ({size},) vector)"))
     if a.shape != (size,):
         raise ParameterError(f"{what} must be a real ({size},) vector, got shape {a.shape}")
     if not np.all(np.isfinite(a)):

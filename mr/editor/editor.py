@@ -836,7 +836,7 @@ class Editor:
 def _as_rows(values, k: int, name: str, ids=None, level: int = 0) -> np.ndarray:
     """``values`` as a fresh finite (k, 3) float array; (3,) and (1, 3) broadcast to k rows
     (errors name the vertex of ``ids`` at ``level``)."""
-    arr = np.array(real_array(values, f"{name} (shape (3,) or ({k}, 3))", kinds="iuf"))
+    arr = np.array(real_array(values, f"{name} (shape (3,) or ({k}, 3))"))
     if arr.shape in ((3,), (1, 3)):
         arr = np.repeat(arr.reshape(1, 3), k, axis=0)
     if arr.shape != (k, 3):

@@ -55,7 +55,7 @@ import scipy.sparse as sp
 from mr import curves
 from mr._core.sparse import csr_from_triplets
 from mr._core.validation import (as_matrix, as_points, as_vector, check_choice, check_flag, check_int,
-                                 check_output_size, check_real)
+                                 check_output_size, check_real, finite_result)
 from mr.errors import MeshError, ParameterError
 
 __all__ = [
@@ -269,7 +269,7 @@ class Filters:
         ([3.5, 1.5, 3.5, 5.5], [-4.0, 0.0, 0.0, 0.0])
         """
         X, squeeze = _as_points(F, self.n_fine, "F")
-        C, D = self.A @ X, self.B @ X
+        C, D = finite_result("decompose", lambda: (self.A @ X, self.B @ X), X)
         return (C[:, 0], D[:, 0]) if squeeze else (C, D)
 
     def reconstruct(self, C, D):
@@ -286,7 +286,7 @@ class Filters:
         Xd, _ = _as_points(D, self.n_details, "D")
         if Xc.shape[1] != Xd.shape[1]:
             raise MeshError(f"C has {Xc.shape[1]} coordinates but D has {Xd.shape[1]}")
-        F = self.P @ Xc + self.Q @ Xd
+        F = finite_result("reconstruct", lambda: self.P @ Xc + self.Q @ Xd, (Xc, Xd))
         return F[:, 0] if squeeze else F
 
     def biorthogonality_error(self, method="auto", probes=4, seed=0):
@@ -695,6 +695,9 @@ def smooth_filters(trial, S=None, T=None, omega=0.25, order="12", detail_omega=N
         S_pair = _pair(S, "S", m)
         sname = "S"
     if T is None and detail_omega is not None:
+        if nd < 3:  # (the curve functions would name n but not the detail sequence)
+            raise ParameterError(f"detail_omega: the detail sequence of {trial.name} has {nd} points, too few for a "
+                                 f"curve fairing T (at least 3); leave detail_omega unset")
         T_pair = (curves.fairing_matrix(nd, detail_omega, trial.closed, detail_order),
                   curves.fairing_inverse(nd, detail_omega, trial.closed, detail_order))
         tname = f"+T{detail_order}(ω={float(detail_omega):g})"

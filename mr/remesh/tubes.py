@@ -68,7 +68,7 @@ def _triangles(X, T, rim, caller: str):
     """``X`` (n, 3) float64, ``T`` (t, 3) and ``rim`` (k,) int64 indexing ``X``, or a
     MeshError naming ``caller`` and the first offending entry (X's values are not checked:
     the callers report non-finite positions as a reason, not an error)."""
-    X = real_array(X, f"{caller}: X", kinds="iuf")
+    X = real_array(X, f"{caller}: X")
     if X.ndim != 2 or X.shape[1] != 3:
         raise MeshError(f"{caller}: X must have shape (n, 3), got {X.shape}")
     out = [X]

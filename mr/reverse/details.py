@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._core.validation import as_points, check_choice
+from .._core.validation import as_points, check_choice, largest_magnitude
 from ..errors import ParameterError
 from ..geometry import global_vectors
 from ..mesh import Mesh
@@ -97,6 +97,8 @@ class Details:
         """
         if self.frame == "global":
             B, _ = as_points(base, self.vectors.shape[0], "base", row="fine vertex", error=ParameterError)
+            if B.shape != self.vectors.shape:  # (one coordinate would broadcast over three)
+                raise ParameterError(f"base must have shape {self.vectors.shape}, like the details, got {np.shape(base)}")
             return np.add(B, self.vectors)
         return global_vectors(fine, self.vectors, base, add_positions=True)
 
@@ -108,4 +110,8 @@ class Details:
         >>> Details(np.full((1, 3), 2.0)).norm() == float(np.sqrt(12))
         True
         """
-        return float(np.linalg.norm(self.vectors))
+        # scaled by the largest entry where the squares would overflow or underflow
+        big = largest_magnitude(self.vectors)
+        if big == 0.0 or 1e-150 < big < 1e150:
+            return float(np.linalg.norm(self.vectors))
+        return float(big * np.linalg.norm(self.vectors / big))

@@ -12,7 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import linalg as spla
 
-from .._core.validation import as_points, check_choice, check_real
+from .._core.validation import as_points, check_choice, check_real, finite_result
 from ..errors import ParameterError
 from ..geometry import local_coordinates, umbrella_operator
 from .connectivity import Unsubdivision, check_unsubdivision, unsubdivide
@@ -198,9 +198,15 @@ def reverse_positions(unsub: Unsubdivision, method: str = "exact", *, lam: float
         F, squeeze = as_points(vertices, unsub.n_fine, "vertices", row="fine vertex", error=ParameterError)
         if squeeze:
             return reverse_positions(unsub, method, lam=lam, vertices=F)[:, 0]
+    if method == "exact" and vertices is None and unsub.memo("exact_positions") is not None:
+        return unsub.memo("exact_positions").copy()
+    # (fine positions near float64's limit overflow in the rules' sums: refused, not inf)
+    return finite_result("the reverse Catmull–Clark", lambda: _solve(unsub, method, lam, F), F)
+
+
+def _solve(unsub, method, lam, F):
+    """:func:`reverse_positions` of checked fine positions ``F``."""
     if method == "exact":
-        if vertices is None and unsub.memo("exact_positions") is not None:
-            return unsub.memo("exact_positions").copy()
         if unsub.memo("exact_reverse_matrix") is None and not unsub.coarse.has_creases:
             # quad-local evaluation of the same rules; None only for closed all-valence-3
             # components, which need the matrix's minimum-norm rows
