@@ -355,12 +355,12 @@ def inverse_result(what: str, compute, inputs: np.ndarray | None = None):
     ...
     mr.errors.MeshError: unfair: the inverse overflowed (1 of 2 values are not finite): it amplifies what the fairing damped exponentially in the iterations; use fewer iterations or a smaller omega
     """
-    if inputs is not None and largest_magnitude(inputs) > SAFE_MAGNITUDE:  # (then it is the input's size)
-        return finite_result(what, compute, inputs)
     with np.errstate(over="ignore", invalid="ignore"):
         Y = compute()
     if all_finite(Y):
         return Y
+    if inputs is not None and largest_magnitude(inputs) > SAFE_MAGNITUDE:  # (then it is the input's size)
+        return finite_result(what, lambda: Y, inputs)
     bad = int(np.count_nonzero(~np.isfinite(Y)))
     raise MeshError(f"{what}: the inverse overflowed ({bad} of {Y.size} values are not finite): it amplifies what "
                     f"the fairing damped exponentially in the iterations; use fewer iterations or a smaller omega")
