@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 
 def progress_printer(stream=None, prefix="mr"):
@@ -53,10 +52,10 @@ def _demo(args):
     (pyvista only: matplotlib, an optional extra, is not needed).
     """
     import mr
+    from mr._core.files import output_folder
     from mr.editor import figure13, render_figure13
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out, "demo's output folder")
     log = []
     print("Figure 13: multiresolution editing with local fairing and local inverse")
     d = figure13("bunny_semiregular", levels=args.levels, omega=args.omega,
@@ -288,7 +287,8 @@ def main(argv=None) -> int:
     except Exception as exc:  # the CLI reports errors as one line, not a traceback
         from mr.errors import MeshError
 
-        if isinstance(exc, (MeshError, FileNotFoundError)):
+        # (OSError: what the system says of a path, a disk or a permission; not a bug of mr's)
+        if isinstance(exc, (MeshError, OSError)):
             print(f"mr: error: {exc}", file=sys.stderr)
             return 2
         raise

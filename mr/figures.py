@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from ._core.files import output_folder
 from .render import render_panels
 
 __all__ = [
@@ -1149,6 +1150,5 @@ def write_all(out_dir) -> list[Path]:
     ['matrices.png', 'chasing_game.png']
     """
     os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir, "figures folder")
     return [fn(out / f"{name}.png") for name, fn in FIGURES.items()]

@@ -197,7 +197,7 @@ def vertex_normals(mesh: Mesh, vertices=None) -> np.ndarray:
     [0.0, 0.0, 1.0]
     """
     X = _positions(mesh, vertices)
-    diagonal = bbox_diagonal(X)
+    diagonal = mesh.surface_diagonal(X)
     X, factor = rescaled(X, diagonal)
     return unit_normals(_normal_sums(mesh, X), diagonal * factor)
 
@@ -762,8 +762,9 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
         Positions to compute frames on (for details: ``P̃ C`` in fine order).
     scale : float, optional
         Length scale of the degeneracy test (default: the bounding-box diagonal of the
-        positions). The editor passes a fixed scale so that frames of a sub-mesh equal the
-        frames of the whole mesh.
+        positions the faces use, :meth:`~mr.Mesh.surface_diagonal`: a stray vertex far away
+        would make every frame degenerate). The editor passes a fixed scale so that frames of
+        a sub-mesh equal the frames of the whole mesh.
 
     Returns
     -------
@@ -784,13 +785,13 @@ def detail_frames(mesh: Mesh, vertices=None, *, scale: float | None = None) -> n
 @contextmanager
 def _frame_inputs(mesh, vertices, scale):
     """Positions, normal sums (:func:`_row_sums`) and scale of :func:`detail_frames` for the
-    ``with`` block (scale: the positions' bounding-box diagonal by default); positions and
+    ``with`` block (scale: :meth:`~mr.Mesh.surface_diagonal` by default); positions and
     scale times a power of two where the diagonal is outside :data:`FRAME_EXTENTS`
     (:func:`rescaled`: the same frames), and the positions as given."""
     X = _positions(mesh, vertices)
     if scale is not None:
         scale = check_real(scale, "scale", low=0.0, low_open=True, why="a length")
-    diagonal = bbox_diagonal(X)
+    diagonal = mesh.surface_diagonal(X)
     Xs, factor = rescaled(X, diagonal)
     scale = (diagonal if scale is None else scale) * factor
     with _row_sums(mesh, Xs) as sums:

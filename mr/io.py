@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._core.files import atomic_path
+from ._core.files import atomic_path, path_kind
 from ._core.validation import check_flag
 from .errors import FormatWarning, MeshError, MeshFileError
 from .mesh import Mesh
@@ -105,9 +105,10 @@ def read_mesh(path) -> Mesh:
     path = _as_path(path)
     suffix = mesh_format(path)
     creases = None
-    if not path.exists():
+    kind = path_kind(path, "mesh file")
+    if kind is None:
         raise FileNotFoundError(f"no such mesh file: {path}")
-    if path.is_dir():
+    if kind == "folder":
         raise MeshFileError(f"{path} is a directory, not a mesh file")
     if path.stat().st_size == 0:
         raise MeshFileError(f"{path} is empty")

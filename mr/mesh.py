@@ -1220,6 +1220,29 @@ class Mesh:
         """
         return bbox_diagonal(self._vertices)
 
+    def surface_diagonal(self, vertices=None) -> float:
+        """Bounding-box diagonal of the vertices that faces use (1.0 if none): the length
+        scale of the surface, which a vertex no face uses (a stray point in a file) does not
+        stretch. The degeneracy tests of normals and frames compare with it.
+
+        Parameters
+        ----------
+        vertices : (n, 3) float ndarray, optional
+            Positions on this mesh's faces (default: its own).
+
+        Examples
+        --------
+        >>> import mr
+        >>> cube = mr.shapes.cube(1.0)
+        >>> stray = mr.Mesh(np.vstack([cube.vertices, [[1e6, 0, 0]]]), cube.faces)
+        >>> stray.bbox_diagonal > 1e6, round(stray.surface_diagonal() ** 2, 12)
+        (True, 3.0)
+        """
+        X = self._vertices if vertices is None else vertices
+        nb = self.first_neighbour  # (itself for a vertex of no face; cached for the frames anyway)
+        used = nb != np.arange(nb.size)
+        return bbox_diagonal(X if used.all() else X[used])
+
     def face_centroids(self) -> np.ndarray:
         """(m, 3) float: the average of each face's vertices.
 

@@ -119,8 +119,9 @@ def check_screenshot_path(path) -> Path:
     out = Path(path)
     if out.suffix.lower() not in SCREENSHOT_FORMATS:
         raise MeshFileError(f"cannot write a screenshot to {out}: the suffix must be one of {' '.join(SCREENSHOT_FORMATS)}")
-    if not out.parent.is_dir():
-        raise MeshFileError(f"cannot write a screenshot to {out}: the folder {out.parent} does not exist")
+    from ._core.files import check_destination
+
+    check_destination(out, "screenshot")  # (a folder of that name, or no folder to write it in)
     return out
 
 
@@ -137,6 +138,22 @@ def check_start(level, brush, levels: int) -> tuple[int, int]:
 
     return (check_int(level, "level", 0, levels),
             check_int(brush, "brush radius (rings, 1 = the picked vertex alone)", 1))
+
+
+def check_window_size(size) -> tuple[int, int]:
+    """``size`` as a (width, height) pair of positive pixel counts, else ParameterError.
+
+    Examples
+    --------
+    >>> check_window_size((640, 480))
+    (640, 480)
+    """
+    from ._core.validation import check_int
+    from .errors import ParameterError
+
+    if isinstance(size, (str, bytes)) or not hasattr(size, "__len__") or len(size) != 2:
+        raise ParameterError(f"window_size must be (width, height) in pixels, got {size!r}")
+    return (check_int(size[0], "window_size width (pixels)", 1), check_int(size[1], "window_size height (pixels)", 1))
 
 
 def check_display() -> None:
@@ -266,6 +283,7 @@ class Viewer:
         if not given_mesh and not all(hasattr(editor, a) for a in ("level_vertices", "level_mesh", "move_region")):
             raise MeshError(f"Viewer needs an mr.Editor (or a Mesh to build one from), got {type(editor).__name__}")
         level, brush = check_start(level, brush, levels if given_mesh else editor.levels)  # (before a build)
+        window_size = check_window_size(window_size)
         if given_mesh:
             from .cli import progress_printer
             from .editor import Editor
@@ -720,7 +738,9 @@ class Viewer:
             from .errors import ParameterError
 
             raise ParameterError("no vertex is picked: call pick(vertex) before drag_to")
-        self._pending = np.array(position, float)
+        from ._core.validation import as_vector
+
+        self._pending = as_vector(position, "drag_to position")
         try:
             self._flush()
         finally:

@@ -338,3 +338,63 @@ def test_readme_python_block_runs(monkeypatch):
         for v in opened:
             v.plotter.close()
     assert opened and namespace["ed"].last_edit.level == 1
+
+
+def test_edit_results_are_read_only_views():
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 2)
+    ed = Editor(fine, levels=2)
+    res = ed.move([3, 4], [0.0, 0.0, 0.1], level=1)
+    # (they are the editor's own: an undo step's ids, the rows a drag reuses; shuffling them
+    # in place used to corrupt the next drag and the undo)
+    for arr in [res.ids, res.coarse_changed, *res.changed_levels]:
+        with pytest.raises(ValueError, match="read-only"):
+            arr[...] = 0
+    ed.move([3, 4], [0.0, 0.0, 0.1], level=1)
+    assert np.array_equal(ed.fine.vertices, ed.full_recompute().vertices)
+    ed.undo()
+    ed.undo()
+    assert np.array_equal(ed.fine.vertices, Editor(fine, levels=2).fine.vertices)
+
+
+def test_a_stray_vertex_far_away_changes_no_edit():
+    fine = mr.datasets.load_data("bunny_semiregular")
+
+    def edit(mesh):
+        ed = Editor(mesh, levels=2)
+        ed.move([701], [0.0, 0.01, 0.0])
+        ed.move([4000], [0.0, 0.0, 0.002], level=1)
+        return ed.fine.vertices[:fine.n_vertices]
+
+    ref = edit(fine)
+    for far in (1e5, 1e12):
+        # a vertex no face uses: the frames' degeneracy scale is the surface's, not the box's
+        # (before: 15 % and 25 % of the edit at 1e5 and 1e6, every frame counted degenerate)
+        stray = mr.Mesh(np.vstack([fine.vertices, [[far, 0.0, 0.0]]]), fine.faces)
+        assert stray.surface_diagonal() == fine.bbox_diagonal
+        np.testing.assert_array_equal(edit(stray), ref)
+        np.testing.assert_array_equal(mr.geometry.vertex_normals(stray)[:-1], mr.geometry.vertex_normals(fine))
+        np.testing.assert_array_equal(mr.decompose(stray, 2).details[-1].vectors[:-1],
+                                      mr.decompose(fine, 2).details[-1].vectors)
+
+
+def test_cli_output_paths_that_are_files_or_too_long(tmp_path, capsys):
+    from mr.cli import main
+
+    (tmp_path / "afile").write_text("x")
+    long = "a" * 300
+    src = mr.datasets.data_path("bunny_semiregular.ply")
+    for argv, message in ((["demo", "--out", str(tmp_path / "afile")], "it is a file"),
+                          (["figures", str(tmp_path / "afile")], "it is a file"),
+                          (["demo", "--out", str(tmp_path / "afile" / "sub")], "Not a directory"),
+                          (["edit", str(tmp_path / f"{long}.obj"), str(tmp_path / "o.ply")], "File name too long"),
+                          (["edit", str(src), str(tmp_path / f"{long}.ply")], "File name too long")):
+        assert main(argv) == 2
+        assert message in capsys.readouterr().err
+    ed = Editor(mr.catmull_clark(mr.shapes.torus(8, 6), 2), levels=1)
+    with pytest.raises(mr.MeshFileError, match="a session path must name a file, got .* \\(a folder\\)"):
+        ed.save(str(tmp_path) + "/")
+    assert not (tmp_path.parent / f"{tmp_path.name}.npz").exists()
+    with pytest.raises(mr.MeshFileError, match="File name too long"):
+        Editor.load(tmp_path / f"{long}.npz")
+    with pytest.raises(mr.ParameterError, match=r"id 100000000000000000000 is out of range 0\.\.191"):
+        ed.move([10 ** 20], [0.0, 0.0, 1.0])

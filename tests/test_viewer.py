@@ -531,3 +531,19 @@ def test_brush_minus_at_one_stays_at_one_and_vtk_keys_do_nothing(viewer):
         iren.InvokeEvent("CharEvent")
     assert representations() == reps
     assert v.plotter.iren is not None and v.plotter.render_window is not None  # (e would have closed it)
+
+
+def test_drag_positions_and_window_sizes_are_checked(viewer):
+    v = viewer
+    v.pick(3)
+    before = v.editor.level_vertices(0).copy()
+    for position in (None, "abc", [1j, 0, 0], [None, 0, 0]):
+        with pytest.raises(mr.ParameterError, match=r"drag_to position \(a \(3,\) vector\) must be real numbers"):
+            v.drag_to(position)
+    with pytest.raises(mr.ParameterError, match=r"drag_to position must be a real \(3,\) vector, got shape \(2,\)"):
+        v.drag_to([1.0, 2.0])
+    assert np.array_equal(v.editor.level_vertices(0), before)
+    for size, message in (("ab", "window_size must be"), ((0, 0), "width .* got 0"), ((-5, 10), "got -5"),
+                          ((640, 2.5), "height .* got 2.5")):
+        with pytest.raises(mr.ParameterError, match=message):
+            Viewer(v.editor, off_screen=True, window_size=size)

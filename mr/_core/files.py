@@ -25,6 +25,51 @@ def _default_mode(target: Path) -> int:
         return 0o666 & ~umask
 
 
+def path_kind(path, what: str = "file") -> str | None:
+    """``"folder"``, ``"file"`` or None (nothing there) for ``path``; a :class:`~mr.MeshFileError`
+    naming it where the system cannot even look (a name too long, a folder it may not read)
+    instead of the raw OSError of ``Path.exists``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> path_kind(tempfile.mkdtemp()), path_kind("no such file here")
+    ('folder', None)
+    >>> path_kind("a" * 300 + ".ply", "mesh file")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mr.errors.MeshFileError: cannot use the mesh file aaa...: File name too long
+    """
+    target = Path(path)
+    try:
+        if target.is_dir():
+            return "folder"
+        return "file" if target.exists() else None
+    except OSError as exc:
+        name = str(target) if len(str(target)) <= 60 else str(target)[:57] + "..."
+        raise MeshFileError(f"cannot use the {what} {name}: {exc.strerror or exc}") from None
+
+
+def output_folder(path, what: str = "output folder") -> Path:
+    """``path`` as an existing folder, made (with its parents) if needed; a
+    :class:`~mr.MeshFileError` if it is a file or cannot be made.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> output_folder(pathlib.Path(tempfile.mkdtemp()) / "a" / "b").is_dir()
+    True
+    """
+    target = Path(path)
+    if path_kind(target, what) == "file":
+        raise MeshFileError(f"cannot use {target} as the {what}: it is a file")
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MeshFileError(f"cannot make the {what} {target}: {exc.strerror or exc}") from None
+    return target
+
+
 def check_destination(path, what: str = "file") -> Path:
     """``path`` as a Path, refused (:class:`~mr.MeshFileError`) if it cannot be written: a
     folder, or in a folder that does not exist. For callers that check every destination
@@ -39,10 +84,10 @@ def check_destination(path, what: str = "file") -> Path:
     mr.errors.MeshFileError: cannot write the file ...: it is a folder
     """
     target = Path(path)
-    if target.is_dir():
+    if path_kind(target, what) == "folder":
         raise MeshFileError(f"cannot write the {what} {target}: it is a folder")
     folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
+    if path_kind(folder, "folder") != "folder":
         raise MeshFileError(f"cannot write the {what} {target}: the folder {folder} does not exist")
     return target
 

@@ -291,6 +291,10 @@ def as_ids(ids, n: int, what: str = "vertex ids") -> np.ndarray:
         raise ParameterError(f"{what} must be a 1-D list of ids, got shape {arr.shape}")
     if arr.size == 0:
         return np.zeros(0, np.int64)
+    if arr.dtype.kind == "O" and all(isinstance(x, numbers.Integral) and not isinstance(x, bool) for x in arr):
+        # Python ints beyond 64 bits (numpy keeps them as objects): out of range, whatever n is
+        first = next(int(x) for x in arr if not 0 <= x < n)
+        raise ParameterError(f"{what}: id {first} is out of range 0..{n - 1}")
     if arr.dtype.kind not in "iu":
         raise ParameterError(f"{what} must be integers, got dtype {arr.dtype}")
     bad = (arr < 0) | (arr >= n)

@@ -51,7 +51,7 @@ def _level_tables(fine: Mesh, local: bool):
     first neighbours of the frames' tangents and the length scale."""
     normals = VertexNormals(fine) if local else None
     fine.first_neighbour  # (cached with the mesh, where Level reads it)
-    return normals, fine.bbox_diagonal
+    return normals, fine.surface_diagonal()
 
 
 def _own_sharpness(base: Mesh):
@@ -105,7 +105,8 @@ class EditResult:
     level : int
         The level that was edited (0: the smooth coarse mesh, ``levels``: the fine mesh).
     ids : (k,) int64
-        The edited vertices of that level.
+        The edited vertices of that level. This and the other arrays are read-only views of
+        the editor's own arrays (copy one to change it).
     changed_levels : list of (k_j,) int64
         For every level 0 … ``levels``, the sorted rows whose positions were recomputed
         (empty below the edited level).
@@ -122,6 +123,8 @@ class EditResult:
     >>> res = ed.move([0], [0.0, 0.0, 0.1])
     >>> res.changed.size < ed.fine.n_vertices
     True
+    >>> res.changed.flags.writeable  # (views of the editor's own arrays)
+    False
     """
 
     level: int
@@ -130,10 +133,23 @@ class EditResult:
     coarse_changed: np.ndarray
     seconds: float = 0.0
 
+    def __post_init__(self):
+        # read-only views: the arrays are the editor's own (an undo step's ids, the row sets a
+        # drag reuses), which a caller sorting or shuffling them in place would corrupt
+        self.ids = _read_only(self.ids)
+        self.changed_levels = [_read_only(rows) for rows in self.changed_levels]
+        self.coarse_changed = _read_only(self.coarse_changed)
+
     @property
     def changed(self) -> np.ndarray:
         """(k,) int64 fine vertices whose position was recomputed (the support of the edit)."""
         return self.changed_levels[-1]
+
+
+def _read_only(rows: np.ndarray) -> np.ndarray:
+    view = rows.view()
+    view.flags.writeable = False
+    return view
 
 
 MAX_COORDINATE = 1e60

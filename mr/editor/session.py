@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.files import atomic_path
+from .._core.files import atomic_path, path_kind
 from .._core.validation import first_row_beyond
 from ..errors import MeshError, MeshFileError
 from ..mesh import Mesh
@@ -106,9 +106,10 @@ def save_session(editor, path) -> Path:
     """
     if not isinstance(path, (str, os.PathLike)):
         raise MeshFileError(f"a session path must be a str or os.PathLike, got {type(path).__name__}")
+    given = os.fspath(path)
     path = Path(path)
-    if not path.name or path.name in (".", ".."):
-        raise MeshFileError(f"a session path must name a file, got {str(path)!r}")
+    if not path.name or path.name in (".", "..") or given.endswith(("/", os.sep)):
+        raise MeshFileError(f"a session path must name a file, got {given!r} (a folder)")
     if path.suffix.lower() != ".npz":
         path = path.with_name(path.name + ".npz")
     mesh = editor.input
@@ -221,9 +222,10 @@ def load_session(path, cls=None):
     if not isinstance(path, (str, os.PathLike)):
         raise MeshFileError(f"a session path must be a str or os.PathLike, got {type(path).__name__}")
     path = Path(path)
-    if not path.exists():
+    kind = path_kind(path, "session file")
+    if kind is None:
         raise FileNotFoundError(f"no such session file: {path}")
-    if path.is_dir():
+    if kind == "folder":
         raise MeshFileError(f"{path} is a directory, not an mr editing session")
     data = _read_arrays(path)
     if "format" not in data and {"smooth", "params", "n_history"} <= set(data):
