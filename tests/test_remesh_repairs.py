@@ -441,3 +441,12 @@ def test_split_seams_are_welded_on_the_paths_that_keep_or_subdivide_the_mesh():
                   [[0, 1, 2, 3], [4, 5, 6, 7]])
     same, merged = weld_coincident(bow)
     assert same is bow and merged == 0
+
+
+def test_a_strip_thinner_than_its_quads_skips_instant_meshes():
+    # a 10 x 1e-4 strip of 20 triangles: Instant Meshes' fields took 59 s to fail on it
+    strip = mr.shapes.grid(10, 1, size=(10.0, 1e-4)).triangulate()
+    res = mr.semi_regular(strip, 20000, levels=2)
+    assert "too thin for field-aligned quads of its share (1250): about 0.0001 wide" in str(res.report)
+    assert res.method_used == "remesh" and res.base.n_faces == 10
+    assert np.abs(res.fine.vertices[:, 1]).max() <= 1e-4 + 1e-12  # (the fine mesh stays on the strip)

@@ -686,6 +686,10 @@ def instant_base(scan: Mesh, faces: int, *, crease_angle: float = 0.0, min_faces
         if s < min_faces:
             failed.append((piece, s, f"too small for field-aligned quads ({s:.0f} < {min_faces} faces)", []))
             continue
+        thin = _too_thin(piece, s)
+        if thin:
+            failed.append((piece, s, thin, []))
+            continue
         why, tried, partial, receded_rims = "", [], [], []
         copies = _field_inputs(piece, s)
         budget = RETRY_SECONDS[0] + RETRY_SECONDS[1] * copies[0].n_vertices
@@ -805,6 +809,28 @@ RETRY_SCALES = (1.0, 1.3, 1.15, 1.7)
 #: A failed try slower than ``a + b · (input vertices)`` seconds is not retried at other sizes:
 #: such a scan (a thin sheet with creases: 31 s a try) would spend minutes before its fallback.
 RETRY_SECONDS = (5.0, 2e-4)
+
+
+#: An open component whose mean width (twice its area over the length of its rims) is below
+#: this fraction of its quads' edge (√(area / its share of the quads)) is not given to Instant
+#: Meshes: no quad of that size fits across it, and the fields take a minute to find that out
+#: (a 10 × 1e-4 strip of 20 triangles: 59 s, then the fallback anyway; a 10 × 1e-3 strip, at
+#: 0.35, 3 s). pymeshlab's and pyvista's sample scans are at 1.4 and above.
+THIN_WIDTH = 0.25
+
+
+def _too_thin(piece: Mesh, share: float) -> str:
+    """Why an open component is too thin for its share of quads (:data:`THIN_WIDTH`), or ""."""
+    rim = piece.edges[piece.boundary_edges]
+    if not rim.size or share <= 0:
+        return ""
+    length = float(np.linalg.norm(piece.vertices[rim[:, 1]] - piece.vertices[rim[:, 0]], axis=1).sum())
+    area = 0.5 * float(np.linalg.norm(face_vector_areas(piece), axis=1).sum())
+    width, edge = 2.0 * area / max(length, 1e-300), float(np.sqrt(area / share))
+    if width >= THIN_WIDTH * edge:
+        return ""
+    return (f"too thin for field-aligned quads of its share ({share:.0f}): about {width:.3g} wide (twice its area "
+            f"over its rim length), where such a quad is {edge:.3g} across")
 
 
 #: Input vertices per output quad Instant Meshes is given at most (see :func:`_field_inputs`).
