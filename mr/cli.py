@@ -129,18 +129,15 @@ def _edit(args):
 
 def _view(args):
     import mr
-    from mr.editor import Editor
-    from mr.viewer import view
-
-    from mr.viewer import check_display, check_screenshot_path, check_start
-
     from mr._core.validation import check_int
+    from mr.editor import Editor
+    from mr.viewer import check_display, check_screenshot_path, check_start, view
 
     # everything that can be refused is, before the mesh is read and the editor built
     # (with --levels max the number is known after the build: the viewer checks the level then)
     check_start(args.level if args.levels != "max" else 0, args.brush,
                 check_int(args.levels, "levels", 1) if args.levels != "max" else 1)
-    if args.screenshot:
+    if args.screenshot is not None:  # (an empty name is a bad path, not a request for a window)
         check_screenshot_path(args.screenshot)
     else:
         check_display()
@@ -152,7 +149,7 @@ def _view(args):
                 **_prepare(args))
     say("opening the viewer")
     kw = dict(level=args.level, brush=args.brush, up=args.up)
-    if args.screenshot:
+    if args.screenshot is not None:
         v = view(ed, off_screen=True, **kw)
         v.screenshot(args.screenshot)
         print(f"wrote {args.screenshot}")

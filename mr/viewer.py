@@ -116,6 +116,8 @@ def check_screenshot_path(path) -> Path:
     """
     from .errors import MeshFileError
 
+    if not str(path):
+        raise MeshFileError("cannot write a screenshot to '': the path is empty")
     out = Path(path)
     if out.suffix.lower() not in SCREENSHOT_FORMATS:
         raise MeshFileError(f"cannot write a screenshot to {out}: the suffix must be one of {' '.join(SCREENSHOT_FORMATS)}")

@@ -465,6 +465,8 @@ CASES = [
     C("session-garbage", session_bytes_case(lambda raw: GARBAGE), MeshFileError, r"not an \.npz archive"),
     C("session-crafted-undo-row", session_case(_set("h0_old", lambda a: a["h0_old"] + 1.0)), MeshFileError, r"undo step 0: its rows before the edit"),
     C("session-crafted-deeply-nested-params", session_case(_set("params", "[" * 100000 + "]" * 100000)), MeshFileError, r"params are not valid JSON"),
+    C("session-crafted-vertices-string", session_case(_set("vertices", np.array("abc"))), MeshFileError, r"vertices must be an \(n, 3\) float array, got \(\) <U3"),
+    C("session-crafted-vertices-2d", session_case(_set("vertices", lambda a: a["vertices"][:, :2])), MeshFileError, r"vertices must be an \(n, 3\) float array, got \(\d+, 2\)"),
     C("decompose-edge-sharpness-not-a-pair", call(lambda: mr.decompose(mr.catmull_clark(CUBE, 2), 2, edge_sharpness=3.0)), ParameterError, r"edge_sharpness must be a pair"),
     C("creases-from-blender-string", call(lambda: mr.creases.from_blender("a")), MeshError, r"Blender crease values \(in \[0, 1\]\) must be numbers, got 'a'"),
     C("creases-sharpness-as-strings", call(lambda: CUBE.with_sharpness(edge_sharpness=([[0, 1]], ["1"]))), MeshError, r"edge_sharpness values must be numbers"),

@@ -547,3 +547,10 @@ def test_drag_positions_and_window_sizes_are_checked(viewer):
                           ((640, 2.5), "height .* got 2.5")):
         with pytest.raises(mr.ParameterError, match=message):
             Viewer(v.editor, off_screen=True, window_size=size)
+
+
+def test_cli_view_refuses_an_empty_screenshot_path(capsys):
+    from mr.cli import main
+
+    assert main(["view", str(mr.datasets.data_path("bunny_semiregular.ply")), "--screenshot", ""]) == 2
+    assert "cannot write a screenshot to '': the path is empty" in capsys.readouterr().err

@@ -249,7 +249,10 @@ def load_session(path, cls=None):
     coloring = data["coloring"]
     if coloring.ndim != 1 or coloring.dtype.kind not in "iu":
         raise MeshFileError(f"{path}: coloring must be a 1-D integer array, got {coloring.shape} {coloring.dtype}")
-    vs, n = data["vertex_sharpness"], int(np.shape(data["vertices"])[0]) if np.ndim(data["vertices"]) else -1
+    V = data["vertices"]
+    if V.ndim != 2 or V.shape[1] != 3 or V.dtype.kind != "f":
+        raise MeshFileError(f"{path}: vertices must be an (n, 3) float array, got {V.shape} {V.dtype}")
+    vs, n = data["vertex_sharpness"], V.shape[0]
     if vs.shape != (n,) or vs.dtype.kind not in "fiu":
         raise MeshFileError(f"{path}: vertex_sharpness must be one number per vertex, shape ({n},), got "
                             f"{vs.shape} {vs.dtype}")
