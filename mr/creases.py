@@ -79,8 +79,10 @@ def to_blender(sharpness):
     >>> to_blender(10.0), to_blender(40.0)
     (1.0, 1.0)
     """
-    s = np.clip(_sharpness_numbers(sharpness), 0.0, INFINITE)
-    c = np.round(np.sqrt(s / INFINITE), 12)
+    s = _sharpness_numbers(sharpness)
+    if np.any(s < 0):
+        raise MeshError(f"sharpness must be 0 (smooth) or more, got {shown(s.ravel()[np.flatnonzero(s.ravel() < 0)[0]])}")
+    c = np.round(np.sqrt(np.minimum(s, INFINITE) / INFINITE), 12)
     return float(c) if c.ndim == 0 else c
 
 
@@ -137,8 +139,15 @@ def _values(values, k: int, what: str) -> np.ndarray:
     return np.minimum(v, INFINITE)
 
 
-def _ids(ids, what: str) -> np.ndarray:
-    a = np.asarray(ids)
+def sharpness_ids(ids, what: str) -> np.ndarray:
+    """Vertex ids of a sharpness specification (``what``: "edge" or "vertex") as int64, checked:
+    equal-length rows, whole numbers, ids that int64 holds; else a MeshError naming them."""
+    try:
+        a = np.asarray(ids)
+    except ValueError:  # (rows of different lengths)
+        raise MeshError(f"{what} sharpness ids must be "
+                        f"{'(k, 2) vertex pairs' if what == 'edge' else 'a (k,) array of vertex ids'} of equal "
+                        f"length, got {ids!r:.60}") from None
     if a.size == 0:
         return np.zeros((0,) if what == "vertex" else (0, 2), np.int64)
     if a.dtype.kind == "f":  # whole numbers only, not truncated, and no cast warning on NaN or 1e30
@@ -150,10 +159,12 @@ def _ids(ids, what: str) -> np.ndarray:
         a = a.astype(np.int64)
     if a.dtype.kind not in "iu":
         raise MeshError(f"{what} sharpness ids must be integers, got dtype {a.dtype}")
+    if a.dtype.kind == "u" and a.max() > np.iinfo(np.int64).max:  # (int64 would wrap it to a negative id)
+        raise MeshError(f"{what} sharpness id {int(a.max())} is not a vertex of the mesh")
     return a.astype(np.int64)
 
 
-def sharpness_array(mesh, spec, kind: str) -> np.ndarray:
+def sharpness_array(mesh, spec, kind: str, shown_ids=None) -> np.ndarray:
     """Validate a sharpness specification and return it aligned with the mesh.
 
     Parameters
@@ -164,6 +175,9 @@ def sharpness_array(mesh, spec, kind: str) -> np.ndarray:
         ``(n_edges,)`` array aligned with ``mesh.edges``. ``kind="vertex"``: ``((k,) int ids,
         values)`` or an ``(n,)`` array.
     kind : {"edge", "vertex"}
+    shown_ids : array_like, optional
+        The ids to name in messages, aligned with ``spec``'s ids (a caller that mapped the
+        user's ids onto ``mesh`` names the user's).
 
     Returns
     -------
@@ -185,7 +199,8 @@ def sharpness_array(mesh, spec, kind: str) -> np.ndarray:
     size = mesh.n_edges if kind == "edge" else mesh.n_vertices
     what = f"{kind}_sharpness"
     if isinstance(spec, (tuple, list)) and len(spec) == 2 and not np.isscalar(spec[0]):
-        ids = _ids(spec[0], kind)
+        ids = sharpness_ids(spec[0], kind)
+        named = ids if shown_ids is None else np.asarray(shown_ids).reshape(ids.shape)
         if kind == "edge":
             if ids.ndim != 2 or ids.shape[1] != 2:
                 raise MeshError(f"{what} edges must be a (k, 2) array of vertex pairs, got shape {ids.shape}")
@@ -197,7 +212,7 @@ def sharpness_array(mesh, spec, kind: str) -> np.ndarray:
             pos = mesh.edge_ids(ids)
             miss = np.flatnonzero(pos < 0)
             if miss.size:
-                raise MeshError(f"{what}: {ids[miss[0]].tolist()} (entry {int(miss[0])}) is not an edge of the mesh")
+                raise MeshError(f"{what}: {named[miss[0]].tolist()} (entry {int(miss[0])}) is not an edge of the mesh")
         else:
             if ids.ndim != 1:
                 raise MeshError(f"{what} ids must be a 1-D array of vertex ids, got shape {ids.shape}")
@@ -210,14 +225,18 @@ def sharpness_array(mesh, spec, kind: str) -> np.ndarray:
             srt = np.sort(pos)
             dup = srt[np.flatnonzero(srt[1:] == srt[:-1])[0]]
             j = int(np.flatnonzero(pos == dup)[0])
-            raise MeshError(f"{what}: {ids[j].tolist()} is given more than once")
+            raise MeshError(f"{what}: {named[j].tolist()} is given more than once")
         out = np.zeros(size)
         out[pos] = vals
     else:
         try:
-            a = np.asarray(spec, dtype=np.float64)
+            a = np.asarray(spec)
+            if a.dtype.kind not in "biuf":  # (complex, strings, objects: not cast with a warning)
+                raise TypeError
+            a = a.astype(np.float64)
         except (TypeError, ValueError):
-            raise MeshError(f"{what} must be (ids, values) or an ({size},) array, got {type(spec).__name__}") from None
+            raise MeshError(f"{what} must be (ids, values) or an ({size},) array of numbers, got "
+                            f"{type(spec).__name__}" + (f" of dtype {a.dtype}" if isinstance(spec, np.ndarray) else "")) from None
         if a.shape != (size,):
             raise MeshError(f"{what} must be (ids, values) or an array of shape ({size},) aligned with "
                             f"the mesh's {'edges' if kind == 'edge' else 'vertices'}, got shape {a.shape}")

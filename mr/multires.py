@@ -303,7 +303,7 @@ def _warn_amplification(method, amplification):
 def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex_s):
     """The unsubdivisions of every level (finest first) with the coarsest creases given: the
     topology first, then the sharpness top-down (docs/design.md §8); the reverse follows."""
-    from .creases import decrement, sharpness_array
+    from .creases import decrement, sharpness_array, sharpness_ids
 
     for given, what in ((edge_s, "edge_sharpness"), (vertex_s, "vertex_sharpness")):
         if given is not None and not (isinstance(given, (tuple, list)) and len(given) == 2):
@@ -340,7 +340,7 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
     from_top[to_top] = np.arange(base.n_vertices)
 
     def ids(a, what):
-        a = np.asarray(a)
+        a = sharpness_ids(a, what.split("_")[0])
         if a.size == 0:  # (none: [] or an empty float array, as a saved session writes them)
             return np.zeros((0, 2) if what == "edge_sharpness" else 0, np.int64)
         if a.dtype.kind not in "iu":
@@ -356,15 +356,17 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
         return from_top[a]
 
     es, vs = np.array(base.edge_sharpness), np.array(base.vertex_sharpness)
+    # the given sharpness raises what the levels show, never lowers it: a coarse edge below its
+    # children's decayed sharpness is a pyramid no uniform creasing makes
     if edge_s is not None:
         pairs = ids(edge_s[0], "edge_sharpness")
-        given = sharpness_array(base, (pairs, edge_s[1]), "edge")
+        given = sharpness_array(base, (pairs, edge_s[1]), "edge", shown_ids=edge_s[0])
         sel = sharpness_array(base, (pairs, 1.0), "edge") > 0
-        es[sel] = given[sel]
+        es[sel] = np.maximum(es[sel], given[sel])
     if vertex_s is not None:
         vid = ids(np.asarray(vertex_s[0]).reshape(-1), "vertex_sharpness")
-        given = sharpness_array(base, (vid, vertex_s[1]), "vertex")
-        vs[vid] = given[vid]
+        given = sharpness_array(base, (vid, vertex_s[1]), "vertex", shown_ids=np.asarray(vertex_s[0]).reshape(-1))
+        vs[vid] = np.maximum(vs[vid], given[vid])
     # 3. top-down: level j+1 = max(read, decay of level j along the children)
     for j in range(levels - 1, -1, -1):
         us = unsubs[j]

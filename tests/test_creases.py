@@ -1,5 +1,7 @@
 """Semi-sharp creases (docs/design.md §8): OpenSubdiv's masks, decay, exact reverse, fairing."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -437,3 +439,68 @@ def test_sharpness_messages_name_the_offending_id_and_value():
         mr.decompose(fine, 2, vertex_sharpness=(np.array([10**6]), np.array([1.0])))
     with pytest.raises(mr.MeshError, match=r"edge_sharpness value nan \(entry 0\) is negative or NaN"):
         mr.decompose(fine, 2, edge_sharpness=(np.array([[0, 1]]), np.array([np.nan])))
+
+
+def test_malformed_sharpness_is_a_mesh_error_naming_it():
+    cube = mr.shapes.cube()
+    fine = mr.catmull_clark(mr.shapes.torus(6, 5), 1)
+    ragged = ([[0, 1], [2]], [1.0, 1.0])
+    for call in (lambda: mr.Mesh(cube.vertices, cube.faces, edge_sharpness=ragged),
+                 lambda: cube.with_sharpness(edge_sharpness=ragged),
+                 lambda: mr.unsubdivide(fine, edge_sharpness=ragged),
+                 lambda: mr.decompose(fine, 1, edge_sharpness=ragged)):
+        with pytest.raises(mr.MeshError, match=r"\(k, 2\) vertex pairs of equal length, got \[\[0, 1\], \[2\]\]"):
+            call()
+    with pytest.raises(mr.MeshError, match="an \\(12,\\) array of numbers, got ndarray of dtype complex128"):
+        mr.Mesh(cube.vertices, cube.faces, edge_sharpness=np.full(12, 1 + 2j))  # (was cast, dropping 2j)
+    with pytest.raises(mr.MeshError, match="id 18446744073709551615 is not a vertex"):
+        mr.Mesh(cube.vertices, cube.faces, edge_sharpness=(np.array([[0, 2 ** 64 - 1]], np.uint64), [1.0]))
+    with pytest.raises(mr.MeshError, match="sharpness must be 0 \\(smooth\\) or more, got -1.0"):
+        mr.creases.to_blender(-1.0)
+
+
+def test_sharpness_errors_name_the_ids_the_caller_gave():
+    torus = mr.shapes.torus(6, 5)
+    for levels in (1, 2):
+        fine = mr.catmull_clark(torus, levels)
+        perm = np.random.default_rng(levels).permutation(fine.n_vertices)
+        inv = np.argsort(perm)
+        shuffled = mr.Mesh(fine.vertices[perm], inv[fine.faces])
+        pair = [int(inv[0]), int(inv[2])]  # two base vertices that are not joined by an edge
+        call = (lambda: mr.unsubdivide(shuffled, edge_sharpness=([pair], [0.5]))) if levels == 1 else \
+               (lambda: mr.decompose(shuffled, 2, edge_sharpness=([pair], [0.5])))
+        with pytest.raises(mr.MeshError, match=re.escape(f"{pair} (entry 0) is not an edge of the mesh")):
+            call()
+
+
+def test_given_coarsest_sharpness_raises_what_the_levels_show_never_lowers_it():
+    torus = mr.shapes.torus(6, 5)
+    sharp = torus.edges[:6]
+    base = torus.with_sharpness(edge_sharpness=(sharp, 10.0))
+    fine = mr.catmull_clark(base, 2)
+    # (given 0.5 under children that stay at 10 replaced it: coarse positions off by 0.128)
+    mres = mr.decompose(fine, 2, edge_sharpness=(sharp[:1], [0.5]))
+    assert np.array_equal(mres.coarse.edge_sharpness, base.edge_sharpness)
+    assert np.abs(mres.coarse.vertices - base.vertices).max() < 1e-13
+    raised = mr.decompose(mr.catmull_clark(torus, 2), 2, edge_sharpness=(sharp[:1], [2.5]))
+    assert raised.coarse.edge_sharpness.max() == 2.5
+
+
+def test_every_editor_level_mesh_keeps_its_creases():
+    torus = mr.shapes.torus(6, 5)
+    base = torus.with_sharpness(edge_sharpness=(torus.edges[:6], 3.5))
+    ed = mr.Editor(base, levels=3, prepare="subdivide")
+    assert [ed.level_mesh(j).edge_sharpness.max() for j in range(4)] == [3.5, 2.5, 1.5, 0.5]
+    for j in range(1, 3):  # (nothing edited: each level is the Catmull–Clark of the one below)
+        np.testing.assert_allclose(mr.catmull_clark(ed.level_mesh(j)).vertices, ed.level_mesh(j + 1).vertices,
+                                   rtol=0, atol=1e-14)
+
+
+def test_a_reverse_refuses_a_boundary_rule_its_unsubdivision_does_not_have():
+    fine = mr.catmull_clark(mr.shapes.grid(3, 3), 1, boundary="corner")
+    with pytest.raises(mr.ParameterError, match="made with boundary='edge'"):
+        mr.reverse_catmull_clark(fine, boundary="corner", unsubdivision=mr.unsubdivide(fine))
+    coarse, details = mr.reverse_catmull_clark(fine, unsubdivision=mr.unsubdivide(fine, boundary="corner"))
+    assert details.norm() < 1e-13
+    with pytest.raises(mr.ParameterError, match="leave vertex_points out"):
+        mr.reverse_catmull_clark(fine, vertex_points=[0], unsubdivision=mr.unsubdivide(fine))

@@ -321,12 +321,13 @@ class Editor:
             say(f"operators of level {where} ({us.n_fine:,} vertices)")
             pending.append(_PendingLevel(us, local, fine_tables if us.fine is fine_mesh else None))
 
-        built = []
+        built, creases = [], []
         try:
             for us, C in reverse_levels(fine_mesh, levels, method, boundary=boundary, edge_sharpness=edge_sharpness,
                                         vertex_sharpness=vertex_sharpness, on_topology=operators):
                 targets.append(C)
                 topology = us.coarse
+                creases.append(_own_sharpness(topology))  # (the levels' meshes are rebuilt from faces alone)
                 us = None
             # levels="max" is stored as the number of levels found, so a saved session reloads the same
             self.params = dict(levels=len(pending), omega=omega, iterations=iterations, details=details, method=method,
@@ -365,6 +366,8 @@ class Editor:
         del fine_tables
         self._levels: list[Level] = built
         self._level_topology: dict = {0: self._topology}
+        # each intermediate level's creases (finest first above: level len - 1 - i), for its mesh
+        self._level_creases = {len(creases) - 1 - i: c for i, c in enumerate(creases) if c != (None, None)}
         self._history: list = []
         self._future: list = []
         self.last_edit: EditResult | None = None
@@ -444,13 +447,15 @@ class Editor:
         return self._topology_of(j).with_vertices(self._levels[j - 1].positions)
 
     def _topology_of(self, j: int) -> Mesh:
-        """The faces of level j as a Mesh (made on first use; its positions are not meaningful)."""
+        """The faces (and creases) of level j as a Mesh (made on first use; its positions are not
+        meaningful)."""
         if j == self.levels and j > 0:
             return self.input
         if j not in self._level_topology:
             lvl = self._levels[j - 1]
+            es, vs = self._level_creases.get(j, (None, None))
             self._level_topology[j] = Mesh.from_flat(np.zeros((lvl.n, 3)), lvl.face_indices, lvl.face_offsets,
-                                                     validate=False)
+                                                     validate=False, edge_sharpness=es, vertex_sharpness=vs)
         return self._level_topology[j]
 
     @property

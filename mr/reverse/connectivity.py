@@ -468,7 +468,10 @@ def sharpness_vertex_points(n: int, edge_sharpness, vertex_sharpness):
     ids = []
     for given in (edge_sharpness, vertex_sharpness):
         if isinstance(given, (tuple, list)) and len(given) == 2:
-            a = np.asarray(given[0])
+            try:
+                a = np.asarray(given[0])
+            except ValueError:  # (ragged: reported by the check of the sharpness)
+                continue
             if a.dtype.kind in "iu" and a.size and int(a.min()) >= 0 and int(a.max()) < n:
                 ids.append(a.reshape(-1).astype(np.int64))
     return np.concatenate(ids) if ids else None
@@ -476,7 +479,7 @@ def sharpness_vertex_points(n: int, edge_sharpness, vertex_sharpness):
 
 def _override_sharpness(res, edge_sharpness, vertex_sharpness):
     """Replace the coarse sharpness read from the fine mesh by the caller's (fine vertex ids)."""
-    from ..creases import sharpness_array
+    from ..creases import sharpness_array, sharpness_ids
     from ..errors import MeshError
 
     c = res.coarse
@@ -498,18 +501,20 @@ def _override_sharpness(res, edge_sharpness, vertex_sharpness):
     if edge_sharpness is not None:
         if not (isinstance(edge_sharpness, (tuple, list)) and len(edge_sharpness) == 2):
             raise MeshError("edge_sharpness must be (edges, values) with edges as fine vertex ids of vertex points")
-        pairs = np.asarray(edge_sharpness[0])
+        pairs = sharpness_ids(edge_sharpness[0], "edge")
         if pairs.ndim != 2 or pairs.shape[1] != 2:
             raise MeshError(f"edge_sharpness edges must be a (k, 2) array, got shape {pairs.shape}")
-        given = sharpness_array(c, (to_coarse(pairs, "edge_sharpness"), edge_sharpness[1]), "edge")
+        coarse_pairs = to_coarse(pairs, "edge_sharpness")
+        given = sharpness_array(c, (coarse_pairs, edge_sharpness[1]), "edge", shown_ids=pairs)
         sel = np.zeros(c.n_edges, bool)
-        sel[sharpness_array(c, (to_coarse(pairs, "edge_sharpness"), 1.0), "edge") > 0] = True
+        sel[sharpness_array(c, (coarse_pairs, 1.0), "edge") > 0] = True
         es[sel] = given[sel]
     if vertex_sharpness is not None:
         if not (isinstance(vertex_sharpness, (tuple, list)) and len(vertex_sharpness) == 2):
             raise MeshError("vertex_sharpness must be (ids, values) with fine vertex ids of vertex points")
-        ids = to_coarse(np.asarray(vertex_sharpness[0]).reshape(-1), "vertex_sharpness")
-        given = sharpness_array(c, (ids, vertex_sharpness[1]), "vertex")
+        fine_ids = sharpness_ids(vertex_sharpness[0], "vertex").reshape(-1)
+        ids = to_coarse(fine_ids, "vertex_sharpness")
+        given = sharpness_array(c, (ids, vertex_sharpness[1]), "vertex", shown_ids=fine_ids)
         vs[ids] = given[ids]
     res.coarse = c.with_sharpness(edge_sharpness=es, vertex_sharpness=vs)
     for key in ("subdivision", "rules"):

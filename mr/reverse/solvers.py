@@ -15,6 +15,7 @@ from scipy.sparse import linalg as spla
 from .._core.validation import as_points, check_choice, check_real, finite_result
 from ..errors import ParameterError
 from ..geometry import local_coordinates, umbrella_operator
+from ..subdivision import BOUNDARY_RULES
 from .connectivity import Unsubdivision, check_unsubdivision, unsubdivide
 from .details import DETAIL_FRAMES, Details
 from .rules import exact_matrix, null_vectors
@@ -71,7 +72,7 @@ def exact_reverse_matrix(unsub: Unsubdivision) -> sp.csr_array:
 
 
 def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local", lam: float = 0.3,
-                          boundary: str = "edge", prefer: str = "auto", vertex_points=None,
+                          boundary: str | None = None, prefer: str = "auto", vertex_points=None,
                           unsubdivision: Unsubdivision | None = None):
     """Reverse one level of Catmull–Clark: coarse mesh plus the details that make it lossless.
 
@@ -98,9 +99,10 @@ def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local"
         Smoothness weight of ``"smooth"``; the range [0.25, 0.5] of Sadeghi & Samavati, default
         0.3.
     boundary, prefer, vertex_points :
-        Passed to :func:`~mr.reverse.unsubdivide`.
+        Passed to :func:`~mr.reverse.unsubdivide` (``boundary`` None: ``"edge"``).
     unsubdivision : Unsubdivision, optional
-        Reuse a topology computed before.
+        Reuse a topology computed before: its boundary rule is the reverse's (a different
+        ``boundary``, or ``vertex_points``, given with it is refused: it would be ignored).
 
     Returns
     -------
@@ -120,8 +122,19 @@ def reverse_catmull_clark(mesh, method: str = "exact", *, details: str = "local"
     check_choice(method, "method", REVERSE_METHODS)
     check_choice(details, "details", DETAIL_FRAMES)
     lam = check_real(lam, "lam", low=0.0)
-    us = check_unsubdivision(unsubdivision) if unsubdivision is not None else unsubdivide(
-        mesh, prefer=prefer, vertex_points=vertex_points, boundary=boundary)
+    if boundary is not None:
+        check_choice(boundary, "boundary", BOUNDARY_RULES)
+    if unsubdivision is None:
+        us = unsubdivide(mesh, prefer=prefer, vertex_points=vertex_points, boundary=boundary or "edge")
+    else:
+        us = check_unsubdivision(unsubdivision)
+        if boundary is not None and boundary != us.boundary:
+            raise ParameterError(f"boundary={boundary!r}, but the unsubdivision given was made with "
+                                 f"boundary={us.boundary!r} (its rule is the reverse's): leave boundary out, or "
+                                 f"unsubdivide with boundary={boundary!r}")
+        if vertex_points is not None:
+            raise ParameterError("vertex_points choose the labelling of a new unsubdivision; the one given "
+                                 "already has its labelling: leave vertex_points out")
     C = reverse_positions(us, method, lam=lam)
     return us.coarse.with_vertices(C), fine_details(us, C, details)
 
