@@ -39,7 +39,7 @@ pending position is always applied: by the next event, by a repeating VTK timer 
 :data:`TIMER_MS` ms while the window is open) and at the ``EndInteractionEvent`` (release).
 
 Each update (:meth:`Viewer._apply`) writes only the rows the editor reports as changed
-(:attr:`mr.EditResult.changed_levels`): the fine points, their highlight scalar, the vertex
+(:attr:`mr.editor.EditResult.changed_levels`): the fine points, their highlight scalar, the vertex
 normals of the faces around them and the cage points, in place in the VTK arrays, which are
 then marked Modified. No per-update work in Python is proportional to the mesh.
 :attr:`Viewer.drag_update_seconds` records the cost of every update (editor call + array writes,

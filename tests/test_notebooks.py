@@ -1,13 +1,13 @@
 """The notebooks run top to bottom and print no warning or log line.
 
-Each chapter is executed with nbclient (what ``make test``'s ``--nbmake`` does) and every output
+Each chapter is executed with nbclient (``make test`` runs this file) and every output
 is inspected: a stderr stream (warnings, VTK's or pymeshlab's log lines, tracebacks), an error,
 or a warning's text in stdout fails the test. A cell that raises a warning on purpose and
 explains it in the notebook carries the cell tag ``expected-warning``; its stderr may hold
 warnings (``...Warning: ...`` lines) and nothing else.
 
-The execution test is marked slow (``make check`` leaves it out, ``make test`` runs it). The seven
-chapters take about a minute together on 2 cores (notebooks/README.md).
+The execution test is marked slow (``make check`` leaves it out, ``make test`` runs it). The nine
+chapters take about 80–90 s together on 2 cores (notebooks/README.md).
 """
 
 import os
