@@ -943,6 +943,7 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
               for p, t in props]
     runs = []  # (first byte, records, counts of the lists in order)
     chased = None  # (starts, counts) of the records found by _chase_records, after the runs
+    chase_bound = 0  # the record length the last failed chase allowed for (0: none tried)
     done = 0
     longest = 0  # the longest record walked (the chase's bound on where a block's first record starts)
     # records checked per step: doubles while runs fill it, and after a shorter run starts
@@ -950,8 +951,10 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
     # check a few records per step, not thousands)
     window = 4096
     while done < count:  # one iteration per run of records with the same list counts
-        if chased is None and len(runs) >= CHASE_AFTER_RUNS and count - done >= CHASE_MIN_RECORDS \
-                and done < CHASE_RUN_LENGTH * len(runs):
+        # (after a failed chase, again once a record longer than it allowed for has been walked:
+        # one n-gon among alternating faces made the rest of the file one Python step a face)
+        if (chased is None or (chased == () and longest > chase_bound)) and len(runs) >= CHASE_AFTER_RUNS \
+                and count - done >= CHASE_MIN_RECORDS and done < CHASE_RUN_LENGTH * len(runs):
             # short runs (a quad-dominant mesh with scattered triangles): one step per run
             # would be one Python step per few faces; the chase takes the rest in blocks
             chased = _chase_records(data, pos, count - done, layout, index, max(2 * longest, 64), n_vertices)
@@ -965,6 +968,7 @@ def _binary_list_records(raw: bytes, pos: int, name: str, count: int, props, ord
                 done = count
                 break
             chased = ()  # (not chaseable: a record longer than the bound; walk on)
+            chase_bound = max(2 * longest, 64, widest if widest <= CHASE_MAX_OFFSETS else 0)
         ks, at, off = [], [], 0
         for p, t, it in layout:
             if it is None:

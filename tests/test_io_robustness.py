@@ -206,3 +206,22 @@ def test_creases_that_a_format_cannot_hold_are_warned_about_and_strips_are_refus
     (tmp_path / "strips.ply").write_bytes(strips)
     with pytest.raises(mr.MeshFileError, match="strips.ply: the file holds triangle strips"):
         mr.read_mesh(tmp_path / "strips.ply")
+
+
+def test_binary_ply_with_int_counts_and_one_long_polygon_is_read_in_blocks(tmp_path):
+    # one 2000-gon among alternating quads and triangles, list counts stored as int: the chase
+    # failed on the long record once and the rest was walked one face a step (1M faces: 26 s)
+    n = 60_000
+    sizes = np.where(np.arange(n) % 2, 3, 4)
+    sizes[1000] = 2000
+    V = np.random.default_rng(0).random((2001, 3)).astype("<f4")
+    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {V.shape[0]}\nproperty float x\n"
+              f"property float y\nproperty float z\nelement face {n}\nproperty list int int vertex_indices\n"
+              f"end_header\n").encode()
+    record = {k: np.array([k], "<i4").tobytes() + np.arange(k, dtype="<i4").tobytes() for k in (3, 4, 2000)}
+    path = tmp_path / "long.ply"
+    path.write_bytes(header + V.tobytes() + b"".join(record[k] for k in sizes.tolist()))
+    mesh = mr.read_mesh(path)
+    np.testing.assert_array_equal(mesh.face_sizes, sizes)
+    np.testing.assert_array_equal(mesh.face(1000), np.arange(2000))
+    np.testing.assert_array_equal(mesh.face(n - 1), np.arange(3))

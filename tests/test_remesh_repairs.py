@@ -450,3 +450,27 @@ def test_a_strip_thinner_than_its_quads_skips_instant_meshes():
     assert "too thin for field-aligned quads of its share (1250): about 0.0001 wide" in str(res.report)
     assert res.method_used == "remesh" and res.base.n_faces == 10
     assert np.abs(res.fine.vertices[:, 1]).max() <= 1e-4 + 1e-12  # (the fine mesh stays on the strip)
+
+
+def test_many_components_split_and_orient_in_a_few_passes():
+    from mr.remesh import orient_coherently
+    from mr.remesh.instant import _split_components
+
+    tet = mr.Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    n = 3000  # (one pass over the whole mesh per component: 0.44 s here, 30 s at 30,000; orient 3.8 s)
+    rng = np.random.default_rng(0)
+    V = np.vstack([tet.vertices + 3.0 * i for i in range(n)])
+    F = np.vstack([tet.faces + 4 * i for i in range(n)])
+    perm = rng.permutation(V.shape[0])  # vertices of the components interleaved
+    inv = np.argsort(perm)
+    F[::4] = F[::4, ::-1]  # one face of every tetrahedron flipped
+    mesh = mr.Mesh(V[perm], inv[F])
+    fixed, flipped = orient_coherently(mesh)
+    assert fixed.is_consistently_oriented and flipped == n
+    parts = _split_components(fixed)
+    assert len(parts) == n
+    for i in (0, 1234, n - 1):  # in order of first face, vertices by id, faces in order
+        p = parts[i]
+        used = np.unique(fixed.faces[4 * i:4 * i + 4])
+        np.testing.assert_array_equal(p.vertices, fixed.vertices[used])
+        np.testing.assert_array_equal(used[p.faces], fixed.faces[4 * i:4 * i + 4])

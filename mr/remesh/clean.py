@@ -393,10 +393,16 @@ def orient_coherently(mesh: Mesh, *, what: str = "the mesh"):
     k, comp = csgraph.connected_components(g, directed=False)
     # parity of every face = parity of its breadth-first tree path to its component's root,
     # summed by pointer jumping (log depth numpy steps instead of a loop over faces)
-    pred = np.full(m, -1, np.int64)
-    for root in np.unique(comp, return_index=True)[1]:  # one search per component
-        order, p = csgraph.breadth_first_order(g, int(root), directed=False)
-        pred[order[1:]] = p[order[1:]]
+    # one search from a super-source joined to every component's root (a search per component
+    # converted the whole graph each time: 30,000 components took 262 s)
+    roots = np.unique(comp, return_index=True)[1]
+    gc = g.tocoo()
+    links = sp.csr_array((np.concatenate([gc.data, np.ones(roots.size, gc.data.dtype)]),
+                          (np.concatenate([gc.row, np.full(roots.size, m)]), np.concatenate([gc.col, roots]))),
+                         shape=(m + 1, m + 1))
+    _, p = csgraph.breadth_first_order(links, m, directed=True, return_predecessors=True)
+    pred = p[:m].astype(np.int64)
+    pred[pred == m] = -1  # (the roots)
     child = np.flatnonzero(pred >= 0)
     flip = np.zeros(m, np.int8)
     flip[child] = (np.asarray(g[pred[child], child]).ravel() - 1).astype(np.int8)

@@ -37,6 +37,7 @@ from ._project import closest_on_lines, closest_points, maybe_far
 from ._quiet import quiet_fds
 from .clean import clean_scan, dissolve_two_valent, orient_coherently, rim_edges
 from ..errors import MeshError
+from .._core.sparse import segment_positions
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
@@ -984,5 +985,25 @@ def _split_components(mesh: Mesh):
         return [mesh]
     fl = lab[mesh.face_indices[mesh.face_offsets[:-1]]]
     _, first = np.unique(fl, return_index=True)
-    # a Python loop over the components (a handful), not over faces
-    return [_keep_faces(mesh, fl == l) for l in fl[np.sort(first)]]
+    order = fl[np.sort(first)]  # the components with faces, in order of first face
+    rank = np.full(k, -1, np.int64)
+    rank[order] = np.arange(order.size)
+    # one stable sort of the faces and one of the vertices by component: each component's faces
+    # (in their order) and vertices (by id, as np.unique would give them) are contiguous runs,
+    # so the loop below only slices (30,000 components: one O(faces) pass each took 30 s)
+    faces = np.argsort(rank[fl], kind="stable")
+    fstart = np.searchsorted(rank[fl][faces], np.arange(order.size + 1))
+    verts = np.argsort(lab, kind="stable")
+    vstart = np.searchsorted(lab[verts], np.arange(k + 1))
+    local = np.empty(mesh.n_vertices, np.int64)
+    local[verts] = np.arange(verts.size) - np.repeat(vstart[:-1], np.diff(vstart))
+    sizes = mesh.face_sizes[faces]
+    corners = mesh.face_indices[segment_positions(mesh.face_offsets, faces)]
+    offsets = np.zeros(faces.size + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    out = []
+    for c, l in enumerate(order):
+        lo, hi = offsets[fstart[c]], offsets[fstart[c + 1]]
+        out.append(Mesh.from_flat(mesh.vertices[verts[vstart[l]:vstart[l + 1]]], local[corners[lo:hi]],
+                                  offsets[fstart[c]:fstart[c + 1] + 1] - lo, validate=False))
+    return out
