@@ -126,7 +126,15 @@ def _as_faces(faces):
         # an (m, 0) array is m faces without vertices: validation reports "face 0 has 0 vertices"
         offsets = np.arange(m + 1, dtype=np.int64) * k
         return _index_array(arr.reshape(-1), offsets), offsets
-    # A list of index sequences, possibly mixed sizes.
+    # A list of index sequences, possibly mixed sizes: one conversion first, which a list of
+    # integer faces of one size passes (1M quads: 0.3 s instead of 1.6 s a face at a time)
+    if isinstance(faces, (list, tuple)) and faces:
+        try:
+            arr = np.asarray(faces)
+        except (TypeError, ValueError):  # (ragged: face by face below)
+            arr = None
+        if arr is not None and arr.ndim == 2 and arr.dtype.kind in "iu":
+            return _as_faces(arr)
     try:
         faces = list(faces)
     except TypeError:
