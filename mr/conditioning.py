@@ -18,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from ._core.validation import SAFE_MAGNITUDE, all_finite, check_in_range, check_int, finite_result, largest_magnitude
+from ._core.validation import SAFE_MAGNITUDE, all_finite, check_in_range, check_int, largest_magnitude, overflow_error
 from .errors import ROUND_TRIP_TOLERANCE, ConditioningWarning, MeshError, ParameterError
 
 __all__ = [
@@ -315,7 +315,7 @@ def check_inverse_fits(what: str, omega: float, iterations: int, n_classes: int,
     X = np.asarray(values)
     if X.size == 0:
         return
-    magnitude = max(-float(X.min()), float(X.max()))  # (two flat passes, no |X| array)
+    magnitude = largest_magnitude(X)
     # (in logarithms: limit may be the largest double)
     room = math.log10(limit) + math.log10(_MODEL_MARGIN) - math.log10(max(magnitude, 1e-300)) - math.log10(_EPS)
 
@@ -360,7 +360,7 @@ def inverse_result(what: str, compute, inputs: np.ndarray | None = None):
     if all_finite(Y):
         return Y
     if inputs is not None and largest_magnitude(inputs) > SAFE_MAGNITUDE:  # (then it is the input's size)
-        return finite_result(what, lambda: Y, inputs)
+        raise overflow_error(what, inputs)
     bad = int(np.count_nonzero(~np.isfinite(Y)))
     raise MeshError(f"{what}: the inverse overflowed ({bad} of {Y.size} values are not finite): it amplifies what "
                     f"the fairing damped exponentially in the iterations; use fewer iterations or a smaller omega")

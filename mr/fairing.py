@@ -161,7 +161,9 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     boundary = _check_boundary(boundary)
     n = mesh.n_vertices
     P = mesh.vertices if vertices is None else as_points(vertices, n, "vertices")[0]
-    P = rescaled(P)[0]  # (the weights do not depend on the scale; their squares of lengths would)
+    diagonal = bbox_diagonal(P)
+    P, factor = rescaled(P, diagonal)  # (the weights do not depend on the scale; their squares of lengths would)
+    diagonal *= factor
     kind = "uniform" if weights is None else weights
     explicit = not isinstance(kind, str)
     if explicit:
@@ -169,7 +171,7 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
     elif kind == "uniform":
         K = _symmetric(mesh, np.ones(mesh.n_edges))
     elif kind == "inverse-distance":
-        length = np.maximum(_edge_lengths(mesh, P), 1e-12 * bbox_diagonal(P))
+        length = np.maximum(_edge_lengths(mesh, P), 1e-12 * diagonal)
         K = _symmetric(mesh, 1.0 / length)
     elif kind == "cotangent":
         w = np.maximum(_cotangent_edge_weights(mesh, P), 0.0)
@@ -192,7 +194,7 @@ def fairing_weights(mesh: Mesh, weights=None, boundary: str = "fixed", vertices=
                 wb = np.asarray(K[be[:, 0], be[:, 1]]).ravel()
                 wb2 = np.asarray(K[be[:, 1], be[:, 0]]).ravel()
             else:
-                wb = wb2 = 1.0 / np.maximum(np.linalg.norm(P[be[:, 1]] - P[be[:, 0]], axis=1), 1e-12 * bbox_diagonal(P))
+                wb = wb2 = 1.0 / np.maximum(np.linalg.norm(P[be[:, 1]] - P[be[:, 0]], axis=1), 1e-12 * diagonal)
         else:
             wb = wb2 = np.ones(be.shape[0])
         B = csr_from_triplets([be[:, 0], be[:, 1]], [be[:, 1], be[:, 0]], [wb, wb2], (n, n), keep_zeros=True)

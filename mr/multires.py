@@ -343,8 +343,6 @@ def _topology_with_base_sharpness(mesh, levels, boundary, prefer, edge_s, vertex
         a = sharpness_ids(a, what.split("_")[0])
         if a.size == 0:  # (none: [] or an empty float array, as a saved session writes them)
             return np.zeros((0, 2) if what == "edge_sharpness" else 0, np.int64)
-        if a.dtype.kind not in "iu":
-            raise MeshError(f"{what}: the ids must be integer vertex ids of the input mesh, got dtype {a.dtype}")
         out = np.flatnonzero(((a < 0) | (a >= mesh.n_vertices)).reshape(-1))
         if out.size:
             raise MeshError(f"{what}: id {int(a.reshape(-1)[out[0]])} is not a vertex of the input mesh "

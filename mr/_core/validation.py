@@ -40,23 +40,6 @@ def real_array(values, what: str, *, error=ParameterError, kinds: str = "iuf") -
     return arr.astype(np.float64, copy=False)
 
 
-def first_nonfinite_row(arr: np.ndarray) -> int | None:
-    """Index of the first row of ``arr`` ((n,) or (n, d)) with a NaN or inf, or None."""
-    if arr.size == 0:
-        return None
-    if np.isfinite(arr).all():  # flat test first: the per-row reduction is 10x slower
-        return None
-    fin = np.isfinite(arr)
-    bad = ~fin if arr.ndim == 1 else ~fin.reshape(arr.shape[0], -1).all(axis=1)
-    return int(np.flatnonzero(bad)[0])
-
-
-#: Largest input magnitude no linear operator of the package can overflow on: their rows
-#: add a handful of terms with weights of a few units before (or after) scaling, so sums of
-#: values below this stay far inside float64 (whose largest value is 1.8e308).
-SAFE_MAGNITUDE = 1e300
-
-
 def all_finite(arr: np.ndarray) -> bool:
     """Whether every value of ``arr`` is finite: one sum (NaN or inf if any value is) and, only
     if that sum is not finite, the element-wise test (the sum of large finite values may
@@ -73,6 +56,23 @@ def all_finite(arr: np.ndarray) -> bool:
     return bool(np.isfinite(arr).all())
 
 
+def first_nonfinite_row(arr: np.ndarray) -> int | None:
+    """Index of the first row of ``arr`` ((n,) or (n, d)) with a NaN or inf, or None."""
+    if arr.size == 0:
+        return None
+    if all_finite(arr):  # flat test first: the per-row reduction is 10x slower
+        return None
+    fin = np.isfinite(arr)
+    bad = ~fin if arr.ndim == 1 else ~fin.reshape(arr.shape[0], -1).all(axis=1)
+    return int(np.flatnonzero(bad)[0])
+
+
+#: Largest input magnitude no linear operator of the package can overflow on: their rows
+#: add a handful of terms with weights of a few units before (or after) scaling, so sums of
+#: values below this stay far inside float64 (whose largest value is 1.8e308).
+SAFE_MAGNITUDE = 1e300
+
+
 def largest_magnitude(arr: np.ndarray) -> float:
     """``max |arr|`` (0 for an empty array) without an array of absolute values."""
     if arr.size == 0:
@@ -80,7 +80,18 @@ def largest_magnitude(arr: np.ndarray) -> float:
     return float(max(-arr.min(), arr.max()))
 
 
-def finite_result(what: str, compute, inputs, why: str = "its sums of neighbours pass the largest float64 (1.8e+308)"):
+OVERFLOW_WHY = "its sums of neighbours pass the largest float64 (1.8e+308)"
+
+
+def overflow_error(what: str, inputs, why: str = OVERFLOW_WHY) -> ParameterError:
+    """The error of a result of finite ``inputs`` (an array or a tuple of arrays) that
+    overflowed: it names their largest magnitude and ``why`` (for :func:`finite_result` and
+    the fairing inverses)."""
+    reach = max(largest_magnitude(x) for x in (inputs if isinstance(inputs, tuple) else (inputs,)))
+    return ParameterError(f"{what} overflowed: its input reaches {reach:g} in magnitude, and {why}; scale the input down")
+
+
+def finite_result(what: str, compute, inputs, why: str = OVERFLOW_WHY):
     """``compute()`` (an array or a tuple of arrays), checked: a ParameterError when it
     overflowed (a NaN or inf in a result of finite ``inputs``, an array or a tuple of arrays),
     naming the inputs' largest magnitude and ``why`` it overflows, instead of inf with a warning.
@@ -99,11 +110,8 @@ def finite_result(what: str, compute, inputs, why: str = "its sums of neighbours
     """
     with np.errstate(over="ignore", invalid="ignore"):
         out = compute()
-    for Y in out if isinstance(out, tuple) else (out,):
-        if not all_finite(Y):
-            reach = max(largest_magnitude(x) for x in (inputs if isinstance(inputs, tuple) else (inputs,)))
-            raise ParameterError(f"{what} overflowed: its input reaches {reach:g} in magnitude, and {why}; "
-                                 f"scale the input down")
+    if not all(all_finite(Y) for Y in (out if isinstance(out, tuple) else (out,))):
+        raise overflow_error(what, inputs, why)
     return out
 
 

@@ -423,9 +423,7 @@ class Editor:
         [24, 96, 384]
         """
         j = self._level_index(level)
-        v = (self._smooth if j == 0 else self._levels[j - 1].positions).view()
-        v.setflags(write=False)
-        return v
+        return _read_only(self._smooth if j == 0 else self._levels[j - 1].positions)
 
     def level_mesh(self, level: int) -> Mesh:
         """The mesh of ``level`` with its current positions (a copy).
