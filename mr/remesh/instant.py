@@ -37,7 +37,7 @@ from ._project import closest_on_lines, closest_points, maybe_far
 from ._quiet import quiet_fds
 from .clean import clean_scan, dissolve_two_valent, orient_coherently, rim_edges
 from ..errors import MeshError
-from .._core.sparse import segment_positions
+from .._core.sparse import group_rows, segment_positions
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 
@@ -816,7 +816,7 @@ RETRY_SECONDS = (5.0, 2e-4)
 #: this fraction of its quads' edge (√(area / its share of the quads)) is not given to Instant
 #: Meshes: no quad of that size fits across it, and the fields take a minute to find that out
 #: (a 10 × 1e-4 strip of 20 triangles: 59 s, then the fallback anyway; a 10 × 1e-3 strip, at
-#: 0.35, 3 s). pymeshlab's and pyvista's sample scans are at 1.4 and above.
+#: 0.35, 3 s). pymeshlab's and pyvista's open sample scans are at 1.38 and above.
 THIN_WIDTH = 0.25
 
 
@@ -988,13 +988,13 @@ def _split_components(mesh: Mesh):
     order = fl[np.sort(first)]  # the components with faces, in order of first face
     rank = np.full(k, -1, np.int64)
     rank[order] = np.arange(order.size)
-    # one stable sort of the faces and one of the vertices by component: each component's faces
-    # (in their order) and vertices (by id, as np.unique would give them) are contiguous runs,
-    # so the loop below only slices (30,000 components: one O(faces) pass each took 30 s)
-    faces = np.argsort(rank[fl], kind="stable")
-    fstart = np.searchsorted(rank[fl][faces], np.arange(order.size + 1))
-    verts = np.argsort(lab, kind="stable")
-    vstart = np.searchsorted(lab[verts], np.arange(k + 1))
+    # faces and vertices grouped by component (group_rows: a stable counting sort): each
+    # component's faces (in their order) and vertices (by id, as np.unique would give them) are
+    # contiguous runs, so the loop below only slices (30,000 components: one O(faces) pass
+    # each took 30 s)
+    by_face, by_vertex = group_rows(rank[fl], order.size), group_rows(lab, k)
+    faces, fstart = by_face.indices.astype(np.int64), by_face.indptr
+    verts, vstart = by_vertex.indices.astype(np.int64), by_vertex.indptr
     local = np.empty(mesh.n_vertices, np.int64)
     local[verts] = np.arange(verts.size) - np.repeat(vstart[:-1], np.diff(vstart))
     sizes = mesh.face_sizes[faces]
