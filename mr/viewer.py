@@ -31,12 +31,28 @@ lagged; :meth:`Viewer._on_widget_move` replaces that position by the motion unpr
 depth of the vertex where it was grabbed, and puts the sphere there.
 
 Live drag and coalescing. The sphere widget's ``InteractionEvent`` (every mouse move of a drag)
-calls :meth:`Viewer._on_drag`. It stores the position as *pending*; the update runs at once
-unless the previous update took longer than a frame (:data:`FRAME_SECONDS`) and less than that
-cost has passed since it ended -- then the event is only remembered, so events queued during a
-slow update are drained for free and the viewer never falls behind the mouse. The latest
-pending position is always applied: by the next event, by a repeating VTK timer (every
-:data:`TIMER_MS` ms while the window is open) and at the ``EndInteractionEvent`` (release).
+calls :meth:`Viewer._on_drag`. It stores the position as *pending*; a *frame* -- the update and
+its render -- runs at once unless the previous frame took longer than :data:`FRAME_SECONDS` and
+less than its cost (at most :data:`SETTLE_SECONDS`) has passed since it ended. Then the event is
+only remembered, so events queued during a slow frame are drained for free and the viewer never
+falls behind the mouse. The render counts: on a machine without a GPU a million-quad mesh takes
+about a second to draw, against 20-100 ms for its update, and VTK's own render after every
+mouse move (``vtkSphereWidget::OnMouseMove`` calls the interactor's ``Render``) put the window
+seconds behind the mouse. So during a drag the interactor's renders are switched off
+(``EnableRenderOff``) and the viewer renders each frame itself. The latest pending position is
+always applied: by the next event, by a repeating VTK timer (every :data:`TIMER_MS` ms while the
+window is open) and at the ``EndInteractionEvent`` (release).
+
+A mesh too large to render quickly is drawn coarser while it moves. When the whole fine mesh
+took longer than :data:`PREVIEW_SECONDS` to render (the last such render is timed), a drag or a
+camera turn shows instead the finest level of the editor expected to render within that time,
+never coarser than the edited level, and the release draws the fine mesh again. The editor
+keeps every level's positions, so the preview is exact, not a decimation. On this project's
+2-core machine without a GPU (Mesa's llvmpipe) the 1.2M-quad bunny takes 1.4-2 s a frame and
+its level 3 (76,800 quads, the level chosen) 0.3-0.4 s, so a level-0 drag follows the mouse at
+about 1.5 frames a second instead of falling seconds behind. (The face count overestimates the
+saving: level 2, a quarter of the faces, still takes 0.22-0.24 s.) With a GPU the fine mesh
+renders within the limit and is drawn throughout.
 
 Each update (:meth:`Viewer._apply`) writes only the rows the editor reports as changed
 (:attr:`mr.editor.EditResult.changed_levels`): the fine points, their highlight scalar, the vertex
@@ -65,7 +81,16 @@ from .geometry import VertexNormals, unit_normals
 __all__ = ["Viewer", "view", "drag_update_times", "upright_view", "check_display"]
 
 FRAME_SECONDS = 1 / 60
-"""An update slower than this is coalesced: events arriving during its cost are only remembered."""
+"""A drag frame (update and render) slower than this is coalesced: events arriving during its
+cost are only remembered."""
+PREVIEW_SECONDS = 0.1
+"""While a drag or a camera turn goes on, a fine mesh whose last whole render took longer than
+this is drawn at the finest coarser level expected to render within it (render time taken as
+proportional to the faces), and never coarser than the edited level; the whole mesh is drawn
+again at the release."""
+SETTLE_SECONDS = 0.1
+"""After a slow frame, the next waits this long at most (enough for the queued mouse events to
+be drained), not the whole frame's cost again."""
 TIMER_MS = 30
 """Period of the repeating VTK timer that applies a pending drag position (window only)."""
 
@@ -94,6 +119,51 @@ KEYS = (
 
 SCREENSHOT_FORMATS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 """The image formats a screenshot can be written in (pyvista's, by the file's suffix)."""
+
+
+class _Surface:
+    """A drawn surface: one level's mesh as a pyvista actor, whose point, highlight and normal
+    rows an edit rewrites in place (:meth:`write`)."""
+
+    def __init__(self, plotter, mesh, tol: float, start=None, visible: bool = True):
+        # the positions the viewer started from, for the highlight
+        self.X0 = np.array(mesh.vertices) if start is None else start
+        self.tol = tol
+        self.normals = VertexNormals(mesh)
+        pd = mesh.to_pyvista()
+        pd.point_data["changed"] = self._moved(mesh.vertices, self.X0)
+        pd.point_data["Normals"] = unit_normals(self.normals.full(mesh.vertices))
+        pd.point_data.active_normals_name = "Normals"
+        self.actor = plotter.add_mesh(pd, scalars="changed", cmap=[SURFACE, MOVED], clim=[0, 1],
+                                      show_scalar_bar=False, pickable=False, reset_camera=False,
+                                      color=SURFACE,  # (the colour with the highlight off)
+                                      render=False)   # (a window would draw everything at once)
+        self.actor.prop.interpolation = "gouraud"
+        self.actor.SetVisibility(visible)
+        self.pd = self.actor.mapper.dataset  # the dataset drawn (add_mesh may copy)
+        self.pts = self.pd.points            # views of the VTK arrays, kept
+        self.hl = self.pd.point_data["changed"]
+        self.nrm = self.pd.point_data["Normals"]
+
+    def _moved(self, X, X0):
+        """(n,) float: 1 where ``X`` differs from ``X0`` by more than the tolerance, else 0."""
+        D = X - X0
+        return (np.einsum("ij,ij->i", D, D) > self.tol ** 2).astype(float)
+
+    def write(self, X, rows) -> None:
+        """Rows ``rows`` of the positions ``X`` (the whole level), their highlight and the
+        normals around them, into the VTK arrays."""
+        if not rows.size:
+            return
+        Xr = take_rows(X, rows)
+        put_rows(self.pts, rows, Xr)
+        Xr -= take_rows(self.X0, rows)  # (in place: Xr is a gathered copy)
+        self.hl[rows] = self._moved(Xr, 0.0)
+        around, sums = self.normals.update(X, rows)
+        put_rows(self.nrm, around, unit_normals(sums))
+        self.pd.GetPoints().Modified()
+        self.pd.GetPointData().GetArray("changed").Modified()
+        self.pd.GetPointData().GetArray("Normals").Modified()
 
 
 def check_screenshot_path(path) -> Path:
@@ -254,6 +324,8 @@ class Viewer:
     drag_update_seconds : list of float
         Wall time of every update made by a drag: the editor call plus the VTK array writes,
         rendering excluded.
+    drag_render_seconds : list of float
+        Wall time of the render of every drag frame (in a window; off screen too).
     last_rows_written : int
         Fine-mesh point rows written by the last update.
     status : str
@@ -296,6 +368,7 @@ class Viewer:
         self.highlight = True
         self.coalesce = True
         self.drag_update_seconds: list[float] = []
+        self.drag_render_seconds: list[float] = []
         self.last_rows_written = 0
         self.status = ""
         self._error = ""
@@ -304,8 +377,8 @@ class Viewer:
         self._update_shown = False    # the status shows the last update's cost (not after a level change)
         self._pending = None          # latest drag position not applied yet
         self._grab = None             # (vertex position, mouse x, y, display depth) where a drag started
-        self._last_end = -np.inf      # perf_counter at the end of the last update
-        self._last_cost = 0.0         # its cost
+        self._last_end = -np.inf      # perf_counter at the end of the last drag frame
+        self._last_cost = 0.0         # its cost: update and render
         self._stroke = 0              # editor edits made by the current drag
         self._strokes: list[int] = []       # edits per drag, for undo
         self._redo_strokes: list[int] = []  # edits per undone drag, for redo
@@ -314,21 +387,20 @@ class Viewer:
         ed = editor
         self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
         fine = ed.level_mesh(ed.levels)
-        self._fine0 = np.array(fine.vertices)  # the input positions, for the highlight
         self._tol = 1e-12 * fine.bbox_diagonal
-        self._normals = VertexNormals(fine)
-        pd = fine.to_pyvista()
-        pd.point_data["changed"] = np.zeros(fine.n_vertices)
-        pd.point_data["Normals"] = unit_normals(self._normals.full(fine.vertices))
-        pd.point_data.active_normals_name = "Normals"
-        self.fine_actor = self.plotter.add_mesh(pd, scalars="changed", cmap=[SURFACE, MOVED], clim=[0, 1],
-                                                show_scalar_bar=False, pickable=False, reset_camera=False,
-                                                color=SURFACE)  # (the colour with the highlight off)
-        self.fine_actor.prop.interpolation = "gouraud"
-        self.fine_pd = self.fine_actor.mapper.dataset  # the dataset drawn (add_mesh may copy)
-        self._fine_pts = self.fine_pd.points                # views of the VTK arrays, kept
-        self._fine_hl = self.fine_pd.point_data["changed"]
-        self._fine_nrm = self.fine_pd.point_data["Normals"]
+        self._fine = _Surface(self.plotter, fine, self._tol)
+        self._fine0 = self._fine.X0
+        self.fine_actor, self.fine_pd = self._fine.actor, self._fine.pd
+        self._fine_pts, self._fine_hl, self._fine_nrm = self._fine.pts, self._fine.hl, self._fine.nrm
+        self._level_faces = [ed.level_mesh(j).n_faces for j in range(ed.levels)] + [fine.n_faces]
+        # every level's positions at the start, for a preview's highlight (a third of the fine's)
+        self._level_start = [np.array(ed.level_vertices(j)) for j in range(ed.levels)] + [self._fine0]
+        self._previews: dict[int, _Surface] = {}  # coarser levels drawn while a slow mesh moves
+        self.preview_level: int | None = None     # the level drawn instead of the fine mesh now
+        self.full_render_seconds = 0.0            # the last render of the whole fine mesh
+        self._render_start = 0.0
+        self.plotter.ren_win.AddObserver("StartEvent", self._on_render_start)
+        self.plotter.ren_win.AddObserver("EndEvent", self._on_render_end)
         self.cage_pd = ed.level_mesh(int(level)).to_pyvista()
         self.cage_actor = self.plotter.add_mesh(self.cage_pd, style="wireframe", color="#1f4e9c", line_width=1.5,
                                                 pickable=False, reset_camera=False)
@@ -346,6 +418,44 @@ class Viewer:
         self.reset_view()
         self._show_status()
 
+    # ------------------------------------------------------------------ drawing a slow mesh
+    def _on_render_start(self, *args):
+        self._render_start = time.perf_counter()
+
+    def _on_render_end(self, *args):
+        if self.preview_level is None:
+            self.full_render_seconds = time.perf_counter() - self._render_start
+
+    def _preview_choice(self) -> int | None:
+        """The level to draw during an interaction (None: the fine mesh; see PREVIEW_SECONDS)."""
+        L = self.editor.levels
+        if self.full_render_seconds <= PREVIEW_SECONDS or self.level >= L:
+            return None
+        per_face = self.full_render_seconds / self._level_faces[L]
+        fits = [j for j in range(self.level, L) if per_face * self._level_faces[j] <= PREVIEW_SECONDS]
+        return fits[-1] if fits else self.level
+
+    def _begin_preview(self, *args):
+        """An interaction starts: draw a coarser level instead of a fine mesh that renders slowly."""
+        j = self._preview_choice()
+        if j is None or j == self.preview_level:
+            return
+        if j not in self._previews:
+            surface = _Surface(self.plotter, self.editor.level_mesh(j), self._tol, self._level_start[j], visible=False)
+            surface.actor.mapper.SetScalarVisibility(self.highlight)
+            self._previews[j] = surface
+        self._end_preview()
+        self._previews[j].actor.SetVisibility(True)
+        self.fine_actor.SetVisibility(False)
+        self.preview_level = j
+
+    def _end_preview(self, *args):
+        """The interaction ended: the fine mesh is drawn again (by the render that follows)."""
+        if self.preview_level is not None:
+            self._previews[self.preview_level].actor.SetVisibility(False)
+            self.fine_actor.SetVisibility(True)
+            self.preview_level = None
+
     # ------------------------------------------------------------------ setup helpers
     def _bind_keys(self):
         iren = self.plotter.iren
@@ -357,6 +467,11 @@ class Viewer:
         # a left click picks (the sphere widget, of higher priority, takes the clicks on itself
         # and aborts the event); the camera still turns on a drag from the same press
         iren.add_observer("LeftButtonPressEvent", self._on_click)
+        # a camera turn, pan or zoom of a slowly rendering mesh draws a coarser level meanwhile
+        style = iren.interactor.GetInteractorStyle()
+        if style is not None:
+            style.AddObserver("StartInteractionEvent", self._begin_preview)
+            style.AddObserver("EndInteractionEvent", self._end_preview)
         owned = {"p", "v"}
         iren.add_key_event("p", self._key_pick)
         iren.add_key_event("v", self._key_view)
@@ -396,6 +511,8 @@ class Viewer:
             s += f"   picked {self.picked}"
         if self._update_shown and self.drag_update_seconds:
             s += f"   update {self.drag_update_seconds[-1] * 1e3:.1f} ms"
+            if self.drag_render_seconds:
+                s += f" + render {self.drag_render_seconds[-1] * 1e3:.0f} ms"
         if self._note:
             s += f"\n{self._note}"
         if self._error:
@@ -416,10 +533,12 @@ class Viewer:
 
     # ------------------------------------------------------------------ callbacks (user path)
     def _on_click(self, *args):
-        """Left click: pick the visible cage vertex under the mouse."""
+        """Left click: pick the visible cage vertex under the mouse. In a window VTK renders at
+        the release (``vtkInteractorStyle::StopState``), which shows the pick."""
         x, y = self.plotter.iren.interactor.GetEventPosition()
         self._guard(self.pick_at, x, y)
-        self.plotter.render()
+        if self._off_screen:
+            self.plotter.render()
 
     def _on_grab(self, *args):
         """Sphere-widget ``StartInteractionEvent``: where the drag starts, in the display and
@@ -430,6 +549,8 @@ class Viewer:
         P = np.array(self.editor.level_vertices(self.level)[self.picked], float)
         x, y = self.plotter.iren.interactor.GetEventPosition()
         self._grab = (P, float(x), float(y), float(self._to_display(P[None])[0, 2]))
+        self.plotter.iren.interactor.EnableRenderOff()  # the drag's frames render themselves
+        self._begin_preview()
 
     def _on_widget_move(self, center, *args):
         """Sphere-widget ``InteractionEvent``: the position under the mouse at the grabbed
@@ -444,28 +565,49 @@ class Viewer:
         self._on_drag(center)
 
     def _on_drag(self, center, *args):
-        """Sphere-widget ``InteractionEvent`` (every mouse move of a drag): coalesced update."""
+        """Sphere-widget ``InteractionEvent`` (every mouse move of a drag): a coalesced frame."""
         if self.picked is None:
             return
         self._pending = np.array(center, float)
-        now = time.perf_counter()
-        if self.coalesce and self._last_cost > FRAME_SECONDS and now - self._last_end < self._last_cost:
-            return  # the last update was slow and its cost has not elapsed: remember only
+        if self.coalesce and not self._frame_due():
+            return  # the last frame was slow and has not settled: remember only
+        self._frame()
+
+    def _frame_due(self) -> bool:
+        """Whether a drag frame may start now (see the module docstring)."""
+        if self._last_cost <= FRAME_SECONDS:
+            return True
+        return time.perf_counter() - self._last_end >= min(self._last_cost, SETTLE_SECONDS)
+
+    def _frame(self):
+        """Apply the pending position and render: one drag frame, timed."""
+        start = time.perf_counter()
         self._guard(self._flush)
-        # VTK renders right after InteractionEvent
+        rendered = time.perf_counter()
+        self.plotter.render()
+        self._last_end = time.perf_counter()
+        self.drag_render_seconds.append(self._last_end - rendered)
+        self._last_cost = self._last_end - start
 
     def _on_drag_end(self, *args):
-        """Sphere-widget ``EndInteractionEvent`` (release): apply the latest position, end the drag."""
+        """Sphere-widget ``EndInteractionEvent`` (release): apply the latest position, end the drag.
+
+        In a window the widget renders right after this event (``vtkSphereWidget::OnButtonUp``),
+        once the interactor's renders are back on; a render here too would draw the frame twice."""
         self._grab = None
-        self._guard(self._flush)
+        self._end_preview()
+        if self._off_screen:
+            self._frame()
+        else:
+            self._guard(self._flush)
         self._end_stroke()
-        self.plotter.render()
+        if self.plotter.iren is not None:
+            self.plotter.iren.interactor.EnableRenderOn()
 
     def _on_timer(self, *args):
         """Repeating timer: apply a pending position whose turn has come."""
-        if self._pending is not None and time.perf_counter() - self._last_end >= self._last_cost:
-            self._guard(self._flush)
-            self.plotter.render()
+        if self._pending is not None and self._frame_due():
+            self._frame()
 
     def _end_stroke(self):
         if self._stroke:
@@ -488,9 +630,7 @@ class Viewer:
         self._stroke += 1
         self._update_shown = True
         self._apply(res)
-        self._last_end = time.perf_counter()
-        self._last_cost = self._last_end - t
-        self.drag_update_seconds.append(self._last_cost)
+        self.drag_update_seconds.append(time.perf_counter() - t)
 
     def _key_level_up(self):
         self._guard(self.level_up)
@@ -526,6 +666,7 @@ class Viewer:
 
     def _key_pick(self):
         self._on_click()
+        self.plotter.render()
 
     def _key_view(self):
         self.reset_view()
@@ -539,17 +680,9 @@ class Viewer:
         ed = self.editor
         rows = np.asarray(res.changed_levels[-1], np.int64)
         self.last_rows_written = int(rows.size)
-        if rows.size:
-            X = ed.level_vertices(ed.levels)
-            Xr = take_rows(X, rows)
-            put_rows(self._fine_pts, rows, Xr)
-            Xr -= take_rows(self._fine0, rows)
-            self._fine_hl[rows] = (np.einsum("ij,ij->i", Xr, Xr) > self._tol ** 2).astype(float)
-            around, sums = self._normals.update(X, rows)
-            put_rows(self._fine_nrm, around, unit_normals(sums))
-            self.fine_pd.GetPoints().Modified()
-            self.fine_pd.GetPointData().GetArray("changed").Modified()
-            self.fine_pd.GetPointData().GetArray("Normals").Modified()
+        self._fine.write(ed.level_vertices(ed.levels), rows)
+        for j, surface in self._previews.items():  # (kept current, so any can be shown at once)
+            surface.write(ed.level_vertices(j), np.asarray(res.changed_levels[j], np.int64))
         crow = np.asarray(res.changed_levels[self.level], np.int64)
         if crow.size:
             put_rows(self._cage_pts, crow, take_rows(ed.level_vertices(self.level), crow))
@@ -909,7 +1042,8 @@ class Viewer:
         >>> v.plotter.close()
         """
         self.highlight = not self.highlight
-        self.fine_actor.mapper.SetScalarVisibility(self.highlight)
+        for surface in (self._fine, *self._previews.values()):
+            surface.actor.mapper.SetScalarVisibility(self.highlight)
         self.plotter.render()
 
     def save(self, session="mr_session.npz", mesh="mr_edited.ply"):

@@ -3,6 +3,7 @@ interaction events, keys): live drag, coalescing, level and brush keys, in-place
 the changed VTK rows, undo/redo, the upright camera, errors shown instead of raised."""
 
 import re
+import time
 
 import numpy as np
 import pytest
@@ -159,7 +160,8 @@ def test_drag_updates_the_fine_mesh_during_the_drag(viewer):
     np.testing.assert_array_equal(_pts(v), ed.level_vertices(ed.levels))
 
 
-def test_slow_updates_are_coalesced_to_the_latest_position(viewer):
+def test_slow_updates_are_coalesced_to_the_latest_position(viewer, monkeypatch):
+    monkeypatch.setattr(mr.viewer, "SETTLE_SECONDS", 100.0)  # (a slow frame's wait outlasts the test)
     v, ed = viewer, viewer.editor
     v.coalesce = True
     a = _click_front(v)
@@ -181,6 +183,97 @@ def test_slow_updates_are_coalesced_to_the_latest_position(viewer):
     v._pending = start
     v._on_timer()
     np.testing.assert_array_equal(ed.level_vertices(0)[a], start)
+
+
+def test_a_slow_render_is_coalesced_and_vtk_does_not_render_every_mouse_move(viewer, monkeypatch):
+    # without a GPU a million-quad frame takes a second to draw, its update 20-100 ms: the render
+    # must count, and VTK's own render after every mouse move of the widget must not happen (off
+    # screen the interactor never renders; tests/test_viewer_window.py counts a window's renders)
+    monkeypatch.setattr(mr.viewer, "SETTLE_SECONDS", 100.0)
+    v, ed = viewer, viewer.editor
+    v.coalesce = True
+    a = _click_front(v)
+    start = np.array(ed.level_vertices(0)[a])
+    renders = []
+    slow = v.plotter.render
+
+    def slow_render():
+        time.sleep(0.05)                             # 3 frames of 60 Hz: a slow render
+        renders.append(1)
+        slow()
+
+    monkeypatch.setattr(v.plotter, "render", slow_render)
+    iren = v.plotter.iren.interactor
+    v.widget.InvokeEvent("StartInteractionEvent")    # the grab
+    assert not iren.GetEnableRender()                # the drag's frames render themselves
+    v._on_drag(start + [0, 0, 0.1])
+    assert len(v.drag_update_seconds) == 1 and len(renders) == 1
+    assert v.drag_render_seconds[-1] >= 0.05 and v._last_cost > mr.viewer.FRAME_SECONDS
+    for k in range(2, 6):                            # they arrive while the slow frame settles
+        v._on_drag(start + [0, 0, 0.1 * k])
+        iren.Render()                                # what vtkSphereWidget does after each move
+    assert len(v.drag_update_seconds) == 1 and len(renders) == 1  # remembered, nothing drawn
+    v._on_drag_end()                                 # the release applies the latest one
+    assert len(v.drag_update_seconds) == 2 and len(renders) == 2
+    assert iren.GetEnableRender()
+    np.testing.assert_array_equal(ed.level_vertices(0)[a], start + [0, 0, 0.5])
+    assert "render" in v.status
+
+
+def test_a_slowly_rendering_mesh_is_drawn_at_a_coarser_level_while_it_moves(viewer):
+    v, ed = viewer, viewer.editor
+    a = _click_front(v)
+    start = np.array(ed.level_vertices(0)[a])
+    v.full_render_seconds = 0.05                     # fast enough: the fine mesh is drawn
+    v.widget.InvokeEvent("StartInteractionEvent")
+    assert v.preview_level is None
+    v._on_drag_end()
+    v.full_render_seconds = 10.0                     # 10 s a frame: level 1 is 4x and level 0 16x cheaper
+    v.widget.InvokeEvent("StartInteractionEvent")    # the grab
+    assert v.preview_level == 0
+    shown = v._previews[0]
+    assert shown.actor.GetVisibility() and not v.fine_actor.GetVisibility()
+    for k in (1, 2, 3):
+        v._on_drag(start + [0, 0, 0.1 * k])
+        # the preview is exactly its level, highlight included; the hidden fine mesh is kept too
+        np.testing.assert_array_equal(shown.pts, ed.level_vertices(0))
+        np.testing.assert_array_equal(_pts(v), ed.level_vertices(ed.levels))
+    moved = np.flatnonzero(np.any(ed.level_vertices(0) != v._level_start[0], axis=1))
+    np.testing.assert_array_equal(np.flatnonzero(np.asarray(shown.hl)), moved)
+    np.testing.assert_allclose(shown.nrm, mr.geometry.vertex_normals(ed.level_mesh(0)), atol=1e-12)
+    v._on_drag_end()                                 # the release draws the fine mesh again
+    assert v.preview_level is None and v.fine_actor.GetVisibility() and not shown.actor.GetVisibility()
+    # a camera turn draws the preview too, and its end the fine mesh
+    style = v.plotter.iren.interactor.GetInteractorStyle()
+    style.InvokeEvent("StartInteractionEvent")
+    assert v.preview_level == 0 and not v.fine_actor.GetVisibility()
+    style.InvokeEvent("EndInteractionEvent")
+    assert v.preview_level is None and v.fine_actor.GetVisibility()
+    # an undo keeps the hidden preview current
+    _key(v, "u")
+    np.testing.assert_array_equal(shown.pts, ed.level_vertices(0))
+    # never coarser than the edited level, and none at the fine level
+    v.set_level(1)
+    v.full_render_seconds = 10.0
+    v._begin_preview()
+    assert v.preview_level == 1
+    v._end_preview()
+    v.set_level(2)
+    v._begin_preview()
+    assert v.preview_level is None
+
+
+def test_the_render_time_of_the_whole_fine_mesh_is_measured(viewer):
+    v = viewer
+    v.plotter.ren_win.Render()
+    assert v.full_render_seconds > 0
+    v.full_render_seconds = 10.0
+    v._begin_preview()
+    v.plotter.ren_win.Render()                       # a preview's render is not the fine mesh's
+    assert v.full_render_seconds == 10.0
+    v._end_preview()
+    v.plotter.ren_win.Render()
+    assert v.full_render_seconds < 10.0
 
 
 @pytest.mark.parametrize("level", [0, 2])
