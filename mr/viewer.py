@@ -54,6 +54,10 @@ about 1.5 frames a second instead of falling seconds behind. (The face count ove
 saving: level 2, a quarter of the faces, still takes 0.22-0.24 s.) With a GPU the fine mesh
 renders within the limit and is drawn throughout.
 
+A level of more than :data:`CAGE_LIMIT` vertices draws its cage only around the picked vertex
+(the brush and :data:`CAGE_RINGS` rings more): the 1.2M-vertex fine level's points and edges took
+18 s a frame here, its surface alone 1.1-1.3 s. A click on the surface picks there as anywhere.
+
 Each update (:meth:`Viewer._apply`) writes only the rows the editor reports as changed
 (:attr:`mr.editor.EditResult.changed_levels`): the fine points, their highlight scalar, the vertex
 normals of the faces around them and the cage points, in place in the VTK arrays, which are
@@ -72,6 +76,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import csgraph
 
 from .errors import MeshError
 from ._core.rows import put_rows, take_rows
@@ -99,6 +104,13 @@ SURFACE, MOVED = "#d8c9a8", "#e4572e"
 
 PICK_PIXELS = 12
 """A click picks among the vertices drawn within this many pixels of the mouse."""
+
+CAGE_LIMIT = 20_000
+"""A level with more vertices than this is drawn as a cage only around the picked vertex
+(:data:`CAGE_RINGS` rings beyond the brush): a million-vertex cage of points and edges took 18 s a
+frame here without a GPU, the surface under it 1.3 s. A click on the surface still picks the
+nearest vertex (picking reads the editor's positions, not the drawn points)."""
+CAGE_RINGS = 6
 
 HELP = ("click (or p) a blue vertex, drag the sphere;   ]/PageUp finer level,  [/PageDown coarser\n"
         "+/- brush radius;   u undo,  r redo,  c cage,  h highlight,  v view,  s save,  q quit")
@@ -164,6 +176,37 @@ class _Surface:
         self.pd.GetPoints().Modified()
         self.pd.GetPointData().GetArray("changed").Modified()
         self.pd.GetPointData().GetArray("Normals").Modified()
+
+
+def _ring_patch(mesh, X, vertex: int, rings: int):
+    """The faces of ``mesh`` whose corners all lie within ``rings`` rings of ``vertex``, as a
+    small polydata: ``(ids, polydata)``, ``ids`` the (k,) sorted vertex ids of its points.
+
+    Work proportional to the patch, but for the ring search's distance array (scipy's
+    ``dijkstra`` with ``limit`` explores only the patch but returns a distance per vertex).
+    """
+    import pyvista as pv
+
+    from ._core.sparse import segment_positions
+
+    d = csgraph.dijkstra(mesh.adjacency, indices=vertex, limit=rings + 0.5, unweighted=True)
+    near = np.flatnonzero(np.isfinite(d))
+    VF = mesh.vertex_face_incidence
+    faces = np.unique(VF.indices[segment_positions(VF.indptr, near)])
+    offsets = mesh.face_offsets
+    corners = mesh.face_indices[segment_positions(offsets, faces)]
+    sizes = offsets[faces + 1] - offsets[faces]
+    where = np.minimum(np.searchsorted(near, corners), near.size - 1)
+    inside = near[where] == corners
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.intp)
+    whole = np.logical_and.reduceat(inside, starts) if faces.size else np.zeros(0, bool)
+    keep = np.repeat(whole, sizes)
+    ids = np.union1d(corners[keep], [vertex])
+    local = np.searchsorted(ids, corners[keep])
+    kept_sizes = sizes[whole]
+    cells = np.insert(local, np.concatenate([[0], np.cumsum(kept_sizes)[:-1]]), kept_sizes) if kept_sizes.size \
+        else np.zeros(0, np.int64)
+    return ids, pv.PolyData(np.asarray(X)[ids], faces=cells)
 
 
 def check_screenshot_path(path) -> Path:
@@ -493,14 +536,33 @@ class Viewer:
         self._char_tag = vtk_iren.AddObserver("CharEvent", _swallow, 10.0)
 
     def _set_cage(self):
-        """Show the mesh of :attr:`level` as the cage (on a level change only)."""
-        mesh = self.editor.level_mesh(self.level)
-        self.cage_pd.copy_from(mesh.to_pyvista())
-        self._cage_pts = self.cage_pd.points
+        """Show the mesh of :attr:`level` as the cage (on a level change)."""
+        mesh = self._cage_mesh = self.editor.level_mesh(self.level)
         n = mesh.n_vertices
+        self._cage_ids = None if n <= CAGE_LIMIT else np.zeros(0, np.int64)  # (None: the whole level)
+        self._draw_cage()
         scale = self.editor.level_mesh(0).bbox_diagonal if self.level else mesh.bbox_diagonal
         self.points_actor.prop.point_size = 8 if n < 2000 else 5
-        self._widget_radius = 0.012 * scale
+        # each level halves the edges: a sphere of the coarse size would hide a fine
+        # level's vertices (and its cage patch) around the pick
+        self._widget_radius = 0.012 * scale * max(0.5 ** self.level, 0.25)
+
+    def _draw_cage(self):
+        """Put the cage in the VTK arrays: the whole level, or (a large level) the faces within
+        ``brush - 1 + CAGE_RINGS`` rings of the picked vertex (none before a pick)."""
+        mesh = self._cage_mesh
+        if self._cage_ids is None:
+            self.cage_pd.copy_from(mesh.to_pyvista())
+        else:
+            import pyvista as pv
+
+            self._cage_ids = np.zeros(0, np.int64)
+            patch = pv.PolyData()
+            if self.picked is not None:
+                self._cage_ids, patch = _ring_patch(mesh, self.editor.level_vertices(self.level), self.picked,
+                                                    self.brush - 1 + CAGE_RINGS)
+            self.cage_pd.copy_from(patch)
+        self._cage_pts = self.cage_pd.points
 
     def _show_status(self):
         ed = self.editor
@@ -509,6 +571,9 @@ class Viewer:
         s = f"level {self.level} of {ed.levels} ({'smooth coarse' if self.level == 0 else 'fine' if self.level == ed.levels else 'detail'}): {n} vertices   brush radius {self.brush} ({brush})"
         if self.picked is not None:
             s += f"   picked {self.picked}"
+        if self._cage_ids is not None:
+            s += (f"   cage: {self.brush - 1 + CAGE_RINGS} rings around the pick" if self.picked is not None
+                  else "   click the surface to pick (the cage is drawn around the pick)")
         if self._update_shown and self.drag_update_seconds:
             s += f"   update {self.drag_update_seconds[-1] * 1e3:.1f} ms"
             if self.drag_render_seconds:
@@ -684,8 +749,13 @@ class Viewer:
         for j, surface in self._previews.items():  # (kept current, so any can be shown at once)
             surface.write(ed.level_vertices(j), np.asarray(res.changed_levels[j], np.int64))
         crow = np.asarray(res.changed_levels[self.level], np.int64)
+        at = crow
+        if self._cage_ids is not None:  # (a patch: the changed rows it draws, at their places)
+            at = np.minimum(np.searchsorted(self._cage_ids, crow), max(self._cage_ids.size - 1, 0))
+            drawn = self._cage_ids.take(at, mode="clip") == crow if self._cage_ids.size else np.zeros(crow.size, bool)
+            at, crow = at[drawn], crow[drawn]
         if crow.size:
-            put_rows(self._cage_pts, crow, take_rows(ed.level_vertices(self.level), crow))
+            put_rows(self._cage_pts, at, take_rows(ed.level_vertices(self.level), crow))
             self.cage_pd.GetPoints().Modified()
 
     # ------------------------------------------------------------------ actions
@@ -707,6 +777,8 @@ class Viewer:
 
         n = self.editor.level_vertices(self.level).shape[0]
         self.picked = check_int(vertex, f"vertex (a vertex id of level {self.level})", 0, n - 1)
+        if self._cage_ids is not None:
+            self._draw_cage()
         self._place_widget()
 
     def pick_at(self, x, y):
@@ -839,17 +911,28 @@ class Viewer:
                 self.widget.Off()
             return
         center = self.editor.level_vertices(self.level)[self.picked]
-        if self.widget is None:
-            self.widget = self.plotter.add_sphere_widget(self._on_widget_move, center=center,
-                                                         radius=self._widget_radius, color="#e4572e",
-                                                         interaction_event="always", test_callback=False)
-            # (a right drag would scale the sphere and, through the same events, move the vertex)
-            self.widget.ScaleOff()
-            self.widget.AddObserver("StartInteractionEvent", self._on_grab)
-            self.widget.AddObserver("EndInteractionEvent", self._on_drag_end)
-        self.widget.SetRadius(self._widget_radius)
-        self.widget.SetCenter(*map(float, center))
-        self.widget.On()
+        # vtkSphereWidget renders the whole window through the interactor when it is switched
+        # on (a second of a large mesh without a GPU): the frame that shows the pick is the
+        # caller's (a click's release, a key's render), so that render is held back
+        iren = self.plotter.iren.interactor if self.plotter.iren is not None else None
+        held = iren is not None and iren.GetEnableRender()
+        if held:
+            iren.EnableRenderOff()
+        try:
+            if self.widget is None:
+                self.widget = self.plotter.add_sphere_widget(self._on_widget_move, center=center,
+                                                             radius=self._widget_radius, color="#e4572e",
+                                                             interaction_event="always", test_callback=False)
+                # (a right drag would scale the sphere and, through the same events, move the vertex)
+                self.widget.ScaleOff()
+                self.widget.AddObserver("StartInteractionEvent", self._on_grab)
+                self.widget.AddObserver("EndInteractionEvent", self._on_drag_end)
+            self.widget.SetRadius(self._widget_radius)
+            self.widget.SetCenter(*map(float, center))
+            self.widget.On()
+        finally:
+            if held:
+                iren.EnableRenderOn()
 
     def drag_to(self, position, render: bool = False):
         """Move the picked vertex (or the brush region around it) to ``position``: one drag.
@@ -954,6 +1037,8 @@ class Viewer:
         from ._core.validation import check_int
 
         self.brush = check_int(radius, "brush radius (rings, 1 = the picked vertex alone)", 1)
+        if self._cage_ids is not None:
+            self._draw_cage()
         self._show_status()
 
     def brush_up(self):

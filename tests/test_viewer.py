@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+from scipy.sparse import csgraph
 
 import mr
 from mr.viewer import Viewer, drag_update_times, upright_view
@@ -261,6 +262,35 @@ def test_a_slowly_rendering_mesh_is_drawn_at_a_coarser_level_while_it_moves(view
     v.set_level(2)
     v._begin_preview()
     assert v.preview_level is None
+
+
+def test_a_large_level_draws_its_cage_around_the_pick_only(viewer, monkeypatch):
+    monkeypatch.setattr(mr.viewer, "CAGE_LIMIT", 100)  # (the torus's level 1 has 192 vertices)
+    monkeypatch.setattr(mr.viewer, "CAGE_RINGS", 2)
+    v, ed = viewer, viewer.editor
+    v.set_level(0)
+    assert v.cage_pd.n_points == ed.level_vertices(0).shape[0]  # 48: the whole level
+    v.set_level(1)
+    assert v.cage_pd.n_points == 0                    # nothing drawn before a pick
+    a = _click_front(v)                               # a click on the surface still picks
+    mesh = ed.level_mesh(1)
+    d = csgraph.dijkstra(mesh.adjacency, indices=a, unweighted=True)
+    faces = mesh.faces                                # (all quads)
+    inside = np.all(d[faces] <= 2, axis=1)
+    ids = np.unique(faces[inside])
+    np.testing.assert_array_equal(v._cage_ids, ids)
+    assert v.cage_pd.n_cells == inside.sum()
+    np.testing.assert_array_equal(v.cage_pd.points, ed.level_vertices(1)[ids])
+    # a drag moves the drawn patch with the level, rows outside it are skipped
+    v.coalesce = False
+    v._on_drag(np.array(ed.level_vertices(1)[a]) + [0, 0, 0.2])
+    v.set_brush(3)                                    # a wider brush draws more rings
+    v._on_drag(np.array(ed.level_vertices(1)[a]) + [0, 0, 0.1])
+    wider = np.unique(faces[np.all(d[faces] <= 4, axis=1)])
+    np.testing.assert_array_equal(v._cage_ids, wider)
+    np.testing.assert_array_equal(v.cage_pd.points, ed.level_vertices(1)[wider])
+    _key(v, "u")
+    np.testing.assert_array_equal(v.cage_pd.points, ed.level_vertices(1)[wider])
 
 
 def test_the_render_time_of_the_whole_fine_mesh_is_measured(viewer):
