@@ -218,6 +218,68 @@ def test_match_rims_keeps_a_receded_rim_and_fills_a_hole_next_to_it():
     assert instant.match_rims(far, instant.boundary_loops(far), scan).tolist() == [-1]
 
 
+def _perforated(n, cells, hole, inset=0.0):
+    """A unit plate of ``n`` x ``n`` quads with a lattice of square holes (``hole`` quads wide,
+    one every ``cells`` quads), the plate shrunk by ``inset`` quads on every side."""
+    g = mr.shapes.grid(n, n)
+    F = g.faces.reshape(n, n, 4)
+    keep = np.ones((n, n), bool)
+    lo = (cells - hole) // 2
+    for i in range(n // cells):
+        for j in range(n // cells):
+            keep[cells * i + lo: cells * i + lo + hole, cells * j + lo: cells * j + lo + hole] = False
+    V = (g.vertices - 0.5) * (1 - 2 * inset / n) + 0.5
+    V[:, 2] = 0
+    return mr.Mesh(V, F[keep].reshape(-1, 4))
+
+
+def _all_pairs_match(q, loops, scan):
+    """match_rims by its definition, every loop against every rim loop (point-segment distances
+    in numpy): the oracle of the pruned search."""
+    u, v, lab, k = mr.remesh.clean.rim_edges(scan)
+    X, S = q.vertices, scan.vertices
+    h = float(np.median(np.linalg.norm(X[q.edges[:, 0]] - X[q.edges[:, 1]], axis=1)))
+
+    def dist(points, a, b):  # (p, m) distances from points to segments a-b
+        ab = b - a
+        t = np.clip(np.einsum("pmi,mi->pm", points[:, None] - a[None], ab) / np.einsum("mi,mi->m", ab, ab), 0, 1)
+        return np.linalg.norm(points[:, None] - (a[None] + t[..., None] * ab[None]), axis=2)
+
+    to_rim = np.array([[np.median(dist(X[l], S[u[lab == j]], S[v[lab == j]]).min(axis=1)) for j in range(k)]
+                       for l in map(np.asarray, loops)])
+    from_rim = np.array([[np.median(dist(S[u[lab == j]], X[l], X[np.roll(l, -1)]).min(axis=1)) for j in range(k)]
+                         for l in map(np.asarray, loops)])
+    near = np.array([np.median(dist(X[l], S[u], S[v]).min(axis=1)) for l in map(np.asarray, loops)])
+    near = near <= instant.NEAR_RIM_EDGES * h
+    out = np.full(len(loops), -1)
+    out[near] = np.argmin(to_rim[near], axis=1)
+    cost = np.maximum(to_rim, from_rim)
+    ok = (cost <= instant.RIM_MATCH_EDGES * h) & ~near[:, None]
+    ok[:, np.unique(out[near])] = False
+    free_q, free_s = np.ones(len(loops), bool), np.ones(k, bool)
+    for c in np.argsort(np.where(ok, cost, np.inf), axis=None)[: int(ok.sum())]:
+        i, j = divmod(int(c), k)
+        if free_q[i] and free_s[j]:
+            out[i], free_q[i], free_s[j] = j, False, False
+    return out
+
+
+@pytest.mark.parametrize("inset, cells, hole, followed", [(0.0, 8, 2, 37), (1.0, 8, 4, 37), (0.5, 8, 3, 37),
+                                                          (2.0, 8, 4, 36), (0.0, 16, 2, 1)])
+def test_match_rims_of_a_scan_with_many_holes_is_its_definition(inset, cells, hole, followed):
+    # 36 holes in the scan; the quads' loops on them, a quad row (or half of one) inside them,
+    # two rows inside (the outer rim no longer followed), or holes of their own elsewhere: the
+    # pruned search (a scan with 400 holes took 124 s of semi_regular) matches exactly what
+    # all pairs give
+    scan = _perforated(48, 8, 4).triangulate()
+    q = _perforated(48, cells, hole, inset)
+    loops = instant.boundary_loops(q)
+    assert mr.remesh.clean.rim_edges(scan)[3] == 37
+    got = instant.match_rims(q, loops, scan)
+    np.testing.assert_array_equal(got, _all_pairs_match(q, loops, scan))
+    assert (got >= 0).sum() == followed
+
+
 def test_semi_regular_reports_its_stages_as_they_start():
     said = []
     r = mr.semi_regular(mr.datasets.load_scan("bone"), 4000, 1, progress=said.append)

@@ -269,8 +269,13 @@ def match_rims(q: Mesh, loops, scan: Mesh, *, return_far: bool = False):
     X, S = q.vertices, scan.vertices
     h = float(np.median(np.linalg.norm(X[q.edges[:, 0]] - X[q.edges[:, 1]], axis=1)))
     n_q = len(loops)
-    own = np.concatenate([np.full(len(l), i) for i, l in enumerate(loops)])
-    P = X[np.concatenate([np.asarray(l, np.int64) for l in loops])]
+    loop_ids = [np.asarray(l, np.int64) for l in loops]
+    sizes = np.array([l.size for l in loop_ids])
+    own = np.repeat(np.arange(n_q), sizes)
+    P = X[np.concatenate(loop_ids)]
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    by_rim = group_rows(lab, k)  # rim edges of each rim loop (a scan's many holes: few each)
+    rim_edge = [by_rim.indices[by_rim.indptr[j]:by_rim.indptr[j + 1]] for j in range(k)]
 
     def medians(d, group, n):
         # per group (a loop) by one sort: the middle of each group's run
@@ -279,23 +284,68 @@ def match_rims(q: Mesh, loops, scan: Mesh, *, return_far: bool = False):
         start = np.concatenate([[0], np.cumsum(size)[:-1]])
         return 0.5 * (d[start + (size - 1) // 2] + d[start + size // 2])
 
-    # the loops on either side are few (a scan's rims and holes): Python loops over them,
-    # not over vertices
-    to_rim = np.zeros((n_q, k))  # median distance from loop i of q to rim loop j
-    for j in range(k):
-        d = np.linalg.norm(closest_on_lines(S, np.stack([u[lab == j], v[lab == j]], axis=1), P) - P, axis=1)
-        to_rim[:, j] = medians(d, own, n_q)
+    def points_of(loops_):
+        """The points of the loops ``loops_`` (of q), and each one's place in ``loops_``."""
+        return P[segment_positions(np.append(starts, P.shape[0]), loops_)], np.repeat(np.arange(loops_.size), sizes[loops_])
+
+    # A distance from a point to a rim loop is at least the point's distance to the loop's
+    # bounding box, so only pairs that can come within the distance that matters are measured:
+    # a scan with 400 holes measured every loop against every rim (124 s of semi_regular).
+    # Every distance measured is measured as before (the same segments, the same points), so
+    # the matches are the same.
+    q_lo, q_hi = np.minimum.reduceat(P, starts), np.maximum.reduceat(P, starts)
     R = S[u]  # (a rim vertex that starts two rim edges, at a pinch, counts twice)
-    from_rim = np.zeros((n_q, k))  # median distance from rim loop j to loop i of q
-    for i, l in enumerate(loops):
-        l = np.asarray(l, np.int64)
-        d = np.linalg.norm(closest_on_lines(X, np.stack([l, np.roll(l, -1)], axis=1), R) - R, axis=1)
-        from_rim[i] = medians(d, lab, k)
+    r_lo = np.array([R[e].min(axis=0) for e in rim_edge])
+    r_hi = np.array([R[e].max(axis=0) for e in rim_edge])
+    r_lo, r_hi = np.minimum(r_lo, [S[v[e]].min(axis=0) for e in rim_edge]), np.maximum(r_hi, [S[v[e]].max(axis=0) for e in rim_edge])
+    gap = np.sqrt(sum(np.maximum(0.0, np.maximum(q_lo[:, None, a] - r_hi[None, :, a], r_lo[None, :, a] - q_hi[:, None, a])) ** 2
+                      for a in range(3)))  # (n_q, k): the boxes' distance
+    T = RIM_MATCH_EDGES * h
+    to_rim = np.full((n_q, k), np.inf)  # median distance from loop i of q to rim loop j
+
+    def box_distance(pts, j):
+        """(p,) distances from points to the box of rim loop j (or (p, k) to every box)."""
+        lo, hi = (r_lo, r_hi) if j is None else (r_lo[j], r_hi[j])
+        if j is None:
+            pts = pts[:, None, :]
+        return np.sqrt(np.sum(np.maximum(0.0, np.maximum(lo - pts, pts - hi)) ** 2, axis=-1))
+
+    def measure_to_rim(j, cand):
+        pts, local = points_of(cand)
+        e = rim_edge[j]
+        d = np.linalg.norm(closest_on_lines(S, np.stack([u[e], v[e]], axis=1), pts) - pts, axis=1)
+        to_rim[cand, j] = medians(d, local, cand.size)
+
+    for j in range(k):
+        cand = np.flatnonzero(gap[:, j] <= T)
+        if cand.size:
+            # the median of the points' distances to the rim's box bounds the median distance
+            # from below (a rim loop near one stretch of a long loop is skipped)
+            pts, local = points_of(cand)
+            cand = cand[medians(box_distance(pts, j), local, cand.size) <= T]
+        if cand.size:
+            measure_to_rim(j, cand)
     d = np.linalg.norm(closest_on_lines(S, np.stack([u, v], axis=1), P) - P, axis=1)
     near = medians(d, own, n_q) <= NEAR_RIM_EDGES * h
-    out[near] = np.argmin(to_rim[near], axis=1)
+    # a loop near the rim follows its nearest rim loop: measured against every rim loop whose
+    # box is no farther than the nearest measured (only a loop between rims needs more)
+    for i in np.flatnonzero(near):
+        bound = np.median(box_distance(P[starts[i]:starts[i] + sizes[i]], None), axis=0)  # (k,)
+        for j in np.argsort(bound, kind="stable"):  # (nearest first: the minimum tightens)
+            if bound[j] > to_rim[i].min():
+                break
+            if not np.isfinite(to_rim[i, j]):
+                measure_to_rim(j, np.array([i]))
+        out[i] = np.argmin(to_rim[i])
+    from_rim = np.full((n_q, k), np.inf)  # median distance from rim loop j to loop i of q
+    for i in np.flatnonzero(~near & np.any(to_rim <= T, axis=1)):
+        rims = np.flatnonzero(to_rim[i] <= T)  # (from_rim counts only where to_rim does)
+        e = np.concatenate([rim_edge[j] for j in rims])
+        l = loop_ids[i]
+        dd = np.linalg.norm(closest_on_lines(X, np.stack([l, np.roll(l, -1)], axis=1), R[e]) - R[e], axis=1)
+        from_rim[i, rims] = medians(dd, np.searchsorted(rims, lab[e]), rims.size)
     cost = np.maximum(to_rim, from_rim)
-    ok = (cost <= RIM_MATCH_EDGES * h) & ~near[:, None]
+    ok = (cost <= T) & ~near[:, None]
     ok[:, np.unique(out[near])] = False  # (a rim already followed)
     free_q, free_s = np.ones(n_q, bool), np.ones(k, bool)
     for c in np.argsort(np.where(ok, cost, np.inf), axis=None)[: int(ok.sum())]:
