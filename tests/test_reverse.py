@@ -187,6 +187,20 @@ def test_exact_matrix_is_left_inverse():
         assert isinstance(A, sp.csr_array)
 
 
+def test_a_deep_valence3_cluster_is_reversed_exactly_layer_by_layer():
+    # a 30 x 24 honeycomb: valence-3 layers 12 deep from the rim, each row the previous layer's
+    # rows averaged (the layers' rows are built as blocks: 13 s at 10,000 hexagons, now 3 s)
+    base = _honeycomb(30, 24)
+    us = unsubdivide(mr.catmull_clark(base))
+    A = exact_reverse_matrix(us)
+    P = us.subdivision_matrix()
+    np.testing.assert_allclose((A @ P).toarray(), np.eye(base.n_vertices), rtol=0, atol=1e-12)
+    fine = mr.catmull_clark(base)
+    scale = np.abs(base.vertices).max()
+    coarse, _ = mr.reverse_catmull_clark(fine)
+    assert np.abs(coarse.vertices - base.vertices).max() < 1e-12 * scale
+
+
 def test_exact_matrix_rows_are_local():
     """Rows of A touch only the fine points of the 1-ring (k ≠ 3): bandwidth independent of n."""
     nnz = []

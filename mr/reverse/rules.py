@@ -845,6 +845,11 @@ def _valence3_rows(m, A, U, off_e, off_f, nf):
     layer = np.where(U, -1, 0)
     frontier = ~U
     lvl = 0
+    # A layer's rows are its edge relations minus the average of its neighbours' rows in the
+    # layer before (A_L = A_L + T_L - N_L A_{L-1}): each round works on those two row blocks
+    # only, not on the whole matrix (which made a honeycomb's 69 layers take 2.7 s of 3.4)
+    prev_ids, prev = None, None  # the previous layer's vertices (sorted) and rows
+    placed_ids, placed = [], []
     while True:  # one round per breadth-first layer inside valence-3 clusters (their depth)
         lvl += 1
         reach = (adj @ frontier.astype(np.int64)) > 0
@@ -860,10 +865,26 @@ def _valence3_rows(m, A, U, off_e, off_f, nf):
         src = np.concatenate([eb[fwd], ea[bwd]])
         w = 1.0 / np.bincount(dst, minlength=n)[dst]
         cols, cw = _edge_relation(m, e, off_e, off_f)
-        T = csr_from_triplets(np.repeat(dst, 3), cols.reshape(-1), (cw * w[:, None]).reshape(-1), (n, nf))
-        N = sp.csr_array((w, (dst, src)), shape=(n, n))
-        A = (A + T - N @ A).tocsr()
+        ids = np.flatnonzero(new)
+        if prev is None:  # (the layer before the first: rows of A itself)
+            prev_ids = np.unique(src)
+            prev = A[prev_ids]
+        d, s_ = np.searchsorted(ids, dst), np.searchsorted(prev_ids, src)
+        T = csr_from_triplets(np.repeat(d, 3), cols.reshape(-1), (cw * w[:, None]).reshape(-1), (ids.size, nf))
+        N = sp.csr_array((w, (d, s_)), shape=(ids.size, prev_ids.size))
+        rows = (A[ids] + T - N @ prev).tocsr()
+        placed_ids.append(ids)
+        placed.append(rows)
+        prev_ids, prev = ids, rows
         frontier = new
+    if placed:  # the layers' rows (each holds its row of A too) in place of A's
+        ids = np.concatenate(placed_ids)
+        new_rows = sp.vstack(placed, format="coo")
+        old = A.tocoo()
+        keep = ~np.isin(old.row, ids)
+        A = sp.csr_array((np.concatenate([old.data[keep], new_rows.data]),
+                          (np.concatenate([old.row[keep], ids[new_rows.row]]), np.concatenate([old.col[keep], new_rows.col]))),
+                         shape=(n, nf))
     rest = np.flatnonzero(U & (layer < 0))
     if rest.size:
         A = (A + _closed_valence3_rows(m, rest, off_e, off_f, nf)).tocsr()
