@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from ._core.sparse import symmetric_from_edges
+from ._core.sparse import group_rows, segment_positions, symmetric_from_edges
 from ._core.validation import as_points, check_int
 from .errors import ParameterError, TopologyError
 from .mesh import Mesh
@@ -231,30 +231,7 @@ def greedy_coloring(graph, *, priority=None, seed: int = 0, max_rounds: int = 12
     order = np.lexsort((rng.random(n), priority))
     rank = np.empty(n, np.int64)
     rank[order] = np.arange(n)
-    labels = np.full(n, -1, np.int64)
-    e = edges
-    while True:
-        unc = labels < 0
-        if not np.any(unc):
-            break
-        a, b = e[:, 0], e[:, 1]
-        ua, ub = unc[a], unc[b]
-        # A vertex loses the round if an uncoloured neighbour outranks it.
-        both = ua & ub
-        loser = np.where(rank[a[both]] < rank[b[both]], a[both], b[both])
-        winner = unc.copy()
-        winner[loser] = False
-        # Colours already taken around each winner (its coloured neighbours).
-        wa = winner[a] & ~ub
-        wb = winner[b] & ~ua
-        owners = np.concatenate([a[wa], b[wb]])
-        taken = np.concatenate([labels[b[wa]], labels[a[wb]]])
-        win = np.flatnonzero(winner)
-        local = np.full(n, -1, np.int64)
-        local[win] = np.arange(win.size)
-        labels[win] = _smallest_missing(local[owners], taken, win.size)
-        # Edges whose ends are both coloured never matter again.
-        e = e[(labels[e[:, 0]] < 0) | (labels[e[:, 1]] < 0)]
+    labels = _jones_plassmann(edges, n, rank)
     for p in range(max_rounds):
         k = int(labels.max()) + 1 if n else 0
         sizes = np.bincount(labels, minlength=k)
@@ -266,6 +243,41 @@ def greedy_coloring(graph, *, priority=None, seed: int = 0, max_rounds: int = 12
         relabel = np.empty(sizes.size, np.int64)
         relabel[np.argsort(-sizes, kind="stable")] = np.arange(sizes.size)
         labels = relabel[labels]
+    return labels
+
+
+def _jones_plassmann(edges: np.ndarray, n: int, rank: np.ndarray) -> np.ndarray:
+    """(n,) colours of Jones–Plassmann with the strict order ``rank``: each round, every
+    uncoloured vertex whose uncoloured neighbours all rank below it takes the smallest colour
+    its coloured neighbours (exactly those ranked above it) do not have.
+
+    A round's winners are the vertices whose higher-ranked neighbours are all coloured, so a
+    count of those left per vertex gives the next round's winners from this round's: every
+    round works on its winners' edges only. (Testing every remaining edge each round cost
+    O(rounds x E), and a smooth priority, such as a coarseness, takes a round per step of its
+    gradient: 118 s for AdaptiveFairing of a smooth 1M-vertex field.)
+    """
+    labels = np.full(n, -1, np.int64)
+    if n == 0:
+        return labels
+    a, b = edges[:, 0], edges[:, 1]
+    down = rank[a] > rank[b]
+    hi, lo = np.where(down, a, b), np.where(down, b, a)  # each edge from its higher-ranked end
+    above = group_rows(lo, n)   # row v: the edges to v's higher-ranked neighbours
+    below = group_rows(hi, n)   # row v: the edges to its lower-ranked ones
+    n_above = np.diff(above.indptr)
+    waiting = n_above.copy()
+    win = np.flatnonzero(waiting == 0)
+    slot = np.empty(n, np.int64)  # (to drop repeats without sorting: the last of each survives)
+    while win.size:
+        pos = segment_positions(above.indptr, win)
+        owners = np.repeat(np.arange(win.size), n_above[win])
+        labels[win] = _smallest_missing(owners, labels[hi[above.indices[pos]]], win.size)
+        nb = lo[below.indices[segment_positions(below.indptr, win)]]
+        np.subtract.at(waiting, nb, 1)
+        win = nb[waiting[nb] == 0]
+        slot[win] = np.arange(win.size)
+        win = win[slot[win] == np.arange(win.size)]
     return labels
 
 

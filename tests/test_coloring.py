@@ -184,6 +184,31 @@ def test_greedy_on_real_triangle_scans(triangle_scans):
     print("greedy colour counts (classes, max valence):", counts)
 
 
+@pytest.mark.parametrize("field", ["random", "smooth", "ties"])
+def test_jones_plassmann_is_greedy_in_priority_order(field):
+    # each vertex takes the smallest colour of none of its higher-ranked neighbours: the
+    # sequential greedy colouring by decreasing priority, however many rounds the order takes
+    # (a smooth priority takes one per step of its gradient; they cost their winners' edges)
+    m = mr.shapes.grid(40, 30).triangulate()
+    x = m.vertices[:, 0] + 0.3 * m.vertices[:, 1]
+    priority = {"random": np.random.default_rng(1).random(m.n_vertices), "smooth": x,
+                "ties": np.round(x, 1)}[field]
+    labels = greedy_coloring(m, priority=priority, seed=5, max_rounds=0)
+    rank = np.empty(m.n_vertices, np.int64)
+    rank[np.lexsort((np.random.default_rng(5).random(m.n_vertices), priority))] = np.arange(m.n_vertices)
+    nbrs = [[] for _ in range(m.n_vertices)]
+    for a, b in m.edges:
+        nbrs[a].append(b)
+        nbrs[b].append(a)
+    sequential = np.full(m.n_vertices, -1)
+    for v in np.argsort(-rank):  # (a loop over vertices: the test's reference)
+        used = {sequential[u] for u in nbrs[v]}
+        sequential[v] = next(c for c in range(len(used) + 1) if c not in used)
+    # the same classes (greedy_coloring numbers them by size at the end)
+    pairs = set(zip(labels.tolist(), sequential.tolist()))
+    assert len(pairs) == len(set(labels.tolist())) == len(set(sequential.tolist()))
+
+
 def test_greedy_is_deterministic_and_seedable():
     m = datasets.load_scan("bone")
     np.testing.assert_array_equal(vertex_coloring(m, "greedy"), vertex_coloring(m, "greedy"))
