@@ -669,6 +669,17 @@ class Viewer:
         if self.plotter.iren is not None:
             self.plotter.iren.interactor.EnableRenderOn()
 
+    def _drop_drag(self):
+        """End a drag the widget will not end: switched off mid-drag (a level key while the
+        button is down), vtkSphereWidget sends no ``EndInteractionEvent``, and the interactor's
+        renders and the fine mesh would stay off."""
+        if self._grab is None:
+            return
+        self._grab = None
+        self._end_preview()
+        if self.plotter.iren is not None:
+            self.plotter.iren.interactor.EnableRenderOn()
+
     def _on_timer(self, *args):
         """Repeating timer: apply a pending position whose turn has come."""
         if self._pending is not None and self._frame_due():
@@ -908,6 +919,7 @@ class Viewer:
     def _place_widget(self):
         if self.picked is None:
             if self.widget is not None:
+                self._drop_drag()
                 self.widget.Off()
             return
         center = self.editor.level_vertices(self.level)[self.picked]

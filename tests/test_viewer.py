@@ -293,6 +293,24 @@ def test_a_large_level_draws_its_cage_around_the_pick_only(viewer, monkeypatch):
     np.testing.assert_array_equal(v.cage_pd.points, ed.level_vertices(1)[wider])
 
 
+@pytest.mark.parametrize("key", ["bracketright", "bracketleft"])
+def test_a_level_key_during_a_drag_ends_it(viewer, key):
+    # the widget switched off mid-drag sends no EndInteractionEvent: renders and the fine mesh
+    # must come back anyway (they stayed off: the window froze, the preview stayed drawn)
+    v, ed = viewer, viewer.editor
+    v.set_level(1)
+    a = _click_front(v)
+    v.full_render_seconds = 10.0                     # a slow fine mesh: the drag draws a preview
+    v.widget.InvokeEvent("StartInteractionEvent")
+    iren = v.plotter.iren.interactor
+    assert not iren.GetEnableRender() and v.preview_level is not None
+    v._on_drag(np.array(ed.level_vertices(1)[a]) + [0, 0, 0.1])
+    _key(v, key)                                     # still holding the button
+    assert iren.GetEnableRender() and v.preview_level is None and v.fine_actor.GetVisibility()
+    assert v._grab is None and v.picked is None
+    np.testing.assert_array_equal(_pts(v), ed.level_vertices(ed.levels))
+
+
 def test_the_render_time_of_the_whole_fine_mesh_is_measured(viewer):
     v = viewer
     v.plotter.ren_win.Render()
