@@ -263,14 +263,8 @@ def _decide(mesh: Mesh, levels: int, boundary: str, repairs=()):
 
     sizes = mesh.face_sizes
     repairs = tuple(repairs)
-    if sizes.size and np.all(sizes == 4) and mesh.is_manifold and not mesh.is_consistently_oriented:
-        # a few flipped faces do not take a mesh's subdivision connectivity away
-        try:
-            mesh, n = orient_coherently(mesh, what="the input mesh")
-            repairs += (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
-        except TopologyError:
-            pass  # (non-orientable: subdivide or remesh say so)
-    if sizes.size and np.all(sizes == 4) and mesh.is_manifold and mesh.is_consistently_oriented:
+
+    def levels_kept(mesh):
         cur, k = mesh, 0
         while k < levels:
             try:
@@ -281,8 +275,26 @@ def _decide(mesh: Mesh, levels: int, boundary: str, repairs=()):
             k += 1
             if not (np.all(cur.face_sizes == 4)):
                 break
+        return k, cur
+
+    if sizes.size and np.all(sizes == 4):
+        # unsubdivide's quad-local checks imply a manifold, consistently oriented mesh where it
+        # succeeds, so a mesh with subdivision connectivity needs no whole-mesh check (counting
+        # fans of 1.2M quads took a second); the checks run where it fails
+        k, cur = levels_kept(mesh)
         if k:
             return "keep", k, cur, mesh, repairs
+        if mesh.is_manifold and not mesh.is_consistently_oriented:
+            # a few flipped faces do not take a mesh's subdivision connectivity away
+            try:
+                mesh, n = orient_coherently(mesh, what="the input mesh")
+                repairs += (f"orientation: {n} faces of the input reversed to agree with their neighbours",)
+            except TopologyError:
+                pass  # (non-orientable: subdivide or remesh say so)
+            else:
+                k, cur = levels_kept(mesh)
+                if k:
+                    return "keep", k, cur, mesh, repairs
     if sizes.size and np.mean(sizes != 3) >= 0.5:
         return ("subdivide",)
     return ("remesh",)
