@@ -192,7 +192,8 @@ def decompose(mesh: Mesh, levels=1, method: str = "exact", details: str = "local
 
 
 def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 0.3, boundary: str = "edge",
-                   prefer: str = "auto", edge_sharpness=None, vertex_sharpness=None, on_topology=None):
+                   prefer: str = "auto", edge_sharpness=None, vertex_sharpness=None, on_topology=None,
+                   unsubdivision=None):
     """Peel Catmull–Clark levels off ``mesh``, finest first: the loop of :func:`decompose`.
 
     Yields each level's topology and reversed coarse positions as soon as they are known,
@@ -207,6 +208,11 @@ def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 
         Called with each level's unsubdivision as soon as its topology is known, before its
         positions are reversed (the editor starts making the level's operators there, on
         another thread).
+    unsubdivision : Unsubdivision, optional
+        The finest level's topology found before over ``mesh`` itself, as this call would
+        find it (what :func:`mr.semi_regular` found keeping a mesh): reversed instead of found
+        again. (Only the finest: the next levels are found over reversed positions, and which
+        of several valid labellings ``prefer="auto"`` takes depends on them.)
 
     Yields
     ------
@@ -236,11 +242,13 @@ def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 
             want = check_int(levels, "levels", 1)
         except ParameterError:
             raise ParameterError(f"levels must be a positive integer or 'max', got {levels!r}") from None
-    given = None  # the levels' topology, when the coarsest creases are given
+    given = None  # the levels' topology, when the coarsest creases are given, or found before
     if edge_sharpness is not None or vertex_sharpness is not None:
         if want is None:
             raise ParameterError("edge_sharpness/vertex_sharpness of the coarsest mesh need an integer levels")
         given = _topology_with_base_sharpness(mesh, want, boundary, prefer, edge_sharpness, vertex_sharpness)
+    elif unsubdivision is not None and unsubdivision.fine is not mesh:
+        raise ParameterError("unsubdivision must be the finest level found over this mesh")
     amplification = []
     cur = mesh
     while want is None or len(amplification) < want:
@@ -249,6 +257,8 @@ def reverse_levels(mesh: Mesh, levels=1, method: str = "exact", *, lam: float = 
             if amplification:  # its fine positions are the ones just reversed
                 us.fine = cur
                 us._cache.clear()
+        elif unsubdivision is not None:
+            us, unsubdivision = unsubdivision, None
         else:
             us = _unsubdivide_level(cur, len(amplification), want, levels, boundary, prefer)
             if us is None:

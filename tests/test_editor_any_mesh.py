@@ -197,3 +197,22 @@ def test_target_faces_is_checked_and_refused_where_nothing_is_remeshed():
     for prepare in ("keep", "subdivide"):
         with pytest.raises(mr.ParameterError, match=f"with prepare='{prepare}' nothing is remeshed"):
             Editor(fine, levels=2, prepare=prepare, target_faces=100)
+
+
+@pytest.mark.parametrize("levels", [1, 2])
+def test_a_kept_mesh_is_not_unsubdivided_twice_and_builds_the_same_editor(levels):
+    # semi_regular's "keep" found the finest level; the editor reverses it instead of finding it
+    # again (0.4 s of a 1.2M-quad build), with the same bits as a build that finds it
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6).with_sharpness(
+        edge_sharpness=np.where(np.arange(96) % 5 == 0, 2.0, 0.0)), 2)
+    kept = mr.semi_regular(fine, levels=levels)
+    assert kept.method_used == "keep" and kept.unsubdivision.fine is kept.fine
+    a = mr.Editor(fine, levels=levels, prepare="auto")
+    b = mr.Editor(fine, levels=levels, prepare="keep")
+    assert a.preparation.unsubdivision is None  # (dropped: its level is released after use)
+    for j in range(levels + 1):
+        np.testing.assert_array_equal(a.level_vertices(j), b.level_vertices(j))
+    np.testing.assert_array_equal(a.move([3], [0, 0.1, 0]).changed, b.move([3], [0, 0.1, 0]).changed)
+    np.testing.assert_array_equal(a.fine.vertices, b.fine.vertices)
+    with pytest.raises(mr.ParameterError, match="finest level found over this mesh"):
+        list(mr.multires.reverse_levels(fine.copy(), levels, unsubdivision=kept.unsubdivision))

@@ -313,6 +313,14 @@ class Editor:
         say(f"reverse Catmull-Clark ({levels} levels) of {fine_mesh.n_faces:,} faces")
         local = details == "local"
         pending, targets, topology = [], [fine_mesh.vertices], fine_mesh  # (levels="max" may find none)
+        found = None  # the finest level semi_regular found keeping the mesh: not found again
+        if self.preparation is not None and self.preparation.unsubdivision is not None:
+            found = self.preparation.unsubdivision
+            self.preparation = self.preparation._replaced(unsubdivision=None)  # (released after its level)
+            # (the same call as reverse_levels makes: the same positions, boundary and coarse_quads)
+            if not (levels == self.preparation.levels and edge_sharpness is None and vertex_sharpness is None
+                    and found.fine is fine_mesh):
+                found = None
         # the finest level's normal tables need only the input's faces: made while it is unsubdivided
         fine_tables = start(lambda: _level_tables(fine_mesh, local))
 
@@ -324,7 +332,8 @@ class Editor:
         built, creases = [], []
         try:
             for us, C in reverse_levels(fine_mesh, levels, method, boundary=boundary, edge_sharpness=edge_sharpness,
-                                        vertex_sharpness=vertex_sharpness, on_topology=operators):
+                                        vertex_sharpness=vertex_sharpness, on_topology=operators,
+                                        unsubdivision=found):
                 targets.append(C)
                 topology = us.coarse
                 creases.append(_own_sharpness(topology))  # (the levels' meshes are rebuilt from faces alone)

@@ -112,6 +112,10 @@ class SemiRegular:
         Their children in ``fine`` (each base feature edge gives ``2**levels`` fine edges).
     report : str
         What was done, in words, for the CLI to print.
+    unsubdivision : Unsubdivision or None
+        ``method_used == "keep"``: the finest level found (:func:`mr.unsubdivide` of ``fine``),
+        which :class:`mr.Editor` reverses instead of finding it again (and then drops). None
+        otherwise.
 
     Examples
     --------
@@ -138,6 +142,7 @@ class SemiRegular:
     base_features: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
     fine_features: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
     report: str = ""
+    unsubdivision: object = field(default=None, repr=False)
 
     @property
     def flip_fraction(self) -> float:
@@ -257,7 +262,7 @@ def _concat(meshes):
 
 
 def _decide(mesh: Mesh, levels: int, boundary: str, repairs=()):
-    """("keep", unsubdivision levels, coarse, mesh, repairs) / ("subdivide",) / ("remesh",) for
+    """("keep", unsubdivisions, coarse, mesh, repairs) / ("subdivide",) / ("remesh",) for
     ``method="auto"`` (``repairs``: those already made, kept with a "keep")."""
     from ..reverse import unsubdivide
 
@@ -265,25 +270,25 @@ def _decide(mesh: Mesh, levels: int, boundary: str, repairs=()):
     repairs = tuple(repairs)
 
     def levels_kept(mesh):
-        cur, k = mesh, 0
-        while k < levels:
+        cur, found = mesh, []
+        while len(found) < levels:
             try:
                 # (an all-quad coarse mesh where more levels are wanted, as decompose takes)
-                cur = unsubdivide(cur, boundary=boundary, coarse_quads=k + 1 < levels).coarse
+                found.append(unsubdivide(cur, boundary=boundary, coarse_quads=len(found) + 1 < levels))
             except TopologyError:  # (no more levels; any other error is the caller's to see)
                 break
-            k += 1
+            cur = found[-1].coarse
             if not (np.all(cur.face_sizes == 4)):
                 break
-        return k, cur
+        return found, cur
 
     if sizes.size and np.all(sizes == 4):
         # unsubdivide's quad-local checks imply a manifold, consistently oriented mesh where it
         # succeeds, so a mesh with subdivision connectivity needs no whole-mesh check (counting
         # fans of 1.2M quads took a second); the checks run where it fails
-        k, cur = levels_kept(mesh)
-        if k:
-            return "keep", k, cur, mesh, repairs
+        found, cur = levels_kept(mesh)
+        if found:
+            return "keep", found, cur, mesh, repairs
         if mesh.is_manifold and not mesh.is_consistently_oriented:
             # a few flipped faces do not take a mesh's subdivision connectivity away
             try:
@@ -292,9 +297,9 @@ def _decide(mesh: Mesh, levels: int, boundary: str, repairs=()):
             except TopologyError:
                 pass  # (non-orientable: subdivide or remesh say so)
             else:
-                k, cur = levels_kept(mesh)
-                if k:
-                    return "keep", k, cur, mesh, repairs
+                found, cur = levels_kept(mesh)
+                if found:
+                    return "keep", found, cur, mesh, repairs
     if sizes.size and np.mean(sizes != 3) >= 0.5:
         return ("subdivide",)
     return ("remesh",)
@@ -450,10 +455,10 @@ def semi_regular(
     if decision[0] != "remesh":
         src = welded
     if decision[0] == "keep":
-        _, k, coarse, fine, repairs = decision
-        n = src.n_faces
+        _, found, coarse, fine, repairs = decision
+        n, k = src.n_faces, len(found)
         return SemiRegular(
-            fine=fine, base=coarse, levels=k, boundary=boundary, subdivided=fine, scan=src,
+            fine=fine, base=coarse, levels=k, boundary=boundary, subdivided=fine, scan=src, unsubdivision=found[0],
             distance=np.zeros(src.n_vertices), flipped=np.zeros(n, bool), decimated=False, repairs=repairs,
             timings=dict(detect=time.perf_counter() - t0), method_used="keep",
             report=(f"kept: the mesh ({src.n_vertices} vertices, {n} quads) already has {k} level(s) "
