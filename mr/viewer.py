@@ -48,7 +48,7 @@ took longer than :data:`PREVIEW_SECONDS` to render (the last such render is time
 camera turn shows instead the finest level of the editor expected to render within that time,
 never coarser than the edited level, and the release draws the fine mesh again. The editor
 keeps every level's positions, so the preview is exact, not a decimation. On this project's
-2-core machine without a GPU (Mesa's llvmpipe) the 1.2M-quad bunny takes 1.4-2 s a frame and
+2-core machine without a GPU (Mesa's llvmpipe) the 1.2M-quad bunny takes 1.1-2.3 s a frame and
 its level 3 (76,800 quads, the level chosen) 0.3-0.4 s, so a level-0 drag follows the mouse at
 about 1.5 frames a second instead of falling seconds behind. (The face count overestimates the
 saving: level 2, a quarter of the faces, still takes 0.22-0.24 s.) With a GPU the fine mesh
