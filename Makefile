@@ -20,6 +20,7 @@ demo: $(STAMP)
 	$(VENV)/bin/mr demo --out out/demo
 
 test: $(STAMP)
+	sh tests/window_tools.sh
 	MPLBACKEND=Agg $(PY) -m pytest -q -n 2 tests
 
 check: $(STAMP)

@@ -4,8 +4,9 @@ change the level and the brush, ``u`` undoes the drag, ``q`` closes the window.
 
 tests/test_viewer.py drives the same callbacks off screen; this test checks that VTK really
 delivers a user's mouse and keys to them. It needs the ``Xvfb`` and ``xdotool`` programs
-(Debian packages xvfb and xdotool; .ci/run installs them). Without them it is skipped, unless
-``MR_REQUIRE_WINDOW=1`` (set by .ci/run), when their absence fails it.
+(Debian packages xvfb and xdotool), which ``make test`` installs first (tests/window_tools.sh).
+Where they cannot be installed it is skipped, unless ``MR_REQUIRE_WINDOW=1`` (set by .ci/run),
+when their absence fails it.
 """
 
 import json
