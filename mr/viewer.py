@@ -185,9 +185,8 @@ def _ring_patch(mesh, X, vertex: int, rings: int):
     Work proportional to the patch, but for the ring search's distance array (scipy's
     ``dijkstra`` with ``limit`` explores only the patch but returns a distance per vertex).
     """
-    import pyvista as pv
-
     from ._core.sparse import segment_positions
+    from .mesh import Mesh
 
     d = csgraph.dijkstra(mesh.adjacency, indices=vertex, limit=rings + 0.5, unweighted=True)
     near = np.flatnonzero(np.isfinite(d))
@@ -196,17 +195,14 @@ def _ring_patch(mesh, X, vertex: int, rings: int):
     offsets = mesh.face_offsets
     corners = mesh.face_indices[segment_positions(offsets, faces)]
     sizes = offsets[faces + 1] - offsets[faces]
-    where = np.minimum(np.searchsorted(near, corners), near.size - 1)
-    inside = near[where] == corners
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.intp)
+    inside = near[np.minimum(np.searchsorted(near, corners), near.size - 1)] == corners
     whole = np.logical_and.reduceat(inside, starts) if faces.size else np.zeros(0, bool)
-    keep = np.repeat(whole, sizes)
-    ids = np.union1d(corners[keep], [vertex])
-    local = np.searchsorted(ids, corners[keep])
-    kept_sizes = sizes[whole]
-    cells = np.insert(local, np.concatenate([[0], np.cumsum(kept_sizes)[:-1]]), kept_sizes) if kept_sizes.size \
-        else np.zeros(0, np.int64)
-    return ids, pv.PolyData(np.asarray(X)[ids], faces=cells)
+    kept = corners[np.repeat(whole, sizes)]
+    ids = np.union1d(kept, [vertex])
+    patch = Mesh.from_flat(np.asarray(X)[ids], np.searchsorted(ids, kept),
+                           np.concatenate([[0], np.cumsum(sizes[whole])]), validate=False)
+    return ids, patch.to_pyvista()
 
 
 def check_screenshot_path(path) -> Path:
@@ -659,20 +655,17 @@ class Viewer:
 
         In a window the widget renders right after this event (``vtkSphereWidget::OnButtonUp``),
         once the interactor's renders are back on; a render here too would draw the frame twice."""
-        self._grab = None
-        self._end_preview()
+        self._end_drag()
         if self._off_screen:
             self._frame()
         else:
             self._guard(self._flush)
         self._end_stroke()
-        if self.plotter.iren is not None:
-            self.plotter.iren.interactor.EnableRenderOn()
 
-    def _drop_drag(self):
-        """End a drag the widget will not end: switched off mid-drag (a level key while the
-        button is down), vtkSphereWidget sends no ``EndInteractionEvent``, and the interactor's
-        renders and the fine mesh would stay off."""
+    def _end_drag(self):
+        """What a grab started ends: the interactor renders again and the fine mesh is drawn.
+        Also where the widget will not end the drag: switched off mid-drag (a level key while
+        the button is down), vtkSphereWidget sends no ``EndInteractionEvent``."""
         if self._grab is None:
             return
         self._grab = None
@@ -919,7 +912,7 @@ class Viewer:
     def _place_widget(self):
         if self.picked is None:
             if self.widget is not None:
-                self._drop_drag()
+                self._end_drag()
                 self.widget.Off()
             return
         center = self.editor.level_vertices(self.level)[self.picked]

@@ -293,22 +293,18 @@ def match_rims(q: Mesh, loops, scan: Mesh, *, return_far: bool = False):
     # a scan with 400 holes measured every loop against every rim (124 s of semi_regular).
     # Every distance measured is measured as before (the same segments, the same points), so
     # the matches are the same.
+    def box_distance(lo_a, hi_a, lo_b, hi_b):
+        """Distances between boxes (a point is a box of its own), broadcast over rows."""
+        return np.linalg.norm(np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a)), axis=-1)
+
     q_lo, q_hi = np.minimum.reduceat(P, starts), np.maximum.reduceat(P, starts)
     R = S[u]  # (a rim vertex that starts two rim edges, at a pinch, counts twice)
-    r_lo = np.array([R[e].min(axis=0) for e in rim_edge])
-    r_hi = np.array([R[e].max(axis=0) for e in rim_edge])
-    r_lo, r_hi = np.minimum(r_lo, [S[v[e]].min(axis=0) for e in rim_edge]), np.maximum(r_hi, [S[v[e]].max(axis=0) for e in rim_edge])
-    gap = np.sqrt(sum(np.maximum(0.0, np.maximum(q_lo[:, None, a] - r_hi[None, :, a], r_lo[None, :, a] - q_hi[:, None, a])) ** 2
-                      for a in range(3)))  # (n_q, k): the boxes' distance
+    Su, Sv = R[by_rim.indices], S[v[by_rim.indices]]  # (rim edges loop by loop)
+    r_lo = np.minimum.reduceat(np.minimum(Su, Sv), by_rim.indptr[:-1])
+    r_hi = np.maximum.reduceat(np.maximum(Su, Sv), by_rim.indptr[:-1])
+    gap = box_distance(q_lo[:, None], q_hi[:, None], r_lo[None], r_hi[None])  # (n_q, k)
     T = RIM_MATCH_EDGES * h
     to_rim = np.full((n_q, k), np.inf)  # median distance from loop i of q to rim loop j
-
-    def box_distance(pts, j):
-        """(p,) distances from points to the box of rim loop j (or (p, k) to every box)."""
-        lo, hi = (r_lo, r_hi) if j is None else (r_lo[j], r_hi[j])
-        if j is None:
-            pts = pts[:, None, :]
-        return np.sqrt(np.sum(np.maximum(0.0, np.maximum(lo - pts, pts - hi)) ** 2, axis=-1))
 
     def measure_to_rim(j, cand):
         pts, local = points_of(cand)
@@ -322,7 +318,7 @@ def match_rims(q: Mesh, loops, scan: Mesh, *, return_far: bool = False):
             # the median of the points' distances to the rim's box bounds the median distance
             # from below (a rim loop near one stretch of a long loop is skipped)
             pts, local = points_of(cand)
-            cand = cand[medians(box_distance(pts, j), local, cand.size) <= T]
+            cand = cand[medians(box_distance(pts, pts, r_lo[j], r_hi[j]), local, cand.size) <= T]
         if cand.size:
             measure_to_rim(j, cand)
     d = np.linalg.norm(closest_on_lines(S, np.stack([u, v], axis=1), P) - P, axis=1)
@@ -330,7 +326,8 @@ def match_rims(q: Mesh, loops, scan: Mesh, *, return_far: bool = False):
     # a loop near the rim follows its nearest rim loop: measured against every rim loop whose
     # box is no farther than the nearest measured (only a loop between rims needs more)
     for i in np.flatnonzero(near):
-        bound = np.median(box_distance(P[starts[i]:starts[i] + sizes[i]], None), axis=0)  # (k,)
+        pts = P[starts[i]:starts[i] + sizes[i], None]
+        bound = np.median(box_distance(pts, pts, r_lo, r_hi), axis=0)  # (k,)
         for j in np.argsort(bound, kind="stable"):  # (nearest first: the minimum tightens)
             if bound[j] > to_rim[i].min():
                 break
