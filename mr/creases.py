@@ -358,10 +358,9 @@ def dihedral_angles(mesh, vertices=None) -> np.ndarray:
     >>> np.round(dihedral_angles(mr.shapes.cube()), 9).tolist() == [90.0] * 12
     True
     """
-    from .geometry import face_vector_areas
+    from .geometry import face_vector_areas, unit_vectors
 
-    N = face_vector_areas(check_mesh(mesh), vertices)  # (which checks the positions)
-    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    N = unit_vectors(face_vector_areas(check_mesh(mesh), vertices))  # (which checks the positions)
     ef = mesh.edge_faces
     inner = (ef[:, 0] >= 0) & (ef[:, 1] >= 0)
     out = np.zeros(mesh.n_edges)

@@ -25,7 +25,7 @@ from ._core.validation import (as_ids, as_points, check_mesh, check_real, finite
 from .errors import ParameterError
 from .mesh import Mesh, bbox_diagonal
 
-__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "VertexNormals", "NormalsPlan",
+__all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "unit_vectors", "VertexNormals", "NormalsPlan",
            "RowSums", "tangent_frames", "frame_vectors", "frame_coordinates", "detail_frames", "local_coordinates",
            "global_vectors", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
 
@@ -493,6 +493,17 @@ class VertexNormals:
         [[0.0, 0.0, 0.5], [0.0, 0.0, 2.0]]
         """
         return row_product(self.vertex_faces, rows, self.areas)
+
+
+def unit_vectors(v) -> np.ndarray:
+    """``v`` (..., 3) scaled to unit length along its last axis; zero vectors stay zero.
+
+    Examples
+    --------
+    >>> unit_vectors(np.array([[3.0, 0, 4], [0, 0, 0]])).tolist()
+    [[0.6, 0.0, 0.8], [0.0, 0.0, 0.0]]
+    """
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
 
 
 def unit_normals(sums, scale: float = 0.0) -> np.ndarray:

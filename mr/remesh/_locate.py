@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import unit_vectors
+
 __all__ = ["TriangleLocator"]
 
 
@@ -50,7 +52,7 @@ class TriangleLocator:
         cen = (self.A + self.B + self.C) / 3.0
         R = np.sqrt(np.max(np.stack([((X - cen) ** 2).sum(1) for X in (self.A, self.B, self.C)]), axis=0))
         N = np.cross(self.B - self.A, self.C - self.A)
-        self.N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+        self.N = unit_vectors(N)
         self._tree = cKDTree(cen)
         # samples this far apart along a segment have every hit triangle of median size among
         # the nearest centroids of some sample

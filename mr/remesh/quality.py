@@ -24,7 +24,7 @@ import numpy as np
 
 from ._project import closest_points
 from .._core.sparse import segment_positions, slice_indices
-from ..geometry import face_vector_areas
+from ..geometry import face_vector_areas, unit_vectors
 from ..mesh import Mesh
 
 __all__ = ["irregular_fraction", "irregular_floor", "fold_fraction", "folded_faces", "FoldedFaces", "folds_off_scan_folds",
@@ -147,11 +147,6 @@ def folded_faces(mesh: Mesh, angle: float = 120.0) -> np.ndarray:
     return FoldedFaces(mesh, mesh.vertices, angle).faces
 
 
-def _unit(N):
-    """Rows of ``N`` scaled to unit length (zero rows stay zero)."""
-    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-
-
 class FoldedFaces:
     """:func:`folded_faces` for positions that change a few vertices at a time: after a move
     only the faces around the moved vertices and their edges are measured again (a full pass
@@ -178,7 +173,7 @@ class FoldedFaces:
 
     def __init__(self, mesh: Mesh, P, angle: float = 120.0):
         self.mesh = mesh
-        self.normals = _unit(face_vector_areas(mesh, P))
+        self.normals = unit_vectors(face_vector_areas(mesh, P))
         self.edge_faces = mesh.edge_faces  # (E, 2), -1 where an edge has one face
         self.cos = np.cos(np.radians(angle))
         inner = np.flatnonzero(self.edge_faces[:, 1] >= 0)
@@ -207,7 +202,7 @@ class FoldedFaces:
         """Measure again after ``vertices`` moved to their rows of ``P`` (n, 3)."""
         mesh = self.mesh
         faces = np.unique(slice_indices(mesh.vertex_face_incidence, np.asarray(vertices, np.int64)))
-        self.normals[faces] = _unit(face_vector_areas(mesh, P, faces))
+        self.normals[faces] = unit_vectors(face_vector_areas(mesh, P, faces))
         edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
         edges = edges[self.edge_faces[edges, 1] >= 0]
         new = self._bent(edges)

@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 from .._core.sparse import group_rows
 from .._core.validation import as_points, check_mesh, check_real, real_array
 from ..errors import MeshError, ParameterError
-from ..geometry import face_vector_areas
+from ..geometry import face_vector_areas, unit_vectors
 from ..mesh import Mesh
 from .quality import folded_faces
 
@@ -285,11 +285,6 @@ def _even_ring(P, k: int) -> np.ndarray:
     return _points_at(P, np.arange(k) / k)
 
 
-def _unit(v) -> np.ndarray:
-    """``v`` (..., 3) scaled to unit length along its last axis (zero rows stay zero)."""
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
-
-
 def _level_loop(X, T, f, t: float, h: float, small_loop: float, span=None):
     """The one long level loop ``f = t`` of a tube, ``(loop, length, "")``, or
     ``(None, 0, why)`` when the level set has none or several (a branching part).
@@ -341,7 +336,7 @@ def _quad_shape(Xq, normal=None) -> np.ndarray:
     angles, signed by the quad's normal (its vector area, or ``normal`` (3,) / (q, 3)):
     1 for a rectangle, <= 0 for a twisted or degenerate quad."""
     N = np.cross(Xq[:, 2] - Xq[:, 0], Xq[:, 3] - Xq[:, 1]) if normal is None else np.broadcast_to(normal, (len(Xq), 3))
-    N = N / np.maximum(np.linalg.norm(N, axis=-1, keepdims=True), 1e-300)
+    N = unit_vectors(N)
     e_next = np.roll(Xq, -1, axis=1) - Xq
     e_prev = np.roll(Xq, 1, axis=1) - Xq
     c = np.einsum("qij,qj->qi", np.cross(e_next, e_prev), N)
@@ -626,8 +621,8 @@ def _aligned_ring(P, previous, k: int, oversample: int = 8) -> np.ndarray:
     m = oversample * k
     E = _even_ring(P, m)
     idx = (np.arange(m)[:, None] + oversample * np.arange(k)[None, :]) % m  # (starts, k)
-    D = _unit(E - E.mean(axis=0))[idx]  # (starts, k, 3)
-    Dp = _unit(previous - previous.mean(axis=0))
+    D = unit_vectors(E - E.mean(axis=0))[idx]  # (starts, k, 3)
+    Dp = unit_vectors(previous - previous.mean(axis=0))
     best = int(np.argmax(np.einsum("skc,kc->s", D, Dp)))
     return E[idx[best]]
 
@@ -780,7 +775,7 @@ def _tube(mesh, f, tip_a: int, tip_b: int, outward: float, h: float, small_loop:
     n_bands = k * (n_rings - 1)
     for sl, tip, c in ((slice(n_bands, n_bands + len(qb)), tip_b, centres[-1]),
                        (slice(n_bands + len(qb), None), tip_a, centres[0])):
-        away[sl] = _unit(away[sl]) + _unit(X[tip] - c)
+        away[sl] = unit_vectors(away[sl]) + unit_vectors(X[tip] - c)
     into = np.einsum("ij,ij->i", N, away) * outward <= 0
     if into.any():
         # and against the part under it: only a quad both tests call flipped is (each alone is
