@@ -15,7 +15,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from ._core.parallel import for_blocks, product
+from ._core import parallel
+from ._core.parallel import for_blocks, product, start
 from ._core.rows import put_rows, take_rows
 from ._core.scratch import Scratch
 from ._core.sparse import (CsrRows, LastCall, RowSet, group_rows, row_product, row_range_product, row_slices,
@@ -451,7 +452,7 @@ class VertexNormals:
             as_ids(changed, self.n, "changed vertex ids")  # (raises, naming the first bad id)
         return changed
 
-    def _plan_for(self, changed, faces=None):
+    def _plan_for(self, changed, faces=None, alongside=None):
         if faces is None:
             faces = self._faces.unique(slice_indices(self.vertex_faces, changed))
         if self.quads:
@@ -461,7 +462,33 @@ class VertexNormals:
             corners = None
             around = [self.face_indices[segment_positions(self.face_offsets, faces)]]
         rows = self._rows.unique(np.concatenate(around + [changed.astype(np.int32)]))
-        return NormalsPlan(faces, corners, rows, row_slices(self.vertex_faces, rows))
+        job = start(lambda: alongside(rows)) if alongside is not None and rows.size >= parallel.PARALLEL_ROWS else None
+        plan = NormalsPlan(faces, corners, rows, row_slices(self.vertex_faces, rows))
+        if alongside is None:
+            return plan
+        return plan, (job.result() if job is not None else alongside(rows))
+
+    def plan_alongside(self, changed: np.ndarray, faces, alongside):
+        """:meth:`plan` (without keeping it: the caller does) and ``alongside(rows)`` of its
+        rows, gathered on another thread while this one gathers the incidence rows where the
+        rows are many: the editor's level gathers its rows of ``P̃`` there.
+
+        Returns
+        -------
+        plan : NormalsPlan
+        other : the result of ``alongside(plan.rows)``
+
+        Examples
+        --------
+        >>> import mr
+        >>> N = VertexNormals(mr.shapes.grid(2, 2))
+        >>> plan, size = N.plan_alongside(np.array([0]), None, lambda rows: rows.size)
+        >>> plan.rows.tolist(), size
+        ([0, 1, 3, 4], 4)
+        """
+        if not (isinstance(changed, np.ndarray) and changed.ndim == 1 and changed.dtype.kind in "iu"):
+            changed = as_ids(changed, self.n, "changed vertex ids")
+        return self._plan_for(self._in_range(changed), faces, alongside)
 
     def apply(self, X, plan: NormalsPlan) -> tuple[np.ndarray, np.ndarray]:
         """Recompute the areas of ``plan``'s faces for positions ``X``; its rows and their sums.
@@ -479,7 +506,7 @@ class VertexNormals:
             put_rows(self.areas, plan.faces, _quad_areas(X, *plan.corners))
         else:
             put_rows(self.areas, plan.faces, self._areas(X, plan.faces))
-        return plan.rows, plan.rows_faces @ self.areas
+        return plan.rows, product(plan.rows_faces, self.areas)
 
     def sums(self, rows) -> np.ndarray:
         """(k, 3) normal sums of vertices ``rows`` from the stored face areas.

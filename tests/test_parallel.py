@@ -1,5 +1,7 @@
 """Whole-mesh passes on several threads give the serial bits (mr._core.parallel)."""
 
+import threading
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -345,3 +347,29 @@ def test_a_failing_build_leaves_no_level_job_running(small_split, monkeypatch):
     failed_at = time.perf_counter()
     time.sleep(0.5)
     assert all(t <= failed_at for t in ends)
+
+
+def test_a_level_plan_gathers_its_rows_of_P_on_another_thread_with_the_same_arrays(small_split, monkeypatch):
+    """The rows of P̃ are gathered alongside the normals' incidence rows (Level._plan_for):
+    the same plan, array for array, as one thread makes."""
+    fine = mr.catmull_clark(mr.shapes.torus(8, 6), 2)
+    normals = VertexNormals(fine)
+    seen = []
+
+    def alongside(rows):
+        seen.append(threading.current_thread().name)
+        return rows * 2
+
+    def plan():
+        return normals.plan_alongside(np.arange(0, fine.n_vertices, 7), None, alongside)
+
+    (threaded, doubled) = plan()
+    assert seen[-1].startswith("mr")  # (on a pool thread)
+    monkeypatch.setenv("MR_THREADS", "1")
+    (serial, doubled_serial) = plan()
+    for a, b in [(threaded.faces, serial.faces), (threaded.rows, serial.rows), (doubled, doubled_serial),
+                 (threaded.rows_faces.indptr, serial.rows_faces.indptr),
+                 (threaded.rows_faces.indices, serial.rows_faces.indices)]:
+        assert np.array_equal(a, b)
+    assert np.array_equal(doubled, 2 * threaded.rows)
+    assert np.array_equal(threaded.rows, normals.plan(np.arange(0, fine.n_vertices, 7)).rows)

@@ -378,6 +378,8 @@ class CsrRows:
     """
 
     __slots__ = ("indptr", "indices", "data", "shape")
+    # what :func:`mr._core.parallel.product` reads of a CSR matrix, to split its products by rows
+    format, ndim = "csr", 2
 
     def __init__(self, indptr, indices, data, shape):
         self.indptr, self.indices, self.data = indptr, indices, data
@@ -386,6 +388,10 @@ class CsrRows:
     @property
     def nnz(self) -> int:
         return int(self.indptr[-1]) if self.shape[0] else 0
+
+    @property
+    def dtype(self):
+        return self.data.dtype
 
     def tocsr(self) -> sp.csr_array:
         """The same matrix as a scipy CSR array (sharing the arrays)."""

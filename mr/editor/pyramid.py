@@ -299,11 +299,11 @@ class Level:
             # for the product, the normals and the frames
             centres, own = self.reach.centres(cols)
             faces = slice_indices(self.normals.vertex_faces, centres)
-            normals = self.normals.plan(own, faces)
+            normals, P_rows = self.normals.plan_alongside(own, faces, self._P_rows)
             rows = normals.rows
-            if rows.size > FULL_PRODUCT_FRACTION * self.n:
+            if P_rows is None:
                 return LevelPlan(rows, None, None, None)
-            return LevelPlan(rows, self.P.rows_matrix(rows), normals, rows)
+            return LevelPlan(rows, P_rows, normals, rows)
         rows = self.reach.rows_of_columns(cols)
         if rows.size > FULL_PRODUCT_FRACTION * self.n:
             return LevelPlan(rows, None, None, None)
@@ -313,6 +313,10 @@ class Level:
         # knows no faces: the normals find them from the rows)
         normals = self.normals.plan(rows, None)
         return LevelPlan(rows, self.P.rows_matrix(rows), normals, normals.rows)
+
+    def _P_rows(self, rows):
+        """``P̃``'s ``rows`` for a plan, or None where the level takes the full product."""
+        return None if rows.size > FULL_PRODUCT_FRACTION * self.n else self.P.rows_matrix(rows)
 
     def apply(self, X, plan: LevelPlan) -> np.ndarray:
         """Recompute ``plan``'s rows from ``X_j`` (n_coarse, 3); return the rows whose
@@ -330,7 +334,7 @@ class Level:
         if plan.P_rows is None:
             return self.full(X)
         rows, B = plan.rows, self.base
-        put_rows(B, rows, plan.P_rows @ X)
+        put_rows(B, rows, product(plan.P_rows, X))
         if not self.local:
             put_rows(self.positions, rows, self._positions_at(B, rows, None))
             return rows
