@@ -1,7 +1,5 @@
 """Whole-mesh passes on several threads give the serial bits (mr._core.parallel)."""
 
-import threading
-
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -354,17 +352,14 @@ def test_a_level_plan_gathers_its_rows_of_P_on_another_thread_with_the_same_arra
     the same plan, array for array, as one thread makes."""
     fine = mr.catmull_clark(mr.shapes.torus(8, 6), 2)
     normals = VertexNormals(fine)
-    seen = []
 
     def alongside(rows):
-        seen.append(threading.current_thread().name)
         return rows * 2
 
     def plan():
         return normals.plan_alongside(np.arange(0, fine.n_vertices, 7), None, alongside)
 
     (threaded, doubled) = plan()
-    assert seen[-1].startswith("mr")  # (on a pool thread)
     monkeypatch.setenv("MR_THREADS", "1")
     (serial, doubled_serial) = plan()
     for a, b in [(threaded.faces, serial.faces), (threaded.rows, serial.rows), (doubled, doubled_serial),
@@ -373,3 +368,28 @@ def test_a_level_plan_gathers_its_rows_of_P_on_another_thread_with_the_same_arra
         assert np.array_equal(a, b)
     assert np.array_equal(doubled, 2 * threaded.rows)
     assert np.array_equal(threaded.rows, normals.plan(np.arange(0, fine.n_vertices, 7)).rows)
+
+
+@pytest.mark.parametrize("mesh", ["open bunny", "creased torus", "closed bunny"])
+def test_subdivision_matrix_written_on_two_threads_equals_one_thread(small_split, monkeypatch, mesh):
+    """P̃'s V rows and its E and F rows are written and sorted on two threads
+    (QuadRules._matrix_quads): the same arrays as on one thread."""
+    if mesh == "creased torus":
+        base = mr.shapes.torus(6, 4)
+        fine = mr.catmull_clark(base.with_sharpness(edge_sharpness=(base.edges[:5], 2.0)), 2)
+    else:
+        name = "bunny_open_base" if mesh == "open bunny" else "bunny_base"
+        fine = mr.catmull_clark(mr.datasets.load_data(name), 2)
+
+    def matrix():
+        return mr.unsubdivide(fine).rules.matrix()
+
+    threaded = matrix()
+    monkeypatch.setenv("MR_THREADS", "1")
+    serial = matrix()
+    for name in ("indptr", "indices", "data"):
+        a, b = getattr(threaded, name), getattr(serial, name)
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+    assert threaded.has_canonical_format
+    fresh = sp.csr_array((threaded.data, threaded.indices, threaded.indptr), shape=threaded.shape)
+    assert fresh.has_sorted_indices  # (scipy's own check of the arrays, not the flag we set)

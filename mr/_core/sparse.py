@@ -15,8 +15,9 @@ import scipy.sparse as sp
 try:  # scipy's CSR kernels: the × dense product and the row gather (what its ``@`` and ``M[rows]``
     # run after checking and converting operands)
     from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs, csr_row_index as _csr_row_index
+    from scipy.sparse._sparsetools import csr_sort_indices as _csr_sort_indices
 except ImportError:  # pragma: no cover - a scipy that moved them: products and gathers take the public path
-    _csr_matvecs = _csr_row_index = None
+    _csr_matvecs = _csr_row_index = _csr_sort_indices = None
 
 
 def csr_from_triplets(rows, cols, vals, shape, *, keep_zeros: bool = False) -> sp.csr_array:
@@ -290,6 +291,29 @@ class SparseRows:
         """``M[rows]`` (its slices in order: products with it are bit-identical to those rows
         of the full product)."""
         return row_slices(self.M, rows)
+
+
+def sort_row_range(indptr, indices, data, a: int, b: int) -> None:
+    """Sort the columns of rows ``a .. b-1`` of the CSR arrays in place, their values with them
+    (scipy's per-row sort, on those rows only: two threads can sort two ranges).
+
+    Examples
+    --------
+    >>> indptr, indices, data = np.array([0, 2, 4]), np.array([1, 0, 3, 2]), np.array([1.0, 2.0, 3.0, 4.0])
+    >>> sort_row_range(indptr, indices, data, 1, 2)
+    >>> indices.tolist(), data.tolist()
+    ([1, 0, 2, 3], [1.0, 2.0, 4.0, 3.0])
+    """
+    if b <= a:
+        return
+    ptr = indptr[a:b + 1]
+    if _csr_sort_indices is not None and ptr.dtype == indices.dtype and indices.dtype in (np.int32, np.int64):
+        _csr_sort_indices(b - a, ptr, indices, data)  # (the kernel reads the absolute offsets in ptr)
+        return
+    s, e = int(ptr[0]), int(ptr[-1])  # pragma: no cover - a scipy without the kernel: sort a copy
+    part = sp.csr_array((data[s:e].copy(), indices[s:e].copy(), ptr - s), shape=(b - a, int(indices[s:e].max(initial=0)) + 1))
+    part.sort_indices()
+    indices[s:e], data[s:e] = part.indices, part.data
 
 
 def slice_indices(M, rows: np.ndarray) -> np.ndarray:

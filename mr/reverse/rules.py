@@ -36,9 +36,10 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from .._core.parallel import product
+from .._core import parallel
+from .._core.parallel import product, start
 from .._core.rows import put_rows, take_rows
-from .._core.sparse import csr_from_triplets, group_rows, scatter_add_rows
+from .._core.sparse import csr_from_triplets, group_rows, scatter_add_rows, sort_row_range
 from ..errors import TopologyError
 from ..subdivision import (crease_point_weights, creased_vertex_weights, edge_point_weights,
                            face_point_weight, sharp_edge_point_weights, vertex_point_weights)
@@ -125,11 +126,11 @@ def edge_relation_weights():
 
 
 def _canonical(P):
-    """``P`` with its columns sorted within each row (one compiled pass) and repeated
-    columns, if any, summed: canonical CSR with truthful flags."""
-    P.has_sorted_indices = False
-    P.sort_indices()
-    P.sum_duplicates()  # (only a check unless a row repeats a column)
+    """``P`` with its columns sorted within each row (one compiled pass, unless its flag says
+    they are) and repeated columns, if any, summed: canonical CSR with truthful flags."""
+    if not P.has_sorted_indices:
+        P.sort_indices()
+    P.sum_duplicates()  # (merges rows that repeat a column)
     return P
 
 
@@ -417,7 +418,9 @@ class QuadRules:
         per quad of a vertex, six per edge, four per face), a few thousand rows at a time
         straight into the CSR arrays (compacted by boolean masks where a row is shorter than
         its table): the only large arrays touched are the result's, which matters as much as
-        the arithmetic where fresh pages are expensive to fault in.
+        the arithmetic where fresh pages are expensive to fault in. The V rows and the E and
+        F rows are written, and their columns sorted, on two threads where the matrix is
+        large (disjoint parts of the arrays; the same arrays as one thread writes).
         """
         nV, nE, n, m = self.nV, self.ept.size, self.n_fine, self.qv.size
         ws, wr, wf, wc = self._vertex_weights
@@ -453,73 +456,96 @@ class QuadRules:
         np.cumsum(cnt, out=cnt)
         indices = np.empty(nnz, idx)
         data = np.empty(nnz)
-        at = [0]  # where the next compacted entries go
 
-        def put(cols, vals, full):
-            """Append the table's rows (``-1`` marks an empty slot unless ``full``)."""
-            cols, vals = cols.reshape(-1), vals.reshape(-1)
-            if not full:
-                keep = cols >= 0
-                cols, vals = cols[keep], vals[keep]
-            indices[at[0]:at[0] + cols.size] = cols
-            data[at[0]:at[0] + cols.size] = vals
-            at[0] += cols.size
+        def writer(at):
+            def put(cols, vals, full):
+                """Append the table's rows at ``at[0]`` (``-1`` marks an empty slot unless ``full``)."""
+                cols, vals = cols.reshape(-1), vals.reshape(-1)
+                if not full:
+                    keep = cols >= 0
+                    cols, vals = cols[keep], vals[keep]
+                indices[at[0]:at[0] + cols.size] = cols
+                data[at[0]:at[0] + cols.size] = vals
+                at[0] += cols.size
+            return put
 
-        # vertex rows, three slots per quad of the vertex (quads grouped by vertex): on its
-        # first quad [self, ring, diagonal] (interior) or [self, crease neighbours] (crease)
-        # or [self] (fixed), on the others [ring, diagonal] (interior) or nothing (-1)
-        perm, vptr, _ = self._by_vertex
-        first = np.zeros(m, bool)
-        first[vptr[:-1]] = True
-        w_self = ws + wf * (nq * fw)  # self weight and its share of every face point
-        w_ring = np.where(interior, wr + wf * (2 * fw), wc)  # a share of both faces on the edge
-        w_diag = np.where(interior, wf * fw, wc)
-        c1 = np.zeros(nV, idx)
-        c1[qv[self.bq1]] = nb[self.bq1]
-        c2 = np.zeros(nV, idx)
-        c2[qv[self.bq2]] = self.bq2_prev
-        closed = bool(interior.all())
-        for i in range(0, m, chunk):
-            q = perm[i:i + chunk]
-            v = qv.take(q)
-            fst = first[i:i + chunk]
-            cols = np.empty((q.size, 3), idx)
-            vals = np.empty((q.size, 3))
-            cols[:, 0] = np.where(fst, v, -1)
-            cols[:, 1] = nb.take(q)
-            cols[:, 2] = far(q, (2,))[0]
-            vals[:, 0] = w_self.take(v)
-            vals[:, 1] = w_ring.take(v)
-            vals[:, 2] = w_diag.take(v)
-            if not closed:
-                cols[~interior.take(v), 1:] = -1
-                cr = np.flatnonzero(fst & crease.take(v))
-                cols[cr, 1] = c1.take(v[cr])
-                cols[cr, 2] = c2.take(v[cr])
-            put(cols, vals, False)
-        # edge rows: [a, b, the far corners of the first face, of the second] (interior),
-        # [a, b] (boundary)
-        a, b = self.edge_ends
-        w_end, w_face = edge_point_weights(inner)
-        w_ab = w_end + w_face * (2 * fw)
-        w_far = w_face * fw
-        for i in range(0, nE, chunk):
-            s = slice(i, i + chunk)
-            cols = np.empty((x1[s].size, 6), idx)
-            vals = np.empty((x1[s].size, 6))
-            cols[:, 0], cols[:, 1] = a[s], b[s]
-            cols[:, 2], cols[:, 3] = far(x1[s])
-            cols[:, 4], cols[:, 5] = far(x2[s])
-            vals[:, :2] = w_ab[s, None]
-            vals[:, 2:] = w_far[s, None]
-            full = bool(inner[s].all())
-            if not full:
-                cols[~inner[s], 2:] = -1
-            put(cols, vals, full)
-        # face rows: the faces themselves
-        indices[at[0]:] = fi
-        data[at[0]:] = fw
+        def vertex_rows():
+            # three slots per quad of the vertex (quads grouped by vertex): on its first quad
+            # [self, ring, diagonal] (interior) or [self, crease neighbours] (crease) or
+            # [self] (fixed), on the others [ring, diagonal] (interior) or nothing (-1)
+            put = writer([0])
+            perm, vptr, _ = self._by_vertex
+            first = np.zeros(m, bool)
+            first[vptr[:-1]] = True
+            w_self = ws + wf * (nq * fw)  # self weight and its share of every face point
+            w_ring = np.where(interior, wr + wf * (2 * fw), wc)  # a share of both faces on the edge
+            w_diag = np.where(interior, wf * fw, wc)
+            c1 = np.zeros(nV, idx)
+            c1[qv[self.bq1]] = nb[self.bq1]
+            c2 = np.zeros(nV, idx)
+            c2[qv[self.bq2]] = self.bq2_prev
+            closed = bool(interior.all())
+            for i in range(0, m, chunk):
+                q = perm[i:i + chunk]
+                v = qv.take(q)
+                fst = first[i:i + chunk]
+                cols = np.empty((q.size, 3), idx)
+                vals = np.empty((q.size, 3))
+                cols[:, 0] = np.where(fst, v, -1)
+                cols[:, 1] = nb.take(q)
+                cols[:, 2] = far(q, (2,))[0]
+                vals[:, 0] = w_self.take(v)
+                vals[:, 1] = w_ring.take(v)
+                vals[:, 2] = w_diag.take(v)
+                if not closed:
+                    cols[~interior.take(v), 1:] = -1
+                    cr = np.flatnonzero(fst & crease.take(v))
+                    cols[cr, 1] = c1.take(v[cr])
+                    cols[cr, 2] = c2.take(v[cr])
+                put(cols, vals, False)
+            sort_row_range(indptr, indices, data, 0, nV)
+
+        def edge_and_face_rows():
+            # edge rows: [a, b, the far corners of the first face, of the second] (interior),
+            # [a, b] (boundary)
+            put = writer([int(indptr[nV])])
+            a, b = self.edge_ends
+            w_end, w_face = edge_point_weights(inner)
+            w_ab = w_end + w_face * (2 * fw)
+            w_far = w_face * fw
+            for i in range(0, nE, chunk):
+                s = slice(i, i + chunk)
+                cols = np.empty((x1[s].size, 6), idx)
+                vals = np.empty((x1[s].size, 6))
+                cols[:, 0], cols[:, 1] = a[s], b[s]
+                cols[:, 2], cols[:, 3] = far(x1[s])
+                cols[:, 4], cols[:, 5] = far(x2[s])
+                vals[:, :2] = w_ab[s, None]
+                vals[:, 2:] = w_far[s, None]
+                full = bool(inner[s].all())
+                if not full:
+                    cols[~inner[s], 2:] = -1
+                put(cols, vals, full)
+            # face rows: the faces themselves
+            start_f = int(indptr[nV + nE])
+            indices[start_f:] = fi
+            data[start_f:] = fw
+            sort_row_range(indptr, indices, data, nV, n)
+
+        # (the E and F rows on another thread where there are many: a few ms of handoff)
+        job = start(edge_and_face_rows) if nnz >= parallel.PARALLEL_NNZ else None
+        try:
+            vertex_rows()
+        except BaseException:
+            if job is not None:
+                job.abandon()  # (nothing writes into the arrays after the error)
+            raise
+        if job is None:
+            edge_and_face_rows()
+        else:
+            job.result()
         P = sp.csr_array((data, indices, indptr), shape=(n, nV))
+        P.has_sorted_indices = True
         return self._to_fine_order(P)
 
     def _to_fine_order(self, P):
@@ -527,7 +553,9 @@ class QuadRules:
         if self._fine_blocks is None:
             order = np.empty(self.n_fine, np.int64)
             order[np.concatenate([self.vertex_of, self.ept, self.face_point])] = np.arange(self.n_fine)
+            sorted_rows = P.has_sorted_indices
             P = P[order]
+            P.has_sorted_indices = sorted_rows  # (moving rows keeps each row's order)
         return _canonical(P)
 
     def subdivide(self, C: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
