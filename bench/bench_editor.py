@@ -319,7 +319,7 @@ def _viewer_drag(ed, ys):
             f"median of {EDITS} drag events: **{t * 1e3:.1f} ms = {t / unit:.3f} unit**.")
 
 
-FRESH_RUNS = 3  # fresh processes: one first call is noisy here (the same edit varies by ±50 % between calls)
+FRESH_RUNS = 5  # fresh processes: one first call is noisy here (the same build varies 22–35 units between processes)
 
 
 def _memory_text(extra, ys):
