@@ -89,14 +89,14 @@ class Yardstick:
         return t, self.unit(at), out
 
     def repeated(self, fn, repeat: int):
-        """Seconds and units of ``repeat`` calls of ``fn``, each between products, ordered by
-        their ratio (the middle one is the median), and the last result."""
+        """(seconds, unit) of ``repeat`` calls of ``fn`` in the order they ran, each between
+        products, and the last result."""
         runs, out = [], None
         for _ in range(repeat):
             out = None  # (the last result is released before the next call makes its own)
             t, u, out = self.timed(fn)
             runs.append((t, u))
-        return sorted(runs, key=lambda r: r[0] / r[1]), out
+        return runs, out
 
 
 def _edits(ed, level, rng, scale, ys):
@@ -130,11 +130,14 @@ def _drag(ed, scale, ys):
 
 
 def _spread(runs, scale=1.0, fmt="{:.2f} s", unit_fmt="{:.0f}"):
-    """``runs`` (seconds, unit) ordered by ratio as 'median time = median ratio (range)'."""
-    t, u = runs[len(runs) // 2]
-    lo, hi = (r[0] / r[1] for r in (runs[0], runs[-1]))
-    rng = f" ({unit_fmt.format(lo)}–{unit_fmt.format(hi)})" if len(runs) > 1 else ""
-    return f"{fmt.format(t * scale)} = {unit_fmt.format(t / u)}{rng}"
+    """``runs`` (seconds, unit), in the order they ran, as 'median time = median ratio (range of
+    the ratios; the first call's ratio)'."""
+    ratios = sorted(t / u for t, u in runs)
+    text = f"{fmt.format(float(np.median([t for t, _ in runs])) * scale)} = {unit_fmt.format(float(np.median(ratios)))}"
+    if len(runs) > 1:
+        text += (f" ({unit_fmt.format(ratios[0])}–{unit_fmt.format(ratios[-1])}; first "
+                 f"{unit_fmt.format(runs[0][0] / runs[0][1])})")
+    return text
 
 
 def _memory_probe(extra, levels):
@@ -218,15 +221,16 @@ def main(quick: bool = False) -> str:
         f"Catmull–Clark matrix ({S.shape[0]:,} × {S.shape[1]:,}, {S.nnz:,} non-zeros) with the (n, 3) positions "
         f"below it, measured around every figure: each figure is divided by the best of the {Yardstick.AROUND} "
         f"products run just before it and the {Yardstick.AROUND} just after it (for edits, before and after the "
-        f"{EDITS}). This machine's speed drifts within a run: best of 30 products **{unit_start * 1e3:.1f} ms** at "
-        f"the start of this run, {unit_end * 1e3:.1f} ms at its end, and the figures' units ranged over "
-        f"{min(ys.units) * 1e3:.1f}–{max(ys.units) * 1e3:.1f} ms. Edits: wall time of the public "
+        f"{EDITS}). Best of 30 products **{unit_start * 1e3:.2f} ms** at the start of this run, "
+        f"{unit_end * 1e3:.2f} ms at its end; the figures' units ranged over "
+        f"{min(ys.units) * 1e3:.2f}–{max(ys.units) * 1e3:.2f} ms. Edits: wall time of the public "
         f"`Editor.move` call, median of {EDITS} at random vertices (level 0: one smooth coarse vertex by 1% "
         "of the diagonal; fine level: one fine vertex by 0.1%); 'changed' = fine vertices recomputed "
         "(median); drag = the same smooth coarse vertex moved again (what the viewer does at every mouse "
         "event; each level reuses the row sets of the previous move). Build = `Editor(...)` wall time, median "
-        f"of {BUILDS} in this process (range of the ratios in brackets; the first is the first of its levels, "
-        "the last paragraph gives a fresh process's first calls); full recompute = `Editor.full_recompute()`, "
+        f"of {BUILDS} in this process and median ratio (in brackets their range and the first call's ratio; the "
+        "first build of levels=2 also makes the input mesh's own tables, which the others reuse; the last "
+        "paragraph gives a fresh process's first calls); full recompute = `Editor.full_recompute()`, "
         f"median of {BUILDS} (S⁻¹ on every coarse vertex, every level's full product and frames, the "
         "state untouched); error = its max difference from the incremental state after all edits, relative to "
         "the diagonal. Goals (issue 16): level-0 edit ≤ 0.05 "
@@ -344,7 +348,8 @@ def _memory_text(extra, ys):
     return (f"\nPeak resident memory of read + subdivide + `Editor(levels=5)` + one edit, fresh process (the "
             f"largest of {FRESH_RUNS}): **{rss / 1e9:.2f} GB = {rss / n:,.0f} bytes per fine vertex** ({n:,} fine "
             f"vertices). The first calls of those {FRESH_RUNS} processes, median in seconds or ms and median in "
-            f"units, each process's own unit (range in units): build {spread('build', 1, '{:.2f} s')}, "
+            f"units (range in units), each process judged by the products this process ran just before and just "
+            f"after it (the child runs alone meanwhile, for 10–20 s: reading, subdividing, the calls below): build {spread('build', 1, '{:.2f} s')}, "
             f"edit (the smooth vertex 0, {probes[0]['changed']:,} fine vertices change) "
             f"{spread('edit', 1e3, '{:.1f} ms', '{:.2f}')} (the same edit after five others at other vertices: "
             f"{spread('again', 1e3, '{:.1f} ms', '{:.2f}')}), "

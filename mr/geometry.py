@@ -452,7 +452,11 @@ class VertexNormals:
             as_ids(changed, self.n, "changed vertex ids")  # (raises, naming the first bad id)
         return changed
 
-    def _plan_for(self, changed, faces=None, alongside=None):
+    def _plan_for(self, changed, faces=None):
+        return self._plan_of_rows(*self._plan_rows(changed, faces))
+
+    def _plan_rows(self, changed, faces):
+        """The faces around ``changed`` (or ``faces``), their corners and the sorted rows."""
         if faces is None:
             faces = self._faces.unique(slice_indices(self.vertex_faces, changed))
         if self.quads:
@@ -462,21 +466,31 @@ class VertexNormals:
             corners = None
             around = [self.face_indices[segment_positions(self.face_offsets, faces)]]
         rows = self._rows.unique(np.concatenate(around + [changed.astype(np.int32)]))
-        job = start(lambda: alongside(rows)) if alongside is not None and rows.size >= parallel.PARALLEL_ROWS else None
-        plan = NormalsPlan(faces, corners, rows, row_slices(self.vertex_faces, rows))
-        if alongside is None:
-            return plan
-        return plan, (job.result() if job is not None else alongside(rows))
+        return faces, corners, rows
+
+    def _plan_of_rows(self, faces, corners, rows):
+        return NormalsPlan(faces, corners, rows, row_slices(self.vertex_faces, rows))
 
     def plan_alongside(self, changed: np.ndarray, faces, alongside):
         """:meth:`plan` (without keeping it: the caller does) and ``alongside(rows)`` of its
-        rows, gathered on another thread while this one gathers the incidence rows where the
-        rows are many: the editor's level gathers its rows of ``P̃`` there.
+        rows, which runs on another thread while this one gathers the incidence rows where the
+        rows are many (more than :data:`mr._core.parallel.PARALLEL_ROWS`): the editor's level
+        gathers its rows of ``P̃`` there.
+
+        Parameters
+        ----------
+        changed : (k,) int array
+            As for :meth:`plan`.
+        faces : (f,) int array or None
+            As for :meth:`plan`.
+        alongside : callable
+            Called with the plan's sorted rows (k', ) int64; it must only read shared state.
 
         Returns
         -------
         plan : NormalsPlan
-        other : the result of ``alongside(plan.rows)``
+        other : object
+            What ``alongside(plan.rows)`` returned.
 
         Examples
         --------
@@ -488,7 +502,16 @@ class VertexNormals:
         """
         if not (isinstance(changed, np.ndarray) and changed.ndim == 1 and changed.dtype.kind in "iu"):
             changed = as_ids(changed, self.n, "changed vertex ids")
-        return self._plan_for(self._in_range(changed), faces, alongside)
+        faces, corners, rows = self._plan_rows(self._in_range(changed), faces)
+        if rows.size < parallel.PARALLEL_ROWS:
+            return self._plan_of_rows(faces, corners, rows), alongside(rows)
+        job = start(lambda: alongside(rows))
+        try:
+            plan = self._plan_of_rows(faces, corners, rows)
+        except BaseException:
+            job.abandon()  # (nothing runs after the error)
+            raise
+        return plan, job.result()
 
     def apply(self, X, plan: NormalsPlan) -> tuple[np.ndarray, np.ndarray]:
         """Recompute the areas of ``plan``'s faces for positions ``X``; its rows and their sums.

@@ -348,33 +348,37 @@ def test_a_failing_build_leaves_no_level_job_running(small_split, monkeypatch):
 
 
 def test_a_level_plan_gathers_its_rows_of_P_on_another_thread_with_the_same_arrays(small_split, monkeypatch):
-    """The rows of P̃ are gathered alongside the normals' incidence rows (Level._plan_for):
-    the same plan, array for array, as one thread makes."""
+    """A level of the editor gathers its rows of P̃ alongside the normals' incidence rows
+    (VertexNormals.plan_alongside): the same plan, array for array, as one thread makes."""
     fine = mr.catmull_clark(mr.shapes.torus(8, 6), 2)
-    normals = VertexNormals(fine)
-
-    def alongside(rows):
-        return rows * 2
+    changed = np.arange(0, fine.n_vertices, 7)
 
     def plan():
-        return normals.plan_alongside(np.arange(0, fine.n_vertices, 7), None, alongside)
+        lvl = mr.Editor(fine, levels=1)._levels[0]  # (its own tables: no plan kept from before)
+        normals, P_rows = lvl.normals.plan_alongside(changed, None, lvl.P.rows_matrix)
+        return normals, P_rows, lvl
 
-    (threaded, doubled) = plan()
+    threaded, P_threaded, lvl = plan()
     monkeypatch.setenv("MR_THREADS", "1")
-    (serial, doubled_serial) = plan()
-    for a, b in [(threaded.faces, serial.faces), (threaded.rows, serial.rows), (doubled, doubled_serial),
-                 (threaded.rows_faces.indptr, serial.rows_faces.indptr),
-                 (threaded.rows_faces.indices, serial.rows_faces.indices)]:
-        assert np.array_equal(a, b)
-    assert np.array_equal(doubled, 2 * threaded.rows)
-    assert np.array_equal(threaded.rows, normals.plan(np.arange(0, fine.n_vertices, 7)).rows)
+    serial, P_serial, _ = plan()
+    pairs = [(threaded.faces, serial.faces), (threaded.rows, serial.rows)]
+    pairs += [(getattr(a, k), getattr(b, k)) for a, b in [(threaded.rows_faces, serial.rows_faces), (P_threaded, P_serial)]
+              for k in ("indptr", "indices", "data")]
+    for a, b in pairs:
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+    assert np.array_equal(P_threaded.tocsr().toarray(), lvl.P.M[threaded.rows].toarray())
+    assert np.array_equal(threaded.rows, lvl.normals.plan(changed).rows)
 
 
-@pytest.mark.parametrize("mesh", ["open bunny", "creased torus", "closed bunny"])
+@pytest.mark.parametrize("mesh", ["open bunny", "creased torus", "closed bunny", "pillow"])
 def test_subdivision_matrix_written_on_two_threads_equals_one_thread(small_split, monkeypatch, mesh):
     """P̃'s V rows and its E and F rows are written and sorted on two threads
-    (QuadRules._matrix_quads): the same arrays as on one thread."""
-    if mesh == "creased torus":
+    (QuadRules._matrix_quads): the same arrays as on one thread (the pillow's rows repeat
+    columns, which are merged after the threads' sorts)."""
+    if mesh == "pillow":  # (two quads glued along their whole boundary)
+        fine = mr.catmull_clark(mr.Mesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]),
+                                        [[0, 1, 2, 3], [3, 2, 1, 0]]), 1)
+    elif mesh == "creased torus":
         base = mr.shapes.torus(6, 4)
         fine = mr.catmull_clark(base.with_sharpness(edge_sharpness=(base.edges[:5], 2.0)), 2)
     else:

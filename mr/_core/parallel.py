@@ -234,7 +234,7 @@ def product(M, X: np.ndarray, out: np.ndarray | None = None, *, add: bool = Fals
 
     Parameters
     ----------
-    M : scipy.sparse CSR array or matrix, (n, n_cols)
+    M : scipy.sparse CSR array or matrix, or :class:`~mr._core.sparse.CsrRows`, (n, n_cols)
     X : (n_cols,) or (n_cols, d) array
     out : (n,) or (n, d) float64 array, optional
         Where to write the product (one overlapping ``X`` is written after the product).

@@ -297,6 +297,14 @@ def sort_row_range(indptr, indices, data, a: int, b: int) -> None:
     """Sort the columns of rows ``a .. b-1`` of the CSR arrays in place, their values with them
     (scipy's per-row sort, on those rows only: two threads can sort two ranges).
 
+    Parameters
+    ----------
+    indptr : (n + 1,) int array
+    indices, data : (nnz,) arrays
+        Sorted in place within each of the rows.
+    a, b : int
+        The rows, ``0 <= a <= b <= n``.
+
     Examples
     --------
     >>> indptr, indices, data = np.array([0, 2, 4]), np.array([1, 0, 3, 2]), np.array([1.0, 2.0, 3.0, 4.0])
@@ -304,13 +312,17 @@ def sort_row_range(indptr, indices, data, a: int, b: int) -> None:
     >>> indices.tolist(), data.tolist()
     ([1, 0, 2, 3], [1.0, 2.0, 4.0, 3.0])
     """
-    if b <= a:
+    n = len(indptr) - 1
+    if not 0 <= a <= b <= n:  # (the kernel trusts its row count: rows beyond would corrupt memory)
+        raise ValueError(f"rows {a} .. {b - 1} are not within the matrix's {n} rows")
+    if b == a:
         return
     ptr = indptr[a:b + 1]
     if _csr_sort_indices is not None and ptr.dtype == indices.dtype and indices.dtype in (np.int32, np.int64):
         _csr_sort_indices(b - a, ptr, indices, data)  # (the kernel reads the absolute offsets in ptr)
         return
-    s, e = int(ptr[0]), int(ptr[-1])  # pragma: no cover - a scipy without the kernel: sort a copy
+    # the public sort, on a copy (a scipy without the kernel, or index arrays of two types)
+    s, e = int(ptr[0]), int(ptr[-1])
     part = sp.csr_array((data[s:e].copy(), indices[s:e].copy(), ptr - s), shape=(b - a, int(indices[s:e].max(initial=0)) + 1))
     part.sort_indices()
     indices[s:e], data[s:e] = part.indices, part.data

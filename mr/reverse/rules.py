@@ -128,7 +128,7 @@ def edge_relation_weights():
 def _canonical(P):
     """``P`` with its columns sorted within each row (one compiled pass, unless its flag says
     they are) and repeated columns, if any, summed: canonical CSR with truthful flags."""
-    if not P.has_sorted_indices:
+    if not P.has_sorted_indices:  # (set only where every row was sorted: scipy's merge relies on it)
         P.sort_indices()
     P.sum_duplicates()  # (merges rows that repeat a column)
     return P
