@@ -440,6 +440,10 @@ CASES = [
     C("remesh-missing-file", lambda tmp: (lambda: mr.semi_regular(tmp / "scan.ply")), FileNotFoundError, r"scan\.ply"),
     C("remesh-levels-beyond-the-target", call(lambda: mr.semi_regular(TET, 500, levels=12)), ParameterError, r"target_faces=500 at levels=12 leaves .* use levels <= 3"),
     C("remesh-tolerance-nan", call(lambda: mr.semi_regular(TET, 100, tolerance=np.nan)), ParameterError, r"tolerance"),
+    C("remesh-beyond-memory", call(lambda: mr.semi_regular(TET.triangulate(), 10**13)), ParameterError,
+      r"a remesh to target_faces=10,000,000,000,000 fine quads would need about 1e\+16 bytes; this machine has .*: use target_faces <= [0-9,]+$"),
+    C("editor-remesh-beyond-memory", call(lambda: mr.Editor(TET.triangulate(), prepare="remesh", target_faces=10**13)),
+      ParameterError, r"a remesh to target_faces=10,000,000,000,000 fine quads would need"),
     # ---------------------------------------------------------------- Editor
     C("editor-id-out-of-range", editor_case(lambda ed: ed.move([8], [0, 0, 1])), ParameterError, r"coarse vertex ids: id 8 is out of range 0\.\.7"),
     C("editor-id-negative", editor_case(lambda ed: ed.move([-1], [0, 0, 1])), ParameterError, r"coarse vertex ids: id -1 "),

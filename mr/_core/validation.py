@@ -330,9 +330,10 @@ def check_in_range(value, name: str, *, low: float, high: float, high_open: bool
         raise ParameterError(outside(value)) from None
 
 
-def check_output_size(count: float, what: str, bytes_each: int) -> None:
+def check_output_size(count: float, what: str, bytes_each: int, *, limit_name: str | None = None) -> None:
     """ParameterError if an output of ``count`` items of about ``bytes_each`` bytes would not fit
-    in this machine's memory (asked before the work, instead of running out of memory in it).
+    in this machine's memory (asked before the work, instead of running out of memory in it);
+    with ``limit_name``, the message says how many items would fit (``use <limit_name> <= n``).
 
     Examples
     --------
@@ -350,4 +351,5 @@ def check_output_size(count: float, what: str, bytes_each: int) -> None:
     except (AttributeError, ValueError, OSError):  # (no sysconf: Windows)
         have = 2.0 ** 40
     if need > have:
-        raise ParameterError(f"{what} would need about {need:.2g} bytes; this machine has {have:.2g}")
+        fits = f": use {limit_name} <= {int(have // bytes_each):,}" if limit_name else ""
+        raise ParameterError(f"{what} would need about {need:.2g} bytes; this machine has {have:.2g}{fits}")

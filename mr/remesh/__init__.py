@@ -33,7 +33,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .._core.validation import check_choice, check_flag, check_int, check_real
+from .._core.validation import check_choice, check_flag, check_int, check_output_size, check_real
 from ..errors import MeshError, ParameterError, TopologyError
 from ..geometry import face_vector_areas
 from ..creases import INFINITE
@@ -225,6 +225,11 @@ class SemiRegular:
         )
 
 
+REMESH_BYTES_PER_QUAD = 1000
+"""Memory a remesh needs per fine quad at the least (it peaked at 1.9–3.5 kB here): a
+``target_faces`` whose quads this times would not fit in the machine's memory is refused
+before the work."""
+
 MIN_BASE_FACES = 4
 """Fewest base faces a remesh may ask for (``target_faces / 4**levels``): fewer would round the
 base up, and the fine mesh with it to many times the quads asked for (500 quads at levels=12:
@@ -412,7 +417,8 @@ def semi_regular(
     Raises
     ------
     ParameterError
-        Bad arguments.
+        Bad arguments, or a remesh to ``target_faces`` that this machine's memory could not
+        hold (:data:`REMESH_BYTES_PER_QUAD` a fine quad at the least).
     MeshError
         The input has no faces; :class:`~mr.MeshFileError` for an unreadable file.
     FileNotFoundError
@@ -472,6 +478,11 @@ def semi_regular(
         raise ParameterError(f"target_faces={target_faces} at levels={levels} leaves {target_faces / 4 ** levels:.2g} "
                              f"base faces (a base needs at least {MIN_BASE_FACES}): use levels <= {most}"
                              + (f", or target_faces >= {MIN_BASE_FACES * 4 ** levels}" if levels <= 12 else ""))
+    # refused before the work where the machine's memory cannot hold it (a 100M-quad request ran
+    # for minutes into 9 GB and more): a remesh peaked at 1.9–3.5 kB a fine quad here (80k–320k
+    # quads of pymeshlab's bunny, read to result), of which 1 kB is the bound
+    check_output_size(target_faces, f"a remesh to target_faces={target_faces:,} fine quads", REMESH_BYTES_PER_QUAD,
+                      limit_name="target_faces")
     frame = _unit_frame(src)
     if frame is not None:  # remeshed in a unit frame, the result put back where the scan is
         c, d = frame
