@@ -46,7 +46,12 @@ window is open) and at the ``EndInteractionEvent`` (release).
 A mesh too large to render quickly is drawn coarser while it moves. When the whole fine mesh
 took longer than :data:`PREVIEW_SECONDS` to render (the last such render is timed), a drag or a
 camera turn shows instead the finest level of the editor expected to render within that time,
-never coarser than the edited level, and the release draws the fine mesh again. The editor
+never coarser than the edited level, and the release draws the fine mesh again. A mouse-wheel
+zoom keeps the preview until the wheel has been still for :data:`WHEEL_SETTLE_SECONDS` after
+its last frame, then draws the fine mesh once: every notch is an interaction of its own, and
+the style drew each as a preview frame and then the whole mesh (five quick notches on the
+1.2M-quad bunny here: five preview and five whole frames, 6.4 s with whole frames of 0.9-1.1 s;
+now three preview frames and one whole frame, 2.9 s with whole frames of 1.3-1.4 s). The editor
 keeps every level's positions, so the preview is exact, not a decimation. On this project's
 2-core machine without a GPU (Mesa's llvmpipe) the 1.2M-quad bunny takes 1.1-2.3 s a frame and
 its level 3 (76,800 quads, the level chosen) 0.3-0.4 s, so a level-0 drag follows the mouse at
@@ -98,6 +103,9 @@ SETTLE_SECONDS = 0.1
 be drained), not the whole frame's cost again."""
 TIMER_MS = 30
 """Period of the repeating VTK timer that applies a pending drag position (window only)."""
+WHEEL_SETTLE_SECONDS = 0.3
+"""A mouse-wheel zoom of a slowly rendering mesh shows the preview until the wheel has been
+still this long, then draws the whole mesh once."""
 
 SURFACE, MOVED = "#d8c9a8", "#e4572e"
 """Colours of the fine surface and of its moved vertices (the highlight)."""
@@ -422,6 +430,9 @@ class Viewer:
         self._strokes: list[int] = []       # edits per drag, for undo
         self._redo_strokes: list[int] = []  # edits per undone drag, for redo
         self._timer = None
+        self._wheel_idle_at = None    # a wheel zoom of a slow mesh: when the whole mesh is drawn again
+        self._wheel_drawn = True      # the preview shows the last wheel notch
+        self._wheel_cost = 0.0        # the last preview frame of a wheel zoom
 
         ed = editor
         self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
@@ -483,17 +494,65 @@ class Viewer:
             surface = _Surface(self.plotter, self.editor.level_mesh(j), self._tol, self._level_start[j], visible=False)
             surface.actor.mapper.SetScalarVisibility(self.highlight)
             self._previews[j] = surface
-        self._end_preview()
+        self._hide_preview()
         self._previews[j].actor.SetVisibility(True)
         self.fine_actor.SetVisibility(False)
         self.preview_level = j
 
     def _end_preview(self, *args):
-        """The interaction ended: the fine mesh is drawn again (by the render that follows)."""
+        """The interaction ended: the fine mesh is drawn again (by the render that follows);
+        not within a wheel zoom, whose notches are each an interaction (:meth:`_wheel_done`)."""
+        if self._wheel_idle_at is None:
+            self._hide_preview()
+
+    def _hide_preview(self):
         if self.preview_level is not None:
             self._previews[self.preview_level].actor.SetVisibility(False)
             self.fine_actor.SetVisibility(True)
             self.preview_level = None
+
+    def _on_wheel(self, *args):
+        """A wheel notch, before the interactor style zooms: a mesh that renders slowly is
+        zoomed at its preview, the style's two renders of each notch (the zoom, then the
+        interaction's end) switched off; :meth:`_on_wheel_zoomed` draws the notch."""
+        if self._wheel_idle_at is None:
+            if self._preview_choice() is None or self._grab is not None:
+                return  # (a fast mesh: VTK draws the notch, as always)
+            self._begin_preview()
+            if self.plotter.iren is not None:
+                self.plotter.iren.interactor.EnableRenderOff()
+        self._wheel_idle_at = time.perf_counter() + WHEEL_SETTLE_SECONDS
+        self._wheel_drawn = False
+
+    def _on_wheel_zoomed(self, *args):
+        """After the style zoomed: draw the preview now, unless the last preview frame is too
+        recent (the repeating timer draws the latest zoom then: notches queued during a frame
+        cost no frame each)."""
+        if self._wheel_idle_at is not None and self._wheel_frame_due():
+            self._wheel_frame()
+
+    def _wheel_frame_due(self) -> bool:
+        return time.perf_counter() - self._last_end >= min(self._wheel_cost, SETTLE_SECONDS)
+
+    def _wheel_frame(self):
+        start = time.perf_counter()
+        self.plotter.render()
+        self._last_end = time.perf_counter()
+        self._wheel_cost = self._last_end - start
+        self._wheel_drawn = True
+        # still means still after this frame: the notches that came during it are queued yet
+        self._wheel_idle_at = max(self._wheel_idle_at, self._last_end + WHEEL_SETTLE_SECONDS)
+
+    def _wheel_done(self):
+        """The wheel has been still for :data:`WHEEL_SETTLE_SECONDS`: the whole mesh, once
+        (unless a drag began meanwhile: its release draws it)."""
+        self._wheel_idle_at = None
+        if self._grab is not None:
+            return
+        self._hide_preview()
+        if self.plotter.iren is not None:
+            self.plotter.iren.interactor.EnableRenderOn()
+        self.plotter.render()
 
     # ------------------------------------------------------------------ setup helpers
     def _bind_keys(self):
@@ -511,6 +570,11 @@ class Viewer:
         if style is not None:
             style.AddObserver("StartInteractionEvent", self._begin_preview)
             style.AddObserver("EndInteractionEvent", self._end_preview)
+        # a wheel zoom of such a mesh stays at the preview until the wheel is still: before
+        # the style zooms (priority 1) the renders go off, after it (priority -1) one is drawn
+        for event in ("MouseWheelForwardEvent", "MouseWheelBackwardEvent"):
+            iren.interactor.AddObserver(event, self._on_wheel, 1.0)
+            iren.interactor.AddObserver(event, self._on_wheel_zoomed, -1.0)
         owned = {"p", "v"}
         iren.add_key_event("p", self._key_pick)
         iren.add_key_event("v", self._key_view)
@@ -674,9 +738,15 @@ class Viewer:
             self.plotter.iren.interactor.EnableRenderOn()
 
     def _on_timer(self, *args):
-        """Repeating timer: apply a pending position whose turn has come."""
+        """Repeating timer: apply a pending position whose turn has come; draw a wheel zoom's
+        latest notch, or the whole mesh once the wheel is still."""
         if self._pending is not None and self._frame_due():
             self._frame()
+        if self._wheel_idle_at is not None:
+            if time.perf_counter() >= self._wheel_idle_at:
+                self._wheel_done()
+            elif not self._wheel_drawn and self._wheel_frame_due():
+                self._wheel_frame()
 
     def _end_stroke(self):
         if self._stroke:

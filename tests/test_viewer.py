@@ -264,6 +264,52 @@ def test_a_slowly_rendering_mesh_is_drawn_at_a_coarser_level_while_it_moves(view
     assert v.preview_level is None
 
 
+def test_a_wheel_zoom_of_a_slow_mesh_stays_at_the_preview_until_the_wheel_is_still(viewer, monkeypatch):
+    """Each wheel notch is an interaction of the interactor style: a slow fine mesh drew a
+    preview frame and then the whole mesh again, for every notch. Now the notches draw the
+    preview (VTK's own renders off), and the whole mesh is drawn once the wheel is still."""
+    v = viewer
+    iren = v.plotter.iren.interactor
+    drawn = []  # the level every render of the viewer drew (None: the fine mesh)
+    render = v.plotter.render
+
+    def recorded():
+        drawn.append(v.preview_level)
+        render()
+
+    monkeypatch.setattr(v.plotter, "render", recorded)
+    v.full_render_seconds = 0.05                      # a fast mesh: VTK zooms and draws as always
+    distance = v.plotter.camera.distance
+    iren.InvokeEvent("MouseWheelForwardEvent")
+    assert v.plotter.camera.distance < distance       # (the style zoomed)
+    assert v._wheel_idle_at is None and v.preview_level is None and iren.GetEnableRender() and not drawn
+    v.full_render_seconds = 10.0                      # a slow one: five notches
+    drawn.clear()
+    distance = v.plotter.camera.distance
+    for _ in range(5):
+        iren.InvokeEvent("MouseWheelForwardEvent")
+    assert v.plotter.camera.distance < distance
+    assert v.preview_level == 0 and not v.fine_actor.GetVisibility() and not iren.GetEnableRender()
+    assert 1 <= len(drawn) <= 5 and all(level == 0 for level in drawn)  # previews only
+    v._on_timer()                                     # the wheel is not still yet: nothing changes
+    assert v.preview_level == 0
+    v._wheel_idle_at = time.perf_counter() - 1.0      # (WHEEL_SETTLE_SECONDS have passed)
+    v._on_timer()
+    assert v.preview_level is None and v.fine_actor.GetVisibility() and iren.GetEnableRender()
+    assert drawn[-1] is None and drawn.count(None) == 1  # the whole mesh once, at the end
+    # a backward notch, and a drag started before the wheel is still keeps its own preview
+    iren.InvokeEvent("MouseWheelBackwardEvent")
+    assert v.preview_level == 0
+    a = _click_front(v)
+    v.widget.InvokeEvent("StartInteractionEvent")     # the grab
+    v._wheel_idle_at = time.perf_counter() - 1.0
+    v._on_timer()
+    assert v.preview_level == 0 and not iren.GetEnableRender()  # still the drag's
+    v._on_drag(np.array(v.editor.level_vertices(0)[a]) + [0, 0, 0.1])
+    v._on_drag_end()
+    assert v.preview_level is None and iren.GetEnableRender() and v.fine_actor.GetVisibility()
+
+
 def test_a_large_level_draws_its_cage_around_the_pick_only(viewer, monkeypatch):
     monkeypatch.setattr(mr.viewer, "CAGE_LIMIT", 100)  # (the torus's level 1 has 192 vertices)
     monkeypatch.setattr(mr.viewer, "CAGE_RINGS", 2)
