@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from ._core.parallel import for_blocks
+from ._core.parallel import for_parts
 from ._core.sparse import group_rows
 from ._core.validation import first_nonfinite_row
 from .errors import MeshError, ParameterError, TopologyError
@@ -193,21 +193,45 @@ def _as_vertices(vertices, what: str = "vertices") -> np.ndarray:
     return verts
 
 
+_EXTENT_ROWS = 256  # rows folded into one wide row by _block_extent
+
+
+def _block_extent(B: np.ndarray) -> list:
+    """Column minima and maxima of the rows ``B`` (k, d), as [minima, maxima].
+
+    ``B.max(0)`` on an (n, 3) array runs numpy's inner loop three elements at a time (about
+    12× slower at a million rows than these ways). A C-contiguous block is seen as rows of
+    ``_EXTENT_ROWS · d`` values, reduced elementwise down the block (contiguous, vectorised
+    passes: 4.5 ms for 1.2M rows against 12.6 column by column), then across the folded rows;
+    any other block column by column. Minima and maxima are exact in any order.
+    """
+    k, d = B.shape
+    m = (k // _EXTENT_ROWS) * _EXTENT_ROWS if B.flags.c_contiguous else 0
+    lo, hi = [], []
+    if m:
+        W = B[:m].reshape(-1, _EXTENT_ROWS * d)
+        lo.append(np.minimum.reduce(W, axis=0).reshape(_EXTENT_ROWS, d).min(axis=0))
+        hi.append(np.maximum.reduce(W, axis=0).reshape(_EXTENT_ROWS, d).max(axis=0))
+    if m < k:
+        rest = B[m:]
+        lo.append(np.array([c.min() for c in rest.T]))
+        hi.append(np.array([c.max() for c in rest.T]))
+    return [np.min(lo, axis=0), np.max(hi, axis=0)]
+
+
 def bbox_diagonal(X: np.ndarray) -> float:
     """Length of the bounding-box diagonal of the rows of ``X`` (n, d); 1.0 if empty or flat.
 
-    Column by column: ``X.max(0)`` on an (n, 3) array runs numpy's inner loop three
-    elements at a time and is about 8× slower at a million rows. Large arrays are reduced in
-    row blocks on several threads (minima and maxima are exact in any order).
+    Large arrays are reduced in one piece per thread (:func:`_block_extent`).
     """
     if X.shape[0] == 0:
         return 1.0
-    extents = []  # (2, d) per block: column minima and maxima
+    extents = []  # (2, d) per piece: column minima and maxima
 
-    def block(sl):
-        extents.append([[c.min() for c in X[sl].T], [c.max() for c in X[sl].T]])
+    def piece(sl):
+        extents.append(_block_extent(X[sl]))
 
-    for_blocks(X.shape[0], block)
+    for_parts(X.shape[0], piece, _EXTENT_ROWS)
     ext = np.array(extents)
     # (math.hypot scales: no overflow or underflow of the squares, at 1e200 or at 1e-200)
     d = math.hypot(*(float(h) - float(l) for l, h in zip(ext[:, 0].min(0), ext[:, 1].max(0))))
@@ -1248,9 +1272,8 @@ class Mesh:
         (True, 3.0)
         """
         X = self._vertices if vertices is None else vertices
-        nb = self.first_neighbour  # (itself for a vertex of no face; cached for the frames anyway)
-        used = nb != np.arange(nb.size)
-        return bbox_diagonal(X if used.all() else X[used])
+        used = self._topology.vertices_in_faces  # (None: all of them; a frames pass asks every call)
+        return bbox_diagonal(X if used is None else X[used])
 
     def face_centroids(self) -> np.ndarray:
         """(m, 3) float: the average of each face's vertices.
@@ -1446,6 +1469,14 @@ class _Topology:
         """(n,) int64: the next corner's vertex of each vertex's lowest-numbered corner (itself
         for isolated vertices) — a deterministic neighbour, used for tangent frames."""
         return self._vertex_pass()[1]
+
+    @_frozen_cached_property
+    def vertices_in_faces(self):
+        """(n,) bool: the vertices some face uses, or None if every vertex is (the surface's
+        extent, :meth:`Mesh.surface_diagonal`)."""
+        nb = self.first_neighbour  # (itself for a vertex of no face)
+        used = nb != np.arange(nb.size)
+        return None if used.all() else used
 
     def _vertex_pass(self):
         """:attr:`vertex_face_incidence` and :attr:`first_neighbour` from one transpose, both cached.

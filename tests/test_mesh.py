@@ -218,3 +218,35 @@ def test_cached_topology_is_read_only_so_no_mesh_can_change_another():
         with pytest.raises(ValueError, match="read-only"):
             getattr(t, name).data[...] = 0
     assert twin.valence.min() == 4 and mr.LocalFairing(twin, 0.5).apply().shape == (16, 3)
+
+
+@pytest.mark.parametrize("threads", ["1", "3"])
+def test_bbox_diagonal_is_the_extent_of_every_row(monkeypatch, threads):
+    """Wide-row reductions, one piece per thread, C- and F-ordered and strided arrays, rows
+    that are no multiple of the folded width; the same float as numpy's per-column extent."""
+    import math
+
+    from mr._core import parallel
+    from mr.mesh import bbox_diagonal
+
+    monkeypatch.setenv("MR_THREADS", threads)
+    monkeypatch.setattr(parallel, "PARALLEL_ROWS", 64)
+    rng = np.random.default_rng(5)
+
+    def extent(X):
+        d = math.hypot(*(float(h) - float(l) for l, h in zip(X.min(0), X.max(0)))) if len(X) else 0.0
+        return d if d > 0 else 1.0
+
+    for n in (0, 1, 255, 256, 257, 1000, 4097):
+        for d in (1, 3):
+            X = rng.standard_normal((n, d)) * 10.0 ** rng.uniform(-5, 5)
+            if n > 3:
+                X[rng.integers(n)] = 1e3  # (the extreme rows anywhere)
+            for Y in (X, np.asfortranarray(X), np.repeat(X, 2, axis=0)[::2]):
+                assert bbox_diagonal(Y) == extent(X)
+    seen = []
+    parallel.for_parts(1000, lambda sl: seen.append((sl.start, sl.stop)), 256)
+    assert seen[0][0] == 0 and seen[-1][1] == 1000
+    assert all(a == b for (_, a), (b, _) in zip(seen, seen[1:]))  # consecutive, covering
+    assert all((stop - start) % 256 == 0 for start, stop in seen[:-1])
+    assert len(seen) == 1 if threads == "1" else 2 <= len(seen) <= 3  # (1000 rows in 256-row multiples: 512 + 488)

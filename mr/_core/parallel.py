@@ -28,7 +28,7 @@ from ..errors import ParameterError
 from .rows import BLOCK_ROWS, row_blocks
 from .sparse import csr_times, into, row_range_product
 
-__all__ = ["threads", "for_blocks", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ"]
+__all__ = ["threads", "for_blocks", "for_parts", "product", "start", "ahead", "PARALLEL_ROWS", "PARALLEL_NNZ"]
 
 # rows per block when blocks run on several threads (see the module docstring)
 PARALLEL_ROWS = 32768
@@ -219,6 +219,26 @@ def for_blocks(k: int, fn) -> None:
             fn(sl)
         return
     _run([lambda sl=sl: fn(sl) for sl in row_blocks(k, PARALLEL_ROWS)])
+
+
+def for_parts(k: int, fn, align: int = 1) -> None:
+    """Call ``fn(sl)`` for one consecutive slice of ``range(k)`` per thread (one slice when
+    ``k`` is small, below ``2 * PARALLEL_ROWS``), every slice but the last a multiple of
+    ``align`` rows long: for streaming passes that want few, large pieces (a bounding box of
+    1.2M rows: 3.2 ms in two halves, 6.2 in :func:`for_blocks`' blocks, 4.7 in one piece).
+
+    Examples
+    --------
+    >>> seen = []
+    >>> for_parts(10, lambda sl: seen.append((sl.start, sl.stop)))
+    >>> seen
+    [(0, 10)]
+    """
+    n = 1 if k < 2 * PARALLEL_ROWS or _serial() else threads()
+    step = -(-k // n)
+    step = -(-step // align) * align
+    cuts = list(range(0, k, step)) + [k]
+    _run([lambda a=a, b=b: fn(slice(a, b)) for a, b in zip(cuts[:-1], cuts[1:])])
 
 
 def _row_ranges(M, parts: int) -> list:
