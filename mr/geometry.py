@@ -442,10 +442,16 @@ class VertexNormals:
         >>> N.plan(np.array([0])).rows.tolist()   # the corner's quad
         [0, 1, 3, 4]
         """
-        if not (isinstance(changed, np.ndarray) and changed.ndim == 1 and changed.dtype.kind in "iu"):
-            changed = as_ids(changed, self.n, "changed vertex ids")
+        changed = self._as_ids(changed)
         # the ids' range is checked when a plan is made (a drag's repeated ids pay nothing)
         return self._plan.get(changed, lambda: self._plan_for(self._in_range(changed), faces))
+
+    def _as_ids(self, changed) -> np.ndarray:
+        """``changed`` as a 1-D integer array (an integer array as it is: its range is checked
+        by :meth:`_in_range`)."""
+        if isinstance(changed, np.ndarray) and changed.ndim == 1 and changed.dtype.kind in "iu":
+            return changed
+        return as_ids(changed, self.n, "changed vertex ids")
 
     def _in_range(self, changed: np.ndarray) -> np.ndarray:
         if changed.size and (changed.min() < 0 or changed.max() >= self.n):
@@ -500,9 +506,7 @@ class VertexNormals:
         >>> plan.rows.tolist(), size
         ([0, 1, 3, 4], 4)
         """
-        if not (isinstance(changed, np.ndarray) and changed.ndim == 1 and changed.dtype.kind in "iu"):
-            changed = as_ids(changed, self.n, "changed vertex ids")
-        faces, corners, rows = self._plan_rows(self._in_range(changed), faces)
+        faces, corners, rows = self._plan_rows(self._in_range(self._as_ids(changed)), faces)
         if rows.size < parallel.PARALLEL_ROWS:
             return self._plan_of_rows(faces, corners, rows), alongside(rows)
         job = start(lambda: alongside(rows))

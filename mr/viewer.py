@@ -432,7 +432,6 @@ class Viewer:
         self._timer = None
         self._wheel_idle_at = None    # a wheel zoom of a slow mesh: when the whole mesh is drawn again
         self._wheel_drawn = True      # the preview shows the last wheel notch
-        self._wheel_cost = 0.0        # the last preview frame of a wheel zoom
 
         ed = editor
         self.plotter = pv.Plotter(off_screen=off_screen, window_size=window_size)
@@ -528,17 +527,12 @@ class Viewer:
         """After the style zoomed: draw the preview now, unless the last preview frame is too
         recent (the repeating timer draws the latest zoom then: notches queued during a frame
         cost no frame each)."""
-        if self._wheel_idle_at is not None and self._wheel_frame_due():
+        if self._wheel_idle_at is not None and self._frame_due():
             self._wheel_frame()
 
-    def _wheel_frame_due(self) -> bool:
-        return time.perf_counter() - self._last_end >= min(self._wheel_cost, SETTLE_SECONDS)
-
     def _wheel_frame(self):
-        start = time.perf_counter()
-        self.plotter.render()
-        self._last_end = time.perf_counter()
-        self._wheel_cost = self._last_end - start
+        """A frame of the wheel zoom: its render, coalesced like a drag's frames."""
+        self._frame(update=False)
         self._wheel_drawn = True
         # still means still after this frame: the notches that came during it are queued yet
         self._wheel_idle_at = max(self._wheel_idle_at, self._last_end + WHEEL_SETTLE_SECONDS)
@@ -699,19 +693,21 @@ class Viewer:
         self._frame()
 
     def _frame_due(self) -> bool:
-        """Whether a drag frame may start now (see the module docstring)."""
+        """Whether a frame (of a drag or a wheel zoom) may start now (see the module docstring)."""
         if self._last_cost <= FRAME_SECONDS:
             return True
         return time.perf_counter() - self._last_end >= min(self._last_cost, SETTLE_SECONDS)
 
-    def _frame(self):
-        """Apply the pending position and render: one drag frame, timed."""
+    def _frame(self, update: bool = True):
+        """One timed frame: the pending drag position applied (``update``) and the render."""
         start = time.perf_counter()
-        self._guard(self._flush)
+        if update:
+            self._guard(self._flush)
         rendered = time.perf_counter()
         self.plotter.render()
         self._last_end = time.perf_counter()
-        self.drag_render_seconds.append(self._last_end - rendered)
+        if update:
+            self.drag_render_seconds.append(self._last_end - rendered)
         self._last_cost = self._last_end - start
 
     def _on_drag_end(self, *args):
@@ -745,7 +741,7 @@ class Viewer:
         if self._wheel_idle_at is not None:
             if time.perf_counter() >= self._wheel_idle_at:
                 self._wheel_done()
-            elif not self._wheel_drawn and self._wheel_frame_due():
+            elif not self._wheel_drawn and self._frame_due():
                 self._wheel_frame()
 
     def _end_stroke(self):

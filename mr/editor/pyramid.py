@@ -305,14 +305,15 @@ class Level:
                 return LevelPlan(rows, None, None, None)
             return LevelPlan(rows, P_rows, normals, rows)
         rows = self.reach.rows_of_columns(cols)
-        if rows.size > FULL_PRODUCT_FRACTION * self.n:
+        P_rows = self._P_rows(rows)
+        if P_rows is None:
             return LevelPlan(rows, None, None, None)
         if not self.local:
-            return LevelPlan(rows, self.P.rows_matrix(rows), None, rows)
+            return LevelPlan(rows, P_rows, None, rows)
         # every vertex of a face around a changed row reads it in its normal (P's pattern
         # knows no faces: the normals find them from the rows)
         normals = self.normals.plan(rows, None)
-        return LevelPlan(rows, self.P.rows_matrix(rows), normals, normals.rows)
+        return LevelPlan(rows, P_rows, normals, normals.rows)
 
     def _P_rows(self, rows):
         """``P̃``'s ``rows`` for a plan, or None where the level takes the full product."""
