@@ -129,14 +129,14 @@ def _drag(ed, scale, ys):
     return float(np.median(times[1:])), ys.unit(at)  # the first move finds the rows; the others reuse them
 
 
-def _spread(runs, scale=1.0, fmt="{:.2f} s", unit_fmt="{:.0f}"):
+def _spread(runs, scale=1.0, fmt="{:.2f} s", unit_fmt="{:.0f}", first: bool = True):
     """``runs`` (seconds, unit), in the order they ran, as 'median time = median ratio (range of
-    the ratios; the first call's ratio)'."""
+    the ratios; the first call's ratio, if ``first``)'."""
     ratios = sorted(t / u for t, u in runs)
     text = f"{fmt.format(float(np.median([t for t, _ in runs])) * scale)} = {unit_fmt.format(float(np.median(ratios)))}"
     if len(runs) > 1:
-        text += (f" ({unit_fmt.format(ratios[0])}–{unit_fmt.format(ratios[-1])}; first "
-                 f"{unit_fmt.format(runs[0][0] / runs[0][1])})")
+        then = f"; first {unit_fmt.format(runs[0][0] / runs[0][1])}" if first else ""
+        text += f" ({unit_fmt.format(ratios[0])}–{unit_fmt.format(ratios[-1])}{then})"
     return text
 
 
@@ -338,12 +338,8 @@ def _memory_text(extra, ys):
     n = probes[0]["n"]
     rss = max(p["rss"] for p in probes)
 
-    def spread(key, scale=1.0, fmt="{:.0f}", unit_fmt="{:.0f}"):
-        v = sorted(p[key] for p in probes)
-        r = sorted(p[key] / p["unit"] for p in probes)
-        mid = len(v) // 2
-        return (f"{fmt.format(v[mid] * scale)} = {unit_fmt.format(r[mid])} "
-                f"({unit_fmt.format(r[0])}–{unit_fmt.format(r[-1])})")
+    def spread(key, scale=1.0, fmt="{:.0f}", unit_fmt="{:.0f}"):  # (every process's call is a first call)
+        return _spread([(p[key], p["unit"]) for p in probes], scale, fmt, unit_fmt, first=False)
 
     return (f"\nPeak resident memory of read + subdivide + `Editor(levels=5)` + one edit, fresh process (the "
             f"largest of {FRESH_RUNS}): **{rss / 1e9:.2f} GB = {rss / n:,.0f} bytes per fine vertex** ({n:,} fine "
