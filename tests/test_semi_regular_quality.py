@@ -11,7 +11,7 @@ import pytest
 import mr
 from mr.errors import TopologyError
 from mr.mesh import Mesh
-from mr.remesh import closest_on_lines, feature_edges, instant
+from mr.remesh import UNFOLD_BUDGET, closest_on_lines, feature_edges, instant
 
 
 
@@ -283,6 +283,25 @@ def test_cad_part_passes_the_thresholds():
     q = r.quality()
     assert r.remesher == "instant"
     assert q["distance_max"] <= 0.005 and q["distance_mean"] <= 0.001 and q["folded"] <= 0.0005
+
+
+def test_knife_edges_are_rounded_within_the_budget_and_stay_creases():
+    """pyvista's airplane: wings and tail whose trailing edges turn by up to 164° (the scan folds
+    on 2.7 % of its triangles). Their fine copies fold; the unfold may move the feature
+    vertices there, within the distance budget of the surface and of the lines (pinned, 0.95 % of
+    the fine faces folded)."""
+    r = mr.semi_regular(pv_example("airplane"), 20_000, 2)
+    q = r.quality()
+    assert q["folded_off_scan"] <= 0.0005 and q["folded"] <= 0.0015
+    assert q["distance_max"] <= 0.005 and q["distance_mean"] <= 0.001 and q["irregular"] <= 0.15
+    # the knife edges are still creases of the base; the fine feature vertices the unfold moved
+    # (107 of the 136 on knife edges) stay within the budget of the scan's feature lines
+    assert len(r.base_features) >= 60 and r.base.has_creases
+    lines = r.scan.edges[feature_edges(r.scan, r.feature_angle)]
+    X = r.fine.vertices[np.unique(r.fine_features)]
+    off = np.linalg.norm(closest_on_lines(r.scan.vertices, lines, X) - X, axis=1) / r.scan.bbox_diagonal
+    assert np.mean(off < 1e-9) >= 0.4
+    assert off.max() <= UNFOLD_BUDGET
 
 
 # ----------------------------------------------------------------------------- open scans

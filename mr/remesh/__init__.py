@@ -730,8 +730,8 @@ def _fitted(scan_mesh, base, used, decimated, repairs, timings, target_faces, le
     if untangled:
         lines_txt.append(f"fold repair: {untangled} fine vertex moves")
     if unfolded:
-        lines_txt.append(f"{unfolded} fine vertices moved off the scan (within {UNFOLD_BUDGET:.2%} of the diagonal) "
-                         "to smooth out folds the scan has itself")
+        lines_txt.append(f"{unfolded} fine vertex moves off the scan (within {UNFOLD_BUDGET:.2%} of the diagonal, "
+                         "of the scan and of its feature lines) to smooth out folds the scan has itself")
     repairs = _counted(repairs)
     lines_txt += [f"repair: {r}" for r in repairs]
     if fine.n_faces > 2 * target_faces:

@@ -148,8 +148,41 @@ def _relaxed(mesh: Mesh, P, folds: FoldedFaces, A, W, pinned, rounds: int, rings
     return P
 
 
-def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 10, rings: int = 1,
-            tries: int = 8):
+#: Most passes of :func:`_unfold_pass` one :func:`_unfold` makes: a pass ends when a try keeps
+#: its moves, and the folds those moves leave (fewer, elsewhere) get the next pass.
+UNFOLD_PASSES = 4
+
+
+def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None, rounds: int = 10,
+            rings: int = 1, tries: int = 8, passes: int = UNFOLD_PASSES):
+    """:func:`_unfold_pass` until it moves nothing, at most ``passes`` times.
+
+    Returns
+    -------
+    P : (n, 3) float
+    moved : int
+        Vertex moves of all passes.
+
+    Examples
+    --------
+    >>> import mr
+    >>> from mr.remesh.fitting import _unfold
+    >>> g = mr.shapes.grid(4, 4)
+    >>> _unfold(g, g.triangulate(), g.vertices, g.is_boundary_vertex, 0.1)[1]  # nothing folds
+    0
+    """
+    total = 0
+    for _ in range(passes):
+        P, moved = _unfold_pass(mesh, scan, P, pinned, budget, lines=lines, on_lines=on_lines, rounds=rounds,
+                                rings=rings, tries=tries)
+        if moved == 0:
+            break
+        total += moved
+    return P, total
+
+
+def _unfold_pass(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None,
+                 rounds: int = 10, rings: int = 1, tries: int = 8):
     """Smooth out the folds the projection copied from the scan, as far as ``budget`` allows.
 
     Where the scan itself folds (a knife-thin ear, a low-poly leg), its closest points fold
@@ -173,9 +206,15 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
     P : (n, 3) float
         Fitted positions.
     pinned : (n,) bool
-        Vertices that stay (rim, feature lines, vertices pulled onto tips).
+        Vertices that stay (the rim).
     budget : float
-        Largest distance (scan units) a move may open between the surfaces.
+        Largest distance (scan units) a move may open between the surfaces, and may take a
+        vertex of ``on_lines`` from the scan's feature lines.
+    lines : (k, 2) int, optional
+        The scan's feature lines (edges of ``scan``), with
+    on_lines : (n,) bool, optional
+        the vertices that lie on them (the fine feature vertices): they may move, but stay
+        within ``budget`` of the lines (a knife edge is rounded, not moved).
 
     Returns
     -------
@@ -218,6 +257,10 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, rounds: int = 1
         faces = np.unique(mesh.corner_face[moved[mesh.face_indices]])
         probes = np.vstack([Q[ids], mesh.with_vertices(Q).face_centroids()[faces]])
         off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
+        if lines is not None and len(lines) and on_lines[ids].any():
+            on = np.flatnonzero(on_lines[ids])
+            X = Q[ids[on]]
+            off[on] |= np.linalg.norm(closest_on_lines(scan.vertices, lines, X) - X, axis=1) > budget
         if far_scan.shape[0] == 0 and not off.any():
             # (moves that unfold nothing, next to pinned rims or creases, are not kept)
             if after_moves.faces.sum() < folds:
@@ -480,7 +523,12 @@ def fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, l
         P, n = _untangle(cur, scan, P, pinned | on_scan)
         untangled += n
         if lev == levels - 1:
-            P, n = _unfold(cur, scan, P, pinned, UNFOLD_BUDGET * scan.bbox_diagonal)
+            # feature vertices may move here, within the budget of their lines: where the scan's
+            # own edge is a knife (pyvista's airplane's wings and tail turn by up to 164°), its
+            # fine copy folds, and rounding it is the only repair (the airplane's folded faces:
+            # 0.95 % with the feature vertices pinned, 0.11 % so)
+            P, n = _unfold(cur, scan, P, cur.is_boundary_vertex, UNFOLD_BUDGET * scan.bbox_diagonal,
+                           lines=lines, on_lines=pinned & ~cur.is_boundary_vertex)
             unfolded += n
         cur = cur.with_vertices(P)
     return cur, feats, (pulled, untangled, unfolded)
