@@ -191,7 +191,8 @@ def test_cows_hybrid_base_meets_the_irregular_goal_and_is_the_default_there():
     """pymeshlab's cow (Instant Meshes loses its tail, horns and hoof tips): its patches
     branch or have a wide root, and the tubes cut off them take the base under 15 %
     irregular vertices (17.5 % with whole-patch tubes only; 57 % paired). The default makes
-    both bases and keeps this one: it meets all 4 quality goals, the paired one 2."""
+    both bases and keeps this one: it meets all 4 quality goals, the paired one 3 (all but the
+    irregular vertices)."""
     import os
 
     import pymeshlab
@@ -199,7 +200,7 @@ def test_cows_hybrid_base_meets_the_irregular_goal_and_is_the_default_there():
     cow = os.path.join(os.path.dirname(pymeshlab.__file__), "tests", "sample_meshes", "cow.obj")
     r = mr.semi_regular(cow, 20_000, 2)
     assert r.remesher == "hybrid" and "kept the patched one" in r.report
-    assert "meets 4 of the 4 quality goals, the paired one 2" in r.repairs[-1]
+    assert "meets 4 of the 4 quality goals, the paired one 3" in r.repairs[-1]
     notes = next(x for x in r.repairs if instant.PATCHED in x)
     assert "tube(s) cut off" in notes
     q = r.quality()
@@ -208,12 +209,13 @@ def test_cows_hybrid_base_meets_the_irregular_goal_and_is_the_default_there():
     # its darts (interior vertices of two faces: half its folds, 0.229 %) are dissolved;
     # 2 tips of thin parts that the dissolve left with two faces stay (dissolve_two_valent);
     # the scan folds itself (0.758 % of its triangles); the fine copies of those folds are
-    # smoothed out off the scan within the distance budget (fitting._unfold)
+    # smoothed out off the scan within the distance budget (fitting._unfold), and what smoothing
+    # leaves is opened by a solve (fold_solve.open_folds): no fine face folds
     assert re.search(r"\d+ base vert(?:ex|ices) with two faces dissolved", r.report)
     b = r.base
     assert np.count_nonzero((b.vertex_face_count == 2) & ~b.is_boundary_vertex) <= 2
-    assert q["folded"] <= 0.0005 and q["folded_off_scan"] <= 0.0005
-    assert "moved off the scan" in r.report
+    assert q["folded"] == 0.0
+    assert "moves off the scan" in r.report
     assert r.fine.is_manifold and np.all(r.fine.face_sizes == 4)
 
 

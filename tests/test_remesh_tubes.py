@@ -298,7 +298,7 @@ def test_closed_tube_rings_do_not_twist_on_an_ellipsoid():
     for faces in (6, 10, 20, 40):
         base, note = tubes.closed_tube(s.with_vertices(V), faces)
         assert base is not None, note
-        assert tubes._quad_shape(base.vertices[base.faces]).min() > 0.3, (faces, note)
+        assert mr.remesh.quality.quad_shape(base.vertices[base.faces]).min() > 0.3, (faces, note)
 
 
 def test_closed_tube_needs_two_rings_and_bounds_its_work():

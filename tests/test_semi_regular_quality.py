@@ -289,10 +289,10 @@ def test_knife_edges_are_rounded_within_the_budget_and_stay_creases():
     """pyvista's airplane: wings and tail whose trailing edges turn by up to 164° (the scan folds
     on 2.7 % of its triangles). Their fine copies fold; the unfold may move the feature
     vertices there, within the distance budget of the surface and of the lines (pinned, 0.95 % of
-    the fine faces folded)."""
+    the fine faces folded; smoothed, 0.11 %; with the solve for what smoothing leaves, none)."""
     r = mr.semi_regular(pv_example("airplane"), 20_000, 2)
     q = r.quality()
-    assert q["folded_off_scan"] <= 0.0005 and q["folded"] <= 0.0015
+    assert q["folded"] <= 0.0005
     assert q["distance_max"] <= 0.005 and q["distance_mean"] <= 0.001 and q["irregular"] <= 0.15
     # the knife edges are still creases of the base; the fine feature vertices the unfold moved
     # (107 of the 136 on knife edges) stay within the budget of the scan's feature lines
@@ -641,16 +641,55 @@ def test_unfold_keeps_a_fold_whose_removal_costs_more_than_the_budget(budget):
     np.testing.assert_array_equal(Q, P)
 
 
-def test_unfold_smooths_out_what_the_budget_allows():
-    """Flattening the whole ridge opens 0.45; under 0.2 part of it is smoothed out."""
-    from mr.remesh.fitting import _unfold
+def test_unfold_smooths_out_what_the_budget_allows_and_solves_for_the_rest():
+    """Flattening the whole ridge by smoothing opens 0.45; under 0.2 smoothing opens part of it,
+    and the least-squares solve the rest, within the same 0.2."""
+    from mr.remesh.fitting import _unfold, _unfold_pass
     from mr.remesh.quality import folded_faces, two_sided_distance
 
     g, P, scan = _ridge()
+    Q, moved = _unfold_pass(g, scan, P, g.is_boundary_vertex, 0.2)
+    assert moved > 0 and 0 < folded_faces(g.with_vertices(Q)).sum() < 12
     Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, 0.2)
     fine = g.with_vertices(Q)
-    assert moved > 0 and 0 < folded_faces(fine).sum() < 12
+    assert moved > 0 and not folded_faces(fine).any()
     assert two_sided_distance(scan, fine)["max"] * scan.bbox_diagonal <= 0.2
+    np.testing.assert_array_equal(Q[g.is_boundary_vertex], P[g.is_boundary_vertex])
+
+
+def test_fold_solve_opens_a_knife_edge_that_smoothing_cannot():
+    """A 16° wedge (its sides' normals 164° apart, as on pyvista's airplane's tail) meshed by
+    quads with its edge as a crease: smoothing leaves the fine faces across the edge folded;
+    the solve rounds the edge with uneven rows within 0.25 of the wedge (its rows are 0.375
+    apart; the smallest rounding it found opens 0.21)."""
+    from mr.remesh.fitting import _solve_folds, _unfold_pass
+    from mr.remesh.quality import folded_faces, two_sided_distance
+
+    half = np.radians(8.0)
+    n = 6  # vertex rows along the edge; columns: 4 on the upper side, the edge, 4 on the lower
+    s = np.linspace(0.0, 1.5, 5)[::-1]
+    rows = []
+    for y in np.linspace(0.0, 2.0, n):
+        up = [(-t * np.cos(half), y, t * np.sin(half)) for t in s[:-1]]
+        lo = [(-t * np.cos(half), y, -t * np.sin(half)) for t in s[::-1][1:]]
+        rows.append(up + [(0.0, y, 0.0)] + lo)
+    V = np.array(rows, float).reshape(-1, 3)
+    k = 9
+    quads = [[r * k + c, r * k + c + 1, (r + 1) * k + c + 1, (r + 1) * k + c] for r in range(n - 1) for c in range(k - 1)]
+    wedge = Mesh(V, quads)
+    scan = wedge.triangulate()
+    assert folded_faces(wedge).sum() == 2 * (n - 1)  # the two faces across the edge, in every row
+    pinned = wedge.is_boundary_vertex
+    lines = scan.edges[feature_edges(scan, 60.0)]
+    on_lines = np.zeros(wedge.n_vertices, bool)
+    on_lines[np.arange(n) * k + 4] = True
+    Q, moved = _unfold_pass(wedge, scan, V, pinned, 0.25, lines=lines, on_lines=on_lines)
+    assert folded_faces(wedge.with_vertices(Q)).sum() == 2 * (n - 1)
+    Q, moved = _solve_folds(wedge, scan, V, pinned, 0.25, lines=lines, on_lines=on_lines)
+    fine = wedge.with_vertices(Q)
+    assert moved > 0 and not folded_faces(fine).any()
+    assert two_sided_distance(scan, fine)["max"] * scan.bbox_diagonal <= 0.25
+    np.testing.assert_array_equal(Q[pinned], V[pinned])
 
 
 def test_fold_tracker_follows_moves_as_a_full_measure_does():

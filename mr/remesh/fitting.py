@@ -6,7 +6,8 @@ semi-regular remeshing): every Catmull–Clark level of the base is projected on
 scan's feature lines), moved along its normals where the closest points crowd, pulled onto
 the parts of the scan it misses (thin tips, rim notches) and untangled where faces fold; the
 fine level's remaining folds, copies of the scan's own, are smoothed out off the scan within a
-distance budget (:func:`_unfold`).
+distance budget, and those smoothing cannot open are solved away within the same budget
+(:func:`_unfold`, :mod:`mr.remesh.fold_solve`).
 :func:`base_features` finds the base edges on the scan's feature lines (tagged as creases by
 the caller) and :func:`level_features` their children on the finer levels.
 """
@@ -20,7 +21,7 @@ from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from ..subdivision import catmull_clark
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
-from .quality import FoldedFaces, folded_faces
+from .quality import FoldedFaces, folded_faces, quad_shape
 
 __all__ = ["base_features", "crease_lines", "fit_levels", "level_features", "project_onto"]
 
@@ -155,7 +156,8 @@ UNFOLD_PASSES = 4
 
 def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None, rounds: int = 10,
             rings: int = 1, tries: int = 8, passes: int = UNFOLD_PASSES):
-    """:func:`_unfold_pass` until it moves nothing, at most ``passes`` times.
+    """:func:`_unfold_pass` until it moves nothing, at most ``passes`` times, then
+    :func:`_solve_folds` for the folds smoothing cannot open.
 
     Returns
     -------
@@ -178,7 +180,8 @@ def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_
         if moved == 0:
             break
         total += moved
-    return P, total
+    P, moved = _solve_folds(mesh, scan, P, pinned, budget, lines=lines, on_lines=on_lines)
+    return P, total + moved
 
 
 def _unfold_pass(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None,
@@ -243,24 +246,7 @@ def _unfold_pass(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None
         if not moved.any():
             return P, 0
         ids = np.flatnonzero(moved)
-        # a scan vertex within the budget of the surface before or after the moves whose
-        # distance they change is within the budget of a moved face: within budget + the
-        # longest edge there, twice, of a moved vertex, at P or at Q
-        at = moved[E[:, 0]] | moved[E[:, 1]]
-        reach = budget + 2.0 * max(float(np.max(np.linalg.norm(X[E[at, 0]] - X[E[at, 1]], axis=1))) for X in (P, Q))
-        near, _ = cKDTree(np.vstack([P[ids], Q[ids]])).query(scan.vertices, distance_upper_bound=reach)
-        pts = scan.vertices[np.isfinite(near)]
-        before = np.linalg.norm(closest_points(surface, pts)[1] - pts, axis=1)
-        after = np.linalg.norm(closest_points(Mesh(Q, tris, validate=False), pts)[1] - pts, axis=1)
-        far_scan = pts[(after > budget) & (after > before)]
-        # and the moved vertices and the centroids of their faces within the budget of the scan
-        faces = np.unique(mesh.corner_face[moved[mesh.face_indices]])
-        probes = np.vstack([Q[ids], mesh.with_vertices(Q).face_centroids()[faces]])
-        off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
-        if lines is not None and len(lines) and on_lines[ids].any():
-            on = np.flatnonzero(on_lines[ids])
-            X = Q[ids[on]]
-            off[on] |= np.linalg.norm(closest_on_lines(scan.vertices, lines, X) - X, axis=1) > budget
+        far_scan, off, faces = _over_budget(mesh, scan, P, Q, moved, budget, surface, tris, lines, on_lines)
         if far_scan.shape[0] == 0 and not off.any():
             # (moves that unfold nothing, next to pinned rims or creases, are not kept)
             if after_moves.faces.sum() < folds:
@@ -279,6 +265,116 @@ def _unfold_pass(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None
             return P, 0
         pin[new] = True
     return P, 0
+
+
+def _over_budget(mesh: Mesh, scan: Mesh, P, Q, moved, budget: float, surface: Mesh, tris, lines, on_lines):
+    """What the moves from ``P`` to ``Q`` (of the ``moved`` vertices, (n,) bool) take beyond
+    ``budget``.
+
+    Returns
+    -------
+    far_scan : (k, 3) float
+        Scan vertices farther than ``budget`` from the surface at ``Q``, and farther than from
+        ``surface`` (the surface at ``P``, triangles ``tris``).
+    off : (len(ids) + len(faces),) bool
+        The moved vertices (``ids = flatnonzero(moved)``), then the centroids of ``faces``,
+        farther than ``budget`` from the scan; moved vertices of ``on_lines`` also where they
+        are farther than ``budget`` from the scan's feature ``lines``.
+    faces : (f,) int
+        The faces with a moved corner.
+    """
+    from scipy.spatial import cKDTree
+
+    E = mesh.edges
+    ids = np.flatnonzero(moved)
+    # a scan vertex within the budget of the surface before or after the moves whose
+    # distance they change is within the budget of a moved face: within budget + the
+    # longest edge there, twice, of a moved vertex, at P or at Q
+    at = moved[E[:, 0]] | moved[E[:, 1]]
+    reach = budget + 2.0 * max(float(np.max(np.linalg.norm(X[E[at, 0]] - X[E[at, 1]], axis=1))) for X in (P, Q))
+    near, _ = cKDTree(np.vstack([P[ids], Q[ids]])).query(scan.vertices, distance_upper_bound=reach)
+    pts = scan.vertices[np.isfinite(near)]
+    before = np.linalg.norm(closest_points(surface, pts)[1] - pts, axis=1)
+    after = np.linalg.norm(closest_points(Mesh(Q, tris, validate=False), pts)[1] - pts, axis=1)
+    far_scan = pts[(after > budget) & (after > before)]
+    # and the moved vertices and the centroids of their faces within the budget of the scan
+    faces = np.unique(mesh.corner_face[moved[mesh.face_indices]])
+    probes = np.vstack([Q[ids], mesh.with_vertices(Q).face_centroids()[faces]])
+    off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
+    if lines is not None and len(lines) and on_lines[ids].any():
+        on = np.flatnonzero(on_lines[ids])
+        X = Q[ids[on]]
+        off[on] |= np.linalg.norm(closest_on_lines(scan.vertices, lines, X) - X, axis=1) > budget
+    return far_scan, off, faces
+
+
+#: Rings of neighbours around the folded faces' vertices that :func:`_solve_folds` solves for.
+SOLVE_RINGS = 2
+
+#: Largest cluster (vertices) :func:`_solve_folds` solves for; a larger one stays as it is.
+SOLVE_MAX_VERTICES = 600
+
+
+def _solve_folds(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None):
+    """The folds smoothing left, opened by a least-squares solve per cluster
+    (:func:`mr.remesh.fold_solve.open_folds`), kept where it leaves fewer folded faces and
+    nothing beyond ``budget`` (:func:`_over_budget`).
+
+    A cluster is a connected set of the folded faces' vertices and ``SOLVE_RINGS`` rings around
+    them (not ``pinned``); the hinges are the interior edges of the faces around it.
+
+    Returns
+    -------
+    P : (n, 3) float
+    moved : int
+        Vertices of the clusters kept.
+    """
+    import scipy.sparse as sp
+
+    from .fold_solve import open_folds
+
+    folds = FoldedFaces(mesh, P)
+    if not folds.faces.any():
+        return P, 0
+    A, _ = _umbrella(mesh)
+    mask = _fold_vertices(mesh, folds.faces, A, SOLVE_RINGS) & ~np.asarray(pinned, bool)
+    ids_all = np.flatnonzero(mask)
+    if ids_all.size == 0:
+        return P, 0
+    _, label = sp.csgraph.connected_components(A[ids_all][:, ids_all], directed=False)
+    E = mesh.edges
+    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
+    tris = mesh.triangulate().faces
+    quads_all = mesh.face_indices.reshape(-1, 4)
+    edge_faces = mesh.edge_faces
+    P = P.copy()
+    kept = 0
+    for ids in np.split(ids_all[np.argsort(label, kind="stable")], np.flatnonzero(np.diff(np.sort(label))) + 1):
+        if ids.size > SOLVE_MAX_VERTICES:
+            continue
+        moving = np.zeros(mesh.n_vertices, bool)
+        moving[ids] = True
+        faces = np.unique(mesh.corner_face[moving[mesh.face_indices]])
+        edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
+        edges = edges[edge_faces[edges, 1] >= 0]
+        around, hinges = np.unique(edge_faces[edges], return_inverse=True)
+        X = open_folds(P, quads_all[around], hinges.reshape(-1, 2), ids, h=h)
+        Q = P.copy()
+        Q[ids] = X
+        after = folds.copy()
+        after.moved(Q, ids)
+        if after.faces.sum() >= folds.faces.sum():
+            continue
+        # (a fold opened by making a quad concave is no repair)
+        if np.count_nonzero(quad_shape(Q[quads_all[faces]]) <= 0) > np.count_nonzero(quad_shape(P[quads_all[faces]]) <= 0):
+            continue
+        far_scan, off, _ = _over_budget(mesh, scan, P, Q, moving, budget, Mesh(P, tris, validate=False), tris,
+                                        lines, on_lines)
+        if far_scan.shape[0] or off.any():
+            continue
+        P, folds = Q, after
+        kept += int(ids.size)
+    return P, kept
 
 
 def _umbrella(mesh: Mesh):
@@ -499,7 +595,7 @@ def fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, l
         Feature edges of ``fine``.
     moves : (int, int, int)
         Vertices pulled onto the scan, vertex moves of the fold repair (all levels), fine
-        vertices moved off the scan to smooth out its folds (:func:`_unfold`).
+        vertex moves off the scan that smooth out or solve away its folds (:func:`_unfold`).
     """
     cur, feats = base, np.asarray(base_feats, np.int64).reshape(-1, 2)
     pulled = untangled = unfolded = 0

@@ -27,7 +27,7 @@ from .._core.sparse import segment_positions, slice_indices
 from ..geometry import face_vector_areas, unit_vectors
 from ..mesh import Mesh
 
-__all__ = ["irregular_fraction", "irregular_floor", "fold_fraction", "folded_faces", "FoldedFaces", "folds_off_scan_folds",
+__all__ = ["irregular_fraction", "irregular_floor", "quad_shape", "fold_fraction", "folded_faces", "FoldedFaces", "folds_off_scan_folds",
            "two_sided_distance", "quality", "GOALS", "goals_met"]
 
 #: The most of each :func:`quality` measure a remeshed scan should have (issue 15): interior
@@ -210,6 +210,40 @@ class FoldedFaces:
         self.edge_bad[edges] = new
         for k in range(2):
             np.add.at(self.count, self.edge_faces[edges, k], delta)
+
+
+def quad_shape(Xq, normal=None) -> np.ndarray:
+    """(q,) smallest scaled Jacobian of every quad: the sine of its corner angles, signed by
+    the quad's normal (its vector area, or ``normal``); 1 for a rectangle, <= 0 for a concave,
+    twisted or degenerate quad.
+
+    Parameters
+    ----------
+    Xq : (q, 4, 3) float
+        Corner positions, in order round every quad.
+    normal : (3,) or (q, 3) float, optional
+        The normal to sign by (default: each quad's vector area, the cross of its diagonals).
+
+    Returns
+    -------
+    (q,) float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]], float)
+    >>> dart = np.array([[[0, 0, 0], [1, 0, 0], [0.2, 0.2, 0], [0, 1, 0]]], float)
+    >>> quad_shape(square).round(6).tolist(), bool(quad_shape(dart)[0] < 0)
+    ([1.0], True)
+    """
+    Xq = np.asarray(Xq, np.float64)
+    N = np.cross(Xq[:, 2] - Xq[:, 0], Xq[:, 3] - Xq[:, 1]) if normal is None else np.broadcast_to(normal, (len(Xq), 3))
+    N = unit_vectors(N)
+    e_next = np.roll(Xq, -1, axis=1) - Xq
+    e_prev = np.roll(Xq, 1, axis=1) - Xq
+    c = np.einsum("qij,qj->qi", np.cross(e_next, e_prev), N)
+    lengths = np.linalg.norm(e_next, axis=-1) * np.linalg.norm(e_prev, axis=-1)
+    return (c / np.maximum(lengths, 1e-300)).min(axis=1)
 
 
 def fold_fraction(mesh: Mesh, angle: float = 120.0) -> float:

@@ -35,7 +35,7 @@ from .._core.validation import as_points, check_mesh, check_real, real_array
 from ..errors import MeshError, ParameterError
 from ..geometry import face_vector_areas, unit_vectors
 from ..mesh import Mesh
-from .quality import folded_faces
+from .quality import folded_faces, quad_shape
 
 #: Quad counts a closed part's tube is tried at, as multiples of the share asked for (the
 #: first that builds is kept).
@@ -331,19 +331,6 @@ def _onto_tip(X, T, beyond, points) -> np.ndarray:
     return points
 
 
-def _quad_shape(Xq, normal=None) -> np.ndarray:
-    """(q,) smallest scaled Jacobian of every quad ``Xq`` (q, 4, 3): the sine of its corner
-    angles, signed by the quad's normal (its vector area, or ``normal`` (3,) / (q, 3)):
-    1 for a rectangle, <= 0 for a twisted or degenerate quad."""
-    N = np.cross(Xq[:, 2] - Xq[:, 0], Xq[:, 3] - Xq[:, 1]) if normal is None else np.broadcast_to(normal, (len(Xq), 3))
-    N = unit_vectors(N)
-    e_next = np.roll(Xq, -1, axis=1) - Xq
-    e_prev = np.roll(Xq, 1, axis=1) - Xq
-    c = np.einsum("qij,qj->qi", np.cross(e_next, e_prev), N)
-    lengths = np.linalg.norm(e_next, axis=-1) * np.linalg.norm(e_prev, axis=-1)
-    return (c / np.maximum(lengths, 1e-300)).min(axis=1)
-
-
 def _grid_index(k: int, start: int, a: int) -> np.ndarray:
     """(a + 1, b + 1) ring index of every boundary node of the grid (b = k/2 − a) spanned by a
     ring of ``k`` points with corners at ring indices ``start``, ``start + a``, ``start + a +
@@ -437,7 +424,7 @@ def grid_cap(ring, tip=None):
         idx0 = _grid_index(k, 0, a)
         Rs = R[(np.arange(k)[None, :] + starts[:, None]) % k]          # (starts, k, 3)
         C = _coons_many(Rs, idx0, a, b).reshape(len(starts), -1, 3)    # (starts, nodes, 3)
-        shapes = _quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(starts), -1)
+        shapes = quad_shape(C[:, quads].reshape(-1, 4, 3), n).reshape(len(starts), -1)
         # the worst quad first; among grids within 0.01 of the best worst quad, the better
         # average (on a round ring every grid's worst quad is a corner one of about the same
         # angle, and the worst alone would pick a 1 x (k/2 - 1) strip of long chords)
@@ -590,7 +577,7 @@ def _close_tube(X, T, rings, levels, tip, span, h: float, min_shape, over_folds)
     if why:
         return None, None, why, False
     if min_shape is not None:
-        shape = _quad_shape(Q)
+        shape = quad_shape(Q)
         if shape.min() < min_shape:
             return None, None, f"a quad of the tube is twisted (scaled Jacobian {shape.min():.2f})", False
     folded = folded_faces(Mesh(Xall, quads, validate=False))
@@ -754,7 +741,7 @@ def _tube(mesh, f, tip_a: int, tip_b: int, outward: float, h: float, small_loop:
     why = _degenerate(Q, h)
     if why:
         return None, why
-    shape = float(_quad_shape(Q).min())
+    shape = float(quad_shape(Q).min())
     if shape < MIN_CLOSED_SHAPE:  # (a twist between rings, a sliver at a tip, a cap folded over)
         return None, f"a quad of the tube is twisted or a sliver (scaled Jacobian {shape:.2f})"
     base = Mesh(P, quads, validate=False)
