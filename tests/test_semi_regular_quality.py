@@ -715,3 +715,55 @@ def test_unfold_moves_no_pinned_vertex():
     Q, moved = _unfold(g, scan, P, np.ones(g.n_vertices, bool), 1.0)
     assert moved == 0
     np.testing.assert_array_equal(Q, P)
+
+
+def _captured_solve(P, quads, hinges, free, **kw):
+    """The residual and Jacobian functions open_folds hands to least_squares."""
+    import scipy.optimize
+
+    from mr.remesh import fold_solve
+
+    seen = {}
+
+    def capture(fun, x0, jac, **_):
+        seen.update(fun=fun, jac=jac)
+        raise ValueError("captured")  # open_folds then moves nothing
+
+    real = scipy.optimize.least_squares
+    scipy.optimize.least_squares = capture
+    try:
+        X = fold_solve.open_folds(P, quads, hinges, free, **kw)
+    finally:
+        scipy.optimize.least_squares = real
+    np.testing.assert_array_equal(X, np.asarray(P)[free])
+    return seen["fun"], seen["jac"]
+
+
+def test_fold_solve_jacobian_is_the_derivative_of_its_residuals():
+    from scipy.optimize import approx_fprime
+
+    rng = np.random.default_rng(1)
+    g = mr.shapes.grid(4, 4)
+    P = g.vertices.copy()
+    P[:, 2] = rng.normal(scale=0.6, size=len(P))
+    P[:, :2] += rng.normal(scale=0.15, size=(len(P), 2))
+    hinges = g.edge_faces[g.edge_faces[:, 1] >= 0]
+    fun, jac = _captured_solve(P, g.faces, hinges, np.arange(len(P)), target=30.0, corner_target=20.0)
+    x = P.ravel()
+    r = fun(x)
+    assert np.count_nonzero(r[:len(hinges)] > 0) > 5 and np.count_nonzero(r[len(hinges):len(hinges) + 4 * g.n_faces] > 0) > 5
+    J = jac(x).toarray()
+    numeric = np.array([approx_fprime(x, lambda y, i=i: fun(y)[i], 1e-7) for i in range(J.shape[0])])
+    np.testing.assert_allclose(J, numeric, atol=1e-5 * np.abs(J).max())
+
+
+def test_fold_solve_survives_a_collapsed_face():
+    """A face of zero area next to a fold: its normal is short, not a division by zero."""
+    from mr.remesh.fold_solve import open_folds
+
+    P = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.2, 0, 0.05], [0.2, 1, 0.05],
+                  [0.2, 0, 0.05], [0.2, 1, 0.05]], float)  # the third quad collapsed onto an edge
+    quads = np.array([[0, 1, 2, 3], [1, 4, 5, 2], [4, 6, 7, 5]])
+    with np.errstate(all="raise"):
+        X = open_folds(P, quads, [[0, 1], [1, 2]], [4, 5, 6, 7])
+    assert np.isfinite(X).all()

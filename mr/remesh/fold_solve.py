@@ -39,15 +39,20 @@ __all__ = ["HINGE_WEIGHT", "open_folds"]
 #: Weight of a hinge residual against the stay-near residuals (scaled by 1/h).
 HINGE_WEIGHT = 10.0
 
+#: Length (over h²) below which a cross product counts as degenerate: its length is raised to
+#: this, so a collapsed face's gradient stays finite.
+DEGENERATE = 1e-6
 
-def _crosses(P, ends):
+
+def _crosses(P, ends, floor: float = 1e-300):
     """Unit normals (m, 3), lengths (m,) and the factors u = p_b − p_a, w = p_d − p_c (m, 3) of
-    the cross products ``u × w``, ``ends`` (m, 4) = (a, b, c, d)."""
+    the cross products ``u × w``, ``ends`` (m, 4) = (a, b, c, d); lengths below ``floor`` are
+    raised to it (a degenerate face's normal is short, not infinite)."""
     u = P[ends[:, 1]] - P[ends[:, 0]]
     w = P[ends[:, 3]] - P[ends[:, 2]]
     a = np.cross(u, w)
-    length = np.linalg.norm(a, axis=1)
-    return a / np.maximum(length, 1e-300)[:, None], length, u, w
+    length = np.maximum(np.linalg.norm(a, axis=1), floor)
+    return a / length[:, None], length, u, w
 
 
 def _cross_ends(quads):
@@ -119,6 +124,7 @@ def open_folds(P, quads, hinges, free, *, target: float = 100.0, corner_target: 
     cos = np.concatenate([np.full(hinges.shape[0], np.cos(np.radians(target))),
                           np.full(4 * k, np.cos(np.radians(corner_target)))])
     stay = weight / h
+    floor = DEGENERATE * h * h
     i1, i2 = pairs[:, 0], pairs[:, 1]
 
     def positions(x):
@@ -127,19 +133,19 @@ def open_folds(P, quads, hinges, free, *, target: float = 100.0, corner_target: 
         return Q
 
     def residuals(x):
-        n = _crosses(positions(x), ends)[0]
+        n = _crosses(positions(x), ends, floor)[0]
         dots = np.einsum("ij,ij->i", n[i1], n[i2])
         return np.concatenate([HINGE_WEIGHT * np.maximum(0.0, cos - dots), stay * (x - x0)])
 
     def jacobian(x):
-        n, length, u, w = _crosses(positions(x), ends)
+        n, length, u, w = _crosses(positions(x), ends, floor)
         dots = np.einsum("ij,ij->i", n[i1], n[i2])
         active = np.flatnonzero(cos - dots > 0)
         rows, cols, vals = [], [], []
         for me, other in ((i1, i2), (i2, i1)):
             f, g = me[active], other[active]
             # d(n_f · n_g)/d a_f = (n_g − n_f (n_f · n_g)) / |a_f|, and a_f = u × w
-            v = (n[g] - n[f] * dots[active, None]) / np.maximum(length[f], 1e-300)[:, None]
+            v = (n[g] - n[f] * dots[active, None]) / length[f, None]
             gu = np.cross(w[f], v)   # d(v · a)/du
             gw = np.cross(v, u[f])   # d(v · a)/dw
             for end, grad in ((1, gu), (0, -gu), (3, gw), (2, -gw)):
@@ -160,6 +166,11 @@ def open_folds(P, quads, hinges, free, *, target: float = 100.0, corner_target: 
 
     if free.size == 0 or not np.any(residuals(x0)[:pairs.shape[0]] > 0):
         return P[free].copy()
-    result = least_squares(residuals, x0, jac=jacobian, method="trf", max_nfev=max_nfev,
-                           tr_solver="lsmr", x_scale=h, ftol=1e-4)
+    try:
+        result = least_squares(residuals, x0, jac=jacobian, method="trf", max_nfev=max_nfev,
+                               tr_solver="lsmr", x_scale=h, ftol=1e-4)
+    except (ValueError, np.linalg.LinAlgError):  # a solve that breaks down moves nothing
+        return P[free].copy()
+    if not np.all(np.isfinite(result.x)):
+        return P[free].copy()
     return result.x.reshape(-1, 3)
