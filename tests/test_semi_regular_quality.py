@@ -767,3 +767,18 @@ def test_fold_solve_survives_a_collapsed_face():
     with np.errstate(all="raise"):
         X = open_folds(P, quads, [[0, 1], [1, 2]], [4, 5, 6, 7])
     assert np.isfinite(X).all()
+
+
+def test_fold_solve_work_is_bounded(monkeypatch):
+    """No cluster beyond SOLVE_MAX_TOTAL vertices in all is solved for (the ridge's one cluster
+    has more than 10)."""
+    from mr.remesh import fitting
+
+    g, P, scan = _ridge()
+    monkeypatch.setattr(fitting, "SOLVE_MAX_TOTAL", 10)
+    Q, moved = fitting._solve_folds(g, scan, P, g.is_boundary_vertex, 0.2)
+    assert moved == 0
+    np.testing.assert_array_equal(Q, P)
+    monkeypatch.setattr(fitting, "SOLVE_MAX_TOTAL", 10_000)
+    Q, moved = fitting._solve_folds(g, scan, P, g.is_boundary_vertex, 0.2)
+    assert 10 < moved <= fitting.SOLVE_MAX_VERTICES

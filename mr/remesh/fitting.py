@@ -314,6 +314,10 @@ SOLVE_RINGS = 2
 #: Largest cluster (vertices) :func:`_solve_folds` solves for; a larger one stays as it is.
 SOLVE_MAX_VERTICES = 600
 
+#: Most vertices :func:`_solve_folds` solves for in all (smallest clusters first): a solve costs
+#: about 2 ms a vertex here, so a badly folded mesh costs seconds, not minutes.
+SOLVE_MAX_TOTAL = 2000
+
 
 def _solve_folds(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None):
     """The folds smoothing left, opened by a least-squares solve per cluster
@@ -321,7 +325,8 @@ def _solve_folds(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None
     nothing beyond ``budget`` (:func:`_over_budget`).
 
     A cluster is a connected set of the folded faces' vertices and ``SOLVE_RINGS`` rings around
-    them (not ``pinned``); the hinges are the interior edges of the faces around it.
+    them (not ``pinned``); the hinges are the interior edges of the faces around it. Clusters
+    are solved smallest first, up to ``SOLVE_MAX_VERTICES`` each and ``SOLVE_MAX_TOTAL`` in all.
 
     Returns
     -------
@@ -348,10 +353,12 @@ def _solve_folds(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None
     quads_all = mesh.face_indices.reshape(-1, 4)
     edge_faces = mesh.edge_faces
     P = P.copy()
-    kept = 0
-    for ids in np.split(ids_all[np.argsort(label, kind="stable")], np.flatnonzero(np.diff(np.sort(label))) + 1):
-        if ids.size > SOLVE_MAX_VERTICES:
-            continue
+    kept = solved = 0
+    clusters = np.split(ids_all[np.argsort(label, kind="stable")], np.flatnonzero(np.diff(np.sort(label))) + 1)
+    for ids in sorted(clusters, key=len):
+        solved += ids.size
+        if ids.size > SOLVE_MAX_VERTICES or solved > SOLVE_MAX_TOTAL:
+            break
         moving = np.zeros(mesh.n_vertices, bool)
         moving[ids] = True
         faces = np.unique(mesh.corner_face[moving[mesh.face_indices]])
