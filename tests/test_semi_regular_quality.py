@@ -295,7 +295,7 @@ def test_knife_edges_are_rounded_within_the_budget_and_stay_creases():
     assert q["folded"] <= 0.0005
     assert q["distance_max"] <= 0.005 and q["distance_mean"] <= 0.001 and q["irregular"] <= 0.15
     # the knife edges are still creases of the base; the fine feature vertices the unfold moved
-    # (107 of the 136 on knife edges) stay within the budget of the scan's feature lines
+    # (141, 107 of them on knife edges) stay within the budget of the scan's feature lines
     assert len(r.base_features) >= 60 and r.base.has_creases
     lines = r.scan.edges[feature_edges(r.scan, r.feature_angle)]
     X = r.fine.vertices[np.unique(r.fine_features)]
