@@ -209,7 +209,7 @@ def test_cows_hybrid_base_meets_the_irregular_goal_and_is_the_default_there():
     # its darts (interior vertices of two faces: half its folds, 0.229 %) are dissolved;
     # 2 tips of thin parts that the dissolve left with two faces stay (dissolve_two_valent);
     # the scan folds itself (0.758 % of its triangles); the fine copies of those folds are
-    # smoothed out off the scan within the distance budget (fitting._unfold), and what smoothing
+    # smoothed out off the scan within the distance budget (mr.remesh.unfold), and what smoothing
     # leaves is opened by a solve (fold_solve.open_folds): no fine face folds
     assert re.search(r"\d+ base vert(?:ex|ices) with two faces dissolved", r.report)
     b = r.base

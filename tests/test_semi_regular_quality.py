@@ -289,7 +289,7 @@ def test_knife_edges_are_rounded_within_the_budget_and_stay_creases():
     """pyvista's airplane: wings and tail whose trailing edges turn by up to 164° (the scan folds
     on 2.7 % of its triangles). Their fine copies fold; the unfold may move the feature
     vertices there, within the distance budget of the surface and of the lines (pinned, 0.95 % of
-    the fine faces folded; smoothed, 0.11 %; with the solve for what smoothing leaves, none)."""
+    the fine faces folded; smoothed, 0.12 %; with the solve for what smoothing leaves, none)."""
     r = mr.semi_regular(pv_example("airplane"), 20_000, 2)
     q = r.quality()
     assert q["folded"] <= 0.0005
@@ -409,7 +409,8 @@ def test_open_scan_with_five_holes_keeps_field_aligned_quads():
 
 
 def test_a_rim_vertex_is_pulled_into_a_notch_of_the_scans_rim():
-    from mr.remesh.fitting import _pull_rim_notches, _umbrella
+    from mr.remesh.fitting import _pull_rim_notches
+    from mr.remesh.unfold import umbrella
 
     # the scan: a fine triangulated square with a notch cut into its top edge around x = 0.5;
     # the surface: a 3 x 3 quad grid over it, whose top rim cuts straight across the notch
@@ -419,7 +420,7 @@ def test_a_rim_vertex_is_pulled_into_a_notch_of_the_scans_rim():
     mesh = mr.shapes.grid(3, 3)
     P = mesh.vertices.copy()
     rim = mesh.is_boundary_vertex
-    A, W = _umbrella(mesh)
+    A, W = umbrella(mesh)
     pulled = _pull_rim_notches(mesh, scan, P, A, W, rim.copy(), rim, np.zeros(mesh.n_vertices, bool),
                                0.05, 2 / 3, 2, 3)
     assert pulled.sum() in (1, 2) and rim[pulled].all()  # the top rim vertices next to the notch
@@ -618,12 +619,12 @@ def _ridge():
 
 
 def test_unfold_smooths_out_a_fold_of_the_scan_within_the_budget():
-    from mr.remesh.fitting import _unfold
+    from mr.remesh.unfold import unfold
     from mr.remesh.quality import folded_faces, two_sided_distance
 
     g, P, scan = _ridge()
     assert folded_faces(g.with_vertices(P)).sum() == 12
-    Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, 0.5)
+    Q, moved = unfold(g, scan, P, g.is_boundary_vertex, 0.5)
     fine = g.with_vertices(Q)
     assert moved > 0 and not folded_faces(fine).any()
     assert two_sided_distance(scan, fine)["max"] * scan.bbox_diagonal <= 0.5
@@ -633,10 +634,10 @@ def test_unfold_smooths_out_a_fold_of_the_scan_within_the_budget():
 @pytest.mark.parametrize("budget", [0.0, 0.05])
 def test_unfold_keeps_a_fold_whose_removal_costs_more_than_the_budget(budget):
     """Even its least flattening opens more than these budgets between the surfaces: nothing moves."""
-    from mr.remesh.fitting import _unfold
+    from mr.remesh.unfold import unfold
 
     g, P, scan = _ridge()
-    Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, budget)
+    Q, moved = unfold(g, scan, P, g.is_boundary_vertex, budget)
     assert moved == 0
     np.testing.assert_array_equal(Q, P)
 
@@ -644,13 +645,13 @@ def test_unfold_keeps_a_fold_whose_removal_costs_more_than_the_budget(budget):
 def test_unfold_smooths_out_what_the_budget_allows_and_solves_for_the_rest():
     """Flattening the whole ridge by smoothing opens 0.45; under 0.2 smoothing opens part of it,
     and the least-squares solve the rest, within the same 0.2."""
-    from mr.remesh.fitting import _unfold, _unfold_pass
+    from mr.remesh.unfold import unfold
     from mr.remesh.quality import folded_faces, two_sided_distance
 
     g, P, scan = _ridge()
-    Q, moved = _unfold_pass(g, scan, P, g.is_boundary_vertex, 0.2)
+    Q, moved = unfold(g, scan, P, g.is_boundary_vertex, 0.2, solve=False)
     assert moved > 0 and 0 < folded_faces(g.with_vertices(Q)).sum() < 12
-    Q, moved = _unfold(g, scan, P, g.is_boundary_vertex, 0.2)
+    Q, moved = unfold(g, scan, P, g.is_boundary_vertex, 0.2)
     fine = g.with_vertices(Q)
     assert moved > 0 and not folded_faces(fine).any()
     assert two_sided_distance(scan, fine)["max"] * scan.bbox_diagonal <= 0.2
@@ -662,7 +663,7 @@ def test_fold_solve_opens_a_knife_edge_that_smoothing_cannot():
     quads with its edge as a crease: smoothing leaves the fine faces across the edge folded;
     the solve rounds the edge with uneven rows within 0.25 of the wedge (its rows are 0.375
     apart; the smallest rounding it found opens 0.21)."""
-    from mr.remesh.fitting import _solve_folds, _unfold_pass
+    from mr.remesh.unfold import DistanceBudget, solve_folds, unfold
     from mr.remesh.quality import folded_faces, two_sided_distance
 
     half = np.radians(8.0)
@@ -683,9 +684,9 @@ def test_fold_solve_opens_a_knife_edge_that_smoothing_cannot():
     lines = scan.edges[feature_edges(scan, 60.0)]
     on_lines = np.zeros(wedge.n_vertices, bool)
     on_lines[np.arange(n) * k + 4] = True
-    Q, moved = _unfold_pass(wedge, scan, V, pinned, 0.25, lines=lines, on_lines=on_lines)
+    Q, moved = unfold(wedge, scan, V, pinned, 0.25, lines=lines, on_lines=on_lines, solve=False)
     assert folded_faces(wedge.with_vertices(Q)).sum() == 2 * (n - 1)
-    Q, moved = _solve_folds(wedge, scan, V, pinned, 0.25, lines=lines, on_lines=on_lines)
+    Q, moved = solve_folds(wedge, V, pinned, DistanceBudget(wedge, scan, V, 0.25, lines, on_lines))
     fine = wedge.with_vertices(Q)
     assert moved > 0 and not folded_faces(fine).any()
     assert two_sided_distance(scan, fine)["max"] * scan.bbox_diagonal <= 0.25
@@ -709,10 +710,10 @@ def test_fold_tracker_follows_moves_as_a_full_measure_does():
 
 
 def test_unfold_moves_no_pinned_vertex():
-    from mr.remesh.fitting import _unfold
+    from mr.remesh.unfold import unfold
 
     g, P, scan = _ridge()
-    Q, moved = _unfold(g, scan, P, np.ones(g.n_vertices, bool), 1.0)
+    Q, moved = unfold(g, scan, P, np.ones(g.n_vertices, bool), 1.0)
     assert moved == 0
     np.testing.assert_array_equal(Q, P)
 
@@ -772,13 +773,14 @@ def test_fold_solve_survives_a_collapsed_face():
 def test_fold_solve_work_is_bounded(monkeypatch):
     """No cluster beyond SOLVE_MAX_TOTAL vertices in all is solved for (the ridge's one cluster
     has more than 10)."""
-    from mr.remesh import fitting
+    from mr.remesh import unfold
 
     g, P, scan = _ridge()
-    monkeypatch.setattr(fitting, "SOLVE_MAX_TOTAL", 10)
-    Q, moved = fitting._solve_folds(g, scan, P, g.is_boundary_vertex, 0.2)
+    budget = unfold.DistanceBudget(g, scan, P, 0.2)
+    monkeypatch.setattr(unfold, "SOLVE_MAX_TOTAL", 10)
+    Q, moved = unfold.solve_folds(g, P, g.is_boundary_vertex, budget)
     assert moved == 0
     np.testing.assert_array_equal(Q, P)
-    monkeypatch.setattr(fitting, "SOLVE_MAX_TOTAL", 10_000)
-    Q, moved = fitting._solve_folds(g, scan, P, g.is_boundary_vertex, 0.2)
-    assert 10 < moved <= fitting.SOLVE_MAX_VERTICES
+    monkeypatch.setattr(unfold, "SOLVE_MAX_TOTAL", 10_000)
+    Q, moved = unfold.solve_folds(g, P, g.is_boundary_vertex, budget)
+    assert 10 < moved <= unfold.SOLVE_MAX_VERTICES

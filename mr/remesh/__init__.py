@@ -41,7 +41,8 @@ from ..mesh import Mesh, bbox_diagonal
 from ..subdivision import BOUNDARY_RULES, catmull_clark
 from . import instant, pairing, quality as _quality_mod, tubes
 from ._project import closest_on_lines, closest_points, feature_edges
-from .fitting import UNFOLD_BUDGET, base_features, fit_levels, level_features, project_onto
+from .fitting import base_features, fit_levels, level_features, project_onto
+from .unfold import UNFOLD_BUDGET
 from .clean import _as_scan, clean_scan, fill_small_holes, orient_coherently, weld_coincident
 from .pairing import PAIRINGS, decimate_and_pair, pair_triangles
 from .quality import (fold_fraction, folded_faces, folds_off_scan_folds, irregular_floor, irregular_fraction,

@@ -7,7 +7,7 @@ scan's feature lines), moved along its normals where the closest points crowd, p
 the parts of the scan it misses (thin tips, rim notches) and untangled where faces fold; the
 fine level's remaining folds, copies of the scan's own, are smoothed out off the scan within a
 distance budget, and those smoothing cannot open are solved away within the same budget
-(:func:`_unfold`, :mod:`mr.remesh.fold_solve`).
+(:func:`mr.remesh.unfold.unfold`).
 :func:`base_features` finds the base edges on the scan's feature lines (tagged as creases by
 the caller) and :func:`level_features` their children on the finer levels.
 """
@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._core.sparse import segment_positions
 from ..geometry import face_vector_areas
 from ..mesh import Mesh
 from ..subdivision import catmull_clark
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
-from .quality import FoldedFaces, folded_faces, quad_shape
+from .quality import folded_faces
+from .unfold import UNFOLD_BUDGET, fold_vertices, umbrella, unfold
 
 __all__ = ["base_features", "crease_lines", "fit_levels", "level_features", "project_onto"]
 
@@ -94,7 +94,7 @@ def project_onto(subdivided: Mesh, scan: Mesh, fine_features, lines):
 def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
     """Fold repair after the projection: vertices of folded faces go to the average of their
     neighbours, projected back onto the scan (a few rounds, only where faces fold)."""
-    A, W = _umbrella(subdivided)
+    A, W = umbrella(subdivided)
     fine = subdivided.with_vertices(P)
     moved = 0
     for _ in range(iterations):
@@ -103,7 +103,7 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
         if not bad.any():
             break
         # one ring more, so the neighbourhood relaxes together
-        mask = _fold_vertices(subdivided, bad, A, 1) & ~pinned
+        mask = fold_vertices(subdivided, bad, A, 1) & ~pinned
         if not mask.any():
             break
         Q = P.copy()
@@ -113,284 +113,6 @@ def _untangle(subdivided: Mesh, scan: Mesh, P, pinned, iterations: int = 4):
         moved += int(mask.sum())
         fine = subdivided.with_vertices(P)
     return P, moved
-
-
-#: How far (a fraction of the scan's bounding-box diagonal) :func:`_unfold` may take the fine
-#: surface from the scan, both ways, to smooth out a fold the scan itself has: under issue 15's
-#: 0.5 % max distance with room for the float32 of a file.
-UNFOLD_BUDGET = 0.0045
-
-
-def _fold_vertices(mesh: Mesh, folded, A, rings: int):
-    """(n,) bool: the corners of the ``folded`` faces ((m,) bool) and ``rings`` rings of
-    neighbours around them."""
-    mask = np.zeros(mesh.n_vertices, bool)
-    mask[mesh.face_indices[np.repeat(folded, mesh.face_sizes)]] = True
-    for _ in range(rings):
-        mask = (A @ mask.astype(np.float64) > 0) | mask
-    return mask
-
-
-def _relaxed(mesh: Mesh, P, folds: FoldedFaces, A, W, pinned, rounds: int, rings: int):
-    """``P`` after up to ``rounds`` rounds of the umbrella average on the folded faces' vertices
-    and ``rings`` rings around them (not ``pinned``), off the scan, until nothing folds
-    (``folds``, the folds at ``P``, follows the moves)."""
-    P = P.copy()
-    for _ in range(rounds):
-        bad = folds.faces
-        if not bad.any():
-            break
-        mask = _fold_vertices(mesh, bad, A, rings) & ~pinned
-        if not mask.any():
-            break
-        ids = np.flatnonzero(mask)
-        P[ids] = (W @ P)[ids]
-        folds.moved(P, ids)
-    return P
-
-
-#: Most passes of :func:`_unfold_pass` one :func:`_unfold` makes: a pass ends when a try keeps
-#: its moves, and the folds those moves leave (fewer, elsewhere) get the next pass.
-UNFOLD_PASSES = 4
-
-
-def _unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None, rounds: int = 10,
-            rings: int = 1, tries: int = 8, passes: int = UNFOLD_PASSES):
-    """:func:`_unfold_pass` until it moves nothing, at most ``passes`` times, then
-    :func:`_solve_folds` for the folds smoothing cannot open.
-
-    Returns
-    -------
-    P : (n, 3) float
-    moved : int
-        Vertex moves of all passes.
-
-    Examples
-    --------
-    >>> import mr
-    >>> from mr.remesh.fitting import _unfold
-    >>> g = mr.shapes.grid(4, 4)
-    >>> _unfold(g, g.triangulate(), g.vertices, g.is_boundary_vertex, 0.1)[1]  # nothing folds
-    0
-    """
-    total = 0
-    for _ in range(passes):
-        P, moved = _unfold_pass(mesh, scan, P, pinned, budget, lines=lines, on_lines=on_lines, rounds=rounds,
-                                rings=rings, tries=tries)
-        if moved == 0:
-            break
-        total += moved
-    P, moved = _solve_folds(mesh, scan, P, pinned, budget, lines=lines, on_lines=on_lines)
-    return P, total + moved
-
-
-def _unfold_pass(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None,
-                 rounds: int = 10, rings: int = 1, tries: int = 8):
-    """Smooth out the folds the projection copied from the scan, as far as ``budget`` allows.
-
-    Where the scan itself folds (a knife-thin ear, a low-poly leg), its closest points fold
-    the fine surface the same way, and projecting again after each relaxation
-    (:func:`_untangle`) brings the fold back. Here the folded faces' vertices (and one ring)
-    take the umbrella average without the projection, a few rounds, until nothing folds. The
-    smoothed surface leaves the scan's thin tips uncovered; wherever a scan vertex ends up
-    farther than ``budget`` from it (and farther than before), or a moved vertex farther than
-    ``budget`` from the scan, the moved vertices within two edge lengths of it (and the one
-    nearest to it) are pinned and the relaxation starts again from ``P``: the folds that remain
-    are those whose removal costs more distance than the budget. Only the scan vertices near
-    moved vertices are measured, and only the faces around moved vertices again
-    (:class:`mr.remesh.quality.FoldedFaces`).
-
-    Parameters
-    ----------
-    mesh : Mesh
-        Connectivity (all quads).
-    scan : Mesh
-        Triangle surface.
-    P : (n, 3) float
-        Fitted positions.
-    pinned : (n,) bool
-        Vertices that stay (the rim).
-    budget : float
-        Largest distance (scan units) a move may open between the surfaces, and may take a
-        vertex of ``on_lines`` from the scan's feature lines.
-    lines : (k, 2) int, optional
-        The scan's feature lines (edges of ``scan``), with
-    on_lines : (n,) bool, optional
-        the vertices that lie on them (the fine feature vertices): they may move, but stay
-        within ``budget`` of the lines (a knife edge is rounded, not moved).
-
-    Returns
-    -------
-    P : (n, 3) float
-        New positions (``P`` itself when nothing folds, nothing may move, or the moves allowed
-        unfold no face).
-    moved : int
-        Vertices moved.
-    """
-    from scipy.spatial import cKDTree
-
-    A, W = _umbrella(mesh)
-    at_P = FoldedFaces(mesh, P)
-    folds = int(at_P.faces.sum())
-    if folds == 0:
-        return P, 0
-    E = mesh.edges
-    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
-    tris = mesh.triangulate().faces
-    surface = Mesh(P, tris, validate=False)  # (one VTK locator for every try: closest_points keeps it)
-    pin = np.asarray(pinned, bool).copy()
-    for _ in range(tries):
-        after_moves = at_P.copy()
-        Q = _relaxed(mesh, P, after_moves, A, W, pin, rounds, rings)
-        moved = np.any(Q != P, axis=1)
-        if not moved.any():
-            return P, 0
-        ids = np.flatnonzero(moved)
-        far_scan, off, faces = _over_budget(mesh, scan, P, Q, moved, budget, surface, tris, lines, on_lines)
-        if far_scan.shape[0] == 0 and not off.any():
-            # (moves that unfold nothing, next to pinned rims or creases, are not kept)
-            if after_moves.faces.sum() < folds:
-                return Q, int(ids.size)
-            return P, 0
-        # pin what moved near the violations, and start again
-        hold = [ids[off[:ids.size]], mesh.face_indices[segment_positions(mesh.face_offsets, faces[off[ids.size:]])]]
-        if far_scan.shape[0]:
-            near, _ = cKDTree(far_scan).query(Q[ids], distance_upper_bound=2.0 * h)
-            hold.append(ids[np.isfinite(near)])
-            # (and the moved vertex nearest to each: a long face's violation may have none within 2h)
-            hold.append(ids[cKDTree(Q[ids]).query(far_scan)[1]])
-        hold = np.concatenate(hold)
-        new = hold[moved[hold] & ~pin[hold]]
-        if new.size == 0:  # nothing more to pin near the violations: every fold stays
-            return P, 0
-        pin[new] = True
-    return P, 0
-
-
-def _over_budget(mesh: Mesh, scan: Mesh, P, Q, moved, budget: float, surface: Mesh, tris, lines, on_lines):
-    """What the moves from ``P`` to ``Q`` (of the ``moved`` vertices, (n,) bool) take beyond
-    ``budget``.
-
-    Returns
-    -------
-    far_scan : (k, 3) float
-        Scan vertices farther than ``budget`` from the surface at ``Q``, and farther than from
-        ``surface`` (the surface at ``P``, triangles ``tris``).
-    off : (len(ids) + len(faces),) bool
-        The moved vertices (``ids = flatnonzero(moved)``), then the centroids of ``faces``,
-        farther than ``budget`` from the scan; moved vertices of ``on_lines`` also where they
-        are farther than ``budget`` from the scan's feature ``lines``.
-    faces : (f,) int
-        The faces with a moved corner.
-    """
-    from scipy.spatial import cKDTree
-
-    E = mesh.edges
-    ids = np.flatnonzero(moved)
-    # a scan vertex within the budget of the surface before or after the moves whose
-    # distance they change is within the budget of a moved face: within budget + the
-    # longest edge there, twice, of a moved vertex, at P or at Q
-    at = moved[E[:, 0]] | moved[E[:, 1]]
-    reach = budget + 2.0 * max(float(np.max(np.linalg.norm(X[E[at, 0]] - X[E[at, 1]], axis=1))) for X in (P, Q))
-    near, _ = cKDTree(np.vstack([P[ids], Q[ids]])).query(scan.vertices, distance_upper_bound=reach)
-    pts = scan.vertices[np.isfinite(near)]
-    before = np.linalg.norm(closest_points(surface, pts)[1] - pts, axis=1)
-    after = np.linalg.norm(closest_points(Mesh(Q, tris, validate=False), pts)[1] - pts, axis=1)
-    far_scan = pts[(after > budget) & (after > before)]
-    # and the moved vertices and the centroids of their faces within the budget of the scan
-    faces = np.unique(mesh.corner_face[moved[mesh.face_indices]])
-    probes = np.vstack([Q[ids], mesh.with_vertices(Q).face_centroids()[faces]])
-    off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
-    if lines is not None and len(lines) and on_lines[ids].any():
-        on = np.flatnonzero(on_lines[ids])
-        X = Q[ids[on]]
-        off[on] |= np.linalg.norm(closest_on_lines(scan.vertices, lines, X) - X, axis=1) > budget
-    return far_scan, off, faces
-
-
-#: Rings of neighbours around the folded faces' vertices that :func:`_solve_folds` solves for.
-SOLVE_RINGS = 2
-
-#: Largest cluster (vertices) :func:`_solve_folds` solves for; a larger one stays as it is.
-SOLVE_MAX_VERTICES = 600
-
-#: Most vertices :func:`_solve_folds` solves for in all (smallest clusters first): a solve costs
-#: about 2 ms a vertex here, so a badly folded mesh costs seconds, not minutes.
-SOLVE_MAX_TOTAL = 2000
-
-
-def _solve_folds(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_lines=None):
-    """The folds smoothing left, opened by a least-squares solve per cluster
-    (:func:`mr.remesh.fold_solve.open_folds`), kept where it leaves fewer folded faces and
-    nothing beyond ``budget`` (:func:`_over_budget`).
-
-    A cluster is a connected set of the folded faces' vertices and ``SOLVE_RINGS`` rings around
-    them (not ``pinned``); the hinges are the interior edges of the faces around it. Clusters
-    are solved smallest first, up to ``SOLVE_MAX_VERTICES`` each and ``SOLVE_MAX_TOTAL`` in all.
-
-    Returns
-    -------
-    P : (n, 3) float
-    moved : int
-        Vertices of the clusters kept.
-    """
-    import scipy.sparse as sp
-
-    from .fold_solve import open_folds
-
-    folds = FoldedFaces(mesh, P)
-    if not folds.faces.any():
-        return P, 0
-    A, _ = _umbrella(mesh)
-    mask = _fold_vertices(mesh, folds.faces, A, SOLVE_RINGS) & ~np.asarray(pinned, bool)
-    ids_all = np.flatnonzero(mask)
-    if ids_all.size == 0:
-        return P, 0
-    _, label = sp.csgraph.connected_components(A[ids_all][:, ids_all], directed=False)
-    E = mesh.edges
-    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
-    tris = mesh.triangulate().faces
-    quads_all = mesh.face_indices.reshape(-1, 4)
-    edge_faces = mesh.edge_faces
-    P = P.copy()
-    kept = solved = 0
-    clusters = np.split(ids_all[np.argsort(label, kind="stable")], np.flatnonzero(np.diff(np.sort(label))) + 1)
-    for ids in sorted(clusters, key=len):
-        solved += ids.size
-        if ids.size > SOLVE_MAX_VERTICES or solved > SOLVE_MAX_TOTAL:
-            break
-        moving = np.zeros(mesh.n_vertices, bool)
-        moving[ids] = True
-        faces = np.unique(mesh.corner_face[moving[mesh.face_indices]])
-        edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
-        edges = edges[edge_faces[edges, 1] >= 0]
-        around, hinges = np.unique(edge_faces[edges], return_inverse=True)
-        X = open_folds(P, quads_all[around], hinges.reshape(-1, 2), ids, h=h)
-        Q = P.copy()
-        Q[ids] = X
-        after = folds.copy()
-        after.moved(Q, ids)
-        if after.faces.sum() >= folds.faces.sum():
-            continue
-        # (a fold opened by making a quad concave is no repair)
-        if np.count_nonzero(quad_shape(Q[quads_all[faces]]) <= 0) > np.count_nonzero(quad_shape(P[quads_all[faces]]) <= 0):
-            continue
-        far_scan, off, _ = _over_budget(mesh, scan, P, Q, moving, budget, Mesh(P, tris, validate=False), tris,
-                                        lines, on_lines)
-        if far_scan.shape[0] or off.any():
-            continue
-        P, folds = Q, after
-        kept += int(ids.size)
-    return P, kept
-
-
-def _umbrella(mesh: Mesh):
-    """Adjacency and the row-normalised umbrella matrix of ``mesh``."""
-    import scipy.sparse as sp
-
-    A = mesh.adjacency
-    deg = np.asarray(A.sum(axis=1)).ravel()
-    return A, sp.diags(1.0 / np.maximum(deg, 1)) @ A
 
 
 def _relax_around(A, W, scan: Mesh, P, moved, fixed, rings: int, relax: int):
@@ -448,7 +170,7 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     """
     from scipy.spatial import cKDTree
 
-    A, W = _umbrella(mesh)
+    A, W = umbrella(mesh)
     E = mesh.edges
     h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
     tris = mesh.triangulate().faces
@@ -602,7 +324,7 @@ def fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, l
         Feature edges of ``fine``.
     moves : (int, int, int)
         Vertices pulled onto the scan, vertex moves of the fold repair (all levels), fine
-        vertex moves off the scan that smooth out or solve away its folds (:func:`_unfold`).
+        vertex moves off the scan that smooth out or solve away its folds (:func:`mr.remesh.unfold.unfold`).
     """
     cur, feats = base, np.asarray(base_feats, np.int64).reshape(-1, 2)
     pulled = untangled = unfolded = 0
@@ -615,7 +337,7 @@ def fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, l
         if len(feats):
             pinned[np.unique(feats)] = True
         if pinned.any():  # the neighbours of rim and feature vertices follow them
-            A, W = _umbrella(cur)
+            A, W = umbrella(cur)
             _relax_around(A, W, scan, P, pinned, pinned, 2, 3)
         P = _along_normals(cur, scan, P, pinned, locator)
         # rim notches are pulled on every level but the finest, which then refines them
@@ -629,8 +351,8 @@ def fit_levels(base: Mesh, scan: Mesh, levels: int, boundary: str, base_feats, l
             # feature vertices may move here, within the budget of their lines: where the scan's
             # own edge is a knife (pyvista's airplane's wings and tail turn by up to 164°), its
             # fine copy folds, and rounding it is the only repair (the airplane's folded faces:
-            # 0.95 % with the feature vertices pinned, 0.11 % so)
-            P, n = _unfold(cur, scan, P, cur.is_boundary_vertex, UNFOLD_BUDGET * scan.bbox_diagonal,
+            # 0.95 % with the feature vertices pinned, 0.12 % so)
+            P, n = unfold(cur, scan, P, cur.is_boundary_vertex, UNFOLD_BUDGET * scan.bbox_diagonal,
                            lines=lines, on_lines=pinned & ~cur.is_boundary_vertex)
             unfolded += n
         cur = cur.with_vertices(P)

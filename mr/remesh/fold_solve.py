@@ -25,7 +25,7 @@ Every normal is a cross product of two differences of positions, ``(p_b − p_a)
 so one gradient serves both hinges.
 
 What the solve may move, and whether its result is kept (distances to the scan), is the
-caller's: :func:`mr.remesh.fitting._unfold` solves each cluster of the folds its smoothing
+caller's: :func:`mr.remesh.unfold.unfold` solves each cluster of the folds its smoothing
 left and keeps the solutions within its distance budget.
 """
 
