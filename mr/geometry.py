@@ -28,7 +28,7 @@ from .mesh import Mesh, bbox_diagonal
 
 __all__ = ["cross_rows", "face_vector_areas", "vertex_normals", "unit_normals", "unit_vectors", "VertexNormals", "NormalsPlan",
            "RowSums", "tangent_frames", "frame_vectors", "frame_coordinates", "detail_frames", "local_coordinates",
-           "global_vectors", "to_local", "to_global", "umbrella_operator", "umbrella_energy"]
+           "global_vectors", "to_local", "to_global", "umbrella_operator", "umbrella_energy", "median_edge_length"]
 
 
 def cross_rows(u: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -944,6 +944,30 @@ def _frames_and(frames, values, what: str):
     if bad is not None:
         raise ParameterError(f"frames: frame {bad} has a non-finite entry {F[bad].tolist()}")
     return F, _vectors(values, F.shape[0], what)
+
+
+def median_edge_length(mesh: Mesh, vertices=None) -> float:
+    """The median length of the mesh's edges: the typical scale of a remesh's moves.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    vertices : (n, 3) float, optional
+        Positions on the mesh's connectivity (default ``mesh.vertices``).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import mr
+    >>> median_edge_length(mr.shapes.grid(4, 4))
+    0.25
+    """
+    X = _positions(mesh, vertices)
+    E = mesh.edges
+    return float(np.median(np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)))
 
 
 def umbrella_operator(mesh: Mesh) -> sp.csr_array:

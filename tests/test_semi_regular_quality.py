@@ -773,8 +773,9 @@ def test_fold_solve_survives_a_collapsed_face():
 def test_fold_solve_work_is_bounded(monkeypatch):
     """No cluster beyond SOLVE_MAX_TOTAL vertices in all is solved for (the ridge's one cluster
     has more than 10)."""
-    from mr.remesh import unfold
+    from importlib import import_module
 
+    unfold = import_module("mr.remesh.unfold")  # the module (its function has the same name)
     g, P, scan = _ridge()
     budget = unfold.DistanceBudget(g, scan, P, 0.2)
     monkeypatch.setattr(unfold, "SOLVE_MAX_TOTAL", 10)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import face_vector_areas
+from ..geometry import face_vector_areas, median_edge_length
 from ..mesh import Mesh
 from ..subdivision import catmull_clark
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
@@ -171,8 +171,7 @@ def _fit(mesh: Mesh, scan: Mesh, P, pinned, *, rounds: int = 3, threshold: float
     from scipy.spatial import cKDTree
 
     A, W = umbrella(mesh)
-    E = mesh.edges
-    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
+    h = median_edge_length(mesh, P)
     tris = mesh.triangulate().faces
     region = np.arange(scan.n_vertices)
     fixed = np.asarray(pinned, bool).copy()
@@ -292,8 +291,7 @@ def _along_normals(mesh: Mesh, scan: Mesh, P, pinned, cache: list, *, moved: flo
     from ._locate import TriangleLocator
 
     S = mesh.vertices
-    E = mesh.edges
-    h = float(np.median(np.linalg.norm(S[E[:, 0]] - S[E[:, 1]], axis=1)))
+    h = median_edge_length(mesh)
     sel = np.flatnonzero((np.linalg.norm(P - S, axis=1) > moved * h) & ~pinned)
     if sel.size == 0:
         return P

@@ -140,7 +140,10 @@ def open_folds(P, quads, hinges, free, *, target: float = 100.0, corner_target: 
     def jacobian(x):
         n, length, u, w = _crosses(positions(x), ends, floor)
         dots = np.einsum("ij,ij->i", n[i1], n[i2])
-        active = np.flatnonzero(cos - dots > 0)
+        # (a cross product raised to the floor has no gradient of the normal's form: its rows
+        # are left out, a degenerate face is not what the solve steers by)
+        sound = (length[i1] > floor) & (length[i2] > floor)
+        active = np.flatnonzero((cos - dots > 0) & sound)
         rows, cols, vals = [], [], []
         for me, other in ((i1, i2), (i2, i1)):
             f, g = me[active], other[active]

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import face_vector_areas
+from ..geometry import face_vector_areas, median_edge_length
 from ..mesh import Mesh
 from . import instant
 from .tubes import face_components, split_tubes, tube_fill, zip_loops
@@ -36,11 +36,6 @@ __all__ = ["patch_lost_parts"]
 #: takes the hybrid base from 14.8 % irregular vertices to 14.4 %, with 0.111 % folded fine
 #: faces instead of 0.124 % (correcting to 1.0 face per quad area: 13.6 %, but 0.130 %).
 PAIRED_EXCESS = 1.1
-
-
-def _median_edge(m: Mesh) -> float:
-    X, E = m.vertices, m.edges
-    return float(np.median(np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)))
 
 
 def _decimate_keeping_rim(V, T, triangles: int):
@@ -111,7 +106,7 @@ def patch_lost_parts(q: Mesh, scan: Mesh, *, reach: float = 1.5, far: float = 0.
     """
     from scipy.spatial import cKDTree
 
-    h = _median_edge(q)
+    h = median_edge_length(q)
     tri = q.triangulate()
     check = maybe_far(tri, scan.vertices, far * h)
     _, p = closest_points(tri, scan.vertices[check])

@@ -38,7 +38,7 @@ from ._quiet import quiet_fds
 from .clean import clean_scan, dissolve_two_valent, orient_coherently, rim_edges
 from ..errors import MeshError
 from .._core.sparse import group_rows, segment_positions
-from ..geometry import face_vector_areas
+from ..geometry import face_vector_areas, median_edge_length
 from ..mesh import Mesh
 
 __all__ = ["available", "instant_quads", "instant_base", "boundary_loops", "match_rims", "check_against",
@@ -267,7 +267,7 @@ def match_rims(q: Mesh, loops, scan: Mesh, *, return_far: bool = False):
     if k == 0 or not loops:
         return (out, np.zeros(len(loops), bool)) if return_far else out
     X, S = q.vertices, scan.vertices
-    h = float(np.median(np.linalg.norm(X[q.edges[:, 0]] - X[q.edges[:, 1]], axis=1)))
+    h = median_edge_length(q)
     n_q = len(loops)
     loop_ids = [np.asarray(l, np.int64) for l in loops]
     sizes = np.array([l.size for l in loop_ids])
@@ -441,8 +441,7 @@ def cut_holes(q: Mesh, scan: Mesh):
     R, seg = closest_on_lines(scan.vertices, rim, C, return_segments=True)
     d_surface = np.linalg.norm(P - C, axis=1)
     d_rim = np.linalg.norm(R - C, axis=1)
-    E = q.edges
-    h = float(np.median(np.linalg.norm(q.vertices[E[:, 0]] - q.vertices[E[:, 1]], axis=1)))
+    h = median_edge_length(q)
     over_tri = (d_rim <= d_surface + 1e-9 * h) & (d_surface > 0.05 * h)
     total = np.maximum(np.bincount(owner, area, q.n_faces), 1e-300)
     over = np.bincount(owner, area * over_tri, q.n_faces) / total > 0.5
@@ -546,8 +545,7 @@ def check_against(q: Mesh, scan: Mesh) -> str:
         # (as χ + loops: an odd one, of a mesh that is not a surface, has no integer genus)
         return (f"Euler characteristic + boundary loops {q.euler_characteristic + len(lq)} instead of "
                 f"{scan.euler_characteristic + len(ls)} (2 − 2·genus)")
-    E = q.edges
-    h = float(np.median(np.linalg.norm(q.vertices[E[:, 0]] - q.vertices[E[:, 1]], axis=1)))
+    h = median_edge_length(q)
     V = scan.vertices
     perimeters = np.array([np.linalg.norm(V[l] - V[np.roll(l, 1)], axis=1).sum() for l in map(np.asarray, ls)])
     big = int(np.sum(perimeters >= 4 * h))
@@ -1009,8 +1007,7 @@ def _coverage(q: Mesh, scan: Mesh) -> str:
     """'' if ``q`` and ``scan`` are within one median edge length of ``q`` of each other: every
     scan vertex near the quads (no part lost) and every face of the quads near the scan (no
     face spanning a hole; faces are sampled at the centroids of their fan triangles)."""
-    X = q.vertices
-    h = np.median(np.linalg.norm(X[q.edges[:, 0]] - X[q.edges[:, 1]], axis=1))
+    h = median_edge_length(q)
     tri = q.triangulate()
     check = maybe_far(tri, scan.vertices, h)
     _, p = closest_points(tri, scan.vertices[check])

@@ -22,12 +22,12 @@ whose normals differ by more than 120°).
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import scipy.sparse as sp
 
 from .._core.sparse import segment_positions
+from ..errors import ParameterError
+from ..geometry import median_edge_length
 from ..mesh import Mesh
 from ._project import closest_on_lines, closest_points
 from .fold_solve import open_folds
@@ -54,6 +54,13 @@ SOLVE_MAX_TOTAL = 2000
 
 def umbrella(mesh: Mesh):
     """Adjacency and the row-normalised umbrella matrix of ``mesh``.
+
+    Returns
+    -------
+    A : (n, n) sparse
+        ``mesh.adjacency``.
+    W : (n, n) sparse
+        ``D⁻¹ A`` (D the valences): ``W @ P`` is every vertex's average of its neighbours.
 
     Examples
     --------
@@ -86,6 +93,12 @@ def fold_vertices(mesh: Mesh, folded, A, rings: int):
     return mask
 
 
+def _check_quads(mesh: Mesh, what: str) -> None:
+    if not (mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 4):
+        raise ParameterError(f"{what} needs an all-quad mesh (the fitted fine level); this one has face sizes "
+                             f"{sorted(set(mesh.face_sizes.tolist()))}")
+
+
 class DistanceBudget:
     """What a repair's moves may cost: ``budget`` of distance between the fine surface and the
     scan (both ways), and of a feature vertex from the scan's feature lines.
@@ -99,11 +112,11 @@ class DistanceBudget:
       from the scan;
     * a moved vertex of ``on_lines`` is farther than ``budget`` from ``lines``.
 
-    The surface at ``P`` and its locator are built once. A scan vertex whose closest face at
-    ``P`` did not move is no farther at ``Q`` (that face is still there), so only those next to
-    moved faces are measured again, against the moved faces and two rings of faces around
-    them: where a closer face lies beyond those, the move is refused though it need not be,
-    never the other way round.
+    Every scan vertex's closest face at ``P`` and its distance are found once. A scan vertex
+    whose closest face did not move is no farther at ``Q`` (that face is still there), so only
+    those whose closest face moved are measured again, against the moved faces and two rings of
+    faces around them: where a closer face lies beyond those, the move is refused though it
+    need not be, never the other way round.
 
     Parameters
     ----------
@@ -118,7 +131,7 @@ class DistanceBudget:
     lines : (k, 2) int, optional
         The scan's feature lines (edges of ``scan``), with
     on_lines : (n,) bool, optional
-        the vertices that lie on them.
+        the vertices that lie on them (default: none).
 
     Examples
     --------
@@ -132,60 +145,63 @@ class DistanceBudget:
     """
 
     def __init__(self, mesh: Mesh, scan: Mesh, P, budget: float, lines=None, on_lines=None):
-        from scipy.spatial import cKDTree
-
+        _check_quads(mesh, "DistanceBudget")
         self.mesh, self.scan, self.budget = mesh, scan, float(budget)
         self.lines = lines if lines is not None and len(lines) else None
-        self.on_lines = on_lines
+        self.on_lines = np.zeros(mesh.n_vertices, bool) if on_lines is None else np.asarray(on_lines, bool)
         self.P = np.asarray(P, np.float64)
         self.quads = mesh.face_indices.reshape(-1, 4)
-        self.surface = Mesh(self.P, mesh.triangulate().faces, validate=False)  # (closest_points keeps its locator)
         self.A = mesh.adjacency
-        self._scan_tree = cKDTree(scan.vertices)
+        surface = Mesh(self.P, mesh.triangulate().faces, validate=False)
+        cells, closest = closest_points(surface, scan.vertices)
+        self.closest_face = np.asarray(cells, np.int64) // 2  # (the triangulation fans two a quad, in order)
+        self.before = np.linalg.norm(closest - scan.vertices, axis=1)
 
-    def over(self, Q, moved):
-        """The violations of the move to ``Q`` of the ``moved`` vertices ((n,) bool).
+    def over(self, Q, moved, new=None):
+        """The violations of the move to ``Q``.
+
+        Parameters
+        ----------
+        Q : (n, 3) float
+            New positions.
+        moved : (n,) bool
+            Every vertex where ``Q`` differs from the budget's ``P``.
+        new : (n,) bool, optional
+            The vertices whose own distances to measure (default ``moved``): those moved since
+            the last accepted check, whose faces and feature vertices have not been measured.
 
         Returns
         -------
         far_scan : (k, 3) float
             Scan vertices over budget.
         off : (len(ids) + len(faces),) bool
-            The moved vertices (``ids = flatnonzero(moved)``), then the centroids of ``faces``,
+            The ``new`` vertices (``ids = flatnonzero(new)``), then the centroids of ``faces``,
             over budget.
         faces : (f,) int
-            The faces with a moved corner.
+            The faces with a ``new`` corner.
         """
         mesh, scan, budget = self.mesh, self.scan, self.budget
-        E = mesh.edges
-        ids = np.flatnonzero(moved)
-        faces = np.unique(mesh.corner_face[moved[mesh.face_indices]])
-        # a scan vertex within the budget of the surface before or after the moves whose
-        # distance they change is within the budget of a moved face: within budget + the
-        # longest edge there, twice, of a moved vertex, at P or at Q
-        at = moved[E[:, 0]] | moved[E[:, 1]]
-        reach = budget + 2.0 * max(float(np.max(np.linalg.norm(X[E[at, 0]] - X[E[at, 1]], axis=1)))
-                                   for X in (self.P, Q))
-        hits = self._scan_tree.query_ball_point(np.vstack([self.P[ids], Q[ids]]), reach)
-        near = np.unique(np.fromiter(itertools.chain.from_iterable(hits), np.int64))
-        pts = scan.vertices[near]
-        cells, closest = closest_points(self.surface, pts)
-        before = np.linalg.norm(closest - pts, axis=1)
+        moved = np.asarray(moved, bool)
+        new = moved if new is None else np.asarray(new, bool)
+        ids = np.flatnonzero(new)
+        faces = np.unique(mesh.corner_face[new[mesh.face_indices]])
         changed = np.zeros(mesh.n_faces, bool)
-        changed[faces] = True
-        again = changed[np.asarray(cells, np.int64) // 2]  # (two triangles a quad)
+        changed[mesh.corner_face[moved[mesh.face_indices]]] = True
+        again = np.flatnonzero(changed[self.closest_face])
         far_scan = np.zeros((0, 3))
-        if again.any():
+        if again.size:
             ring = fold_vertices(mesh, changed, self.A, 2)
-            local = np.unique(mesh.corner_face[ring[mesh.face_indices]])
-            q = self.quads[local]
+            q = self.quads[np.unique(mesh.corner_face[ring[mesh.face_indices]])]
             patch = Mesh(Q, np.vstack([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]), validate=False)
-            p = pts[again]
+            p = scan.vertices[again]
             after = np.linalg.norm(closest_points(patch, p)[1] - p, axis=1)
-            far_scan = p[(after > budget) & (after > before[again])]
-        # and the moved vertices and the centroids of their faces within the budget of the scan
+            # (two locators round differently: a distance that did not change may differ in its last bits)
+            far_scan = p[(after > budget) & (after > self.before[again] + 1e-9 * budget)]
+        # and the new vertices and the centroids of their faces within the budget of the scan
         probes = np.vstack([Q[ids], Q[self.quads[faces]].mean(axis=1)])
-        off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
+        off = np.zeros(probes.shape[0], bool)
+        if probes.shape[0]:
+            off = np.linalg.norm(closest_points(scan, probes)[1] - probes, axis=1) > budget
         if self.lines is not None and self.on_lines[ids].any():
             on = np.flatnonzero(self.on_lines[ids])
             X = Q[ids[on]]
@@ -241,6 +257,12 @@ def unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_l
     on_lines : (n,) bool, optional
         the vertices that lie on them (the fine feature vertices): they may move, but stay
         within ``budget`` of the lines (a knife edge is rounded, not moved).
+    rounds : int, default 10
+        Most umbrella rounds of one try.
+    rings : int, default 1
+        Rings of neighbours around the folded faces' vertices that move with them.
+    tries : int, default 8
+        Most starts of the smoothing (each after pinning the vertices near a violation).
     solve : bool, default True
         Solve for the folds smoothing leaves.
 
@@ -260,14 +282,14 @@ def unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_l
     """
     from scipy.spatial import cKDTree
 
+    _check_quads(mesh, "unfold")
     at_P = FoldedFaces(mesh, P)
     folds = int(at_P.faces.sum())
     if folds == 0:
         return P, 0
     check = DistanceBudget(mesh, scan, P, budget, lines, on_lines)
     A, W = umbrella(mesh)
-    E = mesh.edges
-    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
+    h = median_edge_length(mesh, P)
     pin = np.asarray(pinned, bool).copy()
     smoothed, n_smoothed = P, 0
     for _ in range(tries):
@@ -303,12 +325,13 @@ def unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_l
 
 def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
     """The folds at ``P`` opened by a least-squares solve per cluster
-    (:func:`mr.remesh.fold_solve.open_folds`), kept where it leaves fewer folded faces, no
-    more concave quads (:func:`mr.remesh.quality.quad_shape` ≤ 0) and nothing over ``check``.
+    (:func:`mr.remesh.fold_solve.open_folds`), kept where it leaves fewer folded faces, makes
+    no quad concave (:func:`mr.remesh.quality.quad_shape` ≤ 0) and nothing over ``check``.
 
     A cluster is a connected set of the folded faces' vertices and ``SOLVE_RINGS`` rings around
     them (not ``pinned``); the hinges are the interior edges of the faces around it. Clusters
-    are solved smallest first, up to ``SOLVE_MAX_VERTICES`` each and ``SOLVE_MAX_TOTAL`` in all.
+    are solved smallest first, up to ``SOLVE_MAX_VERTICES`` each and ``SOLVE_MAX_TOTAL`` in all;
+    a solution that makes a quad concave is not kept.
 
     Parameters
     ----------
@@ -329,6 +352,7 @@ def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
     moved : int
         Vertices of the clusters kept.
     """
+    _check_quads(mesh, "solve_folds")
     folds = FoldedFaces(mesh, P)
     if not folds.faces.any():
         return P, 0
@@ -338,8 +362,7 @@ def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
     if ids_all.size == 0:
         return P, 0
     _, label = sp.csgraph.connected_components(A[ids_all][:, ids_all], directed=False)
-    E = mesh.edges
-    h = float(np.median(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)))
+    h = median_edge_length(mesh, P)
     quads = mesh.face_indices.reshape(-1, 4)
     edge_faces = mesh.edge_faces
     order = np.argsort(label, kind="stable")
@@ -356,18 +379,21 @@ def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
         edges = np.unique(mesh.corner_edge[segment_positions(mesh.face_offsets, faces)])
         edges = edges[edge_faces[edges, 1] >= 0]
         around, hinges = np.unique(edge_faces[edges], return_inverse=True)
+        # the solve sees only the vertices of its faces, numbered locally
+        local, corners = np.unique(quads[around], return_inverse=True)
         Q = P.copy()
-        Q[ids] = open_folds(P, quads[around], hinges.reshape(-1, 2), ids, h=h)
+        Q[ids] = open_folds(P[local], corners.reshape(-1, 4), hinges.reshape(-1, 2),
+                            np.searchsorted(local, ids), h=h)
         after = folds.copy()
         after.moved(Q, ids)
         if after.faces.sum() >= folds.faces.sum():
             continue
         # (a fold opened by making a quad concave is no repair)
-        if np.count_nonzero(quad_shape(Q[quads[faces]]) <= 0) > np.count_nonzero(quad_shape(P[quads[faces]]) <= 0):
+        if np.any((quad_shape(Q[quads[faces]]) <= 0) & (quad_shape(P[quads[faces]]) > 0)):
             continue
-        # judged from the budget's own start: every move kept so far is within it too
-        moved_since = moving | np.any(P != check.P, axis=1)
-        far_scan, off, _ = check.over(Q, moved_since)
+        # judged from the budget's own start (the moves kept so far are in it); only this
+        # cluster's vertices and faces are new to it
+        far_scan, off, _ = check.over(Q, moving | np.any(P != check.P, axis=1), new=moving)
         if far_scan.shape[0] or off.any():
             continue
         P, folds = Q, after
