@@ -785,3 +785,33 @@ def test_fold_solve_work_is_bounded(monkeypatch):
     monkeypatch.setattr(unfold, "SOLVE_MAX_TOTAL", 10_000)
     Q, moved = unfold.solve_folds(g, P, g.is_boundary_vertex, budget)
     assert 10 < moved <= unfold.SOLVE_MAX_VERTICES
+
+
+def test_distance_budget_sees_a_far_scan_vertex_get_farther():
+    """A scan vertex 3.0 above a face (beyond a 0.1 budget already, far from every moved vertex)
+    may not get farther: lowering the face's corners is over budget, raising them is not."""
+    from mr.remesh.unfold import DistanceBudget
+
+    g = mr.shapes.grid(4, 4)
+    c = g.face_centroids()[5]
+    tip = Mesh(np.vstack([c + [0, 0, 3.0], c + [0.01, 0, 3.0], c + [0, 0.01, 3.0]]), [[0, 1, 2]])
+    scan = Mesh(np.vstack([g.vertices, tip.vertices]), np.vstack([g.triangulate().faces, tip.faces + g.n_vertices]))
+    budget = DistanceBudget(g, scan, g.vertices, 0.1)
+    corners = np.zeros(g.n_vertices, bool)
+    corners[g.faces[5]] = True
+    for dz, over in ((-0.05, True), (0.05, False)):
+        Q = g.vertices.copy()
+        Q[corners, 2] += dz
+        far_scan, off, _ = budget.over(Q, corners)
+        assert (far_scan.shape[0] > 0) == over and not off.any()
+
+
+def test_fold_repairs_refuse_a_mesh_that_is_not_all_quads():
+    from mr.errors import ParameterError
+    from mr.remesh.unfold import DistanceBudget, unfold
+
+    m = mr.shapes.mixed_patch()
+    with pytest.raises(ParameterError, match="all-quad"):
+        DistanceBudget(m, m.triangulate(), m.vertices, 0.1)
+    with pytest.raises(ParameterError, match="all-quad"):
+        unfold(m, m.triangulate(), m.vertices, m.is_boundary_vertex, 0.1)
