@@ -21,7 +21,7 @@ from ..mesh import Mesh
 from ..subdivision import catmull_clark
 from ._project import closest_on_lines, closest_points, feature_edges, maybe_far
 from .quality import folded_faces
-from .unfold import UNFOLD_BUDGET, fold_vertices, umbrella, unfold
+from .unfold import UNFOLD_BUDGET, fold_vertices, grow_rings, umbrella, unfold
 
 __all__ = ["base_features", "crease_lines", "fit_levels", "level_features", "project_onto"]
 
@@ -119,9 +119,7 @@ def _relax_around(A, W, scan: Mesh, P, moved, fixed, rings: int, relax: int):
     """The ``rings`` rings of neighbours of ``moved`` (except ``fixed``) follow them: ``relax``
     rounds of the umbrella average, each projected onto the scan (``P`` is changed in
     place). Returns the ring mask (``moved`` included)."""
-    ring = np.asarray(moved, bool)
-    for _ in range(rings):
-        ring = (A @ ring.astype(np.float64) > 0) | ring
+    ring = grow_rings(A, moved, rings)
     free = np.flatnonzero(ring & ~fixed)
     for _ in range(relax):
         if free.size == 0:

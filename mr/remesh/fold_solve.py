@@ -34,6 +34,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..geometry import cross_rows
+
 __all__ = ["HINGE_WEIGHT", "open_folds"]
 
 #: Weight of a hinge residual against the stay-near residuals (scaled by 1/h).
@@ -50,7 +52,7 @@ def _crosses(P, ends, floor: float = 1e-300):
     raised to it (a degenerate face's normal is short, not infinite)."""
     u = P[ends[:, 1]] - P[ends[:, 0]]
     w = P[ends[:, 3]] - P[ends[:, 2]]
-    a = np.cross(u, w)
+    a = cross_rows(u, w)
     length = np.maximum(np.linalg.norm(a, axis=1), floor)
     return a / length[:, None], length, u, w
 
@@ -132,14 +134,22 @@ def open_folds(P, quads, hinges, free, *, target: float = 100.0, corner_target: 
         Q[free] = x.reshape(-1, 3)
         return Q
 
+    last = {}
+
+    def crosses_and_dots(x):
+        # least_squares asks for the residuals and then the Jacobian at the same x: one evaluation
+        if last.get("x") is None or not np.array_equal(last["x"], x):
+            crosses = _crosses(positions(x), ends, floor)
+            n = crosses[0]
+            last.update(x=x.copy(), crosses=crosses, dots=np.einsum("ij,ij->i", n[i1], n[i2]))
+        return last["crosses"], last["dots"]
+
     def residuals(x):
-        n = _crosses(positions(x), ends, floor)[0]
-        dots = np.einsum("ij,ij->i", n[i1], n[i2])
+        dots = crosses_and_dots(x)[1]
         return np.concatenate([HINGE_WEIGHT * np.maximum(0.0, cos - dots), stay * (x - x0)])
 
     def jacobian(x):
-        n, length, u, w = _crosses(positions(x), ends, floor)
-        dots = np.einsum("ij,ij->i", n[i1], n[i2])
+        (n, length, u, w), dots = crosses_and_dots(x)
         # (a cross product raised to the floor has no gradient of the normal's form: its rows
         # are left out, a degenerate face is not what the solve steers by)
         sound = (length[i1] > floor) & (length[i2] > floor)
@@ -149,8 +159,8 @@ def open_folds(P, quads, hinges, free, *, target: float = 100.0, corner_target: 
             f, g = me[active], other[active]
             # d(n_f · n_g)/d a_f = (n_g − n_f (n_f · n_g)) / |a_f|, and a_f = u × w
             v = (n[g] - n[f] * dots[active, None]) / length[f, None]
-            gu = np.cross(w[f], v)   # d(v · a)/du
-            gw = np.cross(v, u[f])   # d(v · a)/dw
+            gu = cross_rows(w[f], v)   # d(v · a)/du
+            gw = cross_rows(v, u[f])   # d(v · a)/dw
             for end, grad in ((1, gu), (0, -gu), (3, gw), (2, -gw)):
                 col = column[ends[f, end]]
                 ok = col >= 0

@@ -34,7 +34,7 @@ from .fold_solve import open_folds
 from .quality import FoldedFaces, quad_shape
 
 __all__ = ["UNFOLD_BUDGET", "SOLVE_RINGS", "SOLVE_MAX_VERTICES", "SOLVE_MAX_TOTAL", "DistanceBudget", "unfold",
-           "solve_folds", "umbrella", "fold_vertices"]
+           "solve_folds", "umbrella", "grow_rings", "fold_vertices"]
 
 #: How far (a fraction of the scan's bounding-box diagonal) :func:`unfold` may take the fine
 #: surface from the scan, both ways, to smooth out a fold the scan itself has: under issue 15's
@@ -74,6 +74,22 @@ def umbrella(mesh: Mesh):
     return A, sp.diags(1.0 / np.maximum(deg, 1)) @ A
 
 
+def grow_rings(A, mask, rings: int) -> np.ndarray:
+    """(n,) bool: ``mask`` and ``rings`` rings of neighbours around it (``A``: the adjacency).
+
+    Examples
+    --------
+    >>> import mr
+    >>> g = mr.shapes.grid(4, 4)
+    >>> int(grow_rings(g.adjacency, np.arange(g.n_vertices) == 12, 1).sum())  # a vertex and its 4 neighbours
+    5
+    """
+    mask = np.asarray(mask, bool)
+    for _ in range(rings):
+        mask = (A @ mask.astype(np.float64) > 0) | mask
+    return mask
+
+
 def fold_vertices(mesh: Mesh, folded, A, rings: int):
     """(n,) bool: the corners of the ``folded`` faces ((m,) bool) and ``rings`` rings of
     neighbours around them (``A``: the adjacency).
@@ -88,9 +104,7 @@ def fold_vertices(mesh: Mesh, folded, A, rings: int):
     """
     mask = np.zeros(mesh.n_vertices, bool)
     mask[mesh.face_indices[np.repeat(folded, mesh.face_sizes)]] = True
-    for _ in range(rings):
-        mask = (A @ mask.astype(np.float64) > 0) | mask
-    return mask
+    return grow_rings(A, mask, rings)
 
 
 def _check_quads(mesh: Mesh, what: str) -> None:
@@ -291,7 +305,7 @@ def unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_l
     A, W = umbrella(mesh)
     h = median_edge_length(mesh, P)
     pin = np.asarray(pinned, bool).copy()
-    smoothed, n_smoothed = P, 0
+    smoothed, n_smoothed, folds_there = P, 0, at_P
     for _ in range(tries):
         after_moves = at_P.copy()
         Q = _relaxed(mesh, P, after_moves, A, W, pin, rounds, rings)
@@ -303,7 +317,7 @@ def unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_l
         if far_scan.shape[0] == 0 and not off.any():
             # (moves that unfold nothing, next to pinned rims, are not kept)
             if after_moves.faces.sum() < folds:
-                smoothed, n_smoothed = Q, int(ids.size)
+                smoothed, n_smoothed, folds_there = Q, int(ids.size), after_moves
             break
         # pin what moved near the violations, and start again
         hold = [ids[off[:ids.size]], mesh.face_indices[segment_positions(mesh.face_offsets, faces[off[ids.size:]])]]
@@ -319,11 +333,11 @@ def unfold(mesh: Mesh, scan: Mesh, P, pinned, budget: float, *, lines=None, on_l
         pin[new] = True
     if not solve:
         return smoothed, n_smoothed
-    solved, n_solved = solve_folds(mesh, smoothed, pinned, check, A=A)
+    solved, n_solved = solve_folds(mesh, smoothed, pinned, check, A=A, folds=folds_there)
     return solved, n_smoothed + n_solved
 
 
-def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
+def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None, folds: FoldedFaces | None = None):
     """The folds at ``P`` opened by a least-squares solve per cluster
     (:func:`mr.remesh.fold_solve.open_folds`), kept where it leaves fewer folded faces, makes
     no quad concave (:func:`mr.remesh.quality.quad_shape` ≤ 0) and nothing over ``check``.
@@ -345,6 +359,8 @@ def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
         The budget the moves are judged by (made at ``P`` or before it).
     A : sparse matrix, optional
         ``mesh.adjacency``.
+    folds : FoldedFaces, optional
+        The folds at ``P``, if they are known (it is then changed).
 
     Returns
     -------
@@ -353,7 +369,7 @@ def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
         Vertices of the clusters kept.
     """
     _check_quads(mesh, "solve_folds")
-    folds = FoldedFaces(mesh, P)
+    folds = FoldedFaces(mesh, P) if folds is None else folds
     if not folds.faces.any():
         return P, 0
     A = mesh.adjacency if A is None else A
@@ -368,6 +384,7 @@ def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
     order = np.argsort(label, kind="stable")
     clusters = np.split(ids_all[order], np.flatnonzero(np.diff(label[order])) + 1)
     P = np.array(P, np.float64)
+    since = np.any(P != check.P, axis=1)  # the vertices the budget has seen move
     kept = solved = 0
     for ids in sorted(clusters, key=len):
         solved += ids.size
@@ -393,9 +410,10 @@ def solve_folds(mesh: Mesh, P, pinned, check: DistanceBudget, *, A=None):
             continue
         # judged from the budget's own start (the moves kept so far are in it); only this
         # cluster's vertices and faces are new to it
-        far_scan, off, _ = check.over(Q, moving | np.any(P != check.P, axis=1), new=moving)
+        far_scan, off, _ = check.over(Q, moving | since, new=moving)
         if far_scan.shape[0] or off.any():
             continue
         P, folds = Q, after
+        since |= moving
         kept += int(ids.size)
     return P, kept
