@@ -807,11 +807,10 @@ def test_distance_budget_sees_a_far_scan_vertex_get_farther():
 
 
 def test_fold_repairs_refuse_a_mesh_that_is_not_all_quads():
-    from mr.errors import ParameterError
     from mr.remesh.unfold import DistanceBudget, unfold
 
-    m = mr.shapes.mixed_patch()
-    with pytest.raises(ParameterError, match="all-quad"):
+    m = mr.shapes.mixed_patch()  # faces of 4, 4, 3, 5 and 4 corners
+    with pytest.raises(TopologyError, match="all-quad mesh .*: face 2 has 3 corners"):
         DistanceBudget(m, m.triangulate(), m.vertices, 0.1)
-    with pytest.raises(ParameterError, match="all-quad"):
+    with pytest.raises(TopologyError, match="face 2 has 3 corners"):
         unfold(m, m.triangulate(), m.vertices, m.is_boundary_vertex, 0.1)

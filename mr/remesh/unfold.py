@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._core.sparse import segment_positions
-from ..errors import ParameterError
+from ..errors import TopologyError
 from ..geometry import median_edge_length
 from ..mesh import Mesh
 from ._project import closest_on_lines, closest_points
@@ -108,9 +108,12 @@ def fold_vertices(mesh: Mesh, folded, A, rings: int):
 
 
 def _check_quads(mesh: Mesh, what: str) -> None:
-    if not (mesh.n_faces and mesh.is_uniform and int(mesh.face_sizes[0]) == 4):
-        raise ParameterError(f"{what} needs an all-quad mesh (the fitted fine level); this one has face sizes "
-                             f"{sorted(set(mesh.face_sizes.tolist()))}")
+    """TopologyError naming the first face that is not a quad (the repairs work on the fitted
+    fine level, all quads)."""
+    bad = np.flatnonzero(mesh.face_sizes != 4)
+    if mesh.n_faces == 0 or bad.size:
+        which = (f"face {int(bad[0])} has {int(mesh.face_sizes[bad[0]])} corners" if bad.size else "it has no faces")
+        raise TopologyError(f"{what} needs an all-quad mesh (the fitted fine level): {which}")
 
 
 class DistanceBudget:
